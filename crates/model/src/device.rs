@@ -1,0 +1,188 @@
+//! The constant description of one device (like MuJoCo's mjModel): parameters in SI and the
+//! constants derived from them once, on construction. Nothing here changes per call.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::error::DeviceError;
+use crate::frames;
+use crate::validate;
+
+/// One leg: its parallelogram (links i1, i2, i3), its planar RRR leg (links i4, i5) and its
+/// actuator. SI units; see `docs/MODEL.md` §3-4 for the meaning of each field.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LegParams {
+    /// S_i: shaft position along U_i (m).
+    pub s: f64,
+    /// W_i: side of the cubic workspace along U_i (m); sets the joint limits (eq. 2).
+    pub workspace: f64,
+    pub l1: f64,
+    pub l2: f64,
+    pub l3: f64,
+    pub l4: f64,
+    pub l5: f64,
+    pub m1: f64,
+    pub m2: f64,
+    pub m3: f64,
+    pub m4: f64,
+    pub m5: f64,
+    /// Inertias about each part's centre of mass (kg·m²): i1, i3 about U_a; i4, i5 about U_i.
+    pub i1: f64,
+    pub i3: f64,
+    pub i4: f64,
+    pub i5: f64,
+    /// I_ai: rotor inertia about U_a (kg·m²).
+    pub rotor: f64,
+    /// Centre of mass of crank i1 / i3 along u_i from its pivot (m).
+    pub lm1: f64,
+    pub lm3: f64,
+    /// Centre of mass of link i4 from p_i3 along (e_i4, n_i4), of link i5 from p_i4 (m).
+    pub lm4: [f64; 2],
+    pub lm5: [f64; 2],
+    /// (c_a, c_n): p_i3 from the crank tip along (U_a, U_n) (m).
+    pub coupler_joint: [f64; 2],
+    /// (p_a, p_n): p_i5 from W_r along (U_a, U_n) (m).
+    pub platform_joint: [f64; 2],
+}
+
+/// The passive spherical wrist (§3b): potentiometer calibration and joint axes in W.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WristParams {
+    /// Joint axes, in order of application: R_handle = R_a0(q4) R_a1(q5) R_a2(q6).
+    pub axes: [Axis; 3],
+    /// q = gain · (reading − offset), gain in rad per reading unit.
+    pub gain: [f64; 3],
+    pub offset: [f64; 3],
+}
+
+/// A world axis about which a wrist joint turns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+impl Axis {
+    pub fn unit(self) -> Vector3<f64> {
+        match self {
+            Axis::X => Vector3::x(),
+            Axis::Y => Vector3::y(),
+            Axis::Z => Vector3::z(),
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Axis::X => "x",
+            Axis::Y => "y",
+            Axis::Z => "z",
+        }
+    }
+}
+
+/// Base orientation: C(W,R) = R_z(alpha) · R_y(−gamma) · R_x(beta) (MODEL.md §1), gravity g.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BaseParams {
+    pub alpha: f64,
+    pub beta: f64,
+    pub gamma: f64,
+    pub gravity: f64,
+}
+
+/// Everything a device file says, in SI. `Device::new` validates it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DeviceParams {
+    pub name: String,
+    pub base: BaseParams,
+    /// GTM: platform with wrist and handle (kg).
+    pub platform_mass: f64,
+    pub legs: [LegParams; 3],
+    pub wrist: WristParams,
+    /// Clearance kept from the leg singular radii over the whole workspace (m).
+    pub singularity_margin: f64,
+}
+
+/// Per-leg constants derived once from the parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LegConstants {
+    /// θ_iT / 2: the mechanical joint limit, ± about θ_i = 0 (eq. 2).
+    pub theta_max: f64,
+    /// Mass carried along U_i by actuator i: GTM + m_i4 + m_i5 (eqs. 8, 22).
+    pub normal_mass: f64,
+    /// Parallelogram and rotor inertia about the shaft (eq. 22):
+    /// I_ai + I_ci1 + m_i1 l_mi1² + m_i2 l_i1² + I_ci3 + m_i3 l_mi3².
+    pub shaft_inertia: f64,
+    /// First moment of the parallelogram links about the shaft (eq. 17):
+    /// m_i1 l_mi1 + m_i2 l_i1 + m_i3 l_mi3.
+    pub parallelogram_moment: f64,
+}
+
+/// A validated device: parameters plus derived constants. Immutable; share it freely.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Device {
+    pub params: DeviceParams,
+    pub legs: [LegConstants; 3],
+    /// C(W,R): maps device-frame vectors to world-frame vectors.
+    pub c_wr: Matrix3<f64>,
+    /// Gravity expressed in R (m/s²), eq. (9).
+    pub gravity_r: Vector3<f64>,
+}
+
+/// The paper's prototype device file, compiled in so that it is there after any install.
+pub const PROTOTYPE_TOML: &str = include_str!("../../../devices/prototype.toml");
+
+impl Device {
+    /// Validate parameters and derive the constants (MODEL.md §3: reach and leg band checks).
+    pub fn new(params: DeviceParams) -> Result<Device, DeviceError> {
+        validate::check(&params)?;
+        let c_wr = frames::c_wr(&params.base);
+        let gravity_r = c_wr.transpose() * Vector3::new(0.0, 0.0, -params.base.gravity);
+        let legs = std::array::from_fn(|i| {
+            let l = &params.legs[i];
+            LegConstants {
+                theta_max: (l.workspace / (2.0 * l.l1)).asin(),
+                normal_mass: params.platform_mass + l.m4 + l.m5,
+                shaft_inertia: l.rotor
+                    + l.i1
+                    + l.m1 * l.lm1 * l.lm1
+                    + l.m2 * l.l1 * l.l1
+                    + l.i3
+                    + l.m3 * l.lm3 * l.lm3,
+                parallelogram_moment: l.m1 * l.lm1 + l.m2 * l.l1 + l.m3 * l.lm3,
+            }
+        });
+        let dev = Device { params, legs, c_wr, gravity_r };
+        validate::check_leg_band(&dev)?;
+        Ok(dev)
+    }
+
+    /// The paper's prototype (`devices/prototype.toml`).
+    pub fn prototype() -> Device {
+        crate::device_file::from_toml_str(PROTOTYPE_TOML, "devices/prototype.toml")
+            .expect("the shipped prototype device file is valid")
+    }
+
+    /// Load and validate a device file; errors name the file, the field and the leg.
+    pub fn from_toml_file(path: &std::path::Path) -> Result<Device, DeviceError> {
+        crate::device_file::from_toml_file(path)
+    }
+
+    /// Parse a device file's text; `origin` names it in error messages.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Device, DeviceError> {
+        crate::device_file::from_toml_str(text, origin)
+    }
+
+    pub fn leg(&self, i: usize) -> &LegParams {
+        &self.params.legs[i]
+    }
+
+    /// Workspace centre: W_r at θ = 0, (S_1, S_2, S_3) in R (m).
+    pub fn workspace_center(&self) -> Vector3<f64> {
+        Vector3::from_fn(|i, _| self.params.legs[i].s)
+    }
+
+    /// Leg i's singular radii (|l4 − l5|, l4 + l5) (m): |p_i5 − p_i3| must stay strictly inside.
+    pub fn singular_radii(&self, i: usize) -> (f64, f64) {
+        let l = &self.params.legs[i];
+        ((l.l4 - l.l5).abs(), l.l4 + l.l5)
+    }
+}

@@ -1,0 +1,237 @@
+//! Closed-chain dynamics by the paper's two-part method (§5), closed form:
+//! a Lagrangian part (eq. 22) for the platform, the legs' translation along U_i, the
+//! parallelograms and the rotors, and a Newton-Euler part (eqs. 23-25) for the legs' motion in
+//! their planes, summed per eq. (26):
+//!
+//!   τ = M(θ) θ̈ + h(θ, θ̇) + τ_g(θ) + J(θ)ᵀ F      (MODEL.md §5, F on the hand)
+//!
+//! Each body rotates about an axis of fixed direction (U_a for the cranks, U_i for the leg
+//! links), so no gyroscopic term arises and both parts are exact.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::configuration::Configuration;
+use crate::device::Device;
+use crate::frames::triad;
+use crate::leg::{perp, V2};
+use crate::statics::{add_leg_forces, gravity_parts_at, GravityParts};
+
+/// End velocities and accelerations of leg i in its plane: p_i3 moves along U_n with
+/// l_i1 cos θ_i, p_i5 with the wrist point's U_a and U_n components.
+#[inline(always)]
+fn leg_ends(dev: &Device, cfg: &Configuration, i: usize, wd: &[f64; 3], wdd: &[f64; 3], dth: &Vector3<f64>, ddth: &Vector3<f64>) -> (V2, V2, V2, V2) {
+    let (_, a, n) = triad(i);
+    let l1 = dev.params.legs[i].l1;
+    let (s, c) = (cfg.sin[i], cfg.cos[i]);
+    let v3 = V2::new(0.0, -l1 * s * dth[i]);
+    let a3 = V2::new(0.0, -l1 * (s * ddth[i] + c * dth[i] * dth[i]));
+    (v3, V2::new(wd[a], wd[n]), a3, V2::new(wdd[a], wdd[n]))
+}
+
+/// Wrist velocity and acceleration along each U_i (eq. 3 and its derivative).
+#[inline(always)]
+fn wrist_rates(dev: &Device, cfg: &Configuration, dth: &Vector3<f64>, ddth: &Vector3<f64>) -> ([f64; 3], [f64; 3], [f64; 3]) {
+    let mut jd = [0.0; 3];
+    let mut wd = [0.0; 3];
+    let mut wdd = [0.0; 3];
+    for i in 0..3 {
+        let l1 = dev.params.legs[i].l1;
+        jd[i] = l1 * cfg.cos[i];
+        wd[i] = jd[i] * dth[i];
+        wdd[i] = jd[i] * ddth[i] - l1 * cfg.sin[i] * dth[i] * dth[i];
+    }
+    (jd, wd, wdd)
+}
+
+/// Full inverse dynamics at a configuration, all parts fused in one pass over the legs.
+/// `gravity = false` drops τ_g. No allocation, one square root per leg (in `Configuration`).
+#[inline]
+pub fn inverse_dynamics_at(
+    dev: &Device,
+    cfg: &Configuration,
+    dth: &Vector3<f64>,
+    ddth: &Vector3<f64>,
+    force: &Vector3<f64>,
+    gravity: bool,
+) -> Vector3<f64> {
+    let g = if gravity { dev.gravity_r } else { Vector3::zeros() };
+    let (jd, wd, wdd) = wrist_rates(dev, cfg, dth, ddth);
+    let mut tau = Vector3::zeros();
+    for i in 0..3 {
+        let (_, a, n) = triad(i);
+        let (l, k) = (&dev.params.legs[i], &dev.legs[i]);
+        let (s, c) = (cfg.sin[i], cfg.cos[i]);
+        // Eq. (22): (GTM + m_i4 + m_i5) l1² (θ̈ cos² − θ̇² cos sin) + shaft inertias · θ̈;
+        // eqs. (7)-(8): J_ii (F_i − (GTM + m_i4 + m_i5) g_i); eq. (17), general gravity.
+        tau[i] += jd[i] * (k.normal_mass * (wdd[i] - g[i]) + force[i]) + k.shaft_inertia * ddth[i]
+            - k.parallelogram_moment * (g[i] * c - g[n] * s);
+        // Eqs. (23)-(25) with the in-plane gravity of eqs. (10)-(13) in the same loads.
+        let (v3, v5, a3, a5) = leg_ends(dev, cfg, i, &wd, &wdd, dth, ddth);
+        let lp = &cfg.legs[i];
+        let (w4, w5) = lp.rates(l, v3, v5);
+        let (r3, r5) = lp.reactions(l, a3, a5, w4, w5, V2::new(g[a], g[n]));
+        add_leg_forces(dev, cfg, i, r3, r5, &mut tau);
+    }
+    tau
+}
+
+/// τ = M θ̈ + h + τ_g + Jᵀ F at θ (R frame, N·m). F is the force the device applies to the hand.
+#[inline]
+pub fn inverse_dynamics(
+    dev: &Device,
+    theta: &Vector3<f64>,
+    dth: &Vector3<f64>,
+    ddth: &Vector3<f64>,
+    force: &Vector3<f64>,
+    gravity: bool,
+) -> Vector3<f64> {
+    inverse_dynamics_at(dev, &Configuration::new(dev, theta), dth, ddth, force, gravity)
+}
+
+/// Inverse dynamics split as the paper sums it in eq. (26).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TorqueParts {
+    /// T_di1, eq. (22): platform, legs along U_i, parallelograms, rotors (inertial only).
+    pub lagrangian: Vector3<f64>,
+    /// T_di2: the legs' in-plane motion, eqs. (23)-(25) mapped by eq. (14).
+    pub newton_euler: Vector3<f64>,
+    /// τ_g, eq. (18) with F = 0, and its split by source.
+    pub gravity: GravityParts,
+    /// Jᵀ F, eq. (7).
+    pub task: Vector3<f64>,
+    /// The sum, eq. (26).
+    pub total: Vector3<f64>,
+}
+
+pub fn inverse_dynamics_parts(
+    dev: &Device,
+    theta: &Vector3<f64>,
+    dth: &Vector3<f64>,
+    ddth: &Vector3<f64>,
+    force: &Vector3<f64>,
+    gravity: bool,
+) -> TorqueParts {
+    let cfg = Configuration::new(dev, theta);
+    let (jd, wd, wdd) = wrist_rates(dev, &cfg, dth, ddth);
+    let mut lag = Vector3::zeros();
+    let mut ne = Vector3::zeros();
+    for i in 0..3 {
+        let (l, k) = (&dev.params.legs[i], &dev.legs[i]);
+        lag[i] = k.normal_mass * jd[i] * wdd[i] + k.shaft_inertia * ddth[i];
+        let (v3, v5, a3, a5) = leg_ends(dev, &cfg, i, &wd, &wdd, dth, ddth);
+        let lp = &cfg.legs[i];
+        let (w4, w5) = lp.rates(l, v3, v5);
+        let (r3, r5) = lp.reactions(l, a3, a5, w4, w5, V2::zeros());
+        add_leg_forces(dev, &cfg, i, r3, r5, &mut ne);
+    }
+    let grav = if gravity {
+        gravity_parts_at(dev, &cfg)
+    } else {
+        let z = Vector3::zeros();
+        GravityParts { platform_and_legs_normal: z, legs_in_plane: z, parallelograms: z, total: z }
+    };
+    let task = Vector3::from_fn(|i, _| jd[i] * force[i]);
+    TorqueParts { lagrangian: lag, newton_euler: ne, gravity: grav, task, total: lag + ne + grav.total + task }
+}
+
+/// The joint-space mass matrix M(θ) of the whole closed chain, rotors included, assembled
+/// from each body's velocity Jacobian: diagonal from eq. (22)'s kinetic energy plus, per leg,
+/// Σ m Jcᵀ Jc + I jωᵀ jω of links i4 and i5 in the leg's plane.
+pub fn mass_matrix_at(dev: &Device, cfg: &Configuration) -> Matrix3<f64> {
+    let p = &dev.params.legs;
+    let mut m = Matrix3::zeros();
+    for i in 0..3 {
+        let jd = p[i].l1 * cfg.cos[i];
+        m[(i, i)] += dev.legs[i].normal_mass * jd * jd + dev.legs[i].shaft_inertia;
+    }
+    for i in 0..3 {
+        let (_, a, n) = triad(i);
+        let (l, lp) = (&p[i], &cfg.legs[i]);
+        // Leg inputs (θ̇_i, θ̇_a, θ̇_n) move the ends: v3 = (0, k3 θ̇_i), v5 = (ka θ̇_a, kn θ̇_n).
+        let k3 = -l.l1 * cfg.sin[i];
+        let ka = p[a].l1 * cfg.cos[a];
+        let kn = p[n].l1 * cfg.cos[n];
+        // Columns: end-velocity directions per input; link rates from `LegPlane::rates`.
+        let v3 = [V2::new(0.0, k3), V2::zeros(), V2::zeros()];
+        let v5 = [V2::zeros(), V2::new(ka, 0.0), V2::new(0.0, kn)];
+        let mut jc4 = [V2::zeros(); 3];
+        let mut jc5 = [V2::zeros(); 3];
+        let mut jw4 = [0.0; 3];
+        let mut jw5 = [0.0; 3];
+        for q in 0..3 {
+            let (w4, w5) = lp.rates(l, v3[q], v5[q]);
+            jw4[q] = w4;
+            jw5[q] = w5;
+            jc4[q] = v3[q] + w4 * perp(lp.r4);
+            jc5[q] = v3[q] + w4 * l.l4 * lp.n4 + w5 * perp(lp.r5);
+        }
+        let idx = [i, a, n];
+        for r in 0..3 {
+            for c in 0..3 {
+                m[(idx[r], idx[c])] += l.m4 * jc4[r].dot(&jc4[c])
+                    + l.m5 * jc5[r].dot(&jc5[c])
+                    + l.i4 * jw4[r] * jw4[c]
+                    + l.i5 * jw5[r] * jw5[c];
+            }
+        }
+    }
+    m
+}
+
+pub fn mass_matrix(dev: &Device, theta: &Vector3<f64>) -> Matrix3<f64> {
+    mass_matrix_at(dev, &Configuration::new(dev, theta))
+}
+
+/// h(θ, θ̇): Coriolis and centrifugal torques (inverse dynamics at θ̈ = 0, no gravity, no F).
+pub fn bias(dev: &Device, theta: &Vector3<f64>, dth: &Vector3<f64>) -> Vector3<f64> {
+    let z = Vector3::zeros();
+    inverse_dynamics(dev, theta, dth, &z, &z, false)
+}
+
+/// Kinetic energy ½ θ̇ᵀ M θ̇ (J).
+pub fn kinetic_energy(dev: &Device, theta: &Vector3<f64>, dth: &Vector3<f64>) -> f64 {
+    0.5 * dth.dot(&(mass_matrix(dev, theta) * dth))
+}
+
+/// Potential energy V = −Σ m_b g·x_b over every body's centre of mass, zero at O (J).
+pub fn potential_energy(dev: &Device, theta: &Vector3<f64>) -> f64 {
+    let cfg = Configuration::new(dev, theta);
+    let g = dev.gravity_r;
+    let mut mgx = dev.params.platform_mass * g.dot(&cfg.wrist);
+    for i in 0..3 {
+        let (_, a, n) = triad(i);
+        let l = &dev.params.legs[i];
+        let (s, c) = (cfg.sin[i], cfg.cos[i]);
+        // Parallelogram: cranks about their pivots, coupler with the crank tip (U_i, U_n parts).
+        let along = l.m1 * (l.s + l.lm1 * s) + l.m2 * (l.s + l.l1 * s) + l.m3 * (l.s - l.l2 + l.lm3 * s);
+        let normal = (l.m1 * l.lm1 + l.m2 * l.l1 + l.m3 * l.lm3) * c;
+        mgx += g[i] * along + g[n] * normal;
+        // Leg links: along U_i with the wrist, in plane at their centres of mass.
+        let lp = &cfg.legs[i];
+        let c4 = lp.p3 + lp.r4;
+        let c5 = lp.p4 + lp.r5;
+        mgx += (l.m4 + l.m5) * g[i] * cfg.wrist[i]
+            + g[a] * (l.m4 * c4.x + l.m5 * c5.x)
+            + g[n] * (l.m4 * c4.y + l.m5 * c5.y);
+    }
+    -mgx
+}
+
+/// Forward dynamics θ̈ = M⁻¹ (τ − h − τ_g − Jᵀ F), closed form (3×3 Cholesky). F is the force
+/// the device applies to the hand, so the hand pushes the device with −F. NaN if M is not
+/// positive definite (a leg that cannot be assembled).
+pub fn forward_dynamics(
+    dev: &Device,
+    theta: &Vector3<f64>,
+    dth: &Vector3<f64>,
+    tau: &Vector3<f64>,
+    force: &Vector3<f64>,
+    gravity: bool,
+) -> Vector3<f64> {
+    let cfg = Configuration::new(dev, theta);
+    let rhs = tau - inverse_dynamics_at(dev, &cfg, dth, &Vector3::zeros(), force, gravity);
+    match mass_matrix_at(dev, &cfg).cholesky() {
+        Some(ch) => ch.solve(&rhs),
+        None => Vector3::repeat(f64::NAN),
+    }
+}

@@ -1,0 +1,27 @@
+//! rcube-model: the R-CUBE hybrid haptic device's closed-chain model, closed form.
+//!
+//! A [`Device`] is the constant description (loaded from a TOML device file, SI inside); a
+//! [`Configuration`] is the per-θ working data. Algorithms are plain functions over them:
+//! [`kinematics`] (eqs. 1-4), [`statics`] (eqs. 5-18), [`dynamics`] (eqs. 19-26), [`poses`]
+//! and [`wrist`]. Conventions: `docs/MODEL.md`. No I/O in the maths and no heap allocation in
+//! single-state calls.
+
+pub mod configuration;
+pub mod device;
+pub mod device_file;
+pub mod dynamics;
+pub mod error;
+pub mod frames;
+pub mod kinematics;
+pub mod leg;
+pub mod poses;
+pub mod statics;
+mod validate;
+pub mod wrist;
+
+pub use configuration::Configuration;
+pub use device::{Axis, BaseParams, Device, DeviceParams, LegConstants, LegParams, WristParams, PROTOTYPE_TOML};
+pub use error::{DeviceError, ModelError};
+pub use validate::{leg_reach, LegReach};
+
+pub use nalgebra::{Matrix3, Vector3};

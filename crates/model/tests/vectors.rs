@@ -1,0 +1,74 @@
+//! The reference vectors of docs/MODEL.md §6: ten prototype states from an independent
+//! closed-chain computation, cross-checked against MuJoCo. Matched to ~1e-12.
+
+use rcube_model::{dynamics, kinematics, poses, statics, Configuration, Device, Vector3};
+use serde_json::Value;
+
+fn v3(v: &Value) -> Vector3<f64> {
+    Vector3::new(v[0].as_f64().unwrap(), v[1].as_f64().unwrap(), v[2].as_f64().unwrap())
+}
+
+fn close(what: &str, k: usize, got: f64, want: f64, tol: f64) {
+    assert!((got - want).abs() <= tol, "state {k}: {what}: got {got:.17e}, want {want:.17e} (|Δ| = {:.3e})", (got - want).abs());
+}
+
+fn close3(what: &str, k: usize, got: &Vector3<f64>, want: &Vector3<f64>, tol: f64) {
+    for i in 0..3 {
+        close(&format!("{what}[{i}]"), k, got[i], want[i], tol);
+    }
+}
+
+fn reference() -> Value {
+    serde_json::from_str(include_str!("vectors.json")).unwrap()
+}
+
+#[test]
+fn frames_match_reference() {
+    let r = reference();
+    let dev = Device::prototype();
+    close3("gravity_R", 0, &dev.gravity_r, &v3(&r["gravity_R_m_s2"]), 1e-14);
+    for row in 0..3 {
+        for col in 0..3 {
+            close("C_WR", 0, dev.c_wr[(row, col)], r["C_WR"][row][col].as_f64().unwrap(), 1e-15);
+        }
+    }
+}
+
+#[test]
+fn states_match_reference() {
+    let r = reference();
+    let dev = Device::prototype();
+    let states = r["states"].as_array().unwrap();
+    assert_eq!(states.len(), 10);
+    for (k, s) in states.iter().enumerate() {
+        let th = v3(&s["theta_rad"]);
+        let dth = v3(&s["dtheta_rad_s"]);
+        let ddth = v3(&s["ddtheta_rad_s2"]);
+        let f = v3(&s["force_R_N"]);
+        close3("wrist", k, &kinematics::forward(&dev, &th), &v3(&s["wrist_R_m"]), 1e-15);
+        let cfg = Configuration::new(&dev, &th);
+        let angles = poses::leg_angles(&dev, &th);
+        let pts = poses::body_poses(&dev, &th).points;
+        for i in 0..3 {
+            let leg = &s["legs"][i];
+            close(&format!("alpha1 leg {}", i + 1), k, angles[i].0, leg["alpha1_rad"].as_f64().unwrap(), 1e-12);
+            close(&format!("alpha2 leg {}", i + 1), k, angles[i].1, leg["alpha2_rad"].as_f64().unwrap(), 1e-12);
+            close3(&format!("p3 leg {}", i + 1), k, &pts[i].p3, &v3(&leg["p3_m"]), 1e-15);
+            close3(&format!("p5 leg {}", i + 1), k, &pts[i].p5, &v3(&leg["p5_m"]), 1e-15);
+        }
+        close3("gravity torque", k, &statics::gravity_torque(&dev, &th), &v3(&s["gravity_torque_Nm"]), 1e-13);
+        let m = dynamics::mass_matrix_at(&dev, &cfg);
+        for row in 0..3 {
+            for col in 0..3 {
+                close(&format!("M[{row},{col}]"), k, m[(row, col)], s["mass_matrix_kg_m2"][row][col].as_f64().unwrap(), 1e-15);
+            }
+        }
+        let tau = dynamics::inverse_dynamics(&dev, &th, &dth, &ddth, &f, true);
+        close3("inverse dynamics", k, &tau, &v3(&s["inverse_dynamics_Nm"]), 1e-12);
+        let z = Vector3::zeros();
+        let tau0 = dynamics::inverse_dynamics(&dev, &th, &dth, &ddth, &z, false);
+        close3("inverse dynamics (no gravity, no force)", k, &tau0, &v3(&s["inverse_dynamics_no_gravity_no_force_Nm"]), 1e-12);
+        let parts = dynamics::inverse_dynamics_parts(&dev, &th, &dth, &ddth, &f, true);
+        close3("parts total", k, &parts.total, &tau, 1e-12);
+    }
+}
