@@ -1,1 +1,17 @@
+//! `rcube._native`: the thin PyO3 layer over rcube-model. Batched calls take (N, 3) float64
+//! arrays and run with the GIL released; the Python package shapes inputs and outputs.
 
+use pyo3::prelude::*;
+
+mod batch;
+mod device;
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<device::PyDevice>()?;
+    m.add_function(wrap_pyfunction!(device::link_length, m)?)?;
+    m.add_function(wrap_pyfunction!(device::total_sweep, m)?)?;
+    m.add("DEVICE_FORMAT_VERSION", rcube_model::device_file::FORMAT_VERSION)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

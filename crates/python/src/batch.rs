@@ -1,0 +1,96 @@
+//! Batched evaluation: N states as (N, 3) C-contiguous float64 arrays in, a flat result out,
+//! computed with the GIL released. Non-finite inputs and non-finite results are errors that
+//! name the state (the Python layer maps the flat index back to the caller's shape).
+
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use rcube_model::Vector3;
+
+/// Why a batch stopped: the first bad state, by input name and row.
+pub enum BatchError {
+    NotFinite { input: &'static str, row: usize, col: usize, value: f64 },
+    Model { row: usize, message: String },
+}
+
+impl BatchError {
+    pub fn into_py(self) -> PyErr {
+        match self {
+            // "@row,col@" is parsed by the Python layer to name the index in the caller's shape.
+            BatchError::NotFinite { input, row, col, value } => {
+                PyValueError::new_err(format!("{input}@{row},{col}@ is {value}: inputs must be finite"))
+            }
+            BatchError::Model { row, message } => PyValueError::new_err(format!("state@{row}@: {message}")),
+        }
+    }
+}
+
+/// A named (N, 3) input borrowed from numpy.
+pub struct Input<'a> {
+    pub name: &'static str,
+    pub data: &'a [f64],
+}
+
+pub fn rows<'py>(name: &'static str, a: &'py PyReadonlyArray2<'py, f64>) -> PyResult<Input<'py>> {
+    let shape = a.shape();
+    if shape[1] != 3 {
+        return Err(PyValueError::new_err(format!("{name} must have shape (N, 3), got {shape:?}")));
+    }
+    let data = a
+        .as_slice()
+        .map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))?;
+    Ok(Input { name, data })
+}
+
+#[inline(always)]
+fn get(inp: &Input, row: usize) -> Result<Vector3<f64>, BatchError> {
+    let s = &inp.data[3 * row..3 * row + 3];
+    for (col, &value) in s.iter().enumerate() {
+        if !value.is_finite() {
+            return Err(BatchError::NotFinite { input: inp.name, row, col, value });
+        }
+    }
+    Ok(Vector3::new(s[0], s[1], s[2]))
+}
+
+/// Runs `f` on every row of the inputs (all of equal length N), writing `width` floats per
+/// row, with the GIL released. `f` returns an error message for a state it cannot evaluate;
+/// a non-finite result without one is reported as such.
+pub fn map<F>(py: Python<'_>, inputs: &[Input], width: usize, f: F) -> PyResult<(usize, Vec<f64>)>
+where
+    F: Fn(&[Vector3<f64>], &mut [f64]) -> Result<(), String> + Sync,
+{
+    let n = inputs[0].data.len() / 3;
+    for inp in inputs {
+        if inp.data.len() != 3 * n {
+            return Err(PyValueError::new_err(format!(
+                "{} has {} states but {} has {n}: batch inputs must have the same length",
+                inp.name,
+                inp.data.len() / 3,
+                inputs[0].name
+            )));
+        }
+    }
+    let out = py.detach(|| -> Result<Vec<f64>, BatchError> {
+        let mut out = vec![0.0; n * width];
+        let mut args = [Vector3::zeros(); 4];
+        for row in 0..n {
+            for (k, inp) in inputs.iter().enumerate() {
+                args[k] = get(inp, row)?;
+            }
+            let dst = &mut out[row * width..(row + 1) * width];
+            f(&args[..inputs.len()], dst).map_err(|message| BatchError::Model { row, message })?;
+            if !dst.iter().all(|x| x.is_finite()) {
+                return Err(BatchError::Model { row, message: "the result is not finite".into() });
+            }
+        }
+        Ok(out)
+    });
+    out.map(|v| (n, v)).map_err(BatchError::into_py)
+}
+
+/// A flat result as a numpy array of shape `shape`.
+pub fn array<'py>(py: Python<'py>, data: Vec<f64>, shape: &[usize]) -> PyResult<Bound<'py, PyAny>> {
+    let a = PyArray1::from_vec(py, data);
+    Ok(a.reshape(shape)?.into_any())
+}

@@ -1,0 +1,485 @@
+//! `rcube._native.Device`: a validated device and batched calls over (N, 3) arrays.
+//! The public, shape-friendly API is `rcube.Device` in Python, which wraps this class.
+
+use numpy::PyReadonlyArray2;
+use pyo3::exceptions::{PyOSError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rcube_model::{
+    device_file, dynamics, kinematics, leg_reach, poses, statics, wrist, Configuration, Device, DeviceError,
+    Matrix3, Vector3,
+};
+
+use crate::batch::{array, map, rows};
+
+fn device_error(e: DeviceError) -> PyErr {
+    match &e {
+        DeviceError::InFile { source, .. } if matches!(**source, DeviceError::Io(_)) => {
+            PyOSError::new_err(e.to_string())
+        }
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+fn put3(dst: &mut [f64], v: &Vector3<f64>) {
+    dst.copy_from_slice(v.as_slice());
+}
+
+/// Row-major 3×3 into 9 floats.
+fn put33(dst: &mut [f64], m: &Matrix3<f64>) {
+    for r in 0..3 {
+        for c in 0..3 {
+            dst[3 * r + c] = m[(r, c)];
+        }
+    }
+}
+
+fn assembled(dev: &Device, cfg: &Configuration) -> Result<(), String> {
+    cfg.check(dev).map_err(|e| e.to_string())
+}
+
+#[pyclass(name = "Device", module = "rcube._native", frozen)]
+pub struct PyDevice {
+    pub dev: Device,
+}
+
+type Arr<'py> = PyReadonlyArray2<'py, f64>;
+type Out<'py> = PyResult<Bound<'py, PyAny>>;
+
+#[pymethods]
+impl PyDevice {
+    #[staticmethod]
+    fn prototype() -> Self {
+        PyDevice { dev: Device::prototype() }
+    }
+
+    #[staticmethod]
+    fn from_toml(path: &str) -> PyResult<Self> {
+        Device::from_toml_file(std::path::Path::new(path)).map(|dev| PyDevice { dev }).map_err(device_error)
+    }
+
+    #[staticmethod]
+    #[pyo3(signature = (text, origin = "<string>"))]
+    fn from_toml_str(text: &str, origin: &str) -> PyResult<Self> {
+        Device::from_toml_str(text, origin).map(|dev| PyDevice { dev }).map_err(device_error)
+    }
+
+    #[staticmethod]
+    fn prototype_toml() -> &'static str {
+        rcube_model::PROTOTYPE_TOML
+    }
+
+    fn to_toml(&self) -> String {
+        device_file::to_toml_string(&self.dev.params)
+    }
+
+    /// Parameters (SI) and derived constants as a dict.
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let p = &self.dev.params;
+        let d = PyDict::new(py);
+        d.set_item("name", &p.name)?;
+        d.set_item("platform_mass", p.platform_mass)?;
+        d.set_item("base_alpha", p.base.alpha)?;
+        d.set_item("base_beta", p.base.beta)?;
+        d.set_item("base_gamma", p.base.gamma)?;
+        d.set_item("gravity", p.base.gravity)?;
+        d.set_item("singularity_margin", p.singularity_margin)?;
+        let legs = pyo3::types::PyList::empty(py);
+        for (l, k) in p.legs.iter().zip(self.dev.legs.iter()) {
+            let ld = PyDict::new(py);
+            for (key, v) in [
+                ("s", l.s), ("workspace", l.workspace), ("l1", l.l1), ("l2", l.l2), ("l3", l.l3),
+                ("l4", l.l4), ("l5", l.l5), ("m1", l.m1), ("m2", l.m2), ("m3", l.m3), ("m4", l.m4),
+                ("m5", l.m5), ("i1", l.i1), ("i3", l.i3), ("i4", l.i4), ("i5", l.i5), ("rotor", l.rotor),
+                ("lm1", l.lm1), ("lm3", l.lm3), ("theta_max", k.theta_max), ("normal_mass", k.normal_mass),
+                ("shaft_inertia", k.shaft_inertia), ("parallelogram_moment", k.parallelogram_moment),
+            ] {
+                ld.set_item(key, v)?;
+            }
+            ld.set_item("lm4", l.lm4.to_vec())?;
+            ld.set_item("lm5", l.lm5.to_vec())?;
+            ld.set_item("coupler_joint", l.coupler_joint.to_vec())?;
+            ld.set_item("platform_joint", l.platform_joint.to_vec())?;
+            legs.append(ld)?;
+        }
+        d.set_item("legs", legs)?;
+        let w = &p.wrist;
+        d.set_item("wrist_axes", w.axes.iter().map(|a| a.name()).collect::<Vec<_>>())?;
+        d.set_item("wrist_gain", w.gain.to_vec())?;
+        d.set_item("wrist_offset", w.offset.to_vec())?;
+        Ok(d)
+    }
+
+    /// C(W,R), row-major nested lists.
+    fn c_wr(&self) -> Vec<Vec<f64>> {
+        (0..3).map(|r| (0..3).map(|c| self.dev.c_wr[(r, c)]).collect()).collect()
+    }
+
+    fn gravity_r(&self) -> Vec<f64> {
+        self.dev.gravity_r.as_slice().to_vec()
+    }
+
+    fn theta_max(&self) -> Vec<f64> {
+        self.dev.legs.iter().map(|k| k.theta_max).collect()
+    }
+
+    fn workspace_corners(&self) -> Vec<Vec<f64>> {
+        kinematics::workspace_corners(&self.dev).iter().map(|c| c.as_slice().to_vec()).collect()
+    }
+
+    /// Per leg: (min, max) of |p_i5 − p_i3| over the workspace, the points attaining them, and
+    /// the singular radii.
+    fn leg_reach<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        (0..3)
+            .map(|i| {
+                let r = leg_reach(&self.dev, i);
+                let (lo, hi) = self.dev.singular_radii(i);
+                let d = PyDict::new(py);
+                d.set_item("min", r.min)?;
+                d.set_item("min_at", r.min_at.to_vec())?;
+                d.set_item("max", r.max)?;
+                d.set_item("max_at", r.max_at.to_vec())?;
+                d.set_item("singular_radii", (lo, hi))?;
+                Ok(d)
+            })
+            .collect()
+    }
+
+    fn forward_kinematics<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("theta", &theta)?], 3, |a, o| {
+            put3(o, &kinematics::forward(dev, &a[0]));
+            Ok(())
+        })?;
+        array(py, v, &[n, 3])
+    }
+
+    fn inverse_kinematics<'py>(&self, py: Python<'py>, p: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("p", &p)?], 3, |a, o| {
+            put3(o, &kinematics::inverse(dev, &a[0]).map_err(|e| e.to_string())?);
+            Ok(())
+        })?;
+        array(py, v, &[n, 3])
+    }
+
+    fn jacobian<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("theta", &theta)?], 9, |a, o| {
+            put33(o, &kinematics::jacobian(dev, &a[0]));
+            Ok(())
+        })?;
+        array(py, v, &[n, 3, 3])
+    }
+
+    fn cartesian_velocity<'py>(&self, py: Python<'py>, theta: Arr<'py>, dtheta: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("theta", &theta)?, rows("dtheta", &dtheta)?], 3, |a, o| {
+            put3(o, &kinematics::cartesian_velocity(dev, &a[0], &a[1]));
+            Ok(())
+        })?;
+        array(py, v, &[n, 3])
+    }
+
+    fn joint_velocity<'py>(&self, py: Python<'py>, theta: Arr<'py>, v: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, out) = map(py, &[rows("theta", &theta)?, rows("v", &v)?], 3, |a, o| {
+            put3(o, &kinematics::joint_velocity(dev, &a[0], &a[1]).map_err(|e| e.to_string())?);
+            Ok(())
+        })?;
+        array(py, out, &[n, 3])
+    }
+
+    fn cartesian_acceleration<'py>(&self, py: Python<'py>, theta: Arr<'py>, dtheta: Arr<'py>, ddtheta: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let ins = [rows("theta", &theta)?, rows("dtheta", &dtheta)?, rows("ddtheta", &ddtheta)?];
+        let (n, v) = map(py, &ins, 3, |a, o| {
+            put3(o, &kinematics::cartesian_acceleration(dev, &a[0], &a[1], &a[2]));
+            Ok(())
+        })?;
+        array(py, v, &[n, 3])
+    }
+
+    fn joint_acceleration<'py>(&self, py: Python<'py>, theta: Arr<'py>, dtheta: Arr<'py>, a: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let ins = [rows("theta", &theta)?, rows("dtheta", &dtheta)?, rows("a", &a)?];
+        let (n, v) = map(py, &ins, 3, |x, o| {
+            put3(o, &kinematics::joint_acceleration(dev, &x[0], &x[1], &x[2]).map_err(|e| e.to_string())?);
+            Ok(())
+        })?;
+        array(py, v, &[n, 3])
+    }
+
+    fn task_torque<'py>(&self, py: Python<'py>, theta: Arr<'py>, force: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("theta", &theta)?, rows("force", &force)?], 3, |a, o| {
+            put3(o, &statics::task_torque(dev, &a[0], &a[1]));
+            Ok(())
+        })?;
+        array(py, v, &[n, 3])
+    }
+
+    /// (N, 4, 3): platform and legs' normal part, legs in plane, parallelograms, total.
+    fn gravity_parts<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("theta", &theta)?], 12, |a, o| {
+            let cfg = Configuration::new(dev, &a[0]);
+            assembled(dev, &cfg)?;
+            let g = statics::gravity_parts_at(dev, &cfg);
+            for (k, part) in [g.platform_and_legs_normal, g.legs_in_plane, g.parallelograms, g.total].iter().enumerate() {
+                put3(&mut o[3 * k..3 * k + 3], part);
+            }
+            Ok(())
+        })?;
+        array(py, v, &[n, 4, 3])
+    }
+
+    fn gravity_torque<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let z = Vector3::zeros();
+        let (n, v) = map(py, &[rows("theta", &theta)?], 3, |a, o| {
+            let cfg = Configuration::new(dev, &a[0]);
+            assembled(dev, &cfg)?;
+            put3(o, &dynamics::inverse_dynamics_at(dev, &cfg, &z, &z, &z, true));
+            Ok(())
+        })?;
+        array(py, v, &[n, 3])
+    }
+
+    fn mass_matrix<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("theta", &theta)?], 9, |a, o| {
+            let cfg = Configuration::new(dev, &a[0]);
+            assembled(dev, &cfg)?;
+            put33(o, &dynamics::mass_matrix_at(dev, &cfg));
+            Ok(())
+        })?;
+        array(py, v, &[n, 3, 3])
+    }
+
+    fn bias<'py>(&self, py: Python<'py>, theta: Arr<'py>, dtheta: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let z = Vector3::zeros();
+        let (n, v) = map(py, &[rows("theta", &theta)?, rows("dtheta", &dtheta)?], 3, |a, o| {
+            let cfg = Configuration::new(dev, &a[0]);
+            assembled(dev, &cfg)?;
+            put3(o, &dynamics::inverse_dynamics_at(dev, &cfg, &a[1], &z, &z, false));
+            Ok(())
+        })?;
+        array(py, v, &[n, 3])
+    }
+
+    #[pyo3(signature = (theta, dtheta, ddtheta, force = None, gravity = true))]
+    fn inverse_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        theta: Arr<'py>,
+        dtheta: Arr<'py>,
+        ddtheta: Arr<'py>,
+        force: Option<Arr<'py>>,
+        gravity: bool,
+    ) -> Out<'py> {
+        let dev = &self.dev;
+        let mut ins = vec![rows("theta", &theta)?, rows("dtheta", &dtheta)?, rows("ddtheta", &ddtheta)?];
+        if let Some(f) = force.as_ref() {
+            ins.push(rows("force", f)?);
+        }
+        let (n, v) = map(py, &ins, 3, |a, o| {
+            let cfg = Configuration::new(dev, &a[0]);
+            assembled(dev, &cfg)?;
+            let f = a.get(3).copied().unwrap_or_else(Vector3::zeros);
+            put3(o, &dynamics::inverse_dynamics_at(dev, &cfg, &a[1], &a[2], &f, gravity));
+            Ok(())
+        })?;
+        array(py, v, &[n, 3])
+    }
+
+    /// (N, 8, 3): lagrangian, newton_euler, gravity (platform+legs normal, legs in plane,
+    /// parallelograms, total), task, total.
+    #[pyo3(signature = (theta, dtheta, ddtheta, force = None, gravity = true))]
+    fn inverse_dynamics_parts<'py>(
+        &self,
+        py: Python<'py>,
+        theta: Arr<'py>,
+        dtheta: Arr<'py>,
+        ddtheta: Arr<'py>,
+        force: Option<Arr<'py>>,
+        gravity: bool,
+    ) -> Out<'py> {
+        let dev = &self.dev;
+        let mut ins = vec![rows("theta", &theta)?, rows("dtheta", &dtheta)?, rows("ddtheta", &ddtheta)?];
+        if let Some(f) = force.as_ref() {
+            ins.push(rows("force", f)?);
+        }
+        let (n, v) = map(py, &ins, 24, |a, o| {
+            assembled(dev, &Configuration::new(dev, &a[0]))?;
+            let f = a.get(3).copied().unwrap_or_else(Vector3::zeros);
+            let p = dynamics::inverse_dynamics_parts(dev, &a[0], &a[1], &a[2], &f, gravity);
+            let g = p.gravity;
+            let all = [p.lagrangian, p.newton_euler, g.platform_and_legs_normal, g.legs_in_plane, g.parallelograms, g.total, p.task, p.total];
+            for (k, part) in all.iter().enumerate() {
+                put3(&mut o[3 * k..3 * k + 3], part);
+            }
+            Ok(())
+        })?;
+        array(py, v, &[n, 8, 3])
+    }
+
+    #[pyo3(signature = (theta, dtheta, tau, force = None, gravity = true))]
+    fn forward_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        theta: Arr<'py>,
+        dtheta: Arr<'py>,
+        tau: Arr<'py>,
+        force: Option<Arr<'py>>,
+        gravity: bool,
+    ) -> Out<'py> {
+        let dev = &self.dev;
+        let mut ins = vec![rows("theta", &theta)?, rows("dtheta", &dtheta)?, rows("tau", &tau)?];
+        if let Some(f) = force.as_ref() {
+            ins.push(rows("force", f)?);
+        }
+        let (n, v) = map(py, &ins, 3, |a, o| {
+            assembled(dev, &Configuration::new(dev, &a[0]))?;
+            let f = a.get(3).copied().unwrap_or_else(Vector3::zeros);
+            put3(o, &dynamics::forward_dynamics(dev, &a[0], &a[1], &a[2], &f, gravity));
+            Ok(())
+        })?;
+        array(py, v, &[n, 3])
+    }
+
+    fn kinetic_energy<'py>(&self, py: Python<'py>, theta: Arr<'py>, dtheta: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("theta", &theta)?, rows("dtheta", &dtheta)?], 1, |a, o| {
+            assembled(dev, &Configuration::new(dev, &a[0]))?;
+            o[0] = dynamics::kinetic_energy(dev, &a[0], &a[1]);
+            Ok(())
+        })?;
+        array(py, v, &[n])
+    }
+
+    fn potential_energy<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("theta", &theta)?], 1, |a, o| {
+            assembled(dev, &Configuration::new(dev, &a[0]))?;
+            o[0] = dynamics::potential_energy(dev, &a[0]);
+            Ok(())
+        })?;
+        array(py, v, &[n])
+    }
+
+    /// (N, 3, 2): (α_i1, α_i2) per leg.
+    fn leg_angles<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("theta", &theta)?], 6, |a, o| {
+            let cfg = Configuration::new(dev, &a[0]);
+            assembled(dev, &cfg)?;
+            for (i, lp) in cfg.legs.iter().enumerate() {
+                let (a1, a2) = lp.angles();
+                o[2 * i] = a1;
+                o[2 * i + 1] = a2;
+            }
+            Ok(())
+        })?;
+        array(py, v, &[n, 3, 2])
+    }
+
+    /// (N, 3 legs, 7 points, 3): pivot, tip, crank3_pivot, crank3_tip, p3, p4, p5.
+    fn joint_points<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("theta", &theta)?], 63, |a, o| {
+            let cfg = Configuration::new(dev, &a[0]);
+            assembled(dev, &cfg)?;
+            let bp = poses::body_poses_at(dev, &cfg);
+            for (i, p) in bp.points.iter().enumerate() {
+                for (k, x) in [p.pivot, p.tip, p.crank3_pivot, p.crank3_tip, p.p3, p.p4, p.p5].iter().enumerate() {
+                    put3(&mut o[21 * i + 3 * k..21 * i + 3 * k + 3], x);
+                }
+            }
+            Ok(())
+        })?;
+        array(py, v, &[n, 3, 7, 3])
+    }
+
+    /// (N, 16, 15): per body (crank, coupler, crank3, link4, link5 of legs 1-3, then the
+    /// platform) its rotation (9, row-major), frame origin (3) and centre of mass (3).
+    fn body_poses<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("theta", &theta)?], 16 * 15, |a, o| {
+            let cfg = Configuration::new(dev, &a[0]);
+            assembled(dev, &cfg)?;
+            let bp = poses::body_poses_at(dev, &cfg);
+            let mut k = 0;
+            let mut put = |p: &poses::Pose| {
+                put33(&mut o[15 * k..15 * k + 9], &p.rotation);
+                put3(&mut o[15 * k + 9..15 * k + 12], &p.position);
+                put3(&mut o[15 * k + 12..15 * k + 15], &p.com);
+                k += 1;
+            };
+            for l in &bp.legs {
+                for p in [&l.crank, &l.coupler, &l.crank3, &l.link4, &l.link5] {
+                    put(p);
+                }
+            }
+            put(&bp.platform);
+            Ok(())
+        })?;
+        array(py, v, &[n, 16, 15])
+    }
+
+    fn wrist_angles<'py>(&self, py: Python<'py>, readings: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("readings", &readings)?], 3, |a, o| {
+            put3(o, &wrist::joint_angles(dev, &a[0]));
+            Ok(())
+        })?;
+        array(py, v, &[n, 3])
+    }
+
+    fn wrist_readings<'py>(&self, py: Python<'py>, q: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("q", &q)?], 3, |a, o| {
+            put3(o, &wrist::readings(dev, &a[0]));
+            Ok(())
+        })?;
+        array(py, v, &[n, 3])
+    }
+
+    fn handle_rotation<'py>(&self, py: Python<'py>, q: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("q", &q)?], 9, |a, o| {
+            put33(o, &wrist::handle_rotation(dev, &a[0]));
+            Ok(())
+        })?;
+        array(py, v, &[n, 3, 3])
+    }
+
+    fn handle_quaternion<'py>(&self, py: Python<'py>, q: Arr<'py>) -> Out<'py> {
+        let dev = &self.dev;
+        let (n, v) = map(py, &[rows("q", &q)?], 4, |a, o| {
+            o.copy_from_slice(&wrist::handle_quaternion(dev, &a[0]));
+            Ok(())
+        })?;
+        array(py, v, &[n, 4])
+    }
+}
+
+/// Eq. (2): crank length for a workspace side and a total sweep (rad).
+#[pyfunction]
+pub fn link_length(side: f64, theta_total: f64) -> f64 {
+    kinematics::link_length(side, theta_total)
+}
+
+/// Eq. (2) inverted: the total sweep (rad) a crank of length l1 needs for a side.
+#[pyfunction]
+pub fn total_sweep(side: f64, l1: f64) -> PyResult<f64> {
+    if !(side > 0.0 && l1 > 0.0) || side >= 2.0 * l1 {
+        return Err(PyValueError::new_err(format!(
+            "a crank of {} mm cannot sweep a workspace side of {} mm (needs side < 2 l1)",
+            l1 * 1e3,
+            side * 1e3
+        )));
+    }
+    Ok(kinematics::total_sweep(side, l1))
+}
