@@ -25,7 +25,7 @@ test-python: $(BUILT)
 
 bench: $(BUILT)
 	cargo bench -p rcube-model --bench model -- --warm-up-time 1 --measurement-time 3
-	$(PY) -m rcube.bench
+	$(BIN)/rcube bench
 
 build: $(BUILT)
 

@@ -30,6 +30,14 @@ def cmd_device_file(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from .bench import format_results, run
+
+    r = run(_device(args), n=args.states)
+    print(json.dumps(r, indent=2) if args.json else format_results(r))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rcube", description="The R-CUBE haptic device: model, analyses, runtime.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -44,6 +52,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = with_device(sub.add_parser("device-file", help="print a device file (the prototype's by default)"))
     sp.set_defaults(func=cmd_device_file)
+    sp = with_device(sub.add_parser("bench", help="throughput of the batched model (make bench)"))
+    sp.add_argument("--states", type=int, default=200_000, metavar="N", help="states per call (default 200000)")
+    sp.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    sp.set_defaults(func=cmd_bench)
     return p
 
 

@@ -26,15 +26,16 @@ impl Configuration {
     #[inline]
     pub fn new(dev: &Device, theta: &Vector3<f64>) -> Configuration {
         let p = &dev.params.legs;
-        let (s0, c0) = theta[0].sin_cos();
-        let (s1, c1) = theta[1].sin_cos();
-        let (s2, c2) = theta[2].sin_cos();
+        // libm's sincos shares one argument reduction between the sine and the cosine.
+        let (s0, c0) = libm::sincos(theta[0]);
+        let (s1, c1) = libm::sincos(theta[1]);
+        let (s2, c2) = libm::sincos(theta[2]);
         let sin = [s0, s1, s2];
         let cos = [c0, c1, c2];
         let wrist = Vector3::new(p[0].s + p[0].l1 * s0, p[1].s + p[1].l1 * s1, p[2].s + p[2].l1 * s2);
         let legs = std::array::from_fn(|i| {
             let (_, a, n) = triad(i);
-            LegPlane::new(&p[i], cos[i], wrist[a], wrist[n])
+            LegPlane::new(&p[i], &dev.legs[i], cos[i], wrist[a], wrist[n])
         });
         Configuration { theta: *theta, sin, cos, wrist, legs }
     }

@@ -114,6 +114,10 @@ pub struct LegConstants {
     /// First moment of the parallelogram links about the shaft (eq. 17):
     /// m_i1 l_mi1 + m_i2 l_i1 + m_i3 l_mi3.
     pub parallelogram_moment: f64,
+    /// Reciprocals used by the leg's closed form: 1/(2 l4 l5), 1/l4, 1/l5.
+    pub inv_2l4l5: f64,
+    pub inv_l4: f64,
+    pub inv_l5: f64,
 }
 
 /// A validated device: parameters plus derived constants. Immutable; share it freely.
@@ -148,6 +152,9 @@ impl Device {
                     + l.i3
                     + l.m3 * l.lm3 * l.lm3,
                 parallelogram_moment: l.m1 * l.lm1 + l.m2 * l.l1 + l.m3 * l.lm3,
+                inv_2l4l5: 1.0 / (2.0 * l.l4 * l.l5),
+                inv_l4: 1.0 / l.l4,
+                inv_l5: 1.0 / l.l5,
             }
         });
         let dev = Device { params, legs, c_wr, gravity_r };

@@ -68,7 +68,7 @@ pub fn inverse_dynamics_at(
         // Eqs. (23)-(25) with the in-plane gravity of eqs. (10)-(13) in the same loads.
         let (v3, v5, a3, a5) = leg_ends(dev, cfg, i, &wd, &wdd, dth, ddth);
         let lp = &cfg.legs[i];
-        let (w4, w5) = lp.rates(l, v3, v5);
+        let (w4, w5) = lp.rates(v3, v5);
         let (r3, r5) = lp.reactions(l, a3, a5, w4, w5, V2::new(g[a], g[n]));
         add_leg_forces(dev, cfg, i, r3, r5, &mut tau);
     }
@@ -120,7 +120,7 @@ pub fn inverse_dynamics_parts(
         lag[i] = k.normal_mass * jd[i] * wdd[i] + k.shaft_inertia * ddth[i];
         let (v3, v5, a3, a5) = leg_ends(dev, &cfg, i, &wd, &wdd, dth, ddth);
         let lp = &cfg.legs[i];
-        let (w4, w5) = lp.rates(l, v3, v5);
+        let (w4, w5) = lp.rates(v3, v5);
         let (r3, r5) = lp.reactions(l, a3, a5, w4, w5, V2::zeros());
         add_leg_forces(dev, &cfg, i, r3, r5, &mut ne);
     }
@@ -159,7 +159,7 @@ pub fn mass_matrix_at(dev: &Device, cfg: &Configuration) -> Matrix3<f64> {
         let mut jw4 = [0.0; 3];
         let mut jw5 = [0.0; 3];
         for q in 0..3 {
-            let (w4, w5) = lp.rates(l, v3[q], v5[q]);
+            let (w4, w5) = lp.rates(v3[q], v5[q]);
             jw4[q] = w4;
             jw5[q] = w5;
             jc4[q] = v3[q] + w4 * perp(lp.r4);

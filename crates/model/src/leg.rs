@@ -6,7 +6,7 @@
 
 use nalgebra::Vector2;
 
-use crate::device::LegParams;
+use crate::device::{LegConstants, LegParams};
 
 pub type V2 = Vector2<f64>;
 
@@ -39,25 +39,31 @@ pub struct LegPlane {
     /// Centres of mass relative to p_i3 (link i4) and to p_i4 (link i5).
     pub r4: V2,
     pub r5: V2,
+    /// 1/(l4 sin α2) and 1/(l5 sin α2): the gains from end velocities to link rates.
+    pub g4: f64,
+    pub g5: f64,
 }
 
 impl LegPlane {
     /// From cos θ_i (moves p_i3 along U_n) and the wrist point's components along U_a and U_n.
     /// Outside the leg's reach (|d| out of (|l4 − l5|, l4 + l5)) the result holds NaN.
     #[inline(always)]
-    pub fn new(l: &LegParams, cos_theta: f64, w_a: f64, w_n: f64) -> LegPlane {
+    pub fn new(l: &LegParams, k: &LegConstants, cos_theta: f64, w_a: f64, w_n: f64) -> LegPlane {
         let p3 = V2::new(l.coupler_joint[0], l.l1 * cos_theta + l.coupler_joint[1]);
         let p5 = V2::new(w_a + l.platform_joint[0], w_n + l.platform_joint[1]);
         let d = p5 - p3;
         let d2 = d.norm_squared();
-        let cos_a2 = (d2 - l.l4 * l.l4 - l.l5 * l.l5) / (2.0 * l.l4 * l.l5);
+        let cos_a2 = (d2 - l.l4 * l.l4 - l.l5 * l.l5) * k.inv_2l4l5;
         let sin_a2 = (1.0 - cos_a2 * cos_a2).sqrt();
+        // One division gives both 1/|d|² and 1/sin α2.
+        let inv = 1.0 / (d2 * sin_a2);
+        let (inv_d2, inv_s2) = (inv * sin_a2, inv * d2);
         // e4 is d/|d| turned back by β = atan2(l5 sin α2, l4 + l5 cos α2); since
         // |(l4 + l5 cos α2, l5 sin α2)| = |d|, no second root is needed.
         let (kc, ks) = (l.l4 + l.l5 * cos_a2, l.l5 * sin_a2);
-        let e4 = V2::new(kc * d.x + ks * d.y, kc * d.y - ks * d.x) / d2;
+        let e4 = V2::new(kc * d.x + ks * d.y, kc * d.y - ks * d.x) * inv_d2;
         let p4 = p3 + l.l4 * e4;
-        let e5 = (p5 - p4) / l.l5;
+        let e5 = (p5 - p4) * k.inv_l5;
         let (n4, n5) = (perp(e4), perp(e5));
         LegPlane {
             p3,
@@ -71,6 +77,8 @@ impl LegPlane {
             sin_a2,
             r4: l.lm4[0] * e4 + l.lm4[1] * n4,
             r5: l.lm5[0] * e5 + l.lm5[1] * n5,
+            g4: k.inv_l4 * inv_s2,
+            g5: k.inv_l5 * inv_s2,
         }
     }
 
@@ -82,9 +90,9 @@ impl LegPlane {
     /// Link angular velocities (ω4 = α̇1, ω5 = α̇1 + α̇2) from the end velocities:
     /// v5 − v3 = l4 ω4 n4 + l5 ω5 n5, projected on e5 and e4.
     #[inline(always)]
-    pub fn rates(&self, l: &LegParams, v3: V2, v5: V2) -> (f64, f64) {
+    pub fn rates(&self, v3: V2, v5: V2) -> (f64, f64) {
         let vr = v5 - v3;
-        (vr.dot(&self.e5) / (l.l4 * self.sin_a2), -vr.dot(&self.e4) / (l.l5 * self.sin_a2))
+        (vr.dot(&self.e5) * self.g4, -vr.dot(&self.e4) * self.g5)
     }
 
     /// Forces on the leg at p_i3 (from the coupler) and p_i5 (from the platform) that move it
@@ -93,11 +101,10 @@ impl LegPlane {
     /// give R5; the leg's force balance, eq. (13) / (25), gives R3.
     #[inline(always)]
     pub fn reactions(&self, l: &LegParams, a3: V2, a5: V2, w4: f64, w5: f64, g: V2) -> (V2, V2) {
-        let (l4s, l5s) = (l.l4 * self.sin_a2, l.l5 * self.sin_a2);
         // Angular accelerations from the loop closure differentiated twice.
         let b = (a5 - a3) + (l.l4 * w4 * w4) * self.e4 + (l.l5 * w5 * w5) * self.e5;
-        let dw4 = b.dot(&self.e5) / l4s;
-        let dw5 = -b.dot(&self.e4) / l5s;
+        let dw4 = b.dot(&self.e5) * self.g4;
+        let dw5 = -b.dot(&self.e4) * self.g5;
         let a_c4 = a3 + dw4 * perp(self.r4) - (w4 * w4) * self.r4;
         let a_p4 = a3 + l.l4 * (dw4 * self.n4 - (w4 * w4) * self.e4);
         let a_c5 = a_p4 + dw5 * perp(self.r5) - (w5 * w5) * self.r5;
@@ -105,7 +112,7 @@ impl LegPlane {
         let f5 = l.m5 * (a_c5 - g);
         let m5 = cross(self.r5, f5) + l.i5 * dw5; // l5 e5 × R5 = m5
         let m4 = cross(self.r4, f4) + l.l4 * cross(self.e4, f5) + l.i4 * dw4; // l4 e4 × R5 = m4
-        let r5 = (m4 / l4s) * self.e5 - (m5 / l5s) * self.e4;
+        let r5 = (m4 * self.g4) * self.e5 - (m5 * self.g5) * self.e4;
         (f4 + f5 - r5, r5)
     }
 }

@@ -42,23 +42,22 @@ pub fn rows<'py>(name: &'static str, a: &'py PyReadonlyArray2<'py, f64>) -> PyRe
     Ok(Input { name, data })
 }
 
-#[inline(always)]
-fn get(inp: &Input, row: usize) -> Result<Vector3<f64>, BatchError> {
-    let s = &inp.data[3 * row..3 * row + 3];
-    for (col, &value) in s.iter().enumerate() {
-        if !value.is_finite() {
-            return Err(BatchError::NotFinite { input: inp.name, row, col, value });
-        }
+/// The first non-finite value of an input, as an error (checked in bulk before the loop).
+fn check_finite(inp: &Input) -> Result<(), BatchError> {
+    if inp.data.iter().all(|x| x.is_finite()) {
+        return Ok(());
     }
-    Ok(Vector3::new(s[0], s[1], s[2]))
+    let k = inp.data.iter().position(|x| !x.is_finite()).unwrap_or(0);
+    Err(BatchError::NotFinite { input: inp.name, row: k / 3, col: k % 3, value: inp.data[k] })
 }
 
 /// Runs `f` on every row of the inputs (all of equal length N), writing `width` floats per
 /// row, with the GIL released. `f` returns an error message for a state it cannot evaluate;
-/// a non-finite result without one is reported as such.
-pub fn map<F>(py: Python<'_>, inputs: &[Input], width: usize, f: F) -> PyResult<(usize, Vec<f64>)>
+/// a non-finite result is reported with `explain`'s account of that state.
+pub fn map<F, E>(py: Python<'_>, inputs: &[Input], width: usize, f: F, explain: E) -> PyResult<(usize, Vec<f64>)>
 where
     F: Fn(&[Vector3<f64>], &mut [f64]) -> Result<(), String> + Sync,
+    E: Fn(&[Vector3<f64>]) -> String + Sync,
 {
     let n = inputs[0].data.len() / 3;
     for inp in inputs {
@@ -71,18 +70,35 @@ where
             )));
         }
     }
+    let args_at = |row: usize| -> [Vector3<f64>; 4] {
+        let mut args = [Vector3::zeros(); 4];
+        for (k, inp) in inputs.iter().enumerate() {
+            args[k] = Vector3::from_column_slice(&inp.data[3 * row..3 * row + 3]);
+        }
+        args
+    };
     let out = py.detach(|| -> Result<Vec<f64>, BatchError> {
         let mut out = vec![0.0; n * width];
-        let mut args = [Vector3::zeros(); 4];
-        for row in 0..n {
-            for (k, inp) in inputs.iter().enumerate() {
-                args[k] = get(inp, row)?;
+        // Finiteness is accumulated without branches in the one pass over the data; the
+        // first bad value is looked for only when there is one.
+        let mut finite = true;
+        for (row, dst) in out.chunks_exact_mut(width).enumerate() {
+            let args = args_at(row);
+            for a in &args[..inputs.len()] {
+                finite &= a[0].is_finite() & a[1].is_finite() & a[2].is_finite();
             }
-            let dst = &mut out[row * width..(row + 1) * width];
             f(&args[..inputs.len()], dst).map_err(|message| BatchError::Model { row, message })?;
-            if !dst.iter().all(|x| x.is_finite()) {
-                return Err(BatchError::Model { row, message: "the result is not finite".into() });
+            for x in dst.iter() {
+                finite &= x.is_finite();
             }
+        }
+        if !finite {
+            for inp in inputs {
+                check_finite(inp)?;
+            }
+            let row = out.iter().position(|x| !x.is_finite()).unwrap_or(0) / width;
+            let args = args_at(row);
+            return Err(BatchError::Model { row, message: explain(&args[..inputs.len()]) });
         }
         Ok(out)
     });

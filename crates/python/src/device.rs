@@ -34,8 +34,12 @@ fn put33(dst: &mut [f64], m: &Matrix3<f64>) {
     }
 }
 
-fn assembled(dev: &Device, cfg: &Configuration) -> Result<(), String> {
-    cfg.check(dev).map_err(|e| e.to_string())
+/// Why a state gave a non-finite result: a leg that cannot be assembled, or else say so.
+fn explain(dev: &Device) -> impl Fn(&[Vector3<f64>]) -> String + Sync + '_ {
+    move |a: &[Vector3<f64>]| match Configuration::new(dev, &a[0]).check(dev) {
+        Err(e) => e.to_string(),
+        Ok(()) => "the result is not finite".into(),
+    }
 }
 
 #[pyclass(name = "Device", module = "rcube._native", frozen)]
@@ -150,7 +154,7 @@ impl PyDevice {
         let (n, v) = map(py, &[rows("theta", &theta)?], 3, |a, o| {
             put3(o, &kinematics::forward(dev, &a[0]));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3])
     }
 
@@ -159,7 +163,7 @@ impl PyDevice {
         let (n, v) = map(py, &[rows("p", &p)?], 3, |a, o| {
             put3(o, &kinematics::inverse(dev, &a[0]).map_err(|e| e.to_string())?);
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3])
     }
 
@@ -168,7 +172,7 @@ impl PyDevice {
         let (n, v) = map(py, &[rows("theta", &theta)?], 9, |a, o| {
             put33(o, &kinematics::jacobian(dev, &a[0]));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3, 3])
     }
 
@@ -177,7 +181,7 @@ impl PyDevice {
         let (n, v) = map(py, &[rows("theta", &theta)?, rows("dtheta", &dtheta)?], 3, |a, o| {
             put3(o, &kinematics::cartesian_velocity(dev, &a[0], &a[1]));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3])
     }
 
@@ -186,7 +190,7 @@ impl PyDevice {
         let (n, out) = map(py, &[rows("theta", &theta)?, rows("v", &v)?], 3, |a, o| {
             put3(o, &kinematics::joint_velocity(dev, &a[0], &a[1]).map_err(|e| e.to_string())?);
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, out, &[n, 3])
     }
 
@@ -196,7 +200,7 @@ impl PyDevice {
         let (n, v) = map(py, &ins, 3, |a, o| {
             put3(o, &kinematics::cartesian_acceleration(dev, &a[0], &a[1], &a[2]));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3])
     }
 
@@ -206,7 +210,7 @@ impl PyDevice {
         let (n, v) = map(py, &ins, 3, |x, o| {
             put3(o, &kinematics::joint_acceleration(dev, &x[0], &x[1], &x[2]).map_err(|e| e.to_string())?);
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3])
     }
 
@@ -215,7 +219,7 @@ impl PyDevice {
         let (n, v) = map(py, &[rows("theta", &theta)?, rows("force", &force)?], 3, |a, o| {
             put3(o, &statics::task_torque(dev, &a[0], &a[1]));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3])
     }
 
@@ -224,13 +228,12 @@ impl PyDevice {
         let dev = &self.dev;
         let (n, v) = map(py, &[rows("theta", &theta)?], 12, |a, o| {
             let cfg = Configuration::new(dev, &a[0]);
-            assembled(dev, &cfg)?;
             let g = statics::gravity_parts_at(dev, &cfg);
             for (k, part) in [g.platform_and_legs_normal, g.legs_in_plane, g.parallelograms, g.total].iter().enumerate() {
                 put3(&mut o[3 * k..3 * k + 3], part);
             }
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 4, 3])
     }
 
@@ -239,10 +242,9 @@ impl PyDevice {
         let z = Vector3::zeros();
         let (n, v) = map(py, &[rows("theta", &theta)?], 3, |a, o| {
             let cfg = Configuration::new(dev, &a[0]);
-            assembled(dev, &cfg)?;
             put3(o, &dynamics::inverse_dynamics_at(dev, &cfg, &z, &z, &z, true));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3])
     }
 
@@ -250,10 +252,9 @@ impl PyDevice {
         let dev = &self.dev;
         let (n, v) = map(py, &[rows("theta", &theta)?], 9, |a, o| {
             let cfg = Configuration::new(dev, &a[0]);
-            assembled(dev, &cfg)?;
             put33(o, &dynamics::mass_matrix_at(dev, &cfg));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3, 3])
     }
 
@@ -262,10 +263,9 @@ impl PyDevice {
         let z = Vector3::zeros();
         let (n, v) = map(py, &[rows("theta", &theta)?, rows("dtheta", &dtheta)?], 3, |a, o| {
             let cfg = Configuration::new(dev, &a[0]);
-            assembled(dev, &cfg)?;
             put3(o, &dynamics::inverse_dynamics_at(dev, &cfg, &a[1], &z, &z, false));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3])
     }
 
@@ -286,11 +286,10 @@ impl PyDevice {
         }
         let (n, v) = map(py, &ins, 3, |a, o| {
             let cfg = Configuration::new(dev, &a[0]);
-            assembled(dev, &cfg)?;
             let f = a.get(3).copied().unwrap_or_else(Vector3::zeros);
             put3(o, &dynamics::inverse_dynamics_at(dev, &cfg, &a[1], &a[2], &f, gravity));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3])
     }
 
@@ -312,7 +311,6 @@ impl PyDevice {
             ins.push(rows("force", f)?);
         }
         let (n, v) = map(py, &ins, 24, |a, o| {
-            assembled(dev, &Configuration::new(dev, &a[0]))?;
             let f = a.get(3).copied().unwrap_or_else(Vector3::zeros);
             let p = dynamics::inverse_dynamics_parts(dev, &a[0], &a[1], &a[2], &f, gravity);
             let g = p.gravity;
@@ -321,7 +319,7 @@ impl PyDevice {
                 put3(&mut o[3 * k..3 * k + 3], part);
             }
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 8, 3])
     }
 
@@ -341,31 +339,28 @@ impl PyDevice {
             ins.push(rows("force", f)?);
         }
         let (n, v) = map(py, &ins, 3, |a, o| {
-            assembled(dev, &Configuration::new(dev, &a[0]))?;
             let f = a.get(3).copied().unwrap_or_else(Vector3::zeros);
             put3(o, &dynamics::forward_dynamics(dev, &a[0], &a[1], &a[2], &f, gravity));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3])
     }
 
     fn kinetic_energy<'py>(&self, py: Python<'py>, theta: Arr<'py>, dtheta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
         let (n, v) = map(py, &[rows("theta", &theta)?, rows("dtheta", &dtheta)?], 1, |a, o| {
-            assembled(dev, &Configuration::new(dev, &a[0]))?;
             o[0] = dynamics::kinetic_energy(dev, &a[0], &a[1]);
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n])
     }
 
     fn potential_energy<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
         let (n, v) = map(py, &[rows("theta", &theta)?], 1, |a, o| {
-            assembled(dev, &Configuration::new(dev, &a[0]))?;
             o[0] = dynamics::potential_energy(dev, &a[0]);
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n])
     }
 
@@ -374,14 +369,13 @@ impl PyDevice {
         let dev = &self.dev;
         let (n, v) = map(py, &[rows("theta", &theta)?], 6, |a, o| {
             let cfg = Configuration::new(dev, &a[0]);
-            assembled(dev, &cfg)?;
             for (i, lp) in cfg.legs.iter().enumerate() {
                 let (a1, a2) = lp.angles();
                 o[2 * i] = a1;
                 o[2 * i + 1] = a2;
             }
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3, 2])
     }
 
@@ -390,7 +384,6 @@ impl PyDevice {
         let dev = &self.dev;
         let (n, v) = map(py, &[rows("theta", &theta)?], 63, |a, o| {
             let cfg = Configuration::new(dev, &a[0]);
-            assembled(dev, &cfg)?;
             let bp = poses::body_poses_at(dev, &cfg);
             for (i, p) in bp.points.iter().enumerate() {
                 for (k, x) in [p.pivot, p.tip, p.crank3_pivot, p.crank3_tip, p.p3, p.p4, p.p5].iter().enumerate() {
@@ -398,7 +391,7 @@ impl PyDevice {
                 }
             }
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3, 7, 3])
     }
 
@@ -408,7 +401,6 @@ impl PyDevice {
         let dev = &self.dev;
         let (n, v) = map(py, &[rows("theta", &theta)?], 16 * 15, |a, o| {
             let cfg = Configuration::new(dev, &a[0]);
-            assembled(dev, &cfg)?;
             let bp = poses::body_poses_at(dev, &cfg);
             let mut k = 0;
             let mut put = |p: &poses::Pose| {
@@ -424,7 +416,7 @@ impl PyDevice {
             }
             put(&bp.platform);
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 16, 15])
     }
 
@@ -433,7 +425,7 @@ impl PyDevice {
         let (n, v) = map(py, &[rows("readings", &readings)?], 3, |a, o| {
             put3(o, &wrist::joint_angles(dev, &a[0]));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3])
     }
 
@@ -442,7 +434,7 @@ impl PyDevice {
         let (n, v) = map(py, &[rows("q", &q)?], 3, |a, o| {
             put3(o, &wrist::readings(dev, &a[0]));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3])
     }
 
@@ -451,7 +443,7 @@ impl PyDevice {
         let (n, v) = map(py, &[rows("q", &q)?], 9, |a, o| {
             put33(o, &wrist::handle_rotation(dev, &a[0]));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 3, 3])
     }
 
@@ -460,7 +452,7 @@ impl PyDevice {
         let (n, v) = map(py, &[rows("q", &q)?], 4, |a, o| {
             o.copy_from_slice(&wrist::handle_quaternion(dev, &a[0]));
             Ok(())
-        })?;
+        }, explain(dev))?;
         array(py, v, &[n, 4])
     }
 }
