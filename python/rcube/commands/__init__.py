@@ -1,0 +1,16 @@
+"""Subcommands of `rcube`: one module each, with `register(subparsers)`."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..device import Device
+
+
+def add_device_option(sp: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    sp.add_argument("--device", metavar="FILE", help="device file (TOML); default: the prototype")
+    return sp
+
+
+def load_device(args) -> Device:
+    return Device.load(args.device)
