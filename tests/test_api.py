@@ -147,3 +147,20 @@ def test_prototype_needs_no_file(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "R-CUBE prototype 0.233"
     assert "format_version = 1" in rcube.Device.prototype_toml()
+
+
+def test_optional_sections(tmp_path, dev):
+    assert dev.params["motors"]["continuous_torque"] == pytest.approx(0.6)
+    assert dev.params["motors"]["max_speed"] == pytest.approx(600 * np.pi / 30)
+    assert dev.params["friction"] == {"viscous": 1e-3, "coulomb": 5e-3}
+    assert dev.params["encoder_counts_per_turn"] == 20000
+    text = rcube.Device.prototype_toml()
+    bad = text.replace("peak_torque_nm = 3.6", "peak_torque_nm = 0.5")
+    with pytest.raises(ValueError, match=r"p\.toml: motors\.peak_torque_nm = 0\.5: must be at least continuous_torque_nm = 0\.6"):
+        rcube.Device.from_toml_str(bad, "p.toml")
+    with pytest.raises(ValueError, match=r"friction\.coulomb_nm = -1: must be zero or positive"):
+        rcube.Device.from_toml_str(text.replace("coulomb_nm = 5.0e-3", "coulomb_nm = -1.0"), "p.toml")
+    with pytest.raises(ValueError, match=r"motors\.max_speed_rpm: missing"):
+        rcube.Device.from_toml_str(text.replace("max_speed_rpm = 600.0", ""), "p.toml")
+    # sections are optional: a device without them has None
+    assert rcube.Device.from_toml_str(ASYMMETRIC_TOML).params["motors"] is None

@@ -88,6 +88,34 @@ pub struct BaseParams {
     pub gravity: f64,
 }
 
+/// The actuators' envelope (the same for the three motors).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotorParams {
+    /// N·m per A.
+    pub torque_constant: f64,
+    /// Torque the motor sustains indefinitely (N·m).
+    pub continuous_torque: f64,
+    /// Torque the motor gives for short bursts (N·m).
+    pub peak_torque: f64,
+    /// Largest shaft speed (rad/s).
+    pub max_speed: f64,
+}
+
+/// Joint friction at each actuated shaft (the whole leg's friction lumped there).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrictionParams {
+    /// Viscous coefficient (N·m·s/rad).
+    pub viscous: f64,
+    /// Coulomb friction torque (N·m).
+    pub coulomb: f64,
+}
+
+/// The actuators' position encoders.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EncoderParams {
+    pub counts_per_turn: u32,
+}
+
 /// Everything a device file says, in SI. `Device::new` validates it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DeviceParams {
@@ -99,6 +127,10 @@ pub struct DeviceParams {
     pub wrist: WristParams,
     /// Clearance kept from the leg singular radii over the whole workspace (m).
     pub singularity_margin: f64,
+    /// Optional sections: the analyses and the runtime use them where given.
+    pub motors: Option<MotorParams>,
+    pub friction: Option<FrictionParams>,
+    pub encoders: Option<EncoderParams>,
 }
 
 /// Per-leg constants derived once from the parameters.

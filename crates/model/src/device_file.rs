@@ -4,7 +4,9 @@
 
 use serde::Deserialize;
 
-use crate::device::{Axis, BaseParams, Device, DeviceParams, LegParams, WristParams};
+use crate::device::{
+    Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, LegParams, MotorParams, WristParams,
+};
 use crate::error::DeviceError;
 
 /// The device-file format this crate reads.
@@ -13,6 +15,7 @@ pub const FORMAT_VERSION: u32 = 1;
 const MM: f64 = 1e-3;
 const G: f64 = 1e-3;
 const KG_MM2: f64 = 1e-6;
+const RPM: f64 = std::f64::consts::PI / 30.0;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -28,6 +31,31 @@ struct FileDoc {
     leg3: Option<FileLeg>,
     wrist: Option<FileWrist>,
     validation: Option<FileValidation>,
+    motors: Option<FileMotors>,
+    friction: Option<FileFriction>,
+    encoders: Option<FileEncoders>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileMotors {
+    torque_constant_nm_per_a: Option<f64>,
+    continuous_torque_nm: Option<f64>,
+    peak_torque_nm: Option<f64>,
+    max_speed_rpm: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileFriction {
+    viscous_nm_s_per_rad: Option<f64>,
+    coulomb_nm: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileEncoders {
+    counts_per_turn: Option<u32>,
 }
 
 #[derive(Deserialize)]
@@ -169,6 +197,26 @@ pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
     };
     let margin = doc.validation.as_ref().and_then(|v| v.singularity_margin_mm).unwrap_or(5.0) * MM;
 
+    let motors = match &doc.motors {
+        None => None,
+        Some(m) => Some(MotorParams {
+            torque_constant: need(&m.torque_constant_nm_per_a, "motors.torque_constant_nm_per_a", "motors")?,
+            continuous_torque: need(&m.continuous_torque_nm, "motors.continuous_torque_nm", "motors")?,
+            peak_torque: need(&m.peak_torque_nm, "motors.peak_torque_nm", "motors")?,
+            max_speed: need(&m.max_speed_rpm, "motors.max_speed_rpm", "motors")? * RPM,
+        }),
+    };
+    let friction = match &doc.friction {
+        None => None,
+        Some(f) => Some(FrictionParams {
+            viscous: need(&f.viscous_nm_s_per_rad, "friction.viscous_nm_s_per_rad", "friction")?,
+            coulomb: need(&f.coulomb_nm, "friction.coulomb_nm", "friction")?,
+        }),
+    };
+    let encoders = match &doc.encoders {
+        None => None,
+        Some(e) => Some(EncoderParams { counts_per_turn: need(&e.counts_per_turn, "encoders.counts_per_turn", "encoders")? }),
+    };
     Ok(DeviceParams {
         name: doc.name.unwrap_or_else(|| "unnamed device".into()),
         base,
@@ -176,6 +224,9 @@ pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
         legs,
         wrist,
         singularity_margin: margin,
+        motors,
+        friction,
+        encoders,
     })
 }
 
@@ -283,5 +334,21 @@ pub fn to_toml_string(p: &DeviceParams) -> String {
         w.offset[2]
     );
     let _ = writeln!(s, "[validation]\nsingularity_margin_mm = {:?}", p.singularity_margin / MM);
+    if let Some(m) = &p.motors {
+        let _ = writeln!(
+            s,
+            "\n[motors]\ntorque_constant_nm_per_a = {:?}\ncontinuous_torque_nm = {:?}\npeak_torque_nm = {:?}\nmax_speed_rpm = {:?}",
+            m.torque_constant,
+            m.continuous_torque,
+            m.peak_torque,
+            m.max_speed / RPM
+        );
+    }
+    if let Some(f) = &p.friction {
+        let _ = writeln!(s, "\n[friction]\nviscous_nm_s_per_rad = {:?}\ncoulomb_nm = {:?}", f.viscous, f.coulomb);
+    }
+    if let Some(e) = &p.encoders {
+        let _ = writeln!(s, "\n[encoders]\ncounts_per_turn = {}", e.counts_per_turn);
+    }
     s
 }

@@ -20,7 +20,10 @@ mod validate;
 pub mod wrist;
 
 pub use configuration::Configuration;
-pub use device::{Axis, BaseParams, Device, DeviceParams, LegConstants, LegParams, WristParams, PROTOTYPE_TOML};
+pub use device::{
+    Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, LegConstants, LegParams, MotorParams,
+    WristParams, PROTOTYPE_TOML,
+};
 pub use error::{DeviceError, ModelError};
 pub use validate::{leg_reach, LegReach};
 

@@ -95,6 +95,36 @@ pub fn check(p: &DeviceParams) -> Result<(), DeviceError> {
             });
         }
     }
+    if let Some(m) = &p.motors {
+        positive("motors.torque_constant_nm_per_a".into(), m.torque_constant, 1.0)?;
+        positive("motors.continuous_torque_nm".into(), m.continuous_torque, 1.0)?;
+        positive("motors.peak_torque_nm".into(), m.peak_torque, 1.0)?;
+        positive("motors.max_speed_rpm".into(), m.max_speed, std::f64::consts::PI / 30.0)?;
+        if m.peak_torque < m.continuous_torque {
+            return Err(DeviceError::Invalid {
+                field: "motors.peak_torque_nm".into(),
+                value: m.peak_torque.to_string(),
+                reason: format!("must be at least continuous_torque_nm = {}", m.continuous_torque),
+            });
+        }
+    }
+    if let Some(f) = &p.friction {
+        for (name, v) in [("friction.viscous_nm_s_per_rad", f.viscous), ("friction.coulomb_nm", f.coulomb)] {
+            finite(name.into(), v, 1.0)?;
+            if v < 0.0 {
+                return Err(DeviceError::Invalid { field: name.into(), value: v.to_string(), reason: "must be zero or positive".into() });
+            }
+        }
+    }
+    if let Some(e) = &p.encoders {
+        if e.counts_per_turn == 0 {
+            return Err(DeviceError::Invalid {
+                field: "encoders.counts_per_turn".into(),
+                value: "0".into(),
+                reason: "must be positive".into(),
+            });
+        }
+    }
     finite("validation.singularity_margin_mm".into(), p.singularity_margin, MM)?;
     if p.singularity_margin < 0.0 {
         return Err(DeviceError::Invalid {

@@ -111,6 +111,24 @@ impl PyDevice {
         d.set_item("wrist_axes", w.axes.iter().map(|a| a.name()).collect::<Vec<_>>())?;
         d.set_item("wrist_gain", w.gain.to_vec())?;
         d.set_item("wrist_offset", w.offset.to_vec())?;
+        // Optional sections: None where the device file has none.
+        let motors = p.motors.as_ref().map(|m| -> PyResult<_> {
+            let md = PyDict::new(py);
+            md.set_item("torque_constant", m.torque_constant)?;
+            md.set_item("continuous_torque", m.continuous_torque)?;
+            md.set_item("peak_torque", m.peak_torque)?;
+            md.set_item("max_speed", m.max_speed)?;
+            Ok(md)
+        });
+        d.set_item("motors", motors.transpose()?)?;
+        let friction = p.friction.as_ref().map(|f| -> PyResult<_> {
+            let fd = PyDict::new(py);
+            fd.set_item("viscous", f.viscous)?;
+            fd.set_item("coulomb", f.coulomb)?;
+            Ok(fd)
+        });
+        d.set_item("friction", friction.transpose()?)?;
+        d.set_item("encoder_counts_per_turn", p.encoders.as_ref().map(|e| e.counts_per_turn))?;
         Ok(d)
     }
 
