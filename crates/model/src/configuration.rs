@@ -6,7 +6,6 @@ use nalgebra::Vector3;
 
 use crate::device::Device;
 use crate::error::ModelError;
-use crate::frames::triad;
 use crate::leg::LegPlane;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -33,10 +32,13 @@ impl Configuration {
         let sin = [s0, s1, s2];
         let cos = [c0, c1, c2];
         let wrist = Vector3::new(p[0].s + p[0].l1 * s0, p[1].s + p[1].l1 * s1, p[2].s + p[2].l1 * s2);
-        let legs = std::array::from_fn(|i| {
-            let (_, a, n) = triad(i);
-            LegPlane::new(&p[i], &dev.legs[i], cos[i], wrist[a], wrist[n])
-        });
+        // Written out per leg so that every index is a constant.
+        let k = &dev.legs;
+        let legs = [
+            LegPlane::new(&p[0], &k[0], c0, wrist[1], wrist[2]),
+            LegPlane::new(&p[1], &k[1], c1, wrist[2], wrist[0]),
+            LegPlane::new(&p[2], &k[2], c2, wrist[0], wrist[1]),
+        ];
         Configuration { theta: *theta, sin, cos, wrist, legs }
     }
 

@@ -43,6 +43,40 @@ fn wrist_rates(dev: &Device, cfg: &Configuration, dth: &Vector3<f64>, ddth: &Vec
     (jd, wd, wdd)
 }
 
+/// Leg I's whole contribution to the fused inverse dynamics (I a constant, so that every
+/// index is known at compile time).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn fused_leg<const I: usize>(
+    dev: &Device,
+    cfg: &Configuration,
+    g: &[f64; 3],
+    rates: &([f64; 3], [f64; 3], [f64; 3]),
+    dth: &[f64; 3],
+    ddth: &[f64; 3],
+    force: &[f64; 3],
+    tau: &mut [f64; 3],
+) {
+    let (_, a, n) = triad(I);
+    let (jd, wd, wdd) = rates;
+    let (l, k) = (&dev.params.legs[I], &dev.legs[I]);
+    let (s, c) = (cfg.sin[I], cfg.cos[I]);
+    // Eq. (22): (GTM + m_i4 + m_i5) l1² (θ̈ cos² − θ̇² cos sin) + shaft inertias · θ̈;
+    // eqs. (7)-(8): J_ii (F_i − (GTM + m_i4 + m_i5) g_i); eq. (17), general gravity.
+    tau[I] += jd[I] * (k.normal_mass * (wdd[I] - g[I]) + force[I]) + k.shaft_inertia * ddth[I]
+        - k.parallelogram_moment * (g[I] * c - g[n] * s);
+    // Eqs. (23)-(25) with the in-plane gravity of eqs. (10)-(13) in the same loads.
+    let v3 = V2::new(0.0, -l.l1 * s * dth[I]);
+    let a3 = V2::new(0.0, -l.l1 * (s * ddth[I] + c * dth[I] * dth[I]));
+    let lp = &cfg.legs[I];
+    let (w4, w5) = lp.rates(v3, V2::new(wd[a], wd[n]));
+    let (r3, r5) = lp.reactions(l, a3, V2::new(wdd[a], wdd[n]), w4, w5, V2::new(g[a], g[n]));
+    // Eq. (14): p_i3 moves along U_n with l_i1 cos θ_i, p_i5 with the wrist's U_a, U_n parts.
+    tau[I] -= l.l1 * s * r3.y;
+    tau[a] += jd[a] * r5.x;
+    tau[n] += jd[n] * r5.y;
+}
+
 /// Full inverse dynamics at a configuration, all parts fused in one pass over the legs.
 /// `gravity = false` drops τ_g. No allocation, one square root per leg (in `Configuration`).
 #[inline]
@@ -54,25 +88,14 @@ pub fn inverse_dynamics_at(
     force: &Vector3<f64>,
     gravity: bool,
 ) -> Vector3<f64> {
-    let g = if gravity { dev.gravity_r } else { Vector3::zeros() };
-    let (jd, wd, wdd) = wrist_rates(dev, cfg, dth, ddth);
-    let mut tau = Vector3::zeros();
-    for i in 0..3 {
-        let (_, a, n) = triad(i);
-        let (l, k) = (&dev.params.legs[i], &dev.legs[i]);
-        let (s, c) = (cfg.sin[i], cfg.cos[i]);
-        // Eq. (22): (GTM + m_i4 + m_i5) l1² (θ̈ cos² − θ̇² cos sin) + shaft inertias · θ̈;
-        // eqs. (7)-(8): J_ii (F_i − (GTM + m_i4 + m_i5) g_i); eq. (17), general gravity.
-        tau[i] += jd[i] * (k.normal_mass * (wdd[i] - g[i]) + force[i]) + k.shaft_inertia * ddth[i]
-            - k.parallelogram_moment * (g[i] * c - g[n] * s);
-        // Eqs. (23)-(25) with the in-plane gravity of eqs. (10)-(13) in the same loads.
-        let (v3, v5, a3, a5) = leg_ends(dev, cfg, i, &wd, &wdd, dth, ddth);
-        let lp = &cfg.legs[i];
-        let (w4, w5) = lp.rates(v3, v5);
-        let (r3, r5) = lp.reactions(l, a3, a5, w4, w5, V2::new(g[a], g[n]));
-        add_leg_forces(dev, cfg, i, r3, r5, &mut tau);
-    }
-    tau
+    let g: [f64; 3] = if gravity { dev.gravity_r.into() } else { [0.0; 3] };
+    let rates = wrist_rates(dev, cfg, dth, ddth);
+    let (dth, ddth, force): ([f64; 3], [f64; 3], [f64; 3]) = ((*dth).into(), (*ddth).into(), (*force).into());
+    let mut tau = [0.0; 3];
+    fused_leg::<0>(dev, cfg, &g, &rates, &dth, &ddth, &force, &mut tau);
+    fused_leg::<1>(dev, cfg, &g, &rates, &dth, &ddth, &force, &mut tau);
+    fused_leg::<2>(dev, cfg, &g, &rates, &dth, &ddth, &force, &mut tau);
+    tau.into()
 }
 
 /// τ = M θ̈ + h + τ_g + Jᵀ F at θ (R frame, N·m). F is the force the device applies to the hand.
