@@ -272,6 +272,8 @@ fn leg_params(k: usize, common: &FileLeg, own: Option<&FileLeg>) -> Result<LegPa
 }
 
 /// Write parameters back as a device file (paper units), e.g. to derive a variant of a device.
+/// A device read from a file writes back exactly; parameters set in code may move by an ulp
+/// (the mm ↔ m and degree ↔ radian conversions do not invert exactly).
 pub fn to_toml_string(p: &DeviceParams) -> String {
     use std::fmt::Write;
     let mut s = String::new();

@@ -9,8 +9,9 @@ use crate::error::ModelError;
 /// Forward kinematics: wrist point W_r in R (m). Defined for any θ (eq. 1's W_ri).
 #[inline]
 pub fn forward(dev: &Device, theta: &Vector3<f64>) -> Vector3<f64> {
+    // libm, as in `Configuration::new`, so that both give the same wrist point to the bit.
     let p = &dev.params.legs;
-    Vector3::new(p[0].s + p[0].l1 * theta[0].sin(), p[1].s + p[1].l1 * theta[1].sin(), p[2].s + p[2].l1 * theta[2].sin())
+    Vector3::from_fn(|i, _| p[i].s + p[i].l1 * libm::sin(theta[i]))
 }
 
 /// Inverse kinematics, eq. (4): θ_i = asin((W_ri − S_i)/l_i1). A point outside the workspace
@@ -46,7 +47,7 @@ pub fn inverse(dev: &Device, p: &Vector3<f64>) -> Result<Vector3<f64>, ModelErro
 #[inline]
 pub fn jacobian_diag(dev: &Device, theta: &Vector3<f64>) -> Vector3<f64> {
     let p = &dev.params.legs;
-    Vector3::new(p[0].l1 * theta[0].cos(), p[1].l1 * theta[1].cos(), p[2].l1 * theta[2].cos())
+    Vector3::from_fn(|i, _| p[i].l1 * libm::cos(theta[i]))
 }
 
 /// J(θ) as a matrix (R frame): Ẇ_r = J θ̇.
@@ -61,11 +62,15 @@ pub fn cartesian_velocity(dev: &Device, theta: &Vector3<f64>, dtheta: &Vector3<f
     jacobian_diag(dev, theta).component_mul(dtheta)
 }
 
+/// |cos θ_i| below which the Jacobian counts as singular (θ_i within ~1e-12 rad of ±90°,
+/// far outside any valid device's joint limits).
+const SINGULAR_COS: f64 = 1e-12;
+
 /// θ̇_i = Ẇ_ri / (l_i1 cos θ_i) (eq. 4, whose extracted text shows the fraction upside down).
 pub fn joint_velocity(dev: &Device, theta: &Vector3<f64>, v: &Vector3<f64>) -> Result<Vector3<f64>, ModelError> {
     let j = jacobian_diag(dev, theta);
     for i in 0..3 {
-        if j[i] == 0.0 {
+        if j[i].abs() <= SINGULAR_COS * dev.params.legs[i].l1 {
             return Err(ModelError::Singular { axis: i + 1 });
         }
     }
@@ -81,7 +86,7 @@ pub fn cartesian_acceleration(
     ddtheta: &Vector3<f64>,
 ) -> Vector3<f64> {
     Vector3::from_fn(|i, _| {
-        let (s, c) = theta[i].sin_cos();
+        let (s, c) = libm::sincos(theta[i]);
         dev.params.legs[i].l1 * (c * ddtheta[i] - s * dtheta[i] * dtheta[i])
     })
 }
@@ -95,9 +100,9 @@ pub fn joint_acceleration(
 ) -> Result<Vector3<f64>, ModelError> {
     let mut out = Vector3::zeros();
     for i in 0..3 {
-        let (s, c) = theta[i].sin_cos();
+        let (s, c) = libm::sincos(theta[i]);
         let l1 = dev.params.legs[i].l1;
-        if c == 0.0 {
+        if c.abs() <= SINGULAR_COS {
             return Err(ModelError::Singular { axis: i + 1 });
         }
         out[i] = (a[i] + l1 * s * dtheta[i] * dtheta[i]) / (l1 * c);

@@ -6,11 +6,21 @@ use crate::frames::triad;
 
 const MM: f64 = 1e-3;
 
+/// A value converted back to the file's units, rounded to 12 significant digits so that it
+/// reads as written (−15.7 g, not −15.699999999999998 after the round trip through SI).
+pub(crate) fn as_written(v: f64, scale: f64) -> f64 {
+    let x = v / scale;
+    if !x.is_finite() || x == 0.0 {
+        return x;
+    }
+    format!("{x:.11e}").parse().unwrap_or(x)
+}
+
 fn finite(field: String, v: f64, scale: f64) -> Result<(), DeviceError> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(DeviceError::NotFinite { field, value: v / scale })
+        Err(DeviceError::NotFinite { field, value: as_written(v, scale) })
     }
 }
 
@@ -19,7 +29,7 @@ fn positive(field: String, v: f64, scale: f64) -> Result<(), DeviceError> {
     if v > 0.0 {
         Ok(())
     } else {
-        Err(DeviceError::NotPositive { field, value: v / scale })
+        Err(DeviceError::NotPositive { field, value: as_written(v, scale) })
     }
 }
 
@@ -69,17 +79,17 @@ pub fn check(p: &DeviceParams) -> Result<(), DeviceError> {
         if (l.l3 - l.l1).abs() > 1e-9 {
             return Err(DeviceError::Invalid {
                 field: f("l3_mm"),
-                value: format!("{}", l.l3 / MM),
-                reason: format!("must equal l1_mm = {} (links i1 and i3 form a parallelogram)", l.l1 / MM),
+                value: format!("{}", as_written(l.l3, MM)),
+                reason: format!("must equal l1_mm = {} (links i1 and i3 form a parallelogram)", as_written(l.l1, MM)),
             });
         }
         // Eq. (2): W = 2 l1 sin(θ_T/2) needs θ_T/2 < 90°.
         if l.workspace >= 2.0 * l.l1 {
             return Err(DeviceError::Unreachable {
                 leg: n,
-                side_mm: l.workspace / MM,
-                l1_mm: l.l1 / MM,
-                min_l1_mm: l.workspace / 2.0 / MM,
+                side_mm: as_written(l.workspace, MM),
+                l1_mm: as_written(l.l1, MM),
+                min_l1_mm: as_written(l.workspace / 2.0, MM),
             });
         }
     }
@@ -129,7 +139,7 @@ pub fn check(p: &DeviceParams) -> Result<(), DeviceError> {
     if p.singularity_margin < 0.0 {
         return Err(DeviceError::Invalid {
             field: "validation.singularity_margin_mm".into(),
-            value: (p.singularity_margin / MM).to_string(),
+            value: as_written(p.singularity_margin, MM).to_string(),
             reason: "must be zero or positive".into(),
         });
     }
