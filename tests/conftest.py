@@ -89,3 +89,9 @@ offset = [2.5, 2.5, 2.5]
 @pytest.fixture(scope="session")
 def asym():
     return rcube.Device.from_toml_str(ASYMMETRIC_TOML, "asymmetric.toml")
+
+
+@pytest.fixture(scope="session")
+def asym_file():
+    """devices/asymmetric.toml: every leg differs, tilted base."""
+    return rcube.Device.from_toml(ROOT / "devices/asymmetric.toml")
