@@ -94,6 +94,31 @@ def test_world_frame_model_gives_the_same_torques(asym_file):
     assert rw["closure_position_m"].max() < 1e-12
 
 
+def test_closure_residuals_are_mujocos_site_velocities_and_accelerations(asym_file):
+    """The velocity and acceleration closure of `verify` (from cvel, cacc) is what MuJoCo's
+    mj_objectVelocity / mj_objectAcceleration give for the two sites of each cut."""
+    tree = OpenTree(asym_file)
+    m, d = tree.model, tree.data
+    th, dth, ddth = random_states(tree.closure, 5, seed=6)
+    q, dq, ddq, _ = tree.tree_state(th, dth, ddth)
+    res = tree.evaluate(th, dth, ddth)
+    for k in range(5):
+        d.qpos[:], d.qvel[:], d.qacc[:] = q[k], dq[k], ddq[k]
+        mujoco.mj_inverse(m, d)
+        mujoco.mj_rnePostConstraint(m, d)
+        for leg in range(3):
+            v, a = [], []
+            for sid in (tree.site["leg"][leg], tree.site["platform"][leg]):
+                vel, acc = np.zeros(6), np.zeros(6)
+                mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, sid, vel, 0)
+                mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_SITE, sid, acc, 0)
+                v.append(vel[3:])
+                a.append(acc[3:])
+            assert np.linalg.norm(v[0]) > 0.01  # a moving point, not a trivial zero
+            assert np.linalg.norm(v[0] - v[1]) == pytest.approx(res["closure_velocity_m_s"][k, leg], abs=1e-14)
+            assert np.linalg.norm(a[0] - a[1]) == pytest.approx(res["closure_acceleration_m_s2"][k, leg], abs=1e-11)
+
+
 def test_open_tree_has_nothing_but_the_mechanism(dev):
     tree = OpenTree(dev)
     m = tree.model

@@ -1,14 +1,49 @@
 """`rcube verify`: the analytic inverse dynamics against MuJoCo (docs/MODEL.md §6)."""
 
+import contextlib
 import json
+import os
 import sys
 import time
 
 from . import add_device_option, load_device
 
 
+@contextlib.contextmanager
+def _stdout_to_stderr():
+    """Send anything written to file descriptor 1 (by Python or by a C library) to stderr, so that
+    `--json` leaves exactly one JSON object on stdout."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def run(args) -> int:
-    from ..mujoco.verify import format_report, verify
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        print("rcube: error: rcube verify needs the mujoco package (pip install mujoco)", file=sys.stderr)
+        return 2
+    if args.json:
+        with _stdout_to_stderr():
+            r = _check(args)
+        print(json.dumps(r, indent=2))
+    else:
+        from ..mujoco.verify import format_report
+
+        r = _check(args)
+        print(format_report(r))
+    return 0 if r["passed"] else 1
+
+
+def _check(args) -> dict:
+    from ..mujoco.verify import verify
 
     t0 = time.perf_counter()
     dev = load_device(args)
@@ -22,8 +57,7 @@ def run(args) -> int:
         r["failures"] += [f"simulation: {f}" for f in sim["failures"]]
         r["passed"] = not r["failures"]
         r["seconds"] = time.perf_counter() - t0
-    print(json.dumps(r, indent=2) if args.json else format_report(r))
-    return 0 if r["passed"] else 1
+    return r
 
 
 def _positive_int(text: str) -> int:

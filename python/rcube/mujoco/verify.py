@@ -16,6 +16,7 @@ and rotations are from rcube's `Device.body_poses`.
 from __future__ import annotations
 
 import sys
+import textwrap
 import time
 
 import numpy as np
@@ -388,6 +389,7 @@ def format_report(r: dict) -> str:
             lines.append(f"    {t['name']:20s} {t['motions']:7d}   {t['max_abs_torque_nm']:13.4f}  ({paper:>5s})   "
                          f"{t['max_abs_error_nm']:15.3e}   {t['relative_error']:.3e}")
         lines.append("    (paper figures are the prototype's, docs/MODEL.md §7; its trajectories are not fully defined)")
+        lines += textwrap.wrap(r["trajectory_definition"], 100, initial_indent="    definition: ", subsequent_indent="      ")
     lines += [
         f"  loop closure in MuJoCo's kinematics (|p_i5(leg) - p_i5(platform)|): position {r['closure_residual_m']:.2e} m, "
         f"velocity {r['closure_velocity_residual_m_s']:.2e} m/s, acceleration {r['closure_acceleration_residual_m_s2']:.2e} m/s^2",
