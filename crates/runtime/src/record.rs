@@ -1,0 +1,153 @@
+//! The recording thread: drains the loop's SPSC telemetry ring, keeps the records for the
+//! caller if asked, and writes them to an MCAP file as JSON messages of 100 ticks each
+//! (topic `/rcube/ticks`, columnar arrays per field), with the session's metadata, its faults
+//! (`/rcube/faults`) and summary (`/rcube/summary`). The file is finished with MCAP's summary
+//! section and statistics record, so any MCAP reader (the `mcap` Python package, Foxglove) reads it.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+
+use serde_json::{json, Value};
+
+use crate::telemetry::TickRecord;
+
+pub const TICKS_TOPIC: &str = "/rcube/ticks";
+pub const FAULTS_TOPIC: &str = "/rcube/faults";
+pub const SUMMARY_TOPIC: &str = "/rcube/summary";
+pub const BATCH: usize = 100;
+
+type McapWriter = mcap::Writer<BufWriter<File>>;
+
+/// An open MCAP file with the rcube channels.
+pub struct McapFile {
+    writer: McapWriter,
+    path: PathBuf,
+    ticks: u16,
+    faults: u16,
+    summary: u16,
+    seq: u32,
+}
+
+fn err(path: &Path, e: impl std::fmt::Display) -> String {
+    format!("{}: {e}", path.display())
+}
+
+impl McapFile {
+    pub fn create(path: &Path, metadata: &BTreeMap<String, String>) -> Result<McapFile, String> {
+        let file = File::create(path).map_err(|e| err(path, e))?;
+        let mut writer = mcap::WriteOptions::new()
+            .library("rcube")
+            .create(BufWriter::new(file))
+            .map_err(|e| err(path, e))?;
+        let schema = |title: &str| json!({"type": "object", "title": title}).to_string();
+        let s_ticks = writer.add_schema("rcube.TickBatch", "jsonschema", schema("rcube.TickBatch").as_bytes()).map_err(|e| err(path, e))?;
+        let s_fault = writer.add_schema("rcube.Fault", "jsonschema", schema("rcube.Fault").as_bytes()).map_err(|e| err(path, e))?;
+        let s_sum = writer.add_schema("rcube.Summary", "jsonschema", schema("rcube.Summary").as_bytes()).map_err(|e| err(path, e))?;
+        let none = BTreeMap::new();
+        let ticks = writer.add_channel(s_ticks, TICKS_TOPIC, "json", &none).map_err(|e| err(path, e))?;
+        let faults = writer.add_channel(s_fault, FAULTS_TOPIC, "json", &none).map_err(|e| err(path, e))?;
+        let summary = writer.add_channel(s_sum, SUMMARY_TOPIC, "json", &none).map_err(|e| err(path, e))?;
+        writer
+            .write_metadata(&mcap::records::Metadata { name: "rcube.session".into(), metadata: metadata.clone() })
+            .map_err(|e| err(path, e))?;
+        Ok(McapFile { writer, path: path.to_path_buf(), ticks, faults, summary, seq: 0 })
+    }
+
+    fn put(&mut self, channel: u16, time: f64, data: &Value) -> Result<(), String> {
+        let ns = (time.max(0.0) * 1e9) as u64;
+        let header = mcap::records::MessageHeader { channel_id: channel, sequence: self.seq, log_time: ns, publish_time: ns };
+        self.seq += 1;
+        self.writer.write_to_known_channel(&header, data.to_string().as_bytes()).map_err(|e| err(&self.path, e))
+    }
+
+    pub fn write_ticks(&mut self, batch: &[TickRecord]) -> Result<(), String> {
+        if batch.is_empty() {
+            return Ok(());
+        }
+        self.put(self.ticks, batch[0].time, &batch_json(batch))
+    }
+
+    pub fn write_fault(&mut self, time: f64, fault: &Value) -> Result<(), String> {
+        self.put(self.faults, time, fault)
+    }
+
+    /// Write the summary and finish the file (summary section, statistics, footer).
+    pub fn finish(mut self, time: f64, summary: &Value) -> Result<(), String> {
+        self.put(self.summary, time, summary)?;
+        self.writer.finish().map_err(|e| err(&self.path, e))?;
+        Ok(())
+    }
+}
+
+/// A batch as columns: {"tick": [...], "theta": [[..3..], ...], ...}.
+pub fn batch_json(batch: &[TickRecord]) -> Value {
+    macro_rules! col {
+        ($f:ident) => {
+            Value::from(batch.iter().map(|r| json!(r.$f)).collect::<Vec<_>>())
+        };
+    }
+    json!({
+        "tick": col!(tick), "scheduled": col!(scheduled), "lateness": col!(lateness), "compute": col!(compute),
+        "time": col!(time), "counts": col!(counts), "theta": col!(theta), "dtheta": col!(dtheta),
+        "pos_w": col!(pos_w), "vel_w": col!(vel_w), "force_cmd_w": col!(force_cmd_w), "force_w": col!(force_w),
+        "torque": col!(torque), "pots": col!(pots), "wrist_q": col!(wrist_q), "quat": col!(quat),
+        "force_scale": col!(force_scale), "torque_scale": col!(torque_scale), "fault_bits": col!(fault_bits),
+    })
+}
+
+/// What the recording thread hands back: the records (if kept) and the open file.
+pub struct Recorded {
+    pub records: Vec<TickRecord>,
+    pub file: Option<McapFile>,
+    pub error: Option<String>,
+}
+
+/// Start the recording thread. It stops once `done` is set and the ring is empty.
+pub fn spawn(
+    mut ring: rtrb::Consumer<TickRecord>,
+    mut file: Option<McapFile>,
+    keep: bool,
+    expected: usize,
+    done: Arc<AtomicBool>,
+) -> JoinHandle<Recorded> {
+    std::thread::Builder::new()
+        .name("rcube-record".into())
+        .spawn(move || {
+            let mut records = Vec::with_capacity(if keep { expected } else { 0 });
+            let mut batch = Vec::with_capacity(BATCH);
+            let mut error = None;
+            loop {
+                let finished = done.load(Ordering::Acquire);
+                let mut got = false;
+                while let Ok(r) = ring.pop() {
+                    got = true;
+                    if keep {
+                        records.push(r);
+                    }
+                    batch.push(r);
+                    if batch.len() == BATCH {
+                        if let (Some(f), None) = (file.as_mut(), &error) {
+                            error = f.write_ticks(&batch).err();
+                        }
+                        batch.clear();
+                    }
+                }
+                if finished && !got && ring.is_empty() {
+                    break;
+                }
+                if !got {
+                    std::thread::sleep(std::time::Duration::from_millis(1));
+                }
+            }
+            if let (Some(f), None) = (file.as_mut(), &error) {
+                error = f.write_ticks(&batch).err();
+            }
+            Recorded { records, file, error }
+        })
+        .expect("spawn the recording thread")
+}

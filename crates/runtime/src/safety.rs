@@ -1,0 +1,333 @@
+//! Safety between the controller and the motors. Every tick: sensor sanity (non-finite,
+//! stale, encoder jumps), a velocity threshold (latched, then damping or zero force), soft
+//! walls at the workspace boundary, the watchdog on externally set forces (ramp to zero), the
+//! start-up ramp, a force limit, per-motor torque limits by direction-preserving scaling, and
+//! any NaN or inf → zero torque with a latched fault. Faults carry their cause and time.
+//! Fixed-size state only: nothing here allocates.
+
+use std::fmt;
+
+use crate::device::DeviceFault;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafetyConfig {
+    /// Per-motor torque limits (N·m).
+    pub max_torque: [f64; 3],
+    /// Largest force the device applies to the hand (N).
+    pub max_force: f64,
+    /// Handle speed above which the velocity fault latches (m/s).
+    pub max_velocity: f64,
+    /// After a velocity fault: damping at the handle (N·s/m); 0 for zero force.
+    pub velocity_fault_damping: f64,
+    /// Soft walls: start this far inside the workspace faces (m), stiffness, damping.
+    pub wall_margin: f64,
+    pub wall_stiffness: f64,
+    pub wall_damping: f64,
+    /// An external force not updated for this long (s) ramps to zero over `watchdog_ramp`.
+    pub watchdog_timeout: f64,
+    pub watchdog_ramp: f64,
+    /// Force ramp-in at start (s).
+    pub ramp_in: f64,
+    /// Consecutive stale readings (same timestamp) tolerated before a fault.
+    pub max_stale_readings: u32,
+    /// Largest believable encoder step between two readings (rad).
+    pub max_encoder_step: f64,
+}
+
+impl SafetyConfig {
+    /// Limits for a device: motor torques from its continuous rating when given.
+    pub fn for_device(dev: &rcube_model::Device) -> SafetyConfig {
+        let tmax = dev.params.motors.as_ref().map(|m| m.continuous_torque).unwrap_or(1.0);
+        SafetyConfig {
+            max_torque: [tmax; 3],
+            max_force: 4.0,
+            max_velocity: 2.0,
+            velocity_fault_damping: 5.0,
+            wall_margin: 0.003,
+            wall_stiffness: 800.0,
+            wall_damping: 2.0,
+            watchdog_timeout: 0.05,
+            watchdog_ramp: 0.1,
+            ramp_in: 0.2,
+            max_stale_readings: 5,
+            max_encoder_step: 0.05,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FaultKind {
+    NonFiniteReading,
+    NonFiniteForce,
+    NonFiniteTorque,
+    EncoderJump,
+    StaleReadings,
+    VelocityLimit,
+    Watchdog,
+    Device(DeviceFault),
+}
+
+impl FaultKind {
+    pub fn bit(self) -> u32 {
+        match self {
+            FaultKind::NonFiniteReading => 1,
+            FaultKind::NonFiniteForce => 2,
+            FaultKind::NonFiniteTorque => 4,
+            FaultKind::EncoderJump => 8,
+            FaultKind::StaleReadings => 16,
+            FaultKind::VelocityLimit => 32,
+            FaultKind::Watchdog => 64,
+            FaultKind::Device(_) => 128,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            FaultKind::NonFiniteReading => "non_finite_reading",
+            FaultKind::NonFiniteForce => "non_finite_force",
+            FaultKind::NonFiniteTorque => "non_finite_torque",
+            FaultKind::EncoderJump => "encoder_jump",
+            FaultKind::StaleReadings => "stale_readings",
+            FaultKind::VelocityLimit => "velocity_limit",
+            FaultKind::Watchdog => "watchdog",
+            FaultKind::Device(_) => "device",
+        }
+    }
+
+    /// Whether the fault latches zero torque until the session ends.
+    pub fn zeroes_torque(self) -> bool {
+        !matches!(self, FaultKind::VelocityLimit | FaultKind::Watchdog)
+    }
+}
+
+/// A fault: what, when (session time, s), on which motor if any, and the offending value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fault {
+    pub kind: FaultKind,
+    pub time: f64,
+    pub motor: Option<usize>,
+    pub value: f64,
+}
+
+impl fmt::Display for Fault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let what = match self.kind {
+            FaultKind::NonFiniteReading => "a sensor reading is not finite: zero torque, latched".to_string(),
+            FaultKind::NonFiniteForce => "the controller force is not finite: zero torque, latched".to_string(),
+            FaultKind::NonFiniteTorque => "a torque is not finite: zero torque, latched".to_string(),
+            FaultKind::EncoderJump => format!("encoder jumped by {:.4} rad in one tick: zero torque, latched", self.value),
+            FaultKind::StaleReadings => format!("{} readings in a row repeat the same sample: zero torque, latched", self.value),
+            FaultKind::VelocityLimit => format!("handle speed {:.3} m/s over the limit: damping only, latched", self.value),
+            FaultKind::Watchdog => format!("external force not updated for {:.3} s: force ramps to zero", self.value),
+            FaultKind::Device(d) => format!("device fault: {d}: zero torque, latched"),
+        };
+        match self.motor {
+            Some(m) => write!(f, "t = {:.6} s: motor {}: {what}", self.time, m + 1),
+            None => write!(f, "t = {:.6} s: {what}", self.time),
+        }
+    }
+}
+
+const MAX_FAULTS: usize = 16;
+
+/// The safety layer's state: latched faults and ramps.
+#[derive(Clone, Debug)]
+pub struct Safety {
+    pub cfg: SafetyConfig,
+    faults: [Option<Fault>; MAX_FAULTS],
+    count: usize,
+    bits: u32,
+    zero_torque: bool,
+    velocity_latched: bool,
+    start: Option<f64>,
+    last_time: Option<f64>,
+    stale: u32,
+    last_theta: Option<[f64; 3]>,
+    last_seq: Option<(u64, f64)>,
+    torque_scaled: u64,
+    force_limited: u64,
+}
+
+/// What safety did to one tick's force and torque.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Limited {
+    /// Scale of the controller force from the ramps (start-up, watchdog), 0..1.
+    pub force_scale: f64,
+    /// Scale applied to the torque vector to respect the motor limits, 0..1.
+    pub torque_scale: f64,
+}
+
+impl Safety {
+    pub fn new(cfg: SafetyConfig) -> Safety {
+        Safety {
+            cfg,
+            faults: [None; MAX_FAULTS],
+            count: 0,
+            bits: 0,
+            zero_torque: false,
+            velocity_latched: false,
+            start: None,
+            last_time: None,
+            stale: 0,
+            last_theta: None,
+            last_seq: None,
+            torque_scaled: 0,
+            force_limited: 0,
+        }
+    }
+
+    /// Record a fault (once per kind) and latch its response.
+    pub fn raise(&mut self, kind: FaultKind, time: f64, motor: Option<usize>, value: f64) {
+        if kind.zeroes_torque() {
+            self.zero_torque = true;
+        }
+        if kind == FaultKind::VelocityLimit {
+            self.velocity_latched = true;
+        }
+        if self.bits & kind.bit() == 0 && self.count < MAX_FAULTS {
+            self.faults[self.count] = Some(Fault { kind, time, motor, value });
+            self.count += 1;
+        }
+        self.bits |= kind.bit();
+    }
+
+    pub fn faults(&self) -> impl Iterator<Item = &Fault> {
+        self.faults[..self.count].iter().flatten()
+    }
+
+    pub fn fault_bits(&self) -> u32 {
+        self.bits
+    }
+
+    pub fn torque_is_zeroed(&self) -> bool {
+        self.zero_torque
+    }
+
+    /// Ticks whose torque was scaled down to the motor limits / whose force hit the limit.
+    pub fn saturation_counts(&self) -> (u64, u64) {
+        (self.torque_scaled, self.force_limited)
+    }
+
+    /// Sensor checks on a new reading: finite, fresh, no impossible encoder step.
+    pub fn check_reading(&mut self, time: f64, theta: &[f64; 3], pots: &[f64; 3]) {
+        if self.start.is_none() {
+            self.start = Some(time);
+        }
+        if !time.is_finite() || theta.iter().chain(pots.iter()).any(|x| !x.is_finite()) {
+            self.raise(FaultKind::NonFiniteReading, time, None, f64::NAN);
+            return;
+        }
+        if self.last_time == Some(time) {
+            self.stale += 1;
+            if self.stale > self.cfg.max_stale_readings {
+                self.raise(FaultKind::StaleReadings, time, None, self.stale as f64);
+            }
+        } else {
+            self.stale = 0;
+        }
+        if let Some(prev) = self.last_theta {
+            for i in 0..3 {
+                let step = (theta[i] - prev[i]).abs();
+                if step > self.cfg.max_encoder_step {
+                    self.raise(FaultKind::EncoderJump, time, Some(i), step);
+                }
+            }
+        }
+        self.last_time = Some(time);
+        self.last_theta = Some(*theta);
+    }
+
+    /// The force to apply (device frame R, N) from the controller's force `f_r`, the handle
+    /// position `x_r` and velocity `v_r` (R), and the workspace `bounds` (R, [min, max]).
+    #[allow(clippy::too_many_arguments)]
+    pub fn limit_force(
+        &mut self,
+        time: f64,
+        f_r: [f64; 3],
+        x_r: &[f64; 3],
+        v_r: &[f64; 3],
+        bounds: &[[f64; 2]; 3],
+        external_seq: Option<u64>,
+    ) -> ([f64; 3], f64) {
+        if f_r.iter().any(|x| !x.is_finite()) {
+            self.raise(FaultKind::NonFiniteForce, time, None, f64::NAN);
+        }
+        if self.zero_torque {
+            return ([0.0; 3], 0.0);
+        }
+        let speed = norm(v_r);
+        if speed > self.cfg.max_velocity {
+            self.raise(FaultKind::VelocityLimit, time, None, speed);
+        }
+        if self.velocity_latched {
+            let b = self.cfg.velocity_fault_damping;
+            return (self.clamp_force(std::array::from_fn(|i| -b * v_r[i])), 0.0);
+        }
+        // Ramps: start-up, and the watchdog on an external force that stops changing.
+        let t0 = self.start.unwrap_or(time);
+        let mut scale = if self.cfg.ramp_in > 0.0 { ((time - t0) / self.cfg.ramp_in).clamp(0.0, 1.0) } else { 1.0 };
+        if let Some(seq) = external_seq {
+            match self.last_seq {
+                Some((s, _)) if s == seq => {}
+                _ => self.last_seq = Some((seq, time)),
+            }
+            let (_, since) = self.last_seq.unwrap_or((seq, time));
+            let quiet = time - since;
+            if quiet > self.cfg.watchdog_timeout {
+                self.raise(FaultKind::Watchdog, time, None, quiet);
+                let r = 1.0 - (quiet - self.cfg.watchdog_timeout) / self.cfg.watchdog_ramp.max(1e-9);
+                scale *= r.clamp(0.0, 1.0);
+            }
+        }
+        let mut f: [f64; 3] = f_r.map(|x| x * scale);
+        // Soft walls inside each face of the workspace cube.
+        let m = self.cfg.wall_margin;
+        for i in 0..3 {
+            let lo = bounds[i][0] + m - x_r[i];
+            let hi = x_r[i] - (bounds[i][1] - m);
+            if lo > 0.0 {
+                f[i] += self.cfg.wall_stiffness * lo - self.cfg.wall_damping * v_r[i].min(0.0);
+            } else if hi > 0.0 {
+                f[i] -= self.cfg.wall_stiffness * hi + self.cfg.wall_damping * v_r[i].max(0.0);
+            }
+        }
+        (self.clamp_force(f), scale)
+    }
+
+    /// The force limit, direction kept.
+    fn clamp_force(&mut self, f: [f64; 3]) -> [f64; 3] {
+        let n = norm(&f);
+        if n > self.cfg.max_force {
+            self.force_limited += 1;
+            let k = self.cfg.max_force / n;
+            return f.map(|x| x * k);
+        }
+        f
+    }
+
+    /// Motor torques within their limits by scaling the whole vector (its direction kept);
+    /// anything non-finite, or a latched fault, gives zero torque.
+    pub fn limit_torque(&mut self, time: f64, tau: [f64; 3]) -> ([f64; 3], f64) {
+        if tau.iter().any(|x| !x.is_finite()) {
+            self.raise(FaultKind::NonFiniteTorque, time, None, f64::NAN);
+        }
+        if self.zero_torque {
+            return ([0.0; 3], 0.0);
+        }
+        let mut k: f64 = 1.0;
+        for i in 0..3 {
+            let lim = self.cfg.max_torque[i];
+            if tau[i].abs() > lim {
+                k = k.min(lim / tau[i].abs());
+            }
+        }
+        if k < 1.0 {
+            self.torque_scaled += 1;
+        }
+        (tau.map(|x| x * k), k)
+    }
+}
+
+fn norm(v: &[f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}

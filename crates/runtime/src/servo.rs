@@ -1,0 +1,296 @@
+//! The servo loop. One tick: read → kinematics and filtered velocity → controller force →
+//! τ = Jᵀ F + gravity compensation (+ optional dynamic feed-forward) → safety → write, then a
+//! telemetry record into the SPSC ring (never blocking: a full ring counts a drop). No heap
+//! allocation and no lock in a tick: parameters come through a triple buffer.
+//! Two runners drive the same tick: real time (absolute deadlines on CLOCK_MONOTONIC) and
+//! stepped (a simulated clock, deterministic).
+
+use std::sync::Arc;
+
+use rcube_model::{dynamics, wrist, Configuration, Device, Vector3};
+
+use crate::clock::{monotonic_ns, Clock};
+use crate::control::ControlParams;
+use crate::device::{HapticDevice, JointReading};
+use crate::filter::VelocityFilter;
+use crate::rt::{self, RtPolicy};
+use crate::safety::{FaultKind, Safety};
+use crate::telemetry::{Histogram, TickRecord};
+
+/// The loop's own settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ServoConfig {
+    pub rate_hz: f64,
+    /// Low-pass cutoff of the velocity estimate (Hz).
+    pub velocity_cutoff_hz: f64,
+}
+
+impl Default for ServoConfig {
+    fn default() -> Self {
+        ServoConfig { rate_hz: 10_000.0, velocity_cutoff_hz: 300.0 }
+    }
+}
+
+pub struct Servo<D: HapticDevice> {
+    model: Arc<Device>,
+    pub device: D,
+    params: triple_buffer::Output<ControlParams>,
+    ring: Option<rtrb::Producer<TickRecord>>,
+    pub safety: Safety,
+    filter: VelocityFilter,
+    prev_dtheta: Option<([f64; 3], f64)>,
+    bounds: [[f64; 2]; 3],
+    centre_w: Vector3<f64>,
+    pub config: ServoConfig,
+    tick: u64,
+    last_reading: JointReading,
+    /// Telemetry records the ring had no room for.
+    pub dropped_records: u64,
+    pub max_force: f64,
+    pub max_torque: f64,
+}
+
+impl<D: HapticDevice> Servo<D> {
+    pub fn new(
+        model: Arc<Device>,
+        device: D,
+        params: triple_buffer::Output<ControlParams>,
+        ring: Option<rtrb::Producer<TickRecord>>,
+        safety: Safety,
+        config: ServoConfig,
+    ) -> Servo<D> {
+        let bounds = std::array::from_fn(|i| {
+            let l = &model.params.legs[i];
+            let h = l.l1 * model.legs[i].theta_max.sin();
+            [l.s - h, l.s + h]
+        });
+        let centre_w = model.c_wr * model.workspace_center();
+        Servo {
+            filter: VelocityFilter::new(config.velocity_cutoff_hz),
+            model,
+            device,
+            params,
+            ring,
+            safety,
+            prev_dtheta: None,
+            bounds,
+            centre_w,
+            config,
+            tick: 0,
+            last_reading: JointReading::default(),
+            dropped_records: 0,
+            max_force: 0.0,
+            max_torque: 0.0,
+        }
+    }
+
+    pub fn period(&self) -> f64 {
+        1.0 / self.config.rate_hz
+    }
+
+    /// One tick. `scheduled` and `lateness` are the runner's (s); the record's compute time is
+    /// filled in by the runner.
+    pub fn tick(&mut self, scheduled: f64, lateness: f64) -> TickRecord {
+        let reading = match self.device.read() {
+            Ok(r) => r,
+            Err(e) => {
+                self.safety.raise(FaultKind::Device(e), self.last_reading.time, None, 0.0);
+                self.last_reading
+            }
+        };
+        self.last_reading = reading;
+        let t = reading.time;
+        self.safety.check_reading(t, &reading.theta, &reading.pots);
+        let dev = &*self.model;
+        let th = Vector3::from(reading.theta);
+        let dth = self.filter.update(&reading.theta, t);
+        let params = *self.params.read();
+        let cfg = Configuration::new(dev, &th);
+        let jd = Vector3::from_fn(|i, _| dev.params.legs[i].l1 * cfg.cos[i]);
+        let v_r = jd.component_mul(&Vector3::from(dth));
+        let x_w = dev.c_wr * cfg.wrist;
+        let v_w = dev.c_wr * v_r;
+        let rel: [f64; 3] = (x_w - self.centre_w).into();
+        let f_cmd_w = params.field.force(&rel, &v_w.into());
+        let f_cmd_r: [f64; 3] = (dev.c_wr.transpose() * Vector3::from(f_cmd_w)).into();
+        let (f_r, force_scale) =
+            self.safety.limit_force(t, f_cmd_r, &cfg.wrist.into(), &v_r.into(), &self.bounds, params.field.external_seq());
+        // τ = Jᵀ F (eq. 7) + τ_g (eq. 18) + optionally M θ̈ + h for the measured motion.
+        let mut comp = Vector3::zeros();
+        if params.gravity_compensation || params.feedforward {
+            let ddth = match self.prev_dtheta {
+                Some((p, t0)) if t > t0 => Vector3::from_fn(|i, _| (dth[i] - p[i]) / (t - t0)),
+                _ => Vector3::zeros(),
+            };
+            let ddth = if params.feedforward { ddth } else { Vector3::zeros() };
+            let dth_v = if params.feedforward { Vector3::from(dth) } else { Vector3::zeros() };
+            comp = dynamics::inverse_dynamics_at(dev, &cfg, &dth_v, &ddth, &Vector3::zeros(), params.gravity_compensation);
+        }
+        self.prev_dtheta = Some((dth, t));
+        let tau_req: [f64; 3] = (jd.component_mul(&Vector3::from(f_r)) + comp).into();
+        let (tau, torque_scale) = self.safety.limit_torque(t, tau_req);
+        if let Err(e) = self.device.write(&tau) {
+            self.safety.raise(FaultKind::Device(e), t, None, 0.0);
+            let _ = self.device.write(&[0.0; 3]);
+        }
+        // What reaches the hand: the torque beyond what holds and moves the mechanism.
+        let tau_g = if params.gravity_compensation {
+            comp
+        } else {
+            dynamics::inverse_dynamics_at(dev, &cfg, &Vector3::zeros(), &Vector3::zeros(), &Vector3::zeros(), true)
+        };
+        let f_applied_r = (Vector3::from(tau) - tau_g).component_div(&jd);
+        let f_applied_w = dev.c_wr * f_applied_r;
+        let fnorm = f_applied_w.norm();
+        if fnorm.is_finite() && fnorm > self.max_force {
+            self.max_force = fnorm;
+        }
+        for x in tau {
+            if x.abs() > self.max_torque {
+                self.max_torque = x.abs();
+            }
+        }
+        let q = wrist::joint_angles(dev, &Vector3::from(reading.pots));
+        let rec = TickRecord {
+            tick: self.tick,
+            scheduled,
+            lateness,
+            compute: 0.0,
+            time: t,
+            counts: reading.counts,
+            theta: reading.theta,
+            dtheta: dth,
+            pos_w: x_w.into(),
+            vel_w: v_w.into(),
+            force_cmd_w: f_cmd_w,
+            force_w: f_applied_w.into(),
+            torque: tau,
+            pots: reading.pots,
+            wrist_q: q.into(),
+            quat: wrist::handle_quaternion(dev, &q),
+            force_scale,
+            torque_scale,
+            fault_bits: self.safety.fault_bits(),
+        };
+        self.tick += 1;
+        rec
+    }
+
+    /// Push a record to the recording thread; never blocks.
+    #[inline]
+    pub fn publish(&mut self, rec: TickRecord) {
+        if let Some(ring) = self.ring.as_mut() {
+            if ring.push(rec).is_err() {
+                self.dropped_records += 1;
+            }
+        }
+    }
+}
+
+/// Timing of a run.
+#[derive(Clone, Debug)]
+pub struct RunStats {
+    pub ticks: u64,
+    pub wall_time: f64,
+    /// Start lateness against the absolute schedule (s).
+    pub lateness: Histogram,
+    /// Tick start to torque written (s).
+    pub compute: Histogram,
+    /// Ticks that started more than one period late.
+    pub deadline_misses: u64,
+    pub rt_policy: RtPolicy,
+}
+
+/// How to run in real time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RealTime {
+    /// Ask for SCHED_FIFO at this priority (None: stay SCHED_OTHER).
+    pub fifo_priority: Option<i32>,
+    pub lock_memory: bool,
+    /// Spin for the last part of each wait (s).
+    pub spin: f64,
+}
+
+impl Default for RealTime {
+    fn default() -> Self {
+        RealTime { fifo_priority: Some(80), lock_memory: true, spin: 30e-6 }
+    }
+}
+
+/// Run `ticks` ticks against absolute deadlines t_k = k T on CLOCK_MONOTONIC (from the
+/// clock's start), on the calling thread. `between` runs after each tick (off the critical
+/// path): the session uses it to apply scheduled parameter changes.
+pub fn run_realtime<D: HapticDevice>(
+    servo: &mut Servo<D>,
+    clock: &Clock,
+    ticks: u64,
+    opts: RealTime,
+    mut between: impl FnMut(u64, f64),
+) -> RunStats {
+    let policy = match opts.fifo_priority {
+        Some(p) => rt::request(p, opts.lock_memory),
+        None => rt::normal(),
+    };
+    let period_ns = (1e9 / servo.config.rate_hz).round() as u64;
+    let spin_ns = (opts.spin * 1e9) as u64;
+    let start = clock.start_ns();
+    let mut lateness = Histogram::new();
+    let mut compute = Histogram::new();
+    let mut misses = 0;
+    let t_begin = monotonic_ns();
+    // Start one period after the session's clock start, so that tick 0 can be on time.
+    let first = (t_begin - start) / period_ns + 1;
+    for k in 0..ticks {
+        let due = start + (first + k) * period_ns;
+        rt::sleep_until(due, spin_ns);
+        let begun = monotonic_ns();
+        let late = begun.saturating_sub(due) as f64 * 1e-9;
+        if begun > due + period_ns {
+            misses += 1;
+        }
+        let scheduled = (due - start) as f64 * 1e-9;
+        let mut rec = servo.tick(scheduled, late);
+        let done = monotonic_ns();
+        rec.compute = (done - begun) as f64 * 1e-9;
+        lateness.add(late);
+        compute.add(rec.compute);
+        servo.publish(rec);
+        between(k, scheduled);
+    }
+    let wall = (monotonic_ns() - t_begin) as f64 * 1e-9;
+    rt::release(&policy);
+    RunStats { ticks, wall_time: wall, lateness, compute, deadline_misses: misses, rt_policy: policy }
+}
+
+/// Run `ticks` ticks on a simulated clock: t_k = k T exactly, no sleeping, deterministic.
+/// Compute times are measured for the statistics but kept out of the records.
+pub fn run_stepped<D: HapticDevice>(
+    servo: &mut Servo<D>,
+    clock: &Clock,
+    ticks: u64,
+    mut between: impl FnMut(u64, f64),
+) -> RunStats {
+    let period_ns = 1e9 / servo.config.rate_hz;
+    let mut compute = Histogram::new();
+    let t_begin = monotonic_ns();
+    for k in 0..ticks {
+        let t_ns = (k as f64 * period_ns).round() as u64;
+        clock.set_ns(t_ns);
+        let begun = monotonic_ns();
+        let rec = servo.tick(t_ns as f64 * 1e-9, 0.0);
+        compute.add((monotonic_ns() - begun) as f64 * 1e-9);
+        servo.publish(rec);
+        between(k, t_ns as f64 * 1e-9);
+    }
+    let wall = (monotonic_ns() - t_begin) as f64 * 1e-9;
+    let mut lateness = Histogram::new();
+    lateness.add(0.0);
+    RunStats {
+        ticks,
+        wall_time: wall,
+        lateness,
+        compute,
+        deadline_misses: 0,
+        rt_policy: RtPolicy { policy: "stepped (simulated clock)".into(), fifo: false, memory_locked: false },
+    }
+}

@@ -1,0 +1,214 @@
+//! A session: a device backend (the twin, or a recording played back), the servo loop in its
+//! own thread (real time) or on a simulated clock (stepped), the recording thread, and the
+//! summary the CLI prints.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use rcube_model::Device;
+use serde_json::{json, Value};
+
+use crate::clock::Clock;
+use crate::control::ControlParams;
+use crate::device::HapticDevice;
+use crate::playback::Playback;
+use crate::record::{self, McapFile};
+use crate::safety::{Fault, Safety, SafetyConfig};
+use crate::servo::{run_realtime, run_stepped, RealTime, RunStats, Servo, ServoConfig};
+use crate::telemetry::TickRecord;
+use crate::twin::{Twin, TwinConfig, TwinTruth};
+
+/// Which device the loop drives.
+#[derive(Clone, Debug)]
+pub enum Backend {
+    Twin(TwinConfig),
+    /// Play an rcube MCAP recording back through the loop.
+    Playback(PathBuf),
+}
+
+#[derive(Clone, Debug)]
+pub struct SessionConfig {
+    pub scene: String,
+    pub hand: String,
+    pub servo: ServoConfig,
+    pub duration: f64,
+    /// None: stepped (simulated clock, deterministic).
+    pub realtime: Option<RealTime>,
+    pub control: ControlParams,
+    /// Parameter changes at session times (s), applied through the loop's triple buffer.
+    pub schedule: Vec<(f64, ControlParams)>,
+    pub backend: Backend,
+    pub safety: SafetyConfig,
+    pub record: Option<PathBuf>,
+    /// Hand the records back to the caller (for the Python API's arrays).
+    pub keep_telemetry: bool,
+}
+
+impl SessionConfig {
+    pub fn new(dev: &Device) -> SessionConfig {
+        SessionConfig {
+            scene: "free".into(),
+            hand: "free".into(),
+            servo: ServoConfig::default(),
+            duration: 10.0,
+            realtime: Some(RealTime::default()),
+            control: ControlParams::default(),
+            schedule: Vec::new(),
+            backend: Backend::Twin(TwinConfig::default()),
+            safety: SafetyConfig::for_device(dev),
+            record: None,
+            keep_telemetry: false,
+        }
+    }
+}
+
+pub struct SessionOutput {
+    pub summary: Value,
+    pub stats: RunStats,
+    pub faults: Vec<Fault>,
+    pub telemetry: Vec<TickRecord>,
+    /// The twin's hidden state at the end (None for playback).
+    pub truth: Option<TwinTruth>,
+    /// Playback only: the torques the recording wrote and those the loop wrote now.
+    pub playback_torques: Option<(Vec<[f64; 3]>, Vec<[f64; 3]>)>,
+}
+
+fn ring_capacity(ticks: u64) -> usize {
+    // Room for about a second at 10 kHz: the recorder drains it every millisecond.
+    (ticks as usize + 1).clamp(1024, 1 << 14)
+}
+
+/// Run a session to its end and return its summary and telemetry.
+pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, String> {
+    if !(cfg.servo.rate_hz > 0.0 && cfg.servo.rate_hz.is_finite()) {
+        return Err(format!("rate {} Hz: must be a positive number", cfg.servo.rate_hz));
+    }
+    if !(cfg.duration > 0.0 && cfg.duration.is_finite()) {
+        return Err(format!("duration {} s: must be a positive number", cfg.duration));
+    }
+    let ticks = (cfg.duration * cfg.servo.rate_hz).round().max(1.0) as u64;
+    let clock = if cfg.realtime.is_some() { Clock::monotonic() } else { Clock::simulated() };
+    let counts = dev.params.encoders.as_ref().map(|e| e.counts_per_turn).unwrap_or(1 << 20);
+    match &cfg.backend {
+        Backend::Twin(tc) => {
+            let twin = Twin::new(dev.clone(), tc.clone(), clock.clone());
+            drive(dev, cfg.clone(), ticks, clock, twin, |t| (Some(t.truth()), None))
+        }
+        Backend::Playback(path) => {
+            let pb = Playback::from_mcap(path, counts, clock.clone())?;
+            let ticks = ticks.min(pb.len() as u64);
+            drive(dev, cfg.clone(), ticks, clock, pb, |p| (None, Some((p.recorded_torque.clone(), p.written.clone()))))
+        }
+    }
+}
+
+type Extra = (Option<TwinTruth>, Option<(Vec<[f64; 3]>, Vec<[f64; 3]>)>);
+
+fn drive<D: HapticDevice + 'static>(
+    dev: Arc<Device>,
+    cfg: SessionConfig,
+    ticks: u64,
+    clock: Clock,
+    mut device: D,
+    extra: impl FnOnce(&D) -> Extra,
+) -> Result<SessionOutput, String> {
+    let mut metadata = BTreeMap::new();
+    metadata.insert("device".to_string(), dev.params.name.clone());
+    metadata.insert("scene".to_string(), cfg.scene.clone());
+    metadata.insert("hand".to_string(), cfg.hand.clone());
+    metadata.insert("rate_hz".to_string(), cfg.servo.rate_hz.to_string());
+    metadata.insert("backend".to_string(), device.name().to_string());
+    metadata.insert("mode".to_string(), if cfg.realtime.is_some() { "realtime" } else { "stepped" }.to_string());
+    let file = match &cfg.record {
+        Some(p) => Some(McapFile::create(p, &metadata)?),
+        None => None,
+    };
+    let (producer, consumer) = rtrb::RingBuffer::new(ring_capacity(ticks));
+    let done = Arc::new(AtomicBool::new(false));
+    let recorder = record::spawn(consumer, file, cfg.keep_telemetry, ticks as usize, done.clone());
+    let (mut input, output) = triple_buffer::triple_buffer(&cfg.control);
+    device.enable().map_err(|e| e.to_string())?;
+    let safety = Safety::new(cfg.safety);
+    let mut servo = Servo::new(dev.clone(), device, output, Some(producer), safety, cfg.servo);
+    let mut schedule = cfg.schedule.clone();
+    schedule.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut next = 0;
+    let mut between = move |_k: u64, t: f64| {
+        while next < schedule.len() && schedule[next].0 <= t {
+            input.write(schedule[next].1);
+            next += 1;
+        }
+    };
+    let (stats, mut servo) = match cfg.realtime {
+        Some(rt) => {
+            let handle = std::thread::Builder::new()
+                .name("rcube-servo".into())
+                .spawn(move || {
+                    let stats = run_realtime(&mut servo, &clock, ticks, rt, &mut between);
+                    (stats, servo)
+                })
+                .map_err(|e| e.to_string())?;
+            handle.join().map_err(|_| "the servo thread panicked".to_string())?
+        }
+        None => {
+            let stats = run_stepped(&mut servo, &clock, ticks, &mut between);
+            (stats, servo)
+        }
+    };
+    let _ = servo.device.write(&[0.0; 3]);
+    servo.device.disable();
+    done.store(true, Ordering::Release);
+    let recorded = recorder.join().map_err(|_| "the recording thread panicked".to_string())?;
+    let faults: Vec<Fault> = servo.safety.faults().copied().collect();
+    let summary = summarize(&cfg, &stats, &servo, &faults);
+    if let Some(e) = recorded.error {
+        return Err(format!("recording failed: {e}"));
+    }
+    if let Some(mut f) = recorded.file {
+        for fault in &faults {
+            f.write_fault(fault.time, &fault_json(fault))?;
+        }
+        f.finish(stats.ticks as f64 / cfg.servo.rate_hz, &summary)?;
+    }
+    let (truth, playback_torques) = extra(&servo.device);
+    Ok(SessionOutput { summary, stats, faults, telemetry: recorded.records, truth, playback_torques })
+}
+
+pub fn fault_json(f: &Fault) -> Value {
+    json!({"kind": f.kind.name(), "time_s": f.time, "motor": f.motor.map(|m| m + 1), "value": f.value, "message": f.to_string()})
+}
+
+fn summarize<D: HapticDevice>(cfg: &SessionConfig, stats: &RunStats, servo: &Servo<D>, faults: &[Fault]) -> Value {
+    let us = 1e6;
+    let (torque_scaled, force_limited) = servo.safety.saturation_counts();
+    json!({
+        "scene": cfg.scene,
+        "hand": cfg.hand,
+        "backend": servo.device.name(),
+        "mode": if cfg.realtime.is_some() { "realtime" } else { "stepped" },
+        "duration_s": cfg.duration,
+        "rate_hz_target": cfg.servo.rate_hz,
+        "rate_hz": stats.ticks as f64 / stats.wall_time.max(1e-12),
+        "ticks": stats.ticks,
+        "wall_time_s": stats.wall_time,
+        "deadline_misses": stats.deadline_misses,
+        "deadline_miss_fraction": stats.deadline_misses as f64 / stats.ticks.max(1) as f64,
+        "period_jitter_p50_us": stats.lateness.quantile(0.5) * us,
+        "period_jitter_p99_us": stats.lateness.quantile(0.99) * us,
+        "period_jitter_max_us": stats.lateness.max() * us,
+        "tick_compute_p50_us": stats.compute.quantile(0.5) * us,
+        "tick_compute_p99_us": stats.compute.quantile(0.99) * us,
+        "tick_compute_max_us": stats.compute.max() * us,
+        "rt_policy": stats.rt_policy.policy,
+        "memory_locked": stats.rt_policy.memory_locked,
+        "max_force_n": servo.max_force,
+        "max_torque_nm": servo.max_torque,
+        "torque_limited_ticks": torque_scaled,
+        "force_limited_ticks": force_limited,
+        "telemetry_dropped": servo.dropped_records,
+        "recorded": cfg.record.as_ref().map(|p| p.display().to_string()),
+        "faults": faults.iter().map(fault_json).collect::<Vec<_>>(),
+    })
+}

@@ -1,0 +1,250 @@
+//! The scripted hand that holds the twin's handle: a target trajectory in the world frame,
+//! relative to the workspace centre, and the user's arm impedance that couples it to the
+//! handle (a mass moving with the handle, a spring and a damper to the target).
+
+use std::fmt;
+
+/// The arm's impedance. Defaults: a relaxed grip on a desktop device (hand and forearm about
+/// 0.25 kg at the handle, 300 N/m, 4 N·s/m; within the ranges reported for human arms).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmImpedance {
+    pub mass: f64,
+    pub stiffness: f64,
+    pub damping: f64,
+}
+
+impl Default for ArmImpedance {
+    fn default() -> Self {
+        ArmImpedance { mass: 0.25, stiffness: 300.0, damping: 4.0 }
+    }
+}
+
+/// A hand target trajectory (world frame, metres, relative to the workspace centre).
+#[derive(Clone, Debug, PartialEq)]
+pub enum HandScript {
+    /// No hand on the handle.
+    Free,
+    /// The hand holds the handle at the centre.
+    Hold,
+    /// Down along −z(W) by `depth` over `move_time`, a steady press for `hold_time`, back up.
+    Push { depth: f64, move_time: f64, hold_time: f64 },
+    /// Down by `depth`, then along x(W) to +`amplitude`, to −`amplitude` and back to 0 over
+    /// `stroke_time` while pressing, then back up.
+    Stroke { depth: f64, move_time: f64, amplitude: f64, stroke_time: f64 },
+    /// A circle of `radius` in the horizontal plane, one turn per `period` (radius eased in).
+    Circle { radius: f64, period: f64 },
+    /// A sinusoid along `axis` (unit, world) of `amplitude` and `freq` (Hz).
+    Sine { axis: [f64; 3], amplitude: f64, freq: f64 },
+    /// Timed positions, linearly interpolated (held at the ends).
+    Csv { t: Vec<f64>, p: Vec<[f64; 3]> },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandScriptError(pub String);
+
+impl fmt::Display for HandScriptError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for HandScriptError {}
+
+/// (1 − cos πs)/2 for s in [0, 1] and its derivative: a move with zero speed at both ends.
+fn ease(s: f64) -> (f64, f64) {
+    let s = s.clamp(0.0, 1.0);
+    let pi = std::f64::consts::PI;
+    (0.5 * (1.0 - (pi * s).cos()), 0.5 * pi * (pi * s).sin())
+}
+
+impl HandScript {
+    pub const NAMES: [&'static str; 7] = ["free", "hold", "push", "stroke", "circle", "sine", "FILE.csv"];
+
+    /// Parse `NAME[:key=value,...]`, e.g. `push:depth=0.015,hold=2` or `sine:axis=z,amplitude=0.01,freq=2`,
+    /// or the path of a CSV file with columns t, x, y, z (s, m). Lengths in m, times in s.
+    pub fn parse(spec: &str) -> Result<HandScript, HandScriptError> {
+        let (name, args) = spec.split_once(':').unwrap_or((spec, ""));
+        if name.ends_with(".csv") {
+            return HandScript::from_csv_file(name);
+        }
+        let mut kv: Vec<(String, String)> = Vec::new();
+        for item in args.split(',').filter(|s| !s.is_empty()) {
+            let (k, v) = item
+                .split_once('=')
+                .ok_or_else(|| HandScriptError(format!("hand script {spec:?}: {item:?} is not key=value")))?;
+            kv.push((k.trim().to_string(), v.trim().to_string()));
+        }
+        // The sine's axis is a word, not a number: take it first.
+        let axis_name = match kv.iter().position(|(k, _)| k == "axis") {
+            Some(i) if name == "sine" => kv.remove(i).1,
+            _ => "x".into(),
+        };
+        let mut take = |key: &str, default: f64| -> Result<f64, HandScriptError> {
+            match kv.iter().position(|(k, _)| k == key) {
+                None => Ok(default),
+                Some(i) => {
+                    let (_, v) = kv.remove(i);
+                    let x: f64 = v
+                        .parse()
+                        .map_err(|_| HandScriptError(format!("hand script {spec:?}: {key}={v} is not a number")))?;
+                    if !x.is_finite() {
+                        return Err(HandScriptError(format!("hand script {spec:?}: {key}={v} is not finite")));
+                    }
+                    Ok(x)
+                }
+            }
+        };
+        let script = match name {
+            "free" => HandScript::Free,
+            "hold" => HandScript::Hold,
+            "push" => HandScript::Push {
+                depth: take("depth", 0.015)?,
+                move_time: take("move", 1.0)?,
+                hold_time: take("hold", 2.0)?,
+            },
+            "stroke" => HandScript::Stroke {
+                depth: take("depth", 0.015)?,
+                move_time: take("move", 1.0)?,
+                amplitude: take("amplitude", 0.03)?,
+                stroke_time: take("stroke", 4.0)?,
+            },
+            "circle" => HandScript::Circle { radius: take("radius", 0.02)?, period: take("period", 2.0)? },
+            "sine" => {
+                let axis = match axis_name.as_str() {
+                    "x" => [1.0, 0.0, 0.0],
+                    "y" => [0.0, 1.0, 0.0],
+                    "z" => [0.0, 0.0, 1.0],
+                    other => {
+                        return Err(HandScriptError(format!("hand script {spec:?}: axis={other} must be x, y or z (world)")))
+                    }
+                };
+                HandScript::Sine { axis, amplitude: take("amplitude", 0.02)?, freq: take("freq", 1.0)? }
+            }
+            other => {
+                return Err(HandScriptError(format!(
+                    "unknown hand script {other:?}: use one of {}",
+                    HandScript::NAMES.join(", ")
+                )))
+            }
+        };
+        drop(take);
+        if let Some((k, _)) = kv.first() {
+            return Err(HandScriptError(format!("hand script {spec:?}: unknown parameter {k:?}")));
+        }
+        script.check()?;
+        Ok(script)
+    }
+
+    fn check(&self) -> Result<(), HandScriptError> {
+        let bad = |what: &str| Err(HandScriptError(format!("hand script: {what} must be positive")));
+        match self {
+            HandScript::Push { move_time, hold_time, .. } if *move_time <= 0.0 || *hold_time < 0.0 => bad("move/hold time"),
+            HandScript::Stroke { move_time, stroke_time, .. } if *move_time <= 0.0 || *stroke_time <= 0.0 => bad("move/stroke time"),
+            HandScript::Circle { period, .. } if *period <= 0.0 => bad("period"),
+            HandScript::Sine { freq, .. } if *freq <= 0.0 => bad("freq"),
+            _ => Ok(()),
+        }
+    }
+
+    /// Read a CSV of `t,x,y,z` rows (s, m; a header line is allowed), times increasing.
+    pub fn from_csv_file(path: &str) -> Result<HandScript, HandScriptError> {
+        let text = std::fs::read_to_string(path).map_err(|e| HandScriptError(format!("{path}: {e}")))?;
+        HandScript::from_csv_str(&text, path)
+    }
+
+    pub fn from_csv_str(text: &str, origin: &str) -> Result<HandScript, HandScriptError> {
+        let mut t = Vec::new();
+        let mut p = Vec::new();
+        for (n, line) in text.lines().enumerate() {
+            let line = line.trim();
+            if line.is_empty() || line.starts_with('#') {
+                continue;
+            }
+            let cols: Vec<&str> = line.split(',').map(str::trim).collect();
+            let nums: Result<Vec<f64>, _> = cols.iter().map(|c| c.parse::<f64>()).collect();
+            let nums = match nums {
+                Ok(v) => v,
+                Err(_) if t.is_empty() && n == 0 => continue, // header
+                Err(_) => return Err(HandScriptError(format!("{origin}:{}: expected numbers t,x,y,z, got {line:?}", n + 1))),
+            };
+            if nums.len() != 4 || nums.iter().any(|x| !x.is_finite()) {
+                return Err(HandScriptError(format!("{origin}:{}: expected 4 finite numbers t,x,y,z, got {line:?}", n + 1)));
+            }
+            if let Some(&last) = t.last() {
+                if nums[0] <= last {
+                    return Err(HandScriptError(format!("{origin}:{}: time {} does not increase", n + 1, nums[0])));
+                }
+            }
+            t.push(nums[0]);
+            p.push([nums[1], nums[2], nums[3]]);
+        }
+        if t.is_empty() {
+            return Err(HandScriptError(format!("{origin}: no rows t,x,y,z")));
+        }
+        Ok(HandScript::Csv { t, p })
+    }
+
+    /// Target position and velocity at time t (world frame, relative to the workspace
+    /// centre), or None when no hand holds the handle.
+    pub fn target(&self, t: f64) -> Option<([f64; 3], [f64; 3])> {
+        let down = |depth: f64, s: f64, rate: f64| -> ([f64; 3], [f64; 3]) {
+            let (e, de) = ease(s);
+            ([0.0, 0.0, -depth * e], [0.0, 0.0, -depth * de * rate])
+        };
+        Some(match self {
+            HandScript::Free => return None,
+            HandScript::Hold => ([0.0; 3], [0.0; 3]),
+            HandScript::Push { depth, move_time, hold_time } => {
+                let (m, h) = (*move_time, *hold_time);
+                if t < m {
+                    down(*depth, t / m, 1.0 / m)
+                } else if t < m + h {
+                    ([0.0, 0.0, -depth], [0.0; 3])
+                } else {
+                    let (p, v) = down(*depth, 1.0 - (t - m - h) / m, 1.0 / m);
+                    (p, [-v[0], -v[1], -v[2]])
+                }
+            }
+            HandScript::Stroke { depth, move_time, amplitude, stroke_time } => {
+                let (m, s) = (*move_time, *stroke_time);
+                if t < m {
+                    down(*depth, t / m, 1.0 / m)
+                } else if t < m + s {
+                    let w = 2.0 * std::f64::consts::PI / s;
+                    let u = t - m;
+                    ([amplitude * (w * u).sin(), 0.0, -depth], [amplitude * w * (w * u).cos(), 0.0, 0.0])
+                } else {
+                    let (p, v) = down(*depth, 1.0 - (t - m - s) / m, 1.0 / m);
+                    (p, [-v[0], -v[1], -v[2]])
+                }
+            }
+            HandScript::Circle { radius, period } => {
+                let w = 2.0 * std::f64::consts::PI / period;
+                let (e, de) = ease(t / period);
+                let (r, dr) = (radius * e, radius * de / period);
+                let (s, c) = (w * t).sin_cos();
+                ([r * c, r * s, 0.0], [dr * c - r * w * s, dr * s + r * w * c, 0.0])
+            }
+            HandScript::Sine { axis, amplitude, freq } => {
+                let w = 2.0 * std::f64::consts::PI * freq;
+                let (x, v) = (amplitude * (w * t).sin(), amplitude * w * (w * t).cos());
+                (axis.map(|a| a * x), axis.map(|a| a * v))
+            }
+            HandScript::Csv { t: ts, p } => {
+                let n = ts.len();
+                if t <= ts[0] || n == 1 {
+                    (p[0], [0.0; 3])
+                } else if t >= ts[n - 1] {
+                    (p[n - 1], [0.0; 3])
+                } else {
+                    let k = ts.partition_point(|&x| x <= t) - 1;
+                    let s = (t - ts[k]) / (ts[k + 1] - ts[k]);
+                    let dt = ts[k + 1] - ts[k];
+                    let pos = std::array::from_fn(|i| p[k][i] + s * (p[k + 1][i] - p[k][i]));
+                    let vel = std::array::from_fn(|i| (p[k + 1][i] - p[k][i]) / dt);
+                    (pos, vel)
+                }
+            }
+        })
+    }
+}

@@ -1,0 +1,344 @@
+//! The digital twin: the device's full closed-chain dynamics (the model's M, h, τ_g),
+//! integrated by classical Runge-Kutta 4 at a fixed internal step up to the time of each
+//! reading, with the mechanical joint stops, joint friction, motor torque limits, encoder and
+//! potentiometer quantisation, a scripted hand and injected faults. It implements
+//! `HapticDevice` like real hardware would: `read` returns the sensors at the clock's time.
+
+pub mod hand;
+
+use std::sync::Arc;
+
+use rcube_model::{dynamics, kinematics, wrist, Configuration, Device, Matrix3, Vector3};
+
+use crate::clock::Clock;
+use crate::device::{DeviceFault, HapticDevice, JointReading};
+pub use hand::{ArmImpedance, HandScript};
+
+/// Faults the twin can be told to produce, to test the loop's safety responses.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FaultPlan {
+    /// At `time`, motor `motor`'s encoder jumps by `counts` (and stays offset).
+    pub encoder_glitch: Option<(f64, usize, i64)>,
+    /// From `time`, motor `motor`'s encoder stops changing.
+    pub stuck_encoder: Option<(f64, usize)>,
+    /// From `time`, `count` consecutive exchanges are lost: reads return the previous sample
+    /// and torque commands do not arrive.
+    pub dropped_ticks: Option<(f64, u32)>,
+}
+
+/// The twin's settings. Friction is on by default with the device file's values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TwinConfig {
+    /// Largest internal integration step (s).
+    pub max_step: f64,
+    pub friction: bool,
+    pub gravity: bool,
+    /// Coulomb friction is τ_c tanh(θ̇/ω_c): smooth through zero speed (rad/s).
+    pub coulomb_smoothing: f64,
+    /// Joint stops at ±θ_iT/2: a one-sided spring-damper (N·m/rad, N·m·s/rad).
+    pub stop_stiffness: f64,
+    pub stop_damping: f64,
+    pub hand: HandScript,
+    pub arm: ArmImpedance,
+    /// Wrist joint angles over time: q_j = amplitude_j sin(2π f_j t) (rad, Hz).
+    pub wrist_amplitude: [f64; 3],
+    pub wrist_freq: [f64; 3],
+    /// Potentiometer reading quantum (reading units; 5 V over 12 bits by default).
+    pub pot_quantum: f64,
+    pub initial_theta: [f64; 3],
+    pub initial_dtheta: [f64; 3],
+    pub faults: FaultPlan,
+}
+
+impl Default for TwinConfig {
+    fn default() -> Self {
+        TwinConfig {
+            max_step: 25e-6,
+            friction: true,
+            gravity: true,
+            coulomb_smoothing: 0.01,
+            stop_stiffness: 2000.0,
+            stop_damping: 2.0,
+            hand: HandScript::Free,
+            arm: ArmImpedance::default(),
+            wrist_amplitude: [0.3, 0.2, 0.5],
+            wrist_freq: [0.2, 0.3, 0.25],
+            pot_quantum: 5.0 / 4096.0,
+            initial_theta: [0.0; 3],
+            initial_dtheta: [0.0; 3],
+            faults: FaultPlan::default(),
+        }
+    }
+}
+
+/// What the twin knows that its sensors do not say (for tests and analyses).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TwinTruth {
+    pub time: f64,
+    pub theta: [f64; 3],
+    pub dtheta: [f64; 3],
+    /// Torque the motors actually apply after their limits (N·m).
+    pub motor_torque: [f64; 3],
+    /// Force the hand applies to the handle, world frame (N).
+    pub hand_force_w: [f64; 3],
+    /// Hand target, world frame, absolute (m).
+    pub hand_target_w: [f64; 3],
+}
+
+pub struct Twin {
+    dev: Arc<Device>,
+    cfg: TwinConfig,
+    clock: Clock,
+    t: f64,
+    theta: Vector3<f64>,
+    dtheta: Vector3<f64>,
+    /// Commanded torque, held until the next write.
+    command: [f64; 3],
+    enabled: bool,
+    counts_per_turn: u32,
+    peak_torque: f64,
+    max_speed: f64,
+    viscous: f64,
+    coulomb: f64,
+    centre_w: Vector3<f64>,
+    last_reading: JointReading,
+    dropped_left: u32,
+    dropped_started: bool,
+    glitch_done: bool,
+    stuck_counts: Option<i64>,
+    last_hand_force_w: [f64; 3],
+}
+
+impl Twin {
+    pub fn new(dev: Arc<Device>, cfg: TwinConfig, clock: Clock) -> Twin {
+        let p = &dev.params;
+        let (peak, speed) = p.motors.as_ref().map(|m| (m.peak_torque, m.max_speed)).unwrap_or((f64::INFINITY, f64::INFINITY));
+        let (viscous, coulomb) = p.friction.as_ref().map(|f| (f.viscous, f.coulomb)).unwrap_or((0.0, 0.0));
+        let counts = p.encoders.as_ref().map(|e| e.counts_per_turn).unwrap_or(1 << 20);
+        let centre_w = dev.c_wr * dev.workspace_center();
+        let t0 = clock.now();
+        Twin {
+            theta: Vector3::from(cfg.initial_theta),
+            dtheta: Vector3::from(cfg.initial_dtheta),
+            cfg,
+            clock,
+            t: t0,
+            command: [0.0; 3],
+            enabled: false,
+            counts_per_turn: counts,
+            peak_torque: peak,
+            max_speed: speed,
+            viscous,
+            coulomb,
+            centre_w,
+            last_reading: JointReading::default(),
+            dropped_left: 0,
+            dropped_started: false,
+            glitch_done: false,
+            stuck_counts: None,
+            last_hand_force_w: [0.0; 3],
+            dev,
+        }
+    }
+
+    pub fn config(&self) -> &TwinConfig {
+        &self.cfg
+    }
+
+    /// Torque the motors deliver for a command at speed θ̇: clamped to the peak torque, and
+    /// falling linearly to zero at the speed limit when it drives the motion (back-EMF).
+    fn motor_torque(&self, dth: &Vector3<f64>) -> [f64; 3] {
+        if !self.enabled {
+            return [0.0; 3];
+        }
+        std::array::from_fn(|i| {
+            let t = self.command[i].clamp(-self.peak_torque, self.peak_torque);
+            if self.max_speed.is_finite() && t * dth[i] > 0.0 {
+                t * (1.0 - dth[i].abs() / self.max_speed).max(0.0)
+            } else {
+                t
+            }
+        })
+    }
+
+    /// Force the hand applies to the handle in W, with the hand mass handled separately.
+    fn hand_force_w(&self, t: f64, x_w: &Vector3<f64>, v_w: &Vector3<f64>) -> Option<Vector3<f64>> {
+        let (p, v) = self.cfg.hand.target(t)?;
+        let arm = &self.cfg.arm;
+        let target = self.centre_w + Vector3::from(p);
+        Some(arm.stiffness * (target - x_w) + arm.damping * (Vector3::from(v) - v_w))
+    }
+
+    /// θ̈ of the twin: (M + m_h JᵀJ) θ̈ = τ_m − τ_friction + τ_stop − (h + τ_g − Jᵀ F_hand) − m_h Jᵀ J̇θ̇.
+    fn acceleration(&self, t: f64, th: &Vector3<f64>, dth: &Vector3<f64>) -> Vector3<f64> {
+        let dev = &*self.dev;
+        let cfg = Configuration::new(dev, th);
+        let mut tau = Vector3::from(self.motor_torque(dth));
+        if self.cfg.friction {
+            for i in 0..3 {
+                tau[i] -= self.viscous * dth[i] + self.coulomb * (dth[i] / self.cfg.coulomb_smoothing).tanh();
+            }
+        }
+        for i in 0..3 {
+            let lim = dev.legs[i].theta_max;
+            let over = if th[i] > lim { th[i] - lim } else if th[i] < -lim { th[i] + lim } else { 0.0 };
+            if over != 0.0 {
+                tau[i] -= self.cfg.stop_stiffness * over + self.cfg.stop_damping * dth[i];
+            }
+        }
+        let jd = Vector3::from_fn(|i, _| dev.params.legs[i].l1 * cfg.cos[i]);
+        let mut mass = dynamics::mass_matrix_at(dev, &cfg);
+        let mut force_r = Vector3::zeros(); // force of the device on the hand, F = −F_hand
+        if self.cfg.hand.target(t).is_some() {
+            let x_w = dev.c_wr * cfg.wrist;
+            let v_w = dev.c_wr * jd.component_mul(dth);
+            if let Some(fh) = self.hand_force_w(t, &x_w, &v_w) {
+                force_r = -(dev.c_wr.transpose() * fh);
+            }
+            let mh = self.cfg.arm.mass;
+            mass += Matrix3::from_diagonal(&jd.component_mul(&jd)) * mh;
+            // m_h ẍ = m_h (J θ̈ + J̇ θ̇): the J̇ θ̇ part, J̇_ii = −l1 sin θ_i θ̇_i.
+            for i in 0..3 {
+                let jdot = -dev.params.legs[i].l1 * cfg.sin[i] * dth[i];
+                tau[i] -= mh * jd[i] * jdot * dth[i];
+            }
+        }
+        let bias = dynamics::inverse_dynamics_at(dev, &cfg, dth, &Vector3::zeros(), &force_r, self.cfg.gravity);
+        match mass.cholesky() {
+            Some(ch) => ch.solve(&(tau - bias)),
+            None => Vector3::repeat(f64::NAN),
+        }
+    }
+
+    /// Integrate from the twin's time to `t_end` by RK4 steps of at most `max_step`.
+    fn advance(&mut self, t_end: f64) {
+        let span = t_end - self.t;
+        if span <= 0.0 {
+            return;
+        }
+        let n = (span / self.cfg.max_step).ceil().max(1.0) as usize;
+        let h = span / n as f64;
+        for _ in 0..n {
+            let (t, x, v) = (self.t, self.theta, self.dtheta);
+            let a1 = self.acceleration(t, &x, &v);
+            let (x2, v2) = (x + 0.5 * h * v, v + 0.5 * h * a1);
+            let a2 = self.acceleration(t + 0.5 * h, &x2, &v2);
+            let (x3, v3) = (x + 0.5 * h * v2, v + 0.5 * h * a2);
+            let a3 = self.acceleration(t + 0.5 * h, &x3, &v3);
+            let (x4, v4) = (x + h * v3, v + h * a3);
+            let a4 = self.acceleration(t + h, &x4, &v4);
+            self.theta = x + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4);
+            self.dtheta = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+            self.t = t + h;
+        }
+    }
+
+    /// The state the sensors do not show.
+    pub fn truth(&self) -> TwinTruth {
+        let dev = &*self.dev;
+        let x_w = dev.c_wr * kinematics::forward(dev, &self.theta);
+        let v_w = dev.c_wr * kinematics::cartesian_velocity(dev, &self.theta, &self.dtheta);
+        let fh = self.hand_force_w(self.t, &x_w, &v_w).unwrap_or_else(Vector3::zeros);
+        let target = self.cfg.hand.target(self.t).map(|(p, _)| self.centre_w + Vector3::from(p)).unwrap_or(x_w);
+        TwinTruth {
+            time: self.t,
+            theta: self.theta.into(),
+            dtheta: self.dtheta.into(),
+            motor_torque: self.motor_torque(&self.dtheta),
+            hand_force_w: fh.into(),
+            hand_target_w: target.into(),
+        }
+    }
+
+    /// Kinetic plus potential energy of the mechanism (J), for integrator checks.
+    pub fn energy(&self) -> f64 {
+        dynamics::kinetic_energy(&self.dev, &self.theta, &self.dtheta) + dynamics::potential_energy(&self.dev, &self.theta)
+    }
+
+    fn wrist_readings(&self, t: f64) -> [f64; 3] {
+        let q = Vector3::from_fn(|j, _| {
+            self.cfg.wrist_amplitude[j] * (2.0 * std::f64::consts::PI * self.cfg.wrist_freq[j] * t).sin()
+        });
+        let r = wrist::readings(&self.dev, &q);
+        let qn = self.cfg.pot_quantum;
+        std::array::from_fn(|j| if qn > 0.0 { (r[j] / qn).round() * qn } else { r[j] })
+    }
+
+    pub fn last_hand_force_w(&self) -> [f64; 3] {
+        self.last_hand_force_w
+    }
+}
+
+impl HapticDevice for Twin {
+    fn enable(&mut self) -> Result<(), DeviceFault> {
+        self.enabled = true;
+        Ok(())
+    }
+
+    fn disable(&mut self) {
+        self.command = [0.0; 3];
+        self.enabled = false;
+    }
+
+    fn is_enabled(&self) -> bool {
+        self.enabled
+    }
+
+    fn read(&mut self) -> Result<JointReading, DeviceFault> {
+        let now = self.clock.now();
+        self.advance(now);
+        self.last_hand_force_w = self.truth().hand_force_w;
+        let f = &self.cfg.faults;
+        if let Some((t0, n)) = f.dropped_ticks {
+            if now >= t0 && !self.dropped_started {
+                self.dropped_started = true;
+                self.dropped_left = n;
+            }
+            if self.dropped_left > 0 {
+                self.dropped_left -= 1;
+                return Ok(self.last_reading);
+            }
+        }
+        let q = std::f64::consts::TAU / self.counts_per_turn as f64;
+        let mut counts: [i64; 3] = std::array::from_fn(|i| (self.theta[i] / q).round() as i64);
+        if let Some((t0, motor, jump)) = f.encoder_glitch {
+            if now >= t0 {
+                counts[motor] += jump;
+                self.glitch_done = true;
+            }
+        }
+        if let Some((t0, motor)) = f.stuck_encoder {
+            if now >= t0 {
+                let c = *self.stuck_counts.get_or_insert(counts[motor]);
+                counts[motor] = c;
+            }
+        }
+        let reading = JointReading {
+            time: now,
+            counts,
+            theta: counts.map(|c| c as f64 * q),
+            pots: self.wrist_readings(now),
+        };
+        self.last_reading = reading;
+        Ok(reading)
+    }
+
+    fn write(&mut self, torque: &[f64; 3]) -> Result<(), DeviceFault> {
+        if !self.enabled {
+            return Err(DeviceFault::NotEnabled);
+        }
+        if self.dropped_left > 0 {
+            return Ok(()); // lost on the way
+        }
+        self.command = *torque;
+        Ok(())
+    }
+
+    fn counts_per_turn(&self) -> u32 {
+        self.counts_per_turn
+    }
+
+    fn name(&self) -> &'static str {
+        "twin"
+    }
+}

@@ -1,0 +1,57 @@
+//! The twin's physics through the loop: gravity compensation holds the handle, without it the
+//! handle falls, and a frictionless twin under zero torque conserves energy.
+
+mod common;
+
+use std::sync::Arc;
+
+use common::{prototype, stepped};
+use rcube_model::{kinematics, Device, Vector3};
+use rcube_runtime::clock::Clock;
+use rcube_runtime::{ControlParams, HapticDevice, Twin, TwinConfig};
+
+fn wrist_w(dev: &Device, th: [f64; 3]) -> Vector3<f64> {
+    dev.c_wr * kinematics::forward(dev, &Vector3::from(th))
+}
+
+#[test]
+fn gravity_compensation_holds_the_free_handle() {
+    let out = stepped(5.0, 1000.0, ControlParams::default(), TwinConfig::default());
+    let dev = prototype();
+    let start = wrist_w(&dev, [0.0; 3]);
+    let truth = out.truth.unwrap();
+    let drift = (wrist_w(&dev, truth.theta) - start).norm();
+    assert!(drift < 1e-4, "drift {drift} m in 5 s");
+    assert!(out.faults.is_empty(), "{:?}", out.faults);
+}
+
+#[test]
+fn without_gravity_compensation_the_handle_falls() {
+    let control = ControlParams { gravity_compensation: false, ..ControlParams::default() };
+    let out = stepped(1.0, 1000.0, control, TwinConfig::default());
+    let dev = prototype();
+    let truth = out.truth.unwrap();
+    let dz = wrist_w(&dev, truth.theta)[2] - wrist_w(&dev, [0.0; 3])[2];
+    assert!(dz < -0.02, "the handle moved {dz} m along z(W)");
+}
+
+#[test]
+fn frictionless_twin_conserves_energy() {
+    let dev = Arc::new(Device::prototype());
+    let clock = Clock::simulated();
+    let cfg = TwinConfig { friction: false, initial_dtheta: [1.0, -0.7, 0.4], initial_theta: [0.2, -0.1, 0.3], ..TwinConfig::default() };
+    let mut twin = Twin::new(dev, cfg, clock.clone());
+    twin.enable().unwrap();
+    let e0 = twin.energy();
+    let mut worst: f64 = 0.0;
+    for k in 1..=1000u64 {
+        clock.set_ns(k * 100_000); // 0.1 s in 0.1 ms reads, clear of the joint stops
+        twin.read().unwrap();
+        worst = worst.max((twin.energy() - e0).abs());
+    }
+        let truth = twin.truth();
+    assert!(truth.theta.iter().all(|t| t.abs() < 1.0), "{:?}", truth.theta);
+    println!("energy drift {worst:.3e} J over 0.1 s (E0 = {e0:.6} J)");
+    // RK4 at 25 µs: the drift is at the level of rounding (about 1e-12 of E).
+    assert!(worst < 1e-9 * e0.abs(), "energy drift {worst:e} J");
+}
