@@ -1,0 +1,32 @@
+"""`rcube report`: the analysis report (the paper reproduced, and the design analyses it lacks)."""
+
+import time
+from pathlib import Path
+
+from . import add_device_option, load_device
+
+
+def run(args) -> int:
+    t0 = time.perf_counter()
+    dev = load_device(args)  # a bad device file fails here, before anything is written
+    from ..report.writer import write_report
+
+    R = write_report(dev, args.out, device_file=args.device, t_start=t0)
+    wc = {(e["range_cm"], e["freq_hz"]): e for e in R["worst_case"] if e["definition"] == "centred_shifted"}
+    print(f"device                {R['device']['name']}")
+    print(f"theta_T (eq. 2)       {R['theta_total_deg']:.2f} deg (paper {R['paper']['theta_total_deg']})")
+    print(f"static max |tau|      {R['static_max_torque_nm']:.4f} N·m, 0.8 N along +z(W) (paper about 0.22)")
+    print(f"gravity max |tau|     {R['gravity_max_torque_nm']:.4f} N·m")
+    print(f"Figure 9 max |tau|    {R['fig9_max_torque_nm']:.6f} N·m (paper just above 1)")
+    for (a, f), e in wc.items():
+        if e["max_torque_nm"] is not None:
+            print(f"worst case {a:g} cm {f:g} Hz  {e['max_torque_nm']:.3f} N·m (paper {e['paper_nm']}, ratio {e['ratio']:.3f})")
+    print(f"timing                computations {R['compute_s']:.2f} s, whole report {R['total_s']:.2f} s")
+    print(f"report                {Path(args.out) / 'report.html'}")
+    return 0
+
+
+def register(sub) -> None:
+    sp = add_device_option(sub.add_parser("report", help="write the analysis report (HTML, figures, results.json)"))
+    sp.add_argument("--out", metavar="DIR", default="out/report", help="output directory (default out/report)")
+    sp.set_defaults(func=run)
