@@ -257,7 +257,18 @@ def section_worst(R) -> str:
             + (" — the range holds the paper's 3.43 N·m" if inside else f" — the paper's 3.43 N·m lies outside it")
             + f", while Figure 9's peak (the motion the paper verified in Simscape) stays within "
             f"{sens['fig9_min_nm']:.3f}..{sens['fig9_max_nm']:.3f} N·m. The worst case is a property of the legs' "
-            f"geometry at the bounds that the paper does not give; Figure 9 is not.</li>")
+            f"geometry at the bounds that the paper does not give; Figure 9 is not.")
+        cl = sens.get("closest_to_paper")
+        if cl:
+            r0 = cl["leg_reach_mm"][0]
+            items[-1] += (
+                f" The variant nearest 3.43 N·m (platform joints moved by ({cl['da_mm']:+.0f}, {cl['dn_mm']:+.0f}) mm) gives "
+                + ", ".join(f"{r['max_torque_nm']:.2f}" for r in cl["worst_case"]) + " N·m for the four scenarios (ratios "
+                + ", ".join(f"{r['ratio']:.3f}" for r in cl["worst_case"])
+                + f"), Figure 9 {cl['fig9_nm']:.3f} N·m and a static maximum of {cl['static_max_torque_nm']:.3f} N·m; its "
+                f"leg 1 spans {r0[0]:.1f}..{r0[1]:.1f} mm, close to the fold at {cl['singular_radii_mm'][0][0]:.2f} mm. "
+                "It is evidence of how much the unpublished geometry matters, not a proposal for the prototype's.")
+        items[-1] += "</li>"
     h1, h2 = hy.get("coupler_mass_typo"), hy.get("normal_mass_without_cos2")
     if h1 and h2:
         items.append(

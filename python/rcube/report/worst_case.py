@@ -250,7 +250,7 @@ def _shift_platform_joints(toml: str, da_mm: float, dn_mm: float) -> str:
 
 
 def geometry_sensitivity(dev: Device, da_mm=None, dn_mm=None, range_m: float = 0.04,
-                         freq_hz: float = 7.0, samples: int = 1001) -> dict:
+                         freq_hz: float = 7.0, samples: int = 501) -> dict:
     """The (range, freq) worst case ('centred, shifted inside', max over the 27 points,
     coarse sampling) and the Figure 9 peak for leg geometries around the device's own: every
     leg's platform joint p_i5 moved by (δa, δn) along (U_a, U_n). Only p_i5 − p_i3 changes
@@ -282,7 +282,33 @@ def geometry_sensitivity(dev: Device, da_mm=None, dn_mm=None, range_m: float = 0
     pj = dev.params["legs"][0]["platform_joint"]
     cj = dev.params["legs"][0]["coupler_joint"]
     valid = ~np.isnan(wc)
+    closest = None
+    if valid.any():
+        # the variant nearest the paper's (4 cm, 7 Hz) number, evaluated like the device itself
+        ref = next(v for a, f, v in paper.WORST_CASE if a == range_m * 100 and f == freq_hz)
+        i, j = np.unravel_index(int(np.nanargmin(np.abs(wc - ref))), wc.shape)
+        d = Device.from_toml_str(_shift_platform_joints(base, da_mm[i], dn_mm[j]), "variant")
+        from .common import grid as _grid
+
+        gv = _grid(d)
+        rows = []
+        for a_cm, f_hz, p_nm in paper.WORST_CASE:
+            mv = motions(d, "centred_shifted", a_cm / 100)
+            pk, *_ = _evaluate(d, mv, 2 * np.pi * f_hz, 2001)
+            rows.append({"range_cm": a_cm, "freq_hz": f_hz, "max_torque_nm": float(pk.max()),
+                         "paper_nm": p_nm, "ratio": float(pk.max() / p_nm)})
+        reach = d.leg_reach()
+        closest = {
+            "da_mm": float(da_mm[i]), "dn_mm": float(dn_mm[j]),
+            "worst_case": rows,
+            "fig9_nm": float(f9[i, j]),
+            "static_max_torque_nm": float(np.abs(d.static_torque(gv["theta"], d.to_device(np.array([0, 0, 0.8])))).max()),
+            "gravity_max_torque_nm": float(np.abs(d.gravity_torque(gv["theta"])).max()),
+            "leg_reach_mm": [[r["min"] * 1e3, r["max"] * 1e3] for r in reach],
+            "singular_radii_mm": [list(np.array(r["singular_radii"]) * 1e3) for r in reach],
+        }
     return {
+        "closest_to_paper": closest,
         "available": True,
         "range_cm": range_m * 100, "freq_hz": freq_hz,
         "da_mm": da_mm.tolist(), "dn_mm": dn_mm.tolist(),
