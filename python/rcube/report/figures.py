@@ -55,6 +55,9 @@ def _slices(fig, axs, values, axes_m, *, cmap="viridis", vmin=None, vmax=None, l
     with a colour bar right of the row."""
     n1 = values.shape[0]
     idx = slice_indices(n1, len(axs))
+    if mark is not None and mark[0] not in idx:  # show the marked point's own slice instead of the nearest
+        k = int(np.argmin([abs(i - mark[0]) for i in idx]))
+        idx[k] = int(mark[0])
     a2, a3 = axes_m[1] * 1e3, axes_m[2] * 1e3
     ext = [a2[0], a2[-1], a3[0], a3[-1]]
     vmin = np.nanmin(values) if vmin is None else vmin
@@ -71,7 +74,7 @@ def _slices(fig, axs, values, axes_m, *, cmap="viridis", vmin=None, vmax=None, l
         if k > 0:
             ax.set_yticklabels([])
         if mark is not None and i == mark[0]:
-            ax.plot(a2[mark[1]], a3[mark[2]], "r+", ms=10, mew=1.5)
+            ax.plot(a2[mark[1]], a3[mark[2]], "r+", ms=12, mew=2, clip_on=False)
     axs[0].set_ylabel("U3 (mm)")
     pos = axs[-1].get_position()
     cax = fig.add_axes([pos.x1 + 0.008, pos.y0, 0.010, pos.height])
