@@ -7,7 +7,7 @@ BIN    := $(CURDIR)/$(VENV)/bin
 PY     := $(BIN)/python
 DEPS   := $(VENV)/.deps-installed
 BUILT  := $(VENV)/.rcube-built
-RUST_SOURCES := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml $(wildcard Cargo.lock) devices/prototype.toml
+RUST_SOURCES := $(shell find crates -name "*.rs" -o -name Cargo.toml) Cargo.toml .cargo/config.toml $(wildcard Cargo.lock) devices/prototype.toml
 
 .PHONY: demo test test-rust test-python bench build clean
 

@@ -7,6 +7,16 @@ use nalgebra::Vector3;
 use crate::device::Device;
 use crate::error::ModelError;
 use crate::leg::LegPlane;
+use crate::real::Real;
+
+/// The per-θ data over any `Real` scalar.
+#[derive(Clone, Copy, Debug)]
+pub struct Lanes<T> {
+    pub sin: [T; 3],
+    pub cos: [T; 3],
+    pub wrist: [T; 3],
+    pub legs: [LegPlane<T>; 3],
+}
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Configuration {
@@ -24,22 +34,27 @@ impl Configuration {
     /// (far outside the workspace), its plane holds NaN; `check` reports it.
     #[inline]
     pub fn new(dev: &Device, theta: &Vector3<f64>) -> Configuration {
+        let c = Configuration::lanes(dev, &[theta[0], theta[1], theta[2]]);
+        Configuration { theta: *theta, sin: c.sin, cos: c.cos, wrist: Vector3::from(c.wrist), legs: c.legs }
+    }
+
+    /// The same data over any `Real` (four states at once for the batched calls).
+    #[inline(always)]
+    pub fn lanes<T: Real>(dev: &Device, theta: &[T; 3]) -> Lanes<T> {
         let p = &dev.params.legs;
-        // libm's sincos shares one argument reduction between the sine and the cosine.
-        let (s0, c0) = libm::sincos(theta[0]);
-        let (s1, c1) = libm::sincos(theta[1]);
-        let (s2, c2) = libm::sincos(theta[2]);
-        let sin = [s0, s1, s2];
-        let cos = [c0, c1, c2];
-        let wrist = Vector3::new(p[0].s + p[0].l1 * s0, p[1].s + p[1].l1 * s1, p[2].s + p[2].l1 * s2);
-        // Written out per leg so that every index is a constant.
         let k = &dev.legs;
+        let (s0, c0) = theta[0].sin_cos();
+        let (s1, c1) = theta[1].sin_cos();
+        let (s2, c2) = theta[2].sin_cos();
+        let w = |i: usize, s: T| T::splat(p[i].s) + T::splat(p[i].l1) * s;
+        let wrist = [w(0, s0), w(1, s1), w(2, s2)];
+        // Written out per leg so that every index is a constant.
         let legs = [
             LegPlane::new(&p[0], &k[0], c0, wrist[1], wrist[2]),
             LegPlane::new(&p[1], &k[1], c1, wrist[2], wrist[0]),
             LegPlane::new(&p[2], &k[2], c2, wrist[0], wrist[1]),
         ];
-        Configuration { theta: *theta, sin, cos, wrist, legs }
+        Lanes { sin: [s0, s1, s2], cos: [c0, c1, c2], wrist, legs }
     }
 
     /// An error naming the leg if one cannot be assembled at this θ.

@@ -13,7 +13,9 @@ use nalgebra::{Matrix3, Vector3};
 use crate::configuration::Configuration;
 use crate::device::Device;
 use crate::frames::triad;
-use crate::leg::{perp, V2};
+use crate::leg::{perp, LegPlane, V2};
+use crate::real::Real;
+pub use wide::f64x4;
 use crate::statics::{add_leg_forces, gravity_parts_at, GravityParts};
 
 /// End velocities and accelerations of leg i in its plane: p_i3 moves along U_n with
@@ -44,37 +46,72 @@ fn wrist_rates(dev: &Device, cfg: &Configuration, dth: &Vector3<f64>, ddth: &Vec
 }
 
 /// Leg I's whole contribution to the fused inverse dynamics (I a constant, so that every
-/// index is known at compile time).
+/// index is known at compile time), over any `Real`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn fused_leg<const I: usize>(
+fn fused_leg<T: Real, const I: usize>(
     dev: &Device,
-    cfg: &Configuration,
-    g: &[f64; 3],
-    rates: &([f64; 3], [f64; 3], [f64; 3]),
-    dth: &[f64; 3],
-    ddth: &[f64; 3],
-    force: &[f64; 3],
-    tau: &mut [f64; 3],
+    sin: &[T; 3],
+    leg: &LegPlane<T>,
+    g: &[T; 3],
+    rates: &([T; 3], [T; 3], [T; 3]),
+    dth: &[T; 3],
+    ddth: &[T; 3],
+    force: &[T; 3],
+    tau: &mut [T; 3],
 ) {
     let (_, a, n) = triad(I);
+    let c = T::splat;
     let (jd, wd, wdd) = rates;
     let (l, k) = (&dev.params.legs[I], &dev.legs[I]);
-    let (s, c) = (cfg.sin[I], cfg.cos[I]);
+    let s = sin[I];
+    let cs = jd[I] * c(1.0 / l.l1);
     // Eq. (22): (GTM + m_i4 + m_i5) l1² (θ̈ cos² − θ̇² cos sin) + shaft inertias · θ̈;
     // eqs. (7)-(8): J_ii (F_i − (GTM + m_i4 + m_i5) g_i); eq. (17), general gravity.
-    tau[I] += jd[I] * (k.normal_mass * (wdd[I] - g[I]) + force[I]) + k.shaft_inertia * ddth[I]
-        - k.parallelogram_moment * (g[I] * c - g[n] * s);
+    tau[I] += jd[I] * (c(k.normal_mass) * (wdd[I] - g[I]) + force[I]) + c(k.shaft_inertia) * ddth[I]
+        - c(k.parallelogram_moment) * (g[I] * cs - g[n] * s);
     // Eqs. (23)-(25) with the in-plane gravity of eqs. (10)-(13) in the same loads.
-    let v3 = V2::new(0.0, -l.l1 * s * dth[I]);
-    let a3 = V2::new(0.0, -l.l1 * (s * ddth[I] + c * dth[I] * dth[I]));
-    let lp = &cfg.legs[I];
-    let (w4, w5) = lp.rates(v3, V2::new(wd[a], wd[n]));
-    let (r3, r5) = lp.reactions(l, a3, V2::new(wdd[a], wdd[n]), w4, w5, V2::new(g[a], g[n]));
+    let l1 = c(l.l1);
+    let v3 = V2::new(c(0.0), -(l1 * s * dth[I]));
+    let a3 = V2::new(c(0.0), -(l1 * (s * ddth[I] + cs * dth[I] * dth[I])));
+    let (w4, w5) = leg.rates(v3, V2::new(wd[a], wd[n]));
+    let (r3, r5) = leg.reactions(l, a3, V2::new(wdd[a], wdd[n]), w4, w5, V2::new(g[a], g[n]));
     // Eq. (14): p_i3 moves along U_n with l_i1 cos θ_i, p_i5 with the wrist's U_a, U_n parts.
-    tau[I] -= l.l1 * s * r3.y;
+    tau[I] -= l1 * s * r3.y;
     tau[a] += jd[a] * r5.x;
     tau[n] += jd[n] * r5.y;
+}
+
+/// The fused inverse dynamics over any `Real`: one pass over the three legs.
+#[inline(always)]
+fn fused<T: Real>(
+    dev: &Device,
+    sin: &[T; 3],
+    cos: &[T; 3],
+    legs: &[LegPlane<T>; 3],
+    dth: &[T; 3],
+    ddth: &[T; 3],
+    force: &[T; 3],
+    gravity: bool,
+) -> [T; 3] {
+    let c = T::splat;
+    let gr = dev.gravity_r;
+    let g = if gravity { [c(gr[0]), c(gr[1]), c(gr[2])] } else { [c(0.0); 3] };
+    let mut jd = [c(0.0); 3];
+    let mut wd = [c(0.0); 3];
+    let mut wdd = [c(0.0); 3];
+    for i in 0..3 {
+        let l1 = c(dev.params.legs[i].l1);
+        jd[i] = l1 * cos[i];
+        wd[i] = jd[i] * dth[i];
+        wdd[i] = jd[i] * ddth[i] - l1 * sin[i] * dth[i] * dth[i];
+    }
+    let rates = (jd, wd, wdd);
+    let mut tau = [c(0.0); 3];
+    fused_leg::<T, 0>(dev, sin, &legs[0], &g, &rates, dth, ddth, force, &mut tau);
+    fused_leg::<T, 1>(dev, sin, &legs[1], &g, &rates, dth, ddth, force, &mut tau);
+    fused_leg::<T, 2>(dev, sin, &legs[2], &g, &rates, dth, ddth, force, &mut tau);
+    tau
 }
 
 /// Full inverse dynamics at a configuration, all parts fused in one pass over the legs.
@@ -88,14 +125,23 @@ pub fn inverse_dynamics_at(
     force: &Vector3<f64>,
     gravity: bool,
 ) -> Vector3<f64> {
-    let g: [f64; 3] = if gravity { dev.gravity_r.into() } else { [0.0; 3] };
-    let rates = wrist_rates(dev, cfg, dth, ddth);
-    let (dth, ddth, force): ([f64; 3], [f64; 3], [f64; 3]) = ((*dth).into(), (*ddth).into(), (*force).into());
-    let mut tau = [0.0; 3];
-    fused_leg::<0>(dev, cfg, &g, &rates, &dth, &ddth, &force, &mut tau);
-    fused_leg::<1>(dev, cfg, &g, &rates, &dth, &ddth, &force, &mut tau);
-    fused_leg::<2>(dev, cfg, &g, &rates, &dth, &ddth, &force, &mut tau);
-    tau.into()
+    let arr = |v: &Vector3<f64>| [v[0], v[1], v[2]];
+    fused(dev, &cfg.sin, &cfg.cos, &cfg.legs, &arr(dth), &arr(ddth), &arr(force), gravity).into()
+}
+
+/// Inverse dynamics of four states at once (lane k of each argument is state k): the batched
+/// calls' kernel. Bit-identical to `inverse_dynamics` state by state.
+#[inline]
+pub fn inverse_dynamics_x4(
+    dev: &Device,
+    theta: &[f64x4; 3],
+    dth: &[f64x4; 3],
+    ddth: &[f64x4; 3],
+    force: &[f64x4; 3],
+    gravity: bool,
+) -> [f64x4; 3] {
+    let lanes = Configuration::lanes(dev, theta);
+    fused(dev, &lanes.sin, &lanes.cos, &lanes.legs, dth, ddth, force, gravity)
 }
 
 /// τ = M θ̈ + h + τ_g + Jᵀ F at θ (R frame, N·m). F is the force the device applies to the hand.

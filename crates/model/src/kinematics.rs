@@ -5,13 +5,14 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::device::Device;
 use crate::error::ModelError;
+use crate::real::sincos;
 
 /// Forward kinematics: wrist point W_r in R (m). Defined for any θ (eq. 1's W_ri).
 #[inline]
 pub fn forward(dev: &Device, theta: &Vector3<f64>) -> Vector3<f64> {
-    // libm, as in `Configuration::new`, so that both give the same wrist point to the bit.
+    // The same sine as `Configuration::new`, so that both give the same wrist point to the bit.
     let p = &dev.params.legs;
-    Vector3::from_fn(|i, _| p[i].s + p[i].l1 * libm::sin(theta[i]))
+    Vector3::from_fn(|i, _| p[i].s + p[i].l1 * sincos(theta[i]).0)
 }
 
 /// Inverse kinematics, eq. (4): θ_i = asin((W_ri − S_i)/l_i1). A point outside the workspace
@@ -47,7 +48,7 @@ pub fn inverse(dev: &Device, p: &Vector3<f64>) -> Result<Vector3<f64>, ModelErro
 #[inline]
 pub fn jacobian_diag(dev: &Device, theta: &Vector3<f64>) -> Vector3<f64> {
     let p = &dev.params.legs;
-    Vector3::from_fn(|i, _| p[i].l1 * libm::cos(theta[i]))
+    Vector3::from_fn(|i, _| p[i].l1 * sincos(theta[i]).1)
 }
 
 /// J(θ) as a matrix (R frame): Ẇ_r = J θ̇.
@@ -86,7 +87,7 @@ pub fn cartesian_acceleration(
     ddtheta: &Vector3<f64>,
 ) -> Vector3<f64> {
     Vector3::from_fn(|i, _| {
-        let (s, c) = libm::sincos(theta[i]);
+        let (s, c) = sincos(theta[i]);
         dev.params.legs[i].l1 * (c * ddtheta[i] - s * dtheta[i] * dtheta[i])
     })
 }
@@ -100,7 +101,7 @@ pub fn joint_acceleration(
 ) -> Result<Vector3<f64>, ModelError> {
     let mut out = Vector3::zeros();
     for i in 0..3 {
-        let (s, c) = libm::sincos(theta[i]);
+        let (s, c) = sincos(theta[i]);
         let l1 = dev.params.legs[i].l1;
         if c.abs() <= SINGULAR_COS {
             return Err(ModelError::Singular { axis: i + 1 });

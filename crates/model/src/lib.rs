@@ -15,6 +15,7 @@ pub mod frames;
 pub mod kinematics;
 pub mod leg;
 pub mod poses;
+pub mod real;
 pub mod statics;
 mod validate;
 pub mod wrist;

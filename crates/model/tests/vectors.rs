@@ -72,3 +72,26 @@ fn states_match_reference() {
         close3("parts total", k, &parts.total, &tau, 1e-12);
     }
 }
+
+#[test]
+fn four_lane_kernel_is_bit_identical_to_single_state() {
+    use rcube_model::dynamics::f64x4;
+    let r = reference();
+    let dev = Device::prototype();
+    let states = r["states"].as_array().unwrap();
+    for chunk in states.chunks(4) {
+        let pick = |key: &str, j: usize| -> f64x4 {
+            f64x4::new(std::array::from_fn(|k| chunk[k.min(chunk.len() - 1)][key][j].as_f64().unwrap()))
+        };
+        let lanes = |key: &str| [pick(key, 0), pick(key, 1), pick(key, 2)];
+        for gravity in [true, false] {
+            let tau = dynamics::inverse_dynamics_x4(&dev, &lanes("theta_rad"), &lanes("dtheta_rad_s"), &lanes("ddtheta_rad_s2"), &lanes("force_R_N"), gravity);
+            for (k, s) in chunk.iter().enumerate() {
+                let one = dynamics::inverse_dynamics(&dev, &v3(&s["theta_rad"]), &v3(&s["dtheta_rad_s"]), &v3(&s["ddtheta_rad_s2"]), &v3(&s["force_R_N"]), gravity);
+                for i in 0..3 {
+                    assert_eq!(tau[i].as_array()[k].to_bits(), one[i].to_bits(), "lane {k}, motor {i}");
+                }
+            }
+        }
+    }
+}

@@ -10,7 +10,8 @@ use rcube_model::{
     Matrix3, Vector3,
 };
 
-use crate::batch::{array, map, rows};
+use crate::batch::{array, map, map_x4, rows};
+use rcube_model::dynamics::f64x4;
 
 fn device_error(e: DeviceError) -> PyErr {
     match &e {
@@ -257,11 +258,9 @@ impl PyDevice {
 
     fn gravity_torque<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let z = Vector3::zeros();
-        let (n, v) = map(py, &[rows("theta", &theta)?], 3, |a, o| {
-            let cfg = Configuration::new(dev, &a[0]);
-            put3(o, &dynamics::inverse_dynamics_at(dev, &cfg, &z, &z, &z, true));
-            Ok(())
+        let zero = [f64x4::ZERO; 3];
+        let (n, v) = map_x4(py, &[rows("theta", &theta)?], |a| {
+            dynamics::inverse_dynamics_x4(dev, &a[0], &zero, &zero, &zero, true)
         }, explain(dev))?;
         array(py, v, &[n, 3])
     }
@@ -302,11 +301,9 @@ impl PyDevice {
         if let Some(f) = force.as_ref() {
             ins.push(rows("force", f)?);
         }
-        let (n, v) = map(py, &ins, 3, |a, o| {
-            let cfg = Configuration::new(dev, &a[0]);
-            let f = a.get(3).copied().unwrap_or_else(Vector3::zeros);
-            put3(o, &dynamics::inverse_dynamics_at(dev, &cfg, &a[1], &a[2], &f, gravity));
-            Ok(())
+        let zero = [f64x4::ZERO; 3];
+        let (n, v) = map_x4(py, &ins, |a| {
+            dynamics::inverse_dynamics_x4(dev, &a[0], &a[1], &a[2], a.get(3).unwrap_or(&zero), gravity)
         }, explain(dev))?;
         array(py, v, &[n, 3])
     }
