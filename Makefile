@@ -11,8 +11,12 @@ RUST_SOURCES := $(shell find crates -name "*.rs" -o -name Cargo.toml) Cargo.toml
 
 .PHONY: demo test test-rust test-python bench build clean
 
+# The main job on the prototype: its summary, the check against MuJoCo, and the report.
 demo: $(BUILT)
 	$(BIN)/rcube info
+	$(BIN)/rcube verify --states 20000
+	$(BIN)/rcube report --out out/report
+	@echo "report: $(CURDIR)/out/report/report.html"
 
 test: $(BUILT) test-rust test-python
 

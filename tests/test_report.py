@@ -76,9 +76,8 @@ def test_results_json_schema(proto):
     assert all(e["points_skipped"] == 18 and "skipped" in e["note"] for e in skip)
     shifted = [e for e in wc if e["definition"] == "centred_shifted"]
     assert all(e["points_shifted"] == 18 and "shifted" in e["note"] for e in shifted)
-    # the timings are measured and within the budget on this machine
-    assert 0 < R["compute_s"] <= 2.0
-    assert R["compute_s"] < R["total_s"] <= 30.0
+    # the timings are measured and reported (the budget is checked by make bench, not here)
+    assert 0 < R["compute_s"] < R["total_s"]
     assert "report.html" in proc.stdout
 
 
