@@ -644,3 +644,29 @@ fn joint_velocity_is_singular_at_ninety_degrees() {
     assert!(matches!(kinematics::joint_velocity(&dev, &th, &v), Err(ModelError::Singular { axis: 1 })));
     assert!(matches!(kinematics::joint_acceleration(&dev, &th, &v, &v), Err(ModelError::Singular { axis: 1 })));
 }
+
+#[test]
+fn wrist_calibration_recovers_known_gains_and_offsets() {
+    use rcube_model::wrist::calibrate;
+    let gain = [1.19, -0.87, 1.05];
+    let offset = [2.41, 2.62, 2.5];
+    let poses: Vec<[f64; 3]> = (0..7).map(|k| {
+        let t = k as f64 / 6.0 - 0.5;
+        [1.2 * t, -0.8 * t + 0.1 * t * t, 2.0 * t]
+    }).collect();
+    let readings: Vec<[f64; 3]> = poses.iter().map(|q| std::array::from_fn(|j| q[j] / gain[j] + offset[j])).collect();
+    let cal = calibrate(&readings, &poses).unwrap();
+    for j in 0..3 {
+        assert!((cal.gain[j] - gain[j]).abs() < 1e-12, "gain {j}: {}", cal.gain[j]);
+        assert!((cal.offset[j] - offset[j]).abs() < 1e-12, "offset {j}: {}", cal.offset[j]);
+        assert!(cal.rms_residual[j] < 1e-12);
+    }
+    // a noisy reading shows in the residual; identical readings cannot give a gain
+    let mut noisy = readings.clone();
+    noisy[3][1] += 0.01;
+    assert!(calibrate(&noisy, &poses).unwrap().rms_residual[1] > 1e-4);
+    let flat = vec![[2.5; 3]; 3];
+    let err = calibrate(&flat, &poses[..3]).unwrap_err();
+    assert!(err.contains("joint 4") && err.contains("same reading"), "{err}");
+    assert!(calibrate(&readings[..1], &poses[..1]).unwrap_err().contains("at least 2"));
+}
