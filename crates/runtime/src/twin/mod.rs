@@ -29,7 +29,7 @@ pub struct FaultPlan {
 /// The twin's settings. Friction is on by default with the device file's values.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TwinConfig {
-    /// Largest internal integration step (s).
+    /// Largest internal integration step (s): 50 µs, two RK4 steps per 10 kHz tick.
     pub max_step: f64,
     pub friction: bool,
     pub gravity: bool,
@@ -53,7 +53,7 @@ pub struct TwinConfig {
 impl Default for TwinConfig {
     fn default() -> Self {
         TwinConfig {
-            max_step: 25e-6,
+            max_step: 50e-6,
             friction: true,
             gravity: true,
             coulomb_smoothing: 0.01,
