@@ -208,16 +208,17 @@ impl Safety {
         (self.torque_scaled, self.force_limited)
     }
 
-    /// Sensor checks on a new reading: finite, fresh, no impossible encoder step.
-    pub fn check_reading(&mut self, time: f64, theta: &[f64; 3], pots: &[f64; 3]) {
+    /// Sensor checks on a new reading taken at `sampled` (device clock), checked at `time`
+    /// (session clock, the time faults carry): finite, fresh, no impossible encoder step.
+    pub fn check_reading(&mut self, time: f64, sampled: f64, theta: &[f64; 3], pots: &[f64; 3]) {
         if self.start.is_none() {
             self.start = Some(time);
         }
-        if !time.is_finite() || theta.iter().chain(pots.iter()).any(|x| !x.is_finite()) {
+        if !sampled.is_finite() || theta.iter().chain(pots.iter()).any(|x| !x.is_finite()) {
             self.raise(FaultKind::NonFiniteReading, time, None, f64::NAN);
             return;
         }
-        if self.last_time == Some(time) {
+        if self.last_time == Some(sampled) {
             self.stale += 1;
             if self.stale > self.cfg.max_stale_readings {
                 self.raise(FaultKind::StaleReadings, time, None, self.stale as f64);
@@ -233,7 +234,7 @@ impl Safety {
                 }
             }
         }
-        self.last_time = Some(time);
+        self.last_time = Some(sampled);
         self.last_theta = Some(*theta);
     }
 

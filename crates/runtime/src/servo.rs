@@ -94,16 +94,17 @@ impl<D: HapticDevice> Servo<D> {
         let reading = match self.device.read() {
             Ok(r) => r,
             Err(e) => {
-                self.safety.raise(FaultKind::Device(e), self.last_reading.time, None, 0.0);
+                self.safety.raise(FaultKind::Device(e), scheduled, None, 0.0);
                 self.last_reading
             }
         };
         self.last_reading = reading;
-        let t = reading.time;
-        self.safety.check_reading(t, &reading.theta, &reading.pots);
+        // Faults and ramps run on the session clock; the velocity filter on the sensor's.
+        let t = scheduled;
+        self.safety.check_reading(t, reading.time, &reading.theta, &reading.pots);
         let dev = &*self.model;
         let th = Vector3::from(reading.theta);
-        let dth = self.filter.update(&reading.theta, t);
+        let dth = self.filter.update(&reading.theta, reading.time);
         let params = *self.params.read();
         let cfg = Configuration::new(dev, &th);
         let jd = Vector3::from_fn(|i, _| dev.params.legs[i].l1 * cfg.cos[i]);
@@ -118,15 +119,16 @@ impl<D: HapticDevice> Servo<D> {
         // τ = Jᵀ F (eq. 7) + τ_g (eq. 18) + optionally M θ̈ + h for the measured motion.
         let mut comp = Vector3::zeros();
         if params.gravity_compensation || params.feedforward {
+            let ts = reading.time;
             let ddth = match self.prev_dtheta {
-                Some((p, t0)) if t > t0 => Vector3::from_fn(|i, _| (dth[i] - p[i]) / (t - t0)),
+                Some((p, t0)) if ts > t0 => Vector3::from_fn(|i, _| (dth[i] - p[i]) / (ts - t0)),
                 _ => Vector3::zeros(),
             };
             let ddth = if params.feedforward { ddth } else { Vector3::zeros() };
             let dth_v = if params.feedforward { Vector3::from(dth) } else { Vector3::zeros() };
             comp = dynamics::inverse_dynamics_at(dev, &cfg, &dth_v, &ddth, &Vector3::zeros(), params.gravity_compensation);
         }
-        self.prev_dtheta = Some((dth, t));
+        self.prev_dtheta = Some((dth, reading.time));
         let tau_req: [f64; 3] = (jd.component_mul(&Vector3::from(f_r)) + comp).into();
         let (tau, torque_scale) = self.safety.limit_torque(t, tau_req);
         if let Err(e) = self.device.write(&tau) {

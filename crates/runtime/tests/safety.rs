@@ -1,0 +1,196 @@
+//! Each safety behaviour on its own (the `Safety` layer), then through the loop with the twin's
+//! injected faults.
+
+mod common;
+
+use common::stepped;
+use rcube_runtime::safety::{FaultKind, Safety, SafetyConfig};
+use rcube_runtime::{ControlParams, FaultPlan, Field, HandScript, TwinConfig};
+
+fn config() -> SafetyConfig {
+    SafetyConfig::for_device(&rcube_model::Device::prototype())
+}
+
+const BOUNDS: [[f64; 2]; 3] = [[0.173, 0.293]; 3];
+const CENTRE: [f64; 3] = [0.233; 3];
+
+fn norm(v: &[f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+#[test]
+fn torque_limits_scale_the_whole_vector_keeping_its_direction() {
+    let mut s = Safety::new(config());
+    let lim = s.cfg.max_torque[0];
+    let tau = [3.0 * lim, -1.5 * lim, 0.2 * lim];
+    let (out, k) = s.limit_torque(0.0, tau);
+    assert!((out[0] - lim).abs() < 1e-15, "{out:?}");
+    assert!((k - 1.0 / 3.0).abs() < 1e-15);
+    for i in 0..3 {
+        assert!((out[i] / tau[i] - k).abs() < 1e-15, "direction changed: {out:?}");
+        assert!(out[i].abs() <= lim * (1.0 + 1e-15));
+    }
+    let (same, k1) = s.limit_torque(0.0, [0.1, -0.1, 0.05]);
+    assert_eq!((same, k1), ([0.1, -0.1, 0.05], 1.0));
+    assert_eq!(s.saturation_counts().0, 1);
+}
+
+#[test]
+fn force_limit_keeps_the_direction() {
+    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() });
+    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
+    let (f, _) = s.limit_force(1.0, [30.0, -40.0, 0.0], &CENTRE, &[0.0; 3], &BOUNDS, None);
+    assert!((norm(&f) - s.cfg.max_force).abs() < 1e-12);
+    assert!((f[0] / f[1] - 30.0 / -40.0).abs() < 1e-12);
+}
+
+#[test]
+fn ramp_in_grows_the_force_from_zero() {
+    let mut s = Safety::new(config());
+    let ramp = s.cfg.ramp_in;
+    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
+    let f = |s: &mut Safety, t: f64| s.limit_force(t, [1.0, 0.0, 0.0], &CENTRE, &[0.0; 3], &BOUNDS, None);
+    assert_eq!(f(&mut s, 0.0).0[0], 0.0);
+    assert!((f(&mut s, ramp / 2.0).0[0] - 0.5).abs() < 1e-12);
+    assert_eq!(f(&mut s, 2.0 * ramp).0[0], 1.0);
+}
+
+#[test]
+fn velocity_threshold_latches_damping() {
+    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() });
+    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
+    let fast = [s.cfg.max_velocity * 1.5, 0.0, 0.0];
+    let (f, scale) = s.limit_force(0.1, [0.5, 0.5, 0.5], &CENTRE, &fast, &BOUNDS, None);
+    assert_eq!(scale, 0.0);
+    assert!(f[0] < 0.0 && f[1] == 0.0 && f[2] == 0.0, "damping against the motion: {f:?}");
+    // latched: slow again, still damping only
+    let slow = [0.01, 0.0, 0.0];
+    let (f, _) = s.limit_force(0.2, [0.5, 0.5, 0.5], &CENTRE, &slow, &BOUNDS, None);
+    assert!((f[0] + s.cfg.velocity_fault_damping * 0.01).abs() < 1e-12 && f[1] == 0.0);
+    let fault = s.faults().next().unwrap();
+    assert_eq!(fault.kind, FaultKind::VelocityLimit);
+    assert!((fault.time - 0.1).abs() < 1e-15 && (fault.value - fast[0]).abs() < 1e-12);
+    assert!(fault.to_string().contains("t = 0.100000 s") && fault.to_string().contains("damping only"));
+}
+
+#[test]
+fn soft_walls_push_inwards_near_the_faces() {
+    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() });
+    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
+    let m = s.cfg.wall_margin;
+    let x = [0.173 + m - 0.001, 0.233, 0.293 - m + 0.002];
+    let (f, _) = s.limit_force(1.0, [0.0; 3], &x, &[0.0; 3], &BOUNDS, None);
+    assert!((f[0] - s.cfg.wall_stiffness * 0.001).abs() < 1e-9, "{f:?}");
+    assert_eq!(f[1], 0.0);
+    assert!((f[2] + s.cfg.wall_stiffness * 0.002).abs() < 1e-9, "{f:?}");
+}
+
+#[test]
+fn watchdog_ramps_a_stale_external_force_to_zero() {
+    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() });
+    let (tmo, ramp) = (s.cfg.watchdog_timeout, s.cfg.watchdog_ramp);
+    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
+    let mut at = |t: f64, seq: u64| s.limit_force(t, [1.0, 0.0, 0.0], &CENTRE, &[0.0; 3], &BOUNDS, Some(seq)).0[0];
+    assert_eq!(at(0.0, 1), 1.0);
+    assert_eq!(at(0.5 * tmo, 2), 1.0); // updated
+    assert_eq!(at(1.4 * tmo, 2), 1.0); // quiet for 0.9 timeout: still full
+    let mid = at(0.5 * tmo + tmo + 0.5 * ramp, 2);
+    assert!((mid - 0.5).abs() < 1e-9, "half way down the ramp: {mid}");
+    assert_eq!(at(0.5 * tmo + tmo + 2.0 * ramp, 2), 0.0);
+    assert_eq!(at(3.0, 3), 1.0, "a new update restores the force");
+    assert!(s.faults().any(|f| f.kind == FaultKind::Watchdog));
+}
+
+#[test]
+fn non_finite_anything_zeroes_the_torque_and_latches() {
+    let mut s = Safety::new(config());
+    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
+    let (_, _) = s.limit_force(0.1, [f64::NAN, 0.0, 0.0], &CENTRE, &[0.0; 3], &BOUNDS, None);
+    assert!(s.torque_is_zeroed());
+    assert_eq!(s.limit_torque(0.1, [0.1, 0.1, 0.1]).0, [0.0; 3]);
+    let mut s = Safety::new(config());
+    assert_eq!(s.limit_torque(0.0, [0.1, f64::INFINITY, 0.0]).0, [0.0; 3]);
+    assert_eq!(s.limit_torque(1.0, [0.1, 0.1, 0.1]).0, [0.0; 3], "latched");
+    let mut s = Safety::new(config());
+    s.check_reading(0.0, 0.0, &[0.0, f64::NAN, 0.0], &[2.5; 3]);
+    assert!(s.faults().any(|f| f.kind == FaultKind::NonFiniteReading));
+    assert_eq!(s.limit_torque(0.0, [0.1, 0.1, 0.1]).0, [0.0; 3]);
+}
+
+#[test]
+fn stale_and_jumping_encoders_are_faults() {
+    let mut s = Safety::new(config());
+    for _ in 0..=s.cfg.max_stale_readings {
+        s.check_reading(1.0, 1.0, &[0.0; 3], &[2.5; 3]);
+    }
+    assert!(!s.torque_is_zeroed(), "within the tolerance");
+    s.check_reading(1.0, 1.0, &[0.0; 3], &[2.5; 3]);
+    assert!(s.faults().any(|f| f.kind == FaultKind::StaleReadings));
+    let mut s = Safety::new(config());
+    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
+    s.check_reading(1e-4, 1e-4, &[0.0, 0.2, 0.0], &[2.5; 3]);
+    let f = s.faults().next().unwrap();
+    assert_eq!((f.kind, f.motor), (FaultKind::EncoderJump, Some(1)));
+    assert!(s.torque_is_zeroed());
+}
+
+// Through the loop, with the twin's injected faults.
+
+fn spring() -> ControlParams {
+    ControlParams { field: Field::by_name("spring").unwrap(), ..ControlParams::default() }
+}
+
+#[test]
+fn an_encoder_glitch_stops_the_motors() {
+    let faults = FaultPlan { encoder_glitch: Some((0.3, 1, 2000)), ..FaultPlan::default() };
+    let out = stepped(0.6, 2000.0, spring(), TwinConfig { faults, hand: HandScript::Hold, ..TwinConfig::default() });
+    let f = &out.faults[0];
+    assert_eq!((f.kind, f.motor), (FaultKind::EncoderJump, Some(1)));
+    assert!((f.time - 0.3).abs() < 1e-3, "{f}");
+    for r in out.telemetry.iter().filter(|r| r.time > 0.3 + 1e-9) {
+        assert_eq!(r.torque, [0.0; 3], "tick {}", r.tick);
+    }
+}
+
+#[test]
+fn a_stuck_encoder_keeps_the_force_bounded() {
+    let faults = FaultPlan { stuck_encoder: Some((0.2, 0)), ..FaultPlan::default() };
+    let twin = TwinConfig { faults, hand: HandScript::parse("sine:axis=x,amplitude=0.02,freq=1").unwrap(), ..TwinConfig::default() };
+    let out = stepped(1.0, 2000.0, spring(), twin);
+    let cfg = SafetyConfig::for_device(&rcube_model::Device::prototype());
+    for r in &out.telemetry {
+        assert!(norm(&r.force_cmd_w) < 1e3);
+        assert!(r.torque.iter().all(|t| t.abs() <= cfg.max_torque[0] * (1.0 + 1e-12)));
+    }
+    let stuck: Vec<i64> = out.telemetry.iter().filter(|r| r.time > 0.21).map(|r| r.counts[0]).collect();
+    assert!(stuck.windows(2).all(|w| w[0] == w[1]), "the encoder stays stuck");
+}
+
+#[test]
+fn dropped_ticks_are_stale_readings() {
+    let faults = FaultPlan { dropped_ticks: Some((0.25, 20)), ..FaultPlan::default() };
+    let out = stepped(0.5, 2000.0, spring(), TwinConfig { faults, ..TwinConfig::default() });
+    let f = out.faults.iter().find(|f| f.kind == FaultKind::StaleReadings).expect("a stale-readings fault");
+    assert!(f.time >= 0.25 && f.time < 0.26, "{f}");
+    assert!(out.telemetry.iter().filter(|r| r.tick as f64 / 2000.0 > 0.27).all(|r| r.torque == [0.0; 3]));
+}
+
+#[test]
+fn a_saturating_controller_is_held_to_the_limits() {
+    let stiff = ControlParams {
+        field: Field::Spring { anchor: [0.05, 0.0, 0.0], stiffness: 1e6, damping: 0.0 },
+        ..ControlParams::default()
+    };
+    let out = stepped(0.5, 2000.0, stiff, TwinConfig { hand: HandScript::Hold, ..TwinConfig::default() });
+    let cfg = SafetyConfig::for_device(&rcube_model::Device::prototype());
+    let mut limited = 0;
+    for r in &out.telemetry {
+        assert!(r.torque.iter().all(|t| t.abs() <= cfg.max_torque[0] * (1.0 + 1e-12)), "{:?}", r.torque);
+        assert!(norm(&r.force_w) <= cfg.max_force + 0.5, "{:?}", r.force_w);
+        if norm(&r.force_cmd_w) > cfg.max_force {
+            limited += 1;
+        }
+    }
+    assert!(limited > 100);
+    assert!(out.summary["force_limited_ticks"].as_u64().unwrap() > 0);
+}
