@@ -1,0 +1,183 @@
+//! The servo loop as a whole: stepped runs are deterministic, a tick does not allocate,
+//! recordings are finished MCAP files that play back through the loop, and the hand scripts
+//! parse and move as described.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+
+use common::{prototype, stepped};
+use rcube_model::Device;
+use rcube_runtime::clock::Clock;
+use rcube_runtime::session::{self, Backend, SessionConfig};
+use rcube_runtime::{ControlParams, Field, HandScript, Safety, SafetyConfig, Servo, ServoConfig, Twin, TwinConfig};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! { static COUNT_HERE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) }; }
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if COUNT_HERE.try_with(|c| c.get()).unwrap_or(false) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    let before = ALLOCS.load(Ordering::Relaxed);
+    COUNT_HERE.with(|c| c.set(true));
+    let r = f();
+    COUNT_HERE.with(|c| c.set(false));
+    (r, ALLOCS.load(Ordering::Relaxed) - before)
+}
+
+#[test]
+fn a_tick_does_not_allocate() {
+    let dev = prototype();
+    let clock = Clock::simulated();
+    let twin_cfg = TwinConfig { hand: HandScript::parse("stroke").unwrap(), ..TwinConfig::default() };
+    let mut twin = Twin::new(dev.clone(), twin_cfg, clock.clone());
+    rcube_runtime::HapticDevice::enable(&mut twin).unwrap();
+    let spring = ControlParams { field: Field::by_name("spring").unwrap(), feedforward: true, ..ControlParams::default() };
+    let (_input, output) = triple_buffer::triple_buffer(&spring);
+    let (producer, mut consumer) = rtrb::RingBuffer::new(64);
+    let safety = Safety::new(SafetyConfig::for_device(&dev));
+    let mut servo = Servo::new(dev, twin, output, Some(producer), safety, ServoConfig::default());
+    let (_, n) = counted(|| vec![0u8; 16].len());
+    assert!(n >= 1, "the counter counts");
+    let mut total = 0;
+    for k in 0..5000u64 {
+        clock.set_ns(k * 100_000);
+        let (rec, n) = counted(|| {
+            let rec = servo.tick(k as f64 * 1e-4, 0.0);
+            servo.publish(rec);
+            rec
+        });
+        total += n;
+        let _ = consumer.pop();
+        assert!(rec.torque.iter().all(|t| t.is_finite()));
+    }
+    assert_eq!(total, 0, "ticks allocated {total} times");
+}
+
+fn spring_push(duration: f64) -> SessionConfig {
+    let dev = prototype();
+    let mut cfg = SessionConfig::new(&dev);
+    cfg.duration = duration;
+    cfg.realtime = None;
+    cfg.keep_telemetry = true;
+    cfg.control.field = Field::by_name("spring").unwrap();
+    cfg.backend = Backend::Twin(TwinConfig { hand: HandScript::parse("push:move=0.2,hold=0.2").unwrap(), ..TwinConfig::default() });
+    cfg
+}
+
+#[test]
+fn stepped_runs_are_deterministic() {
+    let a = session::run(prototype(), spring_push(0.6)).unwrap();
+    let b = session::run(prototype(), spring_push(0.6)).unwrap();
+    assert_eq!(a.telemetry.len(), 6000);
+    assert_eq!(a.telemetry, b.telemetry, "the same inputs give the same log");
+    assert_eq!(a.truth, b.truth);
+}
+
+#[test]
+fn recordings_are_finished_mcap_files_that_play_back() {
+    let dir = std::env::temp_dir().join(format!("rcube-loop-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.mcap");
+    let mut cfg = spring_push(0.35);
+    cfg.record = Some(path.clone());
+    let out = session::run(prototype(), cfg).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary section");
+    let stats = summary.stats.expect("a statistics record");
+    assert_eq!(stats.message_count, 35 + 1); // 3500 ticks in batches of 100, plus the summary
+    assert_eq!(summary.channels.len(), 3);
+    let mut ticks = 0;
+    for msg in mcap::MessageStream::new(&bytes).unwrap() {
+        let msg = msg.unwrap();
+        if msg.channel.topic == rcube_runtime::record::TICKS_TOPIC {
+            let v: serde_json::Value = serde_json::from_slice(&msg.data).unwrap();
+            let theta = v["theta"].as_array().unwrap();
+            for (k, th) in theta.iter().enumerate() {
+                let rec = &out.telemetry[ticks + k];
+                for i in 0..3 {
+                    assert_eq!(th[i].as_f64().unwrap(), rec.theta[i]);
+                }
+            }
+            ticks += theta.len();
+        }
+    }
+    assert_eq!(ticks, out.telemetry.len());
+    // Played back through the loop (stepped), the same readings give the same torques.
+    let mut again = spring_push(0.35);
+    again.backend = Backend::Playback(path.clone());
+    let pb = session::run(prototype(), again).unwrap();
+    let (recorded, written) = pb.playback_torques.unwrap();
+    assert_eq!(written.len(), recorded.len());
+    assert_eq!(written, recorded);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn hand_scripts_parse_and_move() {
+    assert_eq!(HandScript::parse("free").unwrap().target(1.0), None);
+    assert_eq!(HandScript::parse("hold").unwrap().target(3.0), Some(([0.0; 3], [0.0; 3])));
+    let push = HandScript::parse("push:depth=0.02,move=1,hold=2").unwrap();
+    assert_eq!(push.target(0.0).unwrap().0, [0.0, 0.0, 0.0]);
+    assert!((push.target(1.5).unwrap().0[2] + 0.02).abs() < 1e-15);
+    assert!((push.target(0.5).unwrap().0[2] + 0.01).abs() < 1e-12);
+    assert!(push.target(4.5).unwrap().0[2].abs() < 1e-15);
+    let stroke = HandScript::parse("stroke:amplitude=0.03,stroke=4").unwrap();
+    let (p, v) = stroke.target(2.0).unwrap();
+    assert!((p[0] - 0.03).abs() < 1e-12 && (p[2] + 0.015).abs() < 1e-15 && v[0].abs() < 1e-12);
+    let sine = HandScript::parse("sine:axis=z,amplitude=0.01,freq=2").unwrap();
+    assert!((sine.target(0.125).unwrap().0[2] - 0.01).abs() < 1e-15);
+    let circle = HandScript::parse("circle:radius=0.02,period=2").unwrap();
+    let (p, _) = circle.target(5.0).unwrap();
+    assert!(((p[0] * p[0] + p[1] * p[1]).sqrt() - 0.02).abs() < 1e-12 && p[2] == 0.0);
+    let csv = HandScript::from_csv_str("t,x,y,z\n0,0,0,0\n1,0.01,0,-0.01\n", "hand.csv").unwrap();
+    assert_eq!(csv.target(0.5).unwrap().0, [0.005, 0.0, -0.005]);
+    for (bad, says) in [
+        ("jump", "unknown hand script \"jump\""),
+        ("push:depth=abc", "depth=abc is not a number"),
+        ("push:deep=1", "unknown parameter \"deep\""),
+        ("sine:axis=w", "axis=w must be x, y or z"),
+        ("circle:period=0", "period must be positive"),
+    ] {
+        let e = HandScript::parse(bad).unwrap_err().to_string();
+        assert!(e.contains(says), "{bad}: {e}");
+    }
+    let e = HandScript::from_csv_str("t,x,y,z\n0,0,0,0\n0,1,1,1\n", "h.csv").unwrap_err().to_string();
+    assert!(e.contains("h.csv:3") && e.contains("does not increase"), "{e}");
+}
+
+#[test]
+fn the_hand_presses_the_spring_with_the_series_force() {
+    // Hand (300 N/m) and spring scene (200 N/m) in series, the hand target 15 mm down: at rest
+    // the handle sits where the two forces balance: x = k_h d / (k_h + k_s).
+    let out = stepped(
+        3.0,
+        2000.0,
+        ControlParams { field: Field::Spring { anchor: [0.0; 3], stiffness: 200.0, damping: 2.0 }, ..ControlParams::default() },
+        TwinConfig { hand: HandScript::parse("push:depth=0.015,move=0.5,hold=2").unwrap(), ..TwinConfig::default() },
+    );
+    let dev: Arc<Device> = prototype();
+    let centre = dev.c_wr * dev.workspace_center();
+    let at = out.telemetry.iter().find(|r| (r.tick as f64 / 2000.0 - 2.0).abs() < 1e-9).unwrap();
+    let x = at.pos_w[2] - centre[2];
+    let want = -300.0 * 0.015 / 500.0;
+    assert!((x - want).abs() < 2e-4, "handle at {x} m, expected {want}");
+    let fz = at.force_w[2];
+    assert!((fz - 200.0 * -x).abs() < 0.05, "force {fz} N against −k x = {}", -200.0 * x);
+}
