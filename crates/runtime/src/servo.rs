@@ -187,6 +187,22 @@ impl<D: HapticDevice> Servo<D> {
             }
         }
     }
+
+    /// Push a record, waiting for room: for the stepped runner, which has no deadline to keep
+    /// and whose telemetry must be complete (a deterministic run loses no record).
+    pub fn publish_waiting(&mut self, mut rec: TickRecord) {
+        if let Some(ring) = self.ring.as_mut() {
+            loop {
+                match ring.push(rec) {
+                    Ok(()) => return,
+                    Err(rtrb::PushError::Full(r)) => {
+                        rec = r;
+                        std::thread::yield_now();
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Timing of a run.
@@ -215,7 +231,7 @@ pub struct RealTime {
 
 impl Default for RealTime {
     fn default() -> Self {
-        RealTime { fifo_priority: Some(80), lock_memory: true, spin: 30e-6 }
+        RealTime { fifo_priority: Some(80), lock_memory: true, spin: 50e-6 }
     }
 }
 
@@ -281,7 +297,7 @@ pub fn run_stepped<D: HapticDevice>(
         let begun = monotonic_ns();
         let rec = servo.tick(t_ns as f64 * 1e-9, 0.0);
         compute.add((monotonic_ns() - begun) as f64 * 1e-9);
-        servo.publish(rec);
+        servo.publish_waiting(rec);
         between(k, t_ns as f64 * 1e-9);
     }
     let wall = (monotonic_ns() - t_begin) as f64 * 1e-9;

@@ -44,6 +44,9 @@ pub struct SessionConfig {
     pub record: Option<PathBuf>,
     /// Hand the records back to the caller (for the Python API's arrays).
     pub keep_telemetry: bool,
+    /// Extra entries for the recording's `rcube.session` metadata (e.g. the caller's whole
+    /// configuration, so that a recording can be played back under the same settings).
+    pub metadata: BTreeMap<String, String>,
 }
 
 impl SessionConfig {
@@ -60,6 +63,7 @@ impl SessionConfig {
             safety: SafetyConfig::for_device(dev),
             record: None,
             keep_telemetry: false,
+            metadata: BTreeMap::new(),
         }
     }
 }
@@ -121,6 +125,9 @@ fn drive<D: HapticDevice + 'static>(
     metadata.insert("rate_hz".to_string(), cfg.servo.rate_hz.to_string());
     metadata.insert("backend".to_string(), device.name().to_string());
     metadata.insert("mode".to_string(), if cfg.realtime.is_some() { "realtime" } else { "stepped" }.to_string());
+    for (k, v) in &cfg.metadata {
+        metadata.entry(k.clone()).or_insert_with(|| v.clone());
+    }
     let file = match &cfg.record {
         Some(p) => Some(McapFile::create(p, &metadata)?),
         None => None,
