@@ -60,7 +60,7 @@ impl Configuration {
     /// An error naming the leg if one cannot be assembled at this θ.
     pub fn check(&self, dev: &Device) -> Result<(), ModelError> {
         for (i, leg) in self.legs.iter().enumerate() {
-            if !(leg.sin_a2 > 0.0) {
+            if leg.sin_a2.is_nan() || leg.sin_a2 <= 0.0 {
                 let (lo, hi) = dev.singular_radii(i);
                 let d = (leg.p5 - leg.p3).norm();
                 return Err(ModelError::LegOutOfReach { leg: i + 1, dist_mm: d * 1e3, lo_mm: lo * 1e3, hi_mm: hi * 1e3 });

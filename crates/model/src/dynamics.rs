@@ -84,6 +84,7 @@ fn fused_leg<T: Real, const I: usize>(
 
 /// The fused inverse dynamics over any `Real`: one pass over the three legs.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn fused<T: Real>(
     dev: &Device,
     sin: &[T; 3],
