@@ -49,6 +49,7 @@ class _Batch:
 
     def __init__(self, **inputs: Any):
         arrays = {}
+        batch = None
         for name, x in inputs.items():
             if x is None:
                 continue
@@ -56,19 +57,24 @@ class _Batch:
                 a = np.asarray(x, dtype=np.float64)
             except (TypeError, ValueError) as e:
                 raise TypeError(f"{name} must be an array of numbers: {e}") from None
-            if a.shape != (3,) and not (a.ndim == 2 and a.shape[1] == 3):
+            if a.ndim == 2 and a.shape[1] == 3:
+                if batch is not None and a.shape[0] != batch:
+                    shapes = ", ".join(f"{k} {np.shape(v)}" for k, v in inputs.items() if v is not None)
+                    raise ValueError(f"batch inputs must have the same length: {shapes}")
+                batch = a.shape[0]
+            elif a.shape != (3,):
                 raise ValueError(f"{name} must have shape (3,) or (N, 3), got {a.shape}")
             arrays[name] = a
-        batch = [a.shape[0] for a in arrays.values() if a.ndim == 2]
-        if len(set(batch)) > 1:
-            shapes = ", ".join(f"{k} {v.shape}" for k, v in arrays.items())
-            raise ValueError(f"batch inputs must have the same length: {shapes}")
-        self.single = not batch
-        n = batch[0] if batch else 1
-        self.arrays = {
-            k: np.ascontiguousarray(np.broadcast_to(v, (n, 3)) if v.ndim == 1 else v)
-            for k, v in arrays.items()
-        }
+        self.single = batch is None
+        n = 1 if batch is None else batch
+        for k, v in arrays.items():
+            if v.ndim == 1:
+                # one state: a (1, 3) view, broadcast (copied) only next to a batch
+                v = v.reshape(1, 3) if n == 1 else np.broadcast_to(v, (n, 3))
+            if not v.flags.c_contiguous:
+                v = np.ascontiguousarray(v)
+            arrays[k] = v
+        self.arrays = arrays
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.arrays[name]
