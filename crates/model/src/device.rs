@@ -52,6 +52,8 @@ pub struct WristParams {
     /// q = gain · (reading − offset), gain in rad per reading unit.
     pub gain: [f64; 3],
     pub offset: [f64; 3],
+    /// Smallest step of a reading (reading units; the ADC's quantum), if known.
+    pub resolution: Option<f64>,
 }
 
 /// A world axis about which a wrist joint turns.

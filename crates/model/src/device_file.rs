@@ -107,6 +107,7 @@ struct FileWrist {
     axes: Option<[String; 3]>,
     gain_deg_per_unit: Option<[f64; 3]>,
     offset: Option<[f64; 3]>,
+    resolution: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -194,6 +195,7 @@ pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
         axes,
         gain: gain_deg.map(f64::to_radians),
         offset: need(&wrist.offset, "wrist.offset", "wrist")?,
+        resolution: wrist.resolution,
     };
     let margin = doc.validation.as_ref().and_then(|v| v.singularity_margin_mm).unwrap_or(5.0) * MM;
 
@@ -324,7 +326,7 @@ pub fn to_toml_string(p: &DeviceParams) -> String {
     let w = &p.wrist;
     let _ = writeln!(
         s,
-        "[wrist]\naxes = [{:?}, {:?}, {:?}]\ngain_deg_per_unit = [{:?}, {:?}, {:?}]\noffset = [{:?}, {:?}, {:?}]\n",
+        "[wrist]\naxes = [{:?}, {:?}, {:?}]\ngain_deg_per_unit = [{:?}, {:?}, {:?}]\noffset = [{:?}, {:?}, {:?}]",
         w.axes[0].name(),
         w.axes[1].name(),
         w.axes[2].name(),
@@ -335,6 +337,10 @@ pub fn to_toml_string(p: &DeviceParams) -> String {
         w.offset[1],
         w.offset[2]
     );
+    if let Some(r) = w.resolution {
+        let _ = writeln!(s, "resolution = {r:?}");
+    }
+    let _ = writeln!(s);
     let _ = writeln!(s, "[validation]\nsingularity_margin_mm = {:?}", p.singularity_margin / MM);
     if let Some(m) = &p.motors {
         let _ = writeln!(

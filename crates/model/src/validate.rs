@@ -135,6 +135,9 @@ pub fn check(p: &DeviceParams) -> Result<(), DeviceError> {
             });
         }
     }
+    if let Some(r) = p.wrist.resolution {
+        positive("wrist.resolution".into(), r, 1.0)?;
+    }
     finite("validation.singularity_margin_mm".into(), p.singularity_margin, MM)?;
     if p.singularity_margin < 0.0 {
         return Err(DeviceError::Invalid {

@@ -43,8 +43,8 @@ pub struct TwinConfig {
     /// Wrist joint angles over time: q_j = amplitude_j sin(2π f_j t) (rad, Hz).
     pub wrist_amplitude: [f64; 3],
     pub wrist_freq: [f64; 3],
-    /// Potentiometer reading quantum (reading units; 5 V over 12 bits by default).
-    pub pot_quantum: f64,
+    /// Potentiometer reading quantum (reading units); None: the device file's wrist resolution.
+    pub pot_quantum: Option<f64>,
     pub initial_theta: [f64; 3],
     pub initial_dtheta: [f64; 3],
     pub faults: FaultPlan,
@@ -63,7 +63,7 @@ impl Default for TwinConfig {
             arm: ArmImpedance::default(),
             wrist_amplitude: [0.3, 0.2, 0.5],
             wrist_freq: [0.2, 0.3, 0.25],
-            pot_quantum: 5.0 / 4096.0,
+            pot_quantum: None,
             initial_theta: [0.0; 3],
             initial_dtheta: [0.0; 3],
             faults: FaultPlan::default(),
@@ -260,8 +260,10 @@ impl Twin {
             self.cfg.wrist_amplitude[j] * (2.0 * std::f64::consts::PI * self.cfg.wrist_freq[j] * t).sin()
         });
         let r = wrist::readings(&self.dev, &q);
-        let qn = self.cfg.pot_quantum;
-        std::array::from_fn(|j| if qn > 0.0 { (r[j] / qn).round() * qn } else { r[j] })
+        match self.cfg.pot_quantum.or(self.dev.params.wrist.resolution) {
+            Some(qn) if qn > 0.0 => std::array::from_fn(|j| (r[j] / qn).round() * qn),
+            _ => r.into(),
+        }
     }
 
     pub fn last_hand_force_w(&self) -> [f64; 3] {
@@ -340,5 +342,16 @@ impl HapticDevice for Twin {
 
     fn name(&self) -> &'static str {
         "twin"
+    }
+
+    /// Start the simulation at the clock's present time: the time the session spent setting
+    /// up (spawning threads, locking memory) passes with the mechanism held as it was, rather
+    /// than integrated all at once in the loop's first tick (which made that tick, and the
+    /// ones that caught up after it, late in real time). No effect on a stepped run (clock 0).
+    fn begin(&mut self) {
+        let now = self.clock.now();
+        if now > self.t {
+            self.t = now;
+        }
     }
 }
