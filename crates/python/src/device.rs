@@ -112,6 +112,7 @@ impl PyDevice {
         d.set_item("wrist_axes", w.axes.iter().map(|a| a.name()).collect::<Vec<_>>())?;
         d.set_item("wrist_gain", w.gain.to_vec())?;
         d.set_item("wrist_offset", w.offset.to_vec())?;
+        d.set_item("wrist_resolution", w.resolution)?;
         // Optional sections: None where the device file has none.
         let motors = p.motors.as_ref().map(|m| -> PyResult<_> {
             let md = PyDict::new(py);
