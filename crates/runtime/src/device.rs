@@ -47,4 +47,8 @@ pub trait HapticDevice: Send {
     fn counts_per_turn(&self) -> u32;
     /// A short name for logs and summaries.
     fn name(&self) -> &'static str;
+    /// The loop is about to run its first tick. A simulated device aligns its time with the
+    /// clock here, so that the set-up before the loop (threads, memory locking) is not
+    /// simulated in the first tick; hardware has nothing to do.
+    fn begin(&mut self) {}
 }

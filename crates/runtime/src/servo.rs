@@ -255,6 +255,7 @@ pub fn run_realtime<D: HapticDevice>(
     let mut lateness = Histogram::new();
     let mut compute = Histogram::new();
     let mut misses = 0;
+    servo.device.begin();
     let t_begin = monotonic_ns();
     // Start one period after the session's clock start, so that tick 0 can be on time.
     let first = (t_begin - start) / period_ns + 1;
@@ -290,6 +291,8 @@ pub fn run_stepped<D: HapticDevice>(
 ) -> RunStats {
     let period_ns = 1e9 / servo.config.rate_hz;
     let mut compute = Histogram::new();
+    clock.set_ns(0);
+    servo.device.begin();
     let t_begin = monotonic_ns();
     for k in 0..ticks {
         let t_ns = (k as f64 * period_ns).round() as u64;
