@@ -1,7 +1,8 @@
-//! A device that plays a recorded session back through the loop: each read returns the
-//! recorded sensor sample for the clock's time (the latest at or before it, times counted
-//! from the recording's first sample), and the torques written are kept for comparison with
-//! the recorded ones.
+//! A device that plays a recorded session back through the loop: each read returns the next
+//! recorded sensor sample, tick for tick (the loop sees exactly the recorded sensor stream,
+//! with its recorded times, at its own pace: a real-time recording with late ticks plays
+//! back identically, stepped or in real time), and the torques written are kept for
+//! comparison with the recorded ones.
 
 use std::path::Path;
 
@@ -17,6 +18,8 @@ pub struct Playback {
     pub recorded_torque: Vec<[f64; 3]>,
     /// The torques the loop wrote during playback.
     pub written: Vec<[f64; 3]>,
+    /// The session's clock: playback follows the recording sample by sample, not the clock.
+    #[allow(dead_code)]
     clock: Clock,
     next: usize,
     enabled: bool,
@@ -89,14 +92,9 @@ impl HapticDevice for Playback {
     }
 
     fn read(&mut self) -> Result<JointReading, DeviceFault> {
-        let t = self.clock.now() + self.readings[0].time;
-        while self.next + 1 < self.readings.len() && self.readings[self.next + 1].time <= t + 1e-12 {
-            self.next += 1;
-        }
-        if t > self.readings[self.readings.len() - 1].time + 1e-9 {
-            return Err(DeviceFault::EndOfRecording);
-        }
-        Ok(self.readings[self.next])
+        let r = self.readings.get(self.next).copied().ok_or(DeviceFault::EndOfRecording)?;
+        self.next += 1;
+        Ok(r)
     }
 
     fn write(&mut self, torque: &[f64; 3]) -> Result<(), DeviceFault> {
