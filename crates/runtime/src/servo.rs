@@ -158,7 +158,7 @@ impl<D: HapticDevice> Servo<D> {
             scheduled,
             lateness,
             compute: 0.0,
-            time: t,
+            time: reading.time,
             counts: reading.counts,
             theta: reading.theta,
             dtheta: dth,
