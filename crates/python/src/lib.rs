@@ -1,16 +1,20 @@
-//! `rcube._native`: the thin PyO3 layer over rcube-model. Batched calls take (N, 3) float64
+//! `rcube._native`: the thin PyO3 layer over rcube-model and rcube-runtime. Batched calls take (N, 3) float64
 //! arrays and run with the GIL released; the Python package shapes inputs and outputs.
 
 use pyo3::prelude::*;
 
 mod batch;
 mod device;
+mod session;
 
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<device::PyDevice>()?;
     m.add_function(wrap_pyfunction!(device::link_length, m)?)?;
     m.add_function(wrap_pyfunction!(device::total_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(session::run_session, m)?)?;
+    m.add_function(wrap_pyfunction!(session::calibrate_wrist, m)?)?;
+    m.add("FAULT_BITS", session::fault_bits(m.py())?)?;
     m.add("DEVICE_FORMAT_VERSION", rcube_model::device_file::FORMAT_VERSION)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
