@@ -1,0 +1,519 @@
+"""`rcube.Session`: a haptic session of the runtime, configured here, run in Rust.
+
+The servo loop (read → controller force → τ = Jᵀ F + τ_g → safety → write) drives the digital
+twin (the device's closed-chain dynamics with friction, joint stops, motor limits, encoder
+quantisation, a scripted hand and injected faults) or a recording played back. It runs in
+real time (its own thread on absolute deadlines, SCHED_FIFO when the OS grants it) or stepped
+(a simulated clock: the same ticks, deterministic, as fast as the machine goes), with the GIL
+released.
+
+>>> s = rcube.Session(scene="spring", hand="push", duration=5)
+>>> summary = s.run(realtime=False)           # the summary dict (the CLI's `rcube run --json`)
+>>> s.t, s.force_w, s.torque                   # telemetry, numpy arrays, one row per tick
+
+World frame W, positions absolute unless named otherwise (`displacement_w` is relative to the
+workspace centre); forces are those the device applies to the hand (after safety); motors are
+numbered 1..3. `read_recording(path)` reads an MCAP file written with `record=`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from numbers import Integral, Real
+from typing import Any, Mapping
+
+import numpy as np
+
+from . import _native
+from .device import Device
+
+#: The built-in scenes (force fields), and "external": a force set from outside the loop
+#: (by the schedule here), supervised by the watchdog.
+SCENES = ("free", "spring", "damping")
+API_SCENES = SCENES + ("external",)
+#: Hand scripts (world frame, relative to the workspace centre); or the path of a CSV file t,x,y,z.
+HANDS = ("free", "hold", "push", "stroke", "circle", "sine")
+#: Fault name → bit in the telemetry's `fault_bits`.
+FAULT_BITS: dict[str, int] = dict(_native.FAULT_BITS)
+#: Injectable twin faults and their parameters (t in s, motor 1..3, counts, count).
+INJECTABLE = {"encoder_glitch": ("t", "motor", "counts"), "stuck_encoder": ("t", "motor"),
+              "dropped_ticks": ("t", "count")}
+#: Safety settings that may be overridden, with their meaning (SI units).
+SAFETY_KEYS = {
+    "max_torque": "per-motor torque limit (N·m): one number or three; torques are scaled as a vector",
+    "max_force": "largest force applied to the hand (N)",
+    "max_velocity": "handle speed that latches the velocity fault (m/s)",
+    "velocity_fault_damping": "damping after a velocity fault (N·s/m); 0 for zero force",
+    "wall_margin": "soft walls start this far inside the workspace faces (m)",
+    "wall_stiffness": "soft wall stiffness (N/m)",
+    "wall_damping": "soft wall damping (N·s/m)",
+    "watchdog_timeout": "an external force not updated for this long ramps to zero (s)",
+    "watchdog_ramp": "the watchdog's ramp to zero (s)",
+    "ramp_in": "force ramp-in at start (s)",
+    "max_stale_readings": "repeated sensor samples tolerated before a fault",
+    "max_encoder_step": "largest believable encoder step between two readings (rad)",
+}
+ARM_KEYS = ("mass", "stiffness", "damping")
+SCHEDULE_KEYS = ("scene", "anchor", "stiffness", "damping", "force", "gravity_compensation", "feedforward")
+TICKS_TOPIC, FAULTS_TOPIC, SUMMARY_TOPIC = "/rcube/ticks", "/rcube/faults", "/rcube/summary"
+BATCH = 100
+_INT_COLUMNS = ("tick", "counts", "fault_bits")
+
+
+# -- validation ---------------------------------------------------------------------------------
+def _number(name: str, x, *, positive=False, nonneg=False, finite=True) -> float:
+    if isinstance(x, bool) or not isinstance(x, Real):
+        raise ValueError(f"{name} must be a number, got {x!r}")
+    x = float(x)
+    if finite and not math.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {x}")
+    if positive and not x > 0:
+        raise ValueError(f"{name} must be positive, got {x}")
+    if nonneg and not x >= 0:
+        raise ValueError(f"{name} must not be negative, got {x}")
+    return x
+
+
+def _vec3(name: str, x, *, finite=True) -> list[float]:
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be three numbers, got {x!r}") from None
+    if a.shape != (3,):
+        raise ValueError(f"{name} must be three numbers, got shape {a.shape}")
+    if finite and not np.isfinite(a).all():
+        raise ValueError(f"{name} must be finite, got {a.tolist()}")
+    return [float(v) for v in a]
+
+
+def _bool(name: str, x) -> bool:
+    if not isinstance(x, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {x!r}")
+    return bool(x)
+
+
+def _int(name: str, x, lo=None) -> int:
+    if isinstance(x, bool) or not isinstance(x, Integral):
+        raise ValueError(f"{name} must be an integer, got {x!r}")
+    if lo is not None and x < lo:
+        raise ValueError(f"{name} must be at least {lo}, got {x}")
+    return int(x)
+
+
+def _scene(name: str, scene) -> str:
+    if scene not in API_SCENES:
+        raise ValueError(f"unknown scene {scene!r} ({name}): use one of {', '.join(API_SCENES)}")
+    return scene
+
+
+def parse_fault(spec: str) -> tuple[str, dict]:
+    """'encoder_glitch:t=1,motor=2,counts=500' → ('encoder_glitch', {'t': 1.0, 'motor': 2, 'counts': 500})."""
+    name, _, args = spec.partition(":")
+    name = name.strip()
+    if name not in INJECTABLE:
+        raise ValueError(f"unknown fault {name!r} in {spec!r}: use one of {', '.join(INJECTABLE)}")
+    params = {}
+    for item in filter(None, (s.strip() for s in args.split(","))):
+        k, eq, v = item.partition("=")
+        if not eq:
+            raise ValueError(f"fault {spec!r}: {item!r} is not key=value")
+        try:
+            params[k.strip()] = float(v) if k.strip() == "t" else int(v)
+        except ValueError:
+            raise ValueError(f"fault {spec!r}: {k.strip()}={v.strip()} is not a number") from None
+    return name, params
+
+
+def _faults(faults) -> dict:
+    """Fault injections as the native options: {'encoder_glitch': (t, motor, counts), ...}."""
+    if faults is None:
+        return {}
+    if isinstance(faults, str):
+        faults = [faults]
+    items = []
+    if isinstance(faults, Mapping):
+        items = list(faults.items())
+    else:
+        for f in faults:
+            items.append(parse_fault(f) if isinstance(f, str) else f)
+    out = {}
+    for name, params in items:
+        if name not in INJECTABLE:
+            raise ValueError(f"unknown fault {name!r}: use one of {', '.join(INJECTABLE)}")
+        keys = INJECTABLE[name]
+        if isinstance(params, Mapping):
+            unknown = set(params) - set(keys)
+            missing = [k for k in keys if k not in params and k != "t"]
+            if unknown:
+                raise ValueError(f"fault {name}: unknown parameter {sorted(unknown)[0]!r}: use {', '.join(keys)}")
+            if missing:
+                raise ValueError(f"fault {name}: missing {missing[0]!r} (parameters {', '.join(keys)})")
+            params = tuple(params.get(k, 0.0) for k in keys)
+        if len(params) != len(keys):
+            raise ValueError(f"fault {name}: give ({', '.join(keys)})")
+        vals = dict(zip(keys, params))
+        t = _number(f"fault {name}: t", vals["t"], nonneg=True)
+        if name == "encoder_glitch":
+            out[name] = (t, _motor(name, vals["motor"]), _int(f"fault {name}: counts", vals["counts"]))
+        elif name == "stuck_encoder":
+            out[name] = (t, _motor(name, vals["motor"]))
+        else:
+            out[name] = (t, _int(f"fault {name}: count", vals["count"], lo=1))
+    return out
+
+
+def _motor(name, m) -> int:
+    m = _int(f"fault {name}: motor", m)
+    if m not in (1, 2, 3):
+        raise ValueError(f"fault {name}: motor must be 1, 2 or 3, got {m}")
+    return m
+
+
+def _scene_params(prefix: str, d: Mapping, allow_nonfinite_force: bool) -> dict:
+    out = {}
+    if d.get("anchor") is not None:
+        out["anchor"] = _vec3(f"{prefix}anchor", d["anchor"])
+    if d.get("stiffness") is not None:
+        out["stiffness"] = _number(f"{prefix}stiffness", d["stiffness"], nonneg=True)
+    if d.get("damping") is not None:
+        out["damping"] = _number(f"{prefix}damping", d["damping"], nonneg=True)
+    if d.get("force") is not None:
+        # Not checked for finiteness on purpose: a NaN force is how a test reaches the loop's
+        # non-finite guard (the safety layer zeroes the torque and latches the fault).
+        out["force"] = _vec3(f"{prefix}force", d["force"], finite=not allow_nonfinite_force)
+    return out
+
+
+def _schedule(schedule) -> list[tuple[float, dict]]:
+    if schedule is None:
+        return []
+    out = []
+    for i, entry in enumerate(schedule):
+        try:
+            t, changes = entry
+        except (TypeError, ValueError):
+            raise ValueError(f"schedule[{i}] must be (time, {{changes}}), got {entry!r}") from None
+        t = _number(f"schedule[{i}] time", t, nonneg=True)
+        if not isinstance(changes, Mapping):
+            raise ValueError(f"schedule[{i}] changes must be a dict, got {changes!r}")
+        unknown = set(changes) - set(SCHEDULE_KEYS)
+        if unknown:
+            raise ValueError(f"schedule[{i}]: unknown key {sorted(unknown)[0]!r}: use {', '.join(SCHEDULE_KEYS)}")
+        c = _scene_params(f"schedule[{i}] ", changes, allow_nonfinite_force=True)
+        if "scene" in changes:
+            c["scene"] = _scene(f"schedule[{i}]", changes["scene"])
+        for k in ("gravity_compensation", "feedforward"):
+            if k in changes:
+                c[k] = _bool(f"schedule[{i}] {k}", changes[k])
+        if "force" in c and c.get("scene", "external") != "external":
+            raise ValueError(f"schedule[{i}]: force is the external scene's; scene is {c['scene']!r}")
+        out.append((t, c))
+    return out
+
+
+def _safety(safety) -> dict:
+    if safety is None:
+        return {}
+    if not isinstance(safety, Mapping):
+        raise ValueError(f"safety must be a dict of overrides, got {safety!r}")
+    out = {}
+    for k, v in safety.items():
+        if k not in SAFETY_KEYS:
+            raise ValueError(f"safety: unknown setting {k!r}: use one of {', '.join(SAFETY_KEYS)}")
+        if k == "max_torque":
+            if isinstance(v, Real) and not isinstance(v, bool):
+                out[k] = _number("safety max_torque", v, positive=True)
+            else:
+                a = _vec3("safety max_torque", v)
+                if min(a) <= 0:
+                    raise ValueError(f"safety max_torque must be positive, got {a}")
+                out[k] = tuple(a)
+        elif k == "max_stale_readings":
+            out[k] = _int("safety max_stale_readings", v, lo=0)
+        elif k in ("max_force", "max_velocity", "max_encoder_step"):
+            out[k] = _number(f"safety {k}", v, positive=True, finite=False)
+        else:
+            out[k] = _number(f"safety {k}", v, nonneg=True)
+    return out
+
+
+def _arm(arm) -> dict:
+    if arm is None:
+        return {}
+    if not isinstance(arm, Mapping):
+        raise ValueError(f"arm must be a dict with mass, stiffness, damping, got {arm!r}")
+    out = {}
+    for k, v in arm.items():
+        if k not in ARM_KEYS:
+            raise ValueError(f"arm: unknown key {k!r}: use {', '.join(ARM_KEYS)}")
+        out[f"arm_{k}"] = _number(f"arm {k}", v, nonneg=True)
+    return out
+
+
+# -- the session ----------------------------------------------------------------------------------
+class Session:
+    """One haptic session: configure, `run()`, read the summary and the telemetry.
+
+    device: an `rcube.Device` (default the prototype). scene: free, spring, damping or external;
+    its parameters: `anchor` (W, relative to the workspace centre, m), `stiffness` (N/m),
+    `damping` (N·s/m), `force` (external, W, N). hand: free, hold, push, stroke, circle, sine with
+    `NAME:key=value,...` parameters (e.g. "push:depth=0.015,hold=2", "sine:axis=z,amplitude=0.01,freq=2"),
+    or a CSV file of t,x,y,z rows. rate (Hz), duration (s). gravity_compensation, feedforward
+    (the model's M θ̈ + h of the measured motion). friction: the twin's joint friction (on by
+    default, the device file's values). arm: the hand's impedance {mass, stiffness, damping}.
+    initial_theta (rad). faults: twin fault injections, e.g. ["encoder_glitch:t=1,motor=2,counts=500",
+    "stuck_encoder:t=1,motor=1", "dropped_ticks:t=1,count=10"] or a dict of tuples. safety: a
+    dict of overrides (see `SAFETY_KEYS`). schedule: parameter changes [(t, {key: value})] with
+    keys of `SCHEDULE_KEYS`; every entry with `force` is a new update of the external force.
+    record: an MCAP file to write. playback: an rcube MCAP file to play back through the loop
+    instead of the twin (`Session.from_recording` also takes the recorded settings).
+    keep_telemetry: keep every tick for `.telemetry` (about 300 bytes a tick). fifo: ask for
+    SCHED_FIFO in real time; spin_us: spin for the last part of each wait. twin: other twin
+    settings {wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity}.
+    """
+
+    def __init__(self, device: Device | None = None, *, scene: str = "free", hand: str = "free",
+                 rate: float = 10_000.0, duration: float = 10.0,
+                 anchor=None, stiffness=None, damping=None, force=None,
+                 gravity_compensation: bool = True, feedforward: bool = False,
+                 friction: bool = True, arm: Mapping | None = None, initial_theta=None,
+                 faults=None, safety: Mapping | None = None, schedule=None,
+                 record: str | os.PathLike | None = None, playback: str | os.PathLike | None = None,
+                 keep_telemetry: bool = True, fifo: bool = True, spin_us: float = 30.0,
+                 twin: Mapping | None = None):
+        if device is None:
+            device = Device.prototype()
+        if not isinstance(device, Device):
+            raise ValueError(f"device must be an rcube.Device, got {type(device).__name__}")
+        self.device = device
+        c: dict[str, Any] = {"scene": _scene("scene", scene)}
+        if not isinstance(hand, str) or not hand:
+            raise ValueError(f"hand must be a hand script name or a CSV path, got {hand!r}")
+        c["hand"] = hand
+        c["rate"] = _number("rate", rate, positive=True)
+        c["duration"] = _number("duration", duration, positive=True)
+        if c["duration"] * c["rate"] > 2e8:
+            raise ValueError(f"duration × rate = {c['duration'] * c['rate']:.3g} ticks: too many")
+        params = _scene_params("", {"anchor": anchor, "stiffness": stiffness, "damping": damping, "force": force},
+                               allow_nonfinite_force=True)
+        wrong = {"free": ("anchor", "stiffness", "damping", "force"), "spring": ("force",),
+                 "damping": ("anchor", "stiffness", "force"), "external": ("anchor", "stiffness", "damping")}[scene]
+        for k in wrong:
+            if k in params:
+                raise ValueError(f"{k} does not apply to the {scene!r} scene")
+        c.update(params)
+        c["gravity_compensation"] = _bool("gravity_compensation", gravity_compensation)
+        c["feedforward"] = _bool("feedforward", feedforward)
+        c["friction"] = _bool("friction", friction)
+        c.update(_arm(arm))
+        if initial_theta is not None:
+            th = _vec3("initial_theta", initial_theta)
+            if np.any(np.abs(th) > device.theta_max):
+                raise ValueError(f"initial_theta {th} is outside the joint limits ±{device.theta_max.round(4).tolist()} rad")
+            c["initial_theta"] = th
+        c.update(_faults(faults))
+        c.update(_safety(safety))
+        sched = _schedule(schedule)
+        if sched:
+            c["schedule"] = sched
+        for k, v in (twin or {}).items():
+            key = {"wrist_amplitude": "wrist_amplitude", "wrist_freq": "wrist_freq", "initial_dtheta": "initial_dtheta",
+                   "max_step": "twin_max_step", "gravity": "twin_gravity"}.get(k)
+            if key is None:
+                raise ValueError(f"twin: unknown setting {k!r}: use wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity")
+            c[key] = (_bool(f"twin {k}", v) if k == "gravity" else
+                      _number(f"twin {k}", v, positive=True) if k == "max_step" else _vec3(f"twin {k}", v))
+        c["keep_telemetry"] = _bool("keep_telemetry", keep_telemetry)
+        c["fifo"] = _bool("fifo", fifo)
+        c["spin_us"] = _number("spin_us", spin_us, nonneg=True)
+        if record is not None:
+            c["record"] = os.fspath(record)
+        if playback is not None:
+            p = os.fspath(playback)
+            if not os.path.isfile(p):
+                raise OSError(f"{p}: no such recording")
+            c["playback"] = p
+        self.config = c
+        self.summary: dict | None = None
+        self.telemetry: dict[str, np.ndarray] = {}
+        self.faults: list[dict] = []
+        self.truth: dict | None = None
+        self.playback_torques: dict[str, np.ndarray] | None = None
+
+    @classmethod
+    def from_recording(cls, path: str | os.PathLike, device: Device | None = None, **overrides) -> "Session":
+        """A session that plays the recording at `path` back through the loop under the settings
+        it was recorded with (scene and its parameters, control, safety, rate, schedule; the
+        duration covers the recording), with `overrides` of any `Session` argument."""
+        rec = read_recording(path, telemetry=False)
+        cfg = rec.config
+        if not cfg:
+            raise ValueError(f"{os.fspath(path)}: no rcube session configuration in the metadata")
+        kw: dict[str, Any] = {"scene": cfg.get("scene", "free"), "rate": cfg.get("rate", 10_000.0)}
+        for k in ("anchor", "stiffness", "damping", "force", "gravity_compensation", "feedforward"):
+            if k in cfg:
+                kw[k] = cfg[k]
+        safety = {k: (tuple(v) if isinstance(v, list) else v) for k, v in cfg.items() if k in SAFETY_KEYS}
+        if safety:
+            kw["safety"] = safety
+        if cfg.get("schedule"):
+            kw["schedule"] = [tuple(e) for e in cfg["schedule"]]
+        ticks = rec.summary.get("ticks") if rec.summary else None
+        kw["duration"] = ticks / kw["rate"] if ticks else cfg.get("duration", 10.0)
+        kw.update(overrides)
+        return cls(device, playback=path, **kw)
+
+    def run(self, realtime: bool = True) -> dict:
+        """Run the session to its end (real time, or stepped on a simulated clock) and return
+        the summary. A session whose safety layer raised faults still finishes: they are in
+        `summary["faults"]` and `.faults`. Raises ValueError for a bad configuration (an
+        unknown hand script, a CSV that does not parse) and OSError-like errors as ValueError
+        naming the file."""
+        c = dict(self.config, realtime=_bool("realtime", realtime))
+        meta = {k: v for k, v in c.items() if k not in ("record", "playback", "metadata")}
+        c["metadata"] = {"config": json.dumps(meta), "rcube_version": _native.__version__}
+        out = _native.run_session(self.device._n, c)
+        self.summary = out["summary"]
+        self.telemetry = out["telemetry"] if c["keep_telemetry"] else {}
+        self.faults = out["faults"]
+        self.truth = out["truth"]
+        self.playback_torques = out["playback"]
+        if self.playback_torques is not None:
+            rec, wr = self.playback_torques["recorded"], self.playback_torques["written"]
+            n = min(len(rec), len(wr))
+            d = np.abs(rec[:n] - wr[:n])
+            self.summary["playback"] = {
+                "ticks_compared": int(n), "recorded_ticks": int(len(rec)),
+                "max_abs_torque_diff_nm": float(d.max()) if n else None,
+                "identical": bool(n == len(rec) and np.array_equal(rec[:n], wr[:n])),
+            }
+        return self.summary
+
+    # -- telemetry ----------------------------------------------------------------------------
+    def _col(self, name: str) -> np.ndarray:
+        if not self.telemetry:
+            raise RuntimeError("no telemetry: run() the session first (with keep_telemetry=True)")
+        return self.telemetry[name]
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sensor time of each tick (s), (N,)."""
+        return self._col("time")
+
+    @property
+    def theta(self) -> np.ndarray:
+        """Actuator angles from the encoders (rad), (N, 3)."""
+        return self._col("theta")
+
+    @property
+    def dtheta(self) -> np.ndarray:
+        """Filtered joint velocities (rad/s), (N, 3)."""
+        return self._col("dtheta")
+
+    @property
+    def position_w(self) -> np.ndarray:
+        """Handle (wrist point) position in W, absolute (m), (N, 3)."""
+        return self._col("pos_w")
+
+    @property
+    def displacement_w(self) -> np.ndarray:
+        """Handle position in W relative to the workspace centre (m), (N, 3)."""
+        return self._col("pos_w") - self.device.C_WR @ self.device.workspace_center
+
+    @property
+    def velocity_w(self) -> np.ndarray:
+        return self._col("vel_w")
+
+    @property
+    def force_w(self) -> np.ndarray:
+        """Force applied to the hand after safety (W, N), (N, 3)."""
+        return self._col("force_w")
+
+    @property
+    def force_cmd_w(self) -> np.ndarray:
+        """The controller's force before safety (W, N), (N, 3)."""
+        return self._col("force_cmd_w")
+
+    @property
+    def torque(self) -> np.ndarray:
+        """Motor torques written (N·m), (N, 3)."""
+        return self._col("torque")
+
+    @property
+    def fault_bits(self) -> np.ndarray:
+        return self._col("fault_bits")
+
+    def fault_names(self) -> list[str]:
+        return [f["kind"] for f in self.faults]
+
+    def __repr__(self) -> str:
+        c = self.config
+        state = "not run" if self.summary is None else f"{self.summary['ticks']} ticks, {len(self.faults)} faults"
+        src = f"playback {c['playback']!r}" if "playback" in c else f"hand {c['hand']!r}"
+        return f"<rcube.Session scene {c['scene']!r}, {src}, {c['rate']:g} Hz, {c['duration']:g} s: {state}>"
+
+
+def calibrate_wrist(readings, angles) -> dict:
+    """Fit the wrist potentiometers' calibration q = gain · (reading − offset), per joint, by
+    least squares from readings (K, 3) taken at known joint angles (K, 3) (rad). Returns
+    {"gain": (3,) rad per unit, "offset": (3,) units, "rms_residual": (3,) rad}; ValueError when
+    the poses cannot determine a joint's gain."""
+    r = np.asarray(readings, dtype=np.float64)
+    q = np.asarray(angles, dtype=np.float64)
+    for name, a in (("readings", r), ("angles", q)):
+        if a.ndim != 2 or a.shape[1] != 3:
+            raise ValueError(f"{name} must have shape (K, 3), got {a.shape}")
+    c = _native.calibrate_wrist(r.tolist(), q.tolist())
+    return {k: np.array(v) for k, v in c.items()}
+
+
+# -- recordings -----------------------------------------------------------------------------------
+class Recording:
+    """An rcube MCAP recording: `metadata` (the `rcube.session` record), `config` (the
+    session's settings), `telemetry` (the Session's arrays, same names and dtypes), `faults`,
+    `summary`, and `message_counts` per topic from the file's statistics."""
+
+    def __init__(self, path, metadata, config, telemetry, faults, summary, message_counts, statistics):
+        self.path, self.metadata, self.config = path, metadata, config
+        self.telemetry, self.faults, self.summary = telemetry, faults, summary
+        self.message_counts, self.statistics = message_counts, statistics
+
+
+def read_recording(path: str | os.PathLike, telemetry: bool = True) -> Recording:
+    """Read an rcube MCAP file (with the `mcap` package)."""
+    from mcap.reader import make_reader
+
+    p = os.fspath(path)
+    with open(p, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        if summary is None:
+            raise ValueError(f"{p}: no MCAP summary section (an unfinished recording?)")
+        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        session_meta = meta.get("rcube.session", {})
+        config = json.loads(session_meta["config"]) if "config" in session_meta else {}
+        stats = summary.statistics
+        topic = {cid: ch.topic for cid, ch in summary.channels.items()}
+        counts = {topic[cid]: n for cid, n in (stats.channel_message_counts if stats else {}).items()}
+        cols: dict[str, list] = {}
+        faults, result = [], None
+        topics = [FAULTS_TOPIC, SUMMARY_TOPIC] + ([TICKS_TOPIC] if telemetry else [])
+        for _, channel, msg in reader.iter_messages(topics=topics, log_time_order=False):
+            data = json.loads(msg.data)
+            if channel.topic == TICKS_TOPIC:
+                for k, v in data.items():
+                    cols.setdefault(k, []).extend(v)
+            elif channel.topic == FAULTS_TOPIC:
+                faults.append(data)
+            else:
+                result = data
+    tel = {}
+    for k, v in cols.items():
+        if k in _INT_COLUMNS:
+            tel[k] = np.asarray(v, dtype=np.int64)
+        else:
+            tel[k] = np.asarray(v, dtype=np.float64)  # JSON null (a NaN) becomes NaN
+    return Recording(p, session_meta, config, tel, faults, result, counts, stats)
+
