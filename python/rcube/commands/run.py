@@ -1,0 +1,114 @@
+"""`rcube run`: a haptic session on the digital twin (or a recording played back through the
+loop), in real time by default; prints its summary."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from . import add_device_option, load_device
+
+DEFAULTS = {"scene": "free", "hand": "free", "rate": 10_000.0, "duration": 10.0}
+
+
+def _kwargs(args) -> dict:
+    """Session arguments from the options given (None: not given)."""
+    kw = {}
+    for k in ("scene", "hand", "rate", "duration", "stiffness", "damping"):
+        if getattr(args, k) is not None:
+            kw[k] = getattr(args, k)
+    if args.anchor is not None:
+        kw["anchor"] = args.anchor
+    if args.no_gravity_compensation:
+        kw["gravity_compensation"] = False
+    if args.feedforward:
+        kw["feedforward"] = True
+    if args.no_friction:
+        kw["friction"] = False
+    safety = {k: getattr(args, k) for k in ("max_force", "max_torque", "max_velocity") if getattr(args, k) is not None}
+    if safety:
+        kw["safety"] = safety
+    if args.fault:
+        kw["faults"] = args.fault
+    if args.record:
+        kw["record"] = args.record
+    kw["fifo"] = not args.no_fifo
+    kw["spin_us"] = args.spin_us
+    kw["keep_telemetry"] = False
+    return kw
+
+
+def format_summary(s: dict) -> str:
+    from ..report.session import summary_rows
+
+    lines = [f"{label:<42} {value}" for label, value in summary_rows(s)]
+    if s.get("playback"):
+        p = s["playback"]
+        lines.append(f"{'playback: torques equal to the recording':<42} {p['identical']} "
+                     f"(max difference {p['max_abs_torque_diff_nm']:.3g} N·m over {p['ticks_compared']} ticks)")
+    if s.get("recorded"):
+        lines.append(f"{'recording':<42} {s['recorded']}")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    from ..session import SCENES, Session
+
+    dev = load_device(args)
+    kw = _kwargs(args)
+    if "scene" in kw and kw["scene"] not in SCENES:
+        raise ValueError(f"unknown scene {kw['scene']!r}: use one of {', '.join(SCENES)}")
+    if args.playback:
+        if "hand" in kw:
+            raise ValueError("--hand does not apply to --playback (the recording's sensors replace the twin)")
+        s = Session.from_recording(args.playback, dev, **kw)
+    else:
+        s = Session(dev, **{**DEFAULTS, **kw})
+    c = s.config
+    mode = "stepped (simulated clock)" if args.stepped else "real time"
+    src = f"playback of {args.playback}" if args.playback else f"hand {c['hand']}"
+    print(f"rcube run: scene {c['scene']}, {src}, {c['rate']:g} Hz, {c['duration']:g} s, {mode}"
+          + (f", recording to {c['record']}" if "record" in c else ""), file=sys.stderr, flush=True)
+    summary = s.run(realtime=not args.stepped)
+    n = len(summary["faults"])
+    print(f"rcube run: {summary['ticks']} ticks in {summary['wall_time_s']:.2f} s, {n} fault{'s' * (n != 1)}",
+          file=sys.stderr, flush=True)
+    print(json.dumps(summary, indent=1) if args.json else format_summary(summary))
+    return 0
+
+
+def register(sub) -> None:
+    sp = add_device_option(sub.add_parser(
+        "run", help="run a haptic session on the digital twin (real time by default) and print its summary",
+        description="Run the servo loop on the digital twin with a scene (force field) and a scripted hand, "
+                    "or play a recording back through the loop. A run that finishes exits 0 even when the "
+                    "safety layer raised faults: they are listed in the summary."))
+    sp.add_argument("--scene", help="free (default), spring or damping")
+    sp.add_argument("--hand", metavar="SCRIPT",
+                    help="free (default), hold, push, stroke, circle, sine, with parameters as NAME:key=value,... "
+                         "(e.g. push:depth=0.015,hold=2, sine:axis=z,amplitude=0.01,freq=2), or a CSV file t,x,y,z (s, m)")
+    sp.add_argument("--rate", type=float, metavar="HZ", help="servo rate (default 10000)")
+    sp.add_argument("--duration", type=float, metavar="S", help="session length (default 10)")
+    sp.add_argument("--record", metavar="FILE.mcap", help="record every tick to an MCAP file")
+    sp.add_argument("--playback", metavar="FILE.mcap",
+                    help="play a recording back through the loop instead of the twin, under its recorded settings "
+                         "(options given here override them)")
+    sp.add_argument("--json", action="store_true", help="print only the summary, as one JSON object, on stdout")
+    sp.add_argument("--stepped", action="store_true", help="run on a simulated clock (deterministic, no timing)")
+    sp.add_argument("--no-fifo", action="store_true", help="do not ask for SCHED_FIFO (stay SCHED_OTHER)")
+    sp.add_argument("--spin-us", type=float, default=30.0, metavar="US",
+                    help="spin for the last part of each wait (default 30 µs)")
+    sp.add_argument("--stiffness", type=float, metavar="N/M", help="spring scene stiffness (default 200)")
+    sp.add_argument("--damping", type=float, metavar="NS/M", help="spring or damping scene damping (default 2, 5)")
+    sp.add_argument("--anchor", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                    help="spring anchor, W, relative to the workspace centre (m)")
+    sp.add_argument("--no-gravity-compensation", action="store_true", help="leave gravity uncompensated")
+    sp.add_argument("--feedforward", action="store_true", help="add the model's M θ̈ + h of the measured motion")
+    sp.add_argument("--no-friction", action="store_true", help="a frictionless twin")
+    sp.add_argument("--max-force", type=float, metavar="N", help="force limit (default 4 N)")
+    sp.add_argument("--max-torque", type=float, metavar="NM", help="per-motor torque limit (default: the motors' continuous rating)")
+    sp.add_argument("--max-velocity", type=float, metavar="M/S", help="handle speed that latches the velocity fault (default 2)")
+    sp.add_argument("--fault", action="append", metavar="SPEC",
+                    help="inject a twin fault: encoder_glitch:t=S,motor=M,counts=N | stuck_encoder:t=S,motor=M | "
+                         "dropped_ticks:t=S,count=N (repeatable)")
+    sp.set_defaults(func=run)
