@@ -11,7 +11,7 @@ def run(args) -> int:
     dev = load_device(args)  # a bad device file fails here, before anything is written
     from ..report.writer import write_report
 
-    R = write_report(dev, args.out, device_file=args.device, t_start=t0)
+    R = write_report(dev, args.out, device_file=args.device, t_start=t0, session=args.session)
     wc = {(e["range_cm"], e["freq_hz"]): e for e in R["worst_case"] if e["definition"] == "centred_shifted"}
     print(f"device                {R['device']['name']}")
     print(f"theta_T (eq. 2)       {R['theta_total_deg']:.2f} deg (paper {R['paper']['theta_total_deg']})")
@@ -21,6 +21,10 @@ def run(args) -> int:
     for (a, f), e in wc.items():
         if e["max_torque_nm"] is not None:
             print(f"worst case {a:g} cm {f:g} Hz  {e['max_torque_nm']:.3f} N·m (paper {e['paper_nm']}, ratio {e['ratio']:.3f})")
+    if R.get("session"):
+        S = R["session"]["summary"] or {}
+        print(f"session               {args.session}: scene {S.get('scene')}, {S.get('ticks')} ticks, "
+              f"max force {S.get('max_force_n', 0):.3f} N, {len(R['session']['faults'])} faults")
     print(f"timing                computations {R['compute_s']:.2f} s, whole report {R['total_s']:.2f} s")
     print(f"report                {Path(args.out) / 'report.html'}")
     return 0
@@ -29,4 +33,5 @@ def run(args) -> int:
 def register(sub) -> None:
     sp = add_device_option(sub.add_parser("report", help="write the analysis report (HTML, figures, results.json)"))
     sp.add_argument("--out", metavar="DIR", default="out/report", help="output directory (default out/report)")
+    sp.add_argument("--session", metavar="FILE.mcap", help="add a recorded haptic session's plots and summary (rcube run --record)")
     sp.set_defaults(func=run)

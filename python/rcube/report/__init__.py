@@ -75,7 +75,7 @@ def _clean(x):
 
 
 def results_json(dev: Device, sections: dict, device_file: str | None = None,
-                 figures: list[str] | None = None, timing: dict | None = None) -> dict:
+                 figures: list[str] | None = None, timing: dict | None = None, session: dict | None = None) -> dict:
     r = {k: sections[k]["results"] for k in SECTIONS}
     ws, st, dy, wc = r["workspace"], r["statics"], r["dynamics"], r["worst_case"]
     timing = dict(sections["timing"], **(timing or {}))
@@ -112,12 +112,14 @@ def results_json(dev: Device, sections: dict, device_file: str | None = None,
         "timing_s": timing,
         "figures": figures or [],
     }
+    if session is not None:
+        out["session"] = session
     return _clean(out)
 
 
 def write(dev: Device, out_dir, device_file: str | None = None, progress: Progress | None = None,
-          t_start: float | None = None) -> dict:
+          t_start: float | None = None, session=None) -> dict:
     """Compute, plot and write the report into out_dir (see `rcube.report.writer`)."""
     from .writer import write_report
 
-    return write_report(dev, out_dir, device_file=device_file, progress=progress, t_start=t_start)
+    return write_report(dev, out_dir, device_file=device_file, progress=progress, t_start=t_start, session=session)

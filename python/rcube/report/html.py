@@ -455,7 +455,28 @@ KEYS = [
     ("stiffness", "handle damping b, K_max per rate and virtual damping"),
     ("compute_s, total_s, timing_s", "seconds: all computations; the whole report up to writing the page; per part"),
     ("figures", "the figure files"),
+    ("session", "with --session only: the recording's file, metadata, summary, faults and tick count"),
 ]
+
+
+def section_session(R) -> str:
+    """The haptic session given with --session: its summary figures and plots (absent otherwise)."""
+    S = R.get("session")
+    if not S:
+        return ""
+    from .session import SESSION_CAPTION, SESSION_FIGURE, summary_rows
+
+    rows = [[esc(label), esc(value)] for label, value in summary_rows(S["summary"] or {})]
+    meta = S.get("metadata") or {}
+    return ("<h2>Haptic session</h2>"
+            f"<p>Recording <code>{esc(S['file'])}</code> (device {esc(meta.get('device', '–'))}, backend "
+            f"{esc(meta.get('backend', '–'))}, {esc(meta.get('mode', '–'))}): the servo loop on "
+            f"{'the digital twin' if meta.get('backend') == 'twin' else 'a recording played back'}, "
+            f"{S['ticks']} ticks. Timing figures are those of the machine that ran it; the force is the one "
+            "the device applied to the hand after the safety layer.</p>"
+            + table(["", "value"], rows, left_cols=(0, 1))
+            + f'<figure><img src="{SESSION_FIGURE}.png" alt="{esc(SESSION_CAPTION)}"><figcaption>{esc(SESSION_CAPTION)} '
+            f'(<a href="{SESSION_FIGURE}.svg">SVG</a>)</figcaption></figure>')
 
 
 def page(R: dict) -> str:
@@ -471,5 +492,5 @@ def page(R: dict) -> str:
     keys = "<h2>results.json</h2>" + table(["key", "meaning"], [[f"<code>{esc(k)}</code>", esc(v)] for k, v in KEYS],
                                            left_cols=(0, 1))
     body = (summary(R) + section_workspace(R) + section_statics(R) + section_dynamics(R) + section_worst(R)
-            + section_sizing(R) + section_beyond(R) + keys + timing)
+            + section_sizing(R) + section_beyond(R) + section_session(R) + keys + timing)
     return head + intro + body + "</body></html>\n"

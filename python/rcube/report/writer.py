@@ -17,24 +17,42 @@ from .common import Progress
 
 
 def write_report(dev: Device, out_dir, device_file: str | None = None, progress: Progress | None = None,
-                 t_start: float | None = None) -> dict:
+                 t_start: float | None = None, session=None) -> dict:
     """Write DIR/report.html, DIR/results.json and the figures (PNG and SVG); returns the
-    results. `t_start` (time.perf_counter()) is when the report began (device loading)."""
+    results. `t_start` (time.perf_counter()) is when the report began (device loading).
+    `session`: an rcube MCAP recording (`rcube run --record`) whose plots and summary the
+    report adds (read first, so that a bad recording writes no report either)."""
     t_start = time.perf_counter() if t_start is None else t_start
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise OSError(f"{out}: exists and is not a directory")
+    recording = None
+    if session is not None:
+        from ..session import read_recording
+
+        recording = read_recording(session)
+        if not recording.telemetry:
+            raise ValueError(f"{session}: no /rcube/ticks messages to plot")
     out.parent.mkdir(parents=True, exist_ok=True)
-    progress = progress or Progress(11 + len(figures.FIGURES) + 1)
+    progress = progress or Progress(11 + len(figures.FIGURES) + 1 + (recording is not None))
     tmp = Path(tempfile.mkdtemp(prefix=".rcube-report-", dir=out.parent))
     try:
         sections = compute(dev, progress)
         t_fig = time.perf_counter()
         files = figures.draw_all(sections, tmp, progress)
+        session_results = None
+        if recording is not None:
+            from .session import SESSION_FIGURE, session_results as _session_results, session_figure
+
+            summary = dict(recording.summary or {}, faults=recording.faults)
+            fig = session_figure(recording.telemetry, summary, centre_w=dev.C_WR @ dev.workspace_center)
+            files += figures.save(fig, tmp, SESSION_FIGURE)
+            session_results = _session_results(recording, session)
+            progress.step("figure session", stage="drawing figures")
         figures_s = time.perf_counter() - t_fig
         total_s = time.perf_counter() - t_start
         R = results_json(dev, sections, device_file=device_file, figures=files,
-                         timing={"figures_s": figures_s, "total_s": total_s})
+                         timing={"figures_s": figures_s, "total_s": total_s}, session=session_results)
         (tmp / "results.json").write_text(json.dumps(R, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
         (tmp / "report.html").write_text(html.page(R), encoding="utf-8")
         progress.step("page", stage="writing the page")
