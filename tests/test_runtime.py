@@ -1,0 +1,454 @@
+"""The haptic runtime through its Python API and its commands: `rcube.Session` (stepped runs for
+physics, safety and determinism; short real-time runs for the plumbing only: timing goals
+belong to `make bench`, not to tests), MCAP recordings, playback, `rcube run`, `rcube replay`,
+`rcube report --session`, and the wrist calibration."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rcube
+from rcube.session import FAULT_BITS, read_recording
+
+RATE = 10_000.0
+FLOAT3 = ("theta", "dtheta", "pos_w", "vel_w", "force_cmd_w", "force_w", "torque", "pots", "wrist_q")
+SUMMARY_KEYS = ("scene", "rate_hz_target", "rate_hz", "ticks", "deadline_misses", "period_jitter_p99_us",
+                "tick_compute_p99_us", "rt_policy", "max_force_n", "max_torque_nm", "faults")
+
+
+def rcube_cmd(*args, cwd=None):
+    exe = shutil.which("rcube") or str(Path(sys.executable).parent / "rcube")
+    return subprocess.run([exe, *args], capture_output=True, text=True, cwd=cwd)
+
+
+def stepped(**kw):
+    s = rcube.Session(**kw)
+    s.run(realtime=False)
+    return s
+
+
+def in_r(dev, v_w):
+    """World-frame rows to the device frame R."""
+    return np.asarray(v_w) @ dev.C_WR
+
+
+def kinds(s):
+    return [f["kind"] for f in s.faults]
+
+
+@pytest.fixture(scope="module")
+def push_spring():
+    return stepped(scene="spring", hand="push", duration=4.0)
+
+
+# -- the Session object -----------------------------------------------------------------------
+def test_stepped_run_returns_arrays_of_the_right_shapes():
+    s = stepped(duration=0.25, rate=2000.0)
+    n = 500
+    assert s.summary["ticks"] == n and s.summary["mode"] == "stepped"
+    tel = s.telemetry
+    for k in ("scheduled", "lateness", "compute", "time", "force_scale", "torque_scale"):
+        assert tel[k].shape == (n,) and tel[k].dtype == np.float64, k
+    for k in FLOAT3:
+        assert tel[k].shape == (n, 3) and tel[k].dtype == np.float64, k
+    assert tel["quat"].shape == (n, 4)
+    for k in ("tick", "counts", "fault_bits"):
+        assert tel[k].dtype == np.int64, k
+    assert tel["counts"].shape == (n, 3)
+    np.testing.assert_array_equal(tel["tick"], np.arange(n))
+    np.testing.assert_allclose(s.t, np.arange(n) / 2000.0, rtol=0, atol=1e-12)
+    assert s.position_w.shape == (n, 3) and s.torque.shape == (n, 3)
+    assert np.all(tel["lateness"] == 0) and np.all(tel["compute"] == 0)   # stepped: no timing in the records
+    assert s.summary["telemetry_dropped"] == 0
+    # the quaternion is a unit quaternion and the wrist angles follow the potentiometers
+    np.testing.assert_allclose(np.linalg.norm(tel["quat"], axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(tel["wrist_q"], s.device.wrist_angles(tel["pots"]), atol=1e-12)
+
+
+def test_stepped_runs_are_deterministic():
+    kw = dict(scene="spring", hand="circle:radius=0.015,period=1", duration=1.5, faults=["dropped_ticks:t=1.2,count=3"])
+    a, b = stepped(**kw), stepped(**kw)
+    assert a.telemetry.keys() == b.telemetry.keys()
+    for k in a.telemetry:
+        assert np.array_equal(a.telemetry[k], b.telemetry[k]), k   # bit for bit
+    assert a.truth == b.truth
+
+
+def test_gravity_compensation_holds_the_free_handle_and_without_it_it_falls():
+    s = stepped(duration=5.0)
+    drift = np.linalg.norm(s.position_w - s.position_w[0], axis=1).max()
+    assert drift < 1e-4
+    truth = np.array(s.truth["theta"])
+    assert np.linalg.norm(s.device.forward_kinematics(truth) - s.device.forward_kinematics(np.zeros(3))) < 1e-4
+    assert s.faults == []
+    fall = stepped(duration=1.0, gravity_compensation=False)
+    assert fall.displacement_w[-1, 2] < -0.02
+
+
+def test_friction_is_on_by_default_and_off_on_request():
+    kw = dict(initial_theta=[0.1, -0.1, 0.05], duration=0.5, twin={"initial_dtheta": [2.0, -1.0, 1.0]})
+    on, off = stepped(**kw), stepped(friction=False, **kw)
+    speed_on = np.linalg.norm(np.array(on.truth["dtheta"]))
+    speed_off = np.linalg.norm(np.array(off.truth["dtheta"]))
+    assert speed_on < speed_off
+
+
+def test_spring_pulls_the_handle_back_to_the_anchor():
+    anchor = np.array([0.0, 0.0, 0.005])
+    s = stepped(scene="spring", anchor=anchor, initial_theta=[0.2, -0.1, 0.15], duration=3.0)
+    d = np.linalg.norm(s.displacement_w - anchor, axis=1)
+    assert d[0] > 0.01
+    assert d[-1] < 1e-4
+    # the force points back to the anchor while the handle is away from it (after the ramp-in)
+    k = np.searchsorted(s.t, 0.25)
+    back = -(s.displacement_w[k] - anchor)
+    assert np.dot(s.force_w[k], back) > 0
+
+
+def test_push_against_the_spring_gives_the_series_stiffness_force(push_spring):
+    s = push_spring
+    k_spring, k_hand, depth = 200.0, 300.0, 0.015           # the spring scene's and the arm's defaults; push depth
+    expected = k_spring * k_hand / (k_spring + k_hand) * depth   # the hand's spring and the scene's in series: 1.8 N
+    hold = (s.t > 1.8) & (s.t < 3.0)                         # push: 1 s down, 2 s held
+    f = s.force_w[hold]
+    assert f[:, 2].mean() == pytest.approx(expected, rel=0.01)
+    assert np.abs(f[:, :2]).max() < 1e-9
+    assert f[:, 2].std() < 0.01 * expected
+    # the handle sits where the two springs balance
+    assert s.displacement_w[hold, 2].mean() == pytest.approx(-k_hand / (k_spring + k_hand) * depth, rel=0.01)
+    assert s.summary["max_force_n"] == pytest.approx(np.linalg.norm(s.force_w, axis=1).max())
+
+
+# -- safety through the API ----------------------------------------------------------------------
+def test_torque_limit_scales_the_torque_vector_keeping_its_direction(dev):
+    lim = 0.2
+    s = stepped(scene="spring", hand="push", duration=2.0, safety={"max_torque": lim})
+    tel = s.telemetry
+    scaled = tel["torque_scale"] < 1.0
+    assert scaled.sum() > 1000 and s.summary["torque_limited_ticks"] == scaled.sum()
+    assert np.abs(s.torque).max() <= lim * (1 + 1e-12)
+    # the torque requested: Jᵀ F (F = the commanded force after the ramp) + τ_g, recomputed from the telemetry
+    f_r = in_r(dev, s.force_cmd_w) * tel["force_scale"][:, None]
+    jd = np.einsum("nii->ni", dev.jacobian(s.theta))
+    tau_req = jd * f_r + dev.gravity_torque(s.theta)
+    i = np.where(scaled & (tel["force_scale"] == 1.0))[0]
+    assert len(i) > 1000
+    np.testing.assert_allclose(s.torque[i], tau_req[i] * tel["torque_scale"][i, None], rtol=1e-9, atol=1e-12)
+    unit = lambda v: v / np.linalg.norm(v, axis=1, keepdims=True)  # noqa: E731
+    np.testing.assert_allclose(unit(s.torque[i]), unit(tau_req[i]), atol=1e-9)
+    assert np.abs(tau_req[i]).max(axis=1).min() > lim            # it really was over the limit
+
+
+def test_force_limit_caps_the_applied_force_along_the_commanded_direction():
+    s = stepped(scene="spring", hand="push", duration=2.5, safety={"max_force": 0.5})
+    fn = np.linalg.norm(s.force_w, axis=1)
+    assert fn.max() <= 0.5 + 1e-9 and s.summary["max_force_n"] <= 0.5 + 1e-9
+    assert s.summary["force_limited_ticks"] > 1000
+    hold = (s.t > 1.5) & (s.t < 2.5)
+    np.testing.assert_allclose(fn[hold], 0.5, rtol=1e-9)
+    cmd = s.force_cmd_w[hold]
+    np.testing.assert_allclose(s.force_w[hold], 0.5 * cmd / np.linalg.norm(cmd, axis=1, keepdims=True), atol=1e-9)
+
+
+def test_velocity_threshold_latches_damping_only():
+    s = stepped(hand="sine:axis=x,amplitude=0.02,freq=2", scene="spring", duration=1.5,
+                safety={"max_velocity": 0.1, "velocity_fault_damping": 5.0})
+    assert kinds(s) == ["velocity_limit"]
+    f = s.faults[0]
+    assert f["value"] > 0.1 and "latched" in f["message"]
+    after = s.t > f["time_s"] + 1e-9
+    assert np.all(s.fault_bits[after] & FAULT_BITS["velocity_limit"])
+    # after the fault, damping only: F = −b v (the spring is gone), even when the handle slows down again
+    np.testing.assert_allclose(s.force_w[after], -5.0 * s.velocity_w[after], atol=1e-9)
+    assert (np.linalg.norm(s.velocity_w[after], axis=1) < 0.1).sum() > 100
+    assert np.abs(s.torque).max() > 0            # not a zero-torque fault
+
+
+def test_soft_walls_push_the_handle_back_inside(dev, tmp_path):
+    # a hand path to 62 mm along U1(R) from the centre, past the wall that starts 3 mm inside the 60 mm face
+    p = dev.C_WR @ np.array([0.062, 0.0, 0.0])
+    csv = tmp_path / "out.csv"
+    csv.write_text("t,x,y,z\n0,0,0,0\n" + "".join(f"{t},{p[0]},{p[1]},{p[2]}\n" for t in (1.0, 3.0)))
+    s = stepped(hand=str(csv), duration=3.0)
+    x_r = in_r(dev, s.position_w) - dev.workspace_center
+    f_r = in_r(dev, s.force_w)
+    half = (dev.workspace_bounds[0, 1] - dev.workspace_bounds[0, 0]) / 2
+    inside_wall = x_r[:, 0] > half - 0.003
+    assert inside_wall.sum() > 1000
+    assert np.all(f_r[inside_wall & (s.t > 0.3), 0] < 0)            # inward, with the free scene commanding nothing
+    assert np.all(s.force_cmd_w == 0)
+    pen = x_r[-1, 0] - (half - 0.003)
+    assert f_r[-1, 0] == pytest.approx(-800.0 * pen, rel=1e-6)       # the wall spring at rest
+    assert s.faults == []
+
+
+def test_watchdog_ramps_a_stale_external_force_to_zero():
+    updates = [(0.01 * k, {"force": [0.0, 0.0, 1.0]}) for k in range(50)]    # every 10 ms until 0.49 s
+    s = stepped(scene="external", force=[0.0, 0.0, 1.0], hand="hold", duration=1.0, schedule=updates)
+    assert kinds(s) == ["watchdog"]
+    assert s.faults[0]["time_s"] == pytest.approx(0.49 + 0.05, abs=1e-3)
+    at = lambda t: np.searchsorted(s.t, t)  # noqa: E731
+    assert s.force_w[at(0.45), 2] == pytest.approx(1.0, rel=1e-9)
+    assert s.force_w[at(0.59), 2] == pytest.approx(0.5, abs=0.02)              # half-way down the 0.1 s ramp
+    assert np.abs(s.force_w[at(0.65):]).max() < 1e-9                          # zero after it
+    fz = s.force_w[at(0.54):at(0.64), 2]
+    assert np.all(np.diff(fz) <= 1e-12)
+    assert np.abs(s.torque[at(0.7):]).max() > 0.1                             # gravity still compensated
+
+
+def test_force_ramps_in_at_start():
+    s = stepped(scene="spring", anchor=[0.0, 0.0, 0.01], hand="hold", duration=0.5)
+    scale = s.telemetry["force_scale"]
+    ramp = s.t < 0.2
+    np.testing.assert_allclose(scale[ramp], s.t[ramp] / 0.2, atol=1e-12)
+    assert np.all(scale[s.t >= 0.2] == 1.0)
+    np.testing.assert_allclose(s.force_w[ramp], s.force_cmd_w[ramp] * scale[ramp, None], atol=1e-9)
+    assert np.linalg.norm(s.force_w[0]) == 0.0
+
+
+def test_a_non_finite_force_zeroes_the_torque_and_latches():
+    updates = [(0.01 * k, {"force": [0.0, 0.0, 0.5]}) for k in range(40)] + [(0.3, {"force": [np.nan, 0.0, 0.0]})]
+    s = stepped(scene="external", force=[0.0, 0.0, 0.5], hand="hold", duration=0.8, schedule=updates)
+    assert "non_finite_force" in kinds(s)
+    t_fault = s.faults[0]["time_s"]
+    assert 0.3 < t_fault < 0.302
+    after = s.t >= t_fault
+    assert np.all(s.torque[after] == 0.0)                                    # zero torque, latched...
+    assert np.abs(s.torque[~after]).max() > 0.1
+    assert np.all(np.isfinite(s.torque))
+    assert np.all(s.fault_bits[after] & FAULT_BITS["non_finite_force"])      # ...although the force comes back
+
+
+def test_encoder_glitch_raises_encoder_jump_and_zero_torque():
+    s = stepped(hand="hold", duration=0.8, faults=["encoder_glitch:t=0.5,motor=2,counts=500"])
+    assert kinds(s) == ["encoder_jump"]
+    f = s.faults[0]
+    assert f["motor"] == 2 and f["time_s"] == pytest.approx(0.5)
+    assert f["value"] == pytest.approx(500 * 2 * np.pi / 20000)
+    after = s.t >= 0.5
+    assert np.all(s.torque[after] == 0.0) and np.abs(s.torque[~after]).min() > 0.1
+
+
+def test_a_stuck_encoder_keeps_the_forces_bounded():
+    s = stepped(scene="spring", hand="circle:radius=0.02,period=1", duration=2.5,
+                faults=["stuck_encoder:t=0.5,motor=1"], safety={"max_force": 3.0})
+    after = s.t > 0.5
+    assert np.all(np.diff(s.telemetry["counts"][after, 0]) == 0)     # the encoder is stuck
+    assert np.all(np.isfinite(s.force_w)) and np.all(np.isfinite(s.torque))
+    assert np.linalg.norm(s.force_w, axis=1).max() <= 3.0 + 1e-9
+    assert np.abs(s.torque).max() <= 0.6 + 1e-12
+    assert np.all(np.isfinite(s.truth["theta"]))
+
+
+def test_dropped_ticks_raise_stale_readings():
+    s = stepped(hand="hold", duration=0.8, faults=["dropped_ticks:t=0.5,count=10"])
+    assert kinds(s) == ["stale_readings"]
+    assert s.faults[0]["time_s"] == pytest.approx(0.5 + 5e-4, abs=1e-6)    # the sixth repeat
+    k = np.searchsorted(s.telemetry["scheduled"], 0.5 - 1e-9)              # the first tick at 0.5 s
+    assert np.all(s.t[k:k + 10] == s.t[k - 1]) and s.t[k + 10] > s.t[k - 1]  # the same sample ten more times
+    np.testing.assert_array_equal(s.telemetry["counts"][k:k + 10], s.telemetry["counts"][[k - 1] * 10])
+    assert np.all(s.torque[s.t > s.faults[0]["time_s"] + 1e-3] == 0.0)
+
+
+def test_a_short_tolerance_of_stale_readings_is_configurable():
+    s = stepped(hand="hold", duration=0.7, faults=["dropped_ticks:t=0.5,count=4"])
+    assert s.faults == []                          # 4 repeats are within the default 5
+    s = stepped(hand="hold", duration=0.7, faults=["dropped_ticks:t=0.5,count=4"], safety={"max_stale_readings": 2})
+    assert kinds(s) == ["stale_readings"]
+
+
+# -- configuration errors ------------------------------------------------------------------------
+@pytest.mark.parametrize("kw, match", [
+    (dict(scene="wall"), "unknown scene 'wall'"),
+    (dict(rate=0), "rate must be positive"),
+    (dict(duration=float("nan")), "duration must be finite"),
+    (dict(scene="free", stiffness=100), "stiffness does not apply to the 'free' scene"),
+    (dict(initial_theta=[2.0, 0, 0]), "initial_theta .* outside the joint limits"),
+    (dict(safety={"max_forse": 1}), "safety: unknown setting 'max_forse'"),
+    (dict(safety={"max_force": -1}), "safety max_force must be positive"),
+    (dict(faults=["encoder_glitch:t=1,motor=4,counts=5"]), "motor must be 1, 2 or 3"),
+    (dict(faults=["melted:t=1"]), "unknown fault 'melted'"),
+    (dict(schedule=[(0.1, {"stifness": 3})]), r"schedule\[0\]: unknown key 'stifness'"),
+    (dict(arm={"mass": -1}), "arm mass must not be negative"),
+])
+def test_bad_settings_are_errors_naming_the_argument(kw, match):
+    with pytest.raises(ValueError, match=match):
+        rcube.Session(**kw)
+
+
+def test_a_bad_hand_script_is_an_error_at_run(tmp_path):
+    for hand, match in [("wave", 'unknown hand script "wave"'), ("push:depth=x", "depth=x is not a number"),
+                        (str(tmp_path / "missing.csv"), "missing.csv")]:
+        with pytest.raises(ValueError, match=match):
+            rcube.Session(hand=hand, duration=0.01).run(realtime=False)
+
+
+# -- recording, replay, playback -----------------------------------------------------------------
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "session.mcap"
+    s = rcube.Session(scene="spring", hand="push:depth=0.01,move=0.3,hold=0.4", duration=1.2345, record=path,
+                      faults=["encoder_glitch:t=1.1,motor=3,counts=400"], safety={"max_force": 3.5})
+    s.run(realtime=False)
+    return path, s
+
+
+def test_mcap_recording_round_trips_through_the_mcap_package(recorded):
+    from mcap.reader import make_reader
+
+    path, s = recorded
+    n = s.summary["ticks"]
+    assert n == 12345
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        topics = {ch.topic: cid for cid, ch in summary.channels.items()}
+        assert set(topics) == {"/rcube/ticks", "/rcube/faults", "/rcube/summary"}
+        counts = summary.statistics.channel_message_counts
+        assert counts[topics["/rcube/ticks"]] == -(-n // 100)            # batches of 100 ticks
+        assert counts[topics["/rcube/faults"]] == 1
+        assert counts[topics["/rcube/summary"]] == 1
+        assert summary.statistics.message_count == -(-n // 100) + 2
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        assert meta["rcube.session"]["scene"] == "spring" and meta["rcube.session"]["mode"] == "stepped"
+        sizes = [len(json.loads(m.data)["tick"]) for _, _, m in reader.iter_messages(topics=["/rcube/ticks"])]
+        assert sizes == [100] * (n // 100) + [n % 100]
+    rec = read_recording(path)
+    assert rec.telemetry.keys() == s.telemetry.keys()
+    for k in s.telemetry:
+        assert rec.telemetry[k].dtype == s.telemetry[k].dtype, k
+        assert np.array_equal(rec.telemetry[k], s.telemetry[k]), k          # the decoded telemetry is the Session's
+    assert [f["kind"] for f in rec.faults] == ["encoder_jump"] == kinds(s)
+    assert rec.summary == s.summary
+    assert rec.config["scene"] == "spring" and rec.config["max_force"] == 3.5
+
+
+def test_playback_through_the_loop_reproduces_the_recorded_torques(recorded):
+    path, s = recorded
+    p = rcube.Session.from_recording(path)
+    assert p.config["scene"] == "spring" and p.config["max_force"] == 3.5
+    summary = p.run(realtime=False)
+    assert summary["backend"] == "playback" and summary["ticks"] == s.summary["ticks"]
+    assert summary["playback"]["identical"] and summary["playback"]["max_abs_torque_diff_nm"] == 0.0
+    np.testing.assert_array_equal(p.playback_torques["written"], s.torque)
+    np.testing.assert_array_equal(p.torque, s.torque)
+    np.testing.assert_array_equal(p.position_w, s.position_w)
+    assert kinds(p) == kinds(s)                       # the recorded encoder jump trips the same fault
+    # another scene on the same sensor stream gives other torques
+    q = rcube.Session.from_recording(path, scene="free")
+    q.run(realtime=False)
+    assert not q.summary["playback"]["identical"]
+
+
+def test_replay_writes_a_png(recorded, tmp_path):
+    path, _ = recorded
+    r = rcube_cmd("replay", str(path))
+    assert r.returncode == 0, r.stderr
+    png = path.with_suffix(".png")
+    assert r.stdout.strip() == str(png)
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    out = tmp_path / "plot.png"
+    r = rcube_cmd("replay", str(path), "--out", str(out))
+    assert r.returncode == 0 and out.stat().st_size > 10_000
+    r = rcube_cmd("replay", str(tmp_path / "nothing.mcap"))
+    assert r.returncode == 2 and "nothing.mcap" in r.stderr
+
+
+# -- the command line ----------------------------------------------------------------------------
+def test_rcube_run_json_prints_one_summary_object(tmp_path):
+    rec = tmp_path / "rt.mcap"
+    r = rcube_cmd("run", "--scene", "spring", "--hand", "hold", "--duration", "0.5", "--record", str(rec), "--json")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)                      # exactly one JSON object on stdout
+    assert isinstance(s, dict)
+    for k in SUMMARY_KEYS:
+        assert k in s, k
+    assert s["scene"] == "spring" and s["mode"] == "realtime" and s["rate_hz_target"] == RATE
+    assert s["ticks"] == 5000 and isinstance(s["faults"], list)
+    assert isinstance(s["rt_policy"], str) and s["rt_policy"]
+    assert "rcube run:" in r.stderr
+    assert read_recording(rec).telemetry["tick"].shape == (5000,)
+
+
+def test_rcube_run_playback_and_stepped(recorded):
+    path, s = recorded
+    r = rcube_cmd("run", "--playback", str(path), "--stepped", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["playback"]["identical"] and out["ticks"] == s.summary["ticks"]
+    assert [f["kind"] for f in out["faults"]] == ["encoder_jump"]
+
+
+def test_rcube_run_finishes_with_faults_and_lists_them():
+    r = rcube_cmd("run", "--stepped", "--duration", "0.6", "--hand", "hold", "--fault", "dropped_ticks:t=0.5,count=8", "--json")
+    assert r.returncode == 0, r.stderr
+    assert [f["kind"] for f in json.loads(r.stdout)["faults"]] == ["stale_readings"]
+    r = rcube_cmd("run", "--stepped", "--duration", "0.2")
+    assert r.returncode == 0 and "faults" in r.stdout and "none" in r.stdout
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--scene", "wall"], "unknown scene 'wall': use one of free, spring, damping"),
+    (["--hand", "wave"], 'unknown hand script "wave"'),
+    (["--hand", "sine:axis=w"], "axis=w must be x, y or z"),
+    (["--rate", "-5"], "rate must be positive"),
+])
+def test_rcube_run_bad_input_exits_2_with_a_message(args, message):
+    r = rcube_cmd("run", "--duration", "0.01", "--stepped", *args, "--json")
+    assert r.returncode == 2
+    assert message in r.stderr
+    assert r.stdout == ""
+
+
+def test_a_real_time_session_runs_through_the_api():
+    s = rcube.Session(scene="damping", hand="hold", duration=0.3, rate=5000.0)
+    summary = s.run()                              # nothing asserted about timing here: see make bench
+    assert summary["mode"] == "realtime" and summary["ticks"] == 1500
+    assert s.t.shape == (1500,) and np.all(np.diff(s.telemetry["scheduled"]) > 0)
+    assert np.all(s.telemetry["compute"] > 0)
+    assert summary["rt_policy"].startswith(("SCHED_FIFO", "SCHED_OTHER"))
+
+
+def test_report_includes_a_recorded_session(recorded, tmp_path):
+    path, s = recorded
+    out = tmp_path / "report"
+    r = rcube_cmd("report", "--out", str(out), "--session", str(path))
+    assert r.returncode == 0, r.stderr
+    R = json.loads((out / "results.json").read_text())
+    assert R["session"]["ticks"] == s.summary["ticks"] and R["session"]["summary"]["scene"] == "spring"
+    assert "session.png" in R["figures"] and (out / "session.png").stat().st_size > 10_000
+    page = (out / "report.html").read_text()
+    assert "<h2>Haptic session</h2>" in page and '<img src="session.png"' in page
+    r = rcube_cmd("report", "--out", str(tmp_path / "r2"), "--session", str(tmp_path / "none.mcap"))
+    assert r.returncode == 2 and not (tmp_path / "r2").exists()
+
+
+# -- the wrist calibration -----------------------------------------------------------------------
+def test_wrist_calibration_recovers_known_gains_and_offsets(dev):
+    rng = np.random.default_rng(3)
+    gain = np.array([1.15, -0.9, 1.3])               # rad per unit
+    offset = np.array([2.4, 2.6, 2.45])              # units
+    q = rng.uniform(-1.0, 1.0, (12, 3))
+    readings = q / gain + offset
+    c = rcube.calibrate_wrist(readings, q)
+    np.testing.assert_allclose(c["gain"], gain, rtol=1e-12)
+    np.testing.assert_allclose(c["offset"], offset, rtol=1e-12)
+    assert np.all(c["rms_residual"] < 1e-12)
+    # the device's own calibration, from its readings at known poses, with 1 mV of noise
+    r = dev.wrist_readings(q) + rng.normal(0, 1e-3, q.shape)
+    c = rcube.calibrate_wrist(r, q)
+    np.testing.assert_allclose(c["gain"], dev.params["wrist_gain"], rtol=5e-3)
+    np.testing.assert_allclose(c["offset"], dev.params["wrist_offset"], atol=5e-3)
+    assert np.all(c["rms_residual"] < 5e-3)
+    with pytest.raises(ValueError, match="at least 2 known poses"):
+        rcube.calibrate_wrist(readings[:1], q[:1])
+    with pytest.raises(ValueError, match="joint 5: the poses give the same reading"):
+        rcube.calibrate_wrist(np.column_stack([readings[:, 0], np.full(12, 2.0), readings[:, 2]]), q)
+    with pytest.raises(ValueError, match=r"readings must have shape \(K, 3\)"):
+        rcube.calibrate_wrist(np.zeros((4, 2)), q[:4])
