@@ -270,7 +270,8 @@ class Session:
     record: an MCAP file to write. playback: an rcube MCAP file to play back through the loop
     instead of the twin (`Session.from_recording` also takes the recorded settings).
     keep_telemetry: keep every tick for `.telemetry` (about 300 bytes a tick). fifo: ask for
-    SCHED_FIFO in real time; spin_us: spin for the last part of each wait. twin: other twin
+    SCHED_FIFO in real time; spin_us: spin for the last part of each wait (default: the
+    runtime's, 50 µs). twin: other twin
     settings {wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity}.
     """
 
@@ -281,7 +282,7 @@ class Session:
                  friction: bool = True, arm: Mapping | None = None, initial_theta=None,
                  faults=None, safety: Mapping | None = None, schedule=None,
                  record: str | os.PathLike | None = None, playback: str | os.PathLike | None = None,
-                 keep_telemetry: bool = True, fifo: bool = True, spin_us: float = 30.0,
+                 keep_telemetry: bool = True, fifo: bool = True, spin_us: float | None = None,
                  twin: Mapping | None = None):
         if device is None:
             device = Device.prototype()
@@ -327,7 +328,8 @@ class Session:
                       _number(f"twin {k}", v, positive=True) if k == "max_step" else _vec3(f"twin {k}", v))
         c["keep_telemetry"] = _bool("keep_telemetry", keep_telemetry)
         c["fifo"] = _bool("fifo", fifo)
-        c["spin_us"] = _number("spin_us", spin_us, nonneg=True)
+        if spin_us is not None:
+            c["spin_us"] = _number("spin_us", spin_us, nonneg=True)
         if record is not None:
             c["record"] = os.fspath(record)
         if playback is not None:
