@@ -11,11 +11,15 @@ RUST_SOURCES := $(shell find crates -name "*.rs" -o -name Cargo.toml) Cargo.toml
 
 .PHONY: demo test test-rust test-python bench build clean
 
-# The main job on the prototype: its summary, the check against MuJoCo, and the report.
+# The main job on the prototype: its summary, the check against MuJoCo, a short haptic session
+# on the digital twin (recorded and plotted), and the report with the session in it.
 demo: $(BUILT)
 	$(BIN)/rcube info
 	$(BIN)/rcube verify --states 20000
-	$(BIN)/rcube report --out out/report
+	mkdir -p out
+	$(BIN)/rcube run --scene spring --hand push --duration 5 --record out/session.mcap --json
+	$(BIN)/rcube replay out/session.mcap
+	$(BIN)/rcube report --out out/report --session out/session.mcap
 	@echo "report: $(CURDIR)/out/report/report.html"
 
 test: $(BUILT) test-rust test-python
@@ -27,9 +31,20 @@ test-rust:
 test-python: $(BUILT)
 	$(PY) -m pytest -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest: no tests collected"; exit 0; fi; exit $$rc
 
+# The model's benchmarks, then the servo loop in real time: 10 kHz for 60 s on the twin
+# (spring scene, a hand circling), with SCHED_FIFO, without it, and with SCHED_FIFO while a
+# busy loop keeps another core busy.
+BENCH_RUN := $(BIN)/rcube run --scene spring --hand circle --rate 10000 --duration 60
+
 bench: $(BUILT)
 	cargo bench -p rcube-model --bench model -- --warm-up-time 1 --measurement-time 3
 	$(BIN)/rcube bench
+	@echo "== servo loop, 10 kHz, 60 s, SCHED_FIFO requested"
+	$(BENCH_RUN)
+	@echo "== servo loop, 10 kHz, 60 s, SCHED_OTHER"
+	$(BENCH_RUN) --no-fifo
+	@echo "== servo loop, 10 kHz, 60 s, SCHED_FIFO requested, another core busy (a busy-loop process)"
+	$(PY) -c "while True: pass" & busy=$$!; trap 'kill $$busy' EXIT; $(BENCH_RUN)
 
 build: $(BUILT)
 
