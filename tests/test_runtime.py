@@ -98,6 +98,13 @@ def test_friction_is_on_by_default_and_off_on_request():
     assert speed_on < speed_off
 
 
+def test_dynamic_feedforward_runs_with_the_hand_moving():
+    s = stepped(scene="damping", hand="circle:radius=0.02,period=0.5", duration=1.0, feedforward=True)
+    plain = stepped(scene="damping", hand="circle:radius=0.02,period=0.5", duration=1.0)
+    assert s.faults == [] and np.all(np.isfinite(s.torque))
+    assert not np.array_equal(s.torque, plain.torque)     # M θ̈ + h of the measured motion is added
+
+
 def test_spring_pulls_the_handle_back_to_the_anchor():
     anchor = np.array([0.0, 0.0, 0.005])
     s = stepped(scene="spring", anchor=anchor, initial_theta=[0.2, -0.1, 0.15], duration=3.0)
