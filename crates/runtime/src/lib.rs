@@ -11,6 +11,7 @@ pub mod device;
 pub mod filter;
 pub mod playback;
 pub mod record;
+pub mod render;
 pub mod rt;
 pub mod safety;
 pub mod servo;
