@@ -1,8 +1,102 @@
-//! Haptic rendering (being built): the shapes and their continuous collision (`geometry`)
-//! and the god-object proxy (`proxy`). World frame W relative to the workspace centre, SI.
+//! Haptic rendering of scenes: constraints of any stiffness through a god-object (proxy),
+//! friction on the proxy (stick-slip), the ice slip effect, orange-skin texture and force
+//! fields. World frame W relative to the workspace centre, SI (m, N, N/m, N·s/m); the force
+//! is what the device applies to the hand.
+//!
+//! A [`Scene`] is immutable (from a scene file, `scene_file`, or built in code) and a
+//! [`SceneState`] holds the per-tick working state (each object's proxy, friction and ice
+//! state). [`render`] is the tick: it does not allocate, and a state given another scene
+//! resets itself for it (swap scenes by passing another one).
+//!
+//! Each object has its own proxy and the forces add up, so two objects touched at once each
+//! push with their own stiffness. A shape the handle is inside when the scene starts (or is
+//! swapped in) is not felt until the handle has left it: no jolt on a swap.
+//!
+//! Modules: `geometry` (shapes, continuous collision), `proxy` (the god-object), `contact`
+//! (friction, texture, damping per object), `texture`, `ice` (and `feedforward`, its torque
+//! from the model's inverse dynamics), `fields`, `passivity`,
+//! `scene` / `scene_file` (types, TOML), `state`.
 
+pub mod contact;
+pub mod error;
+pub mod fields;
 pub mod geometry;
+pub mod ice;
 pub mod proxy;
+pub mod scene;
+pub mod state;
+pub mod texture;
 pub mod vec3;
 
+pub use error::SceneError;
+pub use fields::ForceField;
 pub use geometry::{Cuboid, Mesh, Plane, Shape, Sphere};
+pub use ice::{DesiredMotion, Ice, IcePhase};
+pub use scene::{Friction, Object, Scene};
+pub use state::{ObjectState, SceneState};
+pub use texture::Texture;
+
+use vec3::V3;
+
+/// One tick's result.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Rendered {
+    /// On the hand, W (N): every object's contact, the ice springs and the fields.
+    pub force: V3,
+    /// The deepest penetration below a surface (m), 0 without contact.
+    pub penetration: f64,
+    pub in_contact: bool,
+    /// How many objects the handle touches.
+    pub contacts: usize,
+    /// The object of the deepest contact.
+    pub object: Option<usize>,
+    /// Its proxy on the (textured) surface, W relative to the centre (m); the device point
+    /// without contact.
+    pub proxy: V3,
+    /// Its normal force direction (zero without contact) and size (N).
+    pub normal: V3,
+    pub normal_force: f64,
+    /// Whether its friction is sliding.
+    pub sliding: bool,
+    /// The motion an ice slide drives the handle along, for the servo's feed-forward.
+    pub desired: Option<DesiredMotion>,
+}
+
+/// Render one tick: the device point x (W relative to the workspace centre, m) moving at v
+/// (m/s), at session time t (s). A non-finite x or v gives zero force and leaves the state
+/// as it was.
+pub fn render(scene: &Scene, state: &mut SceneState, x: V3, v: V3, t: f64) -> Rendered {
+    let mut out = Rendered { proxy: x, ..Rendered::default() };
+    if !(x.iter().chain(v.iter()).all(|c| c.is_finite()) && t.is_finite()) {
+        out.proxy = [0.0; 3];
+        return out;
+    }
+    if state.scene_id() != scene.id() || state.objects.len() != scene.objects().len() {
+        state.bind(scene);
+    }
+    let mut f = [0.0; 3];
+    for (i, (obj, st)) in scene.objects().iter().zip(state.objects.iter_mut()).enumerate() {
+        let c = contact::render_object(obj, i, st, x, v, t);
+        f = vec3::add(f, c.force);
+        if c.touching {
+            out.contacts += 1;
+            if !out.in_contact || c.depth > out.penetration {
+                out.in_contact = true;
+                out.penetration = c.depth;
+                out.object = Some(i);
+                out.proxy = c.proxy;
+                out.normal = c.normal;
+                out.normal_force = c.normal_force;
+                out.sliding = c.sliding;
+            }
+        }
+        if c.desired.is_some() {
+            out.desired = c.desired;
+        }
+    }
+    for field in scene.fields() {
+        f = vec3::add(f, field.force(x, v));
+    }
+    out.force = f;
+    out
+}

@@ -1,0 +1,150 @@
+//! One object's contact in one tick: the god-object step, then friction on the proxy, the
+//! texture's height and normal under it, the wall's spring and damper, and the ice.
+//!
+//! Friction (the friction cone on the proxy, Salisbury et al.): with the proxy held where it
+//! was (the anchor), the force k (anchor − x) has a normal part F_n and a tangential part
+//! F_t. It sticks while |F_t| ≤ μ F_n (μ = μ_s while stuck, μ_d while sliding); otherwise it
+//! slides to the point that keeps |F_t| = μ_d F_n, behind the frictionless proxy along the
+//! direction of motion. The slide is itself a proxy step from the anchor, so friction can
+//! never carry the proxy into a surface.
+
+use super::geometry::{LocalBox, Shape};
+use super::ice::DesiredMotion;
+use super::proxy::walk;
+use super::scene::{Friction, Object};
+use super::state::ObjectState;
+use super::texture::Height;
+use super::vec3::{axpy, dot, norm, perp, scale, sub, tangent_frame, unit, V3};
+
+/// What one object contributes to a tick.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Contact {
+    pub force: V3,
+    /// Penetration below the (textured) surface (m).
+    pub depth: f64,
+    /// The proxy on the (textured) surface.
+    pub proxy: V3,
+    /// The direction of the normal force.
+    pub normal: V3,
+    /// The normal force, damping included (N).
+    pub normal_force: f64,
+    pub touching: bool,
+    pub sliding: bool,
+    pub desired: Option<DesiredMotion>,
+}
+
+/// A flat face's texture coordinates: u along `eu`, v along `ev` from `origin`.
+#[derive(Clone, Copy, Debug)]
+struct Frame {
+    origin: V3,
+    eu: V3,
+    ev: V3,
+    n: V3,
+}
+
+impl Frame {
+    fn of(shape: &Shape, face: u32) -> Option<Frame> {
+        match shape {
+            Shape::Plane(p) => {
+                let (eu, ev) = tangent_frame(p.normal);
+                Some(Frame { origin: p.point, eu, ev, n: p.normal })
+            }
+            Shape::Box(b) => {
+                let axis = (face / 2) as usize;
+                let mut e1 = [0.0; 3];
+                let mut e2 = [0.0; 3];
+                e1[(axis + 1) % 3] = 1.0;
+                e2[(axis + 2) % 3] = 1.0;
+                // The next two axes in turn: on the z faces u runs along the box's x, v along y.
+                Some(Frame {
+                    origin: b.center,
+                    eu: b.vec_to_world(e1),
+                    ev: b.vec_to_world(e2),
+                    n: b.vec_to_world(LocalBox::normal(face)),
+                })
+            }
+            _ => None,
+        }
+    }
+}
+
+#[inline]
+fn height_at(obj: &Object, frame: &Option<Frame>, q: V3) -> Height {
+    match (obj.texture, frame) {
+        (Some(t), Some(f)) => {
+            let r = sub(q, f.origin);
+            t.height(dot(r, f.eu), dot(r, f.ev))
+        }
+        _ => Height { h: 0.0, du: 0.0, dv: 0.0 },
+    }
+}
+
+/// Render object `index` for the device point x moving at v at time t.
+pub fn render_object(obj: &Object, index: usize, st: &mut ObjectState, x: V3, v: V3, t: f64) -> Contact {
+    let mut out = Contact { proxy: x, ..Contact::default() };
+    if !st.ready {
+        *st = ObjectState { ready: true, proxy: x, ..ObjectState::default() };
+        return out;
+    }
+    let drives = obj.ice.is_some() && st.ice.drives();
+    let w = walk(&obj.shape, st.proxy, x);
+    let mut proxy = w.proxy;
+    let mut touching = false;
+    let mut sliding = false;
+    let mut n = [0.0; 3];
+    if w.contact {
+        let k = obj.stiffness;
+        n = unit(sub(w.proxy, x)).unwrap_or(w.normal);
+        let frame = if obj.texture.is_some() { Frame::of(&obj.shape, w.face) } else { None };
+        let fr = if drives { Friction::NONE } else { obj.friction };
+        let mut h = None;
+        if fr.mu_static > 0.0 {
+            let anchor = if st.in_contact { st.proxy } else { w.first_hit.unwrap_or(w.proxy) };
+            let ha = height_at(obj, &frame, anchor);
+            let dn = dot(sub(anchor, x), n) + ha.h;
+            let tangential = perp(sub(anchor, x), n);
+            let mu = if st.sliding { fr.mu_dynamic } else { fr.mu_static };
+            if dn > 0.0 {
+                let ft = norm(tangential);
+                if ft <= mu * dn {
+                    proxy = anchor;
+                    h = Some(ha);
+                } else if let Some(u) = unit(tangential) {
+                    sliding = true;
+                    let depth = dot(sub(w.proxy, x), n) + height_at(obj, &frame, w.proxy).h;
+                    let lag = fr.mu_dynamic * depth.max(0.0);
+                    proxy = walk(&obj.shape, anchor, axpy(w.proxy, lag, u)).proxy;
+                }
+            }
+        }
+        let h = h.unwrap_or_else(|| height_at(obj, &frame, proxy));
+        let delta = dot(sub(proxy, x), n) + h.h;
+        if delta > 0.0 {
+            let (n_dir, shown) = match &frame {
+                Some(f) => (unit(axpy(axpy(f.n, -h.du, f.eu), -h.dv, f.ev)).unwrap_or(n), axpy(proxy, h.h, f.n)),
+                None => (n, proxy),
+            };
+            let f_t = scale(perp(sub(proxy, x), n), k);
+            let f_n = (k * delta - obj.damping * dot(v, n)).max(0.0);
+            out.force = axpy(f_t, f_n, n_dir);
+            out.depth = delta;
+            out.proxy = shown;
+            out.normal = n_dir;
+            out.normal_force = f_n;
+            touching = true;
+        } else {
+            sliding = false;
+        }
+    }
+    st.proxy = proxy;
+    st.in_contact = touching;
+    st.sliding = sliding;
+    out.touching = touching;
+    out.sliding = sliding;
+    if let Some(ice) = &obj.ice {
+        let (f, desired) = st.ice.update(ice, index, touching, out.normal_force, n, x, v, t);
+        out.force = [out.force[0] + f[0], out.force[1] + f[1], out.force[2] + f[2]];
+        out.desired = desired;
+    }
+    out
+}

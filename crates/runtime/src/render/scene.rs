@@ -1,0 +1,369 @@
+//! A scene: objects (a shape with its stiffness, damping, friction and optional texture and
+//! ice) and force fields, in SI, world frame W relative to the workspace centre. Immutable
+//! once built and validated (`Scene::new`, or a scene file: `scene_file`); `Clone`, and
+//! cheap to share behind an `Arc`.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use super::error::{field_item, num, object_item, vec3, SceneError};
+use super::fields::ForceField;
+use super::geometry::{Cuboid, Mesh, MeshError, Plane, Shape, Sphere};
+use super::ice::{Ice, MIN_DURATION, MIN_TANGENTIAL};
+use super::texture::Texture;
+use super::vec3::{norm, perp, unit, V3};
+
+const MM: f64 = 1e-3;
+
+/// Coulomb friction of a surface, through the proxy: it sticks until the tangential force
+/// exceeds μ_s times the normal force, then slides with μ_d.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Friction {
+    pub mu_static: f64,
+    pub mu_dynamic: f64,
+}
+
+impl Friction {
+    pub const NONE: Friction = Friction { mu_static: 0.0, mu_dynamic: 0.0 };
+}
+
+/// One object of a scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Object {
+    pub shape: Shape,
+    /// N/m.
+    pub stiffness: f64,
+    /// Along the contact normal (N·s/m).
+    pub damping: f64,
+    pub friction: Friction,
+    /// Plane and box only.
+    pub texture: Option<Texture>,
+    /// Plane and box only.
+    pub ice: Option<Ice>,
+}
+
+impl Object {
+    pub fn new(shape: Shape, stiffness: f64) -> Object {
+        Object { shape, stiffness, damping: 0.0, friction: Friction::NONE, texture: None, ice: None }
+    }
+
+    /// A plane through `point` (m) facing `normal` (any length).
+    pub fn plane(point: V3, normal: V3, stiffness: f64) -> Result<Object, SceneError> {
+        let p = Plane::new(point, normal).ok_or_else(|| {
+            SceneError::new(None, Some("normal"), format!("normal = {}: must not be zero", vec3(normal)))
+        })?;
+        Ok(Object::new(Shape::Plane(p), stiffness))
+    }
+
+    /// A sphere (m).
+    pub fn sphere(center: V3, radius: f64, stiffness: f64) -> Object {
+        Object::new(Shape::Sphere(Sphere { center, radius }), stiffness)
+    }
+
+    /// A box of edge lengths `size` (m) turned by `angle` (rad) about z(W).
+    pub fn cuboid(center: V3, size: V3, angle: f64, stiffness: f64) -> Object {
+        Object::new(Shape::Box(Cuboid::new(center, size, angle)), stiffness)
+    }
+
+    /// A triangle mesh (m); triangles counter-clockwise seen from outside.
+    pub fn mesh(vertices: Vec<V3>, triangles: &[[u32; 3]], stiffness: f64) -> Result<Object, SceneError> {
+        let n = vertices.len();
+        let m = Mesh::new(vertices, triangles).map_err(|e| mesh_error(&e, triangles, n, None))?;
+        Ok(Object::new(Shape::Mesh(m), stiffness))
+    }
+
+    pub fn with_damping(mut self, damping: f64) -> Object {
+        self.damping = damping;
+        self
+    }
+
+    pub fn with_friction(mut self, mu_static: f64, mu_dynamic: f64) -> Object {
+        self.friction = Friction { mu_static, mu_dynamic };
+        self
+    }
+
+    pub fn with_texture(mut self, texture: Texture) -> Object {
+        self.texture = Some(texture);
+        self
+    }
+
+    pub fn with_ice(mut self, ice: Ice) -> Object {
+        self.ice = Some(ice);
+        self
+    }
+
+    pub fn kind(&self) -> &'static str {
+        self.shape.kind()
+    }
+}
+
+/// A mesh construction error in the scene file's terms.
+pub(crate) fn mesh_error(e: &MeshError, triangles: &[[u32; 3]], vertices: usize, item: Option<String>) -> SceneError {
+    match *e {
+        MeshError::IndexOutOfRange { triangle, index } => SceneError::new(
+            item,
+            Some(&format!("triangles[{triangle}]")),
+            format!(
+                "{:?}: vertex index {index} is out of range (the mesh has {vertices} vertices, indices 0..{})",
+                triangles[triangle],
+                vertices.saturating_sub(1)
+            ),
+        ),
+        MeshError::Degenerate { triangle, area } => SceneError::new(
+            item,
+            Some(&format!("triangles[{triangle}]")),
+            format!(
+                "{:?}: degenerate triangle (area {} mm²): its corners must not be collinear",
+                triangles[triangle],
+                area / (MM * MM)
+            ),
+        ),
+    }
+}
+
+static NEXT_ID: AtomicU64 = AtomicU64::new(1);
+
+/// A validated scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    id: u64,
+    name: String,
+    description: String,
+    objects: Vec<Object>,
+    fields: Vec<ForceField>,
+}
+
+impl Scene {
+    /// Validate and build a scene; directions and normals are normalised. Errors name the
+    /// object or field by index and type and the key as the scene file writes it.
+    pub fn new(
+        name: impl Into<String>,
+        description: impl Into<String>,
+        mut objects: Vec<Object>,
+        mut fields: Vec<ForceField>,
+    ) -> Result<Scene, SceneError> {
+        for (i, o) in objects.iter_mut().enumerate() {
+            check_object(i, o)?;
+        }
+        for (i, f) in fields.iter_mut().enumerate() {
+            check_field(i, f)?;
+        }
+        Ok(Scene {
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
+            name: name.into(),
+            description: description.into(),
+            objects,
+            fields,
+        })
+    }
+
+    /// A scene with nothing in it (free space).
+    pub fn empty(name: impl Into<String>) -> Scene {
+        Scene::new(name, "", Vec::new(), Vec::new()).expect("an empty scene is valid")
+    }
+
+    /// Identifies this scene (clones share it): the rendering state resets when it changes.
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    pub fn description(&self) -> &str {
+        &self.description
+    }
+
+    pub fn objects(&self) -> &[Object] {
+        &self.objects
+    }
+
+    pub fn fields(&self) -> &[ForceField] {
+        &self.fields
+    }
+}
+
+fn finite3(v: V3) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+/// `key = value (file units): must be ...`
+fn bad(item: &Option<String>, key: &str, value: String, why: &str) -> SceneError {
+    SceneError::new(item.clone(), Some(key), format!("{key} = {value}: {why}"))
+}
+
+fn positive(item: &Option<String>, key: &str, x: f64, unit: f64) -> Result<(), SceneError> {
+    if !x.is_finite() {
+        return Err(bad(item, key, num(x / unit), "must be a finite number"));
+    }
+    if x <= 0.0 {
+        return Err(bad(item, key, num(x / unit), "must be positive"));
+    }
+    Ok(())
+}
+
+fn non_negative(item: &Option<String>, key: &str, x: f64, unit: f64) -> Result<(), SceneError> {
+    if !x.is_finite() {
+        return Err(bad(item, key, num(x / unit), "must be a finite number"));
+    }
+    if x < 0.0 {
+        return Err(bad(item, key, num(x / unit), "must not be negative"));
+    }
+    Ok(())
+}
+
+fn finite_point(item: &Option<String>, key: &str, p: V3) -> Result<(), SceneError> {
+    if !finite3(p) {
+        return Err(bad(item, key, vec3(p.map(|x| x / MM)), "every coordinate must be a finite number"));
+    }
+    Ok(())
+}
+
+/// A direction: finite, not zero; returns it normalised.
+fn direction(item: &Option<String>, key: &str, d: V3) -> Result<V3, SceneError> {
+    if !finite3(d) {
+        return Err(bad(item, key, vec3(d), "every component must be a finite number"));
+    }
+    unit(d).ok_or_else(|| bad(item, key, vec3(d), "must not be zero"))
+}
+
+fn check_object(i: usize, o: &mut Object) -> Result<(), SceneError> {
+    let item = object_item(i, o.kind());
+    let it = &item;
+    match &mut o.shape {
+        Shape::Plane(p) => {
+            finite_point(it, "point_mm", p.point)?;
+            let n = direction(it, "normal", p.normal)?;
+            *p = Plane::new(p.point, n).expect("a unit normal");
+        }
+        Shape::Box(b) => {
+            finite_point(it, "center_mm", b.center)?;
+            let size = b.half.map(|h| 2.0 * h);
+            if !finite3(size) || size.iter().any(|&s| s <= 0.0) {
+                return Err(bad(
+                    it,
+                    "size_mm",
+                    vec3(size.map(|s| s / MM)),
+                    "every edge length must be a positive finite number",
+                ));
+            }
+            if !b.angle.is_finite() {
+                return Err(bad(it, "rotation_deg", num(b.angle.to_degrees()), "must be a finite number"));
+            }
+            *b = Cuboid::new(b.center, size, b.angle);
+        }
+        Shape::Sphere(s) => {
+            finite_point(it, "center_mm", s.center)?;
+            positive(it, "radius_mm", s.radius, MM)?;
+        }
+        Shape::Mesh(m) => {
+            if let Some(k) = m.vertices.iter().position(|v| !finite3(*v)) {
+                let key = format!("vertices_mm[{k}]");
+                return Err(bad(
+                    it,
+                    &key,
+                    vec3(m.vertices[k].map(|x| x / MM)),
+                    "every coordinate must be a finite number",
+                ));
+            }
+            if m.triangles.is_empty() {
+                return Err(SceneError::new(
+                    item.clone(),
+                    Some("triangles"),
+                    "triangles = []: a mesh needs at least one triangle",
+                ));
+            }
+        }
+    }
+    positive(it, "stiffness_n_per_m", o.stiffness, 1.0)?;
+    non_negative(it, "damping_n_s_per_m", o.damping, 1.0)?;
+    let f = o.friction;
+    non_negative(it, "friction_static", f.mu_static, 1.0)?;
+    non_negative(it, "friction_dynamic", f.mu_dynamic, 1.0)?;
+    if f.mu_dynamic > f.mu_static {
+        return Err(bad(
+            it,
+            "friction_dynamic",
+            num(f.mu_dynamic),
+            &format!("must not exceed friction_static = {} (μ_d ≤ μ_s)", f.mu_static),
+        ));
+    }
+    let flat = matches!(o.shape, Shape::Plane(_) | Shape::Box(_));
+    if let Some(t) = &o.texture {
+        if !flat {
+            return Err(SceneError::new(
+                item.clone(),
+                Some("texture"),
+                format!("a texture needs flat faces: give it to a plane or a box, not a {}", o.kind()),
+            ));
+        }
+        non_negative(it, "texture.amplitude_mm", t.amplitude, MM)?;
+        positive(it, "texture.wavelength_mm", t.wavelength, MM)?;
+        non_negative(it, "texture.noise_mm", t.noise, MM)?;
+    }
+    if let Some(ice) = &mut o.ice {
+        if !flat {
+            return Err(SceneError::new(
+                item.clone(),
+                Some("ice"),
+                format!("the ice slide runs along a flat face: give it to a plane or a box, not a {}", o.kind()),
+            ));
+        }
+        positive(it, "ice.threshold_n", ice.threshold, 1.0)?;
+        positive(it, "ice.slide_mm", ice.slide, MM)?;
+        if !(ice.duration >= MIN_DURATION && ice.duration.is_finite()) {
+            return Err(bad(
+                it,
+                "ice.duration_s",
+                num(ice.duration),
+                &format!("must be at least 1/7 s = {MIN_DURATION:.4} s (the hand's 7 Hz bandwidth) and finite"),
+            ));
+        }
+        ice.direction = direction(it, "ice.direction", ice.direction)?;
+        if let Shape::Plane(p) = &o.shape {
+            if norm(perp(ice.direction, p.normal)) < MIN_TANGENTIAL {
+                return Err(bad(
+                    it,
+                    "ice.direction",
+                    vec3(ice.direction),
+                    &format!("must run along the plane (normal {}), not into it", vec3(p.normal)),
+                ));
+            }
+        }
+        positive(it, "ice.stiffness_n_per_m", ice.stiffness, 1.0)?;
+        non_negative(it, "ice.damping_n_s_per_m", ice.damping, 1.0)?;
+    }
+    Ok(())
+}
+
+fn check_field(i: usize, f: &mut ForceField) -> Result<(), SceneError> {
+    let item = field_item(i, f.kind());
+    let it = &item;
+    let (k, b) = f.stiffness_damping();
+    match f {
+        ForceField::Viscosity { .. } => {}
+        ForceField::Magnet { point, radius, .. } => {
+            finite_point(it, "point_mm", *point)?;
+            positive(it, "radius_mm", *radius, MM)?;
+        }
+        ForceField::SnapLine { point, direction: d, radius, .. } => {
+            finite_point(it, "point_mm", *point)?;
+            *d = direction(it, "direction", *d)?;
+            positive(it, "radius_mm", *radius, MM)?;
+        }
+        ForceField::Spring { anchor, .. } => finite_point(it, "anchor_mm", *anchor)?,
+        ForceField::FixtureLine { point, direction: d, .. } => {
+            finite_point(it, "point_mm", *point)?;
+            *d = direction(it, "direction", *d)?;
+        }
+        ForceField::FixturePlane { point, normal, .. } => {
+            finite_point(it, "point_mm", *point)?;
+            *normal = direction(it, "normal", *normal)?;
+        }
+    }
+    if !matches!(f, ForceField::Viscosity { .. }) {
+        positive(it, "stiffness_n_per_m", k, 1.0)?;
+    }
+    non_negative(it, "damping_n_s_per_m", b, 1.0)?;
+    Ok(())
+}

@@ -1,0 +1,90 @@
+//! The per-tick working state of a scene: each object's proxy, contact and friction state
+//! and ice phase. Sized once (`SceneState::new`, `with_capacity`): rendering a tick does not
+//! allocate. Binding to another scene resets it, without allocating within the capacity.
+
+use super::ice::IceState;
+use super::scene::Scene;
+use super::vec3::V3;
+
+/// One object's state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ObjectState {
+    pub(crate) ready: bool,
+    pub(crate) proxy: V3,
+    pub(crate) in_contact: bool,
+    pub(crate) sliding: bool,
+    pub(crate) ice: IceState,
+}
+
+impl ObjectState {
+    /// The proxy on the untextured surface (W, m); None before the first tick.
+    pub fn proxy(&self) -> Option<V3> {
+        self.ready.then_some(self.proxy)
+    }
+
+    pub fn in_contact(&self) -> bool {
+        self.in_contact
+    }
+
+    /// Whether friction is sliding (rather than sticking).
+    pub fn sliding(&self) -> bool {
+        self.sliding
+    }
+
+    pub fn ice(&self) -> &IceState {
+        &self.ice
+    }
+}
+
+/// The working state for rendering one scene at a time.
+#[derive(Clone, Debug, Default)]
+pub struct SceneState {
+    scene: u64,
+    pub(crate) objects: Vec<ObjectState>,
+}
+
+impl SceneState {
+    /// A state for `scene`.
+    pub fn new(scene: &Scene) -> SceneState {
+        let mut s = SceneState::with_capacity(scene.objects().len());
+        s.bind(scene);
+        s
+    }
+
+    /// A state that can take any scene of up to `objects` objects without allocating.
+    pub fn with_capacity(objects: usize) -> SceneState {
+        SceneState { scene: 0, objects: Vec::with_capacity(objects) }
+    }
+
+    pub fn capacity(&self) -> usize {
+        self.objects.capacity()
+    }
+
+    /// Forget every proxy, contact and ice phase: the next tick starts the scene afresh
+    /// (each proxy at the handle; an object the handle is inside is felt once it has left).
+    pub fn reset(&mut self) {
+        for o in &mut self.objects {
+            *o = ObjectState::default();
+        }
+    }
+
+    /// Reset for `scene`; false if it has more objects than the capacity (then this
+    /// allocates).
+    pub fn bind(&mut self, scene: &Scene) -> bool {
+        let n = scene.objects().len();
+        let fits = n <= self.objects.capacity();
+        self.objects.clear();
+        self.objects.resize(n, ObjectState::default());
+        self.scene = scene.id();
+        fits
+    }
+
+    /// The scene this state belongs to (its `Scene::id`, 0 before any).
+    pub fn scene_id(&self) -> u64 {
+        self.scene
+    }
+
+    pub fn object(&self, i: usize) -> Option<&ObjectState> {
+        self.objects.get(i)
+    }
+}
