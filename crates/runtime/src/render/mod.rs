@@ -24,6 +24,7 @@ pub mod geometry;
 pub mod ice;
 pub mod proxy;
 pub mod scene;
+pub mod scene_file;
 pub mod state;
 pub mod texture;
 pub mod vec3;
