@@ -19,9 +19,11 @@
 
 pub mod contact;
 pub mod error;
+pub mod feedforward;
 pub mod fields;
 pub mod geometry;
 pub mod ice;
+pub mod passivity;
 pub mod proxy;
 pub mod scene;
 pub mod scene_file;
@@ -30,9 +32,11 @@ pub mod texture;
 pub mod vec3;
 
 pub use error::SceneError;
+pub use feedforward::feedforward_torque;
 pub use fields::ForceField;
 pub use geometry::{Cuboid, Mesh, Plane, Shape, Sphere};
 pub use ice::{DesiredMotion, Ice, IcePhase};
+pub use passivity::{PassivityPolicy, PassivityReport};
 pub use scene::{Friction, Object, Scene};
 pub use state::{ObjectState, SceneState};
 pub use texture::Texture;

@@ -1,0 +1,203 @@
+//! The passivity check of a scene (Colgate and Schenkel): a sampled virtual wall of stiffness
+//! K and damping B on a device with physical damping b at the handle, sampled every T, is
+//! passive if b > K T/2 + |B|, i.e. K < K_max = 2 (b − |B|)/T.
+//!
+//! b comes from the device file's joint viscous friction B_j: J is diagonal in R,
+//! J = diag(l_i1 cos θ_i), so the handle damping J⁻ᵀ B_j J⁻¹ along U_i is B_j/(l_i1 cos θ_i)²,
+//! least where cos θ_i = 1 (θ_i = 0 is inside every leg's range): b = min_i B_j / l_i1².
+//!
+//! Every element with a stiffness or a damping is checked: each object's wall (and its ice
+//! spring), each magnet and line snap, with the fields that act everywhere (viscosity,
+//! springs, fixtures) added to each of them, since they act at the same time. Overlapping
+//! objects (the handle touching two at once) and the stiffness a texture's slopes add are not
+//! summed: keep a margin for them.
+
+use rcube_model::Device;
+
+use super::error::{field_item, object_item};
+use super::scene::Scene;
+
+/// K_max = 2 (b − |B|)/T (N/m), 0 when |B| ≥ b.
+pub fn k_max(b: f64, virtual_damping: f64, rate_hz: f64) -> f64 {
+    (2.0 * (b - virtual_damping.abs()) * rate_hz).max(0.0)
+}
+
+/// b: the least physical damping at the handle over the workspace (N·s/m), from the device
+/// file's `[friction] viscous_nm_s_per_rad`; None without a `[friction]` section.
+pub fn handle_damping(dev: &Device) -> Option<f64> {
+    let f = dev.params.friction.as_ref()?;
+    // cos θ_i is largest (1) at θ_i = 0, inside ±θ_max.
+    let b = dev.params.legs.iter().map(|l| f.viscous / (l.l1 * l.l1)).fold(f64::INFINITY, f64::min);
+    Some(b)
+}
+
+/// One element's check.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ElementCheck {
+    /// e.g. "object 0 (plane)" or "object 1 (plane) ice spring".
+    pub element: String,
+    /// K and |B| counted for it, the fields acting everywhere included (N/m, N·s/m).
+    pub stiffness: f64,
+    pub damping: f64,
+    pub k_max: f64,
+    pub passive: bool,
+}
+
+impl ElementCheck {
+    /// K_max − K (N/m): negative when the condition is broken.
+    pub fn margin(&self) -> f64 {
+        self.k_max - self.stiffness
+    }
+}
+
+/// A scene's check against a device's damping at a servo rate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PassivityReport {
+    /// b (N·s/m).
+    pub b: f64,
+    pub rate_hz: f64,
+    pub elements: Vec<ElementCheck>,
+    /// Why b is what it is, when it is not from the device file.
+    pub note: Option<String>,
+}
+
+/// What to do with a scene that breaks the condition.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PassivityPolicy {
+    /// Run it, with a warning per element.
+    #[default]
+    Warn,
+    /// Do not run it.
+    Refuse,
+}
+
+impl PassivityReport {
+    pub fn passive(&self) -> bool {
+        self.elements.iter().all(|e| e.passive)
+    }
+
+    pub fn violations(&self) -> impl Iterator<Item = &ElementCheck> {
+        self.elements.iter().filter(|e| !e.passive)
+    }
+
+    /// One line on the condition and the numbers it uses.
+    pub fn header(&self) -> String {
+        let mut s = format!(
+            "passivity (Colgate and Schenkel: b > K T/2 + |B|, i.e. K < 2 (b − |B|)/T): b = {:.4} N·s/m at the \
+             handle, T = {:.1} µs ({} Hz)",
+            self.b,
+            1e6 / self.rate_hz,
+            self.rate_hz
+        );
+        if let Some(n) = &self.note {
+            s.push_str(&format!(" ({n})"));
+        }
+        s
+    }
+
+    /// One line per element: passive with its margin, or broken by how much and what would
+    /// make it passive.
+    pub fn describe(&self, e: &ElementCheck) -> String {
+        let what = format!("{}: K = {} N/m, |B| = {} N·s/m", e.element, e.stiffness, e.damping);
+        if e.passive {
+            let share = if e.k_max > 0.0 { 100.0 * e.stiffness / e.k_max } else { 0.0 };
+            format!(
+                "{what}: passive at {} Hz: K_max = {:.1} N/m, margin {:.1} N/m (K is {share:.1} % of K_max)",
+                self.rate_hz,
+                e.k_max,
+                e.margin()
+            )
+        } else if e.damping >= self.b {
+            format!(
+                "{what}: breaks the passivity condition b > K T/2 + |B| at any rate: |B| is not below the \
+                 device's damping b = {:.4} N·s/m (by {:.4} N·s/m), so no stiffness is passive; lower the damping \
+                 below b",
+                self.b,
+                e.damping - self.b
+            )
+        } else {
+            let rate = e.stiffness / (2.0 * (self.b - e.damping));
+            format!(
+                "{what}: breaks the passivity condition b > K T/2 + |B| at {} Hz: K_max = {:.1} N/m and K exceeds \
+                 it by {:.1} N/m ({:.0} % of K_max); passive with K < {:.1} N/m, or at a servo rate above {:.0} Hz",
+                self.rate_hz,
+                e.k_max,
+                -e.margin(),
+                100.0 * e.stiffness / e.k_max.max(1e-300),
+                e.k_max,
+                rate
+            )
+        }
+    }
+
+    /// Under `policy`: Ok with the warnings to show (empty when passive), or Err with the
+    /// reasons to refuse the scene.
+    pub fn enforce(&self, policy: PassivityPolicy) -> Result<Vec<String>, String> {
+        let bad: Vec<String> = self.violations().map(|e| self.describe(e)).collect();
+        if bad.is_empty() {
+            return Ok(Vec::new());
+        }
+        match policy {
+            PassivityPolicy::Warn => Ok(bad.into_iter().map(|m| format!("warning: {m}")).collect()),
+            PassivityPolicy::Refuse => Err(format!("{}\n{}", self.header(), bad.join("\n"))),
+        }
+    }
+}
+
+/// Check `scene` for a device damping b (N·s/m) at `rate_hz`.
+pub fn check(scene: &Scene, b: f64, rate_hz: f64) -> PassivityReport {
+    let mut elements = Vec::new();
+    let mut global_k = 0.0;
+    let mut global_b = 0.0;
+    let mut globals = Vec::new();
+    for (i, f) in scene.fields().iter().enumerate() {
+        if f.is_global() {
+            let (k, d) = f.stiffness_damping();
+            global_k += k;
+            global_b += d.abs();
+            globals.push(field_item(i, f.kind()).unwrap_or_default());
+        }
+    }
+    let with_globals = if globals.is_empty() { String::new() } else { " with the fields acting everywhere".into() };
+    let mut push = |element: String, k: f64, d: f64| {
+        let km = k_max(b, d, rate_hz);
+        let passive = d < b && k < km;
+        elements.push(ElementCheck { element, stiffness: k, damping: d, k_max: km, passive });
+    };
+    if !globals.is_empty() {
+        push(format!("fields acting everywhere ({})", globals.join(", ")), global_k, global_b);
+    }
+    for (i, o) in scene.objects().iter().enumerate() {
+        let name = object_item(i, o.kind()).unwrap_or_default();
+        push(format!("{name}{with_globals}"), o.stiffness + global_k, o.damping.abs() + global_b);
+        if let Some(ice) = &o.ice {
+            push(format!("{name} ice spring{with_globals}"), ice.stiffness + global_k, ice.damping.abs() + global_b);
+        }
+    }
+    for (i, f) in scene.fields().iter().enumerate() {
+        if !f.is_global() {
+            let (k, d) = f.stiffness_damping();
+            let name = field_item(i, f.kind()).unwrap_or_default();
+            push(format!("{name}{with_globals}"), k + global_k, d.abs() + global_b);
+        }
+    }
+    PassivityReport { b, rate_hz, elements, note: None }
+}
+
+/// Check `scene` on `dev` at `rate_hz`; a device file without `[friction]` gives b = 0
+/// (nothing with a stiffness or damping is then passive), said in the report's note.
+pub fn check_device(scene: &Scene, dev: &Device, rate_hz: f64) -> PassivityReport {
+    match handle_damping(dev) {
+        Some(b) => {
+            let mut r = check(scene, b, rate_hz);
+            let viscous = dev.params.friction.as_ref().map(|f| f.viscous).unwrap_or(0.0);
+            r.note = Some(format!("from {}'s joint viscous friction {viscous} N·m·s/rad", dev.params.name));
+            r
+        }
+        None => {
+            let mut r = check(scene, 0.0, rate_hz);
+            r.note = Some(format!("{} has no [friction] section: no physical damping to count on", dev.params.name));
+            r
+        }
+    }
+}
