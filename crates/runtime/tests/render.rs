@@ -1,0 +1,1329 @@
+//! Haptic rendering, driven directly (no servo loop): scripted device points over time at
+//! 10 kHz into `render`. One test per effect: walls (force = k·penetration + damping, along
+//! the normal), no tunnelling through thin objects at any speed, box edges and corners, meshes,
+//! spheres, stick-slip at μ_s·N, the texture's spectrum, passivity of a push-release cycle,
+//! force fields, the ice slide, the passivity check, scene-file errors, allocation-free ticks
+//! and the shipped scenes.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::f64::consts::PI;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use rcube_model::Device;
+use rcube_runtime::render::geometry::Shape;
+use rcube_runtime::render::passivity::{self, PassivityPolicy};
+use rcube_runtime::render::vec3::{add, dot, norm, scale, sub, unit, V3};
+use rcube_runtime::render::{
+    render, ForceField, Ice, IcePhase, Object, Rendered, Scene, SceneError, SceneState, Texture,
+};
+use rcube_runtime::HandScript;
+
+// ---------------------------------------------------------------------------------------
+// Allocation counter (this thread only, while counting).
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! { static COUNT_HERE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) }; }
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if COUNT_HERE.try_with(|c| c.get()).unwrap_or(false) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    let before = ALLOCS.load(Ordering::Relaxed);
+    COUNT_HERE.with(|c| c.set(true));
+    let r = f();
+    COUNT_HERE.with(|c| c.set(false));
+    (r, ALLOCS.load(Ordering::Relaxed) - before)
+}
+
+// ---------------------------------------------------------------------------------------
+// Helpers
+
+/// The servo period at 10 kHz (s).
+const T: f64 = 1e-4;
+const MM: f64 = 1e-3;
+
+fn mm(v: V3) -> V3 {
+    scale(v, MM)
+}
+
+/// splitmix64, uniform in [lo, hi).
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+    fn dir(&mut self) -> V3 {
+        loop {
+            let v = [self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0)];
+            let n = norm(v);
+            if n > 0.1 && n <= 1.0 {
+                return scale(v, 1.0 / n);
+            }
+        }
+    }
+}
+
+fn scene(objects: Vec<Object>, fields: Vec<ForceField>) -> Scene {
+    Scene::new("test", "", objects, fields).expect("a valid test scene")
+}
+
+fn floor(z_mm: f64, k: f64) -> Object {
+    Object::plane(mm([0.0, 0.0, z_mm]), [0.0, 0.0, 1.0], k).unwrap()
+}
+
+/// Drive `render` along x(t) for `n` ticks from tick `k0` (velocity by central difference).
+fn drive(
+    sc: &Scene,
+    st: &mut SceneState,
+    k0: usize,
+    n: usize,
+    x: impl Fn(f64) -> V3,
+    mut each: impl FnMut(usize, V3, &Rendered),
+) {
+    for k in k0..k0 + n {
+        let t = k as f64 * T;
+        let p = x(t);
+        let v = scale(sub(x(t + 0.5 * T), x(t - 0.5 * T)), 1.0 / T);
+        let r = render(sc, st, p, v, t);
+        each(k, p, &r);
+    }
+}
+
+/// A closed octahedron |x| + |y| + |z| = r about c (mm), triangles wound outward.
+fn octahedron(c: V3, r: f64, k: f64) -> Object {
+    let v: Vec<V3> = [[r, 0.0, 0.0], [-r, 0.0, 0.0], [0.0, r, 0.0], [0.0, -r, 0.0], [0.0, 0.0, r], [0.0, 0.0, -r]]
+        .iter()
+        .map(|p| mm(add(*p, c)))
+        .collect();
+    let t = [[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
+    Object::mesh(v, &t, k).unwrap()
+}
+
+/// A regular tetrahedron about c (mm), each face wound to face away from the centre.
+fn tetrahedron(c: V3, s: f64, k: f64) -> Object {
+    let v: Vec<V3> = [[s, s, s], [s, -s, -s], [-s, s, -s], [-s, -s, s]].iter().map(|p| mm(add(*p, c))).collect();
+    let centre = mm(c);
+    let mut tris = Vec::new();
+    for f in [[0u32, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]] {
+        let p = f.map(|i| v[i as usize]);
+        let n = rcube_runtime::render::vec3::cross(sub(p[1], p[0]), sub(p[2], p[0]));
+        let mid = scale(add(add(p[0], p[1]), p[2]), 1.0 / 3.0);
+        tris.push(if dot(n, sub(mid, centre)) > 0.0 { f } else { [f[0], f[2], f[1]] });
+    }
+    Object::mesh(v, &tris, k).unwrap()
+}
+
+/// The force points out of the shape at the proxy: a small step from the proxy along it
+/// does not go inside.
+fn force_points_out(shape: &Shape, r: &Rendered) -> bool {
+    match unit(r.force) {
+        None => true,
+        Some(f) => shape.signed_distance(add(r.proxy, scale(f, 1e-7))) >= -1e-9,
+    }
+}
+
+/// A straight approach from `from` to `to` (m) in `n` ticks, then held for `hold` ticks,
+/// checking at each tick that the proxy is not inside and that the force points out.
+fn approach_checked(sc: &Scene, from: V3, to: V3, n: usize, hold: usize, what: &str) -> Rendered {
+    let shape = &sc.objects()[0].shape;
+    let k = sc.objects()[0].stiffness;
+    let mut st = SceneState::new(sc);
+    let mut last = Rendered::default();
+    let path = |t: f64| {
+        let s = (t / (n as f64 * T)).clamp(0.0, 1.0);
+        rcube_runtime::render::vec3::lerp(from, to, s)
+    };
+    drive(sc, &mut st, 0, n + hold, path, |tick, x, r| {
+        let p = st_proxy(r, x);
+        assert!(
+            shape.signed_distance(p) >= -1e-9,
+            "{what}, tick {tick}: proxy inside by {}",
+            -shape.signed_distance(p)
+        );
+        assert!(force_points_out(shape, r), "{what}, tick {tick}: force {:?} points into the surface", r.force);
+        if r.in_contact {
+            // Frictionless: the force is the proxy's spring.
+            let f = scale(sub(r.proxy, x), k);
+            assert!(norm(sub(f, r.force)) <= 1e-9 * (1.0 + norm(f)), "{what}: force is k (proxy − x)");
+        }
+        last = *r;
+    });
+    last
+}
+
+fn st_proxy(r: &Rendered, x: V3) -> V3 {
+    if r.in_contact {
+        r.proxy
+    } else {
+        x
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Walls
+
+#[test]
+fn steady_press_on_a_wall_gives_k_times_penetration_along_the_normal() {
+    let k = 500.0;
+    let b = 0.05;
+    let sc = scene(vec![floor(-10.0, k).with_damping(b)], vec![]);
+    let mut st = SceneState::new(&sc);
+    // Down from the centre to 12 mm below it at 10 mm/s, then held.
+    let speed = 0.01;
+    let path = |t: f64| [0.0, 0.0, -0.009 - (speed * t).min(0.003)];
+    let mut moving = 0;
+    drive(&sc, &mut st, 0, 5000, path, |tick, x, r| {
+        let pen = -0.010 - x[2];
+        if (tick as f64 * T - 0.3).abs() < 1.5 * T {
+            return; // the corner of the path, where the sampled velocity is in between
+        }
+        if pen > 1e-12 {
+            assert!(r.in_contact);
+            assert!((r.penetration - pen).abs() < 1e-12, "penetration {} vs {pen}", r.penetration);
+            assert!((r.proxy[2] + 0.010).abs() < 1e-12, "the proxy stays on the wall");
+            // F = k δ − b v_n, v_n = −speed while moving in.
+            let v_n = if x[2] > -0.012 + 1e-12 { -speed } else { 0.0 };
+            let want = k * pen - b * v_n;
+            assert!((r.force[2] - want).abs() < 1e-9, "F_z {} vs {want}", r.force[2]);
+            assert!(r.force[0].abs() < 1e-12 && r.force[1].abs() < 1e-12, "along the normal");
+            if v_n != 0.0 {
+                moving += 1;
+            }
+        } else {
+            assert!(!r.in_contact && norm(r.force) == 0.0);
+        }
+    });
+    assert!(moving > 100);
+    // Held 2 mm deep: exactly 1 N up.
+    let r = render(&sc, &mut st, [0.0, 0.0, -0.012], [0.0; 3], 1.0);
+    assert!((r.force[2] - 1.0).abs() < 1e-9);
+    // Pulling out fast: damping never makes the wall pull the hand in.
+    let r = render(&sc, &mut st, [0.0, 0.0, -0.0101], [0.0, 0.0, 5.0], 1.0001);
+    assert_eq!(r.force, [0.0; 3]);
+    assert!(r.in_contact);
+}
+
+#[test]
+fn a_tilted_wall_pushes_along_its_normal() {
+    let n = unit([0.0, 1.0, 2.0]).unwrap();
+    let sc = scene(vec![Object::plane(mm([0.0, 0.0, -10.0]), [0.0, 1.0, 2.0], 800.0).unwrap()], vec![]);
+    let p0 = mm([0.0, 0.0, -10.0]);
+    let goal = add(add(p0, scale(n, -0.002)), mm([3.0, 0.0, 0.0]));
+    let r = approach_checked(&sc, [0.0, 0.0, 0.0], goal, 200, 20, "tilted wall");
+    assert!(norm(sub(r.force, scale(n, 800.0 * 0.002))) < 1e-9, "{:?}", r.force);
+}
+
+// ---------------------------------------------------------------------------------------
+// No tunnelling
+
+#[test]
+fn a_fast_push_never_passes_through_a_thin_box_or_a_plane() {
+    let k = 1000.0;
+    // A 1 mm plate whose top is 9.5 mm below the centre.
+    let plate = Object::cuboid(mm([0.0, 0.0, -10.0]), mm([40.0, 40.0, 1.0]), 0.0, k);
+    for (what, obj, top) in [("1 mm box", plate, -0.0095), ("plane", floor(-10.0, k), -0.010)] {
+        let sc = scene(vec![obj], vec![]);
+        let shape = sc.objects()[0].shape.clone();
+        // 10 m/s: 1 mm per tick at 10 kHz, from 5 mm above the centre to 60 mm below it.
+        let mut st = SceneState::new(&sc);
+        drive(
+            &sc,
+            &mut st,
+            0,
+            80,
+            |t| [0.0, 0.0, (0.005 - 10.0 * t).max(-0.060)],
+            |tick, x, r| {
+                let p = st_proxy(r, x);
+                assert!(p[2] >= top - 1e-9, "{what}, tick {tick}: proxy at z = {} below the top {top}", p[2]);
+                assert!(shape.signed_distance(p) >= -1e-9);
+                if x[2] < top {
+                    assert!(r.in_contact, "{what}, tick {tick}: lost the contact");
+                    assert!(r.force[2] > 0.0 && (r.force[2] - k * (top - x[2])).abs() < 1e-9);
+                }
+            },
+        );
+        // Any speed: 2 m in one tick (20 km/s), straight through and diagonally.
+        for goal in [[0.0, 0.0, -2.0], [0.3, -0.2, -1.0]] {
+            let mut st = SceneState::new(&sc);
+            render(&sc, &mut st, [0.0, 0.0, 0.0], [0.0; 3], 0.0);
+            let r = render(&sc, &mut st, goal, [0.0, 0.0, -2e4], T);
+            if what == "plane" || goal[0] == 0.0 {
+                assert!(r.in_contact, "{what}: {goal:?}");
+                assert!(r.proxy[2] >= top - 1e-9 && r.force[2] > 0.0, "{what}: {:?} {:?}", r.proxy, r.force);
+            }
+            assert!(shape.signed_distance(st_proxy(&r, goal)) >= -1e-9);
+        }
+    }
+}
+
+#[test]
+fn no_shape_lets_the_proxy_in_under_random_fast_motion() {
+    let k = 500.0;
+    let shapes = vec![
+        ("box", Object::cuboid(mm([0.0, 0.0, -20.0]), mm([40.0, 30.0, 20.0]), 0.0, k)),
+        ("turned box", Object::cuboid(mm([5.0, -3.0, -15.0]), mm([30.0, 10.0, 2.0]), 0.7, k)),
+        ("sphere", Object::sphere(mm([0.0, 0.0, -25.0]), 0.015, k)),
+        ("octahedron", octahedron([0.0, 0.0, -25.0], 15.0, k)),
+        ("tetrahedron", tetrahedron([0.0, 0.0, -25.0], 10.0, k)),
+        ("plane", floor(-10.0, k)),
+    ];
+    let mut rng = Rng(42);
+    for (what, obj) in shapes {
+        let sc = scene(vec![obj], vec![]);
+        let shape = sc.objects()[0].shape.clone();
+        let mut st = SceneState::new(&sc);
+        // Start well outside, above everything.
+        render(&sc, &mut st, [0.0, 0.0, 0.03], [0.0; 3], 0.0);
+        let mut x: V3 = [0.0, 0.0, 0.03];
+        for tick in 1..20_000 {
+            // Mostly small steps, now and then a jump of up to 40 mm, around the shape.
+            let step = if rng.next() < 0.05 { rng.range(0.0, 0.04) } else { rng.range(0.0, 0.002) };
+            x = add(x, scale(rng.dir(), step));
+            let c = mm([0.0, 0.0, -20.0]);
+            if norm(sub(x, c)) > 0.045 {
+                x = add(c, scale(unit(sub(x, c)).unwrap(), 0.045));
+            }
+            let r = render(&sc, &mut st, x, [0.0; 3], tick as f64 * T);
+            let p = st.object(0).unwrap().proxy().unwrap();
+            assert!(
+                shape.signed_distance(p) >= -1e-9,
+                "{what}, tick {tick}: proxy inside by {}",
+                -shape.signed_distance(p)
+            );
+            assert!(force_points_out(&shape, &r), "{what}, tick {tick}: force {:?} points in", r.force);
+            if r.in_contact {
+                assert!(dot(r.force, sub(r.proxy, x)) > 0.0);
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Boxes, meshes, spheres
+
+#[test]
+fn box_faces_edges_and_corners_push_out() {
+    let k = 500.0;
+    let sc = scene(vec![Object::cuboid(mm([0.0, 0.0, -20.0]), mm([40.0, 40.0, 20.0]), 0.0, k)], vec![]);
+    // A steady press on the top face: straight up, k·δ.
+    let r = approach_checked(&sc, [0.0, 0.0, 0.0], mm([5.0, 5.0, -12.0]), 300, 10, "top face");
+    assert!(norm(sub(r.force, [0.0, 0.0, 1.0])) < 1e-9);
+    // Into a side face from the side.
+    let r = approach_checked(&sc, mm([40.0, 0.0, -20.0]), mm([18.0, 0.0, -20.0]), 300, 10, "side face");
+    assert!(norm(sub(r.force, [1.0, 0.0, 0.0])) < 1e-9);
+    // From every direction around the top edges and corners, into the box just inside them.
+    let mut rng = Rng(7);
+    let c = mm([0.0, 0.0, -20.0]);
+    for i in 0..400 {
+        let corner = mm([if i % 2 == 0 { 20.0 } else { -20.0 }, if i % 4 < 2 { 20.0 } else { -20.0 }, -10.0]);
+        let edge_only = i % 3 == 0;
+        let mut target = add(corner, mm([rng.range(-3.0, 0.0), rng.range(-3.0, 0.0), rng.range(-3.0, 0.0)]));
+        for a in 0..2 {
+            target[a] = if corner[a] > 0.0 { target[a] } else { 2.0 * corner[a] - target[a] };
+        }
+        if edge_only {
+            target[1] = rng.range(-0.015, 0.015);
+        }
+        let from = add(add(corner, scale(unit(sub(corner, c)).unwrap(), 0.01)), scale(rng.dir(), 0.008));
+        let from =
+            if sc.objects()[0].shape.signed_distance(from) > 0.001 { from } else { add(corner, mm([0.0, 0.0, 15.0])) };
+        let r = approach_checked(&sc, from, target, 100, 5, &format!("edge/corner approach {i}"));
+        assert!(r.in_contact, "approach {i} ends inside the box");
+    }
+}
+
+#[test]
+fn a_box_turned_about_z_pushes_along_its_turned_face_normal() {
+    let a = 30f64.to_radians();
+    let sc = scene(vec![Object::cuboid(mm([0.0, 0.0, -20.0]), mm([40.0, 20.0, 20.0]), a, 600.0)], vec![]);
+    let nx = [a.cos(), a.sin(), 0.0];
+    let face = add(mm([0.0, 0.0, -20.0]), scale(nx, 0.020));
+    let r = approach_checked(&sc, add(face, scale(nx, 0.02)), add(face, scale(nx, -0.003)), 200, 10, "turned box");
+    assert!(norm(sub(r.force, scale(nx, 600.0 * 0.003))) < 1e-9, "{:?}", r.force);
+}
+
+#[test]
+fn meshes_push_out_of_their_faces_edges_and_vertices() {
+    let k = 400.0;
+    let octa = scene(vec![octahedron([0.0, 0.0, -25.0], 15.0, k)], vec![]);
+    if let Shape::Mesh(m) = &octa.objects()[0].shape {
+        assert!(m.is_closed());
+        assert!((m.winding_number(mm([0.0, 0.0, -25.0])) - 1.0).abs() < 1e-9);
+    }
+    // A steady press on the face facing (1, 1, 1): along its normal, k·depth.
+    let n = unit([1.0, 1.0, 1.0]).unwrap();
+    let on_face = add(mm([0.0, 0.0, -25.0]), scale(n, 0.015 / 3f64.sqrt()));
+    let r = approach_checked(
+        &octa,
+        add(on_face, scale(n, 0.01)),
+        add(on_face, scale(n, -0.002)),
+        200,
+        10,
+        "octahedron face",
+    );
+    assert!(norm(sub(r.force, scale(n, k * 0.002))) < 1e-9, "{:?}", r.force);
+    // The top vertex and the edges around it, from many directions.
+    let mut rng = Rng(3);
+    for (what, sc, top) in [
+        ("octahedron", &octa, mm([0.0, 0.0, -10.0])),
+        ("tetrahedron", &scene(vec![tetrahedron([0.0, 0.0, -25.0], 10.0, k)], vec![]), mm([10.0, 10.0, -15.0])),
+    ] {
+        let c = mm([0.0, 0.0, -25.0]);
+        for i in 0..200 {
+            let target = add(top, scale(sub(c, top), rng.range(0.02, 0.3)));
+            let target = add(target, scale(rng.dir(), 0.0015));
+            let from = add(add(top, scale(unit(sub(top, c)).unwrap(), 0.01)), scale(rng.dir(), 0.008));
+            approach_checked(sc, from, target, 100, 5, &format!("{what} approach {i}"));
+        }
+    }
+}
+
+#[test]
+fn an_inside_corner_of_a_mesh_holds_the_proxy_with_three_constraints() {
+    // An open mesh: the inside corner of a room, floor z = 0 and walls x = 0 and y = 0, each
+    // a 20 mm square of two triangles facing into the room.
+    let l = 0.02;
+    let v = vec![[0.0, 0.0, 0.0], [l, 0.0, 0.0], [l, l, 0.0], [0.0, l, 0.0], [0.0, l, l], [0.0, 0.0, l], [l, 0.0, l]];
+    let t = [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5], [0, 5, 6], [0, 6, 1]];
+    let k = 500.0;
+    let sc = scene(vec![Object::mesh(v, &t, k).unwrap()], vec![]);
+    if let Shape::Mesh(m) = &sc.objects()[0].shape {
+        assert!(!m.is_closed());
+    }
+    // Into the corner, beyond all three faces: the proxy sits in the corner.
+    let mut st = SceneState::new(&sc);
+    let mut last = Rendered::default();
+    drive(
+        &sc,
+        &mut st,
+        0,
+        300,
+        |t| {
+            let s = (t / 0.02).min(1.0);
+            rcube_runtime::render::vec3::lerp(mm([5.0, 5.0, 5.0]), mm([-3.0, -2.0, -4.0]), s)
+        },
+        |_, _, r| last = *r,
+    );
+    assert!(norm(last.proxy) < 1e-9, "proxy in the corner: {:?}", last.proxy);
+    assert!(norm(sub(last.force, scale(mm([3.0, 2.0, 4.0]), k))) < 1e-9, "{:?}", last.force);
+    // Into the edge between the floor and the wall x = 0 (in front of the wall y = 0).
+    let mut st = SceneState::new(&sc);
+    drive(
+        &sc,
+        &mut st,
+        0,
+        300,
+        |t| {
+            let s = (t / 0.02).min(1.0);
+            rcube_runtime::render::vec3::lerp(mm([5.0, 8.0, 5.0]), mm([-2.0, 8.0, -1.0]), s)
+        },
+        |_, _, r| last = *r,
+    );
+    assert!(norm(sub(last.proxy, mm([0.0, 8.0, 0.0]))) < 1e-9, "proxy on the edge: {:?}", last.proxy);
+    assert!(norm(sub(last.force, scale(mm([2.0, 0.0, 1.0]), k))) < 1e-9, "{:?}", last.force);
+    // Sliding along the floor into the wall x = 0: the floor and the wall both hold it.
+    let mut st = SceneState::new(&sc);
+    drive(
+        &sc,
+        &mut st,
+        0,
+        500,
+        |t| {
+            let down = (t / 0.01).min(1.0);
+            let s = ((t - 0.01) / 0.03).clamp(0.0, 1.0);
+            add(
+                mm([0.0, 0.0, 1.0 - 2.0 * down]),
+                rcube_runtime::render::vec3::lerp(mm([10.0, 10.0, 0.0]), mm([-2.0, 10.0, 0.0]), s),
+            )
+        },
+        |_, x, r| {
+            if x[2] < 0.0 && x[0] > 0.0 {
+                assert!(r.in_contact);
+                assert!((r.proxy[2]).abs() < 1e-9);
+            }
+            last = *r;
+        },
+    );
+    assert!(norm(sub(last.proxy, mm([0.0, 10.0, 0.0]))) < 1e-9, "{:?}", last.proxy);
+}
+
+#[test]
+fn a_sphere_pushes_radially() {
+    let k = 500.0;
+    let c = mm([0.0, 0.0, -30.0]);
+    let r0 = 0.020;
+    let sc = scene(vec![Object::sphere(c, r0, k)], vec![]);
+    let mut rng = Rng(11);
+    for i in 0..100 {
+        let d = rng.dir();
+        let depth = rng.range(0.0002, 0.004);
+        let target = add(c, scale(d, r0 - depth));
+        let side = scale(rng.dir(), 0.005);
+        let r = approach_checked(&sc, add(add(c, scale(d, r0 + 0.01)), side), target, 150, 30, &format!("sphere {i}"));
+        let want = scale(d, k * depth);
+        assert!(norm(sub(r.force, want)) < 1e-6 * k * depth, "sphere {i}: {:?} vs {want:?}", r.force);
+    }
+    // Pushed fast right through the centre, it slides over the surface, never through.
+    let r = approach_checked(&sc, mm([0.0, 0.0, 0.0]), mm([0.5, 0.0, -40.0]), 8, 50, "sphere fast");
+    assert!(r.in_contact);
+}
+
+// ---------------------------------------------------------------------------------------
+// Friction
+
+#[test]
+fn stick_slip_switches_at_mu_s_times_the_normal_force() {
+    let (k, mu_s, mu_d) = (1000.0, 0.6, 0.3);
+    let sc = scene(vec![floor(0.0, k).with_friction(mu_s, mu_d)], vec![]);
+    let mut st = SceneState::new(&sc);
+    // Press 2 mm deep (F_n = 2 N) in 0.1 s, then drag along +x at 10 mm/s for 0.5 s, then stop.
+    let path = |t: f64| {
+        let z = 0.001 - 0.03 * t.min(0.1);
+        let x = 0.01 * (t - 0.12).clamp(0.0, 0.5);
+        [x, 0.0, z]
+    };
+    let fn_ = 2.0;
+    let mut peak = 0.0f64;
+    let mut slip_at = None;
+    let mut slid = Vec::new();
+    let mut before = 0.0;
+    drive(&sc, &mut st, 0, 7000, path, |tick, x, r| {
+        let t = tick as f64 * T;
+        if t < 0.11 {
+            return;
+        }
+        assert!((r.force[2] - fn_).abs() < 1e-9, "the normal force stays k δ");
+        let ft = -r.force[0];
+        assert!(ft >= -1e-12, "friction opposes the motion");
+        if slip_at.is_none() {
+            if r.sliding {
+                slip_at = Some((x[0], before));
+            } else {
+                // Sticking: the tangential force is the proxy spring, k·(displacement).
+                assert!((ft - k * x[0]).abs() < 1e-9, "stuck: F_t = k Δx ({ft} vs {})", k * x[0]);
+                peak = peak.max(ft);
+            }
+        } else if t < 0.62 {
+            slid.push(ft);
+        } else if t > 0.63 {
+            // Stopped: it sticks again, holding μ_d N.
+            assert!(!r.sliding);
+            assert!((ft - mu_d * fn_).abs() < 1e-9);
+        }
+        before = ft;
+    });
+    let (x_slip, f_before) = slip_at.expect("it slips");
+    assert!((peak - mu_s * fn_).abs() <= k * 1e-6 + 1e-9, "sticks up to μ_s N = {}: peak {peak}", mu_s * fn_);
+    assert!((f_before - mu_s * fn_).abs() < 0.01, "{f_before}");
+    assert!((x_slip - mu_s * fn_ / k).abs() < 2e-6, "slips after {x_slip} m");
+    assert!(slid.len() > 3000);
+    for f in &slid {
+        assert!((f - mu_d * fn_).abs() < 1e-9, "slides at μ_d N: {f}");
+    }
+}
+
+#[test]
+fn friction_on_a_box_face_and_a_sphere_sticks_and_slides_too() {
+    for obj in [
+        Object::cuboid(mm([0.0, 0.0, -20.0]), mm([60.0, 60.0, 20.0]), 0.3, 800.0),
+        Object::sphere(mm([0.0, 0.0, -110.0]), 0.1, 800.0),
+    ] {
+        let sc = scene(vec![obj.with_friction(0.5, 0.4)], vec![]);
+        let shape = sc.objects()[0].shape.clone();
+        let mut st = SceneState::new(&sc);
+        let path = |t: f64| [0.02 * (t - 0.12).clamp(0.0, 0.5), 0.0, -0.009 - 0.02 * t.min(0.1)];
+        let mut stuck = 0;
+        let mut sliding = 0;
+        drive(&sc, &mut st, 0, 6000, path, |_, x, r| {
+            assert!(shape.signed_distance(st_proxy(r, x)) >= -1e-9);
+            if r.in_contact && r.normal_force > 0.5 {
+                let ft = norm(rcube_runtime::render::vec3::perp(r.force, r.normal));
+                let fnn = dot(r.force, r.normal);
+                assert!(ft <= 0.5 * fnn + 1e-6, "inside the static cone");
+                if r.sliding {
+                    sliding += 1;
+                    assert!((ft - 0.4 * fnn).abs() < 0.01 * fnn, "slides on the dynamic cone: {ft} vs {}", 0.4 * fnn);
+                } else {
+                    stuck += 1;
+                }
+            }
+        });
+        assert!(stuck > 100 && sliding > 1000, "{stuck} {sliding}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Texture
+
+/// |DFT| of `x` (mean removed) at frequency f (Hz), sampled every T.
+fn dft(x: &[f64], f: f64) -> f64 {
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let (mut re, mut im) = (0.0, 0.0);
+    for (k, v) in x.iter().enumerate() {
+        let a = 2.0 * PI * f * k as f64 * T;
+        re += (v - mean) * a.cos();
+        im -= (v - mean) * a.sin();
+    }
+    (re * re + im * im).sqrt() / x.len() as f64
+}
+
+#[test]
+fn stroking_the_texture_gives_a_force_spectrum_peaked_at_speed_over_wavelength() {
+    let tex = Texture { amplitude: 0.2e-3, wavelength: 3e-3, noise: 0.05e-3, seed: 3 };
+    let sc = scene(vec![floor(0.0, 500.0).with_texture(tex)], vec![]);
+    for (speed, y) in [(0.03, 0.0), (0.045, 1.1e-3)] {
+        let mut st = SceneState::new(&sc);
+        render(&sc, &mut st, [0.0, y, 0.002], [0.0; 3], 0.0);
+        let mut fz = Vec::new();
+        let mut fx = Vec::new();
+        drive(
+            &sc,
+            &mut st,
+            1,
+            20_000,
+            |t| [speed * t, y, -0.001],
+            |_, _, r| {
+                assert!(r.in_contact && r.force[2] > 0.0);
+                fz.push(r.force[2]);
+                fx.push(r.force[0]);
+            },
+        );
+        let f0 = speed / tex.wavelength;
+        for (what, sig) in [("normal", &fz), ("tangential", &fx)] {
+            let freqs: Vec<f64> = (2..=120).map(|i| i as f64 * 0.5).collect();
+            let amps: Vec<f64> = freqs.iter().map(|&f| dft(sig, f)).collect();
+            let (imax, &amax) = amps.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).unwrap();
+            assert!((freqs[imax] - f0).abs() <= 0.5, "{what} peak at {} Hz, expected {f0} Hz", freqs[imax]);
+            let elsewhere = amps
+                .iter()
+                .zip(&freqs)
+                .filter(|(_, &f)| (f - f0).abs() > 1.5 && (f - 2.0 * f0).abs() > 1.5)
+                .map(|(a, _)| *a)
+                .fold(0.0, f64::max);
+            assert!(amax > 4.0 * elsewhere, "{what}: a clear peak ({amax} vs {elsewhere})");
+        }
+    }
+    // Without noise, the bumps' tops lie on the nominal surface (contact starts there) and the
+    // hollows 2a below it.
+    let smooth = Texture { noise: 0.0, ..tex };
+    let sc = scene(vec![floor(0.0, 500.0).with_texture(smooth)], vec![]);
+    for (x, y, h) in [(0.0, 0.0, 0.0), (1.5e-3, 0.0, -0.2e-3), (1.5e-3, 1.5e-3, -0.4e-3), (3e-3, 6e-3, 0.0)] {
+        let mut st = SceneState::new(&sc);
+        render(&sc, &mut st, [x, y, 0.001], [0.0; 3], 0.0);
+        let r = render(&sc, &mut st, [x, y, h - 1e-6], [0.0; 3], T);
+        assert!(r.in_contact && (r.force[2] - 500.0 * 1e-6).abs() < 1e-9, "{:?}", r.force);
+        assert!((r.proxy[2] - h).abs() < 1e-12, "the proxy on the textured surface");
+        let r = render(&sc, &mut st, [x, y, h + 1e-6], [0.0; 3], 2.0 * T);
+        assert!(!r.in_contact && r.force == [0.0; 3]);
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Passivity of a push-release cycle
+
+/// Energy delivered to the hand over push-release cycles into a wall 10 mm below the centre:
+/// the force computed at each sample and held (zero-order hold) over the period while the
+/// hand moves on, ∫ F·v dt = Σ F_k·(x_{k+1} − x_k), and ∫ v² dt in contact.
+fn push_release_energy(k: f64, b: f64) -> (f64, f64) {
+    let sc = scene(vec![floor(-10.0, k).with_damping(b)], vec![]);
+    let mut st = SceneState::new(&sc);
+    // Three presses to 3 mm deep, 0.3 s each (raised cosine), with a 7 Hz ripple on top.
+    let path = |t: f64| {
+        let s = (t % 0.3) / 0.3;
+        let z = -0.008 - 0.0025 * (1.0 - (2.0 * PI * s).cos()) - 0.0003 * (2.0 * PI * 7.0 * t).sin();
+        [0.0, 0.0, z]
+    };
+    let n = 9000;
+    let mut energy = 0.0;
+    let mut v2 = 0.0;
+    drive(&sc, &mut st, 0, n, path, |tick, x, r| {
+        let next = path((tick + 1) as f64 * T);
+        energy += dot(r.force, sub(next, x));
+        if r.in_contact {
+            let v = scale(sub(next, x), 1.0 / T);
+            v2 += dot(v, v) * T;
+        }
+    });
+    (energy, v2)
+}
+
+#[test]
+fn a_push_release_cycle_delivers_no_net_energy_to_the_hand() {
+    let dev = Device::prototype();
+    let b_dev = passivity::handle_damping(&dev).unwrap();
+    // The shipped wall (500 N/m, 0.05 N·s/m) at 10 kHz: the virtual wall alone absorbs.
+    let (e, v2) = push_release_energy(500.0, 0.05);
+    assert!(v2 > 1e-4);
+    assert!(e <= 0.0, "the damped wall delivers {e} J");
+    // Undamped, the sampled spring leaks about (K T/2)∫v² dt (zero-order hold) ...
+    let (e0, v2) = push_release_energy(500.0, 0.0);
+    assert!(e0 > 0.0 && (e0 - 0.5 * 500.0 * T * v2).abs() < 0.2 * e0, "{e0} vs {}", 0.5 * 500.0 * T * v2);
+    // ... which the device's own damping b = 0.237 N·s/m absorbs as long as K < 2b/T.
+    assert!(e0 - b_dev * v2 < 0.0);
+    // Beyond the bound (K = 6000 N/m > 4734 N/m) it does not.
+    let (e1, v2) = push_release_energy(6000.0, 0.0);
+    assert!(e1 - b_dev * v2 > 0.0, "{e1} {}", b_dev * v2);
+}
+
+// ---------------------------------------------------------------------------------------
+// Force fields
+
+#[test]
+fn force_fields_give_their_forces() {
+    let close = |a: V3, b: V3| norm(sub(a, b)) < 1e-12;
+    let v = [0.01, -0.02, 0.03];
+    // Viscosity.
+    let f = ForceField::Viscosity { damping: 0.2 };
+    assert!(close(f.force([0.1, 0.0, 0.0], v), scale(v, -0.2)));
+    // Magnet: k·d up to r/2, then k·(r − d) down to 0 at r; nothing beyond; continuous.
+    let m = ForceField::Magnet { point: mm([0.0, 0.0, -10.0]), radius: 0.010, stiffness: 150.0, damping: 0.0 };
+    let at = |d: f64| m.force(add(mm([0.0, 0.0, -10.0]), [d, 0.0, 0.0]), [0.0; 3]);
+    assert!(close(at(0.002), [-0.3, 0.0, 0.0]));
+    assert!(close(at(0.007), [-0.45, 0.0, 0.0]));
+    assert!(close(at(0.012), [0.0; 3]));
+    assert!(norm(sub(at(0.005 - 1e-9), at(0.005 + 1e-9))) < 1e-6 && norm(at(0.010 - 1e-9)) < 1e-6);
+    let md = ForceField::Magnet { point: [0.0; 3], radius: 0.01, stiffness: 150.0, damping: 0.1 };
+    assert!(close(md.force([0.0; 3], v), scale(v, -0.1)) && close(md.force([0.02, 0.0, 0.0], v), [0.0; 3]));
+    // Snap to a line along x through (0, 0, −10 mm): across the line only.
+    let s = ForceField::SnapLine {
+        point: mm([0.0, 0.0, -10.0]),
+        direction: [1.0, 0.0, 0.0],
+        radius: 0.006,
+        stiffness: 100.0,
+        damping: 0.0,
+    };
+    assert!(close(s.force(mm([25.0, 0.0, -12.0]), v), [0.0, 0.0, 0.2]));
+    assert!(close(s.force(mm([25.0, 0.0, -17.0]), v), [0.0; 3]));
+    // Spring.
+    let sp = ForceField::Spring { anchor: mm([1.0, 2.0, 3.0]), stiffness: 200.0, damping: 2.0 };
+    assert!(close(sp.force(mm([2.0, 2.0, 3.0]), v), add([-0.2, 0.0, 0.0], scale(v, -2.0))));
+    // Fixtures: free along the line / in the plane, a spring and a damper across.
+    let fl = ForceField::FixtureLine { point: [0.0; 3], direction: [0.0, 1.0, 0.0], stiffness: 300.0, damping: 1.0 };
+    assert!(close(fl.force(mm([1.0, 50.0, -2.0]), v), [-0.3 - 0.01, 0.0, 0.6 - 0.03]));
+    let fp = ForceField::FixturePlane {
+        point: mm([0.0, 0.0, -5.0]),
+        normal: [0.0, 0.0, 1.0],
+        stiffness: 300.0,
+        damping: 1.0,
+    };
+    assert!(close(fp.force(mm([30.0, -20.0, -7.0]), v), [0.0, 0.0, 0.6 - 0.03]));
+    // Through a scene, fields add to the objects' forces.
+    let sc = scene(vec![floor(-10.0, 500.0)], vec![f, sp]);
+    let mut st = SceneState::new(&sc);
+    render(&sc, &mut st, [0.0; 3], [0.0; 3], 0.0);
+    let r = render(&sc, &mut st, mm([0.0, 0.0, -12.0]), v, T);
+    let want = add(add([0.0, 0.0, 1.0], f.force(mm([0.0, 0.0, -12.0]), v)), sp.force(mm([0.0, 0.0, -12.0]), v));
+    assert!(close(r.force, want), "{:?} vs {want:?}", r.force);
+    // Directions given at any length are normalised by the scene.
+    let sc = scene(
+        vec![],
+        vec![ForceField::FixtureLine { point: [0.0; 3], direction: [0.0, 5.0, 0.0], stiffness: 300.0, damping: 0.0 }],
+    );
+    let mut st = SceneState::new(&sc);
+    assert!(close(render(&sc, &mut st, mm([1.0, 9.0, 0.0]), [0.0; 3], 0.0).force, [-0.3, 0.0, 0.0]));
+}
+
+// ---------------------------------------------------------------------------------------
+// Ice
+
+#[test]
+fn ice_lets_go_past_the_threshold_and_drives_the_slide_profile() {
+    let ice = Ice {
+        threshold: 1.0,
+        slide: 0.02,
+        duration: 0.25,
+        direction: [1.0, 0.0, 0.3],
+        stiffness: 2000.0,
+        damping: 0.0,
+    };
+    let sc = scene(vec![floor(0.0, 500.0).with_friction(0.02, 0.01).with_ice(ice)], vec![]);
+    let mut st = SceneState::new(&sc);
+    // Press down at 10 mm/s from 1 mm above the floor; the handle then stays put.
+    let press = |t: f64| [0.0, 0.0, 0.001 - 0.01 * t.min(0.4)];
+    let mut started = None;
+    let mut desired = Vec::new();
+    drive(&sc, &mut st, 0, 6100, press, |tick, x, r| {
+        let t = tick as f64 * T;
+        if started.is_none() && r.desired.is_some() {
+            started = Some((t, r.normal_force));
+        }
+        if started.is_none() {
+            assert!(r.normal_force < 1.0);
+        }
+        if let Some(d) = r.desired {
+            desired.push((t, d));
+            // Pulled along the floor by the tangential spring toward the target (friction off),
+            // the wall holding the normal.
+            assert!((r.force[0] - 2000.0 * (d.position[0] - x[0])).abs() < 1e-9, "{:?} {:?}", r.force, d);
+            assert!(d.position[2] == desired[0].1.position[2] && d.velocity[2] == 0.0, "along the floor (projected)");
+        }
+    });
+    let (t0, fn0) = started.expect("the slide starts");
+    assert!((1.0..1.01).contains(&fn0), "starts when the normal force passes 1 N ({fn0})");
+    assert!((t0 - 0.3).abs() < 2e-4, "at 2 mm deep: t = {t0}");
+    // The profile: 20 mm in 0.25 s along +x, at rest at both ends, smooth in between.
+    let n = desired.len();
+    assert!((n as f64 * T - 0.25).abs() <= 1.5 * T, "{n} ticks");
+    let (_, first) = desired[0];
+    let (_, last) = desired[n - 1];
+    assert!(first.position[0].abs() < 1e-12 && norm(first.velocity) < 1e-12 && norm(first.acceleration) < 1e-9);
+    assert!((last.position[0] - 0.02).abs() < 1e-5 && norm(last.velocity) < 1e-3);
+    let mid = desired[n / 2].1;
+    assert!((mid.velocity[0] - 1.875 * 0.02 / 0.25).abs() < 1e-3, "peak speed 1.875 L/D: {}", mid.velocity[0]);
+    let peak_acc = desired.iter().map(|(_, d)| d.acceleration[0].abs()).fold(0.0, f64::max);
+    assert!((peak_acc - 5.7735 * 0.02 / 0.0625).abs() < 0.01, "peak acceleration {peak_acc}");
+    for w in desired.windows(2) {
+        let (a, b) = (w[0].1, w[1].1);
+        // Velocity and acceleration are the derivatives of the position.
+        assert!(((b.position[0] - a.position[0]) / T - 0.5 * (a.velocity[0] + b.velocity[0])).abs() < 1e-5);
+        assert!(((b.velocity[0] - a.velocity[0]) / T - 0.5 * (a.acceleration[0] + b.acceleration[0])).abs() < 1e-3);
+        assert!(b.position[0] >= a.position[0], "monotonic");
+    }
+    // Still pressed after the slide and the release: plain ice, no spring.
+    assert_eq!(st.object(0).unwrap().ice().phase, IcePhase::Released);
+    let r = render(&sc, &mut st, [0.0, 0.0, -0.004], [0.0; 3], 0.61);
+    assert!(r.desired.is_none() && r.force[0].abs() < 0.03 * r.force[2] + 1e-9);
+    // Lifting off re-arms it; pressing again slides again.
+    render(&sc, &mut st, [0.0, 0.0, 0.002], [0.0; 3], 0.62);
+    assert_eq!(st.object(0).unwrap().ice().phase, IcePhase::Armed);
+    let mut again = false;
+    drive(
+        &sc,
+        &mut st,
+        6300,
+        4000,
+        |t| [0.0, 0.0, 0.001 - 0.01 * (t - 0.63).clamp(0.0, 0.4)],
+        |_, _, r| {
+            again |= r.desired.is_some();
+        },
+    );
+    assert!(again, "re-armed");
+}
+
+#[test]
+fn ice_with_a_following_hand_needs_almost_no_spring_force() {
+    // A hand that follows the slide exactly feels only the damping-free spring's zero error:
+    // the device does the work, which is what the servo's feed-forward is for.
+    let ice =
+        Ice { threshold: 0.5, slide: 0.03, duration: 0.2, direction: [1.0, 0.0, 0.0], stiffness: 2000.0, damping: 0.1 };
+    let sc = scene(vec![floor(0.0, 500.0).with_ice(ice)], vec![]);
+    let mut st = SceneState::new(&sc);
+    let mut x: V3 = [0.0, 0.0, 0.001];
+    let mut v: V3 = [0.0; 3];
+    let mut max_tangential = 0.0f64;
+    let mut slid = false;
+    for k in 0..4000 {
+        let t = k as f64 * T;
+        if !slid {
+            x[2] = 0.001 - 0.01 * t.min(0.2);
+        }
+        let r = render(&sc, &mut st, x, v, t);
+        if let Some(d) = r.desired {
+            slid = true;
+            max_tangential = max_tangential.max(r.force[0].abs());
+            // Next tick the hand is where the profile wants it.
+            let next = d.position[0] + d.velocity[0] * T + 0.5 * d.acceleration[0] * T * T;
+            v = [d.velocity[0], 0.0, 0.0];
+            x[0] = next;
+        }
+    }
+    assert!(slid);
+    assert!(max_tangential < 0.02, "{max_tangential}");
+}
+
+// ---------------------------------------------------------------------------------------
+// The passivity check
+
+#[test]
+fn passivity_check_numbers_for_the_prototype() {
+    let dev = Device::prototype();
+    let b = passivity::handle_damping(&dev).unwrap();
+    assert!((b - 1e-3 / (0.065 * 0.065)).abs() < 1e-12);
+    assert!((b - 0.2367).abs() < 1e-4);
+    assert!((passivity::k_max(b, 0.0, 10_000.0) - 4733.7).abs() < 0.1);
+    assert!((passivity::k_max(b, 0.05, 10_000.0) - 3733.7).abs() < 0.1);
+    assert!((passivity::k_max(b, 0.0, 1000.0) - 473.37).abs() < 0.01);
+    assert_eq!(passivity::k_max(b, 0.3, 10_000.0), 0.0);
+    // The shipped wall passes with its margin.
+    let wall = Scene::shipped("wall").unwrap();
+    let rep = passivity::check_device(&wall, &dev, 10_000.0);
+    assert!(rep.passive());
+    assert_eq!(rep.elements.len(), 1);
+    assert!((rep.elements[0].margin() - (3733.7 - 500.0)).abs() < 0.1);
+    assert_eq!(rep.enforce(PassivityPolicy::Refuse), Ok(vec![]));
+    assert!(rep.describe(&rep.elements[0]).contains("passive at 10000 Hz"));
+    // At 1 kHz the same wall breaks it: K_max = 2 (0.2367 − 0.05) 1000 = 373 N/m.
+    let rep = passivity::check_device(&wall, &dev, 1000.0);
+    assert!(!rep.passive());
+    let w = rep.enforce(PassivityPolicy::Warn).unwrap();
+    assert_eq!(w.len(), 1);
+    assert!(w[0].starts_with("warning: object 0 (plane): K = 500 N/m"), "{}", w[0]);
+    assert!(w[0].contains("exceeds it by 126.6 N/m"), "{}", w[0]);
+    assert!(w[0].contains("at a servo rate above 1339 Hz"), "{}", w[0]);
+    // A 6000 N/m wall at 10 kHz: warn by default, refuse with the flag, saying by how much.
+    let stiff = scene(vec![floor(-10.0, 6000.0)], vec![]);
+    let rep = passivity::check_device(&stiff, &dev, 10_000.0);
+    let warn = rep.enforce(PassivityPolicy::Warn).unwrap();
+    assert!(warn[0].contains("exceeds it by 1266.3 N/m"), "{}", warn[0]);
+    let err = rep.enforce(PassivityPolicy::Refuse).unwrap_err();
+    assert!(err.contains("object 0 (plane)") && err.contains("1266.3 N/m") && err.contains("b = 0.2367"), "{err}");
+    // Virtual damping at or above b: nothing is passive, at any rate.
+    let visc = scene(vec![], vec![ForceField::Viscosity { damping: 2.0 }]);
+    let rep = passivity::check_device(&visc, &dev, 10_000.0);
+    assert!(!rep.passive());
+    assert!(rep.describe(&rep.elements[0]).contains("at any rate"));
+    // Fields acting everywhere add to each object's K and B.
+    let both = scene(
+        vec![floor(-10.0, 3000.0).with_damping(0.05)],
+        vec![ForceField::Spring { anchor: [0.0; 3], stiffness: 500.0, damping: 0.05 }],
+    );
+    let rep = passivity::check_device(&both, &dev, 10_000.0);
+    let e = rep.elements.iter().find(|e| e.element.starts_with("object 0")).unwrap();
+    assert_eq!((e.stiffness, e.damping), (3500.0, 0.1));
+    assert!(!e.passive && (e.k_max - 2733.7).abs() < 0.1);
+    // Every shipped scene is passive on the prototype at 10 kHz.
+    for name in Scene::shipped_names() {
+        let rep = passivity::check_device(&Scene::shipped(name).unwrap(), &dev, 10_000.0);
+        assert!(rep.passive(), "{name}: {:?}", rep.enforce(PassivityPolicy::Warn));
+    }
+    // A device without joint friction has no damping to count on.
+    let mut p = dev.params.clone();
+    p.friction = None;
+    let bare = Device::new(p).unwrap();
+    let rep = passivity::check_device(&wall, &bare, 10_000.0);
+    assert!(!rep.passive() && rep.header().contains("no [friction] section"));
+}
+
+// ---------------------------------------------------------------------------------------
+// Scene files
+
+fn load(text: &str) -> Result<Scene, SceneError> {
+    Scene::from_toml_str(text, "scenes/bad.toml")
+}
+
+const HEAD: &str = "format_version = 1\nname = \"bad\"\n";
+
+#[test]
+fn bad_scene_files_give_clear_errors_naming_the_object_and_field() {
+    let plane = "[[object]]\ntype = \"plane\"\npoint_mm = [0, 0, -10]\nnormal = [0, 0, 1]\nstiffness_n_per_m = 500\n";
+    let cases: Vec<(String, &str)> = vec![
+        (
+            "[[object]]\ntype = \"plane\"\npoint_mm = [0, 0, -10]\nnormal = [0, 0, 1]\n".into(),
+            "scenes/bad.toml: object 0 (plane): stiffness_n_per_m: missing",
+        ),
+        (
+            format!("{plane}[[object]]\ntype = \"box\"\ncenter_mm = [0, 0, 0]\nsize_mm = [1, 1, 1]\nradius_mm = 3\nstiffness_n_per_m = 1\n"),
+            "scenes/bad.toml: object 1 (box): radius_mm: unknown field `radius_mm`",
+        ),
+        (
+            "[[object]]\ntype = \"sphere\"\ncenter_mm = [0, 0, 0]\nradius_mm = nan\nstiffness_n_per_m = 1\n".into(),
+            "object 0 (sphere): radius_mm: radius_mm = NaN: must be a finite number",
+        ),
+        (
+            "[[object]]\ntype = \"plane\"\npoint_mm = [0, inf, 0]\nnormal = [0, 0, 1]\nstiffness_n_per_m = 1\n".into(),
+            "object 0 (plane): point_mm: point_mm = [0, inf, 0]: every coordinate must be a finite number",
+        ),
+        (
+            "[[object]]\ntype = \"plane\"\npoint_mm = [0, 0, 0]\nnormal = [0, 0, 1]\nstiffness_n_per_m = -5\n".into(),
+            "object 0 (plane): stiffness_n_per_m: stiffness_n_per_m = -5: must be positive",
+        ),
+        (
+            "[[object]]\ntype = \"plane\"\npoint_mm = [0, 0, 0]\nnormal = [0, 0, 1]\nstiffness_n_per_m = inf\n".into(),
+            "object 0 (plane): stiffness_n_per_m: stiffness_n_per_m = inf: must be a finite number",
+        ),
+        (
+            format!("{plane}{plane}[[object]]\ntype = \"box\"\ncenter_mm = [0, 0, 0]\nsize_mm = [10, 0, 5]\nstiffness_n_per_m = 1\n"),
+            "object 2 (box): size_mm: size_mm = [10, 0, 5]: every edge length must be a positive finite number",
+        ),
+        (
+            "[[object]]\ntype = \"sphere\"\ncenter_mm = [0, 0, 0]\nradius_mm = 0\nstiffness_n_per_m = 1\n".into(),
+            "object 0 (sphere): radius_mm: radius_mm = 0: must be positive",
+        ),
+        (
+            "[[object]]\ntype = \"plane\"\npoint_mm = [0, 0, 0]\nnormal = [0, 0, 0]\nstiffness_n_per_m = 1\n".into(),
+            "object 0 (plane): normal: normal = [0, 0, 0]: must not be zero",
+        ),
+        (
+            format!("{plane}friction_static = 0.3\nfriction_dynamic = 0.5\n"),
+            "object 0 (plane): friction_dynamic: friction_dynamic = 0.5: must not exceed friction_static = 0.3",
+        ),
+        (
+            format!("{plane}friction_static = -0.3\n"),
+            "object 0 (plane): friction_static: friction_static = -0.3: must not be negative",
+        ),
+        (
+            "[[object]]\ntype = \"mesh\"\nvertices_mm = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]\ntriangles = [[0, 2, 1], [0, 1, 9]]\nstiffness_n_per_m = 1\n".into(),
+            "object 0 (mesh): triangles[1]: [0, 1, 9]: vertex index 9 is out of range (the mesh has 4 vertices, indices 0..3)",
+        ),
+        (
+            "[[object]]\ntype = \"mesh\"\nvertices_mm = [[0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 0, 1]]\ntriangles = [[0, 1, 3], [0, 1, 2]]\nstiffness_n_per_m = 1\n".into(),
+            "object 0 (mesh): triangles[1]: [0, 1, 2]: degenerate triangle (area 0 mm²)",
+        ),
+        (
+            "[[object]]\ntype = \"mesh\"\nvertices_mm = [[0, 0, 0], [1, 0, 0]]\ntriangles = [[0, 1, 1]]\nstiffness_n_per_m = 1\n".into(),
+            "object 0 (mesh): triangles[0]: [0, 1, 1]: degenerate triangle",
+        ),
+        (
+            "[[object]]\ntype = \"mesh\"\nvertices_mm = [[0, 0, 0], [1, 0, nan], [0, 1, 0]]\ntriangles = [[0, 1, 2]]\nstiffness_n_per_m = 1\n".into(),
+            "object 0 (mesh): vertices_mm[1]: vertices_mm[1] = [1, 0, NaN]: every coordinate must be a finite number",
+        ),
+        (
+            "[[object]]\ntype = \"sphere\"\ncenter_mm = [0, 0, 0]\nradius_mm = \"big\"\nstiffness_n_per_m = 1\n".into(),
+            "object 0 (sphere): radius_mm: invalid type: string \"big\", expected f64",
+        ),
+        (
+            "[[object]]\ntype = \"sphere\"\ncenter_mm = [0, 0]\nradius_mm = 1\nstiffness_n_per_m = 1\n".into(),
+            "object 0 (sphere): center_mm: invalid length 2, expected an array of length 3",
+        ),
+        (
+            "[[object]]\ntype = \"cone\"\n".into(),
+            "object 0: type: type = \"cone\": unknown, give one of \"plane\", \"box\", \"sphere\", \"mesh\"",
+        ),
+        ("[[object]]\nradius_mm = 3\n".into(), "object 0: type: missing"),
+        (
+            "[[object]]\ntype = \"sphere\"\ncenter_mm = [0, 0, 0]\nradius_mm = 1\nstiffness_n_per_m = 1\n[object.texture]\namplitude_mm = 0.1\nwavelength_mm = 2\n".into(),
+            "object 0 (sphere): texture: a texture needs flat faces",
+        ),
+        (
+            format!("{plane}[object.texture]\namplitude_mm = 0.1\nwavelength_mm = 0\n"),
+            "object 0 (plane): texture.wavelength_mm: texture.wavelength_mm = 0: must be positive",
+        ),
+        (
+            format!("{plane}[object.texture]\nwavelength_mm = 2\n"),
+            "object 0 (plane): texture.amplitude_mm: missing",
+        ),
+        (
+            format!("{plane}[object.texture]\namplitude_mm = 0.1\nwavelength_mm = 2\nroughness = 3\n"),
+            "object 0 (plane): texture.roughness: unknown field `roughness`",
+        ),
+        (
+            format!("{plane}[object.ice]\nthreshold_n = 1\nslide_mm = 20\nduration_s = 0.05\ndirection = [1, 0, 0]\n"),
+            "object 0 (plane): ice.duration_s: ice.duration_s = 0.05: must be at least 1/7 s",
+        ),
+        (
+            format!("{plane}[object.ice]\nthreshold_n = 1\nslide_mm = 20\nduration_s = 0.3\ndirection = [0, 0, -1]\n"),
+            "object 0 (plane): ice.direction: ice.direction = [0, 0, -1]: must run along the plane",
+        ),
+        (
+            format!("{plane}[object.ice]\nthreshold_n = 0\nslide_mm = 20\nduration_s = 0.3\ndirection = [1, 0, 0]\n"),
+            "object 0 (plane): ice.threshold_n: ice.threshold_n = 0: must be positive",
+        ),
+        (
+            "[[field]]\ntype = \"magnet\"\npoint_mm = [0, 0, 0]\nstiffness_n_per_m = 100\n".into(),
+            "field 0 (magnet): radius_mm: missing",
+        ),
+        (
+            "[[field]]\ntype = \"viscosity\"\ndamping_n_s_per_m = -1\n".into(),
+            "field 0 (viscosity): damping_n_s_per_m: damping_n_s_per_m = -1: must not be negative",
+        ),
+        (
+            "[[field]]\ntype = \"fixture_line\"\npoint_mm = [0, 0, 0]\ndirection = [0, 0, 0]\nstiffness_n_per_m = 100\n".into(),
+            "field 0 (fixture_line): direction: direction = [0, 0, 0]: must not be zero",
+        ),
+        ("[[field]]\ntype = \"vortex\"\n".into(), "field 0: type: type = \"vortex\": unknown"),
+        ("colour = \"red\"\n".into(), "scenes/bad.toml: colour: unknown key at the top level"),
+        ("[object]\ntype = \"plane\"\n".into(), "scenes/bad.toml: object: must be an array of tables: write [[object]]"),
+    ];
+    for (body, want) in &cases {
+        let text = format!("{HEAD}{body}");
+        let err = load(&text).expect_err(want).to_string();
+        assert!(err.contains(want), "\n got: {err}\nwant: {want}");
+        assert!(err.starts_with("scenes/bad.toml: "), "{err}");
+    }
+    // Top level: version, name, syntax.
+    let e = load("name = \"x\"\n").unwrap_err().to_string();
+    assert_eq!(e, "scenes/bad.toml: format_version: missing (give format_version = 1)");
+    let e = load("format_version = 2\nname = \"x\"\n").unwrap_err().to_string();
+    assert!(e.contains("format_version = 2 is not supported"), "{e}");
+    let e = load("format_version = 1\n").unwrap_err().to_string();
+    assert_eq!(e, "scenes/bad.toml: name: missing");
+    let e = load("format_version = 1\nname = \"x\"\n[[object]\n").unwrap_err().to_string();
+    assert!(e.contains("line 3"), "{e}");
+    let e = Scene::from_toml_file(std::path::Path::new("no/such/scene.toml")).unwrap_err().to_string();
+    assert!(e.starts_with("no/such/scene.toml: cannot read the scene file"), "{e}");
+    // Built in code, the same checks name the object.
+    let e = Scene::new("x", "", vec![floor(0.0, 1.0), Object::sphere([0.0; 3], -1.0, 10.0)], vec![]).unwrap_err();
+    assert_eq!(e.to_string(), "scene: object 1 (sphere): radius_mm: radius_mm = -1000: must be positive");
+    assert!(Object::plane([0.0; 3], [0.0; 3], 1.0).is_err());
+}
+
+#[test]
+fn a_scene_file_gives_the_scene_built_in_code() {
+    let text = format!(
+        "{HEAD}description = \"two\"\n\
+         [[object]]\ntype = \"box\"\ncenter_mm = [1, 2, -20]\nsize_mm = [40, 30, 20]\nrotation_deg = 90\nstiffness_n_per_m = 700\ndamping_n_s_per_m = 0.1\nfriction_static = 0.4\n\
+         [object.texture]\namplitude_mm = 0.1\nwavelength_mm = 2\n\
+         [[field]]\ntype = \"snap_line\"\npoint_mm = [0, 0, -10]\ndirection = [0, 2, 0]\nradius_mm = 5\nstiffness_n_per_m = 100\n"
+    );
+    let s = load(&text).unwrap();
+    assert_eq!((s.name(), s.description()), ("bad", "two"));
+    let o = &s.objects()[0];
+    let Shape::Box(b) = &o.shape else { panic!("a box") };
+    assert!(norm(sub(b.center, mm([1.0, 2.0, -20.0]))) < 1e-15 && norm(sub(b.half, mm([20.0, 15.0, 10.0]))) < 1e-15);
+    assert!((b.angle - PI / 2.0).abs() < 1e-15);
+    assert_eq!((o.stiffness, o.damping, o.friction.mu_static, o.friction.mu_dynamic), (700.0, 0.1, 0.4, 0.4));
+    let t = o.texture.unwrap();
+    assert_eq!((t.amplitude, t.wavelength, t.noise, t.seed), (0.1 * MM, 2.0 * MM, 0.0, 0));
+    let ForceField::SnapLine { direction, radius, .. } = s.fields()[0] else { panic!("a snap line") };
+    assert_eq!(direction, [0.0, 1.0, 0.0]);
+    assert!((radius - 0.005).abs() < 1e-15);
+}
+
+// ---------------------------------------------------------------------------------------
+// Allocation-free ticks, swaps, odd inputs
+
+fn everything() -> Scene {
+    let ice = Ice {
+        threshold: 0.5,
+        slide: 0.01,
+        duration: 0.2,
+        direction: [0.0, 1.0, 0.0],
+        stiffness: 1500.0,
+        damping: 0.05,
+    };
+    let tex = Texture { amplitude: 0.2e-3, wavelength: 3e-3, noise: 0.05e-3, seed: 1 };
+    scene(
+        vec![
+            floor(-10.0, 500.0).with_damping(0.05).with_texture(tex).with_friction(0.3, 0.2),
+            Object::cuboid(mm([15.0, 0.0, -15.0]), mm([10.0, 10.0, 10.0]), 0.3, 600.0).with_friction(0.5, 0.3),
+            Object::sphere(mm([-15.0, 0.0, -12.0]), 0.005, 400.0).with_friction(0.4, 0.2),
+            octahedron([0.0, 15.0, -12.0], 6.0, 400.0),
+            Object::plane(mm([0.0, -15.0, 0.0]), [0.0, 1.0, 0.0], 500.0)
+                .unwrap()
+                .with_ice(Ice { direction: [1.0, 0.0, 0.0], ..ice }),
+        ],
+        vec![
+            ForceField::Viscosity { damping: 0.05 },
+            ForceField::Magnet { point: mm([0.0, 0.0, 10.0]), radius: 0.01, stiffness: 100.0, damping: 0.0 },
+            ForceField::FixturePlane { point: [0.0; 3], normal: [1.0, 0.0, 0.0], stiffness: 10.0, damping: 0.0 },
+        ],
+    )
+}
+
+#[test]
+fn rendering_a_tick_does_not_allocate() {
+    let sc = everything();
+    let other = Scene::shipped("box").unwrap();
+    let mut st = SceneState::with_capacity(8);
+    let (_, n) = counted(|| vec![0u8; 16].len());
+    assert!(n >= 1, "the counter counts");
+    let path = |t: f64| {
+        let w = 2.0 * PI * 0.5;
+        [0.02 * (w * t).sin(), -0.018 * (0.7 * w * t).cos(), -0.011 + 0.004 * (3.0 * w * t).sin()]
+    };
+    let mut total = 0;
+    let mut contacts = 0;
+    let mut slid = false;
+    let mut slipped = false;
+    for k in 0..40_000 {
+        let t = k as f64 * T;
+        let x = path(t);
+        let v = scale(sub(path(t + T), x), 1.0 / T);
+        // Swap to another scene and back now and then (within the capacity).
+        let sc_now = if (k / 5000) % 4 == 3 { &other } else { &sc };
+        let (r, n) = counted(|| render(sc_now, &mut st, x, v, t));
+        total += n;
+        contacts += r.contacts;
+        slid |= r.sliding;
+        slipped |= r.desired.is_some();
+        assert!(r.force.iter().all(|f| f.is_finite()));
+    }
+    assert!(contacts > 10_000 && slid && slipped, "the path exercises contacts, friction and ice");
+    assert_eq!(total, 0, "rendering allocated {total} times");
+}
+
+#[test]
+fn swapping_scenes_resets_the_state_and_a_handle_inside_feels_nothing_until_it_leaves() {
+    let wall = Scene::shipped("wall").unwrap();
+    let block = Scene::shipped("box").unwrap();
+    let mut st = SceneState::new(&wall);
+    render(&wall, &mut st, [0.0, 0.0, 0.0], [0.0; 3], 0.0);
+    let r = render(&wall, &mut st, [0.0, 0.0, -0.012], [0.0; 3], T);
+    assert!(r.in_contact && r.force[2] > 0.0);
+    // Swapped while the handle is 2 mm inside the box: no force (no jolt) ...
+    let r = render(&block, &mut st, [0.0, 0.0, -0.012], [0.0; 3], 2.0 * T);
+    assert_eq!(st.scene_id(), block.id());
+    assert_eq!(r.force, [0.0; 3]);
+    let r = render(&block, &mut st, [0.0, 0.0, -0.013], [0.0; 3], 3.0 * T);
+    assert_eq!(r.force, [0.0; 3]);
+    // ... until the handle has come out; then the box is solid.
+    render(&block, &mut st, [0.0, 0.0, -0.009], [0.0; 3], 4.0 * T);
+    let r = render(&block, &mut st, [0.0, 0.0, -0.012], [0.0; 3], 5.0 * T);
+    assert!(r.in_contact && (r.force[2] - 500.0 * 0.002).abs() < 1e-9);
+    // A clone is the same scene (no reset); reset() starts afresh.
+    let again = block.clone();
+    let r = render(&again, &mut st, [0.0, 0.0, -0.012], [0.0; 3], 6.0 * T);
+    assert!(r.in_contact);
+    st.reset();
+    assert!(st.object(0).unwrap().proxy().is_none());
+    let r = render(&again, &mut st, [0.0, 0.0, -0.012], [0.0; 3], 7.0 * T);
+    assert!(!r.in_contact);
+}
+
+#[test]
+fn non_finite_inputs_give_zero_force_and_leave_the_state() {
+    let wall = Scene::shipped("wall").unwrap();
+    let mut st = SceneState::new(&wall);
+    render(&wall, &mut st, [0.0; 3], [0.0; 3], 0.0);
+    render(&wall, &mut st, [0.0, 0.0, -0.012], [0.0; 3], T);
+    let before = *st.object(0).unwrap();
+    for (x, v) in [([f64::NAN, 0.0, 0.0], [0.0; 3]), ([0.0; 3], [0.0, f64::INFINITY, 0.0])] {
+        let r = render(&wall, &mut st, x, v, 2.0 * T);
+        assert_eq!(r.force, [0.0; 3]);
+        assert_eq!(*st.object(0).unwrap(), before);
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The shipped scenes
+
+#[test]
+fn all_shipped_scenes_load_and_meet_the_push_and_stroke_scripts() {
+    let names = Scene::shipped_names();
+    assert_eq!(names, ["wall", "box", "ice", "stick-slip", "texture", "viscous", "magnet"]);
+    // Every file in scenes/ is shipped, and the compiled-in text is the file's.
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+    let mut on_disk: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.ends_with(".toml"))
+        .collect();
+    on_disk.sort();
+    let mut shipped: Vec<String> = names.iter().map(|n| format!("{n}.toml")).collect();
+    shipped.sort();
+    assert_eq!(on_disk, shipped);
+    for name in names {
+        let sc = Scene::shipped(name).unwrap();
+        assert_eq!(sc.name(), name);
+        assert!(!sc.description().is_empty());
+        let from_file = Scene::from_toml_file(&dir.join(format!("{name}.toml"))).unwrap();
+        assert_eq!(from_file.objects(), sc.objects());
+        assert_eq!(
+            Scene::shipped_text(name).unwrap(),
+            std::fs::read_to_string(dir.join(format!("{name}.toml"))).unwrap()
+        );
+    }
+    assert!(Scene::shipped("nope").is_none());
+    // The push script's target path (taken as the device point): the surfaces are met 10 mm
+    // below the centre.
+    let push = HandScript::parse("push").unwrap();
+    for name in ["wall", "box", "ice", "stick-slip", "texture"] {
+        let sc = Scene::shipped(name).unwrap();
+        let mut st = SceneState::new(&sc);
+        let mut first = None;
+        drive(
+            &sc,
+            &mut st,
+            0,
+            15_000,
+            |t| push.target(t.max(0.0)).unwrap().0,
+            |_, x, r| {
+                if r.in_contact && first.is_none() {
+                    first = Some(x[2]);
+                }
+                if r.in_contact {
+                    assert!(r.force[2] > 0.0, "{name}: pushes up");
+                }
+            },
+        );
+        let z = first.unwrap_or_else(|| panic!("{name}: push meets no surface"));
+        assert!(z <= -0.010 && z > -0.0101, "{name}: met at z = {z}");
+    }
+    // The ice lets go under the push's press (the twin's steady press is about 0.94 N; here
+    // the hand is rigid, so the force reaches k·5 mm = 2.5 N).
+    let ice = Scene::shipped("ice").unwrap();
+    let mut st = SceneState::new(&ice);
+    let mut slipped = false;
+    drive(&ice, &mut st, 0, 15_000, |t| push.target(t.max(0.0)).unwrap().0, |_, _, r| slipped |= r.desired.is_some());
+    assert!(slipped);
+    // The stroke runs over the box's edges: contact is lost past them.
+    let stroke = HandScript::parse("stroke").unwrap();
+    let bx = Scene::shipped("box").unwrap();
+    let mut st = SceneState::new(&bx);
+    let mut off_edge = false;
+    drive(
+        &bx,
+        &mut st,
+        0,
+        50_000,
+        |t| stroke.target(t.max(0.0)).unwrap().0,
+        |_, x, r| {
+            if x[0] > 0.021 && x[2] < -0.0149 {
+                off_edge |= !r.in_contact;
+            }
+            assert!(bx.objects()[0].shape.signed_distance(st_proxy(r, x)) >= -1e-9);
+        },
+    );
+    assert!(off_edge);
+    // Viscous: −b v; magnet: pulls the push down into it.
+    let visc = Scene::shipped("viscous").unwrap();
+    let mut st = SceneState::new(&visc);
+    let r = render(&visc, &mut st, [0.0; 3], [0.0, 0.0, -0.02], 0.0);
+    assert!(norm(sub(r.force, [0.0, 0.0, 0.2 * 0.02])) < 1e-12);
+    let mag = Scene::shipped("magnet").unwrap();
+    let mut st = SceneState::new(&mag);
+    let r = render(&mag, &mut st, push.target(0.3).unwrap().0, [0.0; 3], 0.3);
+    assert!(r.force[2] < -0.05, "{:?}", r.force);
+}
+
+#[test]
+fn the_slide_feedforward_is_the_models_inverse_dynamics_along_the_profile() {
+    use rcube_model::{dynamics, kinematics, Configuration, Vector3};
+    use rcube_runtime::render::ice::min_jerk;
+    use rcube_runtime::render::{feedforward_torque, DesiredMotion};
+    let dev = Device::prototype();
+    let centre_w = dev.c_wr * dev.workspace_center();
+    // A 30 mm slide along x(W) in 1/7 s, 10 mm below the centre.
+    let (l, d) = (0.03, 1.0 / 7.0);
+    let desired = |t: f64| {
+        let (s, ds, dds) = min_jerk(t / d);
+        DesiredMotion {
+            position: [l * s, 0.0, -0.01],
+            velocity: [l * ds / d, 0.0, 0.0],
+            acceleration: [l * dds / (d * d), 0.0, 0.0],
+            object: 0,
+            progress: t / d,
+        }
+    };
+    let theta_at = |t: f64| {
+        let p = centre_w + Vector3::from(desired(t).position);
+        kinematics::inverse(&dev, &(dev.c_wr.transpose() * p)).unwrap()
+    };
+    let mut peak = 0.0f64;
+    for i in 1..40 {
+        let t = i as f64 / 40.0 * d;
+        let h = 1e-5;
+        let (th, a, b) = (theta_at(t), theta_at(t - h), theta_at(t + h));
+        let dth = (b - a) / (2.0 * h);
+        let ddth = (b - 2.0 * th + a) / (h * h);
+        let want = dynamics::inverse_dynamics(&dev, &th, &dth, &ddth, &Vector3::zeros(), false);
+        let got = feedforward_torque(&dev, &Configuration::new(&dev, &th), &desired(t));
+        for j in 0..3 {
+            assert!((got[j] - want[j]).abs() < 1e-4 * (1.0 + want[j].abs()), "t = {t}: {got:?} vs {want:?}");
+        }
+        peak = peak.max(got.iter().fold(0.0, |m, x| m.max(x.abs())));
+    }
+    // About 0.2 N·m at the worst instant of this slide on the prototype.
+    assert!(peak > 0.1 && peak < 0.3, "{peak}");
+}
