@@ -1,0 +1,247 @@
+//! Rendering a scene of 10 objects (planes with friction, texture and ice, boxes, a thin
+//! plate, spheres, an octahedron and an icosahedron mesh) and 3 fields, per tick: along a
+//! device path that touches, slides over and leaves them in turn, and in the worst case, with
+//! all ten touched at once.
+//! Goal: ≤ 2 µs p99 added to a tick.
+//!
+//!   cargo bench -p rcube-runtime --bench render
+//!
+//! Criterion gives the mean; a manual loop then times every call on its own (1 ns bins) for
+//! the p50, p99 and p99.9, and prints the timer's own cost, which those include.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use rcube_runtime::render::vec3::{add, scale, V3};
+use rcube_runtime::render::{render, ForceField, Ice, Object, Scene, SceneState, Texture};
+
+const T: f64 = 1e-4;
+const MM: f64 = 1e-3;
+
+fn mm(v: V3) -> V3 {
+    scale(v, MM)
+}
+
+fn icosahedron(c: V3, r: f64, k: f64) -> Object {
+    let g = (1.0 + 5f64.sqrt()) / 2.0;
+    let raw = [
+        [-1.0, g, 0.0],
+        [1.0, g, 0.0],
+        [-1.0, -g, 0.0],
+        [1.0, -g, 0.0],
+        [0.0, -1.0, g],
+        [0.0, 1.0, g],
+        [0.0, -1.0, -g],
+        [0.0, 1.0, -g],
+        [g, 0.0, -1.0],
+        [g, 0.0, 1.0],
+        [-g, 0.0, -1.0],
+        [-g, 0.0, 1.0],
+    ];
+    let s = r / (1.0 + g * g).sqrt();
+    let v: Vec<V3> = raw.iter().map(|p| add(mm(c), scale(*p, s * MM))).collect();
+    let t = [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    Object::mesh(v, &t, k).unwrap()
+}
+
+fn octahedron(c: V3, r: f64, k: f64) -> Object {
+    let v: Vec<V3> = [[r, 0.0, 0.0], [-r, 0.0, 0.0], [0.0, r, 0.0], [0.0, -r, 0.0], [0.0, 0.0, r], [0.0, 0.0, -r]]
+        .iter()
+        .map(|p| mm(add(*p, c)))
+        .collect();
+    let t = [[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
+    Object::mesh(v, &t, k).unwrap()
+}
+
+fn ten_objects() -> Scene {
+    let tex = Texture { amplitude: 0.25e-3, wavelength: 3e-3, noise: 0.05e-3, seed: 7 };
+    let ice = Ice {
+        threshold: 0.8,
+        slide: 0.01,
+        duration: 0.25,
+        direction: [1.0, 0.0, 0.0],
+        stiffness: 2000.0,
+        damping: 0.05,
+    };
+    let objects = vec![
+        Object::plane(mm([0.0, 0.0, -10.0]), [0.0, 0.0, 1.0], 500.0)
+            .unwrap()
+            .with_damping(0.05)
+            .with_friction(0.6, 0.3),
+        Object::plane(mm([30.0, 0.0, 0.0]), [-1.0, 0.0, 0.2], 500.0).unwrap().with_texture(tex),
+        Object::plane(mm([0.0, -30.0, 0.0]), [0.0, 1.0, 0.0], 500.0).unwrap().with_friction(0.02, 0.01).with_ice(ice),
+        Object::cuboid(mm([10.0, 10.0, -8.0]), mm([12.0, 12.0, 8.0]), 0.4, 600.0).with_friction(0.5, 0.4),
+        Object::cuboid(mm([-12.0, 8.0, -6.0]), mm([20.0, 20.0, 1.0]), 0.0, 800.0),
+        Object::sphere(mm([-10.0, -10.0, -10.0]), 0.008, 400.0).with_friction(0.3, 0.2),
+        Object::sphere(mm([12.0, -12.0, -4.0]), 0.005, 400.0),
+        octahedron([0.0, 15.0, -8.0], 6.0, 400.0),
+        icosahedron([-15.0, -15.0, 5.0], 8.0, 400.0),
+        Object::cuboid(mm([0.0, 0.0, -25.0]), mm([60.0, 60.0, 10.0]), 0.0, 500.0),
+    ];
+    let fields = vec![
+        ForceField::Viscosity { damping: 0.05 },
+        ForceField::Magnet { point: mm([0.0, 0.0, 5.0]), radius: 0.01, stiffness: 100.0, damping: 0.02 },
+        ForceField::FixturePlane { point: [0.0; 3], normal: [0.0, 1.0, 0.0], stiffness: 10.0, damping: 0.0 },
+    ];
+    Scene::new("bench", "10 objects, 3 fields", objects, fields).unwrap()
+}
+
+/// Ten objects all touched at once around the origin (the worst case per tick): the device
+/// comes down from above and circles 1.5 mm deep under surfaces that all pass near z = 0.
+fn ten_in_contact() -> Scene {
+    let tex = Texture { amplitude: 0.1e-3, wavelength: 3e-3, noise: 0.02e-3, seed: 1 };
+    let ice = Ice {
+        threshold: 0.5,
+        slide: 0.005,
+        duration: 0.2,
+        direction: [1.0, 0.0, 0.0],
+        stiffness: 1000.0,
+        damping: 0.0,
+    };
+    let objects = vec![
+        Object::plane([0.0; 3], [0.0, 0.0, 1.0], 200.0).unwrap().with_friction(0.5, 0.3).with_texture(tex),
+        Object::plane([0.0; 3], [0.3, 0.0, 1.0], 200.0).unwrap().with_friction(0.4, 0.3),
+        Object::plane([0.0; 3], [-0.3, 0.2, 1.0], 200.0).unwrap().with_friction(0.02, 0.01).with_ice(ice),
+        Object::cuboid(mm([0.0, 0.0, -20.0]), mm([60.0, 60.0, 40.0]), 0.0, 200.0).with_friction(0.5, 0.4),
+        Object::cuboid(mm([0.0, 0.0, -20.0]), mm([50.0, 50.0, 40.0]), 0.5, 200.0).with_texture(tex),
+        Object::sphere(mm([0.0, 0.0, -100.0]), 0.1, 200.0),
+        Object::sphere(mm([0.0, 0.0, -50.0]), 0.05, 200.0).with_friction(0.3, 0.2),
+        icosahedron([0.0, 0.0, -30.0], 30.0, 200.0),
+        octahedron([0.0, 0.0, -20.0], 20.0, 200.0),
+        Object::cuboid(mm([0.0, 0.0, -0.5]), mm([40.0, 40.0, 1.0]), 0.0, 200.0).with_friction(0.6, 0.5),
+    ];
+    let fields = vec![
+        ForceField::Viscosity { damping: 0.05 },
+        ForceField::Magnet { point: [0.0; 3], radius: 0.01, stiffness: 100.0, damping: 0.02 },
+        ForceField::FixturePlane { point: [0.0; 3], normal: [0.0, 1.0, 0.0], stiffness: 10.0, damping: 0.0 },
+    ];
+    Scene::new("bench, all in contact", "", objects, fields).unwrap()
+}
+
+fn lissajous(t: f64) -> V3 {
+    let w = 2.0 * std::f64::consts::PI;
+    [0.028 * (0.7 * w * t).sin(), 0.028 * (0.5 * w * t).cos(), -0.010 + 0.006 * (1.3 * w * t).sin()]
+}
+
+fn circling(t: f64) -> V3 {
+    let w = 2.0 * std::f64::consts::PI * 2.0;
+    let down = (t / 0.1).min(1.0);
+    [0.003 * (w * t).sin() * down, 0.003 * (w * t).cos() * down - 0.003 * (1.0 - down), 0.005 - 0.0065 * down]
+}
+
+const N: usize = 1 << 16;
+
+fn inputs(path: fn(f64) -> V3) -> Vec<(V3, V3, f64)> {
+    (0..N)
+        .map(|k| {
+            let t = k as f64 * T;
+            let x = path(t);
+            let v = scale(rcube_runtime::render::vec3::sub(path(t + T), x), 1.0 / T);
+            (x, v, t)
+        })
+        .collect()
+}
+
+fn quantile(h: &[u64], n: u64, p: f64) -> usize {
+    let want = (p * n as f64).ceil() as u64;
+    let mut seen = 0;
+    for (i, c) in h.iter().enumerate() {
+        seen += c;
+        if seen >= want {
+            return i;
+        }
+    }
+    h.len() - 1
+}
+
+/// Every call timed on its own over the whole path, several laps: 1 ns bins up to 100 µs.
+fn timed(name: &str, scene: &Scene, inputs: &[(V3, V3, f64)]) {
+    let mut state = SceneState::new(scene);
+    let bins = 100_000usize;
+    let mut hist = vec![0u64; bins + 1];
+    let mut contacts = 0usize;
+    let mut total = 0u64;
+    for _ in 0..8 {
+        state.reset();
+        for &(x, v, t) in inputs {
+            let t0 = Instant::now();
+            let r = render(scene, &mut state, black_box(x), black_box(v), t);
+            let ns = t0.elapsed().as_nanos() as usize;
+            black_box(r.force);
+            contacts += r.contacts;
+            hist[ns.min(bins)] += 1;
+            total += 1;
+        }
+    }
+    let mut timer = vec![0u64; 10_001];
+    for _ in 0..200_000 {
+        let t0 = Instant::now();
+        let ns = black_box(t0).elapsed().as_nanos() as usize;
+        timer[ns.min(10_000)] += 1;
+    }
+    let mean = hist.iter().enumerate().map(|(i, c)| i as f64 * *c as f64).sum::<f64>() / total as f64;
+    println!(
+        "{name}: {total} ticks timed one by one ({:.2} objects in contact on average): mean {mean:.0} ns, \
+         p50 {} ns, p99 {} ns, p99.9 {} ns, max {} ns (the timer itself: p50 {} ns, p99 {} ns, included)",
+        contacts as f64 / total as f64,
+        quantile(&hist, total, 0.5),
+        quantile(&hist, total, 0.99),
+        quantile(&hist, total, 0.999),
+        hist.iter().rposition(|&c| c > 0).unwrap_or(0),
+        quantile(&timer, 200_000, 0.5),
+        quantile(&timer, 200_000, 0.99),
+    );
+}
+
+fn bench(c: &mut Criterion) {
+    let cases = [
+        ("render, 10 objects + 3 fields, Lissajous path", ten_objects(), inputs(lissajous)),
+        ("render, 10 objects all in contact + 3 fields", ten_in_contact(), inputs(circling)),
+    ];
+    for (name, scene, inputs) in &cases {
+        let mut state = SceneState::new(scene);
+        let mut k = 0usize;
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                k = (k + 1) & (N - 1);
+                if k == 0 {
+                    state.reset();
+                }
+                let (x, v, t) = inputs[k];
+                render(black_box(scene), &mut state, black_box(x), black_box(v), t)
+            })
+        });
+    }
+    for (name, scene, inputs) in &cases {
+        timed(name, scene, inputs);
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().warm_up_time(std::time::Duration::from_secs(1)).measurement_time(std::time::Duration::from_secs(3));
+    targets = bench
+}
+criterion_main!(benches);
