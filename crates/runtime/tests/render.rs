@@ -289,31 +289,44 @@ fn no_shape_lets_the_proxy_in_under_random_fast_motion() {
         ("plane", floor(-10.0, k)),
     ];
     let mut rng = Rng(42);
+    let tex = Texture { amplitude: 0.3e-3, wavelength: 3e-3, noise: 0.1e-3, seed: 5 };
     for (what, obj) in shapes {
-        let sc = scene(vec![obj], vec![]);
-        let shape = sc.objects()[0].shape.clone();
-        let mut st = SceneState::new(&sc);
-        // Start well outside, above everything.
-        render(&sc, &mut st, [0.0, 0.0, 0.03], [0.0; 3], 0.0);
-        let mut x: V3 = [0.0, 0.0, 0.03];
-        for tick in 1..20_000 {
-            // Mostly small steps, now and then a jump of up to 40 mm, around the shape.
-            let step = if rng.next() < 0.05 { rng.range(0.0, 0.04) } else { rng.range(0.0, 0.002) };
-            x = add(x, scale(rng.dir(), step));
-            let c = mm([0.0, 0.0, -20.0]);
-            if norm(sub(x, c)) > 0.045 {
-                x = add(c, scale(unit(sub(x, c)).unwrap(), 0.045));
-            }
-            let r = render(&sc, &mut st, x, [0.0; 3], tick as f64 * T);
-            let p = st.object(0).unwrap().proxy().unwrap();
-            assert!(
-                shape.signed_distance(p) >= -1e-9,
-                "{what}, tick {tick}: proxy inside by {}",
-                -shape.signed_distance(p)
-            );
-            assert!(force_points_out(&shape, &r), "{what}, tick {tick}: force {:?} points in", r.force);
-            if r.in_contact {
-                assert!(dot(r.force, sub(r.proxy, x)) > 0.0);
+        let flat = matches!(obj.shape, Shape::Plane(_) | Shape::Box(_));
+        let mut variants = vec![("", obj.clone()), (" with friction", obj.clone().with_friction(0.6, 0.3))];
+        if flat {
+            variants.push((" with friction and texture", obj.clone().with_friction(0.6, 0.3).with_texture(tex)));
+        }
+        for (how, obj) in variants {
+            let textured = obj.texture.is_some();
+            let sc = scene(vec![obj], vec![]);
+            let shape = sc.objects()[0].shape.clone();
+            let mut st = SceneState::new(&sc);
+            // Start well outside, above everything.
+            render(&sc, &mut st, [0.0, 0.0, 0.03], [0.0; 3], 0.0);
+            let mut x: V3 = [0.0, 0.0, 0.03];
+            for tick in 1..20_000 {
+                // Mostly small steps, now and then a jump of up to 40 mm, around the shape.
+                let step = if rng.next() < 0.05 { rng.range(0.0, 0.04) } else { rng.range(0.0, 0.002) };
+                x = add(x, scale(rng.dir(), step));
+                let c = mm([0.0, 0.0, -20.0]);
+                if norm(sub(x, c)) > 0.045 {
+                    x = add(c, scale(unit(sub(x, c)).unwrap(), 0.045));
+                }
+                let r = render(&sc, &mut st, x, [0.0; 3], tick as f64 * T);
+                // The proxy on the (untextured) surface is never inside.
+                let p = st.object(0).unwrap().proxy().unwrap();
+                assert!(
+                    shape.signed_distance(p) >= -1e-9,
+                    "{what}{how}, tick {tick}: proxy inside by {}",
+                    -shape.signed_distance(p)
+                );
+                assert!(r.force.iter().all(|f| f.is_finite()));
+                if !textured {
+                    assert!(force_points_out(&shape, &r), "{what}{how}, tick {tick}: force {:?} points in", r.force);
+                }
+                if r.in_contact {
+                    assert!(dot(r.force, r.normal) > 0.0, "{what}{how}, tick {tick}: a normal force");
+                }
             }
         }
     }
