@@ -1270,9 +1270,24 @@ fn all_shipped_scenes_load_and_meet_the_push_and_stroke_scripts() {
     let mut slipped = false;
     drive(&ice, &mut st, 0, 15_000, |t| push.target(t.max(0.0)).unwrap().0, |_, _, r| slipped |= r.desired.is_some());
     assert!(slipped);
-    // The stroke runs over the box's edges: contact is lost past them.
+    // The stroke stays on the box's top; a wider one runs off its edge at x = 40 mm: contact is
+    // lost past it, and the handle never gets into the block.
     let stroke = HandScript::parse("stroke").unwrap();
     let bx = Scene::shipped("box").unwrap();
+    let mut st = SceneState::new(&bx);
+    drive(
+        &bx,
+        &mut st,
+        0,
+        50_000,
+        |t| stroke.target(t.max(0.0)).unwrap().0,
+        |_, x, r| {
+            if x[2] < -0.0101 {
+                assert!(r.in_contact && (r.proxy[2] + 0.010).abs() < 1e-12);
+            }
+        },
+    );
+    let stroke = HandScript::parse("stroke:amplitude=0.045").unwrap();
     let mut st = SceneState::new(&bx);
     let mut off_edge = false;
     drive(
@@ -1282,7 +1297,7 @@ fn all_shipped_scenes_load_and_meet_the_push_and_stroke_scripts() {
         50_000,
         |t| stroke.target(t.max(0.0)).unwrap().0,
         |_, x, r| {
-            if x[0] > 0.021 && x[2] < -0.0149 {
+            if x[0] > 0.041 && x[2] < -0.0149 {
                 off_edge |= !r.in_contact;
             }
             assert!(bx.objects()[0].shape.signed_distance(st_proxy(r, x)) >= -1e-9);
