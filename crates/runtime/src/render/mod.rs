@@ -68,8 +68,8 @@ pub struct Rendered {
 }
 
 /// Render one tick: the device point x (W relative to the workspace centre, m) moving at v
-/// (m/s), at session time t (s). A non-finite x or v gives zero force and leaves the state
-/// as it was.
+/// (m/s), at session time t (s). A non-finite x, v or t gives zero force and leaves the
+/// state as it was.
 pub fn render(scene: &Scene, state: &mut SceneState, x: V3, v: V3, t: f64) -> Rendered {
     let mut out = Rendered { proxy: x, ..Rendered::default() };
     if !(x.iter().chain(v.iter()).all(|c| c.is_finite()) && t.is_finite()) {
