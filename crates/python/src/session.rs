@@ -12,6 +12,7 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
+use rcube_runtime::render::{PassivityPolicy, Scene};
 use rcube_runtime::session::{self, Backend, SessionConfig};
 use rcube_runtime::{ArmImpedance, ControlParams, FaultKind, Field, HandScript, RealTime, TickRecord, TwinConfig};
 
@@ -62,13 +63,30 @@ impl<'py> Opts<'py> {
     }
 }
 
-/// The field of a scene, with the parameters the options give.
-fn field(scene: &str, o: &mut Opts, seq: u64) -> PyResult<Field> {
+/// The rendered scenes a session uses, by the name or path they were given, loaded once.
+type Scenes = Vec<(String, Arc<Scene>)>;
+
+/// The field of a scene, with the parameters the options give; a shipped scene or a scene
+/// file (`.toml`) is loaded into `scenes` and rendered.
+fn field(scene: &str, o: &mut Opts, seq: u64, scenes: &mut Scenes) -> PyResult<Field> {
     let base = match scene {
         "external" => Field::External { force: [0.0; 3], seq },
-        s => Field::by_name(s).ok_or_else(|| {
-            PyValueError::new_err(format!("unknown scene {s:?}: use one of {}, external", Field::NAMES.join(", ")))
-        })?,
+        s => match Field::by_name(s) {
+            Some(f) => f,
+            None => {
+                let i = match scenes.iter().position(|(n, _)| n == s) {
+                    Some(i) => i,
+                    None => {
+                        let sc = session::load_scene(s).map_err(|e| {
+                            PyValueError::new_err(if s.ends_with(".toml") { e } else { format!("{e} (or external)") })
+                        })?;
+                        scenes.push((s.to_string(), Arc::new(sc)));
+                        scenes.len() - 1
+                    }
+                };
+                Field::Scene(u16::try_from(i).map_err(|_| PyValueError::new_err("too many scenes"))?)
+            }
+        },
     };
     Ok(match base {
         Field::Free => Field::Free,
@@ -79,6 +97,7 @@ fn field(scene: &str, o: &mut Opts, seq: u64) -> PyResult<Field> {
         },
         Field::Damping { damping } => Field::Damping { damping: o.or("damping", damping)? },
         Field::External { force, seq } => Field::External { force: o.or("force", force)?, seq },
+        Field::Scene(i) => Field::Scene(i),
     })
 }
 
@@ -94,8 +113,8 @@ fn touch_field_keys(o: &mut Opts) -> PyResult<()> {
 /// (time, {scene?, anchor?, stiffness?, damping?, force?, gravity_compensation?, feedforward?});
 /// keys it leaves out keep their values; every entry that sets `force` is a new update of the
 /// external force (the watchdog sees its sequence number change).
-fn control(o: &mut Opts, scene: &str) -> PyResult<(ControlParams, Vec<(f64, ControlParams)>)> {
-    let f = field(scene, o, 0)?;
+fn control(o: &mut Opts, scene: &str, scenes: &mut Scenes) -> PyResult<(ControlParams, Vec<(f64, ControlParams)>)> {
+    let f = field(scene, o, 0, scenes)?;
     touch_field_keys(o)?;
     let initial = ControlParams {
         field: f,
@@ -138,7 +157,7 @@ fn control(o: &mut Opts, scene: &str) -> PyResult<(ControlParams, Vec<(f64, Cont
             seq += 1;
         }
         let mut po = Opts::new(params.clone());
-        current.field = field(&current_scene, &mut po, seq).map_err(|err| {
+        current.field = field(&current_scene, &mut po, seq, scenes).map_err(|err| {
             PyValueError::new_err(format!("schedule[{i}]: {}", err.value(o.d.py())))
         })?;
         touch_field_keys(&mut e)?;
@@ -216,9 +235,14 @@ fn build(dev: &rcube_model::Device, d: Bound<'_, PyDict>) -> PyResult<SessionCon
         spin: o.or::<f64>("spin_us", rt.spin * 1e6)? * 1e-6,
     };
     cfg.realtime = realtime.then_some(rt);
-    let (control, schedule) = control(&mut o, &scene)?;
+    let mut scenes = Scenes::new();
+    let (control, schedule) = control(&mut o, &scene, &mut scenes)?;
     cfg.control = control;
     cfg.schedule = schedule;
+    cfg.scenes = scenes.into_iter().map(|(_, s)| s).collect();
+    if o.or("refuse_nonpassive", false)? {
+        cfg.passivity = PassivityPolicy::Refuse;
+    }
     let playback: Option<String> = o.get("playback")?;
     let twin = twin_config(&mut o, &hand)?;
     cfg.backend = match playback {
@@ -309,7 +333,8 @@ fn rows3<'py>(py: Python<'py>, v: &[[f64; 3]]) -> PyResult<Bound<'py, PyAny>> {
     arr_f(py, v.iter().flatten().copied().collect(), 3)
 }
 
-/// Run one session. `config` keys (all optional): scene, hand, rate, duration, realtime,
+/// Run one session. `config` keys (all optional): scene (free, spring, damping, external, a
+/// shipped scene or a scene file .toml), refuse_nonpassive, hand, rate, duration, realtime,
 /// fifo, fifo_priority, lock_memory, spin_us, velocity_cutoff_hz, anchor, stiffness, damping,
 /// force, gravity_compensation, feedforward, schedule, playback, friction, twin_gravity,
 /// twin_max_step, arm_mass, arm_stiffness, arm_damping, wrist_amplitude, wrist_freq,

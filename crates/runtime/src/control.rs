@@ -15,6 +15,9 @@ pub enum Field {
     Damping { damping: f64 },
     /// A force set from outside; `seq` changes on every update (the watchdog watches it).
     External { force: [f64; 3], seq: u64 },
+    /// A rendered scene: an index into the table of scenes the session preloads
+    /// (`Servo::with_scenes`); the servo renders it (`render::render`), `force` gives zero.
+    Scene(u16),
 }
 
 impl Field {
@@ -40,6 +43,15 @@ impl Field {
             }
             Field::Damping { damping } => std::array::from_fn(|i| -damping * v[i]),
             Field::External { force, .. } => force,
+            Field::Scene(_) => [0.0; 3],
+        }
+    }
+
+    /// The scene table index of a rendered scene (None for the other fields).
+    pub fn scene_index(&self) -> Option<usize> {
+        match self {
+            Field::Scene(i) => Some(*i as usize),
+            _ => None,
         }
     }
 

@@ -13,6 +13,7 @@ use crate::clock::{monotonic_ns, Clock};
 use crate::control::ControlParams;
 use crate::device::{HapticDevice, JointReading};
 use crate::filter::VelocityFilter;
+use crate::render::{self, Scene, SceneState};
 use crate::rt::{self, RtPolicy};
 use crate::safety::{FaultKind, Safety};
 use crate::telemetry::{Histogram, TickRecord};
@@ -48,6 +49,16 @@ pub struct Servo<D: HapticDevice> {
     pub dropped_records: u64,
     pub max_force: f64,
     pub max_torque: f64,
+    /// The scenes `Field::Scene(i)` renders, preloaded (a tick only indexes into them).
+    scenes: Vec<Arc<Scene>>,
+    /// Their working state, sized for the largest (a tick does not allocate).
+    scene_state: SceneState,
+    /// The table index the state is bound to (None: not rendering a scene).
+    bound: Option<usize>,
+    /// The deepest penetration into a scene object (m).
+    pub max_penetration: f64,
+    /// ∫ F·v dt: the energy the device gave the hand (J), F applied after safety.
+    pub energy_to_hand: f64,
 }
 
 impl<D: HapticDevice> Servo<D> {
@@ -81,7 +92,25 @@ impl<D: HapticDevice> Servo<D> {
             dropped_records: 0,
             max_force: 0.0,
             max_torque: 0.0,
+            scenes: Vec::new(),
+            scene_state: SceneState::with_capacity(0),
+            bound: None,
+            max_penetration: 0.0,
+            energy_to_hand: 0.0,
         }
+    }
+
+    /// The table of scenes that `Field::Scene(i)` indexes (set before running).
+    pub fn with_scenes(mut self, scenes: Vec<Arc<Scene>>) -> Servo<D> {
+        let most = scenes.iter().map(|s| s.objects().len()).max().unwrap_or(0);
+        self.scene_state = SceneState::with_capacity(most);
+        self.scenes = scenes;
+        self.bound = None;
+        self
+    }
+
+    pub fn scenes(&self) -> &[Arc<Scene>] {
+        &self.scenes
     }
 
     pub fn period(&self) -> f64 {
@@ -112,7 +141,31 @@ impl<D: HapticDevice> Servo<D> {
         let x_w = dev.c_wr * cfg.wrist;
         let v_w = dev.c_wr * v_r;
         let rel: [f64; 3] = (x_w - self.centre_w).into();
-        let f_cmd_w = params.field.force(&rel, &v_w.into());
+        let mut desired = None;
+        let f_cmd_w = match params.field.scene_index() {
+            Some(i) if i < self.scenes.len() => {
+                let scene = &*self.scenes[i];
+                if self.bound != Some(i) {
+                    // A scene (re)entered starts afresh: no stale proxy from an earlier visit.
+                    self.scene_state.bind(scene);
+                    self.bound = Some(i);
+                }
+                let r = render::render(scene, &mut self.scene_state, rel, v_w.into(), t);
+                if r.penetration.is_finite() && r.penetration > self.max_penetration {
+                    self.max_penetration = r.penetration;
+                }
+                desired = r.desired;
+                r.force
+            }
+            Some(_) => {
+                self.bound = None;
+                [0.0; 3]
+            }
+            None => {
+                self.bound = None;
+                params.field.force(&rel, &v_w.into())
+            }
+        };
         let f_cmd_r: [f64; 3] = (dev.c_wr.transpose() * Vector3::from(f_cmd_w)).into();
         let (f_r, force_scale) =
             self.safety.limit_force(t, f_cmd_r, &cfg.wrist.into(), &v_r.into(), &self.bounds, params.field.external_seq());
@@ -127,6 +180,10 @@ impl<D: HapticDevice> Servo<D> {
             let ddth = if params.feedforward { ddth } else { Vector3::zeros() };
             let dth_v = if params.feedforward { Vector3::from(dth) } else { Vector3::zeros() };
             comp = dynamics::inverse_dynamics_at(dev, &cfg, &dth_v, &ddth, &Vector3::zeros(), params.gravity_compensation);
+        }
+        if let Some(d) = &desired {
+            // An ice slide drives the handle: the model's torque for that motion.
+            comp += Vector3::from(render::feedforward_torque(dev, &cfg, d));
         }
         self.prev_dtheta = Some((dth, reading.time));
         let tau_req: [f64; 3] = (jd.component_mul(&Vector3::from(f_r)) + comp).into();
@@ -146,6 +203,11 @@ impl<D: HapticDevice> Servo<D> {
         let fnorm = f_applied_w.norm();
         if fnorm.is_finite() && fnorm > self.max_force {
             self.max_force = fnorm;
+        }
+        // Power into the hand: the applied force along the handle's (filtered) velocity.
+        let power = f_applied_w.dot(&v_w);
+        if power.is_finite() {
+            self.energy_to_hand += power / self.config.rate_hz;
         }
         for x in tau {
             if x.abs() > self.max_torque {

@@ -11,10 +11,11 @@ use rcube_model::Device;
 use serde_json::{json, Value};
 
 use crate::clock::Clock;
-use crate::control::ControlParams;
+use crate::control::{ControlParams, Field};
 use crate::device::HapticDevice;
 use crate::playback::Playback;
 use crate::record::{self, McapFile};
+use crate::render::{passivity, PassivityPolicy, Scene};
 use crate::safety::{Fault, Safety, SafetyConfig};
 use crate::servo::{run_realtime, run_stepped, RealTime, RunStats, Servo, ServoConfig};
 use crate::telemetry::TickRecord;
@@ -47,6 +48,10 @@ pub struct SessionConfig {
     /// Extra entries for the recording's `rcube.session` metadata (e.g. the caller's whole
     /// configuration, so that a recording can be played back under the same settings).
     pub metadata: BTreeMap<String, String>,
+    /// The scenes `Field::Scene(i)` of the control and the schedule index, preloaded.
+    pub scenes: Vec<Arc<Scene>>,
+    /// What to do with a scene that breaks the passivity condition at the servo rate.
+    pub passivity: PassivityPolicy,
 }
 
 impl SessionConfig {
@@ -64,8 +69,38 @@ impl SessionConfig {
             record: None,
             keep_telemetry: false,
             metadata: BTreeMap::new(),
+            scenes: Vec::new(),
+            passivity: PassivityPolicy::Warn,
         }
     }
+}
+
+impl SessionConfig {
+    /// Add `scene` to the session's table and return the field that renders it.
+    pub fn add_scene(&mut self, scene: Arc<Scene>) -> Result<Field, String> {
+        if let Some(i) = self.scenes.iter().position(|s| Arc::ptr_eq(s, &scene)) {
+            return Ok(Field::Scene(i as u16));
+        }
+        let i = u16::try_from(self.scenes.len()).map_err(|_| "too many scenes in one session".to_string())?;
+        self.scenes.push(scene);
+        Ok(Field::Scene(i))
+    }
+}
+
+/// The names `rcube run --scene` takes: the basic fields, then the shipped scenes.
+pub fn scene_names() -> Vec<&'static str> {
+    Field::NAMES.iter().copied().chain(Scene::shipped_names()).collect()
+}
+
+/// A shipped scene by name, or a scene file (a path ending `.toml`); errors name the file,
+/// the object or field and the key, or list the names.
+pub fn load_scene(spec: &str) -> Result<Scene, String> {
+    if spec.ends_with(".toml") {
+        return Scene::from_toml_file(std::path::Path::new(spec)).map_err(|e| e.to_string());
+    }
+    Scene::shipped(spec).ok_or_else(|| {
+        format!("unknown scene {spec:?}: use one of {}, or a scene file (FILE.toml)", scene_names().join(", "))
+    })
 }
 
 pub struct SessionOutput {
@@ -91,6 +126,14 @@ pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, String
     }
     if !(cfg.duration > 0.0 && cfg.duration.is_finite()) {
         return Err(format!("duration {} s: must be a positive number", cfg.duration));
+    }
+    let fields = std::iter::once(&cfg.control).chain(cfg.schedule.iter().map(|(_, p)| p));
+    for p in fields {
+        if let Some(i) = p.field.scene_index() {
+            if i >= cfg.scenes.len() {
+                return Err(format!("scene index {i}: the session has {} scene(s)", cfg.scenes.len()));
+            }
+        }
     }
     let ticks = (cfg.duration * cfg.servo.rate_hz).round().max(1.0) as u64;
     let clock = if cfg.realtime.is_some() { Clock::monotonic() } else { Clock::simulated() };
@@ -118,6 +161,7 @@ fn drive<D: HapticDevice + 'static>(
     mut device: D,
     extra: impl FnOnce(&D) -> Extra,
 ) -> Result<SessionOutput, String> {
+    let passivity = check_passivity(&dev, &cfg)?;
     let mut metadata = BTreeMap::new();
     metadata.insert("device".to_string(), dev.params.name.clone());
     metadata.insert("scene".to_string(), cfg.scene.clone());
@@ -138,7 +182,8 @@ fn drive<D: HapticDevice + 'static>(
     let (mut input, output) = triple_buffer::triple_buffer(&cfg.control);
     device.enable().map_err(|e| e.to_string())?;
     let safety = Safety::new(cfg.safety);
-    let mut servo = Servo::new(dev.clone(), device, output, Some(producer), safety, cfg.servo);
+    let mut servo =
+        Servo::new(dev.clone(), device, output, Some(producer), safety, cfg.servo).with_scenes(cfg.scenes.clone());
     let mut schedule = cfg.schedule.clone();
     schedule.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut next = 0;
@@ -169,7 +214,8 @@ fn drive<D: HapticDevice + 'static>(
     done.store(true, Ordering::Release);
     let recorded = recorder.join().map_err(|_| "the recording thread panicked".to_string())?;
     let faults: Vec<Fault> = servo.safety.faults().copied().collect();
-    let summary = summarize(&cfg, &stats, &servo, &faults);
+    let mut summary = summarize(&cfg, &stats, &servo, &faults);
+    summary["passivity"] = passivity;
     if let Some(e) = recorded.error {
         return Err(format!("recording failed: {e}"));
     }
@@ -181,6 +227,67 @@ fn drive<D: HapticDevice + 'static>(
     }
     let (truth, playback_torques) = extra(&servo.device);
     Ok(SessionOutput { summary, stats, faults, telemetry: recorded.records, truth, playback_torques })
+}
+
+/// The passivity check of every scene of the session at its servo rate: warnings on stderr
+/// (or an error under `PassivityPolicy::Refuse`), and the summary's `passivity` (null
+/// without a scene): whether all are passive, the least margin K_max − K, each element.
+fn check_passivity(dev: &Device, cfg: &SessionConfig) -> Result<Value, String> {
+    if cfg.scenes.is_empty() {
+        return Ok(Value::Null);
+    }
+    let mut elements = Vec::new();
+    let mut warnings = Vec::new();
+    let mut refused = Vec::new();
+    let mut passive = true;
+    let mut margin = f64::INFINITY;
+    let mut b = 0.0;
+    for scene in &cfg.scenes {
+        let r = passivity::check_device(scene, dev, cfg.servo.rate_hz);
+        b = r.b;
+        passive &= r.passive();
+        for e in &r.elements {
+            margin = margin.min(e.margin());
+            elements.push(json!({
+                "scene": scene.name(), "element": e.element, "stiffness_n_per_m": e.stiffness,
+                "damping_n_s_per_m": e.damping, "k_max_n_per_m": e.k_max, "margin_n_per_m": e.margin(),
+                "passive": e.passive,
+            }));
+        }
+        match r.enforce(cfg.passivity) {
+            Ok(w) => {
+                if !w.is_empty() {
+                    eprintln!("rcube: scene {}: {}", scene.name(), r.header());
+                }
+                for m in w {
+                    eprintln!("rcube: scene {}: {m}", scene.name());
+                    warnings.push(format!("scene {}: {m}", scene.name()));
+                }
+            }
+            Err(e) => refused.push(format!("scene {} is not passive (refused): {e}", scene.name())),
+        }
+    }
+    if !refused.is_empty() {
+        return Err(refused.join("\n"));
+    }
+    Ok(json!({
+        "passive": passive,
+        "b_n_s_per_m": b,
+        "rate_hz": cfg.servo.rate_hz,
+        "margin_n_per_m": if margin.is_finite() { json!(margin) } else { Value::Null },
+        "warnings": warnings,
+        "elements": elements,
+    }))
+}
+
+/// The stiffness of the first object of the session's scene (the initial one, else the
+/// first the schedule uses), None without one.
+fn wall_stiffness(cfg: &SessionConfig) -> Option<f64> {
+    let scene = match cfg.control.field.scene_index() {
+        Some(i) => cfg.scenes.get(i),
+        None => cfg.scenes.first(),
+    }?;
+    scene.objects().first().map(|o| o.stiffness)
 }
 
 pub fn fault_json(f: &Fault) -> Value {
@@ -211,6 +318,9 @@ fn summarize<D: HapticDevice>(cfg: &SessionConfig, stats: &RunStats, servo: &Ser
         "rt_policy": stats.rt_policy.policy,
         "memory_locked": stats.rt_policy.memory_locked,
         "max_force_n": servo.max_force,
+        "wall_stiffness_n_per_m": wall_stiffness(cfg),
+        "max_penetration_mm": servo.max_penetration * 1e3,
+        "energy_to_hand_j": servo.energy_to_hand,
         "max_torque_nm": servo.max_torque,
         "torque_limited_ticks": torque_scaled,
         "force_limited_ticks": force_limited,

@@ -43,20 +43,30 @@ fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
 
 #[test]
 fn a_tick_does_not_allocate() {
+    let spring = ControlParams { field: Field::by_name("spring").unwrap(), feedforward: true, ..ControlParams::default() };
+    ticks_do_not_allocate(spring, Vec::new());
+    // Rendered scenes too: the stroke presses on the wall, and slides on the ice and the
+    // textured surface.
+    for name in ["wall", "ice", "texture"] {
+        let scene = Arc::new(rcube_runtime::render::Scene::shipped(name).unwrap());
+        ticks_do_not_allocate(ControlParams { field: Field::Scene(0), ..ControlParams::default() }, vec![scene]);
+    }
+}
+
+fn ticks_do_not_allocate(params: ControlParams, scenes: Vec<Arc<rcube_runtime::render::Scene>>) {
     let dev = prototype();
     let clock = Clock::simulated();
     let twin_cfg = TwinConfig { hand: HandScript::parse("stroke").unwrap(), ..TwinConfig::default() };
     let mut twin = Twin::new(dev.clone(), twin_cfg, clock.clone());
     rcube_runtime::HapticDevice::enable(&mut twin).unwrap();
-    let spring = ControlParams { field: Field::by_name("spring").unwrap(), feedforward: true, ..ControlParams::default() };
-    let (_input, output) = triple_buffer::triple_buffer(&spring);
+    let (_input, output) = triple_buffer::triple_buffer(&params);
     let (producer, mut consumer) = rtrb::RingBuffer::new(64);
     let safety = Safety::new(SafetyConfig::for_device(&dev));
-    let mut servo = Servo::new(dev, twin, output, Some(producer), safety, ServoConfig::default());
+    let mut servo = Servo::new(dev, twin, output, Some(producer), safety, ServoConfig::default()).with_scenes(scenes);
     let (_, n) = counted(|| vec![0u8; 16].len());
     assert!(n >= 1, "the counter counts");
     let mut total = 0;
-    for k in 0..5000u64 {
+    for k in 0..20000u64 {
         clock.set_ns(k * 100_000);
         let (rec, n) = counted(|| {
             let rec = servo.tick(k as f64 * 1e-4, 0.0);

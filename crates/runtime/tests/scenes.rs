@@ -1,0 +1,116 @@
+//! Scenes rendered in the servo loop, through `session::run` stepped: the wall pushes back
+//! with its stiffness and is not passed through, a scene comes in through the schedule, the
+//! passivity check warns or refuses, and every shipped scene runs.
+
+mod common;
+
+use std::sync::Arc;
+
+use common::prototype;
+use rcube_runtime::render::{PassivityPolicy, Scene};
+use rcube_runtime::session::{self, Backend, SessionConfig, SessionOutput};
+use rcube_runtime::{ControlParams, Field, HandScript, TwinConfig};
+
+fn config(scene: &str, hand: &str, duration: f64, rate: f64) -> SessionConfig {
+    let dev = prototype();
+    let mut cfg = SessionConfig::new(&dev);
+    cfg.duration = duration;
+    cfg.servo.rate_hz = rate;
+    cfg.realtime = None;
+    cfg.keep_telemetry = true;
+    cfg.scene = scene.into();
+    let field = cfg.add_scene(Arc::new(session::load_scene(scene).unwrap())).unwrap();
+    cfg.control = ControlParams { field, ..ControlParams::default() };
+    cfg.backend = Backend::Twin(TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() });
+    cfg
+}
+
+fn run(cfg: SessionConfig) -> SessionOutput {
+    session::run(prototype(), cfg).expect("session runs")
+}
+
+fn centre_z() -> f64 {
+    let dev = prototype();
+    (dev.c_wr * dev.workspace_center())[2]
+}
+
+#[test]
+fn the_wall_pushes_back_with_its_stiffness() {
+    let out = run(config("wall", "push:depth=0.015,move=0.5,hold=1.5", 2.0, 2000.0));
+    let s = &out.summary;
+    assert_eq!(s["wall_stiffness_n_per_m"].as_f64(), Some(500.0));
+    assert_eq!(s["passivity"]["passive"].as_bool(), Some(true), "{}", s["passivity"]);
+    let at = out.telemetry.iter().find(|r| r.tick == 3000).unwrap(); // t = 1.5 s, held
+    let depth = -0.010 - (at.pos_w[2] - centre_z());
+    assert!(depth > 0.0005, "pressing: {depth} m into the wall");
+    assert!((at.force_w[2] - 500.0 * depth).abs() < 0.05 + 0.05 * 500.0 * depth, "{} N vs k d = {}", at.force_w[2], 500.0 * depth);
+    let pen = s["max_penetration_mm"].as_f64().unwrap();
+    assert!(pen > 0.5 && pen < 10.0, "{pen} mm");
+    assert!(s["energy_to_hand_j"].as_f64().unwrap().is_finite());
+}
+
+#[test]
+fn a_fast_push_does_not_pass_through_the_wall() {
+    // The hand target 15 mm beyond the wall in 20 ms (the hand meets it at about 0.35 m/s).
+    // No force ramp-in and a 20 N limit, so that the wall acts with its whole stiffness: the
+    // handle sinks in as far as the arm's momentum and force take it against 500 N/m, and
+    // the proxy stays on the surface (the force is k times the depth below the plane).
+    let mut cfg = config("wall", "push:depth=0.025,move=0.02,hold=0.4", 0.6, 5000.0);
+    cfg.safety.ramp_in = 0.0;
+    cfg.safety.max_force = 20.0;
+    let out = run(cfg);
+    let mut deepest: f64 = 0.0;
+    for r in &out.telemetry {
+        let depth = -0.010 - (r.pos_w[2] - centre_z());
+        deepest = deepest.max(depth);
+        if depth > 0.001 {
+            assert!((r.force_cmd_w[2] - 500.0 * depth).abs() < 0.1 + 0.05 * 500.0 * depth, "t {}: {} N at {depth} m", r.scheduled, r.force_cmd_w[2]);
+        }
+        assert!(r.force_cmd_w[2] >= 0.0, "the wall only pushes up");
+    }
+    assert!(deepest > 0.005 && deepest < 0.020, "deepest {deepest} m");
+    let pen = out.summary["max_penetration_mm"].as_f64().unwrap();
+    assert!((pen - deepest * 1e3).abs() < 1.0, "{pen} mm vs {} mm", deepest * 1e3);
+}
+
+#[test]
+fn the_schedule_swaps_a_scene_in() {
+    // Swapped in at 0.2 s, before the hand (reaching 15 mm down at 0.6 s) meets the wall at
+    // 10 mm (a wall swapped in around the handle would only be felt once it had left it).
+    let mut cfg = config("wall", "push:depth=0.015,move=0.6,hold=1", 1.2, 2000.0);
+    let wall = cfg.control;
+    cfg.control = ControlParams { field: Field::Free, ..wall };
+    cfg.schedule = vec![(0.2, wall)];
+    let out = run(cfg);
+    let before = out.telemetry.iter().find(|r| r.tick == 300).unwrap(); // 0.15 s, free
+    let after = out.telemetry.iter().find(|r| r.tick == 2200).unwrap(); // 1.1 s, the wall
+    assert!(before.force_w[2].abs() < 0.1, "free: {}", before.force_w[2]);
+    assert!(after.force_w[2] > 0.3, "the wall pushes: {}", after.force_w[2]);
+}
+
+#[test]
+fn a_nonpassive_scene_is_refused_when_asked() {
+    let text = Scene::shipped_text("wall").unwrap().replace("stiffness_n_per_m = 500.0", "stiffness_n_per_m = 9000.0");
+    let stiff = Arc::new(Scene::from_toml_str(&text, "stiff.toml").unwrap());
+    let mut cfg = config("wall", "hold", 0.1, 2000.0);
+    cfg.scenes = vec![stiff];
+    let warned = run(cfg.clone());
+    assert_eq!(warned.summary["passivity"]["passive"].as_bool(), Some(false));
+    assert!(warned.summary["passivity"]["margin_n_per_m"].as_f64().unwrap() < 0.0);
+    cfg.passivity = PassivityPolicy::Refuse;
+    let e = session::run(prototype(), cfg).err().expect("refused");
+    assert!(e.contains("not passive") && e.contains("object 0 (plane)"), "{e}");
+}
+
+#[test]
+fn every_shipped_scene_runs_with_every_hand() {
+    for scene in Scene::shipped_names() {
+        for hand in ["free", "hold", "push", "stroke", "circle", "sine"] {
+            let out = run(config(scene, hand, 0.3, 2000.0));
+            assert!(out.faults.is_empty(), "{scene} / {hand}: {:?}", out.faults);
+            assert!(out.telemetry.iter().all(|r| r.torque.iter().all(|t| t.is_finite())), "{scene} / {hand}");
+        }
+    }
+    let e = session::load_scene("walll").unwrap_err();
+    assert!(e.contains("wall, box, ice"), "{e}");
+}
