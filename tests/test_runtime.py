@@ -271,7 +271,7 @@ def test_a_short_tolerance_of_stale_readings_is_configurable():
 
 # -- configuration errors ------------------------------------------------------------------------
 @pytest.mark.parametrize("kw, match", [
-    (dict(scene="wall"), "unknown scene 'wall'"),
+    (dict(scene="walll"), "unknown scene 'walll'"),
     (dict(rate=0), "rate must be positive"),
     (dict(duration=float("nan")), "duration must be finite"),
     (dict(scene="free", stiffness=100), "stiffness does not apply to the 'free' scene"),
@@ -401,7 +401,7 @@ def test_rcube_run_finishes_with_faults_and_lists_them():
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--scene", "wall"], "unknown scene 'wall': use one of free, spring, damping"),
+    (["--scene", "walll"], "unknown scene 'walll': use one of free, spring, damping, wall, box"),
     (["--hand", "wave"], 'unknown hand script "wave"'),
     (["--hand", "sine:axis=w"], "axis=w must be x, y or z"),
     (["--rate", "-5"], "rate must be positive"),

@@ -31,7 +31,11 @@ from .device import Device
 
 #: The built-in scenes (force fields), and "external": a force set from outside the loop
 #: (by the schedule here), supervised by the watchdog.
-SCENES = ("free", "spring", "damping")
+FIELDS = ("free", "spring", "damping")
+#: The shipped rendered scenes (`scenes/*.toml`, compiled into the runtime); a path ending
+#: .toml loads a scene file (docs/SCENES.md).
+SHIPPED_SCENES = ("wall", "box", "ice", "stick-slip", "texture", "viscous", "magnet")
+SCENES = FIELDS + SHIPPED_SCENES
 API_SCENES = SCENES + ("external",)
 #: Hand scripts (world frame, relative to the workspace centre); or the path of a CSV file t,x,y,z.
 HANDS = ("free", "hold", "push", "stroke", "circle", "sine")
@@ -103,8 +107,13 @@ def _int(name: str, x, lo=None) -> int:
 
 
 def _scene(name: str, scene) -> str:
+    if isinstance(scene, os.PathLike):
+        scene = os.fspath(scene)
+    if isinstance(scene, str) and scene.endswith(".toml"):
+        return scene
     if scene not in API_SCENES:
-        raise ValueError(f"unknown scene {scene!r} ({name}): use one of {', '.join(API_SCENES)}")
+        raise ValueError(f"unknown scene {scene!r} ({name}): use one of {', '.join(API_SCENES)}, "
+                         "or a scene file (FILE.toml)")
     return scene
 
 
@@ -207,6 +216,10 @@ def _schedule(schedule) -> list[tuple[float, dict]]:
         for k in ("gravity_compensation", "feedforward"):
             if k in changes:
                 c[k] = _bool(f"schedule[{i}] {k}", changes[k])
+        if c.get("scene") not in (None, "free", "spring", "damping", "external"):
+            params = sorted(set(c) & {"anchor", "stiffness", "damping", "force"})
+            if params:
+                raise ValueError(f"schedule[{i}]: {params[0]} does not apply to the {c['scene']!r} scene")
         if "force" in c and c.get("scene", "external") != "external":
             raise ValueError(f"schedule[{i}]: force is the external scene's; scene is {c['scene']!r}")
         out.append((t, c))
@@ -256,7 +269,11 @@ def _arm(arm) -> dict:
 class Session:
     """One haptic session: configure, `run()`, read the summary and the telemetry.
 
-    device: an `rcube.Device` (default the prototype). scene: free, spring, damping or external;
+    device: an `rcube.Device` (default the prototype). scene: free, spring, damping, external, a
+    shipped scene (`SHIPPED_SCENES`: wall, box, ice, stick-slip, texture, viscous, magnet) or
+    the path of a scene file (.toml, docs/SCENES.md), rendered in the loop; each rendered
+    scene is checked for passivity at the rate (warnings on stderr and in
+    `summary["passivity"]`; refuse_nonpassive=True makes a breach a ValueError);
     its parameters: `anchor` (W, relative to the workspace centre, m), `stiffness` (N/m),
     `damping` (N·s/m), `force` (external, W, N). hand: free, hold, push, stroke, circle, sine with
     `NAME:key=value,...` parameters (e.g. "push:depth=0.015,hold=2", "sine:axis=z,amplitude=0.01,freq=2"),
@@ -283,13 +300,14 @@ class Session:
                  faults=None, safety: Mapping | None = None, schedule=None,
                  record: str | os.PathLike | None = None, playback: str | os.PathLike | None = None,
                  keep_telemetry: bool = True, fifo: bool = True, spin_us: float | None = None,
-                 twin: Mapping | None = None):
+                 twin: Mapping | None = None, refuse_nonpassive: bool = False):
         if device is None:
             device = Device.prototype()
         if not isinstance(device, Device):
             raise ValueError(f"device must be an rcube.Device, got {type(device).__name__}")
         self.device = device
-        c: dict[str, Any] = {"scene": _scene("scene", scene)}
+        scene = _scene("scene", scene)
+        c: dict[str, Any] = {"scene": scene}
         if not isinstance(hand, str) or not hand:
             raise ValueError(f"hand must be a hand script name or a CSV path, got {hand!r}")
         c["hand"] = hand
@@ -300,11 +318,13 @@ class Session:
         params = _scene_params("", {"anchor": anchor, "stiffness": stiffness, "damping": damping, "force": force},
                                allow_nonfinite_force=True)
         wrong = {"free": ("anchor", "stiffness", "damping", "force"), "spring": ("force",),
-                 "damping": ("anchor", "stiffness", "force"), "external": ("anchor", "stiffness", "damping")}[scene]
+                 "damping": ("anchor", "stiffness", "force"), "external": ("anchor", "stiffness", "damping")
+                 }.get(scene, ("anchor", "stiffness", "damping", "force"))
         for k in wrong:
             if k in params:
                 raise ValueError(f"{k} does not apply to the {scene!r} scene")
         c.update(params)
+        c["refuse_nonpassive"] = _bool("refuse_nonpassive", refuse_nonpassive)
         c["gravity_compensation"] = _bool("gravity_compensation", gravity_compensation)
         c["feedforward"] = _bool("feedforward", feedforward)
         c["friction"] = _bool("friction", friction)

@@ -25,6 +25,8 @@ def _kwargs(args) -> dict:
         kw["feedforward"] = True
     if args.no_friction:
         kw["friction"] = False
+    if args.refuse_nonpassive:
+        kw["refuse_nonpassive"] = True
     safety = {k: getattr(args, k) for k in ("max_force", "max_torque", "max_velocity") if getattr(args, k) is not None}
     if safety:
         kw["safety"] = safety
@@ -57,8 +59,8 @@ def run(args) -> int:
 
     dev = load_device(args)
     kw = _kwargs(args)
-    if "scene" in kw and kw["scene"] not in SCENES:
-        raise ValueError(f"unknown scene {kw['scene']!r}: use one of {', '.join(SCENES)}")
+    if "scene" in kw and kw["scene"] not in SCENES and not kw["scene"].endswith(".toml"):
+        raise ValueError(f"unknown scene {kw['scene']!r}: use one of {', '.join(SCENES)}, or a scene file FILE.toml")
     if args.playback:
         if "hand" in kw:
             raise ValueError("--hand does not apply to --playback (the recording's sensors replace the twin)")
@@ -84,7 +86,11 @@ def register(sub) -> None:
         description="Run the servo loop on the digital twin with a scene (force field) and a scripted hand, "
                     "or play a recording back through the loop. A run that finishes exits 0 even when the "
                     "safety layer raised faults: they are listed in the summary."))
-    sp.add_argument("--scene", help="free (default), spring or damping")
+    sp.add_argument("--scene", metavar="NAME|FILE.toml",
+                    help="free (default), spring, damping (force fields), a shipped scene (wall, box, ice, stick-slip, "
+                         "texture, viscous, magnet) or a scene file FILE.toml (docs/SCENES.md)")
+    sp.add_argument("--refuse-nonpassive", action="store_true",
+                    help="refuse (exit 2) a scene that breaks the passivity condition at the rate (default: warn)")
     sp.add_argument("--hand", metavar="SCRIPT",
                     help="free (default), hold, push, stroke, circle, sine, with parameters as NAME:key=value,... "
                          "(e.g. push:depth=0.015,hold=2, sine:axis=z,amplitude=0.01,freq=2), or a CSV file t,x,y,z (s, m)")
