@@ -114,3 +114,70 @@ fn every_shipped_scene_runs_with_every_hand() {
     let e = session::load_scene("walll").unwrap_err();
     assert!(e.contains("wall, box, ice"), "{e}");
 }
+
+/// A hand that presses 15 mm down over 0.5 s, waits, then slides along x(W) at `speed` (m/s).
+fn press_and_slide(speed: f64, slide_time: f64) -> HandScript {
+    let mut csv = String::from("t,x,y,z\n0,0,0,0\n0.5,0,0,-0.015\n1.0,0,0,-0.015\n");
+    csv += &format!("{},{},0,-0.015\n", 1.0 + slide_time, speed * slide_time);
+    HandScript::from_csv_str(&csv, "slide.csv").unwrap()
+}
+
+#[test]
+fn stick_slip_switches_at_static_friction() {
+    // The floor: μ_s = 0.6, μ_d = 0.3. Pressed, then dragged: the tangential force grows while
+    // the proxy sticks, lets go at μ_s·N and slides at μ_d·N.
+    let mut cfg = config("stick-slip", "hold", 3.0, 2000.0);
+    cfg.backend = Backend::Twin(TwinConfig { hand: press_and_slide(0.02, 2.0), ..TwinConfig::default() });
+    let out = run(cfg);
+    let ratio: Vec<(f64, f64)> = out
+        .telemetry
+        .iter()
+        .filter(|r| r.time > 1.0 && r.force_cmd_w[2] > 0.2)
+        .map(|r| (r.time, r.force_cmd_w[0].abs() / r.force_cmd_w[2]))
+        .collect();
+    assert!(ratio.len() > 2000, "in contact while sliding");
+    let peak = ratio.iter().map(|p| p.1).fold(0.0, f64::max);
+    assert!((peak - 0.6).abs() < 0.02, "sticks up to μ_s: peak |F_t|/F_n = {peak}");
+    let sliding = ratio.iter().filter(|p| (p.1 - 0.3).abs() < 0.02).count();
+    assert!(sliding > 100, "slides at μ_d: {sliding} ticks");
+    // Dragged through the arm's spring, the handle sticks and slips again and again: each time
+    // the ratio reaches μ_s it falls to μ_d.
+    let mut cycles = 0;
+    let mut armed = false;
+    for &(_, r) in &ratio {
+        if r > 0.58 {
+            armed = true;
+        } else if armed && (r - 0.3).abs() < 0.02 {
+            cycles += 1;
+            armed = false;
+        }
+    }
+    assert!(cycles >= 2, "stick-slip cycles: {cycles}");
+}
+
+#[test]
+fn stroking_the_texture_gives_a_force_at_speed_over_wavelength() {
+    let speed = 0.03; // m/s over bumps 3 mm apart: 10 Hz
+    let mut cfg = config("texture", "hold", 3.0, 2000.0);
+    cfg.backend = Backend::Twin(TwinConfig { hand: press_and_slide(speed, 2.0), ..TwinConfig::default() });
+    let out = run(cfg);
+    let window: Vec<_> = out.telemetry.iter().filter(|r| r.time > 1.5 && r.time < 2.9).collect();
+    let dt = window[1].time - window[0].time;
+    let span = window.last().unwrap().time - window[0].time;
+    let v = (window.last().unwrap().pos_w[0] - window[0].pos_w[0]) / span;
+    let fz: Vec<f64> = window.iter().map(|r| r.force_cmd_w[2]).collect();
+    let mean = fz.iter().sum::<f64>() / fz.len() as f64;
+    let power = |f: f64| {
+        let (mut re, mut im) = (0.0, 0.0);
+        for (k, x) in fz.iter().enumerate() {
+            let ph = std::f64::consts::TAU * f * k as f64 * dt;
+            re += (x - mean) * ph.cos();
+            im += (x - mean) * ph.sin();
+        }
+        re * re + im * im
+    };
+    let freqs: Vec<f64> = (4..=100).map(|k| k as f64 * 0.25).collect(); // 1..25 Hz
+    let best = freqs.iter().copied().max_by(|a, b| power(*a).total_cmp(&power(*b))).unwrap();
+    let expected = v / 0.003;
+    assert!((best - expected).abs() <= 0.75, "spectrum peak {best} Hz, speed/wavelength {expected} Hz (v = {v} m/s)");
+}
