@@ -29,6 +29,9 @@ SUMMARY_ROWS = (
     ("tick_compute_max_us", "tick compute max", "µs", 1), ("max_force_n", "max force applied", "N", 3),
     ("max_torque_nm", "max motor torque", "N·m", 4), ("torque_limited_ticks", "ticks torque-limited", "", None),
     ("force_limited_ticks", "ticks force-limited", "", None), ("telemetry_dropped", "telemetry records dropped", "", None),
+    ("wall_stiffness_n_per_m", "wall stiffness (first object)", "N/m", 1),
+    ("max_penetration_mm", "max penetration", "mm", 3),
+    ("energy_to_hand_j", "energy to the hand (∫ F·v dt)", "J", 6),
 )
 
 
@@ -40,6 +43,13 @@ def summary_rows(summary: dict) -> list[tuple[str, str]]:
         v = summary[key]
         text = f"{v:.{digits}f}" if digits is not None and isinstance(v, (int, float)) else str(v)
         rows.append((label, f"{text} {unit}".strip()))
+    p = summary.get("passivity")
+    if isinstance(p, dict) and "passive" in p:
+        verdict = "passive" if p["passive"] else "NOT passive"
+        rows.append(("passivity (K < 2(b − |B|)/T)",
+                     f"{verdict}, margin {p.get('margin_n_per_m', float('nan')):.1f} N/m, b = {p.get('b_n_s_per_m', float('nan')):.4f} N·s/m"))
+        for w in p.get("warnings") or []:
+            rows.append(("passivity warning", str(w)))
     faults = summary.get("faults") or []
     rows.append(("faults", "; ".join(f["message"] for f in faults) if faults else "none"))
     return rows
