@@ -10,7 +10,7 @@ use rcube_model::{
     Matrix3, Vector3,
 };
 
-use crate::batch::{array, map, map_x4, rows};
+use crate::batch::{array, map, map_x4, rows, Input};
 use rcube_model::dynamics::f64x4;
 
 fn device_error(e: DeviceError) -> PyErr {
@@ -33,6 +33,18 @@ fn put33(dst: &mut [f64], m: &Matrix3<f64>) {
             dst[3 * r + c] = m[(r, c)];
         }
     }
+}
+
+/// The inputs of a dynamics call: three (N, 3) state arrays and an optional force.
+fn state_inputs<'a>(states: [(&'static str, &'a Arr<'a>); 3], force: Option<&'a Arr<'a>>) -> PyResult<Vec<Input<'a>>> {
+    let mut ins = Vec::with_capacity(4);
+    for (name, a) in states {
+        ins.push(rows(name, a)?);
+    }
+    if let Some(f) = force {
+        ins.push(rows("force", f)?);
+    }
+    Ok(ins)
 }
 
 /// Why a state gave a non-finite result: a leg that cannot be assembled, or else say so.
@@ -298,10 +310,7 @@ impl PyDevice {
         gravity: bool,
     ) -> Out<'py> {
         let dev = &self.dev;
-        let mut ins = vec![rows("theta", &theta)?, rows("dtheta", &dtheta)?, rows("ddtheta", &ddtheta)?];
-        if let Some(f) = force.as_ref() {
-            ins.push(rows("force", f)?);
-        }
+        let ins = state_inputs([("theta", &theta), ("dtheta", &dtheta), ("ddtheta", &ddtheta)], force.as_ref())?;
         let zero = [f64x4::ZERO; 3];
         let (n, v) = map_x4(py, &ins, |a| {
             dynamics::inverse_dynamics_x4(dev, &a[0], &a[1], &a[2], a.get(3).unwrap_or(&zero), gravity)
@@ -322,10 +331,7 @@ impl PyDevice {
         gravity: bool,
     ) -> Out<'py> {
         let dev = &self.dev;
-        let mut ins = vec![rows("theta", &theta)?, rows("dtheta", &dtheta)?, rows("ddtheta", &ddtheta)?];
-        if let Some(f) = force.as_ref() {
-            ins.push(rows("force", f)?);
-        }
+        let ins = state_inputs([("theta", &theta), ("dtheta", &dtheta), ("ddtheta", &ddtheta)], force.as_ref())?;
         let (n, v) = map(py, &ins, 24, |a, o| {
             let f = a.get(3).copied().unwrap_or_else(Vector3::zeros);
             let p = dynamics::inverse_dynamics_parts(dev, &a[0], &a[1], &a[2], &f, gravity);
@@ -350,10 +356,7 @@ impl PyDevice {
         gravity: bool,
     ) -> Out<'py> {
         let dev = &self.dev;
-        let mut ins = vec![rows("theta", &theta)?, rows("dtheta", &dtheta)?, rows("tau", &tau)?];
-        if let Some(f) = force.as_ref() {
-            ins.push(rows("force", f)?);
-        }
+        let ins = state_inputs([("theta", &theta), ("dtheta", &dtheta), ("tau", &tau)], force.as_ref())?;
         let (n, v) = map(py, &ins, 3, |a, o| {
             let f = a.get(3).copied().unwrap_or_else(Vector3::zeros);
             put3(o, &dynamics::forward_dynamics(dev, &a[0], &a[1], &a[2], &f, gravity));

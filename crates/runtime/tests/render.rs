@@ -5,9 +5,7 @@
 //! force fields, the ice slide, the passivity check, scene-file errors, allocation-free ticks
 //! and the shipped scenes.
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::f64::consts::PI;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rcube_model::Device;
 use rcube_runtime::render::geometry::Shape;
@@ -18,35 +16,8 @@ use rcube_runtime::render::{
 };
 use rcube_runtime::HandScript;
 
-// ---------------------------------------------------------------------------------------
-// Allocation counter (this thread only, while counting).
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-thread_local! { static COUNT_HERE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) }; }
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if COUNT_HERE.try_with(|c| c.get()).unwrap_or(false) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
-    let before = ALLOCS.load(Ordering::Relaxed);
-    COUNT_HERE.with(|c| c.set(true));
-    let r = f();
-    COUNT_HERE.with(|c| c.set(false));
-    (r, ALLOCS.load(Ordering::Relaxed) - before)
-}
+mod alloc_counter;
+use alloc_counter::counted;
 
 // ---------------------------------------------------------------------------------------
 // Helpers
