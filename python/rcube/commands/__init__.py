@@ -12,5 +12,13 @@ def add_device_option(sp: argparse.ArgumentParser) -> argparse.ArgumentParser:
     return sp
 
 
+def positive_int(text: str) -> int:
+    """An argparse type: a whole number of at least 1 (argparse reports anything else)."""
+    n = int(text)
+    if n < 1:
+        raise ValueError
+    return n
+
+
 def load_device(args) -> Device:
     return Device.load(args.device)

@@ -3,7 +3,7 @@
 import json
 import sys
 
-from . import add_device_option, load_device
+from . import add_device_option, load_device, positive_int
 
 
 def run(args) -> int:
@@ -18,17 +18,10 @@ def run(args) -> int:
     return 0
 
 
-def _positive_int(text: str) -> int:
-    n = int(text)
-    if n < 1:
-        raise ValueError
-    return n
-
-
 def register(sub) -> None:
     sp = add_device_option(sub.add_parser("bench", help="throughput of the batched model, side by side with MuJoCo (make bench)"))
-    sp.add_argument("--states", type=_positive_int, default=200_000, metavar="N", help="states per call (default 200000)")
-    sp.add_argument("--mujoco-states", type=_positive_int, default=20_000, metavar="N",
+    sp.add_argument("--states", type=positive_int, default=200_000, metavar="N", help="states per call (default 200000)")
+    sp.add_argument("--mujoco-states", type=positive_int, default=20_000, metavar="N",
                     help="states for the MuJoCo (and Pinocchio) loops (default 20000)")
     sp.add_argument("--no-mujoco", action="store_true", help="rcube's figures only")
     sp.add_argument("--json", action="store_true", help="print the figures as one JSON object")

@@ -6,7 +6,7 @@ import os
 import sys
 import time
 
-from . import add_device_option, load_device
+from . import add_device_option, load_device, positive_int
 
 
 @contextlib.contextmanager
@@ -60,20 +60,13 @@ def _check(args) -> dict:
     return r
 
 
-def _positive_int(text: str) -> int:
-    n = int(text)
-    if n < 1:
-        raise ValueError
-    return n
-
-
 def register(sub) -> None:
     sp = add_device_option(sub.add_parser(
         "verify", help="check the analytic torques against MuJoCo (exit 1 above the tolerance)",
         description="Compare rcube's inverse dynamics with MuJoCo's on random states over the workspace and on "
                     "the paper's trajectories: open tree + projection (docs/MODEL.md §6). Exit code 0 on pass, "
                     "1 on failure, 2 on bad input."))
-    sp.add_argument("--states", type=_positive_int, default=20000, metavar="N", help="random states (default 20000)")
+    sp.add_argument("--states", type=positive_int, default=20000, metavar="N", help="random states (default 20000)")
     sp.add_argument("--tol", type=float, default=1e-12, metavar="X",
                     help="max absolute error on the random states, N·m (default 1e-12)")
     sp.add_argument("--rtol", type=float, default=1e-12, metavar="X",
