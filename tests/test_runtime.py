@@ -420,6 +420,16 @@ def test_a_real_time_session_runs_through_the_api():
     assert s.t.shape == (1500,) and np.all(np.diff(s.telemetry["scheduled"]) > 0)
     assert np.all(s.telemetry["compute"] > 0)
     assert summary["rt_policy"].startswith(("SCHED_FIFO", "SCHED_OTHER"))
+    # The CPU wake-up latency request is made by default and reported, granted or not.
+    assert "CPU latency" in summary["rt_policy"] and isinstance(summary["cpu_latency_qos"], bool)
+    assert summary["cpu_latency_qos"] == ("CPU latency 0 µs" in summary["rt_policy"])
+
+
+def test_the_latency_request_and_fifo_can_be_declined():
+    r = rcube_cmd("run", "--duration", "0.05", "--no-fifo", "--no-latency-qos", "--json")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert s["rt_policy"] == "SCHED_OTHER (not requested)" and s["cpu_latency_qos"] is False
 
 
 def test_report_includes_a_recorded_session(recorded, tmp_path):

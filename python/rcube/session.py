@@ -288,7 +288,8 @@ class Session:
     instead of the twin (`Session.from_recording` also takes the recorded settings).
     keep_telemetry: keep every tick for `.telemetry` (about 300 bytes a tick). fifo: ask for
     SCHED_FIFO in real time; spin_us: spin for the last part of each wait (default: the
-    runtime's, 50 µs). twin: other twin
+    runtime's, 50 µs); latency_qos: hold a zero CPU wake-up latency request
+    (/dev/cpu_dma_latency) while running, when the OS allows it. twin: other twin
     settings {wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity}.
     """
 
@@ -300,7 +301,7 @@ class Session:
                  faults=None, safety: Mapping | None = None, schedule=None,
                  record: str | os.PathLike | None = None, playback: str | os.PathLike | None = None,
                  keep_telemetry: bool = True, fifo: bool = True, spin_us: float | None = None,
-                 twin: Mapping | None = None, refuse_nonpassive: bool = False):
+                 latency_qos: bool = True, twin: Mapping | None = None, refuse_nonpassive: bool = False):
         if device is None:
             device = Device.prototype()
         if not isinstance(device, Device):
@@ -348,6 +349,7 @@ class Session:
                       _number(f"twin {k}", v, positive=True) if k == "max_step" else _vec3(f"twin {k}", v))
         c["keep_telemetry"] = _bool("keep_telemetry", keep_telemetry)
         c["fifo"] = _bool("fifo", fifo)
+        c["latency_qos"] = _bool("latency_qos", latency_qos)
         if spin_us is not None:
             c["spin_us"] = _number("spin_us", spin_us, nonneg=True)
         if record is not None:

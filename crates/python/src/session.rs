@@ -232,6 +232,7 @@ fn build(dev: &rcube_model::Device, d: Bound<'_, PyDict>) -> PyResult<SessionCon
             None
         },
         lock_memory: o.or("lock_memory", rt.lock_memory)?,
+        latency_qos: o.or("latency_qos", rt.latency_qos)?,
         spin: o.or::<f64>("spin_us", rt.spin * 1e6)? * 1e-6,
     };
     cfg.realtime = realtime.then_some(rt);

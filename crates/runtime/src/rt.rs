@@ -1,6 +1,9 @@
-//! Real-time scheduling for the servo thread: SCHED_FIFO and mlockall when the OS grants them
-//! (the loop runs anyway when it does not, and reports what it got), and absolute-deadline
-//! sleeping with clock_nanosleep(TIMER_ABSTIME) plus an optional final spin.
+//! Real-time scheduling for the servo thread: SCHED_FIFO, mlockall and a CPU wake-up latency
+//! request when the OS grants them (the loop runs anyway when it does not, and reports what it
+//! got), and absolute-deadline sleeping with clock_nanosleep(TIMER_ABSTIME) plus a final spin.
+
+use std::fs::File;
+use std::io::Write;
 
 /// What the OS granted the servo thread.
 #[derive(Clone, Debug, PartialEq)]
@@ -9,33 +12,59 @@ pub struct RtPolicy {
     pub policy: String,
     pub fifo: bool,
     pub memory_locked: bool,
+    /// The CPU wake-up latency request (PM QoS, /dev/cpu_dma_latency = 0) is held.
+    pub latency_qos: bool,
 }
 
-/// Ask for SCHED_FIFO at `priority` for the calling thread and lock memory.
-pub fn request(priority: i32, lock_memory: bool) -> RtPolicy {
-    let param = libc::sched_param { sched_priority: priority };
-    // SAFETY: plain syscalls on the calling thread with valid arguments.
-    let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
-    let (fifo, policy) = if rc == 0 {
-        (true, format!("SCHED_FIFO priority {priority}"))
-    } else {
-        (false, format!("SCHED_OTHER (SCHED_FIFO refused: {})", std::io::Error::from_raw_os_error(rc)))
-    };
-    let memory_locked = lock_memory && unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0;
-    RtPolicy { policy, fifo, memory_locked }
+/// Holds what `request` obtained for as long as it lives: dropping it closes the latency
+/// request (the kernel drops it with the file) and undoes mlockall.
+pub struct RtGuard {
+    _qos: Option<File>,
+    memory_locked: bool,
 }
 
-/// Stay SCHED_OTHER (for comparisons): reports the policy as such.
-pub fn normal() -> RtPolicy {
-    RtPolicy { policy: "SCHED_OTHER (not requested)".into(), fifo: false, memory_locked: false }
-}
-
-/// Undo mlockall at the end of a session.
-pub fn release(p: &RtPolicy) {
-    if p.memory_locked {
-        // SAFETY: no arguments; undoes mlockall.
-        unsafe { libc::munlockall() };
+impl Drop for RtGuard {
+    fn drop(&mut self) {
+        if self.memory_locked {
+            // SAFETY: no arguments; undoes mlockall.
+            unsafe { libc::munlockall() };
+        }
     }
+}
+
+/// Ask the kernel's PM QoS for zero CPU wake-up latency, as cyclictest does: idle CPUs then
+/// poll instead of entering idle states (in a VM, instead of halting the virtual CPU), which
+/// takes tens of microseconds off every wake-up. Held while the file stays open.
+fn cpu_latency_qos() -> Option<File> {
+    let mut f = std::fs::OpenOptions::new().write(true).open("/dev/cpu_dma_latency").ok()?;
+    f.write_all(&0i32.to_ne_bytes()).ok()?;
+    Some(f)
+}
+
+/// Ask for SCHED_FIFO at `priority` (None: stay SCHED_OTHER) for the calling thread, lock
+/// memory, and request zero CPU wake-up latency, each as asked; report what was granted.
+pub fn request(priority: Option<i32>, lock_memory: bool, latency_qos: bool) -> (RtPolicy, RtGuard) {
+    let (fifo, mut policy) = match priority {
+        Some(priority) => {
+            let param = libc::sched_param { sched_priority: priority };
+            // SAFETY: plain syscall on the calling thread with a valid argument.
+            let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
+            if rc == 0 {
+                (true, format!("SCHED_FIFO priority {priority}"))
+            } else {
+                (false, format!("SCHED_OTHER (SCHED_FIFO refused: {})", std::io::Error::from_raw_os_error(rc)))
+            }
+        }
+        None => (false, "SCHED_OTHER (not requested)".to_string()),
+    };
+    // SAFETY: plain syscall with valid flags.
+    let memory_locked = lock_memory && unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0;
+    let qos = if latency_qos { cpu_latency_qos() } else { None };
+    if latency_qos {
+        policy.push_str(if qos.is_some() { ", CPU latency 0 µs" } else { ", CPU latency request refused" });
+    }
+    let rt = RtPolicy { policy, fifo, memory_locked, latency_qos: qos.is_some() };
+    (rt, RtGuard { _qos: qos, memory_locked })
 }
 
 /// Sleep until CLOCK_MONOTONIC reaches `deadline_ns − spin_ns`, then spin to `deadline_ns`.

@@ -287,13 +287,15 @@ pub struct RealTime {
     /// Ask for SCHED_FIFO at this priority (None: stay SCHED_OTHER).
     pub fifo_priority: Option<i32>,
     pub lock_memory: bool,
+    /// Hold a zero CPU wake-up latency request (PM QoS) while running.
+    pub latency_qos: bool,
     /// Spin for the last part of each wait (s).
     pub spin: f64,
 }
 
 impl Default for RealTime {
     fn default() -> Self {
-        RealTime { fifo_priority: Some(80), lock_memory: true, spin: 50e-6 }
+        RealTime { fifo_priority: Some(80), lock_memory: true, latency_qos: true, spin: 50e-6 }
     }
 }
 
@@ -307,10 +309,7 @@ pub fn run_realtime<D: HapticDevice>(
     opts: RealTime,
     mut between: impl FnMut(u64, f64),
 ) -> RunStats {
-    let policy = match opts.fifo_priority {
-        Some(p) => rt::request(p, opts.lock_memory),
-        None => rt::normal(),
-    };
+    let (policy, guard) = rt::request(opts.fifo_priority, opts.lock_memory, opts.latency_qos);
     let period_ns = (1e9 / servo.config.rate_hz).round() as u64;
     let spin_ns = (opts.spin * 1e9) as u64;
     let start = clock.start_ns();
@@ -339,7 +338,7 @@ pub fn run_realtime<D: HapticDevice>(
         between(k, scheduled);
     }
     let wall = (monotonic_ns() - t_begin) as f64 * 1e-9;
-    rt::release(&policy);
+    drop(guard);
     RunStats { ticks, wall_time: wall, lateness, compute, deadline_misses: misses, rt_policy: policy }
 }
 
@@ -374,6 +373,6 @@ pub fn run_stepped<D: HapticDevice>(
         lateness,
         compute,
         deadline_misses: 0,
-        rt_policy: RtPolicy { policy: "stepped (simulated clock)".into(), fifo: false, memory_locked: false },
+        rt_policy: RtPolicy { policy: "stepped (simulated clock)".into(), fifo: false, memory_locked: false, latency_qos: false },
     }
 }

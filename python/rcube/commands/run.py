@@ -35,6 +35,7 @@ def _kwargs(args) -> dict:
     if args.record:
         kw["record"] = args.record
     kw["fifo"] = not args.no_fifo
+    kw["latency_qos"] = not args.no_latency_qos
     if args.spin_us is not None:
         kw["spin_us"] = args.spin_us
     kw["keep_telemetry"] = False
@@ -103,6 +104,8 @@ def register(sub) -> None:
     sp.add_argument("--json", action="store_true", help="print only the summary, as one JSON object, on stdout")
     sp.add_argument("--stepped", action="store_true", help="run on a simulated clock (deterministic, no timing)")
     sp.add_argument("--no-fifo", action="store_true", help="do not ask for SCHED_FIFO (stay SCHED_OTHER)")
+    sp.add_argument("--no-latency-qos", action="store_true",
+                    help="do not ask the kernel for zero CPU wake-up latency (/dev/cpu_dma_latency)")
     sp.add_argument("--spin-us", type=float, metavar="US",
                     help="spin for the last part of each wait (default 50 µs)")
     sp.add_argument("--stiffness", type=float, metavar="N/M", help="spring scene stiffness (default 200)")
