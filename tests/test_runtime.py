@@ -423,6 +423,14 @@ def test_a_real_time_session_runs_through_the_api():
     # The CPU wake-up latency request is made by default and reported, granted or not.
     assert "CPU latency" in summary["rt_policy"] and isinstance(summary["cpu_latency_qos"], bool)
     assert summary["cpu_latency_qos"] == ("CPU latency 0 µs" in summary["rt_policy"])
+    assert summary["spin_us"] == pytest.approx(70.0)
+
+
+def test_the_spin_is_capped_so_that_the_servo_thread_sleeps_every_period():
+    s = rcube.Session(hand="hold", duration=0.05, rate=20_000.0, spin_us=100.0).run()
+    assert s["spin_us"] == pytest.approx(0.7 * 50.0)             # 70 % of the 50 µs period
+    assert rcube.Session(hand="hold", duration=0.05, spin_us=20.0).run()["spin_us"] == pytest.approx(20.0)
+    assert rcube.Session(hand="hold", duration=0.05).run(realtime=False)["spin_us"] == 0.0
 
 
 def test_the_latency_request_and_fifo_can_be_declined():

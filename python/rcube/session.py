@@ -288,7 +288,7 @@ class Session:
     instead of the twin (`Session.from_recording` also takes the recorded settings).
     keep_telemetry: keep every tick for `.telemetry` (about 300 bytes a tick). fifo: ask for
     SCHED_FIFO in real time; spin_us: spin for the last part of each wait (default: the
-    runtime's, 50 µs); latency_qos: hold a zero CPU wake-up latency request
+    runtime's, 70 µs, at most 70 % of the period); latency_qos: hold a zero CPU wake-up latency request
     (/dev/cpu_dma_latency) while running, when the OS allows it. twin: other twin
     settings {wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity}.
     """

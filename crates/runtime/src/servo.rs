@@ -279,6 +279,8 @@ pub struct RunStats {
     /// Ticks that started more than one period late.
     pub deadline_misses: u64,
     pub rt_policy: RtPolicy,
+    /// The final spin of each wait that the run used (s; 0 on a simulated clock).
+    pub spin: f64,
 }
 
 /// How to run in real time.
@@ -289,13 +291,21 @@ pub struct RealTime {
     pub lock_memory: bool,
     /// Hold a zero CPU wake-up latency request (PM QoS) while running.
     pub latency_qos: bool,
-    /// Spin for the last part of each wait (s).
+    /// Spin for the last part of each wait (s), at most `MAX_SPIN_SHARE` of the period.
     pub spin: f64,
 }
 
+/// The spin never takes more than this share of a period, so that the servo thread sleeps in
+/// every period: the kernel's real-time throttling stops a SCHED_FIFO thread that never
+/// sleeps for 50 ms of every second.
+pub const MAX_SPIN_SHARE: f64 = 0.7;
+
 impl Default for RealTime {
     fn default() -> Self {
-        RealTime { fifo_priority: Some(80), lock_memory: true, latency_qos: true, spin: 50e-6 }
+        // 70 µs: waking up on this kind of virtual machine takes up to tens of µs, and spinning
+        // longer than that makes the loop miss fewer deadlines (measured against 30, 50 and
+        // 80 µs at 10 kHz); at 10 kHz it leaves the thread asleep about a quarter of each period.
+        RealTime { fifo_priority: Some(80), lock_memory: true, latency_qos: true, spin: 70e-6 }
     }
 }
 
@@ -311,7 +321,7 @@ pub fn run_realtime<D: HapticDevice>(
 ) -> RunStats {
     let (policy, guard) = rt::request(opts.fifo_priority, opts.lock_memory, opts.latency_qos);
     let period_ns = (1e9 / servo.config.rate_hz).round() as u64;
-    let spin_ns = (opts.spin * 1e9) as u64;
+    let spin_ns = ((opts.spin.max(0.0) * 1e9) as u64).min((period_ns as f64 * MAX_SPIN_SHARE) as u64);
     let start = clock.start_ns();
     let mut lateness = Histogram::new();
     let mut compute = Histogram::new();
@@ -339,7 +349,7 @@ pub fn run_realtime<D: HapticDevice>(
     }
     let wall = (monotonic_ns() - t_begin) as f64 * 1e-9;
     drop(guard);
-    RunStats { ticks, wall_time: wall, lateness, compute, deadline_misses: misses, rt_policy: policy }
+    RunStats { ticks, wall_time: wall, lateness, compute, deadline_misses: misses, rt_policy: policy, spin: spin_ns as f64 * 1e-9 }
 }
 
 /// Run `ticks` ticks on a simulated clock: t_k = k T exactly, no sleeping, deterministic.
@@ -373,6 +383,7 @@ pub fn run_stepped<D: HapticDevice>(
         lateness,
         compute,
         deadline_misses: 0,
+        spin: 0.0,
         rt_policy: RtPolicy { policy: "stepped (simulated clock)".into(), fifo: false, memory_locked: false, latency_qos: false },
     }
 }

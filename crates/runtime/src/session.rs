@@ -318,6 +318,7 @@ fn summarize<D: HapticDevice>(cfg: &SessionConfig, stats: &RunStats, servo: &Ser
         "rt_policy": stats.rt_policy.policy,
         "memory_locked": stats.rt_policy.memory_locked,
         "cpu_latency_qos": stats.rt_policy.latency_qos,
+        "spin_us": stats.spin * us,
         "max_force_n": servo.max_force,
         "wall_stiffness_n_per_m": wall_stiffness(cfg),
         "max_penetration_mm": servo.max_penetration * 1e3,

@@ -107,7 +107,7 @@ def register(sub) -> None:
     sp.add_argument("--no-latency-qos", action="store_true",
                     help="do not ask the kernel for zero CPU wake-up latency (/dev/cpu_dma_latency)")
     sp.add_argument("--spin-us", type=float, metavar="US",
-                    help="spin for the last part of each wait (default 50 µs)")
+                    help="spin for the last part of each wait (default 70 µs, at most 70 %% of the period)")
     sp.add_argument("--stiffness", type=float, metavar="N/M", help="spring scene stiffness (default 200)")
     sp.add_argument("--damping", type=float, metavar="NS/M", help="spring or damping scene damping (default 2, 5)")
     sp.add_argument("--anchor", type=float, nargs=3, metavar=("X", "Y", "Z"),
