@@ -107,6 +107,6 @@ fn main() {
     let secs = seconds();
     println!("== the machine's floor (nothing in the tick)");
     println!("{}", empty_loop(secs, RealTime::default()));
-    println!("{}", empty_loop(secs, RealTime { fifo_priority: None, latency_qos: false, ..RealTime::default() }));
+    println!("{}", empty_loop(secs, RealTime { fifo_priority: None, ..RealTime::default() }));
     println!("{}", stall_probe(secs));
 }
