@@ -31,16 +31,18 @@ test-rust:
 test-python: $(BUILT)
 	$(PY) -m pytest -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest: no tests collected"; exit 0; fi; exit $$rc
 
-# The model's and the scene rendering's benchmarks, then the servo loop in real time: first the
-# machine's own floor (an empty loop on the same schedule, and a probe of the stalls the machine
-# inflicts on a busy thread), then 10 kHz for 60 s on the twin (spring scene, a hand circling),
-# with SCHED_FIFO, without it, and with SCHED_FIFO while a busy loop keeps another core busy.
-BENCH_RUN := $(BIN)/rcube run --scene spring --hand circle --rate 10000 --duration 60
+# The model's and the scene rendering's benchmarks, the twin's physics figures, then the servo
+# loop in real time: first the machine's own floor (an empty loop on the same schedule, and a
+# probe of the stalls the machine inflicts on a busy thread), then 10 kHz for 60 s on the twin
+# (spring scene, a hand circling) with SCHED_FIFO, without it, and with SCHED_FIFO while a busy
+# loop keeps another core busy, each recorded as by default (the file is removed at the end).
+BENCH_RUN := $(BIN)/rcube run --scene spring --hand circle --rate 10000 --duration 60 --record target/bench-session.mcap
 
 bench: $(BUILT)
 	cargo bench -p rcube-model --bench model -- --warm-up-time 1 --measurement-time 3
 	cargo bench -p rcube-runtime --bench render -- --warm-up-time 1 --measurement-time 3
 	$(BIN)/rcube bench
+	cargo bench -p rcube-runtime --bench twin_physics
 	cargo bench -p rcube-runtime --bench loop_floor -- --seconds 60
 	@echo "== servo loop, 10 kHz, 60 s, SCHED_FIFO requested"
 	$(BENCH_RUN)
@@ -48,6 +50,7 @@ bench: $(BUILT)
 	$(BENCH_RUN) --no-fifo
 	@echo "== servo loop, 10 kHz, 60 s, SCHED_FIFO requested, another core busy (a busy-loop process)"
 	$(PY) -c "while True: pass" & busy=$$!; trap 'kill $$busy' EXIT; $(BENCH_RUN)
+	rm -f target/bench-session.mcap
 
 build: $(BUILT)
 

@@ -322,6 +322,9 @@ def test_mcap_recording_round_trips_through_the_mcap_package(recorded):
         assert counts[topics["/rcube/faults"]] == 1
         assert counts[topics["/rcube/summary"]] == 1
         assert summary.statistics.message_count == -(-n // 100) + 2
+        # zstd chunks: the JSON ticks compress several times over.
+        assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+        assert sum(c.compressed_size for c in summary.chunk_indexes) < 0.4 * sum(c.uncompressed_size for c in summary.chunk_indexes)
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         assert meta["rcube.session"]["scene"] == "spring" and meta["rcube.session"]["mode"] == "stepped"
         sizes = [len(json.loads(m.data)["tick"]) for _, _, m in reader.iter_messages(topics=["/rcube/ticks"])]

@@ -1,6 +1,6 @@
 //! The recording thread: drains the loop's SPSC telemetry ring, keeps the records for the
 //! caller if asked, and writes them to an MCAP file as JSON messages of 100 ticks each
-//! (topic `/rcube/ticks`, columnar arrays per field), with the session's metadata, its faults
+//! (topic `/rcube/ticks`, columnar arrays per field, in zstd-compressed chunks), with the session's metadata, its faults
 //! (`/rcube/faults`) and summary (`/rcube/summary`). The file is finished with MCAP's summary
 //! section and statistics record, so any MCAP reader (the `mcap` Python package, Foxglove) reads it.
 
@@ -40,8 +40,12 @@ fn err(path: &Path, e: impl std::fmt::Display) -> String {
 impl McapFile {
     pub fn create(path: &Path, metadata: &BTreeMap<String, String>) -> Result<McapFile, String> {
         let file = File::create(path).map_err(|e| err(path, e))?;
+        // zstd chunks (a fifth of the JSON's size), compressed in the recording thread itself:
+        // the writer's default worker threads would compete with the servo thread for cores.
         let mut writer = mcap::WriteOptions::new()
             .library("rcube")
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0)
             .create(BufWriter::new(file))
             .map_err(|e| err(path, e))?;
         let schema = |title: &str| json!({"type": "object", "title": title}).to_string();

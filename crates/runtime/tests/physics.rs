@@ -26,6 +26,18 @@ fn gravity_compensation_holds_the_free_handle() {
 }
 
 #[test]
+fn gravity_compensation_holds_a_frictionless_handle_off_the_centre() {
+    // Off the centre the encoder's quantisation leaves the compensation slightly off, and
+    // nothing but the compensation holds a frictionless handle.
+    let start = [0.31, -0.27, 0.18];
+    let twin = TwinConfig { friction: false, initial_theta: start, ..TwinConfig::default() };
+    let out = stepped(5.0, 10_000.0, ControlParams::default(), twin);
+    let dev = prototype();
+    let drift = (wrist_w(&dev, out.truth.unwrap().theta) - wrist_w(&dev, start)).norm();
+    assert!(drift > 0.0 && drift < 1e-4, "drift {drift} m in 5 s");
+}
+
+#[test]
 fn without_gravity_compensation_the_handle_falls() {
     let control = ControlParams { gravity_compensation: false, ..ControlParams::default() };
     let out = stepped(1.0, 1000.0, control, TwinConfig::default());
@@ -49,9 +61,9 @@ fn frictionless_twin_conserves_energy() {
         twin.read().unwrap();
         worst = worst.max((twin.energy() - e0).abs());
     }
-        let truth = twin.truth();
+    let truth = twin.truth();
     assert!(truth.theta.iter().all(|t| t.abs() < 1.0), "{:?}", truth.theta);
     println!("energy drift {worst:.3e} J over 0.1 s (E0 = {e0:.6} J)");
-    // RK4 at 25 µs: the drift is at the level of rounding (about 1e-12 of E).
+    // RK4 at 50 µs steps: the drift is near rounding level (the figure: make bench).
     assert!(worst < 1e-9 * e0.abs(), "energy drift {worst:e} J");
 }
