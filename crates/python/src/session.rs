@@ -401,16 +401,7 @@ pub fn run_session<'py>(py: Python<'py>, device: &PyDevice, config: Bound<'py, P
 /// Fault kinds: name → bit in the telemetry's `fault_bits`.
 pub fn fault_bits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    for k in [
-        FaultKind::NonFiniteReading,
-        FaultKind::NonFiniteForce,
-        FaultKind::NonFiniteTorque,
-        FaultKind::EncoderJump,
-        FaultKind::StaleReadings,
-        FaultKind::VelocityLimit,
-        FaultKind::Watchdog,
-        FaultKind::Device(rcube_runtime::DeviceFault::Disconnected),
-    ] {
+    for k in FaultKind::ALL {
         d.set_item(k.name(), k.bit())?;
     }
     Ok(d)

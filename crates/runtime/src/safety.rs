@@ -35,6 +35,37 @@ pub struct SafetyConfig {
 }
 
 impl SafetyConfig {
+    /// Every setting in range, or an error naming the setting and its value. A NaN limit would
+    /// switch its check off (every comparison with NaN is false), and a negative torque limit
+    /// would reverse the torque: neither may reach the loop.
+    pub fn check(&self) -> Result<(), String> {
+        for (i, t) in self.max_torque.iter().enumerate() {
+            if !(*t > 0.0 && t.is_finite()) {
+                return Err(format!("safety max_torque of motor {}: {t} N·m, must be a positive number", i + 1));
+            }
+        }
+        // A force, speed or encoder step limit may be infinite (no limit), not NaN or ≤ 0.
+        for (name, v) in [("max_force", self.max_force), ("max_velocity", self.max_velocity), ("max_encoder_step", self.max_encoder_step)] {
+            if !(v > 0.0) {
+                return Err(format!("safety {name}: {v}, must be positive"));
+            }
+        }
+        for (name, v) in [
+            ("velocity_fault_damping", self.velocity_fault_damping),
+            ("wall_margin", self.wall_margin),
+            ("wall_stiffness", self.wall_stiffness),
+            ("wall_damping", self.wall_damping),
+            ("watchdog_timeout", self.watchdog_timeout),
+            ("watchdog_ramp", self.watchdog_ramp),
+            ("ramp_in", self.ramp_in),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(format!("safety {name}: {v}, must be a finite number ≥ 0"));
+            }
+        }
+        Ok(())
+    }
+
     /// Limits for a device: motor torques from its continuous rating when given.
     pub fn for_device(dev: &rcube_model::Device) -> SafetyConfig {
         let tmax = dev.params.motors.as_ref().map(|m| m.continuous_torque).unwrap_or(1.0);
@@ -62,12 +93,27 @@ pub enum FaultKind {
     NonFiniteTorque,
     EncoderJump,
     StaleReadings,
+    /// The sensor clock went backwards.
+    TimeReversed,
     VelocityLimit,
     Watchdog,
     Device(DeviceFault),
 }
 
 impl FaultKind {
+    /// Every kind (a device fault stands for all of its causes: they share one bit).
+    pub const ALL: [FaultKind; 9] = [
+        FaultKind::NonFiniteReading,
+        FaultKind::NonFiniteForce,
+        FaultKind::NonFiniteTorque,
+        FaultKind::EncoderJump,
+        FaultKind::StaleReadings,
+        FaultKind::TimeReversed,
+        FaultKind::VelocityLimit,
+        FaultKind::Watchdog,
+        FaultKind::Device(DeviceFault::Disconnected),
+    ];
+
     pub fn bit(self) -> u32 {
         match self {
             FaultKind::NonFiniteReading => 1,
@@ -78,6 +124,7 @@ impl FaultKind {
             FaultKind::VelocityLimit => 32,
             FaultKind::Watchdog => 64,
             FaultKind::Device(_) => 128,
+            FaultKind::TimeReversed => 256,
         }
     }
 
@@ -91,6 +138,7 @@ impl FaultKind {
             FaultKind::VelocityLimit => "velocity_limit",
             FaultKind::Watchdog => "watchdog",
             FaultKind::Device(_) => "device",
+            FaultKind::TimeReversed => "time_reversed",
         }
     }
 
@@ -117,6 +165,7 @@ impl fmt::Display for Fault {
             FaultKind::NonFiniteTorque => "a torque is not finite: zero torque, latched".to_string(),
             FaultKind::EncoderJump => format!("encoder jumped by {:.4} rad in one tick: zero torque, latched", self.value),
             FaultKind::StaleReadings => format!("{} readings in a row repeat the same sample: zero torque, latched", self.value),
+            FaultKind::TimeReversed => format!("the sensor clock went back by {:.6} s: zero torque, latched", self.value),
             FaultKind::VelocityLimit => format!("handle speed {:.3} m/s over the limit: damping only, latched", self.value),
             FaultKind::Watchdog => format!("external force not updated for {:.3} s: force ramps to zero", self.value),
             FaultKind::Device(d) => format!("device fault: {d}: zero torque, latched"),
@@ -144,6 +193,10 @@ pub struct Safety {
     stale: u32,
     last_theta: Option<[f64; 3]>,
     last_seq: Option<(u64, f64)>,
+    /// The watchdog's scale and the time it was last set: after a timeout it comes back up
+    /// over `watchdog_ramp`, not in one step, when updates resume.
+    watchdog_scale: f64,
+    watchdog_time: f64,
     torque_scaled: u64,
     force_limited: u64,
 }
@@ -171,6 +224,8 @@ impl Safety {
             stale: 0,
             last_theta: None,
             last_seq: None,
+            watchdog_scale: 1.0,
+            watchdog_time: 0.0,
             torque_scaled: 0,
             force_limited: 0,
         }
@@ -217,6 +272,13 @@ impl Safety {
         if !sampled.is_finite() || theta.iter().chain(pots.iter()).any(|x| !x.is_finite()) {
             self.raise(FaultKind::NonFiniteReading, time, None, f64::NAN);
             return;
+        }
+        if let Some(last) = self.last_time {
+            if sampled < last {
+                // Fresh-looking samples from a clock that stepped back would freeze the velocity
+                // estimate (the filter ignores dt ≤ 0) without ever looking stale.
+                self.raise(FaultKind::TimeReversed, time, None, last - sampled);
+            }
         }
         if self.last_time == Some(sampled) {
             self.stale += 1;
@@ -274,11 +336,15 @@ impl Safety {
             }
             let (_, since) = self.last_seq.unwrap_or((seq, time));
             let quiet = time - since;
+            let mut target = 1.0;
             if quiet > self.cfg.watchdog_timeout {
                 self.raise(FaultKind::Watchdog, time, None, quiet);
-                let r = 1.0 - (quiet - self.cfg.watchdog_timeout) / self.cfg.watchdog_ramp.max(1e-9);
-                scale *= r.clamp(0.0, 1.0);
+                target = (1.0 - (quiet - self.cfg.watchdog_timeout) / self.cfg.watchdog_ramp.max(1e-9)).clamp(0.0, 1.0);
             }
+            let rise = (time - self.watchdog_time).max(0.0) / self.cfg.watchdog_ramp.max(1e-9);
+            self.watchdog_scale = target.min(self.watchdog_scale + rise);
+            self.watchdog_time = time;
+            scale *= self.watchdog_scale;
         }
         let mut f: [f64; 3] = f_r.map(|x| x * scale);
         // Soft walls inside each face of the workspace cube.

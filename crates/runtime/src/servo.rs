@@ -59,6 +59,8 @@ pub struct Servo<D: HapticDevice> {
     pub max_penetration: f64,
     /// ∫ F·v dt: the energy the device gave the hand (J), F applied after safety.
     pub energy_to_hand: f64,
+    /// CLOCK_MONOTONIC when the last tick's torque was written (ns): the end of its compute time.
+    written_ns: u64,
 }
 
 impl<D: HapticDevice> Servo<D> {
@@ -97,6 +99,7 @@ impl<D: HapticDevice> Servo<D> {
             bound: None,
             max_penetration: 0.0,
             energy_to_hand: 0.0,
+            written_ns: 0,
         }
     }
 
@@ -169,21 +172,31 @@ impl<D: HapticDevice> Servo<D> {
         let f_cmd_r: [f64; 3] = (dev.c_wr.transpose() * Vector3::from(f_cmd_w)).into();
         let (f_r, force_scale) =
             self.safety.limit_force(t, f_cmd_r, &cfg.wrist.into(), &v_r.into(), &self.bounds, params.field.external_seq());
-        // τ = Jᵀ F (eq. 7) + τ_g (eq. 18) + optionally M θ̈ + h for the measured motion.
-        let mut comp = Vector3::zeros();
-        if params.gravity_compensation || params.feedforward {
-            let ts = reading.time;
-            let ddth = match self.prev_dtheta {
-                Some((p, t0)) if ts > t0 => Vector3::from_fn(|i, _| (dth[i] - p[i]) / (ts - t0)),
-                _ => Vector3::zeros(),
-            };
-            let ddth = if params.feedforward { ddth } else { Vector3::zeros() };
-            let dth_v = if params.feedforward { Vector3::from(dth) } else { Vector3::zeros() };
-            comp = dynamics::inverse_dynamics_at(dev, &cfg, &dth_v, &ddth, &Vector3::zeros(), params.gravity_compensation);
-        }
-        if let Some(d) = &desired {
-            // An ice slide drives the handle: the model's torque for that motion.
-            comp += Vector3::from(render::feedforward_torque(dev, &cfg, d));
+        // τ = Jᵀ F (eq. 7) + τ_g (eq. 18) + the feed-forward: optionally M θ̈ + h of the measured
+        // motion, and an ice slide's drive. The feed-forward moves the handle, so it obeys what
+        // limits the force: the ramps scale it and a velocity fault or a latched fault (scale 0)
+        // drops it. Gravity compensation only holds the mechanism up and stays.
+        let zero = Vector3::zeros();
+        let mut comp =
+            if params.gravity_compensation { dynamics::inverse_dynamics_at(dev, &cfg, &zero, &zero, &zero, true) } else { zero };
+        if force_scale > 0.0 {
+            let mut ff = zero;
+            if params.feedforward {
+                // θ̈ from successive filtered velocities, over at least one period: catch-up ticks
+                // microseconds apart after a stall must not turn one count into a huge θ̈.
+                let ddth = match self.prev_dtheta {
+                    Some((p, t0)) if reading.time > t0 => {
+                        let dt = (reading.time - t0).max(self.period());
+                        Vector3::from_fn(|i, _| (dth[i] - p[i]) / dt)
+                    }
+                    _ => zero,
+                };
+                ff = dynamics::inverse_dynamics_at(dev, &cfg, &Vector3::from(dth), &ddth, &zero, false);
+            }
+            if let Some(d) = &desired {
+                ff += Vector3::from(render::feedforward_torque(dev, &cfg, d));
+            }
+            comp += ff * force_scale;
         }
         self.prev_dtheta = Some((dth, reading.time));
         let tau_req: [f64; 3] = (jd.component_mul(&Vector3::from(f_r)) + comp).into();
@@ -192,11 +205,12 @@ impl<D: HapticDevice> Servo<D> {
             self.safety.raise(FaultKind::Device(e), t, None, 0.0);
             let _ = self.device.write(&[0.0; 3]);
         }
+        self.written_ns = monotonic_ns();
         // What reaches the hand: the torque beyond what holds and moves the mechanism.
         let tau_g = if params.gravity_compensation {
             comp
         } else {
-            dynamics::inverse_dynamics_at(dev, &cfg, &Vector3::zeros(), &Vector3::zeros(), &Vector3::zeros(), true)
+            dynamics::inverse_dynamics_at(dev, &cfg, &zero, &zero, &zero, true)
         };
         let f_applied_r = (Vector3::from(tau) - tau_g).component_div(&jd);
         let f_applied_w = dev.c_wr * f_applied_r;
@@ -340,8 +354,7 @@ pub fn run_realtime<D: HapticDevice>(
         }
         let scheduled = (due - start) as f64 * 1e-9;
         let mut rec = servo.tick(scheduled, late);
-        let done = monotonic_ns();
-        rec.compute = (done - begun) as f64 * 1e-9;
+        rec.compute = servo.written_ns.saturating_sub(begun) as f64 * 1e-9;
         lateness.add(late);
         compute.add(rec.compute);
         servo.publish(rec);
@@ -350,6 +363,17 @@ pub fn run_realtime<D: HapticDevice>(
     let wall = (monotonic_ns() - t_begin) as f64 * 1e-9;
     drop(guard);
     RunStats { ticks, wall_time: wall, lateness, compute, deadline_misses: misses, rt_policy: policy, spin: spin_ns as f64 * 1e-9 }
+}
+
+/// Run a runner on the servo; should it panic, write zero torque and disable the device before
+/// reporting the panic as an error: a crashed loop must not leave the motors driven.
+pub fn zero_on_panic<D: HapticDevice, T>(servo: &mut Servo<D>, run: impl FnOnce(&mut Servo<D>) -> T) -> Result<T, String> {
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(&mut *servo)));
+    if r.is_err() {
+        let _ = servo.device.write(&[0.0; 3]);
+        servo.device.disable();
+    }
+    r.map_err(|_| "the servo loop panicked: zero torque written, device disabled".to_string())
 }
 
 /// Run `ticks` ticks on a simulated clock: t_k = k T exactly, no sleeping, deterministic.
@@ -370,7 +394,7 @@ pub fn run_stepped<D: HapticDevice>(
         clock.set_ns(t_ns);
         let begun = monotonic_ns();
         let rec = servo.tick(t_ns as f64 * 1e-9, 0.0);
-        compute.add((monotonic_ns() - begun) as f64 * 1e-9);
+        compute.add(servo.written_ns.saturating_sub(begun) as f64 * 1e-9);
         servo.publish_waiting(rec);
         between(k, t_ns as f64 * 1e-9);
     }

@@ -17,7 +17,7 @@ use crate::playback::Playback;
 use crate::record::{self, McapFile};
 use crate::render::{passivity, PassivityPolicy, Scene};
 use crate::safety::{Fault, Safety, SafetyConfig};
-use crate::servo::{run_realtime, run_stepped, RealTime, RunStats, Servo, ServoConfig};
+use crate::servo::{run_realtime, run_stepped, zero_on_panic, RealTime, RunStats, Servo, ServoConfig};
 use crate::telemetry::TickRecord;
 use crate::twin::{Twin, TwinConfig, TwinTruth};
 
@@ -114,6 +114,15 @@ pub struct SessionOutput {
     pub playback_torques: Option<(Vec<[f64; 3]>, Vec<[f64; 3]>)>,
 }
 
+/// Sets the flag that stops the recording thread when dropped.
+struct StopOnDrop(Arc<AtomicBool>);
+
+impl Drop for StopOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Release);
+    }
+}
+
 fn ring_capacity(ticks: u64) -> usize {
     // Room for about a second at 10 kHz: the recorder drains it every millisecond.
     (ticks as usize + 1).clamp(1024, 1 << 14)
@@ -126,6 +135,15 @@ pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, String
     }
     if !(cfg.duration > 0.0 && cfg.duration.is_finite()) {
         return Err(format!("duration {} s: must be a positive number", cfg.duration));
+    }
+    cfg.safety.check()?;
+    if !(cfg.servo.velocity_cutoff_hz > 0.0 && cfg.servo.velocity_cutoff_hz.is_finite()) {
+        return Err(format!("velocity filter cutoff {} Hz: must be a positive number", cfg.servo.velocity_cutoff_hz));
+    }
+    if let Backend::Twin(tc) = &cfg.backend {
+        if !(tc.max_step > 0.0 && tc.max_step.is_finite()) {
+            return Err(format!("twin max_step {} s: must be a positive number", tc.max_step));
+        }
     }
     let fields = std::iter::once(&cfg.control).chain(cfg.schedule.iter().map(|(_, p)| p));
     for p in fields {
@@ -179,6 +197,8 @@ fn drive<D: HapticDevice + 'static>(
     let (producer, consumer) = rtrb::RingBuffer::new(ring_capacity(ticks));
     let done = Arc::new(AtomicBool::new(false));
     let recorder = record::spawn(consumer, file, cfg.keep_telemetry, ticks as usize, done.clone());
+    // However this function ends, the recording thread is told to stop.
+    let _stop = StopOnDrop(done.clone());
     let (mut input, output) = triple_buffer::triple_buffer(&cfg.control);
     device.enable().map_err(|e| e.to_string())?;
     let safety = Safety::new(cfg.safety);
@@ -198,14 +218,15 @@ fn drive<D: HapticDevice + 'static>(
             let handle = std::thread::Builder::new()
                 .name("rcube-servo".into())
                 .spawn(move || {
-                    let stats = run_realtime(&mut servo, &clock, ticks, rt, &mut between);
+                    let stats = zero_on_panic(&mut servo, |s| run_realtime(s, &clock, ticks, rt, &mut between));
                     (stats, servo)
                 })
                 .map_err(|e| e.to_string())?;
-            handle.join().map_err(|_| "the servo thread panicked".to_string())?
+            let (stats, servo) = handle.join().map_err(|_| "the servo thread panicked".to_string())?;
+            (stats?, servo)
         }
         None => {
-            let stats = run_stepped(&mut servo, &clock, ticks, &mut between);
+            let stats = zero_on_panic(&mut servo, |s| run_stepped(s, &clock, ticks, &mut between))?;
             (stats, servo)
         }
     };

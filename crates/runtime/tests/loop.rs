@@ -165,3 +165,55 @@ fn the_hand_presses_the_spring_with_the_series_force() {
     let fz = at.force_w[2];
     assert!((fz - 200.0 * -x).abs() < 0.05, "force {fz} N against −k x = {}", -200.0 * x);
 }
+
+/// A device whose `read` panics at a set tick, and which remembers what it was last told.
+struct Crashing {
+    reads: u32,
+    panic_at: u32,
+    enabled: bool,
+    last_torque: [f64; 3],
+}
+
+impl rcube_runtime::HapticDevice for Crashing {
+    fn enable(&mut self) -> Result<(), rcube_runtime::DeviceFault> {
+        self.enabled = true;
+        Ok(())
+    }
+    fn disable(&mut self) {
+        self.enabled = false;
+    }
+    fn is_enabled(&self) -> bool {
+        self.enabled
+    }
+    fn read(&mut self) -> Result<rcube_runtime::JointReading, rcube_runtime::DeviceFault> {
+        self.reads += 1;
+        assert!(self.reads < self.panic_at, "a driver bug");
+        Ok(rcube_runtime::JointReading { time: self.reads as f64 * 1e-4, pots: [2.5; 3], ..Default::default() })
+    }
+    fn write(&mut self, torque: &[f64; 3]) -> Result<(), rcube_runtime::DeviceFault> {
+        self.last_torque = *torque;
+        Ok(())
+    }
+    fn counts_per_turn(&self) -> u32 {
+        1 << 20
+    }
+    fn name(&self) -> &'static str {
+        "crashing"
+    }
+}
+
+#[test]
+fn a_panicking_loop_leaves_zero_torque_and_the_device_disabled() {
+    let dev = prototype();
+    let device = Crashing { reads: 0, panic_at: 50, enabled: true, last_torque: [0.0; 3] };
+    let (_input, output) = triple_buffer::triple_buffer(&ControlParams::default());
+    let safety = Safety::new(SafetyConfig::for_device(&dev));
+    let mut servo = Servo::new(dev, device, output, None, safety, ServoConfig::default());
+    let clock = Clock::simulated();
+    let mut ran = 0;
+    let r = rcube_runtime::zero_on_panic(&mut servo, |s| rcube_runtime::run_stepped(s, &clock, 100, |_, _| ran += 1));
+    assert_eq!(r.unwrap_err(), "the servo loop panicked: zero torque written, device disabled");
+    assert_eq!(ran, 49, "it ran until the panic");
+    assert_eq!(servo.device.last_torque, [0.0; 3]);
+    assert!(!servo.device.enabled);
+}

@@ -5,6 +5,7 @@ mod common;
 
 use common::stepped;
 use rcube_runtime::safety::{FaultKind, Safety, SafetyConfig};
+use rcube_runtime::session;
 use rcube_runtime::{ControlParams, FaultPlan, Field, HandScript, TwinConfig};
 
 fn config() -> SafetyConfig {
@@ -96,9 +97,57 @@ fn watchdog_ramps_a_stale_external_force_to_zero() {
     assert_eq!(at(1.4 * tmo, 2), 1.0); // quiet for 0.9 timeout: still full
     let mid = at(0.5 * tmo + tmo + 0.5 * ramp, 2);
     assert!((mid - 0.5).abs() < 1e-9, "half way down the ramp: {mid}");
-    assert_eq!(at(0.5 * tmo + tmo + 2.0 * ramp, 2), 0.0);
-    assert_eq!(at(3.0, 3), 1.0, "a new update restores the force");
+    let t0 = 0.5 * tmo + tmo + 2.0 * ramp;
+    assert_eq!(at(t0, 2), 0.0);
+    // Updates resume: the force comes back over the ramp, not in one step.
+    let back = at(t0 + 0.25 * ramp, 3);
+    assert!((back - 0.25).abs() < 1e-9, "a quarter of the way back up: {back}");
+    assert_eq!(at(t0 + 1.5 * ramp, 4), 1.0);
     assert!(s.faults().any(|f| f.kind == FaultKind::Watchdog));
+}
+
+#[test]
+fn a_sensor_clock_that_goes_back_is_a_fault() {
+    let mut s = Safety::new(config());
+    s.check_reading(0.0, 1.0, &[0.0; 3], &[2.5; 3]);
+    s.check_reading(1e-4, 1.0001, &[0.0; 3], &[2.5; 3]);
+    assert!(!s.torque_is_zeroed());
+    s.check_reading(2e-4, 0.9, &[0.0; 3], &[2.5; 3]);
+    let f = s.faults().next().expect("a fault");
+    assert_eq!(f.kind, FaultKind::TimeReversed);
+    assert!((f.value - 0.1001).abs() < 1e-9, "{f}");
+    assert_eq!(s.limit_torque(2e-4, [0.1; 3]).0, [0.0; 3], "zero torque");
+}
+
+#[test]
+fn settings_out_of_range_are_refused_by_name() {
+    assert_eq!(config().check(), Ok(()));
+    let no_limit = SafetyConfig { max_force: f64::INFINITY, max_velocity: f64::INFINITY, ..config() };
+    assert_eq!(no_limit.check(), Ok(()), "an infinite force or speed limit is no limit");
+    let bad = [
+        (SafetyConfig { max_torque: [0.6, -0.6, 0.6], ..config() }, "safety max_torque of motor 2: -0.6 N·m"),
+        (SafetyConfig { max_torque: [f64::NAN, 0.6, 0.6], ..config() }, "safety max_torque of motor 1: NaN"),
+        (SafetyConfig { max_force: f64::NAN, ..config() }, "safety max_force: NaN, must be positive"),
+        (SafetyConfig { max_velocity: 0.0, ..config() }, "safety max_velocity: 0, must be positive"),
+        (SafetyConfig { wall_stiffness: -1.0, ..config() }, "safety wall_stiffness: -1"),
+        (SafetyConfig { ramp_in: f64::INFINITY, ..config() }, "safety ramp_in: inf"),
+    ];
+    for (cfg, message) in bad {
+        let e = cfg.check().unwrap_err();
+        assert!(e.starts_with(message), "{e}");
+    }
+    // A session refuses them before anything runs, as it does a bad filter cutoff or twin step.
+    let dev = common::prototype();
+    let mut cfg = session::SessionConfig::new(&dev);
+    cfg.safety.max_torque[2] = -1.0;
+    let refused = |cfg| session::run(dev.clone(), cfg).err().expect("refused");
+    assert!(refused(cfg).contains("max_torque of motor 3"));
+    let mut cfg = session::SessionConfig::new(&dev);
+    cfg.servo.velocity_cutoff_hz = 0.0;
+    assert!(refused(cfg).contains("velocity filter cutoff 0 Hz"));
+    let mut cfg = session::SessionConfig::new(&dev);
+    cfg.backend = session::Backend::Twin(TwinConfig { max_step: 0.0, ..TwinConfig::default() });
+    assert!(refused(cfg).contains("twin max_step 0 s"));
 }
 
 #[test]
@@ -193,4 +242,40 @@ fn a_saturating_controller_is_held_to_the_limits() {
     }
     assert!(limited > 100);
     assert!(out.summary["force_limited_ticks"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn after_a_velocity_fault_only_gravity_compensation_and_damping_remain() {
+    // The measured-motion feed-forward (M θ̈ + h) moves the handle: a velocity fault must drop it
+    // with the force, leaving τ = τ_g + Jᵀ(−b v).
+    let dev = common::prototype();
+    let mut cfg = session::SessionConfig::new(&dev);
+    cfg.duration = 1.0;
+    cfg.servo.rate_hz = 2000.0;
+    cfg.realtime = None;
+    cfg.keep_telemetry = true;
+    cfg.control = ControlParams { feedforward: true, ..spring() };
+    cfg.safety = SafetyConfig { max_velocity: 0.05, ..config() };
+    let hand = HandScript::parse("sine:axis=x,amplitude=0.02,freq=2").unwrap();
+    cfg.backend = session::Backend::Twin(TwinConfig { hand, ..TwinConfig::default() });
+    let out = session::run(dev.clone(), cfg.clone()).unwrap();
+    let f = out.faults.iter().find(|f| f.kind == FaultKind::VelocityLimit).expect("a velocity fault");
+    let b = cfg.safety.velocity_fault_damping;
+    let mut checked = 0;
+    for r in out.telemetry.iter().filter(|r| r.scheduled > f.time) {
+        let th = rcube_model::Vector3::from(r.theta);
+        let zero = rcube_model::Vector3::zeros();
+        let tau_g = rcube_model::dynamics::inverse_dynamics(&dev, &th, &zero, &zero, &zero, true);
+        let v_r = dev.c_wr.transpose() * rcube_model::Vector3::from(r.vel_w);
+        let mut f_r = -b * v_r;
+        if f_r.norm() > cfg.safety.max_force {
+            f_r *= cfg.safety.max_force / f_r.norm();
+        }
+        for i in 0..3 {
+            let expect = tau_g[i] + dev.params.legs[i].l1 * th[i].cos() * f_r[i];
+            assert!((r.torque[i] - expect).abs() < 1e-12, "tick {}: motor {}: {} vs {expect}", r.tick, i + 1, r.torque[i]);
+        }
+        checked += 1;
+    }
+    assert!(checked > 100, "{checked} ticks after the fault");
 }
