@@ -380,10 +380,11 @@ def test_rcube_run_json_prints_one_summary_object(tmp_path):
     for k in SUMMARY_KEYS:
         assert k in s, k
     assert s["scene"] == "spring" and s["mode"] == "realtime" and s["rate_hz_target"] == RATE
-    assert s["ticks"] == 5000 and isinstance(s["faults"], list)
+    # Release points a stall passed over are skipped, and counted (none on a quiet machine).
+    assert s["overrun"] == "skip" and s["ticks"] + s["periods_skipped"] == 5000 and isinstance(s["faults"], list)
     assert isinstance(s["rt_policy"], str) and s["rt_policy"]
     assert "rcube run:" in r.stderr
-    assert read_recording(rec).telemetry["tick"].shape == (5000,)
+    assert read_recording(rec).telemetry["tick"].shape == (s["ticks"],)
 
 
 def test_rcube_run_playback_and_stepped(recorded):
@@ -419,8 +420,8 @@ def test_rcube_run_bad_input_exits_2_with_a_message(args, message):
 def test_a_real_time_session_runs_through_the_api():
     s = rcube.Session(scene="damping", hand="hold", duration=0.3, rate=5000.0)
     summary = s.run()                              # nothing asserted about timing here: see make bench
-    assert summary["mode"] == "realtime" and summary["ticks"] == 1500
-    assert s.t.shape == (1500,) and np.all(np.diff(s.telemetry["scheduled"]) > 0)
+    assert summary["mode"] == "realtime" and summary["ticks"] + summary["periods_skipped"] == 1500
+    assert s.t.shape == (summary["ticks"],) and np.all(np.diff(s.telemetry["scheduled"]) > 0)
     assert np.all(s.telemetry["compute"] > 0)
     assert summary["rt_policy"].startswith(("SCHED_FIFO", "SCHED_OTHER"))
     # The CPU wake-up latency request is made by default and reported, granted or not.
@@ -436,11 +437,14 @@ def test_the_spin_is_capped_so_that_the_servo_thread_sleeps_every_period():
     assert rcube.Session(hand="hold", duration=0.05).run(realtime=False)["spin_us"] == 0.0
 
 
-def test_the_latency_request_and_fifo_can_be_declined():
-    r = rcube_cmd("run", "--duration", "0.05", "--no-fifo", "--no-latency-qos", "--json")
+def test_the_latency_request_and_fifo_can_be_declined_and_catch_up_chosen():
+    r = rcube_cmd("run", "--duration", "0.05", "--no-fifo", "--no-latency-qos", "--overrun", "catch-up", "--json")
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     assert s["rt_policy"] == "SCHED_OTHER (not requested)" and s["cpu_latency_qos"] is False
+    assert s["overrun"] == "catch-up" and s["ticks"] == 500 and s["periods_skipped"] == 0
+    with pytest.raises(ValueError, match="overrun must be 'skip' or 'catch-up', got 'drop'"):
+        rcube.Session(overrun="drop")
 
 
 def test_report_includes_a_recorded_session(recorded, tmp_path):

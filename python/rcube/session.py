@@ -288,9 +288,11 @@ class Session:
     instead of the twin (`Session.from_recording` also takes the recorded settings).
     keep_telemetry: keep every tick for `.telemetry` (about 300 bytes a tick). fifo: ask for
     SCHED_FIFO in real time; spin_us: spin for the last part of each wait (default: the
-    runtime's, 70 µs, at most 70 % of the period); latency_qos: hold a zero CPU wake-up latency request
-    (/dev/cpu_dma_latency) while running, when the OS allows it. twin: other twin
-    settings {wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity}.
+    runtime's, 70 µs, at most 70 % of the period); latency_qos: hold a zero CPU wake-up
+    latency request (/dev/cpu_dma_latency) while running, when the OS allows it; overrun:
+    after a stall past the next release point, "skip" goes on from the latest one (the
+    summary's `periods_skipped` counts those passed over), "catch-up" runs every tick late.
+    twin: other twin settings {wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity}.
     """
 
     def __init__(self, device: Device | None = None, *, scene: str = "free", hand: str = "free",
@@ -301,7 +303,7 @@ class Session:
                  faults=None, safety: Mapping | None = None, schedule=None,
                  record: str | os.PathLike | None = None, playback: str | os.PathLike | None = None,
                  keep_telemetry: bool = True, fifo: bool = True, spin_us: float | None = None,
-                 latency_qos: bool = True, twin: Mapping | None = None, refuse_nonpassive: bool = False):
+                 latency_qos: bool = True, overrun: str = "skip", twin: Mapping | None = None, refuse_nonpassive: bool = False):
         if device is None:
             device = Device.prototype()
         if not isinstance(device, Device):
@@ -350,6 +352,9 @@ class Session:
         c["keep_telemetry"] = _bool("keep_telemetry", keep_telemetry)
         c["fifo"] = _bool("fifo", fifo)
         c["latency_qos"] = _bool("latency_qos", latency_qos)
+        if overrun not in ("skip", "catch-up"):
+            raise ValueError(f"overrun must be 'skip' or 'catch-up', got {overrun!r}")
+        c["overrun"] = overrun
         if spin_us is not None:
             c["spin_us"] = _number("spin_us", spin_us, nonneg=True)
         if record is not None:

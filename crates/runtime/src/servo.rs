@@ -292,6 +292,8 @@ pub struct RunStats {
     pub compute: Histogram,
     /// Ticks that started more than one period late.
     pub deadline_misses: u64,
+    /// Release points passed over after a stall (`Overrun::Skip`): no tick ran for them.
+    pub skipped: u64,
     pub rt_policy: RtPolicy,
     /// The final spin of each wait that the run used (s; 0 on a simulated clock).
     pub spin: f64,
@@ -307,6 +309,27 @@ pub struct RealTime {
     pub latency_qos: bool,
     /// Spin for the last part of each wait (s), at most `MAX_SPIN_SHARE` of the period.
     pub spin: f64,
+    pub overrun: Overrun,
+}
+
+/// What the loop does when a stall has taken it more than a period past its next release point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Overrun {
+    /// Go on from the latest release point passed, and count the ones passed over, as a
+    /// periodic real-time task does: after a 10 ms stall at 10 kHz the device gets one late
+    /// update, not a hundred back to back on the same sensor state.
+    Skip,
+    /// Run every tick, late, until the loop is back on schedule.
+    CatchUp,
+}
+
+impl Overrun {
+    pub fn name(self) -> &'static str {
+        match self {
+            Overrun::Skip => "skip",
+            Overrun::CatchUp => "catch-up",
+        }
+    }
 }
 
 /// The spin never takes more than this share of a period, so that the servo thread sleeps in
@@ -319,13 +342,14 @@ impl Default for RealTime {
         // 70 µs: waking up on this kind of virtual machine takes up to tens of µs, and spinning
         // longer than that makes the loop miss fewer deadlines (measured against 30, 50 and
         // 80 µs at 10 kHz); at 10 kHz it leaves the thread asleep about a quarter of each period.
-        RealTime { fifo_priority: Some(80), lock_memory: true, latency_qos: true, spin: 70e-6 }
+        RealTime { fifo_priority: Some(80), lock_memory: true, latency_qos: true, spin: 70e-6, overrun: Overrun::Skip }
     }
 }
 
-/// Run `ticks` ticks against absolute deadlines t_k = k T on CLOCK_MONOTONIC (from the
-/// clock's start), on the calling thread. `between` runs after each tick (off the critical
-/// path): the session uses it to apply scheduled parameter changes.
+/// Run the `ticks` release points t_k = k T of an absolute schedule on CLOCK_MONOTONIC (from
+/// the clock's start), on the calling thread: one tick each, except those `Overrun::Skip`
+/// passes over after a stall (counted in `skipped`). `between` runs after each tick (off the
+/// critical path): the session uses it to apply scheduled parameter changes.
 pub fn run_realtime<D: HapticDevice>(
     servo: &mut Servo<D>,
     clock: &Clock,
@@ -340,11 +364,14 @@ pub fn run_realtime<D: HapticDevice>(
     let mut lateness = Histogram::new();
     let mut compute = Histogram::new();
     let mut misses = 0;
+    let mut skipped = 0;
+    let mut ran = 0;
     servo.device.begin();
     let t_begin = monotonic_ns();
     // Start one period after the session's clock start, so that tick 0 can be on time.
     let first = (t_begin - start) / period_ns + 1;
-    for k in 0..ticks {
+    let mut k = 0;
+    while k < ticks {
         let due = start + (first + k) * period_ns;
         rt::sleep_until(due, spin_ns);
         let begun = monotonic_ns();
@@ -358,11 +385,31 @@ pub fn run_realtime<D: HapticDevice>(
         lateness.add(late);
         compute.add(rec.compute);
         servo.publish(rec);
-        between(k, scheduled);
+        between(ran, scheduled);
+        ran += 1;
+        k += 1;
+        if opts.overrun == Overrun::Skip {
+            let now = monotonic_ns();
+            if now > start + (first + k + 1) * period_ns {
+                // The next release point is more than a period past: go on from the latest one.
+                let latest = ((now - start) / period_ns - first).min(ticks);
+                skipped += latest - k;
+                k = latest;
+            }
+        }
     }
     let wall = (monotonic_ns() - t_begin) as f64 * 1e-9;
     drop(guard);
-    RunStats { ticks, wall_time: wall, lateness, compute, deadline_misses: misses, rt_policy: policy, spin: spin_ns as f64 * 1e-9 }
+    RunStats {
+        ticks: ran,
+        wall_time: wall,
+        lateness,
+        compute,
+        deadline_misses: misses,
+        skipped,
+        rt_policy: policy,
+        spin: spin_ns as f64 * 1e-9,
+    }
 }
 
 /// Run a runner on the servo; should it panic, write zero torque and disable the device before
@@ -407,6 +454,7 @@ pub fn run_stepped<D: HapticDevice>(
         lateness,
         compute,
         deadline_misses: 0,
+        skipped: 0,
         spin: 0.0,
         rt_policy: RtPolicy { policy: "stepped (simulated clock)".into(), fifo: false, memory_locked: false, latency_qos: false },
     }

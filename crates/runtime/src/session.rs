@@ -329,6 +329,8 @@ fn summarize<D: HapticDevice>(cfg: &SessionConfig, stats: &RunStats, servo: &Ser
         "ticks": stats.ticks,
         "wall_time_s": stats.wall_time,
         "deadline_misses": stats.deadline_misses,
+        "periods_skipped": stats.skipped,
+        "overrun": cfg.realtime.map(|r| r.overrun.name()),
         "deadline_miss_fraction": stats.deadline_misses as f64 / stats.ticks.max(1) as f64,
         "period_jitter_p50_us": stats.lateness.quantile(0.5) * us,
         "period_jitter_p99_us": stats.lateness.quantile(0.99) * us,

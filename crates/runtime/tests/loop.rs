@@ -217,3 +217,72 @@ fn a_panicking_loop_leaves_zero_torque_and_the_device_disabled() {
     assert_eq!(servo.device.last_torque, [0.0; 3]);
     assert!(!servo.device.enabled);
 }
+
+/// The twin, with one read that takes `stall` (a driver hiccup, a page fault, a preempted core).
+struct Stalling {
+    twin: Twin,
+    reads: u32,
+    at: u32,
+    stall: std::time::Duration,
+}
+
+impl rcube_runtime::HapticDevice for Stalling {
+    fn enable(&mut self) -> Result<(), rcube_runtime::DeviceFault> {
+        self.twin.enable()
+    }
+    fn disable(&mut self) {
+        self.twin.disable()
+    }
+    fn is_enabled(&self) -> bool {
+        self.twin.is_enabled()
+    }
+    fn read(&mut self) -> Result<rcube_runtime::JointReading, rcube_runtime::DeviceFault> {
+        self.reads += 1;
+        if self.reads == self.at {
+            std::thread::sleep(self.stall);
+        }
+        self.twin.read()
+    }
+    fn write(&mut self, torque: &[f64; 3]) -> Result<(), rcube_runtime::DeviceFault> {
+        self.twin.write(torque)
+    }
+    fn counts_per_turn(&self) -> u32 {
+        self.twin.counts_per_turn()
+    }
+    fn name(&self) -> &'static str {
+        "stalling twin"
+    }
+    fn begin(&mut self) {
+        self.twin.begin()
+    }
+}
+
+/// One second at 2 kHz in real time (no special scheduling), with a 10 ms stall (20 periods) in
+/// the 200th read.
+fn stalled_run(overrun: rcube_runtime::Overrun) -> rcube_runtime::RunStats {
+    use rcube_runtime::HapticDevice;
+    let dev = prototype();
+    let clock = Clock::monotonic();
+    let twin = Twin::new(dev.clone(), TwinConfig { hand: HandScript::Hold, ..TwinConfig::default() }, clock.clone());
+    let mut device = Stalling { twin, reads: 0, at: 200, stall: std::time::Duration::from_millis(10) };
+    device.enable().unwrap();
+    let (_input, output) = triple_buffer::triple_buffer(&ControlParams::default());
+    let safety = Safety::new(SafetyConfig::for_device(&dev));
+    let config = ServoConfig { rate_hz: 2000.0, ..ServoConfig::default() };
+    let mut servo = Servo::new(dev, device, output, None, safety, config);
+    let rt = rcube_runtime::RealTime { fifo_priority: None, lock_memory: false, latency_qos: false, overrun, ..Default::default() };
+    rcube_runtime::run_realtime(&mut servo, &clock, 2000, rt, |_, _| {})
+}
+
+#[test]
+fn after_a_stall_the_loop_skips_the_release_points_it_passed_or_catches_up() {
+    // Skip: one tick goes on from the latest release point passed; the 19 or more passed over
+    // are counted, not run (the machine may stall the loop more, never less).
+    let s = stalled_run(rcube_runtime::Overrun::Skip);
+    assert!(s.skipped >= 19, "skipped {}", s.skipped);
+    assert_eq!(s.ticks + s.skipped, 2000);
+    // Catch-up: every tick runs; the ones after the stall start more than a period late.
+    let c = stalled_run(rcube_runtime::Overrun::CatchUp);
+    assert_eq!((c.ticks, c.skipped), (2000, 0));
+    assert!(c.deadline_misses >= 18, "misses {}", c.deadline_misses);
+}

@@ -36,6 +36,8 @@ def _kwargs(args) -> dict:
         kw["record"] = args.record
     kw["fifo"] = not args.no_fifo
     kw["latency_qos"] = not args.no_latency_qos
+    if args.overrun is not None:
+        kw["overrun"] = args.overrun
     if args.spin_us is not None:
         kw["spin_us"] = args.spin_us
     kw["keep_telemetry"] = False
@@ -106,6 +108,9 @@ def register(sub) -> None:
     sp.add_argument("--no-fifo", action="store_true", help="do not ask for SCHED_FIFO (stay SCHED_OTHER)")
     sp.add_argument("--no-latency-qos", action="store_true",
                     help="do not ask the kernel for zero CPU wake-up latency (/dev/cpu_dma_latency)")
+    sp.add_argument("--overrun", choices=("skip", "catch-up"),
+                    help="after a stall past the next release point: go on from the latest one, counting "
+                         "those passed over (skip, default), or run every tick late (catch-up)")
     sp.add_argument("--spin-us", type=float, metavar="US",
                     help="spin for the last part of each wait (default 70 µs, at most 70 %% of the period)")
     sp.add_argument("--stiffness", type=float, metavar="N/M", help="spring scene stiffness (default 200)")
