@@ -1,9 +1,9 @@
 //! The machine's own floor for the servo loop, printed by `make bench` beside the loop's figures.
 //!
 //! 1. An empty loop on the servo loop's schedule: its own thread, 10 kHz absolute deadlines,
-//!    `clock_nanosleep` then the same final spin, SCHED_FIFO, locked memory and the CPU
-//!    latency request, all through `rcube_runtime::rt` exactly as the servo loop asks for them,
-//!    with nothing in the tick. Misses and lateness here are the machine's, not the loop's.
+//!    `clock_nanosleep` then the same final spin, SCHED_FIFO, locked memory, the CPU latency
+//!    request and the overrun policy, all through `rcube_runtime::rt` exactly as the servo loop
+//!    uses them, with nothing in the tick. Misses and lateness here are the machine's, not the loop's.
 //! 2. A stall probe: a thread at SCHED_FIFO that only reads the clock in a busy loop, with no
 //!    system call, so that every gap between two readings is time the core was taken away from
 //!    it (interrupts, or a hypervisor running something else on the physical core). It spins in
@@ -13,7 +13,7 @@
 //! `cargo bench -p rcube-runtime --bench loop_floor -- [--seconds S]` (default 60).
 
 use rcube_runtime::clock::monotonic_ns;
-use rcube_runtime::{rt, Histogram, RealTime};
+use rcube_runtime::{rt, Histogram, RealTime, Schedule};
 
 const PERIOD_NS: u64 = 100_000;
 
@@ -35,24 +35,22 @@ fn empty_loop(secs: f64, opts: RealTime) -> String {
         let spin_ns = (opts.spin * 1e9) as u64;
         let ticks = (secs * 1e9 / PERIOD_NS as f64) as u64;
         let mut lateness = Histogram::new();
-        let mut misses = 0u64;
-        let start = monotonic_ns() + PERIOD_NS;
-        for k in 0..ticks {
-            let due = start + k * PERIOD_NS;
+        let mut schedule = Schedule::new(0, monotonic_ns(), PERIOD_NS, ticks);
+        while let Some(due) = schedule.next() {
             rt::sleep_until(due, spin_ns);
-            let late = monotonic_ns().saturating_sub(due);
-            if late > PERIOD_NS {
-                misses += 1;
-            }
+            let late = schedule.begin(due, monotonic_ns());
             lateness.add(late as f64 * 1e-9);
+            schedule.end(monotonic_ns(), opts.overrun);
         }
         drop(guard);
         format!(
-            "empty loop, 10 kHz, {secs} s, spin {:.0} µs, {}: deadline misses {misses} of {ticks} ({:.3} %), \
-             start lateness p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs",
+            "empty loop, 10 kHz, {secs} s, spin {:.0} µs, {}: deadline misses {} and release points skipped {} \
+             of {ticks} ({:.3} % together), start lateness p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs",
             opts.spin * 1e6,
             policy.policy,
-            100.0 * misses as f64 / ticks as f64,
+            schedule.misses,
+            schedule.skipped,
+            100.0 * (schedule.misses + schedule.skipped) as f64 / ticks as f64,
             lateness.quantile(0.5) * 1e6,
             lateness.quantile(0.99) * 1e6,
             lateness.max() * 1e6

@@ -23,6 +23,7 @@ pub use clock::Clock;
 pub use control::{ControlParams, Field};
 pub use device::{DeviceFault, HapticDevice, JointReading};
 pub use safety::{Fault, FaultKind, Safety, SafetyConfig};
-pub use servo::{run_realtime, run_stepped, zero_on_panic, Overrun, RealTime, RunStats, Servo, ServoConfig};
+pub use rt::{Overrun, Schedule};
+pub use servo::{run_realtime, run_stepped, zero_on_panic, RealTime, RunStats, Servo, ServoConfig};
 pub use telemetry::{Histogram, TickRecord};
 pub use twin::{ArmImpedance, FaultPlan, HandScript, Twin, TwinConfig};

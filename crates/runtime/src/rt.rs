@@ -67,6 +67,74 @@ pub fn request(priority: Option<i32>, lock_memory: bool, latency_qos: bool) -> (
     (rt, RtGuard { _qos: qos, memory_locked })
 }
 
+/// What the loop does when a stall has taken it more than a period past its next release point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Overrun {
+    /// Go on from the latest release point passed, and count the ones passed over, as a
+    /// periodic real-time task does: after a 10 ms stall at 10 kHz the device gets one late
+    /// update, not a hundred back to back on the same sensor state.
+    Skip,
+    /// Run every tick, late, until the loop is back on schedule.
+    CatchUp,
+}
+
+impl Overrun {
+    pub fn name(self) -> &'static str {
+        match self {
+            Overrun::Skip => "skip",
+            Overrun::CatchUp => "catch-up",
+        }
+    }
+}
+
+/// The absolute schedule of a real-time run: release points t_k = start + (first + k) T for
+/// k < len, with its misses (ticks begun more than a period late) and the release points an
+/// `Overrun::Skip` passed over.
+#[derive(Clone, Debug)]
+pub struct Schedule {
+    start: u64,
+    first: u64,
+    period: u64,
+    len: u64,
+    k: u64,
+    pub ran: u64,
+    pub misses: u64,
+    pub skipped: u64,
+}
+
+impl Schedule {
+    /// From a clock start and the present (ns): the first release point is the next whole
+    /// period after `now`, so that the first tick can be on time.
+    pub fn new(start: u64, now: u64, period: u64, len: u64) -> Schedule {
+        Schedule { start, first: (now - start) / period + 1, period, len, k: 0, ran: 0, misses: 0, skipped: 0 }
+    }
+
+    /// The next release point (ns), None after the last.
+    pub fn next(&self) -> Option<u64> {
+        (self.k < self.len).then(|| self.start + (self.first + self.k) * self.period)
+    }
+
+    /// The tick for release point `due` began at `begun`: its lateness (ns).
+    pub fn begin(&mut self, due: u64, begun: u64) -> u64 {
+        if begun > due + self.period {
+            self.misses += 1;
+        }
+        self.ran += 1;
+        begun.saturating_sub(due)
+    }
+
+    /// The tick ended at `now`: on to the next release point, or, under `Overrun::Skip` when
+    /// that is already more than a period past, to the latest one passed.
+    pub fn end(&mut self, now: u64, overrun: Overrun) {
+        self.k += 1;
+        if overrun == Overrun::Skip && now > self.start + (self.first + self.k + 1) * self.period {
+            let latest = ((now - self.start) / self.period - self.first).min(self.len);
+            self.skipped += latest - self.k;
+            self.k = latest;
+        }
+    }
+}
+
 /// Sleep until CLOCK_MONOTONIC reaches `deadline_ns − spin_ns`, then spin to `deadline_ns`.
 #[inline]
 pub fn sleep_until(deadline_ns: u64, spin_ns: u64) {

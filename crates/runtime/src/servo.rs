@@ -14,7 +14,7 @@ use crate::control::ControlParams;
 use crate::device::{HapticDevice, JointReading};
 use crate::filter::VelocityFilter;
 use crate::render::{self, Scene, SceneState};
-use crate::rt::{self, RtPolicy};
+use crate::rt::{self, Overrun, RtPolicy, Schedule};
 use crate::safety::{FaultKind, Safety};
 use crate::telemetry::{Histogram, TickRecord};
 
@@ -312,26 +312,6 @@ pub struct RealTime {
     pub overrun: Overrun,
 }
 
-/// What the loop does when a stall has taken it more than a period past its next release point.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Overrun {
-    /// Go on from the latest release point passed, and count the ones passed over, as a
-    /// periodic real-time task does: after a 10 ms stall at 10 kHz the device gets one late
-    /// update, not a hundred back to back on the same sensor state.
-    Skip,
-    /// Run every tick, late, until the loop is back on schedule.
-    CatchUp,
-}
-
-impl Overrun {
-    pub fn name(self) -> &'static str {
-        match self {
-            Overrun::Skip => "skip",
-            Overrun::CatchUp => "catch-up",
-        }
-    }
-}
-
 /// The spin never takes more than this share of a period, so that the servo thread sleeps in
 /// every period: the kernel's real-time throttling stops a SCHED_FIFO thread that never
 /// sleeps for 50 ms of every second.
@@ -363,50 +343,31 @@ pub fn run_realtime<D: HapticDevice>(
     let start = clock.start_ns();
     let mut lateness = Histogram::new();
     let mut compute = Histogram::new();
-    let mut misses = 0;
-    let mut skipped = 0;
-    let mut ran = 0;
     servo.device.begin();
     let t_begin = monotonic_ns();
-    // Start one period after the session's clock start, so that tick 0 can be on time.
-    let first = (t_begin - start) / period_ns + 1;
-    let mut k = 0;
-    while k < ticks {
-        let due = start + (first + k) * period_ns;
+    let mut schedule = Schedule::new(start, t_begin, period_ns, ticks);
+    while let Some(due) = schedule.next() {
         rt::sleep_until(due, spin_ns);
         let begun = monotonic_ns();
-        let late = begun.saturating_sub(due) as f64 * 1e-9;
-        if begun > due + period_ns {
-            misses += 1;
-        }
+        let late = schedule.begin(due, begun) as f64 * 1e-9;
         let scheduled = (due - start) as f64 * 1e-9;
         let mut rec = servo.tick(scheduled, late);
         rec.compute = servo.written_ns.saturating_sub(begun) as f64 * 1e-9;
         lateness.add(late);
         compute.add(rec.compute);
         servo.publish(rec);
-        between(ran, scheduled);
-        ran += 1;
-        k += 1;
-        if opts.overrun == Overrun::Skip {
-            let now = monotonic_ns();
-            if now > start + (first + k + 1) * period_ns {
-                // The next release point is more than a period past: go on from the latest one.
-                let latest = ((now - start) / period_ns - first).min(ticks);
-                skipped += latest - k;
-                k = latest;
-            }
-        }
+        between(schedule.ran - 1, scheduled);
+        schedule.end(monotonic_ns(), opts.overrun);
     }
     let wall = (monotonic_ns() - t_begin) as f64 * 1e-9;
     drop(guard);
     RunStats {
-        ticks: ran,
+        ticks: schedule.ran,
         wall_time: wall,
         lateness,
         compute,
-        deadline_misses: misses,
-        skipped,
+        deadline_misses: schedule.misses,
+        skipped: schedule.skipped,
         rt_policy: policy,
         spin: spin_ns as f64 * 1e-9,
     }

@@ -286,3 +286,35 @@ fn after_a_stall_the_loop_skips_the_release_points_it_passed_or_catches_up() {
     assert_eq!((c.ticks, c.skipped), (2000, 0));
     assert!(c.deadline_misses >= 18, "misses {}", c.deadline_misses);
 }
+
+#[test]
+fn the_schedule_counts_misses_and_skips_release_points_passed_over() {
+    use rcube_runtime::{Overrun, Schedule};
+    // Period 100, clock start 0, now 50: release points at 100, 200, ..., 1000.
+    for overrun in [Overrun::Skip, Overrun::CatchUp] {
+        let mut s = Schedule::new(0, 50, 100, 10);
+        let mut starts = Vec::new();
+        while let Some(due) = s.next() {
+            // The tick for 300 stalls until 750; every other tick begins on time and takes 5.
+            let begun = due.max(starts.last().map(|&(_, end)| end).unwrap_or(0));
+            let end = if due == 300 { 750 } else { begun + 5 };
+            let late = s.begin(due, begun);
+            assert_eq!(late, begun - due);
+            starts.push((due, end));
+            s.end(end, overrun);
+        }
+        let dues: Vec<u64> = starts.iter().map(|&(d, _)| d).collect();
+        match overrun {
+            // 750 is past 400 by more than a period: on from 700, the latest passed.
+            Overrun::Skip => {
+                assert_eq!(dues, [100, 200, 300, 700, 800, 900, 1000]);
+                assert_eq!((s.ran, s.skipped, s.misses), (7, 3, 0));
+            }
+            // Every tick runs: 400, 500 and 600 begin more than a period late (at 750, 755, 760).
+            Overrun::CatchUp => {
+                assert_eq!(dues, [100, 200, 300, 400, 500, 600, 700, 800, 900, 1000]);
+                assert_eq!((s.ran, s.skipped, s.misses), (10, 0, 3));
+            }
+        }
+    }
+}
