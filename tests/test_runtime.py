@@ -4,6 +4,7 @@ belong to `make bench`, not to tests), MCAP recordings, playback, `rcube run`, `
 `rcube report --session`, and the wrist calibration."""
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -382,6 +383,8 @@ def test_rcube_run_json_prints_one_summary_object(tmp_path):
     assert s["scene"] == "spring" and s["mode"] == "realtime" and s["rate_hz_target"] == RATE
     # Release points a stall passed over are skipped, and counted (none on a quiet machine).
     assert s["overrun"] == "skip" and s["ticks"] + s["periods_skipped"] == 5000 and isinstance(s["faults"], list)
+    assert s["release_points_missed"] == s["deadline_misses"] + s["periods_skipped"]
+    assert s["release_points_missed_fraction"] == pytest.approx(s["release_points_missed"] / 5000)
     assert isinstance(s["rt_policy"], str) and s["rt_policy"]
     assert "rcube run:" in r.stderr
     assert read_recording(rec).telemetry["tick"].shape == (s["ticks"],)
@@ -415,6 +418,24 @@ def test_rcube_run_bad_input_exits_2_with_a_message(args, message):
     assert r.returncode == 2
     assert message in r.stderr
     assert r.stdout == ""
+
+
+def test_a_recording_that_fails_is_an_error_that_still_says_what_the_session_did(tmp_path):
+    import resource
+    import signal
+
+    def small_files():                  # files may not grow past 64 kB: later writes fail (EFBIG)
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (65536, 65536))
+
+    exe = shutil.which("rcube") or str(Path(sys.executable).parent / "rcube")
+    args = ["run", "--stepped", "--duration", "0.5", "--hand", "circle", "--record", str(tmp_path / "s.mcap"), "--json"]
+    r = subprocess.run([exe, *args], capture_output=True, text=True, preexec_fn=small_files)
+    assert r.returncode == 2 and r.stdout == ""
+    assert "recording failed" in r.stderr and "(the session ran 5000 ticks; faults: none)" in r.stderr, r.stderr
+    # A file that cannot even be created: nothing runs.
+    r = rcube_cmd("run", "--stepped", "--duration", "0.1", "--record", str(tmp_path / "no" / "such" / "dir.mcap"))
+    assert r.returncode == 2 and "no/such/dir.mcap" in r.stderr and "recording failed" not in r.stderr
 
 
 def test_a_real_time_session_runs_through_the_api():

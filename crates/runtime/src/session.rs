@@ -237,14 +237,21 @@ fn drive<D: HapticDevice + 'static>(
     let faults: Vec<Fault> = servo.safety.faults().copied().collect();
     let mut summary = summarize(&cfg, &stats, &servo, &faults);
     summary["passivity"] = passivity;
+    // A recording that fails is an error, which also says what the session itself did: it ran
+    // and drove the motors.
+    let failed = |e: String| {
+        let fired: Vec<String> = faults.iter().map(|f| f.to_string()).collect();
+        let fired = if fired.is_empty() { "none".to_string() } else { fired.join("; ") };
+        format!("recording failed: {e} (the session ran {} ticks; faults: {fired})", stats.ticks)
+    };
     if let Some(e) = recorded.error {
-        return Err(format!("recording failed: {e}"));
+        return Err(failed(e));
     }
     if let Some(mut f) = recorded.file {
         for fault in &faults {
-            f.write_fault(fault.time, &fault_json(fault))?;
+            f.write_fault(fault.time, &fault_json(fault)).map_err(failed)?;
         }
-        f.finish(stats.ticks as f64 / cfg.servo.rate_hz, &summary)?;
+        f.finish(stats.ticks as f64 / cfg.servo.rate_hz, &summary).map_err(failed)?;
     }
     let (truth, playback_torques) = extra(&servo.device);
     Ok(SessionOutput { summary, stats, faults, telemetry: recorded.records, truth, playback_torques })
@@ -330,6 +337,10 @@ fn summarize<D: HapticDevice>(cfg: &SessionConfig, stats: &RunStats, servo: &Ser
         "wall_time_s": stats.wall_time,
         "deadline_misses": stats.deadline_misses,
         "periods_skipped": stats.skipped,
+        // Release points not served on time either way: the strict count of a real-time run.
+        "release_points_missed": stats.deadline_misses + stats.skipped,
+        "release_points_missed_fraction":
+            (stats.deadline_misses + stats.skipped) as f64 / (stats.ticks + stats.skipped).max(1) as f64,
         "overrun": cfg.realtime.map(|r| r.overrun.name()),
         "deadline_miss_fraction": stats.deadline_misses as f64 / stats.ticks.max(1) as f64,
         "period_jitter_p50_us": stats.lateness.quantile(0.5) * us,

@@ -25,6 +25,7 @@ SUMMARY_ROWS = (
     ("rate_hz", "achieved rate (ticks / wall time)", "Hz", 1), ("ticks", "ticks", "", None),
     ("deadline_misses", "deadline misses (start > 1 period late)", "", None),
     ("periods_skipped", "release points skipped after stalls", "", None),
+    ("release_points_missed", "release points missed (late or skipped)", "", None),
     ("period_jitter_p99_us", "start lateness p99", "µs", 2), ("period_jitter_max_us", "start lateness max", "µs", 1),
     ("tick_compute_p99_us", "tick compute p99 (twin included)", "µs", 2),
     ("tick_compute_max_us", "tick compute max", "µs", 1), ("max_force_n", "max force applied", "N", 3),
