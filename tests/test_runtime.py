@@ -451,6 +451,17 @@ def test_a_real_time_session_runs_through_the_api():
     assert summary["spin_us"] == pytest.approx(70.0)
 
 
+def test_the_servo_thread_can_be_pinned_and_a_refused_cpu_is_reported():
+    s = rcube.Session(hand="hold", duration=0.05, cpu=0).run()
+    assert ", on CPU 0" in s["rt_policy"]
+    s = rcube.Session(hand="hold", duration=0.05, cpu=1000).run()        # no such CPU: runs anyway
+    assert ", CPU 1000 refused: Invalid argument" in s["rt_policy"] and s["ticks"] + s["periods_skipped"] == 500
+    with pytest.raises(ValueError, match="cpu must be at least 0, got -1"):
+        rcube.Session(cpu=-1)
+    r = rcube_cmd("run", "--duration", "0.01", "--cpu", "-1")
+    assert r.returncode == 2 and "--cpu: invalid nonneg_int value: '-1'" in r.stderr
+
+
 def test_the_spin_is_capped_so_that_the_servo_thread_sleeps_every_period():
     s = rcube.Session(hand="hold", duration=0.05, rate=20_000.0, spin_us=100.0).run()
     assert s["spin_us"] == pytest.approx(0.7 * 50.0)             # 70 % of the 50 µs period

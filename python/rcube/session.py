@@ -291,7 +291,8 @@ class Session:
     runtime's, 70 µs, at most 70 % of the period); latency_qos: hold a zero CPU wake-up
     latency request (/dev/cpu_dma_latency) while running, when the OS allows it; overrun:
     after a stall past the next release point, "skip" goes on from the latest one (the
-    summary's `periods_skipped` counts those passed over), "catch-up" runs every tick late.
+    summary's `periods_skipped` counts those passed over), "catch-up" runs every tick late;
+    cpu: pin the servo thread to this CPU (refused pinning is reported, and the loop runs).
     twin: other twin settings {wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity}.
     """
 
@@ -303,7 +304,7 @@ class Session:
                  faults=None, safety: Mapping | None = None, schedule=None,
                  record: str | os.PathLike | None = None, playback: str | os.PathLike | None = None,
                  keep_telemetry: bool = True, fifo: bool = True, spin_us: float | None = None,
-                 latency_qos: bool = True, overrun: str = "skip", twin: Mapping | None = None, refuse_nonpassive: bool = False):
+                 latency_qos: bool = True, overrun: str = "skip", cpu: int | None = None, twin: Mapping | None = None, refuse_nonpassive: bool = False):
         if device is None:
             device = Device.prototype()
         if not isinstance(device, Device):
@@ -355,6 +356,8 @@ class Session:
         if overrun not in ("skip", "catch-up"):
             raise ValueError(f"overrun must be 'skip' or 'catch-up', got {overrun!r}")
         c["overrun"] = overrun
+        if cpu is not None:
+            c["cpu"] = _int("cpu", cpu, lo=0)
         if spin_us is not None:
             c["spin_us"] = _number("spin_us", spin_us, nonneg=True)
         if record is not None:

@@ -234,6 +234,7 @@ fn build(dev: &rcube_model::Device, d: Bound<'_, PyDict>) -> PyResult<SessionCon
         lock_memory: o.or("lock_memory", rt.lock_memory)?,
         latency_qos: o.or("latency_qos", rt.latency_qos)?,
         spin: o.or::<f64>("spin_us", rt.spin * 1e6)? * 1e-6,
+        cpu: o.get::<usize>("cpu")?,
         overrun: match o.or("overrun", rt.overrun.name().to_string())?.as_str() {
             "skip" => Overrun::Skip,
             "catch-up" => Overrun::CatchUp,
@@ -341,7 +342,7 @@ fn rows3<'py>(py: Python<'py>, v: &[[f64; 3]]) -> PyResult<Bound<'py, PyAny>> {
 
 /// Run one session. `config` keys (all optional): scene (free, spring, damping, external, a
 /// shipped scene or a scene file .toml), refuse_nonpassive, hand, rate, duration, realtime,
-/// fifo, fifo_priority, lock_memory, latency_qos, spin_us, overrun, velocity_cutoff_hz, anchor, stiffness, damping,
+/// fifo, fifo_priority, lock_memory, latency_qos, spin_us, overrun, cpu, velocity_cutoff_hz, anchor, stiffness, damping,
 /// force, gravity_compensation, feedforward, schedule, playback, friction, twin_gravity,
 /// twin_max_step, arm_mass, arm_stiffness, arm_damping, wrist_amplitude, wrist_freq,
 /// initial_theta, initial_dtheta, encoder_glitch (t, motor 1..3, counts), stuck_encoder

@@ -31,7 +31,7 @@ fn seconds() -> f64 {
 
 fn empty_loop(secs: f64, opts: RealTime) -> String {
     std::thread::spawn(move || {
-        let (policy, guard) = rt::request(opts.fifo_priority, opts.lock_memory, opts.latency_qos);
+        let (policy, guard) = rt::request(&opts);
         let spin_ns = (opts.spin * 1e9) as u64;
         let ticks = (secs * 1e9 / PERIOD_NS as f64) as u64;
         let mut lateness = Histogram::new();
@@ -62,7 +62,7 @@ fn empty_loop(secs: f64, opts: RealTime) -> String {
 
 fn stall_probe(secs: f64) -> String {
     std::thread::spawn(move || {
-        let (policy, guard) = rt::request(Some(80), true, true);
+        let (policy, guard) = rt::request(&RealTime::default());
         let (mut over20, mut over100, mut over1000) = (0u64, 0u64, 0u64);
         let (mut lost, mut spun, mut max) = (0u64, 0u64, 0u64);
         let bursts = (secs / 1.0).ceil().max(1.0) as u64;

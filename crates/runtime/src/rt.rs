@@ -41,10 +41,11 @@ fn cpu_latency_qos() -> Option<File> {
     Some(f)
 }
 
-/// Ask for SCHED_FIFO at `priority` (None: stay SCHED_OTHER) for the calling thread, lock
-/// memory, and request zero CPU wake-up latency, each as asked; report what was granted.
-pub fn request(priority: Option<i32>, lock_memory: bool, latency_qos: bool) -> (RtPolicy, RtGuard) {
-    let (fifo, mut policy) = match priority {
+/// Ask for what `opts` asks for on the calling thread: SCHED_FIFO at its priority (None: stay
+/// SCHED_OTHER), a CPU to run on, locked memory and zero CPU wake-up latency; report what was
+/// granted. Whatever is refused, the loop runs anyway.
+pub fn request(opts: &RealTime) -> (RtPolicy, RtGuard) {
+    let (fifo, mut policy) = match opts.fifo_priority {
         Some(priority) => {
             let param = libc::sched_param { sched_priority: priority };
             // SAFETY: plain syscall on the calling thread with a valid argument.
@@ -57,14 +58,68 @@ pub fn request(priority: Option<i32>, lock_memory: bool, latency_qos: bool) -> (
         }
         None => (false, "SCHED_OTHER (not requested)".to_string()),
     };
+    if let Some(cpu) = opts.cpu {
+        policy.push_str(&match pin_to(cpu) {
+            Ok(()) => format!(", on CPU {cpu}"),
+            Err(e) => format!(", CPU {cpu} refused: {e}"),
+        });
+    }
     // SAFETY: plain syscall with valid flags.
-    let memory_locked = lock_memory && unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0;
-    let qos = if latency_qos { cpu_latency_qos() } else { None };
-    if latency_qos {
+    let memory_locked = opts.lock_memory && unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0;
+    let qos = if opts.latency_qos { cpu_latency_qos() } else { None };
+    if opts.latency_qos {
         policy.push_str(if qos.is_some() { ", CPU latency 0 µs" } else { ", CPU latency request refused" });
     }
     let rt = RtPolicy { policy, fifo, memory_locked, latency_qos: qos.is_some() };
     (rt, RtGuard { _qos: qos, memory_locked })
+}
+
+/// Run the calling thread on `cpu` only.
+fn pin_to(cpu: usize) -> Result<(), String> {
+    if cpu >= libc::CPU_SETSIZE as usize {
+        return Err(format!("past the {} CPUs a set can name", libc::CPU_SETSIZE));
+    }
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET stays within it (checked above);
+    // sched_setaffinity(0) applies to the calling thread.
+    let rc = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+    };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error().to_string())
+    }
+}
+
+/// How to run in real time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RealTime {
+    /// Ask for SCHED_FIFO at this priority (None: stay SCHED_OTHER).
+    pub fifo_priority: Option<i32>,
+    pub lock_memory: bool,
+    /// Hold a zero CPU wake-up latency request (PM QoS) while running.
+    pub latency_qos: bool,
+    /// Spin for the last part of each wait (s), at most `MAX_SPIN_SHARE` of the period.
+    pub spin: f64,
+    pub overrun: Overrun,
+    /// Pin the servo thread to this CPU (None: wherever the OS runs it).
+    pub cpu: Option<usize>,
+}
+
+/// The spin never takes more than this share of a period, so that the servo thread sleeps in
+/// every period: the kernel's real-time throttling stops a SCHED_FIFO thread that never
+/// sleeps for 50 ms of every second.
+pub const MAX_SPIN_SHARE: f64 = 0.7;
+
+impl Default for RealTime {
+    fn default() -> Self {
+        // 70 µs: waking up on this kind of virtual machine takes up to tens of µs, and spinning
+        // longer than that makes the loop miss fewer deadlines (measured against 30, 50 and
+        // 80 µs at 10 kHz); at 10 kHz it leaves the thread asleep about a quarter of each period.
+        RealTime { fifo_priority: Some(80), lock_memory: true, latency_qos: true, spin: 70e-6, overrun: Overrun::Skip, cpu: None }
+    }
 }
 
 /// What the loop does when a stall has taken it more than a period past its next release point.

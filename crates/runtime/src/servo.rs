@@ -14,7 +14,7 @@ use crate::control::ControlParams;
 use crate::device::{HapticDevice, JointReading};
 use crate::filter::VelocityFilter;
 use crate::render::{self, Scene, SceneState};
-use crate::rt::{self, Overrun, RtPolicy, Schedule};
+use crate::rt::{self, RealTime, RtPolicy, Schedule, MAX_SPIN_SHARE};
 use crate::safety::{FaultKind, Safety};
 use crate::telemetry::{Histogram, TickRecord};
 
@@ -299,33 +299,6 @@ pub struct RunStats {
     pub spin: f64,
 }
 
-/// How to run in real time.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RealTime {
-    /// Ask for SCHED_FIFO at this priority (None: stay SCHED_OTHER).
-    pub fifo_priority: Option<i32>,
-    pub lock_memory: bool,
-    /// Hold a zero CPU wake-up latency request (PM QoS) while running.
-    pub latency_qos: bool,
-    /// Spin for the last part of each wait (s), at most `MAX_SPIN_SHARE` of the period.
-    pub spin: f64,
-    pub overrun: Overrun,
-}
-
-/// The spin never takes more than this share of a period, so that the servo thread sleeps in
-/// every period: the kernel's real-time throttling stops a SCHED_FIFO thread that never
-/// sleeps for 50 ms of every second.
-pub const MAX_SPIN_SHARE: f64 = 0.7;
-
-impl Default for RealTime {
-    fn default() -> Self {
-        // 70 µs: waking up on this kind of virtual machine takes up to tens of µs, and spinning
-        // longer than that makes the loop miss fewer deadlines (measured against 30, 50 and
-        // 80 µs at 10 kHz); at 10 kHz it leaves the thread asleep about a quarter of each period.
-        RealTime { fifo_priority: Some(80), lock_memory: true, latency_qos: true, spin: 70e-6, overrun: Overrun::Skip }
-    }
-}
-
 /// Run the `ticks` release points t_k = k T of an absolute schedule on CLOCK_MONOTONIC (from
 /// the clock's start), on the calling thread: one tick each, except those `Overrun::Skip`
 /// passes over after a stall (counted in `skipped`). `between` runs after each tick (off the
@@ -337,7 +310,7 @@ pub fn run_realtime<D: HapticDevice>(
     opts: RealTime,
     mut between: impl FnMut(u64, f64),
 ) -> RunStats {
-    let (policy, guard) = rt::request(opts.fifo_priority, opts.lock_memory, opts.latency_qos);
+    let (policy, guard) = rt::request(&opts);
     let period_ns = (1e9 / servo.config.rate_hz).round() as u64;
     let spin_ns = ((opts.spin.max(0.0) * 1e9) as u64).min((period_ns as f64 * MAX_SPIN_SHARE) as u64);
     let start = clock.start_ns();

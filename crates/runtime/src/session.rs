@@ -17,7 +17,8 @@ use crate::playback::Playback;
 use crate::record::{self, McapFile};
 use crate::render::{passivity, PassivityPolicy, Scene};
 use crate::safety::{Fault, Safety, SafetyConfig};
-use crate::servo::{run_realtime, run_stepped, zero_on_panic, RealTime, RunStats, Servo, ServoConfig};
+use crate::servo::{run_realtime, run_stepped, zero_on_panic, RunStats, Servo, ServoConfig};
+use crate::rt::RealTime;
 use crate::telemetry::TickRecord;
 use crate::twin::{Twin, TwinConfig, TwinTruth};
 

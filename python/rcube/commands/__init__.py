@@ -20,5 +20,13 @@ def positive_int(text: str) -> int:
     return n
 
 
+def nonneg_int(text: str) -> int:
+    """An argparse type: a whole number of at least 0 (argparse reports anything else)."""
+    n = int(text)
+    if n < 0:
+        raise ValueError
+    return n
+
+
 def load_device(args) -> Device:
     return Device.load(args.device)

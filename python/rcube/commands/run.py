@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import sys
 
-from . import add_device_option, load_device
+from . import add_device_option, load_device, nonneg_int
 
 DEFAULTS = {"scene": "free", "hand": "free", "rate": 10_000.0, "duration": 10.0}
 
@@ -38,6 +38,8 @@ def _kwargs(args) -> dict:
     kw["latency_qos"] = not args.no_latency_qos
     if args.overrun is not None:
         kw["overrun"] = args.overrun
+    if args.cpu is not None:
+        kw["cpu"] = args.cpu
     if args.spin_us is not None:
         kw["spin_us"] = args.spin_us
     kw["keep_telemetry"] = False
@@ -111,6 +113,7 @@ def register(sub) -> None:
     sp.add_argument("--overrun", choices=("skip", "catch-up"),
                     help="after a stall past the next release point: go on from the latest one, counting "
                          "those passed over (skip, default), or run every tick late (catch-up)")
+    sp.add_argument("--cpu", type=nonneg_int, metavar="N", help="pin the servo thread to CPU N")
     sp.add_argument("--spin-us", type=float, metavar="US",
                     help="spin for the last part of each wait (default 70 µs, at most 70 %% of the period)")
     sp.add_argument("--stiffness", type=float, metavar="N/M", help="spring scene stiffness (default 200)")
