@@ -24,6 +24,6 @@ pub use control::{ControlParams, Field};
 pub use device::{DeviceFault, HapticDevice, JointReading};
 pub use safety::{Fault, FaultKind, Safety, SafetyConfig};
 pub use rt::{Overrun, RealTime, Schedule};
-pub use servo::{run_realtime, run_stepped, zero_on_panic, RunStats, Servo, ServoConfig};
+pub use servo::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, RunStats, Servo, ServoConfig};
 pub use telemetry::{Histogram, TickRecord};
 pub use twin::{ArmImpedance, FaultPlan, HandScript, Twin, TwinConfig};

@@ -16,6 +16,8 @@ pub struct Playback {
     readings: Vec<JointReading>,
     /// The torques the recording wrote, tick for tick.
     pub recorded_torque: Vec<[f64; 3]>,
+    /// The session time each recorded tick was scheduled at (s).
+    pub scheduled: Vec<f64>,
     /// The torques the loop wrote during playback.
     pub written: Vec<[f64; 3]>,
     /// The session's clock: playback follows the recording sample by sample, not the clock.
@@ -27,9 +29,24 @@ pub struct Playback {
 }
 
 impl Playback {
-    pub fn new(readings: Vec<JointReading>, recorded_torque: Vec<[f64; 3]>, counts_per_turn: u32, clock: Clock) -> Playback {
+    pub fn new(
+        readings: Vec<JointReading>,
+        recorded_torque: Vec<[f64; 3]>,
+        scheduled: Vec<f64>,
+        counts_per_turn: u32,
+        clock: Clock,
+    ) -> Playback {
         let n = readings.len();
-        Playback { readings, recorded_torque, written: Vec::with_capacity(n), clock, next: 0, enabled: false, counts_per_turn }
+        Playback {
+            readings,
+            recorded_torque,
+            scheduled,
+            written: Vec::with_capacity(n),
+            clock,
+            next: 0,
+            enabled: false,
+            counts_per_turn,
+        }
     }
 
     /// Load the `/rcube/ticks` messages of an rcube MCAP file.
@@ -38,6 +55,7 @@ impl Playback {
         let stream = mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
         let mut readings = Vec::new();
         let mut torques = Vec::new();
+        let mut scheduled = Vec::new();
         for msg in stream {
             let msg = msg.map_err(|e| format!("{}: {e}", path.display()))?;
             if msg.channel.topic != TICKS_TOPIC {
@@ -47,6 +65,7 @@ impl Playback {
             let col = |k: &str| v[k].as_array().cloned().unwrap_or_default();
             let f3 = |x: &Value| -> [f64; 3] { std::array::from_fn(|i| x[i].as_f64().unwrap_or(f64::NAN)) };
             let (time, counts, theta, pots, torque) = (col("time"), col("counts"), col("theta"), col("pots"), col("torque"));
+            let sched = col("scheduled");
             for k in 0..time.len() {
                 readings.push(JointReading {
                     time: time[k].as_f64().unwrap_or(f64::NAN),
@@ -55,12 +74,13 @@ impl Playback {
                     pots: f3(&pots[k]),
                 });
                 torques.push(f3(&torque[k]));
+                scheduled.push(sched.get(k).and_then(Value::as_f64).unwrap_or(f64::NAN));
             }
         }
         if readings.is_empty() {
             return Err(format!("{}: no {TICKS_TOPIC} messages to play back", path.display()));
         }
-        Ok(Playback::new(readings, torques, counts_per_turn, clock))
+        Ok(Playback::new(readings, torques, scheduled, counts_per_turn, clock))
     }
 
     pub fn len(&self) -> usize {

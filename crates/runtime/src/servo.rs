@@ -363,21 +363,43 @@ pub fn run_stepped<D: HapticDevice>(
     servo: &mut Servo<D>,
     clock: &Clock,
     ticks: u64,
-    mut between: impl FnMut(u64, f64),
+    between: impl FnMut(u64, f64),
 ) -> RunStats {
     let period_ns = 1e9 / servo.config.rate_hz;
+    stepped(servo, clock, ticks, |k| (k as f64 * period_ns).round() as u64 as f64 * 1e-9, between)
+}
+
+/// Run one tick at each of the session times `times` (s) on a simulated clock: the stepped
+/// playback of a real-time recording follows its recorded schedule, gaps after stalls
+/// included, so that the time-driven parts of the loop (ramps, watchdog) replay exactly.
+pub fn run_stepped_at<D: HapticDevice>(
+    servo: &mut Servo<D>,
+    clock: &Clock,
+    times: &[f64],
+    between: impl FnMut(u64, f64),
+) -> RunStats {
+    stepped(servo, clock, times.len() as u64, |k| times[k as usize], between)
+}
+
+fn stepped<D: HapticDevice>(
+    servo: &mut Servo<D>,
+    clock: &Clock,
+    ticks: u64,
+    time_of: impl Fn(u64) -> f64,
+    mut between: impl FnMut(u64, f64),
+) -> RunStats {
     let mut compute = Histogram::new();
     clock.set_ns(0);
     servo.device.begin();
     let t_begin = monotonic_ns();
     for k in 0..ticks {
-        let t_ns = (k as f64 * period_ns).round() as u64;
-        clock.set_ns(t_ns);
+        let t = time_of(k);
+        clock.set_ns((t * 1e9).round() as u64);
         let begun = monotonic_ns();
-        let rec = servo.tick(t_ns as f64 * 1e-9, 0.0);
+        let rec = servo.tick(t, 0.0);
         compute.add(servo.written_ns.saturating_sub(begun) as f64 * 1e-9);
         servo.publish_waiting(rec);
-        between(k, t_ns as f64 * 1e-9);
+        between(k, t);
     }
     let wall = (monotonic_ns() - t_begin) as f64 * 1e-9;
     let mut lateness = Histogram::new();

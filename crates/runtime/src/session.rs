@@ -17,7 +17,7 @@ use crate::playback::Playback;
 use crate::record::{self, McapFile};
 use crate::render::{passivity, PassivityPolicy, Scene};
 use crate::safety::{Fault, Safety, SafetyConfig};
-use crate::servo::{run_realtime, run_stepped, zero_on_panic, RunStats, Servo, ServoConfig};
+use crate::servo::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, RunStats, Servo, ServoConfig};
 use crate::rt::RealTime;
 use crate::telemetry::TickRecord;
 use crate::twin::{Twin, TwinConfig, TwinTruth};
@@ -160,12 +160,15 @@ pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, String
     match &cfg.backend {
         Backend::Twin(tc) => {
             let twin = Twin::new(dev.clone(), tc.clone(), clock.clone());
-            drive(dev, cfg.clone(), ticks, clock, twin, |t| (Some(t.truth()), None))
+            drive(dev, cfg.clone(), ticks, clock, twin, None, |t| (Some(t.truth()), None))
         }
         Backend::Playback(path) => {
             let pb = Playback::from_mcap(path, counts, clock.clone())?;
             let ticks = ticks.min(pb.len() as u64);
-            drive(dev, cfg.clone(), ticks, clock, pb, |p| (None, Some((p.recorded_torque.clone(), p.written.clone()))))
+            // Stepped, the playback follows the recording's own schedule (when it has one).
+            let times: Vec<f64> = pb.scheduled[..ticks as usize].to_vec();
+            let times = times.iter().all(|t| t.is_finite()).then_some(times);
+            drive(dev, cfg.clone(), ticks, clock, pb, times, |p| (None, Some((p.recorded_torque.clone(), p.written.clone()))))
         }
     }
 }
@@ -178,6 +181,7 @@ fn drive<D: HapticDevice + 'static>(
     ticks: u64,
     clock: Clock,
     mut device: D,
+    times: Option<Vec<f64>>,
     extra: impl FnOnce(&D) -> Extra,
 ) -> Result<SessionOutput, String> {
     let passivity = check_passivity(&dev, &cfg)?;
@@ -227,7 +231,10 @@ fn drive<D: HapticDevice + 'static>(
             (stats?, servo)
         }
         None => {
-            let stats = zero_on_panic(&mut servo, |s| run_stepped(s, &clock, ticks, &mut between))?;
+            let stats = match &times {
+                Some(t) => zero_on_panic(&mut servo, |s| run_stepped_at(s, &clock, t, &mut between))?,
+                None => zero_on_panic(&mut servo, |s| run_stepped(s, &clock, ticks, &mut between))?,
+            };
             (stats, servo)
         }
     };
@@ -241,6 +248,10 @@ fn drive<D: HapticDevice + 'static>(
     // A recording that fails is an error, which also says what the session itself did: it ran
     // and drove the motors.
     let failed = |e: String| {
+        // No half-written file is left behind.
+        if let Some(p) = &cfg.record {
+            let _ = std::fs::remove_file(p);
+        }
         let fired: Vec<String> = faults.iter().map(|f| f.to_string()).collect();
         let fired = if fired.is_empty() { "none".to_string() } else { fired.join("; ") };
         format!("recording failed: {e} (the session ran {} ticks; faults: {fired})", stats.ticks)
@@ -254,7 +265,10 @@ fn drive<D: HapticDevice + 'static>(
         }
         f.finish(stats.ticks as f64 / cfg.servo.rate_hz, &summary).map_err(failed)?;
     }
-    let (truth, playback_torques) = extra(&servo.device);
+    let (truth, mut playback_torques) = extra(&servo.device);
+    if let Some((_, written)) = playback_torques.as_mut() {
+        written.truncate(stats.ticks as usize); // not the zero torque written at the end
+    }
     Ok(SessionOutput { summary, stats, faults, telemetry: recorded.records, truth, playback_torques })
 }
 

@@ -257,34 +257,63 @@ impl rcube_runtime::HapticDevice for Stalling {
     }
 }
 
-/// One second at 2 kHz in real time (no special scheduling), with a 10 ms stall (20 periods) in
-/// the 200th read.
-fn stalled_run(overrun: rcube_runtime::Overrun) -> rcube_runtime::RunStats {
+/// One second at 2 kHz in real time (no special scheduling) on the spring scene, with a 10 ms
+/// stall (20 periods) in the 200th read, during the force ramp-in; its stats and records.
+fn stalled_run(overrun: rcube_runtime::Overrun) -> (rcube_runtime::RunStats, Vec<rcube_runtime::TickRecord>) {
     use rcube_runtime::HapticDevice;
     let dev = prototype();
     let clock = Clock::monotonic();
-    let twin = Twin::new(dev.clone(), TwinConfig { hand: HandScript::Hold, ..TwinConfig::default() }, clock.clone());
+    let twin = Twin::new(dev.clone(), TwinConfig { hand: HandScript::parse("circle").unwrap(), ..TwinConfig::default() }, clock.clone());
     let mut device = Stalling { twin, reads: 0, at: 200, stall: std::time::Duration::from_millis(10) };
     device.enable().unwrap();
-    let (_input, output) = triple_buffer::triple_buffer(&ControlParams::default());
+    let spring = ControlParams { field: Field::by_name("spring").unwrap(), ..ControlParams::default() };
+    let (_input, output) = triple_buffer::triple_buffer(&spring);
+    let (producer, mut consumer) = rtrb::RingBuffer::new(4096);
     let safety = Safety::new(SafetyConfig::for_device(&dev));
     let config = ServoConfig { rate_hz: 2000.0, ..ServoConfig::default() };
-    let mut servo = Servo::new(dev, device, output, None, safety, config);
+    let mut servo = Servo::new(dev, device, output, Some(producer), safety, config);
     let rt = rcube_runtime::RealTime { fifo_priority: None, lock_memory: false, latency_qos: false, overrun, ..Default::default() };
-    rcube_runtime::run_realtime(&mut servo, &clock, 2000, rt, |_, _| {})
+    let stats = rcube_runtime::run_realtime(&mut servo, &clock, 2000, rt, |_, _| {});
+    let records = std::iter::from_fn(|| consumer.pop().ok()).collect();
+    (stats, records)
 }
 
 #[test]
 fn after_a_stall_the_loop_skips_the_release_points_it_passed_or_catches_up() {
     // Skip: one tick goes on from the latest release point passed; the 19 or more passed over
     // are counted, not run (the machine may stall the loop more, never less).
-    let s = stalled_run(rcube_runtime::Overrun::Skip);
+    let (s, _) = stalled_run(rcube_runtime::Overrun::Skip);
     assert!(s.skipped >= 19, "skipped {}", s.skipped);
     assert_eq!(s.ticks + s.skipped, 2000);
     // Catch-up: every tick runs; the ones after the stall start more than a period late.
-    let c = stalled_run(rcube_runtime::Overrun::CatchUp);
+    let (c, _) = stalled_run(rcube_runtime::Overrun::CatchUp);
     assert_eq!((c.ticks, c.skipped), (2000, 0));
     assert!(c.deadline_misses >= 18, "misses {}", c.deadline_misses);
+}
+
+#[test]
+fn a_real_time_run_with_skipped_release_points_plays_back_stepped_bit_for_bit() {
+    let (stats, records) = stalled_run(rcube_runtime::Overrun::Skip);
+    assert_eq!(records.len() as u64, stats.ticks);
+    let gaps = records.windows(2).filter(|w| w[1].scheduled - w[0].scheduled > 1.5 / 2000.0).count();
+    assert!(gaps >= 1, "the recording has the stall's gap");
+    let readings = records
+        .iter()
+        .map(|r| rcube_runtime::JointReading { time: r.time, counts: r.counts, theta: r.theta, pots: r.pots })
+        .collect();
+    let torques = records.iter().map(|r| r.torque).collect();
+    let scheduled: Vec<f64> = records.iter().map(|r| r.scheduled).collect();
+    let dev = prototype();
+    let clock = Clock::simulated();
+    let mut pb = rcube_runtime::playback::Playback::new(readings, torques, scheduled.clone(), 1 << 20, clock.clone());
+    rcube_runtime::HapticDevice::enable(&mut pb).unwrap();
+    let spring = ControlParams { field: Field::by_name("spring").unwrap(), ..ControlParams::default() };
+    let (_input, output) = triple_buffer::triple_buffer(&spring);
+    let safety = Safety::new(SafetyConfig::for_device(&dev));
+    let config = ServoConfig { rate_hz: 2000.0, ..ServoConfig::default() };
+    let mut servo = Servo::new(dev, pb, output, None, safety, config);
+    rcube_runtime::run_stepped_at(&mut servo, &clock, &scheduled, |_, _| {});
+    assert_eq!(servo.device.written, servo.device.recorded_torque, "the same torques, tick for tick");
 }
 
 #[test]
