@@ -283,6 +283,19 @@ def test_a_short_tolerance_of_stale_readings_is_configurable():
     (dict(faults=["melted:t=1"]), "unknown fault 'melted'"),
     (dict(schedule=[(0.1, {"stifness": 3})]), r"schedule\[0\]: unknown key 'stifness'"),
     (dict(arm={"mass": -1}), "arm mass must not be negative"),
+    (dict(faults=["encoder_glitch:t=0.1,motor=1,counts=5", "encoder_glitch:t=0.2,motor=2,counts=5"]),
+     "fault encoder_glitch given twice"),
+    (dict(faults=["stuck_encoder:t=0.1,motor=1,t=0.2"]), "t given twice"),
+    (dict(faults=["encoder_glitch:t=0.1,motor=1,counts=99999999999999999999"]), "counts must be at most 2147483647"),
+    (dict(faults=["dropped_ticks:t=0.1,count=5000000000"]), "count must be at most 4294967295"),
+    (dict(safety={"max_stale_readings": 2**40}), "max_stale_readings must be at most"),
+    (dict(duration=0.1, faults=["stuck_encoder:t=5,motor=1"]), r"fault stuck_encoder at t=5.0 s: after the session's end \(0.1 s\)"),
+    (dict(duration=0.1, schedule=[(5.0, {"gravity_compensation": False})]), r"schedule\[0\] at 5.0 s: after the session's end"),
+    (dict(schedule=[(0.1, {"stiffness": 100})]), r"schedule\[0\]: stiffness does not apply to the 'free' scene in force then"),
+    (dict(schedule=5), "schedule must be a list of"),
+    (dict(twin=[1]), "twin must be a dict of settings"),
+    (dict(record=""), "record must be a file path"),
+    (dict(playback=5), "playback must be a file path"),
 ])
 def test_bad_settings_are_errors_naming_the_argument(kw, match):
     with pytest.raises(ValueError, match=match):
@@ -516,3 +529,47 @@ def test_wrist_calibration_recovers_known_gains_and_offsets(dev):
         rcube.calibrate_wrist(np.column_stack([readings[:, 0], np.full(12, 2.0), readings[:, 2]]), q)
     with pytest.raises(ValueError, match=r"readings must have shape \(K, 3\)"):
         rcube.calibrate_wrist(np.zeros((4, 2)), q[:4])
+
+
+def test_bad_recordings_are_errors_naming_the_file(tmp_path, recorded):
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not an mcap file at all" * 10)
+    half = tmp_path / "half.mcap"
+    half.write_bytes(recorded[0].read_bytes()[:5000])
+    for p in (junk, half):
+        with pytest.raises(ValueError, match=f"{p.name}: not a readable MCAP recording"):
+            read_recording(p)
+        for args in (["replay", str(p)], ["run", "--stepped", "--playback", str(p)]):
+            r = rcube_cmd(*args)
+            assert r.returncode == 2 and p.name in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_a_playback_takes_another_scene_and_a_shorter_duration(recorded):
+    path, s = recorded                             # spring scene, recorded with its stiffness
+    p = rcube.Session.from_recording(path, scene="damping")
+    assert p.config["scene"] == "damping" and "stiffness" not in p.config and "anchor" not in p.config
+    p.run(realtime=False)
+    short = rcube.Session.from_recording(path, duration=0.05)
+    short.run(realtime=False)
+    pb = short.summary["playback"]
+    assert pb["ticks_compared"] == 500 and pb["max_abs_torque_diff_nm"] == 0.0
+    with pytest.raises(ValueError, match="faults is a setting of the twin"):
+        rcube.Session.from_recording(path, faults=["stuck_encoder:t=0.1,motor=1"])
+    r = rcube_cmd("run", "--stepped", "--playback", str(path), "--no-friction")
+    assert r.returncode == 2 and "friction is a setting of the twin" in r.stderr
+
+
+def test_replay_writes_the_image_it_names(recorded, tmp_path):
+    path, _ = recorded
+    r = rcube_cmd("replay", str(path), "--out", str(tmp_path / "plot"))
+    assert r.returncode == 0 and r.stdout.split() == [str(tmp_path / "plot.png")] and (tmp_path / "plot.png").is_file()
+    r = rcube_cmd("replay", str(path), "--out", str(tmp_path))
+    assert r.returncode == 2 and "a directory" in r.stderr
+    r = rcube_cmd("replay", str(path), "--out", str(tmp_path / "plot.xyz"))
+    assert r.returncode == 2 and "unknown image type '.xyz'" in r.stderr
+
+
+def test_wrist_calibration_refuses_a_fit_that_is_not_finite():
+    q = np.array([[0.0, 0.1, 0.2], [0.3, -0.2, 0.1], [-0.4, 0.5, -0.3], [0.2, 0.2, 0.2]])
+    with pytest.raises(ValueError, match="wrist joint 1: the fit is not finite"):
+        rcube.calibrate_wrist(1e300 * (q + 2.0), q)

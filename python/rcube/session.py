@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Iterable
 from numbers import Integral, Real
 from typing import Any, Mapping
 
@@ -98,12 +99,20 @@ def _bool(name: str, x) -> bool:
     return bool(x)
 
 
-def _int(name: str, x, lo=None) -> int:
+def _int(name: str, x, lo=None, hi=None) -> int:
     if isinstance(x, bool) or not isinstance(x, Integral):
         raise ValueError(f"{name} must be an integer, got {x!r}")
     if lo is not None and x < lo:
         raise ValueError(f"{name} must be at least {lo}, got {x}")
+    if hi is not None and x > hi:
+        raise ValueError(f"{name} must be at most {hi}, got {x}")
     return int(x)
+
+
+def _path(name: str, p) -> str:
+    if not isinstance(p, (str, os.PathLike)) or not os.fspath(p):
+        raise ValueError(f"{name} must be a file path, got {p!r}")
+    return os.fspath(p)
 
 
 def _scene(name: str, scene) -> str:
@@ -128,6 +137,8 @@ def parse_fault(spec: str) -> tuple[str, dict]:
         k, eq, v = item.partition("=")
         if not eq:
             raise ValueError(f"fault {spec!r}: {item!r} is not key=value")
+        if k.strip() in params:
+            raise ValueError(f"fault {spec!r}: {k.strip()} given twice")
         try:
             params[k.strip()] = float(v) if k.strip() == "t" else int(v)
         except ValueError:
@@ -162,14 +173,16 @@ def _faults(faults) -> dict:
             params = tuple(params.get(k, 0.0) for k in keys)
         if len(params) != len(keys):
             raise ValueError(f"fault {name}: give ({', '.join(keys)})")
+        if name in out:
+            raise ValueError(f"fault {name} given twice: a session injects each kind of fault once")
         vals = dict(zip(keys, params))
         t = _number(f"fault {name}: t", vals["t"], nonneg=True)
         if name == "encoder_glitch":
-            out[name] = (t, _motor(name, vals["motor"]), _int(f"fault {name}: counts", vals["counts"]))
+            out[name] = (t, _motor(name, vals["motor"]), _int(f"fault {name}: counts", vals["counts"], lo=-(2**31), hi=2**31 - 1))
         elif name == "stuck_encoder":
             out[name] = (t, _motor(name, vals["motor"]))
         else:
-            out[name] = (t, _int(f"fault {name}: count", vals["count"], lo=1))
+            out[name] = (t, _int(f"fault {name}: count", vals["count"], lo=1, hi=2**32 - 1))
     return out
 
 
@@ -198,6 +211,8 @@ def _scene_params(prefix: str, d: Mapping, allow_nonfinite_force: bool) -> dict:
 def _schedule(schedule) -> list[tuple[float, dict]]:
     if schedule is None:
         return []
+    if isinstance(schedule, (str, bytes, Mapping)) or not isinstance(schedule, Iterable):
+        raise ValueError(f"schedule must be a list of (time, {{changes}}), got {schedule!r}")
     out = []
     for i, entry in enumerate(schedule):
         try:
@@ -226,6 +241,20 @@ def _schedule(schedule) -> list[tuple[float, dict]]:
     return out
 
 
+_PARAMS_OF = {"free": (), "spring": ("anchor", "stiffness", "damping"), "damping": ("damping",), "external": ("force",)}
+
+
+def _check_schedule_scenes(scene: str, sched) -> None:
+    """Each scheduled scene parameter must apply to the scene in force at its time."""
+    current = scene
+    for i, (_, c) in sorted(enumerate(sched), key=lambda e: e[1][0]):
+        current = c.get("scene", current)
+        allowed = _PARAMS_OF.get(current, ())
+        for k in ("anchor", "stiffness", "damping", "force"):
+            if k in c and k not in allowed:
+                raise ValueError(f"schedule[{i}]: {k} does not apply to the {current!r} scene in force then")
+
+
 def _safety(safety) -> dict:
     if safety is None:
         return {}
@@ -244,7 +273,7 @@ def _safety(safety) -> dict:
                     raise ValueError(f"safety max_torque must be positive, got {a}")
                 out[k] = tuple(a)
         elif k == "max_stale_readings":
-            out[k] = _int("safety max_stale_readings", v, lo=0)
+            out[k] = _int("safety max_stale_readings", v, lo=0, hi=2**32 - 1)
         elif k in ("max_force", "max_velocity", "max_encoder_step"):
             out[k] = _number(f"safety {k}", v, positive=True, finite=False)
         else:
@@ -312,6 +341,8 @@ class Session:
         self.device = device
         scene = _scene("scene", scene)
         c: dict[str, Any] = {"scene": scene}
+        if isinstance(hand, os.PathLike):
+            hand = os.fspath(hand)
         if not isinstance(hand, str) or not hand:
             raise ValueError(f"hand must be a hand script name or a CSV path, got {hand!r}")
         c["hand"] = hand
@@ -343,6 +374,8 @@ class Session:
         sched = _schedule(schedule)
         if sched:
             c["schedule"] = sched
+        if twin is not None and not isinstance(twin, Mapping):
+            raise ValueError(f"twin must be a dict of settings, got {twin!r}")
         for k, v in (twin or {}).items():
             key = {"wrist_amplitude": "wrist_amplitude", "wrist_freq": "wrist_freq", "initial_dtheta": "initial_dtheta",
                    "max_step": "twin_max_step", "gravity": "twin_gravity"}.get(k)
@@ -361,12 +394,20 @@ class Session:
         if spin_us is not None:
             c["spin_us"] = _number("spin_us", spin_us, nonneg=True)
         if record is not None:
-            c["record"] = os.fspath(record)
+            c["record"] = _path("record", record)
         if playback is not None:
-            p = os.fspath(playback)
+            p = _path("playback", playback)
             if not os.path.isfile(p):
                 raise OSError(f"{p}: no such recording")
             c["playback"] = p
+        end = c["duration"]
+        for name, spec in _faults(faults).items():
+            if spec[0] >= end:
+                raise ValueError(f"fault {name} at t={spec[0]} s: after the session's end ({end} s)")
+        for i, (t, changes) in enumerate(sched):
+            if t >= end:
+                raise ValueError(f"schedule[{i}] at {t} s: after the session's end ({end} s)")
+        _check_schedule_scenes(scene, sched)
         self.config = c
         self.summary: dict | None = None
         self.telemetry: dict[str, np.ndarray] = {}
@@ -383,9 +424,15 @@ class Session:
         cfg = rec.config
         if not cfg:
             raise ValueError(f"{os.fspath(path)}: no rcube session configuration in the metadata")
+        twin_only = sorted(set(overrides) & {"hand", "faults", "arm", "twin", "initial_theta", "friction"})
+        if twin_only:
+            raise ValueError(f"{twin_only[0]} is a setting of the twin: a playback replays the recorded sensors")
         kw: dict[str, Any] = {"scene": cfg.get("scene", "free"), "rate": cfg.get("rate", 10_000.0)}
-        for k in ("anchor", "stiffness", "damping", "force", "gravity_compensation", "feedforward"):
-            if k in cfg:
+        # The recorded scene's parameters go with it: another scene given here leaves them out.
+        scene_params = ("anchor", "stiffness", "damping", "force")
+        same_scene = overrides.get("scene", kw["scene"]) == kw["scene"]
+        for k in scene_params + ("gravity_compensation", "feedforward"):
+            if k in cfg and (same_scene or k not in scene_params):
                 kw[k] = cfg[k]
         safety = {k: (tuple(v) if isinstance(v, list) else v) for k, v in cfg.items() if k in SAFETY_KEYS}
         if safety:
@@ -497,8 +544,11 @@ def calibrate_wrist(readings, angles) -> dict:
     for name, a in (("readings", r), ("angles", q)):
         if a.ndim != 2 or a.shape[1] != 3:
             raise ValueError(f"{name} must have shape (K, 3), got {a.shape}")
-    c = _native.calibrate_wrist(r.tolist(), q.tolist())
-    return {k: np.array(v) for k, v in c.items()}
+    c = {k: np.array(v) for k, v in _native.calibrate_wrist(r.tolist(), q.tolist()).items()}
+    bad = [j + 1 for j in range(3) if not (np.isfinite(c["gain"][j]) and np.isfinite(c["offset"][j]))]
+    if bad:
+        raise ValueError(f"wrist joint {bad[0]}: the fit is not finite (readings or angles too large to square)")
+    return c
 
 
 # -- recordings -----------------------------------------------------------------------------------
@@ -518,6 +568,15 @@ def read_recording(path: str | os.PathLike, telemetry: bool = True) -> Recording
     from mcap.reader import make_reader
 
     p = os.fspath(path)
+    try:
+        return _read_recording(p, telemetry, make_reader)
+    except (ValueError, OSError):
+        raise
+    except Exception as e:  # the mcap package's own errors: a file that is not a whole MCAP file
+        raise ValueError(f"{p}: not a readable MCAP recording ({type(e).__name__}: {e})") from None
+
+
+def _read_recording(p: str, telemetry: bool, make_reader) -> Recording:
     with open(p, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()

@@ -32,7 +32,7 @@ def _kwargs(args) -> dict:
         kw["safety"] = safety
     if args.fault:
         kw["faults"] = args.fault
-    if args.record:
+    if args.record is not None:
         kw["record"] = args.record
     kw["fifo"] = not args.no_fifo
     kw["latency_qos"] = not args.no_latency_qos

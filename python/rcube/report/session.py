@@ -150,6 +150,14 @@ def plot_recording(path, out=None, device=None, formats=("png",)) -> list[Path]:
         summary["faults"] = rec.faults
     fig = session_figure(rec.telemetry, summary, centre_w=centre)
     out = Path(out) if out is not None else Path(path).with_suffix(".png")
+    if out.is_dir() or not out.name:
+        plt.close(fig)
+        raise ValueError(f"{out}: a directory: give the image's file name (e.g. session.png)")
+    if not out.suffix:
+        out = out.with_name(out.name + ".png")      # what matplotlib would write: say so
+    if out.suffix.lstrip(".").lower() not in fig.canvas.get_supported_filetypes():
+        plt.close(fig)
+        raise ValueError(f"{out}: unknown image type {out.suffix!r}: use .png, .svg or .pdf")
     files = []
     for k, ext in enumerate(formats):
         p = out if k == 0 else out.with_suffix(f".{ext}")
