@@ -573,3 +573,18 @@ def test_wrist_calibration_refuses_a_fit_that_is_not_finite():
     q = np.array([[0.0, 0.1, 0.2], [0.3, -0.2, 0.1], [-0.4, 0.5, -0.3], [0.2, 0.2, 0.2]])
     with pytest.raises(ValueError, match="wrist joint 1: the fit is not finite"):
         rcube.calibrate_wrist(1e300 * (q + 2.0), q)
+
+
+def test_a_playback_on_another_device_warns(tmp_path):
+    root = Path(__file__).resolve().parent.parent
+    other = rcube.Device.load(root / "devices" / "long_crank.toml")
+    path = tmp_path / "other.mcap"
+    rcube.Session(other, hand="hold", duration=0.05, record=path).run(realtime=False)
+    with pytest.warns(UserWarning, match="recorded on device .*; playing it back on 'R-CUBE prototype'"):
+        rcube.Session.from_recording(path)
+    rcube.Session.from_recording(path, other).run(realtime=False)          # its own device: no warning
+
+
+def test_soft_walls_deeper_than_half_the_workspace_are_refused():
+    with pytest.raises(ValueError, match="safety wall_margin 0.1 m: the soft walls would cover the whole workspace"):
+        rcube.Session(hand="hold", duration=0.01, safety={"wall_margin": 0.1}).run(realtime=False)

@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
 from collections.abc import Iterable
 from numbers import Integral, Real
 from typing import Any, Mapping
@@ -422,6 +423,11 @@ class Session:
         duration covers the recording), with `overrides` of any `Session` argument."""
         rec = read_recording(path, telemetry=False)
         cfg = rec.config
+        recorded_on = (rec.metadata or {}).get("device")
+        played_on = (device or Device.prototype()).name
+        if recorded_on is not None and recorded_on != played_on:
+            warnings.warn(f"{os.fspath(path)} was recorded on device {recorded_on!r}; playing it back on {played_on!r}",
+                          stacklevel=2)
         if not cfg:
             raise ValueError(f"{os.fspath(path)}: no rcube session configuration in the metadata")
         twin_only = sorted(set(overrides) & {"hand", "faults", "arm", "twin", "initial_theta", "friction"})

@@ -138,6 +138,14 @@ pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, String
         return Err(format!("duration {} s: must be a positive number", cfg.duration));
     }
     cfg.safety.check()?;
+    // Soft walls as deep as half the workspace would push everywhere.
+    let half = (0..3).map(|i| dev.params.legs[i].l1 * dev.legs[i].theta_max.sin()).fold(f64::INFINITY, f64::min);
+    if cfg.safety.wall_margin >= half {
+        return Err(format!(
+            "safety wall_margin {} m: the soft walls would cover the whole workspace (half its side is {half:.4} m)",
+            cfg.safety.wall_margin
+        ));
+    }
     if !(cfg.servo.velocity_cutoff_hz > 0.0 && cfg.servo.velocity_cutoff_hz.is_finite()) {
         return Err(format!("velocity filter cutoff {} Hz: must be a positive number", cfg.servo.velocity_cutoff_hz));
     }
