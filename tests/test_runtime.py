@@ -551,6 +551,9 @@ def test_a_playback_takes_another_scene_and_a_shorter_duration(recorded):
     p.run(realtime=False)
     short = rcube.Session.from_recording(path, duration=0.05)
     short.run(realtime=False)
+    assert short.summary["duration_s"] == pytest.approx(0.05)
+    longer = rcube.Session.from_recording(path, duration=5.0)          # more than was recorded
+    assert longer.run(realtime=False)["duration_s"] == pytest.approx(1.2345)
     pb = short.summary["playback"]
     assert pb["ticks_compared"] == 500 and pb["max_abs_torque_diff_nm"] == 0.0
     with pytest.raises(ValueError, match="faults is a setting of the twin"):

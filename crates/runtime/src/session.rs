@@ -353,7 +353,8 @@ fn summarize<D: HapticDevice>(cfg: &SessionConfig, stats: &RunStats, servo: &Ser
         "hand": cfg.hand,
         "backend": servo.device.name(),
         "mode": if cfg.realtime.is_some() { "realtime" } else { "stepped" },
-        "duration_s": cfg.duration,
+        // The schedule run: for a playback, as much of the recording as was played.
+        "duration_s": (stats.ticks + stats.skipped) as f64 / cfg.servo.rate_hz,
         "rate_hz_target": cfg.servo.rate_hz,
         "rate_hz": stats.ticks as f64 / stats.wall_time.max(1e-12),
         "ticks": stats.ticks,
