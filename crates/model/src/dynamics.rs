@@ -208,40 +208,55 @@ pub fn inverse_dynamics_parts(
 /// from each body's velocity Jacobian: diagonal from eq. (22)'s kinetic energy plus, per leg,
 /// Σ m Jcᵀ Jc + I jωᵀ jω of links i4 and i5 in the leg's plane.
 pub fn mass_matrix_at(dev: &Device, cfg: &Configuration) -> Matrix3<f64> {
+    let m = mass_matrix_lanes(dev, &cfg.sin, &cfg.cos, &cfg.legs);
+    Matrix3::from_fn(|r, c| m[r][c])
+}
+
+/// M(θ) of four states at once (lane k is state k), rows of columns: bit-identical to
+/// `mass_matrix` state by state.
+pub fn mass_matrix_x4(dev: &Device, theta: &[f64x4; 3]) -> [[f64x4; 3]; 3] {
+    let lanes = Configuration::lanes(dev, theta);
+    mass_matrix_lanes(dev, &lanes.sin, &lanes.cos, &lanes.legs)
+}
+
+#[inline(always)]
+fn mass_matrix_lanes<T: Real>(dev: &Device, sin: &[T; 3], cos: &[T; 3], legs: &[LegPlane<T>; 3]) -> [[T; 3]; 3] {
+    let c = T::splat;
     let p = &dev.params.legs;
-    let mut m = Matrix3::zeros();
+    let mut m = [[c(0.0); 3]; 3];
     for i in 0..3 {
-        let jd = p[i].l1 * cfg.cos[i];
-        m[(i, i)] += dev.legs[i].normal_mass * jd * jd + dev.legs[i].shaft_inertia;
+        let jd = c(p[i].l1) * cos[i];
+        m[i][i] += c(dev.legs[i].normal_mass) * jd * jd + c(dev.legs[i].shaft_inertia);
     }
     for i in 0..3 {
         let (_, a, n) = triad(i);
-        let (l, lp) = (&p[i], &cfg.legs[i]);
+        let (l, lp) = (&p[i], &legs[i]);
         // Leg inputs (θ̇_i, θ̇_a, θ̇_n) move the ends: v3 = (0, k3 θ̇_i), v5 = (ka θ̇_a, kn θ̇_n).
-        let k3 = -l.l1 * cfg.sin[i];
-        let ka = p[a].l1 * cfg.cos[a];
-        let kn = p[n].l1 * cfg.cos[n];
+        let k3 = -(c(l.l1) * sin[i]);
+        let ka = c(p[a].l1) * cos[a];
+        let kn = c(p[n].l1) * cos[n];
         // Columns: end-velocity directions per input; link rates from `LegPlane::rates`.
-        let v3 = [V2::new(0.0, k3), V2::zeros(), V2::zeros()];
-        let v5 = [V2::zeros(), V2::new(ka, 0.0), V2::new(0.0, kn)];
-        let mut jc4 = [V2::zeros(); 3];
-        let mut jc5 = [V2::zeros(); 3];
-        let mut jw4 = [0.0; 3];
-        let mut jw5 = [0.0; 3];
+        let zero = V2::new(c(0.0), c(0.0));
+        let v3 = [V2::new(c(0.0), k3), zero, zero];
+        let v5 = [zero, V2::new(ka, c(0.0)), V2::new(c(0.0), kn)];
+        let mut jc4 = [zero; 3];
+        let mut jc5 = [zero; 3];
+        let mut jw4 = [c(0.0); 3];
+        let mut jw5 = [c(0.0); 3];
         for q in 0..3 {
             let (w4, w5) = lp.rates(v3[q], v5[q]);
             jw4[q] = w4;
             jw5[q] = w5;
-            jc4[q] = v3[q] + w4 * perp(lp.r4);
-            jc5[q] = v3[q] + w4 * l.l4 * lp.n4 + w5 * perp(lp.r5);
+            jc4[q] = v3[q] + perp(lp.r4) * w4;
+            jc5[q] = v3[q] + lp.n4 * (w4 * c(l.l4)) + perp(lp.r5) * w5;
         }
         let idx = [i, a, n];
         for r in 0..3 {
-            for c in 0..3 {
-                m[(idx[r], idx[c])] += l.m4 * jc4[r].dot(&jc4[c])
-                    + l.m5 * jc5[r].dot(&jc5[c])
-                    + l.i4 * jw4[r] * jw4[c]
-                    + l.i5 * jw5[r] * jw5[c];
+            for k in 0..3 {
+                m[idx[r]][idx[k]] += c(l.m4) * jc4[r].dot(&jc4[k])
+                    + c(l.m5) * jc5[r].dot(&jc5[k])
+                    + c(l.i4) * jw4[r] * jw4[k]
+                    + c(l.i5) * jw5[r] * jw5[k];
             }
         }
     }
@@ -299,9 +314,45 @@ pub fn forward_dynamics(
     gravity: bool,
 ) -> Vector3<f64> {
     let cfg = Configuration::new(dev, theta);
-    let rhs = tau - inverse_dynamics_at(dev, &cfg, dth, &Vector3::zeros(), force, gravity);
-    match mass_matrix_at(dev, &cfg).cholesky() {
-        Some(ch) => ch.solve(&rhs),
-        None => Vector3::repeat(f64::NAN),
-    }
+    let arr = |v: &Vector3<f64>| [v[0], v[1], v[2]];
+    let h = fused(dev, &cfg.sin, &cfg.cos, &cfg.legs, &arr(dth), &[0.0; 3], &arr(force), gravity);
+    let m = mass_matrix_lanes(dev, &cfg.sin, &cfg.cos, &cfg.legs);
+    cholesky_solve(&m, &std::array::from_fn(|i| tau[i] - h[i])).into()
+}
+
+/// Forward dynamics of four states at once (lane k is state k): bit-identical to
+/// `forward_dynamics` state by state.
+pub fn forward_dynamics_x4(
+    dev: &Device,
+    theta: &[f64x4; 3],
+    dth: &[f64x4; 3],
+    tau: &[f64x4; 3],
+    force: &[f64x4; 3],
+    gravity: bool,
+) -> [f64x4; 3] {
+    let lanes = Configuration::lanes(dev, theta);
+    let h = fused(dev, &lanes.sin, &lanes.cos, &lanes.legs, dth, &[f64x4::ZERO; 3], force, gravity);
+    let m = mass_matrix_lanes(dev, &lanes.sin, &lanes.cos, &lanes.legs);
+    cholesky_solve(&m, &std::array::from_fn(|i| tau[i] - h[i]))
+}
+
+/// x with M x = b for a symmetric positive definite 3×3 M (lower triangle read), by the
+/// closed-form Cholesky factor M = L Lᵀ; NaN where M is not positive definite (the square root
+/// of a negative pivot).
+#[inline(always)]
+fn cholesky_solve<T: Real>(m: &[[T; 3]; 3], b: &[T; 3]) -> [T; 3] {
+    let l00 = m[0][0].sqrt();
+    let l10 = m[1][0] / l00;
+    let l20 = m[2][0] / l00;
+    let l11 = (m[1][1] - l10 * l10).sqrt();
+    let l21 = (m[2][1] - l20 * l10) / l11;
+    let l22 = (m[2][2] - l20 * l20 - l21 * l21).sqrt();
+    // L y = b, then Lᵀ x = y.
+    let y0 = b[0] / l00;
+    let y1 = (b[1] - l10 * y0) / l11;
+    let y2 = (b[2] - l20 * y0 - l21 * y1) / l22;
+    let x2 = y2 / l22;
+    let x1 = (y1 - l21 * x2) / l11;
+    let x0 = (y0 - l10 * x1 - l20 * x2) / l00;
+    [x0, x1, x2]
 }

@@ -97,32 +97,32 @@ where
     out.map(|v| (n, v)).map_err(BatchError::into_py)
 }
 
-/// Like `map` with three outputs per row, but four rows per step through a four-lane kernel
+/// Like `map` with `W` outputs per row, but four rows per step through a four-lane kernel
 /// (`f64x4`, lane k = row k); a short tail is padded with its last row. The kernel gives the
 /// same bits as the single-state path, so only the speed differs.
-pub fn map_x4<F, E>(py: Python<'_>, inputs: &[Input], f: F, explain: E) -> PyResult<(usize, Vec<f64>)>
+pub fn map_x4<const W: usize, F, E>(py: Python<'_>, inputs: &[Input], f: F, explain: E) -> PyResult<(usize, Vec<f64>)>
 where
-    F: Fn(&[[f64x4; 3]]) -> [f64x4; 3] + Sync,
+    F: Fn(&[[f64x4; 3]]) -> [f64x4; W] + Sync,
     E: Fn(&[Vector3<f64>]) -> String + Sync,
 {
     let n = inputs[0].data.len() / 3;
     same_length(inputs, n)?;
     let out = py.detach(|| -> Result<Vec<f64>, BatchError> {
-        let mut out = vec![0.0; n * 3];
+        let mut out = vec![0.0; n * W];
         let mut finite = true;
         let mut lanes = [[f64x4::ZERO; 3]; 4];
-        for (block, dst) in out.chunks_mut(12).enumerate() {
-            let rows = dst.len() / 3;
+        for (block, dst) in out.chunks_mut(4 * W).enumerate() {
+            let rows = dst.len() / W;
             for (k, inp) in inputs.iter().enumerate() {
                 let src = &inp.data[12 * block..12 * block + 3 * rows];
                 finite &= src.iter().all(|x| x.is_finite());
                 lanes[k] = std::array::from_fn(|j| f64x4::new(std::array::from_fn(|r| src[3 * r.min(rows - 1) + j])));
             }
-            let tau = f(&lanes[..inputs.len()]);
-            for j in 0..3 {
-                let lane = tau[j].as_array();
+            let res = f(&lanes[..inputs.len()]);
+            for j in 0..W {
+                let lane = res[j].as_array();
                 for r in 0..rows {
-                    dst[3 * r + j] = lane[r];
+                    dst[W * r + j] = lane[r];
                     finite &= lane[r].is_finite();
                 }
             }
@@ -131,7 +131,7 @@ where
             for inp in inputs {
                 check_finite(inp)?;
             }
-            let row = out.iter().position(|x| !x.is_finite()).unwrap_or(0) / 3;
+            let row = out.iter().position(|x| !x.is_finite()).unwrap_or(0) / W;
             let args: Vec<Vector3<f64>> =
                 inputs.iter().map(|inp| Vector3::from_column_slice(&inp.data[3 * row..3 * row + 3])).collect();
             return Err(BatchError::Model { row, message: explain(&args) });

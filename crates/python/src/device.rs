@@ -280,10 +280,9 @@ impl PyDevice {
 
     fn mass_matrix<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("theta", &theta)?], 9, |a, o| {
-            let cfg = Configuration::new(dev, &a[0]);
-            put33(o, &dynamics::mass_matrix_at(dev, &cfg));
-            Ok(())
+        let (n, v) = map_x4(py, &[rows("theta", &theta)?], |a| {
+            let m = dynamics::mass_matrix_x4(dev, &a[0]);
+            std::array::from_fn::<_, 9, _>(|k| m[k / 3][k % 3])
         }, explain(dev))?;
         array(py, v, &[n, 3, 3])
     }
@@ -357,10 +356,9 @@ impl PyDevice {
     ) -> Out<'py> {
         let dev = &self.dev;
         let ins = state_inputs([("theta", &theta), ("dtheta", &dtheta), ("tau", &tau)], force.as_ref())?;
-        let (n, v) = map(py, &ins, 3, |a, o| {
-            let f = a.get(3).copied().unwrap_or_else(Vector3::zeros);
-            put3(o, &dynamics::forward_dynamics(dev, &a[0], &a[1], &a[2], &f, gravity));
-            Ok(())
+        let zero = [f64x4::ZERO; 3];
+        let (n, v) = map_x4(py, &ins, |a| {
+            dynamics::forward_dynamics_x4(dev, &a[0], &a[1], &a[2], a.get(3).unwrap_or(&zero), gravity)
         }, explain(dev))?;
         array(py, v, &[n, 3])
     }
