@@ -370,7 +370,8 @@ class Session:
             if np.any(np.abs(th) > device.theta_max):
                 raise ValueError(f"initial_theta {th} is outside the joint limits ±{device.theta_max.round(4).tolist()} rad")
             c["initial_theta"] = th
-        c.update(_faults(faults))
+        injected = _faults(faults)
+        c.update(injected)
         c.update(_safety(safety))
         sched = _schedule(schedule)
         if sched:
@@ -402,7 +403,7 @@ class Session:
                 raise OSError(f"{p}: no such recording")
             c["playback"] = p
         end = c["duration"]
-        for name, spec in _faults(faults).items():
+        for name, spec in injected.items():
             if spec[0] >= end:
                 raise ValueError(f"fault {name} at t={spec[0]} s: after the session's end ({end} s)")
         for i, (t, changes) in enumerate(sched):

@@ -47,6 +47,17 @@ fn state_inputs<'a>(states: [(&'static str, &'a Arr<'a>); 3], force: Option<&'a 
     Ok(ins)
 }
 
+/// A batched dynamics call through a four-lane kernel over `state_inputs`: the kernel gets the
+/// three states and the force (zero when none was given), and gives three numbers per state.
+fn with_force_x4<'py, K>(py: Python<'py>, dev: &Device, ins: &[Input], kernel: K) -> Out<'py>
+where
+    K: Fn(&[[f64x4; 3]], &[f64x4; 3]) -> [f64x4; 3] + Sync,
+{
+    let zero = [f64x4::ZERO; 3];
+    let (n, v) = map_x4(py, ins, |a| kernel(a, a.get(3).unwrap_or(&zero)), explain(dev))?;
+    array(py, v, &[n, 3])
+}
+
 /// Why a state gave a non-finite result: a leg that cannot be assembled, or else say so.
 fn explain(dev: &Device) -> impl Fn(&[Vector3<f64>]) -> String + Sync + '_ {
     move |a: &[Vector3<f64>]| match Configuration::new(dev, &a[0]).check(dev) {
@@ -310,11 +321,7 @@ impl PyDevice {
     ) -> Out<'py> {
         let dev = &self.dev;
         let ins = state_inputs([("theta", &theta), ("dtheta", &dtheta), ("ddtheta", &ddtheta)], force.as_ref())?;
-        let zero = [f64x4::ZERO; 3];
-        let (n, v) = map_x4(py, &ins, |a| {
-            dynamics::inverse_dynamics_x4(dev, &a[0], &a[1], &a[2], a.get(3).unwrap_or(&zero), gravity)
-        }, explain(dev))?;
-        array(py, v, &[n, 3])
+        with_force_x4(py, dev, &ins, |a, f| dynamics::inverse_dynamics_x4(dev, &a[0], &a[1], &a[2], f, gravity))
     }
 
     /// (N, 8, 3): lagrangian, newton_euler, gravity (platform+legs normal, legs in plane,
@@ -356,11 +363,7 @@ impl PyDevice {
     ) -> Out<'py> {
         let dev = &self.dev;
         let ins = state_inputs([("theta", &theta), ("dtheta", &dtheta), ("tau", &tau)], force.as_ref())?;
-        let zero = [f64x4::ZERO; 3];
-        let (n, v) = map_x4(py, &ins, |a| {
-            dynamics::forward_dynamics_x4(dev, &a[0], &a[1], &a[2], a.get(3).unwrap_or(&zero), gravity)
-        }, explain(dev))?;
-        array(py, v, &[n, 3])
+        with_force_x4(py, dev, &ins, |a, f| dynamics::forward_dynamics_x4(dev, &a[0], &a[1], &a[2], f, gravity))
     }
 
     fn kinetic_energy<'py>(&self, py: Python<'py>, theta: Arr<'py>, dtheta: Arr<'py>) -> Out<'py> {

@@ -130,12 +130,20 @@ fn ring_capacity(ticks: u64) -> usize {
 }
 
 /// Run a session to its end and return its summary and telemetry.
-pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, String> {
-    if !(cfg.servo.rate_hz > 0.0 && cfg.servo.rate_hz.is_finite()) {
-        return Err(format!("rate {} Hz: must be a positive number", cfg.servo.rate_hz));
-    }
-    if !(cfg.duration > 0.0 && cfg.duration.is_finite()) {
-        return Err(format!("duration {} s: must be a positive number", cfg.duration));
+/// Every setting of a session in range, or an error naming it: nothing runs otherwise.
+fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), String> {
+    let positive = |what: &str, v: f64, unit: &str| {
+        if v > 0.0 && v.is_finite() {
+            Ok(())
+        } else {
+            Err(format!("{what} {v} {unit}: must be a positive number"))
+        }
+    };
+    positive("rate", cfg.servo.rate_hz, "Hz")?;
+    positive("duration", cfg.duration, "s")?;
+    positive("velocity filter cutoff", cfg.servo.velocity_cutoff_hz, "Hz")?;
+    if let Backend::Twin(tc) = &cfg.backend {
+        positive("twin max_step", tc.max_step, "s")?;
     }
     cfg.safety.check()?;
     // Soft walls as deep as half the workspace would push everywhere.
@@ -146,14 +154,6 @@ pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, String
             cfg.safety.wall_margin
         ));
     }
-    if !(cfg.servo.velocity_cutoff_hz > 0.0 && cfg.servo.velocity_cutoff_hz.is_finite()) {
-        return Err(format!("velocity filter cutoff {} Hz: must be a positive number", cfg.servo.velocity_cutoff_hz));
-    }
-    if let Backend::Twin(tc) = &cfg.backend {
-        if !(tc.max_step > 0.0 && tc.max_step.is_finite()) {
-            return Err(format!("twin max_step {} s: must be a positive number", tc.max_step));
-        }
-    }
     let fields = std::iter::once(&cfg.control).chain(cfg.schedule.iter().map(|(_, p)| p));
     for p in fields {
         if let Some(i) = p.field.scene_index() {
@@ -162,6 +162,11 @@ pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, String
             }
         }
     }
+    Ok(())
+}
+
+pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, String> {
+    check(&dev, &cfg)?;
     let ticks = (cfg.duration * cfg.servo.rate_hz).round().max(1.0) as u64;
     let clock = if cfg.realtime.is_some() { Clock::monotonic() } else { Clock::simulated() };
     let counts = dev.params.encoders.as_ref().map(|e| e.counts_per_turn).unwrap_or(1 << 20);
@@ -348,6 +353,8 @@ pub fn fault_json(f: &Fault) -> Value {
 fn summarize<D: HapticDevice>(cfg: &SessionConfig, stats: &RunStats, servo: &Servo<D>, faults: &[Fault]) -> Value {
     let us = 1e6;
     let (torque_scaled, force_limited) = servo.safety.saturation_counts();
+    // Release points not served on time either way: the strict count of a real-time run.
+    let missed = stats.deadline_misses + stats.skipped;
     json!({
         "scene": cfg.scene,
         "hand": cfg.hand,
@@ -361,10 +368,8 @@ fn summarize<D: HapticDevice>(cfg: &SessionConfig, stats: &RunStats, servo: &Ser
         "wall_time_s": stats.wall_time,
         "deadline_misses": stats.deadline_misses,
         "periods_skipped": stats.skipped,
-        // Release points not served on time either way: the strict count of a real-time run.
-        "release_points_missed": stats.deadline_misses + stats.skipped,
-        "release_points_missed_fraction":
-            (stats.deadline_misses + stats.skipped) as f64 / (stats.ticks + stats.skipped).max(1) as f64,
+        "release_points_missed": missed,
+        "release_points_missed_fraction": missed as f64 / (stats.ticks + stats.skipped).max(1) as f64,
         "overrun": cfg.realtime.map(|r| r.overrun.name()),
         "deadline_miss_fraction": stats.deadline_misses as f64 / stats.ticks.max(1) as f64,
         "period_jitter_p50_us": stats.lateness.quantile(0.5) * us,
