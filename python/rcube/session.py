@@ -63,6 +63,9 @@ SAFETY_KEYS = {
 }
 ARM_KEYS = ("mass", "stiffness", "damping")
 SCHEDULE_KEYS = ("scene", "anchor", "stiffness", "damping", "force", "gravity_compensation", "feedforward")
+#: The parameters of the force-field scenes, and which scene takes which (rendered scenes: none).
+SCENE_PARAMS = ("anchor", "stiffness", "damping", "force")
+PARAMS_OF = {"free": (), "spring": ("anchor", "stiffness", "damping"), "damping": ("damping",), "external": ("force",)}
 TICKS_TOPIC, FAULTS_TOPIC, SUMMARY_TOPIC = "/rcube/ticks", "/rcube/faults", "/rcube/summary"
 BATCH = 100
 _INT_COLUMNS = ("tick", "counts", "fault_bits")
@@ -232,17 +235,8 @@ def _schedule(schedule) -> list[tuple[float, dict]]:
         for k in ("gravity_compensation", "feedforward"):
             if k in changes:
                 c[k] = _bool(f"schedule[{i}] {k}", changes[k])
-        if c.get("scene") not in (None, "free", "spring", "damping", "external"):
-            params = sorted(set(c) & {"anchor", "stiffness", "damping", "force"})
-            if params:
-                raise ValueError(f"schedule[{i}]: {params[0]} does not apply to the {c['scene']!r} scene")
-        if "force" in c and c.get("scene", "external") != "external":
-            raise ValueError(f"schedule[{i}]: force is the external scene's; scene is {c['scene']!r}")
         out.append((t, c))
     return out
-
-
-_PARAMS_OF = {"free": (), "spring": ("anchor", "stiffness", "damping"), "damping": ("damping",), "external": ("force",)}
 
 
 def _check_schedule_scenes(scene: str, sched) -> None:
@@ -250,8 +244,8 @@ def _check_schedule_scenes(scene: str, sched) -> None:
     current = scene
     for i, (_, c) in sorted(enumerate(sched), key=lambda e: e[1][0]):
         current = c.get("scene", current)
-        allowed = _PARAMS_OF.get(current, ())
-        for k in ("anchor", "stiffness", "damping", "force"):
+        allowed = PARAMS_OF.get(current, ())
+        for k in SCENE_PARAMS:
             if k in c and k not in allowed:
                 raise ValueError(f"schedule[{i}]: {k} does not apply to the {current!r} scene in force then")
 
@@ -353,11 +347,8 @@ class Session:
             raise ValueError(f"duration × rate = {c['duration'] * c['rate']:.3g} ticks: too many")
         params = _scene_params("", {"anchor": anchor, "stiffness": stiffness, "damping": damping, "force": force},
                                allow_nonfinite_force=True)
-        wrong = {"free": ("anchor", "stiffness", "damping", "force"), "spring": ("force",),
-                 "damping": ("anchor", "stiffness", "force"), "external": ("anchor", "stiffness", "damping")
-                 }.get(scene, ("anchor", "stiffness", "damping", "force"))
-        for k in wrong:
-            if k in params:
+        for k in params:
+            if k not in PARAMS_OF.get(scene, ()):
                 raise ValueError(f"{k} does not apply to the {scene!r} scene")
         c.update(params)
         c["refuse_nonpassive"] = _bool("refuse_nonpassive", refuse_nonpassive)
@@ -436,10 +427,9 @@ class Session:
             raise ValueError(f"{twin_only[0]} is a setting of the twin: a playback replays the recorded sensors")
         kw: dict[str, Any] = {"scene": cfg.get("scene", "free"), "rate": cfg.get("rate", 10_000.0)}
         # The recorded scene's parameters go with it: another scene given here leaves them out.
-        scene_params = ("anchor", "stiffness", "damping", "force")
         same_scene = overrides.get("scene", kw["scene"]) == kw["scene"]
-        for k in scene_params + ("gravity_compensation", "feedforward"):
-            if k in cfg and (same_scene or k not in scene_params):
+        for k in SCENE_PARAMS + ("gravity_compensation", "feedforward"):
+            if k in cfg and (same_scene or k not in SCENE_PARAMS):
                 kw[k] = cfg[k]
         safety = {k: (tuple(v) if isinstance(v, list) else v) for k, v in cfg.items() if k in SAFETY_KEYS}
         if safety:
@@ -572,18 +562,18 @@ class Recording:
 
 def read_recording(path: str | os.PathLike, telemetry: bool = True) -> Recording:
     """Read an rcube MCAP file (with the `mcap` package)."""
-    from mcap.reader import make_reader
-
     p = os.fspath(path)
     try:
-        return _read_recording(p, telemetry, make_reader)
+        return _read_recording(p, telemetry)
     except (ValueError, OSError):
         raise
     except Exception as e:  # the mcap package's own errors: a file that is not a whole MCAP file
         raise ValueError(f"{p}: not a readable MCAP recording ({type(e).__name__}: {e})") from None
 
 
-def _read_recording(p: str, telemetry: bool, make_reader) -> Recording:
+def _read_recording(p: str, telemetry: bool) -> Recording:
+    from mcap.reader import make_reader
+
     with open(p, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
