@@ -13,67 +13,17 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use rcube_runtime::render::vec3::{add, scale, V3};
+use rcube_runtime::render::vec3::{scale, V3};
+#[path = "../tests/shapes/mod.rs"]
+mod shapes;
+use shapes::{icosahedron, mm, octahedron};
+
 use rcube_runtime::render::{render, ForceField, Ice, Object, Scene, SceneState, Texture};
 
 const T: f64 = 1e-4;
-const MM: f64 = 1e-3;
 
-fn mm(v: V3) -> V3 {
-    scale(v, MM)
-}
 
-fn icosahedron(c: V3, r: f64, k: f64) -> Object {
-    let g = (1.0 + 5f64.sqrt()) / 2.0;
-    let raw = [
-        [-1.0, g, 0.0],
-        [1.0, g, 0.0],
-        [-1.0, -g, 0.0],
-        [1.0, -g, 0.0],
-        [0.0, -1.0, g],
-        [0.0, 1.0, g],
-        [0.0, -1.0, -g],
-        [0.0, 1.0, -g],
-        [g, 0.0, -1.0],
-        [g, 0.0, 1.0],
-        [-g, 0.0, -1.0],
-        [-g, 0.0, 1.0],
-    ];
-    let s = r / (1.0 + g * g).sqrt();
-    let v: Vec<V3> = raw.iter().map(|p| add(mm(c), scale(*p, s * MM))).collect();
-    let t = [
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    Object::mesh(v, &t, k).unwrap()
-}
 
-fn octahedron(c: V3, r: f64, k: f64) -> Object {
-    let v: Vec<V3> = [[r, 0.0, 0.0], [-r, 0.0, 0.0], [0.0, r, 0.0], [0.0, -r, 0.0], [0.0, 0.0, r], [0.0, 0.0, -r]]
-        .iter()
-        .map(|p| mm(add(*p, c)))
-        .collect();
-    let t = [[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
-    Object::mesh(v, &t, k).unwrap()
-}
 
 fn ten_objects() -> Scene {
     let tex = Texture { amplitude: 0.25e-3, wavelength: 3e-3, noise: 0.05e-3, seed: 7 };

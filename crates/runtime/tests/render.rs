@@ -17,6 +17,8 @@ use rcube_runtime::render::{
 use rcube_runtime::HandScript;
 
 mod alloc_counter;
+mod shapes;
+use shapes::{mm, octahedron, MM};
 use alloc_counter::counted;
 
 // ---------------------------------------------------------------------------------------
@@ -24,11 +26,7 @@ use alloc_counter::counted;
 
 /// The servo period at 10 kHz (s).
 const T: f64 = 1e-4;
-const MM: f64 = 1e-3;
 
-fn mm(v: V3) -> V3 {
-    scale(v, MM)
-}
 
 /// splitmix64, uniform in [lo, hi).
 struct Rng(u64);
@@ -81,15 +79,6 @@ fn drive(
     }
 }
 
-/// A closed octahedron |x| + |y| + |z| = r about c (mm), triangles wound outward.
-fn octahedron(c: V3, r: f64, k: f64) -> Object {
-    let v: Vec<V3> = [[r, 0.0, 0.0], [-r, 0.0, 0.0], [0.0, r, 0.0], [0.0, -r, 0.0], [0.0, 0.0, r], [0.0, 0.0, -r]]
-        .iter()
-        .map(|p| mm(add(*p, c)))
-        .collect();
-    let t = [[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
-    Object::mesh(v, &t, k).unwrap()
-}
 
 /// A regular tetrahedron about c (mm), each face wound to face away from the centre.
 fn tetrahedron(c: V3, s: f64, k: f64) -> Object {
