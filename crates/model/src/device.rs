@@ -179,12 +179,7 @@ impl Device {
             LegConstants {
                 theta_max: (l.workspace / (2.0 * l.l1)).asin(),
                 normal_mass: params.platform_mass + l.m4 + l.m5,
-                shaft_inertia: l.rotor
-                    + l.i1
-                    + l.m1 * l.lm1 * l.lm1
-                    + l.m2 * l.l1 * l.l1
-                    + l.i3
-                    + l.m3 * l.lm3 * l.lm3,
+                shaft_inertia: l.rotor + l.i1 + l.m1 * l.lm1 * l.lm1 + l.m2 * l.l1 * l.l1 + l.i3 + l.m3 * l.lm3 * l.lm3,
                 parallelogram_moment: l.m1 * l.lm1 + l.m2 * l.l1 + l.m3 * l.lm3,
                 inv_2l4l5: 1.0 / (2.0 * l.l4 * l.l5),
                 inv_l4: 1.0 / l.l4,

@@ -4,9 +4,7 @@
 
 use serde::Deserialize;
 
-use crate::device::{
-    Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, LegParams, MotorParams, WristParams,
-};
+use crate::device::{Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, LegParams, MotorParams, WristParams};
 use crate::error::DeviceError;
 
 /// The device-file format this crate reads.
@@ -123,34 +121,26 @@ fn need<T: Clone>(v: &Option<T>, field: &str, table: &str) -> Result<T, DeviceEr
 /// Read and validate a device file; every error is prefixed with the file's path.
 pub fn from_toml_file(path: &std::path::Path) -> Result<Device, DeviceError> {
     let shown = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| DeviceError::InFile {
-        path: shown.clone(),
-        source: Box::new(DeviceError::Io(e.to_string())),
-    })?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| DeviceError::InFile { path: shown.clone(), source: Box::new(DeviceError::Io(e.to_string())) })?;
     from_toml_str(&text, &shown)
 }
 
 /// Parse and validate a device file's text; `origin` names it in error messages.
 pub fn from_toml_str(text: &str, origin: &str) -> Result<Device, DeviceError> {
-    params_from_toml_str(text)
-        .and_then(Device::new)
-        .map_err(|e| DeviceError::InFile { path: origin.into(), source: Box::new(e) })
+    params_from_toml_str(text).and_then(Device::new).map_err(|e| DeviceError::InFile { path: origin.into(), source: Box::new(e) })
 }
 
 /// Parse a device file into SI parameters (not yet validated beyond presence and syntax).
 pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
     // The version first, so that a file of another version is not reported as typos.
-    let table: toml::Table =
-        toml::from_str(text).map_err(|e| DeviceError::Syntax(e.to_string().trim().into()))?;
+    let table: toml::Table = toml::from_str(text).map_err(|e| DeviceError::Syntax(e.to_string().trim().into()))?;
     match table.get("format_version") {
-        None => {
-            return Err(DeviceError::Missing { field: "format_version".into(), table: "top level".into() })
-        }
+        None => return Err(DeviceError::Missing { field: "format_version".into(), table: "top level".into() }),
         Some(toml::Value::Integer(v)) if *v == FORMAT_VERSION as i64 => {}
         Some(v) => return Err(DeviceError::Version { found: v.to_string(), supported: FORMAT_VERSION }),
     }
-    let doc: FileDoc =
-        toml::from_str(text).map_err(|e| DeviceError::Syntax(e.to_string().trim().into()))?;
+    let doc: FileDoc = toml::from_str(text).map_err(|e| DeviceError::Syntax(e.to_string().trim().into()))?;
 
     let base = doc.base.as_ref().ok_or_else(|| DeviceError::Missing { field: "base".into(), table: "base".into() })?;
     let base = BaseParams {
@@ -159,10 +149,10 @@ pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
         alpha: base.alpha_deg.unwrap_or(0.0).to_radians(),
         gravity: base.gravity_m_s2.unwrap_or(9.81),
     };
-    let platform = doc.platform.as_ref().ok_or_else(|| DeviceError::Missing {
-        field: "platform.mass_g".into(),
-        table: "platform".into(),
-    })?;
+    let platform = doc
+        .platform
+        .as_ref()
+        .ok_or_else(|| DeviceError::Missing { field: "platform.mass_g".into(), table: "platform".into() })?;
     let platform_mass = need(&platform.mass_g, "platform.mass_g", "platform")? * G;
 
     let common = doc.leg.clone().unwrap_or_default();
@@ -239,10 +229,7 @@ fn leg_params(k: usize, common: &FileLeg, own: Option<&FileLeg>) -> Result<LegPa
         ($f:ident) => {
             own.and_then(|o| o.$f.clone())
                 .or_else(|| common.$f.clone())
-                .ok_or_else(|| DeviceError::Missing {
-                    field: format!("leg{}.{}", k, stringify!($f)),
-                    table: table.clone(),
-                })?
+                .ok_or_else(|| DeviceError::Missing { field: format!("leg{}.{}", k, stringify!($f)), table: table.clone() })?
         };
     }
     let pair = |v: [f64; 2]| [v[0] * MM, v[1] * MM];
@@ -316,12 +303,7 @@ pub fn to_toml_string(p: &DeviceParams) -> String {
             let _ = writeln!(s, "{key} = {v:?}");
         }
         let _ = writeln!(s, "lm4_mm = {}\nlm5_mm = {}", pr(l.lm4), pr(l.lm5));
-        let _ = writeln!(
-            s,
-            "coupler_joint_mm = {}\nplatform_joint_mm = {}\n",
-            pr(l.coupler_joint),
-            pr(l.platform_joint)
-        );
+        let _ = writeln!(s, "coupler_joint_mm = {}\nplatform_joint_mm = {}\n", pr(l.coupler_joint), pr(l.platform_joint));
     }
     let w = &p.wrist;
     let _ = writeln!(

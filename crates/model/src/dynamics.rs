@@ -15,13 +15,21 @@ use crate::device::Device;
 use crate::frames::triad;
 use crate::leg::{perp, LegPlane, V2};
 use crate::real::Real;
-pub use wide::f64x4;
 use crate::statics::{add_leg_forces, gravity_parts_at, GravityParts};
+pub use wide::f64x4;
 
 /// End velocities and accelerations of leg i in its plane: p_i3 moves along U_n with
 /// l_i1 cos θ_i, p_i5 with the wrist point's U_a and U_n components.
 #[inline(always)]
-fn leg_ends(dev: &Device, cfg: &Configuration, i: usize, wd: &[f64; 3], wdd: &[f64; 3], dth: &Vector3<f64>, ddth: &Vector3<f64>) -> (V2, V2, V2, V2) {
+fn leg_ends(
+    dev: &Device,
+    cfg: &Configuration,
+    i: usize,
+    wd: &[f64; 3],
+    wdd: &[f64; 3],
+    dth: &Vector3<f64>,
+    ddth: &Vector3<f64>,
+) -> (V2, V2, V2, V2) {
     let (_, a, n) = triad(i);
     let l1 = dev.params.legs[i].l1;
     let (s, c) = (cfg.sin[i], cfg.cos[i]);
@@ -295,9 +303,7 @@ pub fn potential_energy(dev: &Device, theta: &Vector3<f64>) -> f64 {
         let lp = &cfg.legs[i];
         let c4 = lp.p3 + lp.r4;
         let c5 = lp.p4 + lp.r5;
-        mgx += (l.m4 + l.m5) * g[i] * cfg.wrist[i]
-            + g[a] * (l.m4 * c4.x + l.m5 * c5.x)
-            + g[n] * (l.m4 * c4.y + l.m5 * c5.y);
+        mgx += (l.m4 + l.m5) * g[i] * cfg.wrist[i] + g[a] * (l.m4 * c4.x + l.m5 * c5.x) + g[n] * (l.m4 * c4.y + l.m5 * c5.y);
     }
     -mgx
 }

@@ -57,16 +57,7 @@ pub enum ModelError {
          U{axis} coordinate {value_mm:.6} mm is not in [{lo_mm:.6}, {hi_mm:.6}] mm \
          (leg {axis} joint limit ±{limit_deg:.4}°)"
     )]
-    OutsideWorkspace {
-        axis: usize,
-        x_mm: f64,
-        y_mm: f64,
-        z_mm: f64,
-        value_mm: f64,
-        lo_mm: f64,
-        hi_mm: f64,
-        limit_deg: f64,
-    },
+    OutsideWorkspace { axis: usize, x_mm: f64, y_mm: f64, z_mm: f64, value_mm: f64, lo_mm: f64, hi_mm: f64, limit_deg: f64 },
     #[error("{what} is not finite: {value}")]
     NotFinite { what: &'static str, value: f64 },
     #[error(

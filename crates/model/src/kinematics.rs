@@ -80,12 +80,7 @@ pub fn joint_velocity(dev: &Device, theta: &Vector3<f64>, v: &Vector3<f64>) -> R
 
 /// Ẅ_ri = l_i1 (cos θ_i θ̈_i − sin θ_i θ̇_i²).
 #[inline]
-pub fn cartesian_acceleration(
-    dev: &Device,
-    theta: &Vector3<f64>,
-    dtheta: &Vector3<f64>,
-    ddtheta: &Vector3<f64>,
-) -> Vector3<f64> {
+pub fn cartesian_acceleration(dev: &Device, theta: &Vector3<f64>, dtheta: &Vector3<f64>, ddtheta: &Vector3<f64>) -> Vector3<f64> {
     Vector3::from_fn(|i, _| {
         let (s, c) = sincos(theta[i]);
         dev.params.legs[i].l1 * (c * ddtheta[i] - s * dtheta[i] * dtheta[i])

@@ -6,8 +6,8 @@
 //! same code evaluates one state (f64) or four (f64x4).
 
 use crate::device::{LegConstants, LegParams};
-pub use crate::real::{cross, perp, V2};
 use crate::real::Real;
+pub use crate::real::{cross, perp, V2};
 
 /// Leg i's configuration in its plane. Positions are absolute components along (U_a, U_n).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -87,15 +87,8 @@ pub fn body_poses_at(dev: &Device, cfg: &Configuration) -> BodyPoses {
             link4: Pose { rotation: link_rot(lp.e4, lp.n4), position: p3, com: lift(i, w, lp.p3 + lp.r4) },
             link5: Pose { rotation: link_rot(lp.e5, lp.n5), position: p4, com: lift(i, w, lp.p4 + lp.r5) },
         });
-        points[i] = Some(LegPoints {
-            pivot,
-            tip,
-            crank3_pivot: pivot3,
-            crank3_tip: pivot3 + l.l1 * u,
-            p3,
-            p4,
-            p5: lift(i, w, lp.p5),
-        });
+        points[i] =
+            Some(LegPoints { pivot, tip, crank3_pivot: pivot3, crank3_tip: pivot3 + l.l1 * u, p3, p4, p5: lift(i, w, lp.p5) });
     }
     BodyPoses {
         legs: legs.map(Option::unwrap),

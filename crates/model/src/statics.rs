@@ -56,7 +56,12 @@ pub fn gravity_parts_at(dev: &Device, cfg: &Configuration) -> GravityParts {
         let (r3, r5) = cfg.legs[i].reactions(l, V2::zeros(), V2::zeros(), 0.0, 0.0, V2::new(g[a], g[n]));
         add_leg_forces(dev, cfg, i, r3, r5, &mut in_plane);
     }
-    GravityParts { platform_and_legs_normal: normal, legs_in_plane: in_plane, parallelograms: para, total: normal + in_plane + para }
+    GravityParts {
+        platform_and_legs_normal: normal,
+        legs_in_plane: in_plane,
+        parallelograms: para,
+        total: normal + in_plane + para,
+    }
 }
 
 /// Gravity torque split by source at θ.

@@ -52,24 +52,30 @@ pub fn check(p: &DeviceParams) -> Result<(), DeviceError> {
     for (k, l) in p.legs.iter().enumerate() {
         let n = k + 1;
         let f = |name: &str| format!("leg{n}.{name}");
-        for (name, v) in [("s_mm", l.s), ("workspace_mm", l.workspace), ("l1_mm", l.l1), ("l2_mm", l.l2),
-            ("l3_mm", l.l3), ("l4_mm", l.l4), ("l5_mm", l.l5)]
-        {
+        for (name, v) in [
+            ("s_mm", l.s),
+            ("workspace_mm", l.workspace),
+            ("l1_mm", l.l1),
+            ("l2_mm", l.l2),
+            ("l3_mm", l.l3),
+            ("l4_mm", l.l4),
+            ("l5_mm", l.l5),
+        ] {
             positive(f(name), v, MM)?;
         }
         for (name, v) in [("m1_g", l.m1), ("m2_g", l.m2), ("m3_g", l.m3), ("m4_g", l.m4), ("m5_g", l.m5)] {
             positive(f(name), v, 1e-3)?;
         }
-        for (name, v) in [("i1_kg_mm2", l.i1), ("i3_kg_mm2", l.i3), ("i4_kg_mm2", l.i4),
-            ("i5_kg_mm2", l.i5), ("rotor_kg_mm2", l.rotor)]
+        for (name, v) in
+            [("i1_kg_mm2", l.i1), ("i3_kg_mm2", l.i3), ("i4_kg_mm2", l.i4), ("i5_kg_mm2", l.i5), ("rotor_kg_mm2", l.rotor)]
         {
             positive(f(name), v, 1e-6)?;
         }
         for (name, v) in [("lm1_mm", l.lm1), ("lm3_mm", l.lm3)] {
             finite(f(name), v, MM)?;
         }
-        for (name, v) in [("lm4_mm", l.lm4), ("lm5_mm", l.lm5), ("coupler_joint_mm", l.coupler_joint),
-            ("platform_joint_mm", l.platform_joint)]
+        for (name, v) in
+            [("lm4_mm", l.lm4), ("lm5_mm", l.lm5), ("coupler_joint_mm", l.coupler_joint), ("platform_joint_mm", l.platform_joint)]
         {
             for (j, x) in v.iter().enumerate() {
                 finite(format!("leg{n}.{name}[{j}]"), *x, MM)?;
@@ -122,7 +128,11 @@ pub fn check(p: &DeviceParams) -> Result<(), DeviceError> {
         for (name, v) in [("friction.viscous_nm_s_per_rad", f.viscous), ("friction.coulomb_nm", f.coulomb)] {
             finite(name.into(), v, 1.0)?;
             if v < 0.0 {
-                return Err(DeviceError::Invalid { field: name.into(), value: v.to_string(), reason: "must be zero or positive".into() });
+                return Err(DeviceError::Invalid {
+                    field: name.into(),
+                    value: v.to_string(),
+                    reason: "must be zero or positive".into(),
+                });
             }
         }
     }

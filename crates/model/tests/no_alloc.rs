@@ -102,7 +102,9 @@ fn single_state_calls_do_not_allocate(dev: &Device, seed: u64) {
         for gravity in [true, false] {
             assert_no_alloc("dynamics::inverse_dynamics", || dynamics::inverse_dynamics(dev, th, dth, ddth, f, gravity));
             assert_no_alloc("dynamics::inverse_dynamics_at", || dynamics::inverse_dynamics_at(dev, &cfg, dth, ddth, f, gravity));
-            assert_no_alloc("dynamics::inverse_dynamics_parts", || dynamics::inverse_dynamics_parts(dev, th, dth, ddth, f, gravity));
+            assert_no_alloc("dynamics::inverse_dynamics_parts", || {
+                dynamics::inverse_dynamics_parts(dev, th, dth, ddth, f, gravity)
+            });
             let tau = dynamics::inverse_dynamics(dev, th, dth, ddth, f, gravity);
             assert_no_alloc("dynamics::forward_dynamics", || dynamics::forward_dynamics(dev, th, dth, &tau, f, gravity));
         }

@@ -236,7 +236,10 @@ fn forward_inverts_inverse(dev: &Device, seed: u64, what: &str) {
             let tau = dynamics::inverse_dynamics(dev, &s.theta, &s.dtheta, &s.ddtheta, &force, gravity);
             let dd = dynamics::forward_dynamics(dev, &s.theta, &s.dtheta, &tau, &force, gravity);
             let err = inf(&(dd - s.ddtheta)) / inf(&s.ddtheta);
-            assert!(err <= 1e-9, "{what}: forward dynamics does not recover θ̈ (rel. {err:e}, gravity {gravity}) at {s:?}: {dd:?}");
+            assert!(
+                err <= 1e-9,
+                "{what}: forward dynamics does not recover θ̈ (rel. {err:e}, gravity {gravity}) at {s:?}: {dd:?}"
+            );
         }
     }
 }
@@ -625,9 +628,15 @@ fn wrist_orientation() {
         let [w, x, y, z] = wrist::handle_quaternion(&dev, &q);
         assert!(w >= 0.0 && ((w * w + x * x + y * y + z * z) - 1.0).abs() <= 1e-15);
         let from_q = Matrix3::new(
-            1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y),
-            2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x),
-            2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y),
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
         );
         assert!((from_q - r).amax() <= 1e-14, "quaternion ≠ rotation at q = {q:?}");
     }
@@ -650,10 +659,12 @@ fn wrist_calibration_recovers_known_gains_and_offsets() {
     use rcube_model::wrist::calibrate;
     let gain = [1.19, -0.87, 1.05];
     let offset = [2.41, 2.62, 2.5];
-    let poses: Vec<[f64; 3]> = (0..7).map(|k| {
-        let t = k as f64 / 6.0 - 0.5;
-        [1.2 * t, -0.8 * t + 0.1 * t * t, 2.0 * t]
-    }).collect();
+    let poses: Vec<[f64; 3]> = (0..7)
+        .map(|k| {
+            let t = k as f64 / 6.0 - 0.5;
+            [1.2 * t, -0.8 * t + 0.1 * t * t, 2.0 * t]
+        })
+        .collect();
     let readings: Vec<[f64; 3]> = poses.iter().map(|q| std::array::from_fn(|j| q[j] / gain[j] + offset[j])).collect();
     let cal = calibrate(&readings, &poses).unwrap();
     for j in 0..3 {

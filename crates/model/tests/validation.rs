@@ -306,7 +306,10 @@ fn crank_must_reach_the_workspace() {
             DeviceError::Unreachable { leg, side_mm, l1_mm, min_l1_mm } => {
                 assert_eq!(*leg, n);
                 let s: f64 = side.parse().unwrap();
-                assert!((side_mm - s).abs() <= 1e-12 && (l1_mm - 65.0).abs() <= 1e-12 && (min_l1_mm - s / 2.0).abs() <= 1e-12, "{e:?}");
+                assert!(
+                    (side_mm - s).abs() <= 1e-12 && (l1_mm - 65.0).abs() <= 1e-12 && (min_l1_mm - s / 2.0).abs() <= 1e-12,
+                    "{e:?}"
+                );
             }
             other => panic!("{other:?}"),
         }
@@ -451,7 +454,12 @@ fn check_reported_point(b: &Band, witness: &Device) {
     let p = b.at_mm * 1e-3;
     assert!(in_cube(witness, &p), "reported point {:?} mm outside the workspace cube ({})", b.at_mm, b.msg);
     let d = leg_distance(witness, b.leg - 1, &p);
-    assert!((d * 1e3 - b.dist_mm).abs() <= 1e-9, "at the reported point the distance is {} mm, reported {} mm", d * 1e3, b.dist_mm);
+    assert!(
+        (d * 1e3 - b.dist_mm).abs() <= 1e-9,
+        "at the reported point the distance is {} mm, reported {} mm",
+        d * 1e3,
+        b.dist_mm
+    );
     // It is the extreme of the leg's whole range, and the witness agrees on that range.
     let r = leg_reach(witness, b.leg - 1);
     assert!((r.min * 1e3 - b.min_mm).abs() <= 1e-9 && (r.max * 1e3 - b.max_mm).abs() <= 1e-9);
@@ -467,7 +475,13 @@ fn check_reach_over_cube(dev: &Device, i: usize, seed: u64) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     let mut visit = |p: Vector3<f64>| {
         let d = leg_distance(dev, i, &p);
-        assert!(d >= r.min * (1.0 - 1e-12) && d <= r.max * (1.0 + 1e-12), "leg {}: {d} outside {}..{} at {p:?}", i + 1, r.min, r.max);
+        assert!(
+            d >= r.min * (1.0 - 1e-12) && d <= r.max * (1.0 + 1e-12),
+            "leg {}: {d} outside {}..{} at {p:?}",
+            i + 1,
+            r.min,
+            r.max
+        );
         lo = lo.min(d);
         hi = hi.max(d);
     };
@@ -654,7 +668,27 @@ fn device_file_round_trips() {
 fn numbers(p: &rcube_model::DeviceParams) -> Vec<f64> {
     let mut v = vec![p.base.alpha, p.base.beta, p.base.gamma, p.base.gravity, p.platform_mass, p.singularity_margin];
     for l in &p.legs {
-        v.extend([l.s, l.workspace, l.l1, l.l2, l.l3, l.l4, l.l5, l.m1, l.m2, l.m3, l.m4, l.m5, l.i1, l.i3, l.i4, l.i5, l.rotor, l.lm1, l.lm3]);
+        v.extend([
+            l.s,
+            l.workspace,
+            l.l1,
+            l.l2,
+            l.l3,
+            l.l4,
+            l.l5,
+            l.m1,
+            l.m2,
+            l.m3,
+            l.m4,
+            l.m5,
+            l.i1,
+            l.i3,
+            l.i4,
+            l.i5,
+            l.rotor,
+            l.lm1,
+            l.lm3,
+        ]);
         v.extend(l.lm4.iter().chain(&l.lm5).chain(&l.coupler_joint).chain(&l.platform_joint));
     }
     v.extend(p.wrist.gain.iter().chain(&p.wrist.offset));
@@ -680,13 +714,31 @@ fn device_file_round_trips_parameters_made_in_code() {
         let mut p = Device::prototype().params;
         let mut jiggle = |x: &mut f64| *x *= 1.0 + rng.sym(1e-3);
         for l in p.legs.iter_mut() {
-            for x in [&mut l.s, &mut l.workspace, &mut l.l1, &mut l.l2, &mut l.l4, &mut l.l5, &mut l.m1, &mut l.m2, &mut l.m3,
-                &mut l.m4, &mut l.m5, &mut l.i1, &mut l.i3, &mut l.i4, &mut l.i5, &mut l.rotor, &mut l.lm1, &mut l.lm3]
-            {
+            for x in [
+                &mut l.s,
+                &mut l.workspace,
+                &mut l.l1,
+                &mut l.l2,
+                &mut l.l4,
+                &mut l.l5,
+                &mut l.m1,
+                &mut l.m2,
+                &mut l.m3,
+                &mut l.m4,
+                &mut l.m5,
+                &mut l.i1,
+                &mut l.i3,
+                &mut l.i4,
+                &mut l.i5,
+                &mut l.rotor,
+                &mut l.lm1,
+                &mut l.lm3,
+            ] {
                 jiggle(x);
             }
             l.l3 = l.l1;
-            for x in l.lm4.iter_mut().chain(l.lm5.iter_mut()).chain(l.coupler_joint.iter_mut()).chain(l.platform_joint.iter_mut()) {
+            for x in l.lm4.iter_mut().chain(l.lm5.iter_mut()).chain(l.coupler_joint.iter_mut()).chain(l.platform_joint.iter_mut())
+            {
                 jiggle(x);
             }
         }

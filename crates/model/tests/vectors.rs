@@ -85,18 +85,46 @@ fn four_lane_kernel_is_bit_identical_to_single_state() {
         };
         let lanes = |key: &str| [pick(key, 0), pick(key, 1), pick(key, 2)];
         for gravity in [true, false] {
-            let tau = dynamics::inverse_dynamics_x4(&dev, &lanes("theta_rad"), &lanes("dtheta_rad_s"), &lanes("ddtheta_rad_s2"), &lanes("force_R_N"), gravity);
+            let tau = dynamics::inverse_dynamics_x4(
+                &dev,
+                &lanes("theta_rad"),
+                &lanes("dtheta_rad_s"),
+                &lanes("ddtheta_rad_s2"),
+                &lanes("force_R_N"),
+                gravity,
+            );
             for (k, s) in chunk.iter().enumerate() {
-                let one = dynamics::inverse_dynamics(&dev, &v3(&s["theta_rad"]), &v3(&s["dtheta_rad_s"]), &v3(&s["ddtheta_rad_s2"]), &v3(&s["force_R_N"]), gravity);
+                let one = dynamics::inverse_dynamics(
+                    &dev,
+                    &v3(&s["theta_rad"]),
+                    &v3(&s["dtheta_rad_s"]),
+                    &v3(&s["ddtheta_rad_s2"]),
+                    &v3(&s["force_R_N"]),
+                    gravity,
+                );
                 for i in 0..3 {
                     assert_eq!(tau[i].as_array()[k].to_bits(), one[i].to_bits(), "lane {k}, motor {i}");
                 }
             }
             // Forward dynamics from the same states' torques, and the mass matrix.
-            let ddth = dynamics::forward_dynamics_x4(&dev, &lanes("theta_rad"), &lanes("dtheta_rad_s"), &tau, &lanes("force_R_N"), gravity);
+            let ddth = dynamics::forward_dynamics_x4(
+                &dev,
+                &lanes("theta_rad"),
+                &lanes("dtheta_rad_s"),
+                &tau,
+                &lanes("force_R_N"),
+                gravity,
+            );
             for (k, s) in chunk.iter().enumerate() {
                 let tau_k = rcube_model::Vector3::from_fn(|i, _| tau[i].as_array()[k]);
-                let one = dynamics::forward_dynamics(&dev, &v3(&s["theta_rad"]), &v3(&s["dtheta_rad_s"]), &tau_k, &v3(&s["force_R_N"]), gravity);
+                let one = dynamics::forward_dynamics(
+                    &dev,
+                    &v3(&s["theta_rad"]),
+                    &v3(&s["dtheta_rad_s"]),
+                    &tau_k,
+                    &v3(&s["force_R_N"]),
+                    gravity,
+                );
                 for i in 0..3 {
                     assert_eq!(ddth[i].as_array()[k].to_bits(), one[i].to_bits(), "forward dynamics: lane {k}, motor {i}");
                 }

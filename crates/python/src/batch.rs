@@ -37,9 +37,7 @@ pub fn rows<'py>(name: &'static str, a: &'py PyReadonlyArray2<'py, f64>) -> PyRe
     if shape[1] != 3 {
         return Err(PyValueError::new_err(format!("{name} must have shape (N, 3), got {shape:?}")));
     }
-    let data = a
-        .as_slice()
-        .map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))?;
+    let data = a.as_slice().map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))?;
     Ok(Input { name, data })
 }
 

@@ -6,8 +6,7 @@ use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rcube_model::{
-    device_file, dynamics, kinematics, leg_reach, poses, statics, wrist, Configuration, Device, DeviceError,
-    Matrix3, Vector3,
+    device_file, dynamics, kinematics, leg_reach, poses, statics, wrist, Configuration, Device, DeviceError, Matrix3, Vector3,
 };
 
 use crate::batch::{array, map, map_x4, rows, Input};
@@ -15,9 +14,7 @@ use rcube_model::dynamics::f64x4;
 
 fn device_error(e: DeviceError) -> PyErr {
     match &e {
-        DeviceError::InFile { source, .. } if matches!(**source, DeviceError::Io(_)) => {
-            PyOSError::new_err(e.to_string())
-        }
+        DeviceError::InFile { source, .. } if matches!(**source, DeviceError::Io(_)) => PyOSError::new_err(e.to_string()),
         _ => PyValueError::new_err(e.to_string()),
     }
 }
@@ -116,11 +113,29 @@ impl PyDevice {
         for (l, k) in p.legs.iter().zip(self.dev.legs.iter()) {
             let ld = PyDict::new(py);
             for (key, v) in [
-                ("s", l.s), ("workspace", l.workspace), ("l1", l.l1), ("l2", l.l2), ("l3", l.l3),
-                ("l4", l.l4), ("l5", l.l5), ("m1", l.m1), ("m2", l.m2), ("m3", l.m3), ("m4", l.m4),
-                ("m5", l.m5), ("i1", l.i1), ("i3", l.i3), ("i4", l.i4), ("i5", l.i5), ("rotor", l.rotor),
-                ("lm1", l.lm1), ("lm3", l.lm3), ("theta_max", k.theta_max), ("normal_mass", k.normal_mass),
-                ("shaft_inertia", k.shaft_inertia), ("parallelogram_moment", k.parallelogram_moment),
+                ("s", l.s),
+                ("workspace", l.workspace),
+                ("l1", l.l1),
+                ("l2", l.l2),
+                ("l3", l.l3),
+                ("l4", l.l4),
+                ("l5", l.l5),
+                ("m1", l.m1),
+                ("m2", l.m2),
+                ("m3", l.m3),
+                ("m4", l.m4),
+                ("m5", l.m5),
+                ("i1", l.i1),
+                ("i3", l.i3),
+                ("i4", l.i4),
+                ("i5", l.i5),
+                ("rotor", l.rotor),
+                ("lm1", l.lm1),
+                ("lm3", l.lm3),
+                ("theta_max", k.theta_max),
+                ("normal_mass", k.normal_mass),
+                ("shaft_inertia", k.shaft_inertia),
+                ("parallelogram_moment", k.parallelogram_moment),
             ] {
                 ld.set_item(key, v)?;
             }
@@ -194,118 +209,186 @@ impl PyDevice {
 
     fn forward_kinematics<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("theta", &theta)?], 3, |a, o| {
-            put3(o, &kinematics::forward(dev, &a[0]));
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("theta", &theta)?],
+            3,
+            |a, o| {
+                put3(o, &kinematics::forward(dev, &a[0]));
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3])
     }
 
     fn inverse_kinematics<'py>(&self, py: Python<'py>, p: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("p", &p)?], 3, |a, o| {
-            put3(o, &kinematics::inverse(dev, &a[0]).map_err(|e| e.to_string())?);
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("p", &p)?],
+            3,
+            |a, o| {
+                put3(o, &kinematics::inverse(dev, &a[0]).map_err(|e| e.to_string())?);
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3])
     }
 
     fn jacobian<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("theta", &theta)?], 9, |a, o| {
-            put33(o, &kinematics::jacobian(dev, &a[0]));
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("theta", &theta)?],
+            9,
+            |a, o| {
+                put33(o, &kinematics::jacobian(dev, &a[0]));
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3, 3])
     }
 
     fn cartesian_velocity<'py>(&self, py: Python<'py>, theta: Arr<'py>, dtheta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("theta", &theta)?, rows("dtheta", &dtheta)?], 3, |a, o| {
-            put3(o, &kinematics::cartesian_velocity(dev, &a[0], &a[1]));
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("theta", &theta)?, rows("dtheta", &dtheta)?],
+            3,
+            |a, o| {
+                put3(o, &kinematics::cartesian_velocity(dev, &a[0], &a[1]));
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3])
     }
 
     fn joint_velocity<'py>(&self, py: Python<'py>, theta: Arr<'py>, v: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, out) = map(py, &[rows("theta", &theta)?, rows("v", &v)?], 3, |a, o| {
-            put3(o, &kinematics::joint_velocity(dev, &a[0], &a[1]).map_err(|e| e.to_string())?);
-            Ok(())
-        }, explain(dev))?;
+        let (n, out) = map(
+            py,
+            &[rows("theta", &theta)?, rows("v", &v)?],
+            3,
+            |a, o| {
+                put3(o, &kinematics::joint_velocity(dev, &a[0], &a[1]).map_err(|e| e.to_string())?);
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, out, &[n, 3])
     }
 
     fn cartesian_acceleration<'py>(&self, py: Python<'py>, theta: Arr<'py>, dtheta: Arr<'py>, ddtheta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
         let ins = [rows("theta", &theta)?, rows("dtheta", &dtheta)?, rows("ddtheta", &ddtheta)?];
-        let (n, v) = map(py, &ins, 3, |a, o| {
-            put3(o, &kinematics::cartesian_acceleration(dev, &a[0], &a[1], &a[2]));
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &ins,
+            3,
+            |a, o| {
+                put3(o, &kinematics::cartesian_acceleration(dev, &a[0], &a[1], &a[2]));
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3])
     }
 
     fn joint_acceleration<'py>(&self, py: Python<'py>, theta: Arr<'py>, dtheta: Arr<'py>, a: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
         let ins = [rows("theta", &theta)?, rows("dtheta", &dtheta)?, rows("a", &a)?];
-        let (n, v) = map(py, &ins, 3, |x, o| {
-            put3(o, &kinematics::joint_acceleration(dev, &x[0], &x[1], &x[2]).map_err(|e| e.to_string())?);
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &ins,
+            3,
+            |x, o| {
+                put3(o, &kinematics::joint_acceleration(dev, &x[0], &x[1], &x[2]).map_err(|e| e.to_string())?);
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3])
     }
 
     fn task_torque<'py>(&self, py: Python<'py>, theta: Arr<'py>, force: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("theta", &theta)?, rows("force", &force)?], 3, |a, o| {
-            put3(o, &statics::task_torque(dev, &a[0], &a[1]));
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("theta", &theta)?, rows("force", &force)?],
+            3,
+            |a, o| {
+                put3(o, &statics::task_torque(dev, &a[0], &a[1]));
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3])
     }
 
     /// (N, 4, 3): platform and legs' normal part, legs in plane, parallelograms, total.
     fn gravity_parts<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("theta", &theta)?], 12, |a, o| {
-            let cfg = Configuration::new(dev, &a[0]);
-            let g = statics::gravity_parts_at(dev, &cfg);
-            for (k, part) in [g.platform_and_legs_normal, g.legs_in_plane, g.parallelograms, g.total].iter().enumerate() {
-                put3(&mut o[3 * k..3 * k + 3], part);
-            }
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("theta", &theta)?],
+            12,
+            |a, o| {
+                let cfg = Configuration::new(dev, &a[0]);
+                let g = statics::gravity_parts_at(dev, &cfg);
+                for (k, part) in [g.platform_and_legs_normal, g.legs_in_plane, g.parallelograms, g.total].iter().enumerate() {
+                    put3(&mut o[3 * k..3 * k + 3], part);
+                }
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 4, 3])
     }
 
     fn gravity_torque<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
         let zero = [f64x4::ZERO; 3];
-        let (n, v) = map_x4(py, &[rows("theta", &theta)?], |a| {
-            dynamics::inverse_dynamics_x4(dev, &a[0], &zero, &zero, &zero, true)
-        }, explain(dev))?;
+        let (n, v) = map_x4(
+            py,
+            &[rows("theta", &theta)?],
+            |a| dynamics::inverse_dynamics_x4(dev, &a[0], &zero, &zero, &zero, true),
+            explain(dev),
+        )?;
         array(py, v, &[n, 3])
     }
 
     fn mass_matrix<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map_x4(py, &[rows("theta", &theta)?], |a| {
-            let m = dynamics::mass_matrix_x4(dev, &a[0]);
-            std::array::from_fn::<_, 9, _>(|k| m[k / 3][k % 3])
-        }, explain(dev))?;
+        let (n, v) = map_x4(
+            py,
+            &[rows("theta", &theta)?],
+            |a| {
+                let m = dynamics::mass_matrix_x4(dev, &a[0]);
+                std::array::from_fn::<_, 9, _>(|k| m[k / 3][k % 3])
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3, 3])
     }
 
     fn bias<'py>(&self, py: Python<'py>, theta: Arr<'py>, dtheta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
         let z = Vector3::zeros();
-        let (n, v) = map(py, &[rows("theta", &theta)?, rows("dtheta", &dtheta)?], 3, |a, o| {
-            let cfg = Configuration::new(dev, &a[0]);
-            put3(o, &dynamics::inverse_dynamics_at(dev, &cfg, &a[1], &z, &z, false));
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("theta", &theta)?, rows("dtheta", &dtheta)?],
+            3,
+            |a, o| {
+                let cfg = Configuration::new(dev, &a[0]);
+                put3(o, &dynamics::inverse_dynamics_at(dev, &cfg, &a[1], &z, &z, false));
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3])
     }
 
@@ -338,16 +421,31 @@ impl PyDevice {
     ) -> Out<'py> {
         let dev = &self.dev;
         let ins = state_inputs([("theta", &theta), ("dtheta", &dtheta), ("ddtheta", &ddtheta)], force.as_ref())?;
-        let (n, v) = map(py, &ins, 24, |a, o| {
-            let f = a.get(3).copied().unwrap_or_else(Vector3::zeros);
-            let p = dynamics::inverse_dynamics_parts(dev, &a[0], &a[1], &a[2], &f, gravity);
-            let g = p.gravity;
-            let all = [p.lagrangian, p.newton_euler, g.platform_and_legs_normal, g.legs_in_plane, g.parallelograms, g.total, p.task, p.total];
-            for (k, part) in all.iter().enumerate() {
-                put3(&mut o[3 * k..3 * k + 3], part);
-            }
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &ins,
+            24,
+            |a, o| {
+                let f = a.get(3).copied().unwrap_or_else(Vector3::zeros);
+                let p = dynamics::inverse_dynamics_parts(dev, &a[0], &a[1], &a[2], &f, gravity);
+                let g = p.gravity;
+                let all = [
+                    p.lagrangian,
+                    p.newton_euler,
+                    g.platform_and_legs_normal,
+                    g.legs_in_plane,
+                    g.parallelograms,
+                    g.total,
+                    p.task,
+                    p.total,
+                ];
+                for (k, part) in all.iter().enumerate() {
+                    put3(&mut o[3 * k..3 * k + 3], part);
+                }
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 8, 3])
     }
 
@@ -368,50 +466,74 @@ impl PyDevice {
 
     fn kinetic_energy<'py>(&self, py: Python<'py>, theta: Arr<'py>, dtheta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("theta", &theta)?, rows("dtheta", &dtheta)?], 1, |a, o| {
-            o[0] = dynamics::kinetic_energy(dev, &a[0], &a[1]);
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("theta", &theta)?, rows("dtheta", &dtheta)?],
+            1,
+            |a, o| {
+                o[0] = dynamics::kinetic_energy(dev, &a[0], &a[1]);
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n])
     }
 
     fn potential_energy<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("theta", &theta)?], 1, |a, o| {
-            o[0] = dynamics::potential_energy(dev, &a[0]);
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("theta", &theta)?],
+            1,
+            |a, o| {
+                o[0] = dynamics::potential_energy(dev, &a[0]);
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n])
     }
 
     /// (N, 3, 2): (α_i1, α_i2) per leg.
     fn leg_angles<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("theta", &theta)?], 6, |a, o| {
-            let cfg = Configuration::new(dev, &a[0]);
-            for (i, lp) in cfg.legs.iter().enumerate() {
-                let (a1, a2) = lp.angles();
-                o[2 * i] = a1;
-                o[2 * i + 1] = a2;
-            }
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("theta", &theta)?],
+            6,
+            |a, o| {
+                let cfg = Configuration::new(dev, &a[0]);
+                for (i, lp) in cfg.legs.iter().enumerate() {
+                    let (a1, a2) = lp.angles();
+                    o[2 * i] = a1;
+                    o[2 * i + 1] = a2;
+                }
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3, 2])
     }
 
     /// (N, 3 legs, 7 points, 3): pivot, tip, crank3_pivot, crank3_tip, p3, p4, p5.
     fn joint_points<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("theta", &theta)?], 63, |a, o| {
-            let cfg = Configuration::new(dev, &a[0]);
-            let bp = poses::body_poses_at(dev, &cfg);
-            for (i, p) in bp.points.iter().enumerate() {
-                for (k, x) in [p.pivot, p.tip, p.crank3_pivot, p.crank3_tip, p.p3, p.p4, p.p5].iter().enumerate() {
-                    put3(&mut o[21 * i + 3 * k..21 * i + 3 * k + 3], x);
+        let (n, v) = map(
+            py,
+            &[rows("theta", &theta)?],
+            63,
+            |a, o| {
+                let cfg = Configuration::new(dev, &a[0]);
+                let bp = poses::body_poses_at(dev, &cfg);
+                for (i, p) in bp.points.iter().enumerate() {
+                    for (k, x) in [p.pivot, p.tip, p.crank3_pivot, p.crank3_tip, p.p3, p.p4, p.p5].iter().enumerate() {
+                        put3(&mut o[21 * i + 3 * k..21 * i + 3 * k + 3], x);
+                    }
                 }
-            }
-            Ok(())
-        }, explain(dev))?;
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3, 7, 3])
     }
 
@@ -419,60 +541,90 @@ impl PyDevice {
     /// platform) its rotation (9, row-major), frame origin (3) and centre of mass (3).
     fn body_poses<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("theta", &theta)?], 16 * 15, |a, o| {
-            let cfg = Configuration::new(dev, &a[0]);
-            let bp = poses::body_poses_at(dev, &cfg);
-            let mut k = 0;
-            let mut put = |p: &poses::Pose| {
-                put33(&mut o[15 * k..15 * k + 9], &p.rotation);
-                put3(&mut o[15 * k + 9..15 * k + 12], &p.position);
-                put3(&mut o[15 * k + 12..15 * k + 15], &p.com);
-                k += 1;
-            };
-            for l in &bp.legs {
-                for p in [&l.crank, &l.coupler, &l.crank3, &l.link4, &l.link5] {
-                    put(p);
+        let (n, v) = map(
+            py,
+            &[rows("theta", &theta)?],
+            16 * 15,
+            |a, o| {
+                let cfg = Configuration::new(dev, &a[0]);
+                let bp = poses::body_poses_at(dev, &cfg);
+                let mut k = 0;
+                let mut put = |p: &poses::Pose| {
+                    put33(&mut o[15 * k..15 * k + 9], &p.rotation);
+                    put3(&mut o[15 * k + 9..15 * k + 12], &p.position);
+                    put3(&mut o[15 * k + 12..15 * k + 15], &p.com);
+                    k += 1;
+                };
+                for l in &bp.legs {
+                    for p in [&l.crank, &l.coupler, &l.crank3, &l.link4, &l.link5] {
+                        put(p);
+                    }
                 }
-            }
-            put(&bp.platform);
-            Ok(())
-        }, explain(dev))?;
+                put(&bp.platform);
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 16, 15])
     }
 
     fn wrist_angles<'py>(&self, py: Python<'py>, readings: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("readings", &readings)?], 3, |a, o| {
-            put3(o, &wrist::joint_angles(dev, &a[0]));
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("readings", &readings)?],
+            3,
+            |a, o| {
+                put3(o, &wrist::joint_angles(dev, &a[0]));
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3])
     }
 
     fn wrist_readings<'py>(&self, py: Python<'py>, q: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("q", &q)?], 3, |a, o| {
-            put3(o, &wrist::readings(dev, &a[0]));
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("q", &q)?],
+            3,
+            |a, o| {
+                put3(o, &wrist::readings(dev, &a[0]));
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3])
     }
 
     fn handle_rotation<'py>(&self, py: Python<'py>, q: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("q", &q)?], 9, |a, o| {
-            put33(o, &wrist::handle_rotation(dev, &a[0]));
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("q", &q)?],
+            9,
+            |a, o| {
+                put33(o, &wrist::handle_rotation(dev, &a[0]));
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 3, 3])
     }
 
     fn handle_quaternion<'py>(&self, py: Python<'py>, q: Arr<'py>) -> Out<'py> {
         let dev = &self.dev;
-        let (n, v) = map(py, &[rows("q", &q)?], 4, |a, o| {
-            o.copy_from_slice(&wrist::handle_quaternion(dev, &a[0]));
-            Ok(())
-        }, explain(dev))?;
+        let (n, v) = map(
+            py,
+            &[rows("q", &q)?],
+            4,
+            |a, o| {
+                o.copy_from_slice(&wrist::handle_quaternion(dev, &a[0]));
+                Ok(())
+            },
+            explain(dev),
+        )?;
         array(py, v, &[n, 4])
     }
 }

@@ -157,9 +157,8 @@ fn control(o: &mut Opts, scene: &str, scenes: &mut Scenes) -> PyResult<(ControlP
             seq += 1;
         }
         let mut po = Opts::new(params.clone());
-        current.field = field(&current_scene, &mut po, seq, scenes).map_err(|err| {
-            PyValueError::new_err(format!("schedule[{i}]: {}", err.value(o.d.py())))
-        })?;
+        current.field = field(&current_scene, &mut po, seq, scenes)
+            .map_err(|err| PyValueError::new_err(format!("schedule[{i}]: {}", err.value(o.d.py()))))?;
         touch_field_keys(&mut e)?;
         if let Some(g) = e.get("gravity_compensation")? {
             current.gravity_compensation = g;
@@ -227,7 +226,9 @@ fn build(dev: &rcube_model::Device, d: Bound<'_, PyDict>) -> PyResult<SessionCon
     let fifo: bool = o.or("fifo", true)?;
     let rt = RealTime::default();
     let rt = RealTime {
-        fifo_priority: if fifo { Some(o.or("fifo_priority", rt.fifo_priority.unwrap_or(80))?) } else {
+        fifo_priority: if fifo {
+            Some(o.or("fifo_priority", rt.fifo_priority.unwrap_or(80))?)
+        } else {
             let _: Option<i32> = o.get("fifo_priority")?;
             None
         },
@@ -312,9 +313,22 @@ fn columns(recs: &[TickRecord]) -> Columns {
     }
     Columns {
         floats: vec![
-            f1!(scheduled), f1!(lateness), f1!(compute), f1!(time),
-            fk!(theta, 3), fk!(dtheta, 3), fk!(pos_w, 3), fk!(vel_w, 3), fk!(force_cmd_w, 3), fk!(force_w, 3),
-            fk!(torque, 3), fk!(pots, 3), fk!(wrist_q, 3), fk!(quat, 4), f1!(force_scale), f1!(torque_scale),
+            f1!(scheduled),
+            f1!(lateness),
+            f1!(compute),
+            f1!(time),
+            fk!(theta, 3),
+            fk!(dtheta, 3),
+            fk!(pos_w, 3),
+            fk!(vel_w, 3),
+            fk!(force_cmd_w, 3),
+            fk!(force_w, 3),
+            fk!(torque, 3),
+            fk!(pots, 3),
+            fk!(wrist_q, 3),
+            fk!(quat, 4),
+            f1!(force_scale),
+            f1!(torque_scale),
         ],
         ints: vec![
             ("tick", 1, recs.iter().map(|r| r.tick as i64).collect()),

@@ -22,24 +22,11 @@ use rcube_runtime::render::{render, ForceField, Ice, Object, Scene, SceneState, 
 
 const T: f64 = 1e-4;
 
-
-
-
 fn ten_objects() -> Scene {
     let tex = Texture { amplitude: 0.25e-3, wavelength: 3e-3, noise: 0.05e-3, seed: 7 };
-    let ice = Ice {
-        threshold: 0.8,
-        slide: 0.01,
-        duration: 0.25,
-        direction: [1.0, 0.0, 0.0],
-        stiffness: 2000.0,
-        damping: 0.05,
-    };
+    let ice = Ice { threshold: 0.8, slide: 0.01, duration: 0.25, direction: [1.0, 0.0, 0.0], stiffness: 2000.0, damping: 0.05 };
     let objects = vec![
-        Object::plane(mm([0.0, 0.0, -10.0]), [0.0, 0.0, 1.0], 500.0)
-            .unwrap()
-            .with_damping(0.05)
-            .with_friction(0.6, 0.3),
+        Object::plane(mm([0.0, 0.0, -10.0]), [0.0, 0.0, 1.0], 500.0).unwrap().with_damping(0.05).with_friction(0.6, 0.3),
         Object::plane(mm([30.0, 0.0, 0.0]), [-1.0, 0.0, 0.2], 500.0).unwrap().with_texture(tex),
         Object::plane(mm([0.0, -30.0, 0.0]), [0.0, 1.0, 0.0], 500.0).unwrap().with_friction(0.02, 0.01).with_ice(ice),
         Object::cuboid(mm([10.0, 10.0, -8.0]), mm([12.0, 12.0, 8.0]), 0.4, 600.0).with_friction(0.5, 0.4),
@@ -62,14 +49,7 @@ fn ten_objects() -> Scene {
 /// comes down from above and circles 1.5 mm deep under surfaces that all pass near z = 0.
 fn ten_in_contact() -> Scene {
     let tex = Texture { amplitude: 0.1e-3, wavelength: 3e-3, noise: 0.02e-3, seed: 1 };
-    let ice = Ice {
-        threshold: 0.5,
-        slide: 0.005,
-        duration: 0.2,
-        direction: [1.0, 0.0, 0.0],
-        stiffness: 1000.0,
-        damping: 0.0,
-    };
+    let ice = Ice { threshold: 0.5, slide: 0.005, duration: 0.2, direction: [1.0, 0.0, 0.0], stiffness: 1000.0, damping: 0.0 };
     let objects = vec![
         Object::plane([0.0; 3], [0.0, 0.0, 1.0], 200.0).unwrap().with_friction(0.5, 0.3).with_texture(tex),
         Object::plane([0.0; 3], [0.3, 0.0, 1.0], 200.0).unwrap().with_friction(0.4, 0.3),

@@ -8,8 +8,8 @@ use std::path::Path;
 
 use serde_json::Value;
 
-use crate::device::{DeviceFault, HapticDevice, JointReading};
 use crate::clock::Clock;
+use crate::device::{DeviceFault, HapticDevice, JointReading};
 use crate::record::TICKS_TOPIC;
 
 pub struct Playback {

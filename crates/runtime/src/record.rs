@@ -49,9 +49,12 @@ impl McapFile {
             .create(BufWriter::new(file))
             .map_err(|e| err(path, e))?;
         let schema = |title: &str| json!({"type": "object", "title": title}).to_string();
-        let s_ticks = writer.add_schema("rcube.TickBatch", "jsonschema", schema("rcube.TickBatch").as_bytes()).map_err(|e| err(path, e))?;
-        let s_fault = writer.add_schema("rcube.Fault", "jsonschema", schema("rcube.Fault").as_bytes()).map_err(|e| err(path, e))?;
-        let s_sum = writer.add_schema("rcube.Summary", "jsonschema", schema("rcube.Summary").as_bytes()).map_err(|e| err(path, e))?;
+        let s_ticks =
+            writer.add_schema("rcube.TickBatch", "jsonschema", schema("rcube.TickBatch").as_bytes()).map_err(|e| err(path, e))?;
+        let s_fault =
+            writer.add_schema("rcube.Fault", "jsonschema", schema("rcube.Fault").as_bytes()).map_err(|e| err(path, e))?;
+        let s_sum =
+            writer.add_schema("rcube.Summary", "jsonschema", schema("rcube.Summary").as_bytes()).map_err(|e| err(path, e))?;
         let none = BTreeMap::new();
         let ticks = writer.add_channel(s_ticks, TICKS_TOPIC, "json", &none).map_err(|e| err(path, e))?;
         let faults = writer.add_channel(s_fault, FAULTS_TOPIC, "json", &none).map_err(|e| err(path, e))?;

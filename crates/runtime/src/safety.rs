@@ -45,7 +45,9 @@ impl SafetyConfig {
             }
         }
         // A force, speed or encoder step limit may be infinite (no limit), not NaN or ≤ 0.
-        for (name, v) in [("max_force", self.max_force), ("max_velocity", self.max_velocity), ("max_encoder_step", self.max_encoder_step)] {
+        for (name, v) in
+            [("max_force", self.max_force), ("max_velocity", self.max_velocity), ("max_encoder_step", self.max_encoder_step)]
+        {
             if !(v > 0.0) {
                 return Err(format!("safety {name}: {v}, must be positive"));
             }

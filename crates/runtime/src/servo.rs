@@ -207,11 +207,8 @@ impl<D: HapticDevice> Servo<D> {
         }
         self.written_ns = monotonic_ns();
         // What reaches the hand: the torque beyond what holds and moves the mechanism.
-        let tau_g = if params.gravity_compensation {
-            comp
-        } else {
-            dynamics::inverse_dynamics_at(dev, &cfg, &zero, &zero, &zero, true)
-        };
+        let tau_g =
+            if params.gravity_compensation { comp } else { dynamics::inverse_dynamics_at(dev, &cfg, &zero, &zero, &zero, true) };
         let f_applied_r = (Vector3::from(tau) - tau_g).component_div(&jd);
         let f_applied_w = dev.c_wr * f_applied_r;
         let fnorm = f_applied_w.norm();
@@ -359,12 +356,7 @@ pub fn zero_on_panic<D: HapticDevice, T>(servo: &mut Servo<D>, run: impl FnOnce(
 
 /// Run `ticks` ticks on a simulated clock: t_k = k T exactly, no sleeping, deterministic.
 /// Compute times are measured for the statistics but kept out of the records.
-pub fn run_stepped<D: HapticDevice>(
-    servo: &mut Servo<D>,
-    clock: &Clock,
-    ticks: u64,
-    between: impl FnMut(u64, f64),
-) -> RunStats {
+pub fn run_stepped<D: HapticDevice>(servo: &mut Servo<D>, clock: &Clock, ticks: u64, between: impl FnMut(u64, f64)) -> RunStats {
     let period_ns = 1e9 / servo.config.rate_hz;
     stepped(servo, clock, ticks, |k| (k as f64 * period_ns).round() as u64 as f64 * 1e-9, between)
 }

@@ -16,9 +16,9 @@ use crate::device::HapticDevice;
 use crate::playback::Playback;
 use crate::record::{self, McapFile};
 use crate::render::{passivity, PassivityPolicy, Scene};
+use crate::rt::RealTime;
 use crate::safety::{Fault, Safety, SafetyConfig};
 use crate::servo::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, RunStats, Servo, ServoConfig};
-use crate::rt::RealTime;
 use crate::telemetry::TickRecord;
 use crate::twin::{Twin, TwinConfig, TwinTruth};
 
@@ -99,9 +99,8 @@ pub fn load_scene(spec: &str) -> Result<Scene, String> {
     if spec.ends_with(".toml") {
         return Scene::from_toml_file(std::path::Path::new(spec)).map_err(|e| e.to_string());
     }
-    Scene::shipped(spec).ok_or_else(|| {
-        format!("unknown scene {spec:?}: use one of {}, or a scene file (FILE.toml)", scene_names().join(", "))
-    })
+    Scene::shipped(spec)
+        .ok_or_else(|| format!("unknown scene {spec:?}: use one of {}, or a scene file (FILE.toml)", scene_names().join(", ")))
 }
 
 pub struct SessionOutput {
@@ -220,8 +219,7 @@ fn drive<D: HapticDevice + 'static>(
     let (mut input, output) = triple_buffer::triple_buffer(&cfg.control);
     device.enable().map_err(|e| e.to_string())?;
     let safety = Safety::new(cfg.safety);
-    let mut servo =
-        Servo::new(dev.clone(), device, output, Some(producer), safety, cfg.servo).with_scenes(cfg.scenes.clone());
+    let mut servo = Servo::new(dev.clone(), device, output, Some(producer), safety, cfg.servo).with_scenes(cfg.scenes.clone());
     let mut schedule = cfg.schedule.clone();
     schedule.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut next = 0;

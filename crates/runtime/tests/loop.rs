@@ -61,7 +61,8 @@ fn spring_push(duration: f64) -> SessionConfig {
     cfg.realtime = None;
     cfg.keep_telemetry = true;
     cfg.control.field = Field::by_name("spring").unwrap();
-    cfg.backend = Backend::Twin(TwinConfig { hand: HandScript::parse("push:move=0.2,hold=0.2").unwrap(), ..TwinConfig::default() });
+    cfg.backend =
+        Backend::Twin(TwinConfig { hand: HandScript::parse("push:move=0.2,hold=0.2").unwrap(), ..TwinConfig::default() });
     cfg
 }
 
@@ -263,7 +264,8 @@ fn stalled_run(overrun: rcube_runtime::Overrun) -> (rcube_runtime::RunStats, Vec
     use rcube_runtime::HapticDevice;
     let dev = prototype();
     let clock = Clock::monotonic();
-    let twin = Twin::new(dev.clone(), TwinConfig { hand: HandScript::parse("circle").unwrap(), ..TwinConfig::default() }, clock.clone());
+    let twin =
+        Twin::new(dev.clone(), TwinConfig { hand: HandScript::parse("circle").unwrap(), ..TwinConfig::default() }, clock.clone());
     let mut device = Stalling { twin, reads: 0, at: 200, stall: std::time::Duration::from_millis(10) };
     device.enable().unwrap();
     let spring = ControlParams { field: Field::by_name("spring").unwrap(), ..ControlParams::default() };
@@ -272,7 +274,8 @@ fn stalled_run(overrun: rcube_runtime::Overrun) -> (rcube_runtime::RunStats, Vec
     let safety = Safety::new(SafetyConfig::for_device(&dev));
     let config = ServoConfig { rate_hz: 2000.0, ..ServoConfig::default() };
     let mut servo = Servo::new(dev, device, output, Some(producer), safety, config);
-    let rt = rcube_runtime::RealTime { fifo_priority: None, lock_memory: false, latency_qos: false, overrun, ..Default::default() };
+    let rt =
+        rcube_runtime::RealTime { fifo_priority: None, lock_memory: false, latency_qos: false, overrun, ..Default::default() };
     let stats = rcube_runtime::run_realtime(&mut servo, &clock, 2000, rt, |_, _| {});
     let records = std::iter::from_fn(|| consumer.pop().ok()).collect();
     (stats, records)

@@ -51,7 +51,12 @@ fn without_gravity_compensation_the_handle_falls() {
 fn frictionless_twin_conserves_energy() {
     let dev = Arc::new(Device::prototype());
     let clock = Clock::simulated();
-    let cfg = TwinConfig { friction: false, initial_dtheta: [1.0, -0.7, 0.4], initial_theta: [0.2, -0.1, 0.3], ..TwinConfig::default() };
+    let cfg = TwinConfig {
+        friction: false,
+        initial_dtheta: [1.0, -0.7, 0.4],
+        initial_theta: [0.2, -0.1, 0.3],
+        ..TwinConfig::default()
+    };
     let mut twin = Twin::new(dev, cfg, clock.clone());
     twin.enable().unwrap();
     let e0 = twin.energy();

@@ -11,22 +11,19 @@ use rcube_model::Device;
 use rcube_runtime::render::geometry::Shape;
 use rcube_runtime::render::passivity::{self, PassivityPolicy};
 use rcube_runtime::render::vec3::{add, dot, norm, scale, sub, unit, V3};
-use rcube_runtime::render::{
-    render, ForceField, Ice, IcePhase, Object, Rendered, Scene, SceneError, SceneState, Texture,
-};
+use rcube_runtime::render::{render, ForceField, Ice, IcePhase, Object, Rendered, Scene, SceneError, SceneState, Texture};
 use rcube_runtime::HandScript;
 
 mod alloc_counter;
 mod shapes;
-use shapes::{mm, octahedron, MM};
 use alloc_counter::counted;
+use shapes::{mm, octahedron, MM};
 
 // ---------------------------------------------------------------------------------------
 // Helpers
 
 /// The servo period at 10 kHz (s).
 const T: f64 = 1e-4;
-
 
 /// splitmix64, uniform in [lo, hi).
 struct Rng(u64);
@@ -79,7 +76,6 @@ fn drive(
     }
 }
 
-
 /// A regular tetrahedron about c (mm), each face wound to face away from the centre.
 fn tetrahedron(c: V3, s: f64, k: f64) -> Object {
     let v: Vec<V3> = [[s, s, s], [s, -s, -s], [-s, s, -s], [-s, -s, s]].iter().map(|p| mm(add(*p, c))).collect();
@@ -116,11 +112,7 @@ fn approach_checked(sc: &Scene, from: V3, to: V3, n: usize, hold: usize, what: &
     };
     drive(sc, &mut st, 0, n + hold, path, |tick, x, r| {
         let p = st_proxy(r, x);
-        assert!(
-            shape.signed_distance(p) >= -1e-9,
-            "{what}, tick {tick}: proxy inside by {}",
-            -shape.signed_distance(p)
-        );
+        assert!(shape.signed_distance(p) >= -1e-9, "{what}, tick {tick}: proxy inside by {}", -shape.signed_distance(p));
         assert!(force_points_out(shape, r), "{what}, tick {tick}: force {:?} points into the surface", r.force);
         if r.in_contact {
             // Frictionless: the force is the proxy's spring.
@@ -319,8 +311,7 @@ fn box_faces_edges_and_corners_push_out() {
             target[1] = rng.range(-0.015, 0.015);
         }
         let from = add(add(corner, scale(unit(sub(corner, c)).unwrap(), 0.01)), scale(rng.dir(), 0.008));
-        let from =
-            if sc.objects()[0].shape.signed_distance(from) > 0.001 { from } else { add(corner, mm([0.0, 0.0, 15.0])) };
+        let from = if sc.objects()[0].shape.signed_distance(from) > 0.001 { from } else { add(corner, mm([0.0, 0.0, 15.0])) };
         let r = approach_checked(&sc, from, target, 100, 5, &format!("edge/corner approach {i}"));
         assert!(r.in_contact, "approach {i} ends inside the box");
     }
@@ -347,14 +338,7 @@ fn meshes_push_out_of_their_faces_edges_and_vertices() {
     // A steady press on the face facing (1, 1, 1): along its normal, k·depth.
     let n = unit([1.0, 1.0, 1.0]).unwrap();
     let on_face = add(mm([0.0, 0.0, -25.0]), scale(n, 0.015 / 3f64.sqrt()));
-    let r = approach_checked(
-        &octa,
-        add(on_face, scale(n, 0.01)),
-        add(on_face, scale(n, -0.002)),
-        200,
-        10,
-        "octahedron face",
-    );
+    let r = approach_checked(&octa, add(on_face, scale(n, 0.01)), add(on_face, scale(n, -0.002)), 200, 10, "octahedron face");
     assert!(norm(sub(r.force, scale(n, k * 0.002))) < 1e-9, "{:?}", r.force);
     // The top vertex and the edges around it, from many directions.
     let mut rng = Rng(3);
@@ -694,12 +678,7 @@ fn force_fields_give_their_forces() {
     // Fixtures: free along the line / in the plane, a spring and a damper across.
     let fl = ForceField::FixtureLine { point: [0.0; 3], direction: [0.0, 1.0, 0.0], stiffness: 300.0, damping: 1.0 };
     assert!(close(fl.force(mm([1.0, 50.0, -2.0]), v), [-0.3 - 0.01, 0.0, 0.6 - 0.03]));
-    let fp = ForceField::FixturePlane {
-        point: mm([0.0, 0.0, -5.0]),
-        normal: [0.0, 0.0, 1.0],
-        stiffness: 300.0,
-        damping: 1.0,
-    };
+    let fp = ForceField::FixturePlane { point: mm([0.0, 0.0, -5.0]), normal: [0.0, 0.0, 1.0], stiffness: 300.0, damping: 1.0 };
     assert!(close(fp.force(mm([30.0, -20.0, -7.0]), v), [0.0, 0.0, 0.6 - 0.03]));
     // Through a scene, fields add to the objects' forces.
     let sc = scene(vec![floor(-10.0, 500.0)], vec![f, sp]);
@@ -722,14 +701,7 @@ fn force_fields_give_their_forces() {
 
 #[test]
 fn ice_lets_go_past_the_threshold_and_drives_the_slide_profile() {
-    let ice = Ice {
-        threshold: 1.0,
-        slide: 0.02,
-        duration: 0.25,
-        direction: [1.0, 0.0, 0.3],
-        stiffness: 2000.0,
-        damping: 0.0,
-    };
+    let ice = Ice { threshold: 1.0, slide: 0.02, duration: 0.25, direction: [1.0, 0.0, 0.3], stiffness: 2000.0, damping: 0.0 };
     let sc = scene(vec![floor(0.0, 500.0).with_friction(0.02, 0.01).with_ice(ice)], vec![]);
     let mut st = SceneState::new(&sc);
     // Press down at 10 mm/s from 1 mm above the floor; the handle then stays put.
@@ -798,8 +770,7 @@ fn ice_lets_go_past_the_threshold_and_drives_the_slide_profile() {
 fn ice_with_a_following_hand_needs_almost_no_spring_force() {
     // A hand that follows the slide exactly feels only the damping-free spring's zero error:
     // the device does the work, which is what the servo's feed-forward is for.
-    let ice =
-        Ice { threshold: 0.5, slide: 0.03, duration: 0.2, direction: [1.0, 0.0, 0.0], stiffness: 2000.0, damping: 0.1 };
+    let ice = Ice { threshold: 0.5, slide: 0.03, duration: 0.2, direction: [1.0, 0.0, 0.0], stiffness: 2000.0, damping: 0.1 };
     let sc = scene(vec![floor(0.0, 500.0).with_ice(ice)], vec![]);
     let mut st = SceneState::new(&sc);
     let mut x: V3 = [0.0, 0.0, 0.001];
@@ -1067,14 +1038,7 @@ fn a_scene_file_gives_the_scene_built_in_code() {
 // Allocation-free ticks, swaps, odd inputs
 
 fn everything() -> Scene {
-    let ice = Ice {
-        threshold: 0.5,
-        slide: 0.01,
-        duration: 0.2,
-        direction: [0.0, 1.0, 0.0],
-        stiffness: 1500.0,
-        damping: 0.05,
-    };
+    let ice = Ice { threshold: 0.5, slide: 0.01, duration: 0.2, direction: [0.0, 1.0, 0.0], stiffness: 1500.0, damping: 0.05 };
     let tex = Texture { amplitude: 0.2e-3, wavelength: 3e-3, noise: 0.05e-3, seed: 1 };
     scene(
         vec![
@@ -1192,10 +1156,7 @@ fn all_shipped_scenes_load_and_meet_the_push_and_stroke_scripts() {
         assert!(!sc.description().is_empty());
         let from_file = Scene::from_toml_file(&dir.join(format!("{name}.toml"))).unwrap();
         assert_eq!(from_file.objects(), sc.objects());
-        assert_eq!(
-            Scene::shipped_text(name).unwrap(),
-            std::fs::read_to_string(dir.join(format!("{name}.toml"))).unwrap()
-        );
+        assert_eq!(Scene::shipped_text(name).unwrap(), std::fs::read_to_string(dir.join(format!("{name}.toml"))).unwrap());
     }
     assert!(Scene::shipped("nope").is_none());
     // The push script's target path (taken as the device point): the surfaces are met 10 mm

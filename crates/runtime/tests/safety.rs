@@ -204,7 +204,8 @@ fn an_encoder_glitch_stops_the_motors() {
 #[test]
 fn a_stuck_encoder_keeps_the_force_bounded() {
     let faults = FaultPlan { stuck_encoder: Some((0.2, 0)), ..FaultPlan::default() };
-    let twin = TwinConfig { faults, hand: HandScript::parse("sine:axis=x,amplitude=0.02,freq=1").unwrap(), ..TwinConfig::default() };
+    let twin =
+        TwinConfig { faults, hand: HandScript::parse("sine:axis=x,amplitude=0.02,freq=1").unwrap(), ..TwinConfig::default() };
     let out = stepped(1.0, 2000.0, spring(), twin);
     let cfg = SafetyConfig::for_device(&rcube_model::Device::prototype());
     for r in &out.telemetry {

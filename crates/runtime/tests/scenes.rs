@@ -43,7 +43,12 @@ fn the_wall_pushes_back_with_its_stiffness() {
     let at = out.telemetry.iter().find(|r| r.tick == 3000).unwrap(); // t = 1.5 s, held
     let depth = -0.010 - (at.pos_w[2] - centre_z());
     assert!(depth > 0.0005, "pressing: {depth} m into the wall");
-    assert!((at.force_w[2] - 500.0 * depth).abs() < 0.05 + 0.05 * 500.0 * depth, "{} N vs k d = {}", at.force_w[2], 500.0 * depth);
+    assert!(
+        (at.force_w[2] - 500.0 * depth).abs() < 0.05 + 0.05 * 500.0 * depth,
+        "{} N vs k d = {}",
+        at.force_w[2],
+        500.0 * depth
+    );
     let pen = s["max_penetration_mm"].as_f64().unwrap();
     assert!(pen > 0.5 && pen < 10.0, "{pen} mm");
     assert!(s["energy_to_hand_j"].as_f64().unwrap().is_finite());
@@ -64,7 +69,12 @@ fn a_fast_push_does_not_pass_through_the_wall() {
         let depth = -0.010 - (r.pos_w[2] - centre_z());
         deepest = deepest.max(depth);
         if depth > 0.001 {
-            assert!((r.force_cmd_w[2] - 500.0 * depth).abs() < 0.1 + 0.05 * 500.0 * depth, "t {}: {} N at {depth} m", r.scheduled, r.force_cmd_w[2]);
+            assert!(
+                (r.force_cmd_w[2] - 500.0 * depth).abs() < 0.1 + 0.05 * 500.0 * depth,
+                "t {}: {} N at {depth} m",
+                r.scheduled,
+                r.force_cmd_w[2]
+            );
         }
         assert!(r.force_cmd_w[2] >= 0.0, "the wall only pushes up");
     }

@@ -56,12 +56,7 @@ pub fn random_theta(dev: &Device, rng: &mut Rng) -> Vector3<f64> {
 }
 
 pub fn random_state(dev: &Device, rng: &mut Rng) -> State {
-    State {
-        theta: random_theta(dev, rng),
-        dtheta: rng.sym3(MAX_RATE),
-        ddtheta: rng.sym3(MAX_ACC),
-        force: rng.sym3(MAX_FORCE),
-    }
+    State { theta: random_theta(dev, rng), dtheta: rng.sym3(MAX_RATE), ddtheta: rng.sym3(MAX_ACC), force: rng.sym3(MAX_FORCE) }
 }
 
 /// A device whose three legs all differ (per-leg tables over [leg]), so that any index mix-up

@@ -131,10 +131,7 @@ impl Active {
             let (c12, c20, c01) = (cross(n1, n2), cross(n2, n0), cross(n0, n1));
             let det = dot(n0, c12);
             if det.abs() > 1e-6 {
-                let q = scale(
-                    add(add(scale(c12, c[0].offset), scale(c20, c[1].offset)), scale(c01, c[2].offset)),
-                    1.0 / det,
-                );
+                let q = scale(add(add(scale(c12, c[0].offset), scale(c20, c[1].offset)), scale(c01, c[2].offset)), 1.0 / det);
                 let e = sub(q, goal);
                 if dot(e, c12) / det >= -1e-15 && dot(e, c20) / det >= -1e-15 && dot(e, c01) / det >= -1e-15 {
                     return Some(q);

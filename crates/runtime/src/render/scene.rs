@@ -48,9 +48,8 @@ impl Object {
 
     /// A plane through `point` (m) facing `normal` (any length).
     pub fn plane(point: V3, normal: V3, stiffness: f64) -> Result<Object, SceneError> {
-        let p = Plane::new(point, normal).ok_or_else(|| {
-            SceneError::new(None, Some("normal"), format!("normal = {}: must not be zero", vec3(normal)))
-        })?;
+        let p = Plane::new(point, normal)
+            .ok_or_else(|| SceneError::new(None, Some("normal"), format!("normal = {}: must not be zero", vec3(normal))))?;
         Ok(Object::new(Shape::Plane(p), stiffness))
     }
 
@@ -240,12 +239,7 @@ fn check_object(i: usize, o: &mut Object) -> Result<(), SceneError> {
             finite_point(it, "center_mm", b.center)?;
             let size = b.half.map(|h| 2.0 * h);
             if !finite3(size) || size.iter().any(|&s| s <= 0.0) {
-                return Err(bad(
-                    it,
-                    "size_mm",
-                    vec3(size.map(|s| s / MM)),
-                    "every edge length must be a positive finite number",
-                ));
+                return Err(bad(it, "size_mm", vec3(size.map(|s| s / MM)), "every edge length must be a positive finite number"));
             }
             if !b.angle.is_finite() {
                 return Err(bad(it, "rotation_deg", num(b.angle.to_degrees()), "must be a finite number"));
@@ -259,12 +253,7 @@ fn check_object(i: usize, o: &mut Object) -> Result<(), SceneError> {
         Shape::Mesh(m) => {
             if let Some(k) = m.vertices.iter().position(|v| !finite3(*v)) {
                 let key = format!("vertices_mm[{k}]");
-                return Err(bad(
-                    it,
-                    &key,
-                    vec3(m.vertices[k].map(|x| x / MM)),
-                    "every coordinate must be a finite number",
-                ));
+                return Err(bad(it, &key, vec3(m.vertices[k].map(|x| x / MM)), "every coordinate must be a finite number"));
             }
             if m.triangles.is_empty() {
                 return Err(SceneError::new(

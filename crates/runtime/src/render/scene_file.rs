@@ -114,13 +114,7 @@ macro_rules! field_table {
 
 field_table!(RawViscosity { damping_n_s_per_m: f64 });
 field_table!(RawMagnet { point_mm: V3, radius_mm: f64, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
-field_table!(RawSnapLine {
-    point_mm: V3,
-    direction: V3,
-    radius_mm: f64,
-    stiffness_n_per_m: f64,
-    damping_n_s_per_m: f64
-});
+field_table!(RawSnapLine { point_mm: V3, direction: V3, radius_mm: f64, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
 field_table!(RawSpring { anchor_mm: V3, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
 field_table!(RawFixtureLine { point_mm: V3, direction: V3, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
 field_table!(RawFixturePlane { point_mm: V3, normal: V3, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
@@ -147,8 +141,7 @@ fn table_as<T: DeserializeOwned>(item: &Option<String>, table: &toml::Table) -> 
             None => (text.to_string(), None),
         };
         // An unknown key: name it (inside its table, e.g. `texture.roughness`).
-        let unknown =
-            message.strip_prefix("unknown field `").and_then(|r| r.split_once('`')).map(|(k, _)| k.to_string());
+        let unknown = message.strip_prefix("unknown field `").and_then(|r| r.split_once('`')).map(|(k, _)| k.to_string());
         let key = match (key, unknown) {
             (Some(table), Some(k)) => Some(format!("{table}.{k}")),
             (None, Some(k)) => Some(k),
@@ -190,11 +183,7 @@ fn type_of<'a>(item: &str, table: &'a toml::Table, types: &[&str]) -> Result<&'a
     match table.get("type") {
         None => Err(SceneError::new(Some(item.into()), Some("type"), format!("missing: give one of {expected}"))),
         Some(toml::Value::String(s)) if types.contains(&s.as_str()) => Ok(s.as_str()),
-        Some(v) => Err(SceneError::new(
-            Some(item.into()),
-            Some("type"),
-            format!("type = {v}: unknown, give one of {expected}"),
-        )),
+        Some(v) => Err(SceneError::new(Some(item.into()), Some("type"), format!("type = {v}: unknown, give one of {expected}"))),
     }
 }
 
@@ -231,10 +220,7 @@ fn object_from(index: usize, table: &toml::Table) -> Result<Object, SceneError> 
                 return Err(SceneError::new(
                     item.clone(),
                     Some(&format!("vertices_mm[{k}]")),
-                    format!(
-                        "vertices_mm[{k}] = [{}, {}, {}]: every coordinate must be a finite number",
-                        v[0], v[1], v[2]
-                    ),
+                    format!("vertices_mm[{k}] = [{}, {}, {}]: every coordinate must be a finite number", v[0], v[1], v[2]),
                 ));
             }
             let n = vertices.len();
@@ -311,11 +297,9 @@ fn tables<'a>(doc: &'a toml::Table, key: &str) -> Result<Vec<&'a toml::Table>, S
             .enumerate()
             .map(|(i, v)| match v {
                 toml::Value::Table(t) => Ok(t),
-                other => Err(SceneError::new(
-                    Some(format!("{key} {i}")),
-                    None,
-                    format!("must be a table ([[{key}]]), got {other}"),
-                )),
+                other => {
+                    Err(SceneError::new(Some(format!("{key} {i}")), None, format!("must be a table ([[{key}]]), got {other}")))
+                }
             })
             .collect(),
         Some(_) => Err(SceneError::new(None, Some(key), format!("must be an array of tables: write [[{key}]]"))),
@@ -323,8 +307,7 @@ fn tables<'a>(doc: &'a toml::Table, key: &str) -> Result<Vec<&'a toml::Table>, S
 }
 
 fn parse(text: &str) -> Result<Scene, SceneError> {
-    let doc: toml::Table =
-        toml::from_str(text).map_err(|e| SceneError::new(None, None, e.to_string().trim().to_string()))?;
+    let doc: toml::Table = toml::from_str(text).map_err(|e| SceneError::new(None, None, e.to_string().trim().to_string()))?;
     // The version first, so that a file of another version is not reported as typos.
     match doc.get("format_version") {
         None => {
@@ -357,18 +340,12 @@ fn parse(text: &str) -> Result<Scene, SceneError> {
     };
     let description = match doc.get("description") {
         Some(toml::Value::String(s)) => s.clone(),
-        Some(v) => {
-            return Err(SceneError::new(None, Some("description"), format!("description = {v}: must be a string")))
-        }
+        Some(v) => return Err(SceneError::new(None, Some("description"), format!("description = {v}: must be a string"))),
         None => String::new(),
     };
-    let objects = tables(&doc, "object")?
-        .into_iter()
-        .enumerate()
-        .map(|(i, t)| object_from(i, t))
-        .collect::<Result<Vec<_>, _>>()?;
-    let fields =
-        tables(&doc, "field")?.into_iter().enumerate().map(|(i, t)| field_from(i, t)).collect::<Result<Vec<_>, _>>()?;
+    let objects =
+        tables(&doc, "object")?.into_iter().enumerate().map(|(i, t)| object_from(i, t)).collect::<Result<Vec<_>, _>>()?;
+    let fields = tables(&doc, "field")?.into_iter().enumerate().map(|(i, t)| field_from(i, t)).collect::<Result<Vec<_>, _>>()?;
     Scene::new(name, description, objects, fields)
 }
 

@@ -84,9 +84,8 @@ impl HandScript {
                 None => Ok(default),
                 Some(i) => {
                     let (_, v) = kv.remove(i);
-                    let x: f64 = v
-                        .parse()
-                        .map_err(|_| HandScriptError(format!("hand script {spec:?}: {key}={v} is not a number")))?;
+                    let x: f64 =
+                        v.parse().map_err(|_| HandScriptError(format!("hand script {spec:?}: {key}={v} is not a number")))?;
                     if !x.is_finite() {
                         return Err(HandScriptError(format!("hand script {spec:?}: {key}={v} is not finite")));
                     }
@@ -97,11 +96,9 @@ impl HandScript {
         let script = match name {
             "free" => HandScript::Free,
             "hold" => HandScript::Hold,
-            "push" => HandScript::Push {
-                depth: take("depth", 0.015)?,
-                move_time: take("move", 1.0)?,
-                hold_time: take("hold", 2.0)?,
-            },
+            "push" => {
+                HandScript::Push { depth: take("depth", 0.015)?, move_time: take("move", 1.0)?, hold_time: take("hold", 2.0)? }
+            }
             "stroke" => HandScript::Stroke {
                 depth: take("depth", 0.015)?,
                 move_time: take("move", 1.0)?,
@@ -139,7 +136,9 @@ impl HandScript {
         let bad = |what: &str| Err(HandScriptError(format!("hand script: {what} must be positive")));
         match self {
             HandScript::Push { move_time, hold_time, .. } if *move_time <= 0.0 || *hold_time < 0.0 => bad("move/hold time"),
-            HandScript::Stroke { move_time, stroke_time, .. } if *move_time <= 0.0 || *stroke_time <= 0.0 => bad("move/stroke time"),
+            HandScript::Stroke { move_time, stroke_time, .. } if *move_time <= 0.0 || *stroke_time <= 0.0 => {
+                bad("move/stroke time")
+            }
             HandScript::Circle { period, .. } if *period <= 0.0 => bad("period"),
             HandScript::Sine { freq, .. } if *freq <= 0.0 => bad("freq"),
             _ => Ok(()),

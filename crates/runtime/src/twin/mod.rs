@@ -181,7 +181,13 @@ impl Twin {
         }
         for i in 0..3 {
             let lim = dev.legs[i].theta_max;
-            let over = if th[i] > lim { th[i] - lim } else if th[i] < -lim { th[i] + lim } else { 0.0 };
+            let over = if th[i] > lim {
+                th[i] - lim
+            } else if th[i] < -lim {
+                th[i] + lim
+            } else {
+                0.0
+            };
             if over != 0.0 {
                 tau[i] -= self.cfg.stop_stiffness * over + self.cfg.stop_damping * dth[i];
             }
@@ -315,12 +321,7 @@ impl HapticDevice for Twin {
                 counts[motor] = c;
             }
         }
-        let reading = JointReading {
-            time: now,
-            counts,
-            theta: counts.map(|c| c as f64 * q),
-            pots: self.wrist_readings(now),
-        };
+        let reading = JointReading { time: now, counts, theta: counts.map(|c| c as f64 * q), pots: self.wrist_readings(now) };
         self.last_reading = reading;
         Ok(reading)
     }
