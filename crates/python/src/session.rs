@@ -255,7 +255,7 @@ fn build(dev: &rcube_model::Device, d: Bound<'_, PyDict>) -> PyResult<SessionCon
     let twin = twin_config(&mut o, &hand)?;
     cfg.backend = match playback {
         Some(p) => Backend::Playback(PathBuf::from(p)),
-        None => Backend::Twin(twin),
+        None => Backend::Twin(Box::new(twin)),
     };
     let s = &mut cfg.safety;
     if let Some(t) = o.get::<Bound<PyAny>>("max_torque")? {

@@ -21,7 +21,7 @@ fn displacement(dev: &Arc<Device>, duration: f64, gravity_compensation: bool, fr
     cfg.duration = duration;
     cfg.realtime = None;
     cfg.control = ControlParams { gravity_compensation, ..ControlParams::default() };
-    cfg.backend = Backend::Twin(TwinConfig { friction, initial_theta: start, ..TwinConfig::default() });
+    cfg.backend = Backend::Twin(Box::new(TwinConfig { friction, initial_theta: start, ..TwinConfig::default() }));
     let out = session::run(dev.clone(), cfg).expect("the session runs");
     wrist_w(dev, out.truth.expect("a twin session").theta) - wrist_w(dev, start)
 }

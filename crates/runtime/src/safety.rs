@@ -48,7 +48,7 @@ impl SafetyConfig {
         for (name, v) in
             [("max_force", self.max_force), ("max_velocity", self.max_velocity), ("max_encoder_step", self.max_encoder_step)]
         {
-            if !(v > 0.0) {
+            if v.is_nan() || v <= 0.0 {
                 return Err(format!("safety {name}: {v}, must be positive"));
             }
         }
@@ -384,10 +384,9 @@ impl Safety {
             return ([0.0; 3], 0.0);
         }
         let mut k: f64 = 1.0;
-        for i in 0..3 {
-            let lim = self.cfg.max_torque[i];
-            if tau[i].abs() > lim {
-                k = k.min(lim / tau[i].abs());
+        for (t, lim) in tau.iter().zip(self.cfg.max_torque) {
+            if t.abs() > lim {
+                k = k.min(lim / t.abs());
             }
         }
         if k < 1.0 {

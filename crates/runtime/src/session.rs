@@ -25,7 +25,7 @@ use crate::twin::{Twin, TwinConfig, TwinTruth};
 /// Which device the loop drives.
 #[derive(Clone, Debug)]
 pub enum Backend {
-    Twin(TwinConfig),
+    Twin(Box<TwinConfig>),
     /// Play an rcube MCAP recording back through the loop.
     Playback(PathBuf),
 }
@@ -65,7 +65,7 @@ impl SessionConfig {
             realtime: Some(RealTime::default()),
             control: ControlParams::default(),
             schedule: Vec::new(),
-            backend: Backend::Twin(TwinConfig::default()),
+            backend: Backend::Twin(Box::default()),
             safety: SafetyConfig::for_device(dev),
             record: None,
             keep_telemetry: false,
@@ -111,7 +111,7 @@ pub struct SessionOutput {
     /// The twin's hidden state at the end (None for playback).
     pub truth: Option<TwinTruth>,
     /// Playback only: the torques the recording wrote and those the loop wrote now.
-    pub playback_torques: Option<(Vec<[f64; 3]>, Vec<[f64; 3]>)>,
+    pub playback_torques: Option<Torques>,
 }
 
 /// Sets the flag that stops the recording thread when dropped.
@@ -171,7 +171,7 @@ pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, String
     let counts = dev.params.encoders.as_ref().map(|e| e.counts_per_turn).unwrap_or(1 << 20);
     match &cfg.backend {
         Backend::Twin(tc) => {
-            let twin = Twin::new(dev.clone(), tc.clone(), clock.clone());
+            let twin = Twin::new(dev.clone(), (**tc).clone(), clock.clone());
             drive(dev, cfg.clone(), ticks, clock, twin, None, |t| (Some(t.truth()), None))
         }
         Backend::Playback(path) => {
@@ -185,7 +185,10 @@ pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, String
     }
 }
 
-type Extra = (Option<TwinTruth>, Option<(Vec<[f64; 3]>, Vec<[f64; 3]>)>);
+/// The recorded and the replayed torques of a playback.
+pub type Torques = (Vec<[f64; 3]>, Vec<[f64; 3]>);
+
+type Extra = (Option<TwinTruth>, Option<Torques>);
 
 fn drive<D: HapticDevice + 'static>(
     dev: Arc<Device>,

@@ -61,8 +61,10 @@ fn spring_push(duration: f64) -> SessionConfig {
     cfg.realtime = None;
     cfg.keep_telemetry = true;
     cfg.control.field = Field::by_name("spring").unwrap();
-    cfg.backend =
-        Backend::Twin(TwinConfig { hand: HandScript::parse("push:move=0.2,hold=0.2").unwrap(), ..TwinConfig::default() });
+    cfg.backend = Backend::Twin(Box::new(TwinConfig {
+        hand: HandScript::parse("push:move=0.2,hold=0.2").unwrap(),
+        ..TwinConfig::default()
+    }));
     cfg
 }
 

@@ -21,7 +21,7 @@ fn config(scene: &str, hand: &str, duration: f64, rate: f64) -> SessionConfig {
     cfg.scene = scene.into();
     let field = cfg.add_scene(Arc::new(session::load_scene(scene).unwrap())).unwrap();
     cfg.control = ControlParams { field, ..ControlParams::default() };
-    cfg.backend = Backend::Twin(TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() });
+    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() }));
     cfg
 }
 
@@ -137,7 +137,7 @@ fn stick_slip_switches_at_static_friction() {
     // The floor: μ_s = 0.6, μ_d = 0.3. Pressed, then dragged: the tangential force grows while
     // the proxy sticks, lets go at μ_s·N and slides at μ_d·N.
     let mut cfg = config("stick-slip", "hold", 3.0, 2000.0);
-    cfg.backend = Backend::Twin(TwinConfig { hand: press_and_slide(0.02, 2.0), ..TwinConfig::default() });
+    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: press_and_slide(0.02, 2.0), ..TwinConfig::default() }));
     let out = run(cfg);
     let ratio: Vec<(f64, f64)> = out
         .telemetry
@@ -169,7 +169,7 @@ fn stick_slip_switches_at_static_friction() {
 fn stroking_the_texture_gives_a_force_at_speed_over_wavelength() {
     let speed = 0.03; // m/s over bumps 3 mm apart: 10 Hz
     let mut cfg = config("texture", "hold", 3.0, 2000.0);
-    cfg.backend = Backend::Twin(TwinConfig { hand: press_and_slide(speed, 2.0), ..TwinConfig::default() });
+    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: press_and_slide(speed, 2.0), ..TwinConfig::default() }));
     let out = run(cfg);
     let window: Vec<_> = out.telemetry.iter().filter(|r| r.time > 1.5 && r.time < 2.9).collect();
     let dt = window[1].time - window[0].time;

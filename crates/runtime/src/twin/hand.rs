@@ -79,52 +79,56 @@ impl HandScript {
             Some(i) if name == "sine" => kv.remove(i).1,
             _ => "x".into(),
         };
-        let mut take = |key: &str, default: f64| -> Result<f64, HandScriptError> {
-            match kv.iter().position(|(k, _)| k == key) {
-                None => Ok(default),
-                Some(i) => {
-                    let (_, v) = kv.remove(i);
-                    let x: f64 =
-                        v.parse().map_err(|_| HandScriptError(format!("hand script {spec:?}: {key}={v} is not a number")))?;
-                    if !x.is_finite() {
-                        return Err(HandScriptError(format!("hand script {spec:?}: {key}={v} is not finite")));
+        // `take` borrows the list until the script is built.
+        let script = {
+            let mut take = |key: &str, default: f64| -> Result<f64, HandScriptError> {
+                match kv.iter().position(|(k, _)| k == key) {
+                    None => Ok(default),
+                    Some(i) => {
+                        let (_, v) = kv.remove(i);
+                        let x: f64 =
+                            v.parse().map_err(|_| HandScriptError(format!("hand script {spec:?}: {key}={v} is not a number")))?;
+                        if !x.is_finite() {
+                            return Err(HandScriptError(format!("hand script {spec:?}: {key}={v} is not finite")));
+                        }
+                        Ok(x)
                     }
-                    Ok(x)
+                }
+            };
+            match name {
+                "free" => HandScript::Free,
+                "hold" => HandScript::Hold,
+                "push" => HandScript::Push {
+                    depth: take("depth", 0.015)?,
+                    move_time: take("move", 1.0)?,
+                    hold_time: take("hold", 2.0)?,
+                },
+                "stroke" => HandScript::Stroke {
+                    depth: take("depth", 0.015)?,
+                    move_time: take("move", 1.0)?,
+                    amplitude: take("amplitude", 0.03)?,
+                    stroke_time: take("stroke", 4.0)?,
+                },
+                "circle" => HandScript::Circle { radius: take("radius", 0.02)?, period: take("period", 2.0)? },
+                "sine" => {
+                    let axis = match axis_name.as_str() {
+                        "x" => [1.0, 0.0, 0.0],
+                        "y" => [0.0, 1.0, 0.0],
+                        "z" => [0.0, 0.0, 1.0],
+                        other => {
+                            return Err(HandScriptError(format!("hand script {spec:?}: axis={other} must be x, y or z (world)")))
+                        }
+                    };
+                    HandScript::Sine { axis, amplitude: take("amplitude", 0.02)?, freq: take("freq", 1.0)? }
+                }
+                other => {
+                    return Err(HandScriptError(format!(
+                        "unknown hand script {other:?}: use one of {}",
+                        HandScript::NAMES.join(", ")
+                    )))
                 }
             }
         };
-        let script = match name {
-            "free" => HandScript::Free,
-            "hold" => HandScript::Hold,
-            "push" => {
-                HandScript::Push { depth: take("depth", 0.015)?, move_time: take("move", 1.0)?, hold_time: take("hold", 2.0)? }
-            }
-            "stroke" => HandScript::Stroke {
-                depth: take("depth", 0.015)?,
-                move_time: take("move", 1.0)?,
-                amplitude: take("amplitude", 0.03)?,
-                stroke_time: take("stroke", 4.0)?,
-            },
-            "circle" => HandScript::Circle { radius: take("radius", 0.02)?, period: take("period", 2.0)? },
-            "sine" => {
-                let axis = match axis_name.as_str() {
-                    "x" => [1.0, 0.0, 0.0],
-                    "y" => [0.0, 1.0, 0.0],
-                    "z" => [0.0, 0.0, 1.0],
-                    other => {
-                        return Err(HandScriptError(format!("hand script {spec:?}: axis={other} must be x, y or z (world)")))
-                    }
-                };
-                HandScript::Sine { axis, amplitude: take("amplitude", 0.02)?, freq: take("freq", 1.0)? }
-            }
-            other => {
-                return Err(HandScriptError(format!(
-                    "unknown hand script {other:?}: use one of {}",
-                    HandScript::NAMES.join(", ")
-                )))
-            }
-        };
-        drop(take);
         if let Some((k, _)) = kv.first() {
             return Err(HandScriptError(format!("hand script {spec:?}: unknown parameter {k:?}")));
         }

@@ -17,7 +17,7 @@ pub fn stepped(duration: f64, rate: f64, control: ControlParams, twin: TwinConfi
     cfg.servo.rate_hz = rate;
     cfg.realtime = None;
     cfg.control = control;
-    cfg.backend = Backend::Twin(twin);
+    cfg.backend = Backend::Twin(Box::new(twin));
     cfg.keep_telemetry = true;
     session::run(dev, cfg).expect("session runs")
 }
