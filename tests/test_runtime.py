@@ -4,7 +4,6 @@ belong to `make bench`, not to tests), MCAP recordings, playback, `rcube run`, `
 `rcube report --session`, and the wrist calibration."""
 
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -289,7 +288,8 @@ def test_a_short_tolerance_of_stale_readings_is_configurable():
     (dict(faults=["encoder_glitch:t=0.1,motor=1,counts=99999999999999999999"]), "counts must be at most 2147483647"),
     (dict(faults=["dropped_ticks:t=0.1,count=5000000000"]), "count must be at most 4294967295"),
     (dict(safety={"max_stale_readings": 2**40}), "max_stale_readings must be at most"),
-    (dict(duration=0.1, faults=["stuck_encoder:t=5,motor=1"]), r"fault stuck_encoder at t=5.0 s: after the session's end \(0.1 s\)"),
+    (dict(duration=0.1, faults=["stuck_encoder:t=5,motor=1"]),
+     r"fault stuck_encoder at t=5.0 s: after the session's end \(0.1 s\)"),
     (dict(duration=0.1, schedule=[(5.0, {"gravity_compensation": False})]), r"schedule\[0\] at 5.0 s: after the session's end"),
     (dict(schedule=[(0.1, {"stiffness": 100})]), r"schedule\[0\]: stiffness does not apply to the 'free' scene in force then"),
     (dict(scene="spring", schedule=[(0.1, {"force": [0, 0, 1]})]), r"schedule\[0\]: force does not apply to the 'spring'"),
@@ -341,7 +341,8 @@ def test_mcap_recording_round_trips_through_the_mcap_package(recorded):
         assert summary.statistics.message_count == -(-n // 100) + 2
         # zstd chunks: the JSON ticks compress several times over.
         assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
-        assert sum(c.compressed_size for c in summary.chunk_indexes) < 0.4 * sum(c.uncompressed_size for c in summary.chunk_indexes)
+        chunks = summary.chunk_indexes
+        assert sum(c.compressed_size for c in chunks) < 0.4 * sum(c.uncompressed_size for c in chunks)
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         assert meta["rcube.session"]["scene"] == "spring" and meta["rcube.session"]["mode"] == "stepped"
         sizes = [len(json.loads(m.data)["tick"]) for _, _, m in reader.iter_messages(topics=["/rcube/ticks"])]

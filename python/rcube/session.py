@@ -22,9 +22,9 @@ import json
 import math
 import os
 import warnings
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from numbers import Integral, Real
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -328,7 +328,8 @@ class Session:
                  faults=None, safety: Mapping | None = None, schedule=None,
                  record: str | os.PathLike | None = None, playback: str | os.PathLike | None = None,
                  keep_telemetry: bool = True, fifo: bool = True, spin_us: float | None = None,
-                 latency_qos: bool = True, overrun: str = "skip", cpu: int | None = None, twin: Mapping | None = None, refuse_nonpassive: bool = False):
+                 latency_qos: bool = True, overrun: str = "skip", cpu: int | None = None, twin: Mapping | None = None,
+                 refuse_nonpassive: bool = False):
         if device is None:
             device = Device.prototype()
         if not isinstance(device, Device):
@@ -373,7 +374,8 @@ class Session:
             key = {"wrist_amplitude": "wrist_amplitude", "wrist_freq": "wrist_freq", "initial_dtheta": "initial_dtheta",
                    "max_step": "twin_max_step", "gravity": "twin_gravity"}.get(k)
             if key is None:
-                raise ValueError(f"twin: unknown setting {k!r}: use wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity")
+                raise ValueError(f"twin: unknown setting {k!r}: "
+                                 "use wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity")
             c[key] = (_bool(f"twin {k}", v) if k == "gravity" else
                       _number(f"twin {k}", v, positive=True) if k == "max_step" else _vec3(f"twin {k}", v))
         c["keep_telemetry"] = _bool("keep_telemetry", keep_telemetry)
@@ -397,7 +399,7 @@ class Session:
         for name, spec in injected.items():
             if spec[0] >= end:
                 raise ValueError(f"fault {name} at t={spec[0]} s: after the session's end ({end} s)")
-        for i, (t, changes) in enumerate(sched):
+        for i, (t, _) in enumerate(sched):
             if t >= end:
                 raise ValueError(f"schedule[{i}] at {t} s: after the session's end ({end} s)")
         _check_schedule_scenes(scene, sched)
@@ -409,7 +411,7 @@ class Session:
         self.playback_torques: dict[str, np.ndarray] | None = None
 
     @classmethod
-    def from_recording(cls, path: str | os.PathLike, device: Device | None = None, **overrides) -> "Session":
+    def from_recording(cls, path: str | os.PathLike, device: Device | None = None, **overrides) -> Session:
         """A session that plays the recording at `path` back through the loop under the settings
         it was recorded with (scene and its parameters, control, safety, rate, schedule; the
         duration covers the recording), with `overrides` of any `Session` argument."""

@@ -124,7 +124,8 @@ def register(sub) -> None:
     sp.add_argument("--feedforward", action="store_true", help="add the model's M θ̈ + h of the measured motion")
     sp.add_argument("--no-friction", action="store_true", help="a frictionless twin")
     sp.add_argument("--max-force", type=float, metavar="N", help="force limit (default 4 N)")
-    sp.add_argument("--max-torque", type=float, metavar="NM", help="per-motor torque limit (default: the motors' continuous rating)")
+    sp.add_argument("--max-torque", type=float, metavar="NM",
+                    help="per-motor torque limit (default: the motors' continuous rating)")
     sp.add_argument("--max-velocity", type=float, metavar="M/S", help="handle speed that latches the velocity fault (default 2)")
     sp.add_argument("--fault", action="append", metavar="SPEC",
                     help="inject a twin fault: encoder_glitch:t=S,motor=M,counts=N | stuck_encoder:t=S,motor=M | "
