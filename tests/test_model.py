@@ -227,7 +227,7 @@ def test_body_poses_are_rigid_and_consistent(dev):
     th = random_states(dev, 20, seed=11)[0]
     bodies = dev.body_poses(th)
     pts = dev.joint_points(th)
-    for name, b in bodies.items():
+    for b in bodies.values():
         R = b["rotation"]
         np.testing.assert_allclose(R @ np.swapaxes(R, -1, -2), np.broadcast_to(np.eye(3), R.shape), atol=1e-14)
         np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-14)
@@ -237,11 +237,15 @@ def test_body_poses_are_rigid_and_consistent(dev):
         np.testing.assert_allclose(bodies[f"crank{i+1}"]["position"], pts["pivot"][:, i], atol=1e-15)
         # link 4 runs from p3 to p4 along its x axis, link 5 from p4 to p5
         L = dev.params["legs"][i]
-        np.testing.assert_allclose(pts["p4"][:, i] - pts["p3"][:, i], L["l4"] * bodies[f"link4_{i+1}"]["rotation"][..., 0], atol=1e-15)
-        np.testing.assert_allclose(pts["p5"][:, i] - pts["p4"][:, i], L["l5"] * bodies[f"link5_{i+1}"]["rotation"][..., 0], atol=1e-15)
-        np.testing.assert_allclose(pts["tip"][:, i] - pts["pivot"][:, i], L["l1"] * bodies[f"crank{i+1}"]["rotation"][..., 0], atol=1e-15)
+        np.testing.assert_allclose(pts["p4"][:, i] - pts["p3"][:, i], L["l4"] * bodies[f"link4_{i+1}"]["rotation"][..., 0],
+                                   atol=1e-15)
+        np.testing.assert_allclose(pts["p5"][:, i] - pts["p4"][:, i], L["l5"] * bodies[f"link5_{i+1}"]["rotation"][..., 0],
+                                   atol=1e-15)
+        np.testing.assert_allclose(pts["tip"][:, i] - pts["pivot"][:, i], L["l1"] * bodies[f"crank{i+1}"]["rotation"][..., 0],
+                                   atol=1e-15)
         # the coupler translates: crank tips stay parallel (parallelogram)
-        np.testing.assert_allclose(pts["tip"][:, i] - pts["crank3_tip"][:, i], pts["pivot"][:, i] - pts["crank3_pivot"][:, i], atol=1e-15)
+        np.testing.assert_allclose(pts["tip"][:, i] - pts["crank3_tip"][:, i], pts["pivot"][:, i] - pts["crank3_pivot"][:, i],
+                                   atol=1e-15)
     np.testing.assert_allclose(bodies["platform"]["position"], dev.forward_kinematics(th), atol=1e-15)
 
 

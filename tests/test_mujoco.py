@@ -14,7 +14,7 @@ from conftest import ROOT
 mujoco = pytest.importorskip("mujoco")
 
 from rcube.mujoco.closure import JOINTS, LoopClosure  # noqa: E402
-from rcube.mujoco.mjcf import build_mjcf, mat_to_quat  # noqa: E402
+from rcube.mujoco.mjcf import mat_to_quat  # noqa: E402
 from rcube.mujoco.simulate import simulate_tracking  # noqa: E402
 from rcube.mujoco.verify import OpenTree, random_states, verify  # noqa: E402
 

@@ -173,7 +173,9 @@ def test_worst_case_equals_the_api(proto, dev, scenario):
     # and finely sampled at the worst point
     assert e["max_torque_nm"] == pytest.approx(_u1_sinusoid_max(dev, centers[k:k + 1], A, f, 200_001)[0], rel=1e-8)
     # 'from the point, inwards' is the same motion on the bounds, 'centred, skipping' sees the midpoints only
-    inward = next(x for x in R["worst_case"] if x["definition"] == "from_point_inward" and (x["range_cm"], x["freq_hz"]) == scenario)
+    inward = next(
+        x for x in R["worst_case"] if x["definition"] == "from_point_inward" and (x["range_cm"], x["freq_hz"]) == scenario
+    )
     assert inward["max_torque_nm"] >= e["max_torque_nm"] * (1 - 1e-9)
     skip = next(x for x in R["worst_case"] if x["definition"] == "centred_skip" and (x["range_cm"], x["freq_hz"]) == scenario)
     mid = np.isclose(pts[:, 0], dev.workspace_center[0])

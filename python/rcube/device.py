@@ -113,21 +113,21 @@ class Device:
 
     # -- construction -------------------------------------------------------------------
     @classmethod
-    def prototype(cls) -> "Device":
+    def prototype(cls) -> Device:
         """The paper's prototype (devices/prototype.toml, compiled into the package)."""
         return cls(_native.Device.prototype())
 
     @classmethod
-    def from_toml(cls, path: str | os.PathLike) -> "Device":
+    def from_toml(cls, path: str | os.PathLike) -> Device:
         """Load and validate a device file; ValueError (OSError if unreadable) names the problem."""
         return cls(_native.Device.from_toml(os.fspath(path)))
 
     @classmethod
-    def from_toml_str(cls, text: str, origin: str = "<string>") -> "Device":
+    def from_toml_str(cls, text: str, origin: str = "<string>") -> Device:
         return cls(_native.Device.from_toml_str(text, origin))
 
     @classmethod
-    def load(cls, path: str | os.PathLike | None) -> "Device":
+    def load(cls, path: str | os.PathLike | None) -> Device:
         """`path` or, if None, the prototype."""
         return cls.prototype() if path is None else cls.from_toml(path)
 

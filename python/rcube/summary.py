@@ -81,6 +81,7 @@ def format_summary(s: dict) -> str:
         f"({f3(s['gravity_max_at_mm'])}) mm over {s['gravity_torque_grid_points']} points (5 mm grid); "
         f"at the centre ({', '.join(f'{x:.4f}' for x in s['gravity_torque_center_nm'])}) N·m",
         f"sample motion     {s['sample_motion']}: max {s['sample_motion_max_torque_nm']:.4f} N·m "
-        f"(motor {s['sample_motion_max_motor']}); per motor ({', '.join(f'{x:.4f}' for x in s['sample_motion_peak_torque_nm_per_motor'])}) N·m",
+        f"(motor {s['sample_motion_max_motor']}); "
+        f"per motor ({', '.join(f'{x:.4f}' for x in s['sample_motion_peak_torque_nm_per_motor'])}) N·m",
     ]
     return "\n".join(lines)

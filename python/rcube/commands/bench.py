@@ -7,7 +7,8 @@ from . import add_device_option, load_device, positive_int
 
 
 def run(args) -> int:
-    from ..bench import format_results, mujoco_run, run as run_bench, side_by_side
+    from ..bench import format_results, mujoco_run, side_by_side
+    from ..bench import run as run_bench
 
     dev = load_device(args)
     r = run_bench(dev, n=args.states)

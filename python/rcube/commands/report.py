@@ -33,5 +33,7 @@ def run(args) -> int:
 def register(sub) -> None:
     sp = add_device_option(sub.add_parser("report", help="write the analysis report (HTML, figures, results.json)"))
     sp.add_argument("--out", metavar="DIR", default="out/report", help="output directory (default out/report)")
-    sp.add_argument("--session", metavar="FILE.mcap", help="add a recorded haptic session's plots and summary (rcube run --record)")
+    sp.add_argument(
+        "--session", metavar="FILE.mcap", help="add a recorded haptic session's plots and summary (rcube run --record)"
+    )
     sp.set_defaults(func=run)

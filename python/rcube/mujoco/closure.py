@@ -130,7 +130,6 @@ class LoopClosure:
         s, c = np.sin(theta), np.cos(theta)
         l1 = self.l1
         w_d = l1 * c  # ∂W_rk/∂θ_k
-        dw = w_d * dtheta
         ddw = l1 * (c * ddtheta - s * dtheta**2)
         alpha, _, w = self._angles(theta)
 

@@ -60,13 +60,13 @@ def mat_to_quat(r: np.ndarray) -> np.ndarray:
         q = np.array([s / 4, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s])
     else:
         k = int(np.argmax(np.diag(r)))
-        i, j, l = k, (k + 1) % 3, (k + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + r[i, i] - r[j, j] - r[l, l])
+        i, j, m = k, (k + 1) % 3, (k + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + r[i, i] - r[j, j] - r[m, m])
         q = np.empty(4)
-        q[0] = (r[l, j] - r[j, l]) / s
+        q[0] = (r[m, j] - r[j, m]) / s
         q[1 + i] = s / 4
         q[1 + j] = (r[j, i] + r[i, j]) / s
-        q[1 + l] = (r[l, i] + r[i, l]) / s
+        q[1 + m] = (r[m, i] + r[i, m]) / s
     q /= np.linalg.norm(q)
     return q if q[0] >= 0 else -q
 

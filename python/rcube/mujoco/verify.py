@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from .closure import JOINTS, LoopClosure, gravity_r, rotation_wr, triad
+from .closure import JOINTS, LoopClosure, gravity_r, rotation_wr
 from .mjcf import build_mjcf
 
 # Paper figures for the prototype (docs/MODEL.md §7), shown beside the computed peaks.
@@ -376,7 +376,8 @@ def format_report(r: dict) -> str:
     ]
     pm = r["per_motor"]
     for i in range(3):
-        lines.append(f"    {i + 1:5d}   {pm['max_abs_error_nm'][i]:15.3e}   {pm['rms_error_nm'][i]:13.3e}   {pm['max_abs_torque_nm'][i]:12.4f}")
+        lines.append(f"    {i + 1:5d}   {pm['max_abs_error_nm'][i]:15.3e}   {pm['rms_error_nm'][i]:13.3e}   "
+                     f"{pm['max_abs_torque_nm'][i]:12.4f}")
     lines.append(f"    all     {r['max_abs_error_nm']:15.3e}   {r['rms_error_nm']:13.3e}   (tolerance {r['tol_nm']:.0e} N·m)")
     if r["trajectories"]:
         lines.append(f"  trajectories (relative error = max|error| / max|tau| per motion, tolerance {r['rtol']:.0e}):")
@@ -391,8 +392,10 @@ def format_report(r: dict) -> str:
         lines.append("    (paper figures are the prototype's, docs/MODEL.md §7; its trajectories are not fully defined)")
         lines += textwrap.wrap(r["trajectory_definition"], 100, initial_indent="    definition: ", subsequent_indent="      ")
     lines += [
-        f"  loop closure in MuJoCo's kinematics (|p_i5(leg) - p_i5(platform)|): position {r['closure_residual_m']:.2e} m, "
-        f"velocity {r['closure_velocity_residual_m_s']:.2e} m/s, acceleration {r['closure_acceleration_residual_m_s2']:.2e} m/s^2",
+        f"  loop closure in MuJoCo's kinematics (|p_i5(leg) - p_i5(platform)|): "
+        f"position {r['closure_residual_m']:.2e} m, "
+        f"velocity {r['closure_velocity_residual_m_s']:.2e} m/s, "
+        f"acceleration {r['closure_acceleration_residual_m_s2']:.2e} m/s^2",
         f"  MuJoCo body poses vs rcube's body_poses: {r['body_pose_residual']:.2e} (m and rad)",
     ]
     if "simulation" in r:

@@ -12,8 +12,7 @@ import time
 import numpy as np
 
 from ..device import Device
-from . import (balancing, capability, dynamics, paper, sizing, statics, stiffness, transparency,
-               workspace, worst_case)
+from . import balancing, capability, dynamics, paper, sizing, statics, stiffness, transparency, workspace, worst_case
 from .common import NullProgress, Progress, grid
 
 SECTIONS = ("workspace", "statics", "dynamics", "worst_case", "sensitivity", "sizing", "transparency",

@@ -103,7 +103,8 @@ def mechanism(S):
     cW = np.array(ws["results"]["corners_W_mm"])
     edges = _cube_edges(cR, cW)
     fig = plt.figure(figsize=(11, 9))
-    allp = np.concatenate([np.concatenate([v.reshape(-1, 3) for v in p["points"].values()]) for p in poses] + [cW, np.zeros((1, 3))])
+    allp = np.concatenate([np.concatenate([v.reshape(-1, 3) for v in p["points"].values()]) for p in poses]
+                          + [cW, np.zeros((1, 3))])
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     mid, half = (lo + hi) / 2, (hi - lo).max() / 2 * 1.02
     links = [("pivot", "tip", "crank i1", "C0", "-"), ("crank3_pivot", "crank3_tip", "crank i3", "C1", "-"),
@@ -296,7 +297,7 @@ def worst_case(S):
     # scaling with amplitude × frequency²
     scen = sorted(scen, key=lambda x: (x[0] / 4) * (x[1] / 7) ** 2)
     xs = np.array([(a / 4) * (f / 7) ** 2 for a, f, _ in scen])
-    for j, dname in enumerate(defs):
+    for dname in defs:
         ys = []
         for a, f, _ in scen:
             e = next(e for e in wc if e["definition"] == dname and e["range_cm"] == a and e["freq_hz"] == f)
@@ -380,7 +381,7 @@ def sizing(S):
     env = sz["results"]["envelope"]
     pts = sz["data"]["points"]
     fig, axs = plt.subplots(1, 2, figsize=(13, 4.6), constrained_layout=True)
-    for k, (ax, log) in enumerate(zip(axs, (False, True))):
+    for ax, log in zip(axs, (False, True)):
         for j, r in enumerate(rows):
             if not log and r.get("freq_hz", 7) > 7:
                 continue

@@ -9,7 +9,8 @@ from . import paper
 from .figures import FIGURES
 
 CSS = """
-body { font-family: system-ui, sans-serif; max-width: 1180px; margin: 1.5em auto; padding: 0 1em; color: #222; line-height: 1.45; }
+body { font-family: system-ui, sans-serif; max-width: 1180px; margin: 1.5em auto; padding: 0 1em; color: #222;
+       line-height: 1.45; }
 h1 { font-size: 1.6em; } h2 { border-bottom: 1px solid #ccc; padding-bottom: 0.2em; margin-top: 2em; }
 h3 { margin-top: 1.4em; }
 table { border-collapse: collapse; margin: 0.6em 0 1em; font-size: 0.9em; }
@@ -99,19 +100,20 @@ def section_workspace(R) -> str:
                    'them are examples of the method.</p>')
     out.append("<h3>Workspace cube (eq. 1)</h3>")
     b = ws["workspace_bounds_mm"]
-    out.append(f"<p>Bounds in R: " + ", ".join(f"U{i + 1} {lo:.1f}..{hi:.1f} mm" for i, (lo, hi) in enumerate(b))
+    out.append("<p>Bounds in R: " + ", ".join(f"U{i + 1} {lo:.1f}..{hi:.1f} mm" for i, (lo, hi) in enumerate(b))
                + f"; centre {mm(ws['workspace_center_mm'], 1)}; grid {ws['grid_points']} points, step "
                + ", ".join(f"{s:.2f}" for s in ws["grid_step_mm"]) + " mm.</p>")
     out.append(table(["corner k", "W_ck in R (mm)", "W_ck in W (mm)"],
                      [[str(k + 1), mm(r, 1), mm(w, 1)] for k, (r, w) in enumerate(zip(ws["corners_R_mm"], ws["corners_W_mm"]))]))
     out.append("<h3>Link-length design (eq. 2)</h3>")
-    out.append("<p>" + "; ".join(f"leg {i + 1}: l_i1 = {l:.2f} mm → θ_iT = {t:.2f}°" for i, (l, t) in
+    out.append("<p>" + "; ".join(f"leg {i + 1}: l_i1 = {l1:.2f} mm → θ_iT = {t:.2f}°" for i, (l1, t) in
                                  enumerate(zip(ws["l1_mm_per_leg"], ws["theta_total_deg_per_leg"])))
                + f" (paper: 65 mm → {paper.THETA_TOTAL_DEG}°).</p>")
     out.append(fig("link_design"))
     out.append("<h3>Leg reach</h3>")
     out.append(table(["leg", "band over the cube (exact)", "on the grid", "singular radii", "clearance", "margin"],
-                     [[str(i + 1), f"{r['min_mm']:.2f}..{r['max_mm']:.2f} mm", f"{r['grid_min_mm']:.2f}..{r['grid_max_mm']:.2f} mm",
+                     [[str(i + 1), f"{r['min_mm']:.2f}..{r['max_mm']:.2f} mm",
+                       f"{r['grid_min_mm']:.2f}..{r['grid_max_mm']:.2f} mm",
                        f"{r['singular_radii_mm'][0]:.2f}, {r['singular_radii_mm'][1]:.2f} mm", f"{r['clearance_mm']:.2f} mm",
                        f"{r['margin_mm']:.1f} mm"] for i, r in enumerate(ws["leg_reach"])]))
     out.append(fig("leg_reach"))
@@ -126,7 +128,7 @@ def section_statics(R) -> str:
            "<p>τ = τ_g(θ) + J(θ)ᵀ F over the grid, F the force the device applies to the hand (MODEL.md §5), "
            "0.8 N along each world axis; gravity alone for F = 0.</p>"]
     rows = []
-    for k, v in c.items():
+    for v in c.values():
         rows.append([esc(v["label"]), f(v["max_abs_torque_nm"]), str(v["max_motor"]), mm(v["max_at_mm"]),
                      f"{v['actuator1_min_nm']:.4f}..{v['actuator1_max_nm']:.4f}",
                      ", ".join(f"{x:.4f}" for x in v["center_torque_nm"])])
@@ -254,7 +256,7 @@ def section_worst(R) -> str:
             f"{max(abs(x) for x in sens['da_mm']):.0f} mm along U_a and ±{max(abs(x) for x in sens['dn_mm']):.0f} mm along "
             f"U_n ({sens['valid']} of {sens['variants']} variants pass the loader's singularity check) moves the 4 cm, 7 Hz "
             f"worst case over {sens['worst_case_min_nm']:.2f}..{sens['worst_case_max_nm']:.2f} N·m"
-            + (" — the range holds the paper's 3.43 N·m" if inside else f" — the paper's 3.43 N·m lies outside it")
+            + (" — the range holds the paper's 3.43 N·m" if inside else " — the paper's 3.43 N·m lies outside it")
             + f", while Figure 9's peak (the motion the paper verified in Simscape) stays within "
             f"{sens['fig9_min_nm']:.3f}..{sens['fig9_max_nm']:.3f} N·m. The worst case is a property of the legs' "
             f"geometry at the bounds that the paper does not give; Figure 9 is not.")
@@ -377,20 +379,23 @@ def section_beyond(R) -> str:
         "crank) adds c1 (g_i cos θ − g_n sin θ) − c2 (g_i sin θ + g_n cos θ) to the holding torque, a torsion spring "
         "k (θ − θ0); both are linear in their parameters, fitted per motor by least squares over the grid (k ≥ 0).</p>")
     rows = [["none", f(bl["before"]["max_nm"]), f(bl["before"]["rms_nm"]), "", "", "", ""]]
-    for k, v in bl["designs"].items():
+    for v in bl["designs"].values():
         m = v["motors"][0]
         cw = (f"{m['first_moment_kg_mm']:.2f} kg·mm at {m['angle_deg']:.1f}°" if "first_moment_kg_mm" in m else "")
         sp = (f"k = {m['k_nm_per_rad']:.4f} N·m/rad, preload {m['preload_nm']:.4f} N·m" if "k_nm_per_rad" in m else "")
-        cost = (f"+{v['example_added_inertia_kg_mm2'][0]:.0f} kg·mm² ({v['example_added_inertia_fraction_of_center_M_ii'][0] * 100:.0f} % of M_11)"
+        cost = (f"+{v['example_added_inertia_kg_mm2'][0]:.0f} kg·mm² "
+                f"({v['example_added_inertia_fraction_of_center_M_ii'][0] * 100:.0f} % of M_11)"
                 if "example_added_inertia_kg_mm2" in v else "0")
         lam = (f"{v['example_lambda_min_range_kg'][0]:.3f}..{v['example_lambda_max_range_kg'][1]:.3f}"
-               if "example_lambda_min_range_kg" in v else f"{bl['lambda_without_balancing_kg'][0]:.3f}..{bl['lambda_without_balancing_kg'][1]:.3f}")
+               if "example_lambda_min_range_kg" in v
+               else f"{bl['lambda_without_balancing_kg'][0]:.3f}..{bl['lambda_without_balancing_kg'][1]:.3f}")
         rows.append([esc(v["label"]), f(v["residual_max_nm"]), f(v["residual_rms_nm"]), cw, sp, cost, lam])
     out.append(table(["design", "residual max |τ| (N·m)", "RMS (N·m)", "counterweight (motor 1)", "spring (motor 1)",
                       "added inertia at r_c = 40 mm", "Λ eigenvalues (kg)"], rows, left_cols=(0, 3, 4)))
     cw = bl["designs"]["counterweight_angled"]["motors"][0]
     out.append(
-        f"<p>Without balancing, Λ spans {bl['lambda_without_balancing_kg'][0]:.3f}..{bl['lambda_without_balancing_kg'][1]:.3f} kg. "
+        f"<p>Without balancing, Λ spans "
+        f"{bl['lambda_without_balancing_kg'][0]:.3f}..{bl['lambda_without_balancing_kg'][1]:.3f} kg. "
         f"The angled counterweight cuts the residual from {bl['before']['max_nm']:.4f} to "
         f"{bl['designs']['counterweight_angled']['residual_max_nm']:.4f} N·m; what remains is part of the legs' in-plane "
         f"gravity (up to {bl['in_plane_legs_part_max_nm']:.4f} N·m before balancing), which depends on all three joint "
@@ -400,7 +405,8 @@ def section_beyond(R) -> str:
         + f": at r_c = 40 mm the largest apparent mass grows by "
         f"{bl['designs']['counterweight_angled']['example_lambda_max_increase'] * 100:.0f} % and the smallest by "
         f"{bl['designs']['counterweight_angled']['example_lambda_min_increase'] * 100:.0f} %, and Figure 9's peak goes from "
-        f"{R['fig9_max_torque_nm']:.3f} to {bl['designs']['counterweight_angled'].get('example_fig9_max_torque_nm', float('nan')):.3f} "
+        f"{R['fig9_max_torque_nm']:.3f} to "
+        f"{bl['designs']['counterweight_angled'].get('example_fig9_max_torque_nm', float('nan')):.3f} "
         f"N·m: passive balancing trades gravity torque for inertia. A spring alone leaves "
         f"{bl['designs']['spring']['residual_max_nm']:.4f} N·m: it cannot follow the cos θ shape of the load.</p>")
     out.append(fig("balancing_residual"))
@@ -487,7 +493,8 @@ def page(R: dict) -> str:
              f"<p>Device file: <code>{esc(R['device']['file'])}</code>. The model of docs/MODEL.md (M.İ.C. Dede et al., "
              f"<i>Analytical Dynamic Analysis of a Kinesthetic Haptic Device</i>), evaluated in closed form. Computations "
              f"{t['compute_s']:.2f} s, figures {t.get('figures_s', 0):.2f} s, the whole report "
-             f"{t.get('total_s', 0):.2f} s (device loading to the last figure); numbers in <a href=\"results.json\">results.json</a>.</p>")
+             f"{t.get('total_s', 0):.2f} s (device loading to the last figure); "
+             f"numbers in <a href=\"results.json\">results.json</a>.</p>")
     timing = "<h3>Timing</h3>" + table(["part", "s"], [[esc(k), f"{v:.3f}"] for k, v in t.items()])
     keys = "<h2>results.json</h2>" + table(["key", "meaning"], [[f"<code>{esc(k)}</code>", esc(v)] for k, v in KEYS],
                                            left_cols=(0, 1))

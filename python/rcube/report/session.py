@@ -49,7 +49,8 @@ def summary_rows(summary: dict) -> list[tuple[str, str]]:
     if isinstance(p, dict) and "passive" in p:
         verdict = "passive" if p["passive"] else "NOT passive"
         rows.append(("passivity (K < 2(b − |B|)/T)",
-                     f"{verdict}, margin {p.get('margin_n_per_m', float('nan')):.1f} N/m, b = {p.get('b_n_s_per_m', float('nan')):.4f} N·s/m"))
+                     f"{verdict}, margin {p.get('margin_n_per_m', float('nan')):.1f} N/m, "
+                     f"b = {p.get('b_n_s_per_m', float('nan')):.4f} N·s/m"))
         for w in p.get("warnings") or []:
             rows.append(("passivity warning", str(w)))
     faults = summary.get("faults") or []

@@ -140,7 +140,7 @@ def analyse(dev: Device, samples: int = 2001, fig9: dict | None = None) -> dict:
     for range_cm, freq_hz, paper_nm in paper.WORST_CASE:
         R = range_cm / 100.0
         w = 2 * np.pi * freq_hz
-        for name, (label, _) in DEFINITIONS.items():
+        for name, (_, _) in DEFINITIONS.items():
             mv = motions(dev, name, R)
             key = f"{range_cm:g}cm_{freq_hz:g}Hz"
             if len(mv["point"]) == 0:

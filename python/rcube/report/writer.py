@@ -42,7 +42,8 @@ def write_report(dev: Device, out_dir, device_file: str | None = None, progress:
         files = figures.draw_all(sections, tmp, progress)
         session_results = None
         if recording is not None:
-            from .session import SESSION_FIGURE, session_results as _session_results, session_figure
+            from .session import SESSION_FIGURE, session_figure
+            from .session import session_results as _session_results
 
             summary = dict(recording.summary or {}, faults=recording.faults)
             fig = session_figure(recording.telemetry, summary, centre_w=dev.C_WR @ dev.workspace_center)
