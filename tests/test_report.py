@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 
 import rcube
-from rcube.report import balancing, worst_case
+from rcube.report import balancing, registry, worst_case
 from rcube.report.common import refine_peaks
-from rcube.report.figures import FIGURES
 from rcube.summary import sample_motion, workspace_grid
 
 ROOT = Path(__file__).resolve().parents[1]
 LONG = ROOT / "devices/long_crank.toml"
-FIGURE_NAMES = [name for name, _, _ in FIGURES]
+SESSION = ROOT / "tests/fixtures/session_v0.mcap"
+FIGURE_NAMES = [fg.name for fg in registry.figure_list()]
 
 
 def rcube_cmd(*args, cwd=None):
@@ -27,8 +27,9 @@ def rcube_cmd(*args, cwd=None):
     return subprocess.run([exe, *args], capture_output=True, text=True, cwd=cwd)
 
 
-def run_report(out, device=None):
+def run_report(out, device=None, session=None):
     args = ["report", "--out", str(out)] + (["--device", str(device)] if device else [])
+    args += ["--session", str(session)] if session else []
     r = rcube_cmd(*args)
     assert r.returncode == 0, r.stderr
     return json.loads((out / "results.json").read_text()), r
@@ -38,6 +39,13 @@ def run_report(out, device=None):
 def proto(tmp_path_factory):
     out = tmp_path_factory.mktemp("proto") / "report"
     R, proc = run_report(out)
+    return out, R, proc
+
+
+@pytest.fixture(scope="module")
+def with_session(tmp_path_factory):
+    out = tmp_path_factory.mktemp("session") / "report"
+    R, proc = run_report(out, session=SESSION)
     return out, R, proc
 
 
@@ -106,6 +114,28 @@ def test_html_is_self_contained(proto):
         assert needle in page, needle
     # no stray temporary directory next to the report
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".rcube-report-")]
+
+
+def test_the_declared_keys_are_the_keys_of_results_json(proto, with_session):
+    """The sections' declarations (registry.SECTIONS) and the file cannot drift apart: the same
+    keys in the same order, and the page's results.json table lists every one."""
+    _, R, _ = proto
+    assert list(R) == registry.result_keys()
+    _, RS, _ = with_session
+    assert list(RS) == registry.result_keys({"session"}) == list(R) + ["session"]
+    listed = [k for names, _ in registry.key_rows() for k in names.split(", ")]
+    assert listed == [k for k in registry.result_keys({"session"}) if k not in {h.name for h in registry.HEAD_KEYS}]
+
+
+def test_every_declared_figure_is_written(proto, with_session):
+    for (out, R, _), inputs in ((proto, ()), (with_session, {"session"})):
+        names = [fg.name for fg in registry.figure_list(inputs)]
+        assert R["figures"] == [f"{n}.{ext}" for n in names for ext in ("png", "svg")]
+        for n in names:
+            assert (out / f"{n}.png").stat().st_size > 10_000 and (out / f"{n}.svg").stat().st_size > 5_000, n
+        page = (out / "report.html").read_text()
+        assert sorted(re.findall(r'<img src="([^"]+)\.png"', page)) == sorted(names)
+    assert "session" not in FIGURE_NAMES and "session" in [fg.name for fg in registry.figure_list({"session"})]
 
 
 # -- every number equals a direct API call ---------------------------------------------------------
@@ -295,7 +325,7 @@ def test_invalid_device_file_writes_nothing(tmp_path):
 
 
 def test_a_failing_report_leaves_no_partial_report(tmp_path, dev, monkeypatch):
-    from rcube.report import figures, writer
+    from rcube.report import writer
 
     out = tmp_path / "report"
     out.mkdir()
@@ -304,7 +334,7 @@ def test_a_failing_report_leaves_no_partial_report(tmp_path, dev, monkeypatch):
     def boom(*a, **k):
         raise RuntimeError("drawing failed")
 
-    monkeypatch.setattr(figures, "draw_all", boom)
+    monkeypatch.setattr(registry, "draw_all", boom)
     with pytest.raises(RuntimeError, match="drawing failed"):
         writer.write_report(dev, out, progress=None)
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]

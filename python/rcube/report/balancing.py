@@ -18,6 +18,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..device import Device
+from .figures import slice_figure, slices
+from .html import esc, f, table
+from .section import Figure, Key, Section
 from .transparency import apparent_mass
 
 DESIGNS = {
@@ -140,3 +143,79 @@ def analyse(dev: Device, g: dict, fig9: dict | None = None) -> dict:
         "in_plane_legs_part_max_nm": float(np.abs(parts["legs_in_plane"]).max()),
     }
     return {"results": results, "data": {"residuals": residuals}}
+
+
+# -- figure ------------------------------------------------------------------------------------
+def plot_balancing_residual(S):
+    bl = S["balancing"]
+    res = bl["data"]["residuals"]
+    r = bl["results"]
+    rows = [("none", "no balancing"), ("counterweight", "counterweight opposite the crank"),
+            ("counterweight_angled", "angled counterweight"), (r["best"], f"best ({r['best']}), own scale")]
+    vmax = np.abs(res["none"][..., 0]).max()
+    fig, axs = slice_figure(len(rows), title_in=0.95, gap_in=0.9)
+    for i, (row, (key, label)) in enumerate(zip(axs, rows)):
+        v = res[key][..., 0]
+        lim = vmax if i < len(rows) - 1 else np.abs(v).max()
+        slices(fig, row, v, S["grid"]["axes"], cmap="RdBu_r", vmin=-lim, vmax=lim, label="τ1 residual (N·m)",
+               xlabels=i == len(rows) - 1)
+        mx = r["before"]["max_nm"] if key == "none" else r["designs"][key]["residual_max_nm"]
+        rms = r["before"]["rms_nm"] if key == "none" else r["designs"][key]["residual_rms_nm"]
+        row[0].annotate(f"{label}: max |τ| {mx:.4f} N·m, RMS {rms:.4f} N·m (three motors)", (0, 1.2),
+                        xycoords="axes fraction", fontsize=9)
+    fig.suptitle("Passive gravity balancing: actuator 1's residual gravity torque", fontsize=10)
+    return fig
+
+
+# -- the page ----------------------------------------------------------------------------------
+def fragment(R, fig) -> str:
+    bl = R["balancing"]
+    out = [
+        "<p>A counterweight on each crank (first moment (c1, c2) = m_c r_c (cos φ, sin φ), φ = 0 straight opposite the "
+        "crank) adds c1 (g_i cos θ − g_n sin θ) − c2 (g_i sin θ + g_n cos θ) to the holding torque, a torsion spring "
+        "k (θ − θ0); both are linear in their parameters, fitted per motor by least squares over the grid (k ≥ 0).</p>"]
+    rows = [["none", f(bl["before"]["max_nm"]), f(bl["before"]["rms_nm"]), "", "", "", ""]]
+    for v in bl["designs"].values():
+        m = v["motors"][0]
+        cw = (f"{m['first_moment_kg_mm']:.2f} kg·mm at {m['angle_deg']:.1f}°" if "first_moment_kg_mm" in m else "")
+        sp = (f"k = {m['k_nm_per_rad']:.4f} N·m/rad, preload {m['preload_nm']:.4f} N·m" if "k_nm_per_rad" in m else "")
+        cost = (f"+{v['example_added_inertia_kg_mm2'][0]:.0f} kg·mm² "
+                f"({v['example_added_inertia_fraction_of_center_M_ii'][0] * 100:.0f} % of M_11)"
+                if "example_added_inertia_kg_mm2" in v else "0")
+        lam = (f"{v['example_lambda_min_range_kg'][0]:.3f}..{v['example_lambda_max_range_kg'][1]:.3f}"
+               if "example_lambda_min_range_kg" in v
+               else f"{bl['lambda_without_balancing_kg'][0]:.3f}..{bl['lambda_without_balancing_kg'][1]:.3f}")
+        rows.append([esc(v["label"]), f(v["residual_max_nm"]), f(v["residual_rms_nm"]), cw, sp, cost, lam])
+    out.append(table(["design", "residual max |τ| (N·m)", "RMS (N·m)", "counterweight (motor 1)", "spring (motor 1)",
+                      "added inertia at r_c = 40 mm", "Λ eigenvalues (kg)"], rows, left_cols=(0, 3, 4)))
+    cw = bl["designs"]["counterweight_angled"]["motors"][0]
+    out.append(
+        f"<p>Without balancing, Λ spans "
+        f"{bl['lambda_without_balancing_kg'][0]:.3f}..{bl['lambda_without_balancing_kg'][1]:.3f} kg. "
+        f"The angled counterweight cuts the residual from {bl['before']['max_nm']:.4f} to "
+        f"{bl['designs']['counterweight_angled']['residual_max_nm']:.4f} N·m; what remains is part of the legs' in-plane "
+        f"gravity (up to {bl['in_plane_legs_part_max_nm']:.4f} N·m before balancing), which depends on all three joint "
+        f"angles, so no device on one shaft can cancel it. Its cost: the first moment "
+        f"{cw['first_moment_kg_mm']:.1f} kg·mm per crank is "
+        + ", ".join(f"{b['mass_g']:.0f} g at {b['r_mm']:.0f} mm ({b['inertia_kg_mm2']:.0f} kg·mm²)" for b in cw["by_radius"])
+        + f": at r_c = 40 mm the largest apparent mass grows by "
+        f"{bl['designs']['counterweight_angled']['example_lambda_max_increase'] * 100:.0f} % and the smallest by "
+        f"{bl['designs']['counterweight_angled']['example_lambda_min_increase'] * 100:.0f} %, and Figure 9's peak goes from "
+        f"{R['fig9_max_torque_nm']:.3f} to "
+        f"{bl['designs']['counterweight_angled'].get('example_fig9_max_torque_nm', float('nan')):.3f} "
+        f"N·m: passive balancing trades gravity torque for inertia. A spring alone leaves "
+        f"{bl['designs']['spring']['residual_max_nm']:.4f} N·m: it cannot follow the cos θ shape of the load.</p>")
+    out.append(fig("balancing_residual"))
+    return "".join(out)
+
+
+SECTION = Section(
+    name="balancing",
+    title="Passive gravity balancing (the paper's future work)",
+    part="Beyond the paper",
+    analyse=lambda dev, grid, dynamics: analyse(dev, grid, fig9=dynamics["data"]),
+    needs=("grid", "dynamics"),
+    keys=(Key("balancing", "residual before/after per design, parameters, inertia cost"),),
+    figures=(Figure("balancing_residual", "Residual gravity torque after balancing.", plot_balancing_residual),),
+    html=fragment,
+)

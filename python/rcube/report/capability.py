@@ -13,6 +13,9 @@ import numpy as np
 
 from ..device import Device
 from .common import PAPER_FORCE_N, is_prototype_section
+from .figures import slice_figure, slices
+from .html import esc, f, mm, table
+from .section import Figure, Key, Section
 
 
 def isotropic_force(tau_g: np.ndarray, J: np.ndarray, limit: float) -> np.ndarray:
@@ -71,3 +74,61 @@ def analyse(dev: Device, g: dict) -> dict:
     }
     return {"results": results, "data": {"f_iso": f_iso.reshape(g["shape"]),
                                          "f_free": f_free.reshape(g["shape"])}}
+
+
+# -- figure ------------------------------------------------------------------------------------
+def plot_capability_maps(S):
+    cp = S["capability"]
+    fig, axs = slice_figure(1)
+    axs = axs[0]
+    if cp["data"] is None:
+        for ax in axs:
+            ax.set_axis_off()
+        axs[2].text(0.5, 0.5, cp["results"]["note"], ha="center")
+        return fig
+    f = cp["data"]["f_iso"]
+    r = cp["results"]
+    k = np.unravel_index(int(np.argmin(f)), f.shape)
+    slices(fig, axs, f, S["grid"]["axes"], cmap="plasma", label="force in every direction (N)", mark=k,
+           contour=r["paper_force_n"])
+    note = " (assumed value)" if r["assumed"] else ""
+    fig.suptitle(f"Force capability after gravity compensation with the continuous torque {r['torque_limit_nm']:g} N·m"
+                 f"{note}: min {r['isotropic_min_n']:.2f} N (+), {r['isotropic_without_gravity_min_n']:.2f} N without "
+                 f"gravity", fontsize=9)
+    return fig
+
+
+# -- the page ----------------------------------------------------------------------------------
+def fragment(R, fig) -> str:
+    cp = R["capability"]
+    out = []
+    if cp.get("available"):
+        d = cp["directional"]
+        out.append(
+            f"<p>The largest force the device can apply in <i>every</i> direction after gravity compensation, within the "
+            f"continuous torque {cp['torque_limit_nm']:g} N·m" + (" (assumed)" if cp["assumed"] else "") +
+            f": minimum over the workspace <b>{cp['isotropic_min_n']:.2f} N</b> at {mm(cp['isotropic_min_at_mm'])} "
+            f"(at the centre {cp['center_isotropic_n']:.2f} N, maximum {cp['isotropic_max_n']:.2f} N); without gravity it "
+            f"would be {cp['isotropic_without_gravity_min_n']:.2f} N, so gravity costs up to "
+            f"{cp['gravity_cost_max_fraction'] * 100:.0f} % of the force range, the paper's 'limits the range of forces'. "
+            f"Along +z(W) at least {d['z+']['min_n']:.2f} N, along −z(W) {d['z-']['min_n']:.2f} N. The design force of "
+            f"{cp['paper_force_n']} N is available everywhere: {f(cp['paper_force_everywhere'])}. With the peak torque the "
+            f"isotropic minimum is {cp['isotropic_peak_torque_min_n']:.1f} N.</p>")
+        out.append(table(["direction (W)", "min over the workspace (N)", "max (N)", "min at"],
+                         [[k, f(v["min_n"], 3), f(v["max_n"], 3), mm(v["min_at_mm"])] for k, v in d.items()]))
+    else:
+        out.append(f'<p class="note">{esc(cp["note"])}</p>')
+    out.append(fig("capability_maps"))
+    return "".join(out)
+
+
+SECTION = Section(
+    name="capability",
+    title="Force capability",
+    part="Beyond the paper",
+    analyse=analyse,
+    needs=("grid",),
+    keys=(Key("capability", "force available in every direction: isotropic_min_n, per world direction"),),
+    figures=(Figure("capability_maps", "Force capability maps.", plot_capability_maps),),
+    html=fragment,
+)

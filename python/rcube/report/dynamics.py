@@ -7,7 +7,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..device import Device
+from . import paper
 from .common import refine_peaks, sinusoid_states
+from .figures import subplots
+from .html import esc, f, table
+from .section import DETAILS, Figure, Key, Section
 
 FIG9 = {"freq_hz": 7.0, "range_m": 0.04, "periods": 2.0, "samples": 2001, "direction_W": (1.0, 0.0, 0.0)}
 
@@ -65,3 +69,69 @@ def analyse(dev: Device, freq_hz: float = FIG9["freq_hz"], range_m: float = FIG9
     data = {"t": t, "parts": {k: parts[k] for k in ("lagrangian", "newton_euler", "gravity", "total")},
             "theta": th, "dtheta": dth, "ddtheta": ddth, "x_W_mm": (dev.to_world(s["p"][0]) * 1e3)}
     return {"results": results, "data": data}
+
+
+# -- figures: the paper's Figure 9 -------------------------------------------------------------
+def plot_fig9(S):
+    dy = S["dynamics"]
+    d, r = dy["data"], dy["results"]
+    t = d["t"] * 1e3
+    fig, axs = subplots(4, 1, figsize=(8, 9), sharex=True, constrained_layout=True)
+    axs[0].plot(t, d["x_W_mm"][:, 0], color="k")
+    axs[0].set_ylabel("x(W) of W_r (mm)")
+    axs[0].set_title(r["motion"])
+    names = [("gravity", "gravity (eqs. 8-18)", "C2"), ("lagrangian", "Lagrangian part (eq. 22)", "C0"),
+             ("newton_euler", "legs' Newton-Euler part (eqs. 23-25)", "C1")]
+    for m in range(3):
+        ax = axs[m + 1]
+        base = np.zeros_like(t)
+        for key, label, col in names:
+            top = base + d["parts"][key][:, m]
+            ax.fill_between(t, base, top, color=col, alpha=0.45, lw=0, label=label, rasterized=True)
+            base = top
+        ax.plot(t, d["parts"]["total"][:, m], color="k", lw=1.2, label="total τ (eq. 26)")
+        ax.axhline(0, color="0.5", lw=0.5)
+        ax.set_ylabel(f"τ{m + 1} (N·m)")
+        if m + 1 == r["fig9_max_motor"]:
+            tp = r["fig9_max_time_s"] * 1e3
+            ax.plot(tp, r["fig9_max_parts_nm"]["total"], "r*", ms=10)
+            ax.annotate(f"max |τ| = {r['fig9_max_torque_nm']:.5f} N·m", (tp, r["fig9_max_parts_nm"]["total"]),
+                        xytext=(10, -12), textcoords="offset points", color="r", fontsize=8)
+    handles, labels = axs[1].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, ncol=4, loc="outside lower center")
+    axs[-1].set_xlabel("t (ms)")
+    fig.suptitle(f"Figure 9: the motors' torques stacked by the paper's parts (paper: max 'just above "
+                 f"{paper.FIG9_MAX_NM:g} N·m')", fontsize=10)
+    return fig
+
+
+# -- the page ----------------------------------------------------------------------------------
+def fragment(R, fig) -> str:
+    d = R["dynamics"]
+    p = d["fig9_max_parts_nm"]
+    out = [f"<p>{esc(d['motion'])}. Joint states from the inverse kinematics (eqs. 3-4 and their derivative), torques "
+           f"τ = M θ̈ + h + τ_g split as the paper's eq. (26).</p>",
+           f"<p>Max |τ| over the motors and time: <b>{d['fig9_max_torque_nm']:.6f} N·m</b> (motor {d['fig9_max_motor']}, "
+           f"t = {d['fig9_max_time_s'] * 1e3:.3f} ms), refined around the largest of the {d['motion'].split(', ')[-1]} "
+           f"(coarse {d['fig9_max_torque_coarse_nm']:.6f} N·m); the paper: 'just above 1 N·m'. At the peak: Lagrangian "
+           f"part {p['lagrangian']:.4f}, legs' Newton-Euler part {p['newton_euler']:.4f}, gravity {p['gravity']:.4f} N·m. "
+           f"Largest gravity torque along the motion {d['gravity_max_along_motion_nm']:.4f} N·m. The parts add up to the "
+           f"total within {d['parts_sum_error_nm']:.1e} N·m.</p>"]
+    rows = [[f"motor {m + 1}", f(d["peak_per_motor_nm"][m]), f(d["parts_peak_abs_nm"]["lagrangian"][m]),
+             f(d["parts_peak_abs_nm"]["newton_euler"][m]), f(d["parts_peak_abs_nm"]["gravity"][m]),
+             f"{d['joint_range_deg'][0][m]:.2f}..{d['joint_range_deg'][1][m]:.2f}°"] for m in range(3)]
+    out.append(table(["", "peak |τ| (N·m)", "peak |Lagrangian|", "peak |Newton-Euler|", "peak |gravity|", "θ range"], rows))
+    out.append(fig("fig9"))
+    return "".join(out)
+
+
+SECTION = Section(
+    name="dynamics",
+    title="Dynamics (the paper's Figure 9)",
+    analyse=analyse,
+    results=lambda r: {"fig9_max_torque_nm": r["dynamics"]["fig9_max_torque_nm"], "dynamics": r["dynamics"]},
+    keys=(Key("fig9_max_torque_nm", "Figure 9 motion: max over motors and time of |τ|, refined", headline=True),
+          Key("dynamics", "parts", group=DETAILS)),
+    figures=(Figure("fig9", "Figure 9: torques of the 7 Hz x(W) motion by part.", plot_fig9),),
+    html=fragment,
+)

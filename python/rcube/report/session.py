@@ -1,22 +1,33 @@
 """Plots of a haptic session (a recording or a `Session`'s telemetry): handle position,
 force, motor torques and loop timing over time, with the faults marked. Used by
-`rcube replay` and by `rcube report --session`."""
+`rcube replay` and, as the report's last section, by `rcube report --session` (present only
+with a recording: the section presents an input instead of computing from the device).
+matplotlib is imported on first plot, so that `rcube run` (the summary rows) does without it."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from .html import esc, table
+from .section import Figure, Key, Section
 
 AXES = ("x", "y", "z")
 SESSION_FIGURE = "session"
 SESSION_CAPTION = ("Haptic session: handle displacement from the workspace centre, force on the hand (applied, "
                    "solid; commanded, dashed), motor torques and loop timing over time; faults in red.")
 MAX_POINTS = 20_000
+
+
+def _pyplot():
+    """matplotlib.pyplot on the Agg backend (matplotlib's own style: `rcube replay` keeps it)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 #: The summary figures shown beside the plots: (key, label, unit, digits).
 SUMMARY_ROWS = (
@@ -88,7 +99,7 @@ def session_figure(tel: dict, summary: dict | None = None, centre_w=None, title:
     ts = t[::k]
     pos = tel["pos_w"]
     centre = np.asarray(centre_w) if centre_w is not None else pos[0]
-    fig, axs = plt.subplots(4, 1, figsize=(10, 10.5), sharex=True, layout="constrained")
+    fig, axs = _pyplot().subplots(4, 1, figsize=(10, 10.5), sharex=True, layout="constrained")
     colors = ("C0", "C1", "C2")
     for j in range(3):
         axs[0].plot(ts, (pos[::k, j] - centre[j]) * 1e3, color=colors[j], lw=1, label=f"{AXES[j]}(W)")
@@ -150,6 +161,7 @@ def plot_recording(path, out=None, device=None, formats=("png",)) -> list[Path]:
     if "faults" not in summary:
         summary["faults"] = rec.faults
     fig = session_figure(rec.telemetry, summary, centre_w=centre)
+    plt = _pyplot()
     out = Path(out) if out is not None else Path(path).with_suffix(".png")
     if out.is_dir() or not out.name:
         plt.close(fig)
@@ -168,3 +180,46 @@ def plot_recording(path, out=None, device=None, formats=("png",)) -> list[Path]:
         files.append(p)
     plt.close(fig)
     return files
+
+
+# -- the report's section ----------------------------------------------------------------------
+def from_recording(dev, given) -> dict:
+    """The section's entry from `given` = (path, recording) (`rcube.session.read_recording`)."""
+    path, rec = given
+    summary = dict(rec.summary or {}, faults=rec.faults)
+    return {"results": session_results(rec, path),
+            "data": {"telemetry": rec.telemetry, "summary": summary, "centre_w": dev.C_WR @ dev.workspace_center}}
+
+
+def plot_session(S):
+    d = S["session"]["data"]
+    return session_figure(d["telemetry"], d["summary"], centre_w=d["centre_w"])
+
+
+def fragment(R, fig) -> str:
+    """The haptic session given with --session: its summary figures and plots (absent otherwise)."""
+    S = R.get("session")
+    if not S:
+        return ""
+    rows = [[esc(label), esc(value)] for label, value in summary_rows(S["summary"] or {})]
+    meta = S.get("metadata") or {}
+    return (f"<p>Recording <code>{esc(S['file'])}</code> (device {esc(meta.get('device', '–'))}, backend "
+            f"{esc(meta.get('backend', '–'))}, {esc(meta.get('mode', '–'))}): the servo loop on "
+            f"{'the digital twin' if meta.get('backend') == 'twin' else 'a recording played back'}, "
+            f"{S['ticks']} ticks. Timing figures are those of the machine that ran it; the force is the one "
+            "the device applied to the hand after the safety layer.</p>"
+            + table(["", "value"], rows, left_cols=(0, 1))
+            + f'<figure><img src="{SESSION_FIGURE}.png" alt="{esc(SESSION_CAPTION)}"><figcaption>{esc(SESSION_CAPTION)} '
+            f'(<a href="{SESSION_FIGURE}.svg">SVG</a>)</figcaption></figure>')
+
+
+SECTION = Section(
+    name="session",
+    title="Haptic session",
+    numbered=False,
+    input="session",
+    analyse=from_recording,
+    keys=(Key("session", "with --session only: the recording's file, metadata, summary, faults and tick count"),),
+    figures=(Figure(SESSION_FIGURE, SESSION_CAPTION, plot_session),),
+    html=fragment,
+)

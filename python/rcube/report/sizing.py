@@ -9,6 +9,9 @@ import numpy as np
 from ..device import Device
 from .common import is_prototype_section, sinusoid_states
 from .dynamics import FIG9
+from .figures import subplots
+from .html import esc, f, table
+from .section import Figure, Key, Section
 
 
 def _stats(name: str, label: str, t, tau, dtheta) -> dict:
@@ -87,3 +90,96 @@ def analyse(dev: Device, worst: list[dict], gravity_max_nm: float, fig9_max_nm: 
     results["fast_to_gravity_along_motion"] = float(fig9_max_nm / g_along)
     results["gravity_max_along_fig9_nm"] = g_along
     return {"results": results, "data": {"points": points}}
+
+
+# -- figure ------------------------------------------------------------------------------------
+def plot_sizing(S):
+    sz = S["sizing"]
+    rows = sz["results"]["scenarios"]
+    env = sz["results"]["envelope"]
+    pts = sz["data"]["points"]
+    fig, axs = subplots(1, 2, figsize=(13, 4.6), constrained_layout=True)
+    for ax, log in zip(axs, (False, True)):
+        for j, r in enumerate(rows):
+            if not log and r.get("freq_hz", 7) > 7:
+                continue
+            p = pts[r["name"]]
+            m = int(np.argmax(r["peak_torque_nm"]))
+            ax.plot(np.abs(p["speed"][:, m]) * 60 / (2 * np.pi), np.maximum(np.abs(p["torque"][:, m]), 1e-3), ".",
+                    ms=1.5, color=f"C{j}", label=f"{r['label']} (motor {m + 1})", rasterized=True)
+        if env:
+            note = " (assumed)" if env["assumed"] else ""
+            ax.plot([0, env["max_speed_rpm"], env["max_speed_rpm"]], [env["peak_torque_nm"]] * 2 + [1e-3], "k-",
+                    lw=1.2, label=f"peak torque / max speed{note}")
+            ax.plot([0, env["max_speed_rpm"]], [env["continuous_torque_nm"]] * 2, "k--", lw=1.0,
+                    label=f"continuous torque{note}")
+        ax.set_xlabel("|θ̇| (rpm)")
+        ax.set_ylabel("|τ| (N·m)")
+        if log:
+            ax.set_yscale("log")
+            ax.set_ylim(1e-2, None)
+            ax.set_title("all scenarios (log torque)")
+        else:
+            ax.set_title("7 Hz scenarios")
+            ax.set_ylim(0, None)
+            ax.set_xlim(0, None)
+        ax.grid(alpha=0.3, which="both")
+    axs[0].legend(fontsize=7)
+    axs[1].legend(fontsize=6)
+    fig.suptitle("Torque-speed points of the sizing scenarios against the motor envelope of the device file", fontsize=10)
+    return fig
+
+
+# -- the page ----------------------------------------------------------------------------------
+def fragment(R, fig) -> str:
+    sz = R["sizing"]
+    env = sz["envelope"]
+    out = []
+    rows = []
+    for s in sz["scenarios"]:
+        for m in range(3):
+            row = [esc(s["label"]) if m == 0 else "", f"motor {m + 1}", f(s["peak_torque_nm"][m]), f(s["rms_torque_nm"][m]),
+                   f(s["peak_speed_rpm"][m], 1), f(s["peak_power_w"][m], 2)]
+            if env:
+                row.append(f(s["peak_current_a"][m], 2))
+            rows.append(row)
+        if env:
+            verdict = (f"peak ≤ {env['peak_torque_nm']:g} N·m: {f(s['within_peak_torque'])}; RMS ≤ "
+                       f"{env['continuous_torque_nm']:g} N·m: {f(s['within_continuous_rms'])}; speed ≤ "
+                       f"{env['max_speed_rpm']:.0f} rpm: {f(s['within_max_speed'])}")
+            rows.append(["", "envelope", f'<span class="l">{verdict}</span>', "", "", "", ""])
+    hdr = ["scenario", "", "peak |τ| (N·m)", "RMS τ (N·m)", "peak speed (rpm)", "peak power (W)"]
+    if env:
+        hdr.append("peak current (A)")
+    out.append(table(hdr, rows, left_cols=(0, 1)))
+    if env:
+        out.append(f"<p>Motor envelope from the device file: continuous {env['continuous_torque_nm']:g} N·m, peak "
+                   f"{env['peak_torque_nm']:g} N·m, {env['max_speed_rpm']:.0f} rpm, {env['torque_constant_nm_per_a']:g} N·m/A."
+                   + (" <b>These are the prototype file's ASSUMED values</b> (the paper names no motor): an example "
+                      "envelope, not the prototype's." if env["assumed"] else "") + "</p>")
+    else:
+        out.append(f'<p class="note">{esc(sz["envelope_note"])}</p>')
+    out.append(
+        f"<p>Fast motion against gravity: Figure 9's peak is <b>{sz['fast_to_gravity_ratio']:.2f}×</b> the largest gravity "
+        f"torque over the workspace ({sz['fast_to_gravity_along_motion']:.2f}× the largest gravity torque met along the "
+        f"motion, {sz['gravity_max_along_fig9_nm']:.4f} N·m); the paper: 'almost five times'.</p>")
+    out.append(fig("sizing"))
+    return "".join(out)
+
+
+def _analyse(dev: Device, worst_case: dict, statics: dict, dynamics: dict) -> dict:
+    return analyse(dev, worst_case["results"]["worst_case"], statics["results"]["gravity_max_torque_nm"],
+                   dynamics["results"]["fig9_max_torque_nm"])
+
+
+SECTION = Section(
+    name="sizing",
+    title="Actuator sizing",
+    analyse=_analyse,
+    needs=("worst_case", "statics", "dynamics"),
+    results=lambda r: {"fast_to_gravity_ratio": r["sizing"]["fast_to_gravity_ratio"], "sizing": r["sizing"]},
+    keys=(Key("fast_to_gravity_ratio", "fig9_max_torque_nm / gravity_max_torque_nm", headline=True),
+          Key("sizing", "per scenario and motor: peak/RMS torque, peak speed, peak power, envelope checks")),
+    figures=(Figure("sizing", "Torque-speed points against the motor envelope.", plot_sizing),),
+    html=fragment,
+)

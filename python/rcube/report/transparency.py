@@ -7,6 +7,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..device import Device
+from .figures import slice_figure, slices, subplots
+from .html import mm
+from .section import Figure, Key, Section
 
 
 def apparent_mass(dev: Device, theta: np.ndarray, extra_inertia=None) -> np.ndarray:
@@ -71,3 +74,67 @@ def analyse(dev: Device, g: dict) -> dict:
         "line": {"s_mm": s * 1e3, "eig": ev_l, "along_x": along_x, "along_z": along_z},
     }
     return {"results": results, "data": data}
+
+
+# -- figures -----------------------------------------------------------------------------------
+def plot_transparency_maps(S):
+    tr = S["transparency"]
+    eig = tr["data"]["eig"]
+    axes_m = S["grid"]["axes"]
+    fig, axs = slice_figure(2, gap_in=0.75)
+    slices(fig, axs[0], eig[..., 0], axes_m, cmap="cividis", label="λ_min(Λ) (kg)", xlabels=False)
+    slices(fig, axs[1], eig[..., 2], axes_m, cmap="cividis", label="λ_max(Λ) (kg)")
+    r = tr["results"]
+    fig.suptitle(f"Apparent mass at the handle Λ = J⁻ᵀ M J⁻¹: smallest and largest eigenvalue "
+                 f"(over the workspace {r['lambda_min_kg']:.3f}..{r['lambda_max_kg']:.3f} kg)", fontsize=10)
+    return fig
+
+
+def plot_transparency_line(S):
+    tr = S["transparency"]
+    ln = tr["data"]["line"]
+    fig, ax = subplots(figsize=(7, 4), constrained_layout=True)
+    for k in range(3):
+        ax.plot(ln["s_mm"], ln["eig"][:, k], color="0.5", lw=1, ls=["--", ":", "-."][k], label=f"eigenvalue {k + 1}")
+    ax.plot(ln["s_mm"], ln["along_x"], "C0", lw=2, label="along x(W): e_xᵀ Λ e_x")
+    ax.plot(ln["s_mm"], ln["along_z"], "C3", lw=2, label="along z(W): e_zᵀ Λ e_z")
+    ax.set_xlabel("position along x(W) from the workspace centre (mm)")
+    ax.set_ylabel("apparent mass (kg)")
+    ax.set_title("Apparent mass along the x(W) chord through the centre")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+# -- the page ----------------------------------------------------------------------------------
+def fragment(R, fig) -> str:
+    tr = R["transparency"]
+    ax = tr["along_x_W"]
+    out = [
+        f"<p>Λ = J⁻ᵀ M J⁻¹ is the mass the user feels of the mechanism (rotors included) when the controller does not "
+        f"compensate inertia. Over the workspace its smallest eigenvalue ranges {tr['lambda_min_range_kg'][0]:.3f}.."
+        f"{tr['lambda_min_range_kg'][1]:.3f} kg and its largest {tr['lambda_max_range_kg'][0]:.3f}.."
+        f"{tr['lambda_max_range_kg'][1]:.3f} kg (max at {mm(tr['lambda_max_at_mm'])}; condition number up to "
+        f"{tr['condition_max']:.2f}). At the centre the eigenvalues are "
+        + ", ".join(f"{x:.3f}" for x in tr["center_eigenvalues_kg"]) +
+        f" kg. Of the {tr['center_diagonal_kg'][0]:.3f} kg felt along U1 there, {tr['center_shaft_reflected_kg'][0]:.3f} kg "
+        f"is the rotor, cranks and coupler reflected through l_11 (I/l_11², growing as 1/cos²θ_1 towards the bounds), "
+        f"{tr['normal_mass_kg'][0]:.3f} kg the platform and leg 1's links translating with it (GTM + m_14 + m_15), and "
+        f"the rest the other legs' in-plane links. Along the x(W) chord through the "
+        f"centre the mass felt along x(W) is {ax['mass_along_x_kg'][0]:.3f}..{ax['mass_along_x_kg'][1]:.3f} kg and along "
+        f"z(W) {ax['mass_along_z_kg'][0]:.3f}..{ax['mass_along_z_kg'][1]:.3f} kg.</p>"]
+    out.append(fig("transparency_maps") + fig("transparency_line"))
+    return "".join(out)
+
+
+SECTION = Section(
+    name="transparency",
+    title="Transparency: the apparent mass at the handle",
+    part="Beyond the paper",
+    analyse=analyse,
+    needs=("grid",),
+    keys=(Key("transparency", "apparent mass Λ: eigenvalue ranges, centre, along x(W)"),),
+    figures=(Figure("transparency_maps", "Apparent mass eigenvalue maps.", plot_transparency_maps),
+             Figure("transparency_line", "Apparent mass along x(W).", plot_transparency_line)),
+    html=fragment,
+)

@@ -4,10 +4,16 @@ radii, and the mechanism at a few poses."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from ..device import Device, link_length, total_sweep
+from . import paper
 from .common import is_prototype_section
+from .figures import figure, subplots
+from .html import esc, mm, table
+from .section import DETAILS, Figure, Key, Section
 
 # (key in params['legs'][i], label, unit, factor from SI to the table's unit)
 LEG_ROWS = [
@@ -161,3 +167,173 @@ def analyse(dev: Device, g: dict) -> dict:
         "data": {"design": design, "reach": reach, "poses": poses(dev),
                  "corners_W_mm": corners_w * 1e3},
     }
+
+
+# -- figures -----------------------------------------------------------------------------------
+def _cube_edges(corners_R, corners_W):
+    edges = []
+    for i, j in itertools.combinations(range(8), 2):
+        if np.sum(~np.isclose(corners_R[i], corners_R[j])) == 1:
+            edges.append((corners_W[i], corners_W[j]))
+    return edges
+
+
+def plot_mechanism(S):
+    ws = S["workspace"]
+    poses = ws["data"]["poses"]
+    cR = np.array(ws["results"]["corners_R_mm"])
+    cW = np.array(ws["results"]["corners_W_mm"])
+    edges = _cube_edges(cR, cW)
+    fig = figure(figsize=(11, 9))
+    allp = np.concatenate([np.concatenate([v.reshape(-1, 3) for v in p["points"].values()]) for p in poses]
+                          + [cW, np.zeros((1, 3))])
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    mid, half = (lo + hi) / 2, (hi - lo).max() / 2 * 1.02
+    links = [("pivot", "tip", "crank i1", "C0", "-"), ("crank3_pivot", "crank3_tip", "crank i3", "C1", "-"),
+             ("tip", "crank3_tip", "coupler i2", "C2", "-"), ("tip", "p3", "coupler bracket", "C2", ":"),
+             ("p3", "p4", "link i4", "C3", "-"), ("p4", "p5", "link i5", "C4", "-")]
+    for k, p in enumerate(poses):
+        ax = fig.add_subplot(2, 2, k + 1, projection="3d")
+        for a, b in edges:
+            ax.plot(*np.stack([a, b]).T, color="0.6", lw=0.7)
+        wr = np.array(p["wrist_W_mm"])
+        for leg in range(3):
+            for a, b, name, col, ls in links:
+                seg = np.stack([p["points"][a][leg], p["points"][b][leg]])
+                ax.plot(*seg.T, color=col, ls=ls, lw=2, label=name if leg == 0 else None)
+            ax.plot(*np.stack([p["points"]["p5"][leg], wr]).T, color="k", lw=1.2,
+                    label="platform" if leg == 0 else None)
+        com = np.array([v for v in p["com"].values()])
+        ax.scatter(*com.T, s=6, color="k", depthshade=False, label="centres of mass")
+        ax.scatter(*wr, s=30, color="r", depthshade=False, label="wrist point W_r")
+        ax.scatter(0, 0, 0, s=15, color="k", marker="x")
+        ax.text(0, 0, 0, " O", fontsize=8)
+        ax.set_xlim(mid[0] - half, mid[0] + half)
+        ax.set_ylim(mid[1] - half, mid[1] + half)
+        ax.set_zlim(mid[2] - half, mid[2] + half)
+        ax.set_box_aspect((1, 1, 1))
+        ax.set_xlabel("x(W) mm")
+        ax.set_ylabel("y(W) mm")
+        ax.set_zlabel("z(W) mm")
+        ax.view_init(elev=18, azim=-60)
+        ax.set_title(f"{p['label']}\nθ = ({', '.join(f'{x:.1f}' for x in p['theta_deg'])})°")
+        if k == 0:
+            ax.legend(loc="upper left", fontsize=7, bbox_to_anchor=(-0.15, 1.0))
+    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.03, top=0.9, wspace=0.05, hspace=0.15)
+    fig.suptitle("The mechanism in W at four poses (joint points and body centres of mass from the model); "
+                 "grey: the workspace cube (eq. 1)", fontsize=10)
+    return fig
+
+
+def plot_link_design(S):
+    d = S["workspace"]["data"]["design"]
+    fig, ax = subplots(figsize=(6.5, 4), constrained_layout=True)
+    th = d["theta_total_deg_axis"]
+    seen = set()
+    for i, leg in enumerate(d["legs"]):
+        key = round(leg["side_mm"], 6)
+        if key not in seen:
+            seen.add(key)
+            ax.plot(th, leg["curve_l1_mm"], label=f"W = {leg['side_mm']:.0f} mm")
+        ax.plot(leg["theta_total_deg"], leg["l1_mm"], "o", color="C3")
+        ax.axhline(leg["l1_mm"], color="C3", lw=0.6, ls="--")
+        ax.axvline(leg["theta_total_deg"], color="C3", lw=0.6, ls="--")
+        if i == 0 or leg["l1_mm"] != d["legs"][0]["l1_mm"]:
+            ax.annotate(f"leg {i + 1}: l1 = {leg['l1_mm']:.1f} mm → θ_T = {leg['theta_total_deg']:.2f}°",
+                        (leg["theta_total_deg"], leg["l1_mm"]), xytext=(8, 12 + 12 * i), textcoords="offset points",
+                        fontsize=8, color="C3")
+    ax.set_xlabel("total sweep θ_iT (°)")
+    ax.set_ylabel("crank length l_i1 (mm)")
+    ax.set_ylim(0, min(200, max(max(leg["curve_l1_mm"]) for leg in d["legs"])))
+    ax.set_title(f"Link-length design, eq. (2): l_i1 = W_i / (2 sin(θ_iT/2))   (paper: 65 mm → {paper.THETA_TOTAL_DEG}°)")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def plot_leg_reach(S):
+    ws = S["workspace"]
+    legs = ws["results"]["leg_reach"]
+    grid_d = ws["data"]["reach"]["grid_reach_mm"]
+    fig, axs = subplots(3, 1, figsize=(7, 5.5), sharex=True, constrained_layout=True)
+    for i, (ax, leg) in enumerate(zip(axs, legs)):
+        lo, hi = leg["singular_radii_mm"]
+        m = leg["margin_mm"]
+        ax.hist(grid_d[:, i], bins=45, color="0.6", label="|p_i5 − p_i3| on the 5 mm grid")
+        ax.axvspan(0, lo, color="C3", alpha=0.15)
+        ax.axvspan(hi, hi + 1e3, color="C3", alpha=0.15)
+        for x in (lo, hi):
+            ax.axvline(x, color="C3", lw=1.2)
+        for x in (lo + m, hi - m):
+            ax.axvline(x, color="C3", lw=0.8, ls="--")
+        for x in (leg["min_mm"], leg["max_mm"]):
+            ax.axvline(x, color="C0", lw=1.2)
+        ax.set_ylabel(f"leg {i + 1}\npoints")
+        ax.text(0.01, 0.8, f"band {leg['min_mm']:.1f}..{leg['max_mm']:.1f} mm; singular radii {lo:.2f}, {hi:.2f} mm; "
+                f"clearance {leg['clearance_mm']:.1f} mm", transform=ax.transAxes, fontsize=8)
+    axs[0].legend(loc="upper right", fontsize=7)
+    lo_all = min(leg["singular_radii_mm"][0] for leg in legs) - 15
+    hi_all = max(leg["singular_radii_mm"][1] for leg in legs) + 15
+    axs[-1].set_xlim(lo_all, hi_all)
+    axs[-1].set_xlabel("|p_i5 − p_i3| (mm)")
+    fig.suptitle("Each leg's reach over the workspace against its singular radii\nblue: the exact band over the cube; "
+                 "red: singular radii |l4 − l5| and l4 + l5 (dashed: less the margin)", fontsize=9)
+    return fig
+
+
+# -- the page ----------------------------------------------------------------------------------
+def fragment(R, fig) -> str:
+    ws = R["workspace"]
+    out = ["<h3>Parameters</h3>"]
+    tbl = ws["parameters"]
+    out.append(table(["parameter", "value", "unit"], [[esc(r["label"]), esc(r["value"]), esc(r["unit"])]
+                                                        for r in tbl["general"]], left_cols=(0,)))
+    out.append(table(["leg parameter", "unit", "leg 1", "leg 2", "leg 3"],
+                     [[esc(r["label"]), esc(r["unit"])] + [esc(v) for v in r["values"]] for r in tbl["legs"]],
+                     left_cols=(0, 1)))
+    env, sf = R["sizing"]["envelope"], R["stiffness"]
+    if (env and env["assumed"]) or (sf.get("available") and sf["assumed"]):
+        out.append('<p class="note">Values marked (assumed) are the prototype file\'s ASSUMED motor and friction data: '
+                   'the paper names no motor, friction or encoder. The sizing, capability and stiffness results that use '
+                   'them are examples of the method.</p>')
+    out.append("<h3>Workspace cube (eq. 1)</h3>")
+    b = ws["workspace_bounds_mm"]
+    out.append("<p>Bounds in R: " + ", ".join(f"U{i + 1} {lo:.1f}..{hi:.1f} mm" for i, (lo, hi) in enumerate(b))
+               + f"; centre {mm(ws['workspace_center_mm'], 1)}; grid {ws['grid_points']} points, step "
+               + ", ".join(f"{s:.2f}" for s in ws["grid_step_mm"]) + " mm.</p>")
+    out.append(table(["corner k", "W_ck in R (mm)", "W_ck in W (mm)"],
+                     [[str(k + 1), mm(r, 1), mm(w, 1)] for k, (r, w) in enumerate(zip(ws["corners_R_mm"], ws["corners_W_mm"]))]))
+    out.append("<h3>Link-length design (eq. 2)</h3>")
+    out.append("<p>" + "; ".join(f"leg {i + 1}: l_i1 = {l1:.2f} mm → θ_iT = {t:.2f}°" for i, (l1, t) in
+                                 enumerate(zip(ws["l1_mm_per_leg"], ws["theta_total_deg_per_leg"])))
+               + f" (paper: 65 mm → {paper.THETA_TOTAL_DEG}°).</p>")
+    out.append(fig("link_design"))
+    out.append("<h3>Leg reach</h3>")
+    out.append(table(["leg", "band over the cube (exact)", "on the grid", "singular radii", "clearance", "margin"],
+                     [[str(i + 1), f"{r['min_mm']:.2f}..{r['max_mm']:.2f} mm",
+                       f"{r['grid_min_mm']:.2f}..{r['grid_max_mm']:.2f} mm",
+                       f"{r['singular_radii_mm'][0]:.2f}, {r['singular_radii_mm'][1]:.2f} mm", f"{r['clearance_mm']:.2f} mm",
+                       f"{r['margin_mm']:.1f} mm"] for i, r in enumerate(ws["leg_reach"])]))
+    out.append(fig("leg_reach"))
+    out.append(fig("mechanism"))
+    return "".join(out)
+
+
+def _results(r) -> dict:
+    return {"theta_total_deg": r["workspace"]["theta_total_deg_per_leg"][0], "workspace": r["workspace"]}
+
+
+SECTION = Section(
+    name="workspace",
+    title="Device and workspace",
+    analyse=analyse,
+    needs=("grid",),
+    results=_results,
+    keys=(Key("theta_total_deg", "θ_iT of leg 1 from eq. (2), degrees (per leg: workspace.theta_total_deg_per_leg)",
+              headline=True),
+          Key("workspace", "corners, leg reach", group=DETAILS)),
+    figures=(Figure("mechanism", "The mechanism at four poses, in W, with the workspace cube.", plot_mechanism),
+             Figure("link_design", "Link-length design curve, eq. (2).", plot_link_design),
+             Figure("leg_reach", "Leg reach bands against the singular radii.", plot_leg_reach)),
+    html=fragment,
+)

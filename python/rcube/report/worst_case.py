@@ -1,19 +1,21 @@
 """Section 4, worst cases: the paper's 27-point study, a sinusoid along U1(R) at each point for
 (4 cm, 7 Hz), (2 cm, 7 Hz), (4 cm, 14 Hz), (4 cm, 21 Hz), under each plausible reading of where
 the motion sits relative to the point, and the computations that explain the difference from
-the paper's numbers (scaling, the torque's parts, two hypotheses about the paper's terms, and
-the sensitivity to the leg geometry the paper does not publish)."""
+the paper's numbers (scaling, the torque's parts, two hypotheses about the paper's terms; the
+sensitivity to the leg geometry the paper does not publish is `sensitivity`, shown here)."""
 
 from __future__ import annotations
 
 import itertools
-import re
 
 import numpy as np
 
 from ..device import Device
 from . import paper
 from .common import refine_peaks, sinusoid_states
+from .figures import subplots
+from .html import esc, f, mm, table
+from .section import Figure, Key, Section
 
 DEFINITIONS = {
     "centred_shifted": (
@@ -89,7 +91,7 @@ def motions(dev: Device, definition: str, range_m: float) -> dict:
             "skipped": skipped, "shifted": shifted, "points": pts}
 
 
-def _evaluate(dev: Device, mv: dict, omega: float, samples: int):
+def evaluate(dev: Device, mv: dict, omega: float, samples: int):
     """Peak |τ| of each motion over one period, refined; the coarse joint states too."""
     P = len(mv["point"])
     T = 2 * np.pi / omega
@@ -149,7 +151,7 @@ def analyse(dev: Device, samples: int = 2001, fig9: dict | None = None) -> dict:
                                 "points_evaluated": 0, "points_skipped": len(mv["skipped"]),
                                 "points_shifted": 0, "note": "no point admits this motion"})
                 continue
-            peak, t_peak, s, tau = _evaluate(dev, mv, w, samples)
+            peak, t_peak, s, tau = evaluate(dev, mv, w, samples)
             # per measurement point: the worst of its motions
             pp = np.full(len(pts), np.nan)
             for n, v in zip(mv["point"], peak):
@@ -238,86 +240,201 @@ def explain(entries: list[dict], hyps: dict, dev: Device, fig9: dict | None) -> 
     return out
 
 
-# -- sensitivity to the leg geometry the paper leaves out ------------------------------------
-_PJ = re.compile(r"^(platform_joint_mm\s*=\s*)\[([^\]]*)\]", re.M)
+# -- figures -----------------------------------------------------------------------------------
+def plot_worst_case(S):
+    wc = S["worst_case"]["results"]["worst_case"]
+    defs = list(DEFINITIONS)
+    scen = [(a, hz, p) for a, hz, p in paper.WORST_CASE]
+    fig, (ax, ax2) = subplots(1, 2, figsize=(13, 4.5), constrained_layout=True)
+    w = 0.8 / (len(defs) + 1)
+    for j, dname in enumerate(defs):
+        vals = []
+        for a, hz, _ in scen:
+            e = next(e for e in wc if e["definition"] == dname and e["range_cm"] == a and e["freq_hz"] == hz)
+            vals.append(np.nan if e["max_torque_nm"] is None else e["max_torque_nm"])
+        ax.bar(np.arange(len(scen)) + j * w, vals, w, label=DEFINITIONS[dname][0])
+    ax.bar(np.arange(len(scen)) + len(defs) * w, [p for *_, p in scen], w, color="k", label="paper")
+    ax.set_xticks(np.arange(len(scen)) + w * len(defs) / 2)
+    ax.set_xticklabels([f"{a:g} cm, {hz:g} Hz" for a, hz, _ in scen])
+    ax.set_yscale("log")
+    ax.set_ylabel("max |τ| over motors, time and the 27 points (N·m)")
+    ax.legend(fontsize=7)
+    ax.set_title("27-point worst case along U1(R)")
+    ax.grid(alpha=0.3, axis="y")
+    # scaling with amplitude × frequency²
+    scen = sorted(scen, key=lambda x: (x[0] / 4) * (x[1] / 7) ** 2)
+    xs = np.array([(a / 4) * (hz / 7) ** 2 for a, hz, _ in scen])
+    for dname in defs:
+        ys = []
+        for a, hz, _ in scen:
+            e = next(e for e in wc if e["definition"] == dname and e["range_cm"] == a and e["freq_hz"] == hz)
+            ys.append(np.nan if e["max_torque_nm"] is None else e["max_torque_nm"])
+        ax2.plot(xs, ys, "o-", label=DEFINITIONS[dname][0])
+    ax2.plot(xs, [p for *_, p in scen], "ks--", label="paper")
+    base = next(e for e in wc if e["definition"] == "centred_shifted" and e["range_cm"] == 4 and e["freq_hz"] == 7)
+    if base["max_torque_nm"]:
+        k = S["worst_case"]["results"]["explanation"]["ratio_mean"]
+        ax2.plot(xs, [e_ for e_ in [next(e for e in wc if e["definition"] == "centred_shifted" and e["range_cm"] == a
+                                      and e["freq_hz"] == hz)["max_torque_nm"] / k for a, hz, _ in scen]], "x:", color="0.4",
+                 label=f"'centred, shifted' / {k:.3f}")
+    ax2.set_xscale("log")
+    ax2.set_yscale("log")
+    ax2.set_xlabel("(range / 4 cm) · (f / 7 Hz)²  — the inertial scaling")
+    ax2.set_ylabel("max |τ| (N·m)")
+    ax2.legend(fontsize=7)
+    ax2.grid(alpha=0.3, which="both")
+    ax2.set_title("Scaling: the paper's numbers are a constant multiple of ours")
+    return fig
 
 
-def _shift_platform_joints(toml: str, da_mm: float, dn_mm: float) -> str:
-    def sub(m):
-        a, n = (float(x) for x in m.group(2).split(","))
-        return f"{m.group(1)}[{float(a + da_mm)!r}, {float(n + dn_mm)!r}]"
-    return _PJ.sub(sub, toml)
+def plot_worst_case_points(S):
+    pts = S["worst_case"]["data"]["points"]
+    pp = S["worst_case"]["data"]["per_point"]
+    fig, ax = subplots(figsize=(13, 3.8), constrained_layout=True)
+    defs = ["centred_shifted", "from_point_inward", "centred_skip"]
+    w = 0.8 / len(defs)
+    for j, dname in enumerate(defs):
+        v = pp.get(("4cm_7Hz", dname))
+        if v is not None:
+            ax.bar(np.arange(len(pts)) + j * w, v, w, label=DEFINITIONS[dname][0])
+    ax.axhline(paper.WORST_CASE[0][2], color="k", ls="--", lw=1, label="paper, 3.43 N·m")
+    ax.set_xticks(np.arange(len(pts)) + w)
+    ax.set_xticklabels([f"{p[0] * 1e3:.0f}\n{p[1] * 1e3:.0f}\n{p[2] * 1e3:.0f}" for p in pts], fontsize=7)
+    ax.set_xlabel("measurement point (U1, U2, U3) in R (mm)")
+    ax.set_ylabel("max |τ| (N·m)")
+    ax.set_title("4 cm, 7 Hz along U1(R): the peak torque at each of the 27 points")
+    top = max([paper.WORST_CASE[0][2]] + [np.nanmax(pp[("4cm_7Hz", d)]) for d in defs if ("4cm_7Hz", d) in pp])
+    ax.set_ylim(0, 1.3 * top)
+    ax.legend(fontsize=7, ncol=4, loc="upper left")
+    return fig
 
 
-def geometry_sensitivity(dev: Device, da_mm=None, dn_mm=None, range_m: float = 0.04,
-                         freq_hz: float = 7.0, samples: int = 501) -> dict:
-    """The (range, freq) worst case ('centred, shifted inside', max over the 27 points,
-    coarse sampling) and the Figure 9 peak for leg geometries around the device's own: every
-    leg's platform joint p_i5 moved by (δa, δn) along (U_a, U_n). Only p_i5 − p_i3 changes
-    the model (MODEL.md §3), and the paper gives neither. Variants the loader rejects (a leg
-    reaching a singular radius) are NaN."""
-    da_mm = np.arange(-20.0, 20.1, 4.0) if da_mm is None else np.asarray(da_mm, dtype=float)
-    dn_mm = np.arange(-64.0, 64.1, 16.0) if dn_mm is None else np.asarray(dn_mm, dtype=float)
-    base = dev.to_toml()
-    if len(_PJ.findall(base)) == 0:
-        return {"available": False, "note": "the device file has no platform_joint_mm entries to vary"}
-    wc = np.full((len(da_mm), len(dn_mm)), np.nan)
-    f9 = np.full_like(wc, np.nan)
-    w = 2 * np.pi * freq_hz
-    t1 = np.linspace(0.0, 1.0 / freq_hz, samples)
-    for i, da in enumerate(da_mm):
-        for j, dn in enumerate(dn_mm):
-            try:
-                d = Device.from_toml_str(_shift_platform_joints(base, da, dn), "variant")
-            except ValueError:
-                continue
-            mv = motions(d, "centred_shifted", range_m)
-            s = sinusoid_states(d, mv["center"], mv["direction"], mv["amplitude"], w, t1)
-            tau = d.inverse_dynamics(s["theta"].reshape(-1, 3), s["dtheta"].reshape(-1, 3), s["ddtheta"].reshape(-1, 3))
-            wc[i, j] = np.abs(tau).max()
-            e = d.to_device(np.array([1.0, 0.0, 0.0]))
-            s9 = sinusoid_states(d, d.workspace_center[None], e[None], 0.02, 2 * np.pi * 7.0,
-                                 np.linspace(0.0, 1.0 / 7.0, samples))
-            f9[i, j] = np.abs(d.inverse_dynamics(s9["theta"][0], s9["dtheta"][0], s9["ddtheta"][0])).max()
-    pj = dev.params["legs"][0]["platform_joint"]
-    cj = dev.params["legs"][0]["coupler_joint"]
-    valid = ~np.isnan(wc)
-    closest = None
-    if valid.any():
-        # the variant nearest the paper's (4 cm, 7 Hz) number, evaluated like the device itself
-        ref = next(v for a, f, v in paper.WORST_CASE if a == range_m * 100 and f == freq_hz)
-        i, j = np.unravel_index(int(np.nanargmin(np.abs(wc - ref))), wc.shape)
-        d = Device.from_toml_str(_shift_platform_joints(base, da_mm[i], dn_mm[j]), "variant")
-        from .common import grid as _grid
+# -- the page, with the geometry sensitivity's results and figure ------------------------------
+def fragment(R, fig) -> str:
+    W = R["worst_case_study"]
+    ex = W["explanation"]
+    defs = W["definitions"]
+    out = ["<p>The paper: <i>" + esc(paper.QUOTES["worst_points"]) + "</i>; <i>" + esc(paper.QUOTES["worst_axis"])
+           + "</i>; <i>" + esc(paper.QUOTES["worst_where"]) + "</i> It does not say where the sinusoid sits relative to a "
+           "boundary point, so each plausible reading is evaluated (max |τ| over the three motors and one period, "
+           f"{W['samples_per_period']} samples refined around each motion's peak):</p><ul>"]
+    for k, v in defs.items():
+        out.append(f"<li><b>{esc(v['label'])}</b> (<code>{k}</code>): {esc(v['text'])}</li>")
+    out.append("</ul><p>The headline numbers use <b>centred, shifted inside</b>; on the bounds, where the worst case lies, "
+               "it is the same motion as <b>from the point, inwards</b>.</p>")
+    rows = []
+    for e in R["worst_case"]:
+        rows.append([f"{e['range_cm']:g} cm, {e['freq_hz']:g} Hz", esc(defs[e["definition"]]["label"]),
+                     f(e["max_torque_nm"]), f"{e['paper_nm']}", f(e.get("ratio"), 3), mm(e["at_mm"]),
+                     str(e.get("motor", "–")), f(e.get("at_nearest_corner_nm")), esc(e.get("note", ""))])
+    out.append(table(["scenario", "definition", "max |τ| (N·m)", "paper (N·m)", "ratio", "worst point (R)", "motor",
+                      "at the corner nearest O", "points"], rows, left_cols=(0, 1, 8)))
+    out.append(fig("worst_case") + fig("worst_case_points"))
+    # the explanation
+    sc = ex["scaling"]
+    out.append("<h3>Why the numbers differ from the paper's</h3>")
+    out.append(table(["scenario", "ours / ours(4 cm, 7 Hz)", "paper / paper(4 cm, 7 Hz)", "A·ω² scaling", "ours / paper"],
+                     [[f"{s['range_cm']:g} cm, {s['freq_hz']:g} Hz", f(s["ours_over_base"]), f(s["paper_over_base"]),
+                       f(s["inertial_scaling"], 2), f(s["ratio_to_paper"])] for s in sc]))
+    bp = ex.get("base_parts_at_peak_nm", {})
+    sens = W["geometry_sensitivity"]
+    hy = ex["hypotheses"]
+    items = []
+    if ex.get("ratio_mean") is not None:
+        items.append(
+            f"<li><b>Scaling.</b> The paper's four numbers scale with amplitude and frequency as this model's do, to within "
+            f"{max(abs(s['ours_over_base'] - s['paper_over_base']) / s['paper_over_base'] for s in sc) * 100:.1f} %: the "
+            f"ratio ours/paper is {ex['ratio_mean']:.3f} in all four scenarios (spread {ex['ratio_spread']:.4f}). Both depart "
+            f"the same way from the pure inertial scaling A·ω² (gravity adds a constant), e.g. 29.79/3.43 = "
+            f"{29.79 / 3.43:.2f} against 9 and 13.32/3.43 = {13.32 / 3.43:.2f} against 4. So the paper evaluated the same "
+            f"kind of motion at the same kind of point, and its torque there is about {1 / ex['ratio_mean']:.2f} times this "
+            f"model's: a difference in the mechanism's inertia as seen at that point, not in the trajectory.</li>")
+    items.append(
+        "<li><b>Definitions.</b> 'Centred, skipping' only keeps the U1 midpoints and gives ratios that vary by scenario; "
+        "reading '4 cm' as the amplitude doubles the stroke and overshoots the paper by "
+        + ", ".join(f"{(e['ratio'] - 1) * 100:+.0f} %" for e in R["worst_case"] if e["definition"] == "amplitude_reading"
+                    and e["ratio"]) + ", also not uniformly. Neither reproduces a constant ratio, so no reading of the "
+        "trajectory closes the gap.</li>")
+    if bp:
+        out_share = ex.get("base_newton_euler_share") or 0
+        items.append(
+            f"<li><b>Where the torque comes from.</b> At the 4 cm, 7 Hz peak: Lagrangian part {bp['lagrangian']:.3f} N·m, "
+            f"legs' Newton-Euler part {bp['newton_euler']:.3f} N·m ({out_share * 100:.0f} % of the total), gravity "
+            f"{bp['gravity']:.3f} N·m. On the U1 bound the crank stands at θ_T/2 from its null position, and the coupler "
+            f"joint p_13 = … + l_11 cos θ_1 U_3 moves in leg 1's plane with an acceleration tan(θ_T/2) = "
+            f"{ex['coupler_joint_accel_ratio_at_bound']:.2f} times the platform's, so the legs' in-plane dynamics carry a "
+            f"large share, and they depend on the leg geometry MODEL.md §3 reconstructs (c_a, c_n, p_a, p_n are not in "
+            f"the paper).</li>")
+    if sens.get("available") and sens.get("valid"):
+        inside = sens["worst_case_min_nm"] <= paper.WORST_CASE[0][2] <= sens["worst_case_max_nm"]
+        items.append(
+            f"<li><b>Sensitivity to the unpublished leg geometry.</b> Moving every platform joint by up to ±"
+            f"{max(abs(x) for x in sens['da_mm']):.0f} mm along U_a and ±{max(abs(x) for x in sens['dn_mm']):.0f} mm along "
+            f"U_n ({sens['valid']} of {sens['variants']} variants pass the loader's singularity check) moves the 4 cm, 7 Hz "
+            f"worst case over {sens['worst_case_min_nm']:.2f}..{sens['worst_case_max_nm']:.2f} N·m"
+            + (" — the range holds the paper's 3.43 N·m" if inside else " — the paper's 3.43 N·m lies outside it")
+            + f", while Figure 9's peak (the motion the paper verified in Simscape) stays within "
+            f"{sens['fig9_min_nm']:.3f}..{sens['fig9_max_nm']:.3f} N·m. The worst case is a property of the legs' "
+            f"geometry at the bounds that the paper does not give; Figure 9 is not.")
+        cl = sens.get("closest_to_paper")
+        if cl:
+            r0 = cl["leg_reach_mm"][0]
+            items[-1] += (
+                f" The variant nearest 3.43 N·m (platform joints moved by ({cl['da_mm']:+.0f}, {cl['dn_mm']:+.0f}) mm) gives "
+                + ", ".join(f"{r['max_torque_nm']:.2f}" for r in cl["worst_case"]) + " N·m for the four scenarios (ratios "
+                + ", ".join(f"{r['ratio']:.3f}" for r in cl["worst_case"])
+                + f"), Figure 9 {cl['fig9_nm']:.3f} N·m and a static maximum of {cl['static_max_torque_nm']:.3f} N·m; its "
+                f"leg 1 spans {r0[0]:.1f}..{r0[1]:.1f} mm, close to the fold at {cl['singular_radii_mm'][0][0]:.2f} mm. "
+                "It is evidence of how much the unpublished geometry matters, not a proposal for the prototype's.")
+        items[-1] += "</li>"
+    h1, h2 = hy.get("coupler_mass_typo"), hy.get("normal_mass_without_cos2")
+    if h1 and h2:
+        items.append(
+            "<li><b>Two readings of the paper's eqs. (21)-(22)</b>, evaluated on the same joint states (no parameter fitted): "
+            f"{esc(h1['label'])} gives ratios "
+            + ", ".join(f"{r['ratio_to_paper']:.3f}" for r in h1["rows"] if r["ratio_to_paper"])
+            + f" — not enough on its own; {esc(h2['label'])} gives "
+            + ", ".join(f"{r['ratio_to_paper']:.3f}" for r in h2["rows"] if r["ratio_to_paper"])
+            + f", i.e. it reproduces all four numbers within about 2 %. But it would also change Figure 9 by up to "
+            f"{h2.get('fig9_max_deviation_nm', 0):.3f} N·m, far beyond the paper's ±{paper.SIMSCAPE_BOUND_NM:.1e} N·m "
+            f"agreement between its equations and Simscape, and it contradicts eq. (21) as printed. It is recorded as a "
+            f"coincidence worth checking against the authors' code, not adopted.</li>")
+    out.append("<ul>" + "".join(items) + "</ul>")
+    concl = ["Conclusion: the model is not tuned; its worst cases are the numbers above."]
+    if ex.get("ratio_spread") is not None and ex["ratio_spread"] < 0.02:
+        concl.append(f"The paper's are a constant factor {1 / ex['ratio_mean']:.2f} higher, which no reading of the "
+                     "trajectory explains")
+        if sens.get("available") and sens.get("valid") and \
+                sens["worst_case_min_nm"] <= paper.WORST_CASE[0][2] <= sens["worst_case_max_nm"]:
+            concl[-1] += " and the leg geometry the paper does not publish can."
+        else:
+            concl[-1] += "."
+    if not R["device"]["is_prototype"]:
+        concl.append("(The paper's numbers are for its prototype; for this device the ratios only show how far it "
+                     "departs from it.)")
+    out.append("<p>" + " ".join(concl) + "</p>")
+    out.append(fig("worst_case_sensitivity"))
+    return "".join(out)
 
-        gv = _grid(d)
-        rows = []
-        for a_cm, f_hz, p_nm in paper.WORST_CASE:
-            mv = motions(d, "centred_shifted", a_cm / 100)
-            pk, *_ = _evaluate(d, mv, 2 * np.pi * f_hz, 2001)
-            rows.append({"range_cm": a_cm, "freq_hz": f_hz, "max_torque_nm": float(pk.max()),
-                         "paper_nm": p_nm, "ratio": float(pk.max() / p_nm)})
-        reach = d.leg_reach()
-        closest = {
-            "da_mm": float(da_mm[i]), "dn_mm": float(dn_mm[j]),
-            "worst_case": rows,
-            "fig9_nm": float(f9[i, j]),
-            "static_max_torque_nm": float(np.abs(d.static_torque(gv["theta"], d.to_device(np.array([0, 0, 0.8])))).max()),
-            "gravity_max_torque_nm": float(np.abs(d.gravity_torque(gv["theta"])).max()),
-            "leg_reach_mm": [[r["min"] * 1e3, r["max"] * 1e3] for r in reach],
-            "singular_radii_mm": [list(np.array(r["singular_radii"]) * 1e3) for r in reach],
-        }
-    return {
-        "closest_to_paper": closest,
-        "available": True,
-        "range_cm": range_m * 100, "freq_hz": freq_hz,
-        "da_mm": da_mm.tolist(), "dn_mm": dn_mm.tolist(),
-        "leg1_offset_mm": [(pj[0] - cj[0]) * 1e3, (pj[1] - cj[1]) * 1e3],
-        "worst_case_nm": wc.tolist(), "fig9_nm": f9.tolist(),
-        "variants": int(wc.size), "valid": int(valid.sum()),
-        "worst_case_min_nm": float(np.nanmin(wc)) if valid.any() else None,
-        "worst_case_max_nm": float(np.nanmax(wc)) if valid.any() else None,
-        "fig9_min_nm": float(np.nanmin(f9)) if valid.any() else None,
-        "fig9_max_nm": float(np.nanmax(f9)) if valid.any() else None,
-        "samples_per_period": samples,
-    }
+
+def _results(r) -> dict:
+    wc = r["worst_case"]
+    return {"worst_case": wc["worst_case"],
+            "worst_case_study": {"definitions": wc["definitions"], "explanation": wc["explanation"],
+                                 "samples_per_period": wc["samples_per_period"],
+                                 "geometry_sensitivity": r["sensitivity"]}}
+
+
+SECTION = Section(
+    name="worst_case",
+    title="Worst cases: the 27-point study",
+    analyse=lambda dev, dynamics: analyse(dev, fig9=dynamics["data"]),
+    needs=("dynamics",),
+    results=_results,
+    keys=(Key("worst_case", "list of {range_cm, freq_hz, definition, max_torque_nm, at_mm, paper_nm, ratio, motor, ...}",
+              headline=True),
+          Key("worst_case_study", "definitions, explanation (scaling, parts, hypotheses), geometry_sensitivity")),
+    figures=(Figure("worst_case", "Worst cases per definition beside the paper, and their scaling.", plot_worst_case),
+             Figure("worst_case_points", "Peak torque at each of the 27 points (4 cm, 7 Hz).", plot_worst_case_points)),
+    html=fragment,
+)

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from ..device import Device
-from . import compute, figures, html, results_json
+from . import registry
 from .common import Progress
 
 
@@ -34,28 +34,19 @@ def write_report(dev: Device, out_dir, device_file: str | None = None, progress:
         if not recording.telemetry:
             raise ValueError(f"{session}: no /rcube/ticks messages to plot")
     out.parent.mkdir(parents=True, exist_ok=True)
-    progress = progress or Progress(11 + len(figures.FIGURES) + 1 + (recording is not None))
+    inputs = {} if recording is None else {"session": (session, recording)}
+    progress = progress or Progress(registry.steps(inputs))
     tmp = Path(tempfile.mkdtemp(prefix=".rcube-report-", dir=out.parent))
     try:
-        sections = compute(dev, progress)
+        sections = registry.compute(dev, progress, inputs=inputs)
         t_fig = time.perf_counter()
-        files = figures.draw_all(sections, tmp, progress)
-        session_results = None
-        if recording is not None:
-            from .session import SESSION_FIGURE, session_figure
-            from .session import session_results as _session_results
-
-            summary = dict(recording.summary or {}, faults=recording.faults)
-            fig = session_figure(recording.telemetry, summary, centre_w=dev.C_WR @ dev.workspace_center)
-            files += figures.save(fig, tmp, SESSION_FIGURE)
-            session_results = _session_results(recording, session)
-            progress.step("figure session", stage="drawing figures")
+        files = registry.draw_all(sections, tmp, progress)
         figures_s = time.perf_counter() - t_fig
         total_s = time.perf_counter() - t_start
-        R = results_json(dev, sections, device_file=device_file, figures=files,
-                         timing={"figures_s": figures_s, "total_s": total_s}, session=session_results)
+        R = registry.results_json(dev, sections, device_file=device_file, figures=files,
+                                  timing={"figures_s": figures_s, "total_s": total_s})
         (tmp / "results.json").write_text(json.dumps(R, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
-        (tmp / "report.html").write_text(html.page(R), encoding="utf-8")
+        (tmp / "report.html").write_text(registry.page(R), encoding="utf-8")
         progress.step("page", stage="writing the page")
         out.mkdir(exist_ok=True)
         last = ("results.json", "report.html")
