@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 import warnings
 from collections.abc import Iterable, Mapping
 from numbers import Integral, Real
@@ -31,44 +32,44 @@ import numpy as np
 from . import _native
 from .device import Device
 
-#: The built-in scenes (force fields), and "external": a force set from outside the loop
-#: (by the schedule here), supervised by the watchdog.
-FIELDS = ("free", "spring", "damping")
+#: The runtime's session schema: its name lists, the telemetry columns, the summary keys.
+SCHEMA: dict = json.loads(_native.SCHEMA)
+#: The built-in scenes (force fields), and "external": free space with a force set from
+#: outside the loop (by the schedule here), supervised by the watchdog.
+FIELDS = tuple(SCHEMA["builtin_scenes"])
 #: The shipped rendered scenes (`scenes/*.toml`, compiled into the runtime); a path ending
 #: .toml loads a scene file (docs/SCENES.md).
-SHIPPED_SCENES = ("wall", "box", "ice", "stick-slip", "texture", "viscous", "magnet")
+SHIPPED_SCENES = tuple(SCHEMA["shipped_scenes"])
 SCENES = FIELDS + SHIPPED_SCENES
-API_SCENES = SCENES + ("external",)
+API_SCENES = SCENES + (SCHEMA["external_scene"],)
 #: Hand scripts (world frame, relative to the workspace centre); or the path of a CSV file t,x,y,z.
-HANDS = ("free", "hold", "push", "stroke", "circle", "sine")
+HANDS = tuple(h for h in SCHEMA["hands"] if h != "FILE.csv")
 #: Fault name → bit in the telemetry's `fault_bits`.
 FAULT_BITS: dict[str, int] = dict(_native.FAULT_BITS)
 #: Injectable twin faults and their parameters (t in s, motor 1..3, counts, count).
-INJECTABLE = {"encoder_glitch": ("t", "motor", "counts"), "stuck_encoder": ("t", "motor"),
-              "dropped_ticks": ("t", "count")}
+INJECTABLE: dict[str, tuple] = {k: tuple(v) for k, v in SCHEMA["faults"].items()}
 #: Safety settings that may be overridden, with their meaning (SI units).
-SAFETY_KEYS = {
-    "max_torque": "per-motor torque limit (N·m): one number or three; torques are scaled as a vector",
-    "max_force": "largest force applied to the hand (N)",
-    "max_velocity": "handle speed that latches the velocity fault (m/s)",
-    "velocity_fault_damping": "damping after a velocity fault (N·s/m); 0 for zero force",
-    "wall_margin": "soft walls start this far inside the workspace faces (m)",
-    "wall_stiffness": "soft wall stiffness (N/m)",
-    "wall_damping": "soft wall damping (N·s/m)",
-    "watchdog_timeout": "an external force not updated for this long ramps to zero (s)",
-    "watchdog_ramp": "the watchdog's ramp to zero (s)",
-    "ramp_in": "force ramp-in at start (s)",
-    "max_stale_readings": "repeated sensor samples tolerated before a fault",
-    "max_encoder_step": "largest believable encoder step between two readings (rad)",
-}
+SAFETY_KEYS: dict[str, str] = dict(SCHEMA["safety"])
 ARM_KEYS = ("mass", "stiffness", "damping")
-SCHEDULE_KEYS = ("scene", "anchor", "stiffness", "damping", "force", "gravity_compensation", "feedforward")
-#: The parameters of the force-field scenes, and which scene takes which (rendered scenes: none).
+SCHEDULE_KEYS = tuple(SCHEMA["schedule_keys"])
+#: The parameters of the built-in scenes, and which scene takes which (rendered scenes: none);
+#: an external force (`force`) adds to any scene.
 SCENE_PARAMS = ("anchor", "stiffness", "damping", "force")
-PARAMS_OF = {"free": (), "spring": ("anchor", "stiffness", "damping"), "damping": ("damping",), "external": ("force",)}
-TICKS_TOPIC, FAULTS_TOPIC, SUMMARY_TOPIC = "/rcube/ticks", "/rcube/faults", "/rcube/summary"
-BATCH = 100
-_INT_COLUMNS = ("tick", "counts", "fault_bits")
+PARAMS_OF = {k: tuple(v) for k, v in SCHEMA["scene_params"].items()}
+OVERRUN = tuple(SCHEMA["overrun"])
+TICKS_TOPIC, FAULTS_TOPIC, SUMMARY_TOPIC = (SCHEMA["topics"][k] for k in ("ticks", "faults", "summary"))
+_INT_COLUMNS = tuple(c["name"] for c in SCHEMA["tick_columns"] if c["integer"])
+
+
+def _json_float(x):
+    """A float as the runtime's JSON takes it: non-finite ones as "NaN", "inf", "-inf"."""
+    if not isinstance(x, float) or math.isfinite(x):
+        return x
+    return "NaN" if math.isnan(x) else ("inf" if x > 0 else "-inf")
+
+
+def _float_of(v):
+    return {"NaN": math.nan, "inf": math.inf, "-inf": -math.inf}.get(v, v) if isinstance(v, str) else v
 
 
 # -- validation ---------------------------------------------------------------------------------
@@ -285,7 +286,7 @@ def _arm(arm) -> dict:
     for k, v in arm.items():
         if k not in ARM_KEYS:
             raise ValueError(f"arm: unknown key {k!r}: use {', '.join(ARM_KEYS)}")
-        out[f"arm_{k}"] = _number(f"arm {k}", v, nonneg=True)
+        out[k] = _number(f"arm {k}", v, nonneg=True)
     return out
 
 
@@ -356,33 +357,32 @@ class Session:
         c["gravity_compensation"] = _bool("gravity_compensation", gravity_compensation)
         c["feedforward"] = _bool("feedforward", feedforward)
         c["friction"] = _bool("friction", friction)
-        c.update(_arm(arm))
+        c["arm"] = _arm(arm)
         if initial_theta is not None:
             th = _vec3("initial_theta", initial_theta)
             if np.any(np.abs(th) > device.theta_max):
                 raise ValueError(f"initial_theta {th} is outside the joint limits ±{device.theta_max.round(4).tolist()} rad")
             c["initial_theta"] = th
         injected = _faults(faults)
-        c.update(injected)
+        c["faults"] = {name: dict(zip(INJECTABLE[name], spec)) for name, spec in injected.items()}
         c.update(_safety(safety))
         sched = _schedule(schedule)
         if sched:
             c["schedule"] = sched
         if twin is not None and not isinstance(twin, Mapping):
             raise ValueError(f"twin must be a dict of settings, got {twin!r}")
+        c["twin"] = {}
         for k, v in (twin or {}).items():
-            key = {"wrist_amplitude": "wrist_amplitude", "wrist_freq": "wrist_freq", "initial_dtheta": "initial_dtheta",
-                   "max_step": "twin_max_step", "gravity": "twin_gravity"}.get(k)
-            if key is None:
+            if k not in ("wrist_amplitude", "wrist_freq", "initial_dtheta", "max_step", "gravity"):
                 raise ValueError(f"twin: unknown setting {k!r}: "
                                  "use wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity")
-            c[key] = (_bool(f"twin {k}", v) if k == "gravity" else
-                      _number(f"twin {k}", v, positive=True) if k == "max_step" else _vec3(f"twin {k}", v))
+            c["twin"][k] = (_bool(f"twin {k}", v) if k == "gravity" else
+                            _number(f"twin {k}", v, positive=True) if k == "max_step" else _vec3(f"twin {k}", v))
         c["keep_telemetry"] = _bool("keep_telemetry", keep_telemetry)
         c["fifo"] = _bool("fifo", fifo)
         c["latency_qos"] = _bool("latency_qos", latency_qos)
-        if overrun not in ("skip", "catch-up"):
-            raise ValueError(f"overrun must be 'skip' or 'catch-up', got {overrun!r}")
+        if overrun not in OVERRUN:
+            raise ValueError(f"overrun must be {' or '.join(map(repr, OVERRUN))}, got {overrun!r}")
         c["overrun"] = overrun
         if cpu is not None:
             c["cpu"] = _int("cpu", cpu, lo=0)
@@ -414,50 +414,92 @@ class Session:
     def from_recording(cls, path: str | os.PathLike, device: Device | None = None, **overrides) -> Session:
         """A session that plays the recording at `path` back through the loop under the settings
         it was recorded with (scene and its parameters, control, safety, rate, schedule; the
-        duration covers the recording), with `overrides` of any `Session` argument."""
-        rec = read_recording(path, telemetry=False)
-        cfg = rec.config
+        duration covers the recording), with `overrides` of any `Session` argument. The runtime
+        reads the settings (`SessionConfig::from_recording`): a recording of an older format is
+        read as it was written, one of a newer format is refused, naming its version."""
+        p = _path("playback", path)
+        if not os.path.isfile(p):
+            raise OSError(f"{p}: no such recording")
+        played_on = device or Device.prototype()
+        rec = read_recording(p, telemetry=False)
         recorded_on = (rec.metadata or {}).get("device")
-        played_on = (device or Device.prototype()).name
-        if recorded_on is not None and recorded_on != played_on:
-            warnings.warn(f"{os.fspath(path)} was recorded on device {recorded_on!r}; playing it back on {played_on!r}",
+        if recorded_on is not None and recorded_on != played_on.name:
+            warnings.warn(f"{p} was recorded on device {recorded_on!r}; playing it back on {played_on.name!r}",
                           stacklevel=2)
-        if not cfg:
-            raise ValueError(f"{os.fspath(path)}: no rcube session configuration in the metadata")
+        cfg = json.loads(_native.recording_config(played_on._n, p))
         twin_only = sorted(set(overrides) & {"hand", "faults", "arm", "twin", "initial_theta", "friction"})
         if twin_only:
             raise ValueError(f"{twin_only[0]} is a setting of the twin: a playback replays the recorded sensors")
-        kw: dict[str, Any] = {"scene": cfg.get("scene", "free"), "rate": cfg.get("rate", 10_000.0)}
+        kw: dict[str, Any] = {"scene": cfg["scene"], "rate": cfg["servo"]["rate_hz"], "duration": cfg["duration"]}
         # The recorded scene's parameters go with it: another scene given here leaves them out.
         same_scene = overrides.get("scene", kw["scene"]) == kw["scene"]
         for k in SCENE_PARAMS + ("gravity_compensation", "feedforward"):
-            if k in cfg and (same_scene or k not in SCENE_PARAMS):
+            if cfg.get(k) is not None and (same_scene or k not in SCENE_PARAMS):
                 kw[k] = cfg[k]
-        safety = {k: (tuple(v) if isinstance(v, list) else v) for k, v in cfg.items() if k in SAFETY_KEYS}
-        if safety:
-            kw["safety"] = safety
-        if cfg.get("schedule"):
-            kw["schedule"] = [tuple(e) for e in cfg["schedule"]]
-        ticks = rec.summary.get("ticks") if rec.summary else None
-        kw["duration"] = ticks / kw["rate"] if ticks else cfg.get("duration", 10.0)
+        kw["safety"] = {k: (tuple(v) if isinstance(v, list) else _float_of(v)) for k, v in cfg["safety"].items()}
+        if cfg["schedule"]:
+            kw["schedule"] = [(e.pop("t"), e) for e in cfg["schedule"]]
         kw.update(overrides)
-        return cls(device, playback=path, **kw)
+        return cls(played_on, playback=p, **kw)
+
+    def runtime_config(self, realtime: bool = True) -> dict:
+        """This session in the runtime's schema (`rcube-runtime`'s `SessionConfig`): the
+        settings it changes from the runtime's defaults, as `run` sends them."""
+        c = self.config
+        out: dict[str, Any] = {"scene": c["scene"], "servo": {"rate_hz": c["rate"]}, "duration": c["duration"]}
+        for k in ("anchor", "stiffness", "damping", "gravity_compensation", "feedforward", "keep_telemetry", "record"):
+            if k in c:
+                out[k] = c[k]
+        if "force" in c:
+            out["force"] = [_json_float(x) for x in c["force"]]
+        out["schedule"] = [{"t": t, **{k: ([_json_float(x) for x in v] if k == "force" else v) for k, v in ch.items()}}
+                           for t, ch in c.get("schedule", [])]
+        out["passivity"] = "refuse" if c["refuse_nonpassive"] else "warn"
+        if realtime:
+            rt: dict[str, Any] = {"latency_qos": c["latency_qos"], "overrun": c["overrun"], "cpu": c.get("cpu")}
+            if not c["fifo"]:
+                rt["fifo_priority"] = None
+            if "spin_us" in c:
+                rt["spin"] = c["spin_us"] * 1e-6
+            out["realtime"] = rt
+        else:
+            out["realtime"] = None
+        safety = {k: ([v] * 3 if k == "max_torque" and not isinstance(v, tuple) else
+                      list(v) if isinstance(v, tuple) else _json_float(v)) for k, v in c.items() if k in SAFETY_KEYS}
+        if safety:
+            out["safety"] = safety
+        if "playback" in c:
+            out["backend"] = {"playback": c["playback"]}
+        else:
+            twin: dict[str, Any] = {"hand": c["hand"], "friction": c["friction"]}
+            twin.update(c.get("twin", {}))
+            if "initial_theta" in c:
+                twin["initial_theta"] = c["initial_theta"]
+            if c.get("arm"):
+                twin["arm"] = c["arm"]
+            if c.get("faults"):
+                twin["faults"] = c["faults"]
+            out["backend"] = {"twin": twin}
+        out["metadata"] = {"rcube_version": _native.__version__}
+        return out
 
     def run(self, realtime: bool = True) -> dict:
         """Run the session to its end (real time, or stepped on a simulated clock) and return
         the summary. A session whose safety layer raised faults still finishes: they are in
-        `summary["faults"]` and `.faults`. Raises ValueError for a bad configuration (an
-        unknown hand script, a CSV that does not parse) and OSError-like errors as ValueError
-        naming the file."""
-        c = dict(self.config, realtime=_bool("realtime", realtime))
-        meta = {k: v for k, v in c.items() if k not in ("record", "playback", "metadata")}
-        c["metadata"] = {"config": json.dumps(meta), "rcube_version": _native.__version__}
-        out = _native.run_session(self.device._n, c)
+        `summary["faults"]` and `.faults`; warnings (a scene that is not passive) go to stderr.
+        Raises ValueError for a bad configuration (an unknown hand script, a CSV that does not
+        parse; a setting's error carries its name as `.setting`) and OSError-like errors as
+        ValueError naming the file."""
+        cfg = self.runtime_config(_bool("realtime", realtime))
+        out = _native.run_session(self.device._n, json.dumps(cfg, allow_nan=False))
+        for line in out["warnings"]:
+            print(f"rcube: {line}", file=sys.stderr)
         self.summary = out["summary"]
-        self.telemetry = out["telemetry"] if c["keep_telemetry"] else {}
+        self.telemetry = out["telemetry"] if self.config["keep_telemetry"] else {}
         self.faults = out["faults"]
-        self.truth = out["truth"]
-        self.playback_torques = out["playback"]
+        output = out["output"]
+        self.truth = output if self.summary["backend"] == "twin" else None
+        self.playback_torques = output if "recorded" in output else None
         if self.playback_torques is not None:
             rec, wr = self.playback_torques["recorded"], self.playback_torques["written"]
             n = min(len(rec), len(wr))
@@ -551,6 +593,22 @@ def calibrate_wrist(readings, angles) -> dict:
 
 
 # -- recordings -----------------------------------------------------------------------------------
+def api_settings(cfg: Mapping) -> dict:
+    """A runtime configuration (`Session.runtime_config`, what a recording stores) as the
+    `Session` arguments it stands for, safety settings flat: scene and its parameters, rate,
+    duration, control, schedule, hand, safety."""
+    out: dict[str, Any] = {"scene": cfg["scene"], "rate": cfg["servo"]["rate_hz"], "duration": cfg["duration"]}
+    for k in SCENE_PARAMS + ("gravity_compensation", "feedforward"):
+        if cfg.get(k) is not None:
+            out[k] = [_float_of(x) for x in cfg[k]] if k == "force" else cfg[k]
+    out["schedule"] = [(e["t"], {k: v for k, v in e.items() if k != "t"}) for e in cfg.get("schedule", [])]
+    twin = cfg.get("backend", {}).get("twin")
+    if twin is not None:
+        out["hand"] = twin["hand"]
+    out.update({k: (tuple(v) if isinstance(v, list) else _float_of(v)) for k, v in cfg["safety"].items()})
+    return out
+
+
 class Recording:
     """An rcube MCAP recording: `metadata` (the `rcube.session` record), `config` (the
     session's settings), `telemetry` (the Session's arrays, same names and dtypes), `faults`,
@@ -583,7 +641,10 @@ def _read_recording(p: str, telemetry: bool) -> Recording:
             raise ValueError(f"{p}: no MCAP summary section (an unfinished recording?)")
         meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
         session_meta = meta.get("rcube.session", {})
-        config = json.loads(session_meta["config"]) if "config" in session_meta else {}
+        if "session_config" in session_meta:
+            config = api_settings(json.loads(session_meta["session_config"]))
+        else:  # format 0: the Python API's settings themselves
+            config = json.loads(session_meta["config"]) if "config" in session_meta else {}
         stats = summary.statistics
         topic = {cid: ch.topic for cid, ch in summary.channels.items()}
         counts = {topic[cid]: n for cid, n in (stats.channel_message_counts if stats else {}).items()}

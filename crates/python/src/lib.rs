@@ -14,6 +14,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(device::total_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(session::run_session, m)?)?;
     m.add_function(wrap_pyfunction!(session::calibrate_wrist, m)?)?;
+    m.add_function(wrap_pyfunction!(session::session_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(session::recording_config, m)?)?;
+    m.add("SCHEMA", session::schema())?;
     m.add("FAULT_BITS", session::fault_bits(m.py())?)?;
     m.add("DEVICE_FORMAT_VERSION", rcube_model::device_file::FORMAT_VERSION)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use rcube_model::{dynamics, kinematics, Device, Vector3};
 use rcube_runtime::clock::Clock;
 use rcube_runtime::session::{self, Backend, SessionConfig};
-use rcube_runtime::{ControlParams, HapticDevice, Twin, TwinConfig};
+use rcube_runtime::{HapticDevice, Twin, TwinConfig};
 
 fn wrist_w(dev: &Device, th: [f64; 3]) -> Vector3<f64> {
     dev.c_wr * kinematics::forward(dev, &Vector3::from(th))
@@ -20,10 +20,10 @@ fn displacement(dev: &Arc<Device>, duration: f64, gravity_compensation: bool, fr
     let mut cfg = SessionConfig::new(dev);
     cfg.duration = duration;
     cfg.realtime = None;
-    cfg.control = ControlParams { gravity_compensation, ..ControlParams::default() };
+    cfg.gravity_compensation = gravity_compensation;
     cfg.backend = Backend::Twin(Box::new(TwinConfig { friction, initial_theta: start, ..TwinConfig::default() }));
     let out = session::run(dev.clone(), cfg).expect("the session runs");
-    wrist_w(dev, out.truth.expect("a twin session").theta) - wrist_w(dev, start)
+    wrist_w(dev, out.vector3("theta").expect("a twin session")) - wrist_w(dev, start)
 }
 
 /// Largest |E(t) − E(0)| of a frictionless twin under zero torque, read every 100 µs, relative to

@@ -1,7 +1,11 @@
 //! The device interface the servo loop drives: read the joint state, command three torques,
 //! enable and disable, report faults. Backends: the digital twin (`twin`), the playback of a
-//! recorded session (`playback`), and real hardware later. Nothing here assumes a simulation:
-//! a reading is what the sensors say at the time it carries.
+//! recorded session (`playback`), hardware later; any type implementing [`HapticDevice`]
+//! can be driven (`session::run_on`). Nothing here assumes a simulation: a reading is what the
+//! sensors say at the time it carries. docs/RUNTIME.md says what a hardware backend must add
+//! (its own watchdog, the amplifier enable, encoder and hall inputs).
+
+use std::collections::BTreeMap;
 
 use thiserror::Error;
 
@@ -31,6 +35,19 @@ pub enum DeviceFault {
     Amplifier(usize),
 }
 
+/// What a backend hands back after a run besides the loop's telemetry: the twin's hidden
+/// state, a playback's recorded and replayed torques. Named values, so that the session and
+/// the bindings pass on any backend's output without knowing the backend.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OutputValue {
+    Scalar(f64),
+    Vector(Vec<f64>),
+    /// One row of three per tick (N·m, m, ...).
+    Rows(Vec<[f64; 3]>),
+}
+
+pub type DeviceOutput = BTreeMap<&'static str, OutputValue>;
+
 /// A haptic device as the servo loop sees it. `read` and `write` are the only calls in a
 /// tick; they must not allocate.
 pub trait HapticDevice: Send {
@@ -38,17 +55,49 @@ pub trait HapticDevice: Send {
     fn enable(&mut self) -> Result<(), DeviceFault>;
     /// Zero the torques and power the amplifiers down.
     fn disable(&mut self);
-    fn is_enabled(&self) -> bool;
     /// The latest sensor sample.
     fn read(&mut self) -> Result<JointReading, DeviceFault>;
     /// Command the actuator torques (N·m, about +U_a of each crank, MODEL.md §5).
     fn write(&mut self, torque: &[f64; 3]) -> Result<(), DeviceFault>;
-    /// Encoder resolution, to turn counts into angles (counts per turn).
-    fn counts_per_turn(&self) -> u32;
     /// A short name for logs and summaries.
     fn name(&self) -> &'static str;
     /// The loop is about to run its first tick. A simulated device aligns its time with the
     /// clock here, so that the set-up before the loop (threads, memory locking) is not
     /// simulated in the first tick; hardware has nothing to do.
     fn begin(&mut self) {}
+    /// The backend's own output after the run (see [`DeviceOutput`]); none by default.
+    fn output(&mut self) -> DeviceOutput {
+        DeviceOutput::new()
+    }
+}
+
+impl<D: HapticDevice + ?Sized> HapticDevice for Box<D> {
+    fn enable(&mut self) -> Result<(), DeviceFault> {
+        (**self).enable()
+    }
+    fn disable(&mut self) {
+        (**self).disable()
+    }
+    fn read(&mut self) -> Result<JointReading, DeviceFault> {
+        (**self).read()
+    }
+    fn write(&mut self, torque: &[f64; 3]) -> Result<(), DeviceFault> {
+        (**self).write(torque)
+    }
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+    fn begin(&mut self) {
+        (**self).begin()
+    }
+    fn output(&mut self) -> DeviceOutput {
+        (**self).output()
+    }
+}
+
+/// Zero torque and the amplifiers off: what every way out of a run ends with (the servo's
+/// `Drop`, a caught panic).
+pub fn zero_and_disable<D: HapticDevice + ?Sized>(d: &mut D) {
+    let _ = d.write(&[0.0; 3]);
+    d.disable();
 }

@@ -1,13 +1,16 @@
 //! rcube-runtime: the haptic runtime of the R-CUBE device.
 //!
-//! [`device`] is the interface the loop drives (the [`twin`] implements it, real hardware
-//! will); [`servo`] is the loop and its two runners (real time, stepped); [`safety`] sits
-//! between the controller ([`control`]) and the motors; [`record`] writes MCAP files;
-//! [`session`] ties them together for the CLI and the Python API.
+//! [`device`] is the interface the loop drives (the [`twin`] and [`playback`] implement it,
+//! real hardware will); [`servo`] is the loop, its tick in stages and its two runners (real
+//! time, stepped); [`safety`] sits between the command and the motors; [`render`] renders
+//! scenes; [`record`] writes MCAP files; [`config`] is the session schema and [`session`]
+//! runs one for the CLI and the Python API. Errors are [`RuntimeError`].
 
 pub mod clock;
+pub mod config;
 pub mod control;
 pub mod device;
+pub mod error;
 pub mod filter;
 pub mod playback;
 pub mod record;
@@ -20,10 +23,12 @@ pub mod telemetry;
 pub mod twin;
 
 pub use clock::Clock;
-pub use control::{ControlParams, Field};
-pub use device::{DeviceFault, HapticDevice, JointReading};
+pub use config::{Backend, ScheduleEntry, SessionConfig};
+pub use control::{ControlParams, External};
+pub use device::{DeviceFault, DeviceOutput, HapticDevice, JointReading, OutputValue};
+pub use error::RuntimeError;
 pub use rt::{Overrun, RealTime, Schedule};
 pub use safety::{Fault, FaultKind, Safety, SafetyConfig};
-pub use servo::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, RunStats, Servo, ServoConfig};
-pub use telemetry::{Histogram, TickRecord};
-pub use twin::{ArmImpedance, FaultPlan, HandScript, Twin, TwinConfig};
+pub use servo::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, Accounts, RunStats, Servo, ServoConfig};
+pub use telemetry::{Column, ColumnData, Histogram, TickRecord};
+pub use twin::{ArmImpedance, DroppedTicks, EncoderGlitch, FaultPlan, HandScript, StuckEncoder, Twin, TwinConfig};

@@ -4,13 +4,49 @@
 //! back identically, stepped or in real time), and the torques written are kept for
 //! comparison with the recorded ones.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use serde_json::Value;
 
-use crate::clock::Clock;
-use crate::device::{DeviceFault, HapticDevice, JointReading};
+use crate::device::{DeviceFault, DeviceOutput, HapticDevice, JointReading, OutputValue};
+use crate::error::RuntimeError;
 use crate::record::TICKS_TOPIC;
+use crate::telemetry::TickRecord;
+
+/// What a recording holds: its metadata record (`rcube.session`) and its ticks.
+pub struct RecordingFile {
+    pub metadata: BTreeMap<String, String>,
+    pub ticks: Vec<TickRecord>,
+}
+
+impl RecordingFile {
+    pub fn read(path: &Path) -> Result<RecordingFile, RuntimeError> {
+        let err = |e: &dyn std::fmt::Display| RuntimeError::file(path, e);
+        let bytes = std::fs::read(path).map_err(|e| err(&e))?;
+        let mut metadata = BTreeMap::new();
+        let summary = mcap::Summary::read(&bytes).map_err(|e| err(&e))?;
+        if let Some(s) = &summary {
+            for idx in &s.metadata_indexes {
+                let m = mcap::read::metadata(&bytes, idx).map_err(|e| err(&e))?;
+                if m.name == "rcube.session" {
+                    metadata = m.metadata;
+                }
+            }
+        }
+        let stream = mcap::MessageStream::new(&bytes).map_err(|e| err(&e))?;
+        let mut ticks = Vec::new();
+        for msg in stream {
+            let msg = msg.map_err(|e| err(&e))?;
+            if msg.channel.topic != TICKS_TOPIC {
+                continue;
+            }
+            let v: Value = serde_json::from_slice(&msg.data).map_err(|e| err(&e))?;
+            ticks.extend(TickRecord::from_batch_json(&v));
+        }
+        Ok(RecordingFile { metadata, ticks })
+    }
+}
 
 pub struct Playback {
     readings: Vec<JointReading>,
@@ -20,67 +56,30 @@ pub struct Playback {
     pub scheduled: Vec<f64>,
     /// The torques the loop wrote during playback.
     pub written: Vec<[f64; 3]>,
-    /// The session's clock: playback follows the recording sample by sample, not the clock.
-    #[allow(dead_code)]
-    clock: Clock,
     next: usize,
     enabled: bool,
-    counts_per_turn: u32,
 }
 
 impl Playback {
-    pub fn new(
-        readings: Vec<JointReading>,
-        recorded_torque: Vec<[f64; 3]>,
-        scheduled: Vec<f64>,
-        counts_per_turn: u32,
-        clock: Clock,
-    ) -> Playback {
+    pub fn new(readings: Vec<JointReading>, recorded_torque: Vec<[f64; 3]>, scheduled: Vec<f64>) -> Playback {
         let n = readings.len();
-        Playback {
-            readings,
-            recorded_torque,
-            scheduled,
-            written: Vec::with_capacity(n),
-            clock,
-            next: 0,
-            enabled: false,
-            counts_per_turn,
-        }
+        Playback { readings, recorded_torque, scheduled, written: Vec::with_capacity(n), next: 0, enabled: false }
+    }
+
+    /// The ticks of a recording, played back.
+    pub fn from_ticks(ticks: &[TickRecord]) -> Playback {
+        let readings =
+            ticks.iter().map(|r| JointReading { time: r.time, counts: r.counts, theta: r.theta, pots: r.pots }).collect();
+        Playback::new(readings, ticks.iter().map(|r| r.torque).collect(), ticks.iter().map(|r| r.scheduled).collect())
     }
 
     /// Load the `/rcube/ticks` messages of an rcube MCAP file.
-    pub fn from_mcap(path: &Path, counts_per_turn: u32, clock: Clock) -> Result<Playback, String> {
-        let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let stream = mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
-        let mut readings = Vec::new();
-        let mut torques = Vec::new();
-        let mut scheduled = Vec::new();
-        for msg in stream {
-            let msg = msg.map_err(|e| format!("{}: {e}", path.display()))?;
-            if msg.channel.topic != TICKS_TOPIC {
-                continue;
-            }
-            let v: Value = serde_json::from_slice(&msg.data).map_err(|e| format!("{}: {e}", path.display()))?;
-            let col = |k: &str| v[k].as_array().cloned().unwrap_or_default();
-            let f3 = |x: &Value| -> [f64; 3] { std::array::from_fn(|i| x[i].as_f64().unwrap_or(f64::NAN)) };
-            let (time, counts, theta, pots, torque) = (col("time"), col("counts"), col("theta"), col("pots"), col("torque"));
-            let sched = col("scheduled");
-            for k in 0..time.len() {
-                readings.push(JointReading {
-                    time: time[k].as_f64().unwrap_or(f64::NAN),
-                    counts: std::array::from_fn(|i| counts[k][i].as_i64().unwrap_or(0)),
-                    theta: f3(&theta[k]),
-                    pots: f3(&pots[k]),
-                });
-                torques.push(f3(&torque[k]));
-                scheduled.push(sched.get(k).and_then(Value::as_f64).unwrap_or(f64::NAN));
-            }
+    pub fn from_mcap(path: &Path) -> Result<Playback, RuntimeError> {
+        let file = RecordingFile::read(path)?;
+        if file.ticks.is_empty() {
+            return Err(RuntimeError::file(path, format!("no {TICKS_TOPIC} messages to play back")));
         }
-        if readings.is_empty() {
-            return Err(format!("{}: no {TICKS_TOPIC} messages to play back", path.display()));
-        }
-        Ok(Playback::new(readings, torques, scheduled, counts_per_turn, clock))
+        Ok(Playback::from_ticks(&file.ticks))
     }
 
     pub fn len(&self) -> usize {
@@ -107,10 +106,6 @@ impl HapticDevice for Playback {
         self.enabled = false;
     }
 
-    fn is_enabled(&self) -> bool {
-        self.enabled
-    }
-
     fn read(&mut self) -> Result<JointReading, DeviceFault> {
         let r = self.readings.get(self.next).copied().ok_or(DeviceFault::EndOfRecording)?;
         self.next += 1;
@@ -124,8 +119,11 @@ impl HapticDevice for Playback {
         Ok(())
     }
 
-    fn counts_per_turn(&self) -> u32 {
-        self.counts_per_turn
+    fn output(&mut self) -> DeviceOutput {
+        DeviceOutput::from([
+            ("recorded", OutputValue::Rows(self.recorded_torque.clone())),
+            ("written", OutputValue::Rows(self.written.clone())),
+        ])
     }
 
     fn name(&self) -> &'static str {

@@ -14,6 +14,8 @@ use std::thread::JoinHandle;
 
 use serde_json::{json, Value};
 
+use crate::error::RuntimeError;
+
 use crate::telemetry::TickRecord;
 
 pub const TICKS_TOPIC: &str = "/rcube/ticks";
@@ -33,12 +35,12 @@ pub struct McapFile {
     seq: u32,
 }
 
-fn err(path: &Path, e: impl std::fmt::Display) -> String {
-    format!("{}: {e}", path.display())
+fn err(path: &Path, e: impl std::fmt::Display) -> RuntimeError {
+    RuntimeError::file(path, e)
 }
 
 impl McapFile {
-    pub fn create(path: &Path, metadata: &BTreeMap<String, String>) -> Result<McapFile, String> {
+    pub fn create(path: &Path, metadata: &BTreeMap<String, String>) -> Result<McapFile, RuntimeError> {
         let file = File::create(path).map_err(|e| err(path, e))?;
         // zstd chunks (a fifth of the JSON's size), compressed in the recording thread itself:
         // the writer's default worker threads would compete with the servo thread for cores.
@@ -65,53 +67,37 @@ impl McapFile {
         Ok(McapFile { writer, path: path.to_path_buf(), ticks, faults, summary, seq: 0 })
     }
 
-    fn put(&mut self, channel: u16, time: f64, data: &Value) -> Result<(), String> {
+    fn put(&mut self, channel: u16, time: f64, data: &Value) -> Result<(), RuntimeError> {
         let ns = (time.max(0.0) * 1e9) as u64;
         let header = mcap::records::MessageHeader { channel_id: channel, sequence: self.seq, log_time: ns, publish_time: ns };
         self.seq += 1;
         self.writer.write_to_known_channel(&header, data.to_string().as_bytes()).map_err(|e| err(&self.path, e))
     }
 
-    pub fn write_ticks(&mut self, batch: &[TickRecord]) -> Result<(), String> {
+    pub fn write_ticks(&mut self, batch: &[TickRecord]) -> Result<(), RuntimeError> {
         if batch.is_empty() {
             return Ok(());
         }
-        self.put(self.ticks, batch[0].time, &batch_json(batch))
+        self.put(self.ticks, batch[0].time, &TickRecord::batch_json(batch))
     }
 
-    pub fn write_fault(&mut self, time: f64, fault: &Value) -> Result<(), String> {
+    pub fn write_fault(&mut self, time: f64, fault: &Value) -> Result<(), RuntimeError> {
         self.put(self.faults, time, fault)
     }
 
     /// Write the summary and finish the file (summary section, statistics, footer).
-    pub fn finish(mut self, time: f64, summary: &Value) -> Result<(), String> {
+    pub fn finish(mut self, time: f64, summary: &Value) -> Result<(), RuntimeError> {
         self.put(self.summary, time, summary)?;
         self.writer.finish().map_err(|e| err(&self.path, e))?;
         Ok(())
     }
 }
 
-/// A batch as columns: {"tick": [...], "theta": [[..3..], ...], ...}.
-pub fn batch_json(batch: &[TickRecord]) -> Value {
-    macro_rules! col {
-        ($f:ident) => {
-            Value::from(batch.iter().map(|r| json!(r.$f)).collect::<Vec<_>>())
-        };
-    }
-    json!({
-        "tick": col!(tick), "scheduled": col!(scheduled), "lateness": col!(lateness), "compute": col!(compute),
-        "time": col!(time), "counts": col!(counts), "theta": col!(theta), "dtheta": col!(dtheta),
-        "pos_w": col!(pos_w), "vel_w": col!(vel_w), "force_cmd_w": col!(force_cmd_w), "force_w": col!(force_w),
-        "torque": col!(torque), "pots": col!(pots), "wrist_q": col!(wrist_q), "quat": col!(quat),
-        "force_scale": col!(force_scale), "torque_scale": col!(torque_scale), "fault_bits": col!(fault_bits),
-    })
-}
-
 /// What the recording thread hands back: the records (if kept) and the open file.
 pub struct Recorded {
     pub records: Vec<TickRecord>,
     pub file: Option<McapFile>,
-    pub error: Option<String>,
+    pub error: Option<RuntimeError>,
 }
 
 /// Start the recording thread. It stops once `done` is set and the ring is empty.

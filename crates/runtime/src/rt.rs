@@ -26,10 +26,38 @@ pub struct RtGuard {
 impl Drop for RtGuard {
     fn drop(&mut self) {
         if self.memory_locked {
-            // SAFETY: no arguments; undoes mlockall.
-            unsafe { libc::munlockall() };
+            unlock_memory();
         }
     }
+}
+
+/// How many running sessions hold the memory lock. mlockall is process-wide: the first
+/// session locks, the last one to end unlocks, so two sessions at once keep each other's
+/// memory locked.
+static MEMORY_LOCKS: std::sync::Mutex<usize> = std::sync::Mutex::new(0);
+
+fn lock_memory() -> bool {
+    let mut n = MEMORY_LOCKS.lock().unwrap_or_else(|e| e.into_inner());
+    // SAFETY: plain syscall with valid flags.
+    if *n == 0 && unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
+        return false;
+    }
+    *n += 1;
+    true
+}
+
+fn unlock_memory() {
+    let mut n = MEMORY_LOCKS.lock().unwrap_or_else(|e| e.into_inner());
+    *n = n.saturating_sub(1);
+    if *n == 0 {
+        // SAFETY: no arguments; undoes mlockall.
+        unsafe { libc::munlockall() };
+    }
+}
+
+/// Sessions holding the memory lock now (for tests).
+pub fn memory_lock_holders() -> usize {
+    *MEMORY_LOCKS.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// Ask the kernel's PM QoS for zero CPU wake-up latency, as cyclictest does: idle CPUs then
@@ -64,8 +92,7 @@ pub fn request(opts: &RealTime) -> (RtPolicy, RtGuard) {
             Err(e) => format!(", CPU {cpu} refused: {e}"),
         });
     }
-    // SAFETY: plain syscall with valid flags.
-    let memory_locked = opts.lock_memory && unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0;
+    let memory_locked = opts.lock_memory && lock_memory();
     let qos = if opts.latency_qos { cpu_latency_qos() } else { None };
     if opts.latency_qos {
         policy.push_str(if qos.is_some() { ", CPU latency 0 µs" } else { ", CPU latency request refused" });
@@ -94,7 +121,8 @@ fn pin_to(cpu: usize) -> Result<(), String> {
 }
 
 /// How to run in real time.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct RealTime {
     /// Ask for SCHED_FIFO at this priority (None: stay SCHED_OTHER).
     pub fifo_priority: Option<i32>,
@@ -123,17 +151,21 @@ impl Default for RealTime {
 }
 
 /// What the loop does when a stall has taken it more than a period past its next release point.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Overrun {
     /// Go on from the latest release point passed, and count the ones passed over, as a
     /// periodic real-time task does: after a 10 ms stall at 10 kHz the device gets one late
     /// update, not a hundred back to back on the same sensor state.
+    #[serde(rename = "skip")]
     Skip,
     /// Run every tick, late, until the loop is back on schedule.
+    #[serde(rename = "catch-up")]
     CatchUp,
 }
 
 impl Overrun {
+    pub const ALL: [Overrun; 2] = [Overrun::Skip, Overrun::CatchUp];
+
     pub fn name(self) -> &'static str {
         match self {
             Overrun::Skip => "skip",

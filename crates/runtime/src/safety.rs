@@ -9,13 +9,16 @@ use std::fmt;
 
 use crate::device::DeviceFault;
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SafetyConfig {
     /// Per-motor torque limits (N·m).
     pub max_torque: [f64; 3],
     /// Largest force the device applies to the hand (N).
+    #[serde(with = "crate::config::nonfinite")]
     pub max_force: f64,
     /// Handle speed above which the velocity fault latches (m/s).
+    #[serde(with = "crate::config::nonfinite")]
     pub max_velocity: f64,
     /// After a velocity fault: damping at the handle (N·s/m); 0 for zero force.
     pub velocity_fault_damping: f64,
@@ -31,10 +34,27 @@ pub struct SafetyConfig {
     /// Consecutive stale readings (same timestamp) tolerated before a fault.
     pub max_stale_readings: u32,
     /// Largest believable encoder step between two readings (rad).
+    #[serde(with = "crate::config::nonfinite")]
     pub max_encoder_step: f64,
 }
 
 impl SafetyConfig {
+    /// Every setting, with what it means (SI units): the help of the Python API and the CLI.
+    pub const HELP: [(&'static str, &'static str); 12] = [
+        ("max_torque", "per-motor torque limit (N·m): one number or three; torques are scaled as a vector"),
+        ("max_force", "largest force applied to the hand (N)"),
+        ("max_velocity", "handle speed that latches the velocity fault (m/s)"),
+        ("velocity_fault_damping", "damping after a velocity fault (N·s/m); 0 for zero force"),
+        ("wall_margin", "soft walls start this far inside the workspace faces (m)"),
+        ("wall_stiffness", "soft wall stiffness (N/m)"),
+        ("wall_damping", "soft wall damping (N·s/m)"),
+        ("watchdog_timeout", "an external force not updated for this long ramps to zero (s)"),
+        ("watchdog_ramp", "the watchdog's ramp to zero (s)"),
+        ("ramp_in", "force ramp-in at start (s)"),
+        ("max_stale_readings", "repeated sensor samples tolerated before a fault"),
+        ("max_encoder_step", "largest believable encoder step between two readings (rad)"),
+    ];
+
     /// Every setting in range, or an error naming the setting and its value. A NaN limit would
     /// switch its check off (every comparison with NaN is false), and a negative torque limit
     /// would reverse the torque: neither may reach the loop.
@@ -99,12 +119,14 @@ pub enum FaultKind {
     TimeReversed,
     VelocityLimit,
     Watchdog,
+    /// The loop was told to render a scene its table does not have.
+    InvalidCommand,
     Device(DeviceFault),
 }
 
 impl FaultKind {
     /// Every kind (a device fault stands for all of its causes: they share one bit).
-    pub const ALL: [FaultKind; 9] = [
+    pub const ALL: [FaultKind; 10] = [
         FaultKind::NonFiniteReading,
         FaultKind::NonFiniteForce,
         FaultKind::NonFiniteTorque,
@@ -113,6 +135,7 @@ impl FaultKind {
         FaultKind::TimeReversed,
         FaultKind::VelocityLimit,
         FaultKind::Watchdog,
+        FaultKind::InvalidCommand,
         FaultKind::Device(DeviceFault::Disconnected),
     ];
 
@@ -127,6 +150,7 @@ impl FaultKind {
             FaultKind::Watchdog => 64,
             FaultKind::Device(_) => 128,
             FaultKind::TimeReversed => 256,
+            FaultKind::InvalidCommand => 512,
         }
     }
 
@@ -141,6 +165,7 @@ impl FaultKind {
             FaultKind::Watchdog => "watchdog",
             FaultKind::Device(_) => "device",
             FaultKind::TimeReversed => "time_reversed",
+            FaultKind::InvalidCommand => "invalid_command",
         }
     }
 
@@ -170,6 +195,7 @@ impl fmt::Display for Fault {
             FaultKind::TimeReversed => format!("the sensor clock went back by {:.6} s: zero torque, latched", self.value),
             FaultKind::VelocityLimit => format!("handle speed {:.3} m/s over the limit: damping only, latched", self.value),
             FaultKind::Watchdog => format!("external force not updated for {:.3} s: force ramps to zero", self.value),
+            FaultKind::InvalidCommand => format!("no scene {} in the session's table: zero torque, latched", self.value),
             FaultKind::Device(d) => format!("device fault: {d}: zero torque, latched"),
         };
         match self.motor {
@@ -201,15 +227,8 @@ pub struct Safety {
     watchdog_time: f64,
     torque_scaled: u64,
     force_limited: u64,
-}
-
-/// What safety did to one tick's force and torque.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Limited {
-    /// Scale of the controller force from the ramps (start-up, watchdog), 0..1.
-    pub force_scale: f64,
-    /// Scale applied to the torque vector to respect the motor limits, 0..1.
-    pub torque_scale: f64,
+    /// Whether the last tick's force hit the force limit.
+    limited_now: bool,
 }
 
 impl Safety {
@@ -230,6 +249,7 @@ impl Safety {
             watchdog_time: 0.0,
             torque_scaled: 0,
             force_limited: 0,
+            limited_now: false,
         }
     }
 
@@ -263,6 +283,11 @@ impl Safety {
     /// Ticks whose torque was scaled down to the motor limits / whose force hit the limit.
     pub fn saturation_counts(&self) -> (u64, u64) {
         (self.torque_scaled, self.force_limited)
+    }
+
+    /// Whether the force limit cut the last force `limit_force` gave.
+    pub fn force_limited_now(&self) -> bool {
+        self.limited_now
     }
 
     /// Sensor checks on a new reading taken at `sampled` (device clock), checked at `time`
@@ -314,6 +339,7 @@ impl Safety {
         bounds: &[[f64; 2]; 3],
         external_seq: Option<u64>,
     ) -> ([f64; 3], f64) {
+        self.limited_now = false;
         if f_r.iter().any(|x| !x.is_finite()) {
             self.raise(FaultKind::NonFiniteForce, time, None, f64::NAN);
         }
@@ -368,6 +394,7 @@ impl Safety {
         let n = norm(&f);
         if n > self.cfg.max_force {
             self.force_limited += 1;
+            self.limited_now = true;
             let k = self.cfg.max_force / n;
             return f.map(|x| x * k);
         }

@@ -1,37 +1,198 @@
 //! What each tick reports (a plain `Copy` record pushed into an SPSC ring for the recording
 //! thread) and the timing statistics the loop keeps without allocating.
+//!
+//! The record's layout is written once, in `tick_record!`: the struct, its column table
+//! (`TickRecord::COLUMNS`: name, width, integer or float, doc), the recording's JSON columns,
+//! the bindings' arrays and the playback's parser are all generated from that one list.
 
-/// One tick of the servo loop. Positions in W are absolute (m); forces are those the device
-/// applies to the hand (N); times in session seconds.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct TickRecord {
-    pub tick: u64,
-    /// When the tick was scheduled to start, and how late it started (s).
-    pub scheduled: f64,
-    pub lateness: f64,
-    /// From tick start to torque written, the twin's step included (s).
-    pub compute: f64,
-    /// Sensor time of the reading (s).
-    pub time: f64,
-    pub counts: [i64; 3],
-    pub theta: [f64; 3],
-    /// Filtered joint velocity (rad/s).
-    pub dtheta: [f64; 3],
-    pub pos_w: [f64; 3],
-    pub vel_w: [f64; 3],
-    /// The controller's force before safety, and the force actually applied after it (W).
-    pub force_cmd_w: [f64; 3],
-    pub force_w: [f64; 3],
-    /// Motor torques written (N·m).
-    pub torque: [f64; 3],
-    pub pots: [f64; 3],
-    /// Wrist joint angles (rad) and handle orientation in W as a quaternion (w, x, y, z).
-    pub wrist_q: [f64; 3],
-    pub quat: [f64; 4],
-    /// Safety: force ramp scale, torque scale, bits of the faults raised so far.
-    pub force_scale: f64,
-    pub torque_scale: f64,
-    pub fault_bits: u32,
+use serde_json::{Map, Value};
+
+/// One column of the record: a scalar or a fixed-size array of integers or floats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Column {
+    pub name: &'static str,
+    /// Values per tick (1 for a scalar).
+    pub width: usize,
+    /// Stored as integers (i64) rather than floats.
+    pub integer: bool,
+    pub doc: &'static str,
+}
+
+/// A record's columns, gathered over many ticks, flattened row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ColumnData {
+    Float(Vec<f64>),
+    Integer(Vec<i64>),
+}
+
+/// A value a column holds: how wide it is, how it flattens and how it reads back from JSON.
+pub trait Cell: Copy + Default {
+    const WIDTH: usize;
+    const INTEGER: bool;
+    fn push_to(&self, out: &mut ColumnData);
+    fn to_json(&self) -> Value;
+    /// From a recording's JSON: a JSON null (how a NaN is written) reads as NaN; an integer
+    /// column's missing value as 0.
+    fn from_json(v: &Value) -> Self;
+}
+
+fn f64_of(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+impl Cell for f64 {
+    const WIDTH: usize = 1;
+    const INTEGER: bool = false;
+    fn push_to(&self, out: &mut ColumnData) {
+        if let ColumnData::Float(v) = out {
+            v.push(*self)
+        }
+    }
+    fn to_json(&self) -> Value {
+        serde_json::json!(self)
+    }
+    fn from_json(v: &Value) -> f64 {
+        f64_of(v)
+    }
+}
+
+macro_rules! integer_cell {
+    ($t:ty) => {
+        impl Cell for $t {
+            const WIDTH: usize = 1;
+            const INTEGER: bool = true;
+            fn push_to(&self, out: &mut ColumnData) {
+                if let ColumnData::Integer(v) = out {
+                    v.push(*self as i64)
+                }
+            }
+            fn to_json(&self) -> Value {
+                serde_json::json!(self)
+            }
+            fn from_json(v: &Value) -> $t {
+                v.as_i64().and_then(|x| <$t>::try_from(x).ok()).unwrap_or(0)
+            }
+        }
+    };
+}
+integer_cell!(u64);
+integer_cell!(u32);
+integer_cell!(i64);
+
+impl<T: Cell, const N: usize> Cell for [T; N]
+where
+    [T; N]: Default,
+{
+    const WIDTH: usize = N * T::WIDTH;
+    const INTEGER: bool = T::INTEGER;
+    fn push_to(&self, out: &mut ColumnData) {
+        for x in self {
+            x.push_to(out);
+        }
+    }
+    fn to_json(&self) -> Value {
+        Value::Array(self.iter().map(Cell::to_json).collect())
+    }
+    fn from_json(v: &Value) -> [T; N] {
+        std::array::from_fn(|i| T::from_json(&v[i]))
+    }
+}
+
+macro_rules! tick_record {
+    ($(#[doc = $doc:literal])* pub struct $name:ident { $( $(#[doc = $fdoc:literal])+ pub $field:ident : $ty:ty, )* }) => {
+        $(#[doc = $doc])*
+        #[derive(Clone, Copy, Debug, Default, PartialEq)]
+        pub struct $name { $( $(#[doc = $fdoc])+ pub $field: $ty, )* }
+
+        impl $name {
+            /// The columns, in the order of the struct.
+            pub const COLUMNS: &'static [Column] = &[$(Column {
+                name: stringify!($field),
+                width: <$ty as Cell>::WIDTH,
+                integer: <$ty as Cell>::INTEGER,
+                doc: concat!($($fdoc),+),
+            }),*];
+
+            /// A batch as JSON columns: {"tick": [...], "theta": [[..3..], ...], ...}.
+            pub fn batch_json(batch: &[$name]) -> Value {
+                let mut m = Map::new();
+                $( m.insert(stringify!($field).to_string(), Value::Array(batch.iter().map(|r| r.$field.to_json()).collect())); )*
+                Value::Object(m)
+            }
+
+            /// Read back a batch of `batch_json`; a column left out reads as NaN / 0.
+            pub fn from_batch_json(v: &Value) -> Vec<$name> {
+                let n = v["tick"].as_array().map(Vec::len).unwrap_or(0);
+                (0..n).map(|k| $name { $( $field: <$ty as Cell>::from_json(&v[stringify!($field)][k]), )* }).collect()
+            }
+
+            /// Every column over `recs`, flattened row-major, in the order of `COLUMNS`.
+            pub fn columns(recs: &[$name]) -> Vec<(Column, ColumnData)> {
+                let mut out = Vec::with_capacity(Self::COLUMNS.len());
+                let mut i = 0;
+                $(
+                    let c = Self::COLUMNS[i];
+                    let mut data = if c.integer {
+                        ColumnData::Integer(Vec::with_capacity(recs.len() * c.width))
+                    } else {
+                        ColumnData::Float(Vec::with_capacity(recs.len() * c.width))
+                    };
+                    for r in recs {
+                        r.$field.push_to(&mut data);
+                    }
+                    out.push((c, data));
+                    i += 1;
+                )*
+                let _ = i;
+                out
+            }
+        }
+    };
+}
+
+tick_record! {
+    /// One tick of the servo loop. Positions in W are absolute (m); forces are those the device
+    /// applies to the hand (N); times in session seconds.
+    pub struct TickRecord {
+        /// Tick number.
+        pub tick: u64,
+        /// When the tick was scheduled to start (s).
+        pub scheduled: f64,
+        /// How late it started (s).
+        pub lateness: f64,
+        /// From tick start to torque written, the twin's step included (s).
+        pub compute: f64,
+        /// Sensor time of the reading (s).
+        pub time: f64,
+        /// Raw encoder counts.
+        pub counts: [i64; 3],
+        /// Actuator angles from the encoders (rad).
+        pub theta: [f64; 3],
+        /// Filtered joint velocity (rad/s).
+        pub dtheta: [f64; 3],
+        /// Handle position, W, absolute (m).
+        pub pos_w: [f64; 3],
+        /// Handle velocity, W (m/s).
+        pub vel_w: [f64; 3],
+        /// The controller's force before safety, W (N).
+        pub force_cmd_w: [f64; 3],
+        /// The force applied to the hand after safety, W (N).
+        pub force_w: [f64; 3],
+        /// Motor torques written (N·m).
+        pub torque: [f64; 3],
+        /// Wrist potentiometer readings (device units).
+        pub pots: [f64; 3],
+        /// Wrist joint angles (rad).
+        pub wrist_q: [f64; 3],
+        /// Handle orientation in W as a quaternion (w, x, y, z).
+        pub quat: [f64; 4],
+        /// Safety: the force ramp scale, 0..1.
+        pub force_scale: f64,
+        /// Safety: the torque scale to the motor limits, 0..1.
+        pub torque_scale: f64,
+        /// Bits of the faults raised so far.
+        pub fault_bits: u32,
+    }
 }
 
 /// A fixed-bin histogram of durations: 0.1 µs bins up to 2 ms, then one overflow bin.

@@ -6,24 +6,24 @@ mod common;
 
 use std::sync::Arc;
 
-use common::{prototype, stepped};
+use common::{builtin, prototype, stepped};
 use rcube_model::Device;
 use rcube_runtime::clock::Clock;
 use rcube_runtime::session::{self, Backend, SessionConfig};
-use rcube_runtime::{ControlParams, Field, HandScript, Safety, SafetyConfig, Servo, ServoConfig, Twin, TwinConfig};
+use rcube_runtime::{ControlParams, HandScript, Safety, SafetyConfig, Servo, ServoConfig, Twin, TwinConfig};
 
 mod alloc_counter;
 use alloc_counter::counted;
 
 #[test]
 fn a_tick_does_not_allocate() {
-    let spring = ControlParams { field: Field::by_name("spring").unwrap(), feedforward: true, ..ControlParams::default() };
-    ticks_do_not_allocate(spring, Vec::new());
+    let spring = ControlParams { feedforward: true, ..ControlParams::default() };
+    ticks_do_not_allocate(spring, vec![builtin("spring")]);
     // Rendered scenes too: the stroke presses on the wall, and slides on the ice and the
     // textured surface.
     for name in ["wall", "ice", "texture"] {
         let scene = Arc::new(rcube_runtime::render::Scene::shipped(name).unwrap());
-        ticks_do_not_allocate(ControlParams { field: Field::Scene(0), ..ControlParams::default() }, vec![scene]);
+        ticks_do_not_allocate(ControlParams::default(), vec![scene]);
     }
 }
 
@@ -60,7 +60,7 @@ fn spring_push(duration: f64) -> SessionConfig {
     cfg.duration = duration;
     cfg.realtime = None;
     cfg.keep_telemetry = true;
-    cfg.control.field = Field::by_name("spring").unwrap();
+    cfg.scene = "spring".into();
     cfg.backend = Backend::Twin(Box::new(TwinConfig {
         hand: HandScript::parse("push:move=0.2,hold=0.2").unwrap(),
         ..TwinConfig::default()
@@ -74,7 +74,7 @@ fn stepped_runs_are_deterministic() {
     let b = session::run(prototype(), spring_push(0.6)).unwrap();
     assert_eq!(a.telemetry.len(), 6000);
     assert_eq!(a.telemetry, b.telemetry, "the same inputs give the same log");
-    assert_eq!(a.truth, b.truth);
+    assert_eq!(a.output, b.output);
 }
 
 #[test]
@@ -110,7 +110,7 @@ fn recordings_are_finished_mcap_files_that_play_back() {
     let mut again = spring_push(0.35);
     again.backend = Backend::Playback(path.clone());
     let pb = session::run(prototype(), again).unwrap();
-    let (recorded, written) = pb.playback_torques.unwrap();
+    let (recorded, written) = (pb.rows("recorded").unwrap(), pb.rows("written").unwrap());
     assert_eq!(written.len(), recorded.len());
     assert_eq!(written, recorded);
     std::fs::remove_dir_all(&dir).ok();
@@ -156,7 +156,10 @@ fn the_hand_presses_the_spring_with_the_series_force() {
     let out = stepped(
         3.0,
         2000.0,
-        ControlParams { field: Field::Spring { anchor: [0.0; 3], stiffness: 200.0, damping: 2.0 }, ..ControlParams::default() },
+        |c| {
+            c.scene = "spring".into();
+            (c.anchor, c.stiffness, c.damping) = (Some([0.0; 3]), Some(200.0), Some(2.0));
+        },
         TwinConfig { hand: HandScript::parse("push:depth=0.015,move=0.5,hold=2").unwrap(), ..TwinConfig::default() },
     );
     let dev: Arc<Device> = prototype();
@@ -185,9 +188,6 @@ impl rcube_runtime::HapticDevice for Crashing {
     fn disable(&mut self) {
         self.enabled = false;
     }
-    fn is_enabled(&self) -> bool {
-        self.enabled
-    }
     fn read(&mut self) -> Result<rcube_runtime::JointReading, rcube_runtime::DeviceFault> {
         self.reads += 1;
         assert!(self.reads < self.panic_at, "a driver bug");
@@ -196,9 +196,6 @@ impl rcube_runtime::HapticDevice for Crashing {
     fn write(&mut self, torque: &[f64; 3]) -> Result<(), rcube_runtime::DeviceFault> {
         self.last_torque = *torque;
         Ok(())
-    }
-    fn counts_per_turn(&self) -> u32 {
-        1 << 20
     }
     fn name(&self) -> &'static str {
         "crashing"
@@ -215,7 +212,7 @@ fn a_panicking_loop_leaves_zero_torque_and_the_device_disabled() {
     let clock = Clock::simulated();
     let mut ran = 0;
     let r = rcube_runtime::zero_on_panic(&mut servo, |s| rcube_runtime::run_stepped(s, &clock, 100, |_, _| ran += 1));
-    assert_eq!(r.unwrap_err(), "the servo loop panicked: zero torque written, device disabled");
+    assert_eq!(r.unwrap_err().to_string(), "the servo loop panicked: zero torque written, device disabled");
     assert_eq!(ran, 49, "it ran until the panic");
     assert_eq!(servo.device.last_torque, [0.0; 3]);
     assert!(!servo.device.enabled);
@@ -236,9 +233,6 @@ impl rcube_runtime::HapticDevice for Stalling {
     fn disable(&mut self) {
         self.twin.disable()
     }
-    fn is_enabled(&self) -> bool {
-        self.twin.is_enabled()
-    }
     fn read(&mut self) -> Result<rcube_runtime::JointReading, rcube_runtime::DeviceFault> {
         self.reads += 1;
         if self.reads == self.at {
@@ -248,9 +242,6 @@ impl rcube_runtime::HapticDevice for Stalling {
     }
     fn write(&mut self, torque: &[f64; 3]) -> Result<(), rcube_runtime::DeviceFault> {
         self.twin.write(torque)
-    }
-    fn counts_per_turn(&self) -> u32 {
-        self.twin.counts_per_turn()
     }
     fn name(&self) -> &'static str {
         "stalling twin"
@@ -270,12 +261,12 @@ fn stalled_run(overrun: rcube_runtime::Overrun) -> (rcube_runtime::RunStats, Vec
         Twin::new(dev.clone(), TwinConfig { hand: HandScript::parse("circle").unwrap(), ..TwinConfig::default() }, clock.clone());
     let mut device = Stalling { twin, reads: 0, at: 200, stall: std::time::Duration::from_millis(10) };
     device.enable().unwrap();
-    let spring = ControlParams { field: Field::by_name("spring").unwrap(), ..ControlParams::default() };
+    let spring = ControlParams::default();
     let (_input, output) = triple_buffer::triple_buffer(&spring);
     let (producer, mut consumer) = rtrb::RingBuffer::new(4096);
     let safety = Safety::new(SafetyConfig::for_device(&dev));
     let config = ServoConfig { rate_hz: 2000.0, ..ServoConfig::default() };
-    let mut servo = Servo::new(dev, device, output, Some(producer), safety, config);
+    let mut servo = Servo::new(dev, device, output, Some(producer), safety, config).with_scenes(vec![builtin("spring")]);
     let rt =
         rcube_runtime::RealTime { fifo_priority: None, lock_memory: false, latency_qos: false, overrun, ..Default::default() };
     let stats = rcube_runtime::run_realtime(&mut servo, &clock, 2000, rt, |_, _| {});
@@ -310,13 +301,13 @@ fn a_real_time_run_with_skipped_release_points_plays_back_stepped_bit_for_bit() 
     let scheduled: Vec<f64> = records.iter().map(|r| r.scheduled).collect();
     let dev = prototype();
     let clock = Clock::simulated();
-    let mut pb = rcube_runtime::playback::Playback::new(readings, torques, scheduled.clone(), 1 << 20, clock.clone());
+    let mut pb = rcube_runtime::playback::Playback::new(readings, torques, scheduled.clone());
     rcube_runtime::HapticDevice::enable(&mut pb).unwrap();
-    let spring = ControlParams { field: Field::by_name("spring").unwrap(), ..ControlParams::default() };
+    let spring = ControlParams::default();
     let (_input, output) = triple_buffer::triple_buffer(&spring);
     let safety = Safety::new(SafetyConfig::for_device(&dev));
     let config = ServoConfig { rate_hz: 2000.0, ..ServoConfig::default() };
-    let mut servo = Servo::new(dev, pb, output, None, safety, config);
+    let mut servo = Servo::new(dev, pb, output, None, safety, config).with_scenes(vec![builtin("spring")]);
     rcube_runtime::run_stepped_at(&mut servo, &clock, &scheduled, |_, _| {});
     assert_eq!(servo.device.written, servo.device.recorded_torque, "the same torques, tick for tick");
 }

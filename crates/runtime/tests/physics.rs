@@ -8,7 +8,7 @@ use std::sync::Arc;
 use common::{prototype, stepped};
 use rcube_model::{kinematics, Device, Vector3};
 use rcube_runtime::clock::Clock;
-use rcube_runtime::{ControlParams, HapticDevice, Twin, TwinConfig};
+use rcube_runtime::{HapticDevice, Twin, TwinConfig};
 
 fn wrist_w(dev: &Device, th: [f64; 3]) -> Vector3<f64> {
     dev.c_wr * kinematics::forward(dev, &Vector3::from(th))
@@ -16,11 +16,11 @@ fn wrist_w(dev: &Device, th: [f64; 3]) -> Vector3<f64> {
 
 #[test]
 fn gravity_compensation_holds_the_free_handle() {
-    let out = stepped(5.0, 1000.0, ControlParams::default(), TwinConfig::default());
+    let out = stepped(5.0, 1000.0, |_| {}, TwinConfig::default());
     let dev = prototype();
     let start = wrist_w(&dev, [0.0; 3]);
-    let truth = out.truth.unwrap();
-    let drift = (wrist_w(&dev, truth.theta) - start).norm();
+    let theta = out.vector3("theta").unwrap();
+    let drift = (wrist_w(&dev, theta) - start).norm();
     assert!(drift < 1e-4, "drift {drift} m in 5 s");
     assert!(out.faults.is_empty(), "{:?}", out.faults);
 }
@@ -31,19 +31,17 @@ fn gravity_compensation_holds_a_frictionless_handle_off_the_centre() {
     // nothing but the compensation holds a frictionless handle.
     let start = [0.31, -0.27, 0.18];
     let twin = TwinConfig { friction: false, initial_theta: start, ..TwinConfig::default() };
-    let out = stepped(5.0, 10_000.0, ControlParams::default(), twin);
+    let out = stepped(5.0, 10_000.0, |_| {}, twin);
     let dev = prototype();
-    let drift = (wrist_w(&dev, out.truth.unwrap().theta) - wrist_w(&dev, start)).norm();
+    let drift = (wrist_w(&dev, out.vector3("theta").unwrap()) - wrist_w(&dev, start)).norm();
     assert!(drift > 0.0 && drift < 1e-4, "drift {drift} m in 5 s");
 }
 
 #[test]
 fn without_gravity_compensation_the_handle_falls() {
-    let control = ControlParams { gravity_compensation: false, ..ControlParams::default() };
-    let out = stepped(1.0, 1000.0, control, TwinConfig::default());
+    let out = stepped(1.0, 1000.0, |c| c.gravity_compensation = false, TwinConfig::default());
     let dev = prototype();
-    let truth = out.truth.unwrap();
-    let dz = wrist_w(&dev, truth.theta)[2] - wrist_w(&dev, [0.0; 3])[2];
+    let dz = wrist_w(&dev, out.vector3("theta").unwrap())[2] - wrist_w(&dev, [0.0; 3])[2];
     assert!(dz < -0.02, "the handle moved {dz} m along z(W)");
 }
 

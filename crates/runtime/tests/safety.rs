@@ -6,7 +6,7 @@ mod common;
 use common::stepped;
 use rcube_runtime::safety::{FaultKind, Safety, SafetyConfig};
 use rcube_runtime::session;
-use rcube_runtime::{ControlParams, FaultPlan, Field, HandScript, TwinConfig};
+use rcube_runtime::{DroppedTicks, EncoderGlitch, FaultPlan, HandScript, SessionConfig, StuckEncoder, TwinConfig};
 
 fn config() -> SafetyConfig {
     SafetyConfig::for_device(&rcube_model::Device::prototype())
@@ -140,7 +140,7 @@ fn settings_out_of_range_are_refused_by_name() {
     let dev = common::prototype();
     let mut cfg = session::SessionConfig::new(&dev);
     cfg.safety.max_torque[2] = -1.0;
-    let refused = |cfg| session::run(dev.clone(), cfg).err().expect("refused");
+    let refused = |cfg| session::run(dev.clone(), cfg).err().expect("refused").to_string();
     assert!(refused(cfg).contains("max_torque of motor 3"));
     let mut cfg = session::SessionConfig::new(&dev);
     cfg.servo.velocity_cutoff_hz = 0.0;
@@ -185,14 +185,14 @@ fn stale_and_jumping_encoders_are_faults() {
 
 // Through the loop, with the twin's injected faults.
 
-fn spring() -> ControlParams {
-    ControlParams { field: Field::by_name("spring").unwrap(), ..ControlParams::default() }
+fn spring(c: &mut SessionConfig) {
+    c.scene = "spring".into();
 }
 
 #[test]
 fn an_encoder_glitch_stops_the_motors() {
-    let faults = FaultPlan { encoder_glitch: Some((0.3, 1, 2000)), ..FaultPlan::default() };
-    let out = stepped(0.6, 2000.0, spring(), TwinConfig { faults, hand: HandScript::Hold, ..TwinConfig::default() });
+    let faults = FaultPlan { encoder_glitch: Some(EncoderGlitch { t: 0.3, motor: 2, counts: 2000 }), ..FaultPlan::default() };
+    let out = stepped(0.6, 2000.0, spring, TwinConfig { faults, hand: HandScript::Hold, ..TwinConfig::default() });
     let f = &out.faults[0];
     assert_eq!((f.kind, f.motor), (FaultKind::EncoderJump, Some(1)));
     assert!((f.time - 0.3).abs() < 1e-3, "{f}");
@@ -203,10 +203,10 @@ fn an_encoder_glitch_stops_the_motors() {
 
 #[test]
 fn a_stuck_encoder_keeps_the_force_bounded() {
-    let faults = FaultPlan { stuck_encoder: Some((0.2, 0)), ..FaultPlan::default() };
+    let faults = FaultPlan { stuck_encoder: Some(StuckEncoder { t: 0.2, motor: 1 }), ..FaultPlan::default() };
     let twin =
         TwinConfig { faults, hand: HandScript::parse("sine:axis=x,amplitude=0.02,freq=1").unwrap(), ..TwinConfig::default() };
-    let out = stepped(1.0, 2000.0, spring(), twin);
+    let out = stepped(1.0, 2000.0, spring, twin);
     let cfg = SafetyConfig::for_device(&rcube_model::Device::prototype());
     for r in &out.telemetry {
         assert!(norm(&r.force_cmd_w) < 1e3);
@@ -218,8 +218,8 @@ fn a_stuck_encoder_keeps_the_force_bounded() {
 
 #[test]
 fn dropped_ticks_are_stale_readings() {
-    let faults = FaultPlan { dropped_ticks: Some((0.25, 20)), ..FaultPlan::default() };
-    let out = stepped(0.5, 2000.0, spring(), TwinConfig { faults, ..TwinConfig::default() });
+    let faults = FaultPlan { dropped_ticks: Some(DroppedTicks { t: 0.25, count: 20 }), ..FaultPlan::default() };
+    let out = stepped(0.5, 2000.0, spring, TwinConfig { faults, ..TwinConfig::default() });
     let f = out.faults.iter().find(|f| f.kind == FaultKind::StaleReadings).expect("a stale-readings fault");
     assert!(f.time >= 0.25 && f.time < 0.26, "{f}");
     assert!(out.telemetry.iter().filter(|r| r.tick as f64 / 2000.0 > 0.27).all(|r| r.torque == [0.0; 3]));
@@ -227,9 +227,9 @@ fn dropped_ticks_are_stale_readings() {
 
 #[test]
 fn a_saturating_controller_is_held_to_the_limits() {
-    let stiff = ControlParams {
-        field: Field::Spring { anchor: [0.05, 0.0, 0.0], stiffness: 1e6, damping: 0.0 },
-        ..ControlParams::default()
+    let stiff = |c: &mut SessionConfig| {
+        c.scene = "spring".into();
+        (c.anchor, c.stiffness, c.damping) = (Some([0.05, 0.0, 0.0]), Some(1e6), Some(0.0));
     };
     let out = stepped(0.5, 2000.0, stiff, TwinConfig { hand: HandScript::Hold, ..TwinConfig::default() });
     let cfg = SafetyConfig::for_device(&rcube_model::Device::prototype());
@@ -255,7 +255,8 @@ fn after_a_velocity_fault_only_gravity_compensation_and_damping_remain() {
     cfg.servo.rate_hz = 2000.0;
     cfg.realtime = None;
     cfg.keep_telemetry = true;
-    cfg.control = ControlParams { feedforward: true, ..spring() };
+    spring(&mut cfg);
+    cfg.feedforward = true;
     cfg.safety = SafetyConfig { max_velocity: 0.05, ..config() };
     let hand = HandScript::parse("sine:axis=x,amplitude=0.02,freq=2").unwrap();
     cfg.backend = session::Backend::Twin(Box::new(TwinConfig { hand, ..TwinConfig::default() }));

@@ -4,12 +4,10 @@
 
 mod common;
 
-use std::sync::Arc;
-
 use common::prototype;
 use rcube_runtime::render::{PassivityPolicy, Scene};
 use rcube_runtime::session::{self, Backend, SessionConfig, SessionOutput};
-use rcube_runtime::{ControlParams, Field, HandScript, TwinConfig};
+use rcube_runtime::{HandScript, ScheduleEntry, TwinConfig};
 
 fn config(scene: &str, hand: &str, duration: f64, rate: f64) -> SessionConfig {
     let dev = prototype();
@@ -19,8 +17,6 @@ fn config(scene: &str, hand: &str, duration: f64, rate: f64) -> SessionConfig {
     cfg.realtime = None;
     cfg.keep_telemetry = true;
     cfg.scene = scene.into();
-    let field = cfg.add_scene(Arc::new(session::load_scene(scene).unwrap())).unwrap();
-    cfg.control = ControlParams { field, ..ControlParams::default() };
     cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() }));
     cfg
 }
@@ -88,9 +84,8 @@ fn the_schedule_swaps_a_scene_in() {
     // Swapped in at 0.2 s, before the hand (reaching 15 mm down at 0.6 s) meets the wall at
     // 10 mm (a wall swapped in around the handle would only be felt once it had left it).
     let mut cfg = config("wall", "push:depth=0.015,move=0.6,hold=1", 1.2, 2000.0);
-    let wall = cfg.control;
-    cfg.control = ControlParams { field: Field::Free, ..wall };
-    cfg.schedule = vec![(0.2, wall)];
+    cfg.scene = "free".into();
+    cfg.schedule = vec![ScheduleEntry { t: 0.2, scene: Some("wall".into()), ..ScheduleEntry::default() }];
     let out = run(cfg);
     let before = out.telemetry.iter().find(|r| r.tick == 300).unwrap(); // 0.15 s, free
     let after = out.telemetry.iter().find(|r| r.tick == 2200).unwrap(); // 1.1 s, the wall
@@ -101,14 +96,17 @@ fn the_schedule_swaps_a_scene_in() {
 #[test]
 fn a_nonpassive_scene_is_refused_when_asked() {
     let text = Scene::shipped_text("wall").unwrap().replace("stiffness_n_per_m = 500.0", "stiffness_n_per_m = 9000.0");
-    let stiff = Arc::new(Scene::from_toml_str(&text, "stiff.toml").unwrap());
-    let mut cfg = config("wall", "hold", 0.1, 2000.0);
-    cfg.scenes = vec![stiff];
+    let dir = std::env::temp_dir().join(format!("rcube-scenes-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let stiff = dir.join("stiff.toml");
+    std::fs::write(&stiff, text).unwrap();
+    let mut cfg = config(stiff.to_str().unwrap(), "hold", 0.1, 2000.0);
     let warned = run(cfg.clone());
     assert_eq!(warned.summary["passivity"]["passive"].as_bool(), Some(false));
     assert!(warned.summary["passivity"]["margin_n_per_m"].as_f64().unwrap() < 0.0);
     cfg.passivity = PassivityPolicy::Refuse;
-    let e = session::run(prototype(), cfg).err().expect("refused");
+    let e = session::run(prototype(), cfg).err().expect("refused").to_string();
+    std::fs::remove_dir_all(&dir).ok();
     assert!(e.contains("not passive") && e.contains("object 0 (plane)"), "{e}");
 }
 
@@ -121,7 +119,7 @@ fn every_shipped_scene_runs_with_every_hand() {
             assert!(out.telemetry.iter().all(|r| r.torque.iter().all(|t| t.is_finite())), "{scene} / {hand}");
         }
     }
-    let e = session::load_scene("walll").unwrap_err();
+    let e = session::load_scene("walll").unwrap_err().to_string();
     assert!(e.contains("wall, box, ice"), "{e}");
 }
 

@@ -15,7 +15,7 @@
 //! Modules: `geometry` (shapes, continuous collision), `proxy` (the god-object), `contact`
 //! (friction, texture, damping per object), `texture`, `ice` (and `feedforward`, its torque
 //! from the model's inverse dynamics), `fields`, `passivity`,
-//! `scene` / `scene_file` (types, TOML), `state`.
+//! `scene` / `scene_file` (types, TOML), `shipped` (the scenes a session names), `state`.
 
 pub mod contact;
 pub mod error;
@@ -27,6 +27,7 @@ pub mod passivity;
 pub mod proxy;
 pub mod scene;
 pub mod scene_file;
+pub mod shipped;
 pub mod state;
 pub mod texture;
 pub mod vec3;
@@ -38,6 +39,7 @@ pub use geometry::{Cuboid, Mesh, Plane, Shape, Sphere};
 pub use ice::{DesiredMotion, Ice, IcePhase};
 pub use passivity::{PassivityPolicy, PassivityReport};
 pub use scene::{Friction, Object, Scene};
+pub use shipped::{scene_names, FieldParams};
 pub use state::{ObjectState, SceneState};
 pub use texture::Texture;
 

@@ -1,7 +1,7 @@
 //! Scene files: TOML, positions in mm in the world frame W relative to the workspace centre,
 //! stiffness in N/m, damping in N·s/m (the format: docs/SCENES.md). Unknown keys are errors,
 //! and every error names the file, the object or field (index and type), the key and its
-//! value. The shipped scenes (`scenes/*.toml`) are compiled in.
+//! value. The shipped scenes (`scenes/*.toml`) are compiled in (`shipped`).
 
 use serde::de::DeserializeOwned;
 use serde::Deserialize;
@@ -18,17 +18,6 @@ use super::vec3::V3;
 pub const FORMAT_VERSION: i64 = 1;
 
 const MM: f64 = 1e-3;
-
-/// The shipped scenes: name, path in the repository, text.
-pub const SHIPPED: [(&str, &str, &str); 7] = [
-    ("wall", "scenes/wall.toml", include_str!("../../../../scenes/wall.toml")),
-    ("box", "scenes/box.toml", include_str!("../../../../scenes/box.toml")),
-    ("ice", "scenes/ice.toml", include_str!("../../../../scenes/ice.toml")),
-    ("stick-slip", "scenes/stick-slip.toml", include_str!("../../../../scenes/stick-slip.toml")),
-    ("texture", "scenes/texture.toml", include_str!("../../../../scenes/texture.toml")),
-    ("viscous", "scenes/viscous.toml", include_str!("../../../../scenes/viscous.toml")),
-    ("magnet", "scenes/magnet.toml", include_str!("../../../../scenes/magnet.toml")),
-];
 
 const TOP_KEYS: [&str; 5] = ["format_version", "name", "description", "object", "field"];
 const OBJECT_TYPES: [&str; 4] = ["plane", "box", "sphere", "mesh"];
@@ -361,22 +350,5 @@ impl Scene {
         let text = std::fs::read_to_string(path)
             .map_err(|e| SceneError::new(None, None, format!("cannot read the scene file: {e}")).in_origin(&shown))?;
         Scene::from_toml_str(&text, &shown)
-    }
-
-    /// A shipped scene by name (`Scene::shipped_names`).
-    pub fn shipped(name: &str) -> Option<Scene> {
-        SHIPPED.iter().find(|(n, _, _)| *n == name).map(|(_, path, text)| {
-            Scene::from_toml_str(text, path).unwrap_or_else(|e| panic!("the shipped scene {name} is valid: {e}"))
-        })
-    }
-
-    /// The shipped scenes' names.
-    pub fn shipped_names() -> [&'static str; 7] {
-        SHIPPED.map(|(n, _, _)| n)
-    }
-
-    /// The text of a shipped scene file.
-    pub fn shipped_text(name: &str) -> Option<&'static str> {
-        SHIPPED.iter().find(|(n, _, _)| *n == name).map(|(_, _, t)| *t)
     }
 }

@@ -4,9 +4,12 @@
 
 use std::fmt;
 
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
 /// The arm's impedance. Defaults: a relaxed grip on a desktop device (hand and forearm about
 /// 0.25 kg at the handle, 300 N/m, 4 N·s/m; within the ranges reported for human arms).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct ArmImpedance {
     pub mass: f64,
     pub stiffness: f64,
@@ -39,16 +42,65 @@ pub enum HandScript {
     Csv { t: Vec<f64>, p: Vec<[f64; 3]> },
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
 pub struct HandScriptError(pub String);
 
-impl fmt::Display for HandScriptError {
+/// The canonical spec, which `HandScript::parse` reads back to the same script (lengths in m,
+/// times in s, every parameter written); a CSV script says how many rows it has.
+impl fmt::Display for HandScript {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
+        match self {
+            HandScript::Free => write!(f, "free"),
+            HandScript::Hold => write!(f, "hold"),
+            HandScript::Push { depth, move_time, hold_time } => write!(f, "push:depth={depth},move={move_time},hold={hold_time}"),
+            HandScript::Stroke { depth, move_time, amplitude, stroke_time } => {
+                write!(f, "stroke:depth={depth},move={move_time},amplitude={amplitude},stroke={stroke_time}")
+            }
+            HandScript::Circle { radius, period } => write!(f, "circle:radius={radius},period={period}"),
+            HandScript::Sine { axis, amplitude, freq } => {
+                let name = ["x", "y", "z"][axis.iter().position(|a| *a == 1.0).unwrap_or(0)];
+                write!(f, "sine:axis={name},amplitude={amplitude},freq={freq}")
+            }
+            HandScript::Csv { t, .. } => write!(f, "csv ({} rows)", t.len()),
+        }
     }
 }
 
-impl std::error::Error for HandScriptError {}
+/// How a hand script is written in a session configuration: its spec (`push:depth=0.01`, a
+/// CSV path), or a CSV's rows themselves (what a recording stores, so that it replays without
+/// the file).
+#[derive(Serialize, Deserialize)]
+#[serde(untagged)]
+enum HandRepr {
+    Spec(String),
+    Rows { csv: CsvRows },
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CsvRows {
+    t: Vec<f64>,
+    p: Vec<[f64; 3]>,
+}
+
+impl Serialize for HandScript {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            HandScript::Csv { t, p } => HandRepr::Rows { csv: CsvRows { t: t.clone(), p: p.clone() } }.serialize(s),
+            other => HandRepr::Spec(other.to_string()).serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for HandScript {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<HandScript, D::Error> {
+        match HandRepr::deserialize(d)? {
+            HandRepr::Spec(spec) => HandScript::parse(&spec).map_err(serde::de::Error::custom),
+            HandRepr::Rows { csv } => HandScript::from_rows(csv.t, csv.p, "hand csv").map_err(serde::de::Error::custom),
+        }
+    }
+}
 
 /// (1 − cos πs)/2 for s in [0, 1] and its derivative: a move with zero speed at both ends.
 fn ease(s: f64) -> (f64, f64) {
@@ -181,8 +233,17 @@ impl HandScript {
             t.push(nums[0]);
             p.push([nums[1], nums[2], nums[3]]);
         }
-        if t.is_empty() {
+        HandScript::from_rows(t, p, origin)
+    }
+
+    /// A CSV script from its rows: times increasing, positions finite (m, s).
+    pub fn from_rows(t: Vec<f64>, p: Vec<[f64; 3]>, origin: &str) -> Result<HandScript, HandScriptError> {
+        if t.is_empty() || t.len() != p.len() {
             return Err(HandScriptError(format!("{origin}: no rows t,x,y,z")));
+        }
+        let finite = t.iter().chain(p.iter().flatten()).all(|x| x.is_finite());
+        if !finite || t.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(HandScriptError(format!("{origin}: rows t,x,y,z must be finite with t increasing")));
         }
         Ok(HandScript::Csv { t, p })
     }

@@ -11,23 +11,101 @@ use std::sync::Arc;
 use rcube_model::{dynamics, kinematics, wrist, Configuration, Device, Matrix3, Vector3};
 
 use crate::clock::Clock;
-use crate::device::{DeviceFault, HapticDevice, JointReading};
+use serde::{Deserialize, Serialize};
+
+use crate::device::{DeviceFault, DeviceOutput, HapticDevice, JointReading, OutputValue};
+use crate::error::RuntimeError;
 pub use hand::{ArmImpedance, HandScript};
 
-/// Faults the twin can be told to produce, to test the loop's safety responses.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// Faults the twin can be told to produce, to test the loop's safety responses. Motors are
+/// numbered 1..3, as in fault messages.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct FaultPlan {
-    /// At `time`, motor `motor`'s encoder jumps by `counts` (and stays offset).
-    pub encoder_glitch: Option<(f64, usize, i64)>,
-    /// From `time`, motor `motor`'s encoder stops changing.
-    pub stuck_encoder: Option<(f64, usize)>,
-    /// From `time`, `count` consecutive exchanges are lost: reads return the previous sample
+    /// At `t`, the encoder of `motor` jumps by `counts` (and stays offset).
+    pub encoder_glitch: Option<EncoderGlitch>,
+    /// From `t`, the encoder of `motor` stops changing.
+    pub stuck_encoder: Option<StuckEncoder>,
+    /// From `t`, `count` consecutive exchanges are lost: reads return the previous sample
     /// and torque commands do not arrive.
-    pub dropped_ticks: Option<(f64, u32)>,
+    pub dropped_ticks: Option<DroppedTicks>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EncoderGlitch {
+    pub t: f64,
+    pub motor: usize,
+    pub counts: i64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StuckEncoder {
+    pub t: f64,
+    pub motor: usize,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DroppedTicks {
+    pub t: f64,
+    pub count: u32,
+}
+
+impl FaultPlan {
+    /// The injectable faults and their parameters (t in s, motor 1..3, counts, count).
+    pub const KINDS: [(&'static str, &'static [&'static str]); 3] =
+        [("encoder_glitch", &["t", "motor", "counts"]), ("stuck_encoder", &["t", "motor"]), ("dropped_ticks", &["t", "count"])];
+
+    /// Motors in 1..3 and times finite and ≥ 0, or an error naming the fault.
+    pub fn check(&self) -> Result<(), RuntimeError> {
+        let motor = |name: &str, m: usize| {
+            if (1..=3).contains(&m) {
+                Ok(())
+            } else {
+                Err(RuntimeError::setting(format!("twin.faults.{name}.motor"), format!("{name}: motor {m} must be 1, 2 or 3")))
+            }
+        };
+        let time = |name: &str, t: f64| {
+            if t.is_finite() && t >= 0.0 {
+                Ok(())
+            } else {
+                Err(RuntimeError::setting(
+                    format!("twin.faults.{name}.t"),
+                    format!("fault {name}: t = {t} s must be finite and ≥ 0"),
+                ))
+            }
+        };
+        if let Some(g) = &self.encoder_glitch {
+            time("encoder_glitch", g.t)?;
+            motor("encoder_glitch", g.motor)?;
+        }
+        if let Some(g) = &self.stuck_encoder {
+            time("stuck_encoder", g.t)?;
+            motor("stuck_encoder", g.motor)?;
+        }
+        if let Some(g) = &self.dropped_ticks {
+            time("dropped_ticks", g.t)?;
+        }
+        Ok(())
+    }
+
+    /// The latest time a fault starts (s), with its name.
+    pub fn starts(&self) -> impl Iterator<Item = (&'static str, f64)> {
+        [
+            self.encoder_glitch.map(|g| ("encoder_glitch", g.t)),
+            self.stuck_encoder.map(|g| ("stuck_encoder", g.t)),
+            self.dropped_ticks.map(|g| ("dropped_ticks", g.t)),
+        ]
+        .into_iter()
+        .flatten()
+    }
 }
 
 /// The twin's settings. Friction is on by default with the device file's values.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct TwinConfig {
     /// Largest internal integration step (s): 50 µs, two RK4 steps per 10 kHz tick.
     pub max_step: f64,
@@ -72,7 +150,7 @@ impl Default for TwinConfig {
 }
 
 /// What the twin knows that its sensors do not say (for tests and analyses).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct TwinTruth {
     pub time: f64,
     pub theta: [f64; 3],
@@ -104,7 +182,6 @@ pub struct Twin {
     last_reading: JointReading,
     dropped_left: u32,
     dropped_started: bool,
-    glitch_done: bool,
     stuck_counts: Option<i64>,
     last_hand_force_w: [f64; 3],
 }
@@ -134,7 +211,6 @@ impl Twin {
             last_reading: JointReading::default(),
             dropped_left: 0,
             dropped_started: false,
-            glitch_done: false,
             stuck_counts: None,
             last_hand_force_w: [0.0; 3],
             dev,
@@ -288,19 +364,15 @@ impl HapticDevice for Twin {
         self.enabled = false;
     }
 
-    fn is_enabled(&self) -> bool {
-        self.enabled
-    }
-
     fn read(&mut self) -> Result<JointReading, DeviceFault> {
         let now = self.clock.now();
         self.advance(now);
         self.last_hand_force_w = self.truth().hand_force_w;
         let f = &self.cfg.faults;
-        if let Some((t0, n)) = f.dropped_ticks {
+        if let Some(DroppedTicks { t: t0, count }) = f.dropped_ticks {
             if now >= t0 && !self.dropped_started {
                 self.dropped_started = true;
-                self.dropped_left = n;
+                self.dropped_left = count;
             }
             if self.dropped_left > 0 {
                 self.dropped_left -= 1;
@@ -309,16 +381,15 @@ impl HapticDevice for Twin {
         }
         let q = std::f64::consts::TAU / self.counts_per_turn as f64;
         let mut counts: [i64; 3] = std::array::from_fn(|i| (self.theta[i] / q).round() as i64);
-        if let Some((t0, motor, jump)) = f.encoder_glitch {
-            if now >= t0 {
-                counts[motor] += jump;
-                self.glitch_done = true;
+        // Motors 1..3 (`FaultPlan::check`); an index out of range injects nothing.
+        if let Some(EncoderGlitch { t: t0, motor, counts: jump }) = f.encoder_glitch {
+            if let Some(c) = counts.get_mut(motor.wrapping_sub(1)).filter(|_| now >= t0) {
+                *c += jump;
             }
         }
-        if let Some((t0, motor)) = f.stuck_encoder {
-            if now >= t0 {
-                let c = *self.stuck_counts.get_or_insert(counts[motor]);
-                counts[motor] = c;
+        if let Some(StuckEncoder { t: t0, motor }) = f.stuck_encoder {
+            if let Some(c) = counts.get_mut(motor.wrapping_sub(1)).filter(|_| now >= t0) {
+                *c = *self.stuck_counts.get_or_insert(*c);
             }
         }
         let reading = JointReading { time: now, counts, theta: counts.map(|c| c as f64 * q), pots: self.wrist_readings(now) };
@@ -337,8 +408,16 @@ impl HapticDevice for Twin {
         Ok(())
     }
 
-    fn counts_per_turn(&self) -> u32 {
-        self.counts_per_turn
+    fn output(&mut self) -> DeviceOutput {
+        let t = self.truth();
+        DeviceOutput::from([
+            ("time", OutputValue::Scalar(t.time)),
+            ("theta", OutputValue::Vector(t.theta.to_vec())),
+            ("dtheta", OutputValue::Vector(t.dtheta.to_vec())),
+            ("motor_torque", OutputValue::Vector(t.motor_torque.to_vec())),
+            ("hand_force_w", OutputValue::Vector(t.hand_force_w.to_vec())),
+            ("hand_target_w", OutputValue::Vector(t.hand_target_w.to_vec())),
+        ])
     }
 
     fn name(&self) -> &'static str {

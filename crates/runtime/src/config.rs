@@ -1,0 +1,265 @@
+//! The session schema: every setting of a session, as serde types with unknown keys refused
+//! and their defaults here (`SessionConfig::new`). The Python API and the CLI send a JSON
+//! object of the settings they change (`SessionConfig::from_json`: merged over the device's
+//! defaults), and recordings store the whole configuration, so a recording replays from Rust
+//! alone (`SessionConfig::from_recording`).
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use rcube_model::Device;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use crate::error::RuntimeError;
+use crate::render::{shipped, FieldParams, PassivityPolicy};
+use crate::rt::RealTime;
+use crate::safety::SafetyConfig;
+use crate::servo::ServoConfig;
+use crate::twin::TwinConfig;
+
+/// The scene name that is `free` with an external force set from outside the loop.
+pub const EXTERNAL: &str = "external";
+
+/// Which device the loop drives.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Backend {
+    /// The digital twin (`{"twin": {...}}`; settings left out keep their defaults).
+    Twin(Box<TwinConfig>),
+    /// Play an rcube MCAP recording back through the loop (`{"playback": "FILE.mcap"}`).
+    Playback(PathBuf),
+}
+
+/// A change of the loop's parameters at session time `t` (s). Keys left out keep their
+/// values; a scene change resets the scene's parameters and the external force to the new
+/// scene's defaults; an entry that sets `force` or changes the scene is a new update of the
+/// external force (the watchdog sees it).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScheduleEntry {
+    pub t: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scene: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub anchor: Option<[f64; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "nonfinite::vec3")]
+    pub force: Option<[f64; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity_compensation: Option<bool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub feedforward: Option<bool>,
+}
+
+impl ScheduleEntry {
+    /// The keys an entry takes besides `t`.
+    pub const KEYS: [&'static str; 7] =
+        ["scene", "anchor", "stiffness", "damping", "force", "gravity_compensation", "feedforward"];
+
+    pub fn params(&self) -> FieldParams {
+        FieldParams { anchor: self.anchor, stiffness: self.stiffness, damping: self.damping }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SessionConfig {
+    /// The scene at the start: a built-in one (free, spring, damping), a shipped one, `external`
+    /// (free, with an external force), or a scene file (a path ending .toml).
+    pub scene: String,
+    /// The built-in scene's parameters, W relative to the workspace centre (m, N/m, N·s/m);
+    /// None: its default.
+    pub anchor: Option<[f64; 3]>,
+    pub stiffness: Option<f64>,
+    pub damping: Option<f64>,
+    /// An external force (W, N) added to what the scene renders, under the same limits.
+    #[serde(with = "nonfinite::vec3")]
+    pub force: Option<[f64; 3]>,
+    /// Add τ_g(θ), the gravity compensation (eq. 18).
+    pub gravity_compensation: bool,
+    /// Add the model's M θ̈ + h of the measured motion.
+    pub feedforward: bool,
+    /// Parameter changes at session times, applied through the loop's triple buffer.
+    pub schedule: Vec<ScheduleEntry>,
+    pub servo: ServoConfig,
+    /// The session's length (s).
+    pub duration: f64,
+    /// None: stepped (a simulated clock, deterministic).
+    pub realtime: Option<RealTime>,
+    pub backend: Backend,
+    pub safety: SafetyConfig,
+    /// What to do with a scene that breaks the passivity condition at the servo rate.
+    pub passivity: PassivityPolicy,
+    /// An MCAP file to record to.
+    pub record: Option<PathBuf>,
+    /// Hand the records back to the caller (for the Python API's arrays).
+    pub keep_telemetry: bool,
+    /// Extra entries for the recording's `rcube.session` metadata.
+    pub metadata: BTreeMap<String, String>,
+}
+
+/// The metadata key of a recording's configuration (this schema, as JSON) and of its format.
+pub const CONFIG_KEY: &str = "session_config";
+pub const FORMAT_KEY: &str = "format_version";
+/// The recording format this runtime writes: 1 stores the session schema under
+/// `session_config`; 0 (no `format_version`) was written before it, with the Python API's
+/// settings under `config`.
+pub const FORMAT_VERSION: u32 = 1;
+
+impl SessionConfig {
+    /// The defaults for a device: the twin, free space, 10 s in real time at 10 kHz, the
+    /// device's safety limits.
+    pub fn new(dev: &Device) -> SessionConfig {
+        SessionConfig {
+            scene: "free".into(),
+            anchor: None,
+            stiffness: None,
+            damping: None,
+            force: None,
+            gravity_compensation: true,
+            feedforward: false,
+            schedule: Vec::new(),
+            servo: ServoConfig::default(),
+            duration: 10.0,
+            realtime: Some(RealTime::default()),
+            backend: Backend::Twin(Box::default()),
+            safety: SafetyConfig::for_device(dev),
+            passivity: PassivityPolicy::Warn,
+            record: None,
+            keep_telemetry: false,
+            metadata: BTreeMap::new(),
+        }
+    }
+
+    /// The initial scene's parameters.
+    pub fn params(&self) -> FieldParams {
+        FieldParams { anchor: self.anchor, stiffness: self.stiffness, damping: self.damping }
+    }
+
+    /// `changes` (a JSON object of settings, nested as this schema is) over the device's
+    /// defaults. A backend of another kind replaces the default one whole; unknown keys and
+    /// values of the wrong kind are errors naming the key.
+    pub fn from_json(dev: &Device, changes: &Value) -> Result<SessionConfig, RuntimeError> {
+        let mut merged = serde_json::to_value(SessionConfig::new(dev)).expect("the defaults serialise");
+        merge(&mut merged, changes);
+        serde_json::from_value(merged).map_err(|e| RuntimeError::setting("session", format!("session configuration: {e}")))
+    }
+
+    /// The whole configuration as JSON (what a recording stores).
+    pub fn to_json(&self) -> Value {
+        serde_json::to_value(self).expect("a configuration serialises")
+    }
+
+    /// The ticks the session runs.
+    pub fn ticks(&self) -> u64 {
+        (self.duration * self.servo.rate_hz).round().max(1.0) as u64
+    }
+
+    /// Every name list of the schema, for the bindings and the CLI help.
+    pub fn names() -> Value {
+        serde_json::json!({
+            "builtin_scenes": shipped::BUILTIN.iter().map(|(n, _)| *n).collect::<Vec<_>>(),
+            "shipped_scenes": crate::render::Scene::shipped_names(),
+            "external_scene": EXTERNAL,
+            "scene_params": shipped::BUILTIN.iter().map(|(n, p)| (n.to_string(), Value::from(p.to_vec())))
+                .chain([(EXTERNAL.to_string(), Value::from(vec!["force"]))]).collect::<serde_json::Map<_, _>>(),
+            "hands": crate::twin::HandScript::NAMES,
+            "faults": crate::twin::FaultPlan::KINDS.iter().map(|(n, p)| (n.to_string(), Value::from(p.to_vec())))
+                .collect::<serde_json::Map<_, _>>(),
+            "safety": SafetyConfig::HELP.iter().map(|(n, h)| (n.to_string(), Value::from(*h))).collect::<serde_json::Map<_, _>>(),
+            "overrun": crate::rt::Overrun::ALL.map(|o| o.name()),
+            "schedule_keys": ScheduleEntry::KEYS,
+            "passivity": ["warn", "refuse"],
+        })
+    }
+}
+
+/// Objects merge key by key; anything else is replaced. An enum-valued object (one key, e.g.
+/// the backend) given with another key replaces the default whole.
+fn merge(base: &mut Value, changes: &Value) {
+    match (base, changes) {
+        (Value::Object(b), Value::Object(c)) => {
+            for (k, v) in c {
+                match b.get_mut(k) {
+                    Some(slot @ Value::Object(_)) if v.is_object() => {
+                        let one_of = slot.as_object().is_some_and(|o| o.len() == 1) && k == "backend";
+                        if one_of && slot.as_object().unwrap().keys().ne(v.as_object().unwrap().keys()) {
+                            *slot = v.clone();
+                        } else {
+                            merge(slot, v);
+                        }
+                    }
+                    Some(slot) if slot.is_null() && v.is_object() => *slot = v.clone(),
+                    _ => {
+                        b.insert(k.clone(), v.clone());
+                    }
+                }
+            }
+        }
+        (b, c) => *b = c.clone(),
+    }
+}
+
+/// Floats that may be non-finite on purpose (an infinite limit, a NaN force that tests the
+/// loop's guard): JSON has no NaN or infinity, so they are written as the strings "NaN",
+/// "inf" and "-inf", and read back from those or from numbers.
+pub mod nonfinite {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    #[serde(untagged)]
+    enum Repr {
+        Number(f64),
+        Word(String),
+    }
+
+    fn write(x: f64) -> Repr {
+        if x.is_finite() {
+            Repr::Number(x)
+        } else if x.is_nan() {
+            Repr::Word("NaN".into())
+        } else {
+            Repr::Word(if x > 0.0 { "inf" } else { "-inf" }.into())
+        }
+    }
+
+    fn read<E: serde::de::Error>(r: Repr) -> Result<f64, E> {
+        match r {
+            Repr::Number(x) => Ok(x),
+            Repr::Word(w) => match w.as_str() {
+                "NaN" | "nan" => Ok(f64::NAN),
+                "inf" | "Infinity" => Ok(f64::INFINITY),
+                "-inf" | "-Infinity" => Ok(f64::NEG_INFINITY),
+                other => Err(E::custom(format!("{other:?} is not a number"))),
+            },
+        }
+    }
+
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        write(*x).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        read(Repr::deserialize(d)?)
+    }
+
+    /// The same for an optional three-vector.
+    pub mod vec3 {
+        use super::*;
+
+        pub fn serialize<S: Serializer>(x: &Option<[f64; 3]>, s: S) -> Result<S::Ok, S::Error> {
+            x.map(|v| v.map(write)).serialize(s)
+        }
+
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 3]>, D::Error> {
+            match Option::<[Repr; 3]>::deserialize(d)? {
+                None => Ok(None),
+                Some([a, b, c]) => Ok(Some([read(a)?, read(b)?, read(c)?])),
+            }
+        }
+    }
+}

@@ -1,0 +1,51 @@
+//! The runtime's one error type. Every message names what is wrong: the setting and its
+//! value, the file, the scene object and key, the schedule entry. Warnings are not errors:
+//! they are returned with a session's output (`SessionOutput::warnings`), never printed.
+
+use thiserror::Error;
+
+use crate::device::DeviceFault;
+use crate::render::SceneError;
+use crate::twin::hand::HandScriptError;
+
+#[derive(Debug, Error)]
+pub enum RuntimeError {
+    /// A session setting out of range or of the wrong kind: `setting` names it as the
+    /// session schema writes it (e.g. `safety.max_force`, `schedule[2].scene`).
+    #[error("{message}")]
+    Setting { setting: String, message: String },
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error(transparent)]
+    Hand(#[from] HandScriptError),
+    /// A scene that breaks the passivity condition, under `PassivityPolicy::Refuse`.
+    #[error("{0}")]
+    NotPassive(String),
+    /// A file that cannot be read or written, or is not what it should be.
+    #[error("{path}: {message}")]
+    File { path: String, message: String },
+    /// A recording made by a version of rcube whose format this one does not read.
+    #[error("{path}: recording format version {version}: {message}")]
+    RecordingVersion { path: String, version: String, message: String },
+    #[error("the device refused: {0}")]
+    Device(#[from] DeviceFault),
+    /// The servo loop panicked; the device was left at zero torque and disabled.
+    #[error("the servo loop panicked: zero torque written, device disabled")]
+    Panicked,
+    /// A recording that failed after the session ran and drove the motors.
+    #[error("recording failed: {message} (the session ran {ticks} ticks; faults: {faults})")]
+    RecordingFailed { message: String, ticks: u64, faults: String },
+    #[error("{0}")]
+    Thread(String),
+}
+
+impl RuntimeError {
+    /// A setting error: `setting` as the schema names it, `message` the whole sentence.
+    pub fn setting(setting: impl Into<String>, message: impl Into<String>) -> RuntimeError {
+        RuntimeError::Setting { setting: setting.into(), message: message.into() }
+    }
+
+    pub fn file(path: &std::path::Path, e: impl std::fmt::Display) -> RuntimeError {
+        RuntimeError::File { path: path.display().to_string(), message: e.to_string() }
+    }
+}

@@ -1,0 +1,201 @@
+//! The servo loop. A tick is six stages over the loop's state (`stages`): sense (read the
+//! sensors, check them) → estimate (kinematics, filtered velocity) → command (the scene's force
+//! plus the external force) → limit (safety, τ = Jᵀ F + τ_g + feed-forward, the torque
+//! limits) → actuate (write) → account (the run's figures, a telemetry record). No heap
+//! allocation and no lock in a tick: parameters come through a triple buffer, records leave
+//! through an SPSC ring. The runners (`runners`) drive the same tick in real time or stepped.
+//!
+//! Like MuJoCo's mjModel / mjData, `Servo` keeps what is constant for a run (the model, the
+//! workspace bounds, the scene table) apart from what a tick changes (`LoopState`), and a
+//! tick's intermediate values live in a `TickData`.
+
+mod runners;
+mod stages;
+
+use std::sync::Arc;
+
+use rcube_model::{Device, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::control::ControlParams;
+use crate::device::{zero_and_disable, HapticDevice, JointReading};
+use crate::filter::VelocityFilter;
+use crate::render::{Scene, SceneState};
+use crate::safety::Safety;
+use crate::telemetry::TickRecord;
+
+pub use runners::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, RunStats};
+pub use stages::TickData;
+
+/// The loop's own settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ServoConfig {
+    pub rate_hz: f64,
+    /// Low-pass cutoff of the velocity estimate (Hz).
+    pub velocity_cutoff_hz: f64,
+}
+
+impl Default for ServoConfig {
+    fn default() -> Self {
+        ServoConfig { rate_hz: 10_000.0, velocity_cutoff_hz: 300.0 }
+    }
+}
+
+/// What the loop adds up over a run, on the real elapsed time between ticks.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Accounts {
+    /// The largest force applied to the hand (N) and torque written (N·m).
+    pub max_force: f64,
+    pub max_torque: f64,
+    /// The deepest penetration into a scene object (m).
+    pub max_penetration: f64,
+    /// ∫ F·v dt: the energy the device gave the hand (J), F applied after safety, each tick's
+    /// power held until the next tick began.
+    pub energy_to_hand: f64,
+    /// Time the force limit / the torque limits were acting (s), likewise.
+    pub force_limited_s: f64,
+    pub torque_limited_s: f64,
+    /// Telemetry records the ring had no room for.
+    pub dropped_records: u64,
+}
+
+/// What a tick changes and the next one reads.
+pub struct LoopState {
+    pub safety: Safety,
+    filter: VelocityFilter,
+    /// The filtered velocity and its sensor time, for θ̈.
+    prev_dtheta: Option<([f64; 3], f64)>,
+    last_reading: JointReading,
+    /// The scenes' working state, sized for the largest (a tick does not allocate), and the
+    /// table index it is bound to.
+    scene_state: SceneState,
+    bound: Option<usize>,
+    /// The previous tick's start (session s), applied power (W) and limit flags, for the accounts.
+    prev_start: Option<f64>,
+    prev_power: f64,
+    prev_limited: (bool, bool),
+    pub accounts: Accounts,
+    tick: u64,
+    /// CLOCK_MONOTONIC when the last torque was written (ns): the end of the tick's compute.
+    written_ns: u64,
+}
+
+pub struct Servo<D: HapticDevice> {
+    model: Arc<Device>,
+    pub device: D,
+    params: triple_buffer::Output<ControlParams>,
+    ring: Option<rtrb::Producer<TickRecord>>,
+    pub config: ServoConfig,
+    /// The workspace cube in R ([min, max] per axis, m) and its centre in W.
+    bounds: [[f64; 2]; 3],
+    centre_w: Vector3<f64>,
+    /// The scenes `ControlParams::scene` indexes, preloaded (a tick only indexes into them).
+    scenes: Vec<Arc<Scene>>,
+    pub state: LoopState,
+}
+
+impl<D: HapticDevice> Servo<D> {
+    pub fn new(
+        model: Arc<Device>,
+        device: D,
+        params: triple_buffer::Output<ControlParams>,
+        ring: Option<rtrb::Producer<TickRecord>>,
+        safety: Safety,
+        config: ServoConfig,
+    ) -> Servo<D> {
+        let bounds = std::array::from_fn(|i| {
+            let l = &model.params.legs[i];
+            let h = l.l1 * model.legs[i].theta_max.sin();
+            [l.s - h, l.s + h]
+        });
+        let centre_w = model.c_wr * model.workspace_center();
+        let state = LoopState {
+            safety,
+            filter: VelocityFilter::new(config.velocity_cutoff_hz),
+            prev_dtheta: None,
+            last_reading: JointReading::default(),
+            scene_state: SceneState::with_capacity(0),
+            bound: None,
+            prev_start: None,
+            prev_power: 0.0,
+            prev_limited: (false, false),
+            accounts: Accounts::default(),
+            tick: 0,
+            written_ns: 0,
+        };
+        Servo { model, device, params, ring, config, bounds, centre_w, scenes: Vec::new(), state }
+    }
+
+    /// The table of scenes that `ControlParams::scene` indexes (set before running).
+    pub fn with_scenes(mut self, scenes: Vec<Arc<Scene>>) -> Servo<D> {
+        let most = scenes.iter().map(|s| s.objects().len()).max().unwrap_or(0);
+        self.state.scene_state = SceneState::with_capacity(most);
+        self.scenes = scenes;
+        self.state.bound = None;
+        self
+    }
+
+    pub fn scenes(&self) -> &[Arc<Scene>] {
+        &self.scenes
+    }
+
+    pub fn safety(&self) -> &Safety {
+        &self.state.safety
+    }
+
+    pub fn accounts(&self) -> &Accounts {
+        &self.state.accounts
+    }
+
+    pub fn period(&self) -> f64 {
+        1.0 / self.config.rate_hz
+    }
+
+    /// One tick, started `lateness` (s) after its release point `scheduled` (session s). The
+    /// record's compute time is filled in by the runner.
+    pub fn tick(&mut self, scheduled: f64, lateness: f64) -> TickRecord {
+        let params = *self.params.read();
+        let mut d = TickData::new(scheduled, lateness, params);
+        stages::sense(&mut self.device, &mut self.state, &mut d);
+        stages::estimate(&self.model, self.centre_w, &mut self.state, &mut d);
+        stages::command(&self.scenes, &mut self.state, &mut d);
+        stages::limit(&self.model, &self.bounds, self.period(), &mut self.state, &mut d);
+        stages::actuate(&mut self.device, &mut self.state, &mut d);
+        stages::account(&self.model, &mut self.state, &d)
+    }
+
+    /// Push a record to the recording thread; never blocks.
+    #[inline]
+    pub fn publish(&mut self, rec: TickRecord) {
+        if let Some(ring) = self.ring.as_mut() {
+            if ring.push(rec).is_err() {
+                self.state.accounts.dropped_records += 1;
+            }
+        }
+    }
+
+    /// Push a record, waiting for room: for the stepped runner, which has no deadline to keep
+    /// and whose telemetry must be complete (a deterministic run loses no record).
+    pub fn publish_waiting(&mut self, mut rec: TickRecord) {
+        if let Some(ring) = self.ring.as_mut() {
+            loop {
+                match ring.push(rec) {
+                    Ok(()) => return,
+                    Err(rtrb::PushError::Full(r)) => {
+                        rec = r;
+                        std::thread::yield_now();
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// However the servo goes away (its run returned or failed, a panic unwound the thread that
+/// owns it), the motors are left at zero torque and the amplifiers off.
+impl<D: HapticDevice> Drop for Servo<D> {
+    fn drop(&mut self) {
+        zero_and_disable(&mut self.device);
+    }
+}

@@ -1,0 +1,235 @@
+//! The stages of a tick, as plain functions over the loop's state and the tick's data, in the
+//! order the tick runs them. Forces are on the hand; W is the world frame, R the device frame.
+
+use rcube_model::{dynamics, wrist, Configuration, Device, Vector3};
+
+use super::LoopState;
+use crate::clock::monotonic_ns;
+use crate::control::ControlParams;
+use crate::device::{HapticDevice, JointReading};
+use crate::render::{self, DesiredMotion, Scene};
+use crate::safety::FaultKind;
+use crate::telemetry::TickRecord;
+
+/// A tick's working data: what each stage computes for the ones after it.
+pub struct TickData {
+    /// The release point (session s) and how late the tick began (s).
+    pub scheduled: f64,
+    pub lateness: f64,
+    pub params: ControlParams,
+    pub reading: JointReading,
+    /// The configuration at the measured θ, and J = diag(l_i1 cos θ_i) (eq. 4).
+    pub cfg: Option<Configuration>,
+    pub jd: Vector3<f64>,
+    /// Filtered θ̇ (rad/s); handle velocity in R and W; position in W, and relative to the
+    /// workspace centre (m).
+    pub dtheta: [f64; 3],
+    pub v_r: Vector3<f64>,
+    pub v_w: Vector3<f64>,
+    pub x_w: Vector3<f64>,
+    pub rel: [f64; 3],
+    /// The commanded force (W), and the motion an ice slide drives the handle along.
+    pub force_cmd_w: [f64; 3],
+    pub desired: Option<DesiredMotion>,
+    /// Safety's scales of the force (ramps) and of the torque (motor limits).
+    pub force_scale: f64,
+    pub torque_scale: f64,
+    /// τ_g plus the feed-forward, and the torque written (N·m).
+    pub comp: Vector3<f64>,
+    pub torque: [f64; 3],
+}
+
+impl TickData {
+    pub fn new(scheduled: f64, lateness: f64, params: ControlParams) -> TickData {
+        TickData {
+            scheduled,
+            lateness,
+            params,
+            reading: JointReading::default(),
+            cfg: None,
+            jd: Vector3::zeros(),
+            dtheta: [0.0; 3],
+            v_r: Vector3::zeros(),
+            v_w: Vector3::zeros(),
+            x_w: Vector3::zeros(),
+            rel: [0.0; 3],
+            force_cmd_w: [0.0; 3],
+            desired: None,
+            force_scale: 0.0,
+            torque_scale: 0.0,
+            comp: Vector3::zeros(),
+            torque: [0.0; 3],
+        }
+    }
+
+    fn cfg(&self) -> &Configuration {
+        self.cfg.as_ref().expect("estimate runs before the stages that use the configuration")
+    }
+}
+
+/// Read the sensors (a device that fails keeps the last sample and latches a fault) and check
+/// them: faults and ramps run on the session clock, the velocity filter on the sensor's.
+pub fn sense<D: HapticDevice>(device: &mut D, s: &mut LoopState, d: &mut TickData) {
+    let t = d.scheduled;
+    d.reading = match device.read() {
+        Ok(r) => r,
+        Err(e) => {
+            s.safety.raise(FaultKind::Device(e), t, None, 0.0);
+            s.last_reading
+        }
+    };
+    s.last_reading = d.reading;
+    s.safety.check_reading(t, d.reading.time, &d.reading.theta, &d.reading.pots);
+}
+
+/// Kinematics at the measured θ (eqs. 1-4) and the filtered velocity.
+pub fn estimate(dev: &Device, centre_w: Vector3<f64>, s: &mut LoopState, d: &mut TickData) {
+    let th = Vector3::from(d.reading.theta);
+    d.dtheta = s.filter.update(&d.reading.theta, d.reading.time);
+    let cfg = Configuration::new(dev, &th);
+    d.jd = Vector3::from_fn(|i, _| dev.params.legs[i].l1 * cfg.cos[i]);
+    d.v_r = d.jd.component_mul(&Vector3::from(d.dtheta));
+    d.x_w = dev.c_wr * cfg.wrist;
+    d.v_w = dev.c_wr * d.v_r;
+    d.rel = (d.x_w - centre_w).into();
+    d.cfg = Some(cfg);
+}
+
+/// The force to apply: the scene of the table the parameters name, rendered, plus the
+/// external force. A scene index past the table is a command fault (zero torque, latched).
+pub fn command(scenes: &[std::sync::Arc<Scene>], s: &mut LoopState, d: &mut TickData) {
+    let i = d.params.scene as usize;
+    let mut f = match scenes.get(i) {
+        Some(scene) => {
+            if s.bound != Some(i) {
+                // A scene (re)entered starts afresh: no stale proxy from an earlier visit.
+                s.scene_state.bind(scene);
+                s.bound = Some(i);
+            }
+            let r = render::render(scene, &mut s.scene_state, d.rel, d.v_w.into(), d.scheduled);
+            if r.penetration.is_finite() && r.penetration > s.accounts.max_penetration {
+                s.accounts.max_penetration = r.penetration;
+            }
+            d.desired = r.desired;
+            r.force
+        }
+        None => {
+            s.bound = None;
+            s.safety.raise(FaultKind::InvalidCommand, d.scheduled, None, i as f64);
+            [0.0; 3]
+        }
+    };
+    if let Some(e) = &d.params.external {
+        f = std::array::from_fn(|k| f[k] + e.force[k]);
+    }
+    d.force_cmd_w = f;
+}
+
+/// Safety on the force (ramps, velocity fault, soft walls, the force limit), then
+/// τ = Jᵀ F (eq. 7) + τ_g (eq. 18) + the feed-forward, within the motor limits.
+pub fn limit(dev: &Device, bounds: &[[f64; 2]; 3], period: f64, s: &mut LoopState, d: &mut TickData) {
+    let t = d.scheduled;
+    let cfg = d.cfg();
+    let f_cmd_r: [f64; 3] = (dev.c_wr.transpose() * Vector3::from(d.force_cmd_w)).into();
+    let seq = d.params.external.map(|e| e.seq);
+    let (f_r, force_scale) = s.safety.limit_force(t, f_cmd_r, &cfg.wrist.into(), &d.v_r.into(), bounds, seq);
+    // The feed-forward (M θ̈ + h of the measured motion, an ice slide's drive) moves the handle,
+    // so it obeys what limits the force: the ramps scale it and a velocity fault or a latched
+    // fault (scale 0) drops it. Gravity compensation only holds the mechanism up and stays.
+    let zero = Vector3::zeros();
+    let mut comp =
+        if d.params.gravity_compensation { dynamics::inverse_dynamics_at(dev, cfg, &zero, &zero, &zero, true) } else { zero };
+    if force_scale > 0.0 {
+        let mut ff = zero;
+        if d.params.feedforward {
+            // θ̈ from successive filtered velocities, over at least one period: catch-up ticks
+            // microseconds apart after a stall must not turn one count into a huge θ̈.
+            let ddth = match s.prev_dtheta {
+                Some((p, t0)) if d.reading.time > t0 => {
+                    let dt = (d.reading.time - t0).max(period);
+                    Vector3::from_fn(|i, _| (d.dtheta[i] - p[i]) / dt)
+                }
+                _ => zero,
+            };
+            ff = dynamics::inverse_dynamics_at(dev, cfg, &Vector3::from(d.dtheta), &ddth, &zero, false);
+        }
+        if let Some(m) = &d.desired {
+            ff += Vector3::from(render::feedforward_torque(dev, cfg, m));
+        }
+        comp += ff * force_scale;
+    }
+    s.prev_dtheta = Some((d.dtheta, d.reading.time));
+    let tau_req: [f64; 3] = (d.jd.component_mul(&Vector3::from(f_r)) + comp).into();
+    let (tau, torque_scale) = s.safety.limit_torque(t, tau_req);
+    d.force_scale = force_scale;
+    d.torque_scale = torque_scale;
+    d.comp = comp;
+    d.torque = tau;
+}
+
+/// Write the torques; a device that refuses latches a fault and is sent zero.
+pub fn actuate<D: HapticDevice>(device: &mut D, s: &mut LoopState, d: &mut TickData) {
+    if let Err(e) = device.write(&d.torque) {
+        s.safety.raise(FaultKind::Device(e), d.scheduled, None, 0.0);
+        let _ = device.write(&[0.0; 3]);
+    }
+    s.written_ns = monotonic_ns();
+}
+
+/// The run's figures and the tick's record. What reaches the hand is the torque beyond what
+/// holds and moves the mechanism; each tick's power is held until the next tick begins, so
+/// the energy and the limited times use the real time between tick starts.
+pub fn account(dev: &Device, s: &mut LoopState, d: &TickData) -> TickRecord {
+    let cfg = d.cfg();
+    let zero = Vector3::zeros();
+    let tau_g =
+        if d.params.gravity_compensation { d.comp } else { dynamics::inverse_dynamics_at(dev, cfg, &zero, &zero, &zero, true) };
+    let f_applied_r = (Vector3::from(d.torque) - tau_g).component_div(&d.jd);
+    let f_applied_w = dev.c_wr * f_applied_r;
+    let a = &mut s.accounts;
+    let fnorm = f_applied_w.norm();
+    if fnorm.is_finite() && fnorm > a.max_force {
+        a.max_force = fnorm;
+    }
+    for x in d.torque {
+        if x.abs() > a.max_torque {
+            a.max_torque = x.abs();
+        }
+    }
+    let start = d.scheduled + d.lateness;
+    if let Some(prev) = s.prev_start {
+        let dt = (start - prev).max(0.0);
+        a.energy_to_hand += s.prev_power * dt;
+        a.force_limited_s += if s.prev_limited.0 { dt } else { 0.0 };
+        a.torque_limited_s += if s.prev_limited.1 { dt } else { 0.0 };
+    }
+    // Power into the hand: the applied force along the handle's (filtered) velocity.
+    let power = f_applied_w.dot(&d.v_w);
+    s.prev_power = if power.is_finite() { power } else { 0.0 };
+    s.prev_start = Some(start);
+    s.prev_limited = (s.safety.force_limited_now(), d.torque_scale < 1.0);
+    let q = wrist::joint_angles(dev, &Vector3::from(d.reading.pots));
+    let rec = TickRecord {
+        tick: s.tick,
+        scheduled: d.scheduled,
+        lateness: d.lateness,
+        compute: 0.0,
+        time: d.reading.time,
+        counts: d.reading.counts,
+        theta: d.reading.theta,
+        dtheta: d.dtheta,
+        pos_w: d.x_w.into(),
+        vel_w: d.v_w.into(),
+        force_cmd_w: d.force_cmd_w,
+        force_w: f_applied_w.into(),
+        torque: d.torque,
+        pots: d.reading.pots,
+        wrist_q: q.into(),
+        quat: wrist::handle_quaternion(dev, &q),
+        force_scale: d.force_scale,
+        torque_scale: d.torque_scale,
+        fault_bits: s.safety.fault_bits(),
+    };
+    s.tick += 1;
+    rec
+}

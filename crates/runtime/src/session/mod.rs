@@ -1,0 +1,297 @@
+//! A session: a device backend (the twin, a recording played back, or any `HapticDevice`),
+//! the servo loop in its own thread (real time) or on a simulated clock (stepped), the
+//! recording thread, and the summary. `plan` turns the configuration into the loop's scene
+//! table and parameters; `summary` says what the run did.
+
+pub mod plan;
+pub mod summary;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use rcube_model::Device;
+use serde_json::Value;
+
+use crate::clock::Clock;
+use crate::config::{CONFIG_KEY, FORMAT_KEY, FORMAT_VERSION};
+use crate::device::{DeviceOutput, HapticDevice, OutputValue};
+use crate::error::RuntimeError;
+use crate::playback::{Playback, RecordingFile};
+use crate::record::{self, McapFile};
+use crate::safety::{Fault, Safety};
+use crate::servo::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, RunStats, Servo};
+use crate::telemetry::TickRecord;
+use crate::twin::Twin;
+
+pub use crate::config::{Backend, ScheduleEntry, SessionConfig};
+pub use plan::{load_scene, plan, scene_names, Plan};
+pub use summary::{fault_json, SUMMARY_KEYS};
+
+pub struct SessionOutput {
+    pub summary: Value,
+    pub stats: RunStats,
+    pub faults: Vec<Fault>,
+    pub telemetry: Vec<TickRecord>,
+    /// The backend's own output (the twin's hidden final state; a playback's `recorded` and
+    /// `written` torques).
+    pub output: DeviceOutput,
+    /// What the session warns of, one line each (the caller shows them).
+    pub warnings: Vec<String>,
+}
+
+impl SessionOutput {
+    /// A three-vector of the backend's output (e.g. the twin's final `theta`).
+    pub fn vector3(&self, name: &str) -> Option<[f64; 3]> {
+        match self.output.get(name) {
+            Some(OutputValue::Vector(v)) if v.len() == 3 => Some([v[0], v[1], v[2]]),
+            _ => None,
+        }
+    }
+
+    /// Rows of three of the backend's output (e.g. a playback's `written` torques).
+    pub fn rows(&self, name: &str) -> Option<&[[f64; 3]]> {
+        match self.output.get(name) {
+            Some(OutputValue::Rows(r)) => Some(r),
+            _ => None,
+        }
+    }
+}
+
+/// Sets the flag that stops the recording thread when dropped.
+struct StopOnDrop(Arc<AtomicBool>);
+
+impl Drop for StopOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Release);
+    }
+}
+
+fn ring_capacity(ticks: u64) -> usize {
+    // Room for about a second at 10 kHz: the recorder drains it every millisecond.
+    (ticks as usize + 1).clamp(1024, 1 << 14)
+}
+
+/// Run a session on the backend its configuration names, to its end.
+pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, RuntimeError> {
+    let plan = plan::plan(&dev, &cfg)?;
+    let clock = if cfg.realtime.is_some() { Clock::monotonic() } else { Clock::simulated() };
+    match &cfg.backend {
+        Backend::Twin(tc) => {
+            let twin = Twin::new(dev.clone(), (**tc).clone(), clock.clone());
+            drive(dev, &cfg, plan, cfg.ticks(), clock, twin, None)
+        }
+        Backend::Playback(path) => {
+            let pb = Playback::from_mcap(path)?;
+            let ticks = cfg.ticks().min(pb.len() as u64);
+            // Stepped, the playback follows the recording's own schedule (when it has one).
+            let times: Vec<f64> = pb.scheduled[..ticks as usize].to_vec();
+            let times = times.iter().all(|t| t.is_finite()).then_some(times);
+            drive(dev, &cfg, plan, ticks, clock, pb, times)
+        }
+    }
+}
+
+/// Run a session on `device`, any backend: the configuration's backend is not used. The
+/// device must read the clock it is given (a simulated one when stepped).
+pub fn run_on<D: HapticDevice + 'static>(
+    dev: Arc<Device>,
+    cfg: SessionConfig,
+    make: impl FnOnce(Clock) -> D,
+) -> Result<SessionOutput, RuntimeError> {
+    let plan = plan::plan(&dev, &cfg)?;
+    let clock = if cfg.realtime.is_some() { Clock::monotonic() } else { Clock::simulated() };
+    let device = make(clock.clone());
+    drive(dev, &cfg, plan, cfg.ticks(), clock, device, None)
+}
+
+/// The recording's metadata: the device and scene, the format and the whole configuration.
+fn metadata(dev: &Device, cfg: &SessionConfig, backend: &str) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert(FORMAT_KEY.to_string(), FORMAT_VERSION.to_string());
+    m.insert(CONFIG_KEY.to_string(), cfg.to_json().to_string());
+    m.insert("device".to_string(), dev.params.name.clone());
+    m.insert("scene".to_string(), cfg.scene.clone());
+    m.insert("rate_hz".to_string(), cfg.servo.rate_hz.to_string());
+    m.insert("backend".to_string(), backend.to_string());
+    m.insert("mode".to_string(), if cfg.realtime.is_some() { "realtime" } else { "stepped" }.to_string());
+    for (k, v) in &cfg.metadata {
+        m.entry(k.clone()).or_insert_with(|| v.clone());
+    }
+    m
+}
+
+fn drive<D: HapticDevice + 'static>(
+    dev: Arc<Device>,
+    cfg: &SessionConfig,
+    plan: Plan,
+    ticks: u64,
+    clock: Clock,
+    mut device: D,
+    times: Option<Vec<f64>>,
+) -> Result<SessionOutput, RuntimeError> {
+    let (passivity, warnings) = summary::check_passivity(&dev, cfg, &plan)?;
+    let file = match &cfg.record {
+        Some(p) => Some(McapFile::create(p, &metadata(&dev, cfg, device.name()))?),
+        None => None,
+    };
+    let (producer, consumer) = rtrb::RingBuffer::new(ring_capacity(ticks));
+    let done = Arc::new(AtomicBool::new(false));
+    let recorder = record::spawn(consumer, file, cfg.keep_telemetry, ticks as usize, done.clone());
+    // However this function ends, the recording thread is told to stop.
+    let _stop = StopOnDrop(done.clone());
+    let (mut input, output) = triple_buffer::triple_buffer(&plan.initial);
+    device.enable()?;
+    // From here the servo owns the device: dropping it, however this ends, zeroes the torque
+    // and disables the device.
+    let mut servo = Servo::new(dev.clone(), device, output, Some(producer), Safety::new(cfg.safety), cfg.servo)
+        .with_scenes(plan.scenes.clone());
+    let schedule = plan.schedule.clone();
+    let mut next = 0;
+    let mut between = move |_k: u64, t: f64| {
+        while next < schedule.len() && schedule[next].0 <= t {
+            input.write(schedule[next].1);
+            next += 1;
+        }
+    };
+    let (stats, mut servo) = match cfg.realtime {
+        Some(rt) => {
+            let handle = std::thread::Builder::new()
+                .name("rcube-servo".into())
+                .spawn(move || {
+                    let stats = zero_on_panic(&mut servo, |s| run_realtime(s, &clock, ticks, rt, &mut between));
+                    (stats, servo)
+                })
+                .map_err(|e| RuntimeError::Thread(e.to_string()))?;
+            let (stats, servo) = handle.join().map_err(|_| RuntimeError::Thread("the servo thread panicked".into()))?;
+            (stats?, servo)
+        }
+        None => {
+            let stats = match &times {
+                Some(t) => zero_on_panic(&mut servo, |s| run_stepped_at(s, &clock, t, &mut between))?,
+                None => zero_on_panic(&mut servo, |s| run_stepped(s, &clock, ticks, &mut between))?,
+            };
+            (stats, servo)
+        }
+    };
+    let output = servo.device.output();
+    let backend = servo.device.name();
+    drop_device(&mut servo);
+    done.store(true, Ordering::Release);
+    let recorded = recorder.join().map_err(|_| RuntimeError::Thread("the recording thread panicked".into()))?;
+    let faults: Vec<Fault> = servo.safety().faults().copied().collect();
+    let ran = summary::Ran {
+        cfg,
+        plan: &plan,
+        stats: &stats,
+        accounts: servo.accounts(),
+        saturation: servo.safety().saturation_counts(),
+        backend,
+        faults: &faults,
+    };
+    let mut summary = summary::summarize(&ran);
+    summary["passivity"] = passivity;
+    summary["warnings"] = Value::from(warnings.clone());
+    // A recording that fails is an error, which also says what the session itself did: it ran
+    // and drove the motors.
+    let failed = |e: RuntimeError| {
+        // No half-written file is left behind.
+        if let Some(p) = &cfg.record {
+            let _ = std::fs::remove_file(p);
+        }
+        let fired: Vec<String> = faults.iter().map(|f| f.to_string()).collect();
+        let fired = if fired.is_empty() { "none".to_string() } else { fired.join("; ") };
+        RuntimeError::RecordingFailed { message: e.to_string(), ticks: stats.ticks, faults: fired }
+    };
+    if let Some(e) = recorded.error {
+        return Err(failed(e));
+    }
+    if let Some(mut f) = recorded.file {
+        for fault in &faults {
+            f.write_fault(fault.time, &fault_json(fault)).map_err(failed)?;
+        }
+        f.finish(stats.ticks as f64 / cfg.servo.rate_hz, &summary).map_err(failed)?;
+    }
+    Ok(SessionOutput { summary, stats, faults, telemetry: recorded.records, output, warnings })
+}
+
+/// Zero torque and disable now, at the end of the run (the servo's `Drop` would too).
+fn drop_device<D: HapticDevice>(servo: &mut Servo<D>) {
+    crate::device::zero_and_disable(&mut servo.device);
+}
+
+impl SessionConfig {
+    /// The configuration a recording was made with, set to play it back through the loop: the
+    /// same scene and its parameters, control, safety, rate and schedule, for as long as the
+    /// recording lasts, stepped. Recordings of format 0 (before the schema, the Python API's
+    /// settings) are read too; a newer format is refused, naming its version.
+    pub fn from_recording(dev: &Device, path: &Path) -> Result<SessionConfig, RuntimeError> {
+        let file = RecordingFile::read(path)?;
+        let version = file.metadata.get(FORMAT_KEY).cloned().unwrap_or_else(|| "0".to_string());
+        let shown = path.display().to_string();
+        let refuse = |message: &str| RuntimeError::RecordingVersion {
+            path: shown.clone(),
+            version: version.clone(),
+            message: message.to_string(),
+        };
+        let mut cfg = match version.parse::<u32>() {
+            Ok(v) if v == FORMAT_VERSION => {
+                let text = file.metadata.get(CONFIG_KEY).ok_or_else(|| refuse("no session configuration in the metadata"))?;
+                let json: Value =
+                    serde_json::from_str(text).map_err(|e| refuse(&format!("the configuration does not parse: {e}")))?;
+                SessionConfig::from_json(dev, &json)?
+            }
+            Ok(0) => {
+                let text = file.metadata.get("config").ok_or_else(|| refuse("no session configuration in the metadata"))?;
+                let old: Value =
+                    serde_json::from_str(text).map_err(|e| refuse(&format!("the configuration does not parse: {e}")))?;
+                SessionConfig::from_json(dev, &from_format_0(&old))?
+            }
+            _ => return Err(refuse(&format!("this rcube reads formats 0 to {FORMAT_VERSION}"))),
+        };
+        cfg.backend = Backend::Playback(path.to_path_buf());
+        cfg.duration = file.ticks.len().max(1) as f64 / cfg.servo.rate_hz;
+        cfg.realtime = None;
+        cfg.record = None;
+        Ok(cfg)
+    }
+}
+
+/// A format-0 recording's settings (the Python API's flat dict) in this schema.
+fn from_format_0(old: &Value) -> Value {
+    let mut out = serde_json::Map::new();
+    let mut safety = serde_json::Map::new();
+    for (k, v) in old.as_object().into_iter().flatten() {
+        match k.as_str() {
+            "scene" | "anchor" | "stiffness" | "damping" | "force" | "gravity_compensation" | "feedforward" | "duration" => {
+                out.insert(k.clone(), v.clone());
+            }
+            "rate" => {
+                out.insert("servo".into(), serde_json::json!({"rate_hz": v}));
+            }
+            "schedule" => {
+                let entries: Vec<Value> = v
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .map(|e| {
+                        let mut m = e[1].as_object().cloned().unwrap_or_default();
+                        m.insert("t".into(), e[0].clone());
+                        Value::Object(m)
+                    })
+                    .collect();
+                out.insert("schedule".into(), Value::from(entries));
+            }
+            s if crate::safety::SafetyConfig::HELP.iter().any(|(n, _)| *n == s) => {
+                let v = if s == "max_torque" && v.is_number() { serde_json::json!([v, v, v]) } else { v.clone() };
+                safety.insert(k.clone(), v);
+            }
+            _ => {}
+        }
+    }
+    if !safety.is_empty() {
+        out.insert("safety".into(), Value::Object(safety));
+    }
+    Value::Object(out)
+}

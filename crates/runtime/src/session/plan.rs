@@ -1,0 +1,175 @@
+//! From a session's configuration to what the loop runs on: every setting checked (an error
+//! names it), the scene table the loop indexes (scenes loaded once, before the loop), and the
+//! loop's parameters at the start and at each schedule entry.
+
+use std::sync::Arc;
+
+use rcube_model::Device;
+
+use crate::config::{Backend, SessionConfig, EXTERNAL};
+use crate::control::{ControlParams, External};
+use crate::error::RuntimeError;
+use crate::render::{shipped, FieldParams, Scene};
+
+/// The scenes of a session and the loop's parameters over time.
+pub struct Plan {
+    pub scenes: Vec<Arc<Scene>>,
+    /// Whether each scene is checked for passivity (the built-in force fields are not: their
+    /// condition with virtual damping above the device's is later work).
+    pub checked: Vec<bool>,
+    pub initial: ControlParams,
+    /// (session time, parameters from then on), in time order.
+    pub schedule: Vec<(f64, ControlParams)>,
+}
+
+/// The scene names a session takes, for messages: built-in, shipped, `external`.
+pub fn scene_names() -> String {
+    let mut names = shipped::scene_names();
+    names.push(EXTERNAL);
+    names.join(", ")
+}
+
+/// A shipped scene by name, or a scene file (a path ending `.toml`); errors name the file,
+/// the object or field and the key, or list the names.
+pub fn load_scene(spec: &str) -> Result<Scene, RuntimeError> {
+    if spec.ends_with(".toml") {
+        return Ok(Scene::from_toml_file(std::path::Path::new(spec))?);
+    }
+    Scene::shipped(spec).ok_or_else(|| {
+        RuntimeError::setting(
+            "scene",
+            format!("unknown scene {spec:?}: use one of {}, or a scene file (FILE.toml)", scene_names()),
+        )
+    })
+}
+
+/// The scene table: one entry per scene name and (for a built-in scene) parameter set.
+#[derive(Default)]
+struct Table {
+    keys: Vec<(String, FieldParams)>,
+    plan_scenes: Vec<Arc<Scene>>,
+    checked: Vec<bool>,
+}
+
+impl Table {
+    fn index(&mut self, name: &str, params: FieldParams) -> Result<u16, RuntimeError> {
+        let base = if name == EXTERNAL { "free" } else { name };
+        let key = (base.to_string(), params);
+        if let Some(i) = self.keys.iter().position(|k| *k == key) {
+            return Ok(i as u16);
+        }
+        let allowed = shipped::params_of(base);
+        if let Some(p) = params.names().find(|p| !allowed.contains(p)) {
+            return Err(RuntimeError::setting(p, format!("{p} does not apply to the {name:?} scene")));
+        }
+        let scene = match Scene::builtin(base, &params) {
+            Some(s) => s?,
+            None => load_scene(base)?,
+        };
+        let i = u16::try_from(self.keys.len())
+            .map_err(|_| RuntimeError::setting("schedule", "more than 65536 distinct scenes in one session"))?;
+        self.keys.push(key);
+        self.checked.push(!shipped::is_builtin(base));
+        self.plan_scenes.push(Arc::new(scene));
+        Ok(i)
+    }
+}
+
+/// The external force a scene starts with: zero for `external` (the watchdog then watches
+/// it), none otherwise.
+fn default_force(scene: &str) -> Option<[f64; 3]> {
+    (scene == EXTERNAL).then_some([0.0; 3])
+}
+
+pub fn plan(dev: &Device, cfg: &SessionConfig) -> Result<Plan, RuntimeError> {
+    check(dev, cfg)?;
+    let mut table = Table::default();
+    let force = cfg.force.or(default_force(&cfg.scene));
+    let initial = ControlParams {
+        scene: table.index(&cfg.scene, cfg.params())?,
+        external: force.map(|force| External { force, seq: 0 }),
+        gravity_compensation: cfg.gravity_compensation,
+        feedforward: cfg.feedforward,
+    };
+    // Entries in time order (the order given among equal times).
+    let mut order: Vec<usize> = (0..cfg.schedule.len()).collect();
+    order.sort_by(|&a, &b| cfg.schedule[a].t.total_cmp(&cfg.schedule[b].t).then(a.cmp(&b)));
+    let (mut current, mut scene, mut params, mut force) = (initial, cfg.scene.clone(), cfg.params(), force);
+    let mut seq = 0;
+    let mut schedule = Vec::with_capacity(order.len());
+    for i in order {
+        let e = &cfg.schedule[i];
+        let at = |err: RuntimeError| match err {
+            RuntimeError::Setting { setting, message } => {
+                RuntimeError::setting(format!("schedule[{i}].{setting}"), format!("schedule[{i}]: {message}"))
+            }
+            other => other,
+        };
+        if !e.t.is_finite() || e.t < 0.0 {
+            return Err(RuntimeError::setting(
+                format!("schedule[{i}].t"),
+                format!("schedule[{i}]: time {} is not finite and ≥ 0", e.t),
+            ));
+        }
+        if let Some(s) = &e.scene {
+            if *s != scene {
+                // A scene change starts from the new scene's defaults.
+                params = FieldParams::default();
+                force = default_force(s);
+                scene = s.clone();
+            }
+        }
+        params = e.params().over(params);
+        if e.force.is_some() {
+            force = e.force;
+        }
+        if e.force.is_some() || e.scene.is_some() {
+            seq += 1;
+        }
+        current.scene = table.index(&scene, params).map_err(at)?;
+        current.external = force.map(|force| External { force, seq });
+        current.gravity_compensation = e.gravity_compensation.unwrap_or(current.gravity_compensation);
+        current.feedforward = e.feedforward.unwrap_or(current.feedforward);
+        schedule.push((e.t, current));
+    }
+    Ok(Plan { scenes: table.plan_scenes, checked: table.checked, initial, schedule })
+}
+
+/// Every setting of a session in range, or an error naming it: nothing runs otherwise.
+fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), RuntimeError> {
+    let positive = |setting: &str, what: &str, v: f64, unit: &str| {
+        if v > 0.0 && v.is_finite() {
+            Ok(())
+        } else {
+            Err(RuntimeError::setting(setting, format!("{what} {v} {unit}: must be a positive number")))
+        }
+    };
+    positive("servo.rate_hz", "rate", cfg.servo.rate_hz, "Hz")?;
+    positive("duration", "duration", cfg.duration, "s")?;
+    positive("servo.velocity_cutoff_hz", "velocity filter cutoff", cfg.servo.velocity_cutoff_hz, "Hz")?;
+    if let Backend::Twin(tc) = &cfg.backend {
+        positive("backend.twin.max_step", "twin max_step", tc.max_step, "s")?;
+        tc.faults.check()?;
+        for (name, t) in tc.faults.starts() {
+            if t >= cfg.duration {
+                return Err(RuntimeError::setting(
+                    format!("backend.twin.faults.{name}"),
+                    format!("fault {name} at t={t} s: after the session's end ({} s)", cfg.duration),
+                ));
+            }
+        }
+    }
+    cfg.safety.check().map_err(|m| RuntimeError::setting("safety", m))?;
+    // Soft walls as deep as half the workspace would push everywhere.
+    let half = (0..3).map(|i| dev.params.legs[i].l1 * dev.legs[i].theta_max.sin()).fold(f64::INFINITY, f64::min);
+    if cfg.safety.wall_margin >= half {
+        return Err(RuntimeError::setting(
+            "safety.wall_margin",
+            format!(
+                "safety wall_margin {} m: the soft walls would cover the whole workspace (half its side is {half:.4} m)",
+                cfg.safety.wall_margin
+            ),
+        ));
+    }
+    Ok(())
+}
