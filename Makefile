@@ -9,7 +9,7 @@ DEPS   := $(VENV)/.deps-installed
 BUILT  := $(VENV)/.rcube-built
 RUST_SOURCES := $(shell find crates -name "*.rs" -o -name Cargo.toml) Cargo.toml .cargo/config.toml $(wildcard Cargo.lock) devices/prototype.toml
 
-.PHONY: demo test test-rust test-python bench build clean
+.PHONY: demo test lint test-rust test-python bench build clean
 
 # The main job on the prototype: its summary, the check against MuJoCo, a short haptic session
 # on the digital twin (recorded and plotted), and the report with the session in it.
@@ -22,7 +22,13 @@ demo: $(BUILT)
 	$(BIN)/rcube report --out out/report --session out/session.mcap
 	@echo "report: $(CURDIR)/out/report/report.html"
 
-test: $(BUILT) test-rust test-python
+test: $(BUILT) lint test-rust test-python
+
+# Format and lint: rustfmt (rustfmt.toml), clippy with warnings as errors, ruff (pyproject.toml).
+lint: $(DEPS)
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets -- -D warnings
+	$(BIN)/ruff check python tests
 
 test-rust:
 	cargo test --workspace --exclude rcube-python --release

@@ -86,18 +86,21 @@ def run(args) -> int:
 
 
 def register(sub) -> None:
+    from ..session import FIELDS, HANDS, INJECTABLE, OVERRUN, SHIPPED_SCENES
+
+    faults = " | ".join(f"{k}:" + ",".join(f"{p}={p.upper()}" for p in v) for k, v in INJECTABLE.items())
     sp = add_device_option(sub.add_parser(
         "run", help="run a haptic session on the digital twin (real time by default) and print its summary",
         description="Run the servo loop on the digital twin with a scene (force field) and a scripted hand, "
                     "or play a recording back through the loop. A run that finishes exits 0 even when the "
                     "safety layer raised faults: they are listed in the summary."))
     sp.add_argument("--scene", metavar="NAME|FILE.toml",
-                    help="free (default), spring, damping (force fields), a shipped scene (wall, box, ice, stick-slip, "
-                         "texture, viscous, magnet) or a scene file FILE.toml (docs/SCENES.md)")
+                    help=f"{', '.join(FIELDS)} (force fields; default free), a shipped scene ({', '.join(SHIPPED_SCENES)}) "
+                         "or a scene file FILE.toml (docs/SCENES.md)")
     sp.add_argument("--refuse-nonpassive", action="store_true",
                     help="refuse (exit 2) a scene that breaks the passivity condition at the rate (default: warn)")
     sp.add_argument("--hand", metavar="SCRIPT",
-                    help="free (default), hold, push, stroke, circle, sine, with parameters as NAME:key=value,... "
+                    help=f"{', '.join(HANDS)} (default free), with parameters as NAME:key=value,... "
                          "(e.g. push:depth=0.015,hold=2, sine:axis=z,amplitude=0.01,freq=2), or a CSV file t,x,y,z (s, m)")
     sp.add_argument("--rate", type=float, metavar="HZ", help="servo rate (default 10000)")
     sp.add_argument("--duration", type=float, metavar="S", help="session length (default 10)")
@@ -110,7 +113,7 @@ def register(sub) -> None:
     sp.add_argument("--no-fifo", action="store_true", help="do not ask for SCHED_FIFO (stay SCHED_OTHER)")
     sp.add_argument("--no-latency-qos", action="store_true",
                     help="do not ask the kernel for zero CPU wake-up latency (/dev/cpu_dma_latency)")
-    sp.add_argument("--overrun", choices=("skip", "catch-up"),
+    sp.add_argument("--overrun", choices=OVERRUN,
                     help="after a stall past the next release point: go on from the latest one, counting "
                          "those passed over (skip, default), or run every tick late (catch-up)")
     sp.add_argument("--cpu", type=nonneg_int, metavar="N", help="pin the servo thread to CPU N")
@@ -128,6 +131,5 @@ def register(sub) -> None:
                     help="per-motor torque limit (default: the motors' continuous rating)")
     sp.add_argument("--max-velocity", type=float, metavar="M/S", help="handle speed that latches the velocity fault (default 2)")
     sp.add_argument("--fault", action="append", metavar="SPEC",
-                    help="inject a twin fault: encoder_glitch:t=S,motor=M,counts=N | stuck_encoder:t=S,motor=M | "
-                         "dropped_ticks:t=S,count=N (repeatable)")
+                    help=f"inject a twin fault: {faults} (repeatable)")
     sp.set_defaults(func=run)

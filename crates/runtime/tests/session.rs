@@ -1,0 +1,265 @@
+//! The session schema and the session around the loop: the configuration serialises and reads
+//! back, unknown settings are refused by name, a recording replays from Rust alone under its
+//! own settings, a newer recording format is refused by its version, any `HapticDevice` can be
+//! driven and is left at zero torque and disabled, a scene index past the table is a fault,
+//! the external force adds to the scene, and the memory lock is shared between sessions.
+
+mod common;
+
+use std::sync::{Arc, Mutex};
+
+use common::{builtin, prototype};
+use rcube_runtime::clock::Clock;
+use rcube_runtime::config::{CONFIG_KEY, FORMAT_KEY};
+use rcube_runtime::record::McapFile;
+use rcube_runtime::session::{self, Backend, SessionConfig};
+use rcube_runtime::{
+    ControlParams, DeviceFault, External, FaultKind, HandScript, HapticDevice, JointReading, RuntimeError, Safety, SafetyConfig,
+    ScheduleEntry, Servo, ServoConfig, Twin, TwinConfig,
+};
+use serde_json::json;
+
+fn temp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("rcube-session-test-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join("run.mcap")
+}
+
+fn spring_session() -> SessionConfig {
+    let dev = prototype();
+    let mut cfg = SessionConfig::new(&dev);
+    cfg.duration = 0.3;
+    cfg.realtime = None;
+    cfg.keep_telemetry = true;
+    cfg.scene = "spring".into();
+    cfg.stiffness = Some(250.0);
+    cfg.schedule = vec![ScheduleEntry { t: 0.15, stiffness: Some(320.0), ..ScheduleEntry::default() }];
+    cfg.backend = Backend::Twin(Box::new(TwinConfig {
+        hand: HandScript::parse("push:move=0.1,hold=0.1").unwrap(),
+        ..TwinConfig::default()
+    }));
+    cfg
+}
+
+#[test]
+fn the_configuration_serialises_and_reads_back() {
+    let dev = prototype();
+    let cfg = spring_session();
+    let back = SessionConfig::from_json(&dev, &cfg.to_json()).unwrap();
+    assert_eq!(back, cfg);
+    // Only what changes needs saying; the rest are the device's defaults.
+    let some = SessionConfig::from_json(&dev, &json!({"scene": "wall", "backend": {"twin": {"friction": false}}})).unwrap();
+    let mut want = SessionConfig::new(&dev);
+    want.scene = "wall".into();
+    want.backend = Backend::Twin(Box::new(TwinConfig { friction: false, ..TwinConfig::default() }));
+    assert_eq!(some, want);
+    // Another backend replaces the twin whole.
+    let pb = SessionConfig::from_json(&dev, &json!({"backend": {"playback": "x.mcap"}})).unwrap();
+    assert_eq!(pb.backend, Backend::Playback("x.mcap".into()));
+    // Non-finite forces and limits travel as words.
+    let nan = SessionConfig::from_json(&dev, &json!({"force": ["NaN", 0.0, "-inf"], "safety": {"max_force": "inf"}})).unwrap();
+    assert!(nan.force.unwrap()[0].is_nan() && nan.force.unwrap()[2] == f64::NEG_INFINITY);
+    assert_eq!(nan.safety.max_force, f64::INFINITY);
+    assert_eq!(SessionConfig::from_json(&dev, &nan.to_json()).unwrap().safety.max_force, f64::INFINITY);
+}
+
+#[test]
+fn unknown_or_mistyped_settings_are_refused_by_name() {
+    let dev = prototype();
+    for (changes, names) in [
+        (json!({"scenee": "wall"}), "scenee"),
+        (json!({"safety": {"max_forse": 3.0}}), "max_forse"),
+        (json!({"backend": {"twin": {"hand": "pusj"}}}), "pusj"),
+        (json!({"schedule": [{"t": 0.1, "stifness": 3.0}]}), "stifness"),
+        (json!({"duration": "long"}), "long"),
+    ] {
+        let e = SessionConfig::from_json(&dev, &changes).unwrap_err().to_string();
+        assert!(e.contains(names), "{e}");
+    }
+    let mut cfg = spring_session();
+    cfg.schedule[0].anchor = None;
+    cfg.scene = "wall".into();
+    cfg.stiffness = None;
+    cfg.schedule[0].stiffness = Some(3.0);
+    match session::run(dev, cfg).err().expect("refused") {
+        RuntimeError::Setting { setting, message } => {
+            assert_eq!(setting, "schedule[0].stiffness");
+            assert!(message.contains("schedule[0]: stiffness does not apply to the \"wall\" scene"), "{message}");
+        }
+        other => panic!("{other}"),
+    }
+}
+
+#[test]
+fn a_recording_replays_from_rust_alone_under_its_own_settings() {
+    let path = temp("replay");
+    let mut cfg = spring_session();
+    cfg.record = Some(path.clone());
+    let out = session::run(prototype(), cfg.clone()).unwrap();
+    let again = SessionConfig::from_recording(&prototype(), &path).unwrap();
+    assert_eq!(again.backend, Backend::Playback(path.clone()));
+    assert_eq!((again.scene.as_str(), again.stiffness, again.schedule.clone()), ("spring", Some(250.0), cfg.schedule));
+    let pb = session::run(prototype(), again).unwrap();
+    let recorded: Vec<[f64; 3]> = out.telemetry.iter().map(|r| r.torque).collect();
+    assert_eq!(pb.rows("written").unwrap(), &recorded[..], "the same torques, tick for tick");
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+}
+
+#[test]
+fn a_recording_of_a_newer_format_is_refused_naming_its_version() {
+    let path = temp("newer");
+    let meta = [(FORMAT_KEY.to_string(), "99".to_string()), (CONFIG_KEY.to_string(), "{}".to_string())].into_iter().collect();
+    let mut f = McapFile::create(&path, &meta).unwrap();
+    f.write_ticks(&[rcube_runtime::TickRecord::default()]).unwrap();
+    f.finish(0.0, &json!({})).unwrap();
+    let e = SessionConfig::from_recording(&prototype(), &path).unwrap_err();
+    assert!(matches!(&e, RuntimeError::RecordingVersion { version, .. } if version == "99"), "{e}");
+    assert!(e.to_string().contains("recording format version 99"), "{e}");
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+}
+
+/// A device that only says what it was told, in a log the test keeps.
+#[derive(Default)]
+struct Log {
+    enabled: bool,
+    last: [f64; 3],
+    writes: u32,
+}
+
+struct Logging {
+    twin: Twin,
+    log: Arc<Mutex<Log>>,
+}
+
+impl HapticDevice for Logging {
+    fn enable(&mut self) -> Result<(), DeviceFault> {
+        self.log.lock().unwrap().enabled = true;
+        self.twin.enable()
+    }
+    fn disable(&mut self) {
+        self.log.lock().unwrap().enabled = false;
+        self.twin.disable()
+    }
+    fn read(&mut self) -> Result<JointReading, DeviceFault> {
+        self.twin.read()
+    }
+    fn write(&mut self, torque: &[f64; 3]) -> Result<(), DeviceFault> {
+        let mut l = self.log.lock().unwrap();
+        l.last = *torque;
+        l.writes += 1;
+        self.twin.write(torque)
+    }
+    fn name(&self) -> &'static str {
+        "logging"
+    }
+}
+
+#[test]
+fn any_device_can_be_driven_and_is_left_at_zero_torque_and_disabled() {
+    let log = Arc::new(Mutex::new(Log::default()));
+    let dev = prototype();
+    let cfg = spring_session();
+    let (l, d) = (log.clone(), dev.clone());
+    let out =
+        session::run_on(dev, cfg, move |clock| Logging { twin: Twin::new(d, TwinConfig::default(), clock), log: l }).unwrap();
+    assert_eq!(out.summary["backend"], "logging");
+    let l = log.lock().unwrap();
+    assert!(l.writes >= 3000, "{} writes", l.writes);
+    assert_eq!((l.enabled, l.last), (false, [0.0; 3]));
+}
+
+#[test]
+fn dropping_the_servo_leaves_zero_torque_and_the_device_disabled() {
+    let log = Arc::new(Mutex::new(Log::default()));
+    let dev = prototype();
+    let clock = Clock::simulated();
+    let mut device = Logging { twin: Twin::new(dev.clone(), TwinConfig::default(), clock.clone()), log: log.clone() };
+    device.enable().unwrap();
+    let params = ControlParams { external: Some(External { force: [0.0, 0.0, 2.0], seq: 0 }), ..ControlParams::default() };
+    let (_input, output) = triple_buffer::triple_buffer(&params);
+    let mut servo =
+        Servo::new(dev.clone(), device, output, None, Safety::new(SafetyConfig::for_device(&dev)), ServoConfig::default())
+            .with_scenes(vec![builtin("free")]);
+    for k in 0..3000u64 {
+        clock.set_ns(k * 100_000);
+        servo.tick(k as f64 * 1e-4, 0.0);
+    }
+    assert_ne!(log.lock().unwrap().last, [0.0; 3], "the device pushes");
+    drop(servo);
+    let l = log.lock().unwrap();
+    assert_eq!((l.enabled, l.last), (false, [0.0; 3]));
+}
+
+#[test]
+fn a_scene_index_past_the_table_is_a_latched_fault() {
+    let dev = prototype();
+    let clock = Clock::simulated();
+    let mut twin = Twin::new(dev.clone(), TwinConfig::default(), clock.clone());
+    twin.enable().unwrap();
+    let (_input, output) = triple_buffer::triple_buffer(&ControlParams { scene: 3, ..ControlParams::default() });
+    let mut servo =
+        Servo::new(dev.clone(), twin, output, None, Safety::new(SafetyConfig::for_device(&dev)), ServoConfig::default())
+            .with_scenes(vec![builtin("spring")]);
+    let rec = servo.tick(0.0, 0.0);
+    assert_eq!(rec.torque, [0.0; 3]);
+    let f = servo.safety().faults().next().expect("a fault");
+    assert_eq!((f.kind, f.value), (FaultKind::InvalidCommand, 3.0));
+    assert!(f.to_string().contains("no scene 3"), "{f}");
+}
+
+#[test]
+fn the_external_force_adds_to_what_the_scene_renders() {
+    // The spring at rest at the centre renders nothing: the command is the external force; off
+    // the centre it is the spring's plus the external force.
+    let dev = prototype();
+    let mut cfg = spring_session();
+    cfg.schedule.clear();
+    cfg.force = Some([0.0, 0.5, 0.0]);
+    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: HandScript::Hold, ..TwinConfig::default() }));
+    let out = session::run(dev.clone(), cfg).unwrap();
+    let centre = dev.c_wr * dev.workspace_center();
+    for r in out.telemetry.iter().step_by(97) {
+        let spring: Vec<f64> = (0..3).map(|i| -250.0 * (r.pos_w[i] - centre[i]) - 2.0 * r.vel_w[i]).collect();
+        for i in 0..3 {
+            let ext = [0.0, 0.5, 0.0][i];
+            assert!((r.force_cmd_w[i] - (spring[i] + ext)).abs() < 1e-12, "tick {}: {:?}", r.tick, r.force_cmd_w);
+        }
+    }
+}
+
+#[test]
+fn the_memory_lock_is_held_while_any_session_holds_it() {
+    let opts = rcube_runtime::RealTime { fifo_priority: None, latency_qos: false, ..Default::default() };
+    let before = rcube_runtime::rt::memory_lock_holders();
+    let (a, ga) = rcube_runtime::rt::request(&opts);
+    if !a.memory_locked {
+        // Without the privilege to lock memory there is nothing to share; the count stays.
+        assert_eq!(rcube_runtime::rt::memory_lock_holders(), before);
+        return;
+    }
+    let (b, gb) = rcube_runtime::rt::request(&opts);
+    assert!(b.memory_locked);
+    assert_eq!(rcube_runtime::rt::memory_lock_holders(), before + 2);
+    drop(ga);
+    assert_eq!(rcube_runtime::rt::memory_lock_holders(), before + 1, "the second session keeps its lock");
+    drop(gb);
+    assert_eq!(rcube_runtime::rt::memory_lock_holders(), before);
+}
+
+#[test]
+fn every_schema_name_list_is_complete() {
+    let names = SessionConfig::names();
+    let shipped = names["shipped_scenes"].as_array().unwrap().len();
+    assert_eq!(shipped, rcube_runtime::render::Scene::shipped_names().len());
+    let safety: Vec<String> = names["safety"].as_object().unwrap().keys().cloned().collect();
+    let mut keys: Vec<String> =
+        serde_json::to_value(SafetyConfig::for_device(&prototype())).unwrap().as_object().unwrap().keys().cloned().collect();
+    keys.sort();
+    assert_eq!(safety, keys, "every safety setting has its help");
+    let summary = session::run(prototype(), spring_session()).unwrap().summary;
+    let mut got: Vec<&str> = summary.as_object().unwrap().keys().map(String::as_str).collect();
+    let mut want: Vec<&str> = session::SUMMARY_KEYS.iter().map(|(k, _)| *k).collect();
+    got.sort();
+    want.sort();
+    assert_eq!(got, want, "SUMMARY_KEYS lists the summary");
+}
