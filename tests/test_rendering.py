@@ -84,9 +84,11 @@ def test_the_wall_gives_the_hand_no_energy():
     s = stepped(scene="wall", hand="push:depth=0.02,move=0.3,hold=0.3", duration=1.5)
     e = s.summary["energy_to_hand_j"]
     assert e <= 1e-3, e
-    # the summary's energy is ∫ F·v dt of the telemetry
-    p = np.einsum("ij,ij->i", s.force_w, s.velocity_w)
-    assert abs(p.sum() / 2000.0 - e) < 1e-9
+    # The work done on the handle from its positions, Σ F_k·(x_{k+1} − x_k), independent of the
+    # velocity filter and of the period: the summary's ∫ F·v dt agrees with it to the filter's lag.
+    work = np.einsum("ij,ij->i", s.force_w[:-1], np.diff(s.position_w, axis=0)).sum()
+    assert work <= 1e-3, work
+    assert abs(work - e) < 1e-3, (work, e)
 
 
 def test_a_bad_scene_file_names_the_object_and_the_field(tmp_path):
@@ -137,6 +139,15 @@ def test_the_schedule_swaps_the_wall_in():
 def test_the_ice_scene_runs_with_its_feedforward():
     s = stepped(scene="ice", hand="stroke", duration=2.0)
     assert s.faults == [] and np.isfinite(s.torque).all()
+    # Without the measured-motion feed-forward, the torque is τ_g + Jᵀ F plus the ice slide's
+    # drive alone: the residual is the feed-forward, zero before the slide and not during it.
+    dev = s.device
+    f_r = s.force_w @ dev.C_WR                       # applied force in R (C_WRᵀ f per row)
+    tau_force = np.einsum("nji,nj->ni", dev.jacobian(s.theta), f_r)
+    ff = s.torque - dev.gravity_torque(s.theta) - tau_force
+    before = s.t < 0.5                                # the hand is still going down
+    assert np.abs(ff[before]).max() < 1e-12
+    assert np.abs(ff).max() > 5e-3, "the slide's feed-forward torque was applied"
 
 
 def test_wall_push_summary_through_the_cli():

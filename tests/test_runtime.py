@@ -15,6 +15,8 @@ import pytest
 import rcube
 from rcube.session import FAULT_BITS, read_recording
 
+FIXTURES = Path(__file__).parent / "fixtures"
+
 RATE = 10_000.0
 FLOAT3 = ("theta", "dtheta", "pos_w", "vel_w", "force_cmd_w", "force_w", "torque", "pots", "wrist_q")
 SUMMARY_KEYS = ("scene", "rate_hz_target", "rate_hz", "ticks", "deadline_misses", "period_jitter_p99_us",
@@ -595,3 +597,39 @@ def test_a_playback_on_another_device_warns(tmp_path):
 def test_soft_walls_deeper_than_half_the_workspace_are_refused():
     with pytest.raises(ValueError, match="safety wall_margin 0.1 m: the soft walls would cover the whole workspace"):
         rcube.Session(hand="hold", duration=0.01, safety={"wall_margin": 0.1}).run(realtime=False)
+
+
+def test_a_recording_of_the_first_format_plays_back_identically():
+    # Written before recordings carried a format version: its settings are the Python API's.
+    p = rcube.Session.from_recording(FIXTURES / "session_v0.mcap")
+    assert p.config["scene"] == "spring" and p.config["stiffness"] == 250.0
+    assert p.config["schedule"] == [(0.03, {"stiffness": 300.0})]
+    s = p.run(realtime=False)
+    assert s["playback"]["identical"] and s["playback"]["ticks_compared"] == 600
+
+
+def test_new_recordings_carry_the_format_and_the_runtime_configuration(tmp_path):
+    path = tmp_path / "s.mcap"
+    stepped(scene="spring", hand="push", duration=0.05, stiffness=180.0, record=path)
+    meta = rcube.read_recording(path, telemetry=False).metadata
+    assert int(meta["format_version"]) == rcube.session.SCHEMA["recording_format"]
+    cfg = json.loads(meta["session_config"])
+    assert cfg["scene"] == "spring" and cfg["stiffness"] == 180.0 and cfg["servo"]["rate_hz"] == 10_000.0
+    assert cfg["backend"]["twin"]["hand"].startswith("push:depth=0.015")
+
+
+def test_the_name_lists_are_the_runtimes():
+    from rcube import session
+    assert session.SHIPPED_SCENES == ("wall", "box", "ice", "stick-slip", "texture", "viscous", "magnet")
+    assert set(session.SAFETY_KEYS) == set(session.SCHEMA["safety"])
+    assert {c["name"] for c in session.SCHEMA["tick_columns"]} == set(stepped(duration=0.01).telemetry)
+    assert set(session._INT_COLUMNS) == {"tick", "counts", "fault_bits"}
+    help_text = rcube_cmd("run", "--help").stdout
+    for name in session.SHIPPED_SCENES + session.FIELDS + tuple(session.INJECTABLE):
+        assert name in help_text, name
+
+
+def test_a_runtime_setting_error_names_the_setting():
+    with pytest.raises(ValueError, match="soft walls would cover the whole workspace") as e:
+        stepped(duration=0.01, safety={"wall_margin": 0.5})
+    assert e.value.setting == "safety.wall_margin"
