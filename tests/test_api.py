@@ -164,3 +164,15 @@ def test_optional_sections(tmp_path, dev):
         rcube.Device.from_toml_str(text.replace("max_speed_rpm = 600.0", ""), "p.toml")
     # sections are optional: a device without them has None
     assert rcube.Device.from_toml_str(ASYMMETRIC_TOML).params["motors"] is None
+
+
+def test_a_batch_error_carries_its_row():
+    dev = rcube.Device.prototype()
+    th = np.zeros((5, 3))
+    th[3, 1] = np.nan
+    with pytest.raises(ValueError, match=r"theta\[3, 1\] is NaN") as e:
+        dev.gravity_torque(th)
+    assert e.value.row == 3
+    with pytest.raises(ValueError, match="outside the workspace") as e:
+        dev.inverse_kinematics([[0.25, 0.2, 0.23], [0.30, 0.2, 0.23]])
+    assert e.value.row == 1

@@ -10,7 +10,6 @@ force the device applies to the hand (docs/MODEL.md §5).
 from __future__ import annotations
 
 import os
-import re
 from typing import Any
 
 import numpy as np
@@ -18,8 +17,6 @@ import numpy as np
 from . import _native
 
 _FRAMES = ("device", "world")
-_BATCH_ERR = re.compile(r"(\w+)@(\d+),(\d+)@")
-_STATE_ERR = re.compile(r"^state@(\d+)@: ")
 
 GRAVITY_PART_NAMES = ("platform_and_legs_normal", "legs_in_plane", "parallelograms", "total")
 TORQUE_PART_NAMES = (
@@ -86,19 +83,19 @@ class _Batch:
         try:
             out = fn(*args, **kwargs)
         except ValueError as e:
-            raise ValueError(self._message(str(e))) from None
+            if not hasattr(e, "row"):
+                raise
+            err = ValueError(self._message(e))
+            err.row = None if self.single else e.row
+            raise err from None
         return out[0] if self.single else out
 
-    def _message(self, msg: str) -> str:
-        def index(m: re.Match) -> str:
-            row, col = int(m.group(2)), int(m.group(3))
-            return f"{m.group(1)}[{col}]" if self.single else f"{m.group(1)}[{row}, {col}]"
-
-        msg = _BATCH_ERR.sub(index, msg)
-        m = _STATE_ERR.match(msg)
-        if m:
-            msg = msg[m.end():] if self.single else f"state {m.group(1)}: {msg[m.end():]}"
-        return msg
+    def _message(self, e: ValueError) -> str:
+        """The native error's place (its `row`, `input`, `col` attributes) in the caller's shape."""
+        if hasattr(e, "input"):
+            at = f"{e.input}[{e.col}]" if self.single else f"{e.input}[{e.row}, {e.col}]"
+            return f"{at} is {e.reason}"
+        return e.reason if self.single else f"state {e.row}: {e.reason}"
 
 
 class Device:

@@ -1,6 +1,7 @@
 //! Batched evaluation: N states as (N, 3) C-contiguous float64 arrays in, a flat result out,
 //! computed with the GIL released. Non-finite inputs and non-finite results are errors that
-//! name the state (the Python layer maps the flat index back to the caller's shape).
+//! name the state (as exception attributes, which the Python layer maps back to the caller's
+//! shape).
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
@@ -15,14 +16,37 @@ pub enum BatchError {
 }
 
 impl BatchError {
+    /// A ValueError whose attributes say where: `row` (the state), and for a bad input `input`,
+    /// `col` and `value`; `reason` is the message without the place, which the Python layer
+    /// names in the caller's shape.
     pub fn into_py(self) -> PyErr {
-        match self {
-            // "@row,col@" is parsed by the Python layer to name the index in the caller's shape.
-            BatchError::NotFinite { input, row, col, value } => {
-                PyValueError::new_err(format!("{input}@{row},{col}@ is {value}: inputs must be finite"))
+        Python::attach(|py| {
+            let err = match &self {
+                BatchError::NotFinite { input, row, col, value } => {
+                    PyValueError::new_err(format!("{input} row {row}, column {col} is {value}: inputs must be finite"))
+                }
+                BatchError::Model { row, message } => PyValueError::new_err(format!("state {row}: {message}")),
+            };
+            let v = err.value(py);
+            let set = |k: &str, x: Bound<'_, PyAny>| {
+                let _ = v.setattr(k, x);
+            };
+            match self {
+                BatchError::NotFinite { input, row, col, value } => {
+                    set("input", pyo3::types::PyString::new(py, input).into_any());
+                    set("row", row.into_pyobject(py).expect("an int").into_any());
+                    set("col", col.into_pyobject(py).expect("an int").into_any());
+                    set("value", value.into_pyobject(py).expect("a float").into_any());
+                    // The value as the message shows it (NaN, inf), and the reason.
+                    set("reason", pyo3::types::PyString::new(py, &format!("{value}: inputs must be finite")).into_any());
+                }
+                BatchError::Model { row, message } => {
+                    set("row", row.into_pyobject(py).expect("an int").into_any());
+                    set("reason", pyo3::types::PyString::new(py, &message).into_any());
+                }
             }
-            BatchError::Model { row, message } => PyValueError::new_err(format!("state@{row}@: {message}")),
-        }
+            err
+        })
     }
 }
 
