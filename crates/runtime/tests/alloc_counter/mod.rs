@@ -2,16 +2,20 @@
 //! the calling thread while `counted` runs (other threads of the harness do not disturb it).
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-thread_local! { static COUNT_HERE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) }; }
+// Both per thread: whether this thread counts, and its count, so that tests counting on
+// other threads at the same time add nothing here.
+thread_local! {
+    static COUNT_HERE: Cell<bool> = const { Cell::new(false) };
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         if COUNT_HERE.try_with(|c| c.get()).unwrap_or(false) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
+            let _ = ALLOCS.try_with(|n| n.set(n.get() + 1));
         }
         unsafe { System.alloc(l) }
     }
@@ -25,9 +29,9 @@ static GLOBAL: Counting = Counting;
 
 /// Run `f` and return its result with the number of allocations it made on this thread.
 pub fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = ALLOCS.with(Cell::get);
     COUNT_HERE.with(|c| c.set(true));
     let r = f();
     COUNT_HERE.with(|c| c.set(false));
-    (r, ALLOCS.load(Ordering::Relaxed) - before)
+    (r, ALLOCS.with(Cell::get) - before)
 }
