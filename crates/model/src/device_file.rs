@@ -6,14 +6,10 @@ use serde::Deserialize;
 
 use crate::device::{Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, LegParams, MotorParams, WristParams};
 use crate::error::DeviceError;
+use crate::units::{G, KG_MM2, MM, RPM};
 
 /// The device-file format this crate reads.
 pub const FORMAT_VERSION: u32 = 1;
-
-const MM: f64 = 1e-3;
-const G: f64 = 1e-3;
-const KG_MM2: f64 = 1e-6;
-const RPM: f64 = std::f64::consts::PI / 30.0;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -17,6 +17,7 @@ pub mod leg;
 pub mod poses;
 pub mod real;
 pub mod statics;
+pub mod units;
 mod validate;
 pub mod wrist;
 

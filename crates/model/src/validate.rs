@@ -3,8 +3,7 @@
 use crate::device::{Device, DeviceParams};
 use crate::error::DeviceError;
 use crate::frames::triad;
-
-const MM: f64 = 1e-3;
+use crate::units::{G, KG_MM2, MM, RPM};
 
 /// A value converted back to the file's units, rounded to 12 significant digits so that it
 /// reads as written (−15.7 g, not −15.699999999999998 after the round trip through SI).
@@ -48,7 +47,7 @@ pub fn check(p: &DeviceParams) -> Result<(), DeviceError> {
             reason: "must be zero or positive (its direction is −z(W))".into(),
         });
     }
-    positive("platform.mass_g".into(), p.platform_mass, 1e-3)?;
+    positive("platform.mass_g".into(), p.platform_mass, G)?;
     for (k, l) in p.legs.iter().enumerate() {
         let n = k + 1;
         let f = |name: &str| format!("leg{n}.{name}");
@@ -64,12 +63,12 @@ pub fn check(p: &DeviceParams) -> Result<(), DeviceError> {
             positive(f(name), v, MM)?;
         }
         for (name, v) in [("m1_g", l.m1), ("m2_g", l.m2), ("m3_g", l.m3), ("m4_g", l.m4), ("m5_g", l.m5)] {
-            positive(f(name), v, 1e-3)?;
+            positive(f(name), v, G)?;
         }
         for (name, v) in
             [("i1_kg_mm2", l.i1), ("i3_kg_mm2", l.i3), ("i4_kg_mm2", l.i4), ("i5_kg_mm2", l.i5), ("rotor_kg_mm2", l.rotor)]
         {
-            positive(f(name), v, 1e-6)?;
+            positive(f(name), v, KG_MM2)?;
         }
         for (name, v) in [("lm1_mm", l.lm1), ("lm3_mm", l.lm3)] {
             finite(f(name), v, MM)?;
@@ -115,7 +114,7 @@ pub fn check(p: &DeviceParams) -> Result<(), DeviceError> {
         positive("motors.torque_constant_nm_per_a".into(), m.torque_constant, 1.0)?;
         positive("motors.continuous_torque_nm".into(), m.continuous_torque, 1.0)?;
         positive("motors.peak_torque_nm".into(), m.peak_torque, 1.0)?;
-        positive("motors.max_speed_rpm".into(), m.max_speed, std::f64::consts::PI / 30.0)?;
+        positive("motors.max_speed_rpm".into(), m.max_speed, RPM)?;
         if m.peak_torque < m.continuous_torque {
             return Err(DeviceError::Invalid {
                 field: "motors.peak_torque_nm".into(),
