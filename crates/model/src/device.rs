@@ -79,6 +79,10 @@ impl Axis {
             Axis::Z => "z",
         }
     }
+    /// The axis of a name: "x", "y" or "z".
+    pub fn from_name(name: &str) -> Option<Axis> {
+        [Axis::X, Axis::Y, Axis::Z].into_iter().find(|a| a.name() == name)
+    }
 }
 
 /// Base orientation: C(W,R) = R_z(alpha) · R_y(−gamma) · R_x(beta) (MODEL.md §1), gravity g.

@@ -1,117 +1,321 @@
 //! The TOML device file: its schema (paper units: mm, g, kg·mm², degrees), unknown keys
 //! rejected, converted to SI `DeviceParams`. The format is versioned: later versions add
 //! sections (motors, sensors, friction) beside these.
+//!
+//! The schema is written once, a [`table!`] per table of the file: each key with the parameter
+//! it sets, its unit, what its value must be and its default if it has one. From that list come
+//! the serde struct that reads the table, its conversion to SI, and the parameter struct's
+//! `fields()`: the (field, value) pairs that [`to_toml_string`] writes, `validate::check` checks
+//! and Python's `Device.params` shows.
 
 use serde::Deserialize;
 
 use crate::device::{Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, LegParams, MotorParams, WristParams};
 use crate::error::DeviceError;
-use crate::units::{G, KG_MM2, MM, RPM};
+use crate::units::Unit;
 
 /// The device-file format this crate reads.
 pub const FORMAT_VERSION: u32 = 1;
 
+/// What the value of a field must be (`validate::check`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rule {
+    Finite,
+    /// Finite and above zero (a count: not zero).
+    Positive,
+    /// Finite and not below zero.
+    NonNegative,
+    /// Finite and not zero.
+    NonZero,
+    /// Whatever the file can say (the wrist axes: the loader reads only x, y and z).
+    Any,
+}
+
+/// One key of a table of the device file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Field {
+    /// As written in the file, e.g. `m4_g`.
+    pub key: &'static str,
+    /// The parameter it sets: the field of the parameter struct, e.g. `m4` of `LegParams`.
+    pub name: &'static str,
+    pub unit: Unit,
+    pub rule: Rule,
+    /// Why the rule, where a message should say it (empty if it goes without saying).
+    pub note: &'static str,
+}
+
+/// The value of a field, in SI.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Value {
+    Number(f64),
+    /// The numbers of a fixed-size array (a pair, a triple).
+    Numbers(Vec<f64>),
+    /// An optional field that is not given.
+    Absent,
+    Count(u32),
+    Axes([Axis; 3]),
+}
+
+impl From<f64> for Value {
+    fn from(x: f64) -> Value {
+        Value::Number(x)
+    }
+}
+
+impl<const N: usize> From<[f64; N]> for Value {
+    fn from(x: [f64; N]) -> Value {
+        Value::Numbers(x.to_vec())
+    }
+}
+
+impl From<Option<f64>> for Value {
+    fn from(x: Option<f64>) -> Value {
+        x.map_or(Value::Absent, Value::Number)
+    }
+}
+
+impl From<u32> for Value {
+    fn from(n: u32) -> Value {
+        Value::Count(n)
+    }
+}
+
+impl From<[Axis; 3]> for Value {
+    fn from(a: [Axis; 3]) -> Value {
+        Value::Axes(a)
+    }
+}
+
+/// A key of a table being read, for the messages: `prefix.key` names it (`leg2.m4_g`) and
+/// `[table]` is where to give it (`[leg2] or [leg]`).
+struct At<'a> {
+    prefix: &'a str,
+    key: &'static str,
+    table: &'a str,
+}
+
+impl At<'_> {
+    fn field(&self) -> String {
+        format!("{}.{}", self.prefix, self.key)
+    }
+    fn missing(&self) -> DeviceError {
+        DeviceError::Missing { field: self.field(), table: self.table.into() }
+    }
+}
+
+/// A parameter from the value its key has in the file (`None`: the key is not there).
+trait FromFile<F>: Sized {
+    fn from_file(v: Option<F>, unit: Unit, at: &At) -> Result<Self, DeviceError>;
+}
+
+impl FromFile<f64> for f64 {
+    fn from_file(v: Option<f64>, unit: Unit, at: &At) -> Result<f64, DeviceError> {
+        v.map(|x| unit.to_si(x)).ok_or_else(|| at.missing())
+    }
+}
+
+impl<const N: usize> FromFile<[f64; N]> for [f64; N] {
+    fn from_file(v: Option<[f64; N]>, unit: Unit, at: &At) -> Result<[f64; N], DeviceError> {
+        v.map(|x| x.map(|x| unit.to_si(x))).ok_or_else(|| at.missing())
+    }
+}
+
+/// An optional field: absent is `None`.
+impl FromFile<f64> for Option<f64> {
+    fn from_file(v: Option<f64>, unit: Unit, _: &At) -> Result<Option<f64>, DeviceError> {
+        Ok(v.map(|x| unit.to_si(x)))
+    }
+}
+
+impl FromFile<u32> for u32 {
+    fn from_file(v: Option<u32>, _: Unit, at: &At) -> Result<u32, DeviceError> {
+        v.ok_or_else(|| at.missing())
+    }
+}
+
+impl FromFile<[String; 3]> for [Axis; 3] {
+    fn from_file(v: Option<[String; 3]>, _: Unit, at: &At) -> Result<[Axis; 3], DeviceError> {
+        let names = v.ok_or_else(|| at.missing())?;
+        let mut axes = [Axis::Z; 3];
+        for (j, name) in names.iter().enumerate() {
+            axes[j] = Axis::from_name(name).ok_or_else(|| DeviceError::Invalid {
+                field: format!("{}[{j}]", at.field()),
+                value: format!("{name:?}"),
+                reason: "must be \"x\", \"y\" or \"z\" (a world axis)".into(),
+            })?;
+        }
+        Ok(axes)
+    }
+}
+
+/// One table of the device file and the parameter struct it fills. A line per key:
+/// `key: type in the file => parameter, unit, rule` and, for a key that may be left out,
+/// `= default` (in the file's unit). Makes the serde struct `$file` that reads the table,
+/// every key optional so that a missing one is named with its table, and on `$params` the
+/// list `FIELDS` and `fields()`, each field with its value.
+macro_rules! table {
+    ($file:ident => $params:ident {
+        $($key:ident: $ty:ty => $name:ident, $unit:ident, $rule:ident $(($note:literal))? $(= $default:expr)?;)+
+    }) => {
+        #[derive(Deserialize, Default, Clone)]
+        #[serde(deny_unknown_fields)]
+        struct $file {
+            $($key: Option<$ty>,)+
+        }
+
+        impl $file {
+            /// Each key as given here, else as given in `under` (a `[legN]` table over `[leg]`).
+            #[allow(dead_code)] // only the leg tables are layered
+            fn over(self, under: &$file) -> $file {
+                $file { $($key: self.$key.or_else(|| under.$key.clone()),)+ }
+            }
+
+            /// In SI; `prefix` and `table` name a missing key (`leg2`, `leg2] or [leg`).
+            fn to_si(&self, prefix: &str, table: &str) -> Result<$params, DeviceError> {
+                Ok($params {
+                    $($name: FromFile::from_file(
+                        self.$key.clone()$(.or(Some($default)))?,
+                        Unit::$unit,
+                        &At { prefix, key: stringify!($key), table },
+                    )?,)+
+                })
+            }
+        }
+
+        impl $params {
+            /// The keys of its table in the device file, in the file's order.
+            pub const FIELDS: &'static [Field] = &[$(Field {
+                key: stringify!($key),
+                name: stringify!($name),
+                unit: Unit::$unit,
+                rule: Rule::$rule,
+                note: concat!($($note)?),
+            },)+];
+
+            /// Each field with its value, in the order of `FIELDS`.
+            pub fn fields(&self) -> Vec<(&'static Field, Value)> {
+                Self::FIELDS.iter().zip([$(Value::from(self.$name)),+]).collect()
+            }
+        }
+    };
+}
+
+table!(FileBase => BaseParams {
+    beta_deg: f64 => beta, Deg, Finite;
+    gamma_deg: f64 => gamma, Deg, Finite;
+    alpha_deg: f64 => alpha, Deg, Finite = 0.0;
+    gravity_m_s2: f64 => gravity, One, NonNegative("its direction is −z(W)") = 9.81;
+});
+
+/// `[platform]` sets one parameter of `DeviceParams`.
+struct Platform {
+    platform_mass: f64,
+}
+
+table!(FilePlatform => Platform {
+    mass_g: f64 => platform_mass, G, Positive;
+});
+
+table!(FileLeg => LegParams {
+    s_mm: f64 => s, Mm, Positive;
+    workspace_mm: f64 => workspace, Mm, Positive;
+    l1_mm: f64 => l1, Mm, Positive;
+    l2_mm: f64 => l2, Mm, Positive;
+    l3_mm: f64 => l3, Mm, Positive;
+    l4_mm: f64 => l4, Mm, Positive;
+    l5_mm: f64 => l5, Mm, Positive;
+    m1_g: f64 => m1, G, Positive;
+    m2_g: f64 => m2, G, Positive;
+    m3_g: f64 => m3, G, Positive;
+    m4_g: f64 => m4, G, Positive;
+    m5_g: f64 => m5, G, Positive;
+    i1_kg_mm2: f64 => i1, KgMm2, Positive;
+    i3_kg_mm2: f64 => i3, KgMm2, Positive;
+    i4_kg_mm2: f64 => i4, KgMm2, Positive;
+    i5_kg_mm2: f64 => i5, KgMm2, Positive;
+    rotor_kg_mm2: f64 => rotor, KgMm2, Positive;
+    lm1_mm: f64 => lm1, Mm, Finite;
+    lm3_mm: f64 => lm3, Mm, Finite;
+    lm4_mm: [f64; 2] => lm4, Mm, Finite;
+    lm5_mm: [f64; 2] => lm5, Mm, Finite;
+    coupler_joint_mm: [f64; 2] => coupler_joint, Mm, Finite;
+    platform_joint_mm: [f64; 2] => platform_joint, Mm, Finite;
+});
+
+table!(FileWrist => WristParams {
+    axes: [String; 3] => axes, One, Any;
+    gain_deg_per_unit: [f64; 3] => gain, Deg, NonZero;
+    offset: [f64; 3] => offset, One, Finite;
+    resolution: f64 => resolution, One, Positive;
+});
+
+/// `[validation]` sets one parameter of `DeviceParams`.
+struct Validation {
+    singularity_margin: f64,
+}
+
+table!(FileValidation => Validation {
+    singularity_margin_mm: f64 => singularity_margin, Mm, NonNegative = 5.0;
+});
+
+table!(FileMotors => MotorParams {
+    torque_constant_nm_per_a: f64 => torque_constant, One, Positive;
+    continuous_torque_nm: f64 => continuous_torque, One, Positive;
+    peak_torque_nm: f64 => peak_torque, One, Positive;
+    max_speed_rpm: f64 => max_speed, Rpm, Positive;
+});
+
+table!(FileFriction => FrictionParams {
+    viscous_nm_s_per_rad: f64 => viscous, One, NonNegative;
+    coulomb_nm: f64 => coulomb, One, NonNegative;
+});
+
+table!(FileEncoders => EncoderParams {
+    counts_per_turn: u32 => counts_per_turn, One, Positive;
+});
+
+/// The whole file: the tables a device needs are empty when absent (their keys are then named
+/// as missing); the optional sections are `None`.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FileDoc {
     #[allow(dead_code)]
     format_version: toml::Value,
     name: Option<String>,
-    base: Option<FileBase>,
-    platform: Option<FilePlatform>,
-    leg: Option<FileLeg>,
-    leg1: Option<FileLeg>,
-    leg2: Option<FileLeg>,
-    leg3: Option<FileLeg>,
-    wrist: Option<FileWrist>,
-    validation: Option<FileValidation>,
+    #[serde(default)]
+    base: FileBase,
+    #[serde(default)]
+    platform: FilePlatform,
+    #[serde(default)]
+    leg: FileLeg,
+    #[serde(default)]
+    leg1: FileLeg,
+    #[serde(default)]
+    leg2: FileLeg,
+    #[serde(default)]
+    leg3: FileLeg,
+    #[serde(default)]
+    wrist: FileWrist,
+    #[serde(default)]
+    validation: FileValidation,
     motors: Option<FileMotors>,
     friction: Option<FileFriction>,
     encoders: Option<FileEncoders>,
 }
 
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FileMotors {
-    torque_constant_nm_per_a: Option<f64>,
-    continuous_torque_nm: Option<f64>,
-    peak_torque_nm: Option<f64>,
-    max_speed_rpm: Option<f64>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FileFriction {
-    viscous_nm_s_per_rad: Option<f64>,
-    coulomb_nm: Option<f64>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FileEncoders {
-    counts_per_turn: Option<u32>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FileBase {
-    beta_deg: Option<f64>,
-    gamma_deg: Option<f64>,
-    alpha_deg: Option<f64>,
-    gravity_m_s2: Option<f64>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FilePlatform {
-    mass_g: Option<f64>,
-}
-
-#[derive(Deserialize, Default, Clone)]
-#[serde(deny_unknown_fields)]
-struct FileLeg {
-    s_mm: Option<f64>,
-    workspace_mm: Option<f64>,
-    l1_mm: Option<f64>,
-    l2_mm: Option<f64>,
-    l3_mm: Option<f64>,
-    l4_mm: Option<f64>,
-    l5_mm: Option<f64>,
-    m1_g: Option<f64>,
-    m2_g: Option<f64>,
-    m3_g: Option<f64>,
-    m4_g: Option<f64>,
-    m5_g: Option<f64>,
-    i1_kg_mm2: Option<f64>,
-    i3_kg_mm2: Option<f64>,
-    i4_kg_mm2: Option<f64>,
-    i5_kg_mm2: Option<f64>,
-    rotor_kg_mm2: Option<f64>,
-    lm1_mm: Option<f64>,
-    lm3_mm: Option<f64>,
-    lm4_mm: Option<[f64; 2]>,
-    lm5_mm: Option<[f64; 2]>,
-    coupler_joint_mm: Option<[f64; 2]>,
-    platform_joint_mm: Option<[f64; 2]>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FileWrist {
-    axes: Option<[String; 3]>,
-    gain_deg_per_unit: Option<[f64; 3]>,
-    offset: Option<[f64; 3]>,
-    resolution: Option<f64>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FileValidation {
-    singularity_margin_mm: Option<f64>,
-}
-
-fn need<T: Clone>(v: &Option<T>, field: &str, table: &str) -> Result<T, DeviceError> {
-    v.clone().ok_or_else(|| DeviceError::Missing { field: field.into(), table: table.into() })
+/// The tables of a device file that `p` fills, in the file's order, with their fields' values.
+pub(crate) fn tables(p: &DeviceParams) -> Vec<(String, Vec<(&'static Field, Value)>)> {
+    let mut t = vec![
+        ("base".to_string(), p.base.fields()),
+        ("platform".to_string(), Platform { platform_mass: p.platform_mass }.fields()),
+    ];
+    t.extend(p.legs.iter().enumerate().map(|(k, l)| (format!("leg{}", k + 1), l.fields())));
+    t.push(("wrist".into(), p.wrist.fields()));
+    t.push(("validation".into(), Validation { singularity_margin: p.singularity_margin }.fields()));
+    t.extend(p.motors.iter().map(|m| ("motors".into(), m.fields())));
+    t.extend(p.friction.iter().map(|f| ("friction".into(), f.fields())));
+    t.extend(p.encoders.iter().map(|e| ("encoders".into(), e.fields())));
+    t
 }
 
 /// Read and validate a device file; every error is prefixed with the file's path.
@@ -129,130 +333,27 @@ pub fn from_toml_str(text: &str, origin: &str) -> Result<Device, DeviceError> {
 
 /// Parse a device file into SI parameters (not yet validated beyond presence and syntax).
 pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
+    let syntax = |e: toml::de::Error| DeviceError::Syntax(e.to_string().trim().into());
     // The version first, so that a file of another version is not reported as typos.
-    let table: toml::Table = toml::from_str(text).map_err(|e| DeviceError::Syntax(e.to_string().trim().into()))?;
+    let table: toml::Table = toml::from_str(text).map_err(syntax)?;
     match table.get("format_version") {
         None => return Err(DeviceError::Missing { field: "format_version".into(), table: "top level".into() }),
         Some(toml::Value::Integer(v)) if *v == FORMAT_VERSION as i64 => {}
         Some(v) => return Err(DeviceError::Version { found: v.to_string(), supported: FORMAT_VERSION }),
     }
-    let doc: FileDoc = toml::from_str(text).map_err(|e| DeviceError::Syntax(e.to_string().trim().into()))?;
-
-    let base = doc.base.as_ref().ok_or_else(|| DeviceError::Missing { field: "base".into(), table: "base".into() })?;
-    let base = BaseParams {
-        beta: need(&base.beta_deg, "base.beta_deg", "base")?.to_radians(),
-        gamma: need(&base.gamma_deg, "base.gamma_deg", "base")?.to_radians(),
-        alpha: base.alpha_deg.unwrap_or(0.0).to_radians(),
-        gravity: base.gravity_m_s2.unwrap_or(9.81),
-    };
-    let platform = doc
-        .platform
-        .as_ref()
-        .ok_or_else(|| DeviceError::Missing { field: "platform.mass_g".into(), table: "platform".into() })?;
-    let platform_mass = need(&platform.mass_g, "platform.mass_g", "platform")? * G;
-
-    let common = doc.leg.clone().unwrap_or_default();
-    let per_leg = [&doc.leg1, &doc.leg2, &doc.leg3];
-    let mut legs = Vec::with_capacity(3);
-    for (k, own) in per_leg.iter().enumerate() {
-        legs.push(leg_params(k + 1, &common, own.as_ref())?);
-    }
-    let legs: [LegParams; 3] = legs.try_into().map_err(|_| DeviceError::Syntax("three legs".into()))?;
-
-    let wrist = doc.wrist.as_ref().ok_or_else(|| DeviceError::Missing { field: "wrist".into(), table: "wrist".into() })?;
-    let axes_txt = need(&wrist.axes, "wrist.axes", "wrist")?;
-    let mut axes = [Axis::Z; 3];
-    for (j, a) in axes_txt.iter().enumerate() {
-        axes[j] = match a.as_str() {
-            "x" => Axis::X,
-            "y" => Axis::Y,
-            "z" => Axis::Z,
-            other => {
-                return Err(DeviceError::Invalid {
-                    field: format!("wrist.axes[{j}]"),
-                    value: format!("{other:?}"),
-                    reason: "must be \"x\", \"y\" or \"z\" (a world axis)".into(),
-                })
-            }
-        };
-    }
-    let gain_deg = need(&wrist.gain_deg_per_unit, "wrist.gain_deg_per_unit", "wrist")?;
-    let wrist = WristParams {
-        axes,
-        gain: gain_deg.map(f64::to_radians),
-        offset: need(&wrist.offset, "wrist.offset", "wrist")?,
-        resolution: wrist.resolution,
-    };
-    let margin = doc.validation.as_ref().and_then(|v| v.singularity_margin_mm).unwrap_or(5.0) * MM;
-
-    let motors = match &doc.motors {
-        None => None,
-        Some(m) => Some(MotorParams {
-            torque_constant: need(&m.torque_constant_nm_per_a, "motors.torque_constant_nm_per_a", "motors")?,
-            continuous_torque: need(&m.continuous_torque_nm, "motors.continuous_torque_nm", "motors")?,
-            peak_torque: need(&m.peak_torque_nm, "motors.peak_torque_nm", "motors")?,
-            max_speed: need(&m.max_speed_rpm, "motors.max_speed_rpm", "motors")? * RPM,
-        }),
-    };
-    let friction = match &doc.friction {
-        None => None,
-        Some(f) => Some(FrictionParams {
-            viscous: need(&f.viscous_nm_s_per_rad, "friction.viscous_nm_s_per_rad", "friction")?,
-            coulomb: need(&f.coulomb_nm, "friction.coulomb_nm", "friction")?,
-        }),
-    };
-    let encoders = match &doc.encoders {
-        None => None,
-        Some(e) => Some(EncoderParams { counts_per_turn: need(&e.counts_per_turn, "encoders.counts_per_turn", "encoders")? }),
-    };
+    let doc: FileDoc = toml::from_str(text).map_err(syntax)?;
+    // Leg k: its own table's values over the shared [leg] table's.
+    let leg = |k: usize, own: &FileLeg| own.clone().over(&doc.leg).to_si(&format!("leg{k}"), &format!("leg{k}] or [leg"));
     Ok(DeviceParams {
-        name: doc.name.unwrap_or_else(|| "unnamed device".into()),
-        base,
-        platform_mass,
-        legs,
-        wrist,
-        singularity_margin: margin,
-        motors,
-        friction,
-        encoders,
-    })
-}
-
-/// Leg `k` (1-based): its own table's values over the shared `[leg]` table's.
-fn leg_params(k: usize, common: &FileLeg, own: Option<&FileLeg>) -> Result<LegParams, DeviceError> {
-    let table = format!("leg{k}] or [leg");
-    macro_rules! get {
-        ($f:ident) => {
-            own.and_then(|o| o.$f.clone())
-                .or_else(|| common.$f.clone())
-                .ok_or_else(|| DeviceError::Missing { field: format!("leg{}.{}", k, stringify!($f)), table: table.clone() })?
-        };
-    }
-    let pair = |v: [f64; 2]| [v[0] * MM, v[1] * MM];
-    Ok(LegParams {
-        s: get!(s_mm) * MM,
-        workspace: get!(workspace_mm) * MM,
-        l1: get!(l1_mm) * MM,
-        l2: get!(l2_mm) * MM,
-        l3: get!(l3_mm) * MM,
-        l4: get!(l4_mm) * MM,
-        l5: get!(l5_mm) * MM,
-        m1: get!(m1_g) * G,
-        m2: get!(m2_g) * G,
-        m3: get!(m3_g) * G,
-        m4: get!(m4_g) * G,
-        m5: get!(m5_g) * G,
-        i1: get!(i1_kg_mm2) * KG_MM2,
-        i3: get!(i3_kg_mm2) * KG_MM2,
-        i4: get!(i4_kg_mm2) * KG_MM2,
-        i5: get!(i5_kg_mm2) * KG_MM2,
-        rotor: get!(rotor_kg_mm2) * KG_MM2,
-        lm1: get!(lm1_mm) * MM,
-        lm3: get!(lm3_mm) * MM,
-        lm4: pair(get!(lm4_mm)),
-        lm5: pair(get!(lm5_mm)),
-        coupler_joint: pair(get!(coupler_joint_mm)),
-        platform_joint: pair(get!(platform_joint_mm)),
+        name: doc.name.clone().unwrap_or_else(|| "unnamed device".into()),
+        base: doc.base.to_si("base", "base")?,
+        platform_mass: doc.platform.to_si("platform", "platform")?.platform_mass,
+        legs: [leg(1, &doc.leg1)?, leg(2, &doc.leg2)?, leg(3, &doc.leg3)?],
+        wrist: doc.wrist.to_si("wrist", "wrist")?,
+        singularity_margin: doc.validation.to_si("validation", "validation")?.singularity_margin,
+        motors: doc.motors.as_ref().map(|m| m.to_si("motors", "motors")).transpose()?,
+        friction: doc.friction.as_ref().map(|f| f.to_si("friction", "friction")).transpose()?,
+        encoders: doc.encoders.as_ref().map(|e| e.to_si("encoders", "encoders")).transpose()?,
     })
 }
 
@@ -260,81 +361,23 @@ fn leg_params(k: usize, common: &FileLeg, own: Option<&FileLeg>) -> Result<LegPa
 /// A device read from a file writes back exactly; parameters set in code may move by an ulp
 /// (the mm ↔ m and degree ↔ radian conversions do not invert exactly).
 pub fn to_toml_string(p: &DeviceParams) -> String {
-    use std::fmt::Write;
-    let mut s = String::new();
-    let _ = writeln!(s, "format_version = {FORMAT_VERSION}\nname = {:?}\n", p.name);
-    let _ = writeln!(
-        s,
-        "[base]\nbeta_deg = {:?}\ngamma_deg = {:?}\nalpha_deg = {:?}\ngravity_m_s2 = {:?}\n",
-        p.base.beta.to_degrees(),
-        p.base.gamma.to_degrees(),
-        p.base.alpha.to_degrees(),
-        p.base.gravity
-    );
-    let _ = writeln!(s, "[platform]\nmass_g = {:?}\n", p.platform_mass / G);
-    for (k, l) in p.legs.iter().enumerate() {
-        let pr = |v: [f64; 2]| format!("[{:?}, {:?}]", v[0] / MM, v[1] / MM);
-        let _ = writeln!(s, "[leg{}]", k + 1);
-        for (key, v) in [
-            ("s_mm", l.s / MM),
-            ("workspace_mm", l.workspace / MM),
-            ("l1_mm", l.l1 / MM),
-            ("l2_mm", l.l2 / MM),
-            ("l3_mm", l.l3 / MM),
-            ("l4_mm", l.l4 / MM),
-            ("l5_mm", l.l5 / MM),
-            ("m1_g", l.m1 / G),
-            ("m2_g", l.m2 / G),
-            ("m3_g", l.m3 / G),
-            ("m4_g", l.m4 / G),
-            ("m5_g", l.m5 / G),
-            ("i1_kg_mm2", l.i1 / KG_MM2),
-            ("i3_kg_mm2", l.i3 / KG_MM2),
-            ("i4_kg_mm2", l.i4 / KG_MM2),
-            ("i5_kg_mm2", l.i5 / KG_MM2),
-            ("rotor_kg_mm2", l.rotor / KG_MM2),
-            ("lm1_mm", l.lm1 / MM),
-            ("lm3_mm", l.lm3 / MM),
-        ] {
-            let _ = writeln!(s, "{key} = {v:?}");
-        }
-        let _ = writeln!(s, "lm4_mm = {}\nlm5_mm = {}", pr(l.lm4), pr(l.lm5));
-        let _ = writeln!(s, "coupler_joint_mm = {}\nplatform_joint_mm = {}\n", pr(l.coupler_joint), pr(l.platform_joint));
-    }
-    let w = &p.wrist;
-    let _ = writeln!(
-        s,
-        "[wrist]\naxes = [{:?}, {:?}, {:?}]\ngain_deg_per_unit = [{:?}, {:?}, {:?}]\noffset = [{:?}, {:?}, {:?}]",
-        w.axes[0].name(),
-        w.axes[1].name(),
-        w.axes[2].name(),
-        w.gain[0].to_degrees(),
-        w.gain[1].to_degrees(),
-        w.gain[2].to_degrees(),
-        w.offset[0],
-        w.offset[1],
-        w.offset[2]
-    );
-    if let Some(r) = w.resolution {
-        let _ = writeln!(s, "resolution = {r:?}");
-    }
-    let _ = writeln!(s);
-    let _ = writeln!(s, "[validation]\nsingularity_margin_mm = {:?}", p.singularity_margin / MM);
-    if let Some(m) = &p.motors {
-        let _ = writeln!(
-            s,
-            "\n[motors]\ntorque_constant_nm_per_a = {:?}\ncontinuous_torque_nm = {:?}\npeak_torque_nm = {:?}\nmax_speed_rpm = {:?}",
-            m.torque_constant,
-            m.continuous_torque,
-            m.peak_torque,
-            m.max_speed / RPM
-        );
-    }
-    if let Some(f) = &p.friction {
-        let _ = writeln!(s, "\n[friction]\nviscous_nm_s_per_rad = {:?}\ncoulomb_nm = {:?}", f.viscous, f.coulomb);
-    }
-    if let Some(e) = &p.encoders {
-        let _ = writeln!(s, "\n[encoders]\ncounts_per_turn = {}", e.counts_per_turn);
-    }
-    s
+    let head = format!("format_version = {FORMAT_VERSION}\nname = {:?}\n", p.name);
+    let tables = tables(p).into_iter().map(|(table, fields)| {
+        let lines: String =
+            fields.iter().filter_map(|(f, v)| toml_value(f.unit, v).map(|v| format!("{} = {v}\n", f.key))).collect();
+        format!("[{table}]\n{lines}")
+    });
+    std::iter::once(head).chain(tables).collect::<Vec<_>>().join("\n")
+}
+
+/// A value as the device file writes it in `unit`; `None` for an optional one not given.
+fn toml_value(unit: Unit, v: &Value) -> Option<String> {
+    let number = |x: f64| format!("{:?}", unit.from_si(x));
+    Some(match v {
+        Value::Number(x) => number(*x),
+        Value::Numbers(xs) => format!("[{}]", xs.iter().map(|x| number(*x)).collect::<Vec<_>>().join(", ")),
+        Value::Absent => return None,
+        Value::Count(n) => n.to_string(),
+        Value::Axes(axes) => format!("[{}]", axes.map(|a| format!("{:?}", a.name())).join(", ")),
+    })
 }

@@ -1,120 +1,79 @@
 //! Validation of a device description. Messages use the device file's names and units.
 
 use crate::device::{Device, DeviceParams};
+use crate::device_file::{self, Field, Rule, Value};
 use crate::error::DeviceError;
 use crate::frames::triad;
-use crate::units::{G, KG_MM2, MM, RPM};
+use crate::units::{Unit, MM};
 
 /// A value converted back to the file's units, rounded to 12 significant digits so that it
-/// reads as written (−15.7 g, not −15.699999999999998 after the round trip through SI).
-pub(crate) fn as_written(v: f64, scale: f64) -> f64 {
-    let x = v / scale;
-    if !x.is_finite() || x == 0.0 {
+/// reads as written (−15.7 g, not −15.699999999999998 after the round trip through SI). A
+/// value that was not converted is shown as it is.
+pub(crate) fn as_written(v: f64, unit: Unit) -> f64 {
+    let x = unit.from_si(v);
+    if unit == Unit::One || !x.is_finite() || x == 0.0 {
         return x;
     }
     format!("{x:.11e}").parse().unwrap_or(x)
 }
 
-fn finite(field: String, v: f64, scale: f64) -> Result<(), DeviceError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(DeviceError::NotFinite { field, value: as_written(v, scale) })
+/// One number of field `f`, named `field` in the messages, against the field's rule.
+fn check_number(field: String, f: &Field, x: f64) -> Result<(), DeviceError> {
+    let value = as_written(x, f.unit);
+    if !x.is_finite() {
+        return Err(DeviceError::NotFinite { field, value });
+    }
+    let reason = match f.rule {
+        Rule::Positive if x <= 0.0 => return Err(DeviceError::NotPositive { field, value }),
+        Rule::NonNegative if x < 0.0 => "must be zero or positive",
+        Rule::NonZero if x == 0.0 => "must not be zero",
+        _ => return Ok(()),
+    };
+    let reason = if f.note.is_empty() { reason.to_string() } else { format!("{reason} ({})", f.note) };
+    Err(DeviceError::Invalid { field, value: value.to_string(), reason })
+}
+
+fn check_field(field: String, f: &Field, v: &Value) -> Result<(), DeviceError> {
+    match v {
+        Value::Number(x) => check_number(field, f, *x),
+        Value::Numbers(xs) => xs.iter().enumerate().try_for_each(|(j, x)| check_number(format!("{field}[{j}]"), f, *x)),
+        Value::Count(0) if f.rule == Rule::Positive => {
+            Err(DeviceError::Invalid { field, value: "0".into(), reason: "must be positive".into() })
+        }
+        Value::Count(_) | Value::Absent | Value::Axes(_) => Ok(()),
     }
 }
 
-fn positive(field: String, v: f64, scale: f64) -> Result<(), DeviceError> {
-    finite(field.clone(), v, scale)?;
-    if v > 0.0 {
-        Ok(())
-    } else {
-        Err(DeviceError::NotPositive { field, value: as_written(v, scale) })
-    }
-}
-
-/// Presence is the loader's job; this checks values: finite, positive where physical,
-/// parallelograms closed, cranks able to reach the workspace.
+/// Presence is the loader's job; this checks values: each field against its rule in the
+/// device file's schema, then the relations between fields: parallelograms closed, cranks able
+/// to reach the workspace, peak torque not below the continuous.
 pub fn check(p: &DeviceParams) -> Result<(), DeviceError> {
-    let b = &p.base;
-    finite("base.beta_deg".into(), b.beta.to_degrees(), 1.0)?;
-    finite("base.gamma_deg".into(), b.gamma.to_degrees(), 1.0)?;
-    finite("base.alpha_deg".into(), b.alpha.to_degrees(), 1.0)?;
-    finite("base.gravity_m_s2".into(), b.gravity, 1.0)?;
-    if b.gravity < 0.0 {
-        return Err(DeviceError::Invalid {
-            field: "base.gravity_m_s2".into(),
-            value: b.gravity.to_string(),
-            reason: "must be zero or positive (its direction is −z(W))".into(),
-        });
+    for (table, fields) in device_file::tables(p) {
+        for (f, v) in &fields {
+            check_field(format!("{table}.{}", f.key), f, v)?;
+        }
     }
-    positive("platform.mass_g".into(), p.platform_mass, G)?;
     for (k, l) in p.legs.iter().enumerate() {
         let n = k + 1;
-        let f = |name: &str| format!("leg{n}.{name}");
-        for (name, v) in [
-            ("s_mm", l.s),
-            ("workspace_mm", l.workspace),
-            ("l1_mm", l.l1),
-            ("l2_mm", l.l2),
-            ("l3_mm", l.l3),
-            ("l4_mm", l.l4),
-            ("l5_mm", l.l5),
-        ] {
-            positive(f(name), v, MM)?;
-        }
-        for (name, v) in [("m1_g", l.m1), ("m2_g", l.m2), ("m3_g", l.m3), ("m4_g", l.m4), ("m5_g", l.m5)] {
-            positive(f(name), v, G)?;
-        }
-        for (name, v) in
-            [("i1_kg_mm2", l.i1), ("i3_kg_mm2", l.i3), ("i4_kg_mm2", l.i4), ("i5_kg_mm2", l.i5), ("rotor_kg_mm2", l.rotor)]
-        {
-            positive(f(name), v, KG_MM2)?;
-        }
-        for (name, v) in [("lm1_mm", l.lm1), ("lm3_mm", l.lm3)] {
-            finite(f(name), v, MM)?;
-        }
-        for (name, v) in
-            [("lm4_mm", l.lm4), ("lm5_mm", l.lm5), ("coupler_joint_mm", l.coupler_joint), ("platform_joint_mm", l.platform_joint)]
-        {
-            for (j, x) in v.iter().enumerate() {
-                finite(format!("leg{n}.{name}[{j}]"), *x, MM)?;
-            }
-        }
         // The coupler translates only if links i1 and i3 form a parallelogram (§3).
         if (l.l3 - l.l1).abs() > 1e-9 {
             return Err(DeviceError::Invalid {
-                field: f("l3_mm"),
-                value: format!("{}", as_written(l.l3, MM)),
-                reason: format!("must equal l1_mm = {} (links i1 and i3 form a parallelogram)", as_written(l.l1, MM)),
+                field: format!("leg{n}.l3_mm"),
+                value: format!("{}", as_written(l.l3, Unit::Mm)),
+                reason: format!("must equal l1_mm = {} (links i1 and i3 form a parallelogram)", as_written(l.l1, Unit::Mm)),
             });
         }
         // Eq. (2): W = 2 l1 sin(θ_T/2) needs θ_T/2 < 90°.
         if l.workspace >= 2.0 * l.l1 {
             return Err(DeviceError::Unreachable {
                 leg: n,
-                side_mm: as_written(l.workspace, MM),
-                l1_mm: as_written(l.l1, MM),
-                min_l1_mm: as_written(l.workspace / 2.0, MM),
-            });
-        }
-    }
-    for j in 0..3 {
-        let w = &p.wrist;
-        finite(format!("wrist.gain_deg_per_unit[{j}]"), w.gain[j].to_degrees(), 1.0)?;
-        finite(format!("wrist.offset[{j}]"), w.offset[j], 1.0)?;
-        if w.gain[j] == 0.0 {
-            return Err(DeviceError::Invalid {
-                field: format!("wrist.gain_deg_per_unit[{j}]"),
-                value: "0".into(),
-                reason: "must not be zero".into(),
+                side_mm: as_written(l.workspace, Unit::Mm),
+                l1_mm: as_written(l.l1, Unit::Mm),
+                min_l1_mm: as_written(l.workspace / 2.0, Unit::Mm),
             });
         }
     }
     if let Some(m) = &p.motors {
-        positive("motors.torque_constant_nm_per_a".into(), m.torque_constant, 1.0)?;
-        positive("motors.continuous_torque_nm".into(), m.continuous_torque, 1.0)?;
-        positive("motors.peak_torque_nm".into(), m.peak_torque, 1.0)?;
-        positive("motors.max_speed_rpm".into(), m.max_speed, RPM)?;
         if m.peak_torque < m.continuous_torque {
             return Err(DeviceError::Invalid {
                 field: "motors.peak_torque_nm".into(),
@@ -122,38 +81,6 @@ pub fn check(p: &DeviceParams) -> Result<(), DeviceError> {
                 reason: format!("must be at least continuous_torque_nm = {}", m.continuous_torque),
             });
         }
-    }
-    if let Some(f) = &p.friction {
-        for (name, v) in [("friction.viscous_nm_s_per_rad", f.viscous), ("friction.coulomb_nm", f.coulomb)] {
-            finite(name.into(), v, 1.0)?;
-            if v < 0.0 {
-                return Err(DeviceError::Invalid {
-                    field: name.into(),
-                    value: v.to_string(),
-                    reason: "must be zero or positive".into(),
-                });
-            }
-        }
-    }
-    if let Some(e) = &p.encoders {
-        if e.counts_per_turn == 0 {
-            return Err(DeviceError::Invalid {
-                field: "encoders.counts_per_turn".into(),
-                value: "0".into(),
-                reason: "must be positive".into(),
-            });
-        }
-    }
-    if let Some(r) = p.wrist.resolution {
-        positive("wrist.resolution".into(), r, 1.0)?;
-    }
-    finite("validation.singularity_margin_mm".into(), p.singularity_margin, MM)?;
-    if p.singularity_margin < 0.0 {
-        return Err(DeviceError::Invalid {
-            field: "validation.singularity_margin_mm".into(),
-            value: as_written(p.singularity_margin, MM).to_string(),
-            reason: "must be zero or positive".into(),
-        });
     }
     Ok(())
 }
