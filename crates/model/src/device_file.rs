@@ -359,7 +359,7 @@ pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
 
 /// Write parameters back as a device file (paper units), e.g. to derive a variant of a device.
 /// A device read from a file writes back exactly; parameters set in code may move by an ulp
-/// (the mm ↔ m and degree ↔ radian conversions do not invert exactly).
+/// (the mm ↔ m and degree ↔ radian conversions do not invert exactly: `Unit::written`).
 pub fn to_toml_string(p: &DeviceParams) -> String {
     let head = format!("format_version = {FORMAT_VERSION}\nname = {:?}\n", p.name);
     let tables = tables(p).into_iter().map(|(table, fields)| {
@@ -372,7 +372,15 @@ pub fn to_toml_string(p: &DeviceParams) -> String {
 
 /// A value as the device file writes it in `unit`; `None` for an optional one not given.
 fn toml_value(unit: Unit, v: &Value) -> Option<String> {
-    let number = |x: f64| format!("{:?}", unit.from_si(x));
+    let number = |x: f64| {
+        let x = unit.written(x);
+        // TOML spells it `nan`.
+        if x.is_nan() {
+            "nan".to_string()
+        } else {
+            format!("{x:?}")
+        }
+    };
     Some(match v {
         Value::Number(x) => number(*x),
         Value::Numbers(xs) => format!("[{}]", xs.iter().map(|x| number(*x)).collect::<Vec<_>>().join(", ")),

@@ -46,4 +46,22 @@ impl Unit {
             Unit::Rpm => v / RPM,
         }
     }
+
+    /// The number a device file writes for the SI value `v`: the one nearest `from_si(v)`, at
+    /// most four ulps off, that reads back to `v` bit for bit. A value read from a file has
+    /// one, the number it was read from; a value without one (set in code) is written as
+    /// `from_si(v)`, an ulp or so off.
+    pub fn written(self, v: f64) -> f64 {
+        let x = self.from_si(v);
+        let (mut below, mut above) = (x, x);
+        for _ in 0..=4 {
+            for c in [below, above] {
+                if self.to_si(c).to_bits() == v.to_bits() {
+                    return c;
+                }
+            }
+            (below, above) = (below.next_down(), above.next_up());
+        }
+        x
+    }
 }
