@@ -5,9 +5,8 @@ use numpy::PyReadonlyArray2;
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rcube_model::{
-    device_file, dynamics, kinematics, leg_reach, poses, statics, wrist, Configuration, Device, DeviceError, Matrix3, Vector3,
-};
+use rcube_model::device_file::{self, Field, Value};
+use rcube_model::{dynamics, kinematics, leg_reach, poses, statics, wrist, Configuration, Device, DeviceError, Matrix3, Vector3};
 
 use crate::batch::{array, map, map_x4, rows, Input};
 use rcube_model::dynamics::f64x4;
@@ -17,6 +16,26 @@ fn device_error(e: DeviceError) -> PyErr {
         DeviceError::InFile { source, .. } if matches!(**source, DeviceError::Io(_)) => PyOSError::new_err(e.to_string()),
         _ => PyValueError::new_err(e.to_string()),
     }
+}
+
+/// `d[key] = v`: a number, a list of numbers or of axis names, or None.
+fn set(d: &Bound<PyDict>, key: &str, v: &Value) -> PyResult<()> {
+    match v {
+        Value::Number(x) => d.set_item(key, x),
+        Value::Numbers(xs) => d.set_item(key, xs),
+        Value::Absent => d.set_item(key, None::<f64>),
+        Value::Count(n) => d.set_item(key, n),
+        Value::Axes(axes) => d.set_item(key, axes.map(|a| a.name())),
+    }
+}
+
+/// A parameter struct's fields as a dict, by their names.
+fn fields<'py>(py: Python<'py>, fields: Vec<(&Field, Value)>) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (f, v) in &fields {
+        set(&d, f.name, v)?;
+    }
+    Ok(d)
 }
 
 fn put3(dst: &mut [f64], v: &Vector3<f64>) {
@@ -98,40 +117,23 @@ impl PyDevice {
         device_file::to_toml_string(&self.dev.params)
     }
 
-    /// Parameters (SI) and derived constants as a dict.
+    /// Parameters (SI) and derived constants as a dict: each parameter struct's fields by
+    /// their names, the base and the wrist flat at the top.
     fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let p = &self.dev.params;
         let d = PyDict::new(py);
         d.set_item("name", &p.name)?;
         d.set_item("platform_mass", p.platform_mass)?;
-        d.set_item("base_alpha", p.base.alpha)?;
-        d.set_item("base_beta", p.base.beta)?;
-        d.set_item("base_gamma", p.base.gamma)?;
-        d.set_item("gravity", p.base.gravity)?;
+        // base_beta, base_gamma, base_alpha and gravity, the names Device.params has always had.
+        for (f, v) in p.base.fields() {
+            let key = if f.name == "gravity" { f.name.to_string() } else { format!("base_{}", f.name) };
+            set(&d, &key, &v)?;
+        }
         d.set_item("singularity_margin", p.singularity_margin)?;
         let legs = pyo3::types::PyList::empty(py);
         for (l, k) in p.legs.iter().zip(self.dev.legs.iter()) {
-            let ld = PyDict::new(py);
+            let ld = fields(py, l.fields())?;
             for (key, v) in [
-                ("s", l.s),
-                ("workspace", l.workspace),
-                ("l1", l.l1),
-                ("l2", l.l2),
-                ("l3", l.l3),
-                ("l4", l.l4),
-                ("l5", l.l5),
-                ("m1", l.m1),
-                ("m2", l.m2),
-                ("m3", l.m3),
-                ("m4", l.m4),
-                ("m5", l.m5),
-                ("i1", l.i1),
-                ("i3", l.i3),
-                ("i4", l.i4),
-                ("i5", l.i5),
-                ("rotor", l.rotor),
-                ("lm1", l.lm1),
-                ("lm3", l.lm3),
                 ("theta_max", k.theta_max),
                 ("normal_mass", k.normal_mass),
                 ("shaft_inertia", k.shaft_inertia),
@@ -139,35 +141,15 @@ impl PyDevice {
             ] {
                 ld.set_item(key, v)?;
             }
-            ld.set_item("lm4", l.lm4.to_vec())?;
-            ld.set_item("lm5", l.lm5.to_vec())?;
-            ld.set_item("coupler_joint", l.coupler_joint.to_vec())?;
-            ld.set_item("platform_joint", l.platform_joint.to_vec())?;
             legs.append(ld)?;
         }
         d.set_item("legs", legs)?;
-        let w = &p.wrist;
-        d.set_item("wrist_axes", w.axes.iter().map(|a| a.name()).collect::<Vec<_>>())?;
-        d.set_item("wrist_gain", w.gain.to_vec())?;
-        d.set_item("wrist_offset", w.offset.to_vec())?;
-        d.set_item("wrist_resolution", w.resolution)?;
+        for (f, v) in p.wrist.fields() {
+            set(&d, &format!("wrist_{}", f.name), &v)?;
+        }
         // Optional sections: None where the device file has none.
-        let motors = p.motors.as_ref().map(|m| -> PyResult<_> {
-            let md = PyDict::new(py);
-            md.set_item("torque_constant", m.torque_constant)?;
-            md.set_item("continuous_torque", m.continuous_torque)?;
-            md.set_item("peak_torque", m.peak_torque)?;
-            md.set_item("max_speed", m.max_speed)?;
-            Ok(md)
-        });
-        d.set_item("motors", motors.transpose()?)?;
-        let friction = p.friction.as_ref().map(|f| -> PyResult<_> {
-            let fd = PyDict::new(py);
-            fd.set_item("viscous", f.viscous)?;
-            fd.set_item("coulomb", f.coulomb)?;
-            Ok(fd)
-        });
-        d.set_item("friction", friction.transpose()?)?;
+        d.set_item("motors", p.motors.as_ref().map(|m| fields(py, m.fields())).transpose()?)?;
+        d.set_item("friction", p.friction.as_ref().map(|f| fields(py, f.fields())).transpose()?)?;
         d.set_item("encoder_counts_per_turn", p.encoders.as_ref().map(|e| e.counts_per_turn))?;
         Ok(d)
     }
