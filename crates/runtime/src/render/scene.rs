@@ -12,7 +12,7 @@ use super::ice::{Ice, MIN_DURATION, MIN_TANGENTIAL};
 use super::texture::Texture;
 use super::vec3::{norm, perp, unit, V3};
 
-const MM: f64 = 1e-3;
+use rcube_model::units::MM;
 
 /// Coulomb friction of a surface, through the proxy: it sticks until the tangential force
 /// exceeds μ_s times the normal force, then slides with μ_d.

@@ -17,7 +17,7 @@ use super::vec3::V3;
 /// The scene-file format this crate reads.
 pub const FORMAT_VERSION: i64 = 1;
 
-const MM: f64 = 1e-3;
+use rcube_model::units::MM;
 
 const TOP_KEYS: [&str; 5] = ["format_version", "name", "description", "object", "field"];
 const OBJECT_TYPES: [&str; 4] = ["plane", "box", "sphere", "mesh"];

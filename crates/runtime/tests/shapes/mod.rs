@@ -4,7 +4,7 @@
 use rcube_runtime::render::vec3::{add, scale, V3};
 use rcube_runtime::render::Object;
 
-pub const MM: f64 = 1e-3;
+pub use rcube_model::units::MM;
 
 pub fn mm(v: V3) -> V3 {
     scale(v, MM)
