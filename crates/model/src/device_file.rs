@@ -2,7 +2,7 @@
 //! rejected, converted to SI `DeviceParams`. The format is versioned: later versions add
 //! sections (motors, sensors, friction) beside these.
 //!
-//! The schema is written once, a [`table!`] per table of the file: each key with the parameter
+//! The schema is written once, a `table!` per table of the file: each key with the parameter
 //! it sets, its unit, what its value must be and its default if it has one. From that list come
 //! the serde struct that reads the table, its conversion to SI, and the parameter struct's
 //! `fields()`: the (field, value) pairs that [`to_toml_string`] writes, `validate::check` checks
@@ -56,36 +56,6 @@ pub enum Value {
     Axes([Axis; 3]),
 }
 
-impl From<f64> for Value {
-    fn from(x: f64) -> Value {
-        Value::Number(x)
-    }
-}
-
-impl<const N: usize> From<[f64; N]> for Value {
-    fn from(x: [f64; N]) -> Value {
-        Value::Numbers(x.to_vec())
-    }
-}
-
-impl From<Option<f64>> for Value {
-    fn from(x: Option<f64>) -> Value {
-        x.map_or(Value::Absent, Value::Number)
-    }
-}
-
-impl From<u32> for Value {
-    fn from(n: u32) -> Value {
-        Value::Count(n)
-    }
-}
-
-impl From<[Axis; 3]> for Value {
-    fn from(a: [Axis; 3]) -> Value {
-        Value::Axes(a)
-    }
-}
-
 /// A key of a table being read, for the messages: `prefix.key` names it (`leg2.m4_g`) and
 /// `[table]` is where to give it (`[leg2] or [leg]`).
 struct At<'a> {
@@ -103,37 +73,51 @@ impl At<'_> {
     }
 }
 
-/// A parameter from the value its key has in the file (`None`: the key is not there).
-trait FromFile<F>: Sized {
+/// The type of a parameter, read from its key's value of type `F` in the file (`None`: the
+/// key is not there) and shown as a [`Value`].
+trait Param<F>: Sized {
     fn from_file(v: Option<F>, unit: Unit, at: &At) -> Result<Self, DeviceError>;
+    fn value(&self) -> Value;
 }
 
-impl FromFile<f64> for f64 {
+impl Param<f64> for f64 {
     fn from_file(v: Option<f64>, unit: Unit, at: &At) -> Result<f64, DeviceError> {
         v.map(|x| unit.to_si(x)).ok_or_else(|| at.missing())
     }
+    fn value(&self) -> Value {
+        Value::Number(*self)
+    }
 }
 
-impl<const N: usize> FromFile<[f64; N]> for [f64; N] {
+impl<const N: usize> Param<[f64; N]> for [f64; N] {
     fn from_file(v: Option<[f64; N]>, unit: Unit, at: &At) -> Result<[f64; N], DeviceError> {
         v.map(|x| x.map(|x| unit.to_si(x))).ok_or_else(|| at.missing())
+    }
+    fn value(&self) -> Value {
+        Value::Numbers(self.to_vec())
     }
 }
 
 /// An optional field: absent is `None`.
-impl FromFile<f64> for Option<f64> {
+impl Param<f64> for Option<f64> {
     fn from_file(v: Option<f64>, unit: Unit, _: &At) -> Result<Option<f64>, DeviceError> {
         Ok(v.map(|x| unit.to_si(x)))
     }
-}
-
-impl FromFile<u32> for u32 {
-    fn from_file(v: Option<u32>, _: Unit, at: &At) -> Result<u32, DeviceError> {
-        v.ok_or_else(|| at.missing())
+    fn value(&self) -> Value {
+        self.map_or(Value::Absent, Value::Number)
     }
 }
 
-impl FromFile<[String; 3]> for [Axis; 3] {
+impl Param<u32> for u32 {
+    fn from_file(v: Option<u32>, _: Unit, at: &At) -> Result<u32, DeviceError> {
+        v.ok_or_else(|| at.missing())
+    }
+    fn value(&self) -> Value {
+        Value::Count(*self)
+    }
+}
+
+impl Param<[String; 3]> for [Axis; 3] {
     fn from_file(v: Option<[String; 3]>, _: Unit, at: &At) -> Result<[Axis; 3], DeviceError> {
         let names = v.ok_or_else(|| at.missing())?;
         let mut axes = [Axis::Z; 3];
@@ -145,6 +129,9 @@ impl FromFile<[String; 3]> for [Axis; 3] {
             })?;
         }
         Ok(axes)
+    }
+    fn value(&self) -> Value {
+        Value::Axes(*self)
     }
 }
 
@@ -173,7 +160,7 @@ macro_rules! table {
             /// In SI; `prefix` and `table` name a missing key (`leg2`, `leg2] or [leg`).
             fn to_si(&self, prefix: &str, table: &str) -> Result<$params, DeviceError> {
                 Ok($params {
-                    $($name: FromFile::from_file(
+                    $($name: Param::from_file(
                         self.$key.clone()$(.or(Some($default)))?,
                         Unit::$unit,
                         &At { prefix, key: stringify!($key), table },
@@ -194,7 +181,7 @@ macro_rules! table {
 
             /// Each field with its value, in the order of `FIELDS`.
             pub fn fields(&self) -> Vec<(&'static Field, Value)> {
-                Self::FIELDS.iter().zip([$(Value::from(self.$name)),+]).collect()
+                Self::FIELDS.iter().zip([$(<_ as Param<$ty>>::value(&self.$name)),+]).collect()
             }
         }
     };
