@@ -430,15 +430,15 @@ class Session:
         twin_only = sorted(set(overrides) & {"hand", "faults", "arm", "twin", "initial_theta", "friction"})
         if twin_only:
             raise ValueError(f"{twin_only[0]} is a setting of the twin: a playback replays the recorded sensors")
-        kw: dict[str, Any] = {"scene": cfg["scene"], "rate": cfg["servo"]["rate_hz"], "duration": cfg["duration"]}
+        kw = api_settings(cfg)
+        kw.pop("hand", None)
+        kw["safety"] = {k: kw.pop(k) for k in SAFETY_KEYS}
+        if not kw["schedule"]:
+            del kw["schedule"]
         # The recorded scene's parameters go with it: another scene given here leaves them out.
-        same_scene = overrides.get("scene", kw["scene"]) == kw["scene"]
-        for k in SCENE_PARAMS + ("gravity_compensation", "feedforward"):
-            if cfg.get(k) is not None and (same_scene or k not in SCENE_PARAMS):
-                kw[k] = cfg[k]
-        kw["safety"] = {k: (tuple(v) if isinstance(v, list) else _float_of(v)) for k, v in cfg["safety"].items()}
-        if cfg["schedule"]:
-            kw["schedule"] = [(e.pop("t"), e) for e in cfg["schedule"]]
+        if overrides.get("scene", kw["scene"]) != kw["scene"]:
+            for k in SCENE_PARAMS:
+                kw.pop(k, None)
         kw.update(overrides)
         return cls(played_on, playback=p, **kw)
 

@@ -146,7 +146,11 @@ impl SessionConfig {
     pub fn from_json(dev: &Device, changes: &Value) -> Result<SessionConfig, RuntimeError> {
         let mut merged = serde_json::to_value(SessionConfig::new(dev)).expect("the defaults serialise");
         merge(&mut merged, changes);
-        serde_json::from_value(merged).map_err(|e| RuntimeError::setting("session", format!("session configuration: {e}")))
+        // The error names the key's path, e.g. `safety.max_stale_readings`.
+        serde_path_to_error::deserialize(merged).map_err(|e| {
+            let path = e.path().to_string();
+            RuntimeError::setting(path.clone(), format!("session configuration: {path}: {}", e.into_inner()))
+        })
     }
 
     /// The whole configuration as JSON (what a recording stores).

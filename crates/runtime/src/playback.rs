@@ -24,14 +24,19 @@ impl RecordingFile {
     pub fn read(path: &Path) -> Result<RecordingFile, RuntimeError> {
         let err = |e: &dyn std::fmt::Display| RuntimeError::file(path, e);
         let bytes = std::fs::read(path).map_err(|e| err(&e))?;
+        // The metadata record is written first, outside the chunks: read it by a linear scan,
+        // which finds it in a file whose end is missing too.
         let mut metadata = BTreeMap::new();
-        let summary = mcap::Summary::read(&bytes).map_err(|e| err(&e))?;
-        if let Some(s) = &summary {
-            for idx in &s.metadata_indexes {
-                let m = mcap::read::metadata(&bytes, idx).map_err(|e| err(&e))?;
-                if m.name == "rcube.session" {
+        let records = mcap::read::LinearReader::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
+            .map_err(|e| err(&e))?;
+        for r in records {
+            match r {
+                Ok(mcap::records::Record::Metadata(m)) if m.name == "rcube.session" => {
                     metadata = m.metadata;
+                    break;
                 }
+                Ok(_) => {}
+                Err(_) => break,
             }
         }
         let stream = mcap::MessageStream::new(&bytes).map_err(|e| err(&e))?;

@@ -111,7 +111,8 @@ pub fn spawn(
     std::thread::Builder::new()
         .name("rcube-record".into())
         .spawn(move || {
-            let mut records = Vec::with_capacity(if keep { expected } else { 0 });
+            // Reserved up to a million records (about 230 MB); a longer session grows the buffer.
+            let mut records = Vec::with_capacity(if keep { expected.min(1 << 20) } else { 0 });
             let mut batch = Vec::with_capacity(BATCH);
             let mut error = None;
             loop {

@@ -72,6 +72,8 @@ fn unknown_or_mistyped_settings_are_refused_by_name() {
         (json!({"backend": {"twin": {"hand": "pusj"}}}), "pusj"),
         (json!({"schedule": [{"t": 0.1, "stifness": 3.0}]}), "stifness"),
         (json!({"duration": "long"}), "long"),
+        (json!({"safety": {"max_stale_readings": 1e12}}), "safety.max_stale_readings"),
+        (json!({"backend": {"twin": {"hand": {"csv": {"t": [0.0, 1.0], "p": [[0.0, 0.0, 0.0]]}}}}}), "2 times but 1 positions"),
     ] {
         let e = SessionConfig::from_json(&dev, &changes).unwrap_err().to_string();
         assert!(e.contains(names), "{e}");
@@ -262,4 +264,35 @@ fn every_schema_name_list_is_complete() {
     got.sort();
     want.sort();
     assert_eq!(got, want, "SUMMARY_KEYS lists the summary");
+}
+
+#[test]
+fn sessions_too_long_or_with_impossible_faults_are_refused_before_they_run() {
+    let dev = prototype();
+    let refused = |changes: serde_json::Value| match session::run(dev.clone(), SessionConfig::from_json(&dev, &changes).unwrap())
+    {
+        Err(RuntimeError::Setting { setting, message }) => (setting, message),
+        other => panic!("not refused: {:?}", other.map(|o| o.summary)),
+    };
+    let (setting, message) = refused(json!({"duration": 1e9, "realtime": null}));
+    assert_eq!(setting, "duration");
+    assert!(message.contains("ticks: too many"), "{message}");
+    let glitch = json!({"t": 0.0, "motor": 1, "counts": i64::MAX});
+    let (setting, _) =
+        refused(json!({"duration": 0.01, "realtime": null, "backend": {"twin": {"faults": {"encoder_glitch": glitch}}}}));
+    assert_eq!(setting, "backend.twin.faults.encoder_glitch.counts");
+}
+
+#[test]
+fn a_schedule_of_thousands_of_distinct_scenes_builds_one_table_entry_each() {
+    let dev = prototype();
+    let mut cfg = SessionConfig::new(&dev);
+    cfg.scene = "spring".into();
+    cfg.schedule = (0..5000)
+        .map(|k| ScheduleEntry { t: k as f64 * 1e-4, stiffness: Some(100.0 + (k % 2500) as f64), ..ScheduleEntry::default() })
+        .collect();
+    let plan = session::plan(&dev, &cfg).unwrap();
+    // The initial default spring, then 2500 stiffnesses, each once.
+    assert_eq!(plan.scenes.len(), 2501);
+    assert_eq!(plan.schedule[2500].1.scene, plan.schedule[0].1.scene);
 }

@@ -177,7 +177,8 @@ fn drive<D: HapticDevice + 'static>(
     };
     let output = servo.device.output();
     let backend = servo.device.name();
-    drop_device(&mut servo);
+    // Zero torque and disabled now, before waiting for the recorder (the servo's Drop would too).
+    crate::device::zero_and_disable(&mut servo.device);
     done.store(true, Ordering::Release);
     let recorded = recorder.join().map_err(|_| RuntimeError::Thread("the recording thread panicked".into()))?;
     let faults: Vec<Fault> = servo.safety().faults().copied().collect();
@@ -214,11 +215,6 @@ fn drive<D: HapticDevice + 'static>(
         f.finish(stats.ticks as f64 / cfg.servo.rate_hz, &summary).map_err(failed)?;
     }
     Ok(SessionOutput { summary, stats, faults, telemetry: recorded.records, output, warnings })
-}
-
-/// Zero torque and disable now, at the end of the run (the servo's `Drop` would too).
-fn drop_device<D: HapticDevice>(servo: &mut Servo<D>) {
-    crate::device::zero_and_disable(&mut servo.device);
 }
 
 impl SessionConfig {

@@ -2,6 +2,7 @@
 //! names it), the scene table the loop indexes (scenes loaded once, before the loop), and the
 //! loop's parameters at the start and at each schedule entry.
 
+use std::collections::HashMap;
 use std::sync::Arc;
 
 use rcube_model::Device;
@@ -43,20 +44,28 @@ pub fn load_scene(spec: &str) -> Result<Scene, RuntimeError> {
     })
 }
 
-/// The scene table: one entry per scene name and (for a built-in scene) parameter set.
+/// The scene table: one entry per scene name and (for a built-in scene) parameter set, found
+/// by the parameters' bits (a schedule may set thousands).
 #[derive(Default)]
 struct Table {
-    keys: Vec<(String, FieldParams)>,
+    index: HashMap<(String, [u64; 6]), u16>,
     plan_scenes: Vec<Arc<Scene>>,
     checked: Vec<bool>,
+}
+
+/// The parameters' bits, exactly: each value's bits, and which are set.
+fn bits(p: &FieldParams) -> [u64; 6] {
+    let a = p.anchor.unwrap_or([0.0; 3]).map(f64::to_bits);
+    let set = u64::from(p.anchor.is_some()) | u64::from(p.stiffness.is_some()) << 1 | u64::from(p.damping.is_some()) << 2;
+    [a[0], a[1], a[2], p.stiffness.map_or(0, f64::to_bits), p.damping.map_or(0, f64::to_bits), set]
 }
 
 impl Table {
     fn index(&mut self, name: &str, params: FieldParams) -> Result<u16, RuntimeError> {
         let base = if name == EXTERNAL { "free" } else { name };
-        let key = (base.to_string(), params);
-        if let Some(i) = self.keys.iter().position(|k| *k == key) {
-            return Ok(i as u16);
+        let key = (base.to_string(), bits(&params));
+        if let Some(&i) = self.index.get(&key) {
+            return Ok(i);
         }
         let allowed = shipped::params_of(base);
         if let Some(p) = params.names().find(|p| !allowed.contains(p)) {
@@ -66,9 +75,9 @@ impl Table {
             Some(s) => s?,
             None => load_scene(base)?,
         };
-        let i = u16::try_from(self.keys.len())
+        let i = u16::try_from(self.plan_scenes.len())
             .map_err(|_| RuntimeError::setting("schedule", "more than 65536 distinct scenes in one session"))?;
-        self.keys.push(key);
+        self.index.insert(key, i);
         self.checked.push(!shipped::is_builtin(base));
         self.plan_scenes.push(Arc::new(scene));
         Ok(i)
@@ -135,6 +144,9 @@ pub fn plan(dev: &Device, cfg: &SessionConfig) -> Result<Plan, RuntimeError> {
     Ok(Plan { scenes: table.plan_scenes, checked: table.checked, initial, schedule })
 }
 
+/// The most ticks one session runs (a day at 2 kHz, 5.5 hours at 10 kHz).
+pub const MAX_TICKS: f64 = 2e8;
+
 /// Every setting of a session in range, or an error naming it: nothing runs otherwise.
 fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), RuntimeError> {
     let positive = |setting: &str, what: &str, v: f64, unit: &str| {
@@ -147,6 +159,13 @@ fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), RuntimeError> {
     positive("servo.rate_hz", "rate", cfg.servo.rate_hz, "Hz")?;
     positive("duration", "duration", cfg.duration, "s")?;
     positive("servo.velocity_cutoff_hz", "velocity filter cutoff", cfg.servo.velocity_cutoff_hz, "Hz")?;
+    let ticks = cfg.duration * cfg.servo.rate_hz;
+    if ticks > MAX_TICKS {
+        return Err(RuntimeError::setting(
+            "duration",
+            format!("duration × rate = {ticks:.3e} ticks: too many (at most {MAX_TICKS:.0e})"),
+        ));
+    }
     if let Backend::Twin(tc) = &cfg.backend {
         positive("backend.twin.max_step", "twin max_step", tc.max_step, "s")?;
         tc.faults.check()?;

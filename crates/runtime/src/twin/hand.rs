@@ -238,8 +238,11 @@ impl HandScript {
 
     /// A CSV script from its rows: times increasing, positions finite (m, s).
     pub fn from_rows(t: Vec<f64>, p: Vec<[f64; 3]>, origin: &str) -> Result<HandScript, HandScriptError> {
-        if t.is_empty() || t.len() != p.len() {
+        if t.is_empty() {
             return Err(HandScriptError(format!("{origin}: no rows t,x,y,z")));
+        }
+        if t.len() != p.len() {
+            return Err(HandScriptError(format!("{origin}: {} times but {} positions", t.len(), p.len())));
         }
         let finite = t.iter().chain(p.iter().flatten()).all(|x| x.is_finite());
         if !finite || t.windows(2).any(|w| w[1] <= w[0]) {

@@ -64,7 +64,10 @@ impl FaultPlan {
             if (1..=3).contains(&m) {
                 Ok(())
             } else {
-                Err(RuntimeError::setting(format!("twin.faults.{name}.motor"), format!("{name}: motor {m} must be 1, 2 or 3")))
+                Err(RuntimeError::setting(
+                    format!("backend.twin.faults.{name}.motor"),
+                    format!("{name}: motor {m} must be 1, 2 or 3"),
+                ))
             }
         };
         let time = |name: &str, t: f64| {
@@ -72,7 +75,7 @@ impl FaultPlan {
                 Ok(())
             } else {
                 Err(RuntimeError::setting(
-                    format!("twin.faults.{name}.t"),
+                    format!("backend.twin.faults.{name}.t"),
                     format!("fault {name}: t = {t} s must be finite and ≥ 0"),
                 ))
             }
@@ -80,6 +83,13 @@ impl FaultPlan {
         if let Some(g) = &self.encoder_glitch {
             time("encoder_glitch", g.t)?;
             motor("encoder_glitch", g.motor)?;
+            // A count step past what an encoder register holds is not a glitch but an overflow.
+            if g.counts.unsigned_abs() > 1 << 31 {
+                return Err(RuntimeError::setting(
+                    "backend.twin.faults.encoder_glitch.counts",
+                    format!("encoder_glitch: counts {} is beyond ±2^31", g.counts),
+                ));
+            }
         }
         if let Some(g) = &self.stuck_encoder {
             time("stuck_encoder", g.t)?;
@@ -91,7 +101,7 @@ impl FaultPlan {
         Ok(())
     }
 
-    /// The latest time a fault starts (s), with its name.
+    /// When each planned fault starts (s), with its name.
     pub fn starts(&self) -> impl Iterator<Item = (&'static str, f64)> {
         [
             self.encoder_glitch.map(|g| ("encoder_glitch", g.t)),
