@@ -182,16 +182,19 @@ impl SessionConfig {
     }
 }
 
-/// Objects merge key by key; anything else is replaced. An enum-valued object (one key, e.g.
-/// the backend) given with another key replaces the default whole.
+/// The settings that are one of several kinds (`{"twin": {...}}` or `{"playback": ...}`): given
+/// as another kind, they replace the default whole instead of merging into it.
+const ONE_OF: [&str; 1] = ["backend"];
+
+/// Objects merge key by key; anything else is replaced.
 fn merge(base: &mut Value, changes: &Value) {
     match (base, changes) {
         (Value::Object(b), Value::Object(c)) => {
             for (k, v) in c {
                 match b.get_mut(k) {
                     Some(slot @ Value::Object(_)) if v.is_object() => {
-                        let one_of = slot.as_object().is_some_and(|o| o.len() == 1) && k == "backend";
-                        if one_of && slot.as_object().unwrap().keys().ne(v.as_object().unwrap().keys()) {
+                        let keys = |x: &Value| x.as_object().map(|o| o.keys().cloned().collect::<Vec<_>>());
+                        if ONE_OF.contains(&k.as_str()) && keys(slot) != keys(v) {
                             *slot = v.clone();
                         } else {
                             merge(slot, v);
