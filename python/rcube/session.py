@@ -53,7 +53,7 @@ SAFETY_KEYS: dict[str, str] = dict(SCHEMA["safety"])
 ARM_KEYS = ("mass", "stiffness", "damping")
 SCHEDULE_KEYS = tuple(SCHEMA["schedule_keys"])
 #: The parameters of the built-in scenes, and which scene takes which (rendered scenes: none);
-#: an external force (`force`) adds to any scene.
+#: here `force` goes with the "external" scene (the runtime adds an external force to any scene).
 SCENE_PARAMS = ("anchor", "stiffness", "damping", "force")
 PARAMS_OF = {k: tuple(v) for k, v in SCHEMA["scene_params"].items()}
 OVERRUN = tuple(SCHEMA["overrun"])
