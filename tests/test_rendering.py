@@ -139,10 +139,11 @@ def test_the_schedule_swaps_the_wall_in():
 def test_the_ice_scene_runs_with_its_feedforward():
     s = stepped(scene="ice", hand="stroke", duration=2.0)
     assert s.faults == [] and np.isfinite(s.torque).all()
-    # Without the measured-motion feed-forward, the torque is τ_g + Jᵀ F plus the ice slide's
-    # drive alone: the residual is the feed-forward, zero before the slide and not during it.
+    # Without the measured-motion feed-forward, the torque is τ_g + Jᵀ F of the commanded force
+    # (after the ramp) plus the ice slide's drive alone: the residual is the feed-forward, zero
+    # before the slide and not during it.
     dev = s.device
-    f_r = s.force_w @ dev.C_WR                       # applied force in R (C_WRᵀ f per row)
+    f_r = (s.force_cmd_w * s.telemetry["force_scale"][:, None]) @ dev.C_WR   # C_WRᵀ f per row
     tau_force = np.einsum("nji,nj->ni", dev.jacobian(s.theta), f_r)
     ff = s.torque - dev.gravity_torque(s.theta) - tau_force
     before = s.t < 0.5                                # the hand is still going down

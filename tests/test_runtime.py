@@ -134,7 +134,9 @@ def test_push_against_the_spring_gives_the_series_stiffness_force(push_spring):
 
 
 # -- safety through the API ----------------------------------------------------------------------
-def test_torque_limit_scales_the_torque_vector_keeping_its_direction(dev):
+def test_torque_limit_keeps_gravity_compensation_and_scales_the_rest_along_its_direction(dev):
+    # Gravity compensation is kept whole and the motor limits scale the rest (#11: scaling the
+    # whole vector scaled the compensation too, and the handle moved off in another direction).
     lim = 0.2
     s = stepped(scene="spring", hand="push", duration=2.0, safety={"max_torque": lim})
     tel = s.telemetry
@@ -144,12 +146,14 @@ def test_torque_limit_scales_the_torque_vector_keeping_its_direction(dev):
     # the torque requested: Jᵀ F (F = the commanded force after the ramp) + τ_g, recomputed from the telemetry
     f_r = in_r(dev, s.force_cmd_w) * tel["force_scale"][:, None]
     jd = np.einsum("nii->ni", dev.jacobian(s.theta))
-    tau_req = jd * f_r + dev.gravity_torque(s.theta)
+    tau_g = dev.gravity_torque(s.theta)
+    tau_req = jd * f_r + tau_g
     i = np.where(scaled & (tel["force_scale"] == 1.0))[0]
     assert len(i) > 1000
-    np.testing.assert_allclose(s.torque[i], tau_req[i] * tel["torque_scale"][i, None], rtol=1e-9, atol=1e-12)
+    rest = (tau_req - tau_g)[i] * tel["torque_scale"][i, None]
+    np.testing.assert_allclose(s.torque[i], tau_g[i] + rest, rtol=1e-9, atol=1e-12)
     unit = lambda v: v / np.linalg.norm(v, axis=1, keepdims=True)  # noqa: E731
-    np.testing.assert_allclose(unit(s.torque[i]), unit(tau_req[i]), atol=1e-9)
+    np.testing.assert_allclose(unit(s.torque[i] - tau_g[i]), unit(jd[i] * f_r[i]), atol=1e-9)
     assert np.abs(tau_req[i]).max(axis=1).min() > lim            # it really was over the limit
 
 

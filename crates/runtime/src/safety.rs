@@ -390,37 +390,100 @@ impl Safety {
     }
 
     /// The force limit, direction kept.
+    /// The force limit, direction kept. Overflow-safe: a force whose squares overflow (a
+    /// stiffness of 1e200) is scaled by its largest component first, so it is limited to
+    /// `max_force`, never to zero.
     fn clamp_force(&mut self, f: [f64; 3]) -> [f64; 3] {
-        let n = norm(&f);
-        if n > self.cfg.max_force {
-            self.force_limited += 1;
-            self.limited_now = true;
-            let k = self.cfg.max_force / n;
-            return f.map(|x| x * k);
+        match over_limit(&f, self.cfg.max_force) {
+            Some(k) => {
+                self.force_limited += 1;
+                self.limited_now = true;
+                f.map(|x| x * k)
+            }
+            None => f,
         }
-        f
+    }
+
+    /// The force on the hand with the feed-forward's share counted in (R, N): the limit holds
+    /// for everything the device does to the hand that is not gravity compensation. Returns
+    /// the scale it applied (1 within the limit).
+    pub fn limit_total_force(&mut self, f: [f64; 3]) -> ([f64; 3], f64) {
+        if f.iter().any(|x| !x.is_finite()) {
+            return (f, 1.0); // the torque check latches the fault
+        }
+        match over_limit(&f, self.cfg.max_force) {
+            Some(k) => {
+                if !self.limited_now {
+                    self.force_limited += 1;
+                    self.limited_now = true;
+                }
+                (f.map(|x| x * k), k)
+            }
+            None => (f, 1.0),
+        }
     }
 
     /// Motor torques within their limits by scaling the whole vector (its direction kept);
     /// anything non-finite, or a latched fault, gives zero torque.
     pub fn limit_torque(&mut self, time: f64, tau: [f64; 3]) -> ([f64; 3], f64) {
+        self.limit_torque_holding(time, tau, [0.0; 3])
+    }
+
+    /// Motor torques within their limits, keeping the part `held` (the gravity compensation)
+    /// whole and scaling the rest `tau − held`: a saturated command then pushes along its own
+    /// direction and the handle is still held up. Where `held` alone is over a limit, the
+    /// whole vector is scaled. Returns the torques and the scale of the rest.
+    pub fn limit_torque_holding(&mut self, time: f64, tau: [f64; 3], held: [f64; 3]) -> ([f64; 3], f64) {
         if tau.iter().any(|x| !x.is_finite()) {
             self.raise(FaultKind::NonFiniteTorque, time, None, f64::NAN);
         }
         if self.zero_torque {
             return ([0.0; 3], 0.0);
         }
+        let rest: [f64; 3] = std::array::from_fn(|i| tau[i] - held[i]);
         let mut k: f64 = 1.0;
-        for (t, lim) in tau.iter().zip(self.cfg.max_torque) {
-            if t.abs() > lim {
-                k = k.min(lim / t.abs());
+        let mut whole = false;
+        for i in 0..3 {
+            let lim = self.cfg.max_torque[i];
+            if tau[i].abs() > lim {
+                if held[i].abs() < lim && rest[i] != 0.0 {
+                    // |held + k rest| = lim on the side rest pushes toward.
+                    k = k.min((lim - held[i] * rest[i].signum()) / rest[i].abs());
+                } else {
+                    whole = true;
+                }
             }
+        }
+        if whole {
+            let k = tau
+                .iter()
+                .zip(self.cfg.max_torque)
+                .fold(1.0f64, |k, (t, lim)| if t.abs() > lim { k.min(lim / t.abs()) } else { k });
+            self.torque_scaled += 1;
+            return (tau.map(|x| x * k), k);
         }
         if k < 1.0 {
             self.torque_scaled += 1;
+            return (std::array::from_fn(|i| held[i] + rest[i] * k), k);
         }
-        (tau.map(|x| x * k), k)
+        (tau, 1.0)
     }
+}
+
+/// The scale that brings `f` to `max` when its norm is over it, None within. The plain sum of
+/// squares where it is finite (the usual case, to the bit as before); scaled by the largest
+/// component where the squares overflow.
+fn over_limit(f: &[f64; 3], max: f64) -> Option<f64> {
+    let n = norm(f);
+    if n.is_finite() {
+        return (n > max).then(|| max / n);
+    }
+    let m = f.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if !m.is_finite() {
+        return None; // not finite: the fault checks zero the torque
+    }
+    let r = norm(&f.map(|x| x / m));
+    Some((max / m) / r)
 }
 
 fn norm(v: &[f64; 3]) -> f64 {

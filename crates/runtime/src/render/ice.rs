@@ -15,6 +15,14 @@ use super::vec3::{axpy, norm, perp, scale, sub, unit, V3};
 pub const RELEASE_TIME: f64 = 0.05;
 /// The shortest slide the hand can follow: 1/7 s (the hand's 7 Hz bandwidth).
 pub const MIN_DURATION: f64 = 1.0 / 7.0;
+/// The longest slide (m): well inside the workspace, whose side is about 120 mm.
+pub const MAX_SLIDE: f64 = 0.05;
+/// The largest peak acceleration of a slide (m/s²); a minimum-jerk move of length L over T
+/// peaks at 10/√3 L/T². A hand relaxed on the handle follows a few m/s² (the shipped ice: 0.9).
+pub const MAX_ACCELERATION: f64 = 10.0;
+/// 10/√3: the peak acceleration of a minimum-jerk move of unit length and duration.
+pub const PEAK_ACCELERATION: f64 = 5.773502691896258;
+
 /// The slide starts only if its direction keeps at least this fraction of its length in the
 /// surface's tangent plane (it is projected there).
 pub const MIN_TANGENTIAL: f64 = 0.5;

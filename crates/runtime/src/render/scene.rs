@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use super::error::{field_item, num, object_item, vec3, SceneError};
 use super::fields::ForceField;
 use super::geometry::{Cuboid, Mesh, MeshError, Plane, Shape, Sphere};
-use super::ice::{Ice, MIN_DURATION, MIN_TANGENTIAL};
+use super::ice::{Ice, MAX_ACCELERATION, MAX_SLIDE, MIN_DURATION, MIN_TANGENTIAL, PEAK_ACCELERATION};
 use super::texture::Texture;
 use super::vec3::{norm, perp, unit, V3};
 
@@ -306,6 +306,22 @@ fn check_object(i: usize, o: &mut Object) -> Result<(), SceneError> {
                 "ice.duration_s",
                 num(ice.duration),
                 &format!("must be at least 1/7 s = {MIN_DURATION:.4} s (the hand's 7 Hz bandwidth) and finite"),
+            ));
+        }
+        // The slide drives the hand: its length and acceleration stay within what a hand follows.
+        if ice.slide > MAX_SLIDE {
+            return Err(bad(it, "ice.slide_mm", num(ice.slide / MM), &format!("must be at most {} mm", MAX_SLIDE / MM)));
+        }
+        let peak = PEAK_ACCELERATION * ice.slide / (ice.duration * ice.duration);
+        if peak > MAX_ACCELERATION {
+            let shortest = (PEAK_ACCELERATION * ice.slide / MAX_ACCELERATION).sqrt();
+            return Err(bad(
+                it,
+                "ice.duration_s",
+                num(ice.duration),
+                &format!(
+                    "the slide would accelerate the hand at {peak:.3} m/s², over {MAX_ACCELERATION} m/s²: give it at least {shortest:.4} s"
+                ),
             ));
         }
         ice.direction = direction(it, "ice.direction", ice.direction)?;

@@ -34,8 +34,8 @@ pub struct TickData {
     /// Safety's scales of the force (ramps) and of the torque (motor limits).
     pub force_scale: f64,
     pub torque_scale: f64,
-    /// τ_g plus the feed-forward, and the torque written (N·m).
-    pub comp: Vector3<f64>,
+    /// The gravity compensation τ_g (zero when off), and the torque written (N·m).
+    pub tau_g: Vector3<f64>,
     pub torque: [f64; 3],
 }
 
@@ -57,7 +57,7 @@ impl TickData {
             desired: None,
             force_scale: 0.0,
             torque_scale: 0.0,
-            comp: Vector3::zeros(),
+            tau_g: Vector3::zeros(),
             torque: [0.0; 3],
         }
     }
@@ -134,13 +134,15 @@ pub fn limit(dev: &Device, bounds: &[[f64; 2]; 3], period: f64, s: &mut LoopStat
     let seq = d.params.external.map(|e| e.seq);
     let (f_r, force_scale) = s.safety.limit_force(t, f_cmd_r, &cfg.wrist.into(), &d.v_r.into(), bounds, seq);
     // The feed-forward (M θ̈ + h of the measured motion, an ice slide's drive) moves the handle,
-    // so it obeys what limits the force: the ramps scale it and a velocity fault or a latched
-    // fault (scale 0) drops it. Gravity compensation only holds the mechanism up and stays.
+    // so it obeys what limits the force: the ramps scale it, a velocity fault or a latched fault
+    // (scale 0) drops it, and its share of the force on the hand counts against the force
+    // limit. Gravity compensation only holds the mechanism up: it is kept whole, and the motor
+    // limits scale what is left.
     let zero = Vector3::zeros();
-    let mut comp =
+    let tau_g =
         if d.params.gravity_compensation { dynamics::inverse_dynamics_at(dev, cfg, &zero, &zero, &zero, true) } else { zero };
+    let mut ff = zero;
     if force_scale > 0.0 {
-        let mut ff = zero;
         if d.params.feedforward {
             // θ̈ from successive filtered velocities, over at least one period: catch-up ticks
             // microseconds apart after a stall must not turn one count into a huge θ̈.
@@ -156,14 +158,24 @@ pub fn limit(dev: &Device, bounds: &[[f64; 2]; 3], period: f64, s: &mut LoopStat
         if let Some(m) = &d.desired {
             ff += Vector3::from(render::feedforward_torque(dev, cfg, m));
         }
-        comp += ff * force_scale;
+        ff *= force_scale;
     }
     s.prev_dtheta = Some((d.dtheta, d.reading.time));
-    let tau_req: [f64; 3] = (d.jd.component_mul(&Vector3::from(f_r)) + comp).into();
-    let (tau, torque_scale) = s.safety.limit_torque(t, tau_req);
+    let force = d.jd.component_mul(&Vector3::from(f_r));
+    let tau_req: [f64; 3] = if ff == zero {
+        (force + tau_g).into()
+    } else {
+        // The force on the hand the feed-forward adds: τ = Jᵀ F (eq. 7), J diagonal.
+        let total: [f64; 3] = (Vector3::from(f_r) + ff.component_div(&d.jd)).into();
+        match s.safety.limit_total_force(total) {
+            (_, 1.0) => (force + tau_g + ff).into(),
+            (limited, _) => (d.jd.component_mul(&Vector3::from(limited)) + tau_g).into(),
+        }
+    };
+    let (tau, torque_scale) = s.safety.limit_torque_holding(t, tau_req, tau_g.into());
     d.force_scale = force_scale;
     d.torque_scale = torque_scale;
-    d.comp = comp;
+    d.tau_g = tau_g;
     d.torque = tau;
 }
 
@@ -176,14 +188,15 @@ pub fn actuate<D: HapticDevice>(device: &mut D, s: &mut LoopState, d: &mut TickD
     s.written_ns = monotonic_ns();
 }
 
-/// The run's figures and the tick's record. What reaches the hand is the torque beyond what
-/// holds and moves the mechanism; each tick's power is held until the next tick begins, so
-/// the energy and the limited times use the real time between tick starts.
+/// The run's figures and the tick's record. What reaches the hand is the torque written beyond
+/// what holds the mechanism up against gravity, feed-forward included (the device pushes the
+/// hand with it); each tick's power is held until the next tick begins, so the energy and the
+/// limited times use the real time between tick starts.
 pub fn account(dev: &Device, s: &mut LoopState, d: &TickData) -> TickRecord {
     let cfg = d.cfg();
     let zero = Vector3::zeros();
     let tau_g =
-        if d.params.gravity_compensation { d.comp } else { dynamics::inverse_dynamics_at(dev, cfg, &zero, &zero, &zero, true) };
+        if d.params.gravity_compensation { d.tau_g } else { dynamics::inverse_dynamics_at(dev, cfg, &zero, &zero, &zero, true) };
     let f_applied_r = (Vector3::from(d.torque) - tau_g).component_div(&d.jd);
     let f_applied_w = dev.c_wr * f_applied_r;
     let a = &mut s.accounts;
