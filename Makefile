@@ -17,7 +17,7 @@ demo: $(BUILT)
 	$(BIN)/rcube info
 	$(BIN)/rcube verify --states 20000
 	mkdir -p out
-	$(BIN)/rcube run --scene spring --hand push --duration 5 --record out/session.mcap --json
+	$(BIN)/rcube run --scene spring --hand push --duration 5 --record out/session.mcap --overwrite --json
 	$(BIN)/rcube replay out/session.mcap
 	$(BIN)/rcube report --out out/report --session out/session.mcap
 	@echo "report: $(CURDIR)/out/report/report.html"
@@ -42,7 +42,7 @@ test-python: $(BUILT)
 # probe of the stalls the machine inflicts on a busy thread), then 10 kHz for 60 s on the twin
 # (spring scene, a hand circling) with SCHED_FIFO, without it, and with SCHED_FIFO while a busy
 # loop keeps another core busy, each recorded as by default (the file is removed at the end).
-BENCH_RUN := $(BIN)/rcube run --scene spring --hand circle --rate 10000 --duration 60 --record target/bench-session.mcap
+BENCH_RUN := $(BIN)/rcube run --scene spring --hand circle --rate 10000 --duration 60 --record target/bench-session.mcap --overwrite
 
 bench: $(BUILT)
 	cargo bench -p rcube-model --bench model -- --warm-up-time 1 --measurement-time 3

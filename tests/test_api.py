@@ -176,3 +176,16 @@ def test_a_batch_error_carries_its_row():
     with pytest.raises(ValueError, match="outside the workspace") as e:
         dev.inverse_kinematics([[0.25, 0.2, 0.23], [0.30, 0.2, 0.23]])
     assert e.value.row == 1
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda d: d.forward_kinematics([0, 0, 1j]), "theta must be real numbers"),
+    (lambda d: d.handle_pose(np.zeros((3, 3)), np.full((2, 3), 2.5)), "batches of one length"),
+    (lambda d: d.to_world([1, 2]), r"v must have shape \(\.\.\., 3\)"),
+    (lambda d: rcube.link_length(-1, 2), "side must be a positive finite number, got -1.0"),
+    (lambda d: rcube.link_length(float("nan"), 2), "side must be a positive finite number, got nan"),
+    (lambda d: rcube.total_sweep(0.12, 0), "l1 must be a positive finite number"),
+])
+def test_inputs_that_would_lose_information_or_mean_nothing_are_refused(call, message):
+    with pytest.raises(ValueError, match=message):
+        call(rcube.Device.prototype())

@@ -4,6 +4,7 @@ belong to `make bench`, not to tests), MCAP recordings, playback, `rcube run`, `
 `rcube report --session`, and the wrist calibration."""
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -637,3 +638,30 @@ def test_a_runtime_setting_error_names_the_setting():
     with pytest.raises(ValueError, match="soft walls would cover the whole workspace") as e:
         stepped(duration=0.01, safety={"wall_margin": 0.5})
     assert e.value.setting == "safety.wall_margin"
+
+
+def test_limits_above_the_ratings_and_recordings_over_files_are_refused_from_the_cli(tmp_path):
+    r = rcube_cmd("run", "--stepped", "--duration", "0.01", "--max-force", "inf")
+    assert r.returncode == 2 and "max_force inf N is over what the motors' peak torque gives" in r.stderr, r.stderr
+    r = rcube_cmd("run", "--stepped", "--duration", "0.01", "--max-torque", "1e9")
+    assert r.returncode == 2 and "peak torque, 3.6 N·m" in r.stderr, r.stderr
+    path = tmp_path / "s.mcap"
+    path.write_bytes(b"keep me")
+    r = rcube_cmd("run", "--stepped", "--duration", "0.01", "--record", str(path))
+    assert r.returncode == 2 and "the file exists" in r.stderr, r.stderr
+    assert path.read_bytes() == b"keep me"
+    r = rcube_cmd("run", "--stepped", "--duration", "0.01", "--record", str(path), "--overwrite", "--json")
+    assert r.returncode == 0, r.stderr
+    assert read_recording(path).summary["ticks"] == 100
+
+
+@pytest.mark.parametrize("kw, message", [
+    (dict(faults=5), "faults must be a list of fault specs or a dict, got 5"),
+    (dict(faults=[5]), "faults: 5 is not a fault spec"),
+    (dict(hand="push:depth=0.01,depth=0.02"), "depth given twice"),
+    (dict(hand="sine:freq=1e9"), "at most 20 Hz"),
+    (dict(rate=1e-9), "rate 0.000000001 Hz: must be from 100 to 100000 Hz"),
+])
+def test_more_bad_session_settings_are_named(kw, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        stepped(**{"duration": 0.01, **kw})

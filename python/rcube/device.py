@@ -41,6 +41,39 @@ def _frame(frame: str) -> bool:
     return frame == "world"
 
 
+def _real_array(name: str, x) -> np.ndarray:
+    """x as float64, refusing what would lose information on the way (complex numbers, text)."""
+    try:
+        raw = np.asarray(x)
+    except (TypeError, ValueError) as e:
+        raise TypeError(f"{name} must be an array of numbers: {e}") from None
+    if np.iscomplexobj(raw):
+        raise ValueError(f"{name} must be real numbers, got complex {raw.tolist()}")
+    try:
+        return raw.astype(np.float64, copy=False)
+    except (TypeError, ValueError) as e:
+        raise TypeError(f"{name} must be an array of numbers: {e}") from None
+
+
+def _vectors(name: str, v) -> np.ndarray:
+    a = _real_array(name, v)
+    if a.ndim == 0 or a.shape[-1] != 3:
+        raise ValueError(f"{name} must have shape (..., 3), got {a.shape}")
+    return a
+
+
+def _positive(name: str, x) -> float:
+    if isinstance(x, bool) or np.iscomplexobj(x):
+        raise ValueError(f"{name} must be a real number, got {x!r}")
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {x!r}") from None
+    if not (np.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be a positive finite number, got {v}")
+    return v
+
+
 class _Batch:
     """Inputs brought to (N, 3) C-contiguous float64, remembering whether the call was single."""
 
@@ -50,10 +83,7 @@ class _Batch:
         for name, x in inputs.items():
             if x is None:
                 continue
-            try:
-                a = np.asarray(x, dtype=np.float64)
-            except (TypeError, ValueError) as e:
-                raise TypeError(f"{name} must be an array of numbers: {e}") from None
+            a = _real_array(name, x)
             if a.ndim == 2 and a.shape[1] == 3:
                 if batch is not None and a.shape[0] != batch:
                     shapes = ", ".join(f"{k} {np.shape(v)}" for k, v in inputs.items() if v is not None)
@@ -145,11 +175,11 @@ class Device:
     # -- frames and workspace ------------------------------------------------------------
     def to_world(self, v) -> np.ndarray:
         """v(W) = C(W,R) v(R), for (..., 3) arrays."""
-        return np.asarray(v, dtype=np.float64) @ self.C_WR.T
+        return _vectors("v", v) @ self.C_WR.T
 
     def to_device(self, v) -> np.ndarray:
         """v(R) = C(W,R)ᵀ v(W), for (..., 3) arrays."""
-        return np.asarray(v, dtype=np.float64) @ self.C_WR
+        return _vectors("v", v) @ self.C_WR
 
     @property
     def workspace_center(self) -> np.ndarray:
@@ -326,15 +356,21 @@ class Device:
         return b.call(self._n.handle_quaternion, b["q"])
 
     def handle_pose(self, theta, readings, frame: str = "world") -> tuple[np.ndarray, np.ndarray]:
-        """6-DoF handle pose: wrist point and orientation from encoders and potentiometers."""
-        return self.forward_kinematics(theta, frame=frame), self.handle_rotation(self.wrist_angles(readings), frame=frame)
+        """6-DoF handle pose: wrist point and orientation from encoders and potentiometers (one
+        state, or batches of the same length)."""
+        p = self.forward_kinematics(theta, frame=frame)
+        r = self.handle_rotation(self.wrist_angles(readings), frame=frame)
+        if p.shape[:-1] != r.shape[:-2]:
+            raise ValueError(f"theta and readings must be one state each or batches of one length, "
+                             f"got {np.shape(theta)} and {np.shape(readings)}")
+        return p, r
 
 
 def link_length(side: float, theta_total: float) -> float:
     """Eq. (2): crank length for a workspace side (m) and a total sweep θ_T (rad)."""
-    return _native.link_length(float(side), float(theta_total))
+    return _native.link_length(_positive("side", side), _positive("theta_total", theta_total))
 
 
 def total_sweep(side: float, l1: float) -> float:
     """Eq. (2) inverted: θ_T (rad) for a workspace side and a crank length (m)."""
-    return _native.total_sweep(float(side), float(l1))
+    return _native.total_sweep(_positive("side", side), _positive("l1", l1))

@@ -157,12 +157,19 @@ def _faults(faults) -> dict:
         return {}
     if isinstance(faults, str):
         faults = [faults]
+    if not isinstance(faults, (Mapping, Iterable)):
+        raise ValueError(f"faults must be a list of fault specs or a dict, got {faults!r}")
     items = []
     if isinstance(faults, Mapping):
         items = list(faults.items())
     else:
         for f in faults:
-            items.append(parse_fault(f) if isinstance(f, str) else f)
+            if isinstance(f, str):
+                items.append(parse_fault(f))
+            elif isinstance(f, (tuple, list)) and len(f) == 2:
+                items.append(tuple(f))
+            else:
+                raise ValueError(f"faults: {f!r} is not a fault spec ('stuck_encoder:t=1,motor=1') or (name, params)")
     out = {}
     for name, params in items:
         if name not in INJECTABLE:
@@ -309,8 +316,8 @@ class Session:
     "stuck_encoder:t=1,motor=1", "dropped_ticks:t=1,count=10"] or a dict of tuples. safety: a
     dict of overrides (see `SAFETY_KEYS`). schedule: parameter changes [(t, {key: value})] with
     keys of `SCHEDULE_KEYS`; every entry with `force` is a new update of the external force.
-    record: an MCAP file to write. playback: an rcube MCAP file to play back through the loop
-    instead of the twin (`Session.from_recording` also takes the recorded settings).
+    record: an MCAP file to write (not over an existing one unless overwrite=True). playback: an
+    rcube MCAP file to play back through the loop instead of the twin (`Session.from_recording` also takes the recorded settings).
     keep_telemetry: keep every tick for `.telemetry` (about 300 bytes a tick). fifo: ask for
     SCHED_FIFO in real time; spin_us: spin for the last part of each wait (default: the
     runtime's, 70 µs, at most 70 % of the period); latency_qos: hold a zero CPU wake-up
@@ -330,7 +337,7 @@ class Session:
                  record: str | os.PathLike | None = None, playback: str | os.PathLike | None = None,
                  keep_telemetry: bool = True, fifo: bool = True, spin_us: float | None = None,
                  latency_qos: bool = True, overrun: str = "skip", cpu: int | None = None, twin: Mapping | None = None,
-                 refuse_nonpassive: bool = False):
+                 refuse_nonpassive: bool = False, overwrite: bool = False):
         if device is None:
             device = Device.prototype()
         if not isinstance(device, Device):
@@ -390,6 +397,7 @@ class Session:
             c["spin_us"] = _number("spin_us", spin_us, nonneg=True)
         if record is not None:
             c["record"] = _path("record", record)
+        c["overwrite"] = _bool("overwrite", overwrite)
         if playback is not None:
             p = _path("playback", playback)
             if not os.path.isfile(p):
@@ -447,7 +455,8 @@ class Session:
         settings it changes from the runtime's defaults, as `run` sends them."""
         c = self.config
         out: dict[str, Any] = {"scene": c["scene"], "servo": {"rate_hz": c["rate"]}, "duration": c["duration"]}
-        for k in ("anchor", "stiffness", "damping", "gravity_compensation", "feedforward", "keep_telemetry", "record"):
+        for k in ("anchor", "stiffness", "damping", "gravity_compensation", "feedforward", "keep_telemetry", "record",
+                  "overwrite"):
             if k in c:
                 out[k] = c[k]
         if "force" in c:

@@ -96,6 +96,8 @@ pub struct SessionConfig {
     pub passivity: PassivityPolicy,
     /// An MCAP file to record to.
     pub record: Option<PathBuf>,
+    /// Replace the recording's file when it exists (otherwise the session is refused).
+    pub overwrite: bool,
     /// Hand the records back to the caller (for the Python API's arrays).
     pub keep_telemetry: bool,
     /// Extra entries for the recording's `rcube.session` metadata.
@@ -130,6 +132,7 @@ impl SessionConfig {
             safety: SafetyConfig::for_device(dev),
             passivity: PassivityPolicy::Warn,
             record: None,
+            overwrite: false,
             keep_telemetry: false,
             metadata: BTreeMap::new(),
         }

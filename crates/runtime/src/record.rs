@@ -40,8 +40,17 @@ fn err(path: &Path, e: impl std::fmt::Display) -> RuntimeError {
 }
 
 impl McapFile {
-    pub fn create(path: &Path, metadata: &BTreeMap<String, String>) -> Result<McapFile, RuntimeError> {
-        let file = File::create(path).map_err(|e| err(path, e))?;
+    /// Create the file; an existing one is replaced only when `overwrite` says so.
+    pub fn create(path: &Path, metadata: &BTreeMap<String, String>, overwrite: bool) -> Result<McapFile, RuntimeError> {
+        let file =
+            if overwrite { File::create(path) } else { std::fs::OpenOptions::new().write(true).create_new(true).open(path) };
+        let file = file.map_err(|e| {
+            if e.kind() == std::io::ErrorKind::AlreadyExists {
+                err(path, "the file exists: record elsewhere, or overwrite it (--overwrite, overwrite=True)")
+            } else {
+                err(path, e)
+            }
+        })?;
         // zstd chunks (a fifth of the JSON's size), compressed in the recording thread itself:
         // the writer's default worker threads would compete with the servo thread for cores.
         let mut writer = mcap::WriteOptions::new()

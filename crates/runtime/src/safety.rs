@@ -229,6 +229,8 @@ pub struct Safety {
     force_limited: u64,
     /// Whether the last tick's force hit the force limit.
     limited_now: bool,
+    /// The watchdog is in an episode (the external force has been quiet past the timeout).
+    watchdog_tripped: bool,
 }
 
 impl Safety {
@@ -250,6 +252,7 @@ impl Safety {
             torque_scaled: 0,
             force_limited: 0,
             limited_now: false,
+            watchdog_tripped: false,
         }
     }
 
@@ -261,11 +264,18 @@ impl Safety {
         if kind == FaultKind::VelocityLimit {
             self.velocity_latched = true;
         }
-        if self.bits & kind.bit() == 0 && self.count < MAX_FAULTS {
-            self.faults[self.count] = Some(Fault { kind, time, motor, value });
+        if self.bits & kind.bit() == 0 {
+            self.record(Fault { kind, time, motor, value });
+        }
+    }
+
+    /// Keep a fault in the list (the first `MAX_FAULTS`) and set its bit.
+    fn record(&mut self, f: Fault) {
+        if self.count < MAX_FAULTS {
+            self.faults[self.count] = Some(f);
             self.count += 1;
         }
-        self.bits |= kind.bit();
+        self.bits |= f.kind.bit();
     }
 
     pub fn faults(&self) -> impl Iterator<Item = &Fault> {
@@ -366,8 +376,15 @@ impl Safety {
             let quiet = time - since;
             let mut target = 1.0;
             if quiet > self.cfg.watchdog_timeout {
-                self.raise(FaultKind::Watchdog, time, None, quiet);
+                // Each episode is a fault of its own: the first tick past the timeout records it.
+                if !self.watchdog_tripped {
+                    self.watchdog_tripped = true;
+                    self.record(Fault { kind: FaultKind::Watchdog, time, motor: None, value: quiet });
+                }
                 target = (1.0 - (quiet - self.cfg.watchdog_timeout) / self.cfg.watchdog_ramp.max(1e-9)).clamp(0.0, 1.0);
+            }
+            if quiet <= self.cfg.watchdog_timeout {
+                self.watchdog_tripped = false;
             }
             let rise = (time - self.watchdog_time).max(0.0) / self.cfg.watchdog_ramp.max(1e-9);
             self.watchdog_scale = target.min(self.watchdog_scale + rise);

@@ -111,7 +111,7 @@ fn a_recording_replays_from_rust_alone_under_its_own_settings() {
 fn a_recording_of_a_newer_format_is_refused_naming_its_version() {
     let path = temp("newer");
     let meta = [(FORMAT_KEY.to_string(), "99".to_string()), (CONFIG_KEY.to_string(), "{}".to_string())].into_iter().collect();
-    let mut f = McapFile::create(&path, &meta).unwrap();
+    let mut f = McapFile::create(&path, &meta, true).unwrap();
     f.write_ticks(&[rcube_runtime::TickRecord::default()]).unwrap();
     f.finish(0.0, &json!({})).unwrap();
     let e = SessionConfig::from_recording(&prototype(), &path).unwrap_err();
@@ -295,4 +295,87 @@ fn a_schedule_of_thousands_of_distinct_scenes_builds_one_table_entry_each() {
     // The initial default spring, then 2500 stiffnesses, each once.
     assert_eq!(plan.scenes.len(), 2501);
     assert_eq!(plan.schedule[2500].1.scene, plan.schedule[0].1.scene);
+}
+
+#[test]
+fn safety_limits_above_the_device_s_ratings_and_rates_out_of_range_are_refused() {
+    let dev = prototype();
+    for (changes, setting, says) in [
+        (json!({"safety": {"max_force": "inf"}}), "safety.max_force", "over what the motors' peak torque gives"),
+        (json!({"safety": {"max_force": 1e9}}), "safety.max_force", "55.4 N"),
+        (
+            json!({"safety": {"max_torque": [1e9, 0.6, 0.6]}}),
+            "safety.max_torque",
+            "motor 1: 1000000000 N·m is over the motors' peak torque, 3.6 N·m",
+        ),
+        (json!({"safety": {"max_velocity": "inf"}}), "safety.max_velocity", "top speed"),
+        (json!({"safety": {"max_encoder_step": 10.0}}), "safety.max_encoder_step", "at most π"),
+        (json!({"servo": {"rate_hz": 1e-9}}), "servo.rate_hz", "from 100 to 100000 Hz"),
+        (json!({"servo": {"rate_hz": 1e7}}), "servo.rate_hz", "from 100 to 100000 Hz"),
+    ] {
+        let cfg = SessionConfig::from_json(&dev, &json!({"realtime": null, "duration": 0.01})).unwrap();
+        let cfg = SessionConfig::from_json(&dev, &{
+            let mut v = cfg.to_json();
+            for (k, x) in changes.as_object().unwrap() {
+                for (kk, xx) in x.as_object().unwrap() {
+                    v[k][kk] = xx.clone();
+                }
+            }
+            v
+        })
+        .unwrap();
+        match session::run(dev.clone(), cfg) {
+            Err(RuntimeError::Setting { setting: s, message }) => {
+                assert_eq!(s, setting);
+                assert!(message.contains(says), "{message}");
+            }
+            other => panic!("{setting}: not refused: {:?}", other.map(|o| o.summary)),
+        }
+    }
+}
+
+#[test]
+fn a_recording_is_not_written_over_an_existing_file_unless_asked() {
+    let path = temp("overwrite");
+    std::fs::write(&path, b"precious").unwrap();
+    let mut cfg = spring_session();
+    cfg.record = Some(path.clone());
+    let e = session::run(prototype(), cfg.clone()).err().expect("refused").to_string();
+    assert!(e.contains("the file exists") && e.contains("overwrite"), "{e}");
+    assert_eq!(std::fs::read(&path).unwrap(), b"precious", "the file is left as it was");
+    cfg.overwrite = true;
+    session::run(prototype(), cfg).unwrap();
+    assert!(SessionConfig::from_recording(&prototype(), &path).is_ok());
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+}
+
+#[test]
+fn hand_scripts_given_twice_too_far_or_too_fast_are_refused() {
+    for (spec, says) in [
+        ("push:depth=0.01,depth=0.02", "depth given twice"),
+        ("push:depth=1000", "within ±0.1 m"),
+        ("sine:freq=1e9", "at most 20 Hz"),
+        ("circle:period=0.001", "at most 20 times a second"),
+        ("stroke:amplitude=-5", "within ±0.1 m"),
+    ] {
+        let e = HandScript::parse(spec).unwrap_err().to_string();
+        assert!(e.contains(says), "{spec}: {e}");
+    }
+    let e = HandScript::from_csv_str("0,0,0,0\n1,1e6,0,0\n", "far.csv").unwrap_err().to_string();
+    assert!(e.contains("far.csv") && e.contains("within ±0.1 m"), "{e}");
+}
+
+#[test]
+fn every_watchdog_episode_is_a_fault_of_its_own() {
+    // The external force is updated until 0.1 s, stops, resumes at 0.3 s and stops again.
+    let mut cfg = spring_session();
+    cfg.duration = 0.6;
+    cfg.scene = "external".into();
+    (cfg.stiffness, cfg.force) = (None, Some([0.0, 0.0, 0.5]));
+    let upd = |t: f64| ScheduleEntry { t, force: Some([0.0, 0.0, 0.5]), ..ScheduleEntry::default() };
+    cfg.schedule = (0..10).map(|k| upd(k as f64 * 0.01)).chain((30..40).map(|k| upd(k as f64 * 0.01))).collect();
+    let out = session::run(prototype(), cfg).unwrap();
+    let times: Vec<f64> = out.faults.iter().filter(|f| f.kind == FaultKind::Watchdog).map(|f| f.time).collect();
+    assert_eq!(times.len(), 2, "{:?}", out.faults);
+    assert!((times[0] - 0.14).abs() < 2e-3 && (times[1] - 0.44).abs() < 2e-3, "{times:?}");
 }

@@ -34,6 +34,8 @@ def _kwargs(args) -> dict:
         kw["faults"] = args.fault
     if args.record is not None:
         kw["record"] = args.record
+    if args.overwrite:
+        kw["overwrite"] = True
     kw["fifo"] = not args.no_fifo
     kw["latency_qos"] = not args.no_latency_qos
     if args.overrun is not None:
@@ -104,7 +106,8 @@ def register(sub) -> None:
                          "(e.g. push:depth=0.015,hold=2, sine:axis=z,amplitude=0.01,freq=2), or a CSV file t,x,y,z (s, m)")
     sp.add_argument("--rate", type=float, metavar="HZ", help="servo rate (default 10000)")
     sp.add_argument("--duration", type=float, metavar="S", help="session length (default 10)")
-    sp.add_argument("--record", metavar="FILE.mcap", help="record every tick to an MCAP file")
+    sp.add_argument("--record", metavar="FILE.mcap", help="record every tick to an MCAP file (not over an existing one)")
+    sp.add_argument("--overwrite", action="store_true", help="replace the --record file when it exists")
     sp.add_argument("--playback", metavar="FILE.mcap",
                     help="play a recording back through the loop instead of the twin, under its recorded settings "
                          "(options given here override them)")

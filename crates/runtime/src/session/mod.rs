@@ -133,7 +133,7 @@ fn drive<D: HapticDevice + 'static>(
 ) -> Result<SessionOutput, RuntimeError> {
     let (passivity, warnings) = summary::check_passivity(&dev, cfg, &plan)?;
     let file = match &cfg.record {
-        Some(p) => Some(McapFile::create(p, &metadata(&dev, cfg, device.name()))?),
+        Some(p) => Some(McapFile::create(p, &metadata(&dev, cfg, device.name()), cfg.overwrite)?),
         None => None,
     };
     let (producer, consumer) = rtrb::RingBuffer::new(ring_capacity(ticks));
@@ -250,6 +250,7 @@ impl SessionConfig {
         cfg.duration = file.ticks.len().max(1) as f64 / cfg.servo.rate_hz;
         cfg.realtime = None;
         cfg.record = None;
+        cfg.overwrite = false;
         Ok(cfg)
     }
 }

@@ -11,6 +11,7 @@ use crate::config::{Backend, SessionConfig, EXTERNAL};
 use crate::control::{ControlParams, External};
 use crate::error::RuntimeError;
 use crate::render::{shipped, FieldParams, Scene};
+use crate::safety::SafetyConfig;
 
 /// The scenes of a session and the loop's parameters over time.
 pub struct Plan {
@@ -144,6 +145,54 @@ pub fn plan(dev: &Device, cfg: &SessionConfig) -> Result<Plan, RuntimeError> {
     Ok(Plan { scenes: table.plan_scenes, checked: table.checked, initial, schedule })
 }
 
+/// The servo rates a session may run at (Hz): a haptic loop below 100 Hz renders nothing
+/// stiff, and above 100 kHz no device's sensors keep up.
+pub const RATE_RANGE: (f64, f64) = (100.0, 100_000.0);
+
+/// Safety limits within what the device is rated for: a limit above the motors' rating, or an
+/// infinite one, would switch the check off. The force ceiling is what the peak torque gives
+/// at the handle through one leg at θ = 0 (peak / l_i1), the speed ceiling the motors' top
+/// speed there (ω_max l_i1). Without a `[motors]` section, the torque limit itself rates them.
+fn check_ratings(dev: &Device, s: &SafetyConfig) -> Result<(), RuntimeError> {
+    let l1 = (0..3).map(|i| dev.params.legs[i].l1).fold(f64::INFINITY, f64::min);
+    let (peak, speed, rated) = match &dev.params.motors {
+        Some(m) => (m.peak_torque, m.max_speed, "the motors' peak torque"),
+        None => (s.max_torque.iter().copied().fold(0.0, f64::max), f64::INFINITY, "the torque limit"),
+    };
+    for (i, t) in s.max_torque.iter().enumerate() {
+        if *t > peak {
+            return Err(RuntimeError::setting(
+                "safety.max_torque",
+                format!("safety max_torque of motor {}: {t} N·m is over {rated}, {peak} N·m", i + 1),
+            ));
+        }
+    }
+    let ceiling = peak / l1;
+    if s.max_force.is_nan() || s.max_force > ceiling {
+        return Err(RuntimeError::setting(
+            "safety.max_force",
+            format!("safety max_force {} N is over what {rated} gives at the handle, {ceiling:.1} N", s.max_force),
+        ));
+    }
+    let top = speed * l1;
+    if !s.max_velocity.is_finite() || s.max_velocity > top {
+        return Err(RuntimeError::setting(
+            "safety.max_velocity",
+            format!(
+                "safety max_velocity {} m/s must be finite and at most the motors' top speed at the handle, {top:.2} m/s",
+                s.max_velocity
+            ),
+        ));
+    }
+    if s.max_encoder_step.is_nan() || s.max_encoder_step > std::f64::consts::PI {
+        return Err(RuntimeError::setting(
+            "safety.max_encoder_step",
+            format!("safety max_encoder_step {} rad must be at most π (half a turn)", s.max_encoder_step),
+        ));
+    }
+    Ok(())
+}
+
 /// The most ticks one session runs (a day at 2 kHz, 5.5 hours at 10 kHz).
 pub const MAX_TICKS: f64 = 2e8;
 
@@ -157,6 +206,13 @@ fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), RuntimeError> {
         }
     };
     positive("servo.rate_hz", "rate", cfg.servo.rate_hz, "Hz")?;
+    let (lo, hi) = RATE_RANGE;
+    if !(lo..=hi).contains(&cfg.servo.rate_hz) {
+        return Err(RuntimeError::setting(
+            "servo.rate_hz",
+            format!("rate {} Hz: must be from {lo} to {hi} Hz", cfg.servo.rate_hz),
+        ));
+    }
     positive("duration", "duration", cfg.duration, "s")?;
     positive("servo.velocity_cutoff_hz", "velocity filter cutoff", cfg.servo.velocity_cutoff_hz, "Hz")?;
     let ticks = cfg.duration * cfg.servo.rate_hz;
@@ -179,6 +235,7 @@ fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), RuntimeError> {
         }
     }
     cfg.safety.check().map_err(|m| RuntimeError::setting("safety", m))?;
+    check_ratings(dev, &cfg.safety)?;
     // Soft walls as deep as half the workspace would push everywhere.
     let half = (0..3).map(|i| dev.params.legs[i].l1 * dev.legs[i].theta_max.sin()).fold(f64::INFINITY, f64::min);
     if cfg.safety.wall_margin >= half {

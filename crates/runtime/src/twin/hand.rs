@@ -22,6 +22,11 @@ impl Default for ArmImpedance {
     }
 }
 
+/// How far from the workspace centre a hand target may be (m).
+pub const MAX_REACH: f64 = 0.1;
+/// The fastest periodic hand motion (Hz).
+pub const MAX_FREQ: f64 = 20.0;
+
 /// A hand target trajectory (world frame, metres, relative to the workspace centre).
 #[derive(Clone, Debug, PartialEq)]
 pub enum HandScript {
@@ -124,7 +129,11 @@ impl HandScript {
             let (k, v) = item
                 .split_once('=')
                 .ok_or_else(|| HandScriptError(format!("hand script {spec:?}: {item:?} is not key=value")))?;
-            kv.push((k.trim().to_string(), v.trim().to_string()));
+            let k = k.trim();
+            if kv.iter().any(|(seen, _)| seen == k) {
+                return Err(HandScriptError(format!("hand script {spec:?}: {k} given twice")));
+            }
+            kv.push((k.to_string(), v.trim().to_string()));
         }
         // The sine's axis is a word, not a number: take it first.
         let axis_name = match kv.iter().position(|(k, _)| k == "axis") {
@@ -188,8 +197,18 @@ impl HandScript {
         Ok(script)
     }
 
+    /// Times positive; and a hand that stays near the handle: targets within `MAX_REACH` of
+    /// the centre (the workspace is about ±60 mm) and motions no faster than `MAX_FREQ` (a
+    /// hand's voluntary bandwidth is under 10 Hz).
     fn check(&self) -> Result<(), HandScriptError> {
         let bad = |what: &str| Err(HandScriptError(format!("hand script: {what} must be positive")));
+        let far = |what: &str, x: f64| {
+            if x.abs() <= MAX_REACH {
+                Ok(())
+            } else {
+                Err(HandScriptError(format!("hand script: {what} = {x} m: must be within ±{MAX_REACH} m of the centre")))
+            }
+        };
         match self {
             HandScript::Push { move_time, hold_time, .. } if *move_time <= 0.0 || *hold_time < 0.0 => bad("move/hold time"),
             HandScript::Stroke { move_time, stroke_time, .. } if *move_time <= 0.0 || *stroke_time <= 0.0 => {
@@ -197,7 +216,18 @@ impl HandScript {
             }
             HandScript::Circle { period, .. } if *period <= 0.0 => bad("period"),
             HandScript::Sine { freq, .. } if *freq <= 0.0 => bad("freq"),
-            _ => Ok(()),
+            HandScript::Push { depth, .. } => far("depth", *depth),
+            HandScript::Stroke { depth, amplitude, .. } => far("depth", *depth).and(far("amplitude", *amplitude)),
+            HandScript::Circle { radius, period } if 1.0 / period > MAX_FREQ => Err(HandScriptError(format!(
+                "hand script: period = {period} s: a hand circles at most {MAX_FREQ} times a second"
+            ))),
+            HandScript::Circle { radius, .. } => far("radius", *radius),
+            HandScript::Sine { freq, .. } if *freq > MAX_FREQ => {
+                Err(HandScriptError(format!("hand script: freq = {freq} Hz: must be at most {MAX_FREQ} Hz")))
+            }
+            HandScript::Sine { amplitude, .. } => far("amplitude", *amplitude),
+            HandScript::Csv { p, .. } => p.iter().flatten().try_for_each(|x| far("a CSV position", *x)),
+            HandScript::Free | HandScript::Hold => Ok(()),
         }
     }
 
@@ -248,7 +278,9 @@ impl HandScript {
         if !finite || t.windows(2).any(|w| w[1] <= w[0]) {
             return Err(HandScriptError(format!("{origin}: rows t,x,y,z must be finite with t increasing")));
         }
-        Ok(HandScript::Csv { t, p })
+        let script = HandScript::Csv { t, p };
+        script.check().map_err(|e| HandScriptError(format!("{origin}: {}", e.0)))?;
+        Ok(script)
     }
 
     /// Target position and velocity at time t (world frame, relative to the workspace
