@@ -665,3 +665,75 @@ def test_limits_above_the_ratings_and_recordings_over_files_are_refused_from_the
 def test_more_bad_session_settings_are_named(kw, message):
     with pytest.raises(ValueError, match=re.escape(message)):
         stepped(**{"duration": 0.01, **kw})
+
+
+def _run_then_signal(tmp_path, sig, *, ignore_sigint=False, duration="10"):
+    """Start `rcube run` in real time, wait until it runs, send `sig`; its exit code, summary, recording."""
+    import signal as signals
+    import time
+
+    path = tmp_path / f"sig{int(sig)}.mcap"
+    cmd = [sys.executable, "-m", "rcube", "run", "--no-fifo", "--no-latency-qos", "--rate", "2000", "--duration", duration,
+           "--scene", "spring", "--hand", "push", "--record", str(path), "--json"]
+    pre = (lambda: signals.signal(signals.SIGINT, signals.SIG_IGN)) if ignore_sigint else None
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=pre)
+    try:
+        deadline = time.monotonic() + 30
+        while not path.exists() and time.monotonic() < deadline:   # recording started: the loop runs
+            time.sleep(0.05)
+        time.sleep(0.5)
+        sent = time.monotonic()
+        p.send_signal(sig)
+        out, err = p.communicate(timeout=30)
+        took = time.monotonic() - sent
+    finally:
+        p.kill()
+    return p.returncode, json.loads(out), path, took, err
+
+
+@pytest.mark.parametrize("sig, code", [(2, 130), (15, 143), (1, 129)])
+def test_a_signal_stops_the_session_with_its_ramps_and_a_finished_recording(tmp_path, sig, code):
+    rc, s, path, took, err = _run_then_signal(tmp_path, sig)
+    assert rc == code, err
+    assert s["interrupted"] is True and s["stopped_at_s"] > 0.3, s
+    assert took < 3.0, f"the stop took {took:.2f} s"                 # 5 ms + 0.5 s + 0.5 s, and the summary
+    rec = read_recording(path)
+    assert rec.summary["interrupted"] is True
+    t, torque = rec.telemetry["scheduled"], rec.telemetry["torque"]
+    t0 = s["stopped_at_s"]
+    held = (t > t0 + 0.01) & (t < t0 + 0.5)
+    assert np.abs(rec.telemetry["force_w"][held]).max() < 1e-9    # force off, then only gravity compensation
+    assert np.abs(torque[held]).max() > 0.05                      # the handle is held up
+    assert np.array_equal(torque[-1], np.zeros(3))                # and let go at the end
+    assert t[-1] - t0 < 1.01
+
+
+def test_a_sigint_the_shell_ignored_stays_ignored(tmp_path):
+    rc, s, _, _, err = _run_then_signal(tmp_path, 2, ignore_sigint=True, duration="2")
+    assert rc == 0, err
+    assert s["interrupted"] is False and s["ticks"] + s["periods_skipped"] == 4000
+
+
+def test_a_recording_torn_by_kill_9_is_read_and_played_up_to_the_tear(tmp_path):
+    import time
+
+    path = tmp_path / "torn.mcap"
+    p = subprocess.Popen([sys.executable, "-m", "rcube", "run", "--no-fifo", "--no-latency-qos", "--rate", "2000",
+                          "--duration", "20", "--scene", "spring", "--hand", "circle", "--record", str(path)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 30
+        while (not path.exists() or path.stat().st_size < 600_000) and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        p.kill()
+        p.wait()
+    rec = read_recording(path)
+    assert rec.torn and "read up to the tear" in rec.torn, rec.torn
+    n = len(rec.telemetry["tick"])
+    assert n > 500 and np.array_equal(rec.telemetry["tick"], np.arange(n))
+    r = rcube_cmd("replay", str(path), "--out", str(tmp_path / "torn.png"))
+    assert r.returncode == 0 and "is torn" in r.stderr, r.stderr
+    s = rcube.Session.from_recording(path).run(realtime=False)
+    assert s["playback"]["identical"] and s["ticks"] == n
+    assert any("played up to the tear" in w for w in s["warnings"]), s["warnings"]

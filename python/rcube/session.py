@@ -413,6 +413,7 @@ class Session:
         _check_schedule_scenes(scene, sched)
         self.config = c
         self.summary: dict | None = None
+        self.interrupt: BaseException | None = None
         self.telemetry: dict[str, np.ndarray] = {}
         self.faults: list[dict] = []
         self.truth: dict | None = None
@@ -496,6 +497,10 @@ class Session:
         """Run the session to its end (real time, or stepped on a simulated clock) and return
         the summary. A session whose safety layer raised faults still finishes: they are in
         `summary["faults"]` and `.faults`; warnings (a scene that is not passive) go to stderr.
+        A Ctrl-C (or a signal whose handler raises) stops it as an operator's stop does: the
+        force ramps out in 5 ms, gravity compensation is held `stop_hold` then ramped out, the
+        recording is finished, and the summary returned says `interrupted` (the exception is in
+        `.interrupt`).
         Raises ValueError for a bad configuration (an unknown hand script, a CSV that does not
         parse; a setting's error carries its name as `.setting`) and OSError-like errors as
         ValueError naming the file."""
@@ -504,6 +509,9 @@ class Session:
         for line in out["warnings"]:
             print(f"rcube: {line}", file=sys.stderr)
         self.summary = out["summary"]
+        #: The exception a signal raised to stop the session (KeyboardInterrupt, ...), or None:
+        #: the session then stopped with its ramps and `summary["interrupted"]` is True.
+        self.interrupt = out["interrupt"]
         self.telemetry = out["telemetry"] if self.config["keep_telemetry"] else {}
         self.faults = out["faults"]
         output = out["output"]
@@ -621,23 +629,49 @@ def api_settings(cfg: Mapping) -> dict:
 class Recording:
     """An rcube MCAP recording: `metadata` (the `rcube.session` record), `config` (the
     session's settings), `telemetry` (the Session's arrays, same names and dtypes), `faults`,
-    `summary`, and `message_counts` per topic from the file's statistics."""
+    `summary`, and `message_counts` per topic from the file's statistics. `torn` is None for a
+    whole file, else what ended it early (a killed process, a full disk): what was written
+    before the tear is read, and the summary and statistics are then missing."""
 
-    def __init__(self, path, metadata, config, telemetry, faults, summary, message_counts, statistics):
+    def __init__(self, path, metadata, config, telemetry, faults, summary, message_counts, statistics, torn=None):
         self.path, self.metadata, self.config = path, metadata, config
         self.telemetry, self.faults, self.summary = telemetry, faults, summary
         self.message_counts, self.statistics = message_counts, statistics
+        self.torn = torn
 
 
 def read_recording(path: str | os.PathLike, telemetry: bool = True) -> Recording:
-    """Read an rcube MCAP file (with the `mcap` package)."""
+    """Read an rcube MCAP file (with the `mcap` package); a torn one up to the tear."""
     p = os.fspath(path)
+    if os.path.isfile(p) and os.path.getsize(p) < 16:
+        raise ValueError(f"{p}: not an MCAP recording ({os.path.getsize(p)} bytes)")
     try:
         return _read_recording(p, telemetry)
     except (ValueError, OSError):
         raise
-    except Exception as e:  # the mcap package's own errors: a file that is not a whole MCAP file
-        raise ValueError(f"{p}: not a readable MCAP recording ({type(e).__name__}: {e})") from None
+    except Exception:  # the mcap package's own errors: not a whole MCAP file; read what is there
+        return _read_torn(p, telemetry)
+
+
+def _recording(p, session_meta, messages, telemetry, counts=None, stats=None, torn=None) -> Recording:
+    """A Recording from its metadata and its (topic, JSON) messages."""
+    if "session_config" in session_meta:
+        config = api_settings(json.loads(session_meta["session_config"]))
+    else:  # format 0: the Python API's settings themselves
+        config = json.loads(session_meta["config"]) if "config" in session_meta else {}
+    cols: dict[str, list] = {}
+    faults, result = [], None
+    for topic, raw in messages:
+        if topic == TICKS_TOPIC:
+            if telemetry:
+                for k, v in json.loads(raw).items():
+                    cols.setdefault(k, []).extend(v)
+        elif topic == FAULTS_TOPIC:
+            faults.append(json.loads(raw))
+        elif topic == SUMMARY_TOPIC:
+            result = json.loads(raw)
+    tel = {k: np.asarray(v, dtype=np.int64 if k in _INT_COLUMNS else np.float64) for k, v in cols.items()}
+    return Recording(p, session_meta, config, tel, faults, result, counts or {}, stats, torn)
 
 
 def _read_recording(p: str, telemetry: bool) -> Recording:
@@ -647,33 +681,37 @@ def _read_recording(p: str, telemetry: bool) -> Recording:
         reader = make_reader(f)
         summary = reader.get_summary()
         if summary is None:
-            raise ValueError(f"{p}: no MCAP summary section (an unfinished recording?)")
+            raise EOFError("no summary section")
         meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-        session_meta = meta.get("rcube.session", {})
-        if "session_config" in session_meta:
-            config = api_settings(json.loads(session_meta["session_config"]))
-        else:  # format 0: the Python API's settings themselves
-            config = json.loads(session_meta["config"]) if "config" in session_meta else {}
         stats = summary.statistics
         topic = {cid: ch.topic for cid, ch in summary.channels.items()}
         counts = {topic[cid]: n for cid, n in (stats.channel_message_counts if stats else {}).items()}
-        cols: dict[str, list] = {}
-        faults, result = [], None
         topics = [FAULTS_TOPIC, SUMMARY_TOPIC] + ([TICKS_TOPIC] if telemetry else [])
-        for _, channel, msg in reader.iter_messages(topics=topics, log_time_order=False):
-            data = json.loads(msg.data)
-            if channel.topic == TICKS_TOPIC:
-                for k, v in data.items():
-                    cols.setdefault(k, []).extend(v)
-            elif channel.topic == FAULTS_TOPIC:
-                faults.append(data)
-            else:
-                result = data
-    tel = {}
-    for k, v in cols.items():
-        if k in _INT_COLUMNS:
-            tel[k] = np.asarray(v, dtype=np.int64)
-        else:
-            tel[k] = np.asarray(v, dtype=np.float64)  # JSON null (a NaN) becomes NaN
-    return Recording(p, session_meta, config, tel, faults, result, counts, stats)
+        messages = [(ch.topic, msg.data) for _, ch, msg in reader.iter_messages(topics=topics, log_time_order=False)]
+    return _recording(p, meta.get("rcube.session", {}), messages, telemetry, counts, stats)
+
+
+def _read_torn(p: str, telemetry: bool) -> Recording:
+    """Read records in file order up to where the file stops making sense."""
+    from mcap.records import Channel, Message, Metadata
+    from mcap.stream_reader import StreamReader
+
+    topics, meta, messages, torn = {}, {}, [], "the file ends without its summary section"
+    with open(p, "rb") as f:
+        try:
+            for r in StreamReader(f).records:
+                if isinstance(r, Channel):
+                    topics[r.id] = r.topic
+                elif isinstance(r, Metadata):
+                    meta[r.name] = dict(r.metadata)
+                elif isinstance(r, Message) and r.channel_id in topics:
+                    messages.append((topics[r.channel_id], r.data))
+        except Exception as e:  # the tear: the mcap package says what it found there
+            torn = f"{type(e).__name__}: {e}".rstrip(": ")
+    if "rcube.session" not in meta or not any(t == TICKS_TOPIC for t, _ in messages):
+        raise ValueError(f"{p}: not a readable MCAP recording ({torn}, before any tick)")
+    rec = _recording(p, meta["rcube.session"], messages, telemetry, torn=torn)
+    n = len(rec.telemetry.get("tick", [])) if telemetry else sum(t == TICKS_TOPIC for t, _ in messages)
+    rec.torn = f"{torn}; read up to the tear ({n} {'ticks' if telemetry else 'tick messages'})"
+    return rec
 

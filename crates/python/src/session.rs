@@ -65,12 +65,32 @@ pub fn run_session<'py>(py: Python<'py>, device: &PyDevice, config: &str) -> PyR
         serde_json::from_str(config).map_err(|e| PyValueError::new_err(format!("session configuration: {e}")))?;
     let cfg = SessionConfig::from_json(&device.dev, &changes).map_err(|e| py_err(py, e))?;
     let dev = Arc::new(device.dev.clone());
-    let out = py.detach(move || {
-        session::run(dev, cfg).map(|mut out| {
-            let recs = std::mem::take(&mut out.telemetry);
-            (out, TickRecord::columns(&recs))
+    // The session runs on its own thread while this one watches for signals: a Ctrl-C (or a
+    // SIGTERM the CLI turns into an exception) becomes the operator's stop, and the session
+    // still ends with its ramps, its recording and its summary.
+    let stop = session::Stop::new();
+    let running = stop.clone();
+    let handle = std::thread::Builder::new()
+        .name("rcube-session".into())
+        .spawn(move || {
+            session::run_until(dev, cfg, &running).map(|mut out| {
+                let recs = std::mem::take(&mut out.telemetry);
+                (out, TickRecord::columns(&recs))
+            })
         })
-    });
+        .map_err(|e| PyValueError::new_err(format!("cannot start the session thread: {e}")))?;
+    let mut interrupt: Option<PyErr> = None;
+    while !handle.is_finished() {
+        py.detach(|| std::thread::sleep(std::time::Duration::from_millis(10)));
+        if interrupt.is_none() {
+            if let Err(e) = py.check_signals() {
+                stop.request();
+                interrupt = Some(e);
+            }
+        }
+    }
+    let out =
+        handle.join().map_err(|_| PyValueError::new_err("the session thread panicked (the device was left at zero torque)"))?;
     let (out, cols) = out.map_err(|e| py_err(py, e))?;
     let result = PyDict::new(py);
     result.set_item("summary", json_value(py, &out.summary)?)?;
@@ -90,6 +110,8 @@ pub fn run_session<'py>(py: Python<'py>, device: &PyDevice, config: &str) -> PyR
     }
     result.set_item("output", output)?;
     result.set_item("warnings", out.warnings)?;
+    // What stopped the session: the exception a signal raised (KeyboardInterrupt, ...), or None.
+    result.set_item("interrupt", interrupt.map(|e| e.value(py).clone().into_any()))?;
     Ok(result)
 }
 

@@ -18,6 +18,8 @@ use crate::telemetry::TickRecord;
 pub struct RecordingFile {
     pub metadata: BTreeMap<String, String>,
     pub ticks: Vec<TickRecord>,
+    /// Why the file ended early, None for a whole file: the ticks are those before the tear.
+    pub torn: Option<String>,
 }
 
 impl RecordingFile {
@@ -39,17 +41,29 @@ impl RecordingFile {
                 Err(_) => break,
             }
         }
-        let stream = mcap::MessageStream::new(&bytes).map_err(|e| err(&e))?;
+        let stream =
+            mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into()).map_err(|e| err(&e))?;
         let mut ticks = Vec::new();
+        let mut torn = None;
         for msg in stream {
-            let msg = msg.map_err(|e| err(&e))?;
+            // A file cut short (a killed process, a full disk) is read up to the tear.
+            let msg = match msg {
+                Ok(m) => m,
+                Err(e) => {
+                    torn = Some(e.to_string());
+                    break;
+                }
+            };
             if msg.channel.topic != TICKS_TOPIC {
                 continue;
             }
             let v: Value = serde_json::from_slice(&msg.data).map_err(|e| err(&e))?;
             ticks.extend(TickRecord::from_batch_json(&v));
         }
-        Ok(RecordingFile { metadata, ticks })
+        if torn.is_some() && metadata.is_empty() && ticks.is_empty() {
+            return Err(err(&format!("not an rcube recording ({})", torn.unwrap_or_default())));
+        }
+        Ok(RecordingFile { metadata, ticks, torn })
     }
 }
 
@@ -78,13 +92,16 @@ impl Playback {
         Playback::new(readings, ticks.iter().map(|r| r.torque).collect(), ticks.iter().map(|r| r.scheduled).collect())
     }
 
-    /// Load the `/rcube/ticks` messages of an rcube MCAP file.
-    pub fn from_mcap(path: &Path) -> Result<Playback, RuntimeError> {
+    /// Load the `/rcube/ticks` messages of an rcube MCAP file; a torn one up to the tear, and
+    /// then says so (the second value).
+    pub fn from_mcap(path: &Path) -> Result<(Playback, Option<String>), RuntimeError> {
         let file = RecordingFile::read(path)?;
         if file.ticks.is_empty() {
             return Err(RuntimeError::file(path, format!("no {TICKS_TOPIC} messages to play back")));
         }
-        Ok(Playback::from_ticks(&file.ticks))
+        let torn =
+            file.torn.map(|e| format!("{}: torn ({e}): played up to the tear, {} ticks", path.display(), file.ticks.len()));
+        Ok((Playback::from_ticks(&file.ticks), torn))
     }
 
     pub fn len(&self) -> usize {

@@ -36,11 +36,21 @@ pub struct SafetyConfig {
     /// Largest believable encoder step between two readings (rad).
     #[serde(with = "crate::config::nonfinite")]
     pub max_encoder_step: f64,
+    /// After an operator's stop (Ctrl-C, SIGTERM, SIGHUP): the force on the hand ramps to zero
+    /// over `STOP_FORCE_RAMP`, gravity compensation is held this long (s) so that the handle
+    /// does not drop out of a hand letting go, then ramps out over `stop_ramp` (s, ≤ 0.5).
+    pub stop_hold: f64,
+    pub stop_ramp: f64,
 }
+
+/// The force ramp of an operator's stop (s).
+pub const STOP_FORCE_RAMP: f64 = 0.005;
+/// The longest gravity-compensation ramp of a stop (s): a stop completes within about a second.
+pub const MAX_STOP_RAMP: f64 = 0.5;
 
 impl SafetyConfig {
     /// Every setting, with what it means (SI units): the help of the Python API and the CLI.
-    pub const HELP: [(&'static str, &'static str); 12] = [
+    pub const HELP: [(&'static str, &'static str); 14] = [
         ("max_torque", "per-motor torque limit (N·m): one number or three; torques are scaled as a vector"),
         ("max_force", "largest force applied to the hand (N)"),
         ("max_velocity", "handle speed that latches the velocity fault (m/s)"),
@@ -53,6 +63,8 @@ impl SafetyConfig {
         ("ramp_in", "force ramp-in at start (s)"),
         ("max_stale_readings", "repeated sensor samples tolerated before a fault"),
         ("max_encoder_step", "largest believable encoder step between two readings (rad)"),
+        ("stop_hold", "after an operator's stop, gravity compensation is held this long (s)"),
+        ("stop_ramp", "then it ramps out over this time (s, at most 0.5)"),
     ];
 
     /// Every setting in range, or an error naming the setting and its value. A NaN limit would
@@ -80,10 +92,14 @@ impl SafetyConfig {
             ("watchdog_timeout", self.watchdog_timeout),
             ("watchdog_ramp", self.watchdog_ramp),
             ("ramp_in", self.ramp_in),
+            ("stop_hold", self.stop_hold),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(format!("safety {name}: {v}, must be a finite number ≥ 0"));
             }
+        }
+        if !(self.stop_ramp > 0.0 && self.stop_ramp <= MAX_STOP_RAMP) {
+            return Err(format!("safety stop_ramp: {}, must be more than 0 and at most {MAX_STOP_RAMP} s", self.stop_ramp));
         }
         Ok(())
     }
@@ -104,6 +120,8 @@ impl SafetyConfig {
             ramp_in: 0.2,
             max_stale_readings: 5,
             max_encoder_step: 0.05,
+            stop_hold: 0.5,
+            stop_ramp: 0.5,
         }
     }
 }
@@ -231,6 +249,8 @@ pub struct Safety {
     limited_now: bool,
     /// The watchdog is in an episode (the external force has been quiet past the timeout).
     watchdog_tripped: bool,
+    /// When an operator's stop began (session s).
+    stop_at: Option<f64>,
 }
 
 impl Safety {
@@ -253,6 +273,7 @@ impl Safety {
             force_limited: 0,
             limited_now: false,
             watchdog_tripped: false,
+            stop_at: None,
         }
     }
 
@@ -293,6 +314,31 @@ impl Safety {
     /// Ticks whose torque was scaled down to the motor limits / whose force hit the limit.
     pub fn saturation_counts(&self) -> (u64, u64) {
         (self.torque_scaled, self.force_limited)
+    }
+
+    /// An operator asked to stop at `time`: the stop's ramps start (once).
+    pub fn begin_stop(&mut self, time: f64) {
+        self.stop_at.get_or_insert(time);
+    }
+
+    /// When the stop began, if one did.
+    pub fn stop_time(&self) -> Option<f64> {
+        self.stop_at
+    }
+
+    /// The stop's scale of the force on the hand: 1 down to 0 over `STOP_FORCE_RAMP`.
+    fn stop_force_scale(&self, time: f64) -> f64 {
+        self.stop_at.map_or(1.0, |t0| (1.0 - (time - t0) / STOP_FORCE_RAMP).clamp(0.0, 1.0))
+    }
+
+    /// The stop's scale of gravity compensation: 1 while held, then down to 0 over `stop_ramp`.
+    pub fn gravity_scale(&self, time: f64) -> f64 {
+        self.stop_at.map_or(1.0, |t0| (1.0 - (time - t0 - self.cfg.stop_hold) / self.cfg.stop_ramp).clamp(0.0, 1.0))
+    }
+
+    /// The stop is over: force and compensation at zero (the loop ends, the device is disabled).
+    pub fn stop_finished(&self, time: f64) -> bool {
+        self.stop_at.is_some_and(|t0| time - t0 >= (self.cfg.stop_hold + self.cfg.stop_ramp).max(STOP_FORCE_RAMP))
     }
 
     /// Whether the force limit cut the last force `limit_force` gave.
@@ -360,9 +406,10 @@ impl Safety {
         if speed > self.cfg.max_velocity {
             self.raise(FaultKind::VelocityLimit, time, None, speed);
         }
+        let stop = self.stop_force_scale(time);
         if self.velocity_latched {
             let b = self.cfg.velocity_fault_damping;
-            return (self.clamp_force(std::array::from_fn(|i| -b * v_r[i])), 0.0);
+            return (self.clamp_force(std::array::from_fn(|i| -b * v_r[i] * stop)), 0.0);
         }
         // Ramps: start-up, and the watchdog on an external force that stops changing.
         let t0 = self.start.unwrap_or(time);
@@ -402,6 +449,11 @@ impl Safety {
             } else if hi > 0.0 {
                 f[i] -= self.cfg.wall_stiffness * hi + self.cfg.wall_damping * v_r[i].max(0.0);
             }
+        }
+        if stop < 1.0 {
+            // An operator's stop takes everything off the hand, the soft walls included.
+            f = f.map(|x| x * stop);
+            scale *= stop;
         }
         (self.clamp_force(f), scale)
     }

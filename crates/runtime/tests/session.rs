@@ -9,6 +9,7 @@ mod common;
 use std::sync::{Arc, Mutex};
 
 use common::{builtin, prototype};
+use rcube_model::Vector3;
 use rcube_runtime::clock::Clock;
 use rcube_runtime::config::{CONFIG_KEY, FORMAT_KEY};
 use rcube_runtime::record::McapFile;
@@ -162,8 +163,11 @@ fn any_device_can_be_driven_and_is_left_at_zero_torque_and_disabled() {
     let dev = prototype();
     let cfg = spring_session();
     let (l, d) = (log.clone(), dev.clone());
-    let out =
-        session::run_on(dev, cfg, move |clock| Logging { twin: Twin::new(d, TwinConfig::default(), clock), log: l }).unwrap();
+    let out = session::run_on(dev, cfg, &session::Stop::new(), move |clock| Logging {
+        twin: Twin::new(d, TwinConfig::default(), clock),
+        log: l,
+    })
+    .unwrap();
     assert_eq!(out.summary["backend"], "logging");
     let l = log.lock().unwrap();
     assert!(l.writes >= 3000, "{} writes", l.writes);
@@ -378,4 +382,86 @@ fn every_watchdog_episode_is_a_fault_of_its_own() {
     let times: Vec<f64> = out.faults.iter().filter(|f| f.kind == FaultKind::Watchdog).map(|f| f.time).collect();
     assert_eq!(times.len(), 2, "{:?}", out.faults);
     assert!((times[0] - 0.14).abs() < 2e-3 && (times[1] - 0.44).abs() < 2e-3, "{times:?}");
+}
+
+/// The twin, asking the operator's stop at a set read (as a Ctrl-C in the middle of a run).
+struct StopsAt {
+    twin: Twin,
+    reads: u32,
+    at: u32,
+    stop: session::Stop,
+}
+
+impl HapticDevice for StopsAt {
+    fn enable(&mut self) -> Result<(), DeviceFault> {
+        self.twin.enable()
+    }
+    fn disable(&mut self) {
+        self.twin.disable()
+    }
+    fn read(&mut self) -> Result<JointReading, DeviceFault> {
+        self.reads += 1;
+        if self.reads == self.at {
+            self.stop.request();
+        }
+        self.twin.read()
+    }
+    fn write(&mut self, torque: &[f64; 3]) -> Result<(), DeviceFault> {
+        self.twin.write(torque)
+    }
+    fn name(&self) -> &'static str {
+        "stopping twin"
+    }
+}
+
+#[test]
+fn an_operator_s_stop_ramps_the_force_out_holds_the_handle_then_lets_go() {
+    // A hand pressing into the spring; the stop comes at 0.5 s of a 10 s session (10 kHz).
+    let dev = prototype();
+    let mut cfg = spring_session();
+    (cfg.duration, cfg.schedule) = (10.0, Vec::new());
+    let path = temp("stop");
+    cfg.record = Some(path.clone());
+    let stop = session::Stop::new();
+    let (s, d) = (stop.clone(), dev.clone());
+    let hand = HandScript::parse("push:depth=0.015,move=0.3,hold=20").unwrap();
+    let out = session::run_on(dev.clone(), cfg, &stop, move |clock| StopsAt {
+        twin: Twin::new(d, TwinConfig { hand, ..TwinConfig::default() }, clock),
+        reads: 0,
+        at: 5000,
+        stop: s,
+    })
+    .unwrap();
+    assert_eq!(out.summary["interrupted"], true);
+    let t0 = out.summary["stopped_at_s"].as_f64().unwrap();
+    assert!((t0 - 0.5).abs() < 1e-9, "{t0}");
+    // The stop completes within about a second: 5 ms, 0.5 s held, 0.5 s ramp.
+    let end = out.telemetry.last().unwrap().scheduled;
+    assert!((end - (t0 + 1.0)).abs() < 2e-4, "ended at {end}");
+    let z = Vector3::zeros();
+    for r in &out.telemetry {
+        let th = Vector3::from(r.theta);
+        let c = rcube_model::Configuration::new(&dev, &th);
+        let tau_g = rcube_model::dynamics::inverse_dynamics_at(&dev, &c, &z, &z, &z, true);
+        let dt = r.scheduled - t0;
+        let fnorm = Vector3::from(r.force_w).norm();
+        if dt < 0.0 {
+            continue;
+        } else if (0.005 - 1e-9..=0.5).contains(&dt) {
+            // Force off, gravity compensation held whole.
+            assert!(fnorm < 1e-9, "t {}: {fnorm} N on the hand", r.scheduled);
+            assert!((Vector3::from(r.torque) - tau_g).norm() < 1e-12, "t {}: {:?}", r.scheduled, r.torque);
+        } else if dt > 0.5 {
+            let want = (1.0 - (dt - 0.5) / 0.5).clamp(0.0, 1.0);
+            assert!((Vector3::from(r.torque) - tau_g * want).norm() < 1e-9, "t {}: {:?}", r.scheduled, r.torque);
+        } else {
+            // The 5 ms ramp: the force falls linearly.
+            assert!(fnorm <= 4.0 * (1.0 - dt / 0.005) + 1e-9, "t {}: {fnorm}", r.scheduled);
+        }
+    }
+    assert_eq!(out.telemetry.last().unwrap().torque, [0.0; 3]);
+    // The recording is finished and says so.
+    let again = SessionConfig::from_recording(&dev, &path).unwrap();
+    assert!((again.duration - out.telemetry.len() as f64 / 10_000.0).abs() < 1e-9);
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
 }

@@ -9,9 +9,13 @@ from . import add_device_option, load_device
 
 def run(args) -> int:
     from ..report.session import plot_recording
+    from ..session import read_recording
 
     dev = load_device(args)
     print(f"rcube replay: reading {args.file}", file=sys.stderr, flush=True)
+    torn = read_recording(args.file, telemetry=False).torn
+    if torn:
+        print(f"rcube replay: {args.file} is torn: {torn}", file=sys.stderr, flush=True)
     files = plot_recording(args.file, args.out, device=dev)
     for f in files:
         print(f)

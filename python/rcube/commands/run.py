@@ -4,6 +4,7 @@ loop), in real time by default; prints its summary."""
 from __future__ import annotations
 
 import json
+import signal
 import sys
 
 from . import add_device_option, load_device, nonneg_int
@@ -61,7 +62,23 @@ def format_summary(s: dict) -> str:
     return "\n".join(lines)
 
 
+class Signalled(Exception):
+    """A SIGTERM or SIGHUP, raised where the session watches for signals: it stops the session."""
+
+    def __init__(self, signum: int):
+        super().__init__(f"signal {signal.Signals(signum).name}")
+        self.signum = signum
+
+
+def _raise_signalled(signum, _frame):
+    raise Signalled(signum)
+
+
 def run(args) -> int:
+    # SIGTERM and SIGHUP stop a session as Ctrl-C does (SIGINT keeps Python's handler, or stays
+    # ignored when the shell started this in the background with it ignored).
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _raise_signalled)
     from ..session import SCENES, Session
 
     dev = load_device(args)
@@ -83,7 +100,12 @@ def run(args) -> int:
     n = len(summary["faults"])
     print(f"rcube run: {summary['ticks']} ticks in {summary['wall_time_s']:.2f} s, {n} fault{'s' * (n != 1)}",
           file=sys.stderr, flush=True)
-    print(json.dumps(summary, indent=1) if args.json else format_summary(summary))
+    print(json.dumps(summary, indent=1) if args.json else format_summary(summary), flush=True)
+    if summary.get("interrupted"):
+        signum = getattr(s.interrupt, "signum", signal.SIGINT)
+        print(f"rcube run: stopped by {signal.Signals(signum).name} at {summary['stopped_at_s']:.3f} s: force ramped out, "
+              "the device disabled, the recording finished", file=sys.stderr, flush=True)
+        return 128 + signum
     return 0
 
 

@@ -12,6 +12,7 @@
 mod runners;
 mod stages;
 
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use rcube_model::{Device, Vector3};
@@ -79,6 +80,11 @@ pub struct LoopState {
     tick: u64,
     /// CLOCK_MONOTONIC when the last torque was written (ns): the end of the tick's compute.
     written_ns: u64,
+    /// Set from outside to stop (an operator's Ctrl-C, SIGTERM): the stop's ramps run, then
+    /// the runners end.
+    stop: Option<Arc<AtomicBool>>,
+    /// The session time of the last tick.
+    last_time: f64,
 }
 
 pub struct Servo<D: HapticDevice> {
@@ -123,6 +129,8 @@ impl<D: HapticDevice> Servo<D> {
             accounts: Accounts::default(),
             tick: 0,
             written_ns: 0,
+            stop: None,
+            last_time: 0.0,
         };
         Servo { model, device, params, ring, config, bounds, centre_w, scenes: Vec::new(), state }
     }
@@ -134,6 +142,17 @@ impl<D: HapticDevice> Servo<D> {
         self.scenes = scenes;
         self.state.bound = None;
         self
+    }
+
+    /// The flag an operator's stop sets (`session::Stop`).
+    pub fn with_stop(mut self, stop: Arc<AtomicBool>) -> Servo<D> {
+        self.state.stop = Some(stop);
+        self
+    }
+
+    /// An operator's stop has run its course: the runners end here.
+    pub fn stop_finished(&self) -> bool {
+        self.state.safety.stop_finished(self.state.last_time)
     }
 
     pub fn scenes(&self) -> &[Arc<Scene>] {
@@ -156,6 +175,7 @@ impl<D: HapticDevice> Servo<D> {
     /// record's compute time is filled in by the runner.
     pub fn tick(&mut self, scheduled: f64, lateness: f64) -> TickRecord {
         let params = *self.params.read();
+        self.state.last_time = scheduled;
         let mut d = TickData::new(scheduled, lateness, params);
         stages::sense(&mut self.device, &mut self.state, &mut d);
         stages::estimate(&self.model, self.centre_w, &mut self.state, &mut d);

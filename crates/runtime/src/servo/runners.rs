@@ -58,6 +58,9 @@ pub fn run_realtime<D: HapticDevice>(
         servo.publish(rec);
         between(schedule.ran - 1, scheduled);
         schedule.end(monotonic_ns(), opts.overrun);
+        if servo.stop_finished() {
+            break;
+        }
     }
     let wall = (monotonic_ns() - t_begin) as f64 * 1e-9;
     drop(guard);
@@ -114,6 +117,7 @@ fn stepped<D: HapticDevice>(
     clock.set_ns(0);
     servo.device.begin();
     let t_begin = monotonic_ns();
+    let mut ran = ticks;
     for k in 0..ticks {
         let t = time_of(k);
         clock.set_ns((t * 1e9).round() as u64);
@@ -122,12 +126,16 @@ fn stepped<D: HapticDevice>(
         compute.add(servo.state.written_ns.saturating_sub(begun) as f64 * 1e-9);
         servo.publish_waiting(rec);
         between(k, t);
+        if servo.stop_finished() {
+            ran = k + 1;
+            break;
+        }
     }
     let wall = (monotonic_ns() - t_begin) as f64 * 1e-9;
     let mut lateness = Histogram::new();
     lateness.add(0.0);
     RunStats {
-        ticks,
+        ticks: ran,
         wall_time: wall,
         lateness,
         compute,

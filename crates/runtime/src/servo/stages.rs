@@ -68,9 +68,13 @@ impl TickData {
 }
 
 /// Read the sensors (a device that fails keeps the last sample and latches a fault) and check
-/// them: faults and ramps run on the session clock, the velocity filter on the sensor's.
+/// them: faults and ramps run on the session clock, the velocity filter on the sensor's. An
+/// operator's stop, asked for since the last tick, starts here.
 pub fn sense<D: HapticDevice>(device: &mut D, s: &mut LoopState, d: &mut TickData) {
     let t = d.scheduled;
+    if s.stop.as_ref().is_some_and(|f| f.load(std::sync::atomic::Ordering::Acquire)) {
+        s.safety.begin_stop(t);
+    }
     d.reading = match device.read() {
         Ok(r) => r,
         Err(e) => {
@@ -139,8 +143,13 @@ pub fn limit(dev: &Device, bounds: &[[f64; 2]; 3], period: f64, s: &mut LoopStat
     // limit. Gravity compensation only holds the mechanism up: it is kept whole, and the motor
     // limits scale what is left.
     let zero = Vector3::zeros();
-    let tau_g =
+    let mut tau_g =
         if d.params.gravity_compensation { dynamics::inverse_dynamics_at(dev, cfg, &zero, &zero, &zero, true) } else { zero };
+    let hold = s.safety.gravity_scale(t);
+    if hold < 1.0 {
+        // An operator's stop: the compensation held, then ramped out.
+        tau_g *= hold;
+    }
     let mut ff = zero;
     if force_scale > 0.0 {
         if d.params.feedforward {

@@ -73,22 +73,53 @@ fn ring_capacity(ticks: u64) -> usize {
     (ticks as usize + 1).clamp(1024, 1 << 14)
 }
 
+/// An operator's stop for a running session (Ctrl-C, SIGTERM, SIGHUP, a button): `request`
+/// it from any thread; the loop ramps the force on the hand to zero in 5 ms, holds gravity
+/// compensation for `safety.stop_hold`, ramps it out over `safety.stop_ramp`, disables the
+/// device and finishes the recording; the summary says `interrupted`.
+#[derive(Clone, Debug, Default)]
+pub struct Stop(Arc<AtomicBool>);
+
+impl Stop {
+    pub fn new() -> Stop {
+        Stop::default()
+    }
+
+    pub fn request(&self) {
+        self.0.store(true, Ordering::Release);
+    }
+
+    pub fn requested(&self) -> bool {
+        self.0.load(Ordering::Acquire)
+    }
+}
+
 /// Run a session on the backend its configuration names, to its end.
 pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, RuntimeError> {
+    run_until(dev, cfg, &Stop::new())
+}
+
+/// Run a session to its end or until `stop` is requested and its ramps have run.
+pub fn run_until(dev: Arc<Device>, cfg: SessionConfig, stop: &Stop) -> Result<SessionOutput, RuntimeError> {
     let plan = plan::plan(&dev, &cfg)?;
     let clock = if cfg.realtime.is_some() { Clock::monotonic() } else { Clock::simulated() };
     match &cfg.backend {
         Backend::Twin(tc) => {
             let twin = Twin::new(dev.clone(), (**tc).clone(), clock.clone());
-            drive(dev, &cfg, plan, cfg.ticks(), clock, twin, None)
+            drive(dev, &cfg, plan, cfg.ticks(), clock, twin, None, stop)
         }
         Backend::Playback(path) => {
-            let pb = Playback::from_mcap(path)?;
+            let (pb, torn) = Playback::from_mcap(path)?;
             let ticks = cfg.ticks().min(pb.len() as u64);
             // Stepped, the playback follows the recording's own schedule (when it has one).
             let times: Vec<f64> = pb.scheduled[..ticks as usize].to_vec();
             let times = times.iter().all(|t| t.is_finite()).then_some(times);
-            drive(dev, &cfg, plan, ticks, clock, pb, times)
+            let mut out = drive(dev, &cfg, plan, ticks, clock, pb, times, stop)?;
+            if let Some(w) = torn {
+                out.warnings.push(w.clone());
+                out.summary["warnings"].as_array_mut().expect("a list").push(Value::from(w));
+            }
+            Ok(out)
         }
     }
 }
@@ -98,12 +129,13 @@ pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, Runtim
 pub fn run_on<D: HapticDevice + 'static>(
     dev: Arc<Device>,
     cfg: SessionConfig,
+    stop: &Stop,
     make: impl FnOnce(Clock) -> D,
 ) -> Result<SessionOutput, RuntimeError> {
     let plan = plan::plan(&dev, &cfg)?;
     let clock = if cfg.realtime.is_some() { Clock::monotonic() } else { Clock::simulated() };
     let device = make(clock.clone());
-    drive(dev, &cfg, plan, cfg.ticks(), clock, device, None)
+    drive(dev, &cfg, plan, cfg.ticks(), clock, device, None, stop)
 }
 
 /// The recording's metadata: the device and scene, the format and the whole configuration.
@@ -122,6 +154,7 @@ fn metadata(dev: &Device, cfg: &SessionConfig, backend: &str) -> BTreeMap<String
     m
 }
 
+#[allow(clippy::too_many_arguments)]
 fn drive<D: HapticDevice + 'static>(
     dev: Arc<Device>,
     cfg: &SessionConfig,
@@ -130,6 +163,7 @@ fn drive<D: HapticDevice + 'static>(
     clock: Clock,
     mut device: D,
     times: Option<Vec<f64>>,
+    stop: &Stop,
 ) -> Result<SessionOutput, RuntimeError> {
     let (passivity, warnings) = summary::check_passivity(&dev, cfg, &plan)?;
     let file = match &cfg.record {
@@ -146,7 +180,8 @@ fn drive<D: HapticDevice + 'static>(
     // From here the servo owns the device: dropping it, however this ends, zeroes the torque
     // and disables the device.
     let mut servo = Servo::new(dev.clone(), device, output, Some(producer), Safety::new(cfg.safety), cfg.servo)
-        .with_scenes(plan.scenes.clone());
+        .with_scenes(plan.scenes.clone())
+        .with_stop(stop.0.clone());
     let schedule = plan.schedule.clone();
     let mut next = 0;
     let mut between = move |_k: u64, t: f64| {
@@ -192,6 +227,8 @@ fn drive<D: HapticDevice + 'static>(
         faults: &faults,
     };
     let mut summary = summary::summarize(&ran);
+    summary["interrupted"] = Value::from(servo.safety().stop_time().is_some());
+    summary["stopped_at_s"] = servo.safety().stop_time().map_or(Value::Null, Value::from);
     summary["passivity"] = passivity;
     summary["warnings"] = Value::from(warnings.clone());
     // A recording that fails is an error, which also says what the session itself did: it ran

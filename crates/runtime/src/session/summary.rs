@@ -13,7 +13,7 @@ use crate::safety::Fault;
 use crate::servo::{Accounts, RunStats};
 
 /// Every key of the summary, with its meaning.
-pub const SUMMARY_KEYS: [(&str, &str); 39] = [
+pub const SUMMARY_KEYS: [(&str, &str); 41] = [
     ("scene", "the scene at the start"),
     ("hand", "the twin's hand script (its canonical spec), or (playback)"),
     ("backend", "the device driven: twin, playback, or another backend's name"),
@@ -53,6 +53,8 @@ pub const SUMMARY_KEYS: [(&str, &str); 39] = [
     ("faults", "the faults raised: kind, time_s, motor (1..3), value, message"),
     ("passivity", "the passivity check of the scenes at the rate (null without a checked scene)"),
     ("warnings", "what the session warned of (the passivity check's lines)"),
+    ("interrupted", "an operator stopped the session (Ctrl-C, SIGTERM, SIGHUP) before its end"),
+    ("stopped_at_s", "when the stop began (session s), null without one"),
 ];
 
 pub fn fault_json(f: &Fault) -> Value {
@@ -182,5 +184,7 @@ pub fn summarize(r: &Ran) -> Value {
         "faults": r.faults.iter().map(fault_json).collect::<Vec<_>>(),
         "passivity": Value::Null,
         "warnings": Vec::<String>::new(),
+        "interrupted": false,
+        "stopped_at_s": Value::Null,
     })
 }
