@@ -251,6 +251,9 @@ pub struct Safety {
     watchdog_tripped: bool,
     /// When an operator's stop began (session s).
     stop_at: Option<f64>,
+    /// The fastest believable joint speed (rad/s), for encoder steps over a long interval; 0
+    /// judges every step against `max_encoder_step` alone.
+    joint_speed: f64,
 }
 
 impl Safety {
@@ -274,7 +277,16 @@ impl Safety {
             limited_now: false,
             watchdog_tripped: false,
             stop_at: None,
+            joint_speed: 0.0,
         }
+    }
+
+    /// The safety layer for a device: an encoder step over a long interval (a stall) is judged
+    /// against twice the joint speed at which the handle reaches `max_velocity` where the
+    /// Jacobian is smallest (θ at its limit, eq. 4).
+    pub fn for_device(cfg: SafetyConfig, dev: &rcube_model::Device) -> Safety {
+        let reach = (0..3).map(|i| dev.params.legs[i].l1 * dev.legs[i].theta_max.cos()).fold(f64::INFINITY, f64::min);
+        Safety { joint_speed: 2.0 * cfg.max_velocity / reach, ..Safety::new(cfg) }
     }
 
     /// Record a fault (once per kind) and latch its response.
@@ -372,9 +384,13 @@ impl Safety {
             self.stale = 0;
         }
         if let Some(prev) = self.last_theta {
+            // A step is judged against the time since the last sample: after a stall the
+            // handle has really moved, as far as the fastest believable joint speed takes it.
+            let elapsed = self.last_time.map_or(0.0, |t0| (sampled - t0).max(0.0));
+            let allowed = self.cfg.max_encoder_step.max(self.joint_speed * elapsed);
             for i in 0..3 {
                 let step = (theta[i] - prev[i]).abs();
-                if step > self.cfg.max_encoder_step {
+                if step > allowed {
                     self.raise(FaultKind::EncoderJump, time, Some(i), step);
                 }
             }

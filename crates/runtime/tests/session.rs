@@ -465,3 +465,46 @@ fn an_operator_s_stop_ramps_the_force_out_holds_the_handle_then_lets_go() {
     assert!((again.duration - out.telemetry.len() as f64 / 10_000.0).abs() < 1e-9);
     std::fs::remove_dir_all(path.parent().unwrap()).ok();
 }
+
+#[test]
+fn after_a_stall_an_encoder_step_is_judged_against_the_time_it_took() {
+    // 0.5 s at 2 kHz, a 0.2 s stall (no tick), 0.3 s more: the circling hand moved the handle
+    // far more than max_encoder_step in the stall, which is no encoder fault.
+    let dev = prototype();
+    let clock = Clock::simulated();
+    let hand = HandScript::parse("circle:radius=0.02,period=0.5").unwrap();
+    let mut twin = Twin::new(dev.clone(), TwinConfig { hand, ..TwinConfig::default() }, clock.clone());
+    twin.enable().unwrap();
+    let (_input, output) = triple_buffer::triple_buffer(&ControlParams::default());
+    let safety = Safety::for_device(SafetyConfig::for_device(&dev), &dev);
+    let config = ServoConfig { rate_hz: 2000.0, ..ServoConfig::default() };
+    let (producer, mut consumer) = rtrb::RingBuffer::new(4096);
+    let mut servo = Servo::new(dev.clone(), twin, output, Some(producer), safety, config).with_scenes(vec![builtin("spring")]);
+    let times: Vec<f64> = (0..1000).map(|k| k as f64 / 2000.0).chain((0..600).map(|k| 0.7 + k as f64 / 2000.0)).collect();
+    rcube_runtime::run_stepped_at(&mut servo, &clock, &times, |_, _| {});
+    let recs: Vec<_> = std::iter::from_fn(|| consumer.pop().ok()).collect();
+    let step = (0..3).map(|i| (recs[1000].theta[i] - recs[999].theta[i]).abs()).fold(0.0, f64::max);
+    assert!(step > SafetyConfig::for_device(&dev).max_encoder_step, "the stall moved the handle {step} rad");
+    assert!(servo.safety().faults().next().is_none(), "{:?}", servo.safety().faults().collect::<Vec<_>>());
+    // A step as large within one period is still a jump.
+    let mut s = Safety::for_device(SafetyConfig::for_device(&dev), &dev);
+    s.check_reading(0.0, 0.0, &[0.0; 3], &[0.0; 3]);
+    s.check_reading(5e-4, 5e-4, &[step, 0.0, 0.0], &[0.0; 3]);
+    assert_eq!(s.faults().next().map(|f| f.kind), Some(FaultKind::EncoderJump));
+}
+
+#[test]
+fn the_twin_s_drives_stop_pushing_when_the_loop_stops_writing() {
+    let dev = prototype();
+    let clock = Clock::simulated();
+    let mut twin = Twin::new(dev, TwinConfig { gravity: false, friction: false, ..TwinConfig::default() }, clock.clone());
+    twin.enable().unwrap();
+    twin.read().unwrap();
+    twin.write(&[0.3, 0.0, 0.0]).unwrap();
+    clock.set_ns(10_000_000); // 10 ms: within the drives' 20 ms watchdog
+    twin.read().unwrap();
+    assert!(twin.truth().motor_torque[0] > 0.25, "the command is applied (less the back-EMF derating)");
+    clock.set_ns(200_000_000); // 200 ms without a command: a stopped loop
+    twin.read().unwrap();
+    assert_eq!(twin.truth().motor_torque, [0.0; 3]);
+}

@@ -224,6 +224,16 @@ fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), RuntimeError> {
     }
     if let Backend::Twin(tc) = &cfg.backend {
         positive("backend.twin.max_step", "twin max_step", tc.max_step, "s")?;
+        positive("backend.twin.watchdog", "twin watchdog", tc.watchdog, "s")?;
+        if tc.watchdog < 2.0 / cfg.servo.rate_hz {
+            return Err(RuntimeError::setting(
+                "backend.twin.watchdog",
+                format!(
+                    "twin watchdog {} s: shorter than two periods at {} Hz, it would cut every command",
+                    tc.watchdog, cfg.servo.rate_hz
+                ),
+            ));
+        }
         tc.faults.check()?;
         for (name, t) in tc.faults.starts() {
             if t >= cfg.duration {

@@ -119,6 +119,9 @@ impl FaultPlan {
 pub struct TwinConfig {
     /// Largest internal integration step (s): 50 µs, two RK4 steps per 10 kHz tick.
     pub max_step: f64,
+    /// The drives' watchdog (s): a command not renewed for this long stops the current, as real
+    /// drives do when their host stops talking (20 ms: longer than a period at 100 Hz).
+    pub watchdog: f64,
     pub friction: bool,
     pub gravity: bool,
     /// Coulomb friction is τ_c tanh(θ̇/ω_c): smooth through zero speed (rad/s).
@@ -142,6 +145,7 @@ impl Default for TwinConfig {
     fn default() -> Self {
         TwinConfig {
             max_step: 50e-6,
+            watchdog: 0.02,
             friction: true,
             gravity: true,
             coulomb_smoothing: 0.01,
@@ -194,6 +198,8 @@ pub struct Twin {
     dropped_started: bool,
     stuck_counts: Option<i64>,
     last_hand_force_w: [f64; 3],
+    /// When the last command arrived (clock s).
+    last_write: f64,
 }
 
 impl Twin {
@@ -223,6 +229,7 @@ impl Twin {
             dropped_started: false,
             stuck_counts: None,
             last_hand_force_w: [0.0; 3],
+            last_write: t0,
             dev,
         }
     }
@@ -233,8 +240,9 @@ impl Twin {
 
     /// Torque the motors deliver for a command at speed θ̇: clamped to the peak torque, and
     /// falling linearly to zero at the speed limit when it drives the motion (back-EMF).
-    fn motor_torque(&self, dth: &Vector3<f64>) -> [f64; 3] {
-        if !self.enabled {
+    fn motor_torque(&self, t: f64, dth: &Vector3<f64>) -> [f64; 3] {
+        // The drive's own watchdog: no command for `watchdog` (s), no current.
+        if !self.enabled || t > self.last_write + self.cfg.watchdog {
             return [0.0; 3];
         }
         std::array::from_fn(|i| {
@@ -259,7 +267,7 @@ impl Twin {
     fn acceleration(&self, t: f64, th: &Vector3<f64>, dth: &Vector3<f64>) -> Vector3<f64> {
         let dev = &*self.dev;
         let cfg = Configuration::new(dev, th);
-        let mut tau = Vector3::from(self.motor_torque(dth));
+        let mut tau = Vector3::from(self.motor_torque(t, dth));
         if self.cfg.friction {
             for i in 0..3 {
                 tau[i] -= self.viscous * dth[i] + self.coulomb * (dth[i] / self.cfg.coulomb_smoothing).tanh();
@@ -336,7 +344,7 @@ impl Twin {
             time: self.t,
             theta: self.theta.into(),
             dtheta: self.dtheta.into(),
-            motor_torque: self.motor_torque(&self.dtheta),
+            motor_torque: self.motor_torque(self.t, &self.dtheta),
             hand_force_w: fh.into(),
             hand_target_w: target.into(),
         }
@@ -415,6 +423,7 @@ impl HapticDevice for Twin {
             return Ok(()); // lost on the way
         }
         self.command = *torque;
+        self.last_write = self.clock.now();
         Ok(())
     }
 
@@ -443,5 +452,6 @@ impl HapticDevice for Twin {
         if now > self.t {
             self.t = now;
         }
+        self.last_write = self.last_write.max(now);
     }
 }
