@@ -15,19 +15,15 @@ use rcube_runtime::{
     ControlParams, External, HandScript, HapticDevice, Safety, SafetyConfig, Servo, ServoConfig, Twin, TwinConfig,
 };
 
-/// splitmix64: deterministic, seedable.
-struct Rng(u64);
+/// The tests' splitmix64, with a pick.
+struct Rng(common::SplitMix64);
 
 impl Rng {
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
     fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+        self.0.unit()
     }
     fn pick<T: Copy>(&mut self, xs: &[T]) -> T {
         xs[(self.next() % xs.len() as u64) as usize]
@@ -52,7 +48,7 @@ fn no_command_stream_pushes_past_the_limits_or_is_dropped_silently() {
     let dev = prototype();
     let limits = SafetyConfig::for_device(&dev);
     let scenes = vec![builtin("free"), builtin("spring"), std::sync::Arc::new(Scene::shipped("wall").unwrap())];
-    let mut rng = Rng(0x5eed);
+    let mut rng = Rng(common::SplitMix64(0x5eed));
     let mut applied_checks = 0;
     let mut faulted = 0;
     for stream in 0..24 {

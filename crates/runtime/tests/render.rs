@@ -15,6 +15,7 @@ use rcube_runtime::render::{render, ForceField, Ice, IcePhase, Object, Rendered,
 use rcube_runtime::HandScript;
 
 mod alloc_counter;
+mod common;
 mod shapes;
 use alloc_counter::counted;
 use shapes::{mm, octahedron, MM};
@@ -25,16 +26,11 @@ use shapes::{mm, octahedron, MM};
 /// The servo period at 10 kHz (s).
 const T: f64 = 1e-4;
 
-/// splitmix64, uniform in [lo, hi).
-struct Rng(u64);
+/// Uniform random numbers in [lo, hi) and directions (the tests' splitmix64).
+struct Rng(common::SplitMix64);
 impl Rng {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
+        self.0.unit()
     }
     fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.next()
@@ -240,7 +236,7 @@ fn no_shape_lets_the_proxy_in_under_random_fast_motion() {
         ("tetrahedron", tetrahedron([0.0, 0.0, -25.0], 10.0, k)),
         ("plane", floor(-10.0, k)),
     ];
-    let mut rng = Rng(42);
+    let mut rng = Rng(common::SplitMix64(42));
     let tex = Texture { amplitude: 0.3e-3, wavelength: 3e-3, noise: 0.1e-3, seed: 5 };
     for (what, obj) in shapes {
         let flat = matches!(obj.shape, Shape::Plane(_) | Shape::Box(_));
@@ -298,7 +294,7 @@ fn box_faces_edges_and_corners_push_out() {
     let r = approach_checked(&sc, mm([40.0, 0.0, -20.0]), mm([18.0, 0.0, -20.0]), 300, 10, "side face");
     assert!(norm(sub(r.force, [1.0, 0.0, 0.0])) < 1e-9);
     // From every direction around the top edges and corners, into the box just inside them.
-    let mut rng = Rng(7);
+    let mut rng = Rng(common::SplitMix64(7));
     let c = mm([0.0, 0.0, -20.0]);
     for i in 0..400 {
         let corner = mm([if i % 2 == 0 { 20.0 } else { -20.0 }, if i % 4 < 2 { 20.0 } else { -20.0 }, -10.0]);
@@ -341,7 +337,7 @@ fn meshes_push_out_of_their_faces_edges_and_vertices() {
     let r = approach_checked(&octa, add(on_face, scale(n, 0.01)), add(on_face, scale(n, -0.002)), 200, 10, "octahedron face");
     assert!(norm(sub(r.force, scale(n, k * 0.002))) < 1e-9, "{:?}", r.force);
     // The top vertex and the edges around it, from many directions.
-    let mut rng = Rng(3);
+    let mut rng = Rng(common::SplitMix64(3));
     for (what, sc, top) in [
         ("octahedron", &octa, mm([0.0, 0.0, -10.0])),
         ("tetrahedron", &scene(vec![tetrahedron([0.0, 0.0, -25.0], 10.0, k)], vec![]), mm([10.0, 10.0, -15.0])),
@@ -431,7 +427,7 @@ fn a_sphere_pushes_radially() {
     let c = mm([0.0, 0.0, -30.0]);
     let r0 = 0.020;
     let sc = scene(vec![Object::sphere(c, r0, k)], vec![]);
-    let mut rng = Rng(11);
+    let mut rng = Rng(common::SplitMix64(11));
     for i in 0..100 {
         let d = rng.dir();
         let depth = rng.range(0.0002, 0.004);
