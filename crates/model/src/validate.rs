@@ -17,6 +17,36 @@ pub(crate) fn as_written(v: f64, unit: Unit) -> f64 {
     format!("{x:.11e}").parse().unwrap_or(x)
 }
 
+/// The largest magnitude a number of a desktop haptic device takes, by unit (SI) or, for the
+/// numbers taken as they are, by key: a value past it is a typo or an attack (a mass of 1e308
+/// g), refused before it reaches the motors as a steady push.
+fn plausible_max(f: &Field) -> Option<(f64, &'static str)> {
+    Some(match f.unit {
+        Unit::Mm => (2.0, "2000 mm"),
+        Unit::G => (50.0, "50000 g"),
+        Unit::KgMm2 => (10.0, "1e7 kg·mm²"),
+        Unit::Deg => (std::f64::consts::TAU, "360°"),
+        Unit::Rpm => (1e5 * crate::units::RPM, "1e5 rpm"),
+        Unit::One => match f.key {
+            "gravity_m_s2" => (50.0, "50 m/s²"),
+            "torque_constant_nm_per_a" | "continuous_torque_nm" | "peak_torque_nm" => (100.0, "100 N·m"),
+            "viscous_nm_s_per_rad" | "coulomb_nm" => (10.0, "10"),
+            _ => return None,
+        },
+    })
+}
+
+fn plausible(field: String, f: &Field, x: f64) -> Result<(), DeviceError> {
+    match plausible_max(f) {
+        Some((max, shown)) if x.abs() > max => Err(DeviceError::Invalid {
+            field,
+            value: as_written(x, f.unit).to_string(),
+            reason: format!("is not plausible for a desktop haptic device: its size is at most {shown}"),
+        }),
+        _ => Ok(()),
+    }
+}
+
 /// One number of field `f`, named `field` in the messages, against the field's rule.
 fn check_number(field: String, f: &Field, x: f64) -> Result<(), DeviceError> {
     let value = as_written(x, f.unit);
@@ -27,7 +57,7 @@ fn check_number(field: String, f: &Field, x: f64) -> Result<(), DeviceError> {
         Rule::Positive if x <= 0.0 => return Err(DeviceError::NotPositive { field, value }),
         Rule::NonNegative if x < 0.0 => "must be zero or positive",
         Rule::NonZero if x == 0.0 => "must not be zero",
-        _ => return Ok(()),
+        _ => return plausible(field, f, x),
     };
     let reason = if f.note.is_empty() { reason.to_string() } else { format!("{reason} ({})", f.note) };
     Err(DeviceError::Invalid { field, value: value.to_string(), reason })

@@ -780,3 +780,18 @@ fn reported_values_are_as_written() {
     let (_, msg) = File::new().leg(1, "l3_mm", "62.8").error();
     contains(&msg, &["leg1.l3_mm = 62.8:"]);
 }
+
+#[test]
+fn physically_absurd_values_are_refused_naming_the_field_and_the_plausible_size() {
+    for (from, to, field, says) in [
+        ("m4_g = 44.1", "m4_g = 1e308", "m4_g", "at most 50000 g"),
+        ("gravity_m_s2 = 9.81", "gravity_m_s2 = 1e308", "base.gravity_m_s2", "at most 50 m/s²"),
+        ("rotor_kg_mm2 = 164.65", "rotor_kg_mm2 = 1e300", "rotor_kg_mm2", "at most 1e7 kg·mm²"),
+        ("beta_deg = 45.0", "beta_deg = 1e308", "base.beta_deg", "at most 360°"),
+        ("peak_torque_nm = 3.6", "peak_torque_nm = 1e9", "motors.peak_torque_nm", "at most 100 N·m"),
+    ] {
+        assert!(PROTOTYPE_TOML.contains(from), "{from} not in the prototype's file");
+        let e = Device::from_toml_str(&PROTOTYPE_TOML.replace(from, to), "absurd.toml").unwrap_err().to_string();
+        contains(&e, &["absurd.toml", field, "not plausible", says]);
+    }
+}
