@@ -43,6 +43,10 @@ pub struct SafetyConfig {
     pub stop_ramp: f64,
 }
 
+/// The largest believable leap of the sensor clock between two samples (s): longer than any
+/// stall a running loop survives.
+pub const MAX_CLOCK_JUMP: f64 = 1.0;
+
 /// The force ramp of an operator's stop (s).
 pub const STOP_FORCE_RAMP: f64 = 0.005;
 /// The longest gravity-compensation ramp of a stop (s): a stop completes within about a second.
@@ -139,12 +143,14 @@ pub enum FaultKind {
     Watchdog,
     /// The loop was told to render a scene its table does not have.
     InvalidCommand,
+    /// The sensor clock leapt forward by more than `MAX_CLOCK_JUMP`.
+    ClockJump,
     Device(DeviceFault),
 }
 
 impl FaultKind {
     /// Every kind (a device fault stands for all of its causes: they share one bit).
-    pub const ALL: [FaultKind; 10] = [
+    pub const ALL: [FaultKind; 11] = [
         FaultKind::NonFiniteReading,
         FaultKind::NonFiniteForce,
         FaultKind::NonFiniteTorque,
@@ -154,6 +160,7 @@ impl FaultKind {
         FaultKind::VelocityLimit,
         FaultKind::Watchdog,
         FaultKind::InvalidCommand,
+        FaultKind::ClockJump,
         FaultKind::Device(DeviceFault::Disconnected),
     ];
 
@@ -169,6 +176,7 @@ impl FaultKind {
             FaultKind::Device(_) => 128,
             FaultKind::TimeReversed => 256,
             FaultKind::InvalidCommand => 512,
+            FaultKind::ClockJump => 1024,
         }
     }
 
@@ -184,6 +192,7 @@ impl FaultKind {
             FaultKind::Device(_) => "device",
             FaultKind::TimeReversed => "time_reversed",
             FaultKind::InvalidCommand => "invalid_command",
+            FaultKind::ClockJump => "clock_jump",
         }
     }
 
@@ -214,6 +223,7 @@ impl fmt::Display for Fault {
             FaultKind::VelocityLimit => format!("handle speed {:.3} m/s over the limit: damping only, latched", self.value),
             FaultKind::Watchdog => format!("external force not updated for {:.3} s: force ramps to zero", self.value),
             FaultKind::InvalidCommand => format!("no scene {} in the session's table: zero torque, latched", self.value),
+            FaultKind::ClockJump => format!("the sensor clock leapt forward by {:.3} s: zero torque, latched", self.value),
             FaultKind::Device(d) => format!("device fault: {d}: zero torque, latched"),
         };
         match self.motor {
@@ -373,6 +383,10 @@ impl Safety {
                 // Fresh-looking samples from a clock that stepped back would freeze the velocity
                 // estimate (the filter ignores dt ≤ 0) without ever looking stale.
                 self.raise(FaultKind::TimeReversed, time, None, last - sampled);
+            }
+            if sampled - last > MAX_CLOCK_JUMP {
+                // Not a stall the loop lived through: a clock that cannot be believed.
+                self.raise(FaultKind::ClockJump, time, None, sampled - last);
             }
         }
         if self.last_time == Some(sampled) {
