@@ -154,6 +154,7 @@ def test_optional_sections(tmp_path, dev):
     assert dev.params["motors"]["max_speed"] == pytest.approx(600 * np.pi / 30)
     assert dev.params["friction"] == {"viscous": 1e-3, "coulomb": 5e-3}
     assert dev.params["encoder_counts_per_turn"] == 20000
+    assert dev.params["hall_pole_pairs"] == 14
     text = rcube.Device.prototype_toml()
     bad = text.replace("peak_torque_nm = 3.6", "peak_torque_nm = 0.5")
     with pytest.raises(ValueError, match=r"p\.toml: motors\.peak_torque_nm = 0\.5: must be at least continuous_torque_nm = 0\.6"):

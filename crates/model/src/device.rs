@@ -122,6 +122,20 @@ pub struct EncoderParams {
     pub counts_per_turn: u32,
 }
 
+/// The BLDC motors' hall sensors: three per motor, six states per electrical turn, so one
+/// state spans 2π / (6 p) rad of the shaft for p pole pairs. State 0 begins at θ = 0.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HallParams {
+    pub pole_pairs: u32,
+}
+
+impl HallParams {
+    /// The shaft angle one hall state spans (rad).
+    pub fn sector(&self) -> f64 {
+        std::f64::consts::TAU / (6.0 * self.pole_pairs as f64)
+    }
+}
+
 /// Everything a device file says, in SI. `Device::new` validates it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DeviceParams {
@@ -137,6 +151,7 @@ pub struct DeviceParams {
     pub motors: Option<MotorParams>,
     pub friction: Option<FrictionParams>,
     pub encoders: Option<EncoderParams>,
+    pub halls: Option<HallParams>,
 }
 
 /// Per-leg constants derived once from the parameters.

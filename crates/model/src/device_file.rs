@@ -10,7 +10,7 @@
 
 use serde::Deserialize;
 
-use crate::device::{Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, LegParams, MotorParams, WristParams};
+use crate::device::{Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, LegParams, MotorParams, WristParams};
 use crate::error::DeviceError;
 use crate::units::Unit;
 
@@ -261,6 +261,10 @@ table!(FileEncoders => EncoderParams {
     counts_per_turn: u32 => counts_per_turn, One, Positive;
 });
 
+table!(FileHalls => HallParams {
+    pole_pairs: u32 => pole_pairs, One, Positive;
+});
+
 /// The whole file: the tables a device needs are empty when absent (their keys are then named
 /// as missing); the optional sections are `None`.
 #[derive(Deserialize)]
@@ -288,6 +292,7 @@ struct FileDoc {
     motors: Option<FileMotors>,
     friction: Option<FileFriction>,
     encoders: Option<FileEncoders>,
+    halls: Option<FileHalls>,
 }
 
 /// The tables of a device file that `p` fills, in the file's order, with their fields' values.
@@ -302,6 +307,7 @@ pub(crate) fn tables(p: &DeviceParams) -> Vec<(String, Vec<(&'static Field, Valu
     t.extend(p.motors.iter().map(|m| ("motors".into(), m.fields())));
     t.extend(p.friction.iter().map(|f| ("friction".into(), f.fields())));
     t.extend(p.encoders.iter().map(|e| ("encoders".into(), e.fields())));
+    t.extend(p.halls.iter().map(|h| ("halls".into(), h.fields())));
     t
 }
 
@@ -341,6 +347,7 @@ pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
         motors: doc.motors.as_ref().map(|m| m.to_si("motors", "motors")).transpose()?,
         friction: doc.friction.as_ref().map(|f| f.to_si("friction", "friction")).transpose()?,
         encoders: doc.encoders.as_ref().map(|e| e.to_si("encoders", "encoders")).transpose()?,
+        halls: doc.halls.as_ref().map(|h| h.to_si("halls", "halls")).transpose()?,
     })
 }
 

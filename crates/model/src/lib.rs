@@ -23,7 +23,7 @@ pub mod wrist;
 
 pub use configuration::Configuration;
 pub use device::{
-    Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, LegConstants, LegParams, MotorParams, WristParams,
+    Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, LegConstants, LegParams, MotorParams, WristParams,
     PROTOTYPE_TOML,
 };
 pub use error::{DeviceError, ModelError};

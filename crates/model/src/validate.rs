@@ -70,6 +70,13 @@ fn check_field(field: String, f: &Field, v: &Value) -> Result<(), DeviceError> {
         Value::Count(0) if f.rule == Rule::Positive => {
             Err(DeviceError::Invalid { field, value: "0".into(), reason: "must be positive".into() })
         }
+        // A BLDC motor of a desktop device has a few to a few tens of pole pairs; past 100 the
+        // hall states would be finer than the cross-check with the encoder can use.
+        Value::Count(n) if f.key == "pole_pairs" && *n > 100 => Err(DeviceError::Invalid {
+            field,
+            value: n.to_string(),
+            reason: "is not plausible for a desktop haptic device: at most 100 pole pairs".into(),
+        }),
         Value::Count(_) | Value::Absent | Value::Axes(_) => Ok(()),
     }
 }

@@ -12,7 +12,7 @@ use std::f64::consts::PI;
 use common::Rng;
 use rcube_model::units::Unit;
 use rcube_model::{
-    device_file, Axis, BaseParams, Device, DeviceError, DeviceParams, EncoderParams, FrictionParams, LegParams, MotorParams,
+    device_file, Axis, BaseParams, Device, DeviceError, DeviceParams, EncoderParams, HallParams, FrictionParams, LegParams, MotorParams,
     WristParams, PROTOTYPE_TOML,
 };
 
@@ -105,6 +105,7 @@ fn expected(text: &str) -> DeviceParams {
             coulomb: need("friction", "coulomb_nm"),
         }),
         encoders: table("encoders").map(|t| EncoderParams { counts_per_turn: t["counts_per_turn"].as_integer().unwrap() as u32 }),
+        halls: table("halls").map(|t| HallParams { pole_pairs: t["pole_pairs"].as_integer().unwrap() as u32 }),
     }
 }
 

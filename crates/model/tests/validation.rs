@@ -789,9 +789,12 @@ fn physically_absurd_values_are_refused_naming_the_field_and_the_plausible_size(
         ("rotor_kg_mm2 = 164.65", "rotor_kg_mm2 = 1e300", "rotor_kg_mm2", "at most 1e7 kg·mm²"),
         ("beta_deg = 45.0", "beta_deg = 1e308", "base.beta_deg", "at most 360°"),
         ("peak_torque_nm = 3.6", "peak_torque_nm = 1e9", "motors.peak_torque_nm", "at most 100 N·m"),
+        ("pole_pairs = 14", "pole_pairs = 4000000000", "halls.pole_pairs", "at most 100 pole pairs"),
     ] {
         assert!(PROTOTYPE_TOML.contains(from), "{from} not in the prototype's file");
         let e = Device::from_toml_str(&PROTOTYPE_TOML.replace(from, to), "absurd.toml").unwrap_err().to_string();
         contains(&e, &["absurd.toml", field, "not plausible", says]);
     }
+    let e = Device::from_toml_str(&PROTOTYPE_TOML.replace("pole_pairs = 14", "pole_pairs = 0"), "zero.toml").unwrap_err();
+    contains(&e.to_string(), &["zero.toml", "halls.pole_pairs", "positive"]);
 }

@@ -151,6 +151,7 @@ impl PyDevice {
         d.set_item("motors", p.motors.as_ref().map(|m| fields(py, m.fields())).transpose()?)?;
         d.set_item("friction", p.friction.as_ref().map(|f| fields(py, f.fields())).transpose()?)?;
         d.set_item("encoder_counts_per_turn", p.encoders.as_ref().map(|e| e.counts_per_turn))?;
+        d.set_item("hall_pole_pairs", p.halls.as_ref().map(|h| h.pole_pairs))?;
         Ok(d)
     }
 
