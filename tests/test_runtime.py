@@ -240,10 +240,13 @@ def test_a_non_finite_force_zeroes_the_torque_and_latches():
 
 def test_encoder_glitch_raises_encoder_jump_and_zero_torque():
     s = stepped(hand="hold", duration=0.8, faults=["encoder_glitch:t=0.5,motor=2,counts=500"])
-    assert kinds(s) == ["encoder_jump"]
+    # The step breaks the acceleration bound, and the offset of 2.1 hall states the halls.
+    assert kinds(s) == ["encoder_jump", "hall_mismatch"]
     f = s.faults[0]
     assert f["motor"] == 2 and f["time_s"] == pytest.approx(0.5)
-    assert f["value"] == pytest.approx(500 * 2 * np.pi / 20000)
+    # The implied acceleration: 500 counts in one 0.1 ms tick, r / (½ Δt (Δt + Δt)).
+    assert f["value"] == pytest.approx(500 * 2 * np.pi / 20000 / 1e-8, rel=0.01)
+    assert s.faults[1]["motor"] == 2 and s.faults[1]["time_s"] == pytest.approx(0.5)
     after = s.t >= 0.5
     assert np.all(s.torque[after] == 0.0) and np.abs(s.torque[~after]).min() > 0.1
 
@@ -253,6 +256,9 @@ def test_a_stuck_encoder_keeps_the_forces_bounded():
                 faults=["stuck_encoder:t=0.5,motor=1"], safety={"max_force": 3.0})
     after = s.t > 0.5
     assert np.all(np.diff(s.telemetry["counts"][after, 0]) == 0)     # the encoder is stuck
+    # The halls see the rotor turn on: zero torque from then on.
+    assert kinds(s) == ["hall_mismatch"] and s.faults[0]["motor"] == 1
+    assert np.all(s.torque[s.t >= s.faults[0]["time_s"]] == 0.0)
     assert np.all(np.isfinite(s.force_w)) and np.all(np.isfinite(s.torque))
     assert np.linalg.norm(s.force_w, axis=1).max() <= 3.0 + 1e-9
     assert np.abs(s.torque).max() <= 0.6 + 1e-12
@@ -343,9 +349,9 @@ def test_mcap_recording_round_trips_through_the_mcap_package(recorded):
         assert set(topics) == {"/rcube/ticks", "/rcube/faults", "/rcube/summary"}
         counts = summary.statistics.channel_message_counts
         assert counts[topics["/rcube/ticks"]] == -(-n // 100)            # batches of 100 ticks
-        assert counts[topics["/rcube/faults"]] == 1
+        assert counts[topics["/rcube/faults"]] == 2                      # the jump and the halls' mismatch
         assert counts[topics["/rcube/summary"]] == 1
-        assert summary.statistics.message_count == -(-n // 100) + 2
+        assert summary.statistics.message_count == -(-n // 100) + 2 + 1          # the ticks, the two faults, the summary
         # zstd chunks: the JSON ticks compress several times over.
         assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
         chunks = summary.chunk_indexes
@@ -359,7 +365,7 @@ def test_mcap_recording_round_trips_through_the_mcap_package(recorded):
     for k in s.telemetry:
         assert rec.telemetry[k].dtype == s.telemetry[k].dtype, k
         assert np.array_equal(rec.telemetry[k], s.telemetry[k]), k          # the decoded telemetry is the Session's
-    assert [f["kind"] for f in rec.faults] == ["encoder_jump"] == kinds(s)
+    assert [f["kind"] for f in rec.faults] == ["encoder_jump", "hall_mismatch"] == kinds(s)
     assert rec.summary == s.summary
     assert rec.config["scene"] == "spring" and rec.config["max_force"] == 3.5
 
@@ -420,7 +426,7 @@ def test_rcube_run_playback_and_stepped(recorded):
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["playback"]["identical"] and out["ticks"] == s.summary["ticks"]
-    assert [f["kind"] for f in out["faults"]] == ["encoder_jump"]
+    assert [f["kind"] for f in out["faults"]] == ["encoder_jump", "hall_mismatch"]
 
 
 def test_rcube_run_finishes_with_faults_and_lists_them():
@@ -628,7 +634,7 @@ def test_the_name_lists_are_the_runtimes():
     assert session.SHIPPED_SCENES == ("wall", "box", "ice", "stick-slip", "texture", "viscous", "magnet")
     assert set(session.SAFETY_KEYS) == set(session.SCHEMA["safety"])
     assert {c["name"] for c in session.SCHEMA["tick_columns"]} == set(stepped(duration=0.01).telemetry)
-    assert set(session._INT_COLUMNS) == {"tick", "counts", "fault_bits"}
+    assert set(session._INT_COLUMNS) == {"tick", "counts", "halls", "fault_bits"}
     help_text = rcube_cmd("run", "--help").stdout
     for name in session.SHIPPED_SCENES + session.FIELDS + tuple(session.INJECTABLE):
         assert name in help_text, name

@@ -277,8 +277,10 @@ def _safety(safety) -> dict:
                 out[k] = tuple(a)
         elif k == "max_stale_readings":
             out[k] = _int("safety max_stale_readings", v, lo=0, hi=2**32 - 1)
-        elif k in ("max_force", "max_velocity", "max_encoder_step"):
+        elif k in ("max_force", "max_velocity"):
             out[k] = _number(f"safety {k}", v, positive=True, finite=False)
+        elif k in ("max_joint_acceleration", "hall_tolerance"):
+            out[k] = _number(f"safety {k}", v, positive=True)
         else:
             out[k] = _number(f"safety {k}", v, nonneg=True)
     return out

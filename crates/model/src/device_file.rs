@@ -10,7 +10,9 @@
 
 use serde::Deserialize;
 
-use crate::device::{Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, LegParams, MotorParams, WristParams};
+use crate::device::{
+    Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, LegParams, MotorParams, WristParams,
+};
 use crate::error::DeviceError;
 use crate::units::Unit;
 

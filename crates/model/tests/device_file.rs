@@ -12,8 +12,8 @@ use std::f64::consts::PI;
 use common::Rng;
 use rcube_model::units::Unit;
 use rcube_model::{
-    device_file, Axis, BaseParams, Device, DeviceError, DeviceParams, EncoderParams, HallParams, FrictionParams, LegParams, MotorParams,
-    WristParams, PROTOTYPE_TOML,
+    device_file, Axis, BaseParams, Device, DeviceError, DeviceParams, EncoderParams, FrictionParams, HallParams, LegParams,
+    MotorParams, WristParams, PROTOTYPE_TOML,
 };
 
 /// Every bit of the parameters: `{:?}` writes each f64 with the shortest digits that read back

@@ -20,6 +20,8 @@ pub struct JointReading {
     pub theta: [f64; 3],
     /// Raw wrist potentiometer readings (device units, e.g. V).
     pub pots: [f64; 3],
+    /// The motors' hall states (0..5), where the device has hall sensors.
+    pub halls: Option<[u8; 3]>,
 }
 
 /// What a device reports as wrong with itself.

@@ -58,7 +58,10 @@ impl RecordingFile {
                 continue;
             }
             let v: Value = serde_json::from_slice(&msg.data).map_err(|e| err(&e))?;
-            ticks.extend(TickRecord::from_batch_json(&v));
+            let batch = TickRecord::from_batch_json(&v);
+            // A recording from before the hall column: no hall sensors (not state 0).
+            let halls = v.get("halls").is_some();
+            ticks.extend(batch.into_iter().map(|r| if halls { r } else { TickRecord { halls: [-1; 3], ..r } }));
         }
         if torn.is_some() && metadata.is_empty() && ticks.is_empty() {
             return Err(err(&format!("not an rcube recording ({})", torn.unwrap_or_default())));
@@ -87,8 +90,10 @@ impl Playback {
 
     /// The ticks of a recording, played back.
     pub fn from_ticks(ticks: &[TickRecord]) -> Playback {
-        let readings =
-            ticks.iter().map(|r| JointReading { time: r.time, counts: r.counts, theta: r.theta, pots: r.pots }).collect();
+        let readings = ticks
+            .iter()
+            .map(|r| JointReading { time: r.time, counts: r.counts, theta: r.theta, pots: r.pots, halls: halls_of(r) })
+            .collect();
         Playback::new(readings, ticks.iter().map(|r| r.torque).collect(), ticks.iter().map(|r| r.scheduled).collect())
     }
 
@@ -151,4 +156,10 @@ impl HapticDevice for Playback {
     fn name(&self) -> &'static str {
         "playback"
     }
+}
+
+/// The hall states a tick recorded: None without hall sensors (−1) or with a value no hall
+/// sensor gives.
+fn halls_of(r: &TickRecord) -> Option<[u8; 3]> {
+    r.halls.iter().all(|h| (0..6).contains(h)).then(|| r.halls.map(|h| h as u8))
 }

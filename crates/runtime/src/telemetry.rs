@@ -166,6 +166,8 @@ tick_record! {
         pub time: f64,
         /// Raw encoder counts.
         pub counts: [i64; 3],
+        /// The motors' hall states (0..5); −1 without hall sensors.
+        pub halls: [i64; 3],
         /// Actuator angles from the encoders (rad).
         pub theta: [f64; 3],
         /// Filtered joint velocity (rad/s).

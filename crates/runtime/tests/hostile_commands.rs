@@ -57,7 +57,7 @@ fn no_command_stream_pushes_past_the_limits_or_is_dropped_silently() {
         let mut twin = Twin::new(dev.clone(), TwinConfig { hand, ..TwinConfig::default() }, clock.clone());
         twin.enable().unwrap();
         let (mut input, output) = triple_buffer::triple_buffer(&ControlParams::default());
-        let mut servo = Servo::new(dev.clone(), twin, output, None, Safety::for_device(limits, &dev), ServoConfig::default())
+        let mut servo = Servo::new(dev.clone(), twin, output, None, Safety::new(limits, &dev), ServoConfig::default())
             .with_scenes(scenes.clone());
         let mut seq = 0;
         let mut current = ControlParams::default();

@@ -35,7 +35,7 @@ fn ticks_do_not_allocate(params: ControlParams, scenes: Vec<Arc<rcube_runtime::r
     rcube_runtime::HapticDevice::enable(&mut twin).unwrap();
     let (_input, output) = triple_buffer::triple_buffer(&params);
     let (producer, mut consumer) = rtrb::RingBuffer::new(64);
-    let safety = Safety::new(SafetyConfig::for_device(&dev));
+    let safety = Safety::new(SafetyConfig::for_device(&dev), &dev);
     let mut servo = Servo::new(dev, twin, output, Some(producer), safety, ServoConfig::default()).with_scenes(scenes);
     let (_, n) = counted(|| vec![0u8; 16].len());
     assert!(n >= 1, "the counter counts");
@@ -207,7 +207,7 @@ fn a_panicking_loop_leaves_zero_torque_and_the_device_disabled() {
     let dev = prototype();
     let device = Crashing { reads: 0, panic_at: 50, enabled: true, last_torque: [0.0; 3] };
     let (_input, output) = triple_buffer::triple_buffer(&ControlParams::default());
-    let safety = Safety::new(SafetyConfig::for_device(&dev));
+    let safety = Safety::new(SafetyConfig::for_device(&dev), &dev);
     let mut servo = Servo::new(dev, device, output, None, safety, ServoConfig::default());
     let clock = Clock::simulated();
     let mut ran = 0;
@@ -264,7 +264,7 @@ fn stalled_run(overrun: rcube_runtime::Overrun) -> (rcube_runtime::RunStats, Vec
     let spring = ControlParams::default();
     let (_input, output) = triple_buffer::triple_buffer(&spring);
     let (producer, mut consumer) = rtrb::RingBuffer::new(4096);
-    let safety = Safety::new(SafetyConfig::for_device(&dev));
+    let safety = Safety::new(SafetyConfig::for_device(&dev), &dev);
     let config = ServoConfig { rate_hz: 2000.0, ..ServoConfig::default() };
     let mut servo = Servo::new(dev, device, output, Some(producer), safety, config).with_scenes(vec![builtin("spring")]);
     let rt =
@@ -293,19 +293,14 @@ fn a_real_time_run_with_skipped_release_points_plays_back_stepped_bit_for_bit() 
     assert_eq!(records.len() as u64, stats.ticks);
     let gaps = records.windows(2).filter(|w| w[1].scheduled - w[0].scheduled > 1.5 / 2000.0).count();
     assert!(gaps >= 1, "the recording has the stall's gap");
-    let readings = records
-        .iter()
-        .map(|r| rcube_runtime::JointReading { time: r.time, counts: r.counts, theta: r.theta, pots: r.pots })
-        .collect();
-    let torques = records.iter().map(|r| r.torque).collect();
     let scheduled: Vec<f64> = records.iter().map(|r| r.scheduled).collect();
     let dev = prototype();
     let clock = Clock::simulated();
-    let mut pb = rcube_runtime::playback::Playback::new(readings, torques, scheduled.clone());
+    let mut pb = rcube_runtime::playback::Playback::from_ticks(&records);
     rcube_runtime::HapticDevice::enable(&mut pb).unwrap();
     let spring = ControlParams::default();
     let (_input, output) = triple_buffer::triple_buffer(&spring);
-    let safety = Safety::new(SafetyConfig::for_device(&dev));
+    let safety = Safety::new(SafetyConfig::for_device(&dev), &dev);
     let config = ServoConfig { rate_hz: 2000.0, ..ServoConfig::default() };
     let mut servo = Servo::new(dev, pb, output, None, safety, config).with_scenes(vec![builtin("spring")]);
     rcube_runtime::run_stepped_at(&mut servo, &clock, &scheduled, |_, _| {});

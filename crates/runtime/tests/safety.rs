@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::stepped;
+use common::{prototype, reading, stepped};
 use rcube_runtime::safety::{FaultKind, Safety, SafetyConfig};
 use rcube_runtime::session;
 use rcube_runtime::{DroppedTicks, EncoderGlitch, FaultPlan, HandScript, SessionConfig, StuckEncoder, TwinConfig};
@@ -21,7 +21,7 @@ fn norm(v: &[f64; 3]) -> f64 {
 
 #[test]
 fn torque_limits_scale_the_whole_vector_keeping_its_direction() {
-    let mut s = Safety::new(config());
+    let mut s = Safety::new(config(), &prototype());
     let lim = s.cfg.max_torque[0];
     let tau = [3.0 * lim, -1.5 * lim, 0.2 * lim];
     let (out, k) = s.limit_torque(0.0, tau);
@@ -38,8 +38,8 @@ fn torque_limits_scale_the_whole_vector_keeping_its_direction() {
 
 #[test]
 fn force_limit_keeps_the_direction() {
-    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() });
-    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
+    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() }, &prototype());
+    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
     let (f, _) = s.limit_force(1.0, [30.0, -40.0, 0.0], &CENTRE, &[0.0; 3], &BOUNDS, None);
     assert!((norm(&f) - s.cfg.max_force).abs() < 1e-12);
     assert!((f[0] / f[1] - 30.0 / -40.0).abs() < 1e-12);
@@ -47,9 +47,9 @@ fn force_limit_keeps_the_direction() {
 
 #[test]
 fn ramp_in_grows_the_force_from_zero() {
-    let mut s = Safety::new(config());
+    let mut s = Safety::new(config(), &prototype());
     let ramp = s.cfg.ramp_in;
-    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
+    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
     let f = |s: &mut Safety, t: f64| s.limit_force(t, [1.0, 0.0, 0.0], &CENTRE, &[0.0; 3], &BOUNDS, None);
     assert_eq!(f(&mut s, 0.0).0[0], 0.0);
     assert!((f(&mut s, ramp / 2.0).0[0] - 0.5).abs() < 1e-12);
@@ -58,8 +58,8 @@ fn ramp_in_grows_the_force_from_zero() {
 
 #[test]
 fn velocity_threshold_latches_damping() {
-    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() });
-    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
+    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() }, &prototype());
+    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
     let fast = [s.cfg.max_velocity * 1.5, 0.0, 0.0];
     let (f, scale) = s.limit_force(0.1, [0.5, 0.5, 0.5], &CENTRE, &fast, &BOUNDS, None);
     assert_eq!(scale, 0.0);
@@ -76,8 +76,8 @@ fn velocity_threshold_latches_damping() {
 
 #[test]
 fn soft_walls_push_inwards_near_the_faces() {
-    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() });
-    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
+    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() }, &prototype());
+    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
     let m = s.cfg.wall_margin;
     let x = [0.173 + m - 0.001, 0.233, 0.293 - m + 0.002];
     let (f, _) = s.limit_force(1.0, [0.0; 3], &x, &[0.0; 3], &BOUNDS, None);
@@ -88,9 +88,9 @@ fn soft_walls_push_inwards_near_the_faces() {
 
 #[test]
 fn watchdog_ramps_a_stale_external_force_to_zero() {
-    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() });
+    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() }, &prototype());
     let (tmo, ramp) = (s.cfg.watchdog_timeout, s.cfg.watchdog_ramp);
-    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
+    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
     let mut at = |t: f64, seq: u64| s.limit_force(t, [1.0, 0.0, 0.0], &CENTRE, &[0.0; 3], &BOUNDS, Some(seq)).0[0];
     assert_eq!(at(0.0, 1), 1.0);
     assert_eq!(at(0.5 * tmo, 2), 1.0); // updated
@@ -108,11 +108,11 @@ fn watchdog_ramps_a_stale_external_force_to_zero() {
 
 #[test]
 fn a_sensor_clock_that_goes_back_is_a_fault() {
-    let mut s = Safety::new(config());
-    s.check_reading(0.0, 1.0, &[0.0; 3], &[2.5; 3]);
-    s.check_reading(1e-4, 1.0001, &[0.0; 3], &[2.5; 3]);
+    let mut s = Safety::new(config(), &prototype());
+    s.check_reading(0.0, &reading(1.0, &[0.0; 3], &[2.5; 3]));
+    s.check_reading(1e-4, &reading(1.0001, &[0.0; 3], &[2.5; 3]));
     assert!(!s.torque_is_zeroed());
-    s.check_reading(2e-4, 0.9, &[0.0; 3], &[2.5; 3]);
+    s.check_reading(2e-4, &reading(0.9, &[0.0; 3], &[2.5; 3]));
     let f = s.faults().next().expect("a fault");
     assert_eq!(f.kind, FaultKind::TimeReversed);
     assert!((f.value - 0.1001).abs() < 1e-9, "{f}");
@@ -152,32 +152,34 @@ fn settings_out_of_range_are_refused_by_name() {
 
 #[test]
 fn non_finite_anything_zeroes_the_torque_and_latches() {
-    let mut s = Safety::new(config());
-    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
+    let mut s = Safety::new(config(), &prototype());
+    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
     let (_, _) = s.limit_force(0.1, [f64::NAN, 0.0, 0.0], &CENTRE, &[0.0; 3], &BOUNDS, None);
     assert!(s.torque_is_zeroed());
     assert_eq!(s.limit_torque(0.1, [0.1, 0.1, 0.1]).0, [0.0; 3]);
-    let mut s = Safety::new(config());
+    let mut s = Safety::new(config(), &prototype());
     assert_eq!(s.limit_torque(0.0, [0.1, f64::INFINITY, 0.0]).0, [0.0; 3]);
     assert_eq!(s.limit_torque(1.0, [0.1, 0.1, 0.1]).0, [0.0; 3], "latched");
-    let mut s = Safety::new(config());
-    s.check_reading(0.0, 0.0, &[0.0, f64::NAN, 0.0], &[2.5; 3]);
+    let mut s = Safety::new(config(), &prototype());
+    s.check_reading(0.0, &reading(0.0, &[0.0, f64::NAN, 0.0], &[2.5; 3]));
     assert!(s.faults().any(|f| f.kind == FaultKind::NonFiniteReading));
     assert_eq!(s.limit_torque(0.0, [0.1, 0.1, 0.1]).0, [0.0; 3]);
 }
 
 #[test]
 fn stale_and_jumping_encoders_are_faults() {
-    let mut s = Safety::new(config());
+    let mut s = Safety::new(config(), &prototype());
     for _ in 0..=s.cfg.max_stale_readings {
-        s.check_reading(1.0, 1.0, &[0.0; 3], &[2.5; 3]);
+        s.check_reading(1.0, &reading(1.0, &[0.0; 3], &[2.5; 3]));
     }
     assert!(!s.torque_is_zeroed(), "within the tolerance");
-    s.check_reading(1.0, 1.0, &[0.0; 3], &[2.5; 3]);
+    s.check_reading(1.0, &reading(1.0, &[0.0; 3], &[2.5; 3]));
     assert!(s.faults().any(|f| f.kind == FaultKind::StaleReadings));
-    let mut s = Safety::new(config());
-    s.check_reading(0.0, 0.0, &[0.0; 3], &[2.5; 3]);
-    s.check_reading(1e-4, 1e-4, &[0.0, 0.2, 0.0], &[2.5; 3]);
+    let mut s = Safety::new(config(), &prototype());
+    // The acceleration bound judges a step against the one before it: three samples.
+    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
+    s.check_reading(1e-4, &reading(1e-4, &[0.0; 3], &[2.5; 3]));
+    s.check_reading(2e-4, &reading(2e-4, &[0.0, 0.2, 0.0], &[2.5; 3]));
     let f = s.faults().next().unwrap();
     assert_eq!((f.kind, f.motor), (FaultKind::EncoderJump, Some(1)));
     assert!(s.torque_is_zeroed());
@@ -284,11 +286,11 @@ fn after_a_velocity_fault_only_gravity_compensation_and_damping_remain() {
 
 #[test]
 fn a_sensor_clock_that_leaps_forward_is_a_fault() {
-    let mut s = Safety::new(config());
-    s.check_reading(0.0, 0.0, &[0.0; 3], &[0.0; 3]);
-    s.check_reading(1e-4, 0.5, &[0.0; 3], &[0.0; 3]); // a half-second stall: believable
+    let mut s = Safety::new(config(), &prototype());
+    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[0.0; 3]));
+    s.check_reading(1e-4, &reading(0.5, &[0.0; 3], &[0.0; 3])); // a half-second stall: believable
     assert!(s.faults().next().is_none());
-    s.check_reading(2e-4, 1000.5, &[0.0; 3], &[0.0; 3]);
+    s.check_reading(2e-4, &reading(1000.5, &[0.0; 3], &[0.0; 3]));
     let f = s.faults().next().expect("a fault");
     assert_eq!(f.kind, FaultKind::ClockJump);
     assert!(f.to_string().contains("leapt forward by 1000.000 s"), "{f}");

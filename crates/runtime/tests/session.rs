@@ -8,11 +8,12 @@ mod common;
 
 use std::sync::{Arc, Mutex};
 
-use common::{builtin, prototype};
+use common::{builtin, prototype, reading};
 use rcube_model::Vector3;
 use rcube_runtime::clock::Clock;
 use rcube_runtime::config::{CONFIG_KEY, FORMAT_KEY};
 use rcube_runtime::record::McapFile;
+use rcube_runtime::safety::encoder_quantum;
 use rcube_runtime::session::{self, Backend, SessionConfig};
 use rcube_runtime::{
     ControlParams, DeviceFault, External, FaultKind, HandScript, HapticDevice, JointReading, RuntimeError, Safety, SafetyConfig,
@@ -184,7 +185,7 @@ fn dropping_the_servo_leaves_zero_torque_and_the_device_disabled() {
     let params = ControlParams { external: Some(External { force: [0.0, 0.0, 2.0], seq: 0 }), ..ControlParams::default() };
     let (_input, output) = triple_buffer::triple_buffer(&params);
     let mut servo =
-        Servo::new(dev.clone(), device, output, None, Safety::new(SafetyConfig::for_device(&dev)), ServoConfig::default())
+        Servo::new(dev.clone(), device, output, None, Safety::new(SafetyConfig::for_device(&dev), &dev), ServoConfig::default())
             .with_scenes(vec![builtin("free")]);
     for k in 0..3000u64 {
         clock.set_ns(k * 100_000);
@@ -204,7 +205,7 @@ fn a_scene_index_past_the_table_is_a_latched_fault() {
     twin.enable().unwrap();
     let (_input, output) = triple_buffer::triple_buffer(&ControlParams { scene: 3, ..ControlParams::default() });
     let mut servo =
-        Servo::new(dev.clone(), twin, output, None, Safety::new(SafetyConfig::for_device(&dev)), ServoConfig::default())
+        Servo::new(dev.clone(), twin, output, None, Safety::new(SafetyConfig::for_device(&dev), &dev), ServoConfig::default())
             .with_scenes(vec![builtin("spring")]);
     let rec = servo.tick(0.0, 0.0);
     assert_eq!(rec.torque, [0.0; 3]);
@@ -313,7 +314,7 @@ fn safety_limits_above_the_device_s_ratings_and_rates_out_of_range_are_refused()
             "motor 1: 1000000000 N·m is over the motors' peak torque, 3.6 N·m",
         ),
         (json!({"safety": {"max_velocity": "inf"}}), "safety.max_velocity", "top speed"),
-        (json!({"safety": {"max_encoder_step": 10.0}}), "safety.max_encoder_step", "at most π"),
+        (json!({"safety": {"max_joint_acceleration": 1e9}}), "safety.max_joint_acceleration", "over ten times"),
         (json!({"servo": {"rate_hz": 1e-9}}), "servo.rate_hz", "from 100 to 100000 Hz"),
         (json!({"servo": {"rate_hz": 1e7}}), "servo.rate_hz", "from 100 to 100000 Hz"),
     ] {
@@ -469,14 +470,15 @@ fn an_operator_s_stop_ramps_the_force_out_holds_the_handle_then_lets_go() {
 #[test]
 fn after_a_stall_an_encoder_step_is_judged_against_the_time_it_took() {
     // 0.5 s at 2 kHz, a 0.2 s stall (no tick), 0.3 s more: the circling hand moved the handle
-    // far more than max_encoder_step in the stall, which is no encoder fault.
+    // far more in the stall than the acceleration bound allows in one period, which is no
+    // encoder fault: the bound is scaled by the time the step took.
     let dev = prototype();
     let clock = Clock::simulated();
     let hand = HandScript::parse("circle:radius=0.02,period=0.5").unwrap();
     let mut twin = Twin::new(dev.clone(), TwinConfig { hand, ..TwinConfig::default() }, clock.clone());
     twin.enable().unwrap();
     let (_input, output) = triple_buffer::triple_buffer(&ControlParams::default());
-    let safety = Safety::for_device(SafetyConfig::for_device(&dev), &dev);
+    let safety = Safety::new(SafetyConfig::for_device(&dev), &dev);
     let config = ServoConfig { rate_hz: 2000.0, ..ServoConfig::default() };
     let (producer, mut consumer) = rtrb::RingBuffer::new(4096);
     let mut servo = Servo::new(dev.clone(), twin, output, Some(producer), safety, config).with_scenes(vec![builtin("spring")]);
@@ -484,12 +486,15 @@ fn after_a_stall_an_encoder_step_is_judged_against_the_time_it_took() {
     rcube_runtime::run_stepped_at(&mut servo, &clock, &times, |_, _| {});
     let recs: Vec<_> = std::iter::from_fn(|| consumer.pop().ok()).collect();
     let step = (0..3).map(|i| (recs[1000].theta[i] - recs[999].theta[i]).abs()).fold(0.0, f64::max);
-    assert!(step > SafetyConfig::for_device(&dev).max_encoder_step, "the stall moved the handle {step} rad");
+    let cfg = SafetyConfig::for_device(&dev);
+    let one_period = 2.0 * encoder_quantum(&dev) + cfg.max_joint_acceleration * 5e-4 * 5e-4;
+    assert!(step > 10.0 * one_period, "the stall moved the handle {step} rad");
     assert!(servo.safety().faults().next().is_none(), "{:?}", servo.safety().faults().collect::<Vec<_>>());
     // A step as large within one period is still a jump.
-    let mut s = Safety::for_device(SafetyConfig::for_device(&dev), &dev);
-    s.check_reading(0.0, 0.0, &[0.0; 3], &[0.0; 3]);
-    s.check_reading(5e-4, 5e-4, &[step, 0.0, 0.0], &[0.0; 3]);
+    let mut s = Safety::new(SafetyConfig::for_device(&dev), &dev);
+    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[0.0; 3]));
+    s.check_reading(5e-4, &reading(5e-4, &[0.0; 3], &[0.0; 3]));
+    s.check_reading(1e-3, &reading(1e-3, &[step, 0.0, 0.0], &[0.0; 3]));
     assert_eq!(s.faults().next().map(|f| f.kind), Some(FaultKind::EncoderJump));
 }
 

@@ -83,7 +83,7 @@ pub fn sense<D: HapticDevice>(device: &mut D, s: &mut LoopState, d: &mut TickDat
         }
     };
     s.last_reading = d.reading;
-    s.safety.check_reading(t, d.reading.time, &d.reading.theta, &d.reading.pots);
+    s.safety.check_reading(t, &d.reading);
 }
 
 /// Kinematics at the measured θ (eqs. 1-4) and the filtered velocity.
@@ -184,7 +184,9 @@ pub fn limit(dev: &Device, bounds: &[[f64; 2]; 3], period: f64, s: &mut LoopStat
     let (tau, torque_scale) = s.safety.limit_torque_holding(t, tau_req, tau_g.into());
     d.force_scale = force_scale;
     d.torque_scale = torque_scale;
-    d.tau_g = tau_g;
+    // A latched fault writes zero torque: the compensation is off too, so the force the motors
+    // put on the hand is zero (the mechanism's weight is no longer theirs to hold).
+    d.tau_g = if s.safety.torque_is_zeroed() { zero } else { tau_g };
     d.torque = tau;
 }
 
@@ -238,6 +240,7 @@ pub fn account(dev: &Device, s: &mut LoopState, d: &TickData) -> TickRecord {
         compute: 0.0,
         time: d.reading.time,
         counts: d.reading.counts,
+        halls: d.reading.halls.map_or([-1; 3], |h| h.map(i64::from)),
         theta: d.reading.theta,
         dtheta: d.dtheta,
         pos_w: d.x_w.into(),

@@ -179,7 +179,7 @@ fn drive<D: HapticDevice + 'static>(
     device.enable()?;
     // From here the servo owns the device: dropping it, however this ends, zeroes the torque
     // and disables the device.
-    let mut servo = Servo::new(dev.clone(), device, output, Some(producer), Safety::for_device(cfg.safety, &dev), cfg.servo)
+    let mut servo = Servo::new(dev.clone(), device, output, Some(producer), Safety::new(cfg.safety, &dev), cfg.servo)
         .with_scenes(plan.scenes.clone())
         .with_stop(stop.0.clone());
     let schedule = plan.schedule.clone();

@@ -184,10 +184,17 @@ fn check_ratings(dev: &Device, s: &SafetyConfig) -> Result<(), RuntimeError> {
             ),
         ));
     }
-    if s.max_encoder_step.is_nan() || s.max_encoder_step > std::f64::consts::PI {
+    // The acceleration bound may be raised for a stronger hand than the model allows for, but
+    // not so far that a glitch of many counts passes as motion.
+    let bound = crate::safety::acceleration_bound(dev);
+    if s.max_joint_acceleration > 10.0 * bound {
         return Err(RuntimeError::setting(
-            "safety.max_encoder_step",
-            format!("safety max_encoder_step {} rad must be at most π (half a turn)", s.max_encoder_step),
+            "safety.max_joint_acceleration",
+            format!(
+                "safety max_joint_acceleration {} rad/s² is over ten times what the motors and a hand can give, {:.3e} rad/s²",
+                s.max_joint_acceleration,
+                10.0 * bound
+            ),
         ));
     }
     Ok(())

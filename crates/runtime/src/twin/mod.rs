@@ -187,7 +187,9 @@ pub struct Twin {
     /// Commanded torque, held until the next write.
     command: [f64; 3],
     enabled: bool,
-    counts_per_turn: u32,
+    /// The encoders' angle per count, and the hall states' width where the motors have halls (rad).
+    quantum: f64,
+    hall_sector: Option<f64>,
     peak_torque: f64,
     max_speed: f64,
     viscous: f64,
@@ -207,7 +209,6 @@ impl Twin {
         let p = &dev.params;
         let (peak, speed) = p.motors.as_ref().map(|m| (m.peak_torque, m.max_speed)).unwrap_or((f64::INFINITY, f64::INFINITY));
         let (viscous, coulomb) = p.friction.as_ref().map(|f| (f.viscous, f.coulomb)).unwrap_or((0.0, 0.0));
-        let counts = p.encoders.as_ref().map(|e| e.counts_per_turn).unwrap_or(1 << 20);
         let centre_w = dev.c_wr * dev.workspace_center();
         let t0 = clock.now();
         Twin {
@@ -218,7 +219,8 @@ impl Twin {
             t: t0,
             command: [0.0; 3],
             enabled: false,
-            counts_per_turn: counts,
+            quantum: crate::safety::encoder_quantum(&dev),
+            hall_sector: p.halls.as_ref().map(|h| h.sector()),
             peak_torque: peak,
             max_speed: speed,
             viscous,
@@ -397,7 +399,7 @@ impl HapticDevice for Twin {
                 return Ok(self.last_reading);
             }
         }
-        let q = std::f64::consts::TAU / self.counts_per_turn as f64;
+        let q = self.quantum;
         let mut counts: [i64; 3] = std::array::from_fn(|i| (self.theta[i] / q).round() as i64);
         // Motors 1..3 (`FaultPlan::check`); an index out of range injects nothing.
         if let Some(EncoderGlitch { t: t0, motor, counts: jump }) = f.encoder_glitch {
@@ -410,7 +412,10 @@ impl HapticDevice for Twin {
                 *c = *self.stuck_counts.get_or_insert(*c);
             }
         }
-        let reading = JointReading { time: now, counts, theta: counts.map(|c| c as f64 * q), pots: self.wrist_readings(now) };
+        // The halls see the rotor itself: a stuck or glitching encoder does not move them.
+        let halls = self.hall_sector.map(|w| std::array::from_fn(|i| crate::safety::encoder::hall_state(w, self.theta[i])));
+        let reading =
+            JointReading { time: now, counts, theta: counts.map(|c| c as f64 * q), pots: self.wrist_readings(now), halls };
         self.last_reading = reading;
         Ok(reading)
     }

@@ -46,3 +46,8 @@ impl SplitMix64 {
         (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
+
+/// A sensor reading sampled at `time` (device s), with no hall sensors.
+pub fn reading(time: f64, theta: &[f64; 3], pots: &[f64; 3]) -> rcube_runtime::device::JointReading {
+    rcube_runtime::device::JointReading { time, counts: [0; 3], theta: *theta, pots: *pots, halls: None }
+}

@@ -1,13 +1,16 @@
 //! Safety between the controller and the motors. Every tick: sensor sanity (non-finite,
-//! stale, encoder jumps), a velocity threshold (latched, then damping or zero force), soft
+//! stale, the clock, encoder steps against the acceleration bound and the hall states), a velocity threshold (latched, then damping or zero force), soft
 //! walls at the workspace boundary, the watchdog on externally set forces (ramp to zero), the
 //! start-up ramp, a force limit, per-motor torque limits by direction-preserving scaling, and
 //! any NaN or inf → zero torque with a latched fault. Faults carry their cause and time.
 //! Fixed-size state only: nothing here allocates.
 
+pub mod encoder;
+
 use std::fmt;
 
-use crate::device::DeviceFault;
+use crate::device::{DeviceFault, JointReading};
+pub use encoder::{acceleration_bound, encoder_quantum, EncoderMonitor};
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -33,9 +36,12 @@ pub struct SafetyConfig {
     pub ramp_in: f64,
     /// Consecutive stale readings (same timestamp) tolerated before a fault.
     pub max_stale_readings: u32,
-    /// Largest believable encoder step between two readings (rad).
-    #[serde(with = "crate::config::nonfinite")]
-    pub max_encoder_step: f64,
+    /// The fastest believable joint acceleration (rad/s²): an encoder step that implies more,
+    /// a jump or a sudden stop, is a fault. The default is the model's (`acceleration_bound`).
+    pub max_joint_acceleration: f64,
+    /// How far the encoder's angle may lie outside the state the motor's hall sensors report
+    /// (hall states), for the halls' placement on the stator.
+    pub hall_tolerance: f64,
     /// After an operator's stop (Ctrl-C, SIGTERM, SIGHUP): the force on the hand ramps to zero
     /// over `STOP_FORCE_RAMP`, gravity compensation is held this long (s) so that the handle
     /// does not drop out of a hand letting go, then ramps out over `stop_ramp` (s, ≤ 0.5).
@@ -54,7 +60,7 @@ pub const MAX_STOP_RAMP: f64 = 0.5;
 
 impl SafetyConfig {
     /// Every setting, with what it means (SI units): the help of the Python API and the CLI.
-    pub const HELP: [(&'static str, &'static str); 14] = [
+    pub const HELP: [(&'static str, &'static str); 15] = [
         ("max_torque", "per-motor torque limit (N·m): one number or three; torques are scaled as a vector"),
         ("max_force", "largest force applied to the hand (N)"),
         ("max_velocity", "handle speed that latches the velocity fault (m/s)"),
@@ -66,7 +72,11 @@ impl SafetyConfig {
         ("watchdog_ramp", "the watchdog's ramp to zero (s)"),
         ("ramp_in", "force ramp-in at start (s)"),
         ("max_stale_readings", "repeated sensor samples tolerated before a fault"),
-        ("max_encoder_step", "largest believable encoder step between two readings (rad)"),
+        (
+            "max_joint_acceleration",
+            "an encoder step implying more joint acceleration is a fault (rad/s²; default from the model)",
+        ),
+        ("hall_tolerance", "how far the encoder may lie outside the hall state (states, 0..1)"),
         ("stop_hold", "after an operator's stop, gravity compensation is held this long (s)"),
         ("stop_ramp", "then it ramps out over this time (s, at most 0.5)"),
     ];
@@ -81,9 +91,7 @@ impl SafetyConfig {
             }
         }
         // A force, speed or encoder step limit may be infinite (no limit), not NaN or ≤ 0.
-        for (name, v) in
-            [("max_force", self.max_force), ("max_velocity", self.max_velocity), ("max_encoder_step", self.max_encoder_step)]
-        {
+        for (name, v) in [("max_force", self.max_force), ("max_velocity", self.max_velocity)] {
             if v.is_nan() || v <= 0.0 {
                 return Err(format!("safety {name}: {v}, must be positive"));
             }
@@ -101,6 +109,15 @@ impl SafetyConfig {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(format!("safety {name}: {v}, must be a finite number ≥ 0"));
             }
+        }
+        if !(self.max_joint_acceleration > 0.0 && self.max_joint_acceleration.is_finite()) {
+            return Err(format!(
+                "safety max_joint_acceleration: {} rad/s², must be a positive number",
+                self.max_joint_acceleration
+            ));
+        }
+        if !(self.hall_tolerance > 0.0 && self.hall_tolerance <= 1.0) {
+            return Err(format!("safety hall_tolerance: {} hall states, must be more than 0 and at most 1", self.hall_tolerance));
         }
         if !(self.stop_ramp > 0.0 && self.stop_ramp <= MAX_STOP_RAMP) {
             return Err(format!("safety stop_ramp: {}, must be more than 0 and at most {MAX_STOP_RAMP} s", self.stop_ramp));
@@ -123,7 +140,8 @@ impl SafetyConfig {
             watchdog_ramp: 0.1,
             ramp_in: 0.2,
             max_stale_readings: 5,
-            max_encoder_step: 0.05,
+            max_joint_acceleration: acceleration_bound(dev),
+            hall_tolerance: 0.25,
             stop_hold: 0.5,
             stop_ramp: 0.5,
         }
@@ -145,12 +163,14 @@ pub enum FaultKind {
     InvalidCommand,
     /// The sensor clock leapt forward by more than `MAX_CLOCK_JUMP`.
     ClockJump,
+    /// An encoder's angle left the state its motor's hall sensors report.
+    HallMismatch,
     Device(DeviceFault),
 }
 
 impl FaultKind {
     /// Every kind (a device fault stands for all of its causes: they share one bit).
-    pub const ALL: [FaultKind; 11] = [
+    pub const ALL: [FaultKind; 12] = [
         FaultKind::NonFiniteReading,
         FaultKind::NonFiniteForce,
         FaultKind::NonFiniteTorque,
@@ -161,6 +181,7 @@ impl FaultKind {
         FaultKind::Watchdog,
         FaultKind::InvalidCommand,
         FaultKind::ClockJump,
+        FaultKind::HallMismatch,
         FaultKind::Device(DeviceFault::Disconnected),
     ];
 
@@ -177,6 +198,7 @@ impl FaultKind {
             FaultKind::TimeReversed => 256,
             FaultKind::InvalidCommand => 512,
             FaultKind::ClockJump => 1024,
+            FaultKind::HallMismatch => 2048,
         }
     }
 
@@ -193,6 +215,7 @@ impl FaultKind {
             FaultKind::TimeReversed => "time_reversed",
             FaultKind::InvalidCommand => "invalid_command",
             FaultKind::ClockJump => "clock_jump",
+            FaultKind::HallMismatch => "hall_mismatch",
         }
     }
 
@@ -217,7 +240,15 @@ impl fmt::Display for Fault {
             FaultKind::NonFiniteReading => "a sensor reading is not finite: zero torque, latched".to_string(),
             FaultKind::NonFiniteForce => "the controller force is not finite: zero torque, latched".to_string(),
             FaultKind::NonFiniteTorque => "a torque is not finite: zero torque, latched".to_string(),
-            FaultKind::EncoderJump => format!("encoder jumped by {:.4} rad in one tick: zero torque, latched", self.value),
+            FaultKind::EncoderJump => {
+                format!(
+                    "encoder step implies a joint acceleration of {:.3e} rad/s², beyond the bound: zero torque, latched",
+                    self.value
+                )
+            }
+            FaultKind::HallMismatch => {
+                format!("encoder angle {:.2} hall states outside the state the halls report: zero torque, latched", self.value)
+            }
             FaultKind::StaleReadings => format!("{} readings in a row repeat the same sample: zero torque, latched", self.value),
             FaultKind::TimeReversed => format!("the sensor clock went back by {:.6} s: zero torque, latched", self.value),
             FaultKind::VelocityLimit => format!("handle speed {:.3} m/s over the limit: damping only, latched", self.value),
@@ -247,7 +278,6 @@ pub struct Safety {
     start: Option<f64>,
     last_time: Option<f64>,
     stale: u32,
-    last_theta: Option<[f64; 3]>,
     last_seq: Option<(u64, f64)>,
     /// The watchdog's scale and the time it was last set: after a timeout it comes back up
     /// over `watchdog_ramp`, not in one step, when updates resume.
@@ -261,13 +291,16 @@ pub struct Safety {
     watchdog_tripped: bool,
     /// When an operator's stop began (session s).
     stop_at: Option<f64>,
-    /// The fastest believable joint speed (rad/s), for encoder steps over a long interval; 0
-    /// judges every step against `max_encoder_step` alone.
-    joint_speed: f64,
+    encoders: EncoderMonitor,
 }
 
 impl Safety {
-    pub fn new(cfg: SafetyConfig) -> Safety {
+    /// The safety layer for a device: its limits, its encoders' quantum, its joint stops and
+    /// its hall states, if any.
+    pub fn new(cfg: SafetyConfig, dev: &rcube_model::Device) -> Safety {
+        let halls = dev.params.halls.as_ref().map(|h| (h.sector(), cfg.hall_tolerance));
+        let encoders = EncoderMonitor::new(encoder_quantum(dev), cfg.max_joint_acceleration, halls)
+            .with_stops(std::array::from_fn(|i| dev.legs[i].theta_max));
         Safety {
             cfg,
             faults: [None; MAX_FAULTS],
@@ -278,7 +311,6 @@ impl Safety {
             start: None,
             last_time: None,
             stale: 0,
-            last_theta: None,
             last_seq: None,
             watchdog_scale: 1.0,
             watchdog_time: 0.0,
@@ -287,16 +319,8 @@ impl Safety {
             limited_now: false,
             watchdog_tripped: false,
             stop_at: None,
-            joint_speed: 0.0,
+            encoders,
         }
-    }
-
-    /// The safety layer for a device: an encoder step over a long interval (a stall) is judged
-    /// against twice the joint speed at which the handle reaches `max_velocity` where the
-    /// Jacobian is smallest (θ at its limit, eq. 4).
-    pub fn for_device(cfg: SafetyConfig, dev: &rcube_model::Device) -> Safety {
-        let reach = (0..3).map(|i| dev.params.legs[i].l1 * dev.legs[i].theta_max.cos()).fold(f64::INFINITY, f64::min);
-        Safety { joint_speed: 2.0 * cfg.max_velocity / reach, ..Safety::new(cfg) }
     }
 
     /// Record a fault (once per kind) and latch its response.
@@ -369,8 +393,11 @@ impl Safety {
     }
 
     /// Sensor checks on a new reading taken at `sampled` (device clock), checked at `time`
-    /// (session clock, the time faults carry): finite, fresh, no impossible encoder step.
-    pub fn check_reading(&mut self, time: f64, sampled: f64, theta: &[f64; 3], pots: &[f64; 3]) {
+    /// (session clock, the time faults carry): finite, fresh, a believable clock, encoder steps
+    /// within the acceleration bound and encoders within their hall states.
+    pub fn check_reading(&mut self, time: f64, reading: &JointReading) {
+        let JointReading { time: sampled, theta, pots, halls, .. } = reading;
+        let sampled = *sampled;
         if self.start.is_none() {
             self.start = Some(time);
         }
@@ -397,20 +424,10 @@ impl Safety {
         } else {
             self.stale = 0;
         }
-        if let Some(prev) = self.last_theta {
-            // A step is judged against the time since the last sample: after a stall the
-            // handle has really moved, as far as the fastest believable joint speed takes it.
-            let elapsed = self.last_time.map_or(0.0, |t0| (sampled - t0).max(0.0));
-            let allowed = self.cfg.max_encoder_step.max(self.joint_speed * elapsed);
-            for i in 0..3 {
-                let step = (theta[i] - prev[i]).abs();
-                if step > allowed {
-                    self.raise(FaultKind::EncoderJump, time, Some(i), step);
-                }
-            }
+        for (kind, motor, value) in self.encoders.check(sampled, theta, *halls).into_iter().flatten() {
+            self.raise(kind, time, Some(motor), value);
         }
         self.last_time = Some(sampled);
-        self.last_theta = Some(*theta);
     }
 
     /// The force to apply (device frame R, N) from the controller's force `f_r`, the handle
