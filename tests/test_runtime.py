@@ -741,5 +741,50 @@ def test_a_recording_torn_by_kill_9_is_read_and_played_up_to_the_tear(tmp_path):
     r = rcube_cmd("replay", str(path), "--out", str(tmp_path / "torn.png"))
     assert r.returncode == 0 and "is torn" in r.stderr, r.stderr
     s = rcube.Session.from_recording(path).run(realtime=False)
-    assert s["playback"]["identical"] and s["ticks"] == n
+    # Equal torques up to the tear, but a torn recording is not called identical.
+    p = s["playback"]
+    assert p["torques_equal"] and p["torn"] and not p["identical"] and s["ticks"] == n
     assert any("played up to the tear" in w for w in s["warnings"]), s["warnings"]
+
+
+def _rewrite_recording(src, dst, *, metadata=None, drop_batch=None):
+    """Copy a recording with its metadata changed and/or one /rcube/ticks message left out."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with open(src, "rb") as f:
+        reader = make_reader(f)
+        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        msgs = list(reader.iter_messages())
+    meta["rcube.session"].update(metadata or {})
+    with open(dst, "wb") as f:
+        w = Writer(f)
+        w.start()
+        w.add_metadata("rcube.session", meta["rcube.session"])
+        ids, batch = {}, 0
+        for schema, channel, m in msgs:
+            if channel.topic not in ids:
+                sid = w.register_schema(schema.name, schema.encoding, schema.data) if schema else 0
+                ids[channel.topic] = w.register_channel(channel.topic, channel.message_encoding, sid)
+            if channel.topic == "/rcube/ticks":
+                batch += 1
+                if batch == drop_batch:
+                    continue
+            w.add_message(ids[channel.topic], m.log_time, m.data, m.publish_time)
+        w.finish()
+
+
+def test_a_recording_with_lost_ticks_or_edited_metadata_is_not_called_identical(recorded, tmp_path):
+    path, _ = recorded
+    whole = rcube.Session.from_recording(path).run(realtime=False)["playback"]
+    assert whole["identical"] and whole["problems"] == []
+    lost = tmp_path / "lost.mcap"
+    _rewrite_recording(path, lost, drop_batch=5)                     # ticks 400..499
+    p = rcube.Session.from_recording(lost).run(realtime=False)["playback"]
+    assert not p["identical"] and any("ticks 400..499 are missing (100 lost)" in x for x in p["problems"]), p
+    edited = tmp_path / "edited.mcap"
+    _rewrite_recording(path, edited, metadata={"rate_hz": "5000"})
+    p = rcube.Session.from_recording(edited).run(realtime=False)["playback"]
+    assert not p["identical"] and any("rate_hz = 5000 Hz does not match" in x for x in p["problems"]), p
+    r = rcube_cmd("run", "--playback", str(edited), "--stepped")
+    assert r.returncode == 0 and "rate_hz = 5000 Hz does not match" in r.stdout + r.stderr, r.stdout + r.stderr

@@ -519,15 +519,7 @@ class Session:
         output = out["output"]
         self.truth = output if self.summary["backend"] == "twin" else None
         self.playback_torques = output if "recorded" in output else None
-        if self.playback_torques is not None:
-            rec, wr = self.playback_torques["recorded"], self.playback_torques["written"]
-            n = min(len(rec), len(wr))
-            d = np.abs(rec[:n] - wr[:n])
-            self.summary["playback"] = {
-                "ticks_compared": int(n), "recorded_ticks": int(len(rec)),
-                "max_abs_torque_diff_nm": float(d.max()) if n else None,
-                "identical": bool(n == len(rec) and np.array_equal(rec[:n], wr[:n])),
-            }
+        # A playback's comparison with its recording (`summary["playback"]`) is the runtime's.
         return self.summary
 
     # -- telemetry ----------------------------------------------------------------------------

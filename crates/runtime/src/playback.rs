@@ -74,8 +74,12 @@ pub struct Playback {
     readings: Vec<JointReading>,
     /// The torques the recording wrote, tick for tick.
     pub recorded_torque: Vec<[f64; 3]>,
-    /// The session time each recorded tick was scheduled at (s).
+    /// The session time each recorded tick was scheduled at, and how late it began (s).
     pub scheduled: Vec<f64>,
+    pub lateness: Vec<f64>,
+    /// What makes the recording unfaithful (lost ticks, metadata that disagrees with the
+    /// ticks): a playback of it cannot be called identical.
+    pub problems: Vec<String>,
     /// The torques the loop wrote during playback.
     pub written: Vec<[f64; 3]>,
     next: usize,
@@ -85,7 +89,17 @@ pub struct Playback {
 impl Playback {
     pub fn new(readings: Vec<JointReading>, recorded_torque: Vec<[f64; 3]>, scheduled: Vec<f64>) -> Playback {
         let n = readings.len();
-        Playback { readings, recorded_torque, scheduled, written: Vec::with_capacity(n), next: 0, enabled: false }
+        let lateness = vec![0.0; n];
+        Playback {
+            readings,
+            recorded_torque,
+            scheduled,
+            lateness,
+            problems: Vec::new(),
+            written: Vec::with_capacity(n),
+            next: 0,
+            enabled: false,
+        }
     }
 
     /// The ticks of a recording, played back.
@@ -94,7 +108,10 @@ impl Playback {
             .iter()
             .map(|r| JointReading { time: r.time, counts: r.counts, theta: r.theta, pots: r.pots, halls: halls_of(r) })
             .collect();
-        Playback::new(readings, ticks.iter().map(|r| r.torque).collect(), ticks.iter().map(|r| r.scheduled).collect())
+        let mut pb =
+            Playback::new(readings, ticks.iter().map(|r| r.torque).collect(), ticks.iter().map(|r| r.scheduled).collect());
+        pb.lateness = ticks.iter().map(|r| if r.lateness.is_finite() { r.lateness.max(0.0) } else { 0.0 }).collect();
+        pb
     }
 
     /// Load the `/rcube/ticks` messages of an rcube MCAP file; a torn one up to the tear, and
@@ -104,9 +121,13 @@ impl Playback {
         if file.ticks.is_empty() {
             return Err(RuntimeError::file(path, format!("no {TICKS_TOPIC} messages to play back")));
         }
-        let torn =
-            file.torn.map(|e| format!("{}: torn ({e}): played up to the tear, {} ticks", path.display(), file.ticks.len()));
-        Ok((Playback::from_ticks(&file.ticks), torn))
+        let torn = file
+            .torn
+            .as_ref()
+            .map(|e| format!("{}: torn ({e}): played up to the tear, {} ticks", path.display(), file.ticks.len()));
+        let mut pb = Playback::from_ticks(&file.ticks);
+        pb.problems = integrity(&file).into_iter().map(|p| format!("{}: {p}", path.display())).collect();
+        Ok((pb, torn))
     }
 
     pub fn len(&self) -> usize {
@@ -162,4 +183,52 @@ impl HapticDevice for Playback {
 /// sensor gives.
 fn halls_of(r: &TickRecord) -> Option<[u8; 3]> {
     r.halls.iter().all(|h| (0..6).contains(h)).then(|| r.halls.map(|h| h as u8))
+}
+
+/// What in a recording contradicts itself: ticks missing from the numbering (a lost message),
+/// and a rate in its metadata that its ticks' schedule (release points k T) does not keep.
+pub fn integrity(file: &RecordingFile) -> Vec<String> {
+    let mut problems = Vec::new();
+    let ticks = &file.ticks;
+    let mut expected = 0u64;
+    for r in ticks {
+        if r.tick != expected {
+            if r.tick > expected {
+                problems.push(format!("ticks {expected}..{} are missing ({} lost)", r.tick - 1, r.tick - expected));
+            } else {
+                problems.push(format!("tick {} comes after tick {}: out of order", r.tick, expected.saturating_sub(1)));
+            }
+            if problems.len() >= 10 {
+                break;
+            }
+        }
+        expected = r.tick.saturating_add(1);
+    }
+    let config_rate = file
+        .metadata
+        .get(crate::config::CONFIG_KEY)
+        .and_then(|c| serde_json::from_str::<Value>(c).ok())
+        .and_then(|v| v["servo"]["rate_hz"].as_f64());
+    let plain_rate = file.metadata.get("rate_hz").and_then(|r| r.parse::<f64>().ok());
+    // Release points are k T apart (T rounded to whole ns), k ≥ 1 (more after skipped ones),
+    // and most ticks follow the one before by one period: the smallest step is T itself.
+    let steps: Vec<f64> = ticks.windows(2).map(|w| w[1].scheduled - w[0].scheduled).collect();
+    for (name, rate) in [("session_config servo.rate_hz", config_rate), ("rate_hz", plain_rate)] {
+        let Some(rate) = rate else { continue };
+        let period = (1e9 / rate).round() * 1e-9;
+        let off = |d: f64| (d / period - (d / period).round()).abs() * period > 1e-7 || d < period - 1e-7;
+        let smallest = steps.iter().copied().fold(f64::INFINITY, f64::min);
+        let wrong = steps.iter().position(|&d| off(d)).map(|k| (k, steps[k])).or_else(|| {
+            (smallest.is_finite() && (smallest - period).abs() > 1e-7)
+                .then(|| (steps.iter().position(|&d| d == smallest).unwrap_or(0), smallest))
+        });
+        if let Some((k, d)) = wrong {
+            problems.push(format!(
+                "the metadata's {name} = {rate} Hz does not match the ticks' schedule (ticks {} and {} are {d} s apart, the period is {period} s)",
+                ticks[k].tick,
+                ticks[k + 1].tick
+            ));
+        }
+    }
+    problems
 }

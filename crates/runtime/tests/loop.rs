@@ -293,7 +293,8 @@ fn a_real_time_run_with_skipped_release_points_plays_back_stepped_bit_for_bit() 
     assert_eq!(records.len() as u64, stats.ticks);
     let gaps = records.windows(2).filter(|w| w[1].scheduled - w[0].scheduled > 1.5 / 2000.0).count();
     assert!(gaps >= 1, "the recording has the stall's gap");
-    let scheduled: Vec<f64> = records.iter().map(|r| r.scheduled).collect();
+    // The recorded release points and late starts: the timing supervision replays too.
+    let scheduled: Vec<(f64, f64)> = records.iter().map(|r| (r.scheduled, r.lateness)).collect();
     let dev = prototype();
     let clock = Clock::simulated();
     let mut pb = rcube_runtime::playback::Playback::from_ticks(&records);

@@ -296,3 +296,66 @@ fn a_sensor_clock_that_leaps_forward_is_a_fault() {
     assert!(f.to_string().contains("leapt forward by 1000.000 s"), "{f}");
     assert!(s.torque_is_zeroed());
 }
+
+/// A servo on the prototype's twin (a hand holding the handle in the spring scene) run at the
+/// release points `times` (session s, lateness): stalls injected stepped, not waited for.
+fn run_at(times: &[(f64, f64)], rate: f64) -> (Vec<rcube_runtime::Fault>, Vec<rcube_runtime::TickRecord>) {
+    use rcube_runtime::clock::Clock;
+    use rcube_runtime::{ControlParams, HapticDevice, Servo, ServoConfig, Twin};
+    let dev = prototype();
+    let clock = Clock::simulated();
+    let mut twin = Twin::new(dev.clone(), TwinConfig { hand: HandScript::Hold, ..TwinConfig::default() }, clock.clone());
+    twin.enable().unwrap();
+    let (_input, output) = triple_buffer::triple_buffer(&ControlParams::default());
+    let (producer, mut consumer) = rtrb::RingBuffer::new(times.len() + 1);
+    let safety = Safety::new(config(), &dev);
+    let mut servo =
+        Servo::new(dev, twin, output, Some(producer), safety, ServoConfig { rate_hz: rate, ..ServoConfig::default() })
+            .with_scenes(vec![common::builtin("spring")]);
+    rcube_runtime::run_stepped_at(&mut servo, &clock, times, |_, _| {});
+    let recs = std::iter::from_fn(|| consumer.pop().ok()).collect();
+    (servo.safety().faults().copied().collect(), recs)
+}
+
+#[test]
+fn host_stalls_of_13_ms_pass_and_a_25_ms_stall_latches_loop_stall() {
+    let period = 1e-4;
+    // At 0.3 s the loop stalls, then catches up: each late tick begins when the last one ends.
+    let stalled = |stall: f64| -> Vec<(f64, f64)> {
+        let late_ticks = (stall / period) as usize;
+        (0..8000)
+            .map(|k| {
+                let t = k as f64 * period;
+                let late = if (3000..3000 + late_ticks).contains(&k) { stall - (k - 3000) as f64 * period * 0.9 } else { 0.0 };
+                (t, late.max(0.0))
+            })
+            .collect()
+    };
+    for stall in [0.005, 0.013] {
+        let (faults, _) = run_at(&stalled(stall), 1e4);
+        assert!(faults.is_empty(), "a {stall} s stall: {faults:?}");
+    }
+    let (faults, recs) = run_at(&stalled(0.025), 1e4);
+    let f = faults.iter().find(|f| f.kind == FaultKind::LoopStall).expect("a 25 ms stall is a fault");
+    assert!((f.time - 0.3).abs() < 1e-9 && (f.value - 0.025).abs() < 1e-3, "{f}");
+    assert!(recs.iter().filter(|r| r.scheduled >= 0.3).all(|r| r.torque == [0.0; 3]), "zero torque after the stall");
+    // A loop that skips: 25 ms without a tick.
+    let skipped: Vec<(f64, f64)> =
+        (0..8000).map(|k| (k as f64 * period, 0.0)).filter(|(t, _)| !(0.3..0.325).contains(t)).collect();
+    assert!(run_at(&skipped, 1e4).0.iter().any(|f| f.kind == FaultKind::LoopStall));
+}
+
+#[test]
+fn a_scene_too_heavy_for_the_rate_latches_overrun_within_a_window() {
+    // 600 ticks a second instead of 10 000 (release points skipped): 94 % missed.
+    let times: Vec<(f64, f64)> = (0..2000).map(|k| (k as f64 / 600.0, 0.0)).collect();
+    let (faults, recs) = run_at(&times, 1e4);
+    assert_eq!(faults.len(), 1, "{faults:?}");
+    let f = faults[0];
+    assert_eq!(f.kind, FaultKind::Overrun);
+    assert!(f.value > 0.9 && f.time <= config().overrun_window + 0.01, "{f}");
+    assert!(recs.iter().filter(|r| r.scheduled > f.time).all(|r| r.torque == [0.0; 3]));
+    // A loop that runs late by more than a period on every tick, catching up, is the same.
+    let late: Vec<(f64, f64)> = (0..10_000).map(|k| (k as f64 * 1e-4, 2e-4 + k as f64 * 1e-5)).collect();
+    assert!(run_at(&late, 1e4).0.iter().any(|f| f.kind == FaultKind::Overrun));
+}

@@ -482,14 +482,18 @@ fn after_a_stall_an_encoder_step_is_judged_against_the_time_it_took() {
     let config = ServoConfig { rate_hz: 2000.0, ..ServoConfig::default() };
     let (producer, mut consumer) = rtrb::RingBuffer::new(4096);
     let mut servo = Servo::new(dev.clone(), twin, output, Some(producer), safety, config).with_scenes(vec![builtin("spring")]);
-    let times: Vec<f64> = (0..1000).map(|k| k as f64 / 2000.0).chain((0..600).map(|k| 0.7 + k as f64 / 2000.0)).collect();
+    let times: Vec<(f64, f64)> =
+        (0..1000).map(|k| (k as f64 / 2000.0, 0.0)).chain((0..600).map(|k| (0.7 + k as f64 / 2000.0, 0.0))).collect();
     rcube_runtime::run_stepped_at(&mut servo, &clock, &times, |_, _| {});
     let recs: Vec<_> = std::iter::from_fn(|| consumer.pop().ok()).collect();
     let step = (0..3).map(|i| (recs[1000].theta[i] - recs[999].theta[i]).abs()).fold(0.0, f64::max);
     let cfg = SafetyConfig::for_device(&dev);
     let one_period = 2.0 * encoder_quantum(&dev) + cfg.max_joint_acceleration * 5e-4 * 5e-4;
     assert!(step > 10.0 * one_period, "the stall moved the handle {step} rad");
-    assert!(servo.safety().faults().next().is_none(), "{:?}", servo.safety().faults().collect::<Vec<_>>());
+    // The stall itself is a fault of the loop's timing (longer than max_stall), not of the encoder.
+    let kinds: Vec<_> = servo.safety().faults().map(|f| f.kind).collect();
+    assert_eq!(kinds.first(), Some(&FaultKind::LoopStall), "{kinds:?}");
+    assert!(!kinds.iter().any(|k| matches!(k, FaultKind::EncoderJump | FaultKind::HallMismatch)), "{kinds:?}");
     // A step as large within one period is still a jump.
     let mut s = Safety::new(SafetyConfig::for_device(&dev), &dev);
     s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[0.0; 3]));
@@ -512,4 +516,18 @@ fn the_twin_s_drives_stop_pushing_when_the_loop_stops_writing() {
     clock.set_ns(200_000_000); // 200 ms without a command: a stopped loop
     twin.read().unwrap();
     assert_eq!(twin.truth().motor_torque, [0.0; 3]);
+}
+
+#[test]
+fn passivity_is_checked_again_at_the_rate_a_slow_loop_achieved() {
+    // The wall is passive at 10 kHz; a loop that only reached 500 Hz rendered it with a period
+    // twenty times longer, and K_max = 2 (b − |B|)/T falls with it.
+    let dev = prototype();
+    let cfg = SessionConfig::from_json(&dev, &json!({"scene": "wall", "realtime": null})).unwrap();
+    let plan = session::plan(&dev, &cfg).unwrap();
+    let at = |rate: f64| session::summary::passivity_at(&dev, &plan, rate);
+    assert_eq!(at(10_000.0)["passive"], json!(true), "{}", at(10_000.0));
+    let slow = at(500.0);
+    assert_eq!(slow["passive"], json!(false), "{slow}");
+    assert!(slow["margin_n_per_m"].as_f64().unwrap() < 0.0);
 }

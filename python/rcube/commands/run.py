@@ -55,8 +55,12 @@ def format_summary(s: dict) -> str:
     lines = [f"{label:<42} {value}" for label, value in summary_rows(s)]
     if s.get("playback"):
         p = s["playback"]
-        lines.append(f"{'playback: torques equal to the recording':<42} {p['identical']} "
-                     f"(max difference {p['max_abs_torque_diff_nm']:.3g} N·m over {p['ticks_compared']} ticks)")
+        diff = p["max_abs_torque_diff_nm"]
+        lines.append(f"{'playback: identical to the recording':<42} {p['identical']} "
+                     f"(torques equal: {p['torques_equal']}, max difference "
+                     f"{'-' if diff is None else f'{diff:.3g}'} N·m over {p['ticks_compared']} ticks)")
+        for problem in p["problems"]:
+            lines.append(f"{'playback: the recording':<42} {problem}")
     if s.get("recorded"):
         lines.append(f"{'recording':<42} {s['recorded']}")
     return "\n".join(lines)

@@ -6,11 +6,13 @@
 //! Fixed-size state only: nothing here allocates.
 
 pub mod encoder;
+pub mod overrun;
 
 use std::fmt;
 
 use crate::device::{DeviceFault, JointReading};
 pub use encoder::{acceleration_bound, encoder_quantum, EncoderMonitor};
+pub use overrun::{Overrun, OverrunMonitor};
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -47,6 +49,11 @@ pub struct SafetyConfig {
     /// does not drop out of a hand letting go, then ramps out over `stop_ramp` (s, ≤ 0.5).
     pub stop_hold: f64,
     pub stop_ramp: f64,
+    /// The loop's timing: more than `overrun_fraction` of the release points missed over any
+    /// `overrun_window` (s), or one stall longer than `max_stall` (s), is a latched fault.
+    pub overrun_window: f64,
+    pub overrun_fraction: f64,
+    pub max_stall: f64,
 }
 
 /// The largest believable leap of the sensor clock between two samples (s): longer than any
@@ -60,7 +67,7 @@ pub const MAX_STOP_RAMP: f64 = 0.5;
 
 impl SafetyConfig {
     /// Every setting, with what it means (SI units): the help of the Python API and the CLI.
-    pub const HELP: [(&'static str, &'static str); 15] = [
+    pub const HELP: [(&'static str, &'static str); 18] = [
         ("max_torque", "per-motor torque limit (N·m): one number or three; torques are scaled as a vector"),
         ("max_force", "largest force applied to the hand (N)"),
         ("max_velocity", "handle speed that latches the velocity fault (m/s)"),
@@ -79,6 +86,9 @@ impl SafetyConfig {
         ("hall_tolerance", "how far the encoder may lie outside the hall state (states, 0..1)"),
         ("stop_hold", "after an operator's stop, gravity compensation is held this long (s)"),
         ("stop_ramp", "then it ramps out over this time (s, at most 0.5)"),
+        ("overrun_window", "the loop's timing is judged over this window (s)"),
+        ("overrun_fraction", "more release points missed than this share of a window is a fault (0..1)"),
+        ("max_stall", "a stall of the loop longer than this is a fault (s)"),
     ];
 
     /// Every setting in range, or an error naming the setting and its value. A NaN limit would
@@ -119,6 +129,15 @@ impl SafetyConfig {
         if !(self.hall_tolerance > 0.0 && self.hall_tolerance <= 1.0) {
             return Err(format!("safety hall_tolerance: {} hall states, must be more than 0 and at most 1", self.hall_tolerance));
         }
+        if !(self.overrun_window > 0.0 && self.overrun_window <= 60.0) {
+            return Err(format!("safety overrun_window: {} s, must be more than 0 and at most 60 s", self.overrun_window));
+        }
+        if !(self.overrun_fraction > 0.0 && self.overrun_fraction < 1.0) {
+            return Err(format!("safety overrun_fraction: {}, must be between 0 and 1", self.overrun_fraction));
+        }
+        if !(self.max_stall > 0.0 && self.max_stall <= 1.0) {
+            return Err(format!("safety max_stall: {} s, must be more than 0 and at most 1 s", self.max_stall));
+        }
         if !(self.stop_ramp > 0.0 && self.stop_ramp <= MAX_STOP_RAMP) {
             return Err(format!("safety stop_ramp: {}, must be more than 0 and at most {MAX_STOP_RAMP} s", self.stop_ramp));
         }
@@ -144,6 +163,9 @@ impl SafetyConfig {
             hall_tolerance: 0.25,
             stop_hold: 0.5,
             stop_ramp: 0.5,
+            overrun_window: 0.5,
+            overrun_fraction: 0.2,
+            max_stall: 0.02,
         }
     }
 }
@@ -165,12 +187,16 @@ pub enum FaultKind {
     ClockJump,
     /// An encoder's angle left the state its motor's hall sensors report.
     HallMismatch,
+    /// The loop missed too many of its release points.
+    Overrun,
+    /// The loop stalled for longer than `max_stall`.
+    LoopStall,
     Device(DeviceFault),
 }
 
 impl FaultKind {
     /// Every kind (a device fault stands for all of its causes: they share one bit).
-    pub const ALL: [FaultKind; 12] = [
+    pub const ALL: [FaultKind; 14] = [
         FaultKind::NonFiniteReading,
         FaultKind::NonFiniteForce,
         FaultKind::NonFiniteTorque,
@@ -182,6 +208,8 @@ impl FaultKind {
         FaultKind::InvalidCommand,
         FaultKind::ClockJump,
         FaultKind::HallMismatch,
+        FaultKind::Overrun,
+        FaultKind::LoopStall,
         FaultKind::Device(DeviceFault::Disconnected),
     ];
 
@@ -199,6 +227,8 @@ impl FaultKind {
             FaultKind::InvalidCommand => 512,
             FaultKind::ClockJump => 1024,
             FaultKind::HallMismatch => 2048,
+            FaultKind::Overrun => 4096,
+            FaultKind::LoopStall => 8192,
         }
     }
 
@@ -216,6 +246,8 @@ impl FaultKind {
             FaultKind::InvalidCommand => "invalid_command",
             FaultKind::ClockJump => "clock_jump",
             FaultKind::HallMismatch => "hall_mismatch",
+            FaultKind::Overrun => "overrun",
+            FaultKind::LoopStall => "loop_stall",
         }
     }
 
@@ -253,6 +285,10 @@ impl fmt::Display for Fault {
             FaultKind::TimeReversed => format!("the sensor clock went back by {:.6} s: zero torque, latched", self.value),
             FaultKind::VelocityLimit => format!("handle speed {:.3} m/s over the limit: damping only, latched", self.value),
             FaultKind::Watchdog => format!("external force not updated for {:.3} s: force ramps to zero", self.value),
+            FaultKind::Overrun => {
+                format!("the loop missed {:.1} % of its release points over the window: zero torque, latched", self.value * 100.0)
+            }
+            FaultKind::LoopStall => format!("the loop stalled for {:.1} ms: zero torque, latched", self.value * 1e3),
             FaultKind::InvalidCommand => format!("no scene {} in the session's table: zero torque, latched", self.value),
             FaultKind::ClockJump => format!("the sensor clock leapt forward by {:.3} s: zero torque, latched", self.value),
             FaultKind::Device(d) => format!("device fault: {d}: zero torque, latched"),
@@ -292,6 +328,7 @@ pub struct Safety {
     /// When an operator's stop began (session s).
     stop_at: Option<f64>,
     encoders: EncoderMonitor,
+    timing: OverrunMonitor,
 }
 
 impl Safety {
@@ -320,6 +357,23 @@ impl Safety {
             watchdog_tripped: false,
             stop_at: None,
             encoders,
+            timing: OverrunMonitor::new(1e-4),
+        }
+    }
+
+    /// The loop's period (s), for the timing supervision (the servo sets it from its rate).
+    pub fn set_period(&mut self, period: f64) {
+        self.timing.set_period(period);
+    }
+
+    /// The timing of a tick released at `scheduled` and begun `lateness` later (session s): a
+    /// long stall or a sustained overrun latches zero torque.
+    pub fn check_timing(&mut self, scheduled: f64, lateness: f64) {
+        let c = &self.cfg;
+        match self.timing.check(scheduled, lateness, c.overrun_window, c.overrun_fraction, c.max_stall) {
+            Some(Overrun::Stall(s)) => self.raise(FaultKind::LoopStall, scheduled, None, s),
+            Some(Overrun::Sustained(f)) => self.raise(FaultKind::Overrun, scheduled, None, f),
+            None => {}
         }
     }
 

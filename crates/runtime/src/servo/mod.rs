@@ -116,6 +116,8 @@ impl<D: HapticDevice> Servo<D> {
             [l.s - h, l.s + h]
         });
         let centre_w = model.c_wr * model.workspace_center();
+        let mut safety = safety;
+        safety.set_period(1.0 / config.rate_hz);
         let state = LoopState {
             safety,
             filter: VelocityFilter::new(config.velocity_cutoff_hz),

@@ -91,16 +91,17 @@ pub fn zero_on_panic<D: HapticDevice, T>(servo: &mut Servo<D>, run: impl FnOnce(
 /// Compute times are measured for the statistics but kept out of the records.
 pub fn run_stepped<D: HapticDevice>(servo: &mut Servo<D>, clock: &Clock, ticks: u64, between: impl FnMut(u64, f64)) -> RunStats {
     let period_ns = 1e9 / servo.config.rate_hz;
-    stepped(servo, clock, ticks, |k| (k as f64 * period_ns).round() as u64 as f64 * 1e-9, between)
+    stepped(servo, clock, ticks, |k| ((k as f64 * period_ns).round() as u64 as f64 * 1e-9, 0.0), between)
 }
 
-/// Run one tick at each of the session times `times` (s) on a simulated clock: the stepped
-/// playback of a real-time recording follows its recorded schedule, gaps after stalls
-/// included, so that the time-driven parts of the loop (ramps, watchdog) replay exactly.
+/// Run one tick at each of the release points `times` (session s, with how late each tick
+/// began) on a simulated clock: the stepped playback of a real-time recording follows its
+/// recorded schedule, gaps after stalls and late starts included, so that the time-driven
+/// parts of the loop (ramps, watchdog, timing supervision) replay exactly.
 pub fn run_stepped_at<D: HapticDevice>(
     servo: &mut Servo<D>,
     clock: &Clock,
-    times: &[f64],
+    times: &[(f64, f64)],
     between: impl FnMut(u64, f64),
 ) -> RunStats {
     stepped(servo, clock, times.len() as u64, |k| times[k as usize], between)
@@ -110,7 +111,7 @@ fn stepped<D: HapticDevice>(
     servo: &mut Servo<D>,
     clock: &Clock,
     ticks: u64,
-    time_of: impl Fn(u64) -> f64,
+    time_of: impl Fn(u64) -> (f64, f64),
     mut between: impl FnMut(u64, f64),
 ) -> RunStats {
     let mut compute = Histogram::new();
@@ -119,10 +120,10 @@ fn stepped<D: HapticDevice>(
     let t_begin = monotonic_ns();
     let mut ran = ticks;
     for k in 0..ticks {
-        let t = time_of(k);
+        let (t, late) = time_of(k);
         clock.set_ns((t * 1e9).round() as u64);
         let begun = monotonic_ns();
-        let rec = servo.tick(t, 0.0);
+        let rec = servo.tick(t, late);
         compute.add(servo.state.written_ns.saturating_sub(begun) as f64 * 1e-9);
         servo.publish_waiting(rec);
         between(k, t);

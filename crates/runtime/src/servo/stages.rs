@@ -83,6 +83,7 @@ pub fn sense<D: HapticDevice>(device: &mut D, s: &mut LoopState, d: &mut TickDat
         }
     };
     s.last_reading = d.reading;
+    s.safety.check_timing(t, d.lateness);
     s.safety.check_reading(t, &d.reading);
 }
 

@@ -112,16 +112,45 @@ pub fn run_until(dev: Arc<Device>, cfg: SessionConfig, stop: &Stop) -> Result<Se
             let (pb, torn) = Playback::from_mcap(path)?;
             let ticks = cfg.ticks().min(pb.len() as u64);
             // Stepped, the playback follows the recording's own schedule (when it has one).
-            let times: Vec<f64> = pb.scheduled[..ticks as usize].to_vec();
-            let times = times.iter().all(|t| t.is_finite()).then_some(times);
+            let n = ticks as usize;
+            let times: Vec<(f64, f64)> = pb.scheduled[..n].iter().copied().zip(pb.lateness[..n].iter().copied()).collect();
+            let times = times.iter().all(|t| t.0.is_finite()).then_some(times);
+            let problems = pb.problems.clone();
             let mut out = drive(dev, &cfg, plan, ticks, clock, pb, times, stop)?;
-            if let Some(w) = torn {
+            for w in torn.iter().chain(&problems) {
                 out.warnings.push(w.clone());
-                out.summary["warnings"].as_array_mut().expect("a list").push(Value::from(w));
+                out.summary["warnings"].as_array_mut().expect("a list").push(Value::from(w.clone()));
             }
+            out.summary["playback"] = playback_summary(&out.output, torn.is_some(), &problems);
             Ok(out)
         }
     }
+}
+
+/// How a playback compared with its recording: identical only if every recorded tick was
+/// played, each torque equal to the bit, and the recording whole and self-consistent.
+fn playback_summary(output: &DeviceOutput, torn: bool, problems: &[String]) -> Value {
+    let rows = |k: &str| match output.get(k) {
+        Some(OutputValue::Rows(r)) => r.as_slice(),
+        _ => &[],
+    };
+    let (rec, wr) = (rows("recorded"), rows("written"));
+    let n = rec.len().min(wr.len());
+    let diff = rec
+        .iter()
+        .zip(wr)
+        .flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs()))
+        .fold(None, |m: Option<f64>, d| Some(m.map_or(d, |m| m.max(d))));
+    let same = n == rec.len() && rec.iter().zip(wr).all(|(a, b)| a == b);
+    serde_json::json!({
+        "ticks_compared": n,
+        "recorded_ticks": rec.len(),
+        "max_abs_torque_diff_nm": diff,
+        "torques_equal": same,
+        "torn": torn,
+        "problems": problems,
+        "identical": same && !torn && problems.is_empty(),
+    })
 }
 
 /// Run a session on `device`, any backend: the configuration's backend is not used. The
@@ -162,7 +191,7 @@ fn drive<D: HapticDevice + 'static>(
     ticks: u64,
     clock: Clock,
     mut device: D,
-    times: Option<Vec<f64>>,
+    times: Option<Vec<(f64, f64)>>,
     stop: &Stop,
 ) -> Result<SessionOutput, RuntimeError> {
     let (passivity, warnings) = summary::check_passivity(&dev, cfg, &plan)?;
@@ -229,6 +258,21 @@ fn drive<D: HapticDevice + 'static>(
     let mut summary = summary::summarize(&ran);
     summary["interrupted"] = Value::from(servo.safety().stop_time().is_some());
     summary["stopped_at_s"] = servo.safety().stop_time().map_or(Value::Null, Value::from);
+    let mut warnings = warnings;
+    let mut passivity = passivity;
+    // Checked at the planned rate; a real-time loop that fell short is checked again at the
+    // rate it achieved (release points run per second of the run).
+    let achieved = if stats.wall_time > 0.0 { stats.ticks as f64 / stats.wall_time } else { cfg.servo.rate_hz };
+    if cfg.realtime.is_some() && passivity.is_object() && achieved < 0.99 * cfg.servo.rate_hz {
+        let at = summary::passivity_at(&dev, &plan, achieved);
+        if at["passive"] == Value::Bool(false) && passivity["passive"] == Value::Bool(true) {
+            warnings.push(format!(
+                "the loop ran at {achieved:.0} Hz, not {} Hz: at that rate the scene is not passive (margin {} N/m)",
+                cfg.servo.rate_hz, at["margin_n_per_m"]
+            ));
+        }
+        passivity["achieved"] = at;
+    }
     summary["passivity"] = passivity;
     summary["warnings"] = Value::from(warnings.clone());
     // A recording that fails is an error, which also says what the session itself did: it ran

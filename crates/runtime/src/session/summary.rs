@@ -115,6 +115,24 @@ pub fn check_passivity(dev: &Device, cfg: &SessionConfig, plan: &Plan) -> Result
     Ok((value, lines))
 }
 
+/// The passivity of the checked scenes at the rate the loop achieved (`rate_hz`, Hz): a loop
+/// slower than planned samples its walls more coarsely, and K_max = 2 (b − |B|)/T falls with
+/// it. Null without a checked scene; else whether all are passive and the least margin.
+pub fn passivity_at(dev: &Device, plan: &Plan, rate_hz: f64) -> Value {
+    let checked: Vec<_> = plan.scenes.iter().zip(&plan.checked).filter(|(_, c)| **c).map(|(s, _)| s).collect();
+    if checked.is_empty() || !(rate_hz > 0.0 && rate_hz.is_finite()) {
+        return Value::Null;
+    }
+    let mut passive = true;
+    let mut margin = f64::INFINITY;
+    for scene in checked {
+        let r = passivity::check_device(scene, dev, rate_hz);
+        passive &= r.passive();
+        margin = r.elements.iter().map(|e| e.margin()).fold(margin, f64::min);
+    }
+    json!({"rate_hz": rate_hz, "passive": passive, "margin_n_per_m": if margin.is_finite() { json!(margin) } else { Value::Null }})
+}
+
 /// The stiffness of the first object of the session's initial scene, else of the first
 /// scene in its table that has objects; None without one.
 fn wall_stiffness(plan: &Plan) -> Option<f64> {
