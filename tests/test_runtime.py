@@ -6,6 +6,7 @@ belong to `make bench`, not to tests), MCAP recordings, playback, `rcube run`, `
 import json
 import re
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -450,19 +451,27 @@ def test_rcube_run_bad_input_exits_2_with_a_message(args, message):
     assert r.stdout == ""
 
 
-def test_a_recording_that_fails_is_an_error_that_still_says_what_the_session_did(tmp_path):
+def test_a_disk_that_fills_mid_run_keeps_the_partial_recording_and_prints_the_summary(tmp_path):
+    # The writer's failure is injected by a file-size limit: writes past 256 KiB fail with
+    # EFBIG, as on a full disk (SIGXFSZ ignored, so that the write fails rather than kills).
     import resource
-    import signal
 
-    def small_files():                  # files may not grow past 64 kB: later writes fail (EFBIG)
+    def limit():
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-        resource.setrlimit(resource.RLIMIT_FSIZE, (65536, 65536))
+        resource.setrlimit(resource.RLIMIT_FSIZE, (256 * 1024, 256 * 1024))
 
-    exe = shutil.which("rcube") or str(Path(sys.executable).parent / "rcube")
-    args = ["run", "--stepped", "--duration", "0.5", "--hand", "circle", "--record", str(tmp_path / "s.mcap"), "--json"]
-    r = subprocess.run([exe, *args], capture_output=True, text=True, preexec_fn=small_files)
-    assert r.returncode == 2 and r.stdout == ""
-    assert "recording failed" in r.stderr and "(the session ran 5000 ticks; faults: none)" in r.stderr, r.stderr
+    path = tmp_path / "full.mcap"
+    r = subprocess.run([sys.executable, "-m", "rcube", "run", "--scene", "spring", "--hand", "circle", "--stepped",
+                        "--duration", "3", "--record", str(path), "--json"],
+                       capture_output=True, text=True, preexec_fn=limit, timeout=120)
+    assert r.returncode == 1, r.stderr
+    s = json.loads(r.stdout)
+    assert s["ticks"] == 30000 and s["recording_error"] and "holds the ticks written before the failure" in r.stderr
+    assert any("the recording failed" in w for w in s["warnings"])
+    assert path.exists() and 0 < path.stat().st_size <= 256 * 1024
+    rec = read_recording(path)
+    n = len(rec.telemetry["tick"])
+    assert rec.torn and 1000 < n < 30000 and np.array_equal(rec.telemetry["tick"], np.arange(n))
     # A file that cannot even be created: nothing runs.
     r = rcube_cmd("run", "--stepped", "--duration", "0.1", "--record", str(tmp_path / "no" / "such" / "dir.mcap"))
     assert r.returncode == 2 and "no/such/dir.mcap" in r.stderr and "recording failed" not in r.stderr
@@ -788,3 +797,4 @@ def test_a_recording_with_lost_ticks_or_edited_metadata_is_not_called_identical(
     assert not p["identical"] and any("rate_hz = 5000 Hz does not match" in x for x in p["problems"]), p
     r = rcube_cmd("run", "--playback", str(edited), "--stepped")
     assert r.returncode == 0 and "rate_hz = 5000 Hz does not match" in r.stdout + r.stderr, r.stdout + r.stderr
+

@@ -32,9 +32,6 @@ pub enum RuntimeError {
     /// The servo loop panicked; the device was left at zero torque and disabled.
     #[error("the servo loop panicked: zero torque written, device disabled")]
     Panicked,
-    /// A recording that failed after the session ran and drove the motors.
-    #[error("recording failed: {message} (the session ran {ticks} ticks; faults: {faults})")]
-    RecordingFailed { message: String, ticks: u64, faults: String },
     #[error("{0}")]
     Thread(String),
 }

@@ -62,7 +62,8 @@ def format_summary(s: dict) -> str:
         for problem in p["problems"]:
             lines.append(f"{'playback: the recording':<42} {problem}")
     if s.get("recorded"):
-        lines.append(f"{'recording':<42} {s['recorded']}")
+        failed = f" (failed: {s['recording_error']}; the ticks before the failure are kept)" if s.get("recording_error") else ""
+        lines.append(f"{'recording':<42} {s['recorded']}{failed}")
     return "\n".join(lines)
 
 
@@ -110,6 +111,10 @@ def run(args) -> int:
         print(f"rcube run: stopped by {signal.Signals(signum).name} at {summary['stopped_at_s']:.3f} s: force ramped out, "
               "the device disabled, the recording finished", file=sys.stderr, flush=True)
         return 128 + signum
+    if summary.get("recording_error"):
+        print(f"rcube run: the recording failed ({summary['recording_error']}); {c['record']} holds the ticks "
+              "written before the failure", file=sys.stderr, flush=True)
+        return 1
     return 0
 
 
@@ -121,7 +126,8 @@ def register(sub) -> None:
         "run", help="run a haptic session on the digital twin (real time by default) and print its summary",
         description="Run the servo loop on the digital twin with a scene (force field) and a scripted hand, "
                     "or play a recording back through the loop. A run that finishes exits 0 even when the "
-                    "safety layer raised faults: they are listed in the summary."))
+                    "safety layer raised faults: they are listed in the summary. A recording that fails (a full "
+                    "disk) exits 1 after the summary, and keeps the ticks written before the failure."))
     sp.add_argument("--scene", metavar="NAME|FILE.toml",
                     help=f"{', '.join(FIELDS)} (force fields; default free), a shipped scene ({', '.join(SHIPPED_SCENES)}) "
                          "or a scene file FILE.toml (docs/SCENES.md)")

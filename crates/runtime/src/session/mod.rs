@@ -275,25 +275,23 @@ fn drive<D: HapticDevice + 'static>(
     }
     summary["passivity"] = passivity;
     summary["warnings"] = Value::from(warnings.clone());
-    // A recording that fails is an error, which also says what the session itself did: it ran
-    // and drove the motors.
-    let failed = |e: RuntimeError| {
-        // No half-written file is left behind.
-        if let Some(p) = &cfg.record {
-            let _ = std::fs::remove_file(p);
-        }
-        let fired: Vec<String> = faults.iter().map(|f| f.to_string()).collect();
-        let fired = if fired.is_empty() { "none".to_string() } else { fired.join("; ") };
-        RuntimeError::RecordingFailed { message: e.to_string(), ticks: stats.ticks, faults: fired }
-    };
-    if let Some(e) = recorded.error {
-        return Err(failed(e));
+    // A recording that fails (a full disk) does not undo the session: it ran and drove the
+    // motors, and its summary says so. The file keeps what was written before the failure,
+    // which playback and `rcube replay` read up to the tear.
+    let mut recording_error = recorded.error.map(|e| e.to_string());
+    if let (Some(mut f), None) = (recorded.file, &recording_error) {
+        let finished = faults
+            .iter()
+            .try_for_each(|fault| f.write_fault(fault.time, &fault_json(fault)))
+            .and_then(|_| f.finish(stats.ticks as f64 / cfg.servo.rate_hz, &summary));
+        recording_error = finished.err().map(|e| e.to_string());
     }
-    if let Some(mut f) = recorded.file {
-        for fault in &faults {
-            f.write_fault(fault.time, &fault_json(fault)).map_err(failed)?;
-        }
-        f.finish(stats.ticks as f64 / cfg.servo.rate_hz, &summary).map_err(failed)?;
+    if let Some(e) = &recording_error {
+        let path = cfg.record.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+        let w = format!("the recording failed: {e}; {path} holds the ticks written before the failure");
+        warnings.push(w.clone());
+        summary["warnings"].as_array_mut().expect("a list").push(Value::from(w));
+        summary["recording_error"] = Value::from(e.clone());
     }
     Ok(SessionOutput { summary, stats, faults, telemetry: recorded.records, output, warnings })
 }

@@ -13,7 +13,7 @@ use crate::safety::Fault;
 use crate::servo::{Accounts, RunStats};
 
 /// Every key of the summary, with its meaning.
-pub const SUMMARY_KEYS: [(&str, &str); 41] = [
+pub const SUMMARY_KEYS: [(&str, &str); 42] = [
     ("scene", "the scene at the start"),
     ("hand", "the twin's hand script (its canonical spec), or (playback)"),
     ("backend", "the device driven: twin, playback, or another backend's name"),
@@ -55,6 +55,7 @@ pub const SUMMARY_KEYS: [(&str, &str); 41] = [
     ("warnings", "what the session warned of (the passivity check's lines)"),
     ("interrupted", "an operator stopped the session (Ctrl-C, SIGTERM, SIGHUP) before its end"),
     ("stopped_at_s", "when the stop began (session s), null without one"),
+    ("recording_error", "why the recording failed (a full disk), null if it did not: the file holds the ticks up to the failure"),
 ];
 
 pub fn fault_json(f: &Fault) -> Value {
@@ -162,7 +163,7 @@ pub fn summarize(r: &Ran) -> Value {
         Backend::Twin(tc) => tc.hand.to_string(),
         Backend::Playback(_) => "(playback)".to_string(),
     };
-    json!({
+    let mut v = json!({
         "scene": cfg.scene,
         "hand": hand,
         "backend": r.backend,
@@ -204,5 +205,7 @@ pub fn summarize(r: &Ran) -> Value {
         "warnings": Vec::<String>::new(),
         "interrupted": false,
         "stopped_at_s": Value::Null,
-    })
+    });
+    v["recording_error"] = Value::Null;
+    v
 }
