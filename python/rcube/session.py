@@ -279,6 +279,8 @@ def _safety(safety) -> dict:
             out[k] = _int("safety max_stale_readings", v, lo=0, hi=2**32 - 1)
         elif k in ("max_force", "max_velocity"):
             out[k] = _number(f"safety {k}", v, positive=True, finite=False)
+        elif k == "start_force":
+            out[k] = _number(f"safety {k}", v, nonneg=True, finite=False)
         elif k in ("max_joint_acceleration", "hall_tolerance"):
             out[k] = _number(f"safety {k}", v, positive=True)
         else:

@@ -188,8 +188,11 @@ tick_record! {
         pub wrist_q: [f64; 3],
         /// Handle orientation in W as a quaternion (w, x, y, z).
         pub quat: [f64; 4],
-        /// Safety: the force ramp scale, 0..1.
+        /// Safety: the scene force's scale: 0 until it engaged at start-up (`start_force`), then 1
+        /// (less in an operator's stop's ramp).
         pub force_scale: f64,
+        /// Safety: the external force's scale (its ramp-in and watchdog), 0..1.
+        pub external_scale: f64,
         /// Safety: the torque scale to the motor limits, 0..1.
         pub torque_scale: f64,
         /// Bits of the faults raised so far.

@@ -76,7 +76,9 @@ fn a_saturated_command_keeps_gravity_compensation_whole() {
     // command scaled, so it pushes along the commanded force (not off in another direction).
     let out = run("spring", "hold", 0.3, |c| {
         (c.anchor, c.stiffness, c.damping) = (Some([0.05, 0.02, 0.0]), Some(1e6), Some(0.0));
-        c.safety = SafetyConfig { max_force: 50.0, ..SafetyConfig::for_device(&prototype()) };
+        // The spring asks for a large force from the first tick: engage it at once, rather
+        // than wait for a small force (the start-up rule), to saturate from the start.
+        c.safety = SafetyConfig { max_force: 50.0, start_force: 1e9, ..SafetyConfig::for_device(&prototype()) };
     });
     let dev = prototype();
     let mut saturated = 0;

@@ -101,7 +101,7 @@ fn no_command_stream_pushes_past_the_limits_or_is_dropped_silently() {
             // away from the walls: applied as commanded (limited), unless a fault says why not.
             if let Some(e) = current.external {
                 let cmd = Vector3::from(e.force);
-                let alone = current.scene == 0 && !current.feedforward && r.force_scale == 1.0;
+                let alone = current.scene == 0 && !current.feedforward && r.external_scale == 1.0;
                 if alone && cmd.iter().all(|x| x.is_finite()) && cmd.norm() > 0.1 && cmd.norm() < 1e100 && r.fault_bits == 0 {
                     let want = cmd.norm().min(limits.max_force);
                     assert!((dev.c_wr * f).norm() > 0.99 * want, "stream {stream} tick {k}: {cmd:?} gave {f:?}");

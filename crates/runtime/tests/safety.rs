@@ -38,22 +38,41 @@ fn torque_limits_scale_the_whole_vector_keeping_its_direction() {
 
 #[test]
 fn force_limit_keeps_the_direction() {
-    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() }, &prototype());
+    // Engaged from the first tick, whatever the force (the start-up wait is tested below).
+    let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, start_force: 1e9, ..config() }, &prototype());
     s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
-    let (f, _) = s.limit_force(1.0, [30.0, -40.0, 0.0], &CENTRE, &[0.0; 3], &BOUNDS, None);
+    let (f, _, _) = s.limit_force(1.0, [30.0, -40.0, 0.0], true, None, &CENTRE, &[0.0; 3], &BOUNDS);
     assert!((norm(&f) - s.cfg.max_force).abs() < 1e-12);
     assert!((f[0] / f[1] - 30.0 / -40.0).abs() < 1e-12);
 }
 
 #[test]
-fn ramp_in_grows_the_force_from_zero() {
+fn a_scene_with_objects_waits_for_a_small_force_and_fields_and_the_external_force_ramp_in() {
     let mut s = Safety::new(config(), &prototype());
-    let ramp = s.cfg.ramp_in;
+    let (ramp, small) = (s.cfg.ramp_in, s.cfg.start_force);
     s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
-    let f = |s: &mut Safety, t: f64| s.limit_force(t, [1.0, 0.0, 0.0], &CENTRE, &[0.0; 3], &BOUNDS, None);
-    assert_eq!(f(&mut s, 0.0).0[0], 0.0);
-    assert!((f(&mut s, ramp / 2.0).0[0] - 0.5).abs() < 1e-12);
-    assert_eq!(f(&mut s, 2.0 * ramp).0[0], 1.0);
+    let scene = |s: &mut Safety, t: f64, fx: f64| s.limit_force(t, [fx, 0.0, 0.0], true, None, &CENTRE, &[0.0; 3], &BOUNDS).0[0];
+    // A hand pressing into a wall at the start: nothing, however long, until the force is small.
+    assert_eq!(scene(&mut s, 0.0, 1.0), 0.0);
+    assert_eq!(scene(&mut s, 1.0, 1.0), 0.0);
+    assert_eq!(scene(&mut s, 1.0001, 0.5 * small), 0.5 * small);
+    assert_eq!(scene(&mut s, 1.0002, 1.0), 1.0, "engaged: on in full");
+    // A force field alone (no objects) ramps in over ramp_in: it pulls a displaced handle back.
+    let mut s = Safety::new(config(), &prototype());
+    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
+    let field = |s: &mut Safety, t: f64| s.limit_force(t, [1.0, 0.0, 0.0], false, None, &CENTRE, &[0.0; 3], &BOUNDS).0[0];
+    assert_eq!(field(&mut s, 0.0), 0.0);
+    assert!((field(&mut s, ramp / 2.0) - 0.5).abs() < 1e-12);
+    assert_eq!(field(&mut s, 2.0 * ramp), 1.0);
+    // The external force ramps in over ramp_in.
+    let mut s = Safety::new(config(), &prototype());
+    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
+    // (A new sequence number each time: the watchdog sees a fresh command.)
+    let ext =
+        |s: &mut Safety, t: f64, seq| s.limit_force(t, [0.0; 3], true, Some(([1.0, 0.0, 0.0], seq)), &CENTRE, &[0.0; 3], &BOUNDS);
+    assert_eq!(ext(&mut s, 0.0, 1).0[0], 0.0);
+    let (f, _, k) = ext(&mut s, ramp / 2.0, 2);
+    assert!((f[0] - 0.5).abs() < 1e-12 && (k - 0.5).abs() < 1e-12);
 }
 
 #[test]
@@ -61,12 +80,12 @@ fn velocity_threshold_latches_damping() {
     let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() }, &prototype());
     s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
     let fast = [s.cfg.max_velocity * 1.5, 0.0, 0.0];
-    let (f, scale) = s.limit_force(0.1, [0.5, 0.5, 0.5], &CENTRE, &fast, &BOUNDS, None);
+    let (f, scale, _) = s.limit_force(0.1, [0.5, 0.5, 0.5], true, None, &CENTRE, &fast, &BOUNDS);
     assert_eq!(scale, 0.0);
     assert!(f[0] < 0.0 && f[1] == 0.0 && f[2] == 0.0, "damping against the motion: {f:?}");
     // latched: slow again, still damping only
     let slow = [0.01, 0.0, 0.0];
-    let (f, _) = s.limit_force(0.2, [0.5, 0.5, 0.5], &CENTRE, &slow, &BOUNDS, None);
+    let (f, _, _) = s.limit_force(0.2, [0.5, 0.5, 0.5], true, None, &CENTRE, &slow, &BOUNDS);
     assert!((f[0] + s.cfg.velocity_fault_damping * 0.01).abs() < 1e-12 && f[1] == 0.0);
     let fault = s.faults().next().unwrap();
     assert_eq!(fault.kind, FaultKind::VelocityLimit);
@@ -80,7 +99,7 @@ fn soft_walls_push_inwards_near_the_faces() {
     s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
     let m = s.cfg.wall_margin;
     let x = [0.173 + m - 0.001, 0.233, 0.293 - m + 0.002];
-    let (f, _) = s.limit_force(1.0, [0.0; 3], &x, &[0.0; 3], &BOUNDS, None);
+    let (f, _, _) = s.limit_force(1.0, [0.0; 3], true, None, &x, &[0.0; 3], &BOUNDS);
     assert!((f[0] - s.cfg.wall_stiffness * 0.001).abs() < 1e-9, "{f:?}");
     assert_eq!(f[1], 0.0);
     assert!((f[2] + s.cfg.wall_stiffness * 0.002).abs() < 1e-9, "{f:?}");
@@ -91,7 +110,8 @@ fn watchdog_ramps_a_stale_external_force_to_zero() {
     let mut s = Safety::new(SafetyConfig { ramp_in: 0.0, ..config() }, &prototype());
     let (tmo, ramp) = (s.cfg.watchdog_timeout, s.cfg.watchdog_ramp);
     s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
-    let mut at = |t: f64, seq: u64| s.limit_force(t, [1.0, 0.0, 0.0], &CENTRE, &[0.0; 3], &BOUNDS, Some(seq)).0[0];
+    let mut at =
+        |t: f64, seq: u64| s.limit_force(t, [0.0; 3], true, Some(([1.0, 0.0, 0.0], seq)), &CENTRE, &[0.0; 3], &BOUNDS).0[0];
     assert_eq!(at(0.0, 1), 1.0);
     assert_eq!(at(0.5 * tmo, 2), 1.0); // updated
     assert_eq!(at(1.4 * tmo, 2), 1.0); // quiet for 0.9 timeout: still full
@@ -154,7 +174,7 @@ fn settings_out_of_range_are_refused_by_name() {
 fn non_finite_anything_zeroes_the_torque_and_latches() {
     let mut s = Safety::new(config(), &prototype());
     s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
-    let (_, _) = s.limit_force(0.1, [f64::NAN, 0.0, 0.0], &CENTRE, &[0.0; 3], &BOUNDS, None);
+    let _ = s.limit_force(0.1, [f64::NAN, 0.0, 0.0], true, None, &CENTRE, &[0.0; 3], &BOUNDS);
     assert!(s.torque_is_zeroed());
     assert_eq!(s.limit_torque(0.1, [0.1, 0.1, 0.1]).0, [0.0; 3]);
     let mut s = Safety::new(config(), &prototype());
@@ -232,6 +252,8 @@ fn a_saturating_controller_is_held_to_the_limits() {
     let stiff = |c: &mut SessionConfig| {
         c.scene = "spring".into();
         (c.anchor, c.stiffness, c.damping) = (Some([0.05, 0.0, 0.0]), Some(1e6), Some(0.0));
+        // Engaged at once: the spring asks for its huge force from the first tick.
+        c.safety.start_force = 1e9;
     };
     let out = stepped(0.5, 2000.0, stiff, TwinConfig { hand: HandScript::Hold, ..TwinConfig::default() });
     let cfg = SafetyConfig::for_device(&rcube_model::Device::prototype());
@@ -358,4 +380,20 @@ fn a_scene_too_heavy_for_the_rate_latches_overrun_within_a_window() {
     // A loop that runs late by more than a period on every tick, catching up, is the same.
     let late: Vec<(f64, f64)> = (0..10_000).map(|k| (k as f64 * 1e-4, 2e-4 + k as f64 * 1e-5)).collect();
     assert!(run_at(&late, 1e4).0.iter().any(|f| f.kind == FaultKind::Overrun));
+}
+
+#[test]
+fn the_start_up_injects_no_energy_into_a_hand_pressing_a_wall() {
+    // A fast push into the wall from the first tick, and a hand already 15 mm deep at the start
+    // (the target there at once): the device gives the hand no energy (∫ F·v dt ≤ 0, up to the
+    // energy the engagement step can store, start_force² / 2k = 4e-5 J for the 500 N/m wall).
+    for hand in ["push:depth=0.02,move=0.05,hold=1", "push:depth=0.015,move=0.001,hold=1"] {
+        for duration in [0.2, 0.6] {
+            let twin = TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() };
+            let out = stepped(duration, 10_000.0, |c| c.scene = "wall".into(), twin);
+            let e = out.summary["energy_to_hand_j"].as_f64().unwrap();
+            assert!(e <= 4e-5, "{hand}, first {duration} s: {e} J given to the hand");
+            assert!(out.faults.is_empty(), "{:?}", out.faults);
+        }
+    }
 }

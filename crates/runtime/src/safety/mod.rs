@@ -34,8 +34,11 @@ pub struct SafetyConfig {
     /// An external force not updated for this long (s) ramps to zero over `watchdog_ramp`.
     pub watchdog_timeout: f64,
     pub watchdog_ramp: f64,
-    /// Force ramp-in at start (s).
+    /// The external force's ramp-in at start (s); the scene's force waits until it asks for at
+    /// most `start_force` (N), then is on in full.
     pub ramp_in: f64,
+    #[serde(with = "crate::config::nonfinite")]
+    pub start_force: f64,
     /// Consecutive stale readings (same timestamp) tolerated before a fault.
     pub max_stale_readings: u32,
     /// The fastest believable joint acceleration (rad/s²): an encoder step that implies more,
@@ -67,7 +70,7 @@ pub const MAX_STOP_RAMP: f64 = 0.5;
 
 impl SafetyConfig {
     /// Every setting, with what it means (SI units): the help of the Python API and the CLI.
-    pub const HELP: [(&'static str, &'static str); 18] = [
+    pub const HELP: [(&'static str, &'static str); 19] = [
         ("max_torque", "per-motor torque limit (N·m): one number or three; torques are scaled as a vector"),
         ("max_force", "largest force applied to the hand (N)"),
         ("max_velocity", "handle speed that latches the velocity fault (m/s)"),
@@ -77,7 +80,8 @@ impl SafetyConfig {
         ("wall_damping", "soft wall damping (N·s/m)"),
         ("watchdog_timeout", "an external force not updated for this long ramps to zero (s)"),
         ("watchdog_ramp", "the watchdog's ramp to zero (s)"),
-        ("ramp_in", "force ramp-in at start (s)"),
+        ("ramp_in", "the external force's ramp-in at start (s)"),
+        ("start_force", "at start the scene's force is off until it asks for at most this (N), then on in full"),
         ("max_stale_readings", "repeated sensor samples tolerated before a fault"),
         (
             "max_joint_acceleration",
@@ -129,6 +133,9 @@ impl SafetyConfig {
         if !(self.hall_tolerance > 0.0 && self.hall_tolerance <= 1.0) {
             return Err(format!("safety hall_tolerance: {} hall states, must be more than 0 and at most 1", self.hall_tolerance));
         }
+        if !(self.start_force >= 0.0) {
+            return Err(format!("safety start_force: {} N, must be ≥ 0 (inf: ramp the scene in over ramp_in)", self.start_force));
+        }
         if !(self.overrun_window > 0.0 && self.overrun_window <= 60.0) {
             return Err(format!("safety overrun_window: {} s, must be more than 0 and at most 60 s", self.overrun_window));
         }
@@ -158,6 +165,7 @@ impl SafetyConfig {
             watchdog_timeout: 0.05,
             watchdog_ramp: 0.1,
             ramp_in: 0.2,
+            start_force: 0.2,
             max_stale_readings: 5,
             max_joint_acceleration: acceleration_bound(dev),
             hall_tolerance: 0.25,
@@ -302,6 +310,15 @@ impl fmt::Display for Fault {
 
 const MAX_FAULTS: usize = 16;
 
+/// How the scene's force starts (`Safety::limit_force`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum SceneStart {
+    /// Ramped in over `ramp_in` from this time (s).
+    Ramp(f64),
+    /// On in full: its force was small when it engaged.
+    Engaged,
+}
+
 /// The safety layer's state: latched faults and ramps.
 #[derive(Clone, Debug)]
 pub struct Safety {
@@ -312,6 +329,8 @@ pub struct Safety {
     zero_torque: bool,
     velocity_latched: bool,
     start: Option<f64>,
+    /// How the scene's force started: None while it waits for a small force.
+    scene_start: Option<SceneStart>,
     last_time: Option<f64>,
     stale: u32,
     last_seq: Option<(u64, f64)>,
@@ -346,6 +365,7 @@ impl Safety {
             zero_torque: false,
             velocity_latched: false,
             start: None,
+            scene_start: None,
             last_time: None,
             stale: 0,
             last_seq: None,
@@ -484,24 +504,37 @@ impl Safety {
         self.last_time = Some(sampled);
     }
 
-    /// The force to apply (device frame R, N) from the controller's force `f_r`, the handle
-    /// position `x_r` and velocity `v_r` (R), and the workspace `bounds` (R, [min, max]).
-    #[allow(clippy::too_many_arguments)]
+    /// The force to apply (device frame R, N) from the scene's force `scene` and the external
+    /// force with its sequence number (R, N), the handle position `x_r` and velocity `v_r` (R),
+    /// and the workspace `bounds` (R, [min, max]). Returns the force, the scene's scale and the
+    /// external force's (its ramp-in and watchdog).
+    ///
+    /// At start-up a scene with objects waits for a small force, as CHAI3D's tools do
+    /// (`contact`): its force is off until the first tick it asks for at most `start_force`,
+    /// and on in full from then. A force field alone (a spring to an anchor, damping) ramps in
+    /// over `ramp_in` instead: it must pull a displaced handle back, and it does so gently.
+    /// A ramp would not do: a wall growing under a hand already in it stores energy the hand
+    /// never put in, and gives it back. Engaged at a small force, the step is at most
+    /// `start_force` and the energy it stores at most start_force² / 2k. A hand pressing into a
+    /// wall at the start is left alone until the handle is out of the wall. The external force
+    /// ramps in over `ramp_in` in time, and its watchdog acts on it alone.
     pub fn limit_force(
         &mut self,
         time: f64,
-        f_r: [f64; 3],
+        scene: [f64; 3],
+        contact: bool,
+        external: Option<([f64; 3], u64)>,
         x_r: &[f64; 3],
         v_r: &[f64; 3],
         bounds: &[[f64; 2]; 3],
-        external_seq: Option<u64>,
-    ) -> ([f64; 3], f64) {
+    ) -> ([f64; 3], f64, f64) {
         self.limited_now = false;
-        if f_r.iter().any(|x| !x.is_finite()) {
+        let ext = external.map_or([0.0; 3], |e| e.0);
+        if scene.iter().chain(&ext).any(|x| !x.is_finite()) {
             self.raise(FaultKind::NonFiniteForce, time, None, f64::NAN);
         }
         if self.zero_torque {
-            return ([0.0; 3], 0.0);
+            return ([0.0; 3], 0.0, 0.0);
         }
         let speed = norm(v_r);
         if speed > self.cfg.max_velocity {
@@ -510,12 +543,20 @@ impl Safety {
         let stop = self.stop_force_scale(time);
         if self.velocity_latched {
             let b = self.cfg.velocity_fault_damping;
-            return (self.clamp_force(std::array::from_fn(|i| -b * v_r[i] * stop)), 0.0);
+            return (self.clamp_force(std::array::from_fn(|i| -b * v_r[i] * stop)), 0.0, 0.0);
         }
-        // Ramps: start-up, and the watchdog on an external force that stops changing.
-        let t0 = self.start.unwrap_or(time);
-        let mut scale = if self.cfg.ramp_in > 0.0 { ((time - t0) / self.cfg.ramp_in).clamp(0.0, 1.0) } else { 1.0 };
-        if let Some(seq) = external_seq {
+        let t0 = *self.start.get_or_insert(time);
+        // How the scene's force starts, decided once: a ramp from now (a force field, or an
+        // infinite start_force), or on in full at its first small force (overflow-safe).
+        if self.scene_start.is_none() {
+            if !contact || self.cfg.start_force.is_infinite() {
+                self.scene_start = Some(SceneStart::Ramp(time));
+            } else if over_limit(&scene, self.cfg.start_force).is_none() {
+                self.scene_start = Some(SceneStart::Engaged);
+            }
+        }
+        let mut ext_scale = if self.cfg.ramp_in > 0.0 { ((time - t0) / self.cfg.ramp_in).clamp(0.0, 1.0) } else { 1.0 };
+        if let Some((_, seq)) = external {
             match self.last_seq {
                 Some((s, _)) if s == seq => {}
                 _ => self.last_seq = Some((seq, time)),
@@ -537,9 +578,16 @@ impl Safety {
             let rise = (time - self.watchdog_time).max(0.0) / self.cfg.watchdog_ramp.max(1e-9);
             self.watchdog_scale = target.min(self.watchdog_scale + rise);
             self.watchdog_time = time;
-            scale *= self.watchdog_scale;
+            ext_scale *= self.watchdog_scale;
         }
-        let mut f: [f64; 3] = f_r.map(|x| x * scale);
+        // (An infinite `start_force` ramps every scene in, as recordings of format 1 and before
+        // did: a wall under the hand then gains energy.)
+        let mut scale = match self.scene_start {
+            Some(SceneStart::Ramp(from)) if self.cfg.ramp_in > 0.0 => ((time - from) / self.cfg.ramp_in).clamp(0.0, 1.0),
+            Some(_) => 1.0,
+            None => 0.0,
+        };
+        let mut f: [f64; 3] = std::array::from_fn(|i| scene[i] * scale + ext[i] * ext_scale);
         // Soft walls inside each face of the workspace cube.
         let m = self.cfg.wall_margin;
         for i in 0..3 {
@@ -555,8 +603,9 @@ impl Safety {
             // An operator's stop takes everything off the hand, the soft walls included.
             f = f.map(|x| x * stop);
             scale *= stop;
+            ext_scale *= stop;
         }
-        (self.clamp_force(f), scale)
+        (self.clamp_force(f), scale, ext_scale)
     }
 
     /// The force limit, direction kept.

@@ -28,11 +28,17 @@ pub struct TickData {
     pub v_w: Vector3<f64>,
     pub x_w: Vector3<f64>,
     pub rel: [f64; 3],
-    /// The commanded force (W), and the motion an ice slide drives the handle along.
+    /// The commanded force (W): the scene's and the external force's sum; the scene's alone;
+    /// and the motion an ice slide drives the handle along.
     pub force_cmd_w: [f64; 3],
+    pub force_scene_w: [f64; 3],
+    /// The scene has objects to touch (not force fields alone).
+    pub contact: bool,
     pub desired: Option<DesiredMotion>,
-    /// Safety's scales of the force (ramps) and of the torque (motor limits).
+    /// Safety's scales of the scene's force and the external force (ramps, watchdog), and of the
+    /// torque (motor limits).
     pub force_scale: f64,
+    pub external_scale: f64,
     pub torque_scale: f64,
     /// The gravity compensation τ_g (zero when off), and the torque written (N·m).
     pub tau_g: Vector3<f64>,
@@ -54,8 +60,11 @@ impl TickData {
             x_w: Vector3::zeros(),
             rel: [0.0; 3],
             force_cmd_w: [0.0; 3],
+            force_scene_w: [0.0; 3],
+            contact: false,
             desired: None,
             force_scale: 0.0,
+            external_scale: 0.0,
             torque_scale: 0.0,
             tau_g: Vector3::zeros(),
             torque: [0.0; 3],
@@ -116,6 +125,7 @@ pub fn command(scenes: &[std::sync::Arc<Scene>], s: &mut LoopState, d: &mut Tick
                 s.accounts.max_penetration = r.penetration;
             }
             d.desired = r.desired;
+            d.contact = !scene.objects().is_empty();
             r.force
         }
         None => {
@@ -124,6 +134,7 @@ pub fn command(scenes: &[std::sync::Arc<Scene>], s: &mut LoopState, d: &mut Tick
             [0.0; 3]
         }
     };
+    d.force_scene_w = f;
     if let Some(e) = &d.params.external {
         f = std::array::from_fn(|k| f[k] + e.force[k]);
     }
@@ -135,9 +146,10 @@ pub fn command(scenes: &[std::sync::Arc<Scene>], s: &mut LoopState, d: &mut Tick
 pub fn limit(dev: &Device, bounds: &[[f64; 2]; 3], period: f64, s: &mut LoopState, d: &mut TickData) {
     let t = d.scheduled;
     let cfg = d.cfg();
-    let f_cmd_r: [f64; 3] = (dev.c_wr.transpose() * Vector3::from(d.force_cmd_w)).into();
-    let seq = d.params.external.map(|e| e.seq);
-    let (f_r, force_scale) = s.safety.limit_force(t, f_cmd_r, &cfg.wrist.into(), &d.v_r.into(), bounds, seq);
+    let to_r = |f: [f64; 3]| -> [f64; 3] { (dev.c_wr.transpose() * Vector3::from(f)).into() };
+    let external = d.params.external.map(|e| (to_r(e.force), e.seq));
+    let (f_r, force_scale, external_scale) =
+        s.safety.limit_force(t, to_r(d.force_scene_w), d.contact, external, &cfg.wrist.into(), &d.v_r.into(), bounds);
     // The feed-forward (M θ̈ + h of the measured motion, an ice slide's drive) moves the handle,
     // so it obeys what limits the force: the ramps scale it, a velocity fault or a latched fault
     // (scale 0) drops it, and its share of the force on the hand counts against the force
@@ -184,6 +196,7 @@ pub fn limit(dev: &Device, bounds: &[[f64; 2]; 3], period: f64, s: &mut LoopStat
     };
     let (tau, torque_scale) = s.safety.limit_torque_holding(t, tau_req, tau_g.into());
     d.force_scale = force_scale;
+    d.external_scale = external_scale;
     d.torque_scale = torque_scale;
     // A latched fault writes zero torque: the compensation is off too, so the force the motors
     // put on the hand is zero (the mechanism's weight is no longer theirs to hold).
@@ -253,6 +266,7 @@ pub fn account(dev: &Device, s: &mut LoopState, d: &TickData) -> TickRecord {
         wrist_q: q.into(),
         quat: wrist::handle_quaternion(dev, &q),
         force_scale: d.force_scale,
+        external_scale: d.external_scale,
         torque_scale: d.torque_scale,
         fault_bits: s.safety.fault_bits(),
     };

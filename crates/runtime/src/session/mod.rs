@@ -311,17 +311,22 @@ impl SessionConfig {
             message: message.to_string(),
         };
         let mut cfg = match version.parse::<u32>() {
-            Ok(v) if v == FORMAT_VERSION => {
+            Ok(v) if v == FORMAT_VERSION || v == 1 => {
                 let text = file.metadata.get(CONFIG_KEY).ok_or_else(|| refuse("no session configuration in the metadata"))?;
-                let json: Value =
+                let mut json: Value =
                     serde_json::from_str(text).map_err(|e| refuse(&format!("the configuration does not parse: {e}")))?;
+                if v == 1 {
+                    from_format_1(&mut json);
+                }
                 SessionConfig::from_json(dev, &json)?
             }
             Ok(0) => {
                 let text = file.metadata.get("config").ok_or_else(|| refuse("no session configuration in the metadata"))?;
                 let old: Value =
                     serde_json::from_str(text).map_err(|e| refuse(&format!("the configuration does not parse: {e}")))?;
-                SessionConfig::from_json(dev, &from_format_0(&old))?
+                let mut json = from_format_0(&old);
+                from_format_1(&mut json);
+                SessionConfig::from_json(dev, &json)?
             }
             _ => return Err(refuse(&format!("this rcube reads formats 0 to {FORMAT_VERSION}"))),
         };
@@ -334,7 +339,20 @@ impl SessionConfig {
     }
 }
 
-/// A format-0 recording's settings (the Python API's flat dict) in this schema.
+/// A format-1 recording's settings in this schema: the fixed encoder step gave way to the
+/// acceleration bound (the playback judges the encoders by today's checks), and the scene's
+/// force then ramped in over `ramp_in` from the first tick, which an infinite `start_force`
+/// replays.
+fn from_format_1(cfg: &mut Value) {
+    if let Some(safety) = cfg.get_mut("safety").and_then(Value::as_object_mut) {
+        safety.remove("max_encoder_step");
+        safety.entry("start_force").or_insert_with(|| Value::from("inf"));
+    } else if let Some(top) = cfg.as_object_mut() {
+        top.insert("safety".into(), serde_json::json!({"start_force": "inf"}));
+    }
+}
+
+/// A format-0 recording's settings (the Python API's flat dict) in format 1's schema.
 fn from_format_0(old: &Value) -> Value {
     let mut out = serde_json::Map::new();
     let mut safety = serde_json::Map::new();
