@@ -133,7 +133,7 @@ impl SafetyConfig {
         if !(self.hall_tolerance > 0.0 && self.hall_tolerance <= 1.0) {
             return Err(format!("safety hall_tolerance: {} hall states, must be more than 0 and at most 1", self.hall_tolerance));
         }
-        if !(self.start_force >= 0.0) {
+        if self.start_force.is_nan() || self.start_force < 0.0 {
             return Err(format!("safety start_force: {} N, must be ≥ 0 (inf: ramp the scene in over ramp_in)", self.start_force));
         }
         if !(self.overrun_window > 0.0 && self.overrun_window <= 60.0) {
