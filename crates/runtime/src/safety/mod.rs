@@ -518,6 +518,7 @@ impl Safety {
     /// `start_force` and the energy it stores at most start_force² / 2k. A hand pressing into a
     /// wall at the start is left alone until the handle is out of the wall. The external force
     /// ramps in over `ramp_in` in time, and its watchdog acts on it alone.
+    #[allow(clippy::too_many_arguments)]
     pub fn limit_force(
         &mut self,
         time: f64,
