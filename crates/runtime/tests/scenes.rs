@@ -189,3 +189,30 @@ fn stroking_the_texture_gives_a_force_at_speed_over_wavelength() {
     let expected = v / 0.003;
     assert!((best - expected).abs() <= 0.75, "spectrum peak {best} Hz, speed/wavelength {expected} Hz (v = {v} m/s)");
 }
+
+#[test]
+fn objects_touched_at_once_count_their_stiffness_together() {
+    use rcube_runtime::render::passivity;
+    use rcube_runtime::render::{Object, Scene};
+    let dev = common::prototype();
+    let plane = || Object::plane([0.0, 0.0, -0.01], [0.0, 0.0, 1.0], 500.0).unwrap();
+    // One 500 N/m plane is passive at 10 kHz; a thousand coincident ones are a 5e5 N/m wall.
+    let one = Scene::new("one", "", vec![plane()], vec![]).unwrap();
+    assert!(passivity::check_device(&one, &dev, 10_000.0).passive());
+    let many = Scene::new("many", "", (0..1000).map(|_| plane()).collect(), vec![]).unwrap();
+    let r = passivity::check_device(&many, &dev, 10_000.0);
+    assert!(!r.passive());
+    let e = r.elements.iter().find(|e| e.element.starts_with("1000 objects touched at once")).expect("counted");
+    assert_eq!(e.stiffness, 500.0 * 1000.0);
+    // Two spheres that overlap by 2 mm: counted; apart: not.
+    let sphere = |x: f64| Object::sphere([x, 0.0, 0.0], 0.02, 400.0);
+    let overlapping = Scene::new("two", "", vec![sphere(-0.019), sphere(0.019)], vec![]).unwrap();
+    let c = passivity::simultaneous(&overlapping).expect("they overlap");
+    assert_eq!((c.objects.clone(), c.stiffness), (vec![0, 1], 800.0));
+    let apart = Scene::new("apart", "", vec![sphere(-0.03), sphere(0.03)], vec![]).unwrap();
+    assert_eq!(passivity::simultaneous(&apart), None);
+    // No shipped scene has objects that overlap (their passivity is that of each object).
+    for name in Scene::shipped_names() {
+        assert_eq!(passivity::simultaneous(&Scene::shipped(name).unwrap()), None, "{name}");
+    }
+}

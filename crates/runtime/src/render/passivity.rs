@@ -8,9 +8,10 @@
 //!
 //! Every element with a stiffness or a damping is checked: each object's wall (and its ice
 //! spring), each magnet and line snap, with the fields that act everywhere (viscosity,
-//! springs, fixtures) added to each of them, since they act at the same time. Overlapping
-//! objects (the handle touching two at once) and the stiffness a texture's slopes add are not
-//! summed: keep a margin for them.
+//! springs, fixtures) added to each of them, since they act at the same time. Objects that
+//! overlap, so that the handle can touch several at once, are counted too: their stiffnesses
+//! add. Where they overlap is sampled (`simultaneous`); the stiffness a texture's slopes add is
+//! not counted: keep a margin for it.
 
 use rcube_model::Device;
 
@@ -182,6 +183,20 @@ pub fn check(scene: &Scene, b: f64, rate_hz: f64) -> PassivityReport {
             push(format!("{name}{with_globals}"), k + global_k, d.abs() + global_b);
         }
     }
+    if let Some(c) = simultaneous(scene) {
+        let shown: Vec<String> = c.objects.iter().take(8).map(|i| i.to_string()).collect();
+        let more = if c.objects.len() > 8 { format!(" and {} more", c.objects.len() - 8) } else { String::new() };
+        let at = c.at.map(|x| format!("{:.1}", x * 1e3)).join(", ");
+        push(
+            format!(
+                "{} objects touched at once (objects {}{more}, at ({at}) mm){with_globals}",
+                c.objects.len(),
+                shown.join(", ")
+            ),
+            c.stiffness + global_k,
+            c.damping + global_b,
+        );
+    }
     PassivityReport { b, rate_hz, elements, note: None }
 }
 
@@ -201,4 +216,75 @@ pub fn check_device(scene: &Scene, dev: &Device, rate_hz: f64) -> PassivityRepor
             r
         }
     }
+}
+
+/// Where the most stiffness acts at once: the objects whose insides share a point, with their
+/// summed stiffness (N/m) and damping (N·s/m), and the point (m, scene frame).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Simultaneous {
+    pub objects: Vec<usize>,
+    pub stiffness: f64,
+    pub damping: f64,
+    pub at: [f64; 3],
+}
+
+/// Half the side of the sampled cube (m): past any hand's reach (`twin::hand::MAX_REACH`).
+const SAMPLED: f64 = 0.1;
+/// Grid points per side of the sampled cube.
+const GRID: usize = 21;
+/// How deep inside its surface each object is also sampled (m): a penetration a wall allows.
+const DEPTH: f64 = 1e-3;
+
+/// The largest stiffness of two or more objects touched at once, None if no two overlap. The
+/// insides are sampled on a grid over the reach and at a point 1 mm inside each object's
+/// surface (nearest the centre); a mesh counts as its bounding sphere (conservative).
+pub fn simultaneous(scene: &Scene) -> Option<Simultaneous> {
+    use super::geometry::Shape;
+    let objects = scene.objects();
+    if objects.len() < 2 {
+        return None;
+    }
+    let inside = |o: &super::scene::Object, p: [f64; 3]| match &o.shape {
+        Shape::Mesh(m) => {
+            let d = [p[0] - m.bound_center[0], p[1] - m.bound_center[1], p[2] - m.bound_center[2]];
+            d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < m.bound_radius * m.bound_radius
+        }
+        s => s.signed_distance(p) < 0.0,
+    };
+    let grid = (0..GRID * GRID * GRID).map(|n| {
+        let c = |k: usize| SAMPLED * (2.0 * k as f64 / (GRID - 1) as f64 - 1.0);
+        [c(n % GRID), c(n / GRID % GRID), c(n / (GRID * GRID))]
+    });
+    let near_surface = objects.iter().filter(|o| !matches!(o.shape, Shape::Mesh(_))).map(|o| {
+        let q = o.shape.closest_point([0.0; 3]);
+        let n = norm(q);
+        // From the surface point nearest the centre, DEPTH further in (away from the centre
+        // when the centre is outside, towards it when inside).
+        let sign = if o.shape.signed_distance([0.0; 3]) > 0.0 { 1.0 } else { -1.0 };
+        if n > 0.0 {
+            q.map(|x| x + sign * DEPTH * x / n)
+        } else {
+            q
+        }
+    });
+    let mut best: Option<Simultaneous> = None;
+    for p in grid.chain(near_surface) {
+        let (mut k, mut d, mut count) = (0.0, 0.0, 0usize);
+        for o in objects {
+            if inside(o, p) {
+                k += o.stiffness;
+                d += o.damping.abs();
+                count += 1;
+            }
+        }
+        if count >= 2 && best.as_ref().is_none_or(|b| k > b.stiffness) {
+            let ids = objects.iter().enumerate().filter(|(_, o)| inside(o, p)).map(|(i, _)| i).collect();
+            best = Some(Simultaneous { objects: ids, stiffness: k, damping: d, at: p });
+        }
+    }
+    best
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
