@@ -16,7 +16,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use rcube_runtime::render::vec3::{scale, V3};
 #[path = "../tests/shapes/mod.rs"]
 mod shapes;
-use shapes::{icosahedron, mm, octahedron};
+use shapes::{bumpy_sphere, icosahedron, mm, octahedron};
 
 use rcube_runtime::render::{render, ForceField, Ice, Object, Scene, SceneState, Texture};
 
@@ -167,6 +167,59 @@ fn bench(c: &mut Criterion) {
     for (name, scene, inputs) in &cases {
         timed(name, scene, inputs);
     }
+    mesh_query(c);
+}
+
+/// The proxy's segment query on a 101 760-triangle mesh: the hierarchy against a scan of every
+/// triangle (what a mesh cost a tick before it), side by side in one run. Segments of one
+/// tick's travel at up to 0.5 m/s, around and through the surface.
+fn mesh_query(c: &mut Criterion) {
+    use rcube_runtime::render::geometry::Faces;
+    let mesh = bumpy_sphere(160, 0.04);
+    let mut rng = 0x1234_5678_u64;
+    let mut unit = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let segs: Vec<(V3, V3)> = (0..N)
+        .map(|_| {
+            let dir: V3 = std::array::from_fn(|_| unit() - 0.5);
+            let r = 0.04 * (0.9 + 0.2 * unit());
+            let n = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+            let a: V3 = dir.map(|x| x / n * r);
+            let b: V3 = std::array::from_fn(|j| a[j] + (unit() - 0.5) * 1e-4);
+            (a, b)
+        })
+        .collect();
+    let mut k = 0usize;
+    let mut time = |name: &str, f: &dyn Fn(V3, V3) -> bool| -> f64 {
+        let mut mean = 0.0;
+        c.bench_function(name, |b| {
+            b.iter_custom(|iters| {
+                let start = Instant::now();
+                for _ in 0..iters {
+                    k = (k + 1) & (N - 1);
+                    let (a, b) = segs[k];
+                    black_box(f(black_box(a), black_box(b)));
+                }
+                let e = start.elapsed();
+                mean = e.as_secs_f64() / iters as f64;
+                e
+            })
+        });
+        mean
+    };
+    let fast = time("mesh 100k triangles: segment query, hierarchy", &|a, b| mesh.first_crossing(a, b, &[]).is_some());
+    let slow = time("mesh 100k triangles: segment query, scan", &|a, b| mesh.first_crossing_scan(a, b, &[]).is_some());
+    println!(
+        "mesh of {} triangles, segment query: hierarchy {:.3} µs, scan {:.1} µs: {:.0}× faster",
+        mesh.triangles.len(),
+        fast * 1e6,
+        slow * 1e6,
+        slow / fast
+    );
 }
 
 criterion_group! {

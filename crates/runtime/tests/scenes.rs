@@ -216,3 +216,31 @@ fn objects_touched_at_once_count_their_stiffness_together() {
         assert_eq!(passivity::simultaneous(&Scene::shipped(name).unwrap()), None, "{name}");
     }
 }
+
+#[test]
+fn a_scene_too_heavy_for_the_rate_is_refused_at_load_naming_the_rate_it_fits() {
+    // 5000 spheres: about 252 µs a tick, over the 30 µs a 10 kHz tick allows; fits at 1 kHz.
+    let mut text = String::from("format_version = 1\nname = \"crowd\"\n");
+    for k in 0..5000 {
+        let (x, y) = ((k % 70) as f64 * 2.0 - 70.0, (k / 70) as f64 * 2.0 - 70.0);
+        text.push_str(&format!(
+            "[[object]]\ntype = \"sphere\"\ncenter_mm = [{x}, {y}, -40.0]\nradius_mm = 0.5\nstiffness_n_per_m = 300.0\n"
+        ));
+    }
+    let dir = std::env::temp_dir().join(format!("rcube-heavy-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("crowd.toml");
+    std::fs::write(&path, text).unwrap();
+    let scene = path.to_str().unwrap();
+    let Err(e) = session::run(common::prototype(), config(scene, "hold", 0.01, 10_000.0)) else { panic!("ran at 10 kHz") };
+    let e = e.to_string();
+    assert!(e.contains("5000 objects") && e.contains("over the budget of 30.0 µs at 10000 Hz"), "{e}");
+    assert!(e.contains("it fits at a rate of 1190 Hz or less"), "{e}");
+    let out = session::run(common::prototype(), config(scene, "hold", 0.01, 1000.0)).expect("runs at 1 kHz");
+    assert_eq!(out.summary["ticks"], 10);
+    // Every shipped scene fits at 10 kHz.
+    for name in Scene::shipped_names() {
+        rcube_runtime::render::cost::check_budget(&Scene::shipped(name).unwrap(), 10_000.0).unwrap();
+    }
+    std::fs::remove_dir_all(dir).ok();
+}

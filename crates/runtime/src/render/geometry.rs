@@ -354,6 +354,8 @@ pub struct Mesh {
     /// A sphere holding every vertex: segments that miss it skip the triangle tests.
     pub bound_center: V3,
     pub bound_radius: f64,
+    /// The triangles' hierarchy of boxes: the segment query visits O(log n) of them.
+    bvh: super::bvh::Bvh,
 }
 
 /// Why a mesh cannot be built.
@@ -387,7 +389,9 @@ impl Mesh {
         }
         let c = if tris.is_empty() { [0.0; 3] } else { lerp(lo, hi, 0.5) };
         let r = tris.iter().flat_map(|t| t.v.iter()).map(|&i| norm(sub(vertices[i as usize], c))).fold(0.0, f64::max);
-        Ok(Mesh { vertices, triangles: tris, bound_center: c, bound_radius: r * (1.0 + 1e-9) + 2.0 * EPS_EDGE })
+        let corners: Vec<[V3; 3]> = tris.iter().map(|t| t.v.map(|i| vertices[i as usize])).collect();
+        let bvh = super::bvh::Bvh::new(&corners);
+        Ok(Mesh { vertices, triangles: tris, bound_center: c, bound_radius: r * (1.0 + 1e-9) + 2.0 * EPS_EDGE, bvh })
     }
 
     /// Whether every edge is shared by exactly two triangles running it in opposite
@@ -455,21 +459,47 @@ impl Mesh {
     }
 }
 
+impl Mesh {
+    /// The crossing of triangle k by a → b, if it is nearer than `best` (on a tie in t, the
+    /// lower index wins, as in a scan in index order).
+    #[inline]
+    fn crossing(&self, k: u32, a: V3, b: V3, exclude: &[u32], best: Option<Crossing>) -> Option<Crossing> {
+        let tri = &self.triangles[k as usize];
+        let (t, c) = plane_crossing(tri.normal, tri.offset, a, b)?;
+        if best.is_some_and(|x| x.t < t || (x.t == t && x.face < k)) || exclude.contains(&k) || !tri.contains(c) {
+            return None;
+        }
+        Some(Crossing { t, point: c, face: k, normal: tri.normal, offset: tri.offset })
+    }
+
+    /// `first_crossing` by testing every triangle in turn: what the hierarchy's answer equals
+    /// (for the tests and the benchmark).
+    pub fn first_crossing_scan(&self, a: V3, b: V3, exclude: &[u32]) -> Option<Crossing> {
+        let mut best = None;
+        for k in 0..self.triangles.len() as u32 {
+            best = self.crossing(k, a, b, exclude, best).or(best);
+        }
+        best
+    }
+}
+
 impl Faces for Mesh {
     fn first_crossing(&self, a: V3, b: V3, exclude: &[u32]) -> Option<Crossing> {
         if !self.near(a, b) {
             return None;
         }
-        let mut best: Option<Crossing> = None;
-        for (k, tri) in self.triangles.iter().enumerate() {
-            let k = k as u32;
-            let Some((t, c)) = plane_crossing(tri.normal, tri.offset, a, b) else { continue };
-            if best.is_some_and(|x| x.t <= t) || exclude.contains(&k) || !tri.contains(c) {
-                continue;
-            }
-            best = Some(Crossing { t, point: c, face: k, normal: tri.normal, offset: tri.offset });
-        }
-        best
+        let best = std::cell::Cell::new(None::<Crossing>);
+        self.bvh.visit(
+            a,
+            b,
+            || best.get().map_or(f64::INFINITY, |x| x.t),
+            |k| {
+                if let Some(c) = self.crossing(k, a, b, exclude, best.get()) {
+                    best.set(Some(c));
+                }
+            },
+        );
+        best.get()
     }
 
     #[inline]

@@ -17,7 +17,9 @@
 //! from the model's inverse dynamics), `fields`, `passivity`,
 //! `scene` / `scene_file` (types, TOML), `shipped` (the scenes a session names), `state`.
 
+pub mod bvh;
 pub mod contact;
+pub mod cost;
 pub mod error;
 pub mod feedforward;
 pub mod fields;

@@ -142,6 +142,10 @@ pub fn plan(dev: &Device, cfg: &SessionConfig) -> Result<Plan, RuntimeError> {
         current.feedforward = e.feedforward.unwrap_or(current.feedforward);
         schedule.push((e.t, current));
     }
+    // Every scene the session may render within the tick's budget at the rate.
+    for s in &table.plan_scenes {
+        crate::render::cost::check_budget(s, cfg.servo.rate_hz).map_err(|e| RuntimeError::setting("scene", e))?;
+    }
     Ok(Plan { scenes: table.plan_scenes, checked: table.checked, initial, schedule })
 }
 

@@ -1,6 +1,7 @@
 //! Shapes shared by the rendering tests and the rendering benchmark (lengths in mm).
 #![allow(dead_code)]
 
+use rcube_runtime::render::geometry::Mesh;
 use rcube_runtime::render::vec3::{add, scale, V3};
 use rcube_runtime::render::Object;
 
@@ -62,4 +63,31 @@ pub fn icosahedron(c: V3, r: f64, k: f64) -> Object {
         [9, 8, 1],
     ];
     Object::mesh(v, &t, k).unwrap()
+}
+
+/// A closed, bumpy sphere of `rings` × `2 rings` quads (two triangles each), radius `r` (m).
+pub fn bumpy_sphere(rings: usize, r: f64) -> Mesh {
+    let seg = 2 * rings;
+    let mut v: Vec<V3> = vec![[0.0, 0.0, r], [0.0, 0.0, -r]];
+    for i in 1..rings {
+        let th = std::f64::consts::PI * i as f64 / rings as f64;
+        for j in 0..seg {
+            let ph = std::f64::consts::TAU * j as f64 / seg as f64;
+            let rr = r * (1.0 + 0.05 * (5.0 * th).sin() * (7.0 * ph).cos());
+            v.push([rr * th.sin() * ph.cos(), rr * th.sin() * ph.sin(), rr * th.cos()]);
+        }
+    }
+    let at = |i: usize, j: usize| (2 + (i - 1) * seg + j % seg) as u32;
+    let mut t = Vec::new();
+    for j in 0..seg {
+        t.push([0, at(1, j), at(1, j + 1)]);
+        t.push([1, at(rings - 1, j + 1), at(rings - 1, j)]);
+    }
+    for i in 1..rings - 1 {
+        for j in 0..seg {
+            t.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+            t.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+        }
+    }
+    Mesh::new(v, &t).expect("a valid mesh")
 }

@@ -1,0 +1,54 @@
+//! A scene's worst-case cost per tick, estimated at load from what it holds, and the budget a
+//! servo rate allows: a scene too heavy for the rate is refused before it runs, rather than
+//! run at a fraction of the rate (whose passivity was never checked). The loop's timing
+//! supervision (`safety::overrun`) catches what the estimate misses.
+//!
+//! The unit costs are the rendering benchmark's on the development machine (`make bench`,
+//! docs/BENCHMARKS.md), rounded up: an object the handle is not touching costs about 50 ns
+//! (5000 spheres took 260 µs a tick), a mesh's segment query through its hierarchy about
+//! 0.6 µs, and the contact work of the objects touched at once about 2 µs (ten objects in
+//! contact with three fields, p99).
+
+use super::geometry::Shape;
+use super::scene::Scene;
+
+/// Per object, per field, per mesh query (the proxy's walk makes up to `proxy::MAX_STEPS`), and
+/// the contact work (s).
+pub const OBJECT: f64 = 50e-9;
+pub const FIELD: f64 = 50e-9;
+pub const MESH_QUERY: f64 = 0.6e-6;
+pub const CONTACT: f64 = 2e-6;
+/// The share of the period a scene may take: the rest is the tick's sensing, kinematics,
+/// safety and the device's exchange, and room for the host's jitter.
+pub const BUDGET_SHARE: f64 = 0.3;
+
+/// The estimated worst-case cost of rendering `scene` once (s).
+pub fn tick_cost(scene: &Scene) -> f64 {
+    let meshes = scene.objects().iter().filter(|o| matches!(o.shape, Shape::Mesh(_))).count();
+    let contact = if scene.objects().is_empty() { 0.0 } else { CONTACT };
+    OBJECT * scene.objects().len() as f64
+        + FIELD * scene.fields().len() as f64
+        + MESH_QUERY * (meshes * super::proxy::MAX_STEPS) as f64
+        + contact
+}
+
+/// Within the budget at `rate_hz`, or what is wrong and what would fit.
+pub fn check_budget(scene: &Scene, rate_hz: f64) -> Result<(), String> {
+    let cost = tick_cost(scene);
+    let budget = BUDGET_SHARE / rate_hz;
+    if cost <= budget {
+        return Ok(());
+    }
+    let fits = BUDGET_SHARE / cost;
+    Err(format!(
+        "scene {:?} ({} objects, {} fields) costs about {:.1} µs a tick, over the budget of {:.1} µs at {rate_hz} Hz ({:.0} % \
+         of the period); it fits at {}, or with fewer objects",
+        scene.name(),
+        scene.objects().len(),
+        scene.fields().len(),
+        cost * 1e6,
+        budget * 1e6,
+        BUDGET_SHARE * 100.0,
+        if fits >= 100.0 { format!("a rate of {fits:.0} Hz or less") } else { "no rate the loop runs at".to_string() },
+    ))
+}
