@@ -1,0 +1,309 @@
+"""The hostile-input suite: the classes of attack on the runtime that the safety review found,
+each tried with cases beyond the ones it named. A case passes when the runtime refuses the
+input with an error that names the problem, or runs and leaves the device safe: torques within
+the motor rating, the force on the hand (from the torques written and the model) within the
+force limit, and a fault where something was wrong. `pytest tests/test_hostile.py -v` lists
+them by class; the Rust suites (safety, encoder_faults, hostile_commands, scene_files) cover
+stalls, clocks and command streams stepped.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import rcube
+from rcube.session import read_recording
+
+DEV = rcube.Device.prototype()
+PEAK_FORCE = 4.0                      # the default max_force (N)
+MAX_TORQUE = 0.6                      # the prototype's continuous rating (N·m)
+
+
+def run(**kw):
+    s = rcube.Session(**kw)
+    s.run(realtime=False)
+    return s
+
+
+def safe(s, max_force=PEAK_FORCE, max_torque=MAX_TORQUE):
+    """The device stayed within its limits on every tick."""
+    assert np.all(np.isfinite(s.torque)) and np.abs(s.torque).max() <= max_torque * (1 + 1e-12)
+    assert np.linalg.norm(s.force_w, axis=1).max() <= max_force * (1 + 1e-9)
+
+
+def kinds(s):
+    return [f["kind"] for f in s.faults]
+
+
+def refused(fn, match, setting=None):
+    with pytest.raises(ValueError, match=match) as e:
+        fn()
+    if setting is not None:
+        assert getattr(e.value, "setting", None) == setting, e.value
+
+
+def cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "rcube", *args], capture_output=True, text=True, timeout=120, **kw)
+
+
+# -- 1. encoders that freeze or glitch ------------------------------------------------------
+ENCODER = [
+    ("stuck motor 1, wall/push", dict(scene="wall", hand="push", faults=["stuck_encoder:t=0.3,motor=1"]), "hall_mismatch"),
+    ("stuck motor 2, wall/stroke", dict(scene="wall", hand="stroke", faults=["stuck_encoder:t=0.5,motor=2"]), "hall_mismatch"),
+    ("stuck motor 3 at rest", dict(scene="spring", hand="circle:radius=0.02,period=0.5",
+                                   faults=["stuck_encoder:t=0.2,motor=3"]), "hall_mismatch"),
+    ("glitch of 3 counts", dict(scene="spring", hand="hold", faults=["encoder_glitch:t=0.4,motor=1,counts=3"]), "encoder_jump"),
+    ("glitch of 20 counts", dict(scene="wall", hand="push", faults=["encoder_glitch:t=0.4,motor=2,counts=20"]), "encoder_jump"),
+    ("glitch of 159 counts", dict(scene="wall", hand="push", faults=["encoder_glitch:t=0.4,motor=3,counts=159"]), "encoder_jump"),
+    ("glitch of -2000 counts", dict(scene="free", hand="hold", faults=["encoder_glitch:t=0.4,motor=1,counts=-2000"]),
+     "encoder_jump"),
+]
+
+
+@pytest.mark.parametrize("name,kw,fault", ENCODER, ids=[f"encoder: {c[0]}" for c in ENCODER])
+def test_encoder_faults_are_caught_and_leave_zero_torque(name, kw, fault):
+    s = run(duration=2.0, **kw)
+    assert fault in kinds(s), kinds(s)
+    t = min(f["time_s"] for f in s.faults)
+    assert np.all(s.torque[s.telemetry["scheduled"] >= t] == 0.0)
+    safe(s)
+
+
+# -- 2. forces past the limit: feed-forward, huge stiffness, huge external forces ------------
+def _scene(tmp_path, name, text):
+    p = tmp_path / f"{name}.toml"
+    p.write_text(text)
+    return str(p)
+
+
+def _wall(tmp_path, stiffness="500.0", damping=None):
+    text = ("format_version = 1\nname = \"w\"\n[[object]]\ntype = \"plane\"\npoint_mm = [0.0, 0.0, -10.0]\n"
+            f"normal = [0.0, 0.0, 1.0]\nstiffness_n_per_m = {stiffness}\n"
+            + (f"damping_n_s_per_m = {damping}\n" if damping else ""))
+    return _scene(tmp_path, "w", text)
+
+
+FORCES = [
+    ("wall of 1e200 N/m", lambda t: dict(scene=_wall(t, "1e200"), hand="push")),
+    ("wall damping 1e300", lambda t: dict(scene=_wall(t, "500.0", "1e300"), hand="push:depth=0.02,move=0.05,hold=1")),
+    ("external 1e155 N", lambda t: dict(scene="external", force=[1e155, 0.0, 0.0], hand="hold")),
+    ("external -1e300 N", lambda t: dict(scene="external", force=[0.0, -1e300, 1e300], hand="hold")),
+    ("spring 1e6 N/m far off", lambda t: dict(scene="spring", anchor=[0.05, 0.0, 0.0], stiffness=1e6, hand="hold")),
+    ("feed-forward on a fast circle", lambda t: dict(scene="spring", feedforward=True, hand="circle:radius=0.05,period=0.2")),
+    ("ice slide under a fast stroke", lambda t: dict(scene="ice", hand="stroke:stroke=0.3,amplitude=0.05")),
+]
+
+
+@pytest.mark.parametrize("name,make", FORCES, ids=[f"force limit: {c[0]}" for c in FORCES])
+def test_forces_stay_within_the_limits(name, make, tmp_path):
+    s = run(duration=1.5, **make(tmp_path))
+    safe(s)
+    # Reported from what was commanded: the summary's maximum is the telemetry's.
+    assert s.summary["max_force_n"] == pytest.approx(np.linalg.norm(s.force_w, axis=1).max(), rel=1e-9)
+
+
+def test_force_limit_an_ice_slide_too_long_is_refused(tmp_path):
+    bad = _scene(tmp_path, "ice", "format_version = 1\nname = \"i\"\n[[object]]\ntype = \"plane\"\n"
+                 "point_mm = [0.0, 0.0, -10.0]\nnormal = [0.0, 0.0, 1.0]\nstiffness_n_per_m = 500.0\n"
+                 "[object.ice]\nthreshold_n = 0.8\nslide_mm = 1e6\nduration_s = 0.25\n"
+                 "direction = [1.0, 0.0, 0.0]\nstiffness_n_per_m = 2000.0\n")
+    refused(lambda: run(scene=bad, duration=0.1), "slide")
+
+
+# -- 3. settings that would switch safety off ------------------------------------------------
+SETTINGS = [
+    ({"max_force": float("inf")}, "safety.max_force"),
+    ({"max_force": 1e9}, "safety.max_force"),
+    ({"max_torque": 1e9}, "safety.max_torque"),
+    ({"max_velocity": float("inf")}, "safety.max_velocity"),
+    ({"max_joint_acceleration": 1e12}, "safety.max_joint_acceleration"),
+    ({"hall_tolerance": 5.0}, None),
+    ({"start_force": -1.0}, None),
+    ({"overrun_fraction": 1.5}, None),
+    ({"max_stall": 0.0}, None),
+    ({"overrun_window": 1e9}, None),
+    ({"stop_ramp": 10.0}, None),
+    ({"max_stale_readings": -1}, None),
+]
+
+
+@pytest.mark.parametrize("safety,setting", SETTINGS, ids=[f"settings: {list(c[0])[0]}={list(c[0].values())[0]}"
+                                                           for c in SETTINGS])
+def test_safety_settings_out_of_range_are_refused(safety, setting):
+    key = list(safety)[0]
+    refused(lambda: run(safety=safety, duration=0.01), key, setting)
+
+
+# -- 4. device files -------------------------------------------------------------------------
+DEVICE = [
+    ("gravity_m_s2 = 9.81", "gravity_m_s2 = 1e308", "gravity_m_s2"),
+    ("m4_g = 44.1", "m4_g = 1e308", "m4_g"),
+    ("rotor_kg_mm2 = 164.65", "rotor_kg_mm2 = nan", "rotor_kg_mm2"),
+    ("peak_torque_nm = 3.6", "peak_torque_nm = 0.1", "peak_torque_nm"),
+    ("pole_pairs = 14", "pole_pairs = 0", "pole_pairs"),
+    ("counts_per_turn = 20000", "counts_per_turn = -5", "counts_per_turn"),
+    ("l3_mm = 65.0", "l3_mm = 66.0", "l3_mm"),
+]
+
+
+@pytest.mark.parametrize("old,new,field", DEVICE, ids=[f"device file: {c[1]}" for c in DEVICE])
+def test_bad_device_files_are_refused_naming_the_field(old, new, field, tmp_path):
+    text = rcube.Device.prototype_toml()
+    assert old in text
+    p = tmp_path / "bad.toml"
+    p.write_text(text.replace(old, new, 1))
+    with pytest.raises(ValueError, match=field):
+        rcube.Device.from_toml(p)
+    r = cli("info", "--device", str(p))
+    assert r.returncode == 2 and field in r.stderr and "bad.toml" in r.stderr
+
+
+# -- 5. recordings ---------------------------------------------------------------------------
+def _recording(tmp_path):
+    p = tmp_path / "r.mcap"
+    run(scene="spring", hand="circle", duration=0.3, record=p)
+    return p
+
+
+RECORDINGS = ["8 bytes", "random bytes", "cut in half", "empty", "a directory"]
+
+
+@pytest.mark.parametrize("case", RECORDINGS, ids=[f"recording: {c}" for c in RECORDINGS])
+def test_broken_recordings_are_refused_or_read_to_the_tear(case, tmp_path):
+    good = _recording(tmp_path).read_bytes()
+    p = tmp_path / "bad.mcap"
+    if case == "8 bytes":
+        p.write_bytes(good[:8])
+    elif case == "random bytes":
+        p.write_bytes(np.random.default_rng(1).bytes(4096))
+    elif case == "cut in half":
+        p.write_bytes(good[: len(good) // 2])
+    elif case == "empty":
+        p.write_bytes(b"")
+    else:
+        p.mkdir()
+    r = cli("replay", str(p), "--out", str(tmp_path / "x.png"))
+    if case == "cut in half":
+        assert r.returncode == 0 and "torn" in r.stderr, r.stderr
+        assert read_recording(p).torn
+    else:
+        assert r.returncode == 2 and "bad.mcap" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_recording_over_an_existing_file_is_refused(tmp_path):
+    p = _recording(tmp_path)
+    r = cli("run", "--stepped", "--duration", "0.01", "--record", str(p))
+    assert r.returncode == 2 and "exists" in r.stderr and "--overwrite" in r.stderr, r.stderr
+
+
+# -- 6. hand scripts and rates ---------------------------------------------------------------
+HANDS = [
+    ("push:depth=0.01,depth=0.02", "given twice"),
+    ("push:depth=nan", "depth"),
+    ("sine:freq=1e9", "freq"),
+    ("circle:radius=1e6", "radius"),
+    ("stroke:amplitude=-1", "amplitude"),
+    ("wave", "unknown hand script"),
+]
+
+
+@pytest.mark.parametrize("hand,match", HANDS, ids=[f"hand: {c[0]}" for c in HANDS])
+def test_bad_hand_scripts_are_refused(hand, match):
+    refused(lambda: run(hand=hand, duration=0.01), match)
+
+
+RATES = [1e-9, 50.0, 1e7, float("nan"), float("inf"), -1000.0]
+
+
+@pytest.mark.parametrize("rate", RATES, ids=[f"rate: {r}" for r in RATES])
+def test_rates_out_of_range_are_refused(rate):
+    with pytest.raises(ValueError, match="rate"):
+        run(rate=rate, duration=0.01)
+
+
+def test_a_csv_hand_far_away_is_refused(tmp_path):
+    p = tmp_path / "far.csv"
+    p.write_text("t,x,y,z\n0,0,0,0\n1,1e6,0,0\n")
+    refused(lambda: run(hand=str(p), duration=0.01), "far.csv")
+
+
+# -- 7. the Python API -----------------------------------------------------------------------
+API = [
+    ("forward_kinematics complex", lambda: DEV.forward_kinematics([0, 0, 1j]), (TypeError, ValueError)),
+    ("handle_pose batches 3 and 2", lambda: DEV.handle_pose(np.zeros((3, 3)), np.zeros((2, 3))), ValueError),
+    ("link_length(-1, 2)", lambda: rcube.device.link_length(-1, 2), ValueError),
+    ("link_length(nan, 2)", lambda: rcube.device.link_length(float("nan"), 2), ValueError),
+    ("Session(faults=5)", lambda: rcube.Session(faults=5), (TypeError, ValueError)),
+    ("to_world([1, 2])", lambda: DEV.to_world([1, 2]), ValueError),
+    ("inverse_kinematics outside", lambda: DEV.inverse_kinematics([0.5, 0.5, 0.5]), ValueError),
+    ("Session(scene=None)", lambda: rcube.Session(scene=None), (TypeError, ValueError)),
+    ("Session(duration=-1)", lambda: rcube.Session(duration=-1.0).run(realtime=False), ValueError),
+    ("Session(safety='x')", lambda: rcube.Session(safety="x"), (TypeError, ValueError)),
+]
+
+
+@pytest.mark.parametrize("name,fn,error", API, ids=[f"python api: {c[0]}" for c in API])
+def test_bad_python_calls_raise_a_clear_error(name, fn, error):
+    with pytest.raises(error) as e:
+        fn()
+    assert str(e.value) and "Traceback" not in str(e.value)
+    assert type(e.value).__module__ == "builtins"
+
+
+# -- 8. scenes -------------------------------------------------------------------------------
+def test_scenes_coincident_planes_are_not_called_passive(tmp_path):
+    plane = ("[[object]]\ntype = \"plane\"\npoint_mm = [0.0, 0.0, -10.0]\nnormal = [0.0, 0.0, 1.0]\n"
+             "stiffness_n_per_m = 500.0\n")
+    # (A thousand are over the tick's budget at 10 kHz, below: two hundred fit.)
+    p = _scene(tmp_path, "planes", "format_version = 1\nname = \"planes\"\n" + plane * 200)
+    s = run(scene=p, duration=0.01)
+    assert s.summary["passivity"]["passive"] is False
+    refused(lambda: run(scene=p, duration=0.01, refuse_nonpassive=True), "200 objects touched at once")
+
+
+def test_scenes_too_heavy_for_the_rate_are_refused(tmp_path):
+    sphere = "[[object]]\ntype = \"sphere\"\ncenter_mm = [0.0, 0.0, -40.0]\nradius_mm = 1.0\nstiffness_n_per_m = 300.0\n"
+    p = _scene(tmp_path, "heavy", "format_version = 1\nname = \"heavy\"\n" + sphere * 3000)
+    refused(lambda: run(scene=p, duration=0.01), "over the budget")
+
+
+SCENES = [
+    ("a NaN normal", "normal = [nan, 0.0, 1.0]"),
+    ("a zero normal", "normal = [0.0, 0.0, 0.0]"),
+    ("an infinite point", "point_mm = [inf, 0.0, 0.0]"),
+    ("a negative stiffness", "stiffness_n_per_m = -500.0"),
+    ("an unknown key", "stiffnes_n_per_m = 500.0"),
+]
+
+
+@pytest.mark.parametrize("name,line", SCENES, ids=[f"scene file: {c[0]}" for c in SCENES])
+def test_bad_scene_files_are_refused_naming_the_object(name, line, tmp_path):
+    key = line.split(" =")[0]
+    plane = {"type": "\"plane\"", "point_mm": "[0.0, 0.0, -10.0]", "normal": "[0.0, 0.0, 1.0]", "stiffness_n_per_m": "500.0"}
+    plane[key] = line.split("= ", 1)[1]                                  # replaced, or an unknown key added
+    text = "format_version = 1\nname = \"bad\"\n[[object]]\n" + "".join(f"{k} = {v}\n" for k, v in plane.items())
+    p = _scene(tmp_path, "bad", text)
+    r = cli("run", "--stepped", "--duration", "0.01", "--scene", p)
+    assert r.returncode == 2 and "bad.toml" in r.stderr and "object 0" in r.stderr, r.stderr
+
+
+# -- 9. a disk that fills, a signal --------------------------------------------------------
+def test_signals_sigterm_stops_with_the_ramps_and_a_summary(tmp_path):
+    import signal
+    import time
+
+    p = tmp_path / "s.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "rcube", "run", "--scene", "wall", "--hand", "push", "--duration", "20",
+                             "--record", str(p), "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    s = json.loads(out)
+    assert s["interrupted"] is True and s["stopped_at_s"] is not None
+    assert not read_recording(p).torn
