@@ -67,7 +67,7 @@ fn mutate(text: &str, rng: &mut common::SplitMix64) -> String {
         }
     }
     let mut out = lines.join("\n");
-    if rng.next_u64() % 8 == 0 {
+    if rng.next_u64().is_multiple_of(8) {
         // Cut short, on a character boundary.
         let mut cut = (rng.next_u64() % (out.len() as u64 + 1)) as usize;
         while !out.is_char_boundary(cut) {
