@@ -71,6 +71,17 @@ pub trait HapticDevice: Send {
     fn output(&mut self) -> DeviceOutput {
         DeviceOutput::new()
     }
+    /// The drive's own watchdog (s): a torque command not renewed for this long and the drive
+    /// cuts the current, whatever the host does. None: the backend has none, and a stalled
+    /// host leaves the last torque on (the session warns of it). A backend with motors must
+    /// have one.
+    fn watchdog(&self) -> Option<f64> {
+        None
+    }
+    /// Whether the backend drives motors at all (a playback does not: nothing to cut).
+    fn drives_motors(&self) -> bool {
+        true
+    }
 }
 
 impl<D: HapticDevice + ?Sized> HapticDevice for Box<D> {
@@ -94,6 +105,12 @@ impl<D: HapticDevice + ?Sized> HapticDevice for Box<D> {
     }
     fn output(&mut self) -> DeviceOutput {
         (**self).output()
+    }
+    fn watchdog(&self) -> Option<f64> {
+        (**self).watchdog()
+    }
+    fn drives_motors(&self) -> bool {
+        (**self).drives_motors()
     }
 }
 

@@ -177,6 +177,10 @@ impl HapticDevice for Playback {
     fn name(&self) -> &'static str {
         "playback"
     }
+
+    fn drives_motors(&self) -> bool {
+        false
+    }
 }
 
 /// The hall states a tick recorded: None without hall sensors (−1) or with a value no hall

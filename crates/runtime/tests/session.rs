@@ -170,6 +170,8 @@ fn any_device_can_be_driven_and_is_left_at_zero_torque_and_disabled() {
     })
     .unwrap();
     assert_eq!(out.summary["backend"], "logging");
+    // It declares no drive watchdog of its own: the session says what that means.
+    assert!(out.warnings.iter().any(|w| w.contains("backend logging declares no drive watchdog")), "{:?}", out.warnings);
     let l = log.lock().unwrap();
     assert!(l.writes >= 3000, "{} writes", l.writes);
     assert_eq!((l.enabled, l.last), (false, [0.0; 3]));
@@ -530,4 +532,49 @@ fn passivity_is_checked_again_at_the_rate_a_slow_loop_achieved() {
     let slow = at(500.0);
     assert_eq!(slow["passive"], json!(false), "{slow}");
     assert!(slow["margin_n_per_m"].as_f64().unwrap() < 0.0);
+}
+
+/// The twin with a drive watchdog of its own choosing.
+struct Watchdogged(Twin, f64);
+
+impl HapticDevice for Watchdogged {
+    fn enable(&mut self) -> Result<(), DeviceFault> {
+        self.0.enable()
+    }
+    fn disable(&mut self) {
+        self.0.disable()
+    }
+    fn read(&mut self) -> Result<JointReading, DeviceFault> {
+        self.0.read()
+    }
+    fn write(&mut self, torque: &[f64; 3]) -> Result<(), DeviceFault> {
+        self.0.write(torque)
+    }
+    fn name(&self) -> &'static str {
+        "watchdogged"
+    }
+    fn watchdog(&self) -> Option<f64> {
+        Some(self.1)
+    }
+}
+
+#[test]
+fn a_backend_s_drive_watchdog_must_outlast_two_periods() {
+    let dev = prototype();
+    for (w, ok) in [(1e-4, false), (0.02, true)] {
+        let d = dev.clone();
+        let r = session::run_on(dev.clone(), spring_session(), &session::Stop::new(), move |clock| {
+            Watchdogged(Twin::new(d, TwinConfig::default(), clock), w)
+        });
+        match r {
+            Ok(out) => {
+                assert!(ok, "a {w} s watchdog was accepted");
+                assert!(!out.warnings.iter().any(|x| x.contains("watchdog")), "{:?}", out.warnings);
+            }
+            Err(e) => {
+                assert!(!ok, "{e}");
+                assert!(e.to_string().contains("drive watchdog of 0.0001 s is shorter than two periods"), "{e}");
+            }
+        }
+    }
 }

@@ -194,7 +194,28 @@ fn drive<D: HapticDevice + 'static>(
     times: Option<Vec<(f64, f64)>>,
     stop: &Stop,
 ) -> Result<SessionOutput, RuntimeError> {
-    let (passivity, warnings) = summary::check_passivity(&dev, cfg, &plan)?;
+    let (passivity, mut warnings) = summary::check_passivity(&dev, cfg, &plan)?;
+    // The drive's own watchdog is the last line of defence when the host stalls: it must be
+    // there, and long enough not to cut every command.
+    if device.drives_motors() {
+        match device.watchdog() {
+            None => warnings.push(format!(
+                "backend {} declares no drive watchdog: a stalled host would leave the last torque on the motors",
+                device.name()
+            )),
+            Some(w) if !(w >= 2.0 / cfg.servo.rate_hz) => {
+                return Err(RuntimeError::setting(
+                    "backend",
+                    format!(
+                        "backend {}: its drive watchdog of {w} s is shorter than two periods at {} Hz",
+                        device.name(),
+                        cfg.servo.rate_hz
+                    ),
+                ))
+            }
+            Some(_) => {}
+        }
+    }
     let file = match &cfg.record {
         Some(p) => Some(McapFile::create(p, &metadata(&dev, cfg, device.name()), cfg.overwrite)?),
         None => None,
@@ -258,7 +279,6 @@ fn drive<D: HapticDevice + 'static>(
     let mut summary = summary::summarize(&ran);
     summary["interrupted"] = Value::from(servo.safety().stop_time().is_some());
     summary["stopped_at_s"] = servo.safety().stop_time().map_or(Value::Null, Value::from);
-    let mut warnings = warnings;
     let mut passivity = passivity;
     // Checked at the planned rate; a real-time loop that fell short is checked again at the
     // rate it achieved (release points run per second of the run).

@@ -448,6 +448,10 @@ impl HapticDevice for Twin {
         "twin"
     }
 
+    fn watchdog(&self) -> Option<f64> {
+        Some(self.cfg.watchdog)
+    }
+
     /// Start the simulation at the clock's present time: the time the session spent setting
     /// up (spawning threads, locking memory) passes with the mechanism held as it was, rather
     /// than integrated all at once in the loop's first tick (which made that tick, and the
