@@ -203,7 +203,7 @@ fn drive<D: HapticDevice + 'static>(
                 "backend {} declares no drive watchdog: a stalled host would leave the last torque on the motors",
                 device.name()
             )),
-            Some(w) if !(w >= 2.0 / cfg.servo.rate_hz) => {
+            Some(w) if w.is_nan() || w < 2.0 / cfg.servo.rate_hz => {
                 return Err(RuntimeError::setting(
                     "backend",
                     format!(
