@@ -116,7 +116,9 @@ fn glitches_of_three_counts_or_more_are_caught_in_the_tick() {
     let omega = 0.2 / dev.params.legs[0].l1;
     println!("| glitch (counts) | caught after | by |");
     println!("|---|---|---|");
-    for counts in [3i64, -3, 20, 100, 159, -2000] {
+    // 3724 counts (1.17 rad) lands in the band about the joint stop, 4286 past it (and in the
+    // same hall state: a whole number of hall cycles): neither is motion.
+    for counts in [3i64, -3, 20, 100, 159, -2000, 3724, 4286, -5714, 20_000, 1_000_000] {
         let (dt, _, kind) = detect(omega, glitch(counts), Detectors::Both, 0.01).expect("a glitch is caught");
         println!("| {counts} | {:.1} ms | {} |", dt * 1e3, kind.name());
         assert_eq!(kind, FaultKind::EncoderJump);

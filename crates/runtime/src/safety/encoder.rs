@@ -26,6 +26,8 @@ const GRID: usize = 7;
 /// Within this of a joint stop (rad) the acceleration bound is not applied to that joint: a
 /// mechanical stop decelerates the shaft faster than any motor can (the hall check still runs).
 pub const STOP_BAND: f64 = 0.01;
+/// How far past a stop a shaft can be pressed (rad): beyond it a reading is no motion at all.
+pub const STOP_OVERSHOOT: f64 = 0.05;
 
 /// The fastest joint acceleration the mechanism can reach (rad/s²): the three motors at peak
 /// torque (the continuous rating, or 1 N·m, without a `[motors]` table), gravity and a hand
@@ -126,7 +128,10 @@ impl EncoderMonitor {
                 let rho = d2 / d1;
                 let span = 0.5 * d2 * (d2 + d1);
                 let allowed = self.quantum * (1.0 + rho) + self.max_acceleration * span;
-                let free = |i: usize| theta[i].abs().max(th1[i].abs()) < self.stops[i] - STOP_BAND;
+                // At a stop: this sample and the one before both in the band about it (a glitch
+                // that lands there from elsewhere, or past it, is judged like any other step).
+                let at_stop = |x: f64, i: usize| (self.stops[i] - STOP_BAND..=self.stops[i] + STOP_OVERSHOOT).contains(&x.abs());
+                let free = |i: usize| !(at_stop(theta[i], i) && at_stop(th1[i], i));
                 out[0] = (0..3)
                     .filter(|&i| free(i))
                     .map(|i| (i, (theta[i] - th1[i] - rho * (th1[i] - th0[i])).abs()))
