@@ -397,3 +397,24 @@ fn the_start_up_injects_no_energy_into_a_hand_pressing_a_wall() {
         }
     }
 }
+
+fn scene_file(name: &str, text: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("rcube-safety-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p.to_str().unwrap().to_string()
+}
+
+#[test]
+fn a_scene_with_objects_and_a_spring_field_ramps_in_rather_than_wait() {
+    // A floor and a spring field: the spring's force is rarely small, so the scene ramps in.
+    let text = "format_version = 1\nname = \"floor and spring\"\n[[object]]\ntype = \"plane\"\npoint_mm = [0.0, 0.0, -40.0]\n\
+                normal = [0.0, 0.0, 1.0]\nstiffness_n_per_m = 500.0\n[[field]]\ntype = \"spring\"\nanchor_mm = [0.0, 0.0, -20.0]\n\
+                stiffness_n_per_m = 100.0\n";
+    let p = scene_file("floor-spring", text);
+    let out = stepped(1.0, 10_000.0, |c| c.scene = p.clone(), TwinConfig { hand: HandScript::Hold, ..TwinConfig::default() });
+    assert!(out.summary["max_force_n"].as_f64().unwrap() > 1.0, "{}", out.summary["max_force_n"]);
+    let ramp: Vec<f64> = out.telemetry.iter().take(2000).map(|r| r.force_scale).collect();
+    assert!(ramp[0] == 0.0 && (ramp[1000] - 0.5).abs() < 1e-3 && ramp[1999] > 0.99, "{:?}", &ramp[..3]);
+}

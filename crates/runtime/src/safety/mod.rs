@@ -509,10 +509,13 @@ impl Safety {
     /// and the workspace `bounds` (R, [min, max]). Returns the force, the scene's scale and the
     /// external force's (its ramp-in and watchdog).
     ///
-    /// At start-up a scene with objects waits for a small force, as CHAI3D's tools do
-    /// (`contact`): its force is off until the first tick it asks for at most `start_force`,
-    /// and on in full from then. A force field alone (a spring to an anchor, damping) ramps in
-    /// over `ramp_in` instead: it must pull a displaced handle back, and it does so gently.
+    /// At start-up a scene with objects and no spring-like field waits for a small force, as
+    /// CHAI3D's tools do (`contact`): its force is off until the first tick it asks for at most
+    /// `start_force`, and on in full from then. A proxy starts where the handle is, so that is
+    /// usually the first tick: what matters is that the objects are not ramped. A scene with a
+    /// field that has a stiffness (a spring to an anchor, a magnet), whose force may never be
+    /// small, and the fields alone, ramp in over `ramp_in` instead: they pull a displaced
+    /// handle back, gently.
     /// A ramp would not do: a wall growing under a hand already in it stores energy the hand
     /// never put in, and gives it back. Engaged at a small force, the step is at most
     /// `start_force` and the energy it stores at most start_force² / 2k. A hand pressing into a

@@ -32,7 +32,8 @@ pub struct TickData {
     /// and the motion an ice slide drives the handle along.
     pub force_cmd_w: [f64; 3],
     pub force_scene_w: [f64; 3],
-    /// The scene has objects to touch (not force fields alone).
+    /// The scene waits for a small force at start: it has objects to touch, and no field with
+    /// a stiffness.
     pub contact: bool,
     pub desired: Option<DesiredMotion>,
     /// Safety's scales of the scene's force and the external force (ramps, watchdog), and of the
@@ -125,7 +126,9 @@ pub fn command(scenes: &[std::sync::Arc<Scene>], s: &mut LoopState, d: &mut Tick
                 s.accounts.max_penetration = r.penetration;
             }
             d.desired = r.desired;
-            d.contact = !scene.objects().is_empty();
+            // Objects and no field with a stiffness (a spring or magnet pulls everywhere, so its
+            // force may never be small: such a scene ramps in instead).
+            d.contact = !scene.objects().is_empty() && scene.fields().iter().all(|f| f.stiffness_damping().0 == 0.0);
             r.force
         }
         None => {
