@@ -798,3 +798,45 @@ def test_a_recording_with_lost_ticks_or_edited_metadata_is_not_called_identical(
     r = rcube_cmd("run", "--playback", str(edited), "--stepped")
     assert r.returncode == 0 and "rate_hz = 5000 Hz does not match" in r.stdout + r.stderr, r.stdout + r.stderr
 
+
+
+def test_a_recording_whose_end_summary_or_faults_were_changed_is_not_called_identical(recorded, tmp_path):
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    path, _ = recorded
+
+    def rewrite(dst, keep):
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+            msgs = list(reader.iter_messages())
+        ticks = [m for _, c, m in msgs if c.topic == "/rcube/ticks"]
+        with open(dst, "wb") as f:
+            w = Writer(f)
+            w.start()
+            w.add_metadata("rcube.session", meta["rcube.session"])
+            ids = {}
+            for schema, channel, m in msgs:
+                data = keep(channel.topic, m, ticks)
+                if data is None:
+                    continue
+                if channel.topic not in ids:
+                    sid = w.register_schema(schema.name, schema.encoding, schema.data) if schema else 0
+                    ids[channel.topic] = w.register_channel(channel.topic, channel.message_encoding, sid)
+                w.add_message(ids[channel.topic], m.log_time, data, m.publish_time)
+            w.finish()
+
+    cases = {
+        "last ticks dropped": (lambda t, m, ticks: None if t == "/rcube/ticks" and m in ticks[-10:] else m.data,
+                               "its summary counts 12345 ticks, 11400 are in the file"),
+        "summary removed": (lambda t, m, ticks: None if t == "/rcube/summary" else m.data, "has no summary"),
+        "a fault added": (lambda t, m, ticks: (json.dumps({"kind": "encoder_jump", "time_s": 0.5}).encode()
+                                               if t == "/rcube/faults" and b"hall_mismatch" in m.data else m.data),
+                          "the recording's faults"),
+    }
+    for name, (keep, says) in cases.items():
+        dst = tmp_path / f"{name.replace(' ', '_')}.mcap"
+        rewrite(dst, keep)
+        p = rcube.Session.from_recording(dst).run(realtime=False)["playback"]
+        assert not p["identical"] and any(says in x for x in p["problems"]), (name, p)

@@ -11,7 +11,7 @@ use serde_json::Value;
 
 use crate::device::{DeviceFault, DeviceOutput, HapticDevice, JointReading, OutputValue};
 use crate::error::RuntimeError;
-use crate::record::TICKS_TOPIC;
+use crate::record::{FAULTS_TOPIC, SUMMARY_TOPIC, TICKS_TOPIC};
 use crate::telemetry::TickRecord;
 
 /// What a recording holds: its metadata record (`rcube.session`) and its ticks.
@@ -20,6 +20,9 @@ pub struct RecordingFile {
     pub ticks: Vec<TickRecord>,
     /// Why the file ended early, None for a whole file: the ticks are those before the tear.
     pub torn: Option<String>,
+    /// The faults it recorded (kind, session s) and its summary, if it has one.
+    pub faults: Vec<(String, f64)>,
+    pub summary: Option<Value>,
 }
 
 impl RecordingFile {
@@ -45,6 +48,7 @@ impl RecordingFile {
             mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into()).map_err(|e| err(&e))?;
         let mut ticks = Vec::new();
         let mut torn = None;
+        let (mut faults, mut summary) = (Vec::new(), None);
         for msg in stream {
             // A file cut short (a killed process, a full disk) is read up to the tear.
             let msg = match msg {
@@ -54,7 +58,19 @@ impl RecordingFile {
                     break;
                 }
             };
-            if msg.channel.topic != TICKS_TOPIC {
+            let topic = msg.channel.topic.as_str();
+            if topic == FAULTS_TOPIC || topic == SUMMARY_TOPIC {
+                // What the run said of itself, for the playback to compare (unreadable: none).
+                if let Ok(v) = serde_json::from_slice::<Value>(&msg.data) {
+                    if topic == SUMMARY_TOPIC {
+                        summary = Some(v);
+                    } else if let (Some(k), Some(t)) = (v["kind"].as_str(), v["time_s"].as_f64()) {
+                        faults.push((k.to_string(), t));
+                    }
+                }
+                continue;
+            }
+            if topic != TICKS_TOPIC {
                 continue;
             }
             let v: Value = serde_json::from_slice(&msg.data).map_err(|e| err(&e))?;
@@ -66,7 +82,7 @@ impl RecordingFile {
         if torn.is_some() && metadata.is_empty() && ticks.is_empty() {
             return Err(err(&format!("not an rcube recording ({})", torn.unwrap_or_default())));
         }
-        Ok(RecordingFile { metadata, ticks, torn })
+        Ok(RecordingFile { metadata, ticks, torn, faults, summary })
     }
 }
 
@@ -80,6 +96,8 @@ pub struct Playback {
     /// What makes the recording unfaithful (lost ticks, metadata that disagrees with the
     /// ticks): a playback of it cannot be called identical.
     pub problems: Vec<String>,
+    /// The faults the recording says its run raised (kind, session s), for the comparison.
+    pub recorded_faults: Option<Vec<(String, f64)>>,
     /// The torques the loop wrote during playback.
     pub written: Vec<[f64; 3]>,
     next: usize,
@@ -96,6 +114,7 @@ impl Playback {
             scheduled,
             lateness,
             problems: Vec::new(),
+            recorded_faults: None,
             written: Vec::with_capacity(n),
             next: 0,
             enabled: false,
@@ -127,6 +146,8 @@ impl Playback {
             .map(|e| format!("{}: torn ({e}): played up to the tear, {} ticks", path.display(), file.ticks.len()));
         let mut pb = Playback::from_ticks(&file.ticks);
         pb.problems = integrity(&file).into_iter().map(|p| format!("{}: {p}", path.display())).collect();
+        // A whole recording says which faults its run raised: the replay must raise the same.
+        pb.recorded_faults = file.torn.is_none().then(|| file.faults.clone());
         Ok((pb, torn))
     }
 
@@ -194,6 +215,17 @@ fn halls_of(r: &TickRecord) -> Option<[u8; 3]> {
 pub fn integrity(file: &RecordingFile) -> Vec<String> {
     let mut problems = Vec::new();
     let ticks = &file.ticks;
+    // A whole file ends with its summary, which counts its ticks.
+    if file.torn.is_none() {
+        match file.summary.as_ref().map(|s| s["ticks"].as_u64()) {
+            None => problems.push("the recording has no summary (it was not finished)".to_string()),
+            Some(Some(n)) if n != ticks.len() as u64 => {
+                problems.push(format!("its summary counts {n} ticks, {} are in the file", ticks.len()))
+            }
+            Some(None) => problems.push("its summary does not count its ticks".to_string()),
+            Some(Some(_)) => {}
+        }
+    }
     let mut expected = 0u64;
     for r in ticks {
         if r.tick != expected {

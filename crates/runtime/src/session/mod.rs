@@ -115,8 +115,29 @@ pub fn run_until(dev: Arc<Device>, cfg: SessionConfig, stop: &Stop) -> Result<Se
             let n = ticks as usize;
             let times: Vec<(f64, f64)> = pb.scheduled[..n].iter().copied().zip(pb.lateness[..n].iter().copied()).collect();
             let times = times.iter().all(|t| t.0.is_finite()).then_some(times);
-            let problems = pb.problems.clone();
+            let mut problems = pb.problems.clone();
+            let recorded_faults = pb.recorded_faults.clone();
+            let recorded_ticks = pb.len();
             let mut out = drive(dev, &cfg, plan, ticks, clock, pb, times, stop)?;
+            if let Some(want) = recorded_faults {
+                let got: Vec<(String, f64)> = out.faults.iter().map(|f| (f.kind.name().to_string(), f.time)).collect();
+                // (Only for a playback of the whole recording: a part raises only its own.)
+                if got != want && out.stats.ticks as usize == recorded_ticks {
+                    let show = |v: &[(String, f64)]| {
+                        if v.is_empty() {
+                            "none".to_string()
+                        } else {
+                            v.iter().map(|(k, t)| format!("{k} at {t} s")).collect::<Vec<_>>().join(", ")
+                        }
+                    };
+                    problems.push(format!(
+                        "{}: the recording's faults ({}) are not the replay's ({})",
+                        path.display(),
+                        show(&want),
+                        show(&got)
+                    ));
+                }
+            }
             for w in torn.iter().chain(&problems) {
                 out.warnings.push(w.clone());
                 out.summary["warnings"].as_array_mut().expect("a list").push(Value::from(w.clone()));
