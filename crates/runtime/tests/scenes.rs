@@ -234,13 +234,49 @@ fn a_scene_too_heavy_for_the_rate_is_refused_at_load_naming_the_rate_it_fits() {
     let scene = path.to_str().unwrap();
     let Err(e) = session::run(common::prototype(), config(scene, "hold", 0.01, 10_000.0)) else { panic!("ran at 10 kHz") };
     let e = e.to_string();
-    assert!(e.contains("5000 objects") && e.contains("over the budget of 30.0 µs at 10000 Hz"), "{e}");
+    assert!(e.contains("5000 objects") && e.contains("over the budget of 30.00 µs at 10000 Hz"), "{e}");
     assert!(e.contains("it fits at a rate of 1190 Hz or less"), "{e}");
     let out = session::run(common::prototype(), config(scene, "hold", 0.01, 1000.0)).expect("runs at 1 kHz");
     assert_eq!(out.summary["ticks"], 10);
+    // One mesh of 5000 long triangles that all overlap: the hierarchy cannot separate them and
+    // every query visits thousands; a closed 100k-triangle surface costs a few microseconds.
+    use rcube_runtime::render::cost::{check_budget, tick_cost};
+    use rcube_runtime::render::Object;
+    let n = 5000usize;
+    let mut v = Vec::new();
+    let mut t = Vec::new();
+    for k in 0..n {
+        let a = k as f64 * std::f64::consts::PI / n as f64;
+        let (c, s) = (a.cos(), a.sin());
+        let i = v.len() as u32;
+        v.extend([
+            [0.04 * c, 0.04 * s, -0.03],
+            [-0.04 * c, -0.04 * s, -0.03],
+            [0.0, 0.0, -0.03 - 0.001 * (1.0 + (k % 7) as f64)],
+        ]);
+        t.push([i, i + 1, i + 2]);
+    }
+    let chords = Scene::new("chords", "", vec![Object::mesh(v, &t, 300.0).unwrap()], vec![]).unwrap();
+    let e = check_budget(&chords, 10_000.0).unwrap_err();
+    assert!(e.contains("chords") && e.contains("over the budget"), "{e}");
+    let surface = Scene::new(
+        "surface",
+        "",
+        vec![Object { shape: rcube_runtime::render::geometry::Shape::Mesh(bumpy(160)), ..Object::sphere([0.0; 3], 0.01, 300.0) }],
+        vec![],
+    )
+    .unwrap();
+    assert!(tick_cost(&surface) < 15e-6, "{} s", tick_cost(&surface));
+    check_budget(&surface, 10_000.0).unwrap();
     // Every shipped scene fits at 10 kHz.
     for name in Scene::shipped_names() {
-        rcube_runtime::render::cost::check_budget(&Scene::shipped(name).unwrap(), 10_000.0).unwrap();
+        check_budget(&Scene::shipped(name).unwrap(), 10_000.0).unwrap();
     }
     std::fs::remove_dir_all(dir).ok();
+}
+
+mod shapes;
+
+fn bumpy(rings: usize) -> rcube_runtime::render::geometry::Mesh {
+    shapes::bumpy_sphere(rings, 0.04)
 }

@@ -105,6 +105,34 @@ impl Bvh {
     }
 }
 
+impl Bvh {
+    /// The most triangles a query visits over `n` segments of one tick's travel (up to 2 mm)
+    /// about the mesh's surface, drawn from a fixed seed: what the query's cost grows with. A
+    /// mesh of overlapping triangles defeats the hierarchy, and this counts it.
+    pub fn worst_visits(&self, corners: &[[V3; 3]], n: usize) -> usize {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut unit = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut worst = 0;
+        for _ in 0..n.min(corners.len().max(1) * 4) {
+            let c = &corners[((unit() * corners.len() as f64) as usize).min(corners.len().saturating_sub(1))];
+            let (u, v) = (unit(), unit());
+            let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
+            let on: V3 = std::array::from_fn(|j| c[0][j] + u * (c[1][j] - c[0][j]) + v * (c[2][j] - c[0][j]));
+            let a: V3 = std::array::from_fn(|j| on[j] + (unit() - 0.5) * 2e-3);
+            let b: V3 = std::array::from_fn(|j| on[j] + (unit() - 0.5) * 2e-3);
+            let mut count = 0;
+            self.visit(a, b, || f64::INFINITY, |_| count += 1);
+            worst = worst.max(count);
+        }
+        worst
+    }
+}
+
 /// Where the segment a + t d, t ∈ [0, 1], enters the node's box (slab test), if it does.
 #[inline]
 fn entry(n: &Node, a: V3, inv: V3) -> Option<f64> {

@@ -6,17 +6,19 @@
 //! The unit costs are the rendering benchmark's on the development machine (`make bench`,
 //! docs/BENCHMARKS.md), rounded up: an object the handle is not touching costs about 50 ns
 //! (5000 spheres took 260 µs a tick), a mesh's segment query through its hierarchy about
-//! 0.6 µs, and the contact work of the objects touched at once about 2 µs (ten objects in
-//! contact with three fields, p99).
+//! 0.6 µs plus 10 ns for each triangle it visits (counted at load on sampled segments: a mesh
+//! of overlapping triangles defeats the hierarchy), and the contact work of the objects
+//! touched at once about 2 µs (ten objects in contact with three fields, p99).
 
 use super::geometry::Shape;
 use super::scene::Scene;
 
-/// Per object, per field, per mesh query (the proxy's walk makes up to `proxy::MAX_STEPS`), and
-/// the contact work (s).
+/// Per object, per field, per mesh query (the proxy's walk makes up to `proxy::MAX_STEPS`) and
+/// per triangle it visits (the scan: 817 µs for 101 760 triangles), and the contact work (s).
 pub const OBJECT: f64 = 50e-9;
 pub const FIELD: f64 = 50e-9;
 pub const MESH_QUERY: f64 = 0.6e-6;
+pub const TRIANGLE: f64 = 10e-9;
 pub const CONTACT: f64 = 2e-6;
 /// The share of the period a scene may take: the rest is the tick's sensing, kinematics,
 /// safety and the device's exchange, and room for the host's jitter.
@@ -24,12 +26,18 @@ pub const BUDGET_SHARE: f64 = 0.3;
 
 /// The estimated worst-case cost of rendering `scene` once (s).
 pub fn tick_cost(scene: &Scene) -> f64 {
-    let meshes = scene.objects().iter().filter(|o| matches!(o.shape, Shape::Mesh(_))).count();
+    // A mesh: each of the walk's queries, and the triangles the worst sampled query visited
+    // (a few through a sound hierarchy; all of them where the triangles overlap).
+    let meshes: f64 = scene
+        .objects()
+        .iter()
+        .filter_map(|o| match &o.shape {
+            Shape::Mesh(m) => Some((MESH_QUERY + TRIANGLE * m.worst_visits as f64) * super::proxy::MAX_STEPS as f64),
+            _ => None,
+        })
+        .sum();
     let contact = if scene.objects().is_empty() { 0.0 } else { CONTACT };
-    OBJECT * scene.objects().len() as f64
-        + FIELD * scene.fields().len() as f64
-        + MESH_QUERY * (meshes * super::proxy::MAX_STEPS) as f64
-        + contact
+    OBJECT * scene.objects().len() as f64 + FIELD * scene.fields().len() as f64 + meshes + contact
 }
 
 /// Within the budget at `rate_hz`, or what is wrong and what would fit.
@@ -39,9 +47,10 @@ pub fn check_budget(scene: &Scene, rate_hz: f64) -> Result<(), String> {
     if cost <= budget {
         return Ok(());
     }
-    let fits = BUDGET_SHARE / cost;
+    // Rounded down, so that the rate it names does fit.
+    let fits = (BUDGET_SHARE / cost).floor();
     Err(format!(
-        "scene {:?} ({} objects, {} fields) costs about {:.1} µs a tick, over the budget of {:.1} µs at {rate_hz} Hz ({:.0} % \
+        "scene {:?} ({} objects, {} fields) costs about {:.2} µs a tick, over the budget of {:.2} µs at {rate_hz} Hz ({:.0} % \
          of the period); it fits at {}, or with fewer objects",
         scene.name(),
         scene.objects().len(),

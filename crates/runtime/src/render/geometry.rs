@@ -356,6 +356,8 @@ pub struct Mesh {
     pub bound_radius: f64,
     /// The triangles' hierarchy of boxes: the segment query visits O(log n) of them.
     bvh: super::bvh::Bvh,
+    /// The most triangles a query visited over sampled segments at load (the tick's budget).
+    pub worst_visits: usize,
 }
 
 /// Why a mesh cannot be built.
@@ -391,7 +393,15 @@ impl Mesh {
         let r = tris.iter().flat_map(|t| t.v.iter()).map(|&i| norm(sub(vertices[i as usize], c))).fold(0.0, f64::max);
         let corners: Vec<[V3; 3]> = tris.iter().map(|t| t.v.map(|i| vertices[i as usize])).collect();
         let bvh = super::bvh::Bvh::new(&corners);
-        Ok(Mesh { vertices, triangles: tris, bound_center: c, bound_radius: r * (1.0 + 1e-9) + 2.0 * EPS_EDGE, bvh })
+        let worst_visits = bvh.worst_visits(&corners, 512);
+        Ok(Mesh {
+            vertices,
+            triangles: tris,
+            bound_center: c,
+            bound_radius: r * (1.0 + 1e-9) + 2.0 * EPS_EDGE,
+            bvh,
+            worst_visits,
+        })
     }
 
     /// Whether every edge is shared by exactly two triangles running it in opposite
