@@ -211,6 +211,15 @@ fn objects_touched_at_once_count_their_stiffness_together() {
     assert_eq!((c.objects.clone(), c.stiffness), (vec![0, 1], 800.0));
     let apart = Scene::new("apart", "", vec![sphere(-0.03), sphere(0.03)], vec![]).unwrap();
     assert_eq!(passivity::simultaneous(&apart), None);
+    // Overlaps the grid misses: a lens between two 4 mm spheres 6 mm apart, off the grid's
+    // points, and two 0.8 mm plates crossing.
+    let small = |x: f64| Object::sphere([x, 0.0037, 0.0041], 0.004, 3000.0);
+    let lens = Scene::new("lens", "", vec![small(-0.003), small(0.003)], vec![]).unwrap();
+    assert_eq!(passivity::simultaneous(&lens).map(|c| c.stiffness), Some(6000.0));
+    let plate = |a: f64| Object::cuboid([0.0013, 0.0027, -0.0331], [0.03, 0.0008, 0.03], a, 3000.0);
+    let crossing = Scene::new("plates", "", vec![plate(0.0), plate(std::f64::consts::FRAC_PI_2)], vec![]).unwrap();
+    assert_eq!(passivity::simultaneous(&crossing).map(|c| c.stiffness), Some(6000.0));
+    assert!(!passivity::check_device(&crossing, &dev, 10_000.0).passive());
     // No shipped scene has objects that overlap (their passivity is that of each object).
     for name in Scene::shipped_names() {
         assert_eq!(passivity::simultaneous(&Scene::shipped(name).unwrap()), None, "{name}");

@@ -234,10 +234,16 @@ const SAMPLED: f64 = 0.1;
 const GRID: usize = 21;
 /// How deep inside its surface each object is also sampled (m): a penetration a wall allows.
 const DEPTH: f64 = 1e-3;
+/// How far inside a surface the pairwise points are taken (m): inside the thinnest plate.
+const SKIN: f64 = 1e-5;
+/// Up to this many objects, every pair is also sampled where the two come closest.
+const PAIRWISE: usize = 100;
 
 /// The largest stiffness of two or more objects touched at once, None if no two overlap. The
-/// insides are sampled on a grid over the reach and at a point 1 mm inside each object's
-/// surface (nearest the centre); a mesh counts as its bounding sphere (conservative).
+/// insides are sampled on a grid over the reach, at a point 1 mm inside each object's surface
+/// (nearest the centre), and, in scenes of up to 100 objects, for every pair at each one's
+/// centre and where each one's surface comes nearest the other's centre, just inside (a lens
+/// of two spheres, two thin plates crossing); a mesh counts as its bounding sphere.
 pub fn simultaneous(scene: &Scene) -> Option<Simultaneous> {
     use super::geometry::Shape;
     let objects = scene.objects();
@@ -267,8 +273,37 @@ pub fn simultaneous(scene: &Scene) -> Option<Simultaneous> {
             q
         }
     });
+    let centre = |o: &super::scene::Object| -> [f64; 3] {
+        match &o.shape {
+            Shape::Plane(s) => s.point,
+            Shape::Box(s) => s.center,
+            Shape::Sphere(s) => s.center,
+            Shape::Mesh(m) => m.bound_center,
+        }
+    };
+    let mut pairs = Vec::new();
+    if objects.len() <= PAIRWISE {
+        for (i, a) in objects.iter().enumerate() {
+            for b in &objects[i + 1..] {
+                for (x, y) in [(a, b), (b, a)] {
+                    let c = centre(y);
+                    pairs.push(c);
+                    if !matches!(x.shape, Shape::Mesh(_)) {
+                        // x's surface point nearest y's centre, a skin's depth into x.
+                        let q = x.shape.closest_point(c);
+                        let d = [c[0] - q[0], c[1] - q[1], c[2] - q[2]];
+                        let n = norm(d);
+                        let inward = if x.shape.signed_distance(c) > 0.0 { -1.0 } else { 1.0 };
+                        if n > 0.0 {
+                            pairs.push(std::array::from_fn(|j| q[j] + inward * SKIN * d[j] / n));
+                        }
+                    }
+                }
+            }
+        }
+    }
     let mut best: Option<Simultaneous> = None;
-    for p in grid.chain(near_surface) {
+    for p in grid.chain(near_surface).chain(pairs) {
         let (mut k, mut d, mut count) = (0.0, 0.0, 0usize);
         for o in objects {
             if inside(o, p) {
