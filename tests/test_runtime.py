@@ -840,3 +840,12 @@ def test_a_recording_whose_end_summary_or_faults_were_changed_is_not_called_iden
         rewrite(dst, keep)
         p = rcube.Session.from_recording(dst).run(realtime=False)["playback"]
         assert not p["identical"] and any(says in x for x in p["problems"]), (name, p)
+
+
+def test_a_session_with_the_feed_forward_on_warns_of_its_noise():
+    on = stepped(scene="free", hand="push", duration=0.2, feedforward=True)
+    assert any("feed-forward's θ̈" in w for w in on.summary["warnings"]), on.summary["warnings"]
+    off = stepped(scene="free", hand="push", duration=0.2)
+    assert not any("feed-forward" in w for w in off.summary["warnings"])
+    late = stepped(scene="free", hand="push", duration=0.2, schedule=[(0.1, {"feedforward": True})])
+    assert any("feed-forward's θ̈" in w for w in late.summary["warnings"])

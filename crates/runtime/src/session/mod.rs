@@ -216,6 +216,14 @@ fn drive<D: HapticDevice + 'static>(
     stop: &Stop,
 ) -> Result<SessionOutput, RuntimeError> {
     let (passivity, mut warnings) = summary::check_passivity(&dev, cfg, &plan)?;
+    if plan.initial.feedforward || plan.schedule.iter().any(|(_, p)| p.feedforward) {
+        // A known defect, said where it acts: θ̈ differenced from encoder counts is noise.
+        warnings.push(
+            "the feed-forward's θ̈ is a difference of filtered velocities, so encoder-count noise: it pushes the hand \
+             in bursts up to max_force even in free space (docs/SAFETY.md)"
+                .to_string(),
+        );
+    }
     // The drive's own watchdog is the last line of defence when the host stalls: it must be
     // there, and long enough not to cut every command.
     if device.drives_motors() {
