@@ -79,6 +79,8 @@ def _number(name: str, x, *, positive=False, nonneg=False, finite=True) -> float
     x = float(x)
     if finite and not math.isfinite(x):
         raise ValueError(f"{name} must be finite, got {x}")
+    if math.isnan(x):
+        raise ValueError(f"{name} must be a number, got nan")
     if positive and not x > 0:
         raise ValueError(f"{name} must be positive, got {x}")
     if nonneg and not x >= 0:

@@ -107,15 +107,15 @@ impl Bvh {
 
 impl Bvh {
     /// The most triangles a query visits over `n` segments of one tick's travel (up to 2 mm)
-    /// about the mesh's surface, drawn from a fixed seed: what the query's cost grows with. A
+    /// about the mesh's surface, the same at every load: what the query's cost grows with. A
     /// mesh of overlapping triangles defeats the hierarchy, and this counts it.
     pub fn worst_visits(&self, corners: &[[V3; 3]], n: usize) -> usize {
-        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        // A low-discrepancy sequence (golden-ratio steps): spread, and the same every load.
+        let frac = |x: f64| x - x.floor();
+        let mut k = 0.0;
         let mut unit = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
+            k += 1.0;
+            frac(k * 0.618_033_988_749_894_9)
         };
         let mut worst = 0;
         for _ in 0..n.min(corners.len().max(1) * 4) {

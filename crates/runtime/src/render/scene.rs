@@ -129,6 +129,9 @@ pub struct Scene {
     description: String,
     objects: Vec<Object>,
     fields: Vec<ForceField>,
+    /// Objects and no field with a stiffness: at start its force waits for a small one
+    /// (`Safety::limit_force`); a spring or magnet, whose force may never be small, ramps in.
+    waits_at_start: bool,
 }
 
 impl Scene {
@@ -146,12 +149,14 @@ impl Scene {
         for (i, f) in fields.iter_mut().enumerate() {
             check_field(i, f)?;
         }
+        let waits_at_start = !objects.is_empty() && fields.iter().all(|f| f.stiffness_damping().0 == 0.0);
         Ok(Scene {
             id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             name: name.into(),
             description: description.into(),
             objects,
             fields,
+            waits_at_start,
         })
     }
 
@@ -171,6 +176,11 @@ impl Scene {
 
     pub fn description(&self) -> &str {
         &self.description
+    }
+
+    /// Whether its force waits for a small one at start rather than ramp in.
+    pub fn waits_at_start(&self) -> bool {
+        self.waits_at_start
     }
 
     pub fn objects(&self) -> &[Object] {

@@ -126,9 +126,7 @@ pub fn command(scenes: &[std::sync::Arc<Scene>], s: &mut LoopState, d: &mut Tick
                 s.accounts.max_penetration = r.penetration;
             }
             d.desired = r.desired;
-            // Objects and no field with a stiffness (a spring or magnet pulls everywhere, so its
-            // force may never be small: such a scene ramps in instead).
-            d.contact = !scene.objects().is_empty() && scene.fields().iter().all(|f| f.stiffness_damping().0 == 0.0);
+            d.contact = scene.waits_at_start();
             r.force
         }
         None => {
