@@ -526,6 +526,14 @@ class Session:
         # A playback's comparison with its recording (`summary["playback"]`) is the runtime's.
         return self.summary
 
+    def start(self):
+        """Start the session live, in real time: an `rcube.live.LiveSession` to read the latest
+        state from and send commands to while it runs (a context manager; `stop()` ends it).
+        It runs for at most `duration`, takes no schedule and keeps no telemetry in memory."""
+        from .live import start
+
+        return start(self)
+
     # -- telemetry ----------------------------------------------------------------------------
     def _col(self, name: str) -> np.ndarray:
         if not self.telemetry:

@@ -136,6 +136,14 @@ impl HallParams {
     }
 }
 
+/// The handle's digital inputs: its buttons (numbered from 1) and whether it has a presence
+/// (deadman) switch, which the runtime then requires closed for any force on the hand.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InputParams {
+    pub buttons: u32,
+    pub presence_switch: bool,
+}
+
 /// Everything a device file says, in SI. `Device::new` validates it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DeviceParams {
@@ -152,6 +160,7 @@ pub struct DeviceParams {
     pub friction: Option<FrictionParams>,
     pub encoders: Option<EncoderParams>,
     pub halls: Option<HallParams>,
+    pub inputs: Option<InputParams>,
 }
 
 /// Per-leg constants derived once from the parameters.

@@ -11,7 +11,8 @@
 use serde::Deserialize;
 
 use crate::device::{
-    Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, LegParams, MotorParams, WristParams,
+    Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, InputParams, LegParams, MotorParams,
+    WristParams,
 };
 use crate::error::DeviceError;
 use crate::units::Unit;
@@ -55,6 +56,7 @@ pub enum Value {
     /// An optional field that is not given.
     Absent,
     Count(u32),
+    Flag(bool),
     Axes([Axis; 3]),
 }
 
@@ -116,6 +118,15 @@ impl Param<u32> for u32 {
     }
     fn value(&self) -> Value {
         Value::Count(*self)
+    }
+}
+
+impl Param<bool> for bool {
+    fn from_file(v: Option<bool>, _: Unit, at: &At) -> Result<bool, DeviceError> {
+        v.ok_or_else(|| at.missing())
+    }
+    fn value(&self) -> Value {
+        Value::Flag(*self)
     }
 }
 
@@ -267,6 +278,11 @@ table!(FileHalls => HallParams {
     pole_pairs: u32 => pole_pairs, One, Positive;
 });
 
+table!(FileInputs => InputParams {
+    buttons: u32 => buttons, One, Any;
+    presence_switch: bool => presence_switch, One, Any;
+});
+
 /// The whole file: the tables a device needs are empty when absent (their keys are then named
 /// as missing); the optional sections are `None`.
 #[derive(Deserialize)]
@@ -295,6 +311,7 @@ struct FileDoc {
     friction: Option<FileFriction>,
     encoders: Option<FileEncoders>,
     halls: Option<FileHalls>,
+    inputs: Option<FileInputs>,
 }
 
 /// The tables of a device file that `p` fills, in the file's order, with their fields' values.
@@ -310,6 +327,7 @@ pub(crate) fn tables(p: &DeviceParams) -> Vec<(String, Vec<(&'static Field, Valu
     t.extend(p.friction.iter().map(|f| ("friction".into(), f.fields())));
     t.extend(p.encoders.iter().map(|e| ("encoders".into(), e.fields())));
     t.extend(p.halls.iter().map(|h| ("halls".into(), h.fields())));
+    t.extend(p.inputs.iter().map(|h| ("inputs".into(), h.fields())));
     t
 }
 
@@ -350,6 +368,7 @@ pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
         friction: doc.friction.as_ref().map(|f| f.to_si("friction", "friction")).transpose()?,
         encoders: doc.encoders.as_ref().map(|e| e.to_si("encoders", "encoders")).transpose()?,
         halls: doc.halls.as_ref().map(|h| h.to_si("halls", "halls")).transpose()?,
+        inputs: doc.inputs.as_ref().map(|h| h.to_si("inputs", "inputs")).transpose()?,
     })
 }
 
@@ -382,6 +401,7 @@ fn toml_value(unit: Unit, v: &Value) -> Option<String> {
         Value::Numbers(xs) => format!("[{}]", xs.iter().map(|x| number(*x)).collect::<Vec<_>>().join(", ")),
         Value::Absent => return None,
         Value::Count(n) => n.to_string(),
+        Value::Flag(b) => b.to_string(),
         Value::Axes(axes) => format!("[{}]", axes.map(|a| format!("{:?}", a.name())).join(", ")),
     })
 }

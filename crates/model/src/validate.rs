@@ -77,7 +77,13 @@ fn check_field(field: String, f: &Field, v: &Value) -> Result<(), DeviceError> {
             value: n.to_string(),
             reason: "is not plausible for a desktop haptic device: at most 100 pole pairs".into(),
         }),
-        Value::Count(_) | Value::Absent | Value::Axes(_) => Ok(()),
+        // A handle's buttons are a few; a Joy message and the button mask carry up to 32.
+        Value::Count(n) if f.key == "buttons" && *n > 32 => Err(DeviceError::Invalid {
+            field,
+            value: n.to_string(),
+            reason: "is more buttons than the runtime carries: at most 32".into(),
+        }),
+        Value::Count(_) | Value::Flag(_) | Value::Absent | Value::Axes(_) => Ok(()),
     }
 }
 

@@ -12,8 +12,8 @@ use std::f64::consts::PI;
 use common::Rng;
 use rcube_model::units::Unit;
 use rcube_model::{
-    device_file, Axis, BaseParams, Device, DeviceError, DeviceParams, EncoderParams, FrictionParams, HallParams, LegParams,
-    MotorParams, WristParams, PROTOTYPE_TOML,
+    device_file, Axis, BaseParams, Device, DeviceError, DeviceParams, EncoderParams, FrictionParams, HallParams, InputParams,
+    LegParams, MotorParams, WristParams, PROTOTYPE_TOML,
 };
 
 /// Every bit of the parameters: `{:?}` writes each f64 with the shortest digits that read back
@@ -106,6 +106,10 @@ fn expected(text: &str) -> DeviceParams {
         }),
         encoders: table("encoders").map(|t| EncoderParams { counts_per_turn: t["counts_per_turn"].as_integer().unwrap() as u32 }),
         halls: table("halls").map(|t| HallParams { pole_pairs: t["pole_pairs"].as_integer().unwrap() as u32 }),
+        inputs: table("inputs").map(|t| InputParams {
+            buttons: t["buttons"].as_integer().unwrap() as u32,
+            presence_switch: t["presence_switch"].as_bool().unwrap(),
+        }),
     }
 }
 

@@ -25,6 +25,7 @@ fn set(d: &Bound<PyDict>, key: &str, v: &Value) -> PyResult<()> {
         Value::Numbers(xs) => d.set_item(key, xs),
         Value::Absent => d.set_item(key, None::<f64>),
         Value::Count(n) => d.set_item(key, n),
+        Value::Flag(b) => d.set_item(key, b),
         Value::Axes(axes) => d.set_item(key, axes.map(|a| a.name())),
     }
 }

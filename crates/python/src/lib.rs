@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 
 mod batch;
 mod device;
+mod live;
 mod session;
 
 #[pymodule]
@@ -16,6 +17,12 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(session::calibrate_wrist, m)?)?;
     m.add_function(wrap_pyfunction!(session::session_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(session::recording_config, m)?)?;
+    m.add_class::<live::PyLive>()?;
+    m.add_class::<live::PyService>()?;
+    m.add_function(wrap_pyfunction!(live::cdr_encode, m)?)?;
+    m.add_function(wrap_pyfunction!(live::cdr_decode, m)?)?;
+    m.add_function(wrap_pyfunction!(live::service_name, m)?)?;
+    m.add("SERVICE", live::service_schema())?;
     m.add("SCHEMA", session::schema())?;
     m.add("FAULT_BITS", session::fault_bits(m.py())?)?;
     m.add("DEVICE_FORMAT_VERSION", rcube_model::device_file::FORMAT_VERSION)?;

@@ -16,7 +16,7 @@ use rcube_runtime::{ColumnData, FaultKind, OutputValue, RuntimeError, TickRecord
 use crate::device::PyDevice;
 
 /// A runtime error as a ValueError; a setting error carries the setting's name as `.setting`.
-fn py_err(py: Python<'_>, e: RuntimeError) -> PyErr {
+pub fn py_err(py: Python<'_>, e: RuntimeError) -> PyErr {
     let err = PyValueError::new_err(e.to_string());
     if let RuntimeError::Setting { setting, .. } = &e {
         let _ = err.value(py).setattr("setting", setting.as_str());
@@ -24,7 +24,7 @@ fn py_err(py: Python<'_>, e: RuntimeError) -> PyErr {
     err
 }
 
-fn json_value<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+pub fn json_value<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
     py.import("json")?.call_method1("loads", (v.to_string(),))
 }
 
@@ -92,6 +92,19 @@ pub fn run_session<'py>(py: Python<'py>, device: &PyDevice, config: &str) -> PyR
     let out =
         handle.join().map_err(|_| PyValueError::new_err("the session thread panicked (the device was left at zero torque)"))?;
     let (out, cols) = out.map_err(|e| py_err(py, e))?;
+    let result = output_dict(py, out, cols)?;
+    // What stopped the session: the exception a signal raised (KeyboardInterrupt, ...), or None.
+    result.set_item("interrupt", interrupt.map(|e| e.value(py).clone().into_any()))?;
+    Ok(result)
+}
+
+/// A session's output as the Python package reads it: the summary, the telemetry's columns,
+/// the faults, the backend's output, the warnings.
+pub fn output_dict<'py>(
+    py: Python<'py>,
+    out: session::SessionOutput,
+    cols: Vec<(rcube_runtime::Column, ColumnData)>,
+) -> PyResult<Bound<'py, PyDict>> {
     let result = PyDict::new(py);
     result.set_item("summary", json_value(py, &out.summary)?)?;
     let tel = PyDict::new(py);
@@ -110,8 +123,6 @@ pub fn run_session<'py>(py: Python<'py>, device: &PyDevice, config: &str) -> PyR
     }
     result.set_item("output", output)?;
     result.set_item("warnings", out.warnings)?;
-    // What stopped the session: the exception a signal raised (KeyboardInterrupt, ...), or None.
-    result.set_item("interrupt", interrupt.map(|e| e.value(py).clone().into_any()))?;
     Ok(result)
 }
 

@@ -1,7 +1,8 @@
 //! What the loop takes from outside, swapped atomically as one value through a lock-free
 //! triple buffer: which scene of the session's preloaded table to render, an external force
 //! (a teleoperation link, a Python script) that adds to the scene under the same limits and
-//! that the watchdog supervises, and the model-based compensation to add.
+//! that the watchdog supervises, the model-based compensation to add, a point to hold the
+//! handle at, and the operating mode a live session's client sets.
 
 /// A force set from outside the loop, world frame (N); `seq` changes on every update, so the
 /// watchdog sees a stream that stops.
@@ -9,6 +10,30 @@
 pub struct External {
     pub force: [f64; 3],
     pub seq: u64,
+}
+
+/// Hold the handle at a point through a spring and a damper (as DRD's `moveTo`): the spring's
+/// anchor starts where the handle is and moves to `target` at `speed`, so a far target pulls
+/// the handle along a straight line instead of yanking it. W, absolute (m, N/m, N·s/m, m/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hold {
+    pub target: [f64; 3],
+    pub stiffness: f64,
+    pub damping: f64,
+    pub speed: f64,
+}
+
+/// What a client asks the loop to do (CRTK's operating states, less FAULT, which only the
+/// safety layer sets and a `clear` lifts).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Mode {
+    /// Force and compensation on.
+    #[default]
+    Enabled,
+    /// Zero torque: nothing on the hand, the mechanism not held up.
+    Disabled,
+    /// Gravity compensation only: the handle is held up, no force on the hand.
+    Paused,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,11 +47,24 @@ pub struct ControlParams {
     pub gravity_compensation: bool,
     /// Add the model's inverse dynamics M θ̈ + h for the measured motion (filtered θ̈).
     pub feedforward: bool,
+    /// A point to hold the handle at, its force added to the scene's.
+    pub hold: Option<Hold>,
+    pub mode: Mode,
+    /// Counts the clients' requests to clear the latched faults: each new value is one.
+    pub clear: u32,
 }
 
 impl Default for ControlParams {
     fn default() -> Self {
-        ControlParams { scene: 0, external: None, gravity_compensation: true, feedforward: false }
+        ControlParams {
+            scene: 0,
+            external: None,
+            gravity_compensation: true,
+            feedforward: false,
+            hold: None,
+            mode: Mode::Enabled,
+            clear: 0,
+        }
     }
 }
 

@@ -22,6 +22,19 @@ pub struct JointReading {
     pub pots: [f64; 3],
     /// The motors' hall states (0..5), where the device has hall sensors.
     pub halls: Option<[u8; 3]>,
+    /// The handle's buttons pressed (bit k: button k + 1).
+    pub buttons: u32,
+    /// The presence (deadman) switch, where the device has one: closed while a hand holds it.
+    pub presence: Option<bool>,
+}
+
+/// The mask of a handle's `n` buttons (n ≤ 32).
+pub fn button_mask(n: u32) -> u32 {
+    if n >= 32 {
+        u32::MAX
+    } else {
+        (1u32 << n) - 1
+    }
 }
 
 /// What a device reports as wrong with itself.

@@ -12,6 +12,7 @@ pub mod control;
 pub mod device;
 pub mod error;
 pub mod filter;
+pub mod live;
 pub mod playback;
 pub mod record;
 pub mod render;

@@ -77,7 +77,16 @@ impl RecordingFile {
             let batch = TickRecord::from_batch_json(&v);
             // A recording from before the hall column: no hall sensors (not state 0).
             let halls = v.get("halls").is_some();
-            ticks.extend(batch.into_iter().map(|r| if halls { r } else { TickRecord { halls: [-1; 3], ..r } }));
+            // Nor a presence switch before the inputs' columns.
+            let presence = v.get("presence").is_some();
+            ticks.extend(batch.into_iter().map(|r| {
+                let r = if halls { r } else { TickRecord { halls: [-1; 3], ..r } };
+                if presence {
+                    r
+                } else {
+                    TickRecord { presence: -1, ..r }
+                }
+            }));
         }
         if torn.is_some() && metadata.is_empty() && ticks.is_empty() {
             return Err(err(&format!("not an rcube recording ({})", torn.unwrap_or_default())));
@@ -125,7 +134,15 @@ impl Playback {
     pub fn from_ticks(ticks: &[TickRecord]) -> Playback {
         let readings = ticks
             .iter()
-            .map(|r| JointReading { time: r.time, counts: r.counts, theta: r.theta, pots: r.pots, halls: halls_of(r) })
+            .map(|r| JointReading {
+                time: r.time,
+                counts: r.counts,
+                theta: r.theta,
+                pots: r.pots,
+                halls: halls_of(r),
+                buttons: r.buttons,
+                presence: (r.presence >= 0).then_some(r.presence == 1),
+            })
             .collect();
         let mut pb =
             Playback::new(readings, ticks.iter().map(|r| r.torque).collect(), ticks.iter().map(|r| r.scheduled).collect());

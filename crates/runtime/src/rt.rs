@@ -101,6 +101,32 @@ pub fn request(opts: &RealTime) -> (RtPolicy, RtGuard) {
     (rt, RtGuard { _qos: qos, memory_locked })
 }
 
+/// Keep the calling thread, and the threads it starts from now on, off `cpu` (the servo's):
+/// its allowed set less that one. Refused if nothing would be left.
+pub fn avoid_cpu(cpu: usize) -> Result<(), String> {
+    if cpu >= libc::CPU_SETSIZE as usize {
+        return Err(format!("past the {} CPUs a set can name", libc::CPU_SETSIZE));
+    }
+    // SAFETY: a zeroed cpu_set_t is a valid set for sched_getaffinity to fill; CPU_CLR and
+    // CPU_COUNT stay within it (checked above); pid 0 is the calling thread.
+    let rc = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Err(std::io::Error::last_os_error().to_string());
+        }
+        libc::CPU_CLR(cpu, &mut set);
+        if libc::CPU_COUNT(&set) == 0 {
+            return Err(format!("CPU {cpu} is the only one this process may run on"));
+        }
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+    };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error().to_string())
+    }
+}
+
 /// Run the calling thread on `cpu` only.
 fn pin_to(cpu: usize) -> Result<(), String> {
     if cpu >= libc::CPU_SETSIZE as usize {

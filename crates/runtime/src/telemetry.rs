@@ -197,6 +197,14 @@ tick_record! {
         pub torque_scale: f64,
         /// Bits of the faults raised so far.
         pub fault_bits: u32,
+        /// Bits of the faults latched now (a client's `clear` lifts the clearable ones).
+        pub latched_faults: u32,
+        /// The handle's buttons pressed (bit k: button k + 1).
+        pub buttons: u32,
+        /// The presence switch: 1 closed, 0 open, −1 no switch.
+        pub presence: i64,
+        /// The operating state: 0 DISABLED, 1 ENABLED, 2 PAUSED, 3 FAULT.
+        pub state: u32,
     }
 }
 

@@ -214,7 +214,12 @@ fn spring(c: &mut SessionConfig) {
 #[test]
 fn an_encoder_glitch_stops_the_motors() {
     let faults = FaultPlan { encoder_glitch: Some(EncoderGlitch { t: 0.3, motor: 2, counts: 2000 }), ..FaultPlan::default() };
-    let out = stepped(0.6, 2000.0, spring, TwinConfig { faults, hand: HandScript::Hold, ..TwinConfig::default() });
+    let out = stepped(
+        0.6,
+        2000.0,
+        spring,
+        TwinConfig { faults, hand: HandScript::from(rcube_runtime::twin::Motion::Hold), ..TwinConfig::default() },
+    );
     let f = &out.faults[0];
     assert_eq!((f.kind, f.motor), (FaultKind::EncoderJump, Some(1)));
     assert!((f.time - 0.3).abs() < 1e-3, "{f}");
@@ -255,7 +260,12 @@ fn a_saturating_controller_is_held_to_the_limits() {
         // Engaged at once: the spring asks for its huge force from the first tick.
         c.safety.start_force = 1e9;
     };
-    let out = stepped(0.5, 2000.0, stiff, TwinConfig { hand: HandScript::Hold, ..TwinConfig::default() });
+    let out = stepped(
+        0.5,
+        2000.0,
+        stiff,
+        TwinConfig { hand: HandScript::from(rcube_runtime::twin::Motion::Hold), ..TwinConfig::default() },
+    );
     let cfg = SafetyConfig::for_device(&rcube_model::Device::prototype());
     let mut limited = 0;
     for r in &out.telemetry {
@@ -326,7 +336,11 @@ fn run_at(times: &[(f64, f64)], rate: f64) -> (Vec<rcube_runtime::Fault>, Vec<rc
     use rcube_runtime::{ControlParams, HapticDevice, Servo, ServoConfig, Twin};
     let dev = prototype();
     let clock = Clock::simulated();
-    let mut twin = Twin::new(dev.clone(), TwinConfig { hand: HandScript::Hold, ..TwinConfig::default() }, clock.clone());
+    let mut twin = Twin::new(
+        dev.clone(),
+        TwinConfig { hand: HandScript::from(rcube_runtime::twin::Motion::Hold), ..TwinConfig::default() },
+        clock.clone(),
+    );
     twin.enable().unwrap();
     let (_input, output) = triple_buffer::triple_buffer(&ControlParams::default());
     let (producer, mut consumer) = rtrb::RingBuffer::new(times.len() + 1);
@@ -413,7 +427,12 @@ fn a_scene_with_objects_and_a_spring_field_ramps_in_rather_than_wait() {
                 normal = [0.0, 0.0, 1.0]\nstiffness_n_per_m = 500.0\n[[field]]\ntype = \"spring\"\nanchor_mm = [0.0, 0.0, -20.0]\n\
                 stiffness_n_per_m = 100.0\n";
     let p = scene_file("floor-spring", text);
-    let out = stepped(1.0, 10_000.0, |c| c.scene = p.clone(), TwinConfig { hand: HandScript::Hold, ..TwinConfig::default() });
+    let out = stepped(
+        1.0,
+        10_000.0,
+        |c| c.scene = p.clone(),
+        TwinConfig { hand: HandScript::from(rcube_runtime::twin::Motion::Hold), ..TwinConfig::default() },
+    );
     assert!(out.summary["max_force_n"].as_f64().unwrap() > 1.0, "{}", out.summary["max_force_n"]);
     let ramp: Vec<f64> = out.telemetry.iter().take(2000).map(|r| r.force_scale).collect();
     assert!(ramp[0] == 0.0 && (ramp[1000] - 0.5).abs() < 1e-3 && ramp[1999] > 0.99, "{:?}", &ramp[..3]);

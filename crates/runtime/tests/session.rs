@@ -224,7 +224,10 @@ fn the_external_force_adds_to_what_the_scene_renders() {
     let mut cfg = spring_session();
     cfg.schedule.clear();
     cfg.force = Some([0.0, 0.5, 0.0]);
-    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: HandScript::Hold, ..TwinConfig::default() }));
+    cfg.backend = Backend::Twin(Box::new(TwinConfig {
+        hand: HandScript::from(rcube_runtime::twin::Motion::Hold),
+        ..TwinConfig::default()
+    }));
     let out = session::run(dev.clone(), cfg).unwrap();
     let centre = dev.c_wr * dev.workspace_center();
     for r in out.telemetry.iter().step_by(97) {

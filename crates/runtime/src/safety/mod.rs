@@ -259,9 +259,31 @@ impl FaultKind {
         }
     }
 
-    /// Whether the fault latches zero torque until the session ends.
+    /// Whether the fault latches zero torque (until the session ends, or a client's `clear`
+    /// where it may be cleared).
     pub fn zeroes_torque(self) -> bool {
         !matches!(self, FaultKind::VelocityLimit | FaultKind::Watchdog)
+    }
+
+    /// Whether a client may clear the fault and go on. Not the faults of the sensors, the
+    /// clock or the drive (the device is no longer known to read and act right: restart it,
+    /// and home it), nor a non-finite torque (the model failed): only those a cause outside
+    /// the device raised and that are gone once it is.
+    pub fn clearable(self) -> bool {
+        matches!(
+            self,
+            FaultKind::VelocityLimit
+                | FaultKind::Watchdog
+                | FaultKind::NonFiniteForce
+                | FaultKind::InvalidCommand
+                | FaultKind::Overrun
+                | FaultKind::LoopStall
+        )
+    }
+
+    /// The kinds a set of fault bits holds.
+    pub fn from_bits(bits: u32) -> impl Iterator<Item = FaultKind> {
+        FaultKind::ALL.into_iter().filter(move |k| bits & k.bit() != 0)
     }
 }
 
@@ -326,6 +348,8 @@ pub struct Safety {
     faults: [Option<Fault>; MAX_FAULTS],
     count: usize,
     bits: u32,
+    /// The faults latched now: `bits` less those a `clear` lifted.
+    latched: u32,
     zero_torque: bool,
     velocity_latched: bool,
     start: Option<f64>,
@@ -362,6 +386,7 @@ impl Safety {
             faults: [None; MAX_FAULTS],
             count: 0,
             bits: 0,
+            latched: 0,
             zero_torque: false,
             velocity_latched: false,
             start: None,
@@ -405,8 +430,11 @@ impl Safety {
         if kind == FaultKind::VelocityLimit {
             self.velocity_latched = true;
         }
-        if self.bits & kind.bit() == 0 {
+        if self.latched & kind.bit() == 0 {
             self.record(Fault { kind, time, motor, value });
+        }
+        if kind != FaultKind::Watchdog {
+            self.latched |= kind.bit();
         }
     }
 
@@ -425,6 +453,42 @@ impl Safety {
 
     pub fn fault_bits(&self) -> u32 {
         self.bits
+    }
+
+    /// The faults latched now.
+    pub fn latched_bits(&self) -> u32 {
+        self.latched
+    }
+
+    /// Whether the safety layer holds the device in FAULT: zero torque, or damping only.
+    pub fn in_fault(&self) -> bool {
+        self.zero_torque || self.velocity_latched
+    }
+
+    /// Start the force afresh at `time`, as at the session's start: the scene engages at a
+    /// small force or ramps in, the external force ramps in, the watchdog forgets the last
+    /// update. After a pause, a disable, an open presence switch or a clear.
+    pub fn rearm(&mut self, time: f64) {
+        self.start = Some(time);
+        self.scene_start = None;
+        self.last_seq = None;
+        self.watchdog_scale = 1.0;
+        self.watchdog_tripped = false;
+    }
+
+    /// Lift the latched faults at `time` if every one of them may be cleared, and rearm;
+    /// otherwise change nothing and return the first that may not. A fault whose cause
+    /// remains is raised again by the next tick's checks.
+    pub fn clear(&mut self, time: f64) -> Result<(), FaultKind> {
+        if let Some(k) = FaultKind::from_bits(self.latched).find(|k| !k.clearable()) {
+            return Err(k);
+        }
+        self.latched = 0;
+        self.zero_torque = false;
+        self.velocity_latched = false;
+        self.timing.reset();
+        self.rearm(time);
+        Ok(())
     }
 
     pub fn torque_is_zeroed(&self) -> bool {

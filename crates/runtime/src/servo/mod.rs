@@ -8,6 +8,11 @@
 //! Like MuJoCo's mjModel / mjData, `Servo` keeps what is constant for a run (the model, the
 //! workspace bounds, the scene table) apart from what a tick changes (`LoopState`), and a
 //! tick's intermediate values live in a `TickData`.
+//!
+//! A live session (`live`) adds a stage before the six: `apply` takes the scenes loaded for
+//! it outside the loop and the client's operating mode and clear requests; `gate` decides
+//! whether force reaches the hand this tick (enabled, and the presence switch closed where the
+//! device has one). The tick then writes its latest state for the clients.
 
 mod runners;
 mod stages;
@@ -21,6 +26,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::ControlParams;
 use crate::device::{zero_and_disable, HapticDevice, JointReading};
 use crate::filter::VelocityFilter;
+use crate::live::link::{LiveLink, MAX_SCENES};
 use crate::render::{Scene, SceneState};
 use crate::safety::Safety;
 use crate::telemetry::TickRecord;
@@ -85,6 +91,21 @@ pub struct LoopState {
     stop: Option<Arc<AtomicBool>>,
     /// The session time of the last tick.
     last_time: f64,
+    /// Whether force reached the hand last tick (`stages::gate`): the first tick it does again
+    /// starts it afresh.
+    forces_on: bool,
+    /// The last clear request handled, and the fault bit that refused it (0: cleared).
+    cleared: u32,
+    clear_refused: u32,
+    /// The hold's spring anchor (W, absolute), moving toward its target.
+    hold_anchor: Option<Vector3<f64>>,
+    hold_moving: bool,
+    /// The external force's update last applied, and when its first tick wrote (ns).
+    applied: (u64, u64),
+    /// A live session's link: the latest state out, scenes in.
+    live: Option<LiveLink>,
+    /// Whether the last tick's parameters asked for gravity compensation.
+    gravity_on: bool,
 }
 
 pub struct Servo<D: HapticDevice> {
@@ -133,6 +154,14 @@ impl<D: HapticDevice> Servo<D> {
             written_ns: 0,
             stop: None,
             last_time: 0.0,
+            forces_on: false,
+            cleared: 0,
+            clear_refused: 0,
+            hold_anchor: None,
+            hold_moving: false,
+            applied: (u64::MAX, 0),
+            live: None,
+            gravity_on: false,
         };
         Servo { model, device, params, ring, config, bounds, centre_w, scenes: Vec::new(), state }
     }
@@ -143,6 +172,13 @@ impl<D: HapticDevice> Servo<D> {
         self.state.scene_state = SceneState::with_capacity(most);
         self.scenes = scenes;
         self.state.bound = None;
+        self
+    }
+
+    /// A live session's link; room is reserved for its scenes (a tick never grows the table).
+    pub fn with_live(mut self, link: LiveLink) -> Servo<D> {
+        self.scenes.reserve(MAX_SCENES.saturating_sub(self.scenes.len()));
+        self.state.live = Some(link);
         self
     }
 
@@ -179,9 +215,11 @@ impl<D: HapticDevice> Servo<D> {
         let params = *self.params.read();
         self.state.last_time = scheduled;
         let mut d = TickData::new(scheduled, lateness, params);
+        stages::apply(&mut self.scenes, &mut self.state, &d);
         stages::sense(&mut self.device, &mut self.state, &mut d);
+        stages::gate(&mut self.state, &mut d);
         stages::estimate(&self.model, self.centre_w, &mut self.state, &mut d);
-        stages::command(&self.scenes, &mut self.state, &mut d);
+        stages::command(&self.scenes, self.period(), &mut self.state, &mut d);
         stages::limit(&self.model, &self.bounds, self.period(), &mut self.state, &mut d);
         stages::actuate(&mut self.device, &mut self.state, &mut d);
         stages::account(&self.model, &mut self.state, &d)
@@ -190,6 +228,7 @@ impl<D: HapticDevice> Servo<D> {
     /// Push a record to the recording thread; never blocks.
     #[inline]
     pub fn publish(&mut self, rec: TickRecord) {
+        stages::show(&mut self.state, &rec);
         if let Some(ring) = self.ring.as_mut() {
             if ring.push(rec).is_err() {
                 self.state.accounts.dropped_records += 1;
@@ -200,6 +239,7 @@ impl<D: HapticDevice> Servo<D> {
     /// Push a record, waiting for room: for the stepped runner, which has no deadline to keep
     /// and whose telemetry must be complete (a deterministic run loses no record).
     pub fn publish_waiting(&mut self, mut rec: TickRecord) {
+        stages::show(&mut self.state, &rec);
         if let Some(ring) = self.ring.as_mut() {
             loop {
                 match ring.push(rec) {

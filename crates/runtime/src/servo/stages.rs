@@ -5,8 +5,10 @@ use rcube_model::{dynamics, wrist, Configuration, Device, Vector3};
 
 use super::LoopState;
 use crate::clock::monotonic_ns;
-use crate::control::ControlParams;
+use crate::control::{ControlParams, Mode};
 use crate::device::{HapticDevice, JointReading};
+use crate::live::link::{Install, Retired};
+use crate::live::{LiveState, OperatingState};
 use crate::render::{self, DesiredMotion, Scene};
 use crate::safety::FaultKind;
 use crate::telemetry::TickRecord;
@@ -44,6 +46,8 @@ pub struct TickData {
     /// The gravity compensation τ_g (zero when off), and the torque written (N·m).
     pub tau_g: Vector3<f64>,
     pub torque: [f64; 3],
+    /// Whether force may reach the hand this tick (`gate`).
+    pub forces_on: bool,
 }
 
 impl TickData {
@@ -69,11 +73,51 @@ impl TickData {
             torque_scale: 0.0,
             tau_g: Vector3::zeros(),
             torque: [0.0; 3],
+            forces_on: true,
         }
     }
 
     fn cfg(&self) -> &Configuration {
         self.cfg.as_ref().expect("estimate runs before the stages that use the configuration")
+    }
+}
+
+/// A live session's requests, before the tick reads anything: the scenes loaded for it (each
+/// into its slot of the table; what it replaces goes back out to be freed outside the loop)
+/// and a clear of the latched faults. The parameters were read first, so a scene they name
+/// was pushed before them and is here.
+pub fn apply(scenes: &mut Vec<std::sync::Arc<Scene>>, s: &mut LoopState, d: &TickData) {
+    let Some(link) = s.live.as_mut() else { return };
+    while let Ok(Install { slot, scene, state }) = link.installs.pop() {
+        let slot = slot as usize;
+        let refused = if slot < scenes.len() {
+            if s.bound == Some(slot) {
+                s.bound = None;
+            }
+            Some(std::mem::replace(&mut scenes[slot], scene))
+        } else if slot == scenes.len() && scenes.len() < scenes.capacity() {
+            scenes.push(scene);
+            None
+        } else {
+            Some(scene) // no such slot: the handle never sends one
+        };
+        for old in refused.map(Retired::Scene).into_iter().chain(state.map(|st| {
+            s.bound = None;
+            Retired::State(std::mem::replace(&mut s.scene_state, st))
+        })) {
+            // The ring has room for all in flight; were it full, the value is dropped here.
+            let _ = link.retired.push(old);
+        }
+    }
+    if d.params.clear != s.cleared {
+        s.cleared = d.params.clear;
+        s.clear_refused = match s.safety.clear(d.scheduled) {
+            Ok(()) => {
+                s.bound = None;
+                0
+            }
+            Err(kind) => kind.bit(),
+        };
     }
 }
 
@@ -97,6 +141,21 @@ pub fn sense<D: HapticDevice>(device: &mut D, s: &mut LoopState, d: &mut TickDat
     s.safety.check_reading(t, &d.reading);
 }
 
+/// Whether force reaches the hand this tick: the client's mode is ENABLED and the presence
+/// switch, where the device has one, is closed. The first tick it does again after it did not
+/// starts the force afresh, as at the start (the scene engages at a small force, the external
+/// force ramps in, the proxy starts where the handle is, a hold's anchor too).
+pub fn gate(s: &mut LoopState, d: &mut TickData) {
+    let present = d.reading.presence != Some(false);
+    d.forces_on = d.params.mode == Mode::Enabled && present;
+    if d.forces_on && !s.forces_on && s.tick > 0 {
+        s.safety.rearm(d.scheduled);
+        s.bound = None;
+        s.hold_anchor = None;
+    }
+    s.forces_on = d.forces_on;
+}
+
 /// Kinematics at the measured θ (eqs. 1-4) and the filtered velocity.
 pub fn estimate(dev: &Device, centre_w: Vector3<f64>, s: &mut LoopState, d: &mut TickData) {
     let th = Vector3::from(d.reading.theta);
@@ -110,9 +169,10 @@ pub fn estimate(dev: &Device, centre_w: Vector3<f64>, s: &mut LoopState, d: &mut
     d.cfg = Some(cfg);
 }
 
-/// The force to apply: the scene of the table the parameters name, rendered, plus the
-/// external force. A scene index past the table is a command fault (zero torque, latched).
-pub fn command(scenes: &[std::sync::Arc<Scene>], s: &mut LoopState, d: &mut TickData) {
+/// The force to apply: the scene of the table the parameters name, rendered, with a hold's
+/// spring, plus the external force. A scene index past the table is a command fault (zero
+/// torque, latched).
+pub fn command(scenes: &[std::sync::Arc<Scene>], period: f64, s: &mut LoopState, d: &mut TickData) {
     let i = d.params.scene as usize;
     let mut f = match scenes.get(i) {
         Some(scene) => {
@@ -135,6 +195,23 @@ pub fn command(scenes: &[std::sync::Arc<Scene>], s: &mut LoopState, d: &mut Tick
             [0.0; 3]
         }
     };
+    match d.params.hold.filter(|_| d.forces_on) {
+        Some(h) => {
+            // The anchor starts at the handle and moves to the target at the hold's speed.
+            let a = s.hold_anchor.get_or_insert(d.x_w);
+            let to = Vector3::from(h.target) - *a;
+            let step = h.speed * period;
+            let n = to.norm();
+            *a += if n > step { to * (step / n) } else { to };
+            s.hold_moving = n > step;
+            let spring = (*a - d.x_w) * h.stiffness - d.v_w * h.damping;
+            f = std::array::from_fn(|k| f[k] + spring[k]);
+        }
+        None => {
+            s.hold_anchor = None;
+            s.hold_moving = false;
+        }
+    }
     d.force_scene_w = f;
     if let Some(e) = &d.params.external {
         f = std::array::from_fn(|k| f[k] + e.force[k]);
@@ -146,11 +223,21 @@ pub fn command(scenes: &[std::sync::Arc<Scene>], s: &mut LoopState, d: &mut Tick
 /// τ = Jᵀ F (eq. 7) + τ_g (eq. 18) + the feed-forward, within the motor limits.
 pub fn limit(dev: &Device, bounds: &[[f64; 2]; 3], period: f64, s: &mut LoopState, d: &mut TickData) {
     let t = d.scheduled;
+    if d.params.mode == Mode::Disabled {
+        // Nothing at all: no force, no compensation.
+        let (tau, _) = s.safety.limit_torque(t, [0.0; 3]);
+        (d.force_scale, d.external_scale, d.torque_scale, d.tau_g, d.torque) = (0.0, 0.0, 1.0, Vector3::zeros(), tau);
+        return;
+    }
     let cfg = d.cfg();
     let to_r = |f: [f64; 3]| -> [f64; 3] { (dev.c_wr.transpose() * Vector3::from(f)).into() };
     let external = d.params.external.map(|e| (to_r(e.force), e.seq));
+    // Paused, or the presence switch open: no force from the scene or outside, but the soft
+    // walls and the velocity fault's damping still act, and the compensation holds the handle.
+    let (scene_f, external) = if d.forces_on { (to_r(d.force_scene_w), external) } else { ([0.0; 3], None) };
+    let contact = d.contact && d.forces_on;
     let (f_r, force_scale, external_scale) =
-        s.safety.limit_force(t, to_r(d.force_scene_w), d.contact, external, &cfg.wrist.into(), &d.v_r.into(), bounds);
+        s.safety.limit_force(t, scene_f, contact, external, &cfg.wrist.into(), &d.v_r.into(), bounds);
     // The feed-forward (M θ̈ + h of the measured motion, an ice slide's drive) moves the handle,
     // so it obeys what limits the force: the ramps scale it, a velocity fault or a latched fault
     // (scale 0) drops it, and its share of the force on the hand counts against the force
@@ -165,7 +252,7 @@ pub fn limit(dev: &Device, bounds: &[[f64; 2]; 3], period: f64, s: &mut LoopStat
         tau_g *= hold;
     }
     let mut ff = zero;
-    if force_scale > 0.0 {
+    if force_scale > 0.0 && d.forces_on {
         if d.params.feedforward {
             // θ̈ from successive filtered velocities, over at least one period: catch-up ticks
             // microseconds apart after a stall must not turn one count into a huge θ̈.
@@ -270,7 +357,56 @@ pub fn account(dev: &Device, s: &mut LoopState, d: &TickData) -> TickRecord {
         external_scale: d.external_scale,
         torque_scale: d.torque_scale,
         fault_bits: s.safety.fault_bits(),
+        latched_faults: s.safety.latched_bits(),
+        buttons: d.reading.buttons,
+        presence: d.reading.presence.map_or(-1, i64::from),
+        state: operating_state(s, d).code(),
     };
+    s.gravity_on = d.params.gravity_compensation;
+    if let Some(e) = &d.params.external {
+        if s.applied.0 != e.seq {
+            s.applied = (e.seq, s.written_ns);
+        }
+    }
     s.tick += 1;
     rec
+}
+
+/// The operating state a client sees: FAULT while the safety layer holds the device, else the
+/// client's mode (ENABLED with an open presence switch stays ENABLED: the switch is an input).
+fn operating_state(s: &LoopState, d: &TickData) -> OperatingState {
+    if s.safety.in_fault() {
+        return OperatingState::Fault;
+    }
+    match d.params.mode {
+        Mode::Enabled => OperatingState::Enabled,
+        Mode::Disabled => OperatingState::Disabled,
+        Mode::Paused => OperatingState::Paused,
+    }
+}
+
+/// A live session's latest state, for its clients (wait-free; nothing without a link).
+pub fn show(s: &mut LoopState, rec: &TickRecord) {
+    let (applied, hold, cleared, refused, written) = (s.applied, s.hold_anchor, s.cleared, s.clear_refused, s.written_ns);
+    let moving = s.hold_moving;
+    let (scene, gc) = (s.bound.map_or(u16::MAX, |b| b as u16), rec.state != 0 && s.gravity_on);
+    if let Some(link) = s.live.as_mut() {
+        if let Some(tap) = link.telemetry.as_mut() {
+            if tap.push(*rec).is_err() {
+                link.telemetry_dropped += 1;
+            }
+        }
+        link.latest.write(LiveState {
+            rec: *rec,
+            written_ns: written,
+            external_seq: applied.0,
+            external_applied_ns: applied.1,
+            cleared,
+            clear_refused: refused,
+            scene,
+            gravity_compensation: gc,
+            hold_anchor: hold.map(Into::into),
+            hold_moving: moving,
+        });
+    }
 }

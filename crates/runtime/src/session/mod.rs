@@ -16,6 +16,7 @@ use serde_json::Value;
 
 use crate::clock::Clock;
 use crate::config::{CONFIG_KEY, FORMAT_KEY, FORMAT_VERSION};
+use crate::control::ControlParams;
 use crate::device::{DeviceOutput, HapticDevice, OutputValue};
 use crate::error::RuntimeError;
 use crate::playback::{Playback, RecordingFile};
@@ -211,10 +212,48 @@ fn drive<D: HapticDevice + 'static>(
     plan: Plan,
     ticks: u64,
     clock: Clock,
-    mut device: D,
+    device: D,
     times: Option<Vec<(f64, f64)>>,
     stop: &Stop,
 ) -> Result<SessionOutput, RuntimeError> {
+    launch(dev, cfg, plan, ticks, clock, device, times, stop, None)?.wait()
+}
+
+/// How the servo runs: in its own thread (real time), or already run (stepped).
+enum Runner<D: HapticDevice> {
+    Thread(std::thread::JoinHandle<(Result<RunStats, RuntimeError>, Servo<D>)>),
+    Done(RunStats, Box<Servo<D>>),
+}
+
+/// A session under way: its servo, its recorder, what the summary needs at the end.
+pub(crate) struct Running<D: HapticDevice> {
+    dev: Arc<Device>,
+    cfg: SessionConfig,
+    plan: Plan,
+    runner: Runner<D>,
+    recorder: std::thread::JoinHandle<record::Recorded>,
+    done: Arc<AtomicBool>,
+    _stop: StopOnDrop,
+    passivity: Value,
+    warnings: Vec<String>,
+}
+
+/// Start a session: the checks, the recorder, the servo with its device enabled. Real time,
+/// the servo runs in its own thread from here; stepped, it runs to its end now. A live
+/// session brings its link and takes the loop's parameters' input (`params`) instead of a
+/// schedule.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn launch<D: HapticDevice + 'static>(
+    dev: Arc<Device>,
+    cfg: &SessionConfig,
+    plan: Plan,
+    ticks: u64,
+    clock: Clock,
+    mut device: D,
+    times: Option<Vec<(f64, f64)>>,
+    stop: &Stop,
+    live: Option<(crate::live::link::LiveLink, &mut Option<triple_buffer::Input<ControlParams>>)>,
+) -> Result<Running<D>, RuntimeError> {
     let (passivity, mut warnings) = summary::check_passivity(&dev, cfg, &plan)?;
     if plan.initial.feedforward || plan.schedule.iter().any(|(_, p)| p.feedforward) {
         // A known defect, said where it acts: θ̈ differenced from encoder counts is noise.
@@ -251,9 +290,10 @@ fn drive<D: HapticDevice + 'static>(
     };
     let (producer, consumer) = rtrb::RingBuffer::new(ring_capacity(ticks));
     let done = Arc::new(AtomicBool::new(false));
-    let recorder = record::spawn(consumer, file, cfg.keep_telemetry, ticks as usize, done.clone());
+    let keep = if cfg.keep_telemetry { ticks as usize } else { 0 };
+    let recorder = record::spawn(consumer, file, cfg.keep_telemetry, keep, done.clone());
     // However this function ends, the recording thread is told to stop.
-    let _stop = StopOnDrop(done.clone());
+    let stop_recorder = StopOnDrop(done.clone());
     let (mut input, output) = triple_buffer::triple_buffer(&plan.initial);
     device.enable()?;
     // From here the servo owns the device: dropping it, however this ends, zeroes the torque
@@ -261,7 +301,14 @@ fn drive<D: HapticDevice + 'static>(
     let mut servo = Servo::new(dev.clone(), device, output, Some(producer), Safety::new(cfg.safety, &dev), cfg.servo)
         .with_scenes(plan.scenes.clone())
         .with_stop(stop.0.clone());
-    let schedule = plan.schedule.clone();
+    let mut schedule = plan.schedule.clone();
+    if let Some((link, params)) = live {
+        servo = servo.with_live(link);
+        // The live handle writes the parameters from now on (a live session has no schedule).
+        *params = Some(input);
+        input = triple_buffer::triple_buffer(&plan.initial).0;
+        schedule.clear();
+    }
     let mut next = 0;
     let mut between = move |_k: u64, t: f64| {
         while next < schedule.len() && schedule[next].0 <= t {
@@ -269,7 +316,7 @@ fn drive<D: HapticDevice + 'static>(
             next += 1;
         }
     };
-    let (stats, mut servo) = match cfg.realtime {
+    let runner = match cfg.realtime {
         Some(rt) => {
             let handle = std::thread::Builder::new()
                 .name("rcube-servo".into())
@@ -278,71 +325,94 @@ fn drive<D: HapticDevice + 'static>(
                     (stats, servo)
                 })
                 .map_err(|e| RuntimeError::Thread(e.to_string()))?;
-            let (stats, servo) = handle.join().map_err(|_| RuntimeError::Thread("the servo thread panicked".into()))?;
-            (stats?, servo)
+            Runner::Thread(handle)
         }
         None => {
             let stats = match &times {
                 Some(t) => zero_on_panic(&mut servo, |s| run_stepped_at(s, &clock, t, &mut between))?,
                 None => zero_on_panic(&mut servo, |s| run_stepped(s, &clock, ticks, &mut between))?,
             };
-            (stats, servo)
+            Runner::Done(stats, Box::new(servo))
         }
     };
-    let output = servo.device.output();
-    let backend = servo.device.name();
-    // Zero torque and disabled now, before waiting for the recorder (the servo's Drop would too).
-    crate::device::zero_and_disable(&mut servo.device);
-    done.store(true, Ordering::Release);
-    let recorded = recorder.join().map_err(|_| RuntimeError::Thread("the recording thread panicked".into()))?;
-    let faults: Vec<Fault> = servo.safety().faults().copied().collect();
-    let ran = summary::Ran {
-        cfg,
-        plan: &plan,
-        stats: &stats,
-        accounts: servo.accounts(),
-        saturation: servo.safety().saturation_counts(),
-        backend,
-        faults: &faults,
-    };
-    let mut summary = summary::summarize(&ran);
-    summary["interrupted"] = Value::from(servo.safety().stop_time().is_some());
-    summary["stopped_at_s"] = servo.safety().stop_time().map_or(Value::Null, Value::from);
-    let mut passivity = passivity;
-    // Checked at the planned rate; a real-time loop that fell short is checked again at the
-    // rate it achieved (release points run per second of the run).
-    let achieved = if stats.wall_time > 0.0 { stats.ticks as f64 / stats.wall_time } else { cfg.servo.rate_hz };
-    if cfg.realtime.is_some() && passivity.is_object() && achieved < 0.99 * cfg.servo.rate_hz {
-        let at = summary::passivity_at(&dev, &plan, achieved);
-        if at["passive"] == Value::Bool(false) && passivity["passive"] == Value::Bool(true) {
-            warnings.push(format!(
-                "the loop ran at {achieved:.0} Hz, not {} Hz: at that rate the scene is not passive (margin {} N/m)",
-                cfg.servo.rate_hz, at["margin_n_per_m"]
-            ));
+    Ok(Running { dev, cfg: cfg.clone(), plan, runner, recorder, done, _stop: stop_recorder, passivity, warnings })
+}
+
+impl<D: HapticDevice + 'static> Running<D> {
+    /// Whether the servo has ended (its run over, or its thread gone).
+    pub(crate) fn finished(&self) -> bool {
+        match &self.runner {
+            Runner::Thread(h) => h.is_finished(),
+            Runner::Done(..) => true,
         }
-        passivity["achieved"] = at;
     }
-    summary["passivity"] = passivity;
-    summary["warnings"] = Value::from(warnings.clone());
-    // A recording that fails (a full disk) does not undo the session: it ran and drove the
-    // motors, and its summary says so. The file keeps what was written before the failure,
-    // which playback and `rcube replay` read up to the tear.
-    let mut recording_error = recorded.error.map(|e| e.to_string());
-    if let (Some(mut f), None) = (recorded.file, &recording_error) {
-        let finished = faults
-            .iter()
-            .try_for_each(|fault| f.write_fault(fault.time, &fault_json(fault)))
-            .and_then(|_| f.finish(stats.ticks as f64 / cfg.servo.rate_hz, &summary));
-        recording_error = finished.err().map(|e| e.to_string());
+
+    /// Wait for the servo to end, then the recorder; the summary.
+    pub(crate) fn wait(self) -> Result<SessionOutput, RuntimeError> {
+        let Running { dev, cfg, plan, runner, recorder, done, _stop, passivity, mut warnings } = self;
+        let cfg = &cfg;
+        let (stats, mut servo) = match runner {
+            Runner::Thread(handle) => {
+                let (stats, servo) = handle.join().map_err(|_| RuntimeError::Thread("the servo thread panicked".into()))?;
+                (stats?, servo)
+            }
+            Runner::Done(stats, servo) => (stats, *servo),
+        };
+        let output = servo.device.output();
+        let backend = servo.device.name();
+        // Zero torque and disabled now, before waiting for the recorder (the servo's Drop would too).
+        crate::device::zero_and_disable(&mut servo.device);
+        done.store(true, Ordering::Release);
+        let recorded = recorder.join().map_err(|_| RuntimeError::Thread("the recording thread panicked".into()))?;
+        let faults: Vec<Fault> = servo.safety().faults().copied().collect();
+        let ran = summary::Ran {
+            cfg,
+            plan: &plan,
+            stats: &stats,
+            accounts: servo.accounts(),
+            saturation: servo.safety().saturation_counts(),
+            backend,
+            faults: &faults,
+        };
+        let mut summary = summary::summarize(&ran);
+        summary["interrupted"] = Value::from(servo.safety().stop_time().is_some());
+        summary["stopped_at_s"] = servo.safety().stop_time().map_or(Value::Null, Value::from);
+        let mut passivity = passivity;
+        // Checked at the planned rate; a real-time loop that fell short is checked again at the
+        // rate it achieved (release points run per second of the run).
+        let achieved = if stats.wall_time > 0.0 { stats.ticks as f64 / stats.wall_time } else { cfg.servo.rate_hz };
+        if cfg.realtime.is_some() && passivity.is_object() && achieved < 0.99 * cfg.servo.rate_hz {
+            let at = summary::passivity_at(&dev, &plan, achieved);
+            if at["passive"] == Value::Bool(false) && passivity["passive"] == Value::Bool(true) {
+                warnings.push(format!(
+                    "the loop ran at {achieved:.0} Hz, not {} Hz: at that rate the scene is not passive (margin {} N/m)",
+                    cfg.servo.rate_hz, at["margin_n_per_m"]
+                ));
+            }
+            passivity["achieved"] = at;
+        }
+        summary["passivity"] = passivity;
+        summary["warnings"] = Value::from(warnings.clone());
+        // A recording that fails (a full disk) does not undo the session: it ran and drove the
+        // motors, and its summary says so. The file keeps what was written before the failure,
+        // which playback and `rcube replay` read up to the tear.
+        let mut recording_error = recorded.error.map(|e| e.to_string());
+        if let (Some(mut f), None) = (recorded.file, &recording_error) {
+            let finished = faults
+                .iter()
+                .try_for_each(|fault| f.write_fault(fault.time, &fault_json(fault)))
+                .and_then(|_| f.finish(stats.ticks as f64 / cfg.servo.rate_hz, &summary));
+            recording_error = finished.err().map(|e| e.to_string());
+        }
+        if let Some(e) = &recording_error {
+            let path = cfg.record.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+            let w = format!("the recording failed: {e}; {path} holds the ticks written before the failure");
+            warnings.push(w.clone());
+            summary["warnings"].as_array_mut().expect("a list").push(Value::from(w));
+            summary["recording_error"] = Value::from(e.clone());
+        }
+        Ok(SessionOutput { summary, stats, faults, telemetry: recorded.records, output, warnings })
     }
-    if let Some(e) = &recording_error {
-        let path = cfg.record.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
-        let w = format!("the recording failed: {e}; {path} holds the ticks written before the failure");
-        warnings.push(w.clone());
-        summary["warnings"].as_array_mut().expect("a list").push(Value::from(w));
-        summary["recording_error"] = Value::from(e.clone());
-    }
-    Ok(SessionOutput { summary, stats, faults, telemetry: recorded.records, output, warnings })
 }
 
 impl SessionConfig {

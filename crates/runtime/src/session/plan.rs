@@ -22,6 +22,8 @@ pub struct Plan {
     pub initial: ControlParams,
     /// (session time, parameters from then on), in time order.
     pub schedule: Vec<(f64, ControlParams)>,
+    /// The table's keys (scene name, parameters' bits) and their indices.
+    pub(crate) keys: Vec<((String, [u64; 6]), u16)>,
 }
 
 /// The scene names a session takes, for messages: built-in, shipped, `external`.
@@ -48,10 +50,10 @@ pub fn load_scene(spec: &str) -> Result<Scene, RuntimeError> {
 /// The scene table: one entry per scene name and (for a built-in scene) parameter set, found
 /// by the parameters' bits (a schedule may set thousands).
 #[derive(Default)]
-struct Table {
+pub(crate) struct Table {
     index: HashMap<(String, [u64; 6]), u16>,
-    plan_scenes: Vec<Arc<Scene>>,
-    checked: Vec<bool>,
+    pub(crate) plan_scenes: Vec<Arc<Scene>>,
+    pub(crate) checked: Vec<bool>,
 }
 
 /// The parameters' bits, exactly: each value's bits, and which are set.
@@ -62,7 +64,45 @@ fn bits(p: &FieldParams) -> [u64; 6] {
 }
 
 impl Table {
-    fn index(&mut self, name: &str, params: FieldParams) -> Result<u16, RuntimeError> {
+    /// The table a plan starts with, for a live session to go on from.
+    pub(crate) fn of(plan: &Plan) -> Table {
+        let mut t = Table { index: HashMap::new(), plan_scenes: plan.scenes.clone(), checked: plan.checked.clone() };
+        for (key, i) in &plan.keys {
+            t.index.insert(key.clone(), *i);
+        }
+        t
+    }
+
+    /// Whether the table has the scene with these parameters already.
+    pub(crate) fn has(&self, name: &str, params: &FieldParams) -> bool {
+        let base = if name == EXTERNAL { "free" } else { name };
+        self.index.contains_key(&(base.to_string(), bits(params))) || self.index.contains_key(&(format!("text:{name}"), [0; 6]))
+    }
+
+    /// A scene given as a scene file's text: its index (the same text, the same index).
+    pub(crate) fn insert_text(&mut self, text: &str, scene: Scene) -> u16 {
+        let key = (format!("text:{text}"), [0; 6]);
+        if let Some(&i) = self.index.get(&key) {
+            return i;
+        }
+        let i = self.plan_scenes.len() as u16;
+        self.index.insert(key, i);
+        self.checked.push(true);
+        self.plan_scenes.push(Arc::new(scene));
+        i
+    }
+
+    /// Forget the scene added last (it was refused before the loop got it).
+    pub(crate) fn forget_last(&mut self) {
+        if let Some(i) = self.plan_scenes.len().checked_sub(1) {
+            self.plan_scenes.pop();
+            self.checked.pop();
+            self.index.retain(|_, v| *v as usize != i);
+        }
+    }
+
+    /// The table's index of a scene with its parameters, loading it if new.
+    pub(crate) fn index(&mut self, name: &str, params: FieldParams) -> Result<u16, RuntimeError> {
         let base = if name == EXTERNAL { "free" } else { name };
         let key = (base.to_string(), bits(&params));
         if let Some(&i) = self.index.get(&key) {
@@ -100,6 +140,7 @@ pub fn plan(dev: &Device, cfg: &SessionConfig) -> Result<Plan, RuntimeError> {
         external: force.map(|force| External { force, seq: 0 }),
         gravity_compensation: cfg.gravity_compensation,
         feedforward: cfg.feedforward,
+        ..ControlParams::default()
     };
     // Entries in time order (the order given among equal times).
     let mut order: Vec<usize> = (0..cfg.schedule.len()).collect();
@@ -146,7 +187,8 @@ pub fn plan(dev: &Device, cfg: &SessionConfig) -> Result<Plan, RuntimeError> {
     for s in &table.plan_scenes {
         crate::render::cost::check_budget(s, cfg.servo.rate_hz).map_err(|e| RuntimeError::setting("scene", e))?;
     }
-    Ok(Plan { scenes: table.plan_scenes, checked: table.checked, initial, schedule })
+    let keys = table.index.iter().map(|(k, i)| (k.clone(), *i)).collect();
+    Ok(Plan { scenes: table.plan_scenes, checked: table.checked, initial, schedule, keys })
 }
 
 /// The servo rates a session may run at (Hz): a haptic loop below 100 Hz renders nothing

@@ -4,7 +4,7 @@
 
 use std::fmt;
 
-use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use serde::{Deserialize, Serialize};
 
 /// The arm's impedance. Defaults: a relaxed grip on a desktop device (hand and forearm about
 /// 0.25 kg at the handle, 300 N/m, 4 N·s/m; within the ranges reported for human arms).
@@ -29,7 +29,7 @@ pub const MAX_FREQ: f64 = 20.0;
 
 /// A hand target trajectory (world frame, metres, relative to the workspace centre).
 #[derive(Clone, Debug, PartialEq)]
-pub enum HandScript {
+pub enum Motion {
     /// No hand on the handle.
     Free,
     /// The hand holds the handle at the centre.
@@ -51,58 +51,23 @@ pub enum HandScript {
 #[error("{0}")]
 pub struct HandScriptError(pub String);
 
-/// The canonical spec, which `HandScript::parse` reads back to the same script (lengths in m,
+/// The canonical spec of the motion, which `HandScript::parse` reads back to the same motion (lengths in m,
 /// times in s, every parameter written); a CSV script says how many rows it has.
-impl fmt::Display for HandScript {
+impl fmt::Display for Motion {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            HandScript::Free => write!(f, "free"),
-            HandScript::Hold => write!(f, "hold"),
-            HandScript::Push { depth, move_time, hold_time } => write!(f, "push:depth={depth},move={move_time},hold={hold_time}"),
-            HandScript::Stroke { depth, move_time, amplitude, stroke_time } => {
+            Motion::Free => write!(f, "free"),
+            Motion::Hold => write!(f, "hold"),
+            Motion::Push { depth, move_time, hold_time } => write!(f, "push:depth={depth},move={move_time},hold={hold_time}"),
+            Motion::Stroke { depth, move_time, amplitude, stroke_time } => {
                 write!(f, "stroke:depth={depth},move={move_time},amplitude={amplitude},stroke={stroke_time}")
             }
-            HandScript::Circle { radius, period } => write!(f, "circle:radius={radius},period={period}"),
-            HandScript::Sine { axis, amplitude, freq } => {
+            Motion::Circle { radius, period } => write!(f, "circle:radius={radius},period={period}"),
+            Motion::Sine { axis, amplitude, freq } => {
                 let name = ["x", "y", "z"][axis.iter().position(|a| *a == 1.0).unwrap_or(0)];
                 write!(f, "sine:axis={name},amplitude={amplitude},freq={freq}")
             }
-            HandScript::Csv { t, .. } => write!(f, "csv ({} rows)", t.len()),
-        }
-    }
-}
-
-/// How a hand script is written in a session configuration: its spec (`push:depth=0.01`, a
-/// CSV path), or a CSV's rows themselves (what a recording stores, so that it replays without
-/// the file).
-#[derive(Serialize, Deserialize)]
-#[serde(untagged)]
-enum HandRepr {
-    Spec(String),
-    Rows { csv: CsvRows },
-}
-
-#[derive(Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CsvRows {
-    t: Vec<f64>,
-    p: Vec<[f64; 3]>,
-}
-
-impl Serialize for HandScript {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        match self {
-            HandScript::Csv { t, p } => HandRepr::Rows { csv: CsvRows { t: t.clone(), p: p.clone() } }.serialize(s),
-            other => HandRepr::Spec(other.to_string()).serialize(s),
-        }
-    }
-}
-
-impl<'de> Deserialize<'de> for HandScript {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<HandScript, D::Error> {
-        match HandRepr::deserialize(d)? {
-            HandRepr::Spec(spec) => HandScript::parse(&spec).map_err(serde::de::Error::custom),
-            HandRepr::Rows { csv } => HandScript::from_rows(csv.t, csv.p, "hand csv").map_err(serde::de::Error::custom),
+            Motion::Csv { t, .. } => write!(f, "csv ({} rows)", t.len()),
         }
     }
 }
@@ -114,27 +79,12 @@ fn ease(s: f64) -> (f64, f64) {
     (0.5 * (1.0 - (pi * s).cos()), 0.5 * pi * (pi * s).sin())
 }
 
-impl HandScript {
+impl Motion {
     pub const NAMES: [&'static str; 7] = ["free", "hold", "push", "stroke", "circle", "sine", "FILE.csv"];
 
-    /// Parse `NAME[:key=value,...]`, e.g. `push:depth=0.015,hold=2` or `sine:axis=z,amplitude=0.01,freq=2`,
-    /// or the path of a CSV file with columns t, x, y, z (s, m). Lengths in m, times in s.
-    pub fn parse(spec: &str) -> Result<HandScript, HandScriptError> {
-        let (name, args) = spec.split_once(':').unwrap_or((spec, ""));
-        if name.ends_with(".csv") {
-            return HandScript::from_csv_file(name);
-        }
-        let mut kv: Vec<(String, String)> = Vec::new();
-        for item in args.split(',').filter(|s| !s.is_empty()) {
-            let (k, v) = item
-                .split_once('=')
-                .ok_or_else(|| HandScriptError(format!("hand script {spec:?}: {item:?} is not key=value")))?;
-            let k = k.trim();
-            if kv.iter().any(|(seen, _)| seen == k) {
-                return Err(HandScriptError(format!("hand script {spec:?}: {k} given twice")));
-            }
-            kv.push((k.to_string(), v.trim().to_string()));
-        }
+    /// The motion `name` with its `key=value` arguments (`spec` names it in messages).
+    pub(crate) fn parse(name: &str, args: &[(String, String)], spec: &str) -> Result<Motion, HandScriptError> {
+        let mut kv = args.to_vec();
         // The sine's axis is a word, not a number: take it first.
         let axis_name = match kv.iter().position(|(k, _)| k == "axis") {
             Some(i) if name == "sine" => kv.remove(i).1,
@@ -157,20 +107,18 @@ impl HandScript {
                 }
             };
             match name {
-                "free" => HandScript::Free,
-                "hold" => HandScript::Hold,
-                "push" => HandScript::Push {
-                    depth: take("depth", 0.015)?,
-                    move_time: take("move", 1.0)?,
-                    hold_time: take("hold", 2.0)?,
-                },
-                "stroke" => HandScript::Stroke {
+                "free" => Motion::Free,
+                "hold" => Motion::Hold,
+                "push" => {
+                    Motion::Push { depth: take("depth", 0.015)?, move_time: take("move", 1.0)?, hold_time: take("hold", 2.0)? }
+                }
+                "stroke" => Motion::Stroke {
                     depth: take("depth", 0.015)?,
                     move_time: take("move", 1.0)?,
                     amplitude: take("amplitude", 0.03)?,
                     stroke_time: take("stroke", 4.0)?,
                 },
-                "circle" => HandScript::Circle { radius: take("radius", 0.02)?, period: take("period", 2.0)? },
+                "circle" => Motion::Circle { radius: take("radius", 0.02)?, period: take("period", 2.0)? },
                 "sine" => {
                     let axis = match axis_name.as_str() {
                         "x" => [1.0, 0.0, 0.0],
@@ -180,12 +128,12 @@ impl HandScript {
                             return Err(HandScriptError(format!("hand script {spec:?}: axis={other} must be x, y or z (world)")))
                         }
                     };
-                    HandScript::Sine { axis, amplitude: take("amplitude", 0.02)?, freq: take("freq", 1.0)? }
+                    Motion::Sine { axis, amplitude: take("amplitude", 0.02)?, freq: take("freq", 1.0)? }
                 }
                 other => {
                     return Err(HandScriptError(format!(
                         "unknown hand script {other:?}: use one of {}",
-                        HandScript::NAMES.join(", ")
+                        Motion::NAMES.join(", ")
                     )))
                 }
             }
@@ -210,64 +158,27 @@ impl HandScript {
             }
         };
         match self {
-            HandScript::Push { move_time, hold_time, .. } if *move_time <= 0.0 || *hold_time < 0.0 => bad("move/hold time"),
-            HandScript::Stroke { move_time, stroke_time, .. } if *move_time <= 0.0 || *stroke_time <= 0.0 => {
-                bad("move/stroke time")
-            }
-            HandScript::Circle { period, .. } if *period <= 0.0 => bad("period"),
-            HandScript::Sine { freq, .. } if *freq <= 0.0 => bad("freq"),
-            HandScript::Push { depth, .. } => far("depth", *depth),
-            HandScript::Stroke { depth, amplitude, .. } => far("depth", *depth).and(far("amplitude", *amplitude)),
-            HandScript::Circle { radius, period } if 1.0 / period > MAX_FREQ => Err(HandScriptError(format!(
+            Motion::Push { move_time, hold_time, .. } if *move_time <= 0.0 || *hold_time < 0.0 => bad("move/hold time"),
+            Motion::Stroke { move_time, stroke_time, .. } if *move_time <= 0.0 || *stroke_time <= 0.0 => bad("move/stroke time"),
+            Motion::Circle { period, .. } if *period <= 0.0 => bad("period"),
+            Motion::Sine { freq, .. } if *freq <= 0.0 => bad("freq"),
+            Motion::Push { depth, .. } => far("depth", *depth),
+            Motion::Stroke { depth, amplitude, .. } => far("depth", *depth).and(far("amplitude", *amplitude)),
+            Motion::Circle { radius, period } if 1.0 / period > MAX_FREQ => Err(HandScriptError(format!(
                 "hand script: period = {period} s: a hand circles at most {MAX_FREQ} times a second"
             ))),
-            HandScript::Circle { radius, .. } => far("radius", *radius),
-            HandScript::Sine { freq, .. } if *freq > MAX_FREQ => {
+            Motion::Circle { radius, .. } => far("radius", *radius),
+            Motion::Sine { freq, .. } if *freq > MAX_FREQ => {
                 Err(HandScriptError(format!("hand script: freq = {freq} Hz: must be at most {MAX_FREQ} Hz")))
             }
-            HandScript::Sine { amplitude, .. } => far("amplitude", *amplitude),
-            HandScript::Csv { p, .. } => p.iter().flatten().try_for_each(|x| far("a CSV position", *x)),
-            HandScript::Free | HandScript::Hold => Ok(()),
+            Motion::Sine { amplitude, .. } => far("amplitude", *amplitude),
+            Motion::Csv { p, .. } => p.iter().flatten().try_for_each(|x| far("a CSV position", *x)),
+            Motion::Free | Motion::Hold => Ok(()),
         }
-    }
-
-    /// Read a CSV of `t,x,y,z` rows (s, m; a header line is allowed), times increasing.
-    pub fn from_csv_file(path: &str) -> Result<HandScript, HandScriptError> {
-        let text = std::fs::read_to_string(path).map_err(|e| HandScriptError(format!("{path}: {e}")))?;
-        HandScript::from_csv_str(&text, path)
-    }
-
-    pub fn from_csv_str(text: &str, origin: &str) -> Result<HandScript, HandScriptError> {
-        let mut t = Vec::new();
-        let mut p = Vec::new();
-        for (n, line) in text.lines().enumerate() {
-            let line = line.trim();
-            if line.is_empty() || line.starts_with('#') {
-                continue;
-            }
-            let cols: Vec<&str> = line.split(',').map(str::trim).collect();
-            let nums: Result<Vec<f64>, _> = cols.iter().map(|c| c.parse::<f64>()).collect();
-            let nums = match nums {
-                Ok(v) => v,
-                Err(_) if t.is_empty() && n == 0 => continue, // header
-                Err(_) => return Err(HandScriptError(format!("{origin}:{}: expected numbers t,x,y,z, got {line:?}", n + 1))),
-            };
-            if nums.len() != 4 || nums.iter().any(|x| !x.is_finite()) {
-                return Err(HandScriptError(format!("{origin}:{}: expected 4 finite numbers t,x,y,z, got {line:?}", n + 1)));
-            }
-            if let Some(&last) = t.last() {
-                if nums[0] <= last {
-                    return Err(HandScriptError(format!("{origin}:{}: time {} does not increase", n + 1, nums[0])));
-                }
-            }
-            t.push(nums[0]);
-            p.push([nums[1], nums[2], nums[3]]);
-        }
-        HandScript::from_rows(t, p, origin)
     }
 
     /// A CSV script from its rows: times increasing, positions finite (m, s).
-    pub fn from_rows(t: Vec<f64>, p: Vec<[f64; 3]>, origin: &str) -> Result<HandScript, HandScriptError> {
+    pub(crate) fn from_rows(t: Vec<f64>, p: Vec<[f64; 3]>, origin: &str) -> Result<Motion, HandScriptError> {
         if t.is_empty() {
             return Err(HandScriptError(format!("{origin}: no rows t,x,y,z")));
         }
@@ -278,7 +189,7 @@ impl HandScript {
         if !finite || t.windows(2).any(|w| w[1] <= w[0]) {
             return Err(HandScriptError(format!("{origin}: rows t,x,y,z must be finite with t increasing")));
         }
-        let script = HandScript::Csv { t, p };
+        let script = Motion::Csv { t, p };
         script.check().map_err(|e| HandScriptError(format!("{origin}: {}", e.0)))?;
         Ok(script)
     }
@@ -291,9 +202,9 @@ impl HandScript {
             ([0.0, 0.0, -depth * e], [0.0, 0.0, -depth * de * rate])
         };
         Some(match self {
-            HandScript::Free => return None,
-            HandScript::Hold => ([0.0; 3], [0.0; 3]),
-            HandScript::Push { depth, move_time, hold_time } => {
+            Motion::Free => return None,
+            Motion::Hold => ([0.0; 3], [0.0; 3]),
+            Motion::Push { depth, move_time, hold_time } => {
                 let (m, h) = (*move_time, *hold_time);
                 if t < m {
                     down(*depth, t / m, 1.0 / m)
@@ -304,7 +215,7 @@ impl HandScript {
                     (p, [-v[0], -v[1], -v[2]])
                 }
             }
-            HandScript::Stroke { depth, move_time, amplitude, stroke_time } => {
+            Motion::Stroke { depth, move_time, amplitude, stroke_time } => {
                 let (m, s) = (*move_time, *stroke_time);
                 if t < m {
                     down(*depth, t / m, 1.0 / m)
@@ -317,19 +228,19 @@ impl HandScript {
                     (p, [-v[0], -v[1], -v[2]])
                 }
             }
-            HandScript::Circle { radius, period } => {
+            Motion::Circle { radius, period } => {
                 let w = 2.0 * std::f64::consts::PI / period;
                 let (e, de) = ease(t / period);
                 let (r, dr) = (radius * e, radius * de / period);
                 let (s, c) = (w * t).sin_cos();
                 ([r * c, r * s, 0.0], [dr * c - r * w * s, dr * s + r * w * c, 0.0])
             }
-            HandScript::Sine { axis, amplitude, freq } => {
+            Motion::Sine { axis, amplitude, freq } => {
                 let w = 2.0 * std::f64::consts::PI * freq;
                 let (x, v) = (amplitude * (w * t).sin(), amplitude * w * (w * t).cos());
                 (axis.map(|a| a * x), axis.map(|a| a * v))
             }
-            HandScript::Csv { t: ts, p } => {
+            Motion::Csv { t: ts, p } => {
                 let n = ts.len();
                 if t <= ts[0] || n == 1 {
                     (p[0], [0.0; 3])

@@ -5,6 +5,7 @@
 //! `HapticDevice` like real hardware would: `read` returns the sensors at the clock's time.
 
 pub mod hand;
+pub mod script;
 
 use std::sync::Arc;
 
@@ -15,7 +16,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::device::{DeviceFault, DeviceOutput, HapticDevice, JointReading, OutputValue};
 use crate::error::RuntimeError;
-pub use hand::{ArmImpedance, HandScript};
+pub use hand::{ArmImpedance, Motion};
+pub use script::{HandScript, Press};
 
 /// Faults the twin can be told to produce, to test the loop's safety responses. Motors are
 /// numbered 1..3, as in fault messages.
@@ -151,7 +153,7 @@ impl Default for TwinConfig {
             coulomb_smoothing: 0.01,
             stop_stiffness: 2000.0,
             stop_damping: 2.0,
-            hand: HandScript::Free,
+            hand: HandScript::default(),
             arm: ArmImpedance::default(),
             wrist_amplitude: [0.3, 0.2, 0.5],
             wrist_freq: [0.2, 0.3, 0.25],
@@ -190,6 +192,8 @@ pub struct Twin {
     /// The encoders' angle per count, and the hall states' width where the motors have halls (rad).
     quantum: f64,
     hall_sector: Option<f64>,
+    /// The handle's buttons and presence switch, as the device file declares them.
+    inputs: Option<rcube_model::InputParams>,
     peak_torque: f64,
     max_speed: f64,
     viscous: f64,
@@ -221,6 +225,7 @@ impl Twin {
             enabled: false,
             quantum: crate::safety::encoder_quantum(&dev),
             hall_sector: p.halls.as_ref().map(|h| h.sector()),
+            inputs: p.inputs.clone(),
             peak_torque: peak,
             max_speed: speed,
             viscous,
@@ -414,8 +419,21 @@ impl HapticDevice for Twin {
         }
         // The halls see the rotor itself: a stuck or glitching encoder does not move them.
         let halls = self.hall_sector.map(|w| std::array::from_fn(|i| crate::safety::encoder::hall_state(w, self.theta[i])));
-        let reading =
-            JointReading { time: now, counts, theta: counts.map(|c| c as f64 * q), pots: self.wrist_readings(now), halls };
+        // The hand's fingers on the buttons the device has, and on its presence switch if any.
+        let (pressed, held) = self.cfg.hand.inputs(now);
+        let (buttons, presence) = match &self.inputs {
+            Some(i) => (pressed & crate::device::button_mask(i.buttons), i.presence_switch.then_some(held)),
+            None => (0, None),
+        };
+        let reading = JointReading {
+            time: now,
+            counts,
+            theta: counts.map(|c| c as f64 * q),
+            pots: self.wrist_readings(now),
+            halls,
+            buttons,
+            presence,
+        };
         self.last_reading = reading;
         Ok(reading)
     }

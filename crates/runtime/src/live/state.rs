@@ -1,0 +1,78 @@
+//! What a live session shows its clients: the latest tick and the operating state, written by
+//! the servo into a triple buffer every tick (wait-free, no allocation) and read by anyone
+//! without blocking it.
+
+use crate::telemetry::TickRecord;
+
+/// CRTK's operating states (`crtk_msgs/OperatingState.state`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OperatingState {
+    /// Zero torque.
+    Disabled,
+    /// Forces and compensation on.
+    #[default]
+    Enabled,
+    /// Gravity compensation only.
+    Paused,
+    /// The safety layer latched a fault: zero torque (or damping only, after a velocity
+    /// fault) until a client clears it.
+    Fault,
+}
+
+impl OperatingState {
+    pub const ALL: [OperatingState; 4] =
+        [OperatingState::Disabled, OperatingState::Enabled, OperatingState::Paused, OperatingState::Fault];
+
+    /// The name CRTK uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            OperatingState::Disabled => "DISABLED",
+            OperatingState::Enabled => "ENABLED",
+            OperatingState::Paused => "PAUSED",
+            OperatingState::Fault => "FAULT",
+        }
+    }
+
+    /// The code the tick record stores (`TickRecord::state`).
+    pub fn code(self) -> u32 {
+        match self {
+            OperatingState::Disabled => 0,
+            OperatingState::Enabled => 1,
+            OperatingState::Paused => 2,
+            OperatingState::Fault => 3,
+        }
+    }
+
+    pub fn from_code(c: u32) -> Option<OperatingState> {
+        OperatingState::ALL.into_iter().find(|s| s.code() == c)
+    }
+}
+
+/// The latest tick as a live session shows it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LiveState {
+    /// The tick's record: pose, velocity, wrist, force applied, torques, buttons, faults.
+    pub rec: TickRecord,
+    /// CLOCK_MONOTONIC when the tick wrote its torque (ns); 0 before the first tick.
+    pub written_ns: u64,
+    /// The external force's update the tick applied, and when the first tick that applied it
+    /// wrote its torque (CLOCK_MONOTONIC ns): a command's latency to the motors.
+    pub external_seq: u64,
+    pub external_applied_ns: u64,
+    /// The last clear request the loop handled, and the fault bit that refused it (0: done).
+    pub cleared: u32,
+    pub clear_refused: u32,
+    /// The scene index rendered, and whether gravity compensation is on.
+    pub scene: u16,
+    pub gravity_compensation: bool,
+    /// The hold's spring anchor (W, absolute, m) while a hold acts.
+    pub hold_anchor: Option<[f64; 3]>,
+    /// The anchor is still on its way to the hold's target (CRTK's `is_busy`).
+    pub hold_moving: bool,
+}
+
+impl LiveState {
+    pub fn operating_state(&self) -> OperatingState {
+        OperatingState::from_code(self.rec.state).unwrap_or_default()
+    }
+}

@@ -1,0 +1,94 @@
+//! What a received command must pass before it reaches the live session: a sender the service
+//! can name (for the lease and the order of its messages), a frame it knows, and a stamp not
+//! older than the newest already applied from the same sender on the same key. Clocks are
+//! never compared across senders.
+
+use std::collections::HashMap;
+
+use crate::msgs::Time;
+
+/// The sender a client names in its messages' attachment: `sender=ID`, ID of 1 to 64 letters,
+/// digits and `_.:-`. Anything else (no attachment, or another's, such as a ROS 2 bridge's) is
+/// the sender `anonymous`: all such senders share one lease and one order.
+pub fn sender(attachment: Option<&[u8]>) -> String {
+    let parsed = attachment
+        .and_then(|a| std::str::from_utf8(a).ok())
+        .and_then(|s| s.strip_prefix("sender="))
+        .filter(|id| !id.is_empty() && id.len() <= 64 && id.chars().all(|c| c.is_ascii_alphanumeric() || "_.:-".contains(c)));
+    parsed.map_or_else(|| ANONYMOUS.to_string(), str::to_string)
+}
+
+pub const ANONYMOUS: &str = "anonymous";
+
+/// The frames a command may be given in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Frame {
+    World,
+    Device,
+}
+
+pub fn frame(frame_id: &str) -> Option<Frame> {
+    match frame_id {
+        "world" => Some(Frame::World),
+        "device" => Some(Frame::Device),
+        _ => None,
+    }
+}
+
+/// The newest stamp applied per (sender, key). Bounded: past `MAX_SENDERS` entries the oldest
+/// senders are forgotten (a flood of invented names cannot grow it without end).
+#[derive(Debug, Default)]
+pub struct Order {
+    newest: HashMap<(String, &'static str), (Time, u64)>,
+    counter: u64,
+}
+
+const MAX_SENDERS: usize = 1024;
+
+impl Order {
+    /// Whether a message stamped `stamp` from `sender` on `key` is in order (not older than
+    /// the newest applied). It is not recorded: `applied` does that once the command went in.
+    pub fn in_order(&self, sender: &str, key: &'static str, stamp: Time) -> bool {
+        self.newest.get(&(sender.to_string(), key)).is_none_or(|(t, _)| (stamp.sec, stamp.nanosec) >= (t.sec, t.nanosec))
+    }
+
+    pub fn applied(&mut self, sender: &str, key: &'static str, stamp: Time) {
+        self.counter += 1;
+        if self.newest.len() >= MAX_SENDERS && !self.newest.contains_key(&(sender.to_string(), key)) {
+            if let Some(oldest) = self.newest.iter().min_by_key(|(_, (_, n))| *n).map(|(k, _)| k.clone()) {
+                self.newest.remove(&oldest);
+            }
+        }
+        self.newest.insert((sender.to_string(), key), (stamp, self.counter));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn senders_are_named_by_their_attachment_or_anonymous() {
+        assert_eq!(sender(Some(b"sender=lab-vr.1")), "lab-vr.1");
+        assert_eq!(sender(None), ANONYMOUS);
+        assert_eq!(sender(Some(b"sender=")), ANONYMOUS);
+        assert_eq!(sender(Some(b"sender=a b")), ANONYMOUS);
+        assert_eq!(sender(Some(&[0xff, 0x00])), ANONYMOUS);
+        assert_eq!(sender(Some("sender=".repeat(20).as_bytes())), ANONYMOUS);
+    }
+
+    #[test]
+    fn order_is_per_sender_and_key() {
+        let mut o = Order::default();
+        let t = |s, n| Time { sec: s, nanosec: n };
+        o.applied("a", "servo_cf", t(10, 5));
+        assert!(!o.in_order("a", "servo_cf", t(10, 4)));
+        assert!(o.in_order("a", "servo_cf", t(10, 5)));
+        assert!(o.in_order("b", "servo_cf", t(1, 0)), "another sender's clock is its own");
+        assert!(o.in_order("a", "servo_cp", t(1, 0)), "another key's order is its own");
+        for i in 0..(2 * MAX_SENDERS) {
+            o.applied(&format!("s{i}"), "servo_cf", t(1, 0));
+        }
+        assert!(o.newest.len() <= MAX_SENDERS);
+    }
+}

@@ -1,0 +1,208 @@
+//! The service's key expressions, under `rcube/<name>/`, with CRTK's names: what each carries,
+//! its type, frame and rate. docs/SERVICE.md is written from this table, and the Python client
+//! reads it through the binding: the names are defined here only.
+
+/// What a key is to a client.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// The service publishes it.
+    State,
+    /// Clients put commands on it.
+    Command,
+    /// Clients query it.
+    Query,
+    /// The service's liveliness token.
+    Liveliness,
+}
+
+impl Role {
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::State => "state",
+            Role::Command => "command",
+            Role::Query => "query",
+            Role::Liveliness => "liveliness",
+        }
+    }
+}
+
+/// One key: its suffix after `rcube/<name>/`, role, payload type, frame and what it holds.
+#[derive(Clone, Copy, Debug)]
+pub struct Key {
+    pub suffix: &'static str,
+    pub role: Role,
+    pub ty: &'static str,
+    pub frame: &'static str,
+    pub doc: &'static str,
+}
+
+pub const MEASURED_CP: &str = "measured_cp";
+pub const MEASURED_CV: &str = "measured_cv";
+pub const MEASURED_CF: &str = "measured_cf";
+pub const MEASURED_JS: &str = "measured_js";
+pub const OPERATING_STATE: &str = "operating_state";
+pub const BUTTONS: &str = "buttons";
+pub const STATUS: &str = "status";
+pub const TELEMETRY: &str = "telemetry";
+pub const SERVO_CF: &str = "servo_cf";
+pub const SERVO_CP: &str = "servo_cp";
+pub const SCENE: &str = "scene";
+pub const STATE_COMMAND: &str = "state_command";
+pub const INFO: &str = "info";
+pub const MODEL: &str = "model";
+pub const LEASE: &str = "lease";
+pub const STATS: &str = "stats";
+pub const ALIVE: &str = "alive";
+
+pub const KEYS: [Key; 17] = [
+    Key {
+        suffix: MEASURED_CP,
+        role: Role::State,
+        ty: "geometry_msgs/msg/PoseStamped",
+        frame: "world",
+        doc: "the handle: the wrist point's position (m) and the handle's orientation from the wrist's potentiometers",
+    },
+    Key {
+        suffix: MEASURED_CV,
+        role: Role::State,
+        ty: "geometry_msgs/msg/TwistStamped",
+        frame: "world",
+        doc: "the wrist point's velocity (m/s), from the filtered joint velocity; the angular part is not measured (0)",
+    },
+    Key {
+        suffix: MEASURED_CF,
+        role: Role::State,
+        ty: "geometry_msgs/msg/WrenchStamped",
+        frame: "world",
+        doc: "the force the device applies to the hand after safety, (τ − τ_g)/J (N; +z pushes the hand up); not a sensed force; torque 0",
+    },
+    Key {
+        suffix: MEASURED_JS,
+        role: Role::State,
+        ty: "sensor_msgs/msg/JointState",
+        frame: "",
+        doc: "the actuators theta1..3: θ (rad), filtered θ̇ (rad/s), torque written (N·m)",
+    },
+    Key {
+        suffix: OPERATING_STATE,
+        role: Role::State,
+        ty: "rcube_msgs/msg/OperatingState",
+        frame: "",
+        doc: "DISABLED, ENABLED, PAUSED or FAULT, is_homed, is_busy (a hold moving), the faults latched now",
+    },
+    Key {
+        suffix: BUTTONS,
+        role: Role::State,
+        ty: "sensor_msgs/msg/Joy",
+        frame: "",
+        doc: "the handle's buttons (1 pressed), in the device file's order; with a presence switch, one more entry last: 1 while it is held",
+    },
+    Key {
+        suffix: STATUS,
+        role: Role::State,
+        ty: "application/json",
+        frame: "",
+        doc: "one message per refused command: the key, the sender, the cause, a message, the lease's holder",
+    },
+    Key {
+        suffix: TELEMETRY,
+        role: Role::State,
+        ty: "application/json",
+        frame: "world",
+        doc: "every tick, in batches of 100 in the recording's columnar layout (with --telemetry)",
+    },
+    Key {
+        suffix: SERVO_CF,
+        role: Role::Command,
+        ty: "geometry_msgs/msg/WrenchStamped",
+        frame: "world or device",
+        doc: "a force on the hand (N), added to the scene's; under the watchdog (send it again within its timeout); torque ignored",
+    },
+    Key {
+        suffix: SERVO_CP,
+        role: Role::Command,
+        ty: "geometry_msgs/msg/PoseStamped",
+        frame: "world or device",
+        doc: "hold the handle at a point through a spring (m, absolute); orientation ignored (the device translates only)",
+    },
+    Key {
+        suffix: SCENE,
+        role: Role::Command,
+        ty: "std_msgs/msg/String",
+        frame: "",
+        doc: "switch the scene: a built-in or shipped scene's name, or a scene file's text (checked: budget, passivity)",
+    },
+    Key {
+        suffix: STATE_COMMAND,
+        role: Role::Command,
+        ty: "std_msgs/msg/String",
+        frame: "",
+        doc: "enable, disable, pause, resume, clear; release (lets go of a servo_cp hold); gravity_compensation_on, gravity_compensation_off",
+    },
+    Key {
+        suffix: INFO,
+        role: Role::Query,
+        ty: "application/json",
+        frame: "world",
+        doc: "the device: name, workspace, limits, rates, frames, buttons, the stiffness rendered passively, the keys",
+    },
+    Key {
+        suffix: MODEL,
+        role: Role::Query,
+        ty: "application/json",
+        frame: "world",
+        doc: "at the current pose: θ, the mass matrix M(θ), the Jacobian, the apparent mass at the hand",
+    },
+    Key {
+        suffix: LEASE,
+        role: Role::Query,
+        ty: "application/json",
+        frame: "",
+        doc: "who holds the command lease; a query with payload \"take\" takes it over",
+    },
+    Key {
+        suffix: STATS,
+        role: Role::Query,
+        ty: "application/json",
+        frame: "",
+        doc: "what the service has sent, received and refused (by cause), its lease changes",
+    },
+    Key { suffix: ALIVE, role: Role::Liveliness, ty: "", frame: "", doc: "present while the service runs: `rcube list` finds services by it" },
+];
+
+/// The key of `suffix` for the service `name`.
+pub fn key(name: &str, suffix: &str) -> String {
+    format!("rcube/{name}/{suffix}")
+}
+
+/// A service name: lower-case letters, digits and dashes (it is one chunk of a key).
+pub fn check_name(name: &str) -> Result<(), String> {
+    let ok = !name.is_empty()
+        && name.len() <= 64
+        && name.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-')
+        && !name.starts_with('-');
+    if ok {
+        Ok(())
+    } else {
+        Err(format!("service name {name:?}: use 1 to 64 lower-case letters, digits and dashes"))
+    }
+}
+
+/// The default name of a device's service: its name in lower case, runs of anything else as
+/// one dash ("R-CUBE prototype" → "r-cube-prototype").
+pub fn default_name(device_name: &str) -> String {
+    let mut out = String::new();
+    for c in device_name.chars() {
+        if c.is_ascii_alphanumeric() {
+            out.push(c.to_ascii_lowercase());
+        } else if !out.ends_with('-') && !out.is_empty() {
+            out.push('-');
+        }
+    }
+    let out = out.trim_end_matches('-').to_string();
+    if out.is_empty() {
+        "rcube".into()
+    } else {
+        out
+    }
+}

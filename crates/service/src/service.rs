@@ -1,0 +1,570 @@
+//! The service: a live session exposed on Zenoh. A publishing thread puts the latest state at
+//! the publish rate (and, if asked, every tick in batches); subscriber callbacks on Zenoh's
+//! own threads check each command (decodes, frame, order, lease) and hand it to the live
+//! session, which checks it again and sends it through the servo's safety; queryables answer
+//! `info`, `model`, `lease` and `stats`. None of it runs on the servo thread, whose only link to
+//! it is the live session's lock-free buffers.
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use rcube_model::Vector3;
+use rcube_runtime::control::Mode;
+use rcube_runtime::live::{CommandError, LiveSession};
+use rcube_runtime::render::{FieldParams, PassivityPolicy};
+use rcube_runtime::session::SessionOutput;
+use rcube_runtime::telemetry::TickRecord;
+use rcube_runtime::FaultKind;
+use serde_json::{json, Value};
+use zenoh::bytes::Encoding;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::query::{Query, Queryable};
+use zenoh::sample::Sample;
+use zenoh::session::ZenohId;
+use zenoh::{Config, Session, Wait};
+
+use crate::checks::{self, Frame, Order};
+use crate::info::{self, InfoArgs};
+use crate::keys::{self, key};
+use crate::lease::{Lease, LEASE_TIMEOUT};
+use crate::msgs::{self, PoseStamped, StringMsg, Time, WrenchStamped};
+use crate::publish;
+use crate::stats::{Drop as Dropped, Stats};
+
+/// The endpoint a service listens on unless told otherwise: loopback only.
+pub const DEFAULT_LISTEN: &str = "tcp/127.0.0.1:7447";
+/// Zenoh's threads unless `ZENOH_RUNTIME` says otherwise: three workers in all, few blocking
+/// threads (its default is six workers and up to 50 blocking threads per runtime).
+pub const DEFAULT_ZENOH_RUNTIME: &str = "(app: (worker_threads: 1, max_blocking_threads: 2), acc: (handover: app), \
+     tx: (worker_threads: 1, max_blocking_threads: 2), rx: (worker_threads: 1, max_blocking_threads: 2), net: (handover: app))";
+/// The highest publish rate (Hz): no faster than a 10 kHz servo produces states.
+pub const MAX_PUBLISH_HZ: f64 = 10_000.0;
+
+#[derive(Clone, Debug)]
+pub struct ServiceOptions {
+    pub name: String,
+    pub listen: Vec<String>,
+    /// Endpoints to connect to as well (a router, another host's service).
+    pub connect: Vec<String>,
+    pub publish_hz: f64,
+    /// Listen on endpoints other than loopback (the service then warns).
+    pub allow_remote: bool,
+    /// Publish every tick, in batches, on `telemetry`.
+    pub telemetry: bool,
+    pub lease_timeout: f64,
+    /// The servo's CPU, to keep Zenoh's threads off it.
+    pub servo_cpu: Option<usize>,
+    /// A Zenoh configuration file (JSON5) to start from: TLS, access control.
+    pub zenoh_config: Option<std::path::PathBuf>,
+}
+
+impl ServiceOptions {
+    pub fn new(name: &str) -> ServiceOptions {
+        ServiceOptions {
+            name: name.to_string(),
+            listen: vec![DEFAULT_LISTEN.to_string()],
+            connect: Vec::new(),
+            publish_hz: 1000.0,
+            allow_remote: false,
+            telemetry: false,
+            lease_timeout: LEASE_TIMEOUT,
+            servo_cpu: None,
+            zenoh_config: None,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    #[error("{0}")]
+    Options(String),
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+}
+
+fn zerr(e: impl std::fmt::Display) -> ServiceError {
+    ServiceError::Zenoh(e.to_string())
+}
+
+/// Whether an endpoint listens on loopback only (`tcp/127.0.0.1:P`, `tcp/[::1]:P`,
+/// `tcp/localhost:P`, likewise for tls).
+pub fn is_loopback(endpoint: &str) -> bool {
+    let Some((_, addr)) = endpoint.split_once('/') else { return false };
+    let addr = addr.split('#').next().unwrap_or(addr);
+    let host = match addr.rsplit_once(':') {
+        Some((h, _)) => h,
+        None => return false,
+    };
+    matches!(host, "127.0.0.1" | "[::1]" | "localhost") || host.starts_with("127.")
+}
+
+/// The options checked: a name a key can hold, a publish rate, and loopback endpoints unless
+/// remote ones are allowed (each other endpoint is then a warning).
+pub fn check_options(o: &ServiceOptions) -> Result<Vec<String>, ServiceError> {
+    keys::check_name(&o.name).map_err(ServiceError::Options)?;
+    if !(o.publish_hz > 0.0 && o.publish_hz <= MAX_PUBLISH_HZ) {
+        return Err(ServiceError::Options(format!(
+            "publish rate {} Hz: must be above 0 and at most {MAX_PUBLISH_HZ} Hz",
+            o.publish_hz
+        )));
+    }
+    if !(o.lease_timeout > 0.0 && o.lease_timeout.is_finite()) {
+        return Err(ServiceError::Options(format!("lease timeout {} s: must be a positive number", o.lease_timeout)));
+    }
+    if o.listen.is_empty() {
+        return Err(ServiceError::Options("no endpoint to listen on".into()));
+    }
+    let mut warnings = Vec::new();
+    for e in &o.listen {
+        let port = e.split('#').next().unwrap_or(e).rsplit_once(':').map(|(_, p)| p);
+        if !(e.starts_with("tcp/") || e.starts_with("tls/")) || port.and_then(|p| p.parse::<u16>().ok()).is_none() {
+            return Err(ServiceError::Options(format!("endpoint {e:?}: the service listens on tcp/HOST:PORT or tls/HOST:PORT")));
+        }
+        if !is_loopback(e) {
+            if !o.allow_remote {
+                return Err(ServiceError::Options(format!(
+                    "endpoint {e}: not loopback; the service listens on another network only when asked (--allow-remote), \
+                     and then anyone who reaches it can command the device: use TLS and access control (docs/SERVICE.md)"
+                )));
+            }
+            warnings.push(format!(
+                "listening on {e}: anyone who reaches this endpoint can read and command the device unless TLS and access control are set (docs/SERVICE.md)"
+            ));
+        }
+    }
+    Ok(warnings)
+}
+
+fn zenoh_config(o: &ServiceOptions) -> Result<Config, ServiceError> {
+    let mut c = match &o.zenoh_config {
+        Some(p) => Config::from_file(p).map_err(|e| ServiceError::Options(format!("{}: {e}", p.display())))?,
+        None => Config::default(),
+    };
+    let list = |v: &[String]| serde_json::to_string(v).expect("a list of strings");
+    for (k, v) in [
+        ("mode", "\"peer\"".to_string()),
+        ("scouting/multicast/enabled", "false".into()),
+        ("scouting/gossip/enabled", "false".into()),
+        ("listen/endpoints", list(&o.listen)),
+        ("connect/endpoints", list(&o.connect)),
+    ] {
+        c.insert_json5(k, &v).map_err(zerr)?;
+    }
+    Ok(c)
+}
+
+/// What the callbacks and the publishing thread share.
+struct Shared {
+    name: String,
+    live: Arc<LiveSession>,
+    stats: Mutex<Stats>,
+    lease: Mutex<Lease>,
+    order: Mutex<Order>,
+    /// servo_cf updates waiting to reach the motors: (sequence, the put's stamp, s).
+    pending: Mutex<VecDeque<(u64, f64)>>,
+    status: Publisher<'static>,
+    offset: f64,
+    publish_hz: f64,
+    telemetry: bool,
+    lease_timeout: f64,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A running service. `stop` ends it and its session.
+pub struct Service {
+    shared: Arc<Shared>,
+    session: Session,
+    publisher: Option<JoinHandle<()>>,
+    halt: Arc<AtomicBool>,
+    _subscribers: Vec<Subscriber<()>>,
+    _queryables: Vec<Queryable<()>>,
+    _token: zenoh::liveliness::LivelinessToken,
+    pub warnings: Vec<String>,
+    pub zid: String,
+}
+
+/// What a stopped service did, and its session's output.
+pub struct Stopped {
+    pub output: SessionOutput,
+    pub summary: Value,
+}
+
+impl Service {
+    /// Expose `live` on Zenoh.
+    pub fn start(live: Arc<LiveSession>, o: &ServiceOptions) -> Result<Service, ServiceError> {
+        let warnings = check_options(o)?;
+        if std::env::var_os("ZENOH_RUNTIME").is_none() {
+            // Read once, at Zenoh's first use in the process.
+            std::env::set_var("ZENOH_RUNTIME", DEFAULT_ZENOH_RUNTIME);
+        }
+        if let Some(cpu) = o.servo_cpu {
+            // Threads inherit the mask of the thread that starts them: Zenoh's start from here.
+            rcube_runtime::rt::avoid_cpu(cpu).map_err(|e| ServiceError::Options(format!("keeping off CPU {cpu}: {e}")))?;
+        }
+        let session = zenoh::open(zenoh_config(o)?).wait().map_err(zerr)?;
+        let zid = session.zid().to_string();
+        let k = |suffix: &str| key(&o.name, suffix);
+        let status = session
+            .declare_publisher(k(keys::STATUS))
+            .encoding(Encoding::APPLICATION_JSON)
+            .congestion_control(CongestionControl::Drop)
+            .wait()
+            .map_err(zerr)?;
+        let shared = Arc::new(Shared {
+            name: o.name.clone(),
+            live: live.clone(),
+            stats: Mutex::new(Stats::default()),
+            lease: Mutex::new(Lease::new(o.lease_timeout)),
+            order: Mutex::new(Order::default()),
+            pending: Mutex::new(VecDeque::new()),
+            status,
+            offset: publish::realtime_offset(),
+            publish_hz: o.publish_hz,
+            telemetry: o.telemetry,
+            lease_timeout: o.lease_timeout,
+        });
+        let mut subscribers = Vec::new();
+        for suffix in [keys::SERVO_CF, keys::SERVO_CP, keys::SCENE, keys::STATE_COMMAND] {
+            let sh = shared.clone();
+            let sub =
+                session.declare_subscriber(k(suffix)).callback(move |s: Sample| command(&sh, suffix, &s)).wait().map_err(zerr)?;
+            subscribers.push(sub);
+        }
+        let mut queryables = Vec::new();
+        for suffix in [keys::INFO, keys::MODEL, keys::LEASE, keys::STATS] {
+            let sh = shared.clone();
+            let q =
+                session.declare_queryable(k(suffix)).callback(move |q: Query| answer(&sh, suffix, &q)).wait().map_err(zerr)?;
+            queryables.push(q);
+        }
+        let token = session.liveliness().declare_token(k(keys::ALIVE)).wait().map_err(zerr)?;
+        let halt = Arc::new(AtomicBool::new(false));
+        let publisher = {
+            let (sh, halt, session) = (shared.clone(), halt.clone(), session.clone());
+            let telemetry = if o.telemetry { live.take_telemetry() } else { None };
+            std::thread::Builder::new()
+                .name("rcube-publish".into())
+                .spawn(move || publish_loop(&sh, &session, &halt, telemetry))
+                .map_err(|e| ServiceError::Options(format!("the publishing thread: {e}")))?
+        };
+        Ok(Service {
+            shared,
+            session,
+            publisher: Some(publisher),
+            halt,
+            _subscribers: subscribers,
+            _queryables: queryables,
+            _token: token,
+            warnings,
+            zid,
+        })
+    }
+
+    /// The service's counts now (what `stats` answers).
+    pub fn stats(&self) -> Value {
+        stats_json(&self.shared)
+    }
+
+    /// Whether the live session has ended (its duration, or a stop).
+    pub fn finished(&self) -> bool {
+        self.shared.live.finished()
+    }
+
+    pub fn live(&self) -> &Arc<LiveSession> {
+        &self.shared.live
+    }
+
+    /// Stop: the live session stops as `rcube run` does (the force ramps out, the compensation
+    /// is held, the device disabled); the service leaves the network; the summary.
+    pub fn stop(mut self) -> Result<Stopped, rcube_runtime::RuntimeError> {
+        self.halt.store(true, Ordering::Release);
+        if let Some(p) = self.publisher.take() {
+            let _ = p.join();
+        }
+        let stats = stats_json(&self.shared);
+        let Service { shared, session, _subscribers, _queryables, _token, .. } = self;
+        drop((_subscribers, _queryables, _token));
+        let _ = session.close().wait();
+        let live = shared.live.clone();
+        drop(shared);
+        let live = Arc::try_unwrap(live).map_err(|_| {
+            rcube_runtime::RuntimeError::Thread("the live session is still in use by a client of the service".into())
+        })?;
+        let output = live.stop()?;
+        let watchdog_trips = output.faults.iter().filter(|f| f.kind == FaultKind::Watchdog).count();
+        let mut summary = stats;
+        summary["watchdog_trips"] = json!(watchdog_trips);
+        Ok(Stopped { output, summary })
+    }
+}
+
+fn stats_json(sh: &Shared) -> Value {
+    let lease = lock(&sh.lease);
+    let holder = lease.holder(Instant::now()).map(str::to_string);
+    lock(&sh.stats).to_json(lease.changes, holder.as_deref())
+}
+
+/// The sender of a sample: its attachment's `sender=ID`, else the Zenoh session that stamped
+/// it, else anonymous.
+fn sender_of(s: &Sample) -> String {
+    let att = s.attachment().map(|a| a.to_bytes().into_owned());
+    let named = checks::sender(att.as_deref());
+    if named != checks::ANONYMOUS {
+        return named;
+    }
+    s.timestamp()
+        .and_then(|ts| {
+            let id = ts.get_id();
+            ZenohId::try_from(&id.to_le_bytes()[..id.size()]).ok()
+        })
+        .map_or(named, |z| z.to_string())
+}
+
+fn drop_cmd(sh: &Shared, key: &'static str, sender: &str, why: Dropped, message: &str) {
+    *lock(&sh.stats).dropped.entry(why).or_insert(0) += 1;
+    let holder = lock(&sh.lease).holder(Instant::now()).map(str::to_string);
+    let status = json!({
+        "key": key, "sender": sender, "accepted": false, "cause": why.name(), "message": message, "lease_holder": holder,
+    });
+    let _ = sh.status.put(status.to_string()).wait();
+}
+
+fn session_drop(e: &CommandError) -> Dropped {
+    Dropped::Session(e.cause)
+}
+
+/// One command: decoded, its frame and order checked, the lease, then the live session.
+fn command(sh: &Shared, key: &'static str, s: &Sample) {
+    *lock(&sh.stats).received.entry(key).or_insert(0) += 1;
+    let sender = sender_of(s);
+    let bytes = s.payload().to_bytes();
+    let now = Instant::now();
+    // Decode and check what needs no lease first: a malformed message is not a bid for it.
+    enum Cmd {
+        Force([f64; 3], Time),
+        Hold([f64; 3], Time),
+        Scene(String),
+        State(String),
+    }
+    let dev = sh.live.device().clone();
+    let to_world = |v: [f64; 3], f: Frame| -> [f64; 3] {
+        match f {
+            Frame::World => v,
+            Frame::Device => (dev.c_wr * Vector3::from(v)).into(),
+        }
+    };
+    let parsed = match key {
+        keys::SERVO_CF => msgs::decode::<WrenchStamped>(&bytes, "geometry_msgs/msg/WrenchStamped")
+            .map(|m| (checks::frame(&m.header.frame_id), m.header.frame_id, Cmd::Force(m.wrench.force.into(), m.header.stamp))),
+        keys::SERVO_CP => msgs::decode::<PoseStamped>(&bytes, "geometry_msgs/msg/PoseStamped")
+            .map(|m| (checks::frame(&m.header.frame_id), m.header.frame_id, Cmd::Hold(m.pose.position.into(), m.header.stamp))),
+        keys::SCENE => msgs::decode::<StringMsg>(&bytes, "std_msgs/msg/String")
+            .map(|m| (Some(Frame::World), String::new(), Cmd::Scene(m.data))),
+        _ => msgs::decode::<StringMsg>(&bytes, "std_msgs/msg/String")
+            .map(|m| (Some(Frame::World), String::new(), Cmd::State(m.data))),
+    };
+    let (frame, frame_id, cmd) = match parsed {
+        Ok(p) => p,
+        Err(e) => return drop_cmd(sh, key, &sender, Dropped::Malformed, &e.to_string()),
+    };
+    let Some(frame) = frame else {
+        return drop_cmd(
+            sh,
+            key,
+            &sender,
+            Dropped::WrongType,
+            &format!("frame_id {frame_id:?}: commands are in \"world\" or \"device\""),
+        );
+    };
+    if let Cmd::State(c) = &cmd {
+        if !info::STATE_COMMANDS.contains(&c.as_str()) {
+            let shown: String = c.chars().take(40).collect();
+            return drop_cmd(
+                sh,
+                key,
+                &sender,
+                Dropped::WrongType,
+                &format!("state_command {shown:?}: one of {}", info::STATE_COMMANDS.join(", ")),
+            );
+        }
+    }
+    let stamp = match &cmd {
+        Cmd::Force(_, t) | Cmd::Hold(_, t) => Some(*t),
+        _ => None,
+    };
+    if let Some(t) = stamp {
+        if !lock(&sh.order).in_order(&sender, key, t) {
+            return drop_cmd(
+                sh,
+                key,
+                &sender,
+                Dropped::OutOfOrder,
+                "stamped before the newest command already applied from this sender",
+            );
+        }
+    }
+    let leased = lock(&sh.lease).command(&sender, now);
+    if let Err(holder) = leased {
+        return drop_cmd(
+            sh,
+            key,
+            &sender,
+            Dropped::NotOwner,
+            &format!("the lease is held by {holder}: wait for it to lapse, or take it over"),
+        );
+    }
+    let result: Result<(), CommandError> = match cmd {
+        Cmd::Force(f, t) => sh.live.set_force(to_world(f, frame)).map(|seq| {
+            let mut p = lock(&sh.pending);
+            if p.len() > 1024 {
+                p.pop_front();
+            }
+            p.push_back((seq, t.secs()));
+        }),
+        Cmd::Hold(p, _) => sh.live.hold(to_world(p, frame), None, None),
+        Cmd::Scene(text) => sh.live.set_scene(&text, FieldParams::default(), PassivityPolicy::Refuse).map(|_| ()),
+        Cmd::State(c) => match c.as_str() {
+            "enable" | "resume" => sh.live.set_mode(Mode::Enabled),
+            "disable" => sh.live.set_mode(Mode::Disabled),
+            "pause" => sh.live.set_mode(Mode::Paused),
+            "clear" => sh.live.clear(),
+            "gravity_compensation_on" => sh.live.set_gravity_compensation(true),
+            "gravity_compensation_off" => sh.live.set_gravity_compensation(false),
+            _ => sh.live.release(),
+        },
+    };
+    match result {
+        Ok(()) => {
+            if let Some(t) = stamp {
+                lock(&sh.order).applied(&sender, key, t);
+            }
+            *lock(&sh.stats).applied.entry(key).or_insert(0) += 1;
+        }
+        Err(e) => drop_cmd(sh, key, &sender, session_drop(&e), &e.message),
+    }
+}
+
+fn answer(sh: &Shared, suffix: &'static str, q: &Query) {
+    let value = match suffix {
+        keys::INFO => info::info(
+            &sh.live,
+            &InfoArgs {
+                name: &sh.name,
+                publish_hz: sh.publish_hz,
+                lease_timeout: sh.lease_timeout,
+                telemetry: sh.telemetry,
+                backend: sh.live.backend(),
+            },
+        ),
+        keys::MODEL => info::model(sh.live.device(), &sh.live.state()),
+        keys::LEASE => {
+            let take = q.payload().map(|p| p.to_bytes().into_owned()).is_some_and(|b| b == b"take");
+            let sender = checks::sender(q.attachment().map(|a| a.to_bytes().into_owned()).as_deref());
+            let now = Instant::now();
+            let mut lease = lock(&sh.lease);
+            if take {
+                lease.take(&sender, now);
+            }
+            json!({"holder": lease.holder(now), "remaining_s": lease.remaining(now), "changes": lease.changes, "taken": take})
+        }
+        _ => stats_json(sh),
+    };
+    let _ = q.reply(q.key_expr().clone(), value.to_string()).encoding(Encoding::APPLICATION_JSON).wait();
+}
+
+fn declare<'a>(session: &'a Session, name: &str, suffix: &str, enc: Encoding) -> Option<Publisher<'a>> {
+    session
+        .declare_publisher(key(name, suffix))
+        .encoding(enc)
+        .congestion_control(CongestionControl::Drop)
+        .priority(Priority::RealTime)
+        .express(true)
+        .wait()
+        .ok()
+}
+
+/// The publishing thread: the latest state at the publish rate, on an absolute schedule; the
+/// servo_cf latencies as their ticks appear; the telemetry in batches.
+fn publish_loop(sh: &Shared, session: &Session, halt: &AtomicBool, mut telemetry: Option<rtrb::Consumer<TickRecord>>) {
+    let cdr = Encoding::APPLICATION_CDR;
+    let names =
+        [keys::MEASURED_CP, keys::MEASURED_CV, keys::MEASURED_CF, keys::MEASURED_JS, keys::OPERATING_STATE, keys::BUTTONS];
+    let pubs: Vec<Option<Publisher>> = names.iter().map(|n| declare(session, &sh.name, n, cdr.clone())).collect();
+    let tele = telemetry.as_ref().and(declare(session, &sh.name, keys::TELEMETRY, Encoding::APPLICATION_JSON));
+    let mut batch: Vec<TickRecord> = Vec::with_capacity(rcube_runtime::record::BATCH);
+    let period = Duration::from_secs_f64(1.0 / sh.publish_hz);
+    let dev = sh.live.device().clone();
+    let mut next = Instant::now();
+    let mut last_tick = None;
+    while !halt.load(Ordering::Acquire) {
+        next += period;
+        let now = Instant::now();
+        if next > now {
+            std::thread::sleep(next - now);
+        } else if now - next > 10 * period {
+            next = now; // after a stall, do not burst to catch up
+        }
+        let st = sh.live.state();
+        if st.written_ns == 0 {
+            continue;
+        }
+        settle_latencies(sh, &st);
+        if let (Some(ring), Some(p)) = (telemetry.as_mut(), tele.as_ref()) {
+            while let Ok(r) = ring.pop() {
+                batch.push(r);
+                if batch.len() == rcube_runtime::record::BATCH {
+                    let _ = p.put(TickRecord::batch_json(&batch).to_string()).wait();
+                    batch.clear();
+                }
+            }
+        }
+        if last_tick == Some(st.rec.tick) {
+            if sh.live.finished() {
+                break;
+            }
+            continue;
+        }
+        last_tick = Some(st.rec.tick);
+        let t = publish::stamp(&st, sh.offset);
+        let payloads = [
+            msgs::encode(&publish::measured_cp(&st, t)),
+            msgs::encode(&publish::measured_cv(&st, t)),
+            msgs::encode(&publish::measured_cf(&st, t)),
+            msgs::encode(&publish::measured_js(&st, t)),
+            msgs::encode(&publish::operating_state(&st, t)),
+            msgs::encode(&publish::buttons(&dev, &st, t)),
+        ];
+        let mut stats = lock(&sh.stats);
+        for ((name, p), payload) in names.iter().zip(&pubs).zip(payloads) {
+            match p.as_ref().map(|p| p.put(payload).wait()) {
+                Some(Ok(())) => *stats.sent.entry(name).or_insert(0) += 1,
+                _ => stats.publish_errors += 1,
+            }
+        }
+    }
+}
+
+/// The servo_cf updates the loop has applied: their latency from the put's stamp to the first
+/// torque written with them (same host clocks; others are not counted).
+fn settle_latencies(sh: &Shared, st: &rcube_runtime::live::LiveState) {
+    let mut pending = lock(&sh.pending);
+    while let Some(&(seq, stamp)) = pending.front() {
+        if seq > st.external_seq || st.external_seq == u64::MAX {
+            break;
+        }
+        pending.pop_front();
+        if seq == st.external_seq {
+            let latency = st.external_applied_ns as f64 * 1e-9 + sh.offset - stamp;
+            if (0.0..1.0).contains(&latency) {
+                lock(&sh.stats).command_latency.add(latency);
+            }
+        }
+    }
+}

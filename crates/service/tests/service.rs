@@ -1,0 +1,310 @@
+//! The service over a real Zenoh session on loopback, with a Rust client in the same process (a
+//! second Zenoh session connected to the service's endpoint): every state key arrives and
+//! decodes, commands act, queries answer, the lease holds one commander at a time, and every
+//! class of bad message is dropped and counted.
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use rcube_model::Device;
+use rcube_runtime::live;
+use rcube_runtime::session::{Backend, SessionConfig};
+use rcube_runtime::{HandScript, TwinConfig};
+use rcube_service::msgs::{self, Header, JointState, Joy, OperatingState, PoseStamped, StringMsg, Time, Wrench, WrenchStamped};
+use rcube_service::{keys, Service, ServiceOptions};
+use serde_json::Value;
+use zenoh::{Config, Session, Wait};
+
+/// The tests run one at a time: each runs a servo in real time, and two cores shared by three
+/// loops and their clients would make them late.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+fn service(hand: &str, name: &str) -> (Service, String) {
+    let dev = Arc::new(Device::prototype());
+    let mut cfg = SessionConfig::new(&dev);
+    cfg.duration = 60.0;
+    cfg.servo.rate_hz = 1000.0;
+    cfg.safety.max_stall = 0.5;
+    cfg.safety.overrun_fraction = 0.9;
+    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() }));
+    let live = Arc::new(live::start(dev, cfg).unwrap());
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let mut o = ServiceOptions::new(name);
+    o.listen = vec![endpoint.clone()];
+    (Service::start(live, &o).unwrap(), endpoint)
+}
+
+fn client(endpoint: &str) -> Session {
+    let mut c = Config::default();
+    for (k, v) in [
+        ("mode", "\"peer\"".to_string()),
+        ("scouting/multicast/enabled", "false".into()),
+        ("scouting/gossip/enabled", "false".into()),
+        ("listen/endpoints", "[]".into()),
+        ("connect/endpoints", format!("[\"{endpoint}\"]")),
+    ] {
+        c.insert_json5(k, &v).unwrap();
+    }
+    let s = zenoh::open(c).wait().unwrap();
+    // Declarations travel asynchronously: give the link a moment.
+    std::thread::sleep(Duration::from_millis(300));
+    s
+}
+
+fn query(s: &Session, key: &str, payload: Option<&str>, sender: &str) -> Value {
+    let mut g = s.get(key).timeout(Duration::from_secs(3)).attachment(format!("sender={sender}").into_bytes());
+    if let Some(p) = payload {
+        g = g.payload(p.to_string());
+    }
+    let replies = g.wait().unwrap();
+    let r = replies.recv().expect("a reply");
+    let bytes = r.result().expect("an answer").payload().to_bytes().into_owned();
+    serde_json::from_slice(&bytes).unwrap()
+}
+
+fn put(s: &Session, key: &str, payload: Vec<u8>, sender: &str) {
+    s.put(key, payload).attachment(format!("sender={sender}").into_bytes()).wait().unwrap();
+}
+
+fn now() -> Time {
+    Time::from_secs(std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs_f64())
+}
+
+fn wrench(f: [f64; 3], frame: &str, stamp: Time) -> Vec<u8> {
+    msgs::encode(&WrenchStamped {
+        header: Header { stamp, frame_id: frame.into() },
+        wrench: Wrench { force: f.into(), ..Wrench::default() },
+    })
+}
+
+fn string(s: &str) -> Vec<u8> {
+    msgs::encode(&StringMsg { data: s.into() })
+}
+
+/// Every (key, payload) received, in order.
+type Received = Arc<Mutex<Vec<(String, Vec<u8>)>>>;
+
+/// The payloads on each of `suffixes`.
+fn listen(s: &Session, name: &str, suffixes: &[&'static str]) -> (Received, Vec<zenoh::pubsub::Subscriber<()>>) {
+    let got = Arc::new(Mutex::new(Vec::new()));
+    let subs = suffixes
+        .iter()
+        .map(|suffix| {
+            let got = got.clone();
+            s.declare_subscriber(keys::key(name, suffix))
+                .callback(move |sample| {
+                    let k = sample.key_expr().as_str().to_string();
+                    got.lock().unwrap().push((k, sample.payload().to_bytes().into_owned()));
+                })
+                .wait()
+                .unwrap()
+        })
+        .collect();
+    (got, subs)
+}
+
+fn latest(got: &Mutex<Vec<(String, Vec<u8>)>>, key: &str) -> Option<Vec<u8>> {
+    got.lock().unwrap().iter().rev().find(|(k, _)| k == key).map(|(_, b)| b.clone())
+}
+
+#[test]
+fn every_state_key_arrives_and_commands_act() {
+    let _one = serial();
+    let name = "svc-round-trip";
+    let (svc, ep) = service("hold:press=2@1.0-30", name);
+    let c = client(&ep);
+    // Liveliness: the service is found by its token.
+    let alive: Vec<String> = c
+        .liveliness()
+        .get("rcube/*/alive")
+        .timeout(Duration::from_secs(2))
+        .wait()
+        .unwrap()
+        .iter()
+        .filter_map(|r| r.result().ok().map(|s| s.key_expr().as_str().to_string()))
+        .collect();
+    assert!(alive.contains(&keys::key(name, keys::ALIVE)), "{alive:?}");
+    let suffixes =
+        [keys::MEASURED_CP, keys::MEASURED_CV, keys::MEASURED_CF, keys::MEASURED_JS, keys::OPERATING_STATE, keys::BUTTONS];
+    let (got, _subs) = listen(&c, name, &suffixes);
+    // A force streamed at 200 Hz for 0.6 s, in the device frame.
+    let dev = svc.live().device().clone();
+    let f_r = [0.5, -0.3, 1.0];
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(1500) {
+        put(&c, &keys::key(name, keys::SERVO_CF), wrench(f_r, "device", now()), "rt-client");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let cf: WrenchStamped = msgs::decode(&latest(&got, &keys::key(name, keys::MEASURED_CF)).unwrap(), "w").unwrap();
+    let f_w = dev.c_wr * rcube_model::Vector3::from(f_r);
+    let applied: [f64; 3] = cf.wrench.force.into();
+    for i in 0..3 {
+        assert!((applied[i] - f_w[i]).abs() < 0.05, "applied {applied:?}, commanded {f_w:?} (W)");
+    }
+    assert_eq!(cf.header.frame_id, "world");
+    let cp: PoseStamped = msgs::decode(&latest(&got, &keys::key(name, keys::MEASURED_CP)).unwrap(), "p").unwrap();
+    let q = cp.pose.orientation;
+    assert!(((q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w) - 1.0).abs() < 1e-9);
+    let stamp_age = now().secs() - cp.header.stamp.secs();
+    assert!((0.0..0.5).contains(&stamp_age), "stamp {stamp_age} s old; {} {:?}", svc.stats(), svc.live().state().rec.tick);
+    let js: JointState = msgs::decode(&latest(&got, &keys::key(name, keys::MEASURED_JS)).unwrap(), "j").unwrap();
+    assert_eq!(js.name, ["theta1", "theta2", "theta3"]);
+    assert_eq!((js.position.len(), js.velocity.len(), js.effort.len()), (3, 3, 3));
+    let op: OperatingState = msgs::decode(&latest(&got, &keys::key(name, keys::OPERATING_STATE)).unwrap(), "o").unwrap();
+    assert_eq!((op.state.as_str(), op.is_homed), ("ENABLED", true));
+    let joy: Joy = msgs::decode(&latest(&got, &keys::key(name, keys::BUTTONS)).unwrap(), "b").unwrap();
+    assert_eq!(joy.buttons, [0, 1], "button 2 pressed from 1 s on, no presence switch");
+    let _ = msgs::decode::<rcube_service::msgs::TwistStamped>(&latest(&got, &keys::key(name, keys::MEASURED_CV)).unwrap(), "t")
+        .unwrap();
+    // Queries.
+    let info = query(&c, &keys::key(name, keys::INFO), None, "rt-client");
+    assert_eq!(info["format_version"], 1);
+    assert_eq!(info["name"], name);
+    assert_eq!(info["buttons"], 2);
+    assert!(
+        info["stiffness_passive_n_per_m"]["at_servo_rate"].as_f64().unwrap()
+            > info["stiffness_passive_n_per_m"]["at_publish_rate"].as_f64().unwrap() - 1e-9
+    );
+    let model = query(&c, &keys::key(name, keys::MODEL), None, "rt-client");
+    let m = &model["mass_matrix_kg_m2"];
+    assert!(m[0][0].as_f64().unwrap() > 0.0 && (m[0][1].as_f64().unwrap() - m[1][0].as_f64().unwrap()).abs() < 1e-12);
+    assert!(model["apparent_mass_w_kg"][2][2].as_f64().unwrap() > 0.0);
+    // State commands and a scene switch.
+    put(&c, &keys::key(name, keys::STATE_COMMAND), string("pause"), "rt-client");
+    let t0 = Instant::now();
+    loop {
+        let op: OperatingState = msgs::decode(&latest(&got, &keys::key(name, keys::OPERATING_STATE)).unwrap(), "o").unwrap();
+        if op.state == "PAUSED" {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(2), "not paused: {}", op.state);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    put(&c, &keys::key(name, keys::STATE_COMMAND), string("resume"), "rt-client");
+    put(&c, &keys::key(name, keys::SCENE), string("wall"), "rt-client");
+    std::thread::sleep(Duration::from_millis(300));
+    let sphere = "format_version = 1\nname = \"sphere\"\n[[object]]\ntype = \"sphere\"\ncenter_mm = [0, 0, -40]\nradius_mm = 10\nstiffness_n_per_m = 300\n";
+    put(&c, &keys::key(name, keys::SCENE), string(sphere), "rt-client");
+    std::thread::sleep(Duration::from_millis(300));
+    let stats = query(&c, &keys::key(name, keys::STATS), None, "rt-client");
+    // The wall (500 N/m) is not passive at 1 kHz: refused, counted as a bad scene; the sphere is.
+    assert_eq!(stats["commands_rejected"], 1, "{stats}");
+    assert_eq!(stats["rejected"]["bad_scene"], 1, "{stats}");
+    assert_eq!(stats["received"]["scene"], 2);
+    let box_scene = svc.live().params().scene;
+    assert!(svc.live().state().scene == box_scene);
+    let out = svc.stop().unwrap();
+    assert!(out.summary["messages_sent"].as_u64().unwrap() > 1000, "{}", out.summary);
+    // The force stopped long ago: its watchdog tripped once.
+    assert_eq!(out.summary["watchdog_trips"], 1, "{}", out.summary);
+}
+
+#[test]
+fn one_client_commands_at_a_time_and_bad_messages_are_dropped_and_counted() {
+    let _one = serial();
+    let name = "svc-lease";
+    let (svc, ep) = service("hold", name);
+    let a = client(&ep);
+    let b = client(&ep);
+    let (status, _s) = listen(&b, name, &[keys::STATUS]);
+    let cf = keys::key(name, keys::SERVO_CF);
+    put(&a, &cf, wrench([0.0, 0.0, 1.0], "world", now()), "alice");
+    std::thread::sleep(Duration::from_millis(100));
+    put(&b, &cf, wrench([0.0, 0.0, -1.0], "world", now()), "bob");
+    std::thread::sleep(Duration::from_millis(200));
+    let st = latest(&status, &keys::key(name, keys::STATUS)).expect("a status for bob");
+    let st: Value = serde_json::from_slice(&st).unwrap();
+    assert_eq!(
+        (st["cause"].as_str(), st["sender"].as_str(), st["lease_holder"].as_str()),
+        (Some("not_owner"), Some("bob"), Some("alice"))
+    );
+    assert_eq!(svc.live().params().external.unwrap().force, [0.0, 0.0, 1.0]);
+    // Bob takes over explicitly; alice is then the one refused.
+    let lease = query(&b, &keys::key(name, keys::LEASE), Some("take"), "bob");
+    assert_eq!(lease["holder"], "bob");
+    put(&b, &cf, wrench([0.0, 0.0, -1.0], "world", now()), "bob");
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(svc.live().params().external.unwrap().force, [0.0, 0.0, -1.0]);
+    // After 0.5 s of bob's silence the lease lapses and alice's command takes it.
+    std::thread::sleep(Duration::from_millis(700));
+    put(&a, &cf, wrench([0.0, 0.0, 0.5], "world", now()), "alice");
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(svc.live().params().external.unwrap().force, [0.0, 0.0, 0.5]);
+    // Each class of bad message from the holder: dropped, counted, nothing applied.
+    let t = now();
+    let mut trailing = wrench([0.0; 3], "world", t);
+    trailing.extend([1, 2, 3, 4, 5, 6, 7, 8]);
+    let bad: Vec<(&str, Vec<u8>)> = vec![
+        (keys::SERVO_CF, vec![1, 2, 3]),
+        (keys::SERVO_CF, trailing),
+        (keys::SERVO_CF, string("not a wrench")),
+        (keys::SERVO_CF, wrench([0.0; 3], "base_link", t)),
+        (keys::STATE_COMMAND, string("explode")),
+        (keys::SERVO_CF, wrench([f64::NAN, 0.0, 0.0], "world", t)),
+        (keys::SERVO_CF, wrench([0.0, 0.0, 1e9], "world", t)),
+        (keys::SERVO_CF, wrench([0.0, 0.0, 0.7], "world", Time { sec: t.sec - 10, nanosec: 0 })),
+        (
+            keys::SERVO_CP,
+            msgs::encode(&PoseStamped { header: Header { stamp: t, frame_id: "world".into() }, ..Default::default() }),
+        ),
+        (keys::SCENE, string("[[object]]\ntype = \"sphere\"\n")),
+    ];
+    for (k, p) in bad {
+        put(&a, &keys::key(name, k), p, "alice");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let stats = query(&a, &keys::key(name, keys::STATS), None, "alice");
+    let r = &stats["rejected"];
+    let counts: Vec<(&str, u64)> =
+        ["malformed", "wrong_type", "non_finite", "absurd", "out_of_order", "out_of_reach", "bad_scene", "not_owner"]
+            .iter()
+            .map(|c| (*c, r[c].as_u64().unwrap()))
+            .collect();
+    assert_eq!(
+        counts,
+        [
+            ("malformed", 3),
+            ("wrong_type", 2),
+            ("non_finite", 1),
+            ("absurd", 1),
+            ("out_of_order", 1),
+            ("out_of_reach", 1),
+            ("bad_scene", 1),
+            ("not_owner", 1)
+        ],
+        "{stats}"
+    );
+    assert_eq!(svc.live().params().external.unwrap().force, [0.0, 0.0, 0.5], "nothing bad was applied");
+    assert!(stats["lease_changes"].as_u64().unwrap() >= 3, "{stats}");
+    let out = svc.stop().unwrap();
+    assert_eq!(out.summary["commands_rejected"], 11, "{}", out.summary);
+}
+
+#[test]
+fn the_service_refuses_a_remote_endpoint_unless_allowed() {
+    let mut o = ServiceOptions::new("x");
+    o.listen = vec!["tcp/0.0.0.0:7447".into()];
+    let e = rcube_service::check_options(&o).unwrap_err().to_string();
+    assert!(e.contains("--allow-remote"), "{e}");
+    o.allow_remote = true;
+    let w = rcube_service::check_options(&o).unwrap();
+    assert!(w[0].contains("TLS"), "{w:?}");
+    o.allow_remote = false;
+    for bad in ["udp/127.0.0.1:1", "tcp/127.0.0.1", "tcp/127.0.0.1:x"] {
+        o.listen = vec![bad.into()];
+        assert!(rcube_service::check_options(&o).is_err(), "{bad}");
+    }
+    for (n, ok) in [("r-cube-prototype", true), ("R-CUBE", false), ("a/b", false), ("", false), ("-x", false)] {
+        assert_eq!(keys::check_name(n).is_ok(), ok, "{n}");
+    }
+    assert_eq!(keys::default_name("R-CUBE prototype (paper)"), "r-cube-prototype-paper");
+}

@@ -1,0 +1,274 @@
+"""The client of a running `rcube serve`: `rcube.connect(name)` gives the same `state()` and
+commands as a live session, plus `info()`, `model()` and the lease, over Zenoh (the
+`eclipse-zenoh` package: `pip install rcube[network]`).
+
+>>> import rcube
+>>> with rcube.connect("r-cube-prototype") as dev:      # tcp/127.0.0.1:7447 by default
+...     dev.set_force([0, 0, 1.0])                     # servo_cf, world frame
+...     print(dev.state()["position_w"], dev.info()["limits"]["max_force_n"])
+
+The key names, types and message layouts are the service's own (`rcube.live.SERVICE`,
+docs/SERVICE.md); payloads are ROS 2 messages in CDR, decoded by the package's native codec.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from . import _native
+from .live import SERVICE
+
+DEFAULT_ENDPOINT = SERVICE["default_listen"]
+TYPES = {k["suffix"]: k["type"] for k in SERVICE["keys"]}
+STATE_KEYS = [k["suffix"] for k in SERVICE["keys"] if k["role"] == "state" and k["type"] != "application/json"]
+
+
+def _zenoh():
+    try:
+        import zenoh
+    except ImportError as e:  # pragma: no cover - the extra is installed by make
+        raise ImportError("the rcube client needs eclipse-zenoh: pip install 'rcube[network]'") from e
+    return zenoh
+
+
+def zenoh_config(connect: str | list[str] = DEFAULT_ENDPOINT, listen: list[str] | None = None):
+    """A peer configuration with scouting off, connected to the service's endpoint."""
+    zenoh = _zenoh()
+    c = zenoh.Config()
+    c.insert_json5("mode", '"peer"')
+    c.insert_json5("scouting/multicast/enabled", "false")
+    c.insert_json5("scouting/gossip/enabled", "false")
+    c.insert_json5("listen/endpoints", json.dumps(listen or []))
+    c.insert_json5("connect/endpoints", json.dumps([connect] if isinstance(connect, str) else list(connect)))
+    return c
+
+
+def decode(key_suffix: str, payload: bytes) -> dict:
+    """A payload of one of the service's keys, decoded (JSON keys as they are)."""
+    ty = TYPES[key_suffix]
+    if ty == "application/json":
+        return json.loads(payload)
+    return json.loads(_native.cdr_decode(ty, bytes(payload)))
+
+
+def encode(ty: str, msg: dict) -> bytes:
+    return bytes(_native.cdr_encode(ty, json.dumps(msg, allow_nan=True)))
+
+
+def _stamp(t: float | None = None) -> dict:
+    t = time.time() if t is None else t
+    sec = int(t // 1)
+    return {"sec": sec, "nanosec": min(int(round((t - sec) * 1e9)), 999_999_999)}
+
+
+def list_services(connect: str = DEFAULT_ENDPOINT, timeout: float = 2.0) -> list[str]:
+    """The names of the services alive at `connect` (their `rcube/<name>/alive` tokens)."""
+    zenoh = _zenoh()
+    with zenoh.open(zenoh_config(connect)) as s:
+        time.sleep(0.2)
+        names = []
+        for r in s.liveliness().get("rcube/*/alive", timeout=timeout):
+            if r.ok is not None:
+                names.append(str(r.ok.key_expr).split("/")[1])
+        return sorted(set(names))
+
+
+class Client:
+    """A connection to one service (see the module's doc). Readers need nothing more; the first
+    command takes the service's command lease, which lapses 0.5 s after the last one."""
+
+    def __init__(self, name: str, connect: str = DEFAULT_ENDPOINT, timeout: float = 3.0, sender: str | None = None):
+        zenoh = _zenoh()
+        self.name = name
+        self._session = zenoh.open(zenoh_config(connect))
+        self.zid = str(self._session.zid())
+        self.sender = sender or f"py-{os.getpid()}-{self.zid[:8]}"
+        self._attachment = f"sender={self.sender}".encode()
+        self._lock = threading.Lock()
+        self._latest: dict[str, dict] = {}
+        self._received: dict[str, int] = {k: 0 for k in STATE_KEYS}
+        self._callbacks: dict[str, list[Callable]] = {}
+        self._subs = [self._session.declare_subscriber(self.key(k), self._on_sample) for k in STATE_KEYS + ["status"]]
+        self.status: list[dict] = []
+        deadline = time.monotonic() + timeout
+        while not self._latest.get("measured_cp"):
+            if time.monotonic() > deadline:
+                self.close()
+                raise OSError(f"no rcube service {name!r} answers at {connect} (within {timeout} s): is `rcube serve` running?")
+            time.sleep(0.005)
+
+    def key(self, suffix: str) -> str:
+        return f"rcube/{self.name}/{suffix}"
+
+    def _on_sample(self, sample) -> None:
+        suffix = str(sample.key_expr).rsplit("/", 1)[-1]
+        try:
+            msg = decode(suffix, sample.payload.to_bytes())
+        except ValueError:
+            return
+        with self._lock:
+            if suffix == "status":
+                self.status.append(msg)
+                del self.status[:-100]
+            else:
+                self._latest[suffix] = msg
+                self._received[suffix] += 1
+            callbacks = list(self._callbacks.get(suffix, ()))
+        for cb in callbacks:
+            cb(msg)
+
+    def on(self, suffix: str, callback: Callable[[dict], None]) -> None:
+        """Call `callback(message)` for each message on a state key (on Zenoh's thread)."""
+        if suffix not in STATE_KEYS + ["status"]:
+            raise ValueError(f"no state key {suffix!r}: use one of {', '.join(STATE_KEYS)}")
+        with self._lock:
+            self._callbacks.setdefault(suffix, []).append(callback)
+
+    @property
+    def received(self) -> dict[str, int]:
+        with self._lock:
+            return dict(self._received)
+
+    def latest(self, suffix: str) -> dict | None:
+        with self._lock:
+            return self._latest.get(suffix)
+
+    def state(self) -> dict:
+        """The latest of each state key, gathered: position_w, orientation_xyzw, velocity_w, force_w
+        (applied to the hand after safety), theta, dtheta, torque, state, is_homed, is_busy,
+        faults, buttons, presence (None without a switch), stamp (s, the tick's)."""
+        with self._lock:
+            m = dict(self._latest)
+        cp, cv, cf, js = m.get("measured_cp"), m.get("measured_cv"), m.get("measured_cf"), m.get("measured_js")
+        op, joy = m.get("operating_state"), m.get("buttons")
+        v = lambda d: np.array([d["x"], d["y"], d["z"]], dtype=float)  # noqa: E731
+        n = self.info_cached().get("buttons", 0) if joy else 0
+        return {
+            "stamp": cp["header"]["stamp"]["sec"] + cp["header"]["stamp"]["nanosec"] * 1e-9 if cp else None,
+            "position_w": v(cp["pose"]["position"]) if cp else None,
+            "orientation_xyzw": np.array([cp["pose"]["orientation"][k] for k in "xyzw"]) if cp else None,
+            "velocity_w": v(cv["twist"]["linear"]) if cv else None,
+            "force_w": v(cf["wrench"]["force"]) if cf else None,
+            "theta": np.array(js["position"]) if js else None,
+            "dtheta": np.array(js["velocity"]) if js else None,
+            "torque": np.array(js["effort"]) if js else None,
+            "state": op["state"] if op else None,
+            "is_homed": op["is_homed"] if op else None,
+            "is_busy": op["is_busy"] if op else None,
+            "faults": op["faults"] if op else None,
+            "buttons": [b == 1 for b in joy["buttons"][:n]] if joy else None,
+            "presence": (joy["buttons"][n] == 1 if len(joy["buttons"]) > n else None) if joy else None,
+        }
+
+    # -- commands -----------------------------------------------------------------------------
+    def _put(self, suffix: str, payload: bytes) -> None:
+        self._session.put(self.key(suffix), payload, attachment=self._attachment)
+
+    def set_force(self, force, frame: str = "world", stamp: float | None = None) -> None:
+        """servo_cf: a force on the hand (N) in "world" or "device", added to the scene's; send it
+        again within the watchdog's timeout (50 ms), or it ramps out."""
+        f = [float(x) for x in np.asarray(force, dtype=float).reshape(3)]
+        msg = {"header": {"stamp": _stamp(stamp), "frame_id": frame},
+               "wrench": {"force": dict(zip("xyz", f)), "torque": {"x": 0.0, "y": 0.0, "z": 0.0}}}
+        self._put("servo_cf", encode(TYPES["servo_cf"], msg))
+
+    def hold(self, target, frame: str = "world", stamp: float | None = None) -> None:
+        """servo_cp: hold the handle at a point (m, absolute) through a spring."""
+        p = [float(x) for x in np.asarray(target, dtype=float).reshape(3)]
+        msg = {"header": {"stamp": _stamp(stamp), "frame_id": frame},
+               "pose": {"position": dict(zip("xyz", p)), "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}}
+        self._put("servo_cp", encode(TYPES["servo_cp"], msg))
+
+    def set_scene(self, scene: str) -> None:
+        """A shipped scene's name, or a scene file's text (a path is read here and sent as text)."""
+        if scene.endswith(".toml") and os.path.isfile(scene):
+            with open(scene) as f:
+                scene = f.read()
+        self._put("scene", encode(TYPES["scene"], {"data": scene}))
+
+    def state_command(self, command: str) -> None:
+        if command not in SERVICE["state_commands"]:
+            raise ValueError(f"state command {command!r}: one of {', '.join(SERVICE['state_commands'])}")
+        self._put("state_command", encode(TYPES["state_command"], {"data": command}))
+
+    def enable(self) -> None:
+        self.state_command("enable")
+
+    def disable(self) -> None:
+        self.state_command("disable")
+
+    def pause(self) -> None:
+        self.state_command("pause")
+
+    def resume(self) -> None:
+        self.state_command("resume")
+
+    def clear(self) -> None:
+        self.state_command("clear")
+
+    def release(self) -> None:
+        self.state_command("release")
+
+    def set_gravity_compensation(self, on: bool) -> None:
+        self.state_command("gravity_compensation_on" if on else "gravity_compensation_off")
+
+    # -- queries ------------------------------------------------------------------------------
+    def _query(self, suffix: str, payload: bytes | None = None, timeout: float = 3.0) -> dict:
+        kw = {"attachment": self._attachment, "timeout": timeout}
+        if payload is not None:
+            kw["payload"] = payload
+        for r in self._session.get(self.key(suffix), **kw):
+            if r.ok is not None:
+                return json.loads(r.ok.payload.to_bytes())
+        raise OSError(f"rcube service {self.name!r} did not answer {suffix}")
+
+    def info(self) -> dict:
+        """The device: limits, workspace, rates, frames, buttons, passive stiffness, keys."""
+        self._info = self._query("info")
+        return self._info
+
+    def info_cached(self) -> dict:
+        if getattr(self, "_info", None) is None:
+            self.info()
+        return self._info
+
+    def model(self) -> dict:
+        """At the current pose: θ, the mass matrix, the Jacobian, the apparent mass at the hand."""
+        return self._query("model")
+
+    def lease(self) -> dict:
+        return self._query("lease")
+
+    def take_lease(self) -> dict:
+        """Take the command lease over from whoever holds it."""
+        return self._query("lease", b"take")
+
+    def stats(self) -> dict:
+        return self._query("stats")
+
+    def close(self) -> None:
+        if not self._session.is_closed():
+            self._session.close()
+
+    def __enter__(self) -> Client:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def connect(name: str | None = None, connect: str = DEFAULT_ENDPOINT, timeout: float = 3.0, sender: str | None = None) -> Client:
+    """Connect to the service `name` at the endpoint `connect`; without a name, to the only one
+    alive there."""
+    if name is None:
+        names = list_services(connect, timeout=min(timeout, 2.0))
+        if len(names) != 1:
+            raise OSError(f"{len(names)} rcube services at {connect} ({', '.join(names) or 'none'}): name one")
+        name = names[0]
+    return Client(name, connect, timeout, sender)
