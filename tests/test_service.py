@@ -1,0 +1,319 @@
+"""The Zenoh service over a real session on loopback, with the Python client: every state key
+decodes with an independent ROS 2 implementation (rosbags), commands encoded by rosbags act, a
+client that joins late receives continuously, the lease and its takeover, the watchdog when
+commands stop, button presses reaching a client, `rcube serve` / `list` / `echo` as a user runs
+them, and the service refusing, then serving, an endpoint across two network namespaces."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+
+import numpy as np
+import pytest
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+import rcube
+from rcube import _native
+from rcube.client import Client, encode
+from rcube.live import SERVICE
+
+RCUBE = [sys.executable, "-m", "rcube"]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@contextmanager
+def serving(hand="hold", rate=1000, name="py-svc", publish_hz=1000, **opts):
+    """A service on the prototype's twin, in this process, on a free loopback port."""
+    dev = rcube.Device.prototype()
+    s = rcube.Session(dev, hand=hand, rate=rate, duration=120, keep_telemetry=False,
+                      safety={"max_stall": 0.5, "overrun_fraction": 0.9})
+    cfg = s.runtime_config(realtime=True)
+    cfg.pop("schedule", None)
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    o = {"name": name, "listen": [ep], "publish_hz": publish_hz, **opts}
+    svc = _native.Service(dev._n, json.dumps(cfg), json.dumps(o))
+    try:
+        yield svc, ep, name
+    finally:
+        svc.stop()
+
+
+@pytest.fixture(scope="module")
+def typestore():
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    crtk = "std_msgs/Header header\nstring state\nbool is_homed\nbool is_busy\n"
+    types = get_types_from_msg(crtk, "crtk_msgs/msg/OperatingState")
+    types.update(get_types_from_msg(SERVICE["operating_state_msg"], "rcube_msgs/msg/OperatingState"))
+    ts.register(types)
+    return ts
+
+
+def test_every_state_key_decodes_with_rosbags_and_a_rosbags_command_acts(typestore):
+    import zenoh
+
+    from rcube.client import zenoh_config
+
+    with serving(hand="hold:press=1@0.0-100") as (svc, ep, name):
+        raw: dict[str, bytes] = {}
+        with zenoh.open(zenoh_config(ep)) as z:
+            for k in SERVICE["keys"]:
+                if k["role"] == "state" and k["type"] != "application/json":
+                    z.declare_subscriber(f"rcube/{name}/{k['suffix']}", lambda s, k=k["suffix"]: raw.__setitem__(k, s.payload.to_bytes()))
+            time.sleep(0.5)
+            # A WrenchStamped encoded by rosbags, streamed, in the device frame.
+            T = typestore.types
+            f_r = np.array([0.3, 0.2, -0.8])
+            for _ in range(150):
+                t = time.time()
+                msg = T["geometry_msgs/msg/WrenchStamped"](
+                    header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=int(t), nanosec=int(t % 1 * 1e9)),
+                                                    frame_id="device"),
+                    wrench=T["geometry_msgs/msg/Wrench"](force=T["geometry_msgs/msg/Vector3"](x=f_r[0], y=f_r[1], z=f_r[2]),
+                                                         torque=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)))
+                z.put(f"rcube/{name}/servo_cf", bytes(typestore.serialize_cdr(msg, "geometry_msgs/msg/WrenchStamped")),
+                      attachment=b"sender=rosbags")
+                time.sleep(0.005)
+            got = dict(raw)
+        de = typestore.deserialize_cdr
+        cf = de(got["measured_cf"], "geometry_msgs/msg/WrenchStamped")
+        c_wr = rcube.Device.prototype().C_WR
+        applied = np.array([cf.wrench.force.x, cf.wrench.force.y, cf.wrench.force.z])
+        assert np.allclose(applied, c_wr @ f_r, atol=0.05), (applied, c_wr @ f_r)
+        assert cf.header.frame_id == "world"
+        cp = de(got["measured_cp"], "geometry_msgs/msg/PoseStamped")
+        st = svc.state()
+        assert np.allclose([cp.pose.position.x, cp.pose.position.y, cp.pose.position.z], st["position_w"], atol=1e-3)
+        assert abs(time.time() - (cp.header.stamp.sec + cp.header.stamp.nanosec * 1e-9)) < 0.5
+        q = cp.pose.orientation
+        assert abs(q.x**2 + q.y**2 + q.z**2 + q.w**2 - 1) < 1e-9
+        de(got["measured_cv"], "geometry_msgs/msg/TwistStamped")
+        js = de(got["measured_js"], "sensor_msgs/msg/JointState")
+        assert list(js.name) == SERVICE["joint_names"] and len(js.effort) == 3
+        joy = de(got["buttons"], "sensor_msgs/msg/Joy")
+        assert list(joy.buttons) == [1, 0]
+        op = de(got["operating_state"], "rcube_msgs/msg/OperatingState")
+        assert (op.state, op.is_homed, list(op.faults)) == ("ENABLED", True, [])
+        # A CRTK reader reads the same payload's first four fields.
+        crtk = de(got["operating_state"][: len(got["operating_state"]) - 4], "crtk_msgs/msg/OperatingState")
+        assert crtk.state == "ENABLED"
+        assert svc.stats()["received"]["servo_cf"] == 150
+
+
+def test_a_client_that_joins_late_receives_continuously():
+    with serving(publish_hz=1000) as (svc, ep, name):
+        time.sleep(2.0)
+        stamps = []
+        with Client(name, ep) as c:
+            c.on("measured_cp", lambda m: stamps.append(m["header"]["stamp"]["sec"] + m["header"]["stamp"]["nanosec"] * 1e-9))
+            time.sleep(3.0)
+            n = len(stamps)
+        gaps = np.diff(stamps)
+        assert n > 0.9 * 3000, n
+        assert gaps.max() < 0.05, f"a gap of {gaps.max() * 1e3:.1f} ms"
+        assert svc.finished() is False
+
+
+def test_the_client_state_commands_queries_and_watchdog():
+    with serving() as (svc, ep, name), Client(name, ep) as c:
+        info = c.info()
+        assert info["format_version"] == SERVICE["info_format"] and info["name"] == name
+        assert info["limits"]["max_force_n"] == 4.0
+        model = c.model()
+        m = np.array(model["mass_matrix_kg_m2"])
+        assert np.allclose(m, m.T) and np.all(np.linalg.eigvalsh(m) > 0)
+        for _ in range(100):
+            c.set_force([0.0, 1.0, 0.0])
+            time.sleep(0.005)
+        st = c.state()
+        assert np.allclose(st["force_w"], [0, 1, 0], atol=0.05), st["force_w"]
+        assert st["state"] == "ENABLED" and st["buttons"] == [False, False] and st["presence"] is None
+        # Commands stop: after the 50 ms timeout the force ramps out over 100 ms.
+        time.sleep(0.3)
+        assert np.linalg.norm(c.state()["force_w"]) < 0.05
+        # A hold pulls the handle toward a point 8 mm away; the scripted hand holds it at the
+        # centre with its arm's 300 N/m, so the two springs settle at 200/(200+300) of the way.
+        centre = np.array(info["workspace"]["centre_w_m"])
+        c.hold(centre + [0.008, 0.0, 0.0])
+        deadline = time.monotonic() + 3
+        k = info["hold"]["stiffness_n_per_m"]
+        while np.linalg.norm(c.state()["position_w"] - centre - [0.008 * k / (k + 300.0), 0, 0]) > 0.0003:
+            assert time.monotonic() < deadline, c.state()["position_w"] - centre
+            time.sleep(0.02)
+        c.release()
+        c.pause()
+        time.sleep(0.2)
+        assert c.state()["state"] == "PAUSED"
+        c.resume()
+        time.sleep(0.2)
+        assert c.state()["state"] == "ENABLED"
+        stats = c.stats()
+        assert stats["commands_rejected"] == 0, stats
+    assert svc.finished() is True  # the service stopped with the block
+
+
+def test_one_client_commands_at_a_time_until_another_takes_over():
+    with serving() as (svc, ep, name), Client(name, ep, sender="first") as a, Client(name, ep, sender="second") as b:
+        a.set_force([0, 0, 0.5])
+        time.sleep(0.1)
+        b.set_force([0, 0, -0.5])
+        time.sleep(0.2)
+        refused = [s for s in b.status if s["sender"] == "second"]
+        assert refused and refused[-1]["cause"] == "not_owner" and refused[-1]["lease_holder"] == "first", b.status
+        assert b.take_lease()["holder"] == "second"
+        for _ in range(40):
+            b.set_force([0, 0, -0.5])
+            time.sleep(0.005)
+        assert b.state()["force_w"][2] == pytest.approx(-0.5, abs=0.05)
+        a.set_force([0, 0, 0.5])
+        time.sleep(0.2)
+        assert [s["cause"] for s in a.status if s["sender"] == "first"][-1:] == ["not_owner"]
+        assert svc.stats()["lease_changes"] >= 2
+
+
+def test_button_presses_from_a_hand_script_reach_a_client():
+    with serving(hand="hold:press=1@1.0-1.5,press=2@2.0-2.2") as (svc, ep, name), Client(name, ep) as c:
+        seen = []
+        c.on("buttons", lambda m: seen.append((m["header"]["stamp"]["sec"] + m["header"]["stamp"]["nanosec"] * 1e-9,
+                                               tuple(m["buttons"]))))
+        time.sleep(2.6)
+        states = [b for _, b in seen]
+        edges = [states[i] for i in range(1, len(states)) if states[i] != states[i - 1]]
+        assert edges[:4] == [(1, 0), (0, 0), (0, 1), (0, 0)], edges
+        t_press = [t for (t, b), (_, p) in zip(seen[1:], seen) if b == (0, 1) and p == (0, 0)][0]
+        t_release = [t for (t, b), (_, p) in zip(seen[1:], seen) if b == (0, 0) and p == (0, 1)][0]
+        assert t_release - t_press == pytest.approx(0.2, abs=0.01)
+
+
+def test_live_session_commands_that_are_refused_raise_with_their_cause():
+    with rcube.Session(hand="hold", rate=1000, duration=30).start() as live:
+        for bad, cause in [([np.nan, 0, 0], "non_finite"), ([0, 0, 1e6], "absurd")]:
+            with pytest.raises(ValueError) as e:
+                live.set_force(bad)
+            assert e.value.cause == cause
+        with pytest.raises(ValueError) as e:
+            live.hold([1.0, 1.0, 1.0])
+        assert e.value.cause == "out_of_reach"
+        with pytest.raises(ValueError) as e:
+            live.set_scene("no-such-scene")
+        assert e.value.cause == "bad_scene"
+        with pytest.raises(ValueError, match="one of"):
+            live.set_mode("flying")
+        assert live.state()["state"] == "ENABLED"
+    assert live.summary["ticks"] > 0
+
+
+def _serve(*args, port):
+    return subprocess.Popen(RCUBE + ["serve", "--rate", "1000", "--listen", f"tcp/127.0.0.1:{port}", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_rcube_serve_list_echo_and_sigterm():
+    port = free_port()
+    p = _serve("--hand", "hold:press=2@0-100", "--json", port=port)
+    try:
+        ep = f"tcp/127.0.0.1:{port}"
+        deadline = time.monotonic() + 15
+        while True:
+            r = subprocess.run(RCUBE + ["list", "--connect", ep], capture_output=True, text=True)
+            if r.returncode == 0 or time.monotonic() > deadline:
+                break
+            time.sleep(0.3)
+        assert r.stdout.split() == ["r-cube-prototype"], (r.stdout, r.stderr)
+        e = subprocess.run(RCUBE + ["echo", "buttons", "--connect", ep, "--count", "2"], capture_output=True, text=True, timeout=30)
+        assert e.returncode == 0, e.stderr
+        docs = [d for d in e.stdout.split("---") if d.strip()]
+        assert len(docs) == 2 and "buttons:\n- 0\n- 1" in docs[0], e.stdout
+        with Client("r-cube-prototype", ep) as c:
+            for _ in range(20):
+                c.set_force([0, 0, 1.0])
+                time.sleep(0.005)
+            c._put("servo_cf", b"\x00\x01\x00\x00garbage")
+            time.sleep(0.2)
+    finally:
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=30)
+    assert p.returncode == 0, err
+    s = json.loads(out)
+    assert s["session"]["interrupted"] is True
+    assert s["service"]["received"]["servo_cf"] == 21 and s["service"]["rejected"]["malformed"] == 1
+    assert s["service"]["watchdog_trips"] == 1 and s["service"]["messages_sent"] > 100
+    assert "stopped by SIGTERM" in err
+
+
+def test_rcube_serve_refuses_a_remote_endpoint_and_bad_options():
+    r = subprocess.run(RCUBE + ["serve", "--listen", "tcp/0.0.0.0:7999"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2 and "--allow-remote" in r.stderr, r.stderr
+    r = subprocess.run(RCUBE + ["serve", "--name", "Bad Name"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2 and "service name" in r.stderr, r.stderr
+
+
+def _ns(*cmd):
+    subprocess.run(["ip", *cmd], check=True, capture_output=True)
+
+
+@pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None, reason="network namespaces need root and ip")
+def test_across_two_network_namespaces_the_endpoint_needs_the_flag(tmp_path):
+    """The service in one namespace, a client in another, joined by a veth pair: the service
+    refuses the veth address without --allow-remote, and serves it with the flag."""
+    tag = f"{os.getpid() % 10000}"
+    a, b = f"rcsvc{tag}", f"rccli{tag}"
+    va, vb = f"vs{tag}", f"vc{tag}"
+    try:
+        _ns("netns", "add", a)
+        _ns("netns", "add", b)
+        _ns("link", "add", va, "type", "veth", "peer", "name", vb)
+        _ns("link", "set", va, "netns", a)
+        _ns("link", "set", vb, "netns", b)
+        _ns("-n", a, "addr", "add", "10.231.0.1/24", "dev", va)
+        _ns("-n", b, "addr", "add", "10.231.0.2/24", "dev", vb)
+        for ns, dev in ((a, va), (b, vb)):
+            _ns("-n", ns, "link", "set", dev, "up")
+            _ns("-n", ns, "link", "set", "lo", "up")
+        ep = "tcp/10.231.0.1:7447"
+        base = ["ip", "netns", "exec", a, *RCUBE, "serve", "--rate", "1000", "--listen", ep]
+        r = subprocess.run(base, capture_output=True, text=True, timeout=30)
+        assert r.returncode == 2 and "not loopback" in r.stderr, r.stderr
+        p = subprocess.Popen(base + ["--allow-remote", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            client = (
+                "import rcube, time\n"
+                f"c = rcube.connect('r-cube-prototype', {ep!r}, timeout=15)\n"
+                "for _ in range(50):\n    c.set_force([0, 0, 1.0]); time.sleep(0.005)\n"
+                "print(round(float(c.state()['force_w'][2]), 2), c.info()['name'])\nc.close()\n"
+            )
+            r = subprocess.run(["ip", "netns", "exec", b, sys.executable, "-c", client], capture_output=True, text=True, timeout=60)
+            assert r.returncode == 0, r.stderr
+            assert r.stdout.split() == ["1.0", "r-cube-prototype"], r.stdout
+        finally:
+            p.send_signal(signal.SIGTERM)
+            out, err = p.communicate(timeout=30)
+        assert "anyone who reaches this endpoint" in err, err
+        assert json.loads(out)["service"]["received"]["servo_cf"] == 50
+    finally:
+        for ns in (a, b):
+            subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+
+
+def test_the_codec_round_trips_and_refuses_bad_payloads():
+    msg = {"header": {"stamp": {"sec": 3, "nanosec": 4}, "frame_id": "world"},
+           "wrench": {"force": {"x": 1.0, "y": 2.0, "z": 3.0}, "torque": {"x": 0.0, "y": 0.0, "z": 0.0}}}
+    b = encode("geometry_msgs/msg/WrenchStamped", msg)
+    assert json.loads(_native.cdr_decode("geometry_msgs/msg/WrenchStamped", b)) == msg
+    for bad in (b"", b"\x00\x00\x00\x00" + b[4:], b[:10], b + b"\x00" * 8):
+        with pytest.raises(ValueError):
+            _native.cdr_decode("geometry_msgs/msg/WrenchStamped", bad)
+    with pytest.raises(ValueError, match="no message type"):
+        _native.cdr_decode("geometry_msgs/msg/Nope", b)
