@@ -71,7 +71,10 @@ def test_every_state_key_decodes_with_rosbags_and_a_rosbags_command_acts(typesto
         with zenoh.open(zenoh_config(ep)) as z:
             for k in SERVICE["keys"]:
                 if k["role"] == "state" and k["type"] != "application/json":
-                    z.declare_subscriber(f"rcube/{name}/{k['suffix']}", lambda s, k=k["suffix"]: raw.__setitem__(k, s.payload.to_bytes()))
+                    def keep(sample, k=k["suffix"]):
+                        raw[k] = sample.payload.to_bytes()
+
+                    z.declare_subscriber(f"rcube/{name}/{k['suffix']}", keep)
             time.sleep(0.5)
             # A WrenchStamped encoded by rosbags, streamed, in the device frame.
             T = typestore.types
@@ -232,7 +235,8 @@ def test_rcube_serve_list_echo_and_sigterm():
                 break
             time.sleep(0.3)
         assert r.stdout.split() == ["r-cube-prototype"], (r.stdout, r.stderr)
-        e = subprocess.run(RCUBE + ["echo", "buttons", "--connect", ep, "--count", "2"], capture_output=True, text=True, timeout=30)
+        e = subprocess.run(RCUBE + ["echo", "buttons", "--connect", ep, "--count", "2"],
+                           capture_output=True, text=True, timeout=30)
         assert e.returncode == 0, e.stderr
         docs = [d for d in e.stdout.split("---") if d.strip()]
         assert len(docs) == 2 and "buttons:\n- 0\n- 1" in docs[0], e.stdout
@@ -294,7 +298,8 @@ def test_across_two_network_namespaces_the_endpoint_needs_the_flag(tmp_path):
                 "for _ in range(50):\n    c.set_force([0, 0, 1.0]); time.sleep(0.005)\n"
                 "print(round(float(c.state()['force_w'][2]), 2), c.info()['name'])\nc.close()\n"
             )
-            r = subprocess.run(["ip", "netns", "exec", b, sys.executable, "-c", client], capture_output=True, text=True, timeout=60)
+            r = subprocess.run(["ip", "netns", "exec", b, sys.executable, "-c", client],
+                               capture_output=True, text=True, timeout=60)
             assert r.returncode == 0, r.stderr
             assert r.stdout.split() == ["1.0", "r-cube-prototype"], r.stdout
         finally:
