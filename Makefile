@@ -41,7 +41,9 @@ test-python: $(BUILT)
 # loop in real time: first the machine's own floor (an empty loop on the same schedule, and a
 # probe of the stalls the machine inflicts on a busy thread), then 10 kHz for 60 s on the twin
 # (spring scene, a hand circling) with SCHED_FIFO, without it, and with SCHED_FIFO while a busy
-# loop keeps another core busy, each recorded as by default (the file is removed at the end).
+# loop keeps another core busy, each recorded as by default (the file is removed at the end);
+# last the network service: state and command latencies on loopback, and the loop with the
+# service and three clients against the loop without, in interleaved pairs.
 BENCH_RUN := $(BIN)/rcube run --scene spring --hand circle --rate 10000 --duration 60 --record target/bench-session.mcap --overwrite
 
 bench: $(BUILT)
@@ -57,6 +59,8 @@ bench: $(BUILT)
 	@echo "== servo loop, 10 kHz, 60 s, SCHED_FIFO requested, another core busy (a busy-loop process)"
 	$(PY) -c "while True: pass" & busy=$$!; trap 'kill $$busy' EXIT; $(BENCH_RUN)
 	rm -f target/bench-session.mcap
+	@echo "== the network service: latencies, and the loop with and without it (interleaved pairs of 20 s runs)"
+	$(BIN)/rcube bench-service
 
 build: $(BUILT)
 

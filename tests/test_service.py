@@ -322,3 +322,18 @@ def test_the_codec_round_trips_and_refuses_bad_payloads():
             _native.cdr_decode("geometry_msgs/msg/WrenchStamped", bad)
     with pytest.raises(ValueError, match="no message type"):
         _native.cdr_decode("geometry_msgs/msg/Nope", b)
+
+
+def test_the_remote_sphere_example_renders_from_outside_the_loop():
+    """examples/remote_sphere.py against a service whose hand pushes into the sphere: the force
+    it sends is the sphere's penalty, and the service applies it."""
+    example = os.path.join(os.path.dirname(__file__), "..", "examples", "remote_sphere.py")
+    with serving(hand="push:depth=0.015,move=0.5,hold=3", rate=2000) as (svc, ep, name):
+        r = subprocess.run([sys.executable, example, "--name", name, "--connect", ep, "--seconds", "2.5"],
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0, r.stderr
+        words = r.stdout.split()
+        depth_mm, peak_n = float(words[2]), float(words[6])
+        assert 2.0 < depth_mm < 15.0 and peak_n == pytest.approx(150.0 * depth_mm * 1e-3, rel=1e-3), r.stdout
+        assert words[-1] == "0"
+        assert svc.stats()["commands_applied"] > 2000
