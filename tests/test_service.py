@@ -337,3 +337,20 @@ def test_the_remote_sphere_example_renders_from_outside_the_loop():
         assert 2.0 < depth_mm < 15.0 and peak_n == pytest.approx(150.0 * depth_mm * 1e-3, rel=1e-3), r.stdout
         assert words[-1] == "0"
         assert svc.stats()["commands_applied"] > 2000
+
+
+def test_the_full_rate_telemetry_stream_carries_every_tick():
+    import zenoh
+
+    from rcube.client import zenoh_config
+
+    with serving(rate=2000, telemetry=True) as (svc, ep, name):
+        batches = []
+        with zenoh.open(zenoh_config(ep)) as z:
+            z.declare_subscriber(f"rcube/{name}/telemetry", lambda s: batches.append(json.loads(s.payload.to_bytes())))
+            time.sleep(1.5)
+        assert len(batches) >= 20
+        ticks = np.concatenate([b["tick"] for b in batches])
+        assert all(len(b["tick"]) == 100 for b in batches)
+        assert np.all(np.diff(ticks) == 1), "consecutive ticks, none lost"
+        assert set(batches[0]) >= {"tick", "pos_w", "force_w", "torque", "buttons", "state"}
