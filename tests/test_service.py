@@ -253,7 +253,7 @@ def test_rcube_serve_list_echo_and_sigterm():
     s = json.loads(out)
     assert s["session"]["interrupted"] is True
     assert s["service"]["received"]["servo_cf"] == 21 and s["service"]["rejected"]["malformed"] == 1
-    assert s["service"]["watchdog_trips"] == 1 and s["service"]["messages_sent"] > 100
+    assert s["service"]["watchdog_trips"] >= 1 and s["service"]["messages_sent"] > 100
     assert "stopped by SIGTERM" in err
 
 

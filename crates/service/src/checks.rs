@@ -52,6 +52,13 @@ impl Order {
         self.newest.get(&(sender.to_string(), key)).is_none_or(|(t, _)| (stamp.sec, stamp.nanosec) >= (t.sec, t.nanosec))
     }
 
+    /// Forget a sender's stamps: its order holds only while it holds the lease, so that a
+    /// stamp from a wrong clock (far in the future) cannot lock its later commands out for
+    /// longer than the lease lasts.
+    pub fn forget(&mut self, sender: &str) {
+        self.newest.retain(|(s, _), _| s != sender);
+    }
+
     pub fn applied(&mut self, sender: &str, key: &'static str, stamp: Time) {
         self.counter += 1;
         if self.newest.len() >= MAX_SENDERS && !self.newest.contains_key(&(sender.to_string(), key)) {
@@ -86,6 +93,8 @@ mod tests {
         assert!(o.in_order("a", "servo_cf", t(10, 5)));
         assert!(o.in_order("b", "servo_cf", t(1, 0)), "another sender's clock is its own");
         assert!(o.in_order("a", "servo_cp", t(1, 0)), "another key's order is its own");
+        o.forget("a");
+        assert!(o.in_order("a", "servo_cf", t(10, 4)));
         for i in 0..(2 * MAX_SENDERS) {
             o.applied(&format!("s{i}"), "servo_cf", t(1, 0));
         }

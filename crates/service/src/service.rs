@@ -400,7 +400,14 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
         _ => None,
     };
     if let Some(t) = stamp {
-        if !lock(&sh.order).in_order(&sender, key, t) {
+        let holds = lock(&sh.lease).holder(now) == Some(sender.as_str());
+        let mut order = lock(&sh.order);
+        if !holds {
+            order.forget(&sender);
+        }
+        let in_order = order.in_order(&sender, key, t);
+        drop(order);
+        if !in_order {
             return drop_cmd(
                 sh,
                 key,

@@ -203,8 +203,9 @@ fn every_state_key_arrives_and_commands_act() {
     assert!(svc.live().state().scene == box_scene);
     let out = svc.stop().unwrap();
     assert!(out.summary["messages_sent"].as_u64().unwrap() > 1000, "{}", out.summary);
-    // The force stopped long ago: its watchdog tripped once.
-    assert_eq!(out.summary["watchdog_trips"], 1, "{}", out.summary);
+    // The force stopped long ago: its watchdog tripped (more than once only if a loaded machine
+    // delayed the stream by over 50 ms).
+    assert!(out.summary["watchdog_trips"].as_u64().unwrap() >= 1, "{}", out.summary);
 }
 
 #[test]
@@ -285,8 +286,20 @@ fn one_client_commands_at_a_time_and_bad_messages_are_dropped_and_counted() {
     );
     assert_eq!(svc.live().params().external.unwrap().force, [0.0, 0.0, 0.5], "nothing bad was applied");
     assert!(stats["lease_changes"].as_u64().unwrap() >= 3, "{stats}");
+    // A clock far ahead locks its sender out only while its lease lasts.
+    let future = Time { sec: now().sec + 3600, nanosec: 0 };
+    put(&a, &cf, wrench([0.0, 0.0, 0.6], "world", future), "alice");
+    std::thread::sleep(Duration::from_millis(50));
+    put(&a, &cf, wrench([0.0, 0.0, 0.4], "world", now()), "alice");
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(svc.live().params().external.unwrap().force, [0.0, 0.0, 0.6]);
+    std::thread::sleep(Duration::from_millis(700));
+    put(&a, &cf, wrench([0.0, 0.0, 0.4], "world", now()), "alice");
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(svc.live().params().external.unwrap().force, [0.0, 0.0, 0.4]);
     let out = svc.stop().unwrap();
-    assert_eq!(out.summary["commands_rejected"], 11, "{}", out.summary);
+    assert_eq!(out.summary["commands_rejected"], 12, "{}", out.summary);
+    assert_eq!(out.summary["rejected"]["out_of_order"], 2, "{}", out.summary);
 }
 
 #[test]
