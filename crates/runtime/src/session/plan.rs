@@ -288,6 +288,18 @@ fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), RuntimeError> {
             ));
         }
         tc.faults.check()?;
+        let buttons = dev.params.inputs.as_ref().map_or(0, |i| i.buttons);
+        let pressed = tc.hand.highest_button();
+        if pressed > buttons {
+            return Err(RuntimeError::setting(
+                "backend.twin.hand",
+                format!(
+                    "hand script {}: presses button {pressed}, but the device file declares {buttons} button{} ([inputs] buttons)",
+                    tc.hand,
+                    if buttons == 1 { "" } else { "s" }
+                ),
+            ));
+        }
         for (name, t) in tc.faults.starts() {
             if t >= cfg.duration {
                 return Err(RuntimeError::setting(
