@@ -13,7 +13,7 @@ use rcube_runtime::session::{self, Backend, SessionConfig};
 use rcube_runtime::{ControlParams, HandScript, Safety, SafetyConfig, Servo, ServoConfig, Twin, TwinConfig};
 
 mod alloc_counter;
-use alloc_counter::counted;
+use alloc_counter::{counted, counted_both};
 
 #[test]
 fn a_tick_does_not_allocate() {
@@ -52,6 +52,76 @@ fn ticks_do_not_allocate(params: ControlParams, scenes: Vec<Arc<rcube_runtime::r
         assert!(rec.torque.iter().all(|t| t.is_finite()));
     }
     assert_eq!(total, 0, "ticks allocated {total} times");
+}
+
+/// A live session's tick: scenes arriving (appended, replaced, with a larger working state),
+/// a hold, the modes, a clear and the telemetry tap; the tick neither allocates nor frees (what
+/// it replaces goes back out through the ring).
+#[test]
+fn a_live_tick_neither_allocates_nor_frees() {
+    use rcube_runtime::control::{Hold, Mode};
+    use rcube_runtime::live::link::{self, Install};
+    use rcube_runtime::render::{Scene, SceneState};
+    let dev = prototype();
+    let clock = Clock::simulated();
+    let twin_cfg = TwinConfig { hand: HandScript::parse("stroke:press=1@0.2-0.4").unwrap(), ..TwinConfig::default() };
+    let mut twin = Twin::new(dev.clone(), twin_cfg, clock.clone());
+    rcube_runtime::HapticDevice::enable(&mut twin).unwrap();
+    let mut params = ControlParams::default();
+    let (mut input, output) = triple_buffer::triple_buffer(&params);
+    let (producer, mut consumer) = rtrb::RingBuffer::new(64);
+    let (live, mut ends) = link::link(true);
+    let safety = Safety::new(SafetyConfig::for_device(&dev), &dev);
+    let mut servo = Servo::new(dev.clone(), twin, output, Some(producer), safety, ServoConfig::default())
+        .with_scenes(vec![builtin("free")])
+        .with_live(live);
+    let centre = dev.c_wr * dev.workspace_center();
+    let (mut allocs, mut frees, mut retired) = (0, 0, 0);
+    for k in 0..20000u64 {
+        // Outside the tick, as a client does: scenes loaded, parameters written.
+        match k {
+            1000 => {
+                let wall = Arc::new(Scene::shipped("wall").unwrap());
+                let state = Some(SceneState::with_capacity(wall.objects().len()));
+                assert!(ends.installs.push(Install { slot: 1, scene: wall, state }).is_ok());
+                params.scene = 1;
+            }
+            3000 => {
+                let ice = Arc::new(Scene::shipped("ice").unwrap());
+                assert!(ends.installs.push(Install { slot: 1, scene: ice, state: None }).is_ok());
+            }
+            5000 => {
+                params.hold =
+                    Some(Hold { target: [centre[0] + 0.01, centre[1], centre[2]], stiffness: 200.0, damping: 2.0, speed: 0.05 })
+            }
+            8000 => params.mode = Mode::Paused,
+            9000 => params.mode = Mode::Disabled,
+            10000 => {
+                params.mode = Mode::Enabled;
+                params.clear += 1;
+            }
+            _ => {}
+        }
+        input.write(params);
+        clock.set_ns(k * 100_000);
+        let (rec, n, f) = counted_both(|| {
+            let rec = servo.tick(k as f64 * 1e-4, 0.0);
+            servo.publish(rec);
+            rec
+        });
+        allocs += n;
+        frees += f;
+        let _ = consumer.pop();
+        while ends.telemetry.as_mut().unwrap().pop().is_ok() {}
+        while ends.retired.pop().is_ok() {
+            retired += 1;
+        }
+        assert!(rec.torque.iter().all(|t| t.is_finite()));
+    }
+    assert_eq!((allocs, frees), (0, 0), "live ticks allocated {allocs} and freed {frees} times");
+    assert_eq!(retired, 2, "the first scene's working state, then the wall, came back out");
+    let st = *ends.latest.read();
+    assert_eq!((st.rec.tick, st.scene, st.cleared), (19999, 1, 1));
 }
 
 fn spring_push(duration: f64) -> SessionConfig {

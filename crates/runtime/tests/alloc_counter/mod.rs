@@ -10,6 +10,7 @@ struct Counting;
 thread_local! {
     static COUNT_HERE: Cell<bool> = const { Cell::new(false) };
     static ALLOCS: Cell<usize> = const { Cell::new(0) };
+    static FREES: Cell<usize> = const { Cell::new(0) };
 }
 
 unsafe impl GlobalAlloc for Counting {
@@ -20,6 +21,9 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        if COUNT_HERE.try_with(|c| c.get()).unwrap_or(false) {
+            let _ = FREES.try_with(|n| n.set(n.get() + 1));
+        }
         unsafe { System.dealloc(p, l) }
     }
 }
@@ -34,4 +38,12 @@ pub fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
     let r = f();
     COUNT_HERE.with(|c| c.set(false));
     (r, ALLOCS.with(Cell::get) - before)
+}
+
+/// Run `f` and return its result with the allocations and the frees it made on this thread.
+#[allow(dead_code)]
+pub fn counted_both<R>(f: impl FnOnce() -> R) -> (R, usize, usize) {
+    let frees = FREES.with(Cell::get);
+    let (r, n) = counted(f);
+    (r, n, FREES.with(Cell::get) - frees)
 }
