@@ -275,6 +275,11 @@ fn a_live_session_refuses_what_it_cannot_do() {
     let mut cfg = config(&dev, "hold");
     cfg.keep_telemetry = true;
     assert!(live::start(dev.clone(), cfg).err().unwrap().to_string().contains("telemetry"));
+    // Started, its first tick has run: the state is the loop's, not a default.
+    let s = live::start(dev.clone(), config(&dev, "hold")).unwrap();
+    let st = s.state();
+    assert!(st.written_ns != 0 && st.operating_state() == OperatingState::Enabled, "{st:?}");
+    s.stop().unwrap();
     // A session that ended refuses commands.
     let mut cfg = config(&dev, "hold");
     cfg.duration = 0.2;

@@ -35,6 +35,8 @@ pub const ABSURD_FORCE_FACTOR: f64 = 10.0;
 pub const HOLD_STIFFNESS: f64 = 200.0;
 pub const HOLD_DAMPING: f64 = 2.0;
 pub const HOLD_SPEED: f64 = 0.05;
+/// How long `start` waits for the loop's first tick.
+const FIRST_TICK_WAIT: Duration = Duration::from_secs(2);
 /// How long `clear` waits for the loop's answer.
 const CLEAR_WAIT: Duration = Duration::from_millis(500);
 
@@ -125,8 +127,8 @@ pub struct LiveSession {
     telemetry: Mutex<Option<rtrb::Consumer<crate::telemetry::TickRecord>>>,
 }
 
-/// Start a live session on the backend its configuration names. It runs in real time, for at
-/// most its `duration`, until `stop`; it takes its changes from its commands, so it has no
+/// Start a live session on the backend its configuration names; returns once its first tick has
+/// run (its state is then the loop's). It runs in real time, for at most its `duration`, until `stop`; it takes its changes from its commands, so it has no
 /// schedule, and it keeps no telemetry in memory (record it to a file instead).
 pub fn start(dev: Arc<Device>, cfg: SessionConfig) -> Result<LiveSession, RuntimeError> {
     start_with(dev, cfg, LiveOptions::default())
@@ -180,6 +182,12 @@ pub fn start_with(dev: Arc<Device>, cfg: SessionConfig, opts: LiveOptions) -> Re
     });
     let k_max = passivity::handle_damping(&dev).map_or(f64::INFINITY, |b| passivity::k_max(b, 0.0, cfg.servo.rate_hz));
     let limits = Limits { max_force: cfg.safety.max_force, rate_hz: cfg.servo.rate_hz, bounds_r, k_max, policy: cfg.passivity };
+    // Returned once the loop runs: its first state is there to read.
+    let mut latest = latest;
+    let t0 = Instant::now();
+    while latest.read().written_ns == 0 && !running.finished() && t0.elapsed() < FIRST_TICK_WAIT {
+        std::thread::sleep(Duration::from_micros(200));
+    }
     Ok(LiveSession {
         latest: Mutex::new(latest),
         cmd: Mutex::new(Commander { input, params: initial, table, installs, retired, capacity, seq: 0 }),
