@@ -107,6 +107,18 @@ fn scenes_switch_by_name_and_by_text_and_a_bad_one_changes_nothing() {
         assert_eq!(e.cause, cause, "{bad}: {e}");
         assert_eq!(s.params().scene, sphere, "{bad}: the scene did not change");
     }
+    // More distinct scenes than the table holds: the least recently used give way.
+    for k in 0..(live::link::MAX_SCENES + 20) {
+        let t = text.replace("radius_mm = 10", &format!("radius_mm = {}", 5.0 + k as f64 * 0.01));
+        s.set_scene(&t, FieldParams::default(), PassivityPolicy::Refuse).unwrap();
+        if k % 64 == 0 {
+            let want = s.params().scene;
+            wait_until(&s, 1.0, |st| st.scene == want);
+        }
+    }
+    let last = s.params().scene;
+    wait_until(&s, 1.0, |st| st.scene == last);
+    assert_eq!(s.state().rec.latched_faults, 0);
     // Built-in parameters: a spring with its anchor.
     let p = FieldParams { anchor: Some([0.0, 0.0, 0.01]), stiffness: Some(100.0), damping: None };
     s.set_scene("spring", p, PassivityPolicy::Refuse).unwrap();

@@ -179,8 +179,9 @@ pub fn encode<T: Serialize>(msg: &T) -> Vec<u8> {
 }
 
 /// A CDR payload to its message: the header checked, every byte used (up to the 3 bytes of
-/// padding a writer may add at the end).
-pub fn decode<T: for<'de> Deserialize<'de>>(bytes: &[u8], ty: &'static str) -> Result<T, DecodeError> {
+/// padding a writer may add at the end), and the payload the one encoding of what it decoded
+/// to (a string without its NUL, a bool that is not 0 or 1, stray padding: malformed).
+pub fn decode<T: Serialize + for<'de> Deserialize<'de>>(bytes: &[u8], ty: &'static str) -> Result<T, DecodeError> {
     if bytes.len() < 4 || bytes[..4] != CDR_LE {
         return Err(DecodeError::Encapsulation(bytes.iter().take(4).copied().collect()));
     }
@@ -190,6 +191,16 @@ pub fn decode<T: for<'de> Deserialize<'de>>(bytes: &[u8], ty: &'static str) -> R
     let extra = body.len() - used.min(body.len());
     if extra > 3 {
         return Err(DecodeError::Trailing { ty, extra });
+    }
+    let again = encode(&msg);
+    let canonical =
+        bytes.len() >= again.len() && bytes[..again.len()] == again[..] && bytes[again.len()..].iter().all(|b| *b == 0);
+    if !canonical {
+        return Err(DecodeError::Malformed {
+            ty,
+            message: "not the message's own encoding (a string without its NUL, a bool not 0 or 1, bytes that are not padding)"
+                .into(),
+        });
     }
     Ok(msg)
 }

@@ -41,6 +41,22 @@ pub const DEFAULT_LISTEN: &str = "tcp/127.0.0.1:7447";
 /// threads (its default is six workers and up to 50 blocking threads per runtime).
 pub const DEFAULT_ZENOH_RUNTIME: &str = "(app: (worker_threads: 1, max_blocking_threads: 2), acc: (handover: app), \
      tx: (worker_threads: 1, max_blocking_threads: 2), rx: (worker_threads: 1, max_blocking_threads: 2), net: (handover: app))";
+/// The largest payload each command takes (bytes): a stamped command is about 100 bytes; a
+/// scene's text is capped, so that a message cannot fill the host's memory.
+pub const MAX_COMMAND_BYTES: usize = 1024;
+pub const MAX_SCENE_BYTES: usize = 4 << 20;
+
+/// Text a refusal echoes back, at most this many characters.
+const ECHO_CHARS: usize = 40;
+
+fn shown(s: &str) -> String {
+    let mut out: String = s.chars().take(ECHO_CHARS).collect();
+    if s.chars().count() > ECHO_CHARS {
+        out.push('…');
+    }
+    out
+}
+
 /// The highest publish rate (Hz): no faster than a 10 kHz servo produces states.
 pub const MAX_PUBLISH_HZ: f64 = 10_000.0;
 
@@ -146,6 +162,8 @@ fn zenoh_config(o: &ServiceOptions) -> Result<Config, ServiceError> {
     };
     let list = |v: &[String]| serde_json::to_string(v).expect("a list of strings");
     for (k, v) in [
+        // A message larger than the largest command (a scene's text) is dropped by Zenoh itself.
+        ("transport/link/rx/max_message_size", (2 * MAX_SCENE_BYTES).to_string()),
         ("mode", "\"peer\"".to_string()),
         ("scouting/multicast/enabled", "false".into()),
         ("scouting/gossip/enabled", "false".into()),
@@ -171,6 +189,9 @@ struct Shared {
     publish_hz: f64,
     telemetry: bool,
     lease_timeout: f64,
+    /// Scene commands go to a worker thread: loading and checking a scene can take a while,
+    /// and Zenoh's callback thread must go on with the other commands meanwhile.
+    scenes: Mutex<Option<std::sync::mpsc::SyncSender<(String, String)>>>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -229,7 +250,24 @@ impl Service {
             publish_hz: o.publish_hz,
             telemetry: o.telemetry,
             lease_timeout: o.lease_timeout,
+            scenes: Mutex::new(None),
         });
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(String, String)>(1);
+        *lock(&shared.scenes) = Some(tx);
+        {
+            let sh = shared.clone();
+            std::thread::Builder::new()
+                .name("rcube-scenes".into())
+                .spawn(move || {
+                    while let Ok((sender, text)) = rx.recv() {
+                        match sh.live.set_scene(&text, FieldParams::default(), PassivityPolicy::Refuse) {
+                            Ok(_) => *lock(&sh.stats).applied.entry(keys::SCENE).or_insert(0) += 1,
+                            Err(e) => drop_cmd(&sh, keys::SCENE, &sender, session_drop(&e), &e.message),
+                        }
+                    }
+                })
+                .map_err(|e| ServiceError::Options(format!("the scene thread: {e}")))?;
+        }
         let mut subscribers = Vec::new();
         for suffix in [keys::SERVO_CF, keys::SERVO_CP, keys::SCENE, keys::STATE_COMMAND] {
             let sh = shared.clone();
@@ -284,20 +322,19 @@ impl Service {
     /// Stop: the live session stops as `rcube run` does (the force ramps out, the compensation
     /// is held, the device disabled); the service leaves the network; the summary.
     pub fn stop(mut self) -> Result<Stopped, rcube_runtime::RuntimeError> {
+        // The device first: the stop's ramps run whatever a client's command is doing (the
+        // shutdown takes no command lock).
+        let output = self.shared.live.shutdown();
         self.halt.store(true, Ordering::Release);
         if let Some(p) = self.publisher.take() {
             let _ = p.join();
         }
+        lock(&self.shared.scenes).take();
         let stats = stats_json(&self.shared);
-        let Service { shared, session, _subscribers, _queryables, _token, .. } = self;
+        let Service { session, _subscribers, _queryables, _token, .. } = self;
         drop((_subscribers, _queryables, _token));
         let _ = session.close().wait();
-        let live = shared.live.clone();
-        drop(shared);
-        let live = Arc::try_unwrap(live).map_err(|_| {
-            rcube_runtime::RuntimeError::Thread("the live session is still in use by a client of the service".into())
-        })?;
-        let output = live.stop()?;
+        let output = output?;
         let watchdog_trips = output.faults.iter().filter(|f| f.kind == FaultKind::Watchdog).count();
         let mut summary = stats;
         summary["watchdog_trips"] = json!(watchdog_trips);
@@ -346,6 +383,16 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
     let sender = sender_of(s);
     let bytes = s.payload().to_bytes();
     let now = Instant::now();
+    let most = if key == keys::SCENE { MAX_SCENE_BYTES } else { MAX_COMMAND_BYTES };
+    if bytes.len() > most {
+        return drop_cmd(
+            sh,
+            key,
+            &sender,
+            Dropped::Malformed,
+            &format!("a payload of {} bytes: {key} takes at most {most}", bytes.len()),
+        );
+    }
     // Decode and check what needs no lease first: a malformed message is not a bid for it.
     enum Cmd {
         Force([f64; 3], Time),
@@ -380,25 +427,37 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
             key,
             &sender,
             Dropped::WrongType,
-            &format!("frame_id {frame_id:?}: commands are in \"world\" or \"device\""),
+            &format!("frame_id {:?}: commands are in \"world\" or \"device\"", shown(&frame_id)),
         );
     };
     if let Cmd::State(c) = &cmd {
         if !info::STATE_COMMANDS.contains(&c.as_str()) {
-            let shown: String = c.chars().take(40).collect();
             return drop_cmd(
                 sh,
                 key,
                 &sender,
                 Dropped::WrongType,
-                &format!("state_command {shown:?}: one of {}", info::STATE_COMMANDS.join(", ")),
+                &format!("state_command {:?}: one of {}", shown(c), info::STATE_COMMANDS.join(", ")),
             );
+        }
+    }
+    if let Cmd::Scene(text) = &cmd {
+        // The host's files are not the network's to read: scenes come as their text.
+        if !text.contains('\n') && text.trim_end().ends_with(".toml") {
+            let m = format!(
+                "scene {:?}: a scene file is sent as its text, not its path (the service reads no file for a client)",
+                shown(text)
+            );
+            return drop_cmd(sh, key, &sender, Dropped::Session(rcube_runtime::live::Cause::BadScene), &m);
         }
     }
     let stamp = match &cmd {
         Cmd::Force(_, t) | Cmd::Hold(_, t) => Some(*t),
         _ => None,
     };
+    if stamp.is_some_and(|t| t.nanosec >= 1_000_000_000) {
+        return drop_cmd(sh, key, &sender, Dropped::Malformed, "a stamp whose nanosec is not below 1e9");
+    }
     if let Some(t) = stamp {
         let holds = lock(&sh.lease).holder(now) == Some(sender.as_str());
         let mut order = lock(&sh.order);
@@ -436,7 +495,19 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
             p.push_back((seq, t.secs()));
         }),
         Cmd::Hold(p, _) => sh.live.hold(to_world(p, frame), None, None),
-        Cmd::Scene(text) => sh.live.set_scene(&text, FieldParams::default(), PassivityPolicy::Refuse).map(|_| ()),
+        Cmd::Scene(text) => {
+            let queued = lock(&sh.scenes).as_ref().map(|tx| tx.try_send((sender.clone(), text)));
+            return match queued {
+                Some(Ok(())) => {}
+                _ => drop_cmd(
+                    sh,
+                    key,
+                    &sender,
+                    Dropped::Session(rcube_runtime::live::Cause::Refused),
+                    "a scene is still loading: send it again",
+                ),
+            };
+        }
         Cmd::State(c) => match c.as_str() {
             "enable" | "resume" => sh.live.set_mode(Mode::Enabled),
             "disable" => sh.live.set_mode(Mode::Disabled),

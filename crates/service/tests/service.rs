@@ -257,6 +257,20 @@ fn one_client_commands_at_a_time_and_bad_messages_are_dropped_and_counted() {
             msgs::encode(&PoseStamped { header: Header { stamp: t, frame_id: "world".into() }, ..Default::default() }),
         ),
         (keys::SCENE, string("[[object]]\ntype = \"sphere\"\n")),
+        (keys::SERVO_CF, {
+            let mut big = wrench([0.0; 3], "world", t);
+            big.resize(4096, 0);
+            big
+        }),
+        (keys::SCENE, string("/etc/hosts.toml")),
+        (keys::SERVO_CF, {
+            // "world" with a length of 6 and an X where its NUL should be: decodes as "world"
+            // by a lenient reader, so it is not the message's own encoding.
+            let mut b = wrench([0.0; 3], "world", t);
+            let at = b.windows(6).position(|w| w == b"world\0").unwrap();
+            b[at + 5] = b'X';
+            b
+        }),
     ];
     for (k, p) in bad {
         put(&a, &keys::key(name, k), p, "alice");
@@ -273,13 +287,13 @@ fn one_client_commands_at_a_time_and_bad_messages_are_dropped_and_counted() {
     assert_eq!(
         counts,
         [
-            ("malformed", 3),
+            ("malformed", 5),
             ("wrong_type", 2),
             ("non_finite", 1),
             ("absurd", 1),
             ("out_of_order", 1),
             ("out_of_reach", 1),
-            ("bad_scene", 1),
+            ("bad_scene", 2),
             ("not_owner", 1)
         ],
         "{stats}"
@@ -298,7 +312,7 @@ fn one_client_commands_at_a_time_and_bad_messages_are_dropped_and_counted() {
     std::thread::sleep(Duration::from_millis(100));
     assert_eq!(svc.live().params().external.unwrap().force, [0.0, 0.0, 0.4]);
     let out = svc.stop().unwrap();
-    assert_eq!(out.summary["commands_rejected"], 12, "{}", out.summary);
+    assert_eq!(out.summary["commands_rejected"], 15, "{}", out.summary);
     assert_eq!(out.summary["rejected"]["out_of_order"], 2, "{}", out.summary);
 }
 

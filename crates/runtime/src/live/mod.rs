@@ -35,6 +35,8 @@ pub const ABSURD_FORCE_FACTOR: f64 = 10.0;
 pub const HOLD_STIFFNESS: f64 = 200.0;
 pub const HOLD_DAMPING: f64 = 2.0;
 pub const HOLD_SPEED: f64 = 0.05;
+/// How long a scene waits for room in the ring to the loop.
+const INSTALL_WAIT: Duration = Duration::from_millis(100);
 /// How long `start` waits for the loop's first tick.
 const FIRST_TICK_WAIT: Duration = Duration::from_secs(2);
 /// How long `clear` waits for the loop's answer.
@@ -274,17 +276,27 @@ impl LiveSession {
     /// tick. Returns the warnings the check gave.
     pub fn set_scene(&self, spec: &str, params: FieldParams, policy: PassivityPolicy) -> Result<Vec<String>, CommandError> {
         let bad = |e: RuntimeError| refuse(Cause::BadScene, e.to_string());
-        let mut c = self.commander()?;
-        let before = c.table.plan_scenes.len();
-        if before >= MAX_SCENES && !c.table.has(spec, &params) {
-            return Err(refuse(Cause::Refused, format!("the session's scene table is full ({MAX_SCENES} scenes)")));
-        }
         let is_text = spec.contains('\n') || spec.trim_start().starts_with('[');
-        let slot = if is_text {
-            let scene = Scene::from_toml_str(spec, "scene command").map_err(|e| refuse(Cause::BadScene, e.to_string()))?;
-            c.table.insert_text(spec, scene)
+        // Parsed before the command lock: a large scene does not hold the other commands up.
+        let parsed = if is_text {
+            Some(Scene::from_toml_str(spec, "scene command").map_err(|e| refuse(Cause::BadScene, e.to_string()))?)
         } else {
-            c.table.index(spec, params).map_err(bad)?
+            None
+        };
+        let mut c = self.commander()?;
+        let known = c.table.find(spec, &params);
+        if known.is_none() && c.table.len() >= MAX_SCENES {
+            // Full: the least recently used scene other than the one rendered gives up its slot.
+            let keep = c.params.scene;
+            match c.table.least_used(keep) {
+                Some(i) => c.table.forget(i),
+                None => return Err(refuse(Cause::Refused, format!("the session's scene table is full ({MAX_SCENES} scenes)"))),
+            }
+        }
+        let slot = match (known, parsed) {
+            (Some(i), _) => i,
+            (None, Some(scene)) => c.table.insert_text(spec, scene),
+            (None, None) => c.table.index(spec, params).map_err(bad)?,
         };
         let scene = c.table.plan_scenes[slot as usize].clone();
         // (The built-in force fields are not checked, as in a planned session.)
@@ -292,22 +304,36 @@ impl LiveSession {
         let warnings = match if checked { self.check_scene(&scene, policy) } else { Ok(Vec::new()) } {
             Ok(w) => w,
             Err(e) => {
-                if c.table.plan_scenes.len() > before {
-                    c.table.forget_last();
+                if known.is_none() {
+                    c.table.forget(slot);
                 }
                 return Err(e);
             }
         };
-        if c.table.plan_scenes.len() > before {
-            // A new slot: the loop appends it. A larger working state goes with it if needed.
+        if known.is_none() {
+            // A new scene for the slot: the loop appends it or replaces what the slot held. A
+            // larger working state goes with it if needed.
             while c.retired.pop().is_ok() {}
             let n = scene.objects().len();
             let state = (n > c.capacity).then(|| SceneState::with_capacity(n));
-            c.capacity = c.capacity.max(n);
-            if c.installs.push(Install { slot, scene, state }).is_err() {
-                c.table.forget_last();
-                return Err(refuse(Cause::Refused, "the loop has not taken the scenes sent before: try again"));
+            // The loop takes what is in the ring every tick: wait a little for room.
+            let mut install = Install { slot, scene, state };
+            let deadline = Instant::now() + INSTALL_WAIT;
+            loop {
+                match c.installs.push(install) {
+                    Ok(()) => break,
+                    Err(rtrb::PushError::Full(back)) if Instant::now() < deadline && !self.finished() => {
+                        install = back;
+                        std::thread::sleep(Duration::from_micros(100));
+                    }
+                    Err(_) => {
+                        c.table.forget(slot);
+                        return Err(refuse(Cause::Refused, "the loop has not taken the scenes sent before: try again"));
+                    }
+                }
             }
+            // (Raised only once the loop has the larger working state on its way.)
+            c.capacity = c.capacity.max(n);
         }
         c.params.scene = slot;
         c.send();
@@ -350,7 +376,12 @@ impl LiveSession {
             ));
         }
         let r = self.dev.c_wr.transpose() * Vector3::from(target);
-        if let Some(i) = (0..3).find(|&i| !(self.limits.bounds_r[i][0]..=self.limits.bounds_r[i][1]).contains(&r[i])) {
+        // (A nanometre of slack: a point on the published cube's face, turned from R to W and
+        // back, lands a rounding error outside it.)
+        let slack = 1e-9;
+        if let Some(i) =
+            (0..3).find(|&i| !((self.limits.bounds_r[i][0] - slack)..=(self.limits.bounds_r[i][1] + slack)).contains(&r[i]))
+        {
             let [lo, hi] = self.limits.bounds_r[i];
             return Err(refuse(
                 Cause::OutOfReach,
@@ -425,6 +456,13 @@ impl LiveSession {
     /// Stop: the force ramps off, the compensation is held and ramped out, the device is
     /// disabled; the session's output and summary.
     pub fn stop(self) -> Result<SessionOutput, RuntimeError> {
+        self.shutdown()
+    }
+
+    /// `stop` from a shared handle (a service whose clients still hold the session): the same
+    /// ramps; commands after it are refused. Needs no command lock, so a client stuck in one
+    /// cannot hold the stop up.
+    pub fn shutdown(&self) -> Result<SessionOutput, RuntimeError> {
         self.stop.request();
         let running = lock(&self.running).take();
         match running {

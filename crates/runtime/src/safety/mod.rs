@@ -486,7 +486,8 @@ impl Safety {
         self.latched = 0;
         self.zero_torque = false;
         self.velocity_latched = false;
-        self.timing.reset();
+        // The timing window is kept: a loop still missing its release points latches `overrun`
+        // again at once, so a client clearing it over and over does not keep a slow scene on.
         self.rearm(time);
         Ok(())
     }

@@ -41,11 +41,6 @@ impl OverrunMonitor {
         self.period = period;
     }
 
-    /// Forget the window (a cleared overrun starts counting afresh).
-    pub fn reset(&mut self) {
-        *self = OverrunMonitor::new(self.period);
-    }
-
     /// A tick released at `scheduled` began `lateness` after it (s); `window`, `fraction` and
     /// `max_stall` are the settings.
     pub fn check(&mut self, scheduled: f64, lateness: f64, window: f64, fraction: f64, max_stall: f64) -> Option<Overrun> {

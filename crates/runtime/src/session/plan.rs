@@ -54,6 +54,11 @@ pub(crate) struct Table {
     index: HashMap<(String, [u64; 6]), u16>,
     pub(crate) plan_scenes: Vec<Arc<Scene>>,
     pub(crate) checked: Vec<bool>,
+    /// A live session's bookkeeping: slots given up (to be reused), and when each was last
+    /// asked for (to give up the least recently used when the table is full).
+    free: Vec<u16>,
+    used: Vec<u64>,
+    clock: u64,
 }
 
 /// The parameters' bits, exactly: each value's bits, and which are set.
@@ -66,39 +71,90 @@ fn bits(p: &FieldParams) -> [u64; 6] {
 impl Table {
     /// The table a plan starts with, for a live session to go on from.
     pub(crate) fn of(plan: &Plan) -> Table {
-        let mut t = Table { index: HashMap::new(), plan_scenes: plan.scenes.clone(), checked: plan.checked.clone() };
+        let n = plan.scenes.len();
+        let mut t =
+            Table { plan_scenes: plan.scenes.clone(), checked: plan.checked.clone(), used: vec![0; n], ..Table::default() };
         for (key, i) in &plan.keys {
             t.index.insert(key.clone(), *i);
         }
         t
     }
 
-    /// Whether the table has the scene with these parameters already.
-    pub(crate) fn has(&self, name: &str, params: &FieldParams) -> bool {
+    /// A scene text's key: its hash and length, not the text (a table of large texts would
+    /// hold them all).
+    fn text_key(text: &str) -> (String, [u64; 6]) {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        text.hash(&mut h);
+        ("text:".to_string(), [h.finish(), text.len() as u64, 0, 0, 0, 0])
+    }
+
+    /// The table's index of the scene with these parameters, or of this scene text, if it has it.
+    pub(crate) fn find(&mut self, name: &str, params: &FieldParams) -> Option<u16> {
         let base = if name == EXTERNAL { "free" } else { name };
-        self.index.contains_key(&(base.to_string(), bits(params))) || self.index.contains_key(&(format!("text:{name}"), [0; 6]))
+        let found = self.index.get(&(base.to_string(), bits(params))).or_else(|| self.index.get(&Table::text_key(name))).copied();
+        if let Some(i) = found {
+            self.touch(i);
+        }
+        found
+    }
+
+    fn touch(&mut self, i: u16) {
+        self.clock += 1;
+        if let Some(u) = self.used.get_mut(i as usize) {
+            *u = self.clock;
+        }
+    }
+
+    /// The slots in use.
+    pub(crate) fn len(&self) -> usize {
+        self.plan_scenes.len() - self.free.len()
+    }
+
+    /// Put a scene in a free slot, or after the last.
+    fn store(&mut self, key: (String, [u64; 6]), scene: Scene, checked: bool) -> Result<u16, RuntimeError> {
+        let i = match self.free.pop() {
+            Some(i) => {
+                self.plan_scenes[i as usize] = Arc::new(scene);
+                self.checked[i as usize] = checked;
+                i
+            }
+            None => {
+                let i = u16::try_from(self.plan_scenes.len())
+                    .map_err(|_| RuntimeError::setting("schedule", "more than 65536 distinct scenes in one session"))?;
+                self.plan_scenes.push(Arc::new(scene));
+                self.checked.push(checked);
+                self.used.push(0);
+                i
+            }
+        };
+        self.index.insert(key, i);
+        self.touch(i);
+        Ok(i)
     }
 
     /// A scene given as a scene file's text: its index (the same text, the same index).
     pub(crate) fn insert_text(&mut self, text: &str, scene: Scene) -> u16 {
-        let key = (format!("text:{text}"), [0; 6]);
-        if let Some(&i) = self.index.get(&key) {
+        if let Some(i) = self.find(text, &FieldParams::default()) {
             return i;
         }
-        let i = self.plan_scenes.len() as u16;
-        self.index.insert(key, i);
-        self.checked.push(true);
-        self.plan_scenes.push(Arc::new(scene));
-        i
+        self.store(Table::text_key(text), scene, true).expect("a live table stays far below 65536 slots")
     }
 
-    /// Forget the scene added last (it was refused before the loop got it).
-    pub(crate) fn forget_last(&mut self) {
-        if let Some(i) = self.plan_scenes.len().checked_sub(1) {
-            self.plan_scenes.pop();
-            self.checked.pop();
-            self.index.retain(|_, v| *v as usize != i);
+    /// Give up slot `i` (refused before the loop got it, or the least recently used of a full
+    /// table): its keys are forgotten and the slot is reused by the next new scene.
+    pub(crate) fn forget(&mut self, i: u16) {
+        self.index.retain(|_, v| *v != i);
+        if !self.free.contains(&i) {
+            self.free.push(i);
         }
+    }
+
+    /// The least recently used slot other than `keep` (the one rendered now).
+    pub(crate) fn least_used(&self, keep: u16) -> Option<u16> {
+        (0..self.plan_scenes.len() as u16)
+            .filter(|i| *i != keep && !self.free.contains(i))
+            .min_by_key(|i| self.used.get(*i as usize).copied().unwrap_or(0))
     }
 
     /// The table's index of a scene with its parameters, loading it if new.
@@ -106,6 +162,7 @@ impl Table {
         let base = if name == EXTERNAL { "free" } else { name };
         let key = (base.to_string(), bits(&params));
         if let Some(&i) = self.index.get(&key) {
+            self.touch(i);
             return Ok(i);
         }
         let allowed = shipped::params_of(base);
@@ -116,12 +173,7 @@ impl Table {
             Some(s) => s?,
             None => load_scene(base)?,
         };
-        let i = u16::try_from(self.plan_scenes.len())
-            .map_err(|_| RuntimeError::setting("schedule", "more than 65536 distinct scenes in one session"))?;
-        self.index.insert(key, i);
-        self.checked.push(!shipped::is_builtin(base));
-        self.plan_scenes.push(Arc::new(scene));
-        Ok(i)
+        self.store(key, scene, !shipped::is_builtin(base))
     }
 }
 
