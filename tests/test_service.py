@@ -354,3 +354,17 @@ def test_the_full_rate_telemetry_stream_carries_every_tick():
         assert all(len(b["tick"]) == 100 for b in batches)
         assert np.all(np.diff(ticks) == 1), "consecutive ticks, none lost"
         assert set(batches[0]) >= {"tick", "pos_w", "force_w", "torque", "buttons", "state"}
+
+
+def test_rcube_serve_plays_a_recording_back_under_its_own_settings(tmp_path):
+    rec = tmp_path / "s.mcap"
+    r = subprocess.run(RCUBE + ["run", "--scene", "spring", "--hand", "push", "--duration", "1", "--rate", "2000", "--stepped",
+                                "--record", str(rec)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    p = subprocess.run(RCUBE + ["serve", "--playback", str(rec), "--listen", f"tcp/127.0.0.1:{free_port()}", "--json"],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout)
+    assert s["session"]["backend"] == "playback" and s["session"]["scene"] == "spring"
+    assert s["session"]["rate_hz_target"] == 2000 and s["service"]["messages_sent"] > 0
+    assert "the session's duration ran out" in p.stderr

@@ -60,10 +60,11 @@ def run(args) -> int:
 
     dev = load_device(args)
     name = args.name or _native.service_name(dev.name)
-    rate = args.rate or 10_000.0
-    duration = args.duration or MAX_TICKS / rate
-    kw = {"scene": args.scene or "free", "rate": rate, "duration": duration, "keep_telemetry": False,
-          "fifo": not args.no_fifo}
+    kw = {"keep_telemetry": False, "fifo": not args.no_fifo}
+    if args.scene:
+        kw["scene"] = args.scene
+    if args.rate:
+        kw["rate"] = args.rate
     if args.record:
         kw["record"], kw["overwrite"] = args.record, args.overwrite
     if args.cpu is not None:
@@ -71,10 +72,14 @@ def run(args) -> int:
     if args.playback:
         if args.hand:
             raise ValueError("--hand does not apply to --playback (the recording's sensors replace the twin)")
+        # The recording's own scene, rate and length unless given here.
         s = Session.from_recording(args.playback, dev, **kw)
-        s.config["duration"] = min(s.config["duration"], duration)
+        if args.duration:
+            s.config["duration"] = min(s.config["duration"], args.duration)
     else:
-        s = Session(dev, hand=args.hand or "free", **kw)
+        rate = kw.setdefault("rate", 10_000.0)
+        s = Session(dev, hand=args.hand or "free", duration=args.duration or MAX_TICKS / rate, **kw)
+    rate = s.config["rate"]
     cfg = s.runtime_config(realtime=True)
     cfg.pop("schedule", None)
     svc = _native.Service(dev._n, json.dumps(cfg, allow_nan=False), json.dumps(_options(args, name)))
