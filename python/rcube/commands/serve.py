@@ -6,6 +6,7 @@ received and refused."""
 from __future__ import annotations
 
 import json
+import math
 import signal
 import sys
 import time
@@ -59,11 +60,16 @@ def run(args) -> int:
     from .run import format_summary
 
     dev = load_device(args)
-    name = args.name or _native.service_name(dev.name)
+    if not math.isfinite(args.publish_hz):
+        raise ValueError(f"--publish-hz {args.publish_hz}: must be a finite number of Hz")
+    name = _native.service_name(dev.name) if args.name is None else args.name
     kw = {"keep_telemetry": False, "fifo": not args.no_fifo}
     if args.scene:
         kw["scene"] = args.scene
-    if args.rate:
+    # (Given as 0, a rate or a duration is refused by the session, not taken as "not given".)
+    if args.rate is not None:
+        if not (args.rate > 0 and math.isfinite(args.rate)):
+            raise ValueError(f"rate {args.rate} Hz: must be a positive number")
         kw["rate"] = args.rate
     if args.record:
         kw["record"], kw["overwrite"] = args.record, args.overwrite
@@ -74,11 +80,14 @@ def run(args) -> int:
             raise ValueError("--hand does not apply to --playback (the recording's sensors replace the twin)")
         # The recording's own scene, rate and length unless given here.
         s = Session.from_recording(args.playback, dev, **kw)
-        if args.duration:
+        if args.duration is not None:
+            if not args.duration > 0:
+                raise ValueError(f"duration must be positive, got {args.duration}")
             s.config["duration"] = min(s.config["duration"], args.duration)
     else:
         rate = kw.setdefault("rate", 10_000.0)
-        s = Session(dev, hand=args.hand or "free", duration=args.duration or MAX_TICKS / rate, **kw)
+        duration = MAX_TICKS / rate if args.duration is None else args.duration
+        s = Session(dev, hand=args.hand or "free", duration=duration, **kw)
     rate = s.config["rate"]
     cfg = s.runtime_config(realtime=True)
     cfg.pop("schedule", None)
