@@ -144,6 +144,17 @@ pub struct InputParams {
     pub presence_switch: bool,
 }
 
+/// The drawing geometry of the passive wrist and its handle, for the 3D views: the wrist's
+/// gimbal drawn as rings of `gimbal_radius` about the wrist point, the handle a stylus of
+/// `length` and `radius` along the handle frame's z axis from the wrist point (m). It has no
+/// part in the model: the mass properties of the wrist are in the platform's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HandleParams {
+    pub gimbal_radius: f64,
+    pub length: f64,
+    pub radius: f64,
+}
+
 /// Everything a device file says, in SI. `Device::new` validates it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DeviceParams {
@@ -161,6 +172,7 @@ pub struct DeviceParams {
     pub encoders: Option<EncoderParams>,
     pub halls: Option<HallParams>,
     pub inputs: Option<InputParams>,
+    pub handle: Option<HandleParams>,
 }
 
 /// Per-leg constants derived once from the parameters.

@@ -11,8 +11,8 @@
 use serde::Deserialize;
 
 use crate::device::{
-    Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, InputParams, LegParams, MotorParams,
-    WristParams,
+    Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, HandleParams, InputParams, LegParams,
+    MotorParams, WristParams,
 };
 use crate::error::DeviceError;
 use crate::units::Unit;
@@ -283,6 +283,12 @@ table!(FileInputs => InputParams {
     presence_switch: bool => presence_switch, One, Any;
 });
 
+table!(FileHandle => HandleParams {
+    gimbal_radius_mm: f64 => gimbal_radius, Mm, Positive;
+    length_mm: f64 => length, Mm, Positive;
+    radius_mm: f64 => radius, Mm, Positive;
+});
+
 /// The whole file: the tables a device needs are empty when absent (their keys are then named
 /// as missing); the optional sections are `None`.
 #[derive(Deserialize)]
@@ -312,6 +318,7 @@ struct FileDoc {
     encoders: Option<FileEncoders>,
     halls: Option<FileHalls>,
     inputs: Option<FileInputs>,
+    handle: Option<FileHandle>,
 }
 
 /// The tables of a device file that `p` fills, in the file's order, with their fields' values.
@@ -328,6 +335,7 @@ pub(crate) fn tables(p: &DeviceParams) -> Vec<(String, Vec<(&'static Field, Valu
     t.extend(p.encoders.iter().map(|e| ("encoders".into(), e.fields())));
     t.extend(p.halls.iter().map(|h| ("halls".into(), h.fields())));
     t.extend(p.inputs.iter().map(|h| ("inputs".into(), h.fields())));
+    t.extend(p.handle.iter().map(|h| ("handle".into(), h.fields())));
     t
 }
 
@@ -369,6 +377,7 @@ pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
         encoders: doc.encoders.as_ref().map(|e| e.to_si("encoders", "encoders")).transpose()?,
         halls: doc.halls.as_ref().map(|h| h.to_si("halls", "halls")).transpose()?,
         inputs: doc.inputs.as_ref().map(|h| h.to_si("inputs", "inputs")).transpose()?,
+        handle: doc.handle.as_ref().map(|h| h.to_si("handle", "handle")).transpose()?,
     })
 }
 

@@ -23,8 +23,8 @@ pub mod wrist;
 
 pub use configuration::Configuration;
 pub use device::{
-    Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, InputParams, LegConstants, LegParams,
-    MotorParams, WristParams, PROTOTYPE_TOML,
+    Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, HandleParams, InputParams, LegConstants,
+    LegParams, MotorParams, WristParams, PROTOTYPE_TOML,
 };
 pub use error::{DeviceError, ModelError};
 pub use validate::{leg_reach, LegReach};

@@ -12,8 +12,8 @@ use std::f64::consts::PI;
 use common::Rng;
 use rcube_model::units::Unit;
 use rcube_model::{
-    device_file, Axis, BaseParams, Device, DeviceError, DeviceParams, EncoderParams, FrictionParams, HallParams, InputParams,
-    LegParams, MotorParams, WristParams, PROTOTYPE_TOML,
+    device_file, Axis, BaseParams, Device, DeviceError, DeviceParams, EncoderParams, FrictionParams, HallParams, HandleParams,
+    InputParams, LegParams, MotorParams, WristParams, PROTOTYPE_TOML,
 };
 
 /// Every bit of the parameters: `{:?}` writes each f64 with the shortest digits that read back
@@ -109,6 +109,11 @@ fn expected(text: &str) -> DeviceParams {
         inputs: table("inputs").map(|t| InputParams {
             buttons: t["buttons"].as_integer().unwrap() as u32,
             presence_switch: t["presence_switch"].as_bool().unwrap(),
+        }),
+        handle: table("handle").map(|_| HandleParams {
+            gimbal_radius: need("handle", "gimbal_radius_mm") * 1e-3,
+            length: need("handle", "length_mm") * 1e-3,
+            radius: need("handle", "radius_mm") * 1e-3,
         }),
     }
 }

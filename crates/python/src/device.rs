@@ -153,6 +153,9 @@ impl PyDevice {
         d.set_item("friction", p.friction.as_ref().map(|f| fields(py, f.fields())).transpose()?)?;
         d.set_item("encoder_counts_per_turn", p.encoders.as_ref().map(|e| e.counts_per_turn))?;
         d.set_item("hall_pole_pairs", p.halls.as_ref().map(|h| h.pole_pairs))?;
+        d.set_item("buttons", p.inputs.as_ref().map(|i| i.buttons))?;
+        d.set_item("presence_switch", p.inputs.as_ref().map(|i| i.presence_switch))?;
+        d.set_item("handle", p.handle.as_ref().map(|h| fields(py, h.fields())).transpose()?)?;
         Ok(d)
     }
 
