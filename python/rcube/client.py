@@ -83,7 +83,10 @@ class Client:
     """A connection to one service (see the module's doc). Readers need nothing more; the first
     command takes the service's command lease, which lapses 0.5 s after the last one."""
 
-    def __init__(self, name: str, connect: str = DEFAULT_ENDPOINT, timeout: float = 3.0, sender: str | None = None):
+    def __init__(self, name: str, connect: str = DEFAULT_ENDPOINT, timeout: float = 3.0, sender: str | None = None,
+                 keys: list[str] | None = None):
+        """`keys`: the state keys to subscribe to (default all of them, with `status` and `view`);
+        a view needs only ["view", "status"], and each 1 kHz key costs Python a callback a tick."""
         zenoh = _zenoh()
         self.name = name
         self._session = zenoh.open(zenoh_config(connect))
@@ -94,10 +97,17 @@ class Client:
         self._latest: dict[str, dict] = {}
         self._received: dict[str, int] = {k: 0 for k in STATE_KEYS}
         self._callbacks: dict[str, list[Callable]] = {}
-        self._subs = [self._session.declare_subscriber(self.key(k), self._on_sample) for k in STATE_KEYS + ["status"]]
+        known = STATE_KEYS + ["status", "view"]
+        self.keys = list(known if keys is None else keys)
+        bad = [k for k in self.keys if k not in known]
+        if bad:
+            self._session.close()
+            raise ValueError(f"no state key {bad[0]!r}: use some of {', '.join(known)}")
+        self._subs = [self._session.declare_subscriber(self.key(k), self._on_sample) for k in self.keys]
+        first = "measured_cp" if "measured_cp" in self.keys else next((k for k in self.keys if k != "status"), None)
         self.status: list[dict] = []
         deadline = time.monotonic() + timeout
-        while not self._latest.get("measured_cp"):
+        while first is not None and not self._latest.get(first):
             if time.monotonic() > deadline:
                 self.close()
                 raise OSError(f"no rcube service {name!r} answers at {connect} (within {timeout} s): is `rcube serve` running?")
@@ -118,15 +128,15 @@ class Client:
                 del self.status[:-100]
             else:
                 self._latest[suffix] = msg
-                self._received[suffix] += 1
+                self._received[suffix] = self._received.get(suffix, 0) + 1
             callbacks = list(self._callbacks.get(suffix, ()))
         for cb in callbacks:
             cb(msg)
 
     def on(self, suffix: str, callback: Callable[[dict], None]) -> None:
         """Call `callback(message)` for each message on a state key (on Zenoh's thread)."""
-        if suffix not in STATE_KEYS + ["status"]:
-            raise ValueError(f"no state key {suffix!r}: use one of {', '.join(STATE_KEYS)}")
+        if suffix not in self.keys:
+            raise ValueError(f"no state key {suffix!r} here: this client subscribes to {', '.join(self.keys)}")
         with self._lock:
             self._callbacks.setdefault(suffix, []).append(callback)
 
@@ -138,6 +148,12 @@ class Client:
     def latest(self, suffix: str) -> dict | None:
         with self._lock:
             return self._latest.get(suffix)
+
+    def view(self) -> dict | None:
+        """The latest `view` message (up to 60 Hz): the tick's whole record under "record" (the
+        recording's columns: proxy_w, penetration, contacts, ...), operating_state, faults,
+        scene_id and scene_name, gravity_compensation, hold_anchor_w and hold_target_w, late_peak_s."""
+        return self.latest("view")
 
     def state(self) -> dict:
         """The latest of each state key, gathered: position_w, orientation_xyzw, velocity_w, force_w
@@ -215,6 +231,12 @@ class Client:
     def release(self) -> None:
         self.state_command("release")
 
+    def press(self, buttons) -> None:
+        """Press the twin's buttons (one bool per button, in the device file's order) until the
+        next press; a device with a hand of its own refuses it (see `status`)."""
+        b = [1 if x else 0 for x in buttons]
+        self._put("press", encode(TYPES["press"], {"header": {"stamp": _stamp(), "frame_id": ""}, "axes": [], "buttons": b}))
+
     def set_gravity_compensation(self, on: bool) -> None:
         self.state_command("gravity_compensation_on" if on else "gravity_compensation_off")
 
@@ -237,6 +259,17 @@ class Client:
         if getattr(self, "_info", None) is None:
             self.info()
         return self._info
+
+    def device(self):
+        """The service's device as a `rcube.Device` (its device file, from `info`)."""
+        from .device import Device
+
+        return Device.from_toml_str(self.info_cached()["device_toml"], f"rcube/{self.name}/info")
+
+    def scene_info(self) -> dict | None:
+        """The scene rendered now, for drawing (`render::drawing`): id, name, objects, fields;
+        W relative to the workspace centre."""
+        return self._query("scene_info")
 
     def model(self) -> dict:
         """At the current pose: θ, the mass matrix, the Jacobian, the apparent mass at the hand."""

@@ -16,6 +16,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(session::run_session, m)?)?;
     m.add_function(wrap_pyfunction!(session::calibrate_wrist, m)?)?;
     m.add_function(wrap_pyfunction!(session::session_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(session::scene_drawing, m)?)?;
     m.add_function(wrap_pyfunction!(session::recording_config, m)?)?;
     m.add_class::<live::PyLive>()?;
     m.add_class::<live::PyService>()?;

@@ -127,6 +127,16 @@ pub fn output_dict<'py>(
 }
 
 /// The whole default configuration for a device, as JSON.
+/// The drawing of a scene as a session names it (`render::drawing`), JSON.
+#[pyfunction]
+#[pyo3(signature = (spec, anchor=None, stiffness=None, damping=None))]
+pub fn scene_drawing(spec: &str, anchor: Option<[f64; 3]>, stiffness: Option<f64>, damping: Option<f64>) -> PyResult<String> {
+    let params = rcube_runtime::render::FieldParams { anchor, stiffness, damping };
+    rcube_runtime::session::plan::scene_of(spec, &params)
+        .map(|s| rcube_runtime::render::drawing(&s).to_string())
+        .map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
 #[pyfunction]
 pub fn session_defaults(device: &PyDevice) -> String {
     SessionConfig::new(&device.dev).to_json().to_string()

@@ -52,6 +52,9 @@ pub struct ControlParams {
     pub mode: Mode,
     /// Counts the clients' requests to clear the latched faults: each new value is one.
     pub clear: u32,
+    /// Buttons a client presses on a simulated device's handle (bit k: button k + 1), beside
+    /// its hand script's; hardware ignores them (`HapticDevice::press`).
+    pub press: u32,
 }
 
 impl Default for ControlParams {
@@ -64,6 +67,7 @@ impl Default for ControlParams {
             hold: None,
             mode: Mode::Enabled,
             clear: 0,
+            press: 0,
         }
     }
 }

@@ -95,6 +95,13 @@ pub trait HapticDevice: Send {
     fn drives_motors(&self) -> bool {
         true
     }
+    /// A simulated hand's fingers: these buttons (bit k: button k + 1) are pressed from now
+    /// on, beside what its script presses. A device with a real handle ignores it (the hand's
+    /// buttons are its own), and says so with `simulated_hand`.
+    fn press(&mut self, _buttons: u32) {}
+    fn simulated_hand(&self) -> bool {
+        false
+    }
 }
 
 impl<D: HapticDevice + ?Sized> HapticDevice for Box<D> {
@@ -124,6 +131,12 @@ impl<D: HapticDevice + ?Sized> HapticDevice for Box<D> {
     }
     fn drives_motors(&self) -> bool {
         (**self).drives_motors()
+    }
+    fn press(&mut self, buttons: u32) {
+        (**self).press(buttons)
+    }
+    fn simulated_hand(&self) -> bool {
+        (**self).simulated_hand()
     }
 }
 

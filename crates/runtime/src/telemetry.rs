@@ -120,6 +120,13 @@ macro_rules! tick_record {
                 Value::Object(m)
             }
 
+            /// One record as a JSON object of its columns: {"tick": 7, "theta": [..3..], ...}.
+            pub fn row_json(&self) -> Value {
+                let mut m = Map::new();
+                $( m.insert(stringify!($field).to_string(), self.$field.to_json()); )*
+                Value::Object(m)
+            }
+
             /// Read back a batch of `batch_json`; a column left out reads as NaN / 0.
             pub fn from_batch_json(v: &Value) -> Vec<$name> {
                 let n = v["tick"].as_array().map(Vec::len).unwrap_or(0);
@@ -205,6 +212,13 @@ tick_record! {
         pub presence: i64,
         /// The operating state: 0 DISABLED, 1 ENABLED, 2 PAUSED, 3 FAULT.
         pub state: u32,
+        /// The deepest contact's proxy on its surface, W, absolute (m): the handle's position
+        /// without contact (NaN in a recording from before this column).
+        pub proxy_w: [f64; 3],
+        /// How deep the handle is below that surface (m), 0 without contact.
+        pub penetration: f64,
+        /// How many of the scene's objects the handle touches.
+        pub contacts: u32,
     }
 }
 

@@ -302,3 +302,44 @@ fn a_live_session_refuses_what_it_cannot_do() {
     let out = s.stop().unwrap();
     assert!(out.stats.ticks >= 190, "{}", out.stats.ticks);
 }
+
+#[test]
+fn a_client_presses_the_twins_buttons_and_more_than_the_device_has_is_refused() {
+    let dev = prototype();
+    let s = start(dev.clone(), config(&dev, "free"));
+    s.press(&[false, true]).unwrap();
+    wait_until(&s, 1.0, |st| st.rec.buttons == 0b10);
+    // The prototype has two buttons: a third is refused and the press stays as it was.
+    assert_eq!(s.press(&[true, true, true]).unwrap_err().cause, Cause::OutOfReach);
+    std::thread::sleep(Duration::from_millis(20));
+    assert_eq!(s.state().rec.buttons, 0b10);
+    s.press(&[]).unwrap();
+    wait_until(&s, 1.0, |st| st.rec.buttons == 0);
+    s.stop().unwrap();
+}
+
+#[test]
+fn the_state_shows_the_proxy_and_penetration_and_the_scene_can_be_drawn() {
+    let dev = prototype();
+    let s = start(dev.clone(), config(&dev, "free"));
+    // (Not passive at these tests' 1 kHz: a warning, and the hold's damping keeps it calm.)
+    s.set_scene("wall", FieldParams::default(), PassivityPolicy::Warn).unwrap();
+    let drawing = rcube_runtime::render::drawing(&s.scene().expect("a scene is rendered"));
+    assert_eq!(drawing["name"], "wall");
+    let wall = &drawing["objects"][0];
+    assert_eq!(wall["type"], "plane");
+    let wall_z = wall["point"][2].as_f64().unwrap();
+    assert_eq!(wall["normal"][2], 1.0);
+    // Held 10 mm below the wall's surface by the hold's spring: the wall pushes back, the handle
+    // sinks in a little, the proxy stays on the surface.
+    let centre = dev.c_wr * dev.workspace_center();
+    s.hold([centre[0], centre[1], centre[2] + wall_z - 0.01], None, None).unwrap();
+    let st = wait_until(&s, 4.0, |st| st.rec.contacts == 1 && st.rec.penetration > 2e-4 && !st.hold_moving);
+    std::thread::sleep(Duration::from_millis(300));
+    let st2 = s.state();
+    let r = if st2.rec.contacts == 1 { st2.rec } else { st.rec };
+    assert!((r.proxy_w[2] - (centre[2] + wall_z)).abs() < 1e-6, "proxy {:?} wall at {}", r.proxy_w, centre[2] + wall_z);
+    assert!((r.penetration - (r.proxy_w[2] - r.pos_w[2])).abs() < 1e-9, "{r:?}");
+    assert!(r.penetration < 0.01, "{}", r.penetration);
+    s.stop().unwrap();
+}

@@ -289,3 +289,53 @@ mod shapes;
 fn bumpy(rings: usize) -> rcube_runtime::render::geometry::Mesh {
     shapes::bumpy_sphere(rings, 0.04)
 }
+
+/// The drawing a view gets of a scene: every object with its shape's numbers as the scene
+/// holds them, every field's anchor, and a scene's id that changes with the scene.
+#[test]
+fn a_scene_is_drawn_as_its_objects_and_fields() {
+    use rcube_runtime::render::{drawing, Shape};
+    let text = r#"
+format_version = 1
+name = "drawn"
+[[object]]
+type = "box"
+center_mm = [0.0, 0.0, -20.0]
+size_mm = [40.0, 30.0, 10.0]
+rotation_deg = 30.0
+stiffness_n_per_m = 1500.0
+[[object]]
+type = "sphere"
+center_mm = [10.0, 0.0, 0.0]
+radius_mm = 8.0
+stiffness_n_per_m = 800.0
+[[field]]
+type = "magnet"
+point_mm = [0.0, 5.0, 0.0]
+radius_mm = 10.0
+stiffness_n_per_m = 100.0
+"#;
+    let scene = Scene::from_toml_str(text, "drawn.toml").unwrap_or_else(|e| panic!("{e}"));
+    let d = drawing(&scene);
+    assert_eq!(d["name"], "drawn");
+    assert_eq!(d["id"], scene.id());
+    let objects = d["objects"].as_array().unwrap();
+    assert_eq!(objects.len(), scene.objects().len());
+    let Shape::Box(b) = &scene.objects()[0].shape else { panic!("a box") };
+    assert_eq!(objects[0]["type"], "box");
+    assert_eq!(objects[0]["half"], serde_json::json!(b.half));
+    assert_eq!(objects[0]["angle"].as_f64().unwrap(), b.angle);
+    assert_eq!(objects[0]["stiffness"], 1500.0);
+    assert_eq!(objects[1]["type"], "sphere");
+    assert_eq!(objects[1]["radius"].as_f64().unwrap(), 0.008);
+    assert_eq!(d["fields"][0]["type"], "magnet");
+    assert_eq!(d["fields"][0]["point"][1].as_f64().unwrap(), 0.005);
+    // Every shipped scene draws, object for object; a scene loaded again is a new scene.
+    for name in rcube_runtime::render::scene_names() {
+        let s = rcube_runtime::session::plan::scene_of(&name, &Default::default()).unwrap();
+        let d = drawing(&s);
+        assert_eq!(d["objects"].as_array().unwrap().len(), s.objects().len(), "{name}");
+        assert_eq!(d["fields"].as_array().unwrap().len(), s.fields().len(), "{name}");
+    }
+    assert_ne!(drawing(&Scene::from_toml_str(text, "again.toml").unwrap())["id"], d["id"]);
+}

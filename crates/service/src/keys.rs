@@ -44,6 +44,9 @@ pub const OPERATING_STATE: &str = "operating_state";
 pub const BUTTONS: &str = "buttons";
 pub const STATUS: &str = "status";
 pub const TELEMETRY: &str = "telemetry";
+pub const VIEW: &str = "view";
+pub const PRESS: &str = "press";
+pub const SCENE_INFO: &str = "scene_info";
 pub const SERVO_CF: &str = "servo_cf";
 pub const SERVO_CP: &str = "servo_cp";
 pub const SCENE: &str = "scene";
@@ -54,7 +57,7 @@ pub const LEASE: &str = "lease";
 pub const STATS: &str = "stats";
 pub const ALIVE: &str = "alive";
 
-pub const KEYS: [Key; 17] = [
+pub const KEYS: [Key; 20] = [
     Key {
         suffix: MEASURED_CP,
         role: Role::State,
@@ -112,6 +115,13 @@ pub const KEYS: [Key; 17] = [
         doc: "every tick, in batches of 100 in the recording's columnar layout (with --telemetry)",
     },
     Key {
+        suffix: VIEW,
+        role: Role::State,
+        ty: "application/json",
+        frame: "world",
+        doc: "for views, at up to 60 Hz: the latest tick's record (the recording's columns, proxy and penetration included), the scene's id, the hold's anchor, the greatest lateness of recent ticks",
+    },
+    Key {
         suffix: SERVO_CF,
         role: Role::Command,
         ty: "geometry_msgs/msg/WrenchStamped",
@@ -140,6 +150,13 @@ pub const KEYS: [Key; 17] = [
         doc: "enable, disable, pause, resume, clear; release (lets go of a servo_cp hold); gravity_compensation_on, gravity_compensation_off",
     },
     Key {
+        suffix: PRESS,
+        role: Role::Command,
+        ty: "sensor_msgs/msg/Joy",
+        frame: "",
+        doc: "press the twin's buttons (1 pressed, in the device file's order) until the next press; refused on a device with a hand of its own",
+    },
+    Key {
         suffix: INFO,
         role: Role::Query,
         ty: "application/json",
@@ -152,6 +169,13 @@ pub const KEYS: [Key; 17] = [
         ty: "application/json",
         frame: "world",
         doc: "at the current pose: θ, the mass matrix M(θ), the Jacobian, the apparent mass at the hand",
+    },
+    Key {
+        suffix: SCENE_INFO,
+        role: Role::Query,
+        ty: "application/json",
+        frame: "world, relative to the workspace centre",
+        doc: "the scene rendered now, for drawing: its id, name, objects (shape, surface) and force fields",
     },
     Key {
         suffix: LEASE,

@@ -31,7 +31,7 @@ use crate::checks::{self, Frame, Order};
 use crate::info::{self, InfoArgs};
 use crate::keys::{self, key};
 use crate::lease::{Lease, LEASE_TIMEOUT};
-use crate::msgs::{self, PoseStamped, StringMsg, Time, WrenchStamped};
+use crate::msgs::{self, Joy, PoseStamped, StringMsg, Time, WrenchStamped};
 use crate::publish;
 use crate::stats::{Drop as Dropped, Stats};
 
@@ -269,14 +269,14 @@ impl Service {
                 .map_err(|e| ServiceError::Options(format!("the scene thread: {e}")))?;
         }
         let mut subscribers = Vec::new();
-        for suffix in [keys::SERVO_CF, keys::SERVO_CP, keys::SCENE, keys::STATE_COMMAND] {
+        for suffix in [keys::SERVO_CF, keys::SERVO_CP, keys::SCENE, keys::STATE_COMMAND, keys::PRESS] {
             let sh = shared.clone();
             let sub =
                 session.declare_subscriber(k(suffix)).callback(move |s: Sample| command(&sh, suffix, &s)).wait().map_err(zerr)?;
             subscribers.push(sub);
         }
         let mut queryables = Vec::new();
-        for suffix in [keys::INFO, keys::MODEL, keys::LEASE, keys::STATS] {
+        for suffix in [keys::INFO, keys::MODEL, keys::SCENE_INFO, keys::LEASE, keys::STATS] {
             let sh = shared.clone();
             let q =
                 session.declare_queryable(k(suffix)).callback(move |q: Query| answer(&sh, suffix, &q)).wait().map_err(zerr)?;
@@ -399,6 +399,7 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
         Hold([f64; 3], Time),
         Scene(String),
         State(String),
+        Press(Vec<bool>),
     }
     let dev = sh.live.device().clone();
     let to_world = |v: [f64; 3], f: Frame| -> [f64; 3] {
@@ -414,6 +415,11 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
             .map(|m| (checks::frame(&m.header.frame_id), m.header.frame_id, Cmd::Hold(m.pose.position.into(), m.header.stamp))),
         keys::SCENE => msgs::decode::<StringMsg>(&bytes, "std_msgs/msg/String")
             .map(|m| (Some(Frame::World), String::new(), Cmd::Scene(m.data))),
+        keys::PRESS => msgs::decode::<Joy>(&bytes, "sensor_msgs/msg/Joy").map(|m| {
+            // Each entry 0 or 1: anything else is no button state (frame check's None below).
+            let ok = m.buttons.iter().all(|&b| b == 0 || b == 1) && m.axes.is_empty();
+            (ok.then_some(Frame::World), String::new(), Cmd::Press(m.buttons.iter().map(|&b| b == 1).collect()))
+        }),
         _ => msgs::decode::<StringMsg>(&bytes, "std_msgs/msg/String")
             .map(|m| (Some(Frame::World), String::new(), Cmd::State(m.data))),
     };
@@ -422,6 +428,9 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
         Err(e) => return drop_cmd(sh, key, &sender, Dropped::Malformed, &e.to_string()),
     };
     let Some(frame) = frame else {
+        if key == keys::PRESS {
+            return drop_cmd(sh, key, &sender, Dropped::WrongType, "press: buttons are 0 or 1, and no axes");
+        }
         return drop_cmd(
             sh,
             key,
@@ -495,6 +504,7 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
             p.push_back((seq, t.secs()));
         }),
         Cmd::Hold(p, _) => sh.live.hold(to_world(p, frame), None, None),
+        Cmd::Press(b) => sh.live.press(&b),
         Cmd::Scene(text) => {
             let queued = lock(&sh.scenes).as_ref().map(|tx| tx.try_send((sender.clone(), text)));
             return match queued {
@@ -542,6 +552,7 @@ fn answer(sh: &Shared, suffix: &'static str, q: &Query) {
             },
         ),
         keys::MODEL => info::model(sh.live.device(), &sh.live.state()),
+        keys::SCENE_INFO => sh.live.scene().map_or(Value::Null, |s| rcube_runtime::render::drawing(&s)),
         keys::LEASE => {
             let take = q.payload().map(|p| p.to_bytes().into_owned()).is_some_and(|b| b == b"take");
             let sender = checks::sender(q.attachment().map(|a| a.to_bytes().into_owned()).as_deref());
@@ -576,6 +587,10 @@ fn publish_loop(sh: &Shared, session: &Session, halt: &AtomicBool, mut telemetry
         [keys::MEASURED_CP, keys::MEASURED_CV, keys::MEASURED_CF, keys::MEASURED_JS, keys::OPERATING_STATE, keys::BUTTONS];
     let pubs: Vec<Option<Publisher>> = names.iter().map(|n| declare(session, &sh.name, n, cdr.clone())).collect();
     let tele = telemetry.as_ref().and(declare(session, &sh.name, keys::TELEMETRY, Encoding::APPLICATION_JSON));
+    let view = declare(session, &sh.name, keys::VIEW, Encoding::APPLICATION_JSON);
+    // Every k-th state goes to the views too: VIEW_HZ at most.
+    let view_every = (sh.publish_hz / VIEW_HZ).ceil().max(1.0) as u64;
+    let mut published = 0u64;
     let mut batch: Vec<TickRecord> = Vec::with_capacity(rcube_runtime::record::BATCH);
     let period = Duration::from_secs_f64(1.0 / sh.publish_hz);
     let dev = sh.live.device().clone();
@@ -619,6 +634,8 @@ fn publish_loop(sh: &Shared, session: &Session, halt: &AtomicBool, mut telemetry
             msgs::encode(&publish::operating_state(&st, t)),
             msgs::encode(&publish::buttons(&dev, &st, t)),
         ];
+        let view_msg = published.is_multiple_of(view_every).then(|| view_json(sh, &st, t));
+        published += 1;
         let mut stats = lock(&sh.stats);
         for ((name, p), payload) in names.iter().zip(&pubs).zip(payloads) {
             match p.as_ref().map(|p| p.put(payload).wait()) {
@@ -626,7 +643,36 @@ fn publish_loop(sh: &Shared, session: &Session, halt: &AtomicBool, mut telemetry
                 _ => stats.publish_errors += 1,
             }
         }
+        if let Some(msg) = view_msg {
+            match view.as_ref().map(|p| p.put(msg.to_string()).wait()) {
+                Some(Ok(())) => *stats.sent.entry(keys::VIEW).or_insert(0) += 1,
+                _ => stats.publish_errors += 1,
+            }
+        }
     }
+}
+
+/// The most `view` messages a second: a 3D view redraws at 60 Hz at best.
+pub const VIEW_HZ: f64 = 60.0;
+
+/// What a view draws from beyond the state keys: the whole tick record, the scene's identity
+/// (a new id: query `scene_info`), the hold, the loop's recent lateness.
+fn view_json(sh: &Shared, st: &rcube_runtime::live::LiveState, t: msgs::Time) -> Value {
+    let scene = sh.live.scene();
+    json!({
+        "format_version": 1,
+        "stamp_s": t.secs(),
+        "record": st.rec.row_json(),
+        "operating_state": st.operating_state().name(),
+        "faults": FaultKind::from_bits(st.rec.latched_faults).map(|k| k.name()).collect::<Vec<_>>(),
+        "scene_id": scene.as_ref().map(|s| s.id()),
+        "scene_name": scene.as_ref().map(|s| s.name().to_string()),
+        "gravity_compensation": st.gravity_compensation,
+        "hold_anchor_w": st.hold_anchor,
+        "hold_target_w": sh.live.params().hold.map(|h| h.target),
+        "late_peak_s": st.late_peak,
+        "late_window_ticks": rcube_runtime::live::LATE_WINDOW,
+    })
 }
 
 /// The servo_cf updates the loop has applied: their latency from the put's stamp to the first

@@ -25,7 +25,7 @@ use crate::session::{launch, Running, SessionOutput, Stop};
 use crate::twin::Twin;
 use link::{Install, LiveEnds, MAX_SCENES};
 
-pub use state::{LiveState, OperatingState};
+pub use state::{LiveState, OperatingState, LATE_WINDOW};
 
 /// A force command beyond this many times the force limit is not a request the device could
 /// meet: it is refused, not clamped (it is a bug or an attack on the sender's side).
@@ -126,6 +126,7 @@ pub struct LiveSession {
     pub limits: Limits,
     safety: crate::safety::SafetyConfig,
     backend: &'static str,
+    simulated_hand: bool,
     telemetry: Mutex<Option<rtrb::Consumer<crate::telemetry::TickRecord>>>,
 }
 
@@ -168,6 +169,7 @@ pub fn start_with(dev: Arc<Device>, cfg: SessionConfig, opts: LiveOptions) -> Re
         Backend::Playback(path) => Box::new(Playback::from_mcap(path)?.0),
     };
     let backend = device.name();
+    let simulated_hand = device.simulated_hand();
     let table = Table::of(&plan);
     let capacity = plan.scenes.iter().map(|s| s.objects().len()).max().unwrap_or(0);
     let initial = plan.initial;
@@ -199,6 +201,7 @@ pub fn start_with(dev: Arc<Device>, cfg: SessionConfig, opts: LiveOptions) -> Re
         limits,
         safety: cfg.safety,
         backend,
+        simulated_hand,
         telemetry: Mutex::new(telemetry),
     })
 }
@@ -346,6 +349,12 @@ impl LiveSession {
         r.enforce(policy).map_err(|e| refuse(Cause::BadScene, format!("scene {} is not passive (refused): {e}", scene.name())))
     }
 
+    /// The scene the loop renders (the one last set), for views: `render::drawing` draws it.
+    pub fn scene(&self) -> Option<Arc<Scene>> {
+        let c = self.cmd.lock().ok()?;
+        c.table.plan_scenes.get(c.params.scene as usize).cloned()
+    }
+
     pub fn set_gravity_compensation(&self, on: bool) -> Result<(), CommandError> {
         let mut c = self.commander()?;
         c.params.gravity_compensation = on;
@@ -394,6 +403,26 @@ impl LiveSession {
         }
         let mut c = self.commander()?;
         c.params.hold = Some(Hold { target, stiffness: k, damping: b, speed: HOLD_SPEED });
+        c.send();
+        Ok(())
+    }
+
+    /// Press these buttons on the twin's handle (1 pressed, in the device file's order), as
+    /// its hand's fingers would, until the next call: a real device's buttons are its hand's.
+    pub fn press(&self, buttons: &[bool]) -> Result<(), CommandError> {
+        if !self.simulated_hand {
+            return Err(refuse(
+                Cause::Refused,
+                format!("buttons are pressed on a simulated device only: {} has a hand of its own", self.backend),
+            ));
+        }
+        let n = self.dev.params.inputs.as_ref().map_or(0, |i| i.buttons) as usize;
+        if buttons.len() > n {
+            return Err(refuse(Cause::OutOfReach, format!("{} buttons pressed: the device has {n}", buttons.len())));
+        }
+        let mask = buttons.iter().enumerate().fold(0u32, |m, (k, &b)| m | (u32::from(b) << k));
+        let mut c = self.commander()?;
+        c.params.press = mask;
         c.send();
         Ok(())
     }

@@ -69,7 +69,14 @@ pub struct LiveState {
     pub hold_anchor: Option<[f64; 3]>,
     /// The anchor is still on its way to the hold's target (CRTK's `is_busy`).
     pub hold_moving: bool,
+    /// The greatest lateness of a tick's start over the last complete window of
+    /// [`LATE_WINDOW`] ticks (s): a view sampling the state at 30 Hz or more still sees every
+    /// window's worst tick.
+    pub late_peak: f64,
 }
+
+/// Ticks per window of `LiveState::late_peak` (25.6 ms at 10 kHz).
+pub const LATE_WINDOW: u32 = 256;
 
 impl LiveState {
     pub fn operating_state(&self) -> OperatingState {

@@ -20,6 +20,7 @@
 pub mod bvh;
 pub mod contact;
 pub mod cost;
+pub mod drawing;
 pub mod error;
 pub mod feedforward;
 pub mod fields;
@@ -34,6 +35,7 @@ pub mod state;
 pub mod texture;
 pub mod vec3;
 
+pub use drawing::drawing;
 pub use error::SceneError;
 pub use feedforward::feedforward_torque;
 pub use fields::ForceField;

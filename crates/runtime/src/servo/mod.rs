@@ -100,6 +100,10 @@ pub struct LoopState {
     /// The hold's spring anchor (W, absolute), moving toward its target.
     hold_anchor: Option<Vector3<f64>>,
     hold_moving: bool,
+    /// The window of `LiveState::late_peak`: ticks in it and its greatest lateness so far;
+    /// the last complete window's.
+    late_window: (u32, f64),
+    late_peak: f64,
     /// The external force's update last applied, and when its first tick wrote (ns).
     applied: (u64, u64),
     /// A live session's link: the latest state out, scenes in.
@@ -159,6 +163,8 @@ impl<D: HapticDevice> Servo<D> {
             clear_refused: 0,
             hold_anchor: None,
             hold_moving: false,
+            late_window: (0, 0.0),
+            late_peak: 0.0,
             applied: (u64::MAX, 0),
             live: None,
             gravity_on: false,

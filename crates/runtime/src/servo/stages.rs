@@ -38,6 +38,11 @@ pub struct TickData {
     /// a stiffness.
     pub contact: bool,
     pub desired: Option<DesiredMotion>,
+    /// The deepest contact's proxy (W, absolute, m; the handle without contact), its
+    /// penetration (m) and how many objects the handle touches, for the views.
+    pub proxy_w: [f64; 3],
+    pub penetration: f64,
+    pub contacts: u32,
     /// Safety's scales of the scene's force and the external force (ramps, watchdog), and of the
     /// torque (motor limits).
     pub force_scale: f64,
@@ -68,6 +73,9 @@ impl TickData {
             force_scene_w: [0.0; 3],
             contact: false,
             desired: None,
+            proxy_w: [f64::NAN; 3],
+            penetration: 0.0,
+            contacts: 0,
             force_scale: 0.0,
             external_scale: 0.0,
             torque_scale: 0.0,
@@ -129,6 +137,7 @@ pub fn sense<D: HapticDevice>(device: &mut D, s: &mut LoopState, d: &mut TickDat
     if s.stop.as_ref().is_some_and(|f| f.load(std::sync::atomic::Ordering::Acquire)) {
         s.safety.begin_stop(t);
     }
+    device.press(d.params.press);
     d.reading = match device.read() {
         Ok(r) => r,
         Err(e) => {
@@ -187,6 +196,9 @@ pub fn command(scenes: &[std::sync::Arc<Scene>], period: f64, s: &mut LoopState,
             }
             d.desired = r.desired;
             d.contact = scene.waits_at_start();
+            d.proxy_w = std::array::from_fn(|k| r.proxy[k] + (d.x_w[k] - d.rel[k]));
+            d.penetration = r.penetration;
+            d.contacts = r.contacts as u32;
             r.force
         }
         None => {
@@ -361,6 +373,9 @@ pub fn account(dev: &Device, s: &mut LoopState, d: &TickData) -> TickRecord {
         buttons: d.reading.buttons,
         presence: d.reading.presence.map_or(-1, i64::from),
         state: operating_state(s, d).code(),
+        proxy_w: d.proxy_w,
+        penetration: d.penetration,
+        contacts: d.contacts,
     };
     s.gravity_on = d.params.gravity_compensation;
     if let Some(e) = &d.params.external {
@@ -389,6 +404,14 @@ fn operating_state(s: &LoopState, d: &TickData) -> OperatingState {
 pub fn show(s: &mut LoopState, rec: &TickRecord) {
     let (applied, hold, cleared, refused, written) = (s.applied, s.hold_anchor, s.cleared, s.clear_refused, s.written_ns);
     let moving = s.hold_moving;
+    let (n, worst) = s.late_window;
+    let worst = if rec.lateness > worst { rec.lateness } else { worst };
+    s.late_window = if n + 1 >= crate::live::LATE_WINDOW {
+        s.late_peak = worst;
+        (0, 0.0)
+    } else {
+        (n + 1, worst)
+    };
     let (scene, gc) = (s.bound.map_or(u16::MAX, |b| b as u16), rec.state != 0 && s.gravity_on);
     if let Some(link) = s.live.as_mut() {
         if let Some(tap) = link.telemetry.as_mut() {
@@ -407,6 +430,7 @@ pub fn show(s: &mut LoopState, rec: &TickRecord) {
             gravity_compensation: gc,
             hold_anchor: hold.map(Into::into),
             hold_moving: moving,
+            late_peak: s.late_peak,
         });
     }
 }

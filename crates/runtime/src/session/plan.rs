@@ -47,6 +47,16 @@ pub fn load_scene(spec: &str) -> Result<Scene, RuntimeError> {
     })
 }
 
+/// A scene as a session names it: a built-in one with its parameters, `external`, a shipped
+/// one or a scene file.
+pub fn scene_of(spec: &str, params: &FieldParams) -> Result<Scene, RuntimeError> {
+    let base = if spec == EXTERNAL { "free" } else { spec };
+    match Scene::builtin(base, params) {
+        Some(s) => Ok(s?),
+        None => load_scene(base),
+    }
+}
+
 /// The scene table: one entry per scene name and (for a built-in scene) parameter set, found
 /// by the parameters' bits (a schedule may set thousands).
 #[derive(Default)]

@@ -200,6 +200,8 @@ pub struct Twin {
     coulomb: f64,
     centre_w: Vector3<f64>,
     last_reading: JointReading,
+    /// Buttons a client presses (`HapticDevice::press`), beside the script's.
+    pressed: u32,
     dropped_left: u32,
     dropped_started: bool,
     stuck_counts: Option<i64>,
@@ -232,6 +234,7 @@ impl Twin {
             coulomb,
             centre_w,
             last_reading: JointReading::default(),
+            pressed: 0,
             dropped_left: 0,
             dropped_started: false,
             stuck_counts: None,
@@ -379,6 +382,12 @@ impl Twin {
 }
 
 impl HapticDevice for Twin {
+    fn press(&mut self, buttons: u32) {
+        self.pressed = buttons;
+    }
+    fn simulated_hand(&self) -> bool {
+        true
+    }
     fn enable(&mut self) -> Result<(), DeviceFault> {
         self.enabled = true;
         Ok(())
@@ -421,6 +430,7 @@ impl HapticDevice for Twin {
         let halls = self.hall_sector.map(|w| std::array::from_fn(|i| crate::safety::encoder::hall_state(w, self.theta[i])));
         // The hand's fingers on the buttons the device has, and on its presence switch if any.
         let (pressed, held) = self.cfg.hand.inputs(now);
+        let pressed = pressed | self.pressed;
         let (buttons, presence) = match &self.inputs {
             Some(i) => (pressed & crate::device::button_mask(i.buttons), i.presence_switch.then_some(held)),
             None => (0, None),
