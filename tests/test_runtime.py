@@ -347,12 +347,16 @@ def test_mcap_recording_round_trips_through_the_mcap_package(recorded):
         summary = reader.get_summary()
         assert summary is not None and summary.statistics is not None
         topics = {ch.topic: cid for cid, ch in summary.channels.items()}
-        assert set(topics) == {"/rcube/ticks", "/rcube/faults", "/rcube/summary"}
+        foxglove = {"/tf", "/scene", "/handle_pose"}  # Foxglove's channels (test_foxglove.py)
+        assert set(topics) == {"/rcube/ticks", "/rcube/faults", "/rcube/summary"} | foxglove
         counts = summary.statistics.channel_message_counts
         assert counts[topics["/rcube/ticks"]] == -(-n // 100)            # batches of 100 ticks
         assert counts[topics["/rcube/faults"]] == 2                      # the jump and the halls' mismatch
         assert counts[topics["/rcube/summary"]] == 1
-        assert summary.statistics.message_count == -(-n // 100) + 2 + 1          # the ticks, the two faults, the summary
+        every = 10_000 // 200                                            # 200 Hz of 10 kHz
+        assert all(counts[topics[t]] == -(-n // every) for t in foxglove)
+        # The ticks, the two faults, the summary, Foxglove's.
+        assert summary.statistics.message_count == -(-n // 100) + 2 + 1 + 3 * -(-n // every)
         # zstd chunks: the JSON ticks compress several times over.
         assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
         chunks = summary.chunk_indexes
@@ -644,7 +648,7 @@ def test_the_name_lists_are_the_runtimes():
     assert set(session.SAFETY_KEYS) == set(session.SCHEMA["safety"])
     assert {c["name"] for c in session.SCHEMA["tick_columns"]} == set(stepped(duration=0.01).telemetry)
     assert set(session._INT_COLUMNS) == {"tick", "counts", "halls", "fault_bits", "latched_faults", "buttons", "presence",
-                                         "state"}
+                                         "state", "contacts"}
     help_text = rcube_cmd("run", "--help").stdout
     for name in session.SHIPPED_SCENES + session.FIELDS + tuple(session.INJECTABLE):
         assert name in help_text, name

@@ -285,7 +285,26 @@ pub(crate) fn launch<D: HapticDevice + 'static>(
         }
     }
     let file = match &cfg.record {
-        Some(p) => Some(McapFile::create(p, &metadata(&dev, cfg, device.name()), cfg.overwrite)?),
+        Some(p) => {
+            // The scenes as the schedule switches them, for Foxglove's channels (a live session's
+            // switches are its clients' and are not known here: its first scene is drawn).
+            let mut scenes: Vec<(f64, Arc<crate::render::Scene>)> = Vec::new();
+            let starts = std::iter::once((0.0, &plan.initial)).chain(plan.schedule.iter().map(|(t, p)| (*t, p)));
+            for (t, params) in starts {
+                if let Some(s) = plan.scenes.get(params.scene as usize) {
+                    if scenes.last().is_none_or(|(_, last)| !Arc::ptr_eq(s, last)) {
+                        scenes.push((t, s.clone()));
+                    }
+                }
+            }
+            let src = record::foxglove::FoxgloveSource {
+                dev: dev.clone(),
+                scenes,
+                rate_hz: cfg.servo.rate_hz,
+                max_force: cfg.safety.max_force,
+            };
+            Some(McapFile::create(p, &metadata(&dev, cfg, device.name()), cfg.overwrite)?.with_foxglove(src)?)
+        }
         None => None,
     };
     let (producer, consumer) = rtrb::RingBuffer::new(ring_capacity(ticks));

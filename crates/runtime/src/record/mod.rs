@@ -1,8 +1,12 @@
 //! The recording thread: drains the loop's SPSC telemetry ring, keeps the records for the
 //! caller if asked, and writes them to an MCAP file as JSON messages of 100 ticks each
 //! (topic `/rcube/ticks`, columnar arrays per field, in zstd-compressed chunks), with the session's metadata, its faults
-//! (`/rcube/faults`) and summary (`/rcube/summary`). The file is finished with MCAP's summary
-//! section and statistics record, so any MCAP reader (the `mcap` Python package, Foxglove) reads it.
+//! (`/rcube/faults`) and summary (`/rcube/summary`), and beside them Foxglove's channels
+//! (`foxglove.rs`: the bodies, the scene, the handle at about 200 Hz). The file is finished with
+//! MCAP's summary section and statistics record, so any MCAP reader (the `mcap` Python package,
+//! Foxglove) reads it.
+
+pub mod foxglove;
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -33,6 +37,7 @@ pub struct McapFile {
     faults: u16,
     summary: u16,
     seq: u32,
+    fox: Option<foxglove::Channels>,
 }
 
 fn err(path: &Path, e: impl std::fmt::Display) -> RuntimeError {
@@ -73,21 +78,49 @@ impl McapFile {
         writer
             .write_metadata(&mcap::records::Metadata { name: "rcube.session".into(), metadata: metadata.clone() })
             .map_err(|e| err(path, e))?;
-        Ok(McapFile { writer, path: path.to_path_buf(), ticks, faults, summary, seq: 0 })
+        Ok(McapFile { writer, path: path.to_path_buf(), ticks, faults, summary, seq: 0, fox: None })
     }
 
-    fn put(&mut self, channel: u16, time: f64, data: &Value) -> Result<(), RuntimeError> {
+    /// Add Foxglove's channels (`foxglove.rs`), drawn from `src`, written with the ticks.
+    pub fn with_foxglove(mut self, src: foxglove::FoxgloveSource) -> Result<McapFile, RuntimeError> {
+        use ::foxglove::messages::{FrameTransforms, PoseInFrame, SceneUpdate};
+        let path = self.path.clone();
+        let none = BTreeMap::new();
+        let mut channel = |(name, encoding, data): (String, String, Vec<u8>), topic: &str| -> Result<u16, RuntimeError> {
+            let s = self.writer.add_schema(&name, &encoding, &data).map_err(|e| err(&path, e))?;
+            self.writer.add_channel(s, topic, &encoding, &none).map_err(|e| err(&path, e))
+        };
+        let tf = channel(foxglove::schema::<FrameTransforms>(), foxglove::TF_TOPIC)?;
+        let scene = channel(foxglove::schema::<SceneUpdate>(), foxglove::SCENE_TOPIC)?;
+        let handle = channel(foxglove::schema::<PoseInFrame>(), foxglove::HANDLE_TOPIC)?;
+        self.fox = Some(foxglove::Channels::new(src, tf, scene, handle));
+        Ok(self)
+    }
+
+    fn put_bytes(&mut self, channel: u16, time: f64, data: &[u8]) -> Result<(), RuntimeError> {
         let ns = (time.max(0.0) * 1e9) as u64;
         let header = mcap::records::MessageHeader { channel_id: channel, sequence: self.seq, log_time: ns, publish_time: ns };
         self.seq += 1;
-        self.writer.write_to_known_channel(&header, data.to_string().as_bytes()).map_err(|e| err(&self.path, e))
+        self.writer.write_to_known_channel(&header, data).map_err(|e| err(&self.path, e))
+    }
+
+    fn put(&mut self, channel: u16, time: f64, data: &Value) -> Result<(), RuntimeError> {
+        self.put_bytes(channel, time, data.to_string().as_bytes())
     }
 
     pub fn write_ticks(&mut self, batch: &[TickRecord]) -> Result<(), RuntimeError> {
         if batch.is_empty() {
             return Ok(());
         }
-        self.put(self.ticks, batch[0].time, &TickRecord::batch_json(batch))
+        self.put(self.ticks, batch[0].time, &TickRecord::batch_json(batch))?;
+        if let Some(mut fox) = self.fox.take() {
+            let written = batch.iter().try_for_each(|r| {
+                fox.messages(r).into_iter().try_for_each(|(channel, bytes)| self.put_bytes(channel, r.time, &bytes))
+            });
+            self.fox = Some(fox);
+            written?;
+        }
+        Ok(())
     }
 
     pub fn write_fault(&mut self, time: f64, fault: &Value) -> Result<(), RuntimeError> {
