@@ -9,7 +9,7 @@ DEPS   := $(VENV)/.deps-installed
 BUILT  := $(VENV)/.rcube-built
 RUST_SOURCES := $(shell find crates -name "*.rs" -o -name Cargo.toml) Cargo.toml .cargo/config.toml $(wildcard Cargo.lock) devices/prototype.toml
 
-.PHONY: demo test lint test-rust test-python bench build clean
+.PHONY: demo test lint test-rust test-python bench build clean browser
 
 # The main job on the prototype: its summary, the check against MuJoCo, a short haptic session
 # on the digital twin (recorded and plotted), and the report with the session in it.
@@ -22,7 +22,19 @@ demo: $(BUILT)
 	$(BIN)/rcube report --out out/report --session out/session.mcap
 	@echo "report: $(CURDIR)/out/report/report.html"
 
-test: $(BUILT) lint test-rust test-python
+test: $(BUILT) lint browser test-rust test-python
+
+# The browser tests drive Debian's Chromium headless (playwright's own browser download is never
+# used): installed here when missing and make runs as root, else make stops and says how.
+browser:
+	@if ! command -v chromium >/dev/null 2>&1; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "make: installing Debian's chromium for the browser tests"; \
+	    apt-get install -y -q chromium >/dev/null || { apt-get update -q >/dev/null && apt-get install -y -q chromium >/dev/null; }; \
+	  else \
+	    echo "make: the browser tests need Chromium: run  sudo apt-get install chromium  and make test again" >&2; exit 1; \
+	  fi; \
+	fi
 
 # Format and lint: rustfmt (rustfmt.toml), clippy with warnings as errors, ruff (pyproject.toml).
 lint: $(DEPS)
@@ -34,7 +46,7 @@ test-rust:
 	cargo test --workspace --exclude rcube-python --release
 
 # pytest exits 5 when it collects no test: that is not a failure of the suite.
-test-python: $(BUILT)
+test-python: $(BUILT) browser
 	$(PY) -m pytest -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest: no tests collected"; exit 0; fi; exit $$rc
 
 # The model's and the scene rendering's benchmarks, the twin's physics figures, then the servo
@@ -42,11 +54,12 @@ test-python: $(BUILT)
 # probe of the stalls the machine inflicts on a busy thread), then 10 kHz for 60 s on the twin
 # (spring scene, a hand circling) with SCHED_FIFO, without it, and with SCHED_FIFO while a busy
 # loop keeps another core busy, each recorded as by default (the file is removed at the end);
-# last the network service: state and command latencies on loopback, and the loop with the
-# service and three clients against the loop without, in interleaved pairs.
+# then the network service: state and command latencies on loopback, and the loop with the
+# service and three clients against the loop without, in interleaved pairs; last the 3D view:
+# its update rate, a headless browser's frame rate, and the loop with and without a viewer.
 BENCH_RUN := $(BIN)/rcube run --scene spring --hand circle --rate 10000 --duration 60 --record target/bench-session.mcap --overwrite
 
-bench: $(BUILT)
+bench: $(BUILT) browser
 	cargo bench -p rcube-model --bench model -- --warm-up-time 1 --measurement-time 3
 	cargo bench -p rcube-runtime --bench render -- --warm-up-time 1 --measurement-time 3
 	$(BIN)/rcube bench
@@ -61,6 +74,8 @@ bench: $(BUILT)
 	rm -f target/bench-session.mcap
 	@echo "== the network service: latencies, and the loop with and without it (interleaved pairs of 20 s runs)"
 	$(BIN)/rcube bench-service
+	@echo "== the 3D view: the page's updates, the browser's frames, and the loop with and without a viewer (interleaved pairs of 20 s runs)"
+	$(BIN)/rcube bench-view
 
 build: $(BUILT)
 

@@ -1,4 +1,5 @@
-"""`rcube replay`: plot a recorded session (position, force, torque and timing over time)."""
+"""`rcube replay`: plot a recorded session (position, force, torque and timing over time), or
+with --view play it in the browser's 3D page with a timeline."""
 
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ def run(args) -> int:
     from ..session import read_recording
 
     dev = load_device(args)
+    if args.view:
+        return _view(args, dev)
     print(f"rcube replay: reading {args.file}", file=sys.stderr, flush=True)
     torn = read_recording(args.file, telemetry=False).torn
     if torn:
@@ -22,6 +25,25 @@ def run(args) -> int:
     return 0
 
 
+def _view(args, dev) -> int:
+    from .. import view
+    from ..session import read_recording
+
+    rec = read_recording(args.file)
+    if rec.torn:
+        print(f"rcube replay: {args.file} is torn: {rec.torn}", file=sys.stderr, flush=True)
+    server = view.pages.start("rcube replay", args.host, args.port, args.allow_remote)
+    page = None
+    try:
+        page = view.ReplayView(server, dev, rec, float(rec.config.get("max_force", 10.0))).start()
+        view.serve_page(server, f"replay of {args.file}", not args.no_browser)
+        return 0
+    finally:
+        if page is not None:
+            page.stop()
+        view.pages.stop(server)
+
+
 def register(sub) -> None:
     sp = add_device_option(sub.add_parser(
         "replay", help="plot a recorded session (PNG: position, force, torque, timing over time)",
@@ -29,4 +51,9 @@ def register(sub) -> None:
                     "use `rcube run --playback FILE.mcap`."))
     sp.add_argument("file", metavar="FILE.mcap", help="a recording written by rcube run --record")
     sp.add_argument("--out", metavar="PNG", help="the image to write (default: FILE.png beside the recording)")
+    sp.add_argument("--view", action="store_true", help="play it in the browser's 3D page: a timeline to scrub, play, speed")
+    sp.add_argument("--host", default="127.0.0.1", help="with --view: the page's address (default 127.0.0.1)")
+    sp.add_argument("--port", type=int, default=8080, help="with --view: the page's port (default 8080; 0: any free one)")
+    sp.add_argument("--allow-remote", action="store_true", help="with --view: allow a --host that is not loopback")
+    sp.add_argument("--no-browser", action="store_true", help="with --view: do not open a browser")
     sp.set_defaults(func=run)

@@ -71,7 +71,7 @@ class LiveView:
                 b.on_update(lambda e: e.client is not None and self._command(lambda: c.press([x.value for x in self.buttons])))
                 self.buttons.append(b)
         self.gizmo = self.server.scene.add_transform_controls(
-            "/target", scale=0.08, disable_rotations=True, disable_sliders=True, position=tuple(centre))
+            "/target", scale=0.06, disable_rotations=True, disable_sliders=True, position=tuple(centre))
         self.gizmo.on_update(lambda e: self._gizmo_moved())
         self.refusal = None
 

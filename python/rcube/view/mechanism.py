@@ -37,6 +37,14 @@ def wxyz_from_matrix(r: np.ndarray) -> np.ndarray:
     return q if q[0] >= 0 else -q
 
 
+def wxyz_to_matrix(q) -> np.ndarray:
+    """A unit quaternion (w, x, y, z) as a rotation matrix."""
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
 def z_to(direction: np.ndarray) -> np.ndarray:
     """The quaternion turning +z onto `direction` (a cylinder's axis)."""
     d = np.asarray(direction, dtype=float)
@@ -108,13 +116,13 @@ class Mechanism:
         self.joints = scene.add_point_cloud(f"{root}/joints", np.zeros((21, 3), np.float32), colors=(40, 40, 40),
                                             point_size=0.007, point_shape="circle", precision="float32")
         self.reach_lines = scene.add_line_segments(f"{root}/reach", np.zeros((1, 2, 3), np.float32),
-                                                   colors=(150, 150, 150), thickness=1.0, thickness_units="screen")
+                                                   colors=(200, 200, 200), thickness=1.0, thickness_units="screen")
         self.platform = scene.add_box(f"{root}/platform", dimensions=(0.03, 0.03, 0.012), color=(90, 90, 100))
         h = self.handle_geometry
         self.gimbal = scene.add_line_segments(f"{root}/wrist/gimbal", np.zeros((1, 2, 3), np.float32),
                                               colors=(200, 150, 40), thickness=2.5, thickness_units="screen")
         self.handle = scene.add_cylinder(f"{root}/wrist/handle", radius=h["radius"], height=h["length"],
-                                         color=(40, 40, 48), radial_segments=24)
+                                         color=(40, 40, 48), radial_segments=24, opacity=0.55)
         self.handle_frame = scene.add_frame(f"{root}/wrist/frame", axes_length=0.03, axes_radius=0.0012)
         self.near_singular: list[int] = []
 
@@ -154,7 +162,7 @@ class Mechanism:
                     self.near_singular.append(i)
             self.joints.points = np.concatenate([pts[k] for k in pts]).astype(np.float32)
             self.reach_lines.points = np.concatenate(segs)
-            colours = np.full((len(self.reach_lines.points), 2, 3), 150, np.uint8)
+            colours = np.full((len(self.reach_lines.points), 2, 3), 200, np.uint8)
             for i in self.near_singular:
                 colours[i * 128:(i + 1) * 128] = (230, 40, 40)
             self.reach_lines.colors = colours

@@ -53,8 +53,12 @@ class ReplayView:
         # The faults on the timeline: a mark at each, named.
         marks = [(float(f["time_s"] - t["time"][0]), f["kind"]) for f in rec.faults if "time_s" in f]
         self.fault_marks = marks
+        # Faults raised in one tick share one mark.
+        at: dict[float, list[str]] = {}
+        for m, k in marks:
+            at.setdefault(round(m, 6), []).append(k)
         self.timeline = g.add_slider("time (s)", 0.0, float(self.t[-1]), max(float(self.t[-1]) / 2000, 1e-4), 0.0,
-                                     marks=tuple((m, k) for m, k in marks) or None)
+                                     marks=tuple((m, " + ".join(ks)) for m, ks in at.items()) or None)
         self.play = g.add_button("Play / pause")
         self.speed = g.add_dropdown("Speed", SPEEDS, initial_value="1×")
         if marks:

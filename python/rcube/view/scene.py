@@ -108,7 +108,7 @@ class Overlay:
         self.tether = s.add_line_segments(f"{root}/tether", np.zeros((1, 2, 3), np.float32), colors=(250, 200, 0),
                                           thickness=1.5, thickness_units="screen", visible=False)
         self.force = s.add_arrows(f"{root}/force", np.zeros((1, 2, 3), np.float32), colors=(220, 30, 120),
-                                  shaft_radius=0.0018, head_radius=0.005, head_length=0.01, visible=False)
+                                  shaft_radius=0.0025, head_radius=0.007, head_length=0.012, visible=False)
         self.anchor = s.add_icosphere(f"{root}/hold_anchor", radius=0.003, color=(30, 160, 160), visible=False)
 
     def update(self, hand, proxy, force, contacts: int, anchor=None) -> None:

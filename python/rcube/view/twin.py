@@ -18,12 +18,12 @@ def free_port() -> int:
 
 
 def start(dev: Device, scene: str | None = None, hand: str | None = None, rate: float = 10_000.0,
-          duration: float | None = None, publish_hz: float = 1000.0, fifo: bool = True):
+          duration: float | None = None, publish_hz: float = 1000.0, fifo: bool = True, safety: dict | None = None):
     """(service, name, endpoint): the twin's service, to be stopped with `service.stop()`."""
     from .. import _native
     from ..session import Session
 
-    kw = {"keep_telemetry": False, "fifo": fifo, "rate": rate}
+    kw = {"keep_telemetry": False, "fifo": fifo, "rate": rate, "safety": safety}
     if scene:
         kw["scene"] = scene
     s = Session(dev, hand=hand or "free", duration=duration or 2e8 / rate, **kw)
