@@ -70,15 +70,18 @@ def viewer(name: str, endpoint: str, seconds: float, avoid: int | None) -> dict:
             tab.goto(view.pages.url(server))
             tab.get_by_role("button", name="Clear faults").wait_for(timeout=30_000)
             time.sleep(2.0)
-            f0, t0 = page.stats()["frames"], time.monotonic()
+            f0, r0, t0 = page.stats()["frames"], client.received.get("view", 0), time.monotonic()
             fps = tab.evaluate(MEASURE_FPS, seconds)
-            sent = (page.stats()["frames"] - f0) / (time.monotonic() - t0)
+            dt = time.monotonic() - t0
+            sent = (page.stats()["frames"] - f0) / dt
+            received = (client.received.get("view", 0) - r0) / dt
             b.close()
     finally:
         page.stop()
         client.close()
         view.pages.stop(server)
-    return {"updates_hz": sent, "browser_fps": fps, "viewport": f"{VIEWPORT['width']}x{VIEWPORT['height']}"}
+    return {"updates_hz": sent, "view_received_hz": received, "browser_fps": fps,
+            "viewport": f"{VIEWPORT['width']}x{VIEWPORT['height']}"}
 
 
 def _viewer_process(name: str, ep: str, seconds: float):
@@ -125,6 +128,8 @@ def format_results(r: dict) -> str:
         f"({r['views'][0]['viewport']}, SwiftShader) on it, medians of {r['pairs']} runs:",
         f"  scene updates sent by the page's server   {r['updates_hz']:.1f} Hz   (goal ≥ 30; each run "
         + ", ".join(f"{v['updates_hz']:.1f}" for v in r["views"]) + ")",
+        f"  view messages the page received           {statistics.median(v['view_received_hz'] for v in r['views']):.1f} Hz"
+        " (the service sends up to 60 Hz)",
         f"  frames drawn by the browser               {r['browser_fps']:.1f} fps (each run "
         + ", ".join(f"{v['browser_fps']:.1f}" for v in r["views"]) + ")",
         f"servo loop 10 kHz, {r['seconds']:g} s runs, {r['pairs']} interleaved pairs (with: the page and the browser), medians:",

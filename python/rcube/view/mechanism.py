@@ -59,6 +59,32 @@ def z_to(direction: np.ndarray) -> np.ndarray:
     return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
 
 
+def z_to_many(directions: np.ndarray) -> np.ndarray:
+    """`z_to` for (N, 3) directions at once: (N, 4) quaternions."""
+    d = np.asarray(directions, dtype=float)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    axis = np.column_stack([-d[:, 1], d[:, 0], np.zeros(len(d))])
+    s = np.linalg.norm(axis, axis=1)
+    half = np.arctan2(s, d[:, 2]) / 2
+    unit = np.where(s[:, None] > 1e-12, axis / np.maximum(s, 1e-300)[:, None], [[1.0, 0, 0]])
+    return np.column_stack([np.cos(half), np.sin(half)[:, None] * unit])
+
+
+def unit_cylinder(sections: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    """A closed cylinder of radius 1 and height 1 along z, centred: (vertices, faces)."""
+    a = np.linspace(0, 2 * np.pi, sections, endpoint=False)
+    ring = np.column_stack([np.cos(a), np.sin(a)])
+    v = np.vstack([np.column_stack([ring, np.full(sections, -0.5)]), np.column_stack([ring, np.full(sections, 0.5)]),
+                   [[0, 0, -0.5], [0, 0, 0.5]]]).astype(np.float32)
+    k = np.arange(sections)
+    nxt = (k + 1) % sections
+    bottom, top = 2 * sections, 2 * sections + 1
+    faces = np.vstack([np.column_stack([k, nxt, sections + nxt]), np.column_stack([k, sections + nxt, sections + k]),
+                       np.column_stack([np.full(sections, bottom), nxt, k]),
+                       np.column_stack([np.full(sections, top), sections + k, sections + nxt])]).astype(np.uint32)
+    return v, faces
+
+
 def _rot(axis: str, q: float) -> np.ndarray:
     a = _AXIS[axis]
     k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
@@ -102,17 +128,30 @@ class Mechanism:
         edges = cube_edges(device.workspace_corners(frame="world"))
         self.workspace = scene.add_line_segments(f"{root}/workspace", edges, colors=(120, 120, 120), thickness=1.5,
                                                  thickness_units="screen")
-        self.bodies = {}
+        # The links and motors: one batched mesh of a unit cylinder (one message a frame for all),
+        # each instance turned onto its link and scaled to its radius and length.
+        self.radii, colours = [], []
         for i in range(3):
             col = LEG_COLOURS[i]
             pale = tuple(int(c + 0.45 * (255 - c)) for c in col)
-            # (name, from point, to point, radius, colour); the lengths are the model's own.
-            for name, r, c in [("crank", 1.6, col), ("crank3", 1.2, pale), ("coupler", 1.2, pale),
-                               ("link4", 1.0, col), ("link5", 1.0, col)]:
-                self.bodies[(name, i)] = scene.add_cylinder(
-                    f"{root}/leg{i + 1}/{name}", radius=LINK_RADIUS * r, height=1.0, color=c, radial_segments=16)
-            self.bodies[("motor", i)] = scene.add_cylinder(
-                f"{root}/leg{i + 1}/motor", radius=0.022, height=0.03, color=(70, 70, 75), radial_segments=24)
+            # crank, crank3, coupler, link4, link5: the order of `_links`.
+            for r, c in [(1.6, col), (1.2, pale), (1.2, pale), (1.0, col), (1.0, col)]:
+                self.radii.append(LINK_RADIUS * r)
+                colours.append(c)
+        colours += [(70, 70, 75)] * 3
+        # The batched mesh takes its instance colours as linear RGB (the single meshes take sRGB):
+        # decoded here, so that both look alike.
+        self.colours = np.round(255 * (np.array(colours) / 255) ** 2.2).astype(np.uint8)
+        v, f = unit_cylinder(16)
+        n = len(colours)
+        self.bodies = scene.add_batched_meshes_simple(
+            f"{root}/bodies", v, f, batched_wxyzs=np.tile([1.0, 0, 0, 0], (n, 1)), batched_positions=np.zeros((n, 3)),
+            batched_scales=np.ones((n, 3)), batched_colors=self.colours, lod="off")
+        # The motors' axes: U_a of each leg, fixed (eq. 1's frame), in W.
+        self.motor_axes = np.array([device.to_world(np.eye(3)[(i + 1) % 3]) for i in range(3)])
+        # Each leg's plane's unit circle as 65 points (closed), for the reach band.
+        unit = [circle(np.zeros(3), self.normals[i], 1.0) for i in range(3)]
+        self.unit_rings = np.stack([np.vstack([c[:, 0], c[-1:, 1]]) for c in unit]).astype(float)
         self.joints = scene.add_point_cloud(f"{root}/joints", np.zeros((21, 3), np.float32), colors=(40, 40, 40),
                                             point_size=0.007, point_shape="circle", precision="float32")
         self.reach_lines = scene.add_line_segments(f"{root}/reach", np.zeros((1, 2, 3), np.float32),
@@ -126,45 +165,39 @@ class Mechanism:
         self.handle_frame = scene.add_frame(f"{root}/wrist/frame", axes_length=0.03, axes_radius=0.0012)
         self.near_singular: list[int] = []
 
-    def _segment(self, handle, a, b) -> None:
-        d = np.asarray(b) - np.asarray(a)
-        n = float(np.linalg.norm(d))
-        handle.position = (np.asarray(a) + np.asarray(b)) / 2
-        if n > 1e-9:
-            handle.wxyz = z_to(d)
-            handle.scale = (1.0, 1.0, n)
-
     def update(self, theta, wrist_q=None) -> None:
         """Move every body to θ (rad) and the handle to the wrist angles q (rad)."""
         theta = np.asarray(theta, dtype=float)
         if not np.all(np.isfinite(theta)):
             return
         pts = self.dev.joint_points(theta, frame="world")
-        poses = self.dev.body_poses(theta, frame="world")
-        wrist = poses["platform"]["position"]
-        segs, self.near_singular = [], []
+        wrist = self.dev.forward_kinematics(theta, frame="world")
+        # Per leg: crank, crank3, coupler, link4, link5 as (from, to) joint points.
+        ends = [("pivot", "tip"), ("crank3_pivot", "crank3_tip"), ("crank3_tip", "tip"), ("p3", "p4"), ("p4", "p5")]
+        a = np.stack([pts[u] for u, _ in ends], axis=1).reshape(15, 3)
+        b = np.stack([pts[w] for _, w in ends], axis=1).reshape(15, 3)
+        length = np.linalg.norm(b - a, axis=1)
+        positions = np.concatenate([(a + b) / 2, pts["pivot"]])
+        wxyzs = np.concatenate([z_to_many(b - a), z_to_many(self.motor_axes)])
+        scales = np.concatenate([np.column_stack([self.radii, self.radii, length]),
+                                 np.tile([0.022, 0.022, 0.03], (3, 1))])
+        # The reach band: p5 must stay between the singular radii about p3, in the leg's plane.
+        inner_outer = np.array([r["singular_radii"] for r in self.reach])
+        dist = np.linalg.norm(pts["p5"] - pts["p3"], axis=1)
+        margin = np.minimum(dist - inner_outer[:, 0], inner_outer[:, 1] - dist)
+        self.near_singular = [i for i in range(3) if margin[i] < NEAR_SINGULAR]
+        # Circles of 64 segments: the legs' unit circles (fixed planes) scaled and moved to p3.
+        rings = pts["p3"][:, None, None, :] + inner_outer[:, :, None, None] * self.unit_rings[:, None, :, :]
+        segs = np.stack([rings[:, :, :-1], rings[:, :, 1:]], axis=3).reshape(-1, 2, 3).astype(np.float32)
+        colours = np.full((len(segs), 2, 3), 200, np.uint8)
+        for i in self.near_singular:
+            colours[i * 128:(i + 1) * 128] = (230, 40, 40)
         with self.server.atomic():
-            for i in range(3):
-                g = {k: v[i] for k, v in pts.items()}
-                self._segment(self.bodies[("crank", i)], g["pivot"], g["tip"])
-                self._segment(self.bodies[("crank3", i)], g["crank3_pivot"], g["crank3_tip"])
-                self._segment(self.bodies[("coupler", i)], g["crank3_tip"], g["tip"])
-                self._segment(self.bodies[("link4", i)], g["p3"], g["p4"])
-                self._segment(self.bodies[("link5", i)], g["p4"], g["p5"])
-                m = self.bodies[("motor", i)]
-                m.position, m.wxyz = g["pivot"], z_to(poses[f"crank{i + 1}"]["rotation"][:, 1])
-                # The reach band: p5 must stay between the singular radii about p3, in the leg's plane.
-                inner, outer = self.reach[i]["singular_radii"]
-                dist = float(np.linalg.norm(g["p5"] - g["p3"]))
-                for r in (inner, outer):
-                    segs.append(circle(g["p3"], self.normals[i], r))
-                if min(dist - inner, outer - dist) < NEAR_SINGULAR:
-                    self.near_singular.append(i)
+            self.bodies.batched_positions = positions
+            self.bodies.batched_wxyzs = wxyzs
+            self.bodies.batched_scales = scales
             self.joints.points = np.concatenate([pts[k] for k in pts]).astype(np.float32)
-            self.reach_lines.points = np.concatenate(segs)
-            colours = np.full((len(self.reach_lines.points), 2, 3), 200, np.uint8)
-            for i in self.near_singular:
-                colours[i * 128:(i + 1) * 128] = (230, 40, 40)
+            self.reach_lines.points = segs
             self.reach_lines.colors = colours
             self.platform.position = wrist
             self._wrist(wrist, np.zeros(3) if wrist_q is None else np.asarray(wrist_q, dtype=float))

@@ -44,7 +44,8 @@ def start(title: str, host: str = LOOPBACK, port: int = 0, allow_remote: bool = 
         # viser moves to the next free port silently: a user who named one must know.
         print(f"rcube view: port {port} is busy, serving on {server.get_port()}", file=sys.stderr)
     server.scene.set_up_direction("+z")
-    server.scene.configure_fog(near=10.0, far=20.0, enabled=False)
+    # No shadows: they double what a software-rendered browser draws a frame, for little here.
+    server.scene.configure_default_lights(enabled=True, cast_shadow=False)
     server.gui.configure_theme(show_share_button=False, control_width="medium", dark_mode=False)
     return server
 
