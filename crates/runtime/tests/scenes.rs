@@ -332,7 +332,7 @@ stiffness_n_per_m = 100.0
     assert_eq!(d["fields"][0]["point"][1].as_f64().unwrap(), 0.005);
     // Every shipped scene draws, object for object; a scene loaded again is a new scene.
     for name in rcube_runtime::render::scene_names() {
-        let s = rcube_runtime::session::plan::scene_of(&name, &Default::default()).unwrap();
+        let s = rcube_runtime::session::plan::scene_of(name, &Default::default()).unwrap();
         let d = drawing(&s);
         assert_eq!(d["objects"].as_array().unwrap().len(), s.objects().len(), "{name}");
         assert_eq!(d["fields"].as_array().unwrap().len(), s.fields().len(), "{name}");

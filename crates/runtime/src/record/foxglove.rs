@@ -120,7 +120,7 @@ impl Channels {
 
     /// The messages for one tick: none between the ~200 Hz ticks or for a non-finite θ.
     pub(crate) fn messages(&mut self, r: &TickRecord) -> Vec<(u16, Vec<u8>)> {
-        if r.tick % self.every != 0 || !r.theta.iter().all(|x| x.is_finite()) {
+        if !r.tick.is_multiple_of(self.every) || !r.theta.iter().all(|x| x.is_finite()) {
             return Vec::new();
         }
         let dev = self.src.dev.clone();
