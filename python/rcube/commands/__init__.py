@@ -12,6 +12,23 @@ def add_device_option(sp: argparse.ArgumentParser) -> argparse.ArgumentParser:
     return sp
 
 
+def add_page_options(sp: argparse.ArgumentParser, when: str = "") -> argparse.ArgumentParser:
+    """Where a 3D page is served (`rcube view`, `rcube replay --view`)."""
+    sp.add_argument("--host", default="127.0.0.1", help=f"{when}the page's address (default 127.0.0.1)")
+    sp.add_argument("--port", type=int, default=8080, help=f"{when}the page's port (default 8080; 0: any free one)")
+    sp.add_argument("--allow-remote", action="store_true", help=f"{when}allow a --host that is not loopback")
+    sp.add_argument("--no-browser", action="store_true", help=f"{when}do not open a browser")
+    return sp
+
+
+def add_bench_runs(sp: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """The interleaved pairs of loop runs of a benchmark command, and its output."""
+    sp.add_argument("--seconds", type=float, default=20.0, metavar="S", help="length of each loop run (default 20)")
+    sp.add_argument("--pairs", type=positive_int, default=3, metavar="N", help="interleaved pairs of runs (default 3)")
+    sp.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    return sp
+
+
 def positive_int(text: str) -> int:
     """An argparse type: a whole number of at least 1 (argparse reports anything else)."""
     n = int(text)

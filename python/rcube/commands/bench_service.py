@@ -2,7 +2,7 @@
 
 import json
 
-from . import add_device_option, load_device, positive_int
+from . import add_bench_runs, add_device_option, load_device
 
 
 def run(args) -> int:
@@ -17,7 +17,5 @@ def run(args) -> int:
 def register(sub) -> None:
     sp = add_device_option(sub.add_parser(
         "bench-service", help="the service's latencies, and the servo loop with and without it (make bench)"))
-    sp.add_argument("--seconds", type=float, default=20.0, metavar="S", help="length of each loop run (default 20)")
-    sp.add_argument("--pairs", type=positive_int, default=3, metavar="N", help="interleaved pairs of runs (default 3)")
-    sp.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    add_bench_runs(sp)
     sp.set_defaults(func=run)

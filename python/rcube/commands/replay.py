@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 
-from . import add_device_option, load_device
+from . import add_device_option, add_page_options, load_device
 
 
 def run(args) -> int:
@@ -52,8 +52,5 @@ def register(sub) -> None:
     sp.add_argument("file", metavar="FILE.mcap", help="a recording written by rcube run --record")
     sp.add_argument("--out", metavar="PNG", help="the image to write (default: FILE.png beside the recording)")
     sp.add_argument("--view", action="store_true", help="play it in the browser's 3D page: a timeline to scrub, play, speed")
-    sp.add_argument("--host", default="127.0.0.1", help="with --view: the page's address (default 127.0.0.1)")
-    sp.add_argument("--port", type=int, default=8080, help="with --view: the page's port (default 8080; 0: any free one)")
-    sp.add_argument("--allow-remote", action="store_true", help="with --view: allow a --host that is not loopback")
-    sp.add_argument("--no-browser", action="store_true", help="with --view: do not open a browser")
+    add_page_options(sp, "with --view: ")
     sp.set_defaults(func=run)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import sys
 
-from . import add_device_option, load_device
+from . import add_device_option, add_page_options, load_device
 
 
 def run(args) -> int:
@@ -67,8 +67,5 @@ def register(sub) -> None:
     sp.add_argument("--hand", metavar="SCRIPT", help="with --twin: the twin's hand script (default free)")
     sp.add_argument("--duration", type=float, metavar="S", help="with --twin: stop the session after this long")
     sp.add_argument("--connect", metavar="ENDPOINT", help="where the service is (default tcp/127.0.0.1:7447)")
-    sp.add_argument("--host", default="127.0.0.1", help="the page's address (default 127.0.0.1)")
-    sp.add_argument("--port", type=int, default=8080, help="the page's port (default 8080; 0: any free one)")
-    sp.add_argument("--allow-remote", action="store_true", help="allow a --host that is not loopback")
-    sp.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    add_page_options(sp)
     sp.set_defaults(func=run)
