@@ -372,3 +372,46 @@ def test_rcube_serve_plays_a_recording_back_under_its_own_settings(tmp_path):
     assert s["session"]["backend"] == "playback" and s["session"]["scene"] == "spring"
     assert s["session"]["rate_hz_target"] == 2000 and s["service"]["messages_sent"] > 0
     assert "the session's duration ran out" in p.stderr
+
+
+def _until(ok, secs: float = 5.0):
+    deadline = time.monotonic() + secs
+    while time.monotonic() < deadline:
+        v = ok()
+        if v:
+            return v
+        time.sleep(0.02)
+    raise AssertionError(f"not within {secs} s")
+
+
+def test_the_keys_for_views_view_scene_info_press_and_the_device_file():
+    with serving(hand="hold", name="py-view") as (_, ep, name), Client(name, ep, keys=["view", "status"]) as c:
+        v = _until(c.view)
+        # The whole tick record, as the recording has it.
+        assert set(v["record"]) == {col["name"] for col in rcube.session.SCHEMA["tick_columns"]}
+        assert v["operating_state"] == "ENABLED" and v["scene_name"] == "free"
+        assert c.scene_info()["id"] == v["scene_id"]
+        assert c.device().params == rcube.Device.prototype().params
+        # A soft box (passive at this twin's 1 kHz), sent as text.
+        c.set_scene('format_version = 1\nname = "soft box"\n[[object]]\ntype = "box"\ncenter_mm = [0.0, 0.0, -30.0]\n'
+                    'size_mm = [40.0, 40.0, 10.0]\nstiffness_n_per_m = 100.0\n')
+        d = _until(lambda: (c.view() or {}).get("scene_name") == "soft box" and c.scene_info())
+        assert d["objects"][0]["type"] == "box" and d["objects"][0]["half"] == [0.02, 0.02, 0.005]
+        assert d["id"] == c.view()["scene_id"]
+        c.press([False, True])
+        _until(lambda: c.view()["record"]["buttons"] == 0b10)
+        # More buttons than the device has, a button state that is not 0 or 1, axes: refused, as
+        # they were, with the cause named.
+        c.press([True, True, True])
+        joy = lambda buttons, axes: encode("sensor_msgs/msg/Joy", {  # noqa: E731
+            "header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""}, "axes": axes, "buttons": buttons})
+        c._put("press", joy([2, 0], []))
+        c._put("press", joy([1, 1], [0.5]))
+        causes = _until(lambda: [s["cause"] for s in c.status if s["key"] == "press"] if len(c.status) >= 3 else None)
+        assert causes == ["out_of_reach", "wrong_type", "wrong_type"], c.status
+        time.sleep(0.1)
+        assert c.view()["record"]["buttons"] == 0b10
+        c.press([])
+        _until(lambda: c.view()["record"]["buttons"] == 0)
+        with pytest.raises(ValueError, match="no state key"):
+            Client(name, ep, keys=["measured_xx"])
