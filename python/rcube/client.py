@@ -296,7 +296,8 @@ class Client:
         self.close()
 
 
-def connect(name: str | None = None, connect: str = DEFAULT_ENDPOINT, timeout: float = 3.0, sender: str | None = None) -> Client:
+def connect(name: str | None = None, connect: str = DEFAULT_ENDPOINT, timeout: float = 3.0, sender: str | None = None,
+            keys: list[str] | None = None) -> Client:
     """Connect to the service `name` at the endpoint `connect`; without a name, to the only one
     alive there."""
     if name is None:
@@ -304,4 +305,4 @@ def connect(name: str | None = None, connect: str = DEFAULT_ENDPOINT, timeout: f
         if len(names) != 1:
             raise OSError(f"{len(names)} rcube services at {connect} ({', '.join(names) or 'none'}): name one")
         name = names[0]
-    return Client(name, connect, timeout, sender)
+    return Client(name, connect, timeout, sender, keys)
