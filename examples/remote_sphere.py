@@ -47,7 +47,7 @@ def main() -> None:
             deepest, peak = max(deepest, pen), max(peak, float(np.linalg.norm(f)))
             nxt += 1e-3
             time.sleep(max(0.0, nxt - time.monotonic()))
-        print(f"deepest penetration {deepest * 1e3:.2f} mm, peak force {peak:.2f} N, "
+        print(f"deepest penetration {deepest * 1e3:.3f} mm, peak force {peak:.4f} N, "
               f"commands refused {dev.stats()['commands_rejected']}")
 
 

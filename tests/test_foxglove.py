@@ -24,7 +24,7 @@ def recording(tmp_path_factory):
     path = tmp_path_factory.mktemp("fox") / "wall.mcap"
     dev = rcube.Device.prototype()
     s = rcube.Session(dev, scene="wall", hand="push", duration=1.0, rate=2000, record=str(path), keep_telemetry=True)
-    s.run()
+    s.run(realtime=False)
     return dev, path, s
 
 
@@ -115,8 +115,7 @@ def test_a_recording_with_the_channels_reads_and_replays(recording, tmp_path):
     assert rec.metadata["format_version"] == str(SCHEMA["recording_format"])
     assert len(rec.telemetry["tick"]) == len(s.telemetry["tick"])
     assert np.all(rec.telemetry["contacts"] <= 1) and rec.telemetry["penetration"].max() > 0
+    # Stepped, it replays bit for bit: the channels beside the ticks change nothing of them.
     replay = rcube.Session.from_recording(path, dev)
-    replay.run()
-    # A real-time recording replays to rounding (RUNTIME.md: the session clock's origin).
-    assert replay.telemetry["torque"].shape == s.telemetry["torque"].shape
-    assert np.max(np.abs(replay.telemetry["torque"] - s.telemetry["torque"])) < 1e-12
+    replay.run(realtime=False)
+    assert np.array_equal(replay.telemetry["torque"], s.telemetry["torque"])

@@ -64,6 +64,16 @@ class Page:
     def shot(self) -> np.ndarray:
         return np.asarray(Image.open(io.BytesIO(self.page.screenshot())).convert("RGB")).astype(int)
 
+    def drawn(self, secs: float = 20.0) -> np.ndarray:
+        """A screenshot once the device is drawn (software rendering on a busy machine is slow to
+        the first frame): fails if it is not within `secs`."""
+        deadline = time.monotonic() + secs
+        while True:
+            im = self.shot()
+            if leg_pixels(im) > 300 or time.monotonic() > deadline:
+                return im
+            time.sleep(0.5)
+
     def close(self):
         self.page.close()
 
@@ -102,7 +112,7 @@ def live_page(browser):
 def test_the_live_page_loads_from_loopback_only_and_shows_the_device(live_page):
     page, live, _, _ = live_page
     loopback_only(page.requests)
-    im = page.shot()
+    im = page.drawn()
     assert im.std() > 10, "a blank page"
     assert leg_pixels(im) > 300, f"the legs are not drawn: {leg_pixels(im)} pixels of their colours"
     assert live.stats()["frames"] > 10
@@ -168,9 +178,11 @@ def test_the_page_controls_change_the_session_through_the_service(live_page):
     assert np.allclose(v["hold_target_w"], live.gizmo.position, atol=1e-9)
     p.get_by_label("Hold at the target", exact=True).uncheck()
     wait_view(observer, lambda v: v["hold_target_w"] is None)
+    # Clear with no fault latched: done, nothing refused from this page's client.
     p.get_by_role("button", name="Clear faults").click()
-    time.sleep(0.3)
-    assert not live.refusal, live.refusal
+    time.sleep(0.5)
+    assert live.client.received["view"] > 0 and observer.view()["operating_state"] == "ENABLED"
+    assert not [s for s in observer.status if s.get("sender") == live.client.sender and s["key"] == "state_command"]
 
 
 def test_dragging_the_gizmo_holds_the_handle_at_the_target(live_page):
@@ -213,7 +225,7 @@ def test_the_static_page_shows_a_device_file_at_the_pose_of_its_sliders(browser)
         static = view.StaticView(server, dev)
         page = _page_with_text(browser, server, "Pose by")
         loopback_only(page.requests)
-        a = page.shot()
+        a = page.drawn()
         assert leg_pixels(a) > 300
         assert "leg 1" in static.status.content
         # θ1 to its limit: the mechanism moves on the page and the status follows.
@@ -222,10 +234,13 @@ def test_the_static_page_shows_a_device_file_at_the_pose_of_its_sliders(browser)
         b = page.shot()
         assert (np.abs(a - b).sum(axis=-1) > 40).sum() > 200
         assert f"{static.theta[0].max:+.1f}°" in static.status.content
-        # A wrist point outside the cube is named as unreachable, not drawn.
+        # By a wrist point (the sliders span the workspace cube, all of it reachable): the
+        # inverse kinematics puts the wrist point there.
         static.mode.value = "wrist point"
         static.point[0].value = static.point[0].max
-        assert "margin" in static.status.content
+        x = dev.forward_kinematics(static.pose())
+        assert abs(1e3 * x[0] - static.point[0].max) < 1e-6
+        assert f"{static.point[0].max:.1f}, " in static.status.content
         page.close()
     finally:
         view.pages.stop(server)
@@ -256,18 +271,57 @@ def test_the_replay_page_plays_a_recording_with_its_faults_on_the_timeline(brows
         assert rv.fault_marks and rv.fault_marks[0][1] == "encoder_jump"
         page = Page(browser, server, "Play / pause")
         loopback_only(page.requests)
-        a = page.shot()
+        a = page.drawn()
         assert leg_pixels(a) > 300
         page.page.get_by_role("button", name="Play / pause").click()
         time.sleep(1.2)
         assert rv.timeline.value > 0.3, "the timeline did not play"
         page.page.get_by_role("button", name="Play / pause").click()
+        # In the wall (the push holds from 1 s): the proxy drawn on the surface, the arrow on.
+        rv.timeline.value = 0.9
+        k = rv.index_at(0.9)
+        assert rec.telemetry["contacts"][k] == 1 and rv.overlay.proxy.visible and rv.overlay.force.visible
+        assert np.allclose(rv.overlay.proxy.position, rec.telemetry["proxy_w"][k], atol=1e-6)
         rv.timeline.value = 1.2  # scrub past the fault
         assert "encoder_jump" in rv.status.content
         rv.timeline.value = 0.2
         assert "faults: **none**" in rv.status.content
         page.close()
         rv.stop()
+    finally:
+        view.pages.stop(server)
+
+
+def test_a_websocket_from_another_origin_or_host_is_refused():
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    server = view.pages.start("guard", port=0)
+    port = server.get_port()
+
+    def attempt(headers):
+        try:
+            with connect(f"ws://127.0.0.1:{port}/", additional_headers=headers, subprotocols=["viser-v1.1.1"],
+                         open_timeout=5):
+                return 101
+        except InvalidStatus as e:
+            return e.response.status_code
+
+    try:
+        assert attempt({"Origin": f"http://127.0.0.1:{port}"}) == 101
+        assert attempt({"Origin": "http://evil.example"}) == 403
+        assert attempt({}) == 403  # no Origin: not the page
+        # DNS rebinding: a page of a name that resolves to 127.0.0.1 is its own origin, but its
+        # Host is not loopback.
+        with socket.create_connection(("127.0.0.1", port), timeout=5) as s:
+            s.sendall(f"GET / HTTP/1.1\r\nHost: evil.example:{port}\r\nOrigin: http://evil.example:{port}\r\n"
+                      "Upgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Version: 13\r\n"
+                      "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n\r\n".encode())
+            assert s.recv(64).split(b"\r\n")[0].split()[1] == b"403"
+        # The page itself is not served to another host either.
+        with socket.create_connection(("127.0.0.1", port), timeout=5) as s:
+            s.sendall(f"GET / HTTP/1.1\r\nHost: evil.example:{port}\r\n\r\n".encode())
+            assert s.recv(64).split(b"\r\n")[0].split()[1] == b"403"
     finally:
         view.pages.stop(server)
 

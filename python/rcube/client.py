@@ -266,10 +266,10 @@ class Client:
 
         return Device.from_toml_str(self.info_cached()["device_toml"], f"rcube/{self.name}/info")
 
-    def scene_info(self) -> dict | None:
-        """The scene rendered now, for drawing (`render::drawing`): id, name, objects, fields;
-        W relative to the workspace centre."""
-        return self._query("scene_info")
+    def scene_info(self, timeout: float = 3.0) -> dict | None:
+        """The scene last set (the loop renders it from its next tick), for drawing
+        (`render::drawing`): id, name, objects, fields; W relative to the workspace centre."""
+        return self._query("scene_info", timeout=timeout)
 
     def model(self) -> dict:
         """At the current pose: θ, the mass matrix, the Jacobian, the apparent mass at the hand."""

@@ -126,7 +126,6 @@ pub fn output_dict<'py>(
     Ok(result)
 }
 
-/// The whole default configuration for a device, as JSON.
 /// The drawing of a scene as a session names it (`render::drawing`), JSON.
 #[pyfunction]
 #[pyo3(signature = (spec, anchor=None, stiffness=None, damping=None))]
@@ -137,6 +136,7 @@ pub fn scene_drawing(spec: &str, anchor: Option<[f64; 3]>, stiffness: Option<f64
         .map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
+/// The whole default configuration for a device, as JSON.
 #[pyfunction]
 pub fn session_defaults(device: &PyDevice) -> String {
     SessionConfig::new(&device.dev).to_json().to_string()

@@ -213,7 +213,8 @@ tick_record! {
         /// The operating state: 0 DISABLED, 1 ENABLED, 2 PAUSED, 3 FAULT.
         pub state: u32,
         /// The deepest contact's proxy on its surface, W, absolute (m): the handle's position
-        /// without contact (NaN in a recording from before this column).
+        /// without contact; NaN when no scene is rendered (a command fault) and in a recording
+        /// from before this column.
         pub proxy_w: [f64; 3],
         /// How deep the handle is below that surface (m), 0 without contact.
         pub penetration: f64,

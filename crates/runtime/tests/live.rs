@@ -337,9 +337,36 @@ fn the_state_shows_the_proxy_and_penetration_and_the_scene_can_be_drawn() {
     let st = wait_until(&s, 4.0, |st| st.rec.contacts == 1 && st.rec.penetration > 2e-4 && !st.hold_moving);
     std::thread::sleep(Duration::from_millis(300));
     let st2 = s.state();
-    let r = if st2.rec.contacts == 1 { st2.rec } else { st.rec };
+    assert_eq!(st2.rec.contacts, 1, "contact lost while held into the wall: {st:?}");
+    let r = st2.rec;
     assert!((r.proxy_w[2] - (centre[2] + wall_z)).abs() < 1e-6, "proxy {:?} wall at {}", r.proxy_w, centre[2] + wall_z);
     assert!((r.penetration - (r.proxy_w[2] - r.pos_w[2])).abs() < 1e-9, "{r:?}");
     assert!(r.penetration < 0.01, "{}", r.penetration);
     s.stop().unwrap();
+}
+
+#[test]
+fn buttons_are_pressed_on_the_twin_only() {
+    // A playback has the recorded hand's buttons: a client's press is refused there.
+    let dev = prototype();
+    let dir = std::env::temp_dir().join(format!("rcube-live-press-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("rec.mcap");
+    let mut rec = config(&dev, "free");
+    rec.realtime = None;
+    rec.duration = 1.0;
+    rec.record = Some(path.clone());
+    rcube_runtime::session::run(dev.clone(), rec).unwrap();
+    let mut cfg = config(&dev, "free");
+    cfg.backend = Backend::Playback(path.clone());
+    let s = live::start(dev.clone(), cfg).unwrap();
+    let e = s.press(&[true]).unwrap_err();
+    assert_eq!(e.cause, Cause::Refused, "{e:?}");
+    assert!(e.message.contains("simulated device only"), "{}", e.message);
+    assert_eq!(s.params().press, 0);
+    // The loop's greatest lateness over its last complete window is reported.
+    let st = wait_until(&s, 2.0, |st| st.rec.tick > 2 * u64::from(live::LATE_WINDOW));
+    assert!(st.late_peak >= 0.0 && st.late_peak.is_finite(), "{}", st.late_peak);
+    s.stop().unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
 }

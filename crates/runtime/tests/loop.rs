@@ -158,8 +158,9 @@ fn recordings_are_finished_mcap_files_that_play_back() {
     let bytes = std::fs::read(&path).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary section");
     let stats = summary.stats.expect("a statistics record");
-    assert_eq!(stats.message_count, 35 + 1); // 3500 ticks in batches of 100, plus the summary
-    assert_eq!(summary.channels.len(), 3);
+    // 3500 ticks in batches of 100, the summary, and Foxglove's three channels at 200 Hz of 10 kHz.
+    assert_eq!(stats.message_count, 35 + 1 + 3 * 70);
+    assert_eq!(summary.channels.len(), 3 + 3);
     let mut ticks = 0;
     for msg in mcap::MessageStream::new(&bytes).unwrap() {
         let msg = msg.unwrap();

@@ -175,7 +175,7 @@ pub const KEYS: [Key; 20] = [
         role: Role::Query,
         ty: "application/json",
         frame: "world, relative to the workspace centre",
-        doc: "the scene rendered now, for drawing: its id, name, objects (shape, surface) and force fields",
+        doc: "the scene last set (rendered from the loop's next tick), for drawing: its id, name, objects (shape, surface) and force fields",
     },
     Key {
         suffix: LEASE,

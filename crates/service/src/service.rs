@@ -588,8 +588,7 @@ fn publish_loop(sh: &Shared, session: &Session, halt: &AtomicBool, mut telemetry
     let pubs: Vec<Option<Publisher>> = names.iter().map(|n| declare(session, &sh.name, n, cdr.clone())).collect();
     let tele = telemetry.as_ref().and(declare(session, &sh.name, keys::TELEMETRY, Encoding::APPLICATION_JSON));
     let view = declare(session, &sh.name, keys::VIEW, Encoding::APPLICATION_JSON);
-    // Every k-th state goes to the views too: VIEW_HZ at most.
-    let view_every = (sh.publish_hz / VIEW_HZ).ceil().max(1.0) as u64;
+    let view_every = view_every(sh.publish_hz);
     let mut published = 0u64;
     let mut batch: Vec<TickRecord> = Vec::with_capacity(rcube_runtime::record::BATCH);
     let period = Duration::from_secs_f64(1.0 / sh.publish_hz);
@@ -655,6 +654,11 @@ fn publish_loop(sh: &Shared, session: &Session, halt: &AtomicBool, mut telemetry
 /// The most `view` messages a second: a 3D view redraws at 60 Hz at best.
 pub const VIEW_HZ: f64 = 60.0;
 
+/// Every k-th state published goes to the views too: VIEW_HZ at most.
+pub fn view_every(publish_hz: f64) -> u64 {
+    (publish_hz / VIEW_HZ).ceil().max(1.0) as u64
+}
+
 /// What a view draws from beyond the state keys: the whole tick record, the scene's identity
 /// (a new id: query `scene_info`), the hold, the loop's recent lateness.
 fn view_json(sh: &Shared, st: &rcube_runtime::live::LiveState, t: msgs::Time) -> Value {
@@ -669,7 +673,7 @@ fn view_json(sh: &Shared, st: &rcube_runtime::live::LiveState, t: msgs::Time) ->
         "scene_name": scene.as_ref().map(|s| s.name().to_string()),
         "gravity_compensation": st.gravity_compensation,
         "hold_anchor_w": st.hold_anchor,
-        "hold_target_w": sh.live.params().hold.map(|h| h.target),
+        "hold_target_w": sh.live.hold_target(),
         "late_peak_s": st.late_peak,
         "late_window_ticks": rcube_runtime::live::LATE_WINDOW,
     })

@@ -7,8 +7,10 @@ servo directly: a slow page slows nobody but itself."""
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
+import traceback
 
 import numpy as np
 
@@ -20,6 +22,21 @@ from .scene import Overlay, SceneDrawing
 STATES = ("DISABLED", "ENABLED", "PAUSED", "FAULT")
 
 
+def _vec(x) -> np.ndarray:
+    """A JSON vector as floats: null (a NaN sent as JSON) reads as NaN."""
+    return np.array([np.nan if a is None else a for a in (x if x is not None else [None] * 3)], dtype=float)
+
+
+def _num(x) -> float:
+    return float("nan") if x is None else float(x)
+
+
+def _quoted(text, most: int = 120) -> str:
+    """Text from the network for the panel's markdown: as code, cut short, no backticks."""
+    t = str(text).replace("`", "'").replace("\n", " ")
+    return f"`{t[:most]}{'…' if len(t) > most else ''}`"
+
+
 class LiveView:
     """One page on one service. `start()` begins redrawing; `stats()` says how fast it does."""
 
@@ -28,7 +45,7 @@ class LiveView:
         self.info = client.info()
         self.dev = client.device()
         self.rate_hz = rate_hz
-        half = float(np.max(self.dev.workspace_half_sides))
+        half = float(np.min(self.dev.workspace_half_sides))
         centre = self.dev.to_world(self.dev.workspace_center)
         self.centre = centre
         server.initial_camera.position = tuple(centre + np.array([0.42, -0.36, 0.26]))
@@ -40,6 +57,8 @@ class LiveView:
         self._halt = threading.Event()
         self._thread: threading.Thread | None = None
         self.frames = 0
+        self.errors = 0
+        self._synced = False
         self.started = None
         self._last_tick = None
         self._controls(centre, half)
@@ -48,8 +67,9 @@ class LiveView:
     # -- the panel --------------------------------------------------------------------------
     def _controls(self, centre, half) -> None:
         g, c = self.server.gui, self.client
-        g.add_markdown(f"**{self.info['device']}** · service `{c.name}` · {self.info['backend']} · "
-                       f"{self.info['servo_rate_hz']:g} Hz servo")
+        g.add_markdown(f"**{_quoted(self.info['device'])}** · service `{c.name}` · {_quoted(self.info['backend'])} · "
+                       f"{float(self.info['servo_rate_hz']):g} Hz servo"
+                       + (" · handle drawn at nominal size (no [handle] section)" if self.mechanism.handle_assumed else ""))
         self.status = g.add_markdown("connecting…")
         with g.add_folder("Controls"):
             row = g.add_button_group("Device", ("Enable", "Pause", "Disable"))
@@ -57,12 +77,13 @@ class LiveView:
             self.clear_button = g.add_button("Clear faults", color="red")
             self.clear_button.on_click(lambda _: self._command(c.clear))
             self.gravity = g.add_checkbox("Gravity compensation", True)
+            # The value the click set, not the handle's (the stream writes it every frame).
             self.gravity.on_update(lambda e: e.client is not None and self._command(
-                lambda: c.set_gravity_compensation(self.gravity.value)))
+                lambda on=bool(e.target.value): c.set_gravity_compensation(on)))
             options = tuple(dict.fromkeys(FIELDS + SHIPPED_SCENES))
             self.scene_menu = g.add_dropdown("Scene", options, initial_value=options[0])
             self.scene_menu.on_update(
-                lambda e: e.client is not None and self._command(lambda: c.set_scene(self.scene_menu.value)))
+                lambda e: e.client is not None and self._command(lambda name=str(e.target.value): c.set_scene(name)))
             self.hold_box = g.add_checkbox("Hold at the target", False, hint="servo_cp: drag the gizmo to move the target")
             self.hold_box.on_update(lambda e: e.client is not None and self._hold_toggled())
             self.buttons = []
@@ -112,14 +133,17 @@ class LiveView:
                 continue
             try:
                 self.draw(v)
-            except (OSError, ValueError) as e:  # a service gone or a frame it could not give
-                self.refusal = str(e)
-            now = time.monotonic()
-            if now - last_plot > 0.1:
-                # The panel at 10 Hz: text and plots need no more, and each refresh re-renders it.
-                self.plots.refresh()
-                self.status.content = self._status(v)
-                last_plot = now
+                now = time.monotonic()
+                if now - last_plot > 0.1:
+                    # The panel at 10 Hz: text and plots need no more, and each refresh re-renders it.
+                    self.plots.refresh()
+                    self.status.content = self._status(v)
+                    last_plot = now
+            except Exception as e:  # noqa: BLE001 - a bad message or a service gone: say so, keep drawing
+                self.refusal = f"{type(e).__name__}: {e}"
+                self.errors += 1
+                if self.errors == 1:
+                    traceback.print_exc(file=sys.stderr)
 
     def draw(self, v: dict) -> None:
         """Redraw from one `view` message."""
@@ -128,15 +152,24 @@ class LiveView:
             return
         self._last_tick = r["tick"]
         if v.get("scene_id") != self.scene.id:
-            self.scene.show(self.client.scene_info())
-            if self.scene.name in self.scene_menu.options:
-                self.scene_menu.value = self.scene.name
-        self.mechanism.update(r["theta"], r["wrist_q"])
+            # (Short: the page's thread must not outlive `stop` waiting for a service gone.)
+            self.scene.show(self.client.scene_info(timeout=1.0))
+        if not self._synced:
+            # The controls start as the service is; from then on they say what this page asked
+            # (written from the stream, they would race the user's clicks), the panel's text
+            # what the service does.
+            name = v.get("scene_name")
+            if name in self.scene_menu.options:
+                self.scene_menu.value = name
+            self.gravity.value = bool(v["gravity_compensation"])
+            self._synced = True
+        self.mechanism.update(_vec(r["theta"]), _vec(r["wrist_q"]))
+        anchor = v.get("hold_anchor_w")
         with self.server.atomic():
-            self.overlay.update(r["pos_w"], r.get("proxy_w"), r["force_w"], int(r.get("contacts", 0)), v.get("hold_anchor_w"))
-        self.plots.push(r["time"], r["force_w"], r["torque"], r.get("penetration", 0.0), v.get("late_peak_s", 0.0))
-        if self.gravity.value != v["gravity_compensation"]:
-            self.gravity.value = v["gravity_compensation"]
+            self.overlay.update(_vec(r["pos_w"]), _vec(r.get("proxy_w")), _vec(r["force_w"]), int(r.get("contacts") or 0),
+                                None if anchor is None else _vec(anchor))
+        self.plots.push(_num(r["time"]), _vec(r["force_w"]), _vec(r["torque"]), _num(r.get("penetration")),
+                        _num(v.get("late_peak_s")))
         with self._lock:
             self.frames += 1
 
@@ -144,18 +177,21 @@ class LiveView:
         state = v["operating_state"]
         colour = {"ENABLED": "green", "PAUSED": "orange", "DISABLED": "gray", "FAULT": "red"}.get(state, "black")
         faults = ", ".join(v["faults"]) or "none"
-        p = np.asarray(v["record"]["pos_w"]) - self.centre
-        f = np.linalg.norm(v["record"]["force_w"])
-        lines = [f"<span style='color:{colour}'>**{state}**</span> · faults: **{faults}**",
-                 f"scene **{v.get('scene_name') or '—'}** · contacts {v['record'].get('contacts', 0)}",
+        p = _vec(v["record"]["pos_w"]) - self.centre
+        f = np.linalg.norm(_vec(v["record"]["force_w"]))
+        lines = [f"<span style='color:{colour}'>**{_quoted(state)}**</span> · faults: **{_quoted(faults)}**",
+                 f"scene {_quoted(v.get('scene_name') or '—')} · contacts {int(v['record'].get('contacts') or 0)} · "
+                 f"gravity compensation {'on' if v.get('gravity_compensation') else 'off'}",
                  f"handle (mm from the centre) {1e3 * p[0]:+.1f}, {1e3 * p[1]:+.1f}, {1e3 * p[2]:+.1f} · |F| {f:.2f} N"]
         if self.mechanism.near_singular:
             lines.append("near a singular radius: leg " + ", ".join(str(i + 1) for i in self.mechanism.near_singular))
-        status = self.client.status[-1] if self.client.status else None
-        if status:
-            lines.append(f"refused: {status['key']}: {status['message']}")
+        # This page's own refusals only (status goes to every client), their text quoted: it may
+        # echo what another client sent.
+        mine = [s for s in self.client.status if s.get("sender") == self.client.sender]
+        if mine:
+            lines.append(f"refused: {_quoted(mine[-1].get('key'))}: {_quoted(mine[-1].get('message'))}")
         if self.refusal:
-            lines.append(f"error: {self.refusal}")
+            lines.append(f"error: {_quoted(self.refusal)}")
         return "  \n".join(lines)
 
     def stats(self) -> dict:

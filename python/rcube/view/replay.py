@@ -37,10 +37,15 @@ class ReplayView:
         t = rec.telemetry
         if len(t.get("tick", [])) == 0:
             raise ValueError(f"{rec.path}: the recording has no ticks to view")
+        recorded_on = rec.metadata.get("device")
+        if recorded_on is not None and recorded_on != dev.name:
+            # Drawn on another linkage, the bodies would not meet the recorded handle.
+            raise ValueError(f"{rec.path}: recorded on device {recorded_on!r}, not {dev.name!r}: "
+                             f"give its device file with --device")
         self.t = t["time"] - t["time"][0]
         self.n = len(self.t)
         centre = dev.to_world(dev.workspace_center)
-        half = float(np.max(dev.workspace_half_sides))
+        half = float(np.min(dev.workspace_half_sides))
         server.initial_camera.position = tuple(centre + np.array([0.42, -0.36, 0.26]))
         server.initial_camera.look_at = tuple(centre)
         self.mechanism = Mechanism(server, dev)
@@ -48,7 +53,8 @@ class ReplayView:
         self.scene.show(scene_drawing(rec.config))
         self.overlay = Overlay(server, max_force, half)
         g = server.gui
-        g.add_markdown(f"**{rec.path}** · {self.n} ticks, {self.t[-1]:.2f} s · scene {rec.config.get('scene')}")
+        g.add_markdown(f"**{rec.path}** · {self.n} ticks, {self.t[-1]:.2f} s · scene `{rec.config.get('scene')}`"
+                       + (" · handle drawn at nominal size (no [handle] section)" if self.mechanism.handle_assumed else ""))
         self.status = g.add_markdown("")
         # The faults on the timeline: a mark at each, named.
         marks = [(float(f["time_s"] - t["time"][0]), f["kind"]) for f in rec.faults if "time_s" in f]
@@ -69,6 +75,9 @@ class ReplayView:
         self.timeline.on_update(lambda _: self.show_at(self.timeline.value))
         self._halt = threading.Event()
         self._thread = None
+        # The slider's callback runs in viser's pool (a drag) and in the player's thread (a set):
+        # one frame drawn at a time.
+        self._drawing = threading.Lock()
         self.show_at(0.0)
 
     def _toggle(self) -> None:
@@ -78,7 +87,10 @@ class ReplayView:
         return int(np.clip(np.searchsorted(self.t, t), 0, self.n - 1))
 
     def show_at(self, t: float) -> None:
-        k = self.index_at(t)
+        with self._drawing:
+            self._show(self.index_at(t))
+
+    def _show(self, k: int) -> None:
         tel = self.rec.telemetry
         self.mechanism.update(tel["theta"][k], tel["wrist_q"][k])
         proxy = tel["proxy_w"][k] if "proxy_w" in tel else None

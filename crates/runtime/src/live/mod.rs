@@ -128,6 +128,15 @@ pub struct LiveSession {
     backend: &'static str,
     simulated_hand: bool,
     telemetry: Mutex<Option<rtrb::Consumer<crate::telemetry::TickRecord>>>,
+    /// What views show of the commands (the scene last set, the hold's target), apart from the
+    /// command lock: a view reads it at 60 Hz while a scene's checks hold that lock.
+    shown: Mutex<Shown>,
+}
+
+#[derive(Clone, Default)]
+struct Shown {
+    scene: Option<Arc<Scene>>,
+    hold_target: Option<[f64; 3]>,
 }
 
 /// Start a live session on the backend its configuration names; returns once its first tick has
@@ -173,6 +182,7 @@ pub fn start_with(dev: Arc<Device>, cfg: SessionConfig, opts: LiveOptions) -> Re
     let table = Table::of(&plan);
     let capacity = plan.scenes.iter().map(|s| s.objects().len()).max().unwrap_or(0);
     let initial = plan.initial;
+    let shown = Shown { scene: plan.scenes.get(initial.scene as usize).cloned(), hold_target: initial.hold.map(|h| h.target) };
     let (link, LiveEnds { latest, installs, retired, telemetry }) = link::link(telemetry);
     let stop = Stop::new();
     let mut input = None;
@@ -203,6 +213,7 @@ pub fn start_with(dev: Arc<Device>, cfg: SessionConfig, opts: LiveOptions) -> Re
         backend,
         simulated_hand,
         telemetry: Mutex::new(telemetry),
+        shown: Mutex::new(shown),
     })
 }
 
@@ -320,7 +331,7 @@ impl LiveSession {
             let n = scene.objects().len();
             let state = (n > c.capacity).then(|| SceneState::with_capacity(n));
             // The loop takes what is in the ring every tick: wait a little for room.
-            let mut install = Install { slot, scene, state };
+            let mut install = Install { slot, scene: scene.clone(), state };
             let deadline = Instant::now() + INSTALL_WAIT;
             loop {
                 match c.installs.push(install) {
@@ -340,6 +351,7 @@ impl LiveSession {
         }
         c.params.scene = slot;
         c.send();
+        lock(&self.shown).scene = Some(scene.clone());
         Ok(warnings)
     }
 
@@ -349,10 +361,15 @@ impl LiveSession {
         r.enforce(policy).map_err(|e| refuse(Cause::BadScene, format!("scene {} is not passive (refused): {e}", scene.name())))
     }
 
-    /// The scene the loop renders (the one last set), for views: `render::drawing` draws it.
+    /// The scene last set (the loop renders it from its next tick), for views: `render::drawing`
+    /// draws it. Takes no command lock.
     pub fn scene(&self) -> Option<Arc<Scene>> {
-        let c = self.cmd.lock().ok()?;
-        c.table.plan_scenes.get(c.params.scene as usize).cloned()
+        lock(&self.shown).scene.clone()
+    }
+
+    /// The hold's target (W, m) as last set, for views. Takes no command lock.
+    pub fn hold_target(&self) -> Option<[f64; 3]> {
+        lock(&self.shown).hold_target
     }
 
     pub fn set_gravity_compensation(&self, on: bool) -> Result<(), CommandError> {
@@ -404,6 +421,7 @@ impl LiveSession {
         let mut c = self.commander()?;
         c.params.hold = Some(Hold { target, stiffness: k, damping: b, speed: HOLD_SPEED });
         c.send();
+        lock(&self.shown).hold_target = Some(target);
         Ok(())
     }
 
@@ -432,6 +450,7 @@ impl LiveSession {
         let mut c = self.commander()?;
         c.params.hold = None;
         c.send();
+        lock(&self.shown).hold_target = None;
         Ok(())
     }
 

@@ -70,8 +70,9 @@ pub struct LiveState {
     /// The anchor is still on its way to the hold's target (CRTK's `is_busy`).
     pub hold_moving: bool,
     /// The greatest lateness of a tick's start over the last complete window of
-    /// [`LATE_WINDOW`] ticks (s): a view sampling the state at 30 Hz or more still sees every
-    /// window's worst tick.
+    /// [`LATE_WINDOW`] ticks (s). Each window's value stays one window long (25.6 ms at 10 kHz):
+    /// a view that samples the state at least that often (the service's `view`, about 59 Hz at
+    /// a 1 kHz publish rate) sees every window's worst tick.
     pub late_peak: f64,
 }
 
