@@ -119,3 +119,20 @@ def test_a_recording_with_the_channels_reads_and_replays(recording, tmp_path):
     replay = rcube.Session.from_recording(path, dev)
     replay.run(realtime=False)
     assert np.array_equal(replay.telemetry["torque"], s.telemetry["torque"])
+
+
+def test_the_scene_entity_is_sent_again_each_second_and_follows_the_schedule(tmp_path):
+    path = tmp_path / "switch.mcap"
+    dev = rcube.Device.prototype()
+    s = rcube.Session(dev, scene="wall", hand="free", duration=2.8, rate=2000, record=str(path),
+                      schedule=[(1.5, {"scene": "box"})])
+    s.run(realtime=False)
+    sent = [(t, next(e for e in m.entities if e.id == "scene")) for t, m in decoded(path, "/scene")
+            if any(e.id == "scene" for e in m.entities)]
+    times = [t for t, _ in sent]
+    # At the start, a second later, at the switch to the box, and a second after the switch.
+    assert len(times) == 4 and times[0] == 0.0, times
+    assert np.allclose(times[1:], [1.0, 1.5, 2.5], atol=1e-3), times
+    wall, box = sent[1][1], sent[2][1]
+    assert len(wall.cubes) == 1 and abs(wall.cubes[0].size.z - 0.002) < 1e-12      # the wall's slab
+    assert len(box.cubes) == 1 and abs(box.cubes[0].size.z - 2 * 0.01) < 1e-9      # the box, 20 mm tall
