@@ -26,6 +26,8 @@ from .device import Device
 from .session import Session
 
 LOOP = {"scene": "spring", "hand": "circle", "rate": 10_000.0}
+# The clients connect after 0.5 s and stay until 5 s before a run's end.
+MIN_SECONDS = 10.0
 # The servo on the last CPU; the service's threads (the service keeps Zenoh's off the servo's
 # CPU) and the clients on the others. Unpinned, the servo's spinning SCHED_FIFO thread and the
 # network share both cores of a small machine, and both suffer (the first latency row shows it).

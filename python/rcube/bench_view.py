@@ -21,6 +21,8 @@ from .bench_service import SERVO_CPU, _loop_figures, _service
 from .device import Device
 
 VIEWPORT = {"width": 1000, "height": 640}
+# The viewer takes about 5 s to start (the page, the browser) and measures the run's middle.
+MIN_SECONDS = 15.0
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run"]
 # Counts the WebGL clears (three.js clears once a frame it draws) and the animation frames in which

@@ -21,12 +21,27 @@ def add_page_options(sp: argparse.ArgumentParser, when: str = "") -> argparse.Ar
     return sp
 
 
-def add_bench_runs(sp: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """The interleaved pairs of loop runs of a benchmark command, and its output."""
+def add_bench_runs(sp: argparse.ArgumentParser, module: str) -> argparse.ArgumentParser:
+    """A benchmark command of interleaved pairs of loop runs: `rcube.<module>`'s `run` and
+    `format_results`, its options, and its output."""
+    sp.set_defaults(func=lambda args: _run_bench(args, module))
     sp.add_argument("--seconds", type=float, default=20.0, metavar="S", help="length of each loop run (default 20)")
     sp.add_argument("--pairs", type=positive_int, default=3, metavar="N", help="interleaved pairs of runs (default 3)")
     sp.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     return sp
+
+
+def _run_bench(args, module: str) -> int:
+    import importlib
+    import json
+    import math
+
+    bench = importlib.import_module(f"rcube.{module}")
+    if not (math.isfinite(args.seconds) and args.seconds >= bench.MIN_SECONDS):
+        raise ValueError(f"--seconds {args.seconds}: each run must last at least {bench.MIN_SECONDS:g} s")
+    r = bench.run(load_device(args), seconds=args.seconds, pairs=args.pairs)
+    print(json.dumps(r, indent=2) if args.json else bench.format_results(r))
+    return 0
 
 
 def positive_int(text: str) -> int:
