@@ -5,11 +5,14 @@
 //! handle at, and the operating mode a live session's client sets.
 
 /// A force set from outside the loop, world frame (N); `seq` changes on every update, so the
-/// watchdog sees a stream that stops.
+/// watchdog sees a stream that stops. A teleoperation link brings a watchdog of its own
+/// (`watchdog`: timeout and ramp, s), tighter than the session's: only the smaller of each is
+/// used, so a sender can tighten the watchdog but never loosen it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct External {
     pub force: [f64; 3],
     pub seq: u64,
+    pub watchdog: Option<[f64; 2]>,
 }
 
 /// Hold the handle at a point through a spring and a damper (as DRD's `moveTo`): the spring's

@@ -20,6 +20,7 @@ pub mod rt;
 pub mod safety;
 pub mod servo;
 pub mod session;
+pub mod teleop;
 pub mod telemetry;
 pub mod twin;
 

@@ -76,7 +76,7 @@ fn no_command_stream_pushes_past_the_limits_or_is_dropped_silently() {
                     _ => {
                         let finite = stream % 2 == 0;
                         let force = [0; 3].map(|_| hostile_value(&mut rng, finite));
-                        p.external = Some(External { force, seq });
+                        p.external = Some(External { force, seq, watchdog: None });
                     }
                 }
                 current = p;

@@ -85,6 +85,19 @@ fn refuse(cause: Cause, message: impl Into<String>) -> CommandError {
     CommandError { cause, message: message.into() }
 }
 
+/// A force command is finite and within `ABSURD_FORCE_FACTOR` times the force limit.
+fn check_force(force: [f64; 3], max_force: f64) -> Result<(), CommandError> {
+    if force.iter().any(|x| !x.is_finite()) {
+        return Err(refuse(Cause::NonFinite, format!("force {force:?} N: not finite")));
+    }
+    let n = Vector3::from(force).norm();
+    let most = ABSURD_FORCE_FACTOR * max_force;
+    if n > most {
+        return Err(refuse(Cause::Absurd, format!("force of {n:.1} N: over {ABSURD_FORCE_FACTOR} times the force limit ({most:.1} N)")));
+    }
+    Ok(())
+}
+
 /// The client side of the loop's inputs: the parameters as last written, the scene table.
 struct Commander {
     input: triple_buffer::Input<ControlParams>,
@@ -258,22 +271,23 @@ impl LiveSession {
     /// watched by the watchdog: send it again within `safety.watchdog_timeout`, or it ramps
     /// out. Returns the update's sequence number.
     pub fn set_force(&self, force: [f64; 3]) -> Result<u64, CommandError> {
-        if force.iter().any(|x| !x.is_finite()) {
-            return Err(refuse(Cause::NonFinite, format!("force {force:?} N: not finite")));
-        }
-        let n = Vector3::from(force).norm();
-        let most = ABSURD_FORCE_FACTOR * self.limits.max_force;
-        if n > most {
-            return Err(refuse(
-                Cause::Absurd,
-                format!("force of {n:.1} N: over {ABSURD_FORCE_FACTOR} times the force limit ({most:.1} N)"),
-            ));
-        }
+        check_force(force, self.limits.max_force)?;
         let mut c = self.commander()?;
         c.seq += 1;
-        c.params.external = Some(External { force, seq: c.seq });
+        c.params.external = Some(External { force, seq: c.seq, watchdog: None });
         c.send();
         Ok(c.seq)
+    }
+
+    /// A teleoperation link's force on the hand (W, N): checked as `set_force`'s, but the loop's
+    /// watchdog sees a new update only when `link_seq` changes (a new sample from the slave, not
+    /// the master port's own refresh), and uses the link's tighter `watchdog` (timeout, ramp; s).
+    pub fn set_link_force(&self, force: [f64; 3], link_seq: u64, watchdog: [f64; 2]) -> Result<(), CommandError> {
+        check_force(force, self.limits.max_force)?;
+        let mut c = self.commander()?;
+        c.params.external = Some(External { force, seq: link_seq, watchdog: Some(watchdog) });
+        c.send();
+        Ok(())
     }
 
     /// No external force (and no watchdog on it).

@@ -358,6 +358,8 @@ pub struct Safety {
     last_time: Option<f64>,
     stale: u32,
     last_seq: Option<(u64, f64)>,
+    /// A teleoperation link's own watchdog (timeout, ramp; s) for this tick's external force.
+    link_watchdog: Option<[f64; 2]>,
     /// The watchdog's scale and the time it was last set: after a timeout it comes back up
     /// over `watchdog_ramp`, not in one step, when updates resume.
     watchdog_scale: f64,
@@ -394,6 +396,7 @@ impl Safety {
             last_time: None,
             stale: 0,
             last_seq: None,
+            link_watchdog: None,
             watchdog_scale: 1.0,
             watchdog_time: 0.0,
             torque_scaled: 0,
@@ -403,6 +406,23 @@ impl Safety {
             stop_at: None,
             encoders,
             timing: OverrunMonitor::new(1e-4),
+        }
+    }
+
+    /// The external force's own watchdog (timeout, ramp; s), as its sender asks: each is used
+    /// only where it is tighter than the session's, and a value that is not a positive number
+    /// is ignored.
+    pub fn set_link_watchdog(&mut self, w: Option<[f64; 2]>) {
+        self.link_watchdog = w;
+    }
+
+    /// The watchdog's timeout and ramp for the external force now (s).
+    fn watchdog_times(&self) -> (f64, f64) {
+        let (t, r) = (self.cfg.watchdog_timeout, self.cfg.watchdog_ramp);
+        let tighter = |own: f64, link: f64| if link > 0.0 && link < own { link } else { own };
+        match self.link_watchdog {
+            Some([lt, lr]) => (tighter(t, lt), tighter(r, lr)),
+            None => (t, r),
         }
     }
 
@@ -632,19 +652,20 @@ impl Safety {
             }
             let (_, since) = self.last_seq.unwrap_or((seq, time));
             let quiet = time - since;
+            let (timeout, ramp) = self.watchdog_times();
             let mut target = 1.0;
-            if quiet > self.cfg.watchdog_timeout {
+            if quiet > timeout {
                 // Each episode is a fault of its own: the first tick past the timeout records it.
                 if !self.watchdog_tripped {
                     self.watchdog_tripped = true;
                     self.record(Fault { kind: FaultKind::Watchdog, time, motor: None, value: quiet });
                 }
-                target = (1.0 - (quiet - self.cfg.watchdog_timeout) / self.cfg.watchdog_ramp.max(1e-9)).clamp(0.0, 1.0);
+                target = (1.0 - (quiet - timeout) / ramp.max(1e-9)).clamp(0.0, 1.0);
             }
-            if quiet <= self.cfg.watchdog_timeout {
+            if quiet <= timeout {
                 self.watchdog_tripped = false;
             }
-            let rise = (time - self.watchdog_time).max(0.0) / self.cfg.watchdog_ramp.max(1e-9);
+            let rise = (time - self.watchdog_time).max(0.0) / ramp.max(1e-9);
             self.watchdog_scale = target.min(self.watchdog_scale + rise);
             self.watchdog_time = time;
             ext_scale *= self.watchdog_scale;

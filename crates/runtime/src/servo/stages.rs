@@ -244,6 +244,7 @@ pub fn limit(dev: &Device, bounds: &[[f64; 2]; 3], period: f64, s: &mut LoopStat
     let cfg = d.cfg();
     let to_r = |f: [f64; 3]| -> [f64; 3] { (dev.c_wr.transpose() * Vector3::from(f)).into() };
     let external = d.params.external.map(|e| (to_r(e.force), e.seq));
+    s.safety.set_link_watchdog(d.params.external.and_then(|e| e.watchdog));
     // Paused, or the presence switch open: no force from the scene or outside, but the soft
     // walls and the velocity fault's damping still act, and the compensation holds the handle.
     let (scene_f, external) = if d.forces_on { (to_r(d.force_scene_w), external) } else { ([0.0; 3], None) };

@@ -4,6 +4,7 @@
 //! table and parameters; `summary` says what the run did.
 
 pub mod plan;
+pub mod stepper;
 pub mod summary;
 
 use std::collections::BTreeMap;

@@ -199,7 +199,7 @@ pub fn plan(dev: &Device, cfg: &SessionConfig) -> Result<Plan, RuntimeError> {
     let force = cfg.force.or(default_force(&cfg.scene));
     let initial = ControlParams {
         scene: table.index(&cfg.scene, cfg.params())?,
-        external: force.map(|force| External { force, seq: 0 }),
+        external: force.map(|force| External { force, seq: 0, watchdog: None }),
         gravity_compensation: cfg.gravity_compensation,
         feedforward: cfg.feedforward,
         ..ControlParams::default()
@@ -240,7 +240,7 @@ pub fn plan(dev: &Device, cfg: &SessionConfig) -> Result<Plan, RuntimeError> {
             seq += 1;
         }
         current.scene = table.index(&scene, params).map_err(at)?;
-        current.external = force.map(|force| External { force, seq });
+        current.external = force.map(|force| External { force, seq, watchdog: None });
         current.gravity_compensation = e.gravity_compensation.unwrap_or(current.gravity_compensation);
         current.feedforward = e.feedforward.unwrap_or(current.feedforward);
         schedule.push((e.t, current));

@@ -1,0 +1,98 @@
+//! A session stepped from outside, a few ticks at a time, on a simulated clock: for harnesses
+//! that run the servo in lockstep with something else (a teleoperation link and its slave's
+//! physics engine), deterministically. The same tick as every session; no recording, no
+//! schedule: the caller sets the parameters between steps.
+
+use std::sync::Arc;
+
+use rcube_model::Device;
+
+use crate::clock::Clock;
+use crate::config::{Backend, SessionConfig};
+use crate::control::{ControlParams, External};
+use crate::device::HapticDevice;
+use crate::error::RuntimeError;
+use crate::safety::Safety;
+use crate::servo::Servo;
+use crate::session::plan;
+use crate::telemetry::TickRecord;
+use crate::twin::Twin;
+
+pub struct Stepper {
+    servo: Servo<Twin>,
+    input: triple_buffer::Input<ControlParams>,
+    params: ControlParams,
+    clock: Clock,
+    tick: u64,
+    last: TickRecord,
+}
+
+impl Stepper {
+    /// A stepped session on the twin its configuration describes (no schedule, no recording).
+    pub fn new(dev: Arc<Device>, cfg: &SessionConfig) -> Result<Stepper, RuntimeError> {
+        if cfg.realtime.is_some() {
+            return Err(RuntimeError::setting("realtime", "a stepped session runs on a simulated clock: give no realtime"));
+        }
+        if !cfg.schedule.is_empty() || cfg.record.is_some() {
+            return Err(RuntimeError::setting("schedule", "a stepped session takes its changes from its caller: no schedule or record"));
+        }
+        let Backend::Twin(tc) = &cfg.backend else {
+            return Err(RuntimeError::setting("backend", "a stepped session runs on the twin"));
+        };
+        let plan = plan::plan(&dev, cfg)?;
+        let clock = Clock::simulated();
+        clock.set_ns(0);
+        let mut twin = Twin::new(dev.clone(), (**tc).clone(), clock.clone());
+        twin.enable()?;
+        let (input, output) = triple_buffer::triple_buffer(&plan.initial);
+        let mut servo =
+            Servo::new(dev.clone(), twin, output, None, Safety::new(cfg.safety, &dev), cfg.servo).with_scenes(plan.scenes.clone());
+        servo.device.begin();
+        Ok(Stepper { servo, input, params: plan.initial, clock, tick: 0, last: TickRecord::default() })
+    }
+
+    /// The parameters from the next tick on.
+    pub fn set_params(&mut self, p: ControlParams) {
+        self.params = p;
+        self.input.write(p);
+    }
+
+    pub fn params(&self) -> ControlParams {
+        self.params
+    }
+
+    /// An external force (W, N) with its sequence number and watchdog, as a live session's
+    /// `set_link_force` gives the loop; None takes it away.
+    pub fn set_external(&mut self, e: Option<External>) {
+        let p = ControlParams { external: e, ..self.params };
+        self.set_params(p);
+    }
+
+    /// Run `n` ticks; the last one's record.
+    pub fn step(&mut self, n: u64) -> TickRecord {
+        let period_ns = 1e9 / self.servo.config.rate_hz;
+        for _ in 0..n {
+            let t_ns = (self.tick as f64 * period_ns).round() as u64;
+            self.clock.set_ns(t_ns);
+            let t = t_ns as f64 * 1e-9;
+            let rec = self.servo.tick(t, 0.0);
+            self.servo.publish_waiting(rec);
+            self.last = rec;
+            self.tick += 1;
+        }
+        self.last
+    }
+
+    /// The session time of the next tick (s).
+    pub fn time(&self) -> f64 {
+        (self.tick as f64 * 1e9 / self.servo.config.rate_hz).round() * 1e-9
+    }
+
+    pub fn last(&self) -> &TickRecord {
+        &self.last
+    }
+
+    pub fn servo(&self) -> &Servo<Twin> {
+        &self.servo
+    }
+}
