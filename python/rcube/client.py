@@ -117,7 +117,8 @@ class Client:
         return f"rcube/{self.name}/{suffix}"
 
     def _on_sample(self, sample) -> None:
-        suffix = str(sample.key_expr).rsplit("/", 1)[-1]
+        # (After rcube/<name>/: a suffix may have a slash of its own, as teleop/master does.)
+        suffix = str(sample.key_expr).split("/", 2)[-1]
         try:
             msg = decode(suffix, sample.payload.to_bytes())
         except ValueError:

@@ -7,6 +7,7 @@ mod batch;
 mod device;
 mod live;
 mod session;
+mod teleop;
 
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -23,8 +24,15 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(live::cdr_encode, m)?)?;
     m.add_function(wrap_pyfunction!(live::cdr_decode, m)?)?;
     m.add_function(wrap_pyfunction!(live::service_name, m)?)?;
+    m.add_function(wrap_pyfunction!(live::ros2msg_schema, m)?)?;
+    m.add_class::<teleop::PyMasterPort>()?;
+    m.add_class::<teleop::PyTdpaPort>()?;
+    m.add_class::<teleop::PyLink>()?;
+    m.add_class::<teleop::PyStepper>()?;
+    m.add_function(wrap_pyfunction!(teleop::wave_slave, m)?)?;
     m.add("SERVICE", live::service_schema())?;
     m.add("SCHEMA", session::schema())?;
+    m.add("TELEOP", teleop::defaults())?;
     m.add("FAULT_BITS", session::fault_bits(m.py())?)?;
     m.add("DEVICE_FORMAT_VERSION", rcube_model::device_file::FORMAT_VERSION)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

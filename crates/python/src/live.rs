@@ -26,7 +26,7 @@ fn cmd_err(py: Python<'_>, e: CommandError) -> PyErr {
     err
 }
 
-fn config(py: Python<'_>, device: &PyDevice, config: &str) -> PyResult<SessionConfig> {
+pub(crate) fn config(py: Python<'_>, device: &PyDevice, config: &str) -> PyResult<SessionConfig> {
     let changes: Value =
         serde_json::from_str(config).map_err(|e| PyValueError::new_err(format!("session configuration: {e}")))?;
     SessionConfig::from_json(&device.dev, &changes).map_err(|e| py_err(py, e))
@@ -202,6 +202,9 @@ fn options(o: &str) -> PyResult<ServiceOptions> {
     }
     so.servo_cpu = v["servo_cpu"].as_u64().map(|c| c as usize);
     so.zenoh_config = v["zenoh_config"].as_str().map(Into::into);
+    if let Some(t) = v.get("teleop").filter(|t| !t.is_null()) {
+        so.teleop = Some(crate::teleop::config(t)?);
+    }
     Ok(so)
 }
 
@@ -272,7 +275,9 @@ pub fn cdr_encode(ty: &str, value_json: &str) -> PyResult<Vec<u8>> {
         "sensor_msgs/msg/Joy" => enc::<msgs::Joy>(value_json),
         "std_msgs/msg/String" => enc::<msgs::StringMsg>(value_json),
         "rcube_msgs/msg/OperatingState" => enc::<msgs::OperatingState>(value_json),
-        _ => Err(PyValueError::new_err(format!("no message type {ty:?}: use one of {}", msgs::TYPES[..7].join(", ")))),
+        "rcube_msgs/msg/TeleopMaster" => enc::<msgs::TeleopMaster>(value_json),
+        "rcube_msgs/msg/TeleopSlave" => enc::<msgs::TeleopSlave>(value_json),
+        _ => Err(PyValueError::new_err(format!("no message type {ty:?}: use one of {}", msgs::TYPES[..9].join(", ")))),
     }
 }
 
@@ -291,8 +296,16 @@ pub fn cdr_decode(ty: &str, payload: &[u8]) -> PyResult<String> {
         "sensor_msgs/msg/Joy" => dec::<msgs::Joy>(payload, "sensor_msgs/msg/Joy"),
         "std_msgs/msg/String" => dec::<msgs::StringMsg>(payload, "std_msgs/msg/String"),
         "rcube_msgs/msg/OperatingState" => dec::<msgs::OperatingState>(payload, "rcube_msgs/msg/OperatingState"),
-        _ => Err(PyValueError::new_err(format!("no message type {ty:?}: use one of {}", msgs::TYPES[..7].join(", ")))),
+        "rcube_msgs/msg/TeleopMaster" => dec::<msgs::TeleopMaster>(payload, "rcube_msgs/msg/TeleopMaster"),
+        "rcube_msgs/msg/TeleopSlave" => dec::<msgs::TeleopSlave>(payload, "rcube_msgs/msg/TeleopSlave"),
+        _ => Err(PyValueError::new_err(format!("no message type {ty:?}: use one of {}", msgs::TYPES[..9].join(", ")))),
     }
+}
+
+/// A message type's `ros2msg` schema (for an MCAP channel), or None.
+#[pyfunction]
+pub fn ros2msg_schema(ty: &str) -> Option<String> {
+    msgs::ros2msg_schema(ty)
 }
 
 /// The service's keys, types, defaults and message definitions, as JSON.
@@ -306,6 +319,8 @@ pub fn service_schema() -> String {
         "info_format": rcube_service::info::INFO_FORMAT,
         "model_format": rcube_service::info::MODEL_FORMAT,
         "operating_state_msg": msgs::OPERATING_STATE_MSG,
+        "teleop_master_msg": msgs::TELEOP_MASTER_MSG,
+        "teleop_slave_msg": msgs::TELEOP_SLAVE_MSG,
         "joint_names": rcube_service::publish::JOINT_NAMES,
     })
     .to_string()

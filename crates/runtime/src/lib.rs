@@ -20,8 +20,8 @@ pub mod rt;
 pub mod safety;
 pub mod servo;
 pub mod session;
-pub mod teleop;
 pub mod telemetry;
+pub mod teleop;
 pub mod twin;
 
 pub use clock::Clock;

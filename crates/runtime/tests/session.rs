@@ -184,7 +184,8 @@ fn dropping_the_servo_leaves_zero_torque_and_the_device_disabled() {
     let clock = Clock::simulated();
     let mut device = Logging { twin: Twin::new(dev.clone(), TwinConfig::default(), clock.clone()), log: log.clone() };
     device.enable().unwrap();
-    let params = ControlParams { external: Some(External { force: [0.0, 0.0, 2.0], seq: 0, watchdog: None }), ..ControlParams::default() };
+    let params =
+        ControlParams { external: Some(External { force: [0.0, 0.0, 2.0], seq: 0, watchdog: None }), ..ControlParams::default() };
     let (_input, output) = triple_buffer::triple_buffer(&params);
     let mut servo =
         Servo::new(dev.clone(), device, output, None, Safety::new(SafetyConfig::for_device(&dev), &dev), ServoConfig::default())

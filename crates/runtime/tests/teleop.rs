@@ -19,18 +19,22 @@ fn the_master_controller_dissipates_what_the_link_generates_and_no_more() {
     let mut on = Port::default();
     let mut off = Port::default();
     for _ in 0..1000 {
-        on.master([1.0, 0.0, 0.0], v, dt, 0.0, 1e6, true);
-        off.master([1.0, 0.0, 0.0], v, dt, 0.0, 1e6, false);
+        let f = on.master([1.0, 0.0, 0.0], v, dt, 0.0, 1e6, 0.0, true);
+        on.observe(-f[0] * v[0] * dt);
+        let f = off.master([1.0, 0.0, 0.0], v, dt, 0.0, 1e6, 0.0, false);
+        off.observe(-f[0] * v[0] * dt);
     }
     assert!(off.observed(0.0) < -0.04, "without the controller the link made {} J", -off.observed(0.0));
     assert!(on.observed(0.0) >= -1e-12, "with it the observed energy stays at zero: {}", on.observed(0.0));
     assert!((on.dissipated - 0.05).abs() < 1e-9, "it took out the 0.05 J the link made: {}", on.dissipated);
     // A passive link (the hand pushing against the force) is left alone.
     let mut p = Port::default();
-    let f = p.master([-1.0, 0.0, 0.0], v, dt, 0.0, 1e6, true);
+    let f = p.master([-1.0, 0.0, 0.0], v, dt, 0.0, 1e6, 0.0, true);
     assert_eq!(f, [-1.0, 0.0, 0.0]);
     assert_eq!(p.dissipated, 0.0);
-    assert!((p.e_in - 5e-5).abs() < 1e-15);
+    // Within the reserve, the controller waits.
+    let mut r = Port::default();
+    assert_eq!(r.master([1.0, 0.0, 0.0], v, dt, 0.0, 1e6, 1e-3, true), [1.0, 0.0, 0.0]);
 }
 
 #[test]
@@ -38,12 +42,22 @@ fn the_slave_controller_bends_the_motion_by_what_is_in_excess() {
     let mut s = Port::default();
     // 0.01 J let in at the master; the coupling's force along the reference's motion lets out
     // 1 N × 1 mm per sample: after 10 samples the controller holds the reference back.
+    let mut moved = 0.0;
     for _ in 0..20 {
-        s.slave([1.0, 0.0, 0.0], [1e-3, 0.0, 0.0], 0.01, 1.0, true);
+        moved += s.slave([1.0, 0.0, 0.0], 0.0, [1e-3, 0.0, 0.0], 0.01, 0.0, true)[0];
     }
     assert!((s.e_out - 0.01).abs() < 1e-12, "out {}", s.e_out);
-    assert!((s.dissipated - 0.01).abs() < 1e-12, "dissipated {}", s.dissipated);
+    assert!((s.dissipated - 0.01).abs() < 1e-12, "withheld {}", s.dissipated);
+    assert!((moved - 0.01).abs() < 1e-12, "the reference moved 10 mm, not 20: {moved}");
     assert!(s.observed(0.01) >= -1e-12);
+    // The work of the step on the coupling's damper counts: a fast step with no force before it
+    // still lets energy out (G |Δx|²), and is shortened to what was let in.
+    let mut d = Port::default();
+    let dx = d.slave([0.0; 3], 12.0 / 1e-3, [1e-3, 0.0, 0.0], 1e-3, 0.0, true);
+    assert!((d.e_out - 1e-3).abs() < 1e-12 && dx[0] < 1e-3, "{} J out, moved {}", d.e_out, dx[0]);
+    let mut free = Port::default();
+    free.slave([0.0; 3], 12.0 / 1e-3, [1e-3, 0.0, 0.0], 0.0, 0.0, false);
+    assert!((free.e_out - 0.012).abs() < 1e-12, "uncontrolled, the damper's 12 mJ leave: {}", free.e_out);
 }
 
 #[test]
@@ -91,7 +105,7 @@ fn the_impaired_link_is_reproducible_keeps_order_and_loses_what_it_is_told() {
     assert!((150..=250).contains(&lost), "about 10 % lost: {lost}");
     for (m, t) in &a {
         let age = t - *m as f64 * 1e-3;
-        assert!(age >= 0.02 - 1e-9 && age <= 0.026 + 1e-9, "delay within delay + jitter: {age}");
+        assert!((0.02 - 1e-9..=0.026 + 1e-9).contains(&age), "delay within delay + jitter: {age}");
     }
     let r = run_link(Impairment { reorder: true, loss: 0.0, ..imp });
     assert!(r.windows(2).any(|w| w[0].0 > w[1].0), "with reorder allowed, jitter swaps some");

@@ -13,6 +13,8 @@ pub enum Role {
     Query,
     /// The service's liveliness token.
     Liveliness,
+    /// A teleoperation slave publishes it (`rcube slave`), under the master's name.
+    Slave,
 }
 
 impl Role {
@@ -22,6 +24,7 @@ impl Role {
             Role::Command => "command",
             Role::Query => "query",
             Role::Liveliness => "liveliness",
+            Role::Slave => "slave",
         }
     }
 }
@@ -56,8 +59,12 @@ pub const MODEL: &str = "model";
 pub const LEASE: &str = "lease";
 pub const STATS: &str = "stats";
 pub const ALIVE: &str = "alive";
+pub const TELEOP_MASTER: &str = "teleop/master";
+pub const TELEOP_SLAVE: &str = "teleop/slave";
+pub const TELEOP_CONTACT: &str = "teleop/contact";
+pub const TELEOP_SLAVE_STATE: &str = "teleop/slave_state";
 
-pub const KEYS: [Key; 20] = [
+pub const KEYS: [Key; 24] = [
     Key {
         suffix: MEASURED_CP,
         role: Role::State,
@@ -190,6 +197,34 @@ pub const KEYS: [Key; 20] = [
         ty: "application/json",
         frame: "",
         doc: "what the service has sent, received and refused (by cause), its lease changes",
+    },
+    Key {
+        suffix: TELEOP_MASTER,
+        role: Role::State,
+        ty: "rcube_msgs/msg/TeleopMaster",
+        frame: "world",
+        doc: "a teleoperation link's master sample at the link's rate (1 kHz): the handle's position, velocity and force, the buttons, the master port's energies (J), the forward wave; only with `serve --teleop`",
+    },
+    Key {
+        suffix: TELEOP_SLAVE,
+        role: Role::Command,
+        ty: "rcube_msgs/msg/TeleopSlave",
+        frame: "world",
+        doc: "the slave's answer: the force for the hand (N, as servo_cf's) or the backward wave, the slave port's energies; under the lease and the link's own watchdog; only with `serve --teleop`",
+    },
+    Key {
+        suffix: TELEOP_CONTACT,
+        role: Role::Slave,
+        ty: "geometry_msgs/msg/WrenchStamped",
+        frame: "slave",
+        doc: "the slave's probe's contact force with its world (N, MuJoCo's contacts summed in the world frame of the slave)",
+    },
+    Key {
+        suffix: TELEOP_SLAVE_STATE,
+        role: Role::Slave,
+        ty: "application/json",
+        frame: "slave",
+        doc: "the slave's state at 100 Hz: its probe and reference, clutch, mapping, the link's counts and latencies",
     },
     Key { suffix: ALIVE, role: Role::Liveliness, ty: "", frame: "", doc: "present while the service runs: `rcube list` finds services by it" },
 ];

@@ -12,5 +12,6 @@ pub mod msgs;
 pub mod publish;
 pub mod service;
 pub mod stats;
+pub mod teleop;
 
 pub use service::{check_options, is_loopback, Service, ServiceError, ServiceOptions, Stopped, DEFAULT_LISTEN};

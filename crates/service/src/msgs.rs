@@ -143,8 +143,114 @@ pub struct OperatingState {
     pub faults: Vec<String>,
 }
 
+/// `rcube_msgs/msg/TeleopMaster`: what the master of a teleoperation link sends its slave at
+/// the link's rate (`rcube_runtime::teleop::MasterSample`; W, SI units, the stamp on
+/// CLOCK_REALTIME when the sample was taken).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TeleopMaster {
+    pub header: Header,
+    pub seq: u64,
+    pub position: Vector3,
+    pub velocity: Vector3,
+    pub force: Vector3,
+    pub buttons: u32,
+    pub stabiliser: String,
+    pub energy_in: f64,
+    pub energy_out: f64,
+    pub dissipated: f64,
+    pub observed: f64,
+    pub wave: Vector3,
+}
+
+/// `rcube_msgs/msg/TeleopSlave`: what the slave sends back (`rcube_runtime::teleop::SlaveSample`):
+/// the force for the hand, as `servo_cf`'s, with what the stabiliser needs beside it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TeleopSlave {
+    pub header: Header,
+    pub seq: u64,
+    pub force: Vector3,
+    pub wave: Vector3,
+    pub energy_in: f64,
+    pub energy_out: f64,
+    pub dissipated: f64,
+    pub observed: f64,
+    pub contact: Vector3,
+    pub clutched: bool,
+}
+
+/// The `.msg` definitions of the teleoperation link's messages.
+pub const TELEOP_MASTER_MSG: &str =
+    "std_msgs/Header header\nuint64 seq\ngeometry_msgs/Vector3 position\ngeometry_msgs/Vector3 velocity\n\
+geometry_msgs/Vector3 force\nuint32 buttons\nstring stabiliser\nfloat64 energy_in\nfloat64 energy_out\nfloat64 dissipated\n\
+float64 observed\ngeometry_msgs/Vector3 wave\n";
+pub const TELEOP_SLAVE_MSG: &str =
+    "std_msgs/Header header\nuint64 seq\ngeometry_msgs/Vector3 force\ngeometry_msgs/Vector3 wave\n\
+float64 energy_in\nfloat64 energy_out\nfloat64 dissipated\nfloat64 observed\ngeometry_msgs/Vector3 contact\nbool clutched\n";
+
+/// The `.msg` definitions a `ros2msg` schema of these types needs beside their own.
+const HEADER_MSG: &str = "builtin_interfaces/Time stamp\nstring frame_id\n";
+const TIME_MSG: &str = "int32 sec\nuint32 nanosec\n";
+const VECTOR3_MSG: &str = "float64 x\nfloat64 y\nfloat64 z\n";
+const WRENCH_MSG: &str = "geometry_msgs/Vector3 force\ngeometry_msgs/Vector3 torque\n";
+const WRENCH_STAMPED_MSG: &str = "std_msgs/Header header\ngeometry_msgs/Wrench wrench\n";
+
+/// A message type's `ros2msg` schema, as MCAP and Foxglove take it: its definition, then each
+/// type it uses after a line of `=` and `MSG: <type>`. For the types a teleoperation recording
+/// holds.
+pub fn ros2msg_schema(ty: &str) -> Option<String> {
+    let (own, deps): (&str, &[(&str, &str)]) = match ty {
+        "rcube_msgs/msg/TeleopMaster" => (TELEOP_MASTER_MSG, &[]),
+        "rcube_msgs/msg/TeleopSlave" => (TELEOP_SLAVE_MSG, &[]),
+        "geometry_msgs/msg/WrenchStamped" => (WRENCH_STAMPED_MSG, &[("geometry_msgs/Wrench", WRENCH_MSG)]),
+        _ => return None,
+    };
+    let common = [("std_msgs/Header", HEADER_MSG), ("builtin_interfaces/Time", TIME_MSG), ("geometry_msgs/Vector3", VECTOR3_MSG)];
+    let mut out = own.to_string();
+    for (name, def) in deps.iter().chain(&common) {
+        out.push_str(&format!("{}\nMSG: {name}\n{def}", "=".repeat(80)));
+    }
+    Some(out)
+}
+
+impl TeleopMaster {
+    pub fn of(s: &rcube_runtime::teleop::MasterSample) -> TeleopMaster {
+        let name = rcube_runtime::teleop::Stabiliser::from_code(s.stabiliser).unwrap_or_default().name();
+        TeleopMaster {
+            header: Header { stamp: Time::from_secs(s.stamp), frame_id: "world".into() },
+            seq: s.seq,
+            position: s.position.into(),
+            velocity: s.velocity.into(),
+            force: s.force.into(),
+            buttons: s.buttons,
+            stabiliser: name.into(),
+            energy_in: s.energy_in,
+            energy_out: s.energy_out,
+            dissipated: s.dissipated,
+            observed: s.observed,
+            wave: s.wave.into(),
+        }
+    }
+}
+
+impl TeleopSlave {
+    pub fn sample(&self) -> rcube_runtime::teleop::SlaveSample {
+        rcube_runtime::teleop::SlaveSample {
+            seq: self.seq,
+            stamp: self.header.stamp.secs(),
+            force: self.force.into(),
+            wave: self.wave.into(),
+            energy_in: self.energy_in,
+            energy_out: self.energy_out,
+            dissipated: self.dissipated,
+            observed: self.observed,
+            contact: self.contact.into(),
+            clutched: self.clutched,
+        }
+    }
+}
+
 /// The message types by their ROS 2 names, for the bindings and the docs.
-pub const TYPES: [&str; 9] = [
+pub const TYPES: [&str; 11] = [
     "geometry_msgs/msg/PoseStamped",
     "geometry_msgs/msg/TwistStamped",
     "geometry_msgs/msg/WrenchStamped",
@@ -152,6 +258,8 @@ pub const TYPES: [&str; 9] = [
     "sensor_msgs/msg/Joy",
     "std_msgs/msg/String",
     "rcube_msgs/msg/OperatingState",
+    "rcube_msgs/msg/TeleopMaster",
+    "rcube_msgs/msg/TeleopSlave",
     "std_msgs/msg/Header",
     "builtin_interfaces/msg/Time",
 ];

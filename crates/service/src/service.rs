@@ -76,6 +76,8 @@ pub struct ServiceOptions {
     pub servo_cpu: Option<usize>,
     /// A Zenoh configuration file (JSON5) to start from: TLS, access control.
     pub zenoh_config: Option<std::path::PathBuf>,
+    /// Run a teleoperation link's master port (`teleop/master`, `teleop/slave`).
+    pub teleop: Option<rcube_runtime::teleop::TeleopConfig>,
 }
 
 impl ServiceOptions {
@@ -90,6 +92,7 @@ impl ServiceOptions {
             lease_timeout: LEASE_TIMEOUT,
             servo_cpu: None,
             zenoh_config: None,
+            teleop: None,
         }
     }
 }
@@ -130,6 +133,9 @@ pub fn check_options(o: &ServiceOptions) -> Result<Vec<String>, ServiceError> {
     }
     if !(o.lease_timeout > 0.0 && o.lease_timeout.is_finite()) {
         return Err(ServiceError::Options(format!("lease timeout {} s: must be a positive number", o.lease_timeout)));
+    }
+    if let Some(t) = &o.teleop {
+        t.check().map_err(ServiceError::Options)?;
     }
     if o.listen.is_empty() {
         return Err(ServiceError::Options("no endpoint to listen on".into()));
@@ -192,6 +198,7 @@ struct Shared {
     /// Scene commands go to a worker thread: loading and checking a scene can take a while,
     /// and Zenoh's callback thread must go on with the other commands meanwhile.
     scenes: Mutex<Option<std::sync::mpsc::SyncSender<(String, String)>>>,
+    teleop: Option<Arc<crate::teleop::Teleop>>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -203,6 +210,7 @@ pub struct Service {
     shared: Arc<Shared>,
     session: Session,
     publisher: Option<JoinHandle<()>>,
+    teleop_thread: Option<JoinHandle<()>>,
     halt: Arc<AtomicBool>,
     _subscribers: Vec<Subscriber<()>>,
     _queryables: Vec<Queryable<()>>,
@@ -238,6 +246,20 @@ impl Service {
             .congestion_control(CongestionControl::Drop)
             .wait()
             .map_err(zerr)?;
+        let teleop = match &o.teleop {
+            Some(tc) => {
+                // Express: each sample leaves at once, not batched with others.
+                let p = session
+                    .declare_publisher(k(keys::TELEOP_MASTER))
+                    .congestion_control(CongestionControl::Drop)
+                    .priority(Priority::RealTime)
+                    .express(true)
+                    .wait()
+                    .map_err(zerr)?;
+                Some(Arc::new(crate::teleop::Teleop::new(*tc, p)))
+            }
+            None => None,
+        };
         let shared = Arc::new(Shared {
             name: o.name.clone(),
             live: live.clone(),
@@ -251,6 +273,7 @@ impl Service {
             telemetry: o.telemetry,
             lease_timeout: o.lease_timeout,
             scenes: Mutex::new(None),
+            teleop,
         });
         let (tx, rx) = std::sync::mpsc::sync_channel::<(String, String)>(1);
         *lock(&shared.scenes) = Some(tx);
@@ -275,6 +298,15 @@ impl Service {
                 session.declare_subscriber(k(suffix)).callback(move |s: Sample| command(&sh, suffix, &s)).wait().map_err(zerr)?;
             subscribers.push(sub);
         }
+        if shared.teleop.is_some() {
+            let sh = shared.clone();
+            let sub = session
+                .declare_subscriber(k(keys::TELEOP_SLAVE))
+                .callback(move |s: Sample| teleop_sample(&sh, &s))
+                .wait()
+                .map_err(zerr)?;
+            subscribers.push(sub);
+        }
         let mut queryables = Vec::new();
         for suffix in [keys::INFO, keys::MODEL, keys::SCENE_INFO, keys::LEASE, keys::STATS] {
             let sh = shared.clone();
@@ -292,10 +324,23 @@ impl Service {
                 .spawn(move || publish_loop(&sh, &session, &halt, telemetry))
                 .map_err(|e| ServiceError::Options(format!("the publishing thread: {e}")))?
         };
+        let teleop_thread = match &shared.teleop {
+            Some(t) => {
+                let (t, live, halt) = (t.clone(), live.clone(), halt.clone());
+                Some(
+                    std::thread::Builder::new()
+                        .name("rcube-teleop".into())
+                        .spawn(move || t.run(&live, &halt))
+                        .map_err(|e| ServiceError::Options(format!("the teleoperation thread: {e}")))?,
+                )
+            }
+            None => None,
+        };
         Ok(Service {
             shared,
             session,
             publisher: Some(publisher),
+            teleop_thread,
             halt,
             _subscribers: subscribers,
             _queryables: queryables,
@@ -329,6 +374,9 @@ impl Service {
         if let Some(p) = self.publisher.take() {
             let _ = p.join();
         }
+        if let Some(p) = self.teleop_thread.take() {
+            let _ = p.join();
+        }
         lock(&self.shared.scenes).take();
         let stats = stats_json(&self.shared);
         let Service { session, _subscribers, _queryables, _token, .. } = self;
@@ -345,7 +393,39 @@ impl Service {
 fn stats_json(sh: &Shared) -> Value {
     let lease = lock(&sh.lease);
     let holder = lease.holder(Instant::now()).map(str::to_string);
-    lock(&sh.stats).to_json(lease.changes, holder.as_deref())
+    let mut v = lock(&sh.stats).to_json(lease.changes, holder.as_deref());
+    drop(lease);
+    if let Some(t) = &sh.teleop {
+        v["teleop"] = t.to_json();
+    }
+    v
+}
+
+/// A teleoperation slave's sample: within the size of a command, from the lease's holder (the
+/// slave takes the lease like any commander), then the link's own checks.
+fn teleop_sample(sh: &Shared, s: &Sample) {
+    let key = keys::TELEOP_SLAVE;
+    let Some(t) = &sh.teleop else { return };
+    *lock(&sh.stats).received.entry(key).or_insert(0) += 1;
+    let sender = sender_of(s);
+    let bytes = s.payload().to_bytes();
+    if bytes.len() > MAX_COMMAND_BYTES {
+        t.state.lock().unwrap_or_else(|e| e.into_inner()).port.malformed();
+        let m = format!("a payload of {} bytes: {key} takes at most {MAX_COMMAND_BYTES}", bytes.len());
+        return drop_cmd(sh, key, &sender, Dropped::Malformed, &m);
+    }
+    if let Err(holder) = lock(&sh.lease).command(&sender, Instant::now()) {
+        let m = format!("the lease is held by {holder}: wait for it to lapse, or take it over");
+        return drop_cmd(sh, key, &sender, Dropped::NotOwner, &m);
+    }
+    match t.receive(&bytes) {
+        Ok(()) => *lock(&sh.stats).applied.entry(key).or_insert(0) += 1,
+        // (Counted by the link by cause; the status says why, at most once per cause a second.)
+        Err(e) => {
+            let why = if e.contains("out_of_order") { Dropped::OutOfOrder } else { Dropped::Malformed };
+            *lock(&sh.stats).dropped.entry(why).or_insert(0) += 1;
+        }
+    }
 }
 
 /// The sender of a sample: its attachment's `sender=ID`, else the Zenoh session that stamped

@@ -21,6 +21,10 @@ def run(args) -> int:
     for (a, f), e in wc.items():
         if e["max_torque_nm"] is not None:
             print(f"worst case {a:g} cm {f:g} Hz  {e['max_torque_nm']:.3f} N·m (paper {e['paper_nm']}, ratio {e['ratio']:.3f})")
+    if R.get("teleop"):
+        T = R["teleop"]
+        print(f"teleoperation         {args.session}: {T['metadata'].get('stabiliser')}, max force on the hand "
+              f"{T['max_force_on_hand_n']:.3f} N, stable {T['stable']}")
     if R.get("session"):
         S = R["session"]["summary"] or {}
         print(f"session               {args.session}: scene {S.get('scene')}, {S.get('ticks')} ticks, "
@@ -34,6 +38,7 @@ def register(sub) -> None:
     sp = add_device_option(sub.add_parser("report", help="write the analysis report (HTML, figures, results.json)"))
     sp.add_argument("--out", metavar="DIR", default="out/report", help="output directory (default out/report)")
     sp.add_argument(
-        "--session", metavar="FILE.mcap", help="add a recorded haptic session's plots and summary (rcube run --record)"
+        "--session", metavar="FILE.mcap",
+        help="add a recorded haptic session's plots and summary (rcube run --record, or rcube teleop --record)"
     )
     sp.set_defaults(func=run)

@@ -28,7 +28,20 @@ def _options(args, name: str) -> dict:
         "start_disabled": args.start_disabled,
         "servo_cpu": args.cpu,
         "zenoh_config": args.zenoh_config,
+        "teleop": _teleop(args),
     }
+
+
+def _teleop(args) -> dict | None:
+    """The teleoperation link's settings (`--teleop`), or None."""
+    if args.teleop is None:
+        return None
+    t = {"stabiliser": args.teleop}
+    if args.teleop_timeout_ms is not None:
+        if not (math.isfinite(args.teleop_timeout_ms) and args.teleop_timeout_ms > 0):
+            raise ValueError(f"--teleop-timeout-ms {args.teleop_timeout_ms}: must be a positive number of ms")
+        t["timeout"] = args.teleop_timeout_ms * 1e-3
+    return t
 
 
 def format_service(s: dict) -> str:
@@ -46,6 +59,11 @@ def format_service(s: dict) -> str:
     if lat:
         lines.append(f"{'servo_cf put → torque written (ms)':<42} p50 {lat['p50']:.3f}, p99 {lat['p99']:.3f} "
                      f"({lat['count']} commands)")
+    t = s.get("teleop")
+    if t:
+        d = t["dropped"]
+        lines.append(f"{'teleop samples sent / taken':<42} {t['sent']} / {t['taken']} (dropped: malformed {d['malformed']}, "
+                     f"stale {d['stale']}, out of order {d['out_of_order']})")
     return "\n".join(lines)
 
 
@@ -143,5 +161,10 @@ def register(sub) -> None:
     sp.add_argument("--overwrite", action="store_true", help="replace the --record file when it exists")
     sp.add_argument("--cpu", type=nonneg_int, metavar="N", help="pin the servo thread to CPU N (Zenoh's threads stay off it)")
     sp.add_argument("--no-fifo", action="store_true", help="do not ask for SCHED_FIFO")
+    sp.add_argument("--teleop", choices=["tdpa", "wave", "none"], metavar="STABILISER",
+                    help="run a teleoperation link's master port (teleop/master, teleop/slave) with this stabiliser: "
+                         "tdpa, wave or none (docs/TELEOP.md)")
+    sp.add_argument("--teleop-timeout-ms", type=float, metavar="MS",
+                    help="the link's staleness threshold and watchdog timeout (default 20 ms; more than the link's delay)")
     sp.add_argument("--json", action="store_true", help="print the summary as one JSON object on stdout")
     sp.set_defaults(func=run)

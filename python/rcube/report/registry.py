@@ -22,6 +22,7 @@ from . import (
     sizing,
     statics,
     stiffness,
+    teleop,
     transparency,
     workspace,
     worst_case,
@@ -42,6 +43,7 @@ SECTIONS: tuple[Section, ...] = (
     balancing.SECTION,
     stiffness.SECTION,
     session.SECTION,        # with --session only
+    teleop.SECTION,         # with --session of a teleoperation only
 )
 
 #: The report's own keys: first in results.json (not in the page's table) ...

@@ -26,15 +26,22 @@ def write_report(dev: Device, out_dir, device_file: str | None = None, progress:
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise OSError(f"{out}: exists and is not a directory")
-    recording = None
+    inputs = {}
     if session is not None:
-        from ..session import read_recording
+        from ..teleop.record import is_teleop
 
-        recording = read_recording(session)
-        if not recording.telemetry:
-            raise ValueError(f"{session}: no /rcube/ticks messages to plot")
+        if is_teleop(str(session)):
+            from ..teleop.record import read
+
+            inputs = {"teleop": (session, read(str(session)))}
+        else:
+            from ..session import read_recording
+
+            recording = read_recording(session)
+            if not recording.telemetry:
+                raise ValueError(f"{session}: no /rcube/ticks messages to plot")
+            inputs = {"session": (session, recording)}
     out.parent.mkdir(parents=True, exist_ok=True)
-    inputs = {} if recording is None else {"session": (session, recording)}
     progress = progress or Progress(registry.steps(inputs))
     tmp = Path(tempfile.mkdtemp(prefix=".rcube-report-", dir=out.parent))
     try:

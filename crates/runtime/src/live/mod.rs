@@ -93,7 +93,10 @@ fn check_force(force: [f64; 3], max_force: f64) -> Result<(), CommandError> {
     let n = Vector3::from(force).norm();
     let most = ABSURD_FORCE_FACTOR * max_force;
     if n > most {
-        return Err(refuse(Cause::Absurd, format!("force of {n:.1} N: over {ABSURD_FORCE_FACTOR} times the force limit ({most:.1} N)")));
+        return Err(refuse(
+            Cause::Absurd,
+            format!("force of {n:.1} N: over {ABSURD_FORCE_FACTOR} times the force limit ({most:.1} N)"),
+        ));
     }
     Ok(())
 }

@@ -34,7 +34,10 @@ impl Stepper {
             return Err(RuntimeError::setting("realtime", "a stepped session runs on a simulated clock: give no realtime"));
         }
         if !cfg.schedule.is_empty() || cfg.record.is_some() {
-            return Err(RuntimeError::setting("schedule", "a stepped session takes its changes from its caller: no schedule or record"));
+            return Err(RuntimeError::setting(
+                "schedule",
+                "a stepped session takes its changes from its caller: no schedule or record",
+            ));
         }
         let Backend::Twin(tc) = &cfg.backend else {
             return Err(RuntimeError::setting("backend", "a stepped session runs on the twin"));
@@ -45,8 +48,8 @@ impl Stepper {
         let mut twin = Twin::new(dev.clone(), (**tc).clone(), clock.clone());
         twin.enable()?;
         let (input, output) = triple_buffer::triple_buffer(&plan.initial);
-        let mut servo =
-            Servo::new(dev.clone(), twin, output, None, Safety::new(cfg.safety, &dev), cfg.servo).with_scenes(plan.scenes.clone());
+        let mut servo = Servo::new(dev.clone(), twin, output, None, Safety::new(cfg.safety, &dev), cfg.servo)
+            .with_scenes(plan.scenes.clone());
         servo.device.begin();
         Ok(Stepper { servo, input, params: plan.initial, clock, tick: 0, last: TickRecord::default() })
     }

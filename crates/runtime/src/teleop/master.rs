@@ -16,8 +16,12 @@ pub struct TeleopConfig {
     pub rate_hz: f64,
     /// The wave impedance (N·s/m).
     pub wave_b: f64,
-    /// The most damping the master's passivity controller adds (N·s/m).
+    /// The most damping the master's passivity controller adds (N·s/m): well within what a
+    /// damper sampled at the link's rate renders on the handle's mass (B T / m < 2).
     pub alpha_max: f64,
+    /// The energy (J) either passivity controller lets the link run short before it acts
+    /// (`tdpa::Port`'s reserve).
+    pub reserve: f64,
     /// A slave sample older than this (s) is stale: dropped, and the loop's watchdog ramps the
     /// force out over `ramp` once nothing fresh has come for as long. Must exceed the link's
     /// delay (`for_delay`).
@@ -28,9 +32,16 @@ pub struct TeleopConfig {
 }
 
 /// The watchdog's timeout beyond the link's worst delay, and its ramp (s): together within the
-/// 50 ms from the slave's last message to no force on the hand, on a link without delay.
-pub const TIMEOUT_MARGIN: f64 = 0.02;
-pub const RAMP: f64 = 0.02;
+/// 50 ms from the slave's last message to no force on the hand, on a link without delay. The
+/// timeout leaves a slave on a loaded host 30 ms to answer (a Python slave sharing two cores with
+/// the servo misses 20 ms now and then).
+pub const TIMEOUT_MARGIN: f64 = 0.03;
+pub const RAMP: f64 = 0.015;
+/// The passivity controllers' reserve (J): above what the link generates by being sampled. At
+/// the link's 1 kHz, a push on a stiff contact with no delay at all leaves up to 4 mJ observed
+/// short (a sample's delay each way is a small active element); a controller acting on that
+/// alone chatters on the velocity's noise.
+pub const RESERVE: f64 = 0.005;
 
 impl Default for TeleopConfig {
     fn default() -> Self {
@@ -38,7 +49,8 @@ impl Default for TeleopConfig {
             stabiliser: Stabiliser::Tdpa,
             rate_hz: 1000.0,
             wave_b: 10.0,
-            alpha_max: 30.0,
+            alpha_max: 150.0,
+            reserve: RESERVE,
             timeout: TIMEOUT_MARGIN,
             ramp: RAMP,
             max_force: 40.0,
@@ -63,6 +75,9 @@ impl TeleopConfig {
         pos("rate_hz", self.rate_hz)?;
         pos("wave_b", self.wave_b)?;
         pos("alpha_max", self.alpha_max)?;
+        if !(self.reserve.is_finite() && self.reserve >= 0.0) {
+            return Err(format!("teleoperation reserve {}: must be a number ≥ 0", self.reserve));
+        }
         pos("timeout", self.timeout)?;
         pos("ramp", self.ramp)?;
         pos("max_force", self.max_force)
@@ -145,6 +160,7 @@ pub struct MasterPort {
     pub drops: Drops,
     seq: u64,
     prev: Option<f64>,
+    prev_x: Option<[f64; 3]>,
     /// The least observed energy so far (J).
     pub min_observed: f64,
 }
@@ -160,6 +176,7 @@ impl MasterPort {
             drops: Drops::default(),
             seq: 0,
             prev: None,
+            prev_x: None,
             min_observed: 0.0,
         }
     }
@@ -211,33 +228,42 @@ impl MasterPort {
     /// loop applied last `applied` and the buttons. Returns the force for the loop with the
     /// link's sequence number (None: nothing fresh from the slave, so the loop's watchdog takes
     /// the last force out), and the sample to send.
-    pub fn step(&mut self, now: f64, x: [f64; 3], v: [f64; 3], applied: [f64; 3], buttons: u32) -> (Option<([f64; 3], u64)>, MasterSample) {
+    pub fn step(
+        &mut self,
+        now: f64,
+        x: [f64; 3],
+        v: [f64; 3],
+        applied: [f64; 3],
+        buttons: u32,
+    ) -> (Option<([f64; 3], u64)>, MasterSample) {
         let dt = match self.prev {
             Some(p) => (now - p).clamp(0.0, 10.0 / self.cfg.rate_hz),
             None => 0.0,
         };
         self.prev = Some(now);
+        // The energy the last sample exchanged, as it was: the force the loop applied over the
+        // handle's displacement (from the hand into the link: −F·Δx).
+        if let Some(p) = self.prev_x {
+            let dx = std::array::from_fn(|i| x[i] - p[i]);
+            self.port.observe(-dot(applied, dx));
+        }
+        self.prev_x = Some(x);
         let fresh = self.last.filter(|_| now - self.arrived <= self.cfg.timeout);
         let mut u = [0.0; 3];
         let force = fresh.map(|s| {
             let f = match self.cfg.stabiliser {
                 Stabiliser::Tdpa | Stabiliser::None => {
                     let control = self.cfg.stabiliser == Stabiliser::Tdpa;
-                    self.port.master(s.force, v, dt, s.energy_in, self.cfg.alpha_max, control)
+                    self.port.master(s.force, v, dt, s.energy_in, self.cfg.alpha_max, self.cfg.reserve, control)
                 }
                 Stabiliser::Wave => {
                     let (f_link, fwd) = wave::master(v, s.wave, self.cfg.wave_b);
                     u = fwd;
-                    self.port.observe(dot(f_link, v) * dt);
                     f_link.map(|x| -x)
                 }
             };
             (f, self.taken)
         });
-        if fresh.is_none() {
-            // Nothing rendered: only what the hand does to the (silent) link counts.
-            self.port.observe(0.0);
-        }
         let remote = self.last.map_or(0.0, |s| s.energy_in);
         let observed = self.port.observed(remote);
         self.min_observed = self.min_observed.min(observed);

@@ -8,11 +8,24 @@
 //!
 //! - At the master (impedance causality: the hand's velocity in, a force out) the damper is in
 //!   series: F' = F − α v (Ryu & Hannaford 2002, eq. 11).
-//! - At the slave (admittance causality: the coupling's force in, a motion out) it is parallel,
-//!   on the motion sent on: Δx' = Δx − β F (eq. 14).
+//! - At the slave (admittance causality: the coupling's force in, a motion out) it acts on the
+//!   motion sent on: Δx' = λ Δx, λ ∈ [0, 1] (the flow modification of eq. 14, along the motion).
+//!   The energy of a sample is taken with the force that acts over it, F = F₀ + G Δx (a coupling
+//!   of stiffness k and damping c moved by Δx in a step T: G = k + c/T): the force before the
+//!   step would miss G |Δx|², the work of a fast reference on its damper, and let an active
+//!   slave pass for a passive one.
 //!
-//! Both gains are capped, so that the damper itself stays within what a sampled device renders:
-//! an excess the cap leaves is taken out over the next samples, as the energies are sums.
+//! Both dampers are bounded: at most they stop the sample's output (the master's force along the
+//! motion cancelled, the slave's reference held along the force), never reverse it. An unbounded
+//! damper sized on a noisy velocity (a count of the encoder is 30 µm at the handle) would put
+//! forces larger than the link's own on the hand, and on the slave move the reference by more
+//! than the master did, each such step asking for the next. The gains are capped as well, so that
+//! the damper stays within what a sampled device renders; an excess the bounds leave is held
+//! (nothing more leaves the port until the other side's energy arrives). The
+//! controllers act only once the excess passes a small `reserve` (J): the sampled energies of
+//! two ports a sample apart differ by that much in a passive exchange, and a damper switched on
+//! by them would put the velocity's noise on the hand as chatter. The link may so generate at
+//! most `reserve`, once: passivity with a bounded initial energy.
 
 /// One port's energy accounts (J).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -41,46 +54,82 @@ impl Port {
         remote_in - self.e_out
     }
 
-    /// The master's port for one sample of `dt` (s): the force `f` (N) the link asks on the hand
-    /// (W), which moves at `v` (m/s). Returns the force to apply, with the series damper when
-    /// this step would let out more than `remote_in` (J); the damper's gain is at most `alpha_max`
-    /// (N·s/m). Observes the step's energy as applied.
-    pub fn master(&mut self, f: [f64; 3], v: [f64; 3], dt: f64, remote_in: f64, alpha_max: f64, control: bool) -> [f64; 3] {
+    /// The master's controller for the coming sample of `dt` (s): the force `f` (N) the link asks
+    /// on the hand (W), which moves at `v` (m/s). Returns the force to apply, with the series
+    /// damper when the sample would let out more than `remote_in` + `reserve` (J); the damper's
+    /// gain is at most `alpha_max` (N·s/m). The energy is observed afterwards, as it was
+    /// exchanged (`observe`: −F·Δx, the force applied over the handle's displacement).
+    #[allow(clippy::too_many_arguments)]
+    pub fn master(
+        &mut self,
+        f: [f64; 3],
+        v: [f64; 3],
+        dt: f64,
+        remote_in: f64,
+        alpha_max: f64,
+        reserve: f64,
+        control: bool,
+    ) -> [f64; 3] {
         let out = dot(f, v) * dt;
         let vv = dot(v, v);
         let mut f = f;
         if control && vv * dt > 0.0 {
-            let excess = self.e_out + out.max(0.0) - remote_in;
-            if excess > 0.0 {
-                let alpha = (excess / (vv * dt)).min(alpha_max);
+            let excess = self.e_out + out.max(0.0) - remote_in - reserve;
+            if excess > 0.0 && out > 0.0 {
+                let alpha = (excess.min(out) / (vv * dt)).min(alpha_max);
                 f = std::array::from_fn(|i| f[i] - alpha * v[i]);
                 self.dissipated += alpha * vv * dt;
             }
         }
-        // (Power from the hand into the link is −F·v.)
-        self.observe(-dot(f, v) * dt);
         f
     }
 
-    /// The slave's port for one sample: the coupling's force `f` (N, on the probe, scaled to the
-    /// master's units) and the reference's displacement `dx` (m) the link brings this sample.
-    /// Returns the displacement to apply, with the parallel damper when this step would let out
-    /// more than `remote_in` (J); it takes at most `beta_max` (m/N) per sample. Observes the step.
-    pub fn slave(&mut self, f: [f64; 3], dx: [f64; 3], remote_in: f64, beta_max: f64, control: bool) -> [f64; 3] {
-        let out = dot(f, dx);
-        let ff = dot(f, f);
-        let mut dx = dx;
-        if control && ff > 0.0 {
-            let excess = self.e_out + out.max(0.0) - remote_in;
-            if excess > 0.0 {
-                let beta = (excess / ff).min(beta_max);
-                dx = std::array::from_fn(|i| dx[i] - beta * f[i]);
-                self.dissipated += beta * ff;
-            }
+    /// The slave's port for one sample: the coupling's force before the step `f0` (N, on the
+    /// probe, in the master's units), its gain `g` on the reference's displacement (N/m, F = F₀ +
+    /// G Δx) and the displacement `dx` (m) the link asks this sample. Returns the displacement to
+    /// apply, shortened (λ Δx) when it would let out more than `remote_in` + `reserve` (J).
+    /// Observes the sample: F·Δx leaves the link (it moves the coupling's end against its force).
+    #[allow(clippy::too_many_arguments)]
+    pub fn slave(&mut self, f0: [f64; 3], g: f64, dx: [f64; 3], remote_in: f64, reserve: f64, control: bool) -> [f64; 3] {
+        let (dx, lambda, withheld) = self.slave_step(f0, g, dx, remote_in, reserve, control);
+        if lambda < 1.0 {
+            self.dissipated += withheld;
         }
-        // (The link moves the coupling's end against its force: F·Δx leaves the link.)
-        self.observe(-dot(f, dx));
         dx
+    }
+
+    /// A correction of the reference (the drift the controller left, made up), only as far as the
+    /// energy the link has to spare allows: as `slave`, but what it holds back is not counted as
+    /// dissipated (it is asked for again at the next sample).
+    pub fn slave_spare(&mut self, f0: [f64; 3], g: f64, dx: [f64; 3], remote_in: f64, reserve: f64) -> [f64; 3] {
+        self.slave_step(f0, g, dx, remote_in, reserve, true).0
+    }
+
+    fn slave_step(
+        &mut self,
+        f0: [f64; 3],
+        g: f64,
+        dx: [f64; 3],
+        remote_in: f64,
+        reserve: f64,
+        control: bool,
+    ) -> ([f64; 3], f64, f64) {
+        let (a, b) = (dot(f0, dx), g.max(0.0) * dot(dx, dx));
+        let out = |l: f64| l * a + l * l * b;
+        let mut lambda = 1.0;
+        let allowed = (remote_in + reserve - self.e_out).max(0.0);
+        if control && out(1.0) > allowed {
+            // The largest λ ≤ 1 with λ a + λ² b ≤ allowed (b ≥ 0; λ = 0 always meets it).
+            lambda = if b > 0.0 {
+                ((-a + (a * a + 4.0 * b * allowed).sqrt()) / (2.0 * b)).clamp(0.0, 1.0)
+            } else if a > 0.0 {
+                (allowed / a).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+        }
+        self.observe(-out(lambda));
+        (dx.map(|x| x * lambda), lambda, out(1.0) - out(lambda))
     }
 }
 

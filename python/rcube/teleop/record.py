@@ -1,0 +1,115 @@
+"""One MCAP file of a teleoperation, written by subscribing to both sides' channels: the master's
+`teleop/master` and operating state, the slave's `teleop/slave`, `teleop/contact` and
+`teleop/slave_state`, each on its own channel as it came (CDR with its `ros2msg` schema, or JSON),
+stamped with its arrival. `read` gives the samples back, decoded."""
+
+from __future__ import annotations
+
+import json
+import queue
+import threading
+import time
+
+from .. import _native
+from ..client import TYPES, decode
+
+# The keys recorded, after rcube/<name>/.
+KEYS = ["teleop/master", "teleop/slave", "teleop/contact", "teleop/slave_state", "operating_state", "status"]
+KIND = "teleop"
+
+
+class Recorder:
+    """Subscribes on `session` (a zenoh session) to the keys of service `name` and writes them to
+    `path`, from a thread of its own (Zenoh's callbacks only queue)."""
+
+    def __init__(self, session, name: str, path: str, metadata: dict):
+        from mcap.writer import Writer
+
+        self._f = open(path, "wb")
+        self._w = Writer(self._f)
+        self._w.start(profile="ros2", library="rcube")
+        meta = {k: v if isinstance(v, str) else json.dumps(v) for k, v in metadata.items()}
+        self._w.add_metadata("rcube", {"kind": KIND, **meta})
+        self._channels = {}
+        for k in KEYS:
+            ty = TYPES[k]
+            if ty == "application/json":
+                self._channels[k] = self._w.register_channel(topic=f"/{k}", message_encoding="json", schema_id=0)
+            else:
+                schema = _native.ros2msg_schema(ty)
+                if schema is None:
+                    schema = json.loads(_native.SERVICE)["operating_state_msg"] + _deps()
+                sid = self._w.register_schema(name=ty, encoding="ros2msg", data=schema.encode())
+                self._channels[k] = self._w.register_channel(topic=f"/{k}", message_encoding="cdr", schema_id=sid)
+        self._q: queue.SimpleQueue = queue.SimpleQueue()
+        self.counts = dict.fromkeys(KEYS, 0)
+        prefix = f"rcube/{name}/"
+        self._subs = [session.declare_subscriber(prefix + k, self._on(k)) for k in KEYS]
+        self._thread = threading.Thread(target=self._drain, name="rcube-teleop-record", daemon=True)
+        self._thread.start()
+
+    def _on(self, key):
+        def cb(sample):
+            self._q.put((key, time.time_ns(), sample.payload.to_bytes()))
+        return cb
+
+    def _drain(self) -> None:
+        while True:
+            item = self._q.get()
+            if item is None:
+                return
+            key, t, data = item
+            self._w.add_message(channel_id=self._channels[key], log_time=t, publish_time=t, data=data)
+            self.counts[key] += 1
+
+    def close(self) -> dict:
+        for s in self._subs:
+            s.undeclare()
+        self._q.put(None)
+        self._thread.join()
+        self._w.finish()
+        self._f.close()
+        return self.counts
+
+
+def _deps() -> str:
+    # (OperatingState's header.)
+    sep = "=" * 80
+    return (f"{sep}\nMSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n"
+            f"{sep}\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n")
+
+
+def is_teleop(path: str) -> bool:
+    """Whether an MCAP file is a teleoperation's recording (its `rcube` metadata says so)."""
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, "rb") as f:
+            for m in make_reader(f).iter_metadata():
+                if m.name == "rcube" and m.metadata.get("kind") == KIND:
+                    return True
+    except Exception:  # noqa: BLE001 - any file that is not such a recording
+        return False
+    return False
+
+
+def read(path: str) -> dict:
+    """The recording's samples by key (each a list of (arrival s, decoded message)) and metadata."""
+    from mcap.reader import make_reader
+
+    out: dict = {k: [] for k in KEYS}
+    meta: dict = {}
+    with open(path, "rb") as f:
+        r = make_reader(f)
+        for m in r.iter_metadata():
+            if m.name == "rcube":
+                meta = dict(m.metadata)
+        for _schema, channel, message in r.iter_messages():
+            key = channel.topic.lstrip("/")
+            if key not in out:
+                continue
+            try:
+                out[key].append((message.log_time * 1e-9, decode(key, message.data)))
+            except ValueError:
+                continue
+    return {"samples": out, "metadata": meta}
