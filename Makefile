@@ -56,7 +56,8 @@ test-python: $(BUILT) browser
 # loop keeps another core busy, each recorded as by default (the file is removed at the end);
 # then the network service: state and command latencies on loopback, and the loop with the
 # service and three clients against the loop without, in interleaved pairs; last the 3D view:
-# its update rate, a headless browser's frame rate, and the loop with and without a viewer.
+# its update rate, a headless browser's frame rate, and the loop with and without a viewer; then
+# teleoperation: the link's latencies, whole runs, and each stabiliser's largest stable delay.
 BENCH_RUN := $(BIN)/rcube run --scene spring --hand circle --rate 10000 --duration 60 --record target/bench-session.mcap --overwrite
 
 bench: $(BUILT) browser
@@ -76,6 +77,8 @@ bench: $(BUILT) browser
 	$(BIN)/rcube bench-service
 	@echo "== the 3D view: the page's updates, the browser's frames, and the loop with and without a viewer (interleaved pairs of 20 s runs)"
 	$(BIN)/rcube bench-view
+	@echo "== teleoperation: the link's latencies at 1 kHz, whole runs over Zenoh, the largest stable delay per stabiliser"
+	$(BIN)/rcube bench-teleop
 
 build: $(BUILT)
 

@@ -72,7 +72,7 @@ def transport(dev: Device, seconds: float) -> dict:
     o = {"name": "bench-teleop", "listen": [ep], "publish_hz": 100.0, "servo_cpu": SERVO_CPU, "teleop": {"stabiliser": "tdpa"}}
     svc = _native.Service(dev._n, json.dumps(cfg), json.dumps(o))
     try:
-        code = ("import json, sys; from rcube.bench_teleop import peer; a = None if sys.argv[4] == '-' else int(sys.argv[4]); "
+        code = ("import json, sys; from rcube.bench_teleop import peer; a = None if sys.argv[3] == '-' else int(sys.argv[3]); "
                 "print(json.dumps(peer('bench-teleop', sys.argv[1], float(sys.argv[2]), a)))")
         avoid = "-" if SERVO_CPU is None else str(SERVO_CPU)
         p = subprocess.run([sys.executable, "-c", code, ep, str(seconds), avoid], capture_output=True, text=True,
@@ -118,10 +118,13 @@ def format_results(r: dict) -> str:
              f"  teleop/slave → the service's callback (ms) p50 {s['p50']:.3f}   p99 {s['p99']:.3f}   max {s['max']:.3f}"
              f"   ({t['taken']} samples)",
              "rcube teleop (twin + MuJoCo slave + recorder, three processes, nothing pinned), push, 5 s:"]
+    def ms(x):
+        return "n/a" if x is None else f"{x:.3f}"
+
     for w in r["whole"]:
-        lines.append(f"  delay {w['delay_ms']:g} ms, jitter {w['jitter_ms']:g} ms: pose latency p50 {w['latency_p50_ms']:.3f} "
-                     f"p99 {w['latency_p99_ms']:.3f} ms (with the impairment p99 {w['latency_p99_ms_with_impairment']:.3f}), "
-                     f"force latency p99 {w['force_latency_p99_ms']:.3f} ms, stable {w['stable']}, "
+        lines.append(f"  delay {w['delay_ms']:g} ms, jitter {w['jitter_ms']:g} ms: pose latency p50 {ms(w['latency_p50_ms'])} "
+                     f"p99 {ms(w['latency_p99_ms'])} ms (with the impairment p99 {ms(w['latency_p99_ms_with_impairment'])}), "
+                     f"force latency p99 {ms(w['force_latency_p99_ms'])} ms, stable {w['stable']}, "
                      f"watchdog trips {w['watchdog_trips']}")
     lines.append("largest one-way delay stable on a stiff contact (push held 3 s on the table; jitter a quarter of the delay; "
                  "lockstep, bisection to 200 ms):")

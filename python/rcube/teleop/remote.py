@@ -25,6 +25,10 @@ from .slave import LINK
 # The master publishes its generic state slowly during a teleoperation: the link has its own
 # 1 kHz channel, and the host's two cores are shared by three processes.
 PUBLISH_HZ = 100.0
+# The servo on the last CPU (the service keeps its Zenoh threads off it), the slave and the
+# recorder on the others: unpinned, the servo's SCHED_FIFO thread starves the slave now and then
+# (its 1 kHz loop late by 15 ms and more, on two cores).
+SERVO_CPU = (os.cpu_count() or 1) - 1 if (os.cpu_count() or 1) >= 2 else None
 
 
 def free_port() -> int:
@@ -66,6 +70,9 @@ def run(*, device_file: str | None, hand: str, duration: float, stabiliser: str,
                       "--teleop", stabiliser,
                       "--teleop-timeout-ms", repr(timeout * 1e3), "--hand", hand, "--duration", repr(duration + 30.0),
                       "--publish-hz", repr(PUBLISH_HZ), "--json"] + (["--rate", repr(rate)] if rate else [])
+    if SERVO_CPU is not None:
+        serve_cmd += ["--cpu", str(SERVO_CPU)]
+        os.sched_setaffinity(0, os.sched_getaffinity(0) - {SERVO_CPU})
     path = record or os.path.join(tempfile.mkdtemp(prefix="rcube-teleop-"), "teleop.mcap")
     err_slave = tempfile.TemporaryFile()
     err_serve = tempfile.TemporaryFile()
