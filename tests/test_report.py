@@ -124,7 +124,9 @@ def test_the_declared_keys_are_the_keys_of_results_json(proto, with_session):
     _, RS, _ = with_session
     assert list(RS) == registry.result_keys({"session"}) == list(R) + ["session"]
     listed = [k for names, _ in registry.key_rows() for k in names.split(", ")]
-    assert listed == [k for k in registry.result_keys({"session"}) if k not in {h.name for h in registry.HEAD_KEYS}]
+    # (The page's table lists every key a report may have: a teleoperation's too.)
+    every = registry.result_keys({"session", "teleop"})
+    assert listed == [k for k in every if k not in {h.name for h in registry.HEAD_KEYS}]
 
 
 def test_every_declared_figure_is_written(proto, with_session):
