@@ -127,6 +127,8 @@ def test_the_slave_drops_malformed_stale_and_out_of_order_samples():
     assert sl.receive({"seq": 9}, 1.002) == "malformed"
     c = sl.counts
     assert (c.taken, c.out_of_order, c.stale, c.malformed) == (1, 1, 1, 3)
+    # A master started again after a silence (its sequence from 1) is taken as a new link.
+    assert sl.receive({**good, "seq": 1, "stamp": 1.5}, 1.5) is None
     # And the master: the port drops what the slave sends wrong.
     port = _native.MasterPort(json.dumps({"stabiliser": "tdpa"}))
     ok = {"seq": 1, "stamp": 1.0, "force": [0, 0, 1.0], "wave": [0, 0, 0], "energy_in": 0.0, "energy_out": 0.0,
@@ -162,7 +164,8 @@ def test_bad_worlds_and_settings_are_refused_by_name(tmp_path):
     with pytest.raises(ValueError, match="bogus"):
         _native.MasterPort(json.dumps({"bogus": 1}))
     for args, msg in ((["--loss", "1.5"], "--loss"), (["--delay-ms", "nan"], "--delay-ms"), (["--duration", "0"], "--duration"),
-                      (["--scene", str(tmp_path / "none.xml")], "none.xml"), (["--drop-slave-after", "9"], "--drop-slave-after")):
+                      (["--scene", str(tmp_path / "none.xml")], "none.xml"), (["--drop-slave-after", "9"], "--drop-slave-after"),
+                      (["--seed", "-1"], "--seed"), (["--scale", "1e9"], "scale"), (["--offset", "0", "nan", "0"], "origin")):
         p = subprocess.run(RCUBE + ["teleop", "--lockstep", "--duration", "1", *args], capture_output=True, text=True)
         assert p.returncode == 2 and msg in p.stderr, (args, p.stderr)
 

@@ -139,6 +139,10 @@ fn the_master_port_drops_malformed_stale_and_out_of_order_samples() {
     // Silent past the timeout: nothing more for the loop.
     let (f, _) = m.step(1.05, [0.0; 3], [0.0; 3], [0.0; 3], 0);
     assert_eq!(f, None);
+    // A slave started again after the silence counts from 1: a new link, taken.
+    assert!(m.receive(sample(1, 1.06), 1.061).is_ok());
+    assert_eq!(m.streams, 1);
+    assert_eq!(m.receive(sample(1, 1.062), 1.063), Err("out_of_order"), "but a replay within the timeout is not");
 }
 
 #[test]

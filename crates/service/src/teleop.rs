@@ -131,6 +131,7 @@ impl Teleop {
             "taken": p.taken(),
             "dropped": {"malformed": p.drops.malformed, "stale": p.drops.stale, "out_of_order": p.drops.out_of_order},
             "refused": s.refused,
+            "links_restarted": p.streams,
             "latency_ms": {"p50": q(s.latency.quantile(0.5)), "p99": q(s.latency.quantile(0.99)), "max": q(s.latency.max())},
             "energy_in_j": p.port.e_in,
             "energy_out_j": p.port.e_out,

@@ -22,6 +22,8 @@ def impairment(args) -> dict:
     """The link's impairment from the options, checked (s, probability)."""
     if not (math.isfinite(args.loss) and 0 <= args.loss < 1):
         raise ValueError(f"--loss {args.loss}: a probability from 0 to below 1")
+    if not 0 <= args.seed < 2**64:
+        raise ValueError(f"--seed {args.seed}: a whole number from 0 to 2^64 − 1")
     return {"delay": _ms("--delay-ms", args.delay_ms), "jitter": _ms("--jitter-ms", args.jitter_ms), "loss": args.loss,
             "reorder": args.reorder, "seed": args.seed}
 

@@ -158,7 +158,7 @@ class Slave:
         if now - stamp > self.timeout or stamp - now > LINK["future_slack"]:
             self.counts.stale += 1
             return "stale"
-        if seq <= self.last_seq:
+        if seq <= self.last_seq and now - self.last_arrival <= self.timeout:
             self.counts.out_of_order += 1
             return "out_of_order"
         self.last_seq = seq

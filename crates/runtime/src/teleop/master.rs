@@ -163,6 +163,8 @@ pub struct MasterPort {
     prev_x: Option<[f64; 3]>,
     /// The least observed energy so far (J).
     pub min_observed: f64,
+    /// Links begun again after a silence (a slave restarted).
+    pub streams: u64,
 }
 
 impl MasterPort {
@@ -178,6 +180,7 @@ impl MasterPort {
             prev: None,
             prev_x: None,
             min_observed: 0.0,
+            streams: 0,
         }
     }
 
@@ -204,9 +207,17 @@ impl MasterPort {
             self.drops.stale += 1;
             return Err("stale");
         }
+        let quiet = now - self.arrived > self.cfg.timeout;
         if self.last.is_some_and(|l| s.seq <= l.seq || s.stamp < l.stamp) {
-            self.drops.out_of_order += 1;
-            return Err("out_of_order");
+            if !quiet {
+                self.drops.out_of_order += 1;
+                return Err("out_of_order");
+            }
+            // The link was silent past its timeout: a slave started again (its sequence and its
+            // energies from zero) is a new link, not a replay. (What the old one left in the
+            // port's accounts would otherwise block the new one's force for good.)
+            self.port = Port::default();
+            self.streams += 1;
         }
         self.last = Some(s);
         self.arrived = now;
