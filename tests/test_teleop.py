@@ -170,6 +170,27 @@ def test_bad_worlds_and_settings_are_refused_by_name(tmp_path):
         assert p.returncode == 2 and msg in p.stderr, (args, p.stderr)
 
 
+def test_another_world_loads_with_scene(tmp_path):
+    # A world of one's own: a plane at z = 0 and the probe, nothing else.
+    world = tmp_path / "plane.xml"
+    world.write_text(f"""<mujoco><option timestep="0.001"/><worldbody>
+      <geom name="floor" type="plane" size="0.2 0.2 0.01" solref="0.002 1"/>
+      <body name="probe" gravcomp="1">
+        <joint name="probe_x" type="slide" axis="1 0 0"/><joint name="probe_y" type="slide" axis="0 1 0"/>
+        <joint name="probe_z" type="slide" axis="0 0 1"/>
+        <geom name="probe" type="sphere" size="{PROBE_RADIUS}" mass="0.05"/>
+      </body></worldbody></mujoco>""")
+    p = subprocess.run(RCUBE + ["teleop", "--lockstep", "--scene", str(world), "--hand", "push", "--duration", "3", "--json"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout)
+    assert s["max_contact_force_n"] > 0.5 and s["stable"], s
+    # A world whose probe slides along the wrong axis is refused, by its file's name.
+    world.write_text(world.read_text().replace('name="probe_z" type="slide" axis="0 0 1"', 'name="probe_z" type="slide" axis="1 0 0"'))
+    p = subprocess.run(RCUBE + ["teleop", "--lockstep", "--scene", str(world), "--duration", "1"], capture_output=True, text=True)
+    assert p.returncode == 2 and "plane.xml" in p.stderr and "probe_z" in p.stderr, p.stderr
+
+
 def test_the_link_s_messages_decode_with_rosbags():
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 

@@ -58,6 +58,7 @@ def run(args) -> int:
         mapping = Mapping(scale=args.scale, origin=tuple(args.offset) if args.offset else DEFAULT_ORIGIN,
                           clutch_button=args.clutch_button)
         r = lockstep.run(load_device(args), hand=args.hand, duration=args.duration, stabiliser=args.stabiliser, world=text,
+                         world_name=origin,
                          mapping=mapping, drop_slave_after=args.drop_slave_after, **imp)
         s = r["summary"]
     else:

@@ -18,16 +18,9 @@ TELEOP_CAPTION = ("Teleoperation: the force on the hand (master) and the probe's
                   "passivity controller dissipated.")
 
 
-def _stamp(m) -> float:
-    return m["header"]["stamp"]["sec"] + m["header"]["stamp"]["nanosec"] * 1e-9
-
-
-def _v(d) -> list[float]:
-    return [d["x"], d["y"], d["z"]]
-
-
 def from_recording(dev, given) -> dict:
     from ..teleop import metrics
+    from ..teleop.record import stamp_of, vec
 
     path, rec = given
     s = rec["samples"]
@@ -36,13 +29,13 @@ def from_recording(dev, given) -> dict:
     st = [m for _, m in s["teleop/slave_state"]]
     if not ms or not ss:
         raise ValueError(f"{path}: no teleoperation samples (teleop/master, teleop/slave) to show")
-    t0 = _stamp(ms[0])
-    tm = np.array([_stamp(m) for m in ms]) - t0
-    ts = np.array([_stamp(m) for m in ss]) - t0
-    fm = np.array([_v(m["force"]) for m in ms])
+    t0 = stamp_of(ms[0])
+    tm = np.array([stamp_of(m) for m in ms]) - t0
+    ts = np.array([stamp_of(m) for m in ss]) - t0
+    fm = np.array([vec(m["force"]) for m in ms])
     data = {
-        "tm": tm, "ts": ts, "force": fm, "xm": np.array([_v(m["position"]) for m in ms]),
-        "contact": np.array([_v(m["contact"]) for m in ss]),
+        "tm": tm, "ts": ts, "force": fm, "xm": np.array([vec(m["position"]) for m in ms]),
+        "contact": np.array([vec(m["contact"]) for m in ss]),
         "obs_m": np.array([m["observed"] for m in ms]), "obs_s": np.array([m["observed"] for m in ss]),
         "dis_m": np.array([m["dissipated"] for m in ms]), "dis_s": np.array([m["dissipated"] for m in ss]),
         "tstate": np.array([x["wall_time"] for x in st]) - t0 if st else np.empty(0),

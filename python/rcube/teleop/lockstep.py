@@ -24,7 +24,7 @@ LINK_RATE_HZ = 1000.0
 
 def run(device: Device | None = None, *, hand: str = "push", duration: float = 4.0, stabiliser: str = "tdpa",
         delay: float = 0.0, jitter: float = 0.0, loss: float = 0.0, reorder: bool = False, seed: int = 0,
-        world: str | None = None, mapping: Mapping | None = None, servo_rate: float = 10000.0,
+        world: str | None = None, world_name: str = "<default world>", mapping: Mapping | None = None, servo_rate: float = 10000.0,
         drop_slave_after: float | None = None, press: list[tuple[float, float, int]] | None = None,
         reserve: float | None = None, slave_options: dict | None = None) -> dict:
     """Run a teleoperation in lockstep; the summary (`metrics.summarise`) and the samples.
@@ -50,6 +50,7 @@ def run(device: Device | None = None, *, hand: str = "push", duration: float = 4
     port = _native.MasterPort(json.dumps(link_cfg))
     centre = dev.to_world(dev.workspace_center)
     slave = Slave(centre, world=world, mapping=mapping, stabiliser=stabiliser, timeout=timeout, reserve=port.reserve,
+                  origin_name=world_name,
                   **(slave_options or {}))
     watchdog = port.watchdog()
     n = int(round(duration * LINK_RATE_HZ))

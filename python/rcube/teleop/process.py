@@ -19,6 +19,7 @@ import numpy as np
 
 from .. import _native
 from ..client import _stamp, decode, encode, zenoh_config
+from .record import stamp_of, vec
 from .slave import Slave
 
 STATE_HZ = 100.0
@@ -96,10 +97,10 @@ def run_slave(slave: Slave, *, name: str, listen: str, connect: list[str] | None
             except ValueError:
                 malformed += 1
                 continue
-            stamp = m["header"]["stamp"]["sec"] + m["header"]["stamp"]["nanosec"] * 1e-9
+            stamp = stamp_of(m)
             transport.add(t_rx - stamp)
-            msg = {"seq": m["seq"], "stamp": stamp, "position": _v(m["position"]), "velocity": _v(m["velocity"]),
-                   "wave": _v(m["wave"]), "energy_in": m["energy_in"], "buttons": m["buttons"]}
+            msg = {"seq": m["seq"], "stamp": stamp, "position": vec(m["position"]), "velocity": vec(m["velocity"]),
+                   "wave": vec(m["wave"]), "energy_in": m["energy_in"], "buttons": m["buttons"]}
             fwd.send(t_rx, msg)
         while (msg := fwd.recv(now)) is not None:
             if slave.receive(msg, now) is None:
@@ -144,10 +145,6 @@ def run_slave(slave: Slave, *, name: str, listen: str, connect: list[str] | None
     sub.undeclare()
     s.close()
     return final
-
-
-def _v(d) -> list[float]:
-    return [d["x"], d["y"], d["z"]]
 
 
 def _state(slave, transport, impaired, sent, last_sent, err2, n_err, malformed) -> dict:

@@ -79,6 +79,16 @@ def _deps() -> str:
             f"{sep}\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n")
 
 
+def stamp_of(m: dict) -> float:
+    """A decoded message's header stamp (s, CLOCK_REALTIME)."""
+    return m["header"]["stamp"]["sec"] + m["header"]["stamp"]["nanosec"] * 1e-9
+
+
+def vec(d: dict) -> list[float]:
+    """A decoded `Vector3` as a list."""
+    return [d["x"], d["y"], d["z"]]
+
+
 def is_teleop(path: str) -> bool:
     """Whether an MCAP file is a teleoperation's recording (its `rcube` metadata says so)."""
     from mcap.reader import make_reader

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..client import zenoh_config
 from . import metrics
-from .record import Recorder, read
+from .record import Recorder, read, stamp_of, vec
 from .slave import LINK
 
 # The master publishes its generic state slowly during a teleoperation: the link has its own
@@ -136,26 +136,18 @@ def _wait_listening(endpoint: str, proc, err, timeout: float = 30.0) -> None:
     raise OSError(f"the slave did not listen on {endpoint} within {timeout} s")
 
 
-def _stamp(m) -> float:
-    return m["header"]["stamp"]["sec"] + m["header"]["stamp"]["nanosec"] * 1e-9
-
-
-def _v(d) -> list[float]:
-    return [d["x"], d["y"], d["z"]]
-
-
 def summarise(samples: dict, slave_final: dict, served: dict, dropped: bool) -> dict:
     """The summary from the recorded samples, the slave's final state and the service's summary."""
     ms = [m for _, m in samples["teleop/master"]]
     ss = [m for _, m in samples["teleop/slave"]]
     if not ms or not ss:
         raise OSError(f"nothing exchanged: {len(ms)} master and {len(ss)} slave samples recorded")
-    t = np.array([_stamp(m) for m in ms])
-    f = np.array([_v(m["force"]) for m in ms])
+    t = np.array([stamp_of(m) for m in ms])
+    f = np.array([vec(m["force"]) for m in ms])
     obs_m = np.array([m["observed"] for m in ms])
     obs_s = np.array([m["observed"] for m in ss])
-    contact = np.array([_v(m["contact"]) for m in ss])
-    last_slave = max(_stamp(m) for m in ss)
+    contact = np.array([vec(m["contact"]) for m in ss])
+    last_slave = max(stamp_of(m) for m in ss)
     st = metrics.stability(t, f, obs_m, obs_s)
     svc = served.get("service", {})
     tel = svc.get("teleop", {})
