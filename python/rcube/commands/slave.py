@@ -53,6 +53,17 @@ def build_slave(args, dev, timeout: float):
                  timeout=timeout, origin_name=origin)
 
 
+def check_endpoint(ep: str, allow_remote: bool) -> None:
+    """An endpoint to listen on: tcp/HOST:PORT (or tls/), on loopback unless allowed otherwise."""
+    kind, _, rest = ep.partition("/")
+    host, _, port = rest.rpartition(":")
+    if kind not in ("tcp", "tls") or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"--listen {ep!r}: an endpoint is tcp/HOST:PORT or tls/HOST:PORT")
+    if not allow_remote and not (host in ("localhost", "[::1]") or host.startswith("127.")):
+        raise ValueError(f"--listen {ep}: not loopback; a slave listens on another network only with --allow-remote, "
+                         "and then anyone who reaches it can move its probe")
+
+
 def run(args) -> int:
     from .. import _native
     from ..teleop.process import run_slave
@@ -60,6 +71,7 @@ def run(args) -> int:
 
     dev = load_device(args)
     imp = impairment(args)
+    check_endpoint(args.listen, args.allow_remote)
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration {args.duration}: must be a positive number of s")
     timeout = imp["delay"] + imp["jitter"] + LINK["timeout_margin"]
@@ -94,6 +106,7 @@ def register(sub) -> None:
     sp.add_argument("--listen", default="tcp/127.0.0.1:7448", metavar="ENDPOINT",
                     help="where to listen for the master (default tcp/127.0.0.1:7448)")
     sp.add_argument("--connect", action="append", metavar="ENDPOINT", help="also connect to this endpoint (the master's)")
+    sp.add_argument("--allow-remote", action="store_true", help="allow a --listen endpoint that is not loopback")
     sp.add_argument("--duration", type=float, default=3600.0, metavar="S", help="stop this long after the first master sample")
     sp.add_argument("--drop-after", type=float, metavar="S", help="fall silent this long after the first master sample")
     add_link_options(sp)

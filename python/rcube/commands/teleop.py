@@ -46,6 +46,8 @@ def run(args) -> int:
     drop = args.drop_slave_after
     if drop is not None and not (math.isfinite(drop) and 0 <= drop < args.duration):
         raise ValueError(f"--drop-slave-after {args.drop_slave_after}: a time in s before the end (--duration {args.duration:g})")
+    if args.rate is not None and not (math.isfinite(args.rate) and args.rate > 0):
+        raise ValueError(f"--rate {args.rate}: must be a positive number of Hz")
     if args.scene:
         from ..teleop.slave import load_world
         load_world(args.scene)  # (a missing file is named here, before any process starts)

@@ -98,7 +98,7 @@ def run(device: Device | None = None, *, hand: str = "push", duration: float = 4
         cols["dissipated_slave"].append(ss["dissipated"])
         cols["energy_in_slave"].append(ss["energy_in"])
     s = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
-    summary = metrics.summarise(s)
+    summary = metrics.summarise(s, until=last_slave_msg)
     stats = port.stats()
     summary.update({
         "stabiliser": stabiliser,

@@ -83,14 +83,16 @@ def stability(t: np.ndarray, f: np.ndarray, observed_master: np.ndarray, observe
     }
 
 
-def summarise(s: dict) -> dict:
+def summarise(s: dict, until: float | None = None) -> dict:
     """The summary from the samples `s` (numpy arrays on one time base): `t`, `force_hand` (n, 3,
     N on the hand), `contact` (n, 3), `in_contact` (n,), `target` and `probe` (n, 3, slave m),
-    `observed_master` / `observed_slave`, `energy_in`/`dissipated` of each port (J), and the
-    counts in `counts`."""
+    `observed_master` / `observed_slave`, `energy_in`/`dissipated` of each port (J). Stability
+    is judged up to `until` (s), the slave's last message: the watchdog's ramp after it is not
+    the link's."""
     t = s["t"]
     f = s["force_hand"]
-    st = stability(t, f, s["observed_master"], s["observed_slave"])
+    alive = t <= (t[-1] if until is None else until)
+    st = stability(t[alive], f[alive], s["observed_master"][alive], s["observed_slave"][alive])
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1e-3
     touching = _dilate(np.asarray(s["in_contact"], bool), int(round(FREE_MARGIN_S / dt)))
     err = np.linalg.norm(s["target"] - s["probe"], axis=1)

@@ -48,7 +48,10 @@ def run_slave(slave: Slave, *, name: str, listen: str, connect: list[str] | None
     import zenoh
 
     stop = stop or threading.Event()
-    s = zenoh.open(zenoh_config(connect or [], listen=[listen]))
+    try:
+        s = zenoh.open(zenoh_config(connect or [], listen=[listen]))
+    except zenoh.ZError as e:
+        raise OSError(f"the slave's Zenoh session on {listen}: {e}") from None
     sender = f"slave-{os.getpid()}"
     attach = f"sender={sender}".encode()
     key = f"rcube/{name}/"

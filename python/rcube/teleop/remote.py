@@ -69,7 +69,7 @@ def run(*, device_file: str | None, hand: str, duration: float, stabiliser: str,
     serve_cmd = py + ["serve", *dev_opt, "--name", name, "--listen", ep_master, "--connect", ep_slave, "--connect", ep_rec,
                       "--teleop", stabiliser,
                       "--teleop-timeout-ms", repr(timeout * 1e3), "--hand", hand, "--duration", repr(duration + 30.0),
-                      "--publish-hz", repr(PUBLISH_HZ), "--json"] + (["--rate", repr(rate)] if rate else [])
+                      "--publish-hz", repr(PUBLISH_HZ), "--json"] + ([] if rate is None else ["--rate", repr(rate)])
     if SERVO_CPU is not None:
         serve_cmd += ["--cpu", str(SERVO_CPU)]
         os.sched_setaffinity(0, os.sched_getaffinity(0) - {SERVO_CPU})
@@ -89,11 +89,15 @@ def run(*, device_file: str | None, hand: str, duration: float, stabiliser: str,
         # The slave listens before the service connects.
         _wait_listening(ep_slave, slave, err_slave)
         serve = subprocess.Popen(serve_cmd, stdout=subprocess.PIPE, stderr=err_serve, text=True)
-        try:
-            slave_out, _ = slave.communicate(timeout=duration + 60.0)
-        except subprocess.TimeoutExpired:
-            slave.kill()
-            raise OSError("the slave did not finish in time") from None
+        deadline = time.monotonic() + duration + 60.0
+        while slave.poll() is None:
+            if serve.poll() is not None:
+                # The service ended first: it refused something (a hand script, a rate).
+                raise OSError(f"the service failed: {_tail(err_serve)}")
+            if time.monotonic() > deadline:
+                raise OSError("the slave did not finish in time")
+            time.sleep(0.05)
+        slave_out = slave.stdout.read()
         if slave.returncode != 0:
             raise OSError(f"the slave failed: {_tail(err_slave)}")
         time.sleep(0.2)  # (the link's watchdog ramps the force out meanwhile)
@@ -148,7 +152,9 @@ def summarise(samples: dict, slave_final: dict, served: dict, dropped: bool) -> 
     obs_s = np.array([m["observed"] for m in ss])
     contact = np.array([vec(m["contact"]) for m in ss])
     last_slave = max(stamp_of(m) for m in ss)
-    st = metrics.stability(t, f, obs_m, obs_s)
+    # Judged while the link was alive: the watchdog's ramp after the slave's end is not the link's.
+    alive = t <= last_slave
+    st = metrics.stability(t[alive], f[alive], obs_m[alive], obs_s)
     svc = served.get("service", {})
     tel = svc.get("teleop", {})
     lat = slave_final.get("latency_ms", {})
