@@ -186,7 +186,8 @@ def test_another_world_loads_with_scene(tmp_path):
     s = json.loads(p.stdout)
     assert s["max_contact_force_n"] > 0.5 and s["stable"], s
     # A world whose probe slides along the wrong axis is refused, by its file's name.
-    world.write_text(world.read_text().replace('name="probe_z" type="slide" axis="0 0 1"', 'name="probe_z" type="slide" axis="1 0 0"'))
+    z = 'name="probe_z" type="slide" axis='
+    world.write_text(world.read_text().replace(z + '"0 0 1"', z + '"1 0 0"'))
     p = subprocess.run(RCUBE + ["teleop", "--lockstep", "--scene", str(world), "--duration", "1"], capture_output=True, text=True)
     assert p.returncode == 2 and "plane.xml" in p.stderr and "probe_z" in p.stderr, p.stderr
 

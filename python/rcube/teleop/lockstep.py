@@ -24,7 +24,8 @@ LINK_RATE_HZ = 1000.0
 
 def run(device: Device | None = None, *, hand: str = "push", duration: float = 4.0, stabiliser: str = "tdpa",
         delay: float = 0.0, jitter: float = 0.0, loss: float = 0.0, reorder: bool = False, seed: int = 0,
-        world: str | None = None, world_name: str = "<default world>", mapping: Mapping | None = None, servo_rate: float = 10000.0,
+        world: str | None = None, world_name: str = "<default world>", mapping: Mapping | None = None,
+        servo_rate: float = 10000.0,
         drop_slave_after: float | None = None, press: list[tuple[float, float, int]] | None = None,
         reserve: float | None = None, slave_options: dict | None = None) -> dict:
     """Run a teleoperation in lockstep; the summary (`metrics.summarise`) and the samples.
