@@ -12,6 +12,7 @@ import sys
 import numpy as np
 import pytest
 
+import rcube
 from rcube import _native
 from rcube.teleop import lockstep, metrics
 from rcube.teleop.slave import LINK, Mapping, Slave
@@ -250,3 +251,63 @@ def test_rcube_teleop_over_zenoh_records_both_sides_and_the_report_shows_it(tmp_
     assert "Teleoperation session" in html and (out / "teleop.png").exists()
     results = json.loads((out / "results.json").read_text())
     assert results["teleop"]["master_samples"] > 3000 and results["teleop"]["stable"] is True
+
+
+def test_the_slave_s_samples_go_under_the_lease_and_the_link_s_checks():
+    """`serve --teleop` in this process: samples from the lease's holder are taken, another
+    sender's are refused as not_owner, and a malformed one is counted, never rendered."""
+    import socket
+    import struct
+    import time
+
+    import zenoh
+
+    from rcube.client import _stamp, encode, zenoh_config
+
+    dev = rcube.Device.prototype()
+    s = rcube.Session(dev, hand="hold", rate=1000, duration=60, keep_telemetry=False)
+    cfg = s.runtime_config(realtime=True)
+    cfg.pop("schedule", None)
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        ep = f"tcp/127.0.0.1:{sock.getsockname()[1]}"
+    o = {"name": "teleop-lease", "listen": [ep], "publish_hz": 100, "teleop": {"stabiliser": "none"}}
+    svc = _native.Service(dev._n, json.dumps(cfg), json.dumps(o))
+    zero = {"x": 0.0, "y": 0.0, "z": 0.0}
+
+    def sample(seq, fz=1.0):
+        return encode("rcube_msgs/msg/TeleopSlave", {
+            "header": {"stamp": _stamp(), "frame_id": "world"}, "seq": seq, "force": {**zero, "z": fz}, "wave": zero,
+            "energy_in": 0.0, "energy_out": 0.0, "dissipated": 0.0, "observed": 0.0, "contact": zero, "clutched": False})
+
+    try:
+        with zenoh.open(zenoh_config(ep)) as z:
+            masters = []
+            z.declare_subscriber("rcube/teleop-lease/teleop/master", lambda smp: masters.append(smp))
+            key = "rcube/teleop-lease/teleop/slave"
+            time.sleep(0.3)
+            for k in range(1, 200):
+                z.put(key, sample(k), attachment=b"sender=slave-a")
+                if k == 100:
+                    z.put(key, sample(1000, fz=3.0), attachment=b"sender=intruder")
+                    z.put(key, b"\x00\x01\x00\x00garbage", attachment=b"sender=slave-a")
+                    # A NaN force: our encoder refuses to write one, so it is put in by hand.
+                    one = struct.pack("<d", 1.0)
+                    nan = sample(k).replace(one, struct.pack("<d", float("nan")))
+                    z.put(key, nan, attachment=b"sender=slave-a")
+                time.sleep(0.002)
+            time.sleep(0.1)
+            st = svc.stats()
+        t = st["teleop"]
+        assert st["rejected"]["not_owner"] == 1
+        assert t["taken"] == 199 and t["dropped"]["malformed"] == 2, t
+        assert len(masters) > 100, "the master's samples are published"
+        # The force on the hand, as the master's samples report it: the slave's 1 N once ramped in,
+        # never the intruder's 3 N nor a bad sample's.
+        fz = [json.loads(_native.cdr_decode("rcube_msgs/msg/TeleopMaster", m.payload.to_bytes()))["force"]["z"]
+              for m in masters]
+        assert max(fz) == pytest.approx(1.0, abs=0.05), max(fz)
+        assert all(np.isfinite(fz))
+    finally:
+        out = svc.stop()
+    assert out["service"]["teleop"]["taken"] == 199

@@ -117,7 +117,7 @@ def format_results(r: dict) -> str:
              f"   ({t['master_to_slave']['messages']} samples)",
              f"  teleop/slave → the service's callback (ms) p50 {s['p50']:.3f}   p99 {s['p99']:.3f}   max {s['max']:.3f}"
              f"   ({t['taken']} samples)",
-             "rcube teleop (twin + MuJoCo slave + recorder, three processes, nothing pinned), push, 5 s:"]
+             "rcube teleop (twin + MuJoCo slave + recorder, three processes; the servo pinned, the rest off it), push, 5 s:"]
     def ms(x):
         return "n/a" if x is None else f"{x:.3f}"
 

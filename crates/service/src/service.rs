@@ -414,7 +414,9 @@ fn teleop_sample(sh: &Shared, s: &Sample) {
         let m = format!("a payload of {} bytes: {key} takes at most {MAX_COMMAND_BYTES}", bytes.len());
         return drop_cmd(sh, key, &sender, Dropped::Malformed, &m);
     }
-    if let Err(holder) = lock(&sh.lease).command(&sender, Instant::now()) {
+    // (The lease's lock is let go before the refusal, which takes it again to name the holder.)
+    let leased = lock(&sh.lease).command(&sender, Instant::now());
+    if let Err(holder) = leased {
         let m = format!("the lease is held by {holder}: wait for it to lapse, or take it over");
         return drop_cmd(sh, key, &sender, Dropped::NotOwner, &m);
     }
