@@ -42,13 +42,20 @@ def add_link_options(sp) -> None:
                     help="the handle button that clutches (0: none; default 1)")
 
 
-def build_slave(args, dev, timeout: float):
-    from ..teleop.slave import Mapping, Slave, load_world
+def mapping_of(args):
+    """The mapping the link options give (`--scale`, `--offset`, `--clutch-button`)."""
+    from ..teleop.slave import Mapping
     from ..teleop.world import DEFAULT_ORIGIN
 
+    return Mapping(scale=args.scale, origin=tuple(args.offset) if args.offset else DEFAULT_ORIGIN,
+                   clutch_button=args.clutch_button)
+
+
+def build_slave(args, dev, timeout: float):
+    from ..teleop.slave import Slave, load_world
+
     text, origin = load_world(args.scene)
-    mapping = Mapping(scale=args.scale, origin=tuple(args.offset) if args.offset else DEFAULT_ORIGIN,
-                      clutch_button=args.clutch_button)
+    mapping = mapping_of(args)
     return Slave(dev.to_world(dev.workspace_center), world=text, mapping=mapping, stabiliser=args.stabiliser,
                  timeout=timeout, origin_name=origin)
 

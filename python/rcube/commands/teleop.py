@@ -8,7 +8,7 @@ import json
 import math
 
 from . import add_device_option, load_device
-from .slave import add_link_options, impairment
+from .slave import add_link_options, impairment, mapping_of
 
 
 def format_summary(s: dict) -> str:
@@ -53,15 +53,11 @@ def run(args) -> int:
         load_world(args.scene)  # (a missing file is named here, before any process starts)
     if args.lockstep:
         from ..teleop import lockstep
-        from ..teleop.slave import Mapping, load_world
-        from ..teleop.world import DEFAULT_ORIGIN
+        from ..teleop.slave import load_world
 
         text, origin = load_world(args.scene)
-        mapping = Mapping(scale=args.scale, origin=tuple(args.offset) if args.offset else DEFAULT_ORIGIN,
-                          clutch_button=args.clutch_button)
         r = lockstep.run(load_device(args), hand=args.hand, duration=args.duration, stabiliser=args.stabiliser, world=text,
-                         world_name=origin,
-                         mapping=mapping, drop_slave_after=args.drop_slave_after, **imp)
+                         world_name=origin, mapping=mapping_of(args), drop_slave_after=args.drop_slave_after, **imp)
         s = r["summary"]
     else:
         from ..teleop import remote
