@@ -44,6 +44,14 @@ def _last_json(text: str) -> dict:
     return json.loads(text[start:])
 
 
+class Interrupted(Exception):
+    """A signal (Ctrl-C, SIGTERM, SIGHUP) asked `rcube teleop` to stop before its end."""
+
+
+def _interrupt(signum, _frame):
+    raise Interrupted(signal.Signals(signum).name)
+
+
 def run(*, device_file: str | None, hand: str, duration: float, stabiliser: str, imp: dict, drop_slave_after: float | None,
         record: str | None, scene: str | None, scale: float, offset, clutch_button: int, rate: float | None) -> dict:
     import zenoh
@@ -80,6 +88,9 @@ def run(*, device_file: str | None, hand: str, duration: float, stabiliser: str,
     rec = None
     slave = None
     zs = zenoh.open(zenoh_config([], listen=[ep_rec]))
+    # A signal stops the run through the `finally` below (the service then stops as on its own
+    # Ctrl-C: the force ramped out, the device disabled), never by leaving the processes behind.
+    before = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     try:
         meta = {"device_file": device_file or "prototype", "hand": hand, "duration_s": duration, "stabiliser": stabiliser,
                 "impairment": imp, "drop_slave_after_s": drop_slave_after, "scene": scene or "default", "scale": scale,
@@ -105,11 +116,24 @@ def run(*, device_file: str | None, hand: str, duration: float, stabiliser: str,
         serve_out, _ = serve.communicate(timeout=30.0)
         if serve.returncode != 0:
             raise OSError(f"the service failed: {_tail(err_serve)}")
+    except Interrupted as e:
+        raise OSError(f"stopped by {e} before the end: the service ramped the force out and disabled the device; "
+                      f"the recording so far is {path}") from None
     finally:
+        for s, h in before.items():
+            signal.signal(s, h)
+        # Stopped early (an error, Ctrl-C): each process is asked to stop as a signal would, so that
+        # the service ramps the force out and disables the device; killed only if it does not.
         for p in (slave, serve):
             if p is not None and p.poll() is None:
-                p.kill()
-                p.wait()
+                p.send_signal(signal.SIGINT)
+        for p in (slave, serve):
+            if p is not None:
+                try:
+                    p.wait(timeout=10.0)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
         counts = rec.close() if rec is not None else {}
         zs.close()
     final = _last_json(slave_out)
