@@ -31,6 +31,7 @@ import numpy as np
 
 from . import _native
 from .device import Device
+from .velocity import parse as velocity_spec
 
 #: The runtime's session schema: its name lists, the telemetry columns, the summary keys.
 SCHEMA: dict = json.loads(_native.SCHEMA)
@@ -315,7 +316,9 @@ class Session:
     its parameters: `anchor` (W, relative to the workspace centre, m), `stiffness` (N/m),
     `damping` (N·s/m), `force` (external, W, N). hand: free, hold, push, stroke, circle, sine with
     `NAME:key=value,...` parameters (e.g. "push:depth=0.015,hold=2", "sine:axis=z,amplitude=0.01,freq=2"),
-    or a CSV file of t,x,y,z rows. rate (Hz), duration (s). gravity_compensation, feedforward
+    or a CSV file of t,x,y,z rows. rate (Hz), duration (s). velocity: the joint velocity estimator,
+    "tracker", "tracker:bandwidth_hz=120" or a dict (`rcube.velocity`; default the device file's
+    `[velocity]`, else the tracker at 150 Hz). gravity_compensation, feedforward
     (the model's M θ̈ + h of the measured motion). friction: the twin's joint friction (on by
     default, the device file's values). arm: the hand's impedance {mass, stiffness, damping}.
     initial_theta (rad). faults: twin fault injections, e.g. ["encoder_glitch:t=1,motor=2,counts=500",
@@ -335,7 +338,7 @@ class Session:
     """
 
     def __init__(self, device: Device | None = None, *, scene: str = "free", hand: str = "free",
-                 rate: float = 10_000.0, duration: float = 10.0,
+                 rate: float = 10_000.0, duration: float = 10.0, velocity=None,
                  anchor=None, stiffness=None, damping=None, force=None,
                  gravity_compensation: bool = True, feedforward: bool = False,
                  friction: bool = True, arm: Mapping | None = None, initial_theta=None,
@@ -358,6 +361,8 @@ class Session:
         c["hand"] = hand
         c["rate"] = _number("rate", rate, positive=True)
         c["duration"] = _number("duration", duration, positive=True)
+        if velocity is not None:
+            c["velocity"] = velocity_spec(velocity)
         if c["duration"] * c["rate"] > 2e8:
             raise ValueError(f"duration × rate = {c['duration'] * c['rate']:.3g} ticks: too many")
         params = _scene_params("", {"anchor": anchor, "stiffness": stiffness, "damping": damping, "force": force},
@@ -462,6 +467,8 @@ class Session:
         settings it changes from the runtime's defaults, as `run` sends them."""
         c = self.config
         out: dict[str, Any] = {"scene": c["scene"], "servo": {"rate_hz": c["rate"]}, "duration": c["duration"]}
+        if "velocity" in c:
+            out["servo"]["velocity"] = c["velocity"]
         for k in ("anchor", "stiffness", "damping", "gravity_compensation", "feedforward", "keep_telemetry", "record",
                   "overwrite"):
             if k in c:
@@ -620,7 +627,12 @@ def api_settings(cfg: Mapping) -> dict:
     """A runtime configuration (`Session.runtime_config`, what a recording stores) as the
     `Session` arguments it stands for, safety settings flat: scene and its parameters, rate,
     duration, control, schedule, hand, safety."""
-    out: dict[str, Any] = {"scene": cfg["scene"], "rate": cfg["servo"]["rate_hz"], "duration": cfg["duration"]}
+    servo = cfg["servo"]
+    out: dict[str, Any] = {"scene": cfg["scene"], "rate": servo["rate_hz"], "duration": cfg["duration"]}
+    if servo.get("velocity_cutoff_hz") is not None:
+        out["velocity"] = {"method": "filtered", "cutoff_hz": servo["velocity_cutoff_hz"]}
+    elif servo.get("velocity") is not None:
+        out["velocity"] = servo["velocity"]
     for k in SCENE_PARAMS + ("gravity_compensation", "feedforward"):
         if cfg.get(k) is not None:
             out[k] = [_float_of(x) for x in cfg[k]] if k == "force" else cfg[k]

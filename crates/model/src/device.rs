@@ -136,6 +136,25 @@ impl HallParams {
     }
 }
 
+/// The velocity estimators the runtime offers (`[velocity] method`).
+pub const VELOCITY_METHODS: [&str; 4] = ["filtered", "foaw", "tracker", "levant"];
+
+/// How the runtime estimates the joint velocities from the encoders (docs/RUNTIME.md): the
+/// method and each method's parameter; a device without the table takes the runtime's default.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VelocityParams {
+    pub method: String,
+    /// `filtered`: the low-pass cutoff of the backward difference (Hz).
+    pub cutoff_hz: f64,
+    /// `foaw`: the longest window (ms) and the fit's noise bound (encoder counts).
+    pub window_ms: f64,
+    pub noise_counts: f64,
+    /// `tracker`: the bandwidth of the constant-acceleration tracker (Hz).
+    pub bandwidth_hz: f64,
+    /// `levant`: the bound on |θ̈| the differentiator is tuned for (rad/s²).
+    pub lipschitz: f64,
+}
+
 /// The handle's digital inputs: its buttons (numbered from 1) and whether it has a presence
 /// (deadman) switch, which the runtime then requires closed for any force on the hand.
 #[derive(Clone, Debug, PartialEq)]
@@ -173,6 +192,7 @@ pub struct DeviceParams {
     pub halls: Option<HallParams>,
     pub inputs: Option<InputParams>,
     pub handle: Option<HandleParams>,
+    pub velocity: Option<VelocityParams>,
 }
 
 /// Per-leg constants derived once from the parameters.

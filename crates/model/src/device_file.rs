@@ -12,7 +12,7 @@ use serde::Deserialize;
 
 use crate::device::{
     Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, HandleParams, InputParams, LegParams,
-    MotorParams, WristParams,
+    MotorParams, VelocityParams, WristParams,
 };
 use crate::error::DeviceError;
 use crate::units::Unit;
@@ -58,6 +58,8 @@ pub enum Value {
     Count(u32),
     Flag(bool),
     Axes([Axis; 3]),
+    /// A name (the velocity estimator's method).
+    Text(String),
 }
 
 /// A key of a table being read, for the messages: `prefix.key` names it (`leg2.m4_g`) and
@@ -127,6 +129,15 @@ impl Param<bool> for bool {
     }
     fn value(&self) -> Value {
         Value::Flag(*self)
+    }
+}
+
+impl Param<String> for String {
+    fn from_file(v: Option<String>, _: Unit, at: &At) -> Result<String, DeviceError> {
+        v.ok_or_else(|| at.missing())
+    }
+    fn value(&self) -> Value {
+        Value::Text(self.clone())
     }
 }
 
@@ -283,6 +294,17 @@ table!(FileInputs => InputParams {
     presence_switch: bool => presence_switch, One, Any;
 });
 
+// The defaults are the runtime's (docs/RUNTIME.md, "Velocity estimation"): the table may be
+// left out, or give only the method.
+table!(FileVelocity => VelocityParams {
+    method: String => method, One, Any = "foaw".to_string();
+    cutoff_hz: f64 => cutoff_hz, One, Positive = 300.0;
+    window_ms: f64 => window_ms, One, Positive = 6.0;
+    noise_counts: f64 => noise_counts, One, Positive = 1.0;
+    bandwidth_hz: f64 => bandwidth_hz, One, Positive = 150.0;
+    lipschitz_rad_s2: f64 => lipschitz, One, Positive = 2000.0;
+});
+
 table!(FileHandle => HandleParams {
     gimbal_radius_mm: f64 => gimbal_radius, Mm, Positive;
     length_mm: f64 => length, Mm, Positive;
@@ -319,6 +341,7 @@ struct FileDoc {
     halls: Option<FileHalls>,
     inputs: Option<FileInputs>,
     handle: Option<FileHandle>,
+    velocity: Option<FileVelocity>,
 }
 
 /// The tables of a device file that `p` fills, in the file's order, with their fields' values.
@@ -336,6 +359,7 @@ pub(crate) fn tables(p: &DeviceParams) -> Vec<(String, Vec<(&'static Field, Valu
     t.extend(p.halls.iter().map(|h| ("halls".into(), h.fields())));
     t.extend(p.inputs.iter().map(|h| ("inputs".into(), h.fields())));
     t.extend(p.handle.iter().map(|h| ("handle".into(), h.fields())));
+    t.extend(p.velocity.iter().map(|v| ("velocity".into(), v.fields())));
     t
 }
 
@@ -378,6 +402,7 @@ pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
         halls: doc.halls.as_ref().map(|h| h.to_si("halls", "halls")).transpose()?,
         inputs: doc.inputs.as_ref().map(|h| h.to_si("inputs", "inputs")).transpose()?,
         handle: doc.handle.as_ref().map(|h| h.to_si("handle", "handle")).transpose()?,
+        velocity: doc.velocity.as_ref().map(|v| v.to_si("velocity", "velocity")).transpose()?,
     })
 }
 
@@ -412,5 +437,6 @@ fn toml_value(unit: Unit, v: &Value) -> Option<String> {
         Value::Count(n) => n.to_string(),
         Value::Flag(b) => b.to_string(),
         Value::Axes(axes) => format!("[{}]", axes.map(|a| format!("{:?}", a.name())).join(", ")),
+        Value::Text(s) => format!("{s:?}"),
     })
 }

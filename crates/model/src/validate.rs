@@ -1,6 +1,6 @@
 //! Validation of a device description. Messages use the device file's names and units.
 
-use crate::device::{Device, DeviceParams};
+use crate::device::{Device, DeviceParams, VELOCITY_METHODS};
 use crate::device_file::{self, Field, Rule, Value};
 use crate::error::DeviceError;
 use crate::frames::triad;
@@ -83,7 +83,12 @@ fn check_field(field: String, f: &Field, v: &Value) -> Result<(), DeviceError> {
             value: n.to_string(),
             reason: "is more buttons than the runtime carries: at most 32".into(),
         }),
-        Value::Count(_) | Value::Flag(_) | Value::Absent | Value::Axes(_) => Ok(()),
+        Value::Text(s) if f.key == "method" && !VELOCITY_METHODS.contains(&s.as_str()) => Err(DeviceError::Invalid {
+            field,
+            value: format!("{s:?}"),
+            reason: format!("is not a velocity estimator: one of {}", VELOCITY_METHODS.join(", ")),
+        }),
+        Value::Count(_) | Value::Flag(_) | Value::Absent | Value::Axes(_) | Value::Text(_) => Ok(()),
     }
 }
 

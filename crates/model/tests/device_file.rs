@@ -13,7 +13,7 @@ use common::Rng;
 use rcube_model::units::Unit;
 use rcube_model::{
     device_file, Axis, BaseParams, Device, DeviceError, DeviceParams, EncoderParams, FrictionParams, HallParams, HandleParams,
-    InputParams, LegParams, MotorParams, WristParams, PROTOTYPE_TOML,
+    InputParams, LegParams, MotorParams, VelocityParams, WristParams, PROTOTYPE_TOML,
 };
 
 /// Every bit of the parameters: `{:?}` writes each f64 with the shortest digits that read back
@@ -114,6 +114,17 @@ fn expected(text: &str) -> DeviceParams {
             gimbal_radius: need("handle", "gimbal_radius_mm") * 1e-3,
             length: need("handle", "length_mm") * 1e-3,
             radius: need("handle", "radius_mm") * 1e-3,
+        }),
+        velocity: table("velocity").map(|t| {
+            let num = |k: &str, d: f64| t.get(k).map_or(d, |v| v.as_float().unwrap());
+            VelocityParams {
+                method: t.get("method").map_or("foaw", |v| v.as_str().unwrap()).into(),
+                cutoff_hz: num("cutoff_hz", 300.0),
+                window_ms: num("window_ms", 6.0),
+                noise_counts: num("noise_counts", 1.0),
+                bandwidth_hz: num("bandwidth_hz", 150.0),
+                lipschitz: num("lipschitz_rad_s2", 2000.0),
+            }
         }),
     }
 }

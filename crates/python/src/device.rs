@@ -27,6 +27,7 @@ fn set(d: &Bound<PyDict>, key: &str, v: &Value) -> PyResult<()> {
         Value::Count(n) => d.set_item(key, n),
         Value::Flag(b) => d.set_item(key, b),
         Value::Axes(axes) => d.set_item(key, axes.map(|a| a.name())),
+        Value::Text(s) => d.set_item(key, s),
     }
 }
 
@@ -156,6 +157,7 @@ impl PyDevice {
         d.set_item("buttons", p.inputs.as_ref().map(|i| i.buttons))?;
         d.set_item("presence_switch", p.inputs.as_ref().map(|i| i.presence_switch))?;
         d.set_item("handle", p.handle.as_ref().map(|h| fields(py, h.fields())).transpose()?)?;
+        d.set_item("velocity", p.velocity.as_ref().map(|v| fields(py, v.fields())).transpose()?)?;
         Ok(d)
     }
 

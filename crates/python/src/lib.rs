@@ -8,6 +8,7 @@ mod device;
 mod live;
 mod session;
 mod teleop;
+mod velocity;
 
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -30,6 +31,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<teleop::PyLink>()?;
     m.add_class::<teleop::PyStepper>()?;
     m.add_function(wrap_pyfunction!(teleop::wave_slave, m)?)?;
+    m.add_function(wrap_pyfunction!(velocity::estimate_velocity, m)?)?;
+    m.add_function(wrap_pyfunction!(velocity::velocity_response, m)?)?;
+    m.add("VELOCITY", velocity::methods(m.py())?)?;
     m.add("SERVICE", live::service_schema())?;
     m.add("SCHEMA", session::schema())?;
     m.add("TELEOP", teleop::defaults())?;

@@ -17,6 +17,7 @@ use crate::rt::RealTime;
 use crate::safety::SafetyConfig;
 use crate::servo::ServoConfig;
 use crate::twin::TwinConfig;
+use crate::velocity::VelocityConfig;
 
 /// The scene name that is `free` with an external force set from outside the loop.
 pub const EXTERNAL: &str = "external";
@@ -110,7 +111,7 @@ pub const FORMAT_KEY: &str = "format_version";
 /// The recording format this runtime writes: 1 stores the session schema under
 /// `session_config`; 0 (no `format_version`) was written before it, with the Python API's
 /// settings under `config`.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 impl SessionConfig {
     /// The defaults for a device: the twin, free space, 10 s in real time at 10 kHz, the
@@ -125,7 +126,7 @@ impl SessionConfig {
             gravity_compensation: true,
             feedforward: false,
             schedule: Vec::new(),
-            servo: ServoConfig::default(),
+            servo: ServoConfig { velocity: VelocityConfig::for_device(dev), ..ServoConfig::default() },
             duration: 10.0,
             realtime: Some(RealTime::default()),
             backend: Backend::Twin(Box::default()),
@@ -188,6 +189,9 @@ impl SessionConfig {
 /// The settings that are one of several kinds (`{"twin": {...}}` or `{"playback": ...}`): given
 /// as another kind, they replace the default whole instead of merging into it.
 const ONE_OF: [&str; 1] = ["backend"];
+/// The settings that replace the default whole whenever given: the velocity estimator (a
+/// method's parameters left out take that method's defaults, not the device's method's).
+const WHOLE: [&str; 1] = ["velocity"];
 
 /// Objects merge key by key; anything else is replaced.
 fn merge(base: &mut Value, changes: &Value) {
@@ -197,7 +201,7 @@ fn merge(base: &mut Value, changes: &Value) {
                 match b.get_mut(k) {
                     Some(slot @ Value::Object(_)) if v.is_object() => {
                         let keys = |x: &Value| x.as_object().map(|o| o.keys().cloned().collect::<Vec<_>>());
-                        if ONE_OF.contains(&k.as_str()) && keys(slot) != keys(v) {
+                        if WHOLE.contains(&k.as_str()) || (ONE_OF.contains(&k.as_str()) && keys(slot) != keys(v)) {
                             *slot = v.clone();
                         } else {
                             merge(slot, v);

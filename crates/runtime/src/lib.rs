@@ -11,7 +11,6 @@ pub mod config;
 pub mod control;
 pub mod device;
 pub mod error;
-pub mod filter;
 pub mod live;
 pub mod playback;
 pub mod record;
@@ -23,6 +22,7 @@ pub mod session;
 pub mod telemetry;
 pub mod teleop;
 pub mod twin;
+pub mod velocity;
 
 pub use clock::Clock;
 pub use config::{Backend, ScheduleEntry, SessionConfig};

@@ -163,7 +163,7 @@ fn settings_out_of_range_are_refused_by_name() {
     let refused = |cfg| session::run(dev.clone(), cfg).err().expect("refused").to_string();
     assert!(refused(cfg).contains("max_torque of motor 3"));
     let mut cfg = session::SessionConfig::new(&dev);
-    cfg.servo.velocity_cutoff_hz = 0.0;
+    cfg.servo.velocity_cutoff_hz = Some(0.0);
     assert!(refused(cfg).contains("velocity filter cutoff 0 Hz"));
     let mut cfg = session::SessionConfig::new(&dev);
     cfg.backend = session::Backend::Twin(Box::new(TwinConfig { max_step: 0.0, ..TwinConfig::default() }));

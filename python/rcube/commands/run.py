@@ -15,7 +15,7 @@ DEFAULTS = {"scene": "free", "hand": "free", "rate": 10_000.0, "duration": 10.0}
 def _kwargs(args) -> dict:
     """Session arguments from the options given (None: not given)."""
     kw = {}
-    for k in ("scene", "hand", "rate", "duration", "stiffness", "damping"):
+    for k in ("scene", "hand", "rate", "duration", "stiffness", "damping", "velocity"):
         if getattr(args, k) is not None:
             kw[k] = getattr(args, k)
     if args.anchor is not None:
@@ -138,6 +138,9 @@ def register(sub) -> None:
                          "(e.g. push:depth=0.015,hold=2, sine:axis=z,amplitude=0.01,freq=2), or a CSV file t,x,y,z (s, m)")
     sp.add_argument("--rate", type=float, metavar="HZ", help="servo rate (default 10000)")
     sp.add_argument("--duration", type=float, metavar="S", help="session length (default 10)")
+    sp.add_argument("--velocity", metavar="SPEC",
+                    help="the joint velocity estimator: filtered, foaw, tracker or levant, with parameters as "
+                         "NAME:key=value,... (e.g. tracker:bandwidth_hz=120; default the device file's, else tracker)")
     sp.add_argument("--record", metavar="FILE.mcap", help="record every tick to an MCAP file (not over an existing one)")
     sp.add_argument("--overwrite", action="store_true", help="replace the --record file when it exists")
     sp.add_argument("--playback", metavar="FILE.mcap",

@@ -1,6 +1,15 @@
-//! The passivity check of a scene (Colgate and Schenkel): a sampled virtual wall of stiffness
-//! K and damping B on a device with physical damping b at the handle, sampled every T, is
-//! passive if b > K T/2 + |B|, i.e. K < K_max = 2 (b − |B|)/T.
+//! The passivity check of a scene (Colgate and Schenkel 1997): a sampled virtual environment
+//! H(z) (force per displacement) on a device of physical damping b at the handle, sampled every
+//! T with a zero-order hold, is passive if and only if
+//!   b > T/2 · Re{(1 − e^{−jωT}) H(e^{jωT})} / (1 − cos ωT)   for 0 < ω ≤ π/T.
+//! For a wall H = K + B D(z), D the velocity estimator (`velocity`), this is
+//!   b > K T/2 + B g,   g = max_ω T/2 · Re{(1 − e^{−jωT}) D(e^{jωT})} / (1 − cos ωT),
+//! i.e. K < K_max = 2 (b − B g)/T. For the raw backward difference D = (1 − z⁻¹)/T, g = 1
+//! (at ω = π/T) and the condition is the familiar b > K T/2 + |B|. A low-pass in the estimator
+//! lowers g (its damping is weaker where the sampling makes damping active); the estimator's
+//! lag is in D's phase and counted in g too. The adaptive and sliding-mode estimators have no
+//! linear response: the FOAW's shortest window is the backward difference (g = 1, its worst
+//! case), and Levant's is counted as that too.
 //!
 //! b comes from the device file's joint viscous friction B_j: J is diagonal in R,
 //! J = diag(l_i1 cos θ_i), so the handle damping J⁻ᵀ B_j J⁻¹ along U_i is B_j/(l_i1 cos θ_i)²,
@@ -17,10 +26,40 @@ use rcube_model::Device;
 
 use super::error::{field_item, object_item};
 use super::scene::Scene;
+use crate::velocity::VelocityConfig;
 
-/// K_max = 2 (b − |B|)/T (N/m), 0 when |B| ≥ b.
+/// K_max = 2 (b − |B|)/T (N/m), 0 when |B| ≥ b: the raw backward difference (g = 1).
 pub fn k_max(b: f64, virtual_damping: f64, rate_hz: f64) -> f64 {
-    (2.0 * (b - virtual_damping.abs()) * rate_hz).max(0.0)
+    k_max_with(b, virtual_damping, rate_hz, 1.0)
+}
+
+/// K_max = 2 (b − |B| g)/T (N/m), 0 when |B| g ≥ b, for the estimator's factor g.
+pub fn k_max_with(b: f64, virtual_damping: f64, rate_hz: f64, g: f64) -> f64 {
+    (2.0 * (b - virtual_damping.abs() * g) * rate_hz).max(0.0)
+}
+
+/// The frequencies the factor g is taken over: a fine grid of (0, π/T].
+const GRID_POINTS: usize = 4000;
+
+/// g for the estimator `v` at `rate_hz` (see the module's comment): 1 without a linear response.
+pub fn damping_factor(v: &VelocityConfig, rate_hz: f64) -> f64 {
+    let t = 1.0 / rate_hz;
+    let mut g = f64::NEG_INFINITY;
+    for i in 1..=GRID_POINTS {
+        // Denser toward ω = 0, where the estimators' responses turn.
+        let theta = std::f64::consts::PI * (i as f64 / GRID_POINTS as f64).powi(2);
+        let Some(d) = v.response(t, theta / t) else { return 1.0 };
+        let one_minus = nalgebra::Complex::new(1.0 - theta.cos(), theta.sin());
+        let value = 0.5 * t * (one_minus * d).re / (1.0 - theta.cos());
+        if value.is_finite() {
+            g = g.max(value);
+        }
+    }
+    if g.is_finite() {
+        g
+    } else {
+        1.0
+    }
 }
 
 /// b: the least physical damping at the handle over the workspace (N·s/m), from the device
@@ -57,6 +96,8 @@ pub struct PassivityReport {
     /// b (N·s/m).
     pub b: f64,
     pub rate_hz: f64,
+    /// The velocity estimator's factor g on the damping (1: the backward difference).
+    pub damping_factor: f64,
     pub elements: Vec<ElementCheck>,
     /// Why b is what it is, when it is not from the device file.
     pub note: Option<String>,
@@ -85,11 +126,12 @@ impl PassivityReport {
     /// One line on the condition and the numbers it uses.
     pub fn header(&self) -> String {
         let mut s = format!(
-            "passivity (Colgate and Schenkel: b > K T/2 + |B|, i.e. K < 2 (b − |B|)/T): b = {:.4} N·s/m at the \
-             handle, T = {:.1} µs ({} Hz)",
+            "passivity (Colgate and Schenkel: b > K T/2 + |B| g, i.e. K < 2 (b − |B| g)/T): b = {:.4} N·s/m at the \
+             handle, T = {:.1} µs ({} Hz), g = {:.3} (the velocity estimator's factor on the damping)",
             self.b,
             1e6 / self.rate_hz,
-            self.rate_hz
+            self.rate_hz,
+            self.damping_factor
         );
         if let Some(n) = &self.note {
             s.push_str(&format!(" ({n})"));
@@ -109,18 +151,19 @@ impl PassivityReport {
                 e.k_max,
                 e.margin()
             )
-        } else if e.damping >= self.b {
+        } else if e.damping * self.damping_factor >= self.b {
             format!(
-                "{what}: breaks the passivity condition b > K T/2 + |B| at any rate: |B| is not below the \
-                 device's damping b = {:.4} N·s/m (by {:.4} N·s/m), so no stiffness is passive; lower the damping \
-                 below b",
+                "{what}: breaks the passivity condition b > K T/2 + |B| g at any stiffness: |B| g = {:.4} N·s/m is \
+                 not below the device's damping b = {:.4} N·s/m, so no stiffness is passive; lower the damping below \
+                 b/g = {:.4} N·s/m",
+                e.damping * self.damping_factor,
                 self.b,
-                e.damping - self.b
+                self.b / self.damping_factor
             )
         } else {
-            let rate = e.stiffness / (2.0 * (self.b - e.damping));
+            let rate = e.stiffness / (2.0 * (self.b - e.damping * self.damping_factor));
             format!(
-                "{what}: breaks the passivity condition b > K T/2 + |B| at {} Hz: K_max = {:.1} N/m and K exceeds \
+                "{what}: breaks the passivity condition b > K T/2 + |B| g at {} Hz: K_max = {:.1} N/m and K exceeds \
                  it by {:.1} N/m ({:.0} % of K_max); passive with K < {:.1} N/m, or at a servo rate above {:.0} Hz",
                 self.rate_hz,
                 e.k_max,
@@ -146,8 +189,9 @@ impl PassivityReport {
     }
 }
 
-/// Check `scene` for a device damping b (N·s/m) at `rate_hz`.
-pub fn check(scene: &Scene, b: f64, rate_hz: f64) -> PassivityReport {
+/// Check `scene` for a device damping b (N·s/m) at `rate_hz`, the damping seen through an
+/// estimator of factor g (`damping_factor`).
+pub fn check(scene: &Scene, b: f64, rate_hz: f64, g: f64) -> PassivityReport {
     let mut elements = Vec::new();
     let mut global_k = 0.0;
     let mut global_b = 0.0;
@@ -162,8 +206,8 @@ pub fn check(scene: &Scene, b: f64, rate_hz: f64) -> PassivityReport {
     }
     let with_globals = if globals.is_empty() { String::new() } else { " with the fields acting everywhere".into() };
     let mut push = |element: String, k: f64, d: f64| {
-        let km = k_max(b, d, rate_hz);
-        let passive = d < b && k < km;
+        let km = k_max_with(b, d, rate_hz, g);
+        let passive = d * g < b && k < km;
         elements.push(ElementCheck { element, stiffness: k, damping: d, k_max: km, passive });
     };
     if !globals.is_empty() {
@@ -197,21 +241,23 @@ pub fn check(scene: &Scene, b: f64, rate_hz: f64) -> PassivityReport {
             c.damping + global_b,
         );
     }
-    PassivityReport { b, rate_hz, elements, note: None }
+    PassivityReport { b, rate_hz, damping_factor: g, elements, note: None }
 }
 
-/// Check `scene` on `dev` at `rate_hz`; a device file without `[friction]` gives b = 0
-/// (nothing with a stiffness or damping is then passive), said in the report's note.
-pub fn check_device(scene: &Scene, dev: &Device, rate_hz: f64) -> PassivityReport {
+/// Check `scene` on `dev` at `rate_hz` with the velocity estimator `v`; a device file without
+/// `[friction]` gives b = 0 (nothing with a stiffness or damping is then passive), said in the
+/// report's note.
+pub fn check_device(scene: &Scene, dev: &Device, rate_hz: f64, v: &VelocityConfig) -> PassivityReport {
+    let g = damping_factor(v, rate_hz);
     match handle_damping(dev) {
         Some(b) => {
-            let mut r = check(scene, b, rate_hz);
+            let mut r = check(scene, b, rate_hz, g);
             let viscous = dev.params.friction.as_ref().map(|f| f.viscous).unwrap_or(0.0);
             r.note = Some(format!("from {}'s joint viscous friction {viscous} N·m·s/rad", dev.params.name));
             r
         }
         None => {
-            let mut r = check(scene, 0.0, rate_hz);
+            let mut r = check(scene, 0.0, rate_hz, g);
             r.note = Some(format!("{} has no [friction] section: no physical damping to count on", dev.params.name));
             r
         }

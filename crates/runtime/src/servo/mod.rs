@@ -14,6 +14,7 @@
 //! whether force reaches the hand this tick (enabled, and the presence switch closed where the
 //! device has one). The tick then writes its latest state for the clients.
 
+mod ripple;
 mod runners;
 mod stages;
 
@@ -25,12 +26,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::ControlParams;
 use crate::device::{zero_and_disable, HapticDevice, JointReading};
-use crate::filter::VelocityFilter;
 use crate::live::link::{LiveLink, MAX_SCENES};
 use crate::render::{Scene, SceneState};
 use crate::safety::Safety;
 use crate::telemetry::TickRecord;
+use crate::velocity::{self, Estimator, VelocityConfig};
 
+pub use ripple::Ripple;
 pub use runners::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, RunStats};
 pub use stages::TickData;
 
@@ -39,13 +41,27 @@ pub use stages::TickData;
 #[serde(deny_unknown_fields, default)]
 pub struct ServoConfig {
     pub rate_hz: f64,
-    /// Low-pass cutoff of the velocity estimate (Hz).
-    pub velocity_cutoff_hz: f64,
+    /// The velocity estimator (`velocity`); a session takes its device's by default.
+    pub velocity: VelocityConfig,
+    /// Recordings before format 3: the cutoff of the filtered estimator they ran with (Hz).
+    /// Given, it selects that estimator (and `velocity` must then be left out).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocity_cutoff_hz: Option<f64>,
 }
 
 impl Default for ServoConfig {
     fn default() -> Self {
-        ServoConfig { rate_hz: 10_000.0, velocity_cutoff_hz: 300.0 }
+        ServoConfig { rate_hz: 10_000.0, velocity: VelocityConfig::default(), velocity_cutoff_hz: None }
+    }
+}
+
+impl ServoConfig {
+    /// The estimator the loop runs: the legacy cutoff's filtered one where given.
+    pub fn estimator(&self) -> VelocityConfig {
+        match self.velocity_cutoff_hz {
+            Some(cutoff_hz) => VelocityConfig::Filtered { cutoff_hz },
+            None => self.velocity,
+        }
     }
 }
 
@@ -65,12 +81,15 @@ pub struct Accounts {
     pub torque_limited_s: f64,
     /// Telemetry records the ring had no room for.
     pub dropped_records: u64,
+    /// The force's high-frequency part (`ripple`): RMS (N), None before the handle moved.
+    pub force_ripple_rms: Option<f64>,
 }
 
 /// What a tick changes and the next one reads.
 pub struct LoopState {
     pub safety: Safety,
-    filter: VelocityFilter,
+    estimator: Estimator,
+    ripple: Box<Ripple>,
     /// The filtered velocity and its sensor time, for θ̈.
     prev_dtheta: Option<([f64; 3], f64)>,
     last_reading: JointReading,
@@ -145,7 +164,8 @@ impl<D: HapticDevice> Servo<D> {
         safety.set_period(1.0 / config.rate_hz);
         let state = LoopState {
             safety,
-            filter: VelocityFilter::new(config.velocity_cutoff_hz),
+            ripple: Box::new(Ripple::new(config.rate_hz)),
+            estimator: config.estimator().estimator(1.0 / config.rate_hz, velocity::quantum(&model)),
             prev_dtheta: None,
             last_reading: JointReading::default(),
             scene_state: SceneState::with_capacity(0),

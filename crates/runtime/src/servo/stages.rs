@@ -165,10 +165,10 @@ pub fn gate(s: &mut LoopState, d: &mut TickData) {
     s.forces_on = d.forces_on;
 }
 
-/// Kinematics at the measured θ (eqs. 1-4) and the filtered velocity.
+/// Kinematics at the measured θ (eqs. 1-4) and the estimated velocity (`velocity`).
 pub fn estimate(dev: &Device, centre_w: Vector3<f64>, s: &mut LoopState, d: &mut TickData) {
     let th = Vector3::from(d.reading.theta);
-    d.dtheta = s.filter.update(&d.reading.theta, d.reading.time);
+    d.dtheta = s.estimator.update(&d.reading.theta, d.reading.time);
     let cfg = Configuration::new(dev, &th);
     d.jd = Vector3::from_fn(|i, _| dev.params.legs[i].l1 * cfg.cos[i]);
     d.v_r = d.jd.component_mul(&Vector3::from(d.dtheta));
@@ -344,6 +344,8 @@ pub fn account(dev: &Device, s: &mut LoopState, d: &TickData) -> TickRecord {
     }
     // Power into the hand: the applied force along the handle's (filtered) velocity.
     let power = f_applied_w.dot(&d.v_w);
+    s.ripple.push(f_applied_w.into(), d.v_w.norm());
+    a.force_ripple_rms = s.ripple.rms();
     s.prev_power = if power.is_finite() { power } else { 0.0 };
     s.prev_start = Some(start);
     s.prev_limited = (s.safety.force_limited_now(), d.torque_scale < 1.0);

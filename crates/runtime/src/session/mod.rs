@@ -402,7 +402,7 @@ impl<D: HapticDevice + 'static> Running<D> {
         // rate it achieved (release points run per second of the run).
         let achieved = if stats.wall_time > 0.0 { stats.ticks as f64 / stats.wall_time } else { cfg.servo.rate_hz };
         if cfg.realtime.is_some() && passivity.is_object() && achieved < 0.99 * cfg.servo.rate_hz {
-            let at = summary::passivity_at(&dev, &plan, achieved);
+            let at = summary::passivity_at(&dev, &plan, achieved, &cfg.servo.estimator());
             if at["passive"] == Value::Bool(false) && passivity["passive"] == Value::Bool(true) {
                 warnings.push(format!(
                     "the loop ran at {achieved:.0} Hz, not {} Hz: at that rate the scene is not passive (margin {} N/m)",
@@ -450,7 +450,9 @@ impl SessionConfig {
             message: message.to_string(),
         };
         let mut cfg = match version.parse::<u32>() {
-            Ok(v) if v == FORMAT_VERSION || v == 1 => {
+            // Format 2 stored the filtered estimator's cutoff (`servo.velocity_cutoff_hz`), which
+            // the schema still reads as that estimator.
+            Ok(v) if v == FORMAT_VERSION || v == 1 || v == 2 => {
                 let text = file.metadata.get(CONFIG_KEY).ok_or_else(|| refuse("no session configuration in the metadata"))?;
                 let mut json: Value =
                     serde_json::from_str(text).map_err(|e| refuse(&format!("the configuration does not parse: {e}")))?;
@@ -481,8 +483,14 @@ impl SessionConfig {
 /// A format-1 recording's settings in this schema: the fixed encoder step gave way to the
 /// acceleration bound (the playback judges the encoders by today's checks), and the scene's
 /// force then ramped in over `ramp_in` from the first tick, which an infinite `start_force`
-/// replays.
+/// replays. The velocity then came from the filtered difference (300 Hz unless set).
 fn from_format_1(cfg: &mut Value) {
+    if let Some(top) = cfg.as_object_mut() {
+        let servo = top.entry("servo").or_insert_with(|| serde_json::json!({}));
+        if let Some(servo) = servo.as_object_mut() {
+            servo.entry("velocity_cutoff_hz").or_insert_with(|| Value::from(300.0));
+        }
+    }
     if let Some(safety) = cfg.get_mut("safety").and_then(Value::as_object_mut) {
         safety.remove("max_encoder_step");
         safety.entry("start_force").or_insert_with(|| Value::from("inf"));

@@ -16,8 +16,8 @@ use crate::safety::SafetyConfig;
 /// The scenes of a session and the loop's parameters over time.
 pub struct Plan {
     pub scenes: Vec<Arc<Scene>>,
-    /// Whether each scene is checked for passivity (the built-in force fields are not: their
-    /// condition with virtual damping above the device's is later work).
+    /// Whether each scene is checked for passivity (all are: the built-in force fields' springs
+    /// and dampers too, with the velocity estimator's factor on their damping).
     pub checked: Vec<bool>,
     pub initial: ControlParams,
     /// (session time, parameters from then on), in time order.
@@ -183,7 +183,7 @@ impl Table {
             Some(s) => s?,
             None => load_scene(base)?,
         };
-        self.store(key, scene, !shipped::is_builtin(base))
+        self.store(key, scene, true)
     }
 }
 
@@ -329,7 +329,10 @@ fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), RuntimeError> {
         ));
     }
     positive("duration", "duration", cfg.duration, "s")?;
-    positive("servo.velocity_cutoff_hz", "velocity filter cutoff", cfg.servo.velocity_cutoff_hz, "Hz")?;
+    if let Some(c) = cfg.servo.velocity_cutoff_hz {
+        positive("servo.velocity_cutoff_hz", "velocity filter cutoff", c, "Hz")?;
+    }
+    cfg.servo.estimator().check(cfg.servo.rate_hz).map_err(|m| RuntimeError::setting("servo.velocity", m))?;
     let ticks = cfg.duration * cfg.servo.rate_hz;
     if ticks > MAX_TICKS {
         return Err(RuntimeError::setting(

@@ -30,6 +30,15 @@ pub struct Stepper {
 impl Stepper {
     /// A stepped session on the twin its configuration describes (no schedule, no recording).
     pub fn new(dev: Arc<Device>, cfg: &SessionConfig) -> Result<Stepper, RuntimeError> {
+        Stepper::build(dev, cfg, None)
+    }
+
+    /// The same on `scene`, built in code, instead of the configuration's (which is not loaded).
+    pub fn with_scene(dev: Arc<Device>, cfg: &SessionConfig, scene: crate::render::Scene) -> Result<Stepper, RuntimeError> {
+        Stepper::build(dev, cfg, Some(scene))
+    }
+
+    fn build(dev: Arc<Device>, cfg: &SessionConfig, scene: Option<crate::render::Scene>) -> Result<Stepper, RuntimeError> {
         if cfg.realtime.is_some() {
             return Err(RuntimeError::setting("realtime", "a stepped session runs on a simulated clock: give no realtime"));
         }
@@ -42,7 +51,15 @@ impl Stepper {
         let Backend::Twin(tc) = &cfg.backend else {
             return Err(RuntimeError::setting("backend", "a stepped session runs on the twin"));
         };
-        let plan = plan::plan(&dev, cfg)?;
+        let mut plan = match &scene {
+            // The configuration's own scene is then free space: nothing to load.
+            Some(_) => plan::plan(&dev, &SessionConfig { scene: "free".into(), ..cfg.clone() })?,
+            None => plan::plan(&dev, cfg)?,
+        };
+        if let Some(s) = scene {
+            plan.scenes = vec![Arc::new(s)];
+            plan.initial.scene = 0;
+        }
         let clock = Clock::simulated();
         clock.set_ns(0);
         let mut twin = Twin::new(dev.clone(), (**tc).clone(), clock.clone());

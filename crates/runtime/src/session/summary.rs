@@ -11,9 +11,10 @@ use crate::error::RuntimeError;
 use crate::render::passivity;
 use crate::safety::Fault;
 use crate::servo::{Accounts, RunStats};
+use crate::velocity::VelocityConfig;
 
 /// Every key of the summary, with its meaning.
-pub const SUMMARY_KEYS: [(&str, &str); 42] = [
+pub const SUMMARY_KEYS: [(&str, &str); 44] = [
     ("scene", "the scene at the start"),
     ("hand", "the twin's hand script (its canonical spec), or (playback)"),
     ("backend", "the device driven: twin, playback, or another backend's name"),
@@ -43,6 +44,8 @@ pub const SUMMARY_KEYS: [(&str, &str); 42] = [
     ("wall_stiffness_n_per_m", "the stiffness of the first object of the session's scene (N/m), null without one"),
     ("max_penetration_mm", "the deepest penetration into a scene object (mm)"),
     ("energy_to_hand_j", "∫ F·v dt over the real time between ticks: energy the device gave the hand (J)"),
+    ("force_ripple_rms_n", "the force's high-frequency part: RMS of |F − its centred 5 ms mean| over the ticks the handle moved faster than 5 mm/s (N), null if it did not"),
+    ("velocity", "the velocity estimator: its method and parameter"),
     ("max_torque_nm", "the largest torque written (N·m)"),
     ("torque_limited_ticks", "ticks whose torque was scaled to the motor limits"),
     ("force_limited_ticks", "ticks whose force hit the force limit"),
@@ -57,6 +60,11 @@ pub const SUMMARY_KEYS: [(&str, &str); 42] = [
     ("stopped_at_s", "when the stop began (session s), null without one"),
     ("recording_error", "why the recording failed (a full disk), null if it did not: the file holds the ticks up to the failure"),
 ];
+
+/// The estimator as the schema spells it: `{"method": ..., its parameter: value}`.
+pub fn velocity_json(v: &VelocityConfig) -> Value {
+    serde_json::to_value(v).unwrap_or(Value::Null)
+}
 
 pub fn fault_json(f: &Fault) -> Value {
     json!({"kind": f.kind.name(), "time_s": f.time, "motor": f.motor.map(|m| m + 1), "value": f.value, "message": f.to_string()})
@@ -77,9 +85,11 @@ pub fn check_passivity(dev: &Device, cfg: &SessionConfig, plan: &Plan) -> Result
     let mut passive = true;
     let mut margin = f64::INFINITY;
     let mut b = 0.0;
+    let mut g = 1.0;
     for scene in checked {
-        let r = passivity::check_device(scene, dev, cfg.servo.rate_hz);
+        let r = passivity::check_device(scene, dev, cfg.servo.rate_hz, &cfg.servo.estimator());
         b = r.b;
+        g = r.damping_factor;
         passive &= r.passive();
         for e in &r.elements {
             margin = margin.min(e.margin());
@@ -105,9 +115,14 @@ pub fn check_passivity(dev: &Device, cfg: &SessionConfig, plan: &Plan) -> Result
     if !refused.is_empty() {
         return Err(RuntimeError::NotPassive(refused.join("\n")));
     }
+    if elements.is_empty() {
+        // Free space: nothing with a stiffness or a damping to check.
+        return Ok((Value::Null, lines));
+    }
     let value = json!({
         "passive": passive,
         "b_n_s_per_m": b,
+        "damping_factor": g,
         "rate_hz": cfg.servo.rate_hz,
         "margin_n_per_m": if margin.is_finite() { json!(margin) } else { Value::Null },
         "warnings": warnings,
@@ -119,7 +134,7 @@ pub fn check_passivity(dev: &Device, cfg: &SessionConfig, plan: &Plan) -> Result
 /// The passivity of the checked scenes at the rate the loop achieved (`rate_hz`, Hz): a loop
 /// slower than planned samples its walls more coarsely, and K_max = 2 (b − |B|)/T falls with
 /// it. Null without a checked scene; else whether all are passive and the least margin.
-pub fn passivity_at(dev: &Device, plan: &Plan, rate_hz: f64) -> Value {
+pub fn passivity_at(dev: &Device, plan: &Plan, rate_hz: f64, velocity: &VelocityConfig) -> Value {
     let checked: Vec<_> = plan.scenes.iter().zip(&plan.checked).filter(|(_, c)| **c).map(|(s, _)| s).collect();
     if checked.is_empty() || !(rate_hz > 0.0 && rate_hz.is_finite()) {
         return Value::Null;
@@ -127,7 +142,7 @@ pub fn passivity_at(dev: &Device, plan: &Plan, rate_hz: f64) -> Value {
     let mut passive = true;
     let mut margin = f64::INFINITY;
     for scene in checked {
-        let r = passivity::check_device(scene, dev, rate_hz);
+        let r = passivity::check_device(scene, dev, rate_hz, velocity);
         passive &= r.passive();
         margin = r.elements.iter().map(|e| e.margin()).fold(margin, f64::min);
     }
@@ -207,5 +222,7 @@ pub fn summarize(r: &Ran) -> Value {
         "stopped_at_s": Value::Null,
     });
     v["recording_error"] = Value::Null;
+    v["force_ripple_rms_n"] = json!(a.force_ripple_rms);
+    v["velocity"] = velocity_json(&cfg.servo.estimator());
     v
 }

@@ -1,0 +1,223 @@
+//! Joint velocity from the encoder's angles (rad/s). The encoder's quantum makes the raw
+//! backward difference noisy (0.3 mrad / 100 µs = 3 rad/s steps on the prototype at 10 kHz),
+//! and every damping term turns that noise into force on the hand. Four estimators, chosen
+//! per device (`[velocity]` of the device file) and per session (`servo.velocity`), as Force
+//! Dimension's `dhdConfigLinearVelocity` sets its window:
+//! - `filtered`: the backward difference through a first-order low-pass;
+//! - `foaw`: first-order adaptive windowing (Janabi-Sharifi et al. 2000);
+//! - `tracker`: a constant-acceleration (α-β-γ) tracker, the steady-state Kalman filter;
+//! - `levant`: Levant's super-twisting differentiator.
+//!
+//! Their noise, lag and cost, measured, are in docs/RUNTIME.md ("Velocity estimation");
+//! the FOAW over up to 6 ms is the default from those figures: the only one that cuts the
+//! spring push's force ripple five-fold, at a lag of about 1 ms on the test motions.
+//!
+//! `VelocityConfig` is the constant description (serde, the session schema) and `Estimator`
+//! the working state of one run; `response` gives a linear estimator's frequency response,
+//! which the passivity check (`render::passivity`) uses.
+
+mod filtered;
+mod foaw;
+mod levant;
+mod tracker;
+
+use nalgebra::Complex;
+use rcube_model::{Device, VelocityParams};
+use serde::{Deserialize, Serialize};
+
+pub use filtered::Filtered;
+pub use foaw::{Foaw, MAX_WINDOW};
+pub use levant::Levant;
+pub use tracker::Tracker;
+
+/// The method and its parameter (the session schema's `servo.velocity`, tagged by `method`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "method", rename_all = "snake_case", deny_unknown_fields)]
+pub enum VelocityConfig {
+    /// The backward difference through a first-order low-pass at `cutoff_hz` (Hz).
+    Filtered {
+        #[serde(default = "default_cutoff")]
+        cutoff_hz: f64,
+    },
+    /// Windows up to `window_ms` (ms, at most `MAX_WINDOW` samples) whose line passes within
+    /// `noise_counts` encoder counts of every sample.
+    Foaw {
+        #[serde(default = "default_window")]
+        window_ms: f64,
+        #[serde(default = "default_noise")]
+        noise_counts: f64,
+    },
+    /// The constant-acceleration tracker of bandwidth `bandwidth_hz` (Hz).
+    Tracker {
+        #[serde(default = "default_bandwidth")]
+        bandwidth_hz: f64,
+    },
+    /// Levant's differentiator for |θ̈| up to `lipschitz_rad_s2` (rad/s²).
+    Levant {
+        #[serde(default = "default_lipschitz")]
+        lipschitz_rad_s2: f64,
+    },
+}
+
+fn default_cutoff() -> f64 {
+    300.0
+}
+fn default_window() -> f64 {
+    6.0
+}
+fn default_noise() -> f64 {
+    1.0
+}
+fn default_bandwidth() -> f64 {
+    150.0
+}
+fn default_lipschitz() -> f64 {
+    2000.0
+}
+
+/// A device without `[encoders]`: the quantum the FOAW's bound is counted in (rad).
+pub const DEFAULT_QUANTUM: f64 = std::f64::consts::TAU / 20_000.0;
+
+impl Default for VelocityConfig {
+    fn default() -> Self {
+        VelocityConfig::Foaw { window_ms: default_window(), noise_counts: default_noise() }
+    }
+}
+
+impl VelocityConfig {
+    /// The device file's `[velocity]` table; the default without one.
+    pub fn for_device(dev: &Device) -> VelocityConfig {
+        dev.params.velocity.as_ref().map_or_else(VelocityConfig::default, VelocityConfig::from_params)
+    }
+
+    /// The method the table names, with its parameter (the loader has checked the method).
+    pub fn from_params(p: &VelocityParams) -> VelocityConfig {
+        match p.method.as_str() {
+            "filtered" => VelocityConfig::Filtered { cutoff_hz: p.cutoff_hz },
+            "foaw" => VelocityConfig::Foaw { window_ms: p.window_ms, noise_counts: p.noise_counts },
+            "levant" => VelocityConfig::Levant { lipschitz_rad_s2: p.lipschitz },
+            _ => VelocityConfig::Tracker { bandwidth_hz: p.bandwidth_hz },
+        }
+    }
+
+    /// Every method with its parameters' defaults, in the order of the device file's list.
+    pub fn all_defaults() -> [VelocityConfig; 4] {
+        [
+            VelocityConfig::Filtered { cutoff_hz: default_cutoff() },
+            VelocityConfig::Foaw { window_ms: default_window(), noise_counts: default_noise() },
+            VelocityConfig::Tracker { bandwidth_hz: default_bandwidth() },
+            VelocityConfig::Levant { lipschitz_rad_s2: default_lipschitz() },
+        ]
+    }
+
+    pub fn method(&self) -> &'static str {
+        match self {
+            VelocityConfig::Filtered { .. } => "filtered",
+            VelocityConfig::Foaw { .. } => "foaw",
+            VelocityConfig::Tracker { .. } => "tracker",
+            VelocityConfig::Levant { .. } => "levant",
+        }
+    }
+
+    /// Its parameter's key and value, as the schema names it.
+    pub fn parameters(&self) -> Vec<(&'static str, f64)> {
+        match *self {
+            VelocityConfig::Filtered { cutoff_hz } => vec![("cutoff_hz", cutoff_hz)],
+            VelocityConfig::Foaw { window_ms, noise_counts } => vec![("window_ms", window_ms), ("noise_counts", noise_counts)],
+            VelocityConfig::Tracker { bandwidth_hz } => vec![("bandwidth_hz", bandwidth_hz)],
+            VelocityConfig::Levant { lipschitz_rad_s2 } => vec![("lipschitz_rad_s2", lipschitz_rad_s2)],
+        }
+    }
+
+    /// Each parameter finite and above zero, and within what the method can do at `rate_hz`:
+    /// the error names the key, its value and why.
+    pub fn check(&self, rate_hz: f64) -> Result<(), String> {
+        for (key, v) in self.parameters() {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("servo.velocity.{key} = {v} must be finite and above zero"));
+            }
+        }
+        let nyquist = 0.5 * rate_hz;
+        match *self {
+            VelocityConfig::Filtered { cutoff_hz: f } | VelocityConfig::Tracker { bandwidth_hz: f } if f >= nyquist => {
+                let key = self.parameters()[0].0;
+                Err(format!("servo.velocity.{key} = {f} Hz must be below half the servo rate ({nyquist} Hz)"))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// The working state for a run at `period` (s) on an encoder of `quantum` (rad).
+    pub fn estimator(&self, period: f64, quantum: f64) -> Estimator {
+        match *self {
+            VelocityConfig::Filtered { cutoff_hz } => Estimator::Filtered(Filtered::new(cutoff_hz)),
+            VelocityConfig::Foaw { window_ms, noise_counts } => {
+                Estimator::Foaw(Box::new(Foaw::new(window_ms * 1e-3, noise_counts * quantum)))
+            }
+            VelocityConfig::Tracker { bandwidth_hz } => Estimator::Tracker(Tracker::new(bandwidth_hz, period)),
+            VelocityConfig::Levant { lipschitz_rad_s2 } => Estimator::Levant(Levant::new(lipschitz_rad_s2)),
+        }
+    }
+
+    /// The velocity per angle at angular frequency ω (rad/s) for a linear estimator sampled
+    /// at `period` (s): the z-transform at e^{jωT}. None for the adaptive and sliding-mode
+    /// ones (their response depends on the motion). The FOAW's shortest window is the
+    /// backward difference, its worst case for passivity: that is given for it.
+    pub fn response(&self, period: f64, omega: f64) -> Option<Complex<f64>> {
+        let zinv = Complex::from_polar(1.0, -omega * period);
+        let diff = (Complex::new(1.0, 0.0) - zinv) / period;
+        match *self {
+            VelocityConfig::Filtered { cutoff_hz } => {
+                let a = filtered::smoothing(period, cutoff_hz);
+                Some(diff * a / (Complex::new(1.0, 0.0) - zinv * (1.0 - a)))
+            }
+            VelocityConfig::Foaw { .. } => Some(diff),
+            VelocityConfig::Tracker { bandwidth_hz } => Some(tracker::response(bandwidth_hz, period, omega)),
+            VelocityConfig::Levant { .. } => None,
+        }
+    }
+}
+
+/// One run's estimator state. Updated once a tick with the sensor's angles and time; a
+/// repeated time (a stale sample) keeps the estimate. No allocation after construction.
+#[derive(Clone, Debug)]
+pub enum Estimator {
+    Filtered(Filtered),
+    Foaw(Box<Foaw>),
+    Tracker(Tracker),
+    Levant(Levant),
+}
+
+impl Estimator {
+    /// A sample that is not finite (a failed sensor: safety faults on it) is skipped, so the
+    /// state is not poisoned for the rest of the run.
+    #[inline]
+    pub fn update(&mut self, theta: &[f64; 3], time: f64) -> [f64; 3] {
+        if !(theta.iter().all(|x| x.is_finite()) && time.is_finite()) {
+            return self.update_with_last();
+        }
+        match self {
+            Estimator::Filtered(e) => e.update(theta, time),
+            Estimator::Foaw(e) => e.update(theta, time),
+            Estimator::Tracker(e) => e.update(theta, time),
+            Estimator::Levant(e) => e.update(theta, time),
+        }
+    }
+}
+
+impl Estimator {
+    /// The estimate as it stands (a repeated sample leaves it so).
+    fn update_with_last(&self) -> [f64; 3] {
+        match self {
+            Estimator::Filtered(e) => e.velocity(),
+            Estimator::Foaw(e) => e.velocity(),
+            Estimator::Tracker(e) => e.velocity(),
+            Estimator::Levant(e) => e.velocity(),
+        }
+    }
+}
+
+/// The encoder's quantum (rad): one count of the device's encoders.
+pub fn quantum(dev: &Device) -> f64 {
+    dev.params.encoders.as_ref().map_or(DEFAULT_QUANTUM, |e| std::f64::consts::TAU / e.counts_per_turn as f64)
+}
