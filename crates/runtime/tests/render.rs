@@ -672,12 +672,19 @@ fn force_fields_give_their_forces() {
     let sp = ForceField::Spring { anchor: mm([1.0, 2.0, 3.0]), stiffness: 200.0, damping: 2.0 };
     assert!(close(sp.force(mm([2.0, 2.0, 3.0]), v), add([-0.2, 0.0, 0.0], scale(v, -2.0))));
     // Fixtures: free along the line / in the plane, a spring and a damper across.
-    let fl = ForceField::FixtureLine { point: [0.0; 3], direction: [0.0, 1.0, 0.0], stiffness: 300.0, damping: 1.0 };
+    let fl =
+        ForceField::FixtureLine { point: [0.0; 3], direction: [0.0, 1.0, 0.0], stiffness: 300.0, damping: 1.0, release: None };
     assert!(close(fl.force(mm([1.0, 50.0, -2.0]), v), [-0.3 - 0.01, 0.0, 0.6 - 0.03]));
-    let fp = ForceField::FixturePlane { point: mm([0.0, 0.0, -5.0]), normal: [0.0, 0.0, 1.0], stiffness: 300.0, damping: 1.0 };
+    let fp = ForceField::FixturePlane {
+        point: mm([0.0, 0.0, -5.0]),
+        normal: [0.0, 0.0, 1.0],
+        stiffness: 300.0,
+        damping: 1.0,
+        release: None,
+    };
     assert!(close(fp.force(mm([30.0, -20.0, -7.0]), v), [0.0, 0.0, 0.6 - 0.03]));
     // Through a scene, fields add to the objects' forces.
-    let sc = scene(vec![floor(-10.0, 500.0)], vec![f, sp]);
+    let sc = scene(vec![floor(-10.0, 500.0)], vec![f.clone(), sp.clone()]);
     let mut st = SceneState::new(&sc);
     render(&sc, &mut st, [0.0; 3], [0.0; 3], 0.0);
     let r = render(&sc, &mut st, mm([0.0, 0.0, -12.0]), v, T);
@@ -686,7 +693,13 @@ fn force_fields_give_their_forces() {
     // Directions given at any length are normalised by the scene.
     let sc = scene(
         vec![],
-        vec![ForceField::FixtureLine { point: [0.0; 3], direction: [0.0, 5.0, 0.0], stiffness: 300.0, damping: 0.0 }],
+        vec![ForceField::FixtureLine {
+            point: [0.0; 3],
+            direction: [0.0, 5.0, 0.0],
+            stiffness: 300.0,
+            damping: 0.0,
+            release: None,
+        }],
     );
     let mut st = SceneState::new(&sc);
     assert!(close(render(&sc, &mut st, mm([1.0, 9.0, 0.0]), [0.0; 3], 0.0).force, [-0.3, 0.0, 0.0]));
@@ -1049,7 +1062,7 @@ fn everything() -> Scene {
         vec![
             ForceField::Viscosity { damping: 0.05 },
             ForceField::Magnet { point: mm([0.0, 0.0, 10.0]), radius: 0.01, stiffness: 100.0, damping: 0.0 },
-            ForceField::FixturePlane { point: [0.0; 3], normal: [1.0, 0.0, 0.0], stiffness: 10.0, damping: 0.0 },
+            ForceField::FixturePlane { point: [0.0; 3], normal: [1.0, 0.0, 0.0], stiffness: 10.0, damping: 0.0, release: None },
         ],
     )
 }

@@ -46,7 +46,7 @@ fn object(o: &Object) -> Value {
 }
 
 fn field(f: &ForceField) -> Value {
-    match *f {
+    let mut v = match *f {
         ForceField::Viscosity { damping } => json!({"type": "viscosity", "damping": damping}),
         ForceField::Magnet { point, radius, stiffness, .. } => {
             json!({"type": "magnet", "point": point, "radius": radius, "stiffness": stiffness})
@@ -61,5 +61,13 @@ fn field(f: &ForceField) -> Value {
         ForceField::FixturePlane { point, normal, stiffness, .. } => {
             json!({"type": "fixture_plane", "point": point, "normal": normal, "stiffness": stiffness})
         }
+        // The polyline the fixture follows: the points, or the spline's samples.
+        ForceField::FixtureCurve { ref curve, stiffness, .. } => {
+            json!({"type": "fixture_curve", "points": curve.vertices(), "spline": curve.is_spline(), "stiffness": stiffness})
+        }
+    };
+    if let Some(r) = f.release() {
+        v["release_force"] = json!(r);
     }
+    v
 }

@@ -4,12 +4,20 @@
 //! The magnet and the line snap pull toward their point or line within `radius` with a tent
 //! profile (CHAI3D's magnet): the pull grows as k·d up to d = radius/2, then falls to zero at
 //! d = radius, so the force is continuous everywhere (no kick on entering the zone). The
-//! virtual fixtures are springs that act only across their line or plane, leaving the hand
-//! free along it.
+//! virtual fixtures are springs that act only across their line, plane or curve, leaving the
+//! hand free along it.
+//!
+//! A fixture with a release force R lets go when pulled off it: its spring pulls k·d up to
+//! d_r = R/k, then falls linearly to zero at 2·d_r (no force step), where the fixture is
+//! released and gives no force (nor damping) until the hand comes back within the capture
+//! distance d_r/2 = R/(2k), where it takes hold again with a pull of R/2 toward it. Over a
+//! release and a capture the hand does R²/k of work against the spring and gets R²/(8k)
+//! back: the cycle is passive.
 
+use super::curve::Curve;
 use super::vec3::{axpy, dot, norm, perp, scale, sub, V3};
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum ForceField {
     /// F = −b v everywhere.
     Viscosity { damping: f64 },
@@ -21,11 +29,49 @@ pub enum ForceField {
     /// F = −k (x − anchor) − b v.
     Spring { anchor: V3, stiffness: f64, damping: f64 },
     /// Guide along the line through `point` along unit `direction`: a spring and damper
-    /// across the line, free along it.
-    FixtureLine { point: V3, direction: V3, stiffness: f64, damping: f64 },
+    /// across the line, free along it; let go past `release` (N), if any.
+    FixtureLine { point: V3, direction: V3, stiffness: f64, damping: f64, release: Option<f64> },
     /// Guide in the plane through `point` with unit `normal`: a spring and damper along the
-    /// normal, free in the plane.
-    FixturePlane { point: V3, normal: V3, stiffness: f64, damping: f64 },
+    /// normal, free in the plane; let go past `release` (N), if any.
+    FixturePlane { point: V3, normal: V3, stiffness: f64, damping: f64, release: Option<f64> },
+    /// Guide along `curve`: a spring toward its nearest point and a damper across its local
+    /// tangent, free along it; let go past `release` (N), if any. Past an end, the spring
+    /// pulls toward the end point.
+    FixtureCurve { curve: Curve, stiffness: f64, damping: f64, release: Option<f64> },
+}
+
+/// A fixture's hold: whether it is released (a releasing fixture's state, `SceneState`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Hold {
+    pub(crate) released: bool,
+}
+
+impl Hold {
+    pub fn released(&self) -> bool {
+        self.released
+    }
+}
+
+/// The share of the spring k·e (e from the hand to the fixture, |e| = d, m) that a fixture
+/// with release force R applies, updating its hold; 1 without a release.
+#[inline]
+fn held(hold: &mut Hold, d: f64, k: f64, release: Option<f64>) -> f64 {
+    let Some(r) = release else { return 1.0 };
+    let dr = r / k;
+    if hold.released {
+        if d > 0.5 * dr {
+            return 0.0;
+        }
+        hold.released = false;
+    }
+    if d <= dr {
+        1.0
+    } else if d < 2.0 * dr {
+        (2.0 * dr - d) / d
+    } else {
+        hold.released = true;
+        0.0
+    }
 }
 
 /// The tent profile's pull (N) at distance d for stiffness k within radius r.
@@ -50,6 +96,17 @@ impl ForceField {
             ForceField::Spring { .. } => "spring",
             ForceField::FixtureLine { .. } => "fixture_line",
             ForceField::FixturePlane { .. } => "fixture_plane",
+            ForceField::FixtureCurve { .. } => "fixture_curve",
+        }
+    }
+
+    /// A fixture's release force (N), if it has one.
+    pub fn release(&self) -> Option<f64> {
+        match *self {
+            ForceField::FixtureLine { release, .. }
+            | ForceField::FixturePlane { release, .. }
+            | ForceField::FixtureCurve { release, .. } => release,
+            _ => None,
         }
     }
 
@@ -66,13 +123,22 @@ impl ForceField {
             | ForceField::SnapLine { stiffness, damping, .. }
             | ForceField::Spring { stiffness, damping, .. }
             | ForceField::FixtureLine { stiffness, damping, .. }
-            | ForceField::FixturePlane { stiffness, damping, .. } => (stiffness, damping),
+            | ForceField::FixturePlane { stiffness, damping, .. }
+            | ForceField::FixtureCurve { stiffness, damping, .. } => (stiffness, damping),
         }
     }
 
-    /// The force on the hand at x moving at v.
+    /// The force on the hand at x moving at v, a releasing fixture as held this tick (its
+    /// state, kept from tick to tick, is `force_held`'s).
     #[inline]
     pub fn force(&self, x: V3, v: V3) -> V3 {
+        self.force_held(x, v, &mut Hold::default())
+    }
+
+    /// The force on the hand at x moving at v, with a releasing fixture's hold, which it
+    /// updates (other fields ignore it).
+    #[inline]
+    pub fn force_held(&self, x: V3, v: V3, hold: &mut Hold) -> V3 {
         match *self {
             ForceField::Viscosity { damping } => scale(v, -damping),
             ForceField::Magnet { point, radius, stiffness, damping } => {
@@ -94,13 +160,28 @@ impl ForceField {
                 axpy(pull, -damping, perp(v, direction))
             }
             ForceField::Spring { anchor, stiffness, damping } => axpy(scale(sub(anchor, x), stiffness), -damping, v),
-            ForceField::FixtureLine { point, direction, stiffness, damping } => {
-                axpy(scale(perp(sub(point, x), direction), stiffness), -damping, perp(v, direction))
+            ForceField::FixtureLine { point, direction, stiffness, damping, release } => {
+                fixture(perp(sub(point, x), direction), perp(v, direction), stiffness, damping, release, hold)
             }
-            ForceField::FixturePlane { point, normal, stiffness, damping } => {
-                let e = dot(sub(point, x), normal);
-                scale(normal, stiffness * e - damping * dot(v, normal))
+            ForceField::FixturePlane { point, normal, stiffness, damping, release } => {
+                let e = scale(normal, dot(sub(point, x), normal));
+                fixture(e, scale(normal, dot(v, normal)), stiffness, damping, release, hold)
+            }
+            ForceField::FixtureCurve { ref curve, stiffness, damping, release } => {
+                let n = curve.nearest(x);
+                fixture(sub(n.point, x), perp(v, n.tangent), stiffness, damping, release, hold)
             }
         }
     }
+}
+
+/// A fixture's force: spring k·e toward it (e, m), damper on the velocity across it (m/s),
+/// both off while released.
+#[inline]
+fn fixture(e: V3, v_across: V3, k: f64, b: f64, release: Option<f64>, hold: &mut Hold) -> V3 {
+    let share = held(hold, norm(e), k, release);
+    if hold.released {
+        return [0.0; 3];
+    }
+    axpy(scale(e, k * share), -b, v_across)
 }

@@ -14,12 +14,13 @@
 //!
 //! Modules: `geometry` (shapes, continuous collision), `proxy` (the god-object), `contact`
 //! (friction, texture, damping per object), `texture`, `ice` (and `feedforward`, its torque
-//! from the model's inverse dynamics), `fields`, `passivity`,
+//! from the model's inverse dynamics), `fields` (and `curve`, a curve fixture's), `passivity`,
 //! `scene` / `scene_file` (types, TOML), `shipped` (the scenes a session names), `state`.
 
 pub mod bvh;
 pub mod contact;
 pub mod cost;
+pub mod curve;
 pub mod drawing;
 pub mod error;
 pub mod feedforward;
@@ -35,16 +36,17 @@ pub mod state;
 pub mod texture;
 pub mod vec3;
 
+pub use curve::Curve;
 pub use drawing::drawing;
 pub use error::SceneError;
 pub use feedforward::feedforward_torque;
-pub use fields::ForceField;
+pub use fields::{ForceField, Hold};
 pub use geometry::{Cuboid, Mesh, Plane, Shape, Sphere};
 pub use ice::{DesiredMotion, Ice, IcePhase};
 pub use passivity::{PassivityPolicy, PassivityReport};
 pub use scene::{Friction, Object, Scene};
 pub use shipped::{scene_names, FieldParams};
-pub use state::{ObjectState, SceneState};
+pub use state::{ObjectState, SceneState, MAX_RELEASING};
 pub use texture::Texture;
 
 use vec3::V3;
@@ -105,8 +107,16 @@ pub fn render(scene: &Scene, state: &mut SceneState, x: V3, v: V3, t: f64) -> Re
             out.desired = c.desired;
         }
     }
+    // The releasing fixtures' holds, in field order (the scene has at most MAX_RELEASING).
+    let mut slot = 0;
     for field in scene.fields() {
-        f = vec3::add(f, field.force(x, v));
+        let force = if field.release().is_some() {
+            slot += 1;
+            field.force_held(x, v, &mut state.holds[slot - 1])
+        } else {
+            field.force(x, v)
+        };
+        f = vec3::add(f, force);
     }
     out.force = f;
     out

@@ -5,10 +5,12 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use super::curve::{CurveError, MAX_SEGMENTS, MIN_SEGMENT, SPLINE_STEP};
 use super::error::{field_item, num, object_item, vec3, SceneError};
 use super::fields::ForceField;
 use super::geometry::{Cuboid, Mesh, MeshError, Plane, Shape, Sphere};
 use super::ice::{Ice, MAX_ACCELERATION, MAX_SLIDE, MIN_DURATION, MIN_TANGENTIAL, PEAK_ACCELERATION};
+use super::state::MAX_RELEASING;
 use super::texture::Texture;
 use super::vec3::{norm, perp, unit, V3};
 
@@ -119,6 +121,49 @@ pub(crate) fn mesh_error(e: &MeshError, triangles: &[[u32; 3]], vertices: usize,
     }
 }
 
+/// A curve construction error in the scene file's terms (`points_mm`, `spline`).
+pub fn curve_error(e: &CurveError, item: Option<String>) -> SceneError {
+    let mm = |p: V3| vec3(p.map(|x| x / MM));
+    match *e {
+        CurveError::TooFewPoints { points } => SceneError::new(
+            item,
+            Some("points_mm"),
+            format!("points_mm has {points} point{}: a curve needs at least 2", if points == 1 { "" } else { "s" }),
+        ),
+        CurveError::NonFinite { index, point } => {
+            let key = format!("points_mm[{index}]");
+            SceneError::new(item, Some(&key), format!("{key} = {}: every coordinate must be a finite number", mm(point)))
+        }
+        CurveError::Repeated { index, point, gap } => {
+            let key = format!("points_mm[{index}]");
+            SceneError::new(
+                item,
+                Some(&key),
+                format!(
+                    "{key} = {} is {} mm from points_mm[{}]: consecutive points must be at least {} mm apart (a segment needs a direction)",
+                    mm(point),
+                    gap / MM,
+                    index - 1,
+                    MIN_SEGMENT / MM
+                ),
+            )
+        }
+        CurveError::TooManySegments { points, segments, spline: true } => SceneError::new(
+            item,
+            Some("spline"),
+            format!(
+                "spline = true: the spline through {points} points samples to {segments} segments of at most {} mm, over {MAX_SEGMENTS}: give a shorter curve",
+                SPLINE_STEP / MM
+            ),
+        ),
+        CurveError::TooManySegments { points, segments, spline: false } => SceneError::new(
+            item,
+            Some("points_mm"),
+            format!("points_mm has {points} points, {segments} segments: over {MAX_SEGMENTS}, give fewer"),
+        ),
+    }
+}
+
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 
 /// A validated scene.
@@ -149,6 +194,7 @@ impl Scene {
         for (i, f) in fields.iter_mut().enumerate() {
             check_field(i, f)?;
         }
+        check_releasing(&fields)?;
         let waits_at_start = !objects.is_empty() && fields.iter().all(|f| f.stiffness_damping().0 == 0.0);
         Ok(Scene {
             id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
@@ -375,10 +421,31 @@ fn check_field(i: usize, f: &mut ForceField) -> Result<(), SceneError> {
             finite_point(it, "point_mm", *point)?;
             *normal = direction(it, "normal", *normal)?;
         }
+        // Checked when built (`Curve::new`).
+        ForceField::FixtureCurve { .. } => {}
     }
     if !matches!(f, ForceField::Viscosity { .. }) {
         positive(it, "stiffness_n_per_m", k, 1.0)?;
     }
     non_negative(it, "damping_n_s_per_m", b, 1.0)?;
+    if let Some(r) = f.release() {
+        positive(it, "release_force_n", r, 1.0)?;
+    }
     Ok(())
+}
+
+/// At most `MAX_RELEASING` fixtures with a release force (their holds are inline).
+fn check_releasing(fields: &[ForceField]) -> Result<(), SceneError> {
+    let over = fields.iter().enumerate().filter(|(_, f)| f.release().is_some()).nth(MAX_RELEASING);
+    match over {
+        None => Ok(()),
+        Some((i, f)) => Err(SceneError::new(
+            field_item(i, f.kind()),
+            Some("release_force_n"),
+            format!(
+                "release_force_n = {}: a scene takes at most {MAX_RELEASING} fixtures with a release force",
+                num(f.release().unwrap_or(0.0))
+            ),
+        )),
+    }
 }

@@ -6,11 +6,12 @@
 use serde::de::DeserializeOwned;
 use serde::Deserialize;
 
+use super::curve::Curve;
 use super::error::{field_item, object_item, SceneError};
 use super::fields::ForceField;
 use super::geometry::{Cuboid, Mesh, Plane, Shape, Sphere};
 use super::ice::Ice;
-use super::scene::{mesh_error, Friction, Object, Scene};
+use super::scene::{curve_error, mesh_error, Friction, Object, Scene};
 use super::texture::Texture;
 use super::vec3::V3;
 
@@ -21,7 +22,7 @@ use rcube_model::units::MM;
 
 const TOP_KEYS: [&str; 5] = ["format_version", "name", "description", "object", "field"];
 const OBJECT_TYPES: [&str; 4] = ["plane", "box", "sphere", "mesh"];
-const FIELD_TYPES: [&str; 6] = ["viscosity", "magnet", "snap_line", "spring", "fixture_line", "fixture_plane"];
+const FIELD_TYPES: [&str; 7] = ["viscosity", "magnet", "snap_line", "spring", "fixture_line", "fixture_plane", "fixture_curve"];
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -105,8 +106,21 @@ field_table!(RawViscosity { damping_n_s_per_m: f64 });
 field_table!(RawMagnet { point_mm: V3, radius_mm: f64, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
 field_table!(RawSnapLine { point_mm: V3, direction: V3, radius_mm: f64, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
 field_table!(RawSpring { anchor_mm: V3, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
-field_table!(RawFixtureLine { point_mm: V3, direction: V3, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
-field_table!(RawFixturePlane { point_mm: V3, normal: V3, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
+field_table!(RawFixtureLine {
+    point_mm: V3,
+    direction: V3,
+    stiffness_n_per_m: f64,
+    damping_n_s_per_m: f64,
+    release_force_n: f64
+});
+field_table!(RawFixturePlane { point_mm: V3, normal: V3, stiffness_n_per_m: f64, damping_n_s_per_m: f64, release_force_n: f64 });
+field_table!(RawFixtureCurve {
+    points_mm: Vec<V3>,
+    spline: bool,
+    stiffness_n_per_m: f64,
+    damping_n_s_per_m: f64,
+    release_force_n: f64,
+});
 
 fn mm3(v: V3) -> V3 {
     v.map(|x| x * MM)
@@ -263,15 +277,27 @@ fn field_from(index: usize, table: &toml::Table) -> Result<ForceField, SceneErro
                 direction: need(it, &r.direction, "direction")?,
                 stiffness: need(it, &r.stiffness_n_per_m, "stiffness_n_per_m")?,
                 damping: b(r.damping_n_s_per_m),
+                release: r.release_force_n,
             }
         }
-        _ => {
+        "fixture_plane" => {
             let r: RawFixturePlane = table_as(it, table)?;
             ForceField::FixturePlane {
                 point: mm3(need(it, &r.point_mm, "point_mm")?),
                 normal: need(it, &r.normal, "normal")?,
                 stiffness: need(it, &r.stiffness_n_per_m, "stiffness_n_per_m")?,
                 damping: b(r.damping_n_s_per_m),
+                release: r.release_force_n,
+            }
+        }
+        _ => {
+            let r: RawFixtureCurve = table_as(it, table)?;
+            let points = need(it, &r.points_mm, "points_mm")?.into_iter().map(mm3).collect();
+            ForceField::FixtureCurve {
+                curve: Curve::new(points, r.spline.unwrap_or(false)).map_err(|e| curve_error(&e, item.clone()))?,
+                stiffness: need(it, &r.stiffness_n_per_m, "stiffness_n_per_m")?,
+                damping: b(r.damping_n_s_per_m),
+                release: r.release_force_n,
             }
         }
     })

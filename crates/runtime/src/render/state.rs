@@ -1,7 +1,9 @@
 //! The per-tick working state of a scene: each object's proxy, contact and friction state
-//! and ice phase. Sized once (`SceneState::new`, `with_capacity`): rendering a tick does not
+//! and ice phase, and each releasing fixture's hold. Sized once (`SceneState::new`,
+//! `with_capacity`; the holds are inline, `MAX_RELEASING` of them): rendering a tick does not
 //! allocate. Binding to another scene resets it, without allocating within the capacity.
 
+use super::fields::Hold;
 use super::ice::IceState;
 use super::scene::Scene;
 use super::vec3::V3;
@@ -36,11 +38,17 @@ impl ObjectState {
     }
 }
 
+/// The most fixtures with a release force a scene may have: their holds are kept inline, so
+/// that a state sized for a scene's objects takes any scene's fixtures.
+pub const MAX_RELEASING: usize = 32;
+
 /// The working state for rendering one scene at a time.
 #[derive(Clone, Debug, Default)]
 pub struct SceneState {
     scene: u64,
     pub(crate) objects: Vec<ObjectState>,
+    /// The releasing fixtures' holds, in the order of the scene's fields.
+    pub(crate) holds: [Hold; MAX_RELEASING],
 }
 
 impl SceneState {
@@ -53,19 +61,21 @@ impl SceneState {
 
     /// A state that can take any scene of up to `objects` objects without allocating.
     pub fn with_capacity(objects: usize) -> SceneState {
-        SceneState { scene: 0, objects: Vec::with_capacity(objects) }
+        SceneState { scene: 0, objects: Vec::with_capacity(objects), holds: Default::default() }
     }
 
     pub fn capacity(&self) -> usize {
         self.objects.capacity()
     }
 
-    /// Forget every proxy, contact and ice phase: the next tick starts the scene afresh
-    /// (each proxy at the handle; an object the handle is inside is felt once it has left).
+    /// Forget every proxy, contact and ice phase, and every fixture's release: the next tick
+    /// starts the scene afresh (each proxy at the handle; an object the handle is inside is
+    /// felt once it has left; every fixture holds).
     pub fn reset(&mut self) {
         for o in &mut self.objects {
             *o = ObjectState::default();
         }
+        self.holds = Default::default();
     }
 
     /// Reset for `scene`; false if it has more objects than the capacity (then this
@@ -75,6 +85,7 @@ impl SceneState {
         let fits = n <= self.objects.capacity();
         self.objects.clear();
         self.objects.resize(n, ObjectState::default());
+        self.holds = Default::default();
         self.scene = scene.id();
         fits
     }
@@ -86,5 +97,14 @@ impl SceneState {
 
     pub fn object(&self, i: usize) -> Option<&ObjectState> {
         self.objects.get(i)
+    }
+
+    /// Whether field `i` of `scene` (a fixture with a release force) is released now; None for
+    /// another field.
+    pub fn released(&self, scene: &Scene, i: usize) -> Option<bool> {
+        let fields = scene.fields();
+        fields.get(i)?.release()?;
+        let slot = fields[..i].iter().filter(|f| f.release().is_some()).count();
+        Some(self.holds[slot].released())
     }
 }
