@@ -1,7 +1,8 @@
 //! Rendering a scene of 10 objects (planes with friction, texture and ice, boxes, a thin
 //! plate, spheres, an octahedron and an icosahedron mesh) and 3 fields, per tick: along a
 //! device path that touches, slides over and leaves them in turn, and in the worst case, with
-//! all ten touched at once.
+//! all ten touched at once; and curve fixtures: a spline, the longest polyline, and the
+//! nearest-point search's worst case (the hand at the centre of a circle).
 //! Goal: ≤ 2 µs p99 added to a tick.
 //!
 //!   cargo bench -p rcube-runtime --bench render
@@ -18,6 +19,7 @@ use rcube_runtime::render::vec3::{scale, V3};
 mod shapes;
 use shapes::{bumpy_sphere, icosahedron, mm, octahedron};
 
+use rcube_runtime::render::curve::{Curve, MAX_SEGMENTS};
 use rcube_runtime::render::{render, ForceField, Ice, Object, Scene, SceneState, Texture};
 
 const T: f64 = 1e-4;
@@ -40,7 +42,7 @@ fn ten_objects() -> Scene {
     let fields = vec![
         ForceField::Viscosity { damping: 0.05 },
         ForceField::Magnet { point: mm([0.0, 0.0, 5.0]), radius: 0.01, stiffness: 100.0, damping: 0.02 },
-        ForceField::FixturePlane { point: [0.0; 3], normal: [0.0, 1.0, 0.0], stiffness: 10.0, damping: 0.0 },
+        ForceField::FixturePlane { point: [0.0; 3], normal: [0.0, 1.0, 0.0], stiffness: 10.0, damping: 0.0, release: None },
     ];
     Scene::new("bench", "10 objects, 3 fields", objects, fields).unwrap()
 }
@@ -65,9 +67,40 @@ fn ten_in_contact() -> Scene {
     let fields = vec![
         ForceField::Viscosity { damping: 0.05 },
         ForceField::Magnet { point: [0.0; 3], radius: 0.01, stiffness: 100.0, damping: 0.02 },
-        ForceField::FixturePlane { point: [0.0; 3], normal: [0.0, 1.0, 0.0], stiffness: 10.0, damping: 0.0 },
+        ForceField::FixturePlane { point: [0.0; 3], normal: [0.0, 1.0, 0.0], stiffness: 10.0, damping: 0.0, release: None },
     ];
     Scene::new("bench, all in contact", "", objects, fields).unwrap()
+}
+
+/// A curve fixture with a release force: `points` (mm), a spline or a polyline.
+fn curve_fixture(points: Vec<V3>, spline: bool) -> Scene {
+    let curve = Curve::new(points.into_iter().map(mm).collect(), spline).unwrap();
+    let field = ForceField::FixtureCurve { curve, stiffness: 300.0, damping: 0.5, release: Some(3.0) };
+    Scene::new("curve", "", vec![], vec![field]).unwrap()
+}
+
+/// A wavy spline across the workspace through 9 points.
+fn spline_fixture() -> Scene {
+    curve_fixture(
+        (0..9).map(|i| i as f64).map(|i| [-28.0 + 7.0 * i, 12.0 * (1.3 * i).sin(), -10.0 + 6.0 * (0.7 * i).cos()]).collect(),
+        true,
+    )
+}
+
+/// The most segments a curve may have: a 4096-segment helix of 25 mm radius, 4 turns.
+fn helix_fixture() -> Scene {
+    let a = |i: usize| i as f64 * 8.0 * std::f64::consts::PI / MAX_SEGMENTS as f64;
+    curve_fixture((0..=MAX_SEGMENTS).map(|i| [25.0 * a(i).cos(), 25.0 * a(i).sin(), -20.0 + 40.0 * a(i) / 25.0]).collect(), false)
+}
+
+/// The pruning's worst case: a 4096-segment circle about the hand, every segment as near.
+fn circle_fixture() -> Scene {
+    let a = |i: usize| i as f64 * 2.0 * std::f64::consts::PI / MAX_SEGMENTS as f64;
+    curve_fixture((0..=MAX_SEGMENTS).map(|i| [25.0 * a(i).cos(), 25.0 * a(i).sin(), 0.0]).collect(), false)
+}
+
+fn at_centre(t: f64) -> V3 {
+    [1e-4 * (t * 10.0).sin(), 0.0, 0.0]
 }
 
 fn lissajous(t: f64) -> V3 {
@@ -149,6 +182,9 @@ fn bench(c: &mut Criterion) {
     let cases = [
         ("render, 10 objects + 3 fields, Lissajous path", ten_objects(), inputs(lissajous)),
         ("render, 10 objects all in contact + 3 fields", ten_in_contact(), inputs(circling)),
+        ("render, spline fixture (9 points), Lissajous path", spline_fixture(), inputs(lissajous)),
+        ("render, 4096-segment helix fixture, Lissajous path", helix_fixture(), inputs(lissajous)),
+        ("render, 4096-segment circle fixture, hand at its centre", circle_fixture(), inputs(at_centre)),
     ];
     for (name, scene, inputs) in &cases {
         let mut state = SceneState::new(scene);

@@ -435,3 +435,20 @@ fn bad_curve_fixtures_and_release_forces_give_clear_errors() {
     let e = rcube_runtime::render::scene::curve_error(&e, None).to_string();
     assert_eq!(e, "scene: points_mm: points_mm has 1 point: a curve needs at least 2");
 }
+
+#[test]
+fn a_curve_counts_its_segments_in_the_tick_budget() {
+    use rcube_runtime::render::cost::{check_budget, tick_cost, SEGMENT};
+    let circle = |n: usize| -> Vec<V3> {
+        (0..=n).map(|i| i as f64 * 2.0 * std::f64::consts::PI / n as f64).map(|a| [25.0 * a.cos(), 25.0 * a.sin(), 0.0]).collect()
+    };
+    let one = scene(vec![curve(&circle(MAX_SEGMENTS), false, 100.0, 0.0, None)]);
+    let empty = scene(vec![]);
+    assert!((tick_cost(&one) - tick_cost(&empty) - 50e-9 - SEGMENT * MAX_SEGMENTS as f64).abs() < 1e-12);
+    // The longest curve fits at 10 kHz; two do not, and the message says the rate they fit at.
+    assert!(check_budget(&one, 10_000.0).is_ok());
+    let two =
+        scene(vec![curve(&circle(MAX_SEGMENTS), false, 100.0, 0.0, None), curve(&circle(MAX_SEGMENTS), false, 100.0, 0.0, None)]);
+    let e = check_budget(&two, 10_000.0).unwrap_err();
+    assert!(e.contains("over the budget of 30.00 µs at 10000 Hz"), "{e}");
+}

@@ -8,8 +8,11 @@
 //! (5000 spheres took 260 µs a tick), a mesh's segment query through its hierarchy about
 //! 0.6 µs plus 10 ns for each triangle it visits (counted at load on sampled segments: a mesh
 //! of overlapping triangles defeats the hierarchy), and the contact work of the objects
-//! touched at once about 2 µs (ten objects in contact with three fields, p99).
+//! touched at once about 2 µs (ten objects in contact with three fields, p99). A curve
+//! fixture's search costs about 4 ns a segment in its worst case (every segment visited: the
+//! hand at the centre of a 4096-segment circle took 14.7 µs), counted in full.
 
+use super::fields::ForceField;
 use super::geometry::Shape;
 use super::scene::Scene;
 
@@ -20,6 +23,8 @@ pub const FIELD: f64 = 50e-9;
 pub const MESH_QUERY: f64 = 0.6e-6;
 pub const TRIANGLE: f64 = 10e-9;
 pub const CONTACT: f64 = 2e-6;
+/// Per segment of a curve fixture (s).
+pub const SEGMENT: f64 = 4e-9;
 /// The share of the period a scene may take: the rest is the tick's sensing, kinematics,
 /// safety and the device's exchange, and room for the host's jitter.
 pub const BUDGET_SHARE: f64 = 0.3;
@@ -37,7 +42,15 @@ pub fn tick_cost(scene: &Scene) -> f64 {
         })
         .sum();
     let contact = if scene.objects().is_empty() { 0.0 } else { CONTACT };
-    OBJECT * scene.objects().len() as f64 + FIELD * scene.fields().len() as f64 + meshes + contact
+    let curves: f64 = scene
+        .fields()
+        .iter()
+        .filter_map(|f| match f {
+            ForceField::FixtureCurve { curve, .. } => Some(SEGMENT * curve.segments() as f64),
+            _ => None,
+        })
+        .sum();
+    OBJECT * scene.objects().len() as f64 + FIELD * scene.fields().len() as f64 + meshes + contact + curves
 }
 
 /// Within the budget at `rate_hz`, or what is wrong and what would fit.
