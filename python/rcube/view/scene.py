@@ -80,6 +80,12 @@ class SceneDrawing:
                 self.nodes.append(s.add_label(f"{name}/label", what, position=at, font_screen_scale=0.7))
         for k, f in enumerate(drawing.get("fields", [])):
             name = f"{self.root}/field{k}_{f['type']}"
+            if f["type"] == "fixture_curve":
+                # The polyline it follows (a spline's samples), as the line fixture's line.
+                v = c + np.asarray(f["points"], dtype=float)
+                self.nodes.append(s.add_line_segments(f"{name}/curve", np.stack([v[:-1], v[1:]], axis=1).astype(np.float32),
+                                                      colors=FIELD_COLOUR, thickness=2.0, thickness_units="screen"))
+                continue
             if "point" not in f:
                 continue
             p = c + np.asarray(f["point"])
