@@ -227,7 +227,7 @@ fn every_fixture_lets_go_past_its_release_force_and_takes_hold_again_within_the_
         // At 8 mm (where the pull has fallen to zero), or the next tick if rounding puts 8 mm a
         // hair short.
         let released_at = released_at.expect("released");
-        assert!(released_at >= 8.0 * MM - 1e-9 && released_at <= 8.05 * MM + 1e-9, "{kind}: released at {} mm", released_at / MM);
+        assert!((8.0 * MM - 1e-9..=8.05 * MM + 1e-9).contains(&released_at), "{kind}: released at {} mm", released_at / MM);
         let (at, pull) = captured_at.expect("captured again");
         assert!(at <= 2.0 * MM + 1e-9 && at > 1.9 * MM, "{kind}: captured at {} mm", at / MM);
         assert!((pull - k * at).abs() < 1e-9, "{kind}: {pull} N on capture");
