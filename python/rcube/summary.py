@@ -63,7 +63,20 @@ def summarize(dev: Device) -> dict:
         "sample_motion_max_torque_nm": float(np.abs(tau[km])),
         "sample_motion_max_motor": int(km[1]) + 1,
         "sample_motion_peak_torque_nm_per_motor": np.abs(tau).max(axis=0).tolist(),
+        "stiffness": stiffness_bounds(dev),
     }
+
+
+def stiffness_bounds(dev: Device, rate: float = 10_000.0) -> dict:
+    """The wall stiffness the device renders at `rate` with no virtual damping (N/m): the analytic
+    passivity bound 2 (b − |B| g)/T, and the measured Z-width's bound when `rcube zwidth` has
+    cached the device file's map (else None, with the command to run)."""
+    from . import zwidth
+
+    z = zwidth.cached(dev)
+    return {"rate_hz": rate, "analytic_n_per_m": zwidth.analytic(dev, rate, 0.0),
+            "measured_n_per_m": zwidth.bound_at(z, rate, 0.0) if z else None,
+            "measured": "the cached Z-width map (rcube zwidth)" if z else "not measured: run rcube zwidth"}
 
 
 def format_summary(s: dict) -> str:
@@ -84,4 +97,8 @@ def format_summary(s: dict) -> str:
         f"(motor {s['sample_motion_max_motor']}); "
         f"per motor ({', '.join(f'{x:.4f}' for x in s['sample_motion_peak_torque_nm_per_motor'])}) N·m",
     ]
+    st = s["stiffness"]
+    a = "–" if st["analytic_n_per_m"] is None else f"{st['analytic_n_per_m']:.0f} N/m"
+    m = st["measured"] if st["measured_n_per_m"] is None else f"{st['measured_n_per_m']:.0f} N/m (measured Z-width)"
+    lines.append(f"wall stiffness    at {st['rate_hz'] / 1000:g} kHz, B = 0: passive below {a} (analytic); stable up to {m}")
     return "\n".join(lines)

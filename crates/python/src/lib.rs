@@ -9,6 +9,7 @@ mod live;
 mod session;
 mod teleop;
 mod velocity;
+mod zwidth;
 
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -34,6 +35,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(velocity::estimate_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(velocity::velocity_response, m)?)?;
     m.add("VELOCITY", velocity::methods(m.py())?)?;
+    m.add_function(wrap_pyfunction!(zwidth::zwidth_bisect, m)?)?;
+    m.add_function(wrap_pyfunction!(zwidth::passivity_bound, m)?)?;
+    m.add("ZWIDTH", zwidth::constants(m.py())?)?;
     m.add("SERVICE", live::service_schema())?;
     m.add("SCHEMA", session::schema())?;
     m.add("TELEOP", teleop::defaults())?;

@@ -23,6 +23,7 @@ pub mod telemetry;
 pub mod teleop;
 pub mod twin;
 pub mod velocity;
+pub mod zwidth;
 
 pub use clock::Clock;
 pub use config::{Backend, ScheduleEntry, SessionConfig};

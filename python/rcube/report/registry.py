@@ -24,8 +24,10 @@ from . import (
     stiffness,
     teleop,
     transparency,
+    velocity,
     workspace,
     worst_case,
+    zwidth,
 )
 from .common import NullProgress, Progress, grid
 from .section import Key, KeyGroup, Section
@@ -42,6 +44,8 @@ SECTIONS: tuple[Section, ...] = (
     capability.SECTION,
     balancing.SECTION,
     stiffness.SECTION,
+    velocity.SECTION,
+    zwidth.SECTION,
     session.SECTION,        # with --session only
     teleop.SECTION,         # with --session of a teleoperation only
 )
