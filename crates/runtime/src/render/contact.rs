@@ -10,6 +10,7 @@
 
 use super::geometry::{LocalBox, Shape};
 use super::ice::DesiredMotion;
+use super::motion::Motion;
 use super::proxy::walk;
 use super::scene::{Friction, Object};
 use super::state::ObjectState;
@@ -80,10 +81,34 @@ fn height_at(obj: &Object, frame: &Option<Frame>, q: V3) -> Height {
 }
 
 /// Render object `index` for the device point x moving at v at time t.
+#[inline]
 pub fn render_object(obj: &Object, index: usize, st: &mut ObjectState, x: V3, v: V3, t: f64) -> Contact {
+    match &obj.motion {
+        None => render_at_rest(obj, index, st, x, v, t),
+        Some(m) => render_moving(obj, m, index, st, x, v, t),
+    }
+}
+
+/// A moving object, rendered in its rest frame: the device point seen from the object (the
+/// walk from the proxy carried with the surface to it is the handle's path relative to the
+/// surface), its velocity relative to the surface point there (for the damping and the
+/// friction's direction), and the contact turned back into W.
+fn render_moving(obj: &Object, m: &Motion, index: usize, st: &mut ObjectState, x: V3, v: V3, t: f64) -> Contact {
+    st.motion.advance(&m.path, t);
+    let pose = st.motion.pose;
+    let v_rel = sub(v, st.motion.velocity_at(m.pivot, x));
+    let mut c = render_at_rest(obj, index, st, pose.to_rest(m.pivot, x), pose.vec_to_rest(v_rel), t);
+    c.force = pose.vec_to_world(c.force);
+    c.proxy = pose.to_world(m.pivot, c.proxy);
+    c.normal = pose.vec_to_world(c.normal);
+    c
+}
+
+/// An object where the scene defines it (or a moving one in its rest frame).
+fn render_at_rest(obj: &Object, index: usize, st: &mut ObjectState, x: V3, v: V3, t: f64) -> Contact {
     let mut out = Contact { proxy: x, ..Contact::default() };
     if !st.ready {
-        *st = ObjectState { ready: true, proxy: x, ..ObjectState::default() };
+        *st = ObjectState { ready: true, proxy: x, motion: st.motion, ..ObjectState::default() };
         return out;
     }
     let drives = obj.ice.is_some() && st.ice.drives();

@@ -9,6 +9,7 @@ use super::error::{field_item, num, object_item, vec3, SceneError};
 use super::fields::ForceField;
 use super::geometry::{Cuboid, Mesh, MeshError, Plane, Shape, Sphere};
 use super::ice::{Ice, MAX_ACCELERATION, MAX_SLIDE, MIN_DURATION, MIN_TANGENTIAL, PEAK_ACCELERATION};
+use super::motion::{Motion, Path, MAX_ANGULAR, MAX_OFFSET, MAX_SPEED};
 use super::texture::Texture;
 use super::vec3::{norm, perp, unit, V3};
 
@@ -39,11 +40,15 @@ pub struct Object {
     pub texture: Option<Texture>,
     /// Plane and box only.
     pub ice: Option<Ice>,
+    /// How it moves; None: it stays where it was defined (and costs a tick nothing more).
+    pub motion: Option<Motion>,
+    /// What the live session's `move_object` may call it.
+    pub name: Option<String>,
 }
 
 impl Object {
     pub fn new(shape: Shape, stiffness: f64) -> Object {
-        Object { shape, stiffness, damping: 0.0, friction: Friction::NONE, texture: None, ice: None }
+        Object { shape, stiffness, damping: 0.0, friction: Friction::NONE, texture: None, ice: None, motion: None, name: None }
     }
 
     /// A plane through `point` (m) facing `normal` (any length).
@@ -88,6 +93,38 @@ impl Object {
     pub fn with_ice(mut self, ice: Ice) -> Object {
         self.ice = Some(ice);
         self
+    }
+
+    /// Moving along `path`, turning about the shape's pivot (`Object::pivot`).
+    pub fn with_motion(mut self, path: Path) -> Object {
+        self.motion = Some(Motion { path, pivot: self.pivot() });
+        self
+    }
+
+    /// Driven by the application's pose updates, up to the fastest any object may move.
+    pub fn driven(self) -> Object {
+        self.with_motion(Path::Driven { max_speed: MAX_SPEED, max_angular: MAX_ANGULAR })
+    }
+
+    pub fn with_name(mut self, name: impl Into<String>) -> Object {
+        self.name = Some(name.into());
+        self
+    }
+
+    /// The point a motion turns the object about: the plane's point, the centre of a box or
+    /// sphere, the centre of a mesh's bounding sphere (W, m).
+    pub fn pivot(&self) -> V3 {
+        match &self.shape {
+            Shape::Plane(p) => p.point,
+            Shape::Box(b) => b.center,
+            Shape::Sphere(s) => s.center,
+            Shape::Mesh(m) => m.bound_center,
+        }
+    }
+
+    /// Whether the application may move it (`SceneState::drive`).
+    pub fn is_driven(&self) -> bool {
+        matches!(self.motion, Some(Motion { path: Path::Driven { .. }, .. }))
     }
 
     pub fn kind(&self) -> &'static str {
@@ -146,6 +183,7 @@ impl Scene {
         for (i, o) in objects.iter_mut().enumerate() {
             check_object(i, o)?;
         }
+        check_names(&objects)?;
         for (i, f) in fields.iter_mut().enumerate() {
             check_field(i, f)?;
         }
@@ -348,7 +386,117 @@ fn check_object(i: usize, o: &mut Object) -> Result<(), SceneError> {
         positive(it, "ice.stiffness_n_per_m", ice.stiffness, 1.0)?;
         non_negative(it, "ice.damping_n_s_per_m", ice.damping, 1.0)?;
     }
+    let (pivot, ice) = (o.pivot(), o.ice.is_some());
+    if let Some(m) = &mut o.motion {
+        // The pivot follows the shape as validated (a normalised plane keeps its point).
+        m.pivot = pivot;
+        check_motion(it, &mut m.path, ice)?;
+    }
     Ok(())
+}
+
+fn check_motion(it: &Option<String>, path: &mut Path, ice: bool) -> Result<(), SceneError> {
+    if ice {
+        return Err(SceneError::new(
+            it.clone(),
+            Some("motion"),
+            "the ice slide drives the hand along a surface that stays put: give an object either ice or a motion",
+        ));
+    }
+    match path {
+        Path::Driven { max_speed, max_angular } => {
+            positive(it, "motion.max_speed_mm_s", *max_speed, MM)?;
+            positive(it, "motion.max_angular_deg_s", *max_angular, 1f64.to_radians())?;
+        }
+        Path::Periodic { amplitude, period, phase } => {
+            finite_point(it, "motion.amplitude_mm", *amplitude)?;
+            positive(it, "motion.period_s", *period, 1.0)?;
+            if !phase.is_finite() {
+                return Err(bad(it, "motion.phase_deg", num(phase.to_degrees()), "must be a finite number"));
+            }
+        }
+        Path::Keyframes { times, offsets, axis, angles, .. } => {
+            if times.is_empty() || offsets.len() != times.len() || angles.len() != times.len() {
+                return Err(SceneError::new(
+                    it.clone(),
+                    Some("motion.times_s"),
+                    format!(
+                        "{} times, {} offsets and {} angles: give one of each per keyframe, at least one",
+                        times.len(),
+                        offsets.len(),
+                        angles.len()
+                    ),
+                ));
+            }
+            if times[0] != 0.0 {
+                return Err(bad(it, "motion.times_s", num(times[0]), "the first keyframe is at 0 s"));
+            }
+            if let Some(k) = (1..times.len()).find(|&k| !(times[k] > times[k - 1] && times[k].is_finite())) {
+                return Err(bad(
+                    it,
+                    &format!("motion.times_s[{k}]"),
+                    num(times[k]),
+                    "each time must be finite and after the one before",
+                ));
+            }
+            if let Some(k) = offsets.iter().position(|o| !finite3(*o) || norm(*o) > MAX_OFFSET) {
+                return Err(bad(
+                    it,
+                    &format!("motion.offsets_mm[{k}]"),
+                    vec3(offsets[k].map(|x| x / MM)),
+                    &format!("must be finite and within {} mm of where the object is defined", MAX_OFFSET / MM),
+                ));
+            }
+            if let Some(k) = angles.iter().position(|a| !a.is_finite()) {
+                return Err(bad(it, &format!("motion.angles_deg[{k}]"), num(angles[k].to_degrees()), "must be a finite number"));
+            }
+            *axis = direction(it, "motion.axis", *axis)?;
+        }
+    }
+    let (v, w) = path.peak_speeds();
+    if v > MAX_SPEED {
+        return Err(SceneError::new(
+            it.clone(),
+            Some("motion"),
+            format!("moves at up to {:.0} mm/s: at most {:.0} mm/s", v / MM, MAX_SPEED / MM),
+        ));
+    }
+    if w > MAX_ANGULAR {
+        return Err(SceneError::new(
+            it.clone(),
+            Some("motion"),
+            format!("turns at up to {:.0} °/s: at most {:.0} °/s", w.to_degrees(), MAX_ANGULAR.to_degrees()),
+        ));
+    }
+    Ok(())
+}
+
+/// A name names one object.
+fn check_names(objects: &[Object]) -> Result<(), SceneError> {
+    for (i, o) in objects.iter().enumerate() {
+        let Some(name) = &o.name else { continue };
+        if name.is_empty() {
+            return Err(SceneError::new(object_item(i, o.kind()), Some("name"), "name = \"\": give a name, or none"));
+        }
+        if let Some(j) = objects[..i].iter().position(|p| p.name.as_ref() == Some(name)) {
+            return Err(SceneError::new(
+                object_item(i, o.kind()),
+                Some("name"),
+                format!("name = {name:?}: object {j} has that name already"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The index of the object `name` names: its name, or its index written as a number.
+impl Scene {
+    pub fn object_index(&self, name: &str) -> Option<usize> {
+        self.objects
+            .iter()
+            .position(|o| o.name.as_deref() == Some(name))
+            .or_else(|| name.parse::<usize>().ok().filter(|&i| i < self.objects.len()))
+    }
 }
 
 fn check_field(i: usize, f: &mut ForceField) -> Result<(), SceneError> {

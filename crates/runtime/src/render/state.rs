@@ -3,6 +3,7 @@
 //! allocate. Binding to another scene resets it, without allocating within the capacity.
 
 use super::ice::IceState;
+use super::motion::{MotionState, Path, PoseUpdate};
 use super::scene::Scene;
 use super::vec3::V3;
 
@@ -14,10 +15,13 @@ pub struct ObjectState {
     pub(crate) in_contact: bool,
     pub(crate) sliding: bool,
     pub(crate) ice: IceState,
+    /// A moving object's pose (its proxy is in its rest frame).
+    pub(crate) motion: MotionState,
 }
 
 impl ObjectState {
-    /// The proxy on the untextured surface (W, m); None before the first tick.
+    /// The proxy on the untextured surface (W, m; for a moving object, in its rest frame:
+    /// where the scene defines it); None before the first tick.
     pub fn proxy(&self) -> Option<V3> {
         self.ready.then_some(self.proxy)
     }
@@ -33,6 +37,11 @@ impl ObjectState {
 
     pub fn ice(&self) -> &IceState {
         &self.ice
+    }
+
+    /// Its pose and the velocities of its motion (at rest for an object that does not move).
+    pub fn motion(&self) -> &MotionState {
+        &self.motion
     }
 }
 
@@ -86,5 +95,25 @@ impl SceneState {
 
     pub fn object(&self, i: usize) -> Option<&ObjectState> {
         self.objects.get(i)
+    }
+
+    /// A pose update for driven object i of `scene`, arrived at t (s): the object moves toward
+    /// it from the next tick. False (and nothing changes) for another scene than the one this
+    /// state is bound to, an object not driven or not there, or a time that is not finite.
+    pub fn drive(&mut self, scene: &Scene, i: usize, update: &PoseUpdate, t: f64) -> bool {
+        let max_speed = match scene.objects().get(i).and_then(|o| o.motion.as_ref()).map(|m| &m.path) {
+            Some(Path::Driven { max_speed, .. }) => *max_speed,
+            _ => return false,
+        };
+        if self.scene != scene.id() || !t.is_finite() || !update.is_sane(max_speed) {
+            return false;
+        }
+        match self.objects.get_mut(i) {
+            Some(o) => {
+                o.motion.drive(update, t);
+                true
+            }
+            None => false,
+        }
     }
 }

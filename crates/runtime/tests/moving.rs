@@ -1,0 +1,438 @@
+//! Moving objects, rendered directly at 10 kHz (no servo loop): no tunnelling of walls, boxes
+//! and spheres passing through the handle at up to 2 m/s with pose updates 10 ms apart, the
+//! energy a moving wall gives a free mass (against the elastic collision's 2 m u²) and a held
+//! handle (½ k d²), friction and damping on the velocity relative to a moving surface, the
+//! interpolation between an application's updates, the speed limit on implausible jumps,
+//! refusal of bad updates, allocation-free ticks, and motions from scene files.
+
+use std::f64::consts::PI;
+
+use rcube_runtime::render::motion::{q_axis_angle, Path, PoseUpdate, MAX_SPEED};
+use rcube_runtime::render::vec3::{axpy, dot, norm, scale, sub, V3};
+use rcube_runtime::render::{render, Object, Rendered, Scene, SceneState};
+
+mod alloc_counter;
+mod shapes;
+use alloc_counter::counted;
+use shapes::mm;
+
+/// The servo period at 10 kHz (s), and an application's update interval (s).
+const T: f64 = 1e-4;
+const APP: f64 = 0.01;
+
+fn scene(objects: Vec<Object>) -> Scene {
+    Scene::new("test", "", objects, Vec::new()).expect("a valid test scene")
+}
+
+fn update(offset: V3) -> PoseUpdate {
+    PoseUpdate::checked(offset, None, None, MAX_SPEED).expect("a sane update")
+}
+
+/// A constant-speed path for a scripted object: from offset 0 at u (m/s) for `secs` (s).
+fn glide(u: V3, secs: f64) -> Path {
+    Path::Keyframes {
+        times: vec![0.0, secs],
+        offsets: vec![[0.0; 3], scale(u, secs)],
+        axis: [0.0, 0.0, 1.0],
+        angles: vec![0.0, 0.0],
+        repeat: false,
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// No tunnelling
+
+/// An object made at a centre (m).
+type Make<'a> = dyn Fn(V3) -> Object + 'a;
+
+/// The handle held still at the origin while object 0 (made where it starts, `start`, m),
+/// driven by an application at 100 Hz, passes through it at `speed` (m/s) along `dir`,
+/// turning by `turn` (rad about z) over the pass. `check` sees every tick's result with the
+/// proxy in the object's rest frame relative to `start`.
+fn pass_through(obj: impl Fn(V3) -> Object, start: V3, dir: V3, speed: f64, turn: f64, mut check: impl FnMut(&Rendered, V3)) {
+    let sc = scene(vec![obj(start).driven()]);
+    let mut st = SceneState::new(&sc);
+    let secs = 2.0 * norm(start) / speed;
+    let ticks = (secs / T) as usize + 1000;
+    let per_update = (APP / T).round() as usize;
+    for k in 0..ticks {
+        let t = k as f64 * T;
+        if k % per_update == 0 {
+            // The application's pose now: the path so far (and it stays at the far end).
+            let s = (t / secs).min(1.0);
+            let offset = scale(dir, speed * t.min(secs));
+            let q = q_axis_angle([0.0, 0.0, 1.0], turn * s);
+            let u = PoseUpdate::checked(offset, Some(q), Some(scale(dir, speed)), MAX_SPEED).unwrap();
+            assert!(st.drive(&sc, 0, &u, t));
+        }
+        let r = render(&sc, &mut st, [0.0; 3], [0.0; 3], t);
+        let rest = sub(st.object(0).unwrap().proxy().unwrap(), start);
+        check(&r, rest);
+    }
+}
+
+#[test]
+fn walls_boxes_and_spheres_passing_through_the_handle_at_up_to_2_m_s_never_let_the_proxy_through() {
+    let k = 500.0;
+    for speed in [0.1, 0.5, 1.0, 2.0] {
+        // A thin plate (1 mm), a box and a sphere sweeping down through the handle along −z
+        // from 30 mm above: seen from them the handle rises through them from below, and the
+        // proxy must stay below them, the force pushing the handle down.
+        let plate = |c: V3| Object::cuboid(c, mm([40.0, 40.0, 1.0]), 0.3, k);
+        let cube = |c: V3| Object::cuboid(c, mm([20.0, 20.0, 20.0]), 0.0, k);
+        let ball = |c: V3| Object::sphere(c, 0.008, k);
+        let shapes: [(&str, &Make<'_>, f64); 3] =
+            [("thin plate", &plate, 0.5e-3), ("box", &cube, 10e-3), ("sphere", &ball, 8e-3)];
+        for (what, obj, half) in shapes {
+            let mut touched = 0;
+            pass_through(obj, [0.0, 0.0, 0.03], [0.0, 0.0, -1.0], speed, 0.0, |r, rest| {
+                assert!(rest[2] <= -half + 1e-9, "{what} at {speed} m/s: the proxy went through (rest z = {} m)", rest[2]);
+                assert!(r.force[2] <= 1e-9, "{what} at {speed} m/s: the force pulls into the surface: {:?}", r.force);
+                if r.in_contact {
+                    touched += 1;
+                    assert!(dot(r.force, r.normal) >= 0.0);
+                }
+            });
+            assert!(touched > 100, "{what} at {speed} m/s: it did push the handle");
+        }
+        // A plane (a one-sided wall) coming in along +x from 30 mm on the −x side, facing +x
+        // toward the handle.
+        let wall = |c: V3| Object::plane(c, [1.0, 0.0, 0.0], k).unwrap();
+        pass_through(wall, [-0.03, 0.0, 0.0], [1.0, 0.0, 0.0], speed, 0.0, |r, rest| {
+            assert!(rest[0] >= -1e-9, "wall at {speed} m/s: the proxy went behind it ({rest:?})");
+            assert!(r.force[0] >= -1e-9, "wall at {speed} m/s: the force pulls into it: {:?}", r.force);
+        });
+    }
+}
+
+#[test]
+fn a_box_turning_as_it_passes_through_the_handle_keeps_the_proxy_outside_and_pushes_out() {
+    let k = 500.0;
+    for speed in [0.5, 2.0] {
+        let start = [0.0, 0.03, 0.0];
+        let obj = |c: V3| Object::cuboid(c, mm([30.0, 6.0, 6.0]), 0.0, k);
+        let shape = obj(start).shape.clone();
+        let mut touched = 0;
+        pass_through(obj, start, [0.0, -1.0, 0.0], speed, PI / 2.0, |r, rest| {
+            assert!(
+                shape.signed_distance(axpy(start, 1.0, rest)) >= -1e-9,
+                "at {speed} m/s the proxy is inside the box: {rest:?}"
+            );
+            if r.in_contact {
+                touched += 1;
+                assert!(dot(r.force, r.normal) > 0.0, "the force points out of the face");
+            }
+        });
+        assert!(touched > 50, "it did push the handle ({touched} ticks)");
+    }
+}
+
+#[test]
+fn a_pose_jump_far_past_the_handle_moves_the_object_at_the_speed_limit_and_cannot_kick() {
+    let k = 500.0;
+    let sc = scene(vec![Object::cuboid(mm([0.0, 0.0, 5.0]), mm([40.0, 40.0, 1.0]), 0.0, k).driven()]);
+    let mut st = SceneState::new(&sc);
+    let mut last = 0.0f64;
+    for tick in 0..1000 {
+        let t = tick as f64 * T;
+        if tick == 10 {
+            // 50 mm down in one update: through the handle and well past it.
+            assert!(st.drive(&sc, 0, &update([0.0, 0.0, -0.05]), t));
+        }
+        let r = render(&sc, &mut st, [0.0; 3], [0.0; 3], t);
+        let m = st.object(0).unwrap().motion();
+        assert!(norm(m.velocity) <= MAX_SPEED * (1.0 + 1e-9), "moves at {} m/s", norm(m.velocity));
+        let f = norm(r.force);
+        assert!(f - last <= k * MAX_SPEED * T + 1e-9, "the force jumped by {} N in a tick", f - last);
+        last = f;
+        assert!(st.object(0).unwrap().proxy().unwrap()[2] <= 4.5e-3 + 1e-9, "the proxy stays below the plate");
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Energy
+
+/// A free point mass m (kg) at rest at the origin, hit by `wall` moving at u (m/s) along +x
+/// (`drive_it` moves it each tick); semi-implicit Euler at 10 kHz. Returns the mass's final
+/// velocity along x.
+fn launch(sc: &Scene, m: f64, mut drive_it: impl FnMut(&mut SceneState, f64)) -> f64 {
+    let mut st = SceneState::new(sc);
+    let (mut x, mut v) = ([0.0f64; 3], [0.0f64; 3]);
+    for tick in 0..3000 {
+        let t = tick as f64 * T;
+        drive_it(&mut st, t);
+        let r = render(sc, &mut st, x, v, t);
+        v = std::array::from_fn(|i| v[i] + r.force[i] / m * T);
+        x = std::array::from_fn(|i| x[i] + v[i] * T);
+    }
+    v[0]
+}
+
+#[test]
+fn a_wall_moving_at_u_launches_a_free_mass_at_2u_with_kinetic_energy_2_m_u_squared() {
+    // An elastic wall (no damping) seen from the wall: the mass comes in at u and leaves at u,
+    // so at 2u in W. The contact lasts π √(m/k) = 44 ms, 444 ticks: the integrator's error in
+    // the energy is of order ω T = 0.7 %, so the energy is compared within 1 %.
+    let (m, k, u) = (0.1, 500.0, 0.5);
+    let expected = 2.0 * m * u * u;
+    let wall = || Object::plane([-0.02, 0.0, 0.0], [1.0, 0.0, 0.0], k).unwrap();
+    let scripted = scene(vec![wall().with_motion(glide([u, 0.0, 0.0], 1.0))]);
+    let driven = scene(vec![wall().driven()]);
+    let cases: [(&str, &Scene, bool); 3] = [
+        ("scripted", &scripted, false),
+        ("driven at 100 Hz with velocities", &driven, true),
+        ("driven at 100 Hz", &driven, false),
+    ];
+    for (what, sc, with_v) in cases {
+        let v = launch(sc, m, |st, t| {
+            let k = (t / T).round() as usize;
+            if sc.objects()[0].is_driven() && k.is_multiple_of(100) {
+                let vel = with_v.then_some([u, 0.0, 0.0]);
+                st.drive(sc, 0, &PoseUpdate::checked([u * t, 0.0, 0.0], None, vel, MAX_SPEED).unwrap(), t);
+            }
+        });
+        let e = 0.5 * m * v * v;
+        assert!((e - expected).abs() <= 0.01 * expected, "{what}: leaves at {v} m/s, {e} J against 2 m u² = {expected} J");
+    }
+}
+
+#[test]
+fn a_wall_pushed_into_a_held_handle_by_d_does_the_work_half_k_d_squared() {
+    // The handle held at the origin; the wall comes in at 50 mm/s until 4 mm deep. The work
+    // the wall does is ∫ F·u dt: with F growing by k u T a tick, the sum is ½ k d² (1 + 1/n)
+    // for n = 800 ticks in contact, so within 0.2 %.
+    let (k, u, d) = (500.0, 0.05, 0.004);
+    let path = Path::Keyframes {
+        times: vec![0.0, (0.01 + d) / u, 1.0],
+        offsets: vec![[0.0; 3], [0.01 + d, 0.0, 0.0], [0.01 + d, 0.0, 0.0]],
+        axis: [0.0, 0.0, 1.0],
+        angles: vec![0.0; 3],
+        repeat: false,
+    };
+    let sc = scene(vec![Object::plane([-0.01, 0.0, 0.0], [1.0, 0.0, 0.0], k).unwrap().with_motion(path)]);
+    let mut st = SceneState::new(&sc);
+    let mut work = 0.0;
+    let mut last = [0.0; 3];
+    for tick in 0..5000 {
+        let t = tick as f64 * T;
+        let r = render(&sc, &mut st, [0.0; 3], [0.0; 3], t);
+        work += dot(r.force, st.object(0).unwrap().motion().velocity) * T;
+        last = r.force;
+    }
+    let expected = 0.5 * k * d * d;
+    assert!((last[0] - k * d).abs() < 1e-9, "held {} N deep: k d = {} N", last[0], k * d);
+    assert!((work - expected).abs() <= 0.002 * expected, "work {work} J against ½ k d² = {expected} J");
+}
+
+#[test]
+fn a_moving_walls_damping_acts_on_the_velocity_relative_to_the_surface() {
+    // A wall with damping b coming in at u into a handle held still: F_n = k δ + b u; a handle
+    // moving along with the wall feels no damping.
+    let (k, b, u) = (500.0, 2.0, 0.1);
+    let wall =
+        Object::plane([-0.001, 0.0, 0.0], [1.0, 0.0, 0.0], k).unwrap().with_damping(b).with_motion(glide([u, 0.0, 0.0], 1.0));
+    let sc = scene(vec![wall]);
+    for (what, hand_v) in [("held", 0.0), ("moving with it", u)] {
+        let mut st = SceneState::new(&sc);
+        for tick in 0..300 {
+            let t = tick as f64 * T;
+            // Held: the wall reaches it at 10 ms. Moving with it: pressed 1 mm in from 10 ms on.
+            let x = match (hand_v == 0.0, t < 0.01) {
+                (true, _) => 0.0,
+                (false, true) => u * t,
+                (false, false) => -0.002 + u * t,
+            };
+            let r = render(&sc, &mut st, [x, 0.0, 0.0], [hand_v, 0.0, 0.0], t);
+            if t > 0.012 {
+                let delta = st.object(0).unwrap().motion().offset()[0] - 0.001 - x;
+                let want = k * delta + b * (u - hand_v);
+                assert!((r.force[0] - want).abs() < 1e-6, "{what} at {t} s: {} N against k δ + b (u − v) = {want} N", r.force[0]);
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Friction
+
+#[test]
+fn a_surface_sliding_under_a_pressed_handle_drags_it_with_mu_d_n_and_carries_it_when_it_follows() {
+    let (k, mu_s, mu_d, u) = (1000.0, 0.6, 0.4, 0.05);
+    let n = 2.0;
+    // A floor sliding along +x at u; the handle pressed 2 mm into it (N = 2 N) from above.
+    let sc = scene(vec![Object::plane([0.0; 3], [0.0, 0.0, 1.0], k)
+        .unwrap()
+        .with_friction(mu_s, mu_d)
+        .with_motion(glide([u, 0.0, 0.0], 1.0))]);
+    let press = |t: f64| 0.001 - 0.03 * t.min(0.1);
+    // Held still in x: once the anchor's spring reaches μ_s N it slides, dragging the hand along
+    // +x with μ_d N.
+    let mut st = SceneState::new(&sc);
+    let mut slid = 0;
+    for tick in 0..3000 {
+        let t = tick as f64 * T;
+        let r = render(&sc, &mut st, [0.0, 0.0, press(t)], [0.0; 3], t);
+        if t > 0.11 {
+            assert!((r.force[2] - n).abs() < 1e-9, "the normal force stays k δ: {:?}", r.force);
+            assert!(r.force[0] >= -1e-12 && r.force[1].abs() < 1e-12, "friction drags along the surface's motion");
+            assert!(r.force[0] <= mu_s * n + 1e-9, "never above μ_s N");
+            if r.sliding {
+                slid += 1;
+                assert!((r.force[0] - mu_d * n).abs() < 1e-9, "slides at μ_d N = {}: {} N", mu_d * n, r.force[0]);
+            }
+        }
+    }
+    assert!(slid > 1500, "it slides ({slid} ticks)");
+    // Following the surface at u: it sticks, with no tangential force.
+    let mut st = SceneState::new(&sc);
+    for tick in 0..3000 {
+        let t = tick as f64 * T;
+        let r = render(&sc, &mut st, [u * t, 0.0, press(t)], [u, 0.0, 0.0], t);
+        if t > 0.11 {
+            assert!(!r.sliding, "it sticks");
+            assert!(r.force[0].abs() < 1e-9 && (r.force[2] - n).abs() < 1e-9, "{:?}", r.force);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Interpolation
+
+/// The pivot offset of driven object 0 over `ticks`, for updates `at(t)` sent every `every`
+/// (s), the update's velocity given or not.
+fn follow(
+    pose: impl Fn(f64) -> V3,
+    vel: impl Fn(f64) -> Option<V3>,
+    mut every: impl FnMut(usize) -> f64,
+    ticks: usize,
+) -> Vec<V3> {
+    let sc = scene(vec![Object::sphere([0.0, 0.0, -0.5], 0.01, 100.0).driven()]);
+    let mut st = SceneState::new(&sc);
+    let mut next = 0.0;
+    let mut n = 0;
+    (0..ticks)
+        .map(|tick| {
+            let t = tick as f64 * T;
+            if t >= next - 1e-12 {
+                st.drive(&sc, 0, &PoseUpdate::checked(pose(t), None, vel(t), MAX_SPEED).unwrap(), t);
+                n += 1;
+                next = t + every(n);
+            }
+            render(&sc, &mut st, [0.0; 3], [0.0; 3], t);
+            st.object(0).unwrap().motion().offset()
+        })
+        .collect()
+}
+
+#[test]
+fn updates_without_velocity_are_followed_one_interval_late_and_with_velocity_without_delay() {
+    let u = [0.2, -0.1, 0.05];
+    let at = |t: f64| scale(u, t);
+    let late = follow(at, |_| None, |_| APP, 3000);
+    let now = follow(at, |_| Some(u), |_| APP, 3000);
+    for tick in 300..3000 {
+        let t = tick as f64 * T;
+        let want = at(t - APP);
+        assert!(norm(sub(late[tick], want)) < 1e-9, "at {t} s: {:?}, one interval late: {want:?}", late[tick]);
+        assert!(norm(sub(now[tick], at(t))) < 1e-9, "at {t} s: {:?}, with its velocity: {:?}", now[tick], at(t));
+    }
+}
+
+#[test]
+fn jittery_updates_are_interpolated_without_jumps() {
+    // A circle of 20 mm at 1 turn a second sent at 80 to 200 Hz: the rendered pose moves
+    // continuously (each tick within the speed limit) and follows the path's chords: within
+    // their sag over 40 ms (the measured interval and the next one, 12.5 ms each at most, and
+    // where the one before left off), plus half the 0.1 ms sampling of the path here.
+    let path = |t: f64| [0.02 * (2.0 * PI * t).cos(), 0.02 * (2.0 * PI * t).sin(), 0.0];
+    let mut seed = 7u64;
+    let every = move |_| {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        0.005 + 0.0075 * ((seed >> 33) as f64 / (1u64 << 31) as f64)
+    };
+    let offsets = follow(path, |_| None, every, 20_000);
+    let (r, w, window) = (0.02, 2.0 * PI, 0.04);
+    let bound = r * (1.0 - (0.5 * w * window).cos()) + 0.5 * r * w * T;
+    for (tick, p) in offsets.windows(2).enumerate() {
+        let step = norm(sub(p[1], p[0]));
+        assert!(step <= MAX_SPEED * T * (1.0 + 1e-9), "a jump of {step} m at tick {tick}");
+        if tick > 2000 {
+            let t = tick as f64 * T;
+            let off = (0..=(window / T) as usize).map(|j| norm(sub(p[0], path(t - j as f64 * T)))).fold(f64::INFINITY, f64::min);
+            assert!(off <= bound, "at {t} s, {off} m off the path's last 40 ms (bound {bound} m)");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Refusals, allocation, scene files
+
+/// What the refusal names; position, orientation, velocity.
+type BadUpdate = (&'static str, V3, Option<[f64; 4]>, Option<V3>);
+
+#[test]
+fn bad_pose_updates_are_refused_with_what_is_wrong() {
+    let bad: [BadUpdate; 7] = [
+        ("finite", [f64::NAN, 0.0, 0.0], None, None),
+        ("finite", [0.0, f64::INFINITY, 0.0], None, None),
+        ("more than 1 m", [2.0, 0.0, 0.0], None, None),
+        ("quaternion", [0.0; 3], Some([0.0; 4]), None),
+        ("quaternion", [0.0; 3], Some([f64::NAN, 0.0, 0.0, 1.0]), None),
+        ("finite", [0.0; 3], None, Some([0.0, f64::NEG_INFINITY, 0.0])),
+        ("faster than", [0.0; 3], None, Some([5.0, 0.0, 0.0])),
+    ];
+    for (why, p, q, v) in bad {
+        let e = PoseUpdate::checked(p, q, v, MAX_SPEED).expect_err(why);
+        assert!(e.contains(why), "{p:?} {q:?} {v:?}: {e}");
+    }
+    // What the state takes: the scene it is bound to, a driven object that is there.
+    let sc = scene(vec![Object::sphere([0.0; 3], 0.01, 100.0), Object::sphere([0.0; 3], 0.01, 100.0).driven()]);
+    let other = scene(vec![Object::sphere([0.0; 3], 0.01, 100.0).driven()]);
+    let mut st = SceneState::new(&sc);
+    let u = update([0.01, 0.0, 0.0]);
+    assert!(!st.drive(&sc, 0, &u, 0.0), "an object without a driven motion");
+    assert!(!st.drive(&sc, 2, &u, 0.0), "no object 2");
+    assert!(!st.drive(&other, 0, &u, 0.0), "another scene");
+    assert!(!st.drive(&sc, 1, &u, f64::NAN), "a time that is not finite");
+    let raw = PoseUpdate { offset: [f64::NAN, 0.0, 0.0], ..u };
+    assert!(!st.drive(&sc, 1, &raw, 0.0), "an update not checked");
+    assert!(st.drive(&sc, 1, &u, 0.0));
+    assert_eq!(st.object(1).unwrap().motion().updates(), 1);
+}
+
+#[test]
+fn rendering_moving_objects_does_not_allocate() {
+    let sc = scene(vec![
+        Object::plane([0.0, 0.0, -0.01], [0.0, 0.0, 1.0], 500.0).unwrap().with_friction(0.5, 0.3).driven(),
+        Object::cuboid([0.0; 3], mm([10.0, 10.0, 10.0]), 0.2, 500.0).with_motion(Path::Periodic {
+            amplitude: [0.01, 0.0, 0.005],
+            period: 0.5,
+            phase: 0.0,
+        }),
+        Object::sphere([0.0; 3], 0.006, 400.0).with_motion(Path::Keyframes {
+            times: vec![0.0, 0.2, 0.4],
+            offsets: vec![[0.0; 3], [0.0, 0.01, 0.0], [0.0; 3]],
+            axis: [0.0, 0.0, 1.0],
+            angles: vec![0.0, 1.0, 0.0],
+            repeat: true,
+        }),
+    ]);
+    let mut st = SceneState::new(&sc);
+    let mut total = 0;
+    let mut contacts = 0;
+    for tick in 0..20_000usize {
+        let t = tick as f64 * T;
+        let x = [0.012 * (7.0 * t).sin(), 0.008 * (5.0 * t).cos(), -0.008 + 0.004 * (3.0 * t).sin()];
+        let u = update([0.0, 0.0, 0.004 * (2.0 * t).sin()]);
+        let (r, n) = counted(|| {
+            if tick.is_multiple_of(100) {
+                st.drive(&sc, 0, &u, t);
+            }
+            render(&sc, &mut st, x, [0.0; 3], t)
+        });
+        total += n;
+        contacts += r.contacts;
+    }
+    assert!(contacts > 5000, "the path touches the objects ({contacts})");
+    assert_eq!(total, 0, "rendering allocated {total} times");
+}
