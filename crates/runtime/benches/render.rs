@@ -1,8 +1,9 @@
 //! Rendering a scene of 10 objects (planes with friction, texture and ice, boxes, a thin
 //! plate, spheres, an octahedron and an icosahedron mesh) and 3 fields, per tick: along a
 //! device path that touches, slides over and leaves them in turn, and in the worst case, with
-//! all ten touched at once.
-//! Goal: ≤ 2 µs p99 added to a tick.
+//! all ten touched at once; then the same two with all ten objects moving (a third driven by
+//! pose updates at 100 Hz, taken in the timed tick, a third on a sine, a third on keyframes).
+//! Goal: ≤ 2 µs p99 added to a tick, moving or not.
 //!
 //!   cargo bench -p rcube-runtime --bench render
 //!
@@ -18,7 +19,8 @@ use rcube_runtime::render::vec3::{scale, V3};
 mod shapes;
 use shapes::{bumpy_sphere, icosahedron, mm, octahedron};
 
-use rcube_runtime::render::{render, ForceField, Ice, Object, Scene, SceneState, Texture};
+use rcube_runtime::render::motion::{q_axis_angle, Path, MAX_SPEED};
+use rcube_runtime::render::{render, ForceField, Ice, Object, PoseUpdate, Scene, SceneState, Texture};
 
 const T: f64 = 1e-4;
 
@@ -70,6 +72,61 @@ fn ten_in_contact() -> Scene {
     Scene::new("bench, all in contact", "", objects, fields).unwrap()
 }
 
+/// The same scene with every object moving by up to `reach` (m), turning by up to 0.05 rad:
+/// object i driven (i % 3 = 0), on a sine (1) or on repeating keyframes (2); ice, which needs
+/// a surface that stays put, is taken off.
+fn moving(sc: &Scene, reach: f64) -> Scene {
+    let objects = sc
+        .objects()
+        .iter()
+        .enumerate()
+        .map(|(i, o)| {
+            let mut o = o.clone();
+            o.ice = None;
+            match i % 3 {
+                0 => o.driven(),
+                1 => o.with_motion(Path::Periodic { amplitude: [reach, 0.5 * reach, 0.0], period: 0.5, phase: i as f64 }),
+                _ => o.with_motion(Path::Keyframes {
+                    times: vec![0.0, 0.2, 0.5],
+                    offsets: vec![[0.0; 3], [0.0, reach, 0.5 * reach], [0.0; 3]],
+                    axis: [0.0, 0.0, 1.0],
+                    angles: vec![0.0, 0.05, 0.0],
+                    repeat: true,
+                }),
+            }
+        })
+        .collect();
+    Scene::new(format!("{}, moving", sc.name()), "", objects, sc.fields().to_vec()).unwrap()
+}
+
+/// The application's updates for the driven objects, every 100 ticks (100 Hz): made and
+/// checked outside the tick, as the live session does, and handed to it.
+fn updates(scene: &Scene, k: usize, t: f64, reach: f64) -> [Option<PoseUpdate>; 10] {
+    let mut out = [None; 10];
+    if !k.is_multiple_of(100) {
+        return out;
+    }
+    let w = 2.0 * std::f64::consts::PI * 0.7;
+    for (i, o) in scene.objects().iter().enumerate().take(10) {
+        if o.is_driven() {
+            let offset = [reach * (w * t).sin(), 0.0, 0.5 * reach * (w * t).cos()];
+            let q = q_axis_angle([0.0, 0.0, 1.0], 0.05 * (w * t).sin());
+            out[i] = Some(PoseUpdate::checked(offset, Some(q), None, MAX_SPEED).unwrap());
+        }
+    }
+    out
+}
+
+/// The tick's side of the updates: each goes to its object's state.
+#[inline]
+fn drive_objects(scene: &Scene, state: &mut SceneState, ups: &[Option<PoseUpdate>; 10], t: f64) {
+    for (i, u) in ups.iter().enumerate() {
+        if let Some(u) = u {
+            state.drive(scene, i, u, t);
+        }
+    }
+}
+
 fn lissajous(t: f64) -> V3 {
     let w = 2.0 * std::f64::consts::PI;
     [0.028 * (0.7 * w * t).sin(), 0.028 * (0.5 * w * t).cos(), -0.010 + 0.006 * (1.3 * w * t).sin()]
@@ -107,7 +164,7 @@ fn quantile(h: &[u64], n: u64, p: f64) -> usize {
 }
 
 /// Every call timed on its own over the whole path, several laps: 1 ns bins up to 100 µs.
-fn timed(name: &str, scene: &Scene, inputs: &[(V3, V3, f64)]) {
+fn timed(name: &str, scene: &Scene, inputs: &[(V3, V3, f64)], reach: f64) {
     let mut state = SceneState::new(scene);
     let bins = 100_000usize;
     let mut hist = vec![0u64; bins + 1];
@@ -115,8 +172,10 @@ fn timed(name: &str, scene: &Scene, inputs: &[(V3, V3, f64)]) {
     let mut total = 0u64;
     for _ in 0..8 {
         state.reset();
-        for &(x, v, t) in inputs {
+        for (k, &(x, v, t)) in inputs.iter().enumerate() {
+            let ups = updates(scene, k, t, reach);
             let t0 = Instant::now();
+            drive_objects(scene, &mut state, &ups, t);
             let r = render(scene, &mut state, black_box(x), black_box(v), t);
             let ns = t0.elapsed().as_nanos() as usize;
             black_box(r.force);
@@ -146,11 +205,15 @@ fn timed(name: &str, scene: &Scene, inputs: &[(V3, V3, f64)]) {
 }
 
 fn bench(c: &mut Criterion) {
+    let (path, contact) = (ten_objects(), ten_in_contact());
+    // Moving: by 3 mm along the path; by 0.5 mm in contact (all ten stay touched).
     let cases = [
-        ("render, 10 objects + 3 fields, Lissajous path", ten_objects(), inputs(lissajous)),
-        ("render, 10 objects all in contact + 3 fields", ten_in_contact(), inputs(circling)),
+        ("render, 10 objects + 3 fields, Lissajous path", path.clone(), inputs(lissajous), 0.0),
+        ("render, 10 objects all in contact + 3 fields", contact.clone(), inputs(circling), 0.0),
+        ("render, 10 moving objects + 3 fields, Lissajous path", moving(&path, 0.003), inputs(lissajous), 0.003),
+        ("render, 10 moving objects all in contact + 3 fields", moving(&contact, 0.0005), inputs(circling), 0.0005),
     ];
-    for (name, scene, inputs) in &cases {
+    for (name, scene, inputs, reach) in &cases {
         let mut state = SceneState::new(scene);
         let mut k = 0usize;
         c.bench_function(name, |b| {
@@ -160,12 +223,15 @@ fn bench(c: &mut Criterion) {
                     state.reset();
                 }
                 let (x, v, t) = inputs[k];
+                let ups = updates(scene, k, t, *reach);
+                drive_objects(scene, &mut state, &ups, t);
                 render(black_box(scene), &mut state, black_box(x), black_box(v), t)
             })
         });
     }
-    for (name, scene, inputs) in &cases {
-        timed(name, scene, inputs);
+    // Every case's single calls, static and moving side by side, whatever criterion's filter.
+    for (name, scene, inputs, reach) in &cases {
+        timed(name, scene, inputs, *reach);
     }
     mesh_query(c);
 }

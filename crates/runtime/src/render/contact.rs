@@ -10,7 +10,7 @@
 
 use super::geometry::{LocalBox, Shape};
 use super::ice::DesiredMotion;
-use super::motion::Motion;
+use super::motion::{Motion, Placed};
 use super::proxy::walk;
 use super::scene::{Friction, Object};
 use super::state::ObjectState;
@@ -95,12 +95,12 @@ pub fn render_object(obj: &Object, index: usize, st: &mut ObjectState, x: V3, v:
 /// friction's direction), and the contact turned back into W.
 fn render_moving(obj: &Object, m: &Motion, index: usize, st: &mut ObjectState, x: V3, v: V3, t: f64) -> Contact {
     st.motion.advance(&m.path, t);
-    let pose = st.motion.pose;
+    let at = Placed::new(&st.motion.pose, m.pivot);
     let v_rel = sub(v, st.motion.velocity_at(m.pivot, x));
-    let mut c = render_at_rest(obj, index, st, pose.to_rest(m.pivot, x), pose.vec_to_rest(v_rel), t);
-    c.force = pose.vec_to_world(c.force);
-    c.proxy = pose.to_world(m.pivot, c.proxy);
-    c.normal = pose.vec_to_world(c.normal);
+    let mut c = render_at_rest(obj, index, st, at.to_rest(x), at.vec_to_rest(v_rel), t);
+    c.force = at.vec_to_world(c.force);
+    c.proxy = at.to_world(c.proxy);
+    c.normal = at.vec_to_world(c.normal);
     c
 }
 

@@ -64,27 +64,22 @@ pub fn q_axis_angle(axis: V3, angle: f64) -> Quat {
     [c, s * axis[0], s * axis[1], s * axis[2]]
 }
 
-/// The rotation vector (axis × angle, rad) turning a into b, the shorter way.
+/// b on the same side of the 4-sphere as a (q and −q are one rotation).
 #[inline]
-pub fn q_between(a: Quat, b: Quat) -> V3 {
-    let d = q_mul(b, q_conj(a));
-    let sign = if d[0] < 0.0 { -1.0 } else { 1.0 };
-    let u = [sign * d[1], sign * d[2], sign * d[3]];
-    let s = norm(u);
-    if s < 1e-12 {
-        return scale(u, 2.0);
+fn aligned(a: Quat, b: Quat) -> Quat {
+    if a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] < 0.0 {
+        b.map(|c| -c)
+    } else {
+        b
     }
-    scale(u, 2.0 * s.atan2(sign * d[0]) / s)
 }
 
-/// a turned further by the rotation vector r (rad).
+/// The rotation a share s of the way from a to b (normalised linear interpolation: no
+/// trigonometry in a tick; its rate varies by under 1 % over turns of up to 20°).
 #[inline]
-pub fn q_turn(a: Quat, r: V3) -> Quat {
-    let angle = norm(r);
-    if angle < 1e-15 {
-        return a;
-    }
-    q_unit(q_mul(q_axis_angle(scale(r, 1.0 / angle), angle), a)).unwrap_or(a)
+pub fn q_nlerp(a: Quat, b: Quat, s: f64) -> Quat {
+    let b = aligned(a, b);
+    q_unit(std::array::from_fn(|i| a[i] + s * (b[i] - a[i]))).unwrap_or(b)
 }
 
 /// Where an object is: its pivot offset (m) and its rotation about the pivot.
@@ -123,6 +118,56 @@ impl Pose {
     }
 }
 
+/// A pose as a rotation matrix about a pivot, for the transforms of one tick (a matrix is
+/// built once and applied five times: cheaper than five quaternion rotations).
+#[derive(Clone, Copy, Debug)]
+pub struct Placed {
+    /// The rows of R, the pivot (W, m) and where it is now (pivot + offset).
+    r: [V3; 3],
+    pivot: V3,
+    moved: V3,
+}
+
+impl Placed {
+    #[inline]
+    pub fn new(pose: &Pose, pivot: V3) -> Placed {
+        let [w, x, y, z] = pose.rotation;
+        let r = [
+            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+        ];
+        Placed { r, pivot, moved: add(pivot, pose.offset) }
+    }
+
+    /// Rᵀ v and R v.
+    #[inline]
+    pub fn vec_to_rest(&self, v: V3) -> V3 {
+        let r = &self.r;
+        [
+            r[0][0] * v[0] + r[1][0] * v[1] + r[2][0] * v[2],
+            r[0][1] * v[0] + r[1][1] * v[1] + r[2][1] * v[2],
+            r[0][2] * v[0] + r[1][2] * v[1] + r[2][2] * v[2],
+        ]
+    }
+
+    #[inline]
+    pub fn vec_to_world(&self, v: V3) -> V3 {
+        let r = &self.r;
+        [super::vec3::dot(r[0], v), super::vec3::dot(r[1], v), super::vec3::dot(r[2], v)]
+    }
+
+    #[inline]
+    pub fn to_rest(&self, p: V3) -> V3 {
+        add(self.pivot, self.vec_to_rest(sub(p, self.moved)))
+    }
+
+    #[inline]
+    pub fn to_world(&self, q: V3) -> V3 {
+        add(self.moved, self.vec_to_world(sub(q, self.pivot)))
+    }
+}
+
 /// How an object moves (the scene's description; the state is `MotionState`).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Path {
@@ -148,6 +193,7 @@ pub struct Motion {
 impl Path {
     /// The pose, velocity (m/s) and angular velocity (rad/s) of a scripted path at t (s);
     /// None for a driven one.
+    #[inline]
     pub fn scripted(&self, t: f64) -> Option<(Pose, V3, V3)> {
         match self {
             Path::Driven { .. } => None,
@@ -159,7 +205,7 @@ impl Path {
             Path::Keyframes { times, offsets, axis, angles, repeat } => {
                 let last = times.len() - 1;
                 let end = times[last];
-                let t = if *repeat && end > 0.0 { t.rem_euclid(end) } else { t.clamp(0.0, end) };
+                let t = if *repeat && end > 0.0 { t - end * (t / end).floor() } else { t.clamp(0.0, end) };
                 // The segment [times[i], times[i+1]] holding t (a linear search: a few keyframes).
                 let i = (0..last).find(|&i| t < times[i + 1]).unwrap_or(last.saturating_sub(1));
                 if last == 0 {
@@ -176,7 +222,8 @@ impl Path {
                 } else {
                     (scale(sub(offsets[i + 1], offsets[i]), 1.0 / dt), scale(*axis, (angles[i + 1] - angles[i]) / dt))
                 };
-                Some((Pose { offset, rotation: q_axis_angle(*axis, angle) }, v, w))
+                let rotation = if angle == 0.0 { IDENTITY } else { q_axis_angle(*axis, angle) };
+                Some((Pose { offset, rotation }, v, w))
             }
         }
     }
@@ -313,6 +360,7 @@ impl MotionState {
     }
 
     /// Move to the pose at tick time t (s).
+    #[inline]
     pub fn advance(&mut self, path: &Path, t: f64) {
         if let Some((pose, v, w)) = path.scripted(t) {
             self.pose = pose;
@@ -335,13 +383,21 @@ impl MotionState {
         if d > max_speed * dt {
             step = scale(step, max_speed * dt / d);
         }
-        let mut r = q_between(self.pose.rotation, turn);
+        // The turn toward the wanted rotation: 2 × the vector part of the difference is its
+        // rotation vector to within a part in 10⁶ at the steps a tick takes.
+        let q = self.pose.rotation;
+        let d = q_mul(aligned(q, turn), q_conj(q));
+        let r = [2.0 * d[1], 2.0 * d[2], 2.0 * d[3]];
         let a = norm(r);
-        if a > max_angular * dt {
-            r = scale(r, max_angular * dt / a);
-        }
+        let (rotation, r) = if a > max_angular * dt {
+            let r = scale(r, max_angular * dt / a);
+            let dq = q_mul([0.0, 0.5 * r[0], 0.5 * r[1], 0.5 * r[2]], q);
+            (q_unit(std::array::from_fn(|i| q[i] + dq[i])).unwrap_or(q), r)
+        } else {
+            (turn, r)
+        };
         self.pose.offset = add(self.pose.offset, step);
-        self.pose.rotation = q_turn(self.pose.rotation, r);
+        self.pose.rotation = rotation;
         self.velocity = scale(step, 1.0 / dt);
         self.angular = scale(r, 1.0 / dt);
     }
@@ -359,7 +415,7 @@ impl Target {
         let s = (since / self.interval).min(1.0);
         let ahead = since.min(EXTRAPOLATE_INTERVALS * self.interval);
         let offset = add(axpy(self.to.offset, ahead, self.velocity), scale(sub(self.from.offset, self.to.offset), 1.0 - s));
-        let turn = q_turn(self.from.rotation, scale(q_between(self.from.rotation, self.to.rotation), s));
+        let turn = if s >= 1.0 { self.to.rotation } else { q_nlerp(self.from.rotation, self.to.rotation, s) };
         (offset, turn)
     }
 }
