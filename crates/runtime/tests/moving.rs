@@ -436,3 +436,110 @@ fn rendering_moving_objects_does_not_allocate() {
     assert!(contacts > 5000, "the path touches the objects ({contacts})");
     assert_eq!(total, 0, "rendering allocated {total} times");
 }
+
+fn load(text: &str) -> Result<Scene, String> {
+    Scene::from_toml_str(text, "moving.toml").map_err(|e| e.to_string())
+}
+
+const MOVING_FILE: &str = r#"
+format_version = 1
+name = "moving"
+
+[[object]]
+type = "plane"
+name = "floor"
+point_mm = [0, 0, -10]
+normal = [0, 0, 1]
+stiffness_n_per_m = 500
+motion = { type = "periodic", amplitude_mm = [0, 0, 2], period_s = 0.5 }
+
+[[object]]
+type = "box"
+name = "lid"
+center_mm = [0, 0, 20]
+size_mm = [30, 30, 2]
+stiffness_n_per_m = 600
+motion = { type = "driven", max_speed_mm_s = 500 }
+
+[[object]]
+type = "sphere"
+center_mm = [20, 0, 0]
+radius_mm = 5
+stiffness_n_per_m = 400
+motion = { type = "keyframes", times_s = [0, 0.5, 1], offsets_mm = [[0, 0, 0], [-10, 0, 0], [0, 0, 0]], repeat = true }
+"#;
+
+#[test]
+fn a_scene_file_gives_its_objects_names_and_motions_in_its_units() {
+    let sc = load(MOVING_FILE).unwrap();
+    assert_eq!(sc.object_index("lid"), Some(1));
+    assert_eq!(sc.object_index("2"), Some(2));
+    assert_eq!(sc.object_index("nothing"), None);
+    assert_eq!(sc.object_index("3"), None);
+    let o = sc.objects();
+    assert_eq!(o[0].motion.as_ref().unwrap().path, Path::Periodic { amplitude: [0.0, 0.0, 0.002], period: 0.5, phase: 0.0 });
+    assert!(o[1].is_driven());
+    assert_eq!(o[1].motion.as_ref().unwrap().path, Path::Driven { max_speed: 0.5, max_angular: 4.0 * PI });
+    assert_eq!(o[1].motion.as_ref().unwrap().pivot, [0.0, 0.0, 0.02]);
+    // The keyframed sphere is where its keyframes put it: 5 mm in at 0.25 s (halfway to −10 mm).
+    let mut st = SceneState::new(&sc);
+    for tick in 0..=2500 {
+        render(&sc, &mut st, [0.0; 3], [0.0; 3], tick as f64 * T);
+    }
+    let m = st.object(2).unwrap().motion();
+    assert!((m.offset()[0] + 0.005).abs() < 1e-12 && (m.velocity[0] + 0.02).abs() < 1e-12, "{m:?}");
+}
+
+#[test]
+fn bad_motions_in_a_scene_file_are_refused_naming_the_object_and_key() {
+    let object = |extra: &str| {
+        format!(
+            "format_version = 1\nname = \"bad\"\n[[object]]\ntype = \"sphere\"\ncenter_mm = [0, 0, 0]\nradius_mm = 5\nstiffness_n_per_m = 400\n{extra}\n"
+        )
+    };
+    let cases = [
+        ("motion = { type = \"spin\" }", "motion.type", "unknown"),
+        ("motion = { period_s = 1 }", "motion.type", "missing"),
+        ("motion = { type = \"driven\", period_s = 1 }", "motion.period_s", "periodic motion's key"),
+        ("motion = { type = \"driven\", max_speed_mm_s = -1 }", "motion.max_speed_mm_s", "positive"),
+        ("motion = { type = \"periodic\", amplitude_mm = [100, 0, 0], period_s = 0.1 }", "motion", "at most 2000 mm/s"),
+        ("motion = { type = \"periodic\", amplitude_mm = [1, 0, 0] }", "motion.period_s", "missing"),
+        (
+            "motion = { type = \"keyframes\", times_s = [0.5, 1], offsets_mm = [[0, 0, 0], [1, 0, 0]] }",
+            "motion.times_s",
+            "at 0 s",
+        ),
+        (
+            "motion = { type = \"keyframes\", times_s = [0, 1, 1], offsets_mm = [[0, 0, 0], [1, 0, 0], [0, 0, 0]] }",
+            "motion.times_s[2]",
+            "after",
+        ),
+        ("motion = { type = \"keyframes\", times_s = [0, 1], offsets_mm = [[0, 0, 0]] }", "motion.times_s", "one of each"),
+        (
+            "motion = { type = \"keyframes\", times_s = [0, 1], offsets_mm = [[0, 0, 0], [2000, 0, 0]] }",
+            "motion.offsets_mm[1]",
+            "within",
+        ),
+        (
+            "motion = { type = \"keyframes\", times_s = [0, 1], offsets_mm = [[0, 0, 0], [1, 0, 0]], axis = [0, 0, 0] }",
+            "motion.axis",
+            "zero",
+        ),
+        ("motion = { type = \"driven\", speed = 1 }", "motion.speed", "unknown field"),
+        ("name = \"\"", "name", "give a name"),
+    ];
+    for (extra, key, why) in cases {
+        let e = load(&object(extra)).expect_err(extra);
+        assert!(e.contains("object 0 (sphere)") && e.contains(key) && e.contains(why), "{extra}: {e}");
+    }
+    let twice = format!(
+        "{}[[object]]\ntype = \"sphere\"\ncenter_mm = [9, 0, 0]\nradius_mm = 1\nstiffness_n_per_m = 1\nname = \"a\"\n",
+        object("name = \"a\"")
+    );
+    let e = load(&twice).unwrap_err();
+    assert!(e.contains("object 1 (sphere)") && e.contains("object 0 has that name"), "{e}");
+    let iced = "format_version = 1\nname = \"bad\"\n[[object]]\ntype = \"plane\"\npoint_mm = [0, 0, 0]\nnormal = [0, 0, 1]\nstiffness_n_per_m = 400\n\
+                ice = { threshold_n = 1, slide_mm = 5, duration_s = 0.3, direction = [1, 0, 0] }\nmotion = { type = \"driven\" }\n";
+    let e = load(iced).unwrap_err();
+    assert!(e.contains("object 0 (plane)") && e.contains("motion") && e.contains("either ice or a motion"), "{e}");
+}

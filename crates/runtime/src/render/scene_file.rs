@@ -10,6 +10,7 @@ use super::error::{field_item, object_item, SceneError};
 use super::fields::ForceField;
 use super::geometry::{Cuboid, Mesh, Plane, Shape, Sphere};
 use super::ice::Ice;
+use super::motion::{Path, MAX_ANGULAR, MAX_SPEED};
 use super::scene::{mesh_error, Friction, Object, Scene};
 use super::texture::Texture;
 use super::vec3::V3;
@@ -43,6 +44,26 @@ struct RawIce {
     damping_n_s_per_m: Option<f64>,
 }
 
+/// An object's `motion` table: `type` and the keys of that type.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMotion {
+    #[serde(rename = "type")]
+    kind: Option<String>,
+    max_speed_mm_s: Option<f64>,
+    max_angular_deg_s: Option<f64>,
+    amplitude_mm: Option<V3>,
+    period_s: Option<f64>,
+    phase_deg: Option<f64>,
+    times_s: Option<Vec<f64>>,
+    offsets_mm: Option<Vec<V3>>,
+    axis: Option<V3>,
+    angles_deg: Option<Vec<f64>>,
+    repeat: Option<bool>,
+}
+
+const MOTION_TYPES: [&str; 3] = ["driven", "periodic", "keyframes"];
+
 /// An `[[object]]` table of one type: its own keys and those every object takes.
 macro_rules! object_table {
     ($name:ident { $($field:ident : $ty:ty),* $(,)? }) => {
@@ -58,6 +79,8 @@ macro_rules! object_table {
             friction_dynamic: Option<f64>,
             texture: Option<RawTexture>,
             ice: Option<RawIce>,
+            name: Option<String>,
+            motion: Option<RawMotion>,
         }
         impl $name {
             fn common(&self) -> Common<'_> {
@@ -68,6 +91,8 @@ macro_rules! object_table {
                     mu_d: self.friction_dynamic,
                     texture: self.texture.as_ref(),
                     ice: self.ice.as_ref(),
+                    name: self.name.as_deref(),
+                    motion: self.motion.as_ref(),
                 }
             }
         }
@@ -86,6 +111,8 @@ struct Common<'a> {
     mu_d: Option<f64>,
     texture: Option<&'a RawTexture>,
     ice: Option<&'a RawIce>,
+    name: Option<&'a str>,
+    motion: Option<&'a RawMotion>,
 }
 
 /// A `[[field]]` table of one type.
@@ -164,7 +191,66 @@ fn common_object(item: &Option<String>, shape: Shape, c: Common<'_>) -> Result<O
             damping: i.damping_n_s_per_m.unwrap_or(damping),
         });
     }
+    o.name = c.name.map(str::to_string);
+    if let Some(m) = c.motion {
+        let path = motion_from(item, m)?;
+        o = o.with_motion(path);
+    }
     Ok(o)
+}
+
+/// A `motion` table as a path (its values checked with the scene: `Scene::new`).
+fn motion_from(item: &Option<String>, m: &RawMotion) -> Result<Path, SceneError> {
+    let expected = MOTION_TYPES.iter().map(|t| format!("\"{t}\"")).collect::<Vec<_>>().join(", ");
+    let kind = match m.kind.as_deref() {
+        None => return Err(SceneError::new(item.clone(), Some("motion.type"), format!("missing: give one of {expected}"))),
+        Some(k) if MOTION_TYPES.contains(&k) => k,
+        Some(k) => {
+            return Err(SceneError::new(
+                item.clone(),
+                Some("motion.type"),
+                format!("motion.type = {k:?}: unknown, give one of {expected}"),
+            ))
+        }
+    };
+    // The keys another type takes are an error here, not ignored.
+    let given: [(&str, bool, &str); 10] = [
+        ("max_speed_mm_s", m.max_speed_mm_s.is_some(), "driven"),
+        ("max_angular_deg_s", m.max_angular_deg_s.is_some(), "driven"),
+        ("amplitude_mm", m.amplitude_mm.is_some(), "periodic"),
+        ("period_s", m.period_s.is_some(), "periodic"),
+        ("phase_deg", m.phase_deg.is_some(), "periodic"),
+        ("times_s", m.times_s.is_some(), "keyframes"),
+        ("offsets_mm", m.offsets_mm.is_some(), "keyframes"),
+        ("axis", m.axis.is_some(), "keyframes"),
+        ("angles_deg", m.angles_deg.is_some(), "keyframes"),
+        ("repeat", m.repeat.is_some(), "keyframes"),
+    ];
+    if let Some((key, _, owner)) = given.iter().find(|(_, set, owner)| *set && *owner != kind) {
+        return Err(SceneError::new(
+            item.clone(),
+            Some(&format!("motion.{key}")),
+            format!("a {owner} motion's key: a {kind} motion does not take it"),
+        ));
+    }
+    Ok(match kind {
+        "driven" => Path::Driven {
+            max_speed: m.max_speed_mm_s.map_or(MAX_SPEED, |v| v * MM),
+            max_angular: m.max_angular_deg_s.map_or(MAX_ANGULAR, f64::to_radians),
+        },
+        "periodic" => Path::Periodic {
+            amplitude: mm3(need(item, &m.amplitude_mm, "motion.amplitude_mm")?),
+            period: need(item, &m.period_s, "motion.period_s")?,
+            phase: m.phase_deg.unwrap_or(0.0).to_radians(),
+        },
+        _ => {
+            let times = need(item, &m.times_s, "motion.times_s")?;
+            let offsets = need(item, &m.offsets_mm, "motion.offsets_mm")?.into_iter().map(mm3).collect();
+            let angles =
+                m.angles_deg.clone().unwrap_or_else(|| vec![0.0; times.len()]).into_iter().map(f64::to_radians).collect();
+            Path::Keyframes { times, offsets, axis: m.axis.unwrap_or([0.0, 0.0, 1.0]), angles, repeat: m.repeat.unwrap_or(false) }
+        }
+    })
 }
 
 fn type_of<'a>(item: &str, table: &'a toml::Table, types: &[&str]) -> Result<&'a str, SceneError> {
