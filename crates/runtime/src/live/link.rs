@@ -1,11 +1,12 @@
 //! The servo's end of a live session: the triple buffer it writes its latest state into, and
 //! the rings that bring it scenes loaded outside the loop and take the ones it no longer
-//! renders back out, so that a tick neither allocates nor frees.
+//! renders back out, so that a tick neither allocates nor frees; and the ring of fixed-size
+//! pose updates for the scene's driven objects.
 
 use std::sync::Arc;
 
 use super::state::LiveState;
-use crate::render::{Scene, SceneState};
+use crate::render::{PoseUpdate, Scene, SceneState};
 use crate::telemetry::TickRecord;
 
 /// The most scenes one live session's table holds (the loop reserves room for them at start).
@@ -22,6 +23,19 @@ pub struct Install {
     pub state: Option<SceneState>,
 }
 
+/// Pose updates in flight: a hundred objects' worth at 100 Hz is taken every tick long
+/// before this fills.
+pub const POSE_RING: usize = 256;
+
+/// A pose update for object `object` of the scene `scene` (its `Scene::id`): an update for a
+/// scene the loop no longer renders is dropped there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseCommand {
+    pub scene: u64,
+    pub object: u16,
+    pub update: PoseUpdate,
+}
+
 /// What the loop let go of, to be dropped outside it.
 pub enum Retired {
     Scene(Arc<Scene>),
@@ -33,6 +47,7 @@ pub struct LiveLink {
     pub latest: triple_buffer::Input<LiveState>,
     pub installs: rtrb::Consumer<Install>,
     pub retired: rtrb::Producer<Retired>,
+    pub poses: rtrb::Consumer<PoseCommand>,
     /// Every tick's record, for a full-rate telemetry stream (when asked for); a record the
     /// ring has no room for is counted and dropped.
     pub telemetry: Option<rtrb::Producer<TickRecord>>,
@@ -44,6 +59,7 @@ pub struct LiveEnds {
     pub latest: triple_buffer::Output<LiveState>,
     pub installs: rtrb::Producer<Install>,
     pub retired: rtrb::Consumer<Retired>,
+    pub poses: rtrb::Producer<PoseCommand>,
     pub telemetry: Option<rtrb::Consumer<TickRecord>>,
 }
 
@@ -60,8 +76,16 @@ pub fn link(telemetry: bool) -> (LiveLink, LiveEnds) {
     let (latest_in, latest_out) = triple_buffer::triple_buffer(&LiveState::default());
     let (install_tx, install_rx) = rtrb::RingBuffer::new(RING);
     let (retired_tx, retired_rx) = rtrb::RingBuffer::new(2 * RING);
+    let (poses_tx, poses_rx) = rtrb::RingBuffer::new(POSE_RING);
     (
-        LiveLink { latest: latest_in, installs: install_rx, retired: retired_tx, telemetry: tap, telemetry_dropped: 0 },
-        LiveEnds { latest: latest_out, installs: install_tx, retired: retired_rx, telemetry: drain },
+        LiveLink {
+            latest: latest_in,
+            installs: install_rx,
+            retired: retired_tx,
+            poses: poses_rx,
+            telemetry: tap,
+            telemetry_dropped: 0,
+        },
+        LiveEnds { latest: latest_out, installs: install_tx, retired: retired_rx, poses: poses_tx, telemetry: drain },
     )
 }

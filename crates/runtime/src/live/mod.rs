@@ -6,6 +6,7 @@
 //! what the device can do), and then goes through the servo's safety like the scene's force.
 
 pub mod link;
+mod poses;
 pub mod state;
 
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -111,6 +112,10 @@ struct Commander {
     /// Objects the loop's scene working state has room for.
     capacity: usize,
     seq: u64,
+    /// Pose updates for the driven objects, and when each object (scene id, index) was last
+    /// moved (`poses`).
+    poses: rtrb::Producer<link::PoseCommand>,
+    moved: Vec<(u64, u16, Instant)>,
 }
 
 impl Commander {
@@ -199,7 +204,7 @@ pub fn start_with(dev: Arc<Device>, cfg: SessionConfig, opts: LiveOptions) -> Re
     let capacity = plan.scenes.iter().map(|s| s.objects().len()).max().unwrap_or(0);
     let initial = plan.initial;
     let shown = Shown { scene: plan.scenes.get(initial.scene as usize).cloned(), hold_target: initial.hold.map(|h| h.target) };
-    let (link, LiveEnds { latest, installs, retired, telemetry }) = link::link(telemetry);
+    let (link, LiveEnds { latest, installs, retired, poses, telemetry }) = link::link(telemetry);
     let stop = Stop::new();
     let mut input = None;
     let ticks = cfg.ticks();
@@ -220,7 +225,17 @@ pub fn start_with(dev: Arc<Device>, cfg: SessionConfig, opts: LiveOptions) -> Re
     }
     Ok(LiveSession {
         latest: Mutex::new(latest),
-        cmd: Mutex::new(Commander { input, params: initial, table, installs, retired, capacity, seq: 0 }),
+        cmd: Mutex::new(Commander {
+            input,
+            params: initial,
+            table,
+            installs,
+            retired,
+            capacity,
+            seq: 0,
+            poses,
+            moved: Vec::new(),
+        }),
         dev,
         stop,
         running: Mutex::new(Some(running)),

@@ -264,7 +264,7 @@ impl PoseUpdate {
         }
         if norm(offset) > MAX_OFFSET {
             return Err(format!(
-                "position {offset:?} m: the object would be {:.3} m from where the scene puts it, more than {MAX_OFFSET} m",
+                "position: the object would be {:.3} m from where the scene puts it, more than {MAX_OFFSET} m",
                 norm(offset)
             ));
         }

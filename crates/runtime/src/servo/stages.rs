@@ -190,6 +190,12 @@ pub fn command(scenes: &[std::sync::Arc<Scene>], period: f64, s: &mut LoopState,
                 s.scene_state.bind(scene);
                 s.bound = Some(i);
             }
+            if let Some(link) = s.live.as_mut() {
+                // The driven objects' pose updates (one for another scene is refused there).
+                while let Ok(p) = link.poses.pop() {
+                    s.scene_state.drive(scene, p.object as usize, &p.update, d.scheduled);
+                }
+            }
             let r = render::render(scene, &mut s.scene_state, d.rel, d.v_w.into(), d.scheduled);
             if r.penetration.is_finite() && r.penetration > s.accounts.max_penetration {
                 s.accounts.max_penetration = r.penetration;
