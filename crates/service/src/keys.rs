@@ -147,7 +147,7 @@ pub const KEYS: [Key; 24] = [
         role: Role::Command,
         ty: "std_msgs/msg/String",
         frame: "",
-        doc: "switch the scene: a built-in or shipped scene's name, or a scene file's text (checked: budget, passivity)",
+        doc: "switch the scene: a built-in or shipped scene's name, or a scene file's text (checked: budget, passivity); or move a driven object: {\"move\": name or index, \"position\": [x, y, z] (m), \"orientation\": [w, x, y, z], \"velocity\": [x, y, z] (m/s)}",
     },
     Key {
         suffix: STATE_COMMAND,

@@ -8,6 +8,7 @@ pub mod checks;
 pub mod info;
 pub mod keys;
 pub mod lease;
+pub mod moves;
 pub mod msgs;
 pub mod publish;
 pub mod service;

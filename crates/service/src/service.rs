@@ -480,6 +480,7 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
         Force([f64; 3], Time),
         Hold([f64; 3], Time),
         Scene(String),
+        Move(crate::moves::Move),
         State(String),
         Press(Vec<bool>),
     }
@@ -495,8 +496,11 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
             .map(|m| (checks::frame(&m.header.frame_id), m.header.frame_id, Cmd::Force(m.wrench.force.into(), m.header.stamp))),
         keys::SERVO_CP => msgs::decode::<PoseStamped>(&bytes, "geometry_msgs/msg/PoseStamped")
             .map(|m| (checks::frame(&m.header.frame_id), m.header.frame_id, Cmd::Hold(m.pose.position.into(), m.header.stamp))),
-        keys::SCENE => msgs::decode::<StringMsg>(&bytes, "std_msgs/msg/String")
-            .map(|m| (Some(Frame::World), String::new(), Cmd::Scene(m.data))),
+        keys::SCENE => msgs::decode::<StringMsg>(&bytes, "std_msgs/msg/String").and_then(|m| {
+            // A JSON object is a driven object's pose update (`moves`), anything else a scene.
+            let cmd = if crate::moves::is_move(&m.data) { Cmd::Move(crate::moves::parse(&m.data)?) } else { Cmd::Scene(m.data) };
+            Ok((Some(Frame::World), String::new(), cmd))
+        }),
         keys::PRESS => msgs::decode::<Joy>(&bytes, "sensor_msgs/msg/Joy").map(|m| {
             // Each entry 0 or 1: anything else is no button state (frame check's None below).
             let ok = m.buttons.iter().all(|&b| b == 0 || b == 1) && m.axes.is_empty();
@@ -587,6 +591,7 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
         }),
         Cmd::Hold(p, _) => sh.live.hold(to_world(p, frame), None, None),
         Cmd::Press(b) => sh.live.press(&b),
+        Cmd::Move(m) => sh.live.move_object(&m.object, m.position, m.orientation, m.velocity),
         Cmd::Scene(text) => {
             let queued = lock(&sh.scenes).as_ref().map(|tx| tx.try_send((sender.clone(), text)));
             return match queued {

@@ -1,0 +1,71 @@
+//! The `scene` command's pose update for a driven object: a JSON object instead of a scene,
+//! `{"move": "plate", "position": [x, y, z], "orientation": [w, x, y, z], "velocity": [x, y, z]}`
+//! (m, W relative to the workspace centre as the scene's; m/s; orientation and velocity
+//! optional). The object is its name or its index. Checked by the live session
+//! (`LiveSession::move_object`).
+
+use serde::Deserialize;
+use serde_json::Value;
+
+use crate::msgs::DecodeError;
+
+/// A decoded update.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Move {
+    pub object: String,
+    pub position: [f64; 3],
+    pub orientation: Option<[f64; 4]>,
+    pub velocity: Option<[f64; 3]>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Raw {
+    #[serde(rename = "move")]
+    object: Value,
+    position: [f64; 3],
+    orientation: Option<[f64; 4]>,
+    velocity: Option<[f64; 3]>,
+}
+
+/// Whether a `scene` command's text is a pose update (a scene file's text never opens with `{`).
+pub fn is_move(text: &str) -> bool {
+    text.trim_start().starts_with('{')
+}
+
+pub fn parse(text: &str) -> Result<Move, DecodeError> {
+    let bad = |message: String| DecodeError::Malformed { ty: "scene move", message };
+    let raw: Raw = serde_json::from_str(text)
+        .map_err(|e| bad(format!("{e} (give {{\"move\": name or index, \"position\": [x, y, z]}}, m)")))?;
+    let object = match raw.object {
+        Value::String(s) => s,
+        Value::Number(n) if n.as_u64().is_some() => n.to_string(),
+        other => return Err(bad(format!("\"move\": {other}: an object's name or its index"))),
+    };
+    Ok(Move { object, position: raw.position, orientation: raw.orientation, velocity: raw.velocity })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_move_parses_by_name_and_index_and_malformed_ones_say_why() {
+        let m = parse(r#"{"move": "plate", "position": [0, 0, 0.01], "velocity": [0, 0, 0.1]}"#).unwrap();
+        assert_eq!(
+            m,
+            Move { object: "plate".into(), position: [0.0, 0.0, 0.01], orientation: None, velocity: Some([0.0, 0.0, 0.1]) }
+        );
+        assert_eq!(parse(r#"{"move": 2, "position": [0, 0, 0], "orientation": [1, 0, 0, 0]}"#).unwrap().object, "2");
+        for (text, why) in [
+            (r#"{"move": "plate"}"#, "position"),
+            (r#"{"move": -1, "position": [0, 0, 0]}"#, "name or its index"),
+            (r#"{"move": "plate", "position": [0, 0]}"#, "position"),
+            (r#"{"move": "plate", "position": [0, 0, 0], "spin": 1}"#, "spin"),
+        ] {
+            let e = parse(text).unwrap_err().to_string();
+            assert!(e.contains(why), "{text}: {e}");
+        }
+        assert!(is_move("  {\"move\": 0}") && !is_move("format_version = 1\n"));
+    }
+}
