@@ -209,6 +209,17 @@ class Client:
                 scene = f.read()
         self._put("scene", encode(TYPES["scene"], {"data": scene}))
 
+    def move_object(self, obj: str | int, position, orientation=None, velocity=None) -> None:
+        """scene: move a driven object of the scene rendered (name or index): its pivot to `position`
+        (m, world from the workspace centre), turned by `orientation` [w, x, y, z], moving at
+        `velocity` (m/s). Send it at the application's rate; the servo interpolates."""
+        msg = {"move": obj, "position": [float(x) for x in position]}
+        if orientation is not None:
+            msg["orientation"] = [float(x) for x in orientation]
+        if velocity is not None:
+            msg["velocity"] = [float(x) for x in velocity]
+        self._put("scene", encode(TYPES["scene"], {"data": json.dumps(msg)}))
+
     def state_command(self, command: str) -> None:
         if command not in SERVICE["state_commands"]:
             raise ValueError(f"state command {command!r}: one of {', '.join(SERVICE['state_commands'])}")

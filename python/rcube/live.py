@@ -79,6 +79,18 @@ class LiveSession:
         the handle at 50 mm/s."""
         self._n.hold([float(x) for x in np.asarray(target, dtype=float).reshape(3)], stiffness, damping)
 
+    def move_object(self, obj: str | int, position, orientation=None, velocity=None) -> None:
+        """Move a driven object (`motion = { type = "driven" }` in its scene) of the scene rendered,
+        by name or index: its pivot to `position` (m, W from the workspace centre, as the scene's),
+        turned by `orientation` (a quaternion [w, x, y, z] from the pose the scene defines), moving
+        at `velocity` (m/s). Call it at the application's rate: the servo interpolates between the
+        updates at its own (one interval late without a velocity, none with one). ValueError when
+        refused."""
+        p = [float(x) for x in np.asarray(position, dtype=float).reshape(3)]
+        q = None if orientation is None else [float(x) for x in np.asarray(orientation, dtype=float).reshape(4)]
+        v = None if velocity is None else [float(x) for x in np.asarray(velocity, dtype=float).reshape(3)]
+        self._n.move_object(str(obj), p, q, v)
+
     def release(self) -> None:
         self._n.release()
 

@@ -140,6 +140,20 @@ impl PyLive {
         self.get()?.hold(target, stiffness, damping).map_err(|e| cmd_err(py, e))
     }
 
+    /// Move a driven object of the scene rendered (its name or index) to `position` (m, W from
+    /// the workspace centre), turned by `orientation` [w, x, y, z], moving at `velocity` (m/s).
+    #[pyo3(signature = (object, position, orientation=None, velocity=None))]
+    fn move_object(
+        &self,
+        py: Python<'_>,
+        object: &str,
+        position: [f64; 3],
+        orientation: Option<[f64; 4]>,
+        velocity: Option<[f64; 3]>,
+    ) -> PyResult<()> {
+        self.get()?.move_object(object, position, orientation, velocity).map_err(|e| cmd_err(py, e))
+    }
+
     fn release(&self, py: Python<'_>) -> PyResult<()> {
         self.get()?.release().map_err(|e| cmd_err(py, e))
     }
