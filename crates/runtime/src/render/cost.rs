@@ -13,6 +13,9 @@
 use super::geometry::Shape;
 use super::scene::Scene;
 
+/// A moving object's motion and transforms on top of its rendering (the benchmark's ten moving
+/// objects: about 40 ns each).
+pub const MOTION: f64 = 50e-9;
 /// Per object, per field, per mesh query (the proxy's walk makes up to `proxy::MAX_STEPS`) and
 /// per triangle it visits (the scan: 817 µs for 101 760 triangles), and the contact work (s).
 pub const OBJECT: f64 = 50e-9;
@@ -37,7 +40,8 @@ pub fn tick_cost(scene: &Scene) -> f64 {
         })
         .sum();
     let contact = if scene.objects().is_empty() { 0.0 } else { CONTACT };
-    OBJECT * scene.objects().len() as f64 + FIELD * scene.fields().len() as f64 + meshes + contact
+    let moving = scene.objects().iter().filter(|o| o.motion.is_some()).count() as f64;
+    OBJECT * scene.objects().len() as f64 + MOTION * moving + FIELD * scene.fields().len() as f64 + meshes + contact
 }
 
 /// Within the budget at `rate_hz`, or what is wrong and what would fit.
