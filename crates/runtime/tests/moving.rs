@@ -171,8 +171,9 @@ fn launch(sc: &Scene, m: f64, mut drive_it: impl FnMut(&mut SceneState, f64)) ->
 #[test]
 fn a_wall_moving_at_u_launches_a_free_mass_at_2u_with_kinetic_energy_2_m_u_squared() {
     // An elastic wall (no damping) seen from the wall: the mass comes in at u and leaves at u,
-    // so at 2u in W. The contact lasts π √(m/k) = 44 ms, 444 ticks: the integrator's error in
-    // the energy is of order ω T = 0.7 %, so the energy is compared within 1 %.
+    // so at 2u in W. The contact lasts π √(m/k) = 44 ms, 444 ticks; semi-implicit Euler keeps
+    // the oscillator's energy to within order (ω T)² = 5·10⁻⁵ (ω = √(k/m) = 70.7 rad/s), so
+    // the energy is compared within 10⁻⁴ of 2 m u².
     let (m, k, u) = (0.1, 500.0, 0.5);
     let expected = 2.0 * m * u * u;
     let wall = || Object::plane([-0.02, 0.0, 0.0], [1.0, 0.0, 0.0], k).unwrap();
@@ -192,15 +193,15 @@ fn a_wall_moving_at_u_launches_a_free_mass_at_2u_with_kinetic_energy_2_m_u_squar
             }
         });
         let e = 0.5 * m * v * v;
-        assert!((e - expected).abs() <= 0.01 * expected, "{what}: leaves at {v} m/s, {e} J against 2 m u² = {expected} J");
+        assert!((e - expected).abs() <= 1e-4 * expected, "{what}: leaves at {v} m/s, {e} J against 2 m u² = {expected} J");
     }
 }
 
 #[test]
 fn a_wall_pushed_into_a_held_handle_by_d_does_the_work_half_k_d_squared() {
     // The handle held at the origin; the wall comes in at 50 mm/s until 4 mm deep. The work
-    // the wall does is ∫ F·u dt: with F growing by k u T a tick, the sum is ½ k d² (1 + 1/n)
-    // for n = 800 ticks in contact, so within 0.2 %.
+    // the wall does is ∫ F·u dt: with F growing by k u T a tick from 0, the sum over the n =
+    // d / (u T) = 800 ticks in contact is ½ k d² (1 − 1/n), within 0.2 % of ½ k d².
     let (k, u, d) = (500.0, 0.05, 0.004);
     let path = Path::Keyframes {
         times: vec![0.0, (0.01 + d) / u, 1.0],
@@ -222,6 +223,8 @@ fn a_wall_pushed_into_a_held_handle_by_d_does_the_work_half_k_d_squared() {
     let expected = 0.5 * k * d * d;
     assert!((last[0] - k * d).abs() < 1e-9, "held {} N deep: k d = {} N", last[0], k * d);
     assert!((work - expected).abs() <= 0.002 * expected, "work {work} J against ½ k d² = {expected} J");
+    let n = d / (u * T);
+    assert!((work - expected * (1.0 - 1.0 / n)).abs() <= 1e-9 * expected, "work {work} J: the sum is ½ k d² (1 − 1/n)");
 }
 
 #[test]
