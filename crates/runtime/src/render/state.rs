@@ -5,6 +5,7 @@
 
 use super::fields::Hold;
 use super::ice::IceState;
+use super::motion::{MotionState, Path, PoseUpdate};
 use super::scene::Scene;
 use super::vec3::V3;
 
@@ -16,10 +17,13 @@ pub struct ObjectState {
     pub(crate) in_contact: bool,
     pub(crate) sliding: bool,
     pub(crate) ice: IceState,
+    /// A moving object's pose (its proxy is in its rest frame).
+    pub(crate) motion: MotionState,
 }
 
 impl ObjectState {
-    /// The proxy on the untextured surface (W, m); None before the first tick.
+    /// The proxy on the untextured surface (W, m; for a moving object, in its rest frame:
+    /// where the scene defines it); None before the first tick.
     pub fn proxy(&self) -> Option<V3> {
         self.ready.then_some(self.proxy)
     }
@@ -35,6 +39,11 @@ impl ObjectState {
 
     pub fn ice(&self) -> &IceState {
         &self.ice
+    }
+
+    /// Its pose and the velocities of its motion (at rest for an object that does not move).
+    pub fn motion(&self) -> &MotionState {
+        &self.motion
     }
 }
 
@@ -106,5 +115,25 @@ impl SceneState {
         fields.get(i)?.release()?;
         let slot = fields[..i].iter().filter(|f| f.release().is_some()).count();
         Some(self.holds[slot].released())
+    }
+
+    /// A pose update for driven object i of `scene`, arrived at t (s): the object moves toward
+    /// it from the next tick. False (and nothing changes) for another scene than the one this
+    /// state is bound to, an object not driven or not there, or a time that is not finite.
+    pub fn drive(&mut self, scene: &Scene, i: usize, update: &PoseUpdate, t: f64) -> bool {
+        let max_speed = match scene.objects().get(i).and_then(|o| o.motion.as_ref()).map(|m| &m.path) {
+            Some(Path::Driven { max_speed, .. }) => *max_speed,
+            _ => return false,
+        };
+        if self.scene != scene.id() || !t.is_finite() || !update.is_sane(max_speed) {
+            return false;
+        }
+        match self.objects.get_mut(i) {
+            Some(o) => {
+                o.motion.drive(update, t);
+                true
+            }
+            None => false,
+        }
     }
 }
