@@ -49,7 +49,8 @@ test-rust:
 test-python: $(BUILT) browser
 	$(PY) -m pytest -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest: no tests collected"; exit 0; fi; exit $$rc
 
-# The model's and the scene rendering's benchmarks, the twin's physics figures, then the servo
+# The model's, the scene rendering's and the velocity estimators' benchmarks, the measured Z-width's
+# sweep, the twin's physics figures, then the servo
 # loop in real time: first the machine's own floor (an empty loop on the same schedule, and a
 # probe of the stalls the machine inflicts on a busy thread), then 10 kHz for 60 s on the twin
 # (spring scene, a hand circling) with SCHED_FIFO, without it, and with SCHED_FIFO while a busy
@@ -63,6 +64,9 @@ BENCH_RUN := $(BIN)/rcube run --scene spring --hand circle --rate 10000 --durati
 bench: $(BUILT) browser
 	cargo bench -p rcube-model --bench model -- --warm-up-time 1 --measurement-time 3
 	cargo bench -p rcube-runtime --bench render -- --warm-up-time 1 --measurement-time 3
+	cargo bench -p rcube-runtime --bench velocity -- --warm-up-time 1 --measurement-time 2
+	@echo "== the measured Z-width: the whole map, timed (measured again, not read from the cache)"
+	$(BIN)/rcube zwidth --force
 	$(BIN)/rcube bench
 	cargo bench -p rcube-runtime --bench twin_physics
 	cargo bench -p rcube-runtime --bench loop_floor -- --seconds 60

@@ -1,4 +1,6 @@
 import json
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -7,6 +9,10 @@ import pytest
 import rcube
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# The Z-width maps the tests measure go to a cache of their own (the commands they run inherit it),
+# never the user's ~/.cache/rcube.
+os.environ["RCUBE_CACHE_DIR"] = tempfile.mkdtemp(prefix="rcube-test-cache-")
 
 
 @pytest.fixture(scope="session")

@@ -84,11 +84,15 @@ def test_the_wall_gives_the_hand_no_energy():
     s = stepped(scene="wall", hand="push:depth=0.02,move=0.3,hold=0.3", duration=1.5)
     e = s.summary["energy_to_hand_j"]
     assert e <= 1e-3, e
-    # The work done on the handle from its positions, Σ F_k·(x_{k+1} − x_k), independent of the
-    # velocity filter and of the period: the summary's ∫ F·v dt agrees with it to the filter's lag.
-    work = np.einsum("ij,ij->i", s.force_w[:-1], np.diff(s.position_w, axis=0)).sum()
-    assert work <= 1e-3, work
-    assert abs(work - e) < 1e-3, (work, e)
+    # The work done on the handle from its positions: the summary's ∫ F·v dt is the trapezoid
+    # Σ ½ (F_k + F_k+1)·(x_k+1 − x_k), taken in the loop (to rounding); the held force alone,
+    # Σ F_k·(x_k+1 − x_k), differs from it by the wall's K Δx²/2 at each count crossed.
+    dx = np.diff(s.position_w, axis=0)
+    trapezoid = np.einsum("ij,ij->i", 0.5 * (s.force_w[:-1] + s.force_w[1:]), dx).sum()
+    held = np.einsum("ij,ij->i", s.force_w[:-1], dx).sum()
+    assert abs(trapezoid - e) < 1e-9, (trapezoid, e)
+    assert held <= 1e-3, held
+    assert abs(held - e) < 1e-3, (held, e)
 
 
 def test_a_bad_scene_file_names_the_object_and_the_field(tmp_path):

@@ -216,6 +216,7 @@ fn options(o: &str) -> PyResult<ServiceOptions> {
     }
     so.servo_cpu = v["servo_cpu"].as_u64().map(|c| c as usize);
     so.zenoh_config = v["zenoh_config"].as_str().map(Into::into);
+    so.measured_stiffness = v["measured_stiffness"].as_f64();
     if let Some(t) = v.get("teleop").filter(|t| !t.is_null()) {
         so.teleop = Some(crate::teleop::config(t)?);
     }

@@ -15,8 +15,8 @@
 //!   energy slows that (Colgate's negative damping K T/2) until it rings on. So the late RMS
 //!   must be below the early one times e^{−σ Δt / 2}, Δt the time between the windows;
 //! - **bounded energy**: over the impact, the press and the release, the energy the device gave
-//!   the hand, ∫ F·v dt, is at most `ENERGY` (+0.5 mJ): a passive wall returns at most what it
-//!   was given;
+//!   the hand, ∫ F·v dt with the handle's true motion (the twin's state), is at most `ENERGY`
+//!   (+0.5 mJ): a passive wall returns at most what it was given;
 //! - no fault is raised (a runaway trips the velocity limit).
 //!
 //! `bisect` finds, for one B and rate, the largest stable K on a log scale; the sweep over B
@@ -62,7 +62,7 @@ pub struct Trial {
     /// the release (m/s).
     pub hold_speed: [f64; 2],
     pub release_speed: [f64; 2],
-    /// ∫ F·v dt over the trial (J), and the deepest penetration (m).
+    /// ∫ F·v dt over the trial with the true motion (J), and the deepest penetration (m).
     pub energy_to_hand: f64,
     pub max_penetration: f64,
     /// Whether the safety layer's force or torque limit acted, and a fault was raised.
@@ -107,11 +107,21 @@ pub fn trial(dev: &Arc<Device>, base: &SessionConfig, rate_hz: f64, stiffness: f
     let mut sq = [0.0; 4];
     let mut n = [0u64; 4];
     let mut faulted = false;
+    // The true work: each tick's applied force over the handle's true motion until the next.
+    let mut energy = 0.0;
+    let mut held: Option<(Vector3<f64>, Vector3<f64>)> = None;
     for _ in 0..ticks {
         let t = s.time();
         let r = s.step(1);
         let truth = s.servo().device.truth();
-        let v = kinematics::cartesian_velocity(dev, &Vector3::from(truth.theta), &Vector3::from(truth.dtheta));
+        let th = Vector3::from(truth.theta);
+        let v = kinematics::cartesian_velocity(dev, &th, &Vector3::from(truth.dtheta));
+        let x = dev.c_wr * kinematics::forward(dev, &th);
+        if let Some((f, x0)) = held {
+            energy += f.dot(&(x - x0));
+        }
+        let f = Vector3::from(r.force_w);
+        held = Some((if f.iter().all(|c| c.is_finite()) { f } else { Vector3::zeros() }, x));
         let v2 = v.norm_squared();
         for w in 0..4 {
             if t >= starts[w] && t < starts[w] + WINDOW {
@@ -132,7 +142,7 @@ pub fn trial(dev: &Arc<Device>, base: &SessionConfig, rate_hz: f64, stiffness: f
     };
     let stable = dies_away(hold_speed, starts[1] - starts[0])
         && dies_away(release_speed, starts[3] - starts[2])
-        && a.energy_to_hand <= ENERGY
+        && energy <= ENERGY
         && !faulted;
     Ok(Trial {
         rate_hz,
@@ -140,7 +150,7 @@ pub fn trial(dev: &Arc<Device>, base: &SessionConfig, rate_hz: f64, stiffness: f
         damping,
         hold_speed,
         release_speed,
-        energy_to_hand: a.energy_to_hand,
+        energy_to_hand: energy,
         max_penetration: a.max_penetration,
         saturated: torque_scaled > 0 || force_limited > 0,
         faulted,

@@ -845,7 +845,7 @@ fn passivity_check_numbers_for_the_prototype() {
     let visc = scene(vec![], vec![ForceField::Viscosity { damping: 2.0 }]);
     let rep = passivity::check_device(&visc, &dev, 10_000.0, &rcube_runtime::velocity::VelocityConfig::default());
     assert!(!rep.passive());
-    assert!(rep.describe(&rep.elements[0]).contains("at any rate"));
+    assert!(rep.describe(&rep.elements[0]).contains("at any stiffness"));
     // Fields acting everywhere add to each object's K and B.
     let both = scene(
         vec![floor(-10.0, 3000.0).with_damping(0.05)],

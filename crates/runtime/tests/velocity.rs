@@ -283,5 +283,16 @@ fn the_session_schema_takes_the_estimator_and_reads_the_older_cutoff() {
     cfg.servo.velocity = VelocityConfig::Tracker { bandwidth_hz: 600.0 };
     let e = rcube_runtime::session::plan(&dev, &cfg).err().expect("refused").to_string();
     assert!(e.contains("servo.velocity") && e.contains("600"), "{e}");
+    // Values whose arithmetic would overflow, or that would stop the estimator estimating.
+    for (bad, key) in [
+        (VelocityConfig::Levant { lipschitz_rad_s2: 1e308 }, "lipschitz_rad_s2"),
+        (VelocityConfig::Tracker { bandwidth_hz: 1e-300 }, "bandwidth_hz"),
+        (VelocityConfig::Foaw { window_ms: 1e9, noise_counts: 1.0 }, "window_ms"),
+        (VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1e9 }, "noise_counts"),
+        (VelocityConfig::Filtered { cutoff_hz: f64::NAN }, "cutoff_hz"),
+    ] {
+        let e = bad.check(10_000.0).unwrap_err();
+        assert!(e.contains(key), "{e}");
+    }
     assert!(velocity::quantum(&dev) > 0.0);
 }

@@ -12,7 +12,9 @@ fn a_soft_wall_is_stable_and_a_stiff_one_at_a_low_rate_is_not() {
     let base = SessionConfig::new(&dev);
     let soft = zwidth::trial(&dev, &base, 10_000.0, 500.0, 0.0).unwrap();
     assert!(soft.stable, "{soft:?}");
-    assert!(soft.energy_to_hand < 0.0, "a passive wall takes energy: {soft:?}");
+    // Within the criterion's bound: the sampled, quantised spring gives back a little more than
+    // it took (K q²/2 at each count crossed, q = 20 µm, a tenth of a millijoule here).
+    assert!(soft.energy_to_hand.abs() < zwidth::ENERGY, "{soft:?}");
     // The press sinks the handle into the wall: 7 mm of the target's depth, against 300 N/m of
     // arm and 500 N/m of wall.
     assert!(soft.max_penetration > 1e-3, "{soft:?}");

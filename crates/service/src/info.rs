@@ -29,6 +29,7 @@ pub struct InfoArgs<'a> {
     pub lease_timeout: f64,
     pub telemetry: bool,
     pub backend: &'a str,
+    pub measured_stiffness: Option<f64>,
 }
 
 pub fn info(live: &LiveSession, a: &InfoArgs) -> Value {
@@ -72,6 +73,12 @@ pub fn info(live: &LiveSession, a: &InfoArgs) -> Value {
             "at_servo_rate": k(l.rate_hz),
             "at_publish_rate": k(a.publish_hz),
             "condition": "Colgate and Schenkel: K < 2 b / T for a spring with no virtual damping",
+            "measured_stable_at_servo_rate": a.measured_stiffness,
+            "measured": if a.measured_stiffness.is_some() {
+                "the measured Z-width (rcube zwidth) on the twin, with the hand: the largest wall stiffness rendered stably"
+            } else {
+                "not measured: run rcube zwidth (its map is cached per device file)"
+            },
         },
         "hold": {
             "stiffness_n_per_m": rcube_runtime::live::HOLD_STIFFNESS,

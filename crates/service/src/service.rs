@@ -78,6 +78,9 @@ pub struct ServiceOptions {
     pub zenoh_config: Option<std::path::PathBuf>,
     /// Run a teleoperation link's master port (`teleop/master`, `teleop/slave`).
     pub teleop: Option<rcube_runtime::teleop::TeleopConfig>,
+    /// The measured Z-width's bound at the servo rate with no virtual damping (N/m), from the
+    /// caller's cache of `rcube zwidth`; `info` quotes it beside the analytic one.
+    pub measured_stiffness: Option<f64>,
 }
 
 impl ServiceOptions {
@@ -93,6 +96,7 @@ impl ServiceOptions {
             servo_cpu: None,
             zenoh_config: None,
             teleop: None,
+            measured_stiffness: None,
         }
     }
 }
@@ -195,6 +199,7 @@ struct Shared {
     publish_hz: f64,
     telemetry: bool,
     lease_timeout: f64,
+    measured_stiffness: Option<f64>,
     /// Scene commands go to a worker thread: loading and checking a scene can take a while,
     /// and Zenoh's callback thread must go on with the other commands meanwhile.
     scenes: Mutex<Option<std::sync::mpsc::SyncSender<(String, String)>>>,
@@ -272,6 +277,7 @@ impl Service {
             publish_hz: o.publish_hz,
             telemetry: o.telemetry,
             lease_timeout: o.lease_timeout,
+            measured_stiffness: o.measured_stiffness,
             scenes: Mutex::new(None),
             teleop,
         });
@@ -636,6 +642,7 @@ fn answer(sh: &Shared, suffix: &'static str, q: &Query) {
                 lease_timeout: sh.lease_timeout,
                 telemetry: sh.telemetry,
                 backend: sh.live.backend(),
+                measured_stiffness: sh.measured_stiffness,
             },
         ),
         keys::MODEL => info::model(sh.live.device(), &sh.live.state()),

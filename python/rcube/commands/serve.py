@@ -29,7 +29,16 @@ def _options(args, name: str) -> dict:
         "servo_cpu": args.cpu,
         "zenoh_config": args.zenoh_config,
         "teleop": _teleop(args),
+        "measured_stiffness": _measured(args),
     }
+
+
+def _measured(args) -> float | None:
+    """The cached Z-width's bound at the servo rate, B = 0 (N/m), for the service's info."""
+    from .. import zwidth
+
+    z = zwidth.cached(load_device(args), args.velocity)
+    return zwidth.bound_at(z, args.rate or 10_000.0, 0.0) if z else None
 
 
 def _teleop(args) -> dict | None:
@@ -89,6 +98,8 @@ def run(args) -> int:
         if not (args.rate > 0 and math.isfinite(args.rate)):
             raise ValueError(f"rate {args.rate} Hz: must be a positive number")
         kw["rate"] = args.rate
+    if args.velocity:
+        kw["velocity"] = args.velocity
     if args.record:
         kw["record"], kw["overwrite"] = args.record, args.overwrite
     if args.cpu is not None:
@@ -157,6 +168,8 @@ def register(sub) -> None:
     sp.add_argument("--telemetry", action="store_true", help="also publish every tick, in batches, on rcube/NAME/telemetry")
     sp.add_argument("--rate", type=float, metavar="HZ", help="servo rate (default 10000)")
     sp.add_argument("--duration", type=float, metavar="S", help="stop after this long (default: the runtime's longest session)")
+    sp.add_argument("--velocity", metavar="SPEC",
+                    help="the joint velocity estimator, as rcube run takes it (default the device's)")
     sp.add_argument("--record", metavar="FILE.mcap", help="record every tick to an MCAP file")
     sp.add_argument("--overwrite", action="store_true", help="replace the --record file when it exists")
     sp.add_argument("--cpu", type=nonneg_int, metavar="N", help="pin the servo thread to CPU N (Zenoh's threads stay off it)")

@@ -70,12 +70,19 @@ def fragment(R, fig) -> str:
         f"{'From the cache' if z['from_cache'] else 'Measured for this report'}: {z['seconds']:.1f} s on "
         f"{z['workers']} workers.</p>",
         table(["B (N·s/m)"] + [f"{r / 1000:g} kHz: measured (analytic) N/m" for r in z["rates_hz"]], rows),
-        "<p>* the safety layer's force or torque limit acted in a stable trial at or below the bound. The measured "
-        "region is far wider than the analytic one: the analytic bound counts only the device's own damping b "
-        "(its joint viscous friction) against the sampling's energy leak, while the twin's hand adds its damping and "
-        "mass, the Coulomb friction dissipates too, and the criterion asks for stability with this hand rather than "
-        "passivity against any. Where B g exceeds b the analytic bound is zero, yet the hand's damping keeps the wall "
-        "stable. The analytic bound is what holds with no hand; the measured one what this hand gets.</p>",
+        "<p>* the safety layer's force or torque limit acted in a stable trial at or below the bound (at the impact, "
+        "where the hand's momentum meets the wall). The measured region is far wider than the analytic one, for three "
+        "reasons. The analytic bound counts only the device's own damping b (its joint viscous friction) against the "
+        "sampling's energy leak K T/2, and asks for passivity against any hand; the twin's hand adds its damping "
+        "(4 N·s/m by default, seventeen times b) and mass, and the Coulomb friction dissipates too: with the hand's "
+        "damping counted in b the same condition gives about 8.5 kN/m at 1 kHz and 17 kN/m at 2 kHz, of the order "
+        "measured (at 1 kHz the energy criterion binds first). Virtual damping, which the analytic bound counts "
+        "against the wall (B g takes b away; past b/g the "
+        "bound is zero), adds to the hand's at the frequencies the hand rings at, and raises the measured bound. And "
+        "at 5 kHz and above the walls stay stable up to the range's top, 200 kN/m: there the force limit (4 N) is "
+        "reached within one encoder count (20 µm at 200 kN/m), so the loop renders a bounded force step that the "
+        "hand's damping holds. The analytic bound is what holds with no hand; the measured one what this hand "
+        "gets.</p>",
         fig("zwidth")])
 
 

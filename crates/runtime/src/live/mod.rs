@@ -134,20 +134,9 @@ pub struct Limits {
     /// The stiffness a spring may have and stay passive at the servo rate (N/m), from the
     /// device's damping (infinite when the device file gives no friction).
     pub k_max: f64,
-    /// The device's damping at the handle (N·s/m; None without `[friction]`) and the velocity
-    /// estimator's factor on a virtual damping (`passivity::damping_factor`).
-    pub device_damping: Option<f64>,
-    pub damping_factor: f64,
     pub policy: PassivityPolicy,
     /// The velocity estimator the loop runs.
     pub velocity: crate::velocity::VelocityConfig,
-}
-
-impl Limits {
-    /// The stiffness a spring with `damping` (N·s/m) may have and stay passive (N/m).
-    pub fn k_max_for(&self, damping: f64) -> f64 {
-        self.device_damping.map_or(f64::INFINITY, |b| passivity::k_max_with(b, damping, self.rate_hz, self.damping_factor))
-    }
 }
 
 /// A running live session. Dropping it stops the session (its ramps run) and waits for it.
@@ -228,16 +217,12 @@ pub fn start_with(dev: Arc<Device>, cfg: SessionConfig, opts: LiveOptions) -> Re
         let h = l.l1 * dev.legs[i].theta_max.sin();
         [l.s - h, l.s + h]
     });
-    let device_damping = passivity::handle_damping(&dev);
-    let k_max = device_damping.map_or(f64::INFINITY, |b| passivity::k_max(b, 0.0, cfg.servo.rate_hz));
-    let damping_factor = passivity::damping_factor(&cfg.servo.estimator(), cfg.servo.rate_hz);
+    let k_max = passivity::handle_damping(&dev).map_or(f64::INFINITY, |b| passivity::k_max(b, 0.0, cfg.servo.rate_hz));
     let limits = Limits {
         max_force: cfg.safety.max_force,
         rate_hz: cfg.servo.rate_hz,
         bounds_r,
         k_max,
-        device_damping,
-        damping_factor,
         policy: cfg.passivity,
         velocity: cfg.servo.estimator(),
     };
@@ -448,13 +433,15 @@ impl LiveSession {
         if k < 0.0 || b < 0.0 {
             return Err(refuse(Cause::Absurd, format!("hold: stiffness {k} N/m and damping {b} N·s/m must not be negative")));
         }
-        let k_max = self.limits.k_max_for(b);
-        if k > k_max {
+        // The stiffness against the bound with no virtual damping. The hold's own damping (2 N·s/m
+        // by default) breaks the damping's condition b > |B| g as the spring scene's does; with
+        // the device's mass alone or a hand on the handle it is stable (the measured Z-width).
+        if k > self.limits.k_max {
             return Err(refuse(
                 Cause::Absurd,
                 format!(
-                    "hold: stiffness {k} N/m with damping {b} N·s/m is over the passivity bound at {} Hz, {k_max:.0} N/m",
-                    self.limits.rate_hz
+                    "hold: stiffness {k} N/m is over the passivity bound at {} Hz, {:.0} N/m",
+                    self.limits.rate_hz, self.limits.k_max
                 ),
             ));
         }

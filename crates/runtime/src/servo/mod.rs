@@ -73,8 +73,8 @@ pub struct Accounts {
     pub max_torque: f64,
     /// The deepest penetration into a scene object (m).
     pub max_penetration: f64,
-    /// ∫ F·v dt: the energy the device gave the hand (J), F applied after safety, each tick's
-    /// power held until the next tick began.
+    /// ∫ F·v dt: the energy the device gave the hand (J), F applied after safety, over the
+    /// handle's measured displacement by the trapezoid, Σ ½ (F_k + F_k+1)·Δx.
     pub energy_to_hand: f64,
     /// Time the force limit / the torque limits were acting (s), likewise.
     pub force_limited_s: f64,
@@ -97,9 +97,10 @@ pub struct LoopState {
     /// table index it is bound to.
     scene_state: SceneState,
     bound: Option<usize>,
-    /// The previous tick's start (session s), applied power (W) and limit flags, for the accounts.
+    /// The previous tick's start (session s), applied force (W, N) with the handle's position
+    /// then (W, m), and limit flags, for the accounts.
     prev_start: Option<f64>,
-    prev_power: f64,
+    prev_force: (Vector3<f64>, Vector3<f64>),
     prev_limited: (bool, bool),
     pub accounts: Accounts,
     tick: u64,
@@ -171,7 +172,7 @@ impl<D: HapticDevice> Servo<D> {
             scene_state: SceneState::with_capacity(0),
             bound: None,
             prev_start: None,
-            prev_power: 0.0,
+            prev_force: (Vector3::zeros(), Vector3::zeros()),
             prev_limited: (false, false),
             accounts: Accounts::default(),
             tick: 0,

@@ -344,15 +344,22 @@ pub fn account(dev: &Device, s: &mut LoopState, d: &TickData) -> TickRecord {
     let start = d.scheduled + d.lateness;
     if let Some(prev) = s.prev_start {
         let dt = (start - prev).max(0.0);
-        a.energy_to_hand += s.prev_power * dt;
+        // The work over the handle's measured motion, with the force of both ends of the step
+        // (the trapezoid, ½ (F₀ + F₁)·Δx): free of the velocity estimator's lag, and of the bias
+        // the held force alone gets from the encoder's count (each count crossed would add
+        // K q²/2). For a spring it is the change of its energy, for a damper −B ∫ v² dt.
+        let (f, x) = s.prev_force;
+        let f_now = if f_applied_w.iter().all(|c| c.is_finite()) { f_applied_w } else { Vector3::zeros() };
+        let work = 0.5 * (f + f_now).dot(&(d.x_w - x));
+        if work.is_finite() {
+            a.energy_to_hand += work;
+        }
         a.force_limited_s += if s.prev_limited.0 { dt } else { 0.0 };
         a.torque_limited_s += if s.prev_limited.1 { dt } else { 0.0 };
     }
-    // Power into the hand: the applied force along the handle's (filtered) velocity.
-    let power = f_applied_w.dot(&d.v_w);
     s.ripple.push(f_applied_w.into(), d.v_w.norm());
     a.force_ripple_rms = s.ripple.rms();
-    s.prev_power = if power.is_finite() { power } else { 0.0 };
+    s.prev_force = (if f_applied_w.iter().all(|c| c.is_finite()) { f_applied_w } else { Vector3::zeros() }, d.x_w);
     s.prev_start = Some(start);
     s.prev_limited = (s.safety.force_limited_now(), d.torque_scale < 1.0);
     let q = wrist::joint_angles(dev, &Vector3::from(d.reading.pots));

@@ -43,7 +43,7 @@ pub const SUMMARY_KEYS: [(&str, &str); 44] = [
     ("max_force_n", "the largest force applied to the hand (N)"),
     ("wall_stiffness_n_per_m", "the stiffness of the first object of the session's scene (N/m), null without one"),
     ("max_penetration_mm", "the deepest penetration into a scene object (mm)"),
-    ("energy_to_hand_j", "∫ F·v dt over the real time between ticks: energy the device gave the hand (J)"),
+    ("energy_to_hand_j", "∫ F·v dt: the work of the applied force over the handle's measured motion, Σ ½ (F_k + F_k+1)·Δx: energy the device gave the hand (J)"),
     ("force_ripple_rms_n", "the force's high-frequency part: RMS of |F − its centred 5 ms mean| over the ticks the handle moved faster than 5 mm/s (N), null if it did not"),
     ("velocity", "the velocity estimator: its method and parameter"),
     ("max_torque_nm", "the largest torque written (N·m)"),

@@ -138,13 +138,24 @@ impl VelocityConfig {
             }
         }
         let nyquist = 0.5 * rate_hz;
-        match *self {
-            VelocityConfig::Filtered { cutoff_hz: f } | VelocityConfig::Tracker { bandwidth_hz: f } if f >= nyquist => {
-                let key = self.parameters()[0].0;
-                Err(format!("servo.velocity.{key} = {f} Hz must be below half the servo rate ({nyquist} Hz)"))
-            }
-            _ => Ok(()),
+        let (key, v) = self.parameters()[0];
+        // What each parameter can sensibly be: past these the arithmetic overflows or the
+        // estimator stops estimating (a window of seconds, a bound of thousands of counts).
+        let (lo, hi, unit) = match *self {
+            VelocityConfig::Filtered { .. } | VelocityConfig::Tracker { .. } => (0.1, nyquist, "Hz"),
+            VelocityConfig::Foaw { .. } => (1e-3, 1000.0, "ms"),
+            VelocityConfig::Levant { .. } => (1.0, 1e7, "rad/s²"),
+        };
+        if !(lo..hi).contains(&v) {
+            let why = if unit == "Hz" { format!(" (below half the servo rate, {nyquist} Hz)") } else { String::new() };
+            return Err(format!("servo.velocity.{key} = {v} {unit} must be from {lo} to {hi} {unit}{why}"));
         }
+        if let VelocityConfig::Foaw { noise_counts, .. } = *self {
+            if !(0.01..=1000.0).contains(&noise_counts) {
+                return Err(format!("servo.velocity.noise_counts = {noise_counts} must be from 0.01 to 1000 counts"));
+            }
+        }
+        Ok(())
     }
 
     /// The working state for a run at `period` (s) on an encoder of `quantum` (rad).
