@@ -35,7 +35,7 @@ def test_a_session_runs_the_estimator_it_is_given_and_the_device_default_otherwi
     s = rcube.Session(scene="spring", hand="push", duration=2.0, velocity="tracker:bandwidth_hz=120", keep_telemetry=False)
     assert s.run(realtime=False)["velocity"] == {"method": "tracker", "bandwidth_hz": 120.0}
     d = rcube.Session(scene="free", duration=0.2, keep_telemetry=False).run(realtime=False)
-    assert d["velocity"] == {"method": "foaw", "window_ms": 6.0, "noise_counts": 1.0}
+    assert d["velocity"] == {"method": "filtered", "cutoff_hz": 300.0}
     # Past the Nyquist rate at 1 kHz: refused by the runtime, naming the key.
     with pytest.raises(ValueError, match="servo.velocity"):
         rcube.Session(rate=1000, duration=0.2, velocity="tracker:bandwidth_hz=600").run(realtime=False)
@@ -59,7 +59,7 @@ def test_the_filtered_lag_is_the_low_pass_and_half_a_period():
     assert abs(lag["gain"] - 1) < 0.01
 
 
-def test_rcube_velocity_compares_the_estimators_and_the_default_cuts_the_ripple_five_fold(tmp_path):
+def test_rcube_velocity_compares_the_estimators_and_the_foaw_cuts_the_ripple_five_fold(tmp_path):
     r = cli("velocity", "--velocity", "filtered", "--velocity", "foaw", "--duration", "4", "--json")
     assert r.returncode == 0, r.stderr
     rows = {row["velocity"]: row for row in json.loads(r.stdout)}

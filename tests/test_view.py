@@ -165,9 +165,15 @@ def test_the_page_controls_change_the_session_through_the_service(live_page):
         assert time.monotonic() < deadline, live.status.content
         time.sleep(0.05)
     assert observer.view()["scene_name"] == "free"
+    # So is the built-in spring, its 2 N·s/m of damping past the device's 0.24 at 1 kHz (the
+    # field scenes are checked as objects are): refused, the page says so.
     p.get_by_role("combobox", name="Scene", exact=True).click()
     p.get_by_role("option", name="spring", exact=True).click()
-    wait_view(observer, lambda v: v["scene_name"] == "spring")
+    deadline = time.monotonic() + 5
+    while "scene spring is not passive" not in live.status.content:
+        assert time.monotonic() < deadline, live.status.content
+        time.sleep(0.05)
+    assert observer.view()["scene_name"] == "free"
     p.get_by_label("Button 2", exact=True).check()
     wait_view(observer, lambda v: v["record"]["buttons"] == 0b10)
     p.get_by_label("Button 2", exact=True).uncheck()

@@ -318,7 +318,7 @@ class Session:
     `NAME:key=value,...` parameters (e.g. "push:depth=0.015,hold=2", "sine:axis=z,amplitude=0.01,freq=2"),
     or a CSV file of t,x,y,z rows. rate (Hz), duration (s). velocity: the joint velocity estimator,
     "tracker", "tracker:bandwidth_hz=120" or a dict (`rcube.velocity`; default the device file's
-    `[velocity]`, else the tracker at 150 Hz). gravity_compensation, feedforward
+    `[velocity]`, else the filtered difference at 300 Hz). gravity_compensation, feedforward
     (the model's M θ̈ + h of the measured motion). friction: the twin's joint friction (on by
     default, the device file's values). arm: the hand's impedance {mass, stiffness, damping}.
     initial_theta (rad). faults: twin fault injections, e.g. ["encoder_glitch:t=1,motor=2,counts=500",

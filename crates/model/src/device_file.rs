@@ -297,7 +297,7 @@ table!(FileInputs => InputParams {
 // The defaults are the runtime's (docs/RUNTIME.md, "Velocity estimation"): the table may be
 // left out, or give only the method.
 table!(FileVelocity => VelocityParams {
-    method: String => method, One, Any = "foaw".to_string();
+    method: String => method, One, Any = "filtered".to_string();
     cutoff_hz: f64 => cutoff_hz, One, Positive = 300.0;
     window_ms: f64 => window_ms, One, Positive = 6.0;
     noise_counts: f64 => noise_counts, One, Positive = 1.0;

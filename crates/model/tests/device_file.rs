@@ -118,7 +118,7 @@ fn expected(text: &str) -> DeviceParams {
         velocity: table("velocity").map(|t| {
             let num = |k: &str, d: f64| t.get(k).map_or(d, |v| v.as_float().unwrap());
             VelocityParams {
-                method: t.get("method").map_or("foaw", |v| v.as_str().unwrap()).into(),
+                method: t.get("method").map_or("filtered", |v| v.as_str().unwrap()).into(),
                 cutoff_hz: num("cutoff_hz", 300.0),
                 window_ms: num("window_ms", 6.0),
                 noise_counts: num("noise_counts", 1.0),

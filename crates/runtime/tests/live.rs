@@ -119,12 +119,13 @@ fn scenes_switch_by_name_and_by_text_and_a_bad_one_changes_nothing() {
     let last = s.params().scene;
     wait_until(&s, 1.0, |st| st.scene == last);
     assert_eq!(s.state().rec.latched_faults, 0);
-    // Built-in parameters: a spring with its anchor. Its default damping (2 N·s/m) is past the
-    // device's own (0.24 N·s/m): refused under the refusing policy, naming the damping; 0.1 is not.
-    let p = FieldParams { anchor: Some([0.0, 0.0, 0.01]), stiffness: Some(100.0), damping: None };
+    // Built-in parameters: a spring with its anchor. At this session's 2 kHz the filtered
+    // difference's factor on damping is 0.32: 0.5 N·s/m counts as 0.16 against the device's 0.24
+    // and is passive; 5 N·s/m is not, and is refused under the refusing policy, naming it.
+    let p = FieldParams { anchor: Some([0.0, 0.0, 0.01]), stiffness: Some(100.0), damping: Some(5.0) };
     let e = s.set_scene("spring", p, PassivityPolicy::Refuse).unwrap_err();
-    assert!(e.message.contains("|B| = 2 N·s/m") && e.message.contains("not passive"), "{e:?}");
-    let p = FieldParams { damping: Some(0.1), ..p };
+    assert!(e.message.contains("|B| = 5 N·s/m") && e.message.contains("not passive"), "{e:?}");
+    let p = FieldParams { damping: Some(0.5), ..p };
     s.set_scene("spring", p, PassivityPolicy::Refuse).unwrap();
     let spring = s.params().scene;
     wait_until(&s, 1.0, |st| st.scene == spring);

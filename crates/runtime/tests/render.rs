@@ -820,14 +820,24 @@ fn passivity_check_numbers_for_the_prototype() {
     assert_eq!(passivity::k_max(b, 0.3, 10_000.0), 0.0);
     // The shipped wall passes with its margin.
     let wall = Scene::shipped("wall").unwrap();
-    let rep = passivity::check_device(&wall, &dev, 10_000.0, &rcube_runtime::velocity::VelocityConfig::default());
+    let rep = passivity::check_device(
+        &wall,
+        &dev,
+        10_000.0,
+        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+    );
     assert!(rep.passive());
     assert_eq!(rep.elements.len(), 1);
     assert!((rep.elements[0].margin() - (3733.7 - 500.0)).abs() < 0.1);
     assert_eq!(rep.enforce(PassivityPolicy::Refuse), Ok(vec![]));
     assert!(rep.describe(&rep.elements[0]).contains("passive at 10000 Hz"));
     // At 1 kHz the same wall breaks it: K_max = 2 (0.2367 − 0.05) 1000 = 373 N/m.
-    let rep = passivity::check_device(&wall, &dev, 1000.0, &rcube_runtime::velocity::VelocityConfig::default());
+    let rep = passivity::check_device(
+        &wall,
+        &dev,
+        1000.0,
+        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+    );
     assert!(!rep.passive());
     let w = rep.enforce(PassivityPolicy::Warn).unwrap();
     assert_eq!(w.len(), 1);
@@ -836,14 +846,24 @@ fn passivity_check_numbers_for_the_prototype() {
     assert!(w[0].contains("at a servo rate above 1339 Hz"), "{}", w[0]);
     // A 6000 N/m wall at 10 kHz: warn by default, refuse with the flag, saying by how much.
     let stiff = scene(vec![floor(-10.0, 6000.0)], vec![]);
-    let rep = passivity::check_device(&stiff, &dev, 10_000.0, &rcube_runtime::velocity::VelocityConfig::default());
+    let rep = passivity::check_device(
+        &stiff,
+        &dev,
+        10_000.0,
+        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+    );
     let warn = rep.enforce(PassivityPolicy::Warn).unwrap();
     assert!(warn[0].contains("exceeds it by 1266.3 N/m"), "{}", warn[0]);
     let err = rep.enforce(PassivityPolicy::Refuse).unwrap_err();
     assert!(err.contains("object 0 (plane)") && err.contains("1266.3 N/m") && err.contains("b = 0.2367"), "{err}");
     // Virtual damping at or above b: nothing is passive, at any rate.
     let visc = scene(vec![], vec![ForceField::Viscosity { damping: 2.0 }]);
-    let rep = passivity::check_device(&visc, &dev, 10_000.0, &rcube_runtime::velocity::VelocityConfig::default());
+    let rep = passivity::check_device(
+        &visc,
+        &dev,
+        10_000.0,
+        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+    );
     assert!(!rep.passive());
     assert!(rep.describe(&rep.elements[0]).contains("at any stiffness"));
     // Fields acting everywhere add to each object's K and B.
@@ -851,7 +871,12 @@ fn passivity_check_numbers_for_the_prototype() {
         vec![floor(-10.0, 3000.0).with_damping(0.05)],
         vec![ForceField::Spring { anchor: [0.0; 3], stiffness: 500.0, damping: 0.05 }],
     );
-    let rep = passivity::check_device(&both, &dev, 10_000.0, &rcube_runtime::velocity::VelocityConfig::default());
+    let rep = passivity::check_device(
+        &both,
+        &dev,
+        10_000.0,
+        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+    );
     let e = rep.elements.iter().find(|e| e.element.starts_with("object 0")).unwrap();
     assert_eq!((e.stiffness, e.damping), (3500.0, 0.1));
     assert!(!e.passive && (e.k_max - 2733.7).abs() < 0.1);
@@ -861,7 +886,7 @@ fn passivity_check_numbers_for_the_prototype() {
             &Scene::shipped(name).unwrap(),
             &dev,
             10_000.0,
-            &rcube_runtime::velocity::VelocityConfig::default(),
+            &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
         );
         assert!(rep.passive(), "{name}: {:?}", rep.enforce(PassivityPolicy::Warn));
     }
@@ -869,7 +894,12 @@ fn passivity_check_numbers_for_the_prototype() {
     let mut p = dev.params.clone();
     p.friction = None;
     let bare = Device::new(p).unwrap();
-    let rep = passivity::check_device(&wall, &bare, 10_000.0, &rcube_runtime::velocity::VelocityConfig::default());
+    let rep = passivity::check_device(
+        &wall,
+        &bare,
+        10_000.0,
+        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+    );
     assert!(!rep.passive() && rep.header().contains("no [friction] section"));
 }
 

@@ -198,9 +198,20 @@ fn objects_touched_at_once_count_their_stiffness_together() {
     let plane = || Object::plane([0.0, 0.0, -0.01], [0.0, 0.0, 1.0], 500.0).unwrap();
     // One 500 N/m plane is passive at 10 kHz; a thousand coincident ones are a 5e5 N/m wall.
     let one = Scene::new("one", "", vec![plane()], vec![]).unwrap();
-    assert!(passivity::check_device(&one, &dev, 10_000.0, &rcube_runtime::velocity::VelocityConfig::default()).passive());
+    assert!(passivity::check_device(
+        &one,
+        &dev,
+        10_000.0,
+        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }
+    )
+    .passive());
     let many = Scene::new("many", "", (0..1000).map(|_| plane()).collect(), vec![]).unwrap();
-    let r = passivity::check_device(&many, &dev, 10_000.0, &rcube_runtime::velocity::VelocityConfig::default());
+    let r = passivity::check_device(
+        &many,
+        &dev,
+        10_000.0,
+        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+    );
     assert!(!r.passive());
     let e = r.elements.iter().find(|e| e.element.starts_with("1000 objects touched at once")).expect("counted");
     assert_eq!(e.stiffness, 500.0 * 1000.0);
@@ -219,7 +230,13 @@ fn objects_touched_at_once_count_their_stiffness_together() {
     let plate = |a: f64| Object::cuboid([0.0013, 0.0027, -0.0331], [0.03, 0.0008, 0.03], a, 3000.0);
     let crossing = Scene::new("plates", "", vec![plate(0.0), plate(std::f64::consts::FRAC_PI_2)], vec![]).unwrap();
     assert_eq!(passivity::simultaneous(&crossing).map(|c| c.stiffness), Some(6000.0));
-    assert!(!passivity::check_device(&crossing, &dev, 10_000.0, &rcube_runtime::velocity::VelocityConfig::default()).passive());
+    assert!(!passivity::check_device(
+        &crossing,
+        &dev,
+        10_000.0,
+        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }
+    )
+    .passive());
     // No shipped scene has objects that overlap (their passivity is that of each object).
     for name in Scene::shipped_names() {
         assert_eq!(passivity::simultaneous(&Scene::shipped(name).unwrap()), None, "{name}");

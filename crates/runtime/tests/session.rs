@@ -531,7 +531,14 @@ fn passivity_is_checked_again_at_the_rate_a_slow_loop_achieved() {
     let dev = prototype();
     let cfg = SessionConfig::from_json(&dev, &json!({"scene": "wall", "realtime": null})).unwrap();
     let plan = session::plan(&dev, &cfg).unwrap();
-    let at = |rate: f64| session::summary::passivity_at(&dev, &plan, rate, &rcube_runtime::velocity::VelocityConfig::default());
+    let at = |rate: f64| {
+        session::summary::passivity_at(
+            &dev,
+            &plan,
+            rate,
+            &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+        )
+    };
     assert_eq!(at(10_000.0)["passive"], json!(true), "{}", at(10_000.0));
     let slow = at(500.0);
     assert_eq!(slow["passive"], json!(false), "{slow}");

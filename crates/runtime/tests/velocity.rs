@@ -135,7 +135,7 @@ fn the_tracker_lags_less_than_the_filtered_difference_at_10_and_50_hz() {
         h.arg().to_degrees()
     };
     let filtered = VelocityConfig::Filtered { cutoff_hz: 300.0 };
-    let tracker = VelocityConfig::default();
+    let tracker = VelocityConfig::Tracker { bandwidth_hz: 150.0 };
     for f in [10.0, 50.0] {
         assert!(phase(&tracker, f) > phase(&filtered, f), "{f} Hz");
     }
@@ -231,9 +231,9 @@ fn spring_push(velocity: VelocityConfig) -> serde_json::Value {
 }
 
 #[test]
-fn the_default_foaw_cuts_the_spring_push_ripple_five_fold_against_the_filtered_difference() {
-    let before = spring_push(VelocityConfig::Filtered { cutoff_hz: 300.0 });
-    let after = spring_push(VelocityConfig::default());
+fn the_foaw_cuts_the_spring_push_ripple_five_fold_against_the_filtered_difference() {
+    let before = spring_push(VelocityConfig::default());
+    let after = spring_push(VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 });
     let (b, a) = (before["force_ripple_rms_n"].as_f64().unwrap(), after["force_ripple_rms_n"].as_f64().unwrap());
     assert!(a < b / 5.0, "ripple {a} N with the FOAW against {b} N filtered");
     assert_eq!(after["velocity"]["method"], "foaw");
@@ -261,7 +261,7 @@ fn the_device_file_chooses_the_estimator_and_refuses_an_unknown_method() {
     let neg = format!("{base}\n[velocity]\nbandwidth_hz = -5\n");
     let e = rcube_model::device_file::from_toml_str(&neg, "neg.toml").unwrap_err().to_string();
     assert!(e.contains("velocity.bandwidth_hz"), "{e}");
-    assert_eq!(VelocityConfig::for_device(&dev), VelocityConfig::default());
+    assert_eq!(VelocityConfig::for_device(&dev), VelocityConfig::Filtered { cutoff_hz: 300.0 });
 }
 
 #[test]

@@ -140,7 +140,7 @@ def register(sub) -> None:
     sp.add_argument("--duration", type=float, metavar="S", help="session length (default 10)")
     sp.add_argument("--velocity", metavar="SPEC",
                     help="the joint velocity estimator: filtered, foaw, tracker or levant, with parameters as "
-                         "NAME:key=value,... (e.g. tracker:bandwidth_hz=120; default the device file's, else tracker)")
+                         "NAME:key=value,... (e.g. tracker:bandwidth_hz=120; default the device file's, else filtered)")
     sp.add_argument("--record", metavar="FILE.mcap", help="record every tick to an MCAP file (not over an existing one)")
     sp.add_argument("--overwrite", action="store_true", help="replace the --record file when it exists")
     sp.add_argument("--playback", metavar="FILE.mcap",

@@ -20,7 +20,7 @@ def analyse(dev: Device) -> dict:
     rows = V.compare(dev, duration=10.0, cost=False)
     for r in rows:
         r.pop("spec", None)
-    default = V.label(V.parse(dev.params["velocity"]["method"] if dev.params.get("velocity") else "foaw"))
+    default = V.label(V.parse(dev.params["velocity"]["method"] if dev.params.get("velocity") else "filtered"))
     freqs = np.logspace(0, np.log10(4999), 200)
     responses = {}
     for spec in ("filtered", "tracker"):
@@ -72,12 +72,14 @@ def fragment(R, fig) -> str:
            "handle speed, and the speed read from a handle at rest on a count's edge.</p>",
            table(["estimator", "phase 10 Hz (°)", "gain", "phase 50 Hz (°)", "gain", "ripple (N)", "motion noise (mm/s)",
                   "rest (mm/s)"], rows)]
-    if chosen:
-        out.append(f"<p>The default, {chosen['velocity']}, cuts the ripple "
-                   f"{base['force_ripple_rms_n'] / chosen['force_ripple_rms_n']:.1f}-fold against {base['velocity']}, and "
-                   f"lags more on the test motions ({chosen['phase_10hz_deg']:.1f}° at 10 Hz, {chosen['phase_50hz_deg']:.1f}° "
-                   f"at 50 Hz against {base['phase_10hz_deg']:.1f}° and {base['phase_50hz_deg']:.1f}°): no estimator here "
-                   "has both five times less ripple and no more lag.</p>")
+    best = min(v["rows"], key=lambda r: r["force_ripple_rms_n"])
+    out.append(f"<p>The least ripple, {best['velocity']}'s, is {base['force_ripple_rms_n'] / best['force_ripple_rms_n']:.1f} "
+               f"times less than {base['velocity']}'s, and it lags more on the test motions ({best['phase_10hz_deg']:.1f}° "
+               f"at 10 Hz, {best['phase_50hz_deg']:.1f}° at 50 Hz against {base['phase_10hz_deg']:.1f}° and "
+               f"{base['phase_50hz_deg']:.1f}°): no estimator here has both five times less ripple and no more lag. The "
+               f"device's estimator is {v['default']}"
+               + (" (its low-pass keeps a virtual damping's factor on passivity at 0.086, where the FOAW's is 1)." if chosen and
+                  chosen["velocity"].startswith("filtered") else ".") + "</p>")
     out.append(fig("velocity"))
     return "".join(out)
 

@@ -434,8 +434,9 @@ impl LiveSession {
             return Err(refuse(Cause::Absurd, format!("hold: stiffness {k} N/m and damping {b} N·s/m must not be negative")));
         }
         // The stiffness against the bound with no virtual damping. The hold's own damping (2 N·s/m
-        // by default) breaks the damping's condition b > |B| g as the spring scene's does; with
-        // the device's mass alone or a hand on the handle it is stable (the measured Z-width).
+        // by default) breaks the damping's condition b > |B| g with an estimator of g above 0.12
+        // (the FOAW's, the tracker's); with the device's mass alone or a hand on the handle it is
+        // stable (the measured Z-width).
         if k > self.limits.k_max {
             return Err(refuse(
                 Cause::Absurd,

@@ -8,9 +8,11 @@
 //! - `tracker`: a constant-acceleration (α-β-γ) tracker, the steady-state Kalman filter;
 //! - `levant`: Levant's super-twisting differentiator.
 //!
-//! Their noise, lag and cost, measured, are in docs/RUNTIME.md ("Velocity estimation");
-//! the FOAW over up to 6 ms is the default from those figures: the only one that cuts the
-//! spring push's force ripple five-fold, at a lag of about 1 ms on the test motions.
+//! Their noise, lag and cost, measured, are in docs/RUNTIME.md ("Velocity estimation"). The
+//! FOAW over up to 6 ms is the only one that cuts the spring push's force ripple five-fold (at a
+//! lag of about 1 ms on the test motions); the filtered difference stays the default because
+//! its low-pass keeps a virtual damping's factor on passivity at 0.086 against the FOAW's 1, so
+//! the built-in spring and damping scenes stay passive with it (and a service accepts them).
 //!
 //! `VelocityConfig` is the constant description (serde, the session schema) and `Estimator`
 //! the working state of one run; `response` gives a linear estimator's frequency response,
@@ -80,7 +82,7 @@ pub const DEFAULT_QUANTUM: f64 = std::f64::consts::TAU / 20_000.0;
 
 impl Default for VelocityConfig {
     fn default() -> Self {
-        VelocityConfig::Foaw { window_ms: default_window(), noise_counts: default_noise() }
+        VelocityConfig::Filtered { cutoff_hz: default_cutoff() }
     }
 }
 
