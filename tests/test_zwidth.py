@@ -68,5 +68,7 @@ def test_rcube_info_quotes_the_measured_bound_beside_the_analytic_one(measured):
 def test_bad_sweeps_are_refused_with_the_value():
     with pytest.raises(ValueError, match="rate -5"):
         zwidth.sweep(rates=[-5.0], dampings=[0.0], cache=False)
+    with pytest.raises(ValueError, match="workers -1"):
+        zwidth.sweep(rates=[1000.0], dampings=[0.0], workers=-1, cache=False)
     with pytest.raises(ValueError, match="damping nan"):
         zwidth.sweep(rates=[1000.0], dampings=[float("nan")], cache=False)

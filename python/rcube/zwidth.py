@@ -94,6 +94,8 @@ def sweep(device: Device | None = None, velocity=None, rates=RATES, dampings=DAM
     for b in dampings:
         if not (b >= 0 and b != float("inf")):
             raise ValueError(f"zwidth: damping {b} N·s/m must be finite and not negative")
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"zwidth: workers {workers!r} must be a whole number, at least 1")
     changes = json.dumps(_changes(velocity))
     jobs = [(r, b) for r in rates for b in dampings]
     bar = _Bar(len(jobs), sys.stderr.isatty() if progress is None else progress)

@@ -171,7 +171,7 @@ fn on_a_slow_ramp_the_foaw_and_the_tracker_are_nearer_the_speed_than_the_filtere
         (v[1000..].iter().map(|x| (x - want).powi(2)).sum::<f64>() / 3000.0).sqrt()
     };
     let filtered = rms(&VelocityConfig::Filtered { cutoff_hz: 300.0 });
-    for cfg in [VelocityConfig::Foaw { window_ms: 4.0, noise_counts: 1.0 }, VelocityConfig::default()] {
+    for cfg in [VelocityConfig::Foaw { window_ms: 4.0, noise_counts: 1.0 }, VelocityConfig::Tracker { bandwidth_hz: 150.0 }] {
         assert!(rms(&cfg) < 0.5 * filtered, "{cfg:?}: {} against {filtered} rad/s", rms(&cfg));
     }
 }

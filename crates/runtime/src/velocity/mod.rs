@@ -134,9 +134,11 @@ impl VelocityConfig {
     /// Each parameter finite and above zero, and within what the method can do at `rate_hz`:
     /// the error names the key, its value and why.
     pub fn check(&self, rate_hz: f64) -> Result<(), String> {
+        // A number as a message shows it: 1e308 in full would fill the screen.
+        let show = |v: f64| if v != 0.0 && !(1e-3..1e7).contains(&v.abs()) { format!("{v:e}") } else { format!("{v}") };
         for (key, v) in self.parameters() {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("servo.velocity.{key} = {v} must be finite and above zero"));
+                return Err(format!("servo.velocity.{key} = {} must be finite and above zero", show(v)));
             }
         }
         let nyquist = 0.5 * rate_hz;
@@ -150,11 +152,11 @@ impl VelocityConfig {
         };
         if !(lo..hi).contains(&v) {
             let why = if unit == "Hz" { format!(" (below half the servo rate, {nyquist} Hz)") } else { String::new() };
-            return Err(format!("servo.velocity.{key} = {v} {unit} must be from {lo} to {hi} {unit}{why}"));
+            return Err(format!("servo.velocity.{key} = {} {unit} must be from {lo} to {hi} {unit}{why}", show(v)));
         }
         if let VelocityConfig::Foaw { noise_counts, .. } = *self {
             if !(0.01..=1000.0).contains(&noise_counts) {
-                return Err(format!("servo.velocity.noise_counts = {noise_counts} must be from 0.01 to 1000 counts"));
+                return Err(format!("servo.velocity.noise_counts = {} must be from 0.01 to 1000 counts", show(noise_counts)));
             }
         }
         Ok(())
