@@ -17,7 +17,7 @@ use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rcube_runtime::render::vec3::{scale, V3};
-#[path = "../tests/shapes/mod.rs"]
+#[path = "../tests/integration/shapes/mod.rs"]
 mod shapes;
 use shapes::{bumpy_sphere, icosahedron, mm, octahedron};
 

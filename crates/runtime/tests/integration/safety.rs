@@ -1,7 +1,7 @@
 //! Each safety behaviour on its own (the `Safety` layer), then through the loop with the twin's
 //! injected faults.
 
-mod common;
+use crate::common;
 
 use common::{prototype, reading, stepped};
 use rcube_runtime::safety::{FaultKind, Safety, SafetyConfig};

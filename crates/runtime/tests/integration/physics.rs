@@ -1,7 +1,7 @@
 //! The twin's physics through the loop: gravity compensation holds the handle, without it the
 //! handle falls, and a frictionless twin under zero torque conserves energy.
 
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 

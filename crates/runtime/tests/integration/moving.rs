@@ -11,8 +11,8 @@ use rcube_runtime::render::motion::{q_axis_angle, Path, PoseUpdate, MAX_SPEED};
 use rcube_runtime::render::vec3::{axpy, dot, norm, scale, sub, V3};
 use rcube_runtime::render::{render, Object, Rendered, Scene, SceneState};
 
-mod alloc_counter;
-mod shapes;
+use crate::alloc_counter;
+use crate::shapes;
 use alloc_counter::counted;
 use shapes::mm;
 

@@ -7,9 +7,9 @@ use rcube_runtime::render::curve::{Curve, MAX_SEGMENTS};
 use rcube_runtime::render::vec3::{dot, norm, scale, sub, V3};
 use rcube_runtime::render::{drawing, render, ForceField, Scene, SceneError, SceneState, MAX_RELEASING};
 
-mod alloc_counter;
-mod common;
-mod shapes;
+use crate::alloc_counter;
+use crate::common;
+use crate::shapes;
 use alloc_counter::counted;
 use shapes::{mm, MM};
 

@@ -3,9 +3,9 @@
 //! and the updates it refuses: an unknown object, one the scene does not let move, values that
 //! are not finite, too far or too fast, and a flood.
 //!
-//! At 1 kHz with a long `max_stall`, as tests/live.rs, for the same reason.
+//! At 1 kHz with a long `max_stall`, as live.rs, for the same reason.
 
-mod common;
+use crate::common;
 
 use std::time::{Duration, Instant};
 

@@ -1,6 +1,6 @@
 //! The Z-width's trial and bisection on the prototype's twin.
 
-mod common;
+use crate::common;
 
 use common::prototype;
 use rcube_runtime::zwidth;

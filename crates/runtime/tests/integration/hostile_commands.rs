@@ -5,7 +5,7 @@
 //! torque and the model) never exceeds the force limit, and a finite force within reach is
 //! never dropped silently: it is applied, or a fault says why not.
 
-mod common;
+use crate::common;
 
 use common::{builtin, prototype};
 use rcube_model::{dynamics, Configuration, Vector3};

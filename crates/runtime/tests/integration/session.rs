@@ -4,7 +4,7 @@
 //! driven and is left at zero torque and disabled, a scene index past the table is a fault,
 //! the external force adds to the scene, and the memory lock is shared between sessions.
 
-mod common;
+use crate::common;
 
 use std::sync::{Arc, Mutex};
 

@@ -4,9 +4,9 @@
 //! change nothing, and the handle's buttons and presence switch from hand scripts.
 //!
 //! These run at 1 kHz with a long `max_stall`: the tests share two cores with each other, and
-//! they are about the commands, not the loop's timing (tests/loop.rs and the benchmarks are).
+//! they are about the commands, not the loop's timing (servo_loop.rs and the benchmarks are).
 
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};

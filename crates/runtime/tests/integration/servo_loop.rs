@@ -2,7 +2,7 @@
 //! recordings are finished MCAP files that play back through the loop, and the hand scripts
 //! parse and move as described.
 
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 
@@ -12,7 +12,7 @@ use rcube_runtime::clock::Clock;
 use rcube_runtime::session::{self, Backend, SessionConfig};
 use rcube_runtime::{ControlParams, HandScript, Safety, SafetyConfig, Servo, ServoConfig, Twin, TwinConfig};
 
-mod alloc_counter;
+use crate::alloc_counter;
 use alloc_counter::{counted, counted_both};
 
 #[test]

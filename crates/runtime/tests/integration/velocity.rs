@@ -2,7 +2,7 @@
 //! response, the passivity factor of each, the force-ripple figure, and the estimator chosen
 //! in the device file and the session.
 
-mod common;
+use crate::common;
 
 use common::{prototype, stepped};
 use rcube_runtime::render::passivity;

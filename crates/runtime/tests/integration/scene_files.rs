@@ -3,7 +3,7 @@
 //! loads or is refused with a message naming its file; none panics; and every scene that
 //! loads renders finite forces everywhere, at any speed.
 
-mod common;
+use crate::common;
 
 use rcube_runtime::render::{render, Scene, SceneState};
 

@@ -3,7 +3,7 @@
 //! is reproducible and keeps order, the master port drops bad samples, and a silent slave's
 //! force leaves the hand within the link's watchdog.
 
-mod common;
+use crate::common;
 
 use common::prototype;
 use rcube_runtime::config::{Backend, SessionConfig};

@@ -5,7 +5,7 @@
 //! `cargo test -p rcube-runtime --test encoder_faults -- --nocapture` prints the table that
 //! docs/SAFETY.md quotes.
 
-mod common;
+use crate::common;
 
 use common::{prototype, stepped};
 use rcube_model::{kinematics, Device, Vector3};

@@ -1,8 +1,8 @@
 //! The mesh's bounding-volume hierarchy answers the proxy's segment query exactly as a scan of
 //! every triangle does (its speed on a 100k-triangle mesh: `make bench`, the render bench).
 
-mod common;
-mod shapes;
+use crate::common;
+use crate::shapes;
 
 use rcube_runtime::render::geometry::Faces;
 use rcube_runtime::render::vec3::V3;

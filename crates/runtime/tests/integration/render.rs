@@ -14,9 +14,9 @@ use rcube_runtime::render::vec3::{add, dot, norm, scale, sub, unit, V3};
 use rcube_runtime::render::{render, ForceField, Ice, IcePhase, Object, Rendered, Scene, SceneError, SceneState, Texture};
 use rcube_runtime::HandScript;
 
-mod alloc_counter;
-mod common;
-mod shapes;
+use crate::alloc_counter;
+use crate::common;
+use crate::shapes;
 use alloc_counter::counted;
 use shapes::{mm, octahedron, MM};
 

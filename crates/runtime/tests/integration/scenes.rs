@@ -2,7 +2,7 @@
 //! with its stiffness and is not passed through, a scene comes in through the schedule, the
 //! passivity check warns or refuses, and every shipped scene runs.
 
-mod common;
+use crate::common;
 
 use common::prototype;
 use rcube_runtime::render::{PassivityPolicy, Scene};
@@ -301,7 +301,7 @@ fn a_scene_too_heavy_for_the_rate_is_refused_at_load_naming_the_rate_it_fits() {
     std::fs::remove_dir_all(dir).ok();
 }
 
-mod shapes;
+use crate::shapes;
 
 fn bumpy(rings: usize) -> rcube_runtime::render::geometry::Mesh {
     shapes::bumpy_sphere(rings, 0.04)

@@ -3,7 +3,7 @@
 //! an ice slide's feed-forward counts against it, a saturated command keeps gravity
 //! compensation whole, and forces whose squares overflow are limited, not dropped.
 
-mod common;
+use crate::common;
 
 use common::prototype;
 use rcube_model::{dynamics, Configuration, Device, Vector3};

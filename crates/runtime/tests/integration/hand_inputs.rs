@@ -2,7 +2,7 @@
 //! CSV input columns; what they read back as, what is refused, and a session refusing a button
 //! the device does not have.
 
-mod common;
+use crate::common;
 
 use rcube_runtime::session::{self, Backend, SessionConfig};
 use rcube_runtime::{HandScript, TwinConfig};
