@@ -695,7 +695,9 @@ def _run_then_signal(tmp_path, sig, *, ignore_sigint=False, duration="10"):
     path = tmp_path / f"sig{int(sig)}.mcap"
     cmd = [sys.executable, "-m", "rcube", "run", "--no-fifo", "--no-latency-qos", "--rate", "2000", "--duration", duration,
            "--scene", "spring", "--hand", "push", "--record", str(path), "--json"]
-    pre = (lambda: signals.signal(signals.SIGINT, signals.SIG_IGN)) if ignore_sigint else None
+    # A child inherits an ignored SIGINT (a suite started in the background by a shell without job
+    # control has it ignored), and Python then keeps it ignored: set it as the test means it.
+    pre = lambda: signals.signal(signals.SIGINT, signals.SIG_IGN if ignore_sigint else signals.SIG_DFL)  # noqa: E731
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=pre)
     try:
         deadline = time.monotonic() + 30
