@@ -116,10 +116,46 @@ pub struct FrictionParams {
     pub coulomb: f64,
 }
 
-/// The actuators' position encoders.
+/// The actuators' position encoders: incremental, so their zero is found by homing (at the
+/// joint stops, or at an index pulse where the encoders have one).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EncoderParams {
     pub counts_per_turn: u32,
+    /// The crank angle θ at which each encoder's index pulse fires (rad), if it has one.
+    pub index: Option<f64>,
+}
+
+/// The motors' windings as one thermal node each (an I²t model): copper losses R i² at the
+/// current i = τ/k_t heat a thermal capacity that loses heat to the ambient through R_th, with
+/// the time constant τ_th = R_th C. The runtime allows the peak torque while the winding's
+/// estimated temperature is below its limit, and ramps the limit down to the continuous rating
+/// over the last `derate_band` kelvin below it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ThermalParams {
+    /// Winding resistance R for the copper losses R i² (Ω).
+    pub winding_resistance: f64,
+    /// Winding to ambient (K/W).
+    pub thermal_resistance: f64,
+    /// τ_th = R_th C (s).
+    pub time_constant: f64,
+    /// The winding's temperature limit and the ambient (°C).
+    pub max_winding: f64,
+    pub ambient: f64,
+    /// The torque limit falls from peak to continuous over this span below `max_winding` (K).
+    pub derate_band: f64,
+}
+
+impl ThermalParams {
+    /// The winding's temperature after a torque held long enough (°C): T_amb + R_th R (τ/k_t)².
+    pub fn steady_temperature(&self, torque: f64, torque_constant: f64) -> f64 {
+        let i = torque / torque_constant;
+        self.ambient + self.thermal_resistance * self.winding_resistance * i * i
+    }
+
+    /// The torque that holds the winding at its limit indefinitely (N·m).
+    pub fn torque_at_limit(&self, torque_constant: f64) -> f64 {
+        torque_constant * ((self.max_winding - self.ambient) / (self.thermal_resistance * self.winding_resistance)).sqrt()
+    }
 }
 
 /// The BLDC motors' hall sensors: three per motor, six states per electrical turn, so one
@@ -193,6 +229,7 @@ pub struct DeviceParams {
     pub inputs: Option<InputParams>,
     pub handle: Option<HandleParams>,
     pub velocity: Option<VelocityParams>,
+    pub thermal: Option<ThermalParams>,
 }
 
 /// Per-leg constants derived once from the parameters.

@@ -12,7 +12,7 @@ use serde::Deserialize;
 
 use crate::device::{
     Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, HandleParams, InputParams, LegParams,
-    MotorParams, VelocityParams, WristParams,
+    MotorParams, ThermalParams, VelocityParams, WristParams,
 };
 use crate::error::DeviceError;
 use crate::units::Unit;
@@ -283,6 +283,16 @@ table!(FileFriction => FrictionParams {
 
 table!(FileEncoders => EncoderParams {
     counts_per_turn: u32 => counts_per_turn, One, Positive;
+    index_deg: f64 => index, Deg, Finite;
+});
+
+table!(FileThermal => ThermalParams {
+    winding_resistance_ohm: f64 => winding_resistance, One, Positive;
+    thermal_resistance_k_per_w: f64 => thermal_resistance, One, Positive;
+    time_constant_s: f64 => time_constant, One, Positive;
+    max_winding_c: f64 => max_winding, One, Finite;
+    ambient_c: f64 => ambient, One, Finite = 25.0;
+    derate_band_k: f64 => derate_band, One, Positive = 10.0;
 });
 
 table!(FileHalls => HallParams {
@@ -342,6 +352,7 @@ struct FileDoc {
     inputs: Option<FileInputs>,
     handle: Option<FileHandle>,
     velocity: Option<FileVelocity>,
+    thermal: Option<FileThermal>,
 }
 
 /// The tables of a device file that `p` fills, in the file's order, with their fields' values.
@@ -360,6 +371,7 @@ pub(crate) fn tables(p: &DeviceParams) -> Vec<(String, Vec<(&'static Field, Valu
     t.extend(p.inputs.iter().map(|h| ("inputs".into(), h.fields())));
     t.extend(p.handle.iter().map(|h| ("handle".into(), h.fields())));
     t.extend(p.velocity.iter().map(|v| ("velocity".into(), v.fields())));
+    t.extend(p.thermal.iter().map(|v| ("thermal".into(), v.fields())));
     t
 }
 
@@ -403,6 +415,7 @@ pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
         inputs: doc.inputs.as_ref().map(|h| h.to_si("inputs", "inputs")).transpose()?,
         handle: doc.handle.as_ref().map(|h| h.to_si("handle", "handle")).transpose()?,
         velocity: doc.velocity.as_ref().map(|v| v.to_si("velocity", "velocity")).transpose()?,
+        thermal: doc.thermal.as_ref().map(|v| v.to_si("thermal", "thermal")).transpose()?,
     })
 }
 

@@ -24,7 +24,7 @@ pub mod wrist;
 pub use configuration::Configuration;
 pub use device::{
     Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, HandleParams, InputParams, LegConstants,
-    LegParams, MotorParams, VelocityParams, WristParams, PROTOTYPE_TOML, VELOCITY_METHODS,
+    LegParams, MotorParams, ThermalParams, VelocityParams, WristParams, PROTOTYPE_TOML, VELOCITY_METHODS,
 };
 pub use error::{DeviceError, ModelError};
 pub use validate::{leg_reach, LegReach};

@@ -31,6 +31,11 @@ fn plausible_max(f: &Field) -> Option<(f64, &'static str)> {
             "gravity_m_s2" => (50.0, "50 m/s²"),
             "torque_constant_nm_per_a" | "continuous_torque_nm" | "peak_torque_nm" => (100.0, "100 N·m"),
             "viscous_nm_s_per_rad" | "coulomb_nm" => (10.0, "10"),
+            "winding_resistance_ohm" => (1000.0, "1000 Ω"),
+            "thermal_resistance_k_per_w" => (100.0, "100 K/W"),
+            "time_constant_s" => (1e5, "1e5 s"),
+            "max_winding_c" | "ambient_c" => (300.0, "300 °C"),
+            "derate_band_k" => (200.0, "200 K"),
             _ => return None,
         },
     })
@@ -128,6 +133,62 @@ pub fn check(p: &DeviceParams) -> Result<(), DeviceError> {
                 value: m.peak_torque.to_string(),
                 reason: format!("must be at least continuous_torque_nm = {}", m.continuous_torque),
             });
+        }
+    }
+    if let Some(th) = &p.thermal {
+        let invalid = |key: &str, value: f64, reason: String| DeviceError::Invalid {
+            field: format!("thermal.{key}"),
+            value: value.to_string(),
+            reason,
+        };
+        let Some(m) = &p.motors else {
+            return Err(DeviceError::Invalid {
+                field: "thermal".into(),
+                value: "a table".into(),
+                reason: "needs a [motors] table: the winding's current is τ / torque_constant_nm_per_a, its limits the motors' ratings".into(),
+            });
+        };
+        if th.max_winding - th.derate_band <= th.ambient {
+            return Err(invalid(
+                "derate_band_k",
+                th.derate_band,
+                format!(
+                    "leaves no room between ambient_c = {} °C and max_winding_c = {} °C: the band must end above the ambient",
+                    th.ambient, th.max_winding
+                ),
+            ));
+        }
+        // The continuous rating is the torque the winding bears indefinitely: held, it must not
+        // heat the winding past its limit, or the limit it falls back to would overheat it.
+        let hot = th.steady_temperature(m.continuous_torque, m.torque_constant);
+        if hot > th.max_winding {
+            return Err(DeviceError::Invalid {
+                field: "motors.continuous_torque_nm".into(),
+                value: m.continuous_torque.to_string(),
+                reason: format!(
+                    "heats the winding to {hot:.1} °C when held (ambient_c + thermal_resistance_k_per_w × winding_resistance_ohm × \
+                     (τ/k_t)²), above thermal.max_winding_c = {} °C: at most {:.4} N·m",
+                    th.max_winding,
+                    th.torque_at_limit(m.torque_constant)
+                ),
+            });
+        }
+    }
+    if let Some(index) = p.encoders.as_ref().and_then(|e| e.index) {
+        // The index must lie where the cranks can go, or homing never sees it.
+        for (k, leg) in p.legs.iter().enumerate() {
+            let reach = (leg.workspace / (2.0 * leg.l1)).asin();
+            if index.abs() >= reach {
+                return Err(DeviceError::Invalid {
+                    field: "encoders.index_deg".into(),
+                    value: index.to_degrees().to_string(),
+                    reason: format!(
+                        "lies outside leg {}'s joint range of ±{:.2}°: homing would never reach it",
+                        k + 1,
+                        reach.to_degrees()
+                    ),
+                });
+            }
         }
     }
     Ok(())

@@ -13,7 +13,7 @@ use common::Rng;
 use rcube_model::units::Unit;
 use rcube_model::{
     device_file, Axis, BaseParams, Device, DeviceError, DeviceParams, EncoderParams, FrictionParams, HallParams, HandleParams,
-    InputParams, LegParams, MotorParams, VelocityParams, WristParams, PROTOTYPE_TOML,
+    InputParams, LegParams, MotorParams, ThermalParams, VelocityParams, WristParams, PROTOTYPE_TOML,
 };
 
 /// Every bit of the parameters: `{:?}` writes each f64 with the shortest digits that read back
@@ -104,7 +104,10 @@ fn expected(text: &str) -> DeviceParams {
             viscous: need("friction", "viscous_nm_s_per_rad"),
             coulomb: need("friction", "coulomb_nm"),
         }),
-        encoders: table("encoders").map(|t| EncoderParams { counts_per_turn: t["counts_per_turn"].as_integer().unwrap() as u32 }),
+        encoders: table("encoders").map(|t| EncoderParams {
+            counts_per_turn: t["counts_per_turn"].as_integer().unwrap() as u32,
+            index: t.get("index_deg").map(|v| v.as_float().unwrap().to_radians()),
+        }),
         halls: table("halls").map(|t| HallParams { pole_pairs: t["pole_pairs"].as_integer().unwrap() as u32 }),
         inputs: table("inputs").map(|t| InputParams {
             buttons: t["buttons"].as_integer().unwrap() as u32,
@@ -124,6 +127,17 @@ fn expected(text: &str) -> DeviceParams {
                 noise_counts: num("noise_counts", 1.0),
                 bandwidth_hz: num("bandwidth_hz", 150.0),
                 lipschitz: num("lipschitz_rad_s2", 2000.0),
+            }
+        }),
+        thermal: table("thermal").map(|t| {
+            let num = |k: &str, d: Option<f64>| t.get(k).map(|v| v.as_float().unwrap()).or(d).unwrap();
+            ThermalParams {
+                winding_resistance: num("winding_resistance_ohm", None),
+                thermal_resistance: num("thermal_resistance_k_per_w", None),
+                time_constant: num("time_constant_s", None),
+                max_winding: num("max_winding_c", None),
+                ambient: num("ambient_c", Some(25.0)),
+                derate_band: num("derate_band_k", Some(10.0)),
             }
         }),
     }
@@ -384,11 +398,21 @@ fn names_a_change(e: &DeviceError, msg: &str, touched: &Touched) -> bool {
             touched.has(field)
         }
         DeviceError::Invalid { field, .. } => {
-            // Relations: l3 against l1 of the same leg, the peak torque against the continuous.
+            // Relations: l3 against l1 of the same leg, the peak torque against the continuous, the
+            // continuous torque's heating against the winding's limit, the derating band
+            // between the ambient and the limit.
             let leg = field.split('.').next().unwrap();
+            let heating = ["thermal.winding_resistance_ohm", "thermal.thermal_resistance_k_per_w", "thermal.max_winding_c"];
             touched.has(field)
                 || (field.ends_with(".l3_mm") && touched.has(&format!("{leg}.l1_mm")))
                 || (field == "motors.peak_torque_nm" && touched.has("motors.continuous_torque_nm"))
+                || (field == "motors.continuous_torque_nm"
+                    && (heating.iter().any(|k| touched.has(k))
+                        || touched.has("thermal.ambient_c")
+                        || touched.has("motors.torque_constant_nm_per_a")))
+                || (field == "thermal" && touched.has("motors.torque_constant_nm_per_a"))
+                || (field == "thermal.derate_band_k"
+                    && (touched.has("thermal.max_winding_c") || touched.has("thermal.ambient_c")))
         }
         DeviceError::Unreachable { leg, .. } => {
             touched.has(&format!("leg{leg}.workspace_mm")) || touched.has(&format!("leg{leg}.l1_mm"))
