@@ -111,7 +111,7 @@ pub const FORMAT_KEY: &str = "format_version";
 /// The recording format this runtime writes: 1 stores the session schema under
 /// `session_config`; 0 (no `format_version`) was written before it, with the Python API's
 /// settings under `config`.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 
 impl SessionConfig {
     /// The defaults for a device: the twin, free space, 10 s in real time at 10 kHz, the

@@ -220,6 +220,12 @@ tick_record! {
         pub penetration: f64,
         /// How many of the scene's objects the handle touches.
         pub contacts: u32,
+        /// The motors' winding temperatures the thermal model estimates (°C); NaN without a
+        /// thermal model and in a recording from before this column.
+        pub winding_temp: [f64; 3],
+        /// The per-motor torque limits in force (N·m): the configured limit, lowered by the
+        /// thermal derating as the windings heat.
+        pub torque_limit: [f64; 3],
     }
 }
 

@@ -7,12 +7,14 @@
 
 pub mod encoder;
 pub mod overrun;
+pub mod thermal;
 
 use std::fmt;
 
 use crate::device::{DeviceFault, JointReading};
 pub use encoder::{acceleration_bound, encoder_quantum, EncoderMonitor};
 pub use overrun::{Overrun, OverrunMonitor};
+pub use thermal::{ThermalModel, Windings};
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -151,9 +153,15 @@ impl SafetyConfig {
         Ok(())
     }
 
-    /// Limits for a device: motor torques from its continuous rating when given.
+    /// Limits for a device: motor torques from its ratings when given: the peak where the
+    /// device file has a thermal model (which then derates it as the windings heat), else the
+    /// continuous rating.
     pub fn for_device(dev: &rcube_model::Device) -> SafetyConfig {
-        let tmax = dev.params.motors.as_ref().map(|m| m.continuous_torque).unwrap_or(1.0);
+        let tmax = match (&dev.params.motors, &dev.params.thermal) {
+            (Some(m), Some(_)) => m.peak_torque,
+            (Some(m), None) => m.continuous_torque,
+            (None, _) => 1.0,
+        };
         SafetyConfig {
             max_torque: [tmax; 3],
             max_force: 4.0,
@@ -374,6 +382,13 @@ pub struct Safety {
     stop_at: Option<f64>,
     encoders: EncoderMonitor,
     timing: OverrunMonitor,
+    /// The windings' thermal model, if the device has one, their estimated temperatures, the
+    /// torque limits in force and the ticks the thermal derating cut a torque.
+    thermal: Option<ThermalModel>,
+    windings: Windings,
+    limits: [f64; 3],
+    thermal_limited: u64,
+    thermal_now: bool,
 }
 
 impl Safety {
@@ -383,6 +398,7 @@ impl Safety {
         let halls = dev.params.halls.as_ref().map(|h| (h.sector(), cfg.hall_tolerance));
         let encoders = EncoderMonitor::new(encoder_quantum(dev), cfg.max_joint_acceleration, halls)
             .with_stops(std::array::from_fn(|i| dev.legs[i].theta_max));
+        let thermal = ThermalModel::of(dev);
         Safety {
             cfg,
             faults: [None; MAX_FAULTS],
@@ -406,7 +422,32 @@ impl Safety {
             stop_at: None,
             encoders,
             timing: OverrunMonitor::new(1e-4),
+            windings: Windings::at(thermal.as_ref().map_or(f64::NAN, |m| m.params.ambient)),
+            limits: cfg.max_torque,
+            thermal,
+            thermal_limited: 0,
+            thermal_now: false,
         }
+    }
+
+    /// The windings' estimated temperatures (°C; NaN without a thermal model).
+    pub fn winding_temp(&self) -> [f64; 3] {
+        self.windings.temp
+    }
+
+    /// The per-motor torque limits in force at the last tick (N·m): `max_torque`, less where
+    /// the thermal derating has lowered it.
+    pub fn torque_limits(&self) -> [f64; 3] {
+        self.limits
+    }
+
+    pub fn thermal_model(&self) -> Option<&ThermalModel> {
+        self.thermal.as_ref()
+    }
+
+    /// Ticks whose torque the thermal derating cut, and whether the last tick's was.
+    pub fn thermal_limited(&self) -> (u64, bool) {
+        (self.thermal_limited, self.thermal_now)
     }
 
     /// The external force's own watchdog (timeout, ramp; s), as its sender asks: each is used
@@ -742,7 +783,28 @@ impl Safety {
     /// whole and scaling the rest `tau − held`: a saturated command then pushes along its own
     /// direction and the handle is still held up. Where `held` alone is over a limit, the
     /// whole vector is scaled. Returns the torques and the scale of the rest.
+    ///
+    /// The limits are `max_torque`, lowered by the thermal derating as the windings heat: the
+    /// estimate is brought to `time` first (the last torque held since it was written), and the
+    /// torque returned is the one it heats with next.
     pub fn limit_torque_holding(&mut self, time: f64, tau: [f64; 3], held: [f64; 3]) -> ([f64; 3], f64) {
+        let mut limits = self.cfg.max_torque;
+        if let Some(m) = &self.thermal {
+            self.windings.advance(m, time);
+            for (lim, temp) in limits.iter_mut().zip(self.windings.temp) {
+                *lim = lim.min(m.limit(temp));
+            }
+        }
+        self.limits = limits;
+        let (out, k) = self.scale_torque(time, tau, held, &limits);
+        // The derating cut this tick's torque: a motor over a limit the derating lowered.
+        self.thermal_now = k < 1.0 && (0..3).any(|i| limits[i] < self.cfg.max_torque[i] && tau[i].abs() > limits[i]);
+        self.thermal_limited += u64::from(self.thermal_now);
+        self.windings.written(out);
+        (out, k)
+    }
+
+    fn scale_torque(&mut self, time: f64, tau: [f64; 3], held: [f64; 3], limits: &[f64; 3]) -> ([f64; 3], f64) {
         if tau.iter().any(|x| !x.is_finite()) {
             self.raise(FaultKind::NonFiniteTorque, time, None, f64::NAN);
         }
@@ -753,7 +815,7 @@ impl Safety {
         let mut k: f64 = 1.0;
         let mut whole = false;
         for i in 0..3 {
-            let lim = self.cfg.max_torque[i];
+            let lim = limits[i];
             if tau[i].abs() > lim {
                 if held[i].abs() < lim && rest[i] != 0.0 {
                     // |held + k rest| = lim on the side rest pushes toward.
@@ -764,10 +826,7 @@ impl Safety {
             }
         }
         if whole {
-            let k = tau
-                .iter()
-                .zip(self.cfg.max_torque)
-                .fold(1.0f64, |k, (t, lim)| if t.abs() > lim { k.min(lim / t.abs()) } else { k });
+            let k = tau.iter().zip(*limits).fold(1.0f64, |k, (t, lim)| if t.abs() > lim { k.min(lim / t.abs()) } else { k });
             self.torque_scaled += 1;
             return (tau.map(|x| x * k), k);
         }

@@ -47,11 +47,25 @@ pub struct ServoConfig {
     /// Given, it selects that estimator (and `velocity` must then be left out).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub velocity_cutoff_hz: Option<f64>,
+    /// The cutoff of the first-order low-pass on the feed-forward's θ̈ (Hz), a difference of
+    /// filtered velocities: unfiltered it is mostly encoder noise (kilonewton-per-metre bursts
+    /// on the hand). 50 Hz lags the paper's 7 Hz motion by 8°. None: unfiltered, as the
+    /// recordings before this setting ran (a recording without it replays so).
+    #[serde(default)]
+    pub acceleration_cutoff_hz: Option<f64>,
 }
+
+/// The feed-forward's θ̈ low-pass (Hz).
+pub const ACCELERATION_CUTOFF_HZ: f64 = 50.0;
 
 impl Default for ServoConfig {
     fn default() -> Self {
-        ServoConfig { rate_hz: 10_000.0, velocity: VelocityConfig::default(), velocity_cutoff_hz: None }
+        ServoConfig {
+            rate_hz: 10_000.0,
+            velocity: VelocityConfig::default(),
+            velocity_cutoff_hz: None,
+            acceleration_cutoff_hz: Some(ACCELERATION_CUTOFF_HZ),
+        }
     }
 }
 
@@ -79,6 +93,10 @@ pub struct Accounts {
     /// Time the force limit / the torque limits were acting (s), likewise.
     pub force_limited_s: f64,
     pub torque_limited_s: f64,
+    /// Time the thermal derating cut a torque (s), and the hottest winding estimate (°C; NaN
+    /// without a thermal model).
+    pub thermal_limited_s: f64,
+    pub max_winding_temp: f64,
     /// Telemetry records the ring had no room for.
     pub dropped_records: u64,
     /// The force's high-frequency part (`ripple`): RMS (N), None before the handle moved.
@@ -92,6 +110,9 @@ pub struct LoopState {
     ripple: Box<Ripple>,
     /// The filtered velocity and its sensor time, for θ̈.
     prev_dtheta: Option<([f64; 3], f64)>,
+    /// The feed-forward's θ̈ (rad/s²) and the cutoff of its low-pass (Hz; None: unfiltered).
+    ddtheta: [f64; 3],
+    acceleration_cutoff: Option<f64>,
     last_reading: JointReading,
     /// The scenes' working state, sized for the largest (a tick does not allocate), and the
     /// table index it is bound to.
@@ -101,7 +122,7 @@ pub struct LoopState {
     /// then (W, m), and limit flags, for the accounts.
     prev_start: Option<f64>,
     prev_force: (Vector3<f64>, Vector3<f64>),
-    prev_limited: (bool, bool),
+    prev_limited: (bool, bool, bool),
     pub accounts: Accounts,
     tick: u64,
     /// CLOCK_MONOTONIC when the last torque was written (ns): the end of the tick's compute.
@@ -168,13 +189,15 @@ impl<D: HapticDevice> Servo<D> {
             ripple: Box::new(Ripple::new(config.rate_hz)),
             estimator: config.estimator().estimator(1.0 / config.rate_hz, velocity::quantum(&model)),
             prev_dtheta: None,
+            ddtheta: [0.0; 3],
+            acceleration_cutoff: config.acceleration_cutoff_hz,
             last_reading: JointReading::default(),
             scene_state: SceneState::with_capacity(0),
             bound: None,
             prev_start: None,
             prev_force: (Vector3::zeros(), Vector3::zeros()),
-            prev_limited: (false, false),
-            accounts: Accounts::default(),
+            prev_limited: (false, false, false),
+            accounts: Accounts { max_winding_temp: f64::NAN, ..Accounts::default() },
             tick: 0,
             written_ns: 0,
             stop: None,

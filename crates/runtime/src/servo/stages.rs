@@ -270,18 +270,30 @@ pub fn limit(dev: &Device, bounds: &[[f64; 2]; 3], period: f64, s: &mut LoopStat
         // An operator's stop: the compensation held, then ramped out.
         tau_g *= hold;
     }
+    // θ̈ from successive filtered velocities, over at least one period: catch-up ticks
+    // microseconds apart after a stall must not turn one count into a huge θ̈. Through the
+    // acceleration low-pass where the loop has one (a difference of velocities is mostly the
+    // encoder's noise); kept up every tick, so the feed-forward starts from a settled value.
+    let ddth = match s.prev_dtheta {
+        Some((p, t0)) if d.reading.time > t0 => {
+            let dt = (d.reading.time - t0).max(period);
+            let raw: [f64; 3] = std::array::from_fn(|i| (d.dtheta[i] - p[i]) / dt);
+            match s.acceleration_cutoff {
+                Some(fc) => {
+                    let a = 1.0 - (-std::f64::consts::TAU * fc * dt).exp();
+                    for (f, r) in s.ddtheta.iter_mut().zip(raw) {
+                        *f += a * (r - *f);
+                    }
+                }
+                None => s.ddtheta = raw,
+            }
+            Vector3::from(s.ddtheta)
+        }
+        _ => zero,
+    };
     let mut ff = zero;
     if force_scale > 0.0 && d.forces_on {
         if d.params.feedforward {
-            // θ̈ from successive filtered velocities, over at least one period: catch-up ticks
-            // microseconds apart after a stall must not turn one count into a huge θ̈.
-            let ddth = match s.prev_dtheta {
-                Some((p, t0)) if d.reading.time > t0 => {
-                    let dt = (d.reading.time - t0).max(period);
-                    Vector3::from_fn(|i, _| (d.dtheta[i] - p[i]) / dt)
-                }
-                _ => zero,
-            };
             ff = dynamics::inverse_dynamics_at(dev, cfg, &Vector3::from(d.dtheta), &ddth, &zero, false);
         }
         if let Some(m) = &d.desired {
@@ -356,12 +368,20 @@ pub fn account(dev: &Device, s: &mut LoopState, d: &TickData) -> TickRecord {
         }
         a.force_limited_s += if s.prev_limited.0 { dt } else { 0.0 };
         a.torque_limited_s += if s.prev_limited.1 { dt } else { 0.0 };
+        a.thermal_limited_s += if s.prev_limited.2 { dt } else { 0.0 };
+    }
+    let winding_temp = s.safety.winding_temp();
+    for t in winding_temp {
+        // (NaN without a thermal model: the maximum stays NaN.)
+        if t > a.max_winding_temp || (a.max_winding_temp.is_nan() && t.is_finite()) {
+            a.max_winding_temp = t;
+        }
     }
     s.ripple.push(f_applied_w.into(), d.v_w.norm());
     a.force_ripple_rms = s.ripple.rms();
     s.prev_force = (if f_applied_w.iter().all(|c| c.is_finite()) { f_applied_w } else { Vector3::zeros() }, d.x_w);
     s.prev_start = Some(start);
-    s.prev_limited = (s.safety.force_limited_now(), d.torque_scale < 1.0);
+    s.prev_limited = (s.safety.force_limited_now(), d.torque_scale < 1.0, s.safety.thermal_limited().1);
     let q = wrist::joint_angles(dev, &Vector3::from(d.reading.pots));
     let rec = TickRecord {
         tick: s.tick,
@@ -392,6 +412,8 @@ pub fn account(dev: &Device, s: &mut LoopState, d: &TickData) -> TickRecord {
         proxy_w: d.proxy_w,
         penetration: d.penetration,
         contacts: d.contacts,
+        winding_temp,
+        torque_limit: s.safety.torque_limits(),
     };
     s.gravity_on = d.params.gravity_compensation;
     if let Some(e) = &d.params.external {

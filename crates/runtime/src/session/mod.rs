@@ -452,12 +452,15 @@ impl SessionConfig {
         let mut cfg = match version.parse::<u32>() {
             // Format 2 stored the filtered estimator's cutoff (`servo.velocity_cutoff_hz`), which
             // the schema still reads as that estimator.
-            Ok(v) if v == FORMAT_VERSION || v == 1 || v == 2 => {
+            Ok(v) if (1..=FORMAT_VERSION).contains(&v) => {
                 let text = file.metadata.get(CONFIG_KEY).ok_or_else(|| refuse("no session configuration in the metadata"))?;
                 let mut json: Value =
                     serde_json::from_str(text).map_err(|e| refuse(&format!("the configuration does not parse: {e}")))?;
                 if v == 1 {
                     from_format_1(&mut json);
+                }
+                if v <= 3 {
+                    from_format_3(&mut json);
                 }
                 SessionConfig::from_json(dev, &json)?
             }
@@ -467,6 +470,7 @@ impl SessionConfig {
                     serde_json::from_str(text).map_err(|e| refuse(&format!("the configuration does not parse: {e}")))?;
                 let mut json = from_format_0(&old);
                 from_format_1(&mut json);
+                from_format_3(&mut json);
                 SessionConfig::from_json(dev, &json)?
             }
             _ => return Err(refuse(&format!("this rcube reads formats 0 to {FORMAT_VERSION}"))),
@@ -496,6 +500,16 @@ fn from_format_1(cfg: &mut Value) {
         safety.entry("start_force").or_insert_with(|| Value::from("inf"));
     } else if let Some(top) = cfg.as_object_mut() {
         top.insert("safety".into(), serde_json::json!({"start_force": "inf"}));
+    }
+}
+
+/// Formats up to 3 ran the feed-forward on the unfiltered difference of velocities.
+fn from_format_3(cfg: &mut Value) {
+    if let Some(top) = cfg.as_object_mut() {
+        let servo = top.entry("servo").or_insert_with(|| serde_json::json!({}));
+        if let Some(servo) = servo.as_object_mut() {
+            servo.entry("acceleration_cutoff_hz").or_insert(Value::Null);
+        }
     }
 }
 

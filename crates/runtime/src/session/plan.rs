@@ -333,6 +333,18 @@ fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), RuntimeError> {
         positive("servo.velocity_cutoff_hz", "velocity filter cutoff", c, "Hz")?;
     }
     cfg.servo.estimator().check(cfg.servo.rate_hz).map_err(|m| RuntimeError::setting("servo.velocity", m))?;
+    if let Some(c) = cfg.servo.acceleration_cutoff_hz {
+        positive("servo.acceleration_cutoff_hz", "the feed-forward's acceleration low-pass", c, "Hz")?;
+        if c >= cfg.servo.rate_hz / 2.0 {
+            return Err(RuntimeError::setting(
+                "servo.acceleration_cutoff_hz",
+                format!(
+                    "the feed-forward's acceleration low-pass at {c} Hz: must be below half the rate, {} Hz",
+                    cfg.servo.rate_hz / 2.0
+                ),
+            ));
+        }
+    }
     let ticks = cfg.duration * cfg.servo.rate_hz;
     if ticks > MAX_TICKS {
         return Err(RuntimeError::setting(

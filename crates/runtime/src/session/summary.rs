@@ -14,7 +14,7 @@ use crate::servo::{Accounts, RunStats};
 use crate::velocity::VelocityConfig;
 
 /// Every key of the summary, with its meaning.
-pub const SUMMARY_KEYS: [(&str, &str); 44] = [
+pub const SUMMARY_KEYS: [(&str, &str); 46] = [
     ("scene", "the scene at the start"),
     ("hand", "the twin's hand script (its canonical spec), or (playback)"),
     ("backend", "the device driven: twin, playback, or another backend's name"),
@@ -50,6 +50,8 @@ pub const SUMMARY_KEYS: [(&str, &str); 44] = [
     ("torque_limited_ticks", "ticks whose torque was scaled to the motor limits"),
     ("force_limited_ticks", "ticks whose force hit the force limit"),
     ("torque_limited_s", "time the torque limits were acting (s)"),
+    ("thermal_limited_s", "time the thermal derating cut a torque below max_torque (s)"),
+    ("max_winding_temp_c", "the hottest winding temperature the thermal model estimated (°C), null without a thermal model"),
     ("force_limited_s", "time the force limit was acting (s)"),
     ("telemetry_dropped", "records the telemetry ring had no room for"),
     ("recorded", "the recording's path, null without one"),
@@ -223,6 +225,8 @@ pub fn summarize(r: &Ran) -> Value {
     });
     v["recording_error"] = Value::Null;
     v["force_ripple_rms_n"] = json!(a.force_ripple_rms);
+    v["thermal_limited_s"] = json!(a.thermal_limited_s);
+    v["max_winding_temp_c"] = if a.max_winding_temp.is_finite() { json!(a.max_winding_temp) } else { Value::Null };
     v["velocity"] = velocity_json(&cfg.servo.estimator());
     v
 }

@@ -140,6 +140,8 @@ pub struct TwinConfig {
     pub pot_quantum: Option<f64>,
     pub initial_theta: [f64; 3],
     pub initial_dtheta: [f64; 3],
+    /// The windings' temperature at the start (°C); None: the device file's ambient.
+    pub winding_start_c: Option<f64>,
     pub faults: FaultPlan,
 }
 
@@ -160,6 +162,7 @@ impl Default for TwinConfig {
             pot_quantum: None,
             initial_theta: [0.0; 3],
             initial_dtheta: [0.0; 3],
+            winding_start_c: None,
             faults: FaultPlan::default(),
         }
     }
@@ -175,6 +178,9 @@ pub struct TwinTruth {
     pub motor_torque: [f64; 3],
     /// Force the hand applies to the handle, world frame (N).
     pub hand_force_w: [f64; 3],
+    /// The windings' temperature (°C; NaN without a thermal model), from the torque the
+    /// motors deliver (the host's estimate uses the torque it commands).
+    pub winding_temp: [f64; 3],
     /// Hand target, world frame, absolute (m).
     pub hand_target_w: [f64; 3],
 }
@@ -208,6 +214,10 @@ pub struct Twin {
     last_hand_force_w: [f64; 3],
     /// When the last command arrived (clock s).
     last_write: f64,
+    /// The windings' thermal model and temperatures (°C).
+    thermal: Option<crate::safety::ThermalModel>,
+    winding: [f64; 3],
+    winding_max: [f64; 3],
 }
 
 impl Twin {
@@ -217,7 +227,12 @@ impl Twin {
         let (viscous, coulomb) = p.friction.as_ref().map(|f| (f.viscous, f.coulomb)).unwrap_or((0.0, 0.0));
         let centre_w = dev.c_wr * dev.workspace_center();
         let t0 = clock.now();
+        let thermal = crate::safety::ThermalModel::of(&dev);
+        let winding = [cfg.winding_start_c.or(thermal.as_ref().map(|m| m.params.ambient)).unwrap_or(f64::NAN); 3];
         Twin {
+            thermal,
+            winding,
+            winding_max: winding,
             theta: Vector3::from(cfg.initial_theta),
             dtheta: Vector3::from(cfg.initial_dtheta),
             cfg,
@@ -337,6 +352,12 @@ impl Twin {
             let a3 = self.acceleration(t + 0.5 * h, &x3, &v3);
             let (x4, v4) = (x + h * v3, v + h * a3);
             let a4 = self.acceleration(t + h, &x4, &v4);
+            if let Some(m) = &self.thermal {
+                // The current over the step, as the torque delivered at its start (held).
+                let tau = self.motor_torque(t, &v);
+                self.winding = std::array::from_fn(|i| m.step(self.winding[i], tau[i], h));
+                self.winding_max = std::array::from_fn(|i| self.winding_max[i].max(self.winding[i]));
+            }
             self.theta = x + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4);
             self.dtheta = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
             self.t = t + h;
@@ -357,6 +378,7 @@ impl Twin {
             motor_torque: self.motor_torque(self.t, &self.dtheta),
             hand_force_w: fh.into(),
             hand_target_w: target.into(),
+            winding_temp: self.winding,
         }
     }
 
@@ -469,6 +491,8 @@ impl HapticDevice for Twin {
             ("motor_torque", OutputValue::Vector(t.motor_torque.to_vec())),
             ("hand_force_w", OutputValue::Vector(t.hand_force_w.to_vec())),
             ("hand_target_w", OutputValue::Vector(t.hand_target_w.to_vec())),
+            ("winding_temp", OutputValue::Vector(t.winding_temp.to_vec())),
+            ("max_winding_temp", OutputValue::Vector(self.winding_max.to_vec())),
         ])
     }
 

@@ -78,7 +78,8 @@ fn a_saturated_command_keeps_gravity_compensation_whole() {
         (c.anchor, c.stiffness, c.damping) = (Some([0.05, 0.02, 0.0]), Some(1e6), Some(0.0));
         // The spring asks for a large force from the first tick: engage it at once, rather
         // than wait for a small force (the start-up rule), to saturate from the start.
-        c.safety = SafetyConfig { max_force: 50.0, start_force: 1e9, ..SafetyConfig::for_device(&prototype()) };
+        c.safety =
+            SafetyConfig { max_force: 50.0, start_force: 1e9, max_torque: [1.0; 3], ..SafetyConfig::for_device(&prototype()) };
     });
     let dev = prototype();
     let mut saturated = 0;
@@ -88,8 +89,10 @@ fn a_saturated_command_keeps_gravity_compensation_whole() {
         let cmd = Vector3::from(r.force_cmd_w);
         let cos = f.dot(&cmd) / (f.norm() * cmd.norm());
         assert!(cos > 1.0 - 1e-9, "tick {}: applied {f:?} against commanded {cmd:?}", r.tick);
-        let lim = dev.params.motors.as_ref().unwrap().continuous_torque;
-        assert!(r.torque.iter().all(|t| t.abs() <= lim * (1.0 + 1e-12)), "{:?}", r.torque);
+        // Each motor within the limit in force (max_torque, lowered as its winding heats).
+        let peak = dev.params.motors.as_ref().unwrap().peak_torque;
+        assert!(r.torque_limit.iter().all(|l| *l <= peak), "{:?}", r.torque_limit);
+        assert!((0..3).all(|i| r.torque[i].abs() <= r.torque_limit[i] * (1.0 + 1e-12)), "{:?} {:?}", r.torque, r.torque_limit);
     }
     assert!(saturated > 100, "{saturated} saturated ticks");
 }

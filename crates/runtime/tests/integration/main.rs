@@ -22,6 +22,7 @@ mod scenes;
 mod servo_loop;
 mod session;
 mod teleop;
+mod thermal;
 mod velocity;
 mod virtual_fixtures;
 mod zwidth;
