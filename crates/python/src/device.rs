@@ -158,6 +158,8 @@ impl PyDevice {
         d.set_item("presence_switch", p.inputs.as_ref().map(|i| i.presence_switch))?;
         d.set_item("handle", p.handle.as_ref().map(|h| fields(py, h.fields())).transpose()?)?;
         d.set_item("velocity", p.velocity.as_ref().map(|v| fields(py, v.fields())).transpose()?)?;
+        d.set_item("thermal", p.thermal.as_ref().map(|v| fields(py, v.fields())).transpose()?)?;
+        d.set_item("encoder_index", p.encoders.as_ref().and_then(|e| e.index))?;
         Ok(d)
     }
 
@@ -336,6 +338,43 @@ impl PyDevice {
             explain(dev),
         )?;
         array(py, v, &[n, 4, 3])
+    }
+
+    /// The windings' temperatures (°C) after each row of torques (N·m), each held for `dt`
+    /// seconds from `start` °C (the ambient by default): the runtime's thermal model, step by
+    /// step, as the safety layer runs it.
+    #[pyo3(signature = (torque, dt, start=None))]
+    fn winding_temperature<'py>(&self, py: Python<'py>, torque: Arr<'py>, dt: f64, start: Option<f64>) -> Out<'py> {
+        let Some(m) = rcube_runtime::safety::ThermalModel::of(&self.dev) else {
+            return Err(PyValueError::new_err(format!("device {:?} has no [thermal] table", self.dev.params.name)));
+        };
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(PyValueError::new_err(format!("dt = {dt} s: must be a positive number")));
+        }
+        let t0 = start.unwrap_or(m.params.ambient);
+        if !t0.is_finite() {
+            return Err(PyValueError::new_err(format!("start = {t0} °C: must be finite")));
+        }
+        let tau = rows("torque", &torque)?;
+        if let Some(k) = tau.data.iter().position(|x| !x.is_finite()) {
+            return Err(PyValueError::new_err(format!("torque[{}, {}] = {}: must be finite", k / 3, k % 3, tau.data[k])));
+        }
+        let mut temp = [t0; 3];
+        let mut out = Vec::with_capacity(tau.data.len());
+        for row in tau.data.chunks_exact(3) {
+            for (t, tau) in temp.iter_mut().zip(row) {
+                *t = m.step(*t, *tau, dt);
+            }
+            out.extend_from_slice(&temp);
+        }
+        array(py, out, &[tau.data.len() / 3, 3])
+    }
+
+    /// The torque limit the thermal derating allows at each winding temperature (°C → N·m).
+    fn thermal_torque_limit(&self, temp: Vec<f64>) -> PyResult<Vec<f64>> {
+        let m = rcube_runtime::safety::ThermalModel::of(&self.dev)
+            .ok_or_else(|| PyValueError::new_err(format!("device {:?} has no [thermal] table", self.dev.params.name)))?;
+        Ok(temp.iter().map(|t| m.limit(*t)).collect())
     }
 
     fn gravity_torque<'py>(&self, py: Python<'py>, theta: Arr<'py>) -> Out<'py> {

@@ -290,9 +290,10 @@ pub fn cdr_encode(ty: &str, value_json: &str) -> PyResult<Vec<u8>> {
         "sensor_msgs/msg/Joy" => enc::<msgs::Joy>(value_json),
         "std_msgs/msg/String" => enc::<msgs::StringMsg>(value_json),
         "rcube_msgs/msg/OperatingState" => enc::<msgs::OperatingState>(value_json),
+        "rcube_msgs/msg/MotorThermal" => enc::<msgs::MotorThermal>(value_json),
         "rcube_msgs/msg/TeleopMaster" => enc::<msgs::TeleopMaster>(value_json),
         "rcube_msgs/msg/TeleopSlave" => enc::<msgs::TeleopSlave>(value_json),
-        _ => Err(PyValueError::new_err(format!("no message type {ty:?}: use one of {}", msgs::TYPES[..9].join(", ")))),
+        _ => Err(PyValueError::new_err(format!("no message type {ty:?}: use one of {}", msgs::TYPES[..10].join(", ")))),
     }
 }
 
@@ -311,9 +312,10 @@ pub fn cdr_decode(ty: &str, payload: &[u8]) -> PyResult<String> {
         "sensor_msgs/msg/Joy" => dec::<msgs::Joy>(payload, "sensor_msgs/msg/Joy"),
         "std_msgs/msg/String" => dec::<msgs::StringMsg>(payload, "std_msgs/msg/String"),
         "rcube_msgs/msg/OperatingState" => dec::<msgs::OperatingState>(payload, "rcube_msgs/msg/OperatingState"),
+        "rcube_msgs/msg/MotorThermal" => dec::<msgs::MotorThermal>(payload, "rcube_msgs/msg/MotorThermal"),
         "rcube_msgs/msg/TeleopMaster" => dec::<msgs::TeleopMaster>(payload, "rcube_msgs/msg/TeleopMaster"),
         "rcube_msgs/msg/TeleopSlave" => dec::<msgs::TeleopSlave>(payload, "rcube_msgs/msg/TeleopSlave"),
-        _ => Err(PyValueError::new_err(format!("no message type {ty:?}: use one of {}", msgs::TYPES[..9].join(", ")))),
+        _ => Err(PyValueError::new_err(format!("no message type {ty:?}: use one of {}", msgs::TYPES[..10].join(", ")))),
     }
 }
 
@@ -334,6 +336,7 @@ pub fn service_schema() -> String {
         "info_format": rcube_service::info::INFO_FORMAT,
         "model_format": rcube_service::info::MODEL_FORMAT,
         "operating_state_msg": msgs::OPERATING_STATE_MSG,
+        "motor_thermal_msg": msgs::MOTOR_THERMAL_MSG,
         "teleop_master_msg": msgs::TELEOP_MASTER_MSG,
         "teleop_slave_msg": msgs::TELEOP_SLAVE_MSG,
         "joint_names": rcube_service::publish::JOINT_NAMES,

@@ -17,15 +17,15 @@ pub fn monotonic_ns() -> u64 {
 /// Seconds since the start of a session.
 #[derive(Clone, Debug)]
 pub enum Clock {
-    /// CLOCK_MONOTONIC, counted from `start` (ns).
-    Monotonic { start: u64 },
+    /// CLOCK_MONOTONIC, counted from `start` (ns; `restart` moves it for every holder).
+    Monotonic { start: Arc<AtomicU64> },
     /// Nanoseconds set by the stepped runner.
     Simulated(Arc<AtomicU64>),
 }
 
 impl Clock {
     pub fn monotonic() -> Clock {
-        Clock::Monotonic { start: monotonic_ns() }
+        Clock::Monotonic { start: Arc::new(AtomicU64::new(monotonic_ns())) }
     }
 
     pub fn simulated() -> Clock {
@@ -35,7 +35,7 @@ impl Clock {
     #[inline]
     pub fn now(&self) -> f64 {
         match self {
-            Clock::Monotonic { start } => (monotonic_ns() - start) as f64 * 1e-9,
+            Clock::Monotonic { start } => monotonic_ns().saturating_sub(start.load(Ordering::Relaxed)) as f64 * 1e-9,
             Clock::Simulated(ns) => ns.load(Ordering::Acquire) as f64 * 1e-9,
         }
     }
@@ -50,8 +50,17 @@ impl Clock {
 
     pub fn start_ns(&self) -> u64 {
         match self {
-            Clock::Monotonic { start } => *start,
+            Clock::Monotonic { start } => start.load(Ordering::Relaxed),
             Clock::Simulated(_) => 0,
+        }
+    }
+
+    /// Start the clock again at zero, for every holder: a session begins after its device's
+    /// start-up (homing) on a clock of its own.
+    pub fn restart(&self) {
+        match self {
+            Clock::Monotonic { start } => start.store(monotonic_ns(), Ordering::Relaxed),
+            Clock::Simulated(ns) => ns.store(0, Ordering::Release),
         }
     }
 

@@ -103,6 +103,9 @@ pub struct SessionConfig {
     pub keep_telemetry: bool,
     /// Extra entries for the recording's `rcube.session` metadata.
     pub metadata: BTreeMap<String, String>,
+    /// Homing before the session, where the device does not know its encoders' zero: None
+    /// leaves it unhomed, and the loop then writes no torque at all.
+    pub homing: Option<crate::startup::HomingConfig>,
 }
 
 /// The metadata key of a recording's configuration (this schema, as JSON) and of its format.
@@ -136,6 +139,7 @@ impl SessionConfig {
             overwrite: false,
             keep_telemetry: false,
             metadata: BTreeMap::new(),
+            homing: Some(crate::startup::HomingConfig::default()),
         }
     }
 

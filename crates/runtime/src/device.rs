@@ -26,6 +26,9 @@ pub struct JointReading {
     pub buttons: u32,
     /// The presence (deadman) switch, where the device has one: closed while a hand holds it.
     pub presence: Option<bool>,
+    /// Per encoder with an index pulse: the raw count latched at the last index pulse, None
+    /// before the first (or without an index).
+    pub index: [Option<i64>; 3],
 }
 
 /// The mask of a handle's `n` buttons (n ≤ 32).
@@ -102,6 +105,15 @@ pub trait HapticDevice: Send {
     fn simulated_hand(&self) -> bool {
         false
     }
+    /// Whether the encoders' zero is known: incremental encoders do not know where the cranks
+    /// are at power-up, until homing sets it (`set_zero`). A twin whose offset is known, and a
+    /// playback, are homed.
+    fn homed(&self) -> bool {
+        true
+    }
+    /// The raw encoder counts at θ = 0, as homing found them: `read` gives θ from them from now
+    /// on, and the device is homed.
+    fn set_zero(&mut self, _counts: [i64; 3]) {}
 }
 
 impl<D: HapticDevice + ?Sized> HapticDevice for Box<D> {
@@ -137,6 +149,12 @@ impl<D: HapticDevice + ?Sized> HapticDevice for Box<D> {
     }
     fn simulated_hand(&self) -> bool {
         (**self).simulated_hand()
+    }
+    fn homed(&self) -> bool {
+        (**self).homed()
+    }
+    fn set_zero(&mut self, counts: [i64; 3]) {
+        (**self).set_zero(counts)
     }
 }
 

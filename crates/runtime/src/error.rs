@@ -34,6 +34,9 @@ pub enum RuntimeError {
     Panicked,
     #[error("{0}")]
     Thread(String),
+    /// Homing or the self-test stopped; the device was left at zero torque and disabled.
+    #[error("{0}")]
+    Startup(#[from] crate::startup::StartupFault),
 }
 
 impl RuntimeError {

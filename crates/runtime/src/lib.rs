@@ -19,6 +19,7 @@ pub mod rt;
 pub mod safety;
 pub mod servo;
 pub mod session;
+pub mod startup;
 pub mod telemetry;
 pub mod teleop;
 pub mod twin;

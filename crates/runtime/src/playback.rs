@@ -142,6 +142,7 @@ impl Playback {
                 halls: halls_of(r),
                 buttons: r.buttons,
                 presence: (r.presence >= 0).then_some(r.presence == 1),
+                index: [None; 3],
             })
             .collect();
         let mut pb =

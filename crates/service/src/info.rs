@@ -10,7 +10,7 @@ use rcube_runtime::render::passivity;
 use serde_json::{json, Value};
 
 use crate::keys::KEYS;
-use crate::msgs::OPERATING_STATE_MSG;
+use crate::msgs::{MOTOR_THERMAL_MSG, OPERATING_STATE_MSG};
 
 pub const INFO_FORMAT: u32 = 1;
 pub const MODEL_FORMAT: u32 = 1;
@@ -92,7 +92,10 @@ pub fn info(live: &LiveSession, a: &InfoArgs) -> Value {
         "keys": KEYS.iter().map(|k| json!({
             "key": crate::keys::key(a.name, k.suffix), "role": k.role.name(), "type": k.ty, "frame": k.frame, "doc": k.doc,
         })).collect::<Vec<_>>(),
-        "message_definitions": { "rcube_msgs/msg/OperatingState": OPERATING_STATE_MSG },
+        "message_definitions": {
+            "rcube_msgs/msg/OperatingState": OPERATING_STATE_MSG,
+            "rcube_msgs/msg/MotorThermal": MOTOR_THERMAL_MSG,
+        },
     })
 }
 

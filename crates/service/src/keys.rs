@@ -44,6 +44,7 @@ pub const MEASURED_CV: &str = "measured_cv";
 pub const MEASURED_CF: &str = "measured_cf";
 pub const MEASURED_JS: &str = "measured_js";
 pub const OPERATING_STATE: &str = "operating_state";
+pub const MOTOR_THERMAL: &str = "motor_thermal";
 pub const BUTTONS: &str = "buttons";
 pub const STATUS: &str = "status";
 pub const TELEMETRY: &str = "telemetry";
@@ -64,7 +65,7 @@ pub const TELEOP_SLAVE: &str = "teleop/slave";
 pub const TELEOP_CONTACT: &str = "teleop/contact";
 pub const TELEOP_SLAVE_STATE: &str = "teleop/slave_state";
 
-pub const KEYS: [Key; 24] = [
+pub const KEYS: [Key; 25] = [
     Key {
         suffix: MEASURED_CP,
         role: Role::State,
@@ -99,6 +100,13 @@ pub const KEYS: [Key; 24] = [
         ty: "rcube_msgs/msg/OperatingState",
         frame: "",
         doc: "DISABLED, ENABLED, PAUSED or FAULT, is_homed, is_busy (a hold moving), the faults latched now",
+    },
+    Key {
+        suffix: MOTOR_THERMAL,
+        role: Role::State,
+        ty: "rcube_msgs/msg/MotorThermal",
+        frame: "",
+        doc: "motor1..3: the winding temperatures the thermal model estimates (°C, NaN without one), the torque limits in force (N·m, lowered as a winding heats), the winding's limit (°C)",
     },
     Key {
         suffix: BUTTONS,

@@ -143,6 +143,18 @@ pub struct OperatingState {
     pub faults: Vec<String>,
 }
 
+/// `rcube_msgs/msg/MotorThermal`: each motor's winding temperature as the thermal model
+/// estimates it (°C; NaN without a model) and the torque limit in force (N·m), with the
+/// winding's temperature limit (°C).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MotorThermal {
+    pub header: Header,
+    pub name: Vec<String>,
+    pub winding_temperature: Vec<f64>,
+    pub torque_limit: Vec<f64>,
+    pub max_winding: f64,
+}
+
 /// `rcube_msgs/msg/TeleopMaster`: what the master of a teleoperation link sends its slave at
 /// the link's rate (`rcube_runtime::teleop::MasterSample`; W, SI units, the stamp on
 /// CLOCK_REALTIME when the sample was taken).
@@ -250,7 +262,7 @@ impl TeleopSlave {
 }
 
 /// The message types by their ROS 2 names, for the bindings and the docs.
-pub const TYPES: [&str; 11] = [
+pub const TYPES: [&str; 12] = [
     "geometry_msgs/msg/PoseStamped",
     "geometry_msgs/msg/TwistStamped",
     "geometry_msgs/msg/WrenchStamped",
@@ -258,14 +270,17 @@ pub const TYPES: [&str; 11] = [
     "sensor_msgs/msg/Joy",
     "std_msgs/msg/String",
     "rcube_msgs/msg/OperatingState",
+    "rcube_msgs/msg/MotorThermal",
     "rcube_msgs/msg/TeleopMaster",
     "rcube_msgs/msg/TeleopSlave",
     "std_msgs/msg/Header",
     "builtin_interfaces/msg/Time",
 ];
 
-/// The `.msg` definition of the one message that is rcube's own.
+/// The `.msg` definitions of the state messages that are rcube's own.
 pub const OPERATING_STATE_MSG: &str = "std_msgs/Header header\nstring state\nbool is_homed\nbool is_busy\nstring[] faults\n";
+pub const MOTOR_THERMAL_MSG: &str =
+    "std_msgs/Header header\nstring[] name\nfloat64[] winding_temperature\nfloat64[] torque_limit\nfloat64 max_winding\n";
 
 /// Why a payload did not decode.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

@@ -55,10 +55,21 @@ pub fn operating_state(st: &LiveState, t: Time) -> OperatingState {
     OperatingState {
         header: header(t, ""),
         state: st.operating_state().name().to_string(),
-        // The twin and a playback know their encoders' zero; homing a real device is later work.
-        is_homed: true,
+        is_homed: st.homed,
         is_busy: st.hold_moving,
         faults: FaultKind::from_bits(st.rec.latched_faults).map(|k| k.name().to_string()).collect(),
+    }
+}
+
+pub const MOTOR_NAMES: [&str; 3] = ["motor1", "motor2", "motor3"];
+
+pub fn motor_thermal(dev: &Device, st: &LiveState, t: Time) -> MotorThermal {
+    MotorThermal {
+        header: header(t, ""),
+        name: MOTOR_NAMES.map(String::from).to_vec(),
+        winding_temperature: st.rec.winding_temp.to_vec(),
+        torque_limit: st.rec.torque_limit.to_vec(),
+        max_winding: dev.params.thermal.as_ref().map_or(f64::NAN, |th| th.max_winding),
     }
 }
 

@@ -677,8 +677,15 @@ fn declare<'a>(session: &'a Session, name: &str, suffix: &str, enc: Encoding) ->
 /// servo_cf latencies as their ticks appear; the telemetry in batches.
 fn publish_loop(sh: &Shared, session: &Session, halt: &AtomicBool, mut telemetry: Option<rtrb::Consumer<TickRecord>>) {
     let cdr = Encoding::APPLICATION_CDR;
-    let names =
-        [keys::MEASURED_CP, keys::MEASURED_CV, keys::MEASURED_CF, keys::MEASURED_JS, keys::OPERATING_STATE, keys::BUTTONS];
+    let names = [
+        keys::MEASURED_CP,
+        keys::MEASURED_CV,
+        keys::MEASURED_CF,
+        keys::MEASURED_JS,
+        keys::OPERATING_STATE,
+        keys::MOTOR_THERMAL,
+        keys::BUTTONS,
+    ];
     let pubs: Vec<Option<Publisher>> = names.iter().map(|n| declare(session, &sh.name, n, cdr.clone())).collect();
     let tele = telemetry.as_ref().and(declare(session, &sh.name, keys::TELEMETRY, Encoding::APPLICATION_JSON));
     let view = declare(session, &sh.name, keys::VIEW, Encoding::APPLICATION_JSON);
@@ -725,6 +732,7 @@ fn publish_loop(sh: &Shared, session: &Session, halt: &AtomicBool, mut telemetry
             msgs::encode(&publish::measured_cf(&st, t)),
             msgs::encode(&publish::measured_js(&st, t)),
             msgs::encode(&publish::operating_state(&st, t)),
+            msgs::encode(&publish::motor_thermal(&dev, &st, t)),
             msgs::encode(&publish::buttons(&dev, &st, t)),
         ];
         let view_msg = published.is_multiple_of(view_every).then(|| view_json(sh, &st, t));

@@ -69,6 +69,8 @@ pub struct LiveState {
     pub hold_anchor: Option<[f64; 3]>,
     /// The anchor is still on its way to the hold's target (CRTK's `is_busy`).
     pub hold_moving: bool,
+    /// The device knows its encoders' zero (CRTK's `is_homed`): until then no torque at all.
+    pub homed: bool,
     /// The greatest lateness of a tick's start over the last complete window of
     /// [`LATE_WINDOW`] ticks (s). Each window's value stays one window long (25.6 ms at 10 kHz):
     /// a view that samples the state at least that often (the service's `view`, about 59 Hz at

@@ -389,6 +389,8 @@ pub struct Safety {
     limits: [f64; 3],
     thermal_limited: u64,
     thermal_now: bool,
+    /// The device does not know its encoders' zero (not homed): no hall cross-check.
+    unhomed: bool,
 }
 
 impl Safety {
@@ -427,7 +429,13 @@ impl Safety {
             thermal,
             thermal_limited: 0,
             thermal_now: false,
+            unhomed: false,
         }
+    }
+
+    /// Whether the device knows its encoders' zero (the servo tells it every tick).
+    pub fn set_homed(&mut self, homed: bool) {
+        self.unhomed = !homed;
     }
 
     /// The windings' estimated temperatures (°C; NaN without a thermal model).
@@ -624,7 +632,9 @@ impl Safety {
         } else {
             self.stale = 0;
         }
-        for (kind, motor, value) in self.encoders.check(sampled, theta, *halls).into_iter().flatten() {
+        // Before homing the encoders' angle is not the shaft's: the halls cannot be compared.
+        let halls = if self.unhomed { None } else { *halls };
+        for (kind, motor, value) in self.encoders.check(sampled, theta, halls).into_iter().flatten() {
             self.raise(kind, time, Some(motor), value);
         }
         self.last_time = Some(sampled);

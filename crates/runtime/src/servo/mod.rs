@@ -135,6 +135,8 @@ pub struct LoopState {
     /// Whether force reached the hand last tick (`stages::gate`): the first tick it does again
     /// starts it afresh.
     forces_on: bool,
+    /// The device knows its encoders' zero: until then no torque at all.
+    homed: bool,
     /// The last clear request handled, and the fault bit that refused it (0: cleared).
     cleared: u32,
     clear_refused: u32,
@@ -203,6 +205,7 @@ impl<D: HapticDevice> Servo<D> {
             stop: None,
             last_time: 0.0,
             forces_on: false,
+            homed: true,
             cleared: 0,
             clear_refused: 0,
             hold_anchor: None,

@@ -146,6 +146,8 @@ pub fn sense<D: HapticDevice>(device: &mut D, s: &mut LoopState, d: &mut TickDat
         }
     };
     s.last_reading = d.reading;
+    s.homed = device.homed();
+    s.safety.set_homed(s.homed);
     s.safety.check_timing(t, d.lateness);
     s.safety.check_reading(t, &d.reading);
 }
@@ -156,7 +158,7 @@ pub fn sense<D: HapticDevice>(device: &mut D, s: &mut LoopState, d: &mut TickDat
 /// force ramps in, the proxy starts where the handle is, a hold's anchor too).
 pub fn gate(s: &mut LoopState, d: &mut TickData) {
     let present = d.reading.presence != Some(false);
-    d.forces_on = d.params.mode == Mode::Enabled && present;
+    d.forces_on = d.params.mode == Mode::Enabled && present && s.homed;
     if d.forces_on && !s.forces_on && s.tick > 0 {
         s.safety.rearm(d.scheduled);
         s.bound = None;
@@ -241,8 +243,8 @@ pub fn command(scenes: &[std::sync::Arc<Scene>], period: f64, s: &mut LoopState,
 /// τ = Jᵀ F (eq. 7) + τ_g (eq. 18) + the feed-forward, within the motor limits.
 pub fn limit(dev: &Device, bounds: &[[f64; 2]; 3], period: f64, s: &mut LoopState, d: &mut TickData) {
     let t = d.scheduled;
-    if d.params.mode == Mode::Disabled {
-        // Nothing at all: no force, no compensation.
+    if d.params.mode == Mode::Disabled || !s.homed {
+        // Nothing at all: no force, no compensation (before homing θ is not known, nor τ_g).
         let (tau, _) = s.safety.limit_torque(t, [0.0; 3]);
         (d.force_scale, d.external_scale, d.torque_scale, d.tau_g, d.torque) = (0.0, 0.0, 1.0, Vector3::zeros(), tau);
         return;
@@ -468,6 +470,7 @@ pub fn show(s: &mut LoopState, rec: &TickRecord) {
             gravity_compensation: gc,
             hold_anchor: hold.map(Into::into),
             hold_moving: moving,
+            homed: s.homed,
             late_peak: s.late_peak,
         });
     }

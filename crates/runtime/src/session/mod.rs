@@ -237,6 +237,7 @@ pub(crate) struct Running<D: HapticDevice> {
     _stop: StopOnDrop,
     passivity: Value,
     warnings: Vec<String>,
+    homing: Value,
 }
 
 /// Start a session: the checks, the recorder, the servo with its device enabled. Real time,
@@ -283,6 +284,21 @@ pub(crate) fn launch<D: HapticDevice + 'static>(
                 ))
             }
             Some(_) => {}
+        }
+    }
+    // Homing first, where the encoders do not know their zero; the session's clock then starts
+    // again for the loop.
+    let mut homing = Value::Null;
+    if device.drives_motors() && !device.homed() {
+        match &cfg.homing {
+            Some(h) => {
+                homing = crate::startup::home(&mut device, &dev, &clock, h)?.to_json();
+                clock.restart();
+            }
+            None => warnings.push(format!(
+                "backend {} does not know its encoders' zero and homing is off: no torque at all until it is homed",
+                device.name()
+            )),
         }
     }
     let file = match &cfg.record {
@@ -355,7 +371,7 @@ pub(crate) fn launch<D: HapticDevice + 'static>(
             Runner::Done(stats, Box::new(servo))
         }
     };
-    Ok(Running { dev, cfg: cfg.clone(), plan, runner, recorder, done, _stop: stop_recorder, passivity, warnings })
+    Ok(Running { dev, cfg: cfg.clone(), plan, runner, recorder, done, _stop: stop_recorder, passivity, warnings, homing })
 }
 
 impl<D: HapticDevice + 'static> Running<D> {
@@ -369,7 +385,7 @@ impl<D: HapticDevice + 'static> Running<D> {
 
     /// Wait for the servo to end, then the recorder; the summary.
     pub(crate) fn wait(self) -> Result<SessionOutput, RuntimeError> {
-        let Running { dev, cfg, plan, runner, recorder, done, _stop, passivity, mut warnings } = self;
+        let Running { dev, cfg, plan, runner, recorder, done, _stop, passivity, mut warnings, homing } = self;
         let cfg = &cfg;
         let (stats, mut servo) = match runner {
             Runner::Thread(handle) => {
@@ -395,6 +411,8 @@ impl<D: HapticDevice + 'static> Running<D> {
             faults: &faults,
         };
         let mut summary = summary::summarize(&ran);
+        summary["homing"] = homing;
+        summary["homed"] = Value::from(servo.device.homed());
         summary["interrupted"] = Value::from(servo.safety().stop_time().is_some());
         summary["stopped_at_s"] = servo.safety().stop_time().map_or(Value::Null, Value::from);
         let mut passivity = passivity;

@@ -115,6 +115,42 @@ impl FaultPlan {
     }
 }
 
+/// A twin wired wrong, for the self-test to find (motors and potentiometers 1..3).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Wiring {
+    /// This motor's phases swapped: it turns against its command.
+    pub reversed_motor: Option<usize>,
+    /// This motor's encoder with its A and B channels swapped: it counts backwards.
+    pub swapped_encoder: Option<usize>,
+    /// This wrist potentiometer disconnected: it reads the bottom of its range (0).
+    pub dead_pot: Option<usize>,
+}
+
+impl Wiring {
+    pub fn check(&self) -> Result<(), RuntimeError> {
+        for (name, v) in
+            [("reversed_motor", self.reversed_motor), ("swapped_encoder", self.swapped_encoder), ("dead_pot", self.dead_pot)]
+        {
+            if let Some(m) = v.filter(|m| !(1..=3).contains(m)) {
+                return Err(RuntimeError::setting(
+                    format!("backend.twin.wiring.{name}"),
+                    format!("wiring {name}: {m} must be 1, 2 or 3"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn sign(which: Option<usize>, i: usize) -> f64 {
+        if which == Some(i + 1) {
+            -1.0
+        } else {
+            1.0
+        }
+    }
+}
+
 /// The twin's settings. Friction is on by default with the device file's values.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -142,6 +178,11 @@ pub struct TwinConfig {
     pub initial_dtheta: [f64; 3],
     /// The windings' temperature at the start (°C); None: the device file's ambient.
     pub winding_start_c: Option<f64>,
+    /// The encoders count from where the cranks were at power-up, as incremental encoders do:
+    /// an offset drawn from this seed (anywhere in the joint range) that homing must find.
+    /// None: the twin's encoders know their zero (homed from the start).
+    pub unknown_zero_seed: Option<u64>,
+    pub wiring: Wiring,
     pub faults: FaultPlan,
 }
 
@@ -163,6 +204,8 @@ impl Default for TwinConfig {
             initial_theta: [0.0; 3],
             initial_dtheta: [0.0; 3],
             winding_start_c: None,
+            unknown_zero_seed: None,
+            wiring: Wiring::default(),
             faults: FaultPlan::default(),
         }
     }
@@ -218,6 +261,12 @@ pub struct Twin {
     thermal: Option<crate::safety::ThermalModel>,
     winding: [f64; 3],
     winding_max: [f64; 3],
+    /// The encoders' raw count at θ = 0 (unknown to the host until homing) and the host's
+    /// zero (set by homing); the index pulse's angle and each encoder's latched count.
+    offset: [i64; 3],
+    zero: Option<[i64; 3]>,
+    index_angle: Option<f64>,
+    index: [Option<i64>; 3],
 }
 
 impl Twin {
@@ -229,7 +278,28 @@ impl Twin {
         let t0 = clock.now();
         let thermal = crate::safety::ThermalModel::of(&dev);
         let winding = [cfg.winding_start_c.or(thermal.as_ref().map(|m| m.params.ambient)).unwrap_or(f64::NAN); 3];
+        let offset = match cfg.unknown_zero_seed {
+            // Where the cranks were at power-up, anywhere in their range (splitmix64).
+            Some(seed) => {
+                let mut z = seed;
+                std::array::from_fn(|i| {
+                    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+                    let mut x = z;
+                    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+                    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+                    let u = ((x ^ (x >> 31)) >> 11) as f64 / (1u64 << 53) as f64;
+                    let span = dev.legs[i].theta_max / crate::safety::encoder_quantum(&dev);
+                    ((2.0 * u - 1.0) * span).round() as i64
+                })
+            }
+            None => [0; 3],
+        };
+        let zero = cfg.unknown_zero_seed.is_none().then_some([0; 3]);
         Twin {
+            offset,
+            zero,
+            index_angle: p.encoders.as_ref().and_then(|e| e.index),
+            index: [None; 3],
             thermal,
             winding,
             winding_max: winding,
@@ -271,7 +341,7 @@ impl Twin {
             return [0.0; 3];
         }
         std::array::from_fn(|i| {
-            let t = self.command[i].clamp(-self.peak_torque, self.peak_torque);
+            let t = Wiring::sign(self.cfg.wiring.reversed_motor, i) * self.command[i].clamp(-self.peak_torque, self.peak_torque);
             if self.max_speed.is_finite() && t * dth[i] > 0.0 {
                 t * (1.0 - dth[i].abs() / self.max_speed).max(0.0)
             } else {
@@ -359,6 +429,14 @@ impl Twin {
                 self.winding_max = std::array::from_fn(|i| self.winding_max[i].max(self.winding[i]));
             }
             self.theta = x + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4);
+            if let Some(a) = self.index_angle {
+                // The index fires where the shaft crosses its angle: latch the count there.
+                for i in 0..3 {
+                    if (x[i] - a) * (self.theta[i] - a) <= 0.0 && x[i] != self.theta[i] {
+                        self.index[i] = Some(self.raw_count(i, a));
+                    }
+                }
+            }
             self.dtheta = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
             self.t = t + h;
         }
@@ -401,6 +479,22 @@ impl Twin {
     pub fn last_hand_force_w(&self) -> [f64; 3] {
         self.last_hand_force_w
     }
+
+    /// The raw counts at θ = 0 (what homing must find; the host does not know them).
+    pub fn encoder_offset(&self) -> [i64; 3] {
+        std::array::from_fn(|i| self.raw_count(i, 0.0))
+    }
+
+    /// What encoder i's register holds with the shaft at θ: counts from its power-up position,
+    /// backwards when its channels are swapped.
+    fn raw_count(&self, i: usize, theta: f64) -> i64 {
+        let c = (theta / self.quantum).round() as i64 + self.offset[i];
+        if self.cfg.wiring.swapped_encoder == Some(i + 1) {
+            -c
+        } else {
+            c
+        }
+    }
 }
 
 impl HapticDevice for Twin {
@@ -409,6 +503,12 @@ impl HapticDevice for Twin {
     }
     fn simulated_hand(&self) -> bool {
         true
+    }
+    fn homed(&self) -> bool {
+        self.zero.is_some()
+    }
+    fn set_zero(&mut self, counts: [i64; 3]) {
+        self.zero = Some(counts);
     }
     fn enable(&mut self) -> Result<(), DeviceFault> {
         self.enabled = true;
@@ -436,7 +536,7 @@ impl HapticDevice for Twin {
             }
         }
         let q = self.quantum;
-        let mut counts: [i64; 3] = std::array::from_fn(|i| (self.theta[i] / q).round() as i64);
+        let mut counts: [i64; 3] = std::array::from_fn(|i| self.raw_count(i, self.theta[i]));
         // Motors 1..3 (`FaultPlan::check`); an index out of range injects nothing.
         if let Some(EncoderGlitch { t: t0, motor, counts: jump }) = f.encoder_glitch {
             if let Some(c) = counts.get_mut(motor.wrapping_sub(1)).filter(|_| now >= t0) {
@@ -457,14 +557,21 @@ impl HapticDevice for Twin {
             Some(i) => (pressed & crate::device::button_mask(i.buttons), i.presence_switch.then_some(held)),
             None => (0, None),
         };
+        // The host's angle from its zero (none before homing: counts from power-up).
+        let zero = self.zero.unwrap_or([0; 3]);
+        let mut pots = self.wrist_readings(now);
+        if let Some(p) = self.cfg.wiring.dead_pot.and_then(|m| m.checked_sub(1)).and_then(|i| pots.get_mut(i)) {
+            *p = 0.0;
+        }
         let reading = JointReading {
             time: now,
             counts,
-            theta: counts.map(|c| c as f64 * q),
-            pots: self.wrist_readings(now),
+            theta: std::array::from_fn(|i| (counts[i] - zero[i]) as f64 * q),
+            pots,
             halls,
             buttons,
             presence,
+            index: self.index,
         };
         self.last_reading = reading;
         Ok(reading)
@@ -493,6 +600,7 @@ impl HapticDevice for Twin {
             ("hand_target_w", OutputValue::Vector(t.hand_target_w.to_vec())),
             ("winding_temp", OutputValue::Vector(t.winding_temp.to_vec())),
             ("max_winding_temp", OutputValue::Vector(self.winding_max.to_vec())),
+            ("encoder_offset", OutputValue::Vector(self.encoder_offset().map(|c| c as f64).to_vec())),
         ])
     }
 
@@ -508,11 +616,10 @@ impl HapticDevice for Twin {
     /// up (spawning threads, locking memory) passes with the mechanism held as it was, rather
     /// than integrated all at once in the loop's first tick (which made that tick, and the
     /// ones that caught up after it, late in real time). No effect on a stepped run (clock 0).
+    /// After homing, the session's clock starts again at zero: the twin's time follows it back.
     fn begin(&mut self) {
         let now = self.clock.now();
-        if now > self.t {
-            self.t = now;
-        }
-        self.last_write = self.last_write.max(now);
+        self.t = now;
+        self.last_write = now;
     }
 }

@@ -21,6 +21,7 @@ mod scene_files;
 mod scenes;
 mod servo_loop;
 mod session;
+mod startup;
 mod teleop;
 mod thermal;
 mod velocity;
