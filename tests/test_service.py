@@ -57,6 +57,7 @@ def typestore():
     crtk = "std_msgs/Header header\nstring state\nbool is_homed\nbool is_busy\n"
     types = get_types_from_msg(crtk, "crtk_msgs/msg/OperatingState")
     types.update(get_types_from_msg(SERVICE["operating_state_msg"], "rcube_msgs/msg/OperatingState"))
+    types.update(get_types_from_msg(SERVICE["motor_thermal_msg"], "rcube_msgs/msg/MotorThermal"))
     ts.register(types)
     return ts
 
@@ -112,6 +113,12 @@ def test_every_state_key_decodes_with_rosbags_and_a_rosbags_command_acts(typesto
         # A CRTK reader reads the same payload's first four fields.
         crtk = de(got["operating_state"][: len(got["operating_state"]) - 4], "crtk_msgs/msg/OperatingState")
         assert crtk.state == "ENABLED"
+        # The windings warmed a little by the hold, below the limit; the peak torque allowed.
+        th = de(got["motor_thermal"], "rcube_msgs/msg/MotorThermal")
+        dev = rcube.Device.prototype()
+        assert list(th.name) == ["motor1", "motor2", "motor3"] and th.max_winding == dev.params["thermal"]["max_winding"]
+        assert all(dev.params["thermal"]["ambient"] <= t < th.max_winding for t in th.winding_temperature), th
+        assert list(th.torque_limit) == [dev.params["motors"]["peak_torque"]] * 3
         assert svc.stats()["received"]["servo_cf"] == 150
 
 

@@ -159,11 +159,14 @@ class Client:
     def state(self) -> dict:
         """The latest of each state key, gathered: position_w, orientation_xyzw, velocity_w, force_w
         (applied to the hand after safety), theta, dtheta, torque, state, is_homed, is_busy,
-        faults, buttons, presence (None without a switch), stamp (s, the tick's)."""
+        faults, buttons, presence (None without a switch), winding_temp_c and torque_limit_nm (the
+        thermal model's estimate and the limits in force; NaN temperatures without a model), stamp
+        (s, the tick's)."""
         with self._lock:
             m = dict(self._latest)
         cp, cv, cf, js = m.get("measured_cp"), m.get("measured_cv"), m.get("measured_cf"), m.get("measured_js")
-        op, joy = m.get("operating_state"), m.get("buttons")
+        op, joy, th = m.get("operating_state"), m.get("buttons"), m.get("motor_thermal")
+        num = lambda xs: np.array([np.nan if x is None else x for x in xs], dtype=float)  # noqa: E731
         v = lambda d: np.array([d["x"], d["y"], d["z"]], dtype=float)  # noqa: E731
         n = self.info_cached().get("buttons", 0) if joy else 0
         return {
@@ -179,6 +182,8 @@ class Client:
             "is_homed": op["is_homed"] if op else None,
             "is_busy": op["is_busy"] if op else None,
             "faults": op["faults"] if op else None,
+            "winding_temp_c": num(th["winding_temperature"]) if th else None,
+            "torque_limit_nm": num(th["torque_limit"]) if th else None,
             "buttons": [b == 1 for b in joy["buttons"][:n]] if joy else None,
             "presence": (joy["buttons"][n] == 1 if len(joy["buttons"]) > n else None) if joy else None,
         }

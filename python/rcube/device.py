@@ -277,6 +277,19 @@ class Device:
         b = _Batch(theta=theta)
         return b.call(self._n.gravity_torque, b["theta"])
 
+    def winding_temperature(self, torque, dt: float, start: float | None = None) -> np.ndarray:
+        """The motors' winding temperatures (°C) after each row of `torque` (N·m, shape (N, 3)),
+        each held for `dt` s, from `start` °C (the device file's ambient by default): the
+        runtime's thermal model (`[thermal]`, docs/SAFETY.md), as its safety layer steps it."""
+        t = np.ascontiguousarray(np.asarray(torque, dtype=np.float64).reshape(-1, 3))
+        return self._n.winding_temperature(t, float(dt), None if start is None else float(start))
+
+    def thermal_torque_limit(self, temp) -> np.ndarray:
+        """The torque limit (N·m) the thermal derating allows at winding temperature `temp` (°C):
+        the peak torque up to the derating band, the continuous rating at the winding's limit."""
+        t = np.asarray(temp, dtype=float)
+        return np.array(self._n.thermal_torque_limit([float(x) for x in t.ravel()])).reshape(t.shape)
+
     def gravity_torque_parts(self, theta) -> dict[str, np.ndarray]:
         """τ_g by source: platform_and_legs_normal (eq. 8), legs_in_plane (eqs. 10-14),
         parallelograms (eq. 17), total (eq. 18)."""

@@ -304,6 +304,42 @@ def _arm(arm) -> dict:
     return out
 
 
+#: The twin's other settings a session may change, and the ways it can be miswired.
+TWIN_KEYS = ("wrist_amplitude", "wrist_freq", "initial_dtheta", "max_step", "gravity", "winding_start_c",
+             "unknown_zero_seed", "wiring")
+WIRING_KEYS = ("reversed_motor", "swapped_encoder", "dead_pot")
+
+
+def _twin(twin) -> dict:
+    if twin is None:
+        return {}
+    if not isinstance(twin, Mapping):
+        raise ValueError(f"twin must be a dict of settings, got {twin!r}")
+    out: dict[str, Any] = {}
+    for k, v in twin.items():
+        if k not in TWIN_KEYS:
+            raise ValueError(f"twin: unknown setting {k!r}: use {', '.join(TWIN_KEYS)}")
+        if k == "gravity":
+            out[k] = _bool(f"twin {k}", v)
+        elif k == "max_step":
+            out[k] = _number(f"twin {k}", v, positive=True)
+        elif k == "winding_start_c":
+            out[k] = _number(f"twin {k}", v)
+        elif k == "unknown_zero_seed":
+            out[k] = _int(f"twin {k}", v, lo=0, hi=2**64 - 1)
+        elif k == "wiring":
+            if not isinstance(v, Mapping):
+                raise ValueError(f"twin wiring must be a dict of {', '.join(WIRING_KEYS)}, got {v!r}")
+            for w, m in v.items():
+                if w not in WIRING_KEYS:
+                    raise ValueError(f"twin wiring: unknown fault {w!r}: use {', '.join(WIRING_KEYS)}")
+                _int(f"twin wiring {w}", m, lo=1, hi=3)
+            out[k] = dict(v)
+        else:
+            out[k] = _vec3(f"twin {k}", v)
+    return out
+
+
 # -- the session ----------------------------------------------------------------------------------
 class Session:
     """One haptic session: configure, `run()`, read the summary and the telemetry.
@@ -334,7 +370,11 @@ class Session:
     after a stall past the next release point, "skip" goes on from the latest one (the
     summary's `periods_skipped` counts those passed over), "catch-up" runs every tick late;
     cpu: pin the servo thread to this CPU (refused pinning is reported, and the loop runs).
-    twin: other twin settings {wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity}.
+    twin: other twin settings {wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity,
+    winding_start_c, unknown_zero_seed, wiring}: unknown_zero_seed makes the twin's encoders count
+    from an unknown offset drawn from the seed (as incremental encoders do at power-up), so the
+    session homes first (home=False leaves it unhomed: no torque at all); wiring miswires it
+    ({reversed_motor, swapped_encoder, dead_pot}: 1..3), for `rcube.selftest` to find.
     """
 
     def __init__(self, device: Device | None = None, *, scene: str = "free", hand: str = "free",
@@ -346,7 +386,7 @@ class Session:
                  record: str | os.PathLike | None = None, playback: str | os.PathLike | None = None,
                  keep_telemetry: bool = True, fifo: bool = True, spin_us: float | None = None,
                  latency_qos: bool = True, overrun: str = "skip", cpu: int | None = None, twin: Mapping | None = None,
-                 refuse_nonpassive: bool = False, overwrite: bool = False):
+                 refuse_nonpassive: bool = False, overwrite: bool = False, home: bool = True):
         if device is None:
             device = Device.prototype()
         if not isinstance(device, Device):
@@ -389,13 +429,8 @@ class Session:
             c["schedule"] = sched
         if twin is not None and not isinstance(twin, Mapping):
             raise ValueError(f"twin must be a dict of settings, got {twin!r}")
-        c["twin"] = {}
-        for k, v in (twin or {}).items():
-            if k not in ("wrist_amplitude", "wrist_freq", "initial_dtheta", "max_step", "gravity"):
-                raise ValueError(f"twin: unknown setting {k!r}: "
-                                 "use wrist_amplitude, wrist_freq, initial_dtheta, max_step, gravity")
-            c["twin"][k] = (_bool(f"twin {k}", v) if k == "gravity" else
-                            _number(f"twin {k}", v, positive=True) if k == "max_step" else _vec3(f"twin {k}", v))
+        c["twin"] = _twin(twin)
+        c["home"] = _bool("home", home)
         c["keep_telemetry"] = _bool("keep_telemetry", keep_telemetry)
         c["fifo"] = _bool("fifo", fifo)
         c["latency_qos"] = _bool("latency_qos", latency_qos)
@@ -491,6 +526,8 @@ class Session:
                       list(v) if isinstance(v, tuple) else _json_float(v)) for k, v in c.items() if k in SAFETY_KEYS}
         if safety:
             out["safety"] = safety
+        if not c.get("home", True):
+            out["homing"] = None
         if "playback" in c:
             out["backend"] = {"playback": c["playback"]}
         else:
@@ -532,6 +569,32 @@ class Session:
         self.playback_torques = output if "recorded" in output else None
         # A playback's comparison with its recording (`summary["playback"]`) is the runtime's.
         return self.summary
+
+    def _startup(self, which: dict, realtime: bool) -> dict:
+        cfg = self.runtime_config(_bool("realtime", realtime))
+        text, interrupt = _native.run_startup(self.device._n, json.dumps(cfg, allow_nan=False), json.dumps(which))
+        out = json.loads(text)
+        out["interrupted"] = interrupt is not None
+        self.interrupt = interrupt
+        return out
+
+    def home(self, realtime: bool = False, **settings) -> dict:
+        """Home this session's device (the twin as configured): drive each crank against its stops
+        at low torque, or to its index pulse where the device file declares one, and set the
+        encoders' zero (docs/SAFETY.md, "Homing"). Returns {homed, homing: {method, zero_counts,
+        stop_counts, span_deg, hall_transitions, hall_worst_states, duration_s}, true_zero_counts
+        and zero_error_counts (what the twin knows and the host does not), disabled}. `settings`
+        change rcube-runtime's `HomingConfig` (speed, torque, ...). A fault raises ValueError
+        naming the motor; the device is then left at zero torque, disabled."""
+        return self._startup({"home": settings}, realtime)
+
+    def selftest(self, realtime: bool = False, **settings) -> dict:
+        """The self-test on this session's device: the potentiometers' range and noise, homing if
+        the encoders' zero is unknown, each motor against its encoder and halls by small torque
+        pulses, gravity compensation holding still (docs/SAFETY.md, "Self-test"). Returns
+        {selftest: {passed, checks: [{name, unit, passed, value, message}], homing, duration_s},
+        homed, disabled}: a failed check names the motor or sensor, and the device is left disabled."""
+        return self._startup({"selftest": settings}, realtime)
 
     def start(self):
         """Start the session live, in real time: an `rcube.live.LiveSession` to read the latest

@@ -17,6 +17,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(device::link_length, m)?)?;
     m.add_function(wrap_pyfunction!(device::total_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(session::run_session, m)?)?;
+    m.add_function(wrap_pyfunction!(session::run_startup, m)?)?;
     m.add_function(wrap_pyfunction!(session::calibrate_wrist, m)?)?;
     m.add_function(wrap_pyfunction!(session::session_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(session::scene_drawing, m)?)?;

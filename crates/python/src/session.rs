@@ -98,6 +98,56 @@ pub fn run_session<'py>(py: Python<'py>, device: &PyDevice, config: &str) -> PyR
     Ok(result)
 }
 
+/// Homing or the self-test on the backend a session configuration names (`config`, as for
+/// `run_session`): `which` is `{"home": {...}}` or `{"selftest": {...}}`, each with its settings
+/// to change. The result as JSON; a Ctrl-C stops it at zero torque (its exception in
+/// `"interrupt"`).
+#[pyfunction]
+pub fn run_startup<'py>(
+    py: Python<'py>,
+    device: &PyDevice,
+    config: &str,
+    which: &str,
+) -> PyResult<(String, Option<Bound<'py, PyAny>>)> {
+    use rcube_runtime::startup::{HomingConfig, SelftestConfig, Which};
+    let changes: serde_json::Value =
+        serde_json::from_str(config).map_err(|e| PyValueError::new_err(format!("session configuration: {e}")))?;
+    let cfg = SessionConfig::from_json(&device.dev, &changes).map_err(|e| py_err(py, e))?;
+    let w: serde_json::Value = serde_json::from_str(which).map_err(|e| PyValueError::new_err(format!("procedure: {e}")))?;
+    let which = match (w.get("home"), w.get("selftest")) {
+        (Some(h), None) => Which::Home(
+            serde_json::from_value::<HomingConfig>(h.clone())
+                .map_err(|e| PyValueError::new_err(format!("homing settings: {e}")))?,
+        ),
+        (None, Some(s)) => Which::Selftest(
+            serde_json::from_value::<SelftestConfig>(s.clone())
+                .map_err(|e| PyValueError::new_err(format!("self-test settings: {e}")))?,
+        ),
+        _ => return Err(PyValueError::new_err("procedure: give {\"home\": {...}} or {\"selftest\": {...}}")),
+    };
+    let dev = Arc::new(device.dev.clone());
+    let stop = session::Stop::new();
+    let running = stop.clone();
+    let handle = std::thread::Builder::new()
+        .name("rcube-startup".into())
+        .spawn(move || rcube_runtime::startup::run_on_backend(dev, &cfg, which, &running))
+        .map_err(|e| PyValueError::new_err(format!("cannot start the start-up thread: {e}")))?;
+    let mut interrupt: Option<PyErr> = None;
+    while !handle.is_finished() {
+        py.detach(|| std::thread::sleep(std::time::Duration::from_millis(10)));
+        if interrupt.is_none() {
+            if let Err(e) = py.check_signals() {
+                stop.request();
+                interrupt = Some(e);
+            }
+        }
+    }
+    let out =
+        handle.join().map_err(|_| PyValueError::new_err("the start-up thread panicked (the device was left at zero torque)"))?;
+    let out = out.map_err(|e| py_err(py, e))?;
+    Ok((out.to_string(), interrupt.map(|e| e.value(py).clone().into_any())))
+}
+
 /// A session's output as the Python package reads it: the summary, the telemetry's columns,
 /// the faults, the backend's output, the warnings.
 pub fn output_dict<'py>(

@@ -114,6 +114,9 @@ pub trait HapticDevice: Send {
     /// The raw encoder counts at θ = 0, as homing found them: `read` gives θ from them from now
     /// on, and the device is homed.
     fn set_zero(&mut self, _counts: [i64; 3]) {}
+    /// A start-up procedure (homing, the self-test) runs with the handle free: a simulated
+    /// hand lets go meanwhile. A real handle is the operator's to leave alone.
+    fn hands_off(&mut self, _off: bool) {}
 }
 
 impl<D: HapticDevice + ?Sized> HapticDevice for Box<D> {
@@ -155,6 +158,9 @@ impl<D: HapticDevice + ?Sized> HapticDevice for Box<D> {
     }
     fn set_zero(&mut self, counts: [i64; 3]) {
         (**self).set_zero(counts)
+    }
+    fn hands_off(&mut self, off: bool) {
+        (**self).hands_off(off)
     }
 }
 

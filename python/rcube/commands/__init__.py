@@ -12,6 +12,29 @@ def add_device_option(sp: argparse.ArgumentParser) -> argparse.ArgumentParser:
     return sp
 
 
+def add_twin_start_options(sp: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """How the twin comes up: encoders with an unknown zero, and miswiring (for homing and the
+    self-test)."""
+    sp.add_argument("--unknown-zero", type=nonneg_int, metavar="SEED",
+                    help="the twin's encoders count from an unknown offset drawn from SEED, as incremental encoders do")
+    sp.add_argument("--miswire", action="append", metavar="FAULT=N",
+                    help="wire the twin wrong: reversed_motor=N, swapped_encoder=N or dead_pot=N, N in 1..3 (repeatable)")
+    return sp
+
+
+def twin_start(args) -> dict:
+    """The Session's `twin` settings for `add_twin_start_options`."""
+    twin: dict = {}
+    if args.unknown_zero is not None:
+        twin["unknown_zero_seed"] = args.unknown_zero
+    for spec in args.miswire or ():
+        key, eq, n = spec.partition("=")
+        if not eq or not n.strip().isdigit():
+            raise ValueError(f"--miswire {spec!r}: give FAULT=N, e.g. reversed_motor=2")
+        twin.setdefault("wiring", {})[key.strip()] = int(n)
+    return twin
+
+
 def add_page_options(sp: argparse.ArgumentParser, when: str = "") -> argparse.ArgumentParser:
     """Where a 3D page is served (`rcube view`, `rcube replay --view`)."""
     sp.add_argument("--host", default="127.0.0.1", help=f"{when}the page's address (default 127.0.0.1)")

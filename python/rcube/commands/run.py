@@ -7,7 +7,7 @@ import json
 import signal
 import sys
 
-from . import add_device_option, load_device, nonneg_int
+from . import add_device_option, add_twin_start_options, load_device, nonneg_int, twin_start
 
 DEFAULTS = {"scene": "free", "hand": "free", "rate": 10_000.0, "duration": 10.0}
 
@@ -45,6 +45,11 @@ def _kwargs(args) -> dict:
         kw["cpu"] = args.cpu
     if args.spin_us is not None:
         kw["spin_us"] = args.spin_us
+    twin = twin_start(args)
+    if twin:
+        kw["twin"] = twin
+    if args.no_home:
+        kw["home"] = False
     kw["keep_telemetry"] = False
     return kw
 
@@ -166,8 +171,12 @@ def register(sub) -> None:
     sp.add_argument("--no-friction", action="store_true", help="a frictionless twin")
     sp.add_argument("--max-force", type=float, metavar="N", help="force limit (default 4 N)")
     sp.add_argument("--max-torque", type=float, metavar="NM",
-                    help="per-motor torque limit (default: the motors' continuous rating)")
+                    help="per-motor torque limit (default: the motors' peak, derated as the windings heat; "
+                         "their continuous rating without a [thermal] table)")
     sp.add_argument("--max-velocity", type=float, metavar="M/S", help="handle speed that latches the velocity fault (default 2)")
     sp.add_argument("--fault", action="append", metavar="SPEC",
                     help=f"inject a twin fault: {faults} (repeatable)")
+    add_twin_start_options(sp)
+    sp.add_argument("--no-home", action="store_true",
+                    help="do not home a device whose encoders' zero is unknown (it then gets no torque at all)")
     sp.set_defaults(func=run)

@@ -1,6 +1,8 @@
 """Section 5, actuator sizing: per motor and scenario the peak and RMS torque, peak speed and
 peak mechanical power, the torque-speed points against the motor envelope of the device file,
-and the ratio of fast-motion torque to gravity torque (the paper: "almost five times")."""
+the windings' heating under each motion held (the runtime's own thermal model, where the device
+file has one, in place of the bare RMS ≤ continuous check), and the ratio of fast-motion torque
+to gravity torque (the paper: "almost five times")."""
 
 from __future__ import annotations
 
@@ -47,15 +49,45 @@ def scenarios(dev: Device, worst: list[dict], samples: int = 2001) -> list[dict]
     return out
 
 
+def thermal(dev: Device, t: np.ndarray, tau: np.ndarray) -> dict:
+    """A motion held, period after period, through the runtime's winding model: one period from
+    two starting temperatures gives the affine map T₀ → T₁ per motor (the model is linear in T),
+    whose fixed point is the periodic steady state; its hottest point, and how many seconds from
+    the ambient until the derating begins (None: never)."""
+    th = dev.params["thermal"]
+    dt = float(t[1] - t[0])
+    period = float(t[-1] - t[0]) + dt
+    ambient = th["ambient"]
+    run = lambda start: dev.winding_temperature(tau, dt, start)  # noqa: E731
+    end0, end1 = run(ambient)[-1], run(ambient + 1.0)[-1]
+    a = end1 - end0                      # dT₁/dT₀ = e^(−period/τ_th), per motor
+    b = end0 - a * ambient
+    steady = b / (1.0 - a)
+    hottest = np.array([run(s)[:, k].max() for k, s in enumerate(steady)])
+    derate = th["max_winding"] - th["derate_band"]
+    # The period's hottest point rises as the period's start does: T_k − T* = (T_amb − T*) aᵏ.
+    times = []
+    for k in range(3):
+        rise = hottest[k] - steady[k]
+        if hottest[k] <= derate:
+            times.append(None)
+        else:
+            n = np.log((derate - rise - steady[k]) / (ambient - steady[k])) / np.log(a[k])
+            times.append(float(max(n, 0.0) * period))
+    return {"steady_hottest_c": hottest.tolist(), "within_thermal": bool(hottest.max() <= derate),
+            "time_to_derate_s": times, "derate_from_c": derate, "max_winding_c": th["max_winding"]}
+
+
 def analyse(dev: Device, worst: list[dict], gravity_max_nm: float, fig9_max_nm: float,
             samples: int = 2001) -> dict:
-    rows, points = [], {}
+    rows, points, series = [], {}, {}
     for sc in scenarios(dev, worst, samples):
         w = 2 * np.pi * sc["freq_hz"]
         t = np.linspace(0.0, 1.0 / sc["freq_hz"], samples)
         s = sinusoid_states(dev, sc["center"][None], sc["direction"][None], sc["amplitude"], w, t)
         th, dth, ddth = (s[k][0] for k in ("theta", "dtheta", "ddtheta"))
         tau = dev.inverse_dynamics(th, dth, ddth)
+        series[sc["name"]] = (t[:-1], tau[:-1])   # one period, its last sample the next's first
         r = _stats(sc["name"], sc["label"], t, tau, dth)
         r["freq_hz"] = sc["freq_hz"]
         r["range_cm"] = sc["amplitude"] * 2 * 100
@@ -71,12 +103,15 @@ def analyse(dev: Device, worst: list[dict], gravity_max_nm: float, fig9_max_nm: 
             "max_speed_rpm": motors["max_speed"] * 60 / (2 * np.pi),
             "torque_constant_nm_per_a": motors["torque_constant"],
             "assumed": is_prototype_section(dev, "motors"),
+            "thermal": dev.params.get("thermal"),
         }
         for r in rows:
             r["within_peak_torque"] = bool(max(r["peak_torque_nm"]) <= motors["peak_torque"])
             r["within_continuous_rms"] = bool(max(r["rms_torque_nm"]) <= motors["continuous_torque"])
             r["within_max_speed"] = bool(max(r["peak_speed_rad_s"]) <= motors["max_speed"])
             r["peak_current_a"] = (np.array(r["peak_torque_nm"]) / motors["torque_constant"]).tolist()
+            if dev.params.get("thermal"):
+                r["thermal"] = thermal(dev, *series[r["name"]])
     results = {
         "scenarios": rows,
         "envelope": envelope,
@@ -144,8 +179,16 @@ def fragment(R, fig) -> str:
                 row.append(f(s["peak_current_a"][m], 2))
             rows.append(row)
         if env:
-            verdict = (f"peak ≤ {env['peak_torque_nm']:g} N·m: {f(s['within_peak_torque'])}; RMS ≤ "
-                       f"{env['continuous_torque_nm']:g} N·m: {f(s['within_continuous_rms'])}; speed ≤ "
+            if "thermal" in s:
+                th = s["thermal"]
+                hot = ", ".join(f"{x:.0f}" for x in th["steady_hottest_c"])
+                lasts = [x for x in th["time_to_derate_s"] if x is not None]
+                heat = (f"windings held at this motion: {hot} °C, below the derating at {th['derate_from_c']:g} °C: "
+                        f"{f(th['within_thermal'])}" + ("" if th["within_thermal"] else
+                                                        f" (full peak torque for {min(lasts):.1f} s from the ambient)"))
+            else:
+                heat = f"RMS ≤ {env['continuous_torque_nm']:g} N·m: {f(s['within_continuous_rms'])}"
+            verdict = (f"peak ≤ {env['peak_torque_nm']:g} N·m: {f(s['within_peak_torque'])}; {heat}; speed ≤ "
                        f"{env['max_speed_rpm']:.0f} rpm: {f(s['within_max_speed'])}")
             rows.append(["", "envelope", f'<span class="l">{verdict}</span>', "", "", "", ""])
     hdr = ["scenario", "", "peak |τ| (N·m)", "RMS τ (N·m)", "peak speed (rpm)", "peak power (W)"]
@@ -157,6 +200,15 @@ def fragment(R, fig) -> str:
                    f"{env['peak_torque_nm']:g} N·m, {env['max_speed_rpm']:.0f} rpm, {env['torque_constant_nm_per_a']:g} N·m/A."
                    + (" <b>These are the prototype file's ASSUMED values</b> (the paper names no motor): an example "
                       "envelope, not the prototype's." if env["assumed"] else "") + "</p>")
+        if env["thermal"]:
+            th = env["thermal"]
+            out.append(f"<p>Heating: the windings' model of the device file (R = {th['winding_resistance']:g} Ω, "
+                       f"R_th = {th['thermal_resistance']:g} K/W, τ_th = {th['time_constant']:g} s, limit "
+                       f"{th['max_winding']:g} °C" + (", assumed" if env["assumed"] else "") + "), the one the runtime's "
+                       "safety layer runs: each motion is held period after period to its periodic steady state. "
+                       "Where that stays below the derating band the motion can be rendered indefinitely at full "
+                       "torque; above it the runtime derates the torque limit toward the continuous rating after the "
+                       "time given.</p>")
     else:
         out.append(f'<p class="note">{esc(sz["envelope_note"])}</p>')
     out.append(

@@ -292,7 +292,9 @@ pub(crate) fn launch<D: HapticDevice + 'static>(
     if device.drives_motors() && !device.homed() {
         match &cfg.homing {
             Some(h) => {
-                homing = crate::startup::home(&mut device, &dev, &clock, h)?.to_json();
+                homing =
+                    crate::startup::home(&mut device, &dev, &crate::startup::At { clock: clock.clone(), stop: stop.clone() }, h)?
+                        .to_json();
                 clock.restart();
             }
             None => warnings.push(format!(

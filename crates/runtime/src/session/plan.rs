@@ -365,6 +365,7 @@ fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), RuntimeError> {
             ));
         }
         tc.faults.check()?;
+        tc.wiring.check()?;
         let buttons = dev.params.inputs.as_ref().map_or(0, |i| i.buttons);
         let pressed = tc.hand.highest_button();
         if pressed > buttons {

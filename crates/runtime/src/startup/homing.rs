@@ -12,8 +12,7 @@ use rcube_model::Device;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
-use super::{Procedure, StartupFault};
-use crate::clock::Clock;
+use super::{At, Procedure, StartupFault};
 use crate::device::HapticDevice;
 use crate::safety::encoder::{hall_offset, hall_state};
 use crate::safety::encoder_quantum;
@@ -126,6 +125,8 @@ struct Drive {
     integral: [f64; 3],
     slow_since: [Option<f64>; 3],
     against_since: [Option<f64>; 3],
+    /// The hall steps counted when the crank began to move against its command.
+    against_start: [i64; 3],
     /// Net hall steps seen per crank (forward +1, back −1) and the last state.
     hall_steps: [i64; 3],
     last_hall: Option<[u8; 3]>,
@@ -138,6 +139,7 @@ impl Drive {
             integral: [0.0; 3],
             slow_since: [None; 3],
             against_since: [None; 3],
+            against_start: [0; 3],
             hall_steps: [0; 3],
             last_hall: None,
         }
@@ -178,10 +180,13 @@ impl Drive {
             // and friction (so not the crank sagging while its loop takes hold).
             let full = tau[i] * v_ref[i] > 0.0 && tau[i].abs() >= 0.95 * cfg.torque;
             let against = full && v * v_ref[i] < 0.0 && v.abs() > 0.3;
+            if against && self.against_since[i].is_none() {
+                self.against_start[i] = self.hall_steps[i];
+            }
             let since = if against { *self.against_since[i].get_or_insert(p.time) } else { p.time };
             self.against_since[i] = against.then_some(since);
             if against && p.time - since > 0.05 {
-                return Err(against_fault(i, v, v_ref[i], self.hall_steps[i], p.reading.halls.is_some()));
+                return Err(against_fault(i, v, v_ref[i], self.hall_steps[i] - self.against_start[i], p.reading.halls.is_some()));
             }
             let slow = v.abs() < cfg.stall_speed && tau[i].abs() > 0.9 * cfg.torque;
             let since = if slow { *self.slow_since[i].get_or_insert(p.time) } else { p.time };
@@ -197,6 +202,7 @@ impl Drive {
         self.slow_since = [None; 3];
         self.against_since = [None; 3];
         self.hall_steps = [0; 3];
+        self.against_start = [0; 3];
     }
 }
 
@@ -233,7 +239,8 @@ fn against_fault(i: usize, v: f64, v_ref: f64, hall_steps: i64, halls: bool) -> 
 fn step<D: HapticDevice>(p: &mut Procedure<D>, drive: &Drive, tau: [f64; 3], v_ref: [f64; 3]) -> Result<(), StartupFault> {
     p.step(tau).map_err(|f| match f.motor.map(|m| m - 1) {
         Some(i) if f.kind == "speed" && p.velocity[i] * v_ref[i] < 0.0 => {
-            against_fault(i, p.velocity[i], v_ref[i], drive.hall_steps[i], p.reading.halls.is_some())
+            let steps = drive.hall_steps[i] - if drive.against_since[i].is_some() { drive.against_start[i] } else { 0 };
+            against_fault(i, p.velocity[i], v_ref[i], steps, p.reading.halls.is_some())
         }
         _ => f,
     })
@@ -247,17 +254,12 @@ struct CountWindow {
 
 /// Find the encoders' zero and set it on the device (`HapticDevice::set_zero`), then bring
 /// the cranks to the centre. The device is left at zero torque, disabled.
-pub fn home<D: HapticDevice>(
-    device: &mut D,
-    dev: &Device,
-    clock: &Clock,
-    cfg: &HomingConfig,
-) -> Result<HomingReport, StartupFault> {
+pub fn home<D: HapticDevice>(device: &mut D, dev: &Device, at: &At, cfg: &HomingConfig) -> Result<HomingReport, StartupFault> {
     cfg.check().map_err(|m| StartupFault::new("setting", None, m))?;
     let q = encoder_quantum(dev);
     let expected: [f64; 3] = std::array::from_fn(|i| 2.0 * dev.legs[i].theta_max);
     let index = dev.params.encoders.as_ref().and_then(|e| e.index);
-    let mut p = Procedure::start(device, dev, clock, cfg.rate_hz, cfg.max_speed)?;
+    let mut p = Procedure::start(device, dev, at, cfg.rate_hz, cfg.max_speed)?;
     let t0 = p.time;
     let mut drive = Drive::new();
     // Every hall transition on the way, with the raw count where it happened.

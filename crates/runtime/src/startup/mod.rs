@@ -18,6 +18,57 @@ use crate::velocity::{Estimator, VelocityConfig};
 pub use homing::{home, HomingConfig, HomingReport};
 pub use selftest::{selftest, Check, SelftestConfig, SelftestReport};
 
+/// Which start-up procedure `run_on_backend` runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Which {
+    Home(HomingConfig),
+    Selftest(SelftestConfig),
+}
+
+/// Run homing or the self-test on the backend a session configuration names (real time or
+/// stepped, as it says), for `rcube home` and `rcube selftest`. The result as JSON; on the
+/// twin, with what the twin knows and the host does not (its encoders' true offset, so the
+/// homing's error in counts).
+pub fn run_on_backend(
+    dev: std::sync::Arc<rcube_model::Device>,
+    cfg: &crate::SessionConfig,
+    which: Which,
+    stop: &crate::session::Stop,
+) -> Result<serde_json::Value, crate::RuntimeError> {
+    use serde_json::{json, Value};
+    let crate::Backend::Twin(tc) = &cfg.backend else {
+        return Err(crate::RuntimeError::setting(
+            "backend",
+            "homing and the self-test run on a device that drives motors: a playback does not",
+        ));
+    };
+    crate::session::plan(&dev, cfg)?;
+    let clock = if cfg.realtime.is_some() { Clock::monotonic() } else { Clock::simulated() };
+    let mut twin = crate::Twin::new(dev.clone(), (**tc).clone(), clock.clone());
+    let at = At { clock: clock.clone(), stop: stop.clone() };
+    let truth = twin.encoder_offset();
+    let known = twin.homed();
+    let mut out = match which {
+        Which::Home(h) => {
+            if known {
+                json!({"homed": true, "homing": Value::Null, "note": "the encoders' zero is known: nothing to home"})
+            } else {
+                let r = home(&mut twin, &dev, &at, &h)?;
+                let error: Vec<i64> = (0..3).map(|i| r.zero[i] - truth[i]).collect();
+                json!({"homed": twin.homed(), "homing": r.to_json(), "zero_error_counts": error})
+            }
+        }
+        Which::Selftest(s) => {
+            let r = selftest(&mut twin, &dev, &at, &s);
+            json!({"homed": twin.homed(), "selftest": r.to_json()})
+        }
+    };
+    out["backend"] = Value::from(twin.name());
+    out["true_zero_counts"] = json!(truth);
+    out["disabled"] = Value::from(twin.write(&[0.0; 3]).is_err());
+    Ok(out)
+}
+
 /// Why a start-up procedure stopped: what, on which motor or sensor (1..3), in a sentence.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StartupFault {
@@ -42,11 +93,26 @@ impl StartupFault {
     }
 }
 
+/// Where a procedure runs: the clock (real time or simulated), and the operator's stop
+/// (Ctrl-C), which ends it at zero torque.
+#[derive(Clone, Debug)]
+pub struct At {
+    pub clock: Clock,
+    pub stop: crate::session::Stop,
+}
+
+impl At {
+    pub fn new(clock: &Clock) -> At {
+        At { clock: clock.clone(), stop: crate::session::Stop::new() }
+    }
+}
+
 /// A procedure's loop on a device: write the torque, wait a period, read; the velocity from a
 /// 50 Hz filtered difference. Dropped, it leaves zero torque and the device disabled.
 pub struct Procedure<'a, D: HapticDevice> {
     device: &'a mut D,
     clock: Clock,
+    stop: crate::session::Stop,
     period: f64,
     realtime: bool,
     tick: u64,
@@ -65,30 +131,25 @@ pub struct Procedure<'a, D: HapticDevice> {
 impl<'a, D: HapticDevice> Procedure<'a, D> {
     /// Take readings with the amplifiers off (no torque, no speed limit: the cranks do what
     /// an unpowered mechanism does).
-    pub fn listen(
-        device: &'a mut D,
-        dev: &rcube_model::Device,
-        clock: &Clock,
-        rate_hz: f64,
-    ) -> Result<Procedure<'a, D>, StartupFault> {
-        Procedure::open(device, dev, clock, rate_hz, f64::INFINITY, false)
+    pub fn listen(device: &'a mut D, dev: &rcube_model::Device, at: &At, rate_hz: f64) -> Result<Procedure<'a, D>, StartupFault> {
+        Procedure::open(device, dev, at, rate_hz, f64::INFINITY, false)
     }
 
     /// Enable the device and take a first reading. `max_speed` (rad/s) bounds every joint.
     pub fn start(
         device: &'a mut D,
         dev: &rcube_model::Device,
-        clock: &Clock,
+        at: &At,
         rate_hz: f64,
         max_speed: f64,
     ) -> Result<Procedure<'a, D>, StartupFault> {
-        Procedure::open(device, dev, clock, rate_hz, max_speed, true)
+        Procedure::open(device, dev, at, rate_hz, max_speed, true)
     }
 
     fn open(
         device: &'a mut D,
         dev: &rcube_model::Device,
-        clock: &Clock,
+        at: &At,
         rate_hz: f64,
         max_speed: f64,
         powered: bool,
@@ -97,8 +158,10 @@ impl<'a, D: HapticDevice> Procedure<'a, D> {
         let quantum = crate::velocity::quantum(dev);
         let velocity_config = VelocityConfig::Filtered { cutoff_hz: 50.0 };
         let estimator = velocity_config.estimator(period, quantum);
+        let clock = &at.clock;
         let realtime = !clock.is_simulated();
         let t0 = clock.now();
+        device.hands_off(true);
         device.begin();
         if powered {
             device.enable().map_err(|e| StartupFault::new("device", None, format!("the device refused to enable: {e}")))?;
@@ -106,6 +169,7 @@ impl<'a, D: HapticDevice> Procedure<'a, D> {
         let mut p = Procedure {
             device,
             clock: clock.clone(),
+            stop: at.stop.clone(),
             period,
             realtime,
             tick: 0,
@@ -147,6 +211,9 @@ impl<'a, D: HapticDevice> Procedure<'a, D> {
 
     /// Command `torque` (N·m) for one period, then read.
     pub fn step(&mut self, torque: [f64; 3]) -> Result<(), StartupFault> {
+        if self.stop.requested() {
+            return Err(StartupFault::new("stopped", None, "stopped by the operator: zero torque, device disabled"));
+        }
         let torque = if torque.iter().all(|t| t.is_finite()) { torque } else { [0.0; 3] };
         if self.powered {
             self.device
@@ -251,5 +318,6 @@ pub fn to_centre<D: HapticDevice>(
 impl<D: HapticDevice> Drop for Procedure<'_, D> {
     fn drop(&mut self) {
         zero_and_disable(self.device);
+        self.device.hands_off(false);
     }
 }

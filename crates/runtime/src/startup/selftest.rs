@@ -18,8 +18,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use super::homing::{home, HomingConfig};
-use super::{Procedure, StartupFault};
-use crate::clock::Clock;
+use super::{At, Procedure, StartupFault};
 use crate::device::HapticDevice;
 use crate::safety::encoder::hall_offset;
 use crate::safety::encoder_quantum;
@@ -109,22 +108,22 @@ fn fail(f: StartupFault) -> Check {
 
 /// Run the self-test on `device`. A failed check is in the report (not an error): the device
 /// is then left disabled, and the checks after it are not run.
-pub fn selftest<D: HapticDevice>(device: &mut D, dev: &Device, clock: &Clock, cfg: &SelftestConfig) -> SelftestReport {
-    let t0 = clock.now();
+pub fn selftest<D: HapticDevice>(device: &mut D, dev: &Device, at: &At, cfg: &SelftestConfig) -> SelftestReport {
+    let t0 = at.clock.now();
     let mut checks = Vec::new();
     let mut homing = None;
-    let out = run(device, dev, clock, cfg, &mut checks, &mut homing);
+    let out = run(device, dev, at, cfg, &mut checks, &mut homing);
     if let Err(f) = out {
         checks.push(fail(f));
     }
     crate::device::zero_and_disable(device);
-    SelftestReport { checks, homing, duration: clock.now() - t0 }
+    SelftestReport { checks, homing, duration: at.clock.now() - t0 }
 }
 
 fn run<D: HapticDevice>(
     device: &mut D,
     dev: &Device,
-    clock: &Clock,
+    at: &At,
     cfg: &SelftestConfig,
     checks: &mut Vec<Check>,
     homing: &mut Option<Value>,
@@ -132,7 +131,7 @@ fn run<D: HapticDevice>(
     // 1. The potentiometers, with no torque.
     {
         // With the amplifiers off: nothing is known yet of how the motors are wired.
-        let mut p = Procedure::listen(device, dev, clock, cfg.rate_hz)?;
+        let mut p = Procedure::listen(device, dev, at, cfg.rate_hz)?;
         let n = (0.2 * cfg.rate_hz) as usize;
         let mut samples = Vec::with_capacity(n);
         for _ in 0..n {
@@ -189,7 +188,7 @@ fn run<D: HapticDevice>(
     }
     // 2. Homing, where the zero is not known.
     if !device.homed() {
-        let r = home(device, dev, clock, &cfg.homing)?;
+        let r = home(device, dev, at, &cfg.homing)?;
         checks.push(pass(
             "homing",
             None,
@@ -208,7 +207,7 @@ fn run<D: HapticDevice>(
         .halls
         .as_ref()
         .map(|h| (h.sector(), crate::safety::SafetyConfig::for_device(dev).hall_tolerance + q / h.sector()));
-    let mut p = Procedure::start(device, dev, clock, cfg.rate_hz, cfg.homing.max_speed)?;
+    let mut p = Procedure::start(device, dev, at, cfg.rate_hz, cfg.homing.max_speed)?;
     let zero = Vector3::zeros();
     let gravity = |th: &[f64; 3]| -> [f64; 3] {
         let c = Configuration::new(dev, &Vector3::from(*th));

@@ -267,6 +267,8 @@ pub struct Twin {
     zero: Option<[i64; 3]>,
     index_angle: Option<f64>,
     index: [Option<i64>; 3],
+    /// The hand has let go (a start-up procedure runs with the handle free).
+    hands_off: bool,
 }
 
 impl Twin {
@@ -300,6 +302,7 @@ impl Twin {
             zero,
             index_angle: p.encoders.as_ref().and_then(|e| e.index),
             index: [None; 3],
+            hands_off: false,
             thermal,
             winding,
             winding_max: winding,
@@ -352,6 +355,9 @@ impl Twin {
 
     /// Force the hand applies to the handle in W, with the hand mass handled separately.
     fn hand_force_w(&self, t: f64, x_w: &Vector3<f64>, v_w: &Vector3<f64>) -> Option<Vector3<f64>> {
+        if self.hands_off {
+            return None;
+        }
         let (p, v) = self.cfg.hand.target(t)?;
         let arm = &self.cfg.arm;
         let target = self.centre_w + Vector3::from(p);
@@ -384,7 +390,7 @@ impl Twin {
         let jd = Vector3::from_fn(|i, _| dev.params.legs[i].l1 * cfg.cos[i]);
         let mut mass = dynamics::mass_matrix_at(dev, &cfg);
         let mut force_r = Vector3::zeros(); // force of the device on the hand, F = −F_hand
-        if self.cfg.hand.target(t).is_some() {
+        if !self.hands_off && self.cfg.hand.target(t).is_some() {
             let x_w = dev.c_wr * cfg.wrist;
             let v_w = dev.c_wr * jd.component_mul(dth);
             if let Some(fh) = self.hand_force_w(t, &x_w, &v_w) {
@@ -506,6 +512,9 @@ impl HapticDevice for Twin {
     }
     fn homed(&self) -> bool {
         self.zero.is_some()
+    }
+    fn hands_off(&mut self, off: bool) {
+        self.hands_off = off;
     }
     fn set_zero(&mut self, counts: [i64; 3]) {
         self.zero = Some(counts);

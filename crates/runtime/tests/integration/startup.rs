@@ -10,7 +10,7 @@ use crate::common;
 use common::{prototype, stepped};
 use rcube_model::{device_file, Device};
 use rcube_runtime::device::{DeviceFault, HapticDevice};
-use rcube_runtime::startup::{home, selftest, HomingConfig, SelftestConfig};
+use rcube_runtime::startup::{home, selftest, At, HomingConfig, SelftestConfig};
 use rcube_runtime::twin::Wiring;
 use rcube_runtime::{Clock, Twin, TwinConfig};
 
@@ -36,7 +36,7 @@ fn homing_finds_every_cranks_zero_within_a_count_in_under_five_seconds() {
         assert!(!t.homed());
         // Unhomed, θ is counted from where the cranks were at power-up: off by the offset.
         assert!(truth.iter().any(|c| c.abs() > 100), "seed {seed}: offset {truth:?}");
-        let r = home(&mut t, &dev, &clock, &HomingConfig::default()).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        let r = home(&mut t, &dev, &At::new(&clock), &HomingConfig::default()).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         assert!(t.homed());
         for (i, (z, t)) in r.zero.iter().zip(truth).enumerate() {
             assert!((z - t).abs() <= 1, "seed {seed}, crank {}: {z} against {t}", i + 1);
@@ -62,7 +62,7 @@ fn homing_at_an_index_pulse_finds_the_zero_to_the_count() {
     let dev = Arc::new(device_file::from_toml_str(&text, "index.toml").unwrap());
     let (mut t, clock) = twin(&dev, seeded(5));
     let truth = t.encoder_offset();
-    let r = home(&mut t, &dev, &clock, &HomingConfig::default()).unwrap();
+    let r = home(&mut t, &dev, &At::new(&clock), &HomingConfig::default()).unwrap();
     assert_eq!(r.method, "index");
     assert_eq!(r.zero, truth);
     assert!(r.duration < 5.0, "{} s", r.duration);
@@ -70,7 +70,9 @@ fn homing_at_an_index_pulse_finds_the_zero_to_the_count() {
 
 #[test]
 fn a_session_homes_first_or_writes_no_torque_unhomed() {
-    let out = stepped(1.0, 1000.0, |c| c.scene = "spring".into(), seeded(3));
+    // The hand's script begins with the session: homing runs with the handle free.
+    let push = || TwinConfig { hand: rcube_runtime::HandScript::parse("push").unwrap(), ..seeded(3) };
+    let out = stepped(1.0, 1000.0, |c| c.scene = "spring".into(), push());
     let s = &out.summary;
     assert_eq!(s["homed"], true);
     assert_eq!(s["homing"]["method"], "stops");
@@ -80,7 +82,7 @@ fn a_session_homes_first_or_writes_no_torque_unhomed() {
     assert!(out.telemetry.iter().any(|r| r.torque != [0.0; 3]));
     assert!(s["faults"].as_array().unwrap().is_empty(), "{}", s["faults"]);
     // Homing off: not one torque, and the summary and warnings say why.
-    let out = stepped(0.5, 1000.0, |c| (c.scene, c.homing) = ("spring".into(), None), seeded(3));
+    let out = stepped(0.5, 1000.0, |c| (c.scene, c.homing) = ("spring".into(), None), push());
     assert_eq!(out.summary["homed"], false);
     assert!(out.telemetry.iter().all(|r| r.torque == [0.0; 3]));
     assert!(out.warnings.iter().any(|w| w.contains("homing is off")), "{:?}", out.warnings);
@@ -93,7 +95,7 @@ fn the_self_test_passes_a_healthy_twin_homed_or_not() {
     let dev = prototype();
     for cfg in [TwinConfig::default(), seeded(11)] {
         let (mut t, clock) = twin(&dev, cfg);
-        let r = selftest(&mut t, &dev, &clock, &SelftestConfig::default());
+        let r = selftest(&mut t, &dev, &At::new(&clock), &SelftestConfig::default());
         assert!(r.passed(), "{:#?}", r.checks);
         let names: Vec<_> = r.checks.iter().map(|c| c.name).collect();
         assert_eq!(names.iter().filter(|n| **n == "potentiometer").count(), 3);
@@ -115,7 +117,7 @@ fn each_miswiring_is_named_and_the_device_left_disabled() {
     ];
     for (wiring, kind, unit, says) in cases {
         let (mut t, clock) = twin(&dev, TwinConfig { wiring, ..seeded(9) });
-        let r = selftest(&mut t, &dev, &clock, &SelftestConfig::default());
+        let r = selftest(&mut t, &dev, &At::new(&clock), &SelftestConfig::default());
         assert!(!r.passed(), "{wiring:?} passed");
         let failed = r.checks.iter().find(|c| !c.passed).unwrap();
         assert_eq!((failed.name, failed.unit), (kind, Some(unit)), "{wiring:?}: {}", failed.message);
@@ -129,7 +131,7 @@ fn each_miswiring_is_named_and_the_device_left_disabled() {
     // With the zero known (no homing to catch it), the pulses find a reversed motor too.
     let (mut t, clock) =
         twin(&dev, TwinConfig { wiring: Wiring { reversed_motor: Some(1), ..Wiring::default() }, ..TwinConfig::default() });
-    let r = selftest(&mut t, &dev, &clock, &SelftestConfig::default());
+    let r = selftest(&mut t, &dev, &At::new(&clock), &SelftestConfig::default());
     let failed = r.checks.iter().find(|c| !c.passed).expect("a reversed motor fails");
     assert!(["against_command", "no_motion"].contains(&failed.name) && failed.unit == Some(1), "{failed:?}");
     assert!(failed.message.contains("motor 1"), "{}", failed.message);
