@@ -257,6 +257,32 @@ def test_beyond_the_paper_equals_the_api(proto, dev):
     np.testing.assert_allclose(s9["peak_torque_nm"], np.abs(tau).max(axis=0), rtol=1e-12)
     np.testing.assert_allclose(s9["peak_speed_rad_s"], np.abs(m["dtheta"]).max(axis=0), rtol=1e-12)
     np.testing.assert_allclose(s9["peak_power_w"], np.abs(tau * m["dtheta"]).max(axis=0), rtol=1e-12)
+    # sizing's heating: each motion held through the runtime's winding model. Independently here:
+    # the motion repeated for ten thermal time constants, its last period's hottest point.
+    th = dev.params["thermal"]
+    for s in R["sizing"]["scenarios"]:
+        w = s["thermal"]
+        assert w["derate_from_c"] == th["max_winding"] - th["derate_band"]
+        assert w["within_thermal"] == (max(w["steady_hottest_c"]) <= w["derate_from_c"])
+        assert all((t is None) == (h <= w["derate_from_c"]) for t, h in zip(w["time_to_derate_s"], w["steady_hottest_c"]))
+    n = 400
+    t = np.linspace(0.0, 1.0 / 7.0, n, endpoint=False)
+    e = dev.to_device(np.array([1.0, 0.0, 0.0]))
+    x = dev.workspace_center + 0.02 * np.sin(2 * np.pi * 7 * t)[:, None] * e
+    v = 0.02 * 2 * np.pi * 7 * np.cos(2 * np.pi * 7 * t)[:, None] * e
+    a = -0.02 * (2 * np.pi * 7) ** 2 * np.sin(2 * np.pi * 7 * t)[:, None] * e
+    q = dev.inverse_kinematics(x)
+    dq = dev.joint_velocity(q, v)
+    tq = dev.inverse_dynamics(q, dq, dev.joint_acceleration(q, dq, a))
+    periods = int(10 * th["time_constant"] * 7)
+    temps = dev.winding_temperature(np.tile(tq, (periods, 1)), 1.0 / (7.0 * n))
+    np.testing.assert_allclose(temps[-n:].max(axis=0), s9["thermal"]["steady_hottest_c"], atol=0.05)
+    # Figure 9's RMS on motor 1 (0.66 N·m) is above what the winding holds at its limit: it runs at
+    # full torque until the derating begins, which the repeated motion crosses when the report says.
+    crossed = np.argmax(temps[:, 0] > s9["thermal"]["derate_from_c"]) / (7.0 * n)
+    assert s9["thermal"]["within_thermal"] is False
+    assert s9["thermal"]["time_to_derate_s"][0] == pytest.approx(crossed, abs=1.0 / 7.0)
+    assert s9["thermal"]["time_to_derate_s"][1:] == [None, None]
 
 
 def test_counterweight_basis_is_the_models_parallelogram_form(dev, asym):
