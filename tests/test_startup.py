@@ -73,6 +73,15 @@ def test_bad_twin_start_options_are_refused_by_name():
         rcube.Session(twin={"wiring": {"dead_pot": 0}})
     with pytest.raises(ValueError, match="unknown_zero_seed"):
         rcube.Session(twin={"unknown_zero_seed": -1})
+    # Hostile procedure settings: named, refused before any torque.
+    s = rcube.Session(twin={"unknown_zero_seed": 1})
+    for bad, says in [({"pulse_torque": 5.0}, "pulse_torque: 5, must be more than 0 and at most 0.5"),
+                      ({"pulse_time": float("nan")}, "pulse_time"), ({"homing": {"torque": 3.0}}, "at most 1 N·m")]:
+        with pytest.raises(ValueError, match=says):
+            s.selftest(**bad)
+    for bad, says in [({"speed": 1e308}, "1e308 rad/s must be below max_speed"), ({"bogus": 1}, "bogus")]:
+        with pytest.raises(ValueError, match=says):
+            s.home(**bad)
 
 
 def test_a_homing_fault_exits_with_the_motor_named():

@@ -571,6 +571,10 @@ class Session:
         return self.summary
 
     def _startup(self, which: dict, realtime: bool) -> dict:
+        (name, settings), = which.items()
+        for k, v in settings.items():
+            if not isinstance(v, Mapping):     # (the self-test's homing settings are a dict of their own)
+                _number(f"{name} {k}", v)
         cfg = self.runtime_config(_bool("realtime", realtime))
         text, interrupt = _native.run_startup(self.device._n, json.dumps(cfg, allow_nan=False), json.dumps(which))
         out = json.loads(text)

@@ -39,6 +39,16 @@ pub enum RuntimeError {
     Startup(#[from] crate::startup::StartupFault),
 }
 
+/// A number as a message shows it: in scientific form where the plain one would be very long
+/// or all zeros (1e308 in full would fill the screen).
+pub fn shown(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e7).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 impl RuntimeError {
     /// A setting error: `setting` as the schema names it, `message` the whole sentence.
     pub fn setting(setting: impl Into<String>, message: impl Into<String>) -> RuntimeError {

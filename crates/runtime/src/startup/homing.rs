@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use super::{At, Procedure, StartupFault};
+use crate::error::shown;
 use crate::device::HapticDevice;
 use crate::safety::encoder::{hall_offset, hall_state};
 use crate::safety::encoder_quantum;
@@ -63,17 +64,17 @@ impl HomingConfig {
             ("max_speed", self.max_speed),
         ] {
             if !(v > 0.0 && v.is_finite()) {
-                return Err(format!("homing {name}: {v}, must be a positive number"));
+                return Err(format!("homing {name}: {}, must be a positive number", shown(v)));
             }
         }
         if !(100.0..=10_000.0).contains(&self.rate_hz) {
-            return Err(format!("homing rate_hz: {} Hz, must be from 100 to 10000 Hz", self.rate_hz));
+            return Err(format!("homing rate_hz: {} Hz, must be from 100 to 10000 Hz", shown(self.rate_hz)));
         }
         if self.speed >= self.max_speed {
-            return Err(format!("homing speed {} rad/s must be below max_speed {} rad/s", self.speed, self.max_speed));
+            return Err(format!("homing speed {} rad/s must be below max_speed {} rad/s", shown(self.speed), shown(self.max_speed)));
         }
         if self.torque > 1.0 {
-            return Err(format!("homing torque {} N·m: homing drives at low torque, at most 1 N·m", self.torque));
+            return Err(format!("homing torque {} N·m: homing drives at low torque, at most 1 N·m", shown(self.torque)));
         }
         Ok(())
     }

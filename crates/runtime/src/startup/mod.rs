@@ -43,6 +43,10 @@ pub fn run_on_backend(
         ));
     };
     crate::session::plan(&dev, cfg)?;
+    match &which {
+        Which::Home(h) => h.check().map_err(|m| crate::RuntimeError::setting("homing", m))?,
+        Which::Selftest(s) => s.check().map_err(|m| crate::RuntimeError::setting("selftest", m))?,
+    }
     let clock = if cfg.realtime.is_some() { Clock::monotonic() } else { Clock::simulated() };
     let mut twin = crate::Twin::new(dev.clone(), (**tc).clone(), clock.clone());
     let at = At { clock: clock.clone(), stop: stop.clone() };

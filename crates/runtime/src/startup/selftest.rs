@@ -62,6 +62,33 @@ impl Default for SelftestConfig {
     }
 }
 
+impl SelftestConfig {
+    /// Every setting in range: the pulses stay small and short (a person may be next to it).
+    pub fn check(&self) -> Result<(), String> {
+        use crate::error::shown;
+        for (name, v, max) in [
+            ("rate_hz", self.rate_hz, 10_000.0),
+            ("pulse_torque", self.pulse_torque, 0.5),
+            ("pulse_time", self.pulse_time, 0.1),
+            ("rail_steps", self.rail_steps, 1e3),
+            ("noise_steps", self.noise_steps, 1e3),
+            ("max_drift", self.max_drift, 0.05),
+            ("hold_time", self.hold_time, 10.0),
+        ] {
+            if !(v > 0.0 && v <= max) {
+                return Err(format!("self-test {name}: {}, must be more than 0 and at most {}", shown(v), shown(max)));
+            }
+        }
+        if self.rate_hz < 100.0 {
+            return Err(format!("self-test rate_hz: {} Hz, must be from 100 to 10000 Hz", shown(self.rate_hz)));
+        }
+        if !(self.damping >= 0.0 && self.damping <= 0.1) {
+            return Err(format!("self-test damping: {} N·m·s/rad, must be from 0 to 0.1", shown(self.damping)));
+        }
+        self.homing.check()
+    }
+}
+
 /// One check: what it looked at, the motor or sensor (1..3), whether it passed, what it
 /// measured, in a sentence.
 #[derive(Clone, Debug, PartialEq)]
@@ -112,7 +139,7 @@ pub fn selftest<D: HapticDevice>(device: &mut D, dev: &Device, at: &At, cfg: &Se
     let t0 = at.clock.now();
     let mut checks = Vec::new();
     let mut homing = None;
-    let out = run(device, dev, at, cfg, &mut checks, &mut homing);
+    let out = cfg.check().map_err(|m| StartupFault::new("setting", None, m)).and_then(|_| run(device, dev, at, cfg, &mut checks, &mut homing));
     if let Err(f) = out {
         checks.push(fail(f));
     }

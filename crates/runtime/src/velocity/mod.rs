@@ -134,8 +134,7 @@ impl VelocityConfig {
     /// Each parameter finite and above zero, and within what the method can do at `rate_hz`:
     /// the error names the key, its value and why.
     pub fn check(&self, rate_hz: f64) -> Result<(), String> {
-        // A number as a message shows it: 1e308 in full would fill the screen.
-        let show = |v: f64| if v != 0.0 && !(1e-3..1e7).contains(&v.abs()) { format!("{v:e}") } else { format!("{v}") };
+        let show = crate::error::shown;
         for (key, v) in self.parameters() {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("servo.velocity.{key} = {} must be finite and above zero", show(v)));
