@@ -14,9 +14,9 @@ use crate::configuration::Configuration;
 use crate::device::Device;
 use crate::frames::triad;
 use crate::leg::{perp, LegPlane, V2};
-use crate::real::Real;
+pub use crate::real::f64x4;
+use crate::real::{dispatch_x4, Real};
 use crate::statics::{add_leg_forces, gravity_parts_at, GravityParts};
-pub use wide::f64x4;
 
 /// End velocities and accelerations of leg i in its plane: p_i3 moves along U_n with
 /// l_i1 cos θ_i, p_i5 with the wrist point's U_a and U_n components.
@@ -139,9 +139,21 @@ pub fn inverse_dynamics_at(
 }
 
 /// Inverse dynamics of four states at once (lane k of each argument is state k): the batched
-/// calls' kernel. Bit-identical to `inverse_dynamics` state by state.
-#[inline]
+/// calls' kernel, in the copy `Kernel::selected()` names. Bit-identical to `inverse_dynamics`
+/// state by state.
 pub fn inverse_dynamics_x4(
+    dev: &Device,
+    theta: &[f64x4; 3],
+    dth: &[f64x4; 3],
+    ddth: &[f64x4; 3],
+    force: &[f64x4; 3],
+    gravity: bool,
+) -> [f64x4; 3] {
+    dispatch_x4!(inverse_dynamics_lanes(dev: &Device, theta: &[f64x4; 3], dth: &[f64x4; 3], ddth: &[f64x4; 3], force: &[f64x4; 3], gravity: bool) -> [f64x4; 3])
+}
+
+#[inline(always)]
+fn inverse_dynamics_lanes(
     dev: &Device,
     theta: &[f64x4; 3],
     dth: &[f64x4; 3],
@@ -223,6 +235,11 @@ pub fn mass_matrix_at(dev: &Device, cfg: &Configuration) -> Matrix3<f64> {
 /// M(θ) of four states at once (lane k is state k), rows of columns: bit-identical to
 /// `mass_matrix` state by state.
 pub fn mass_matrix_x4(dev: &Device, theta: &[f64x4; 3]) -> [[f64x4; 3]; 3] {
+    dispatch_x4!(mass_matrix_x4_lanes(dev: &Device, theta: &[f64x4; 3]) -> [[f64x4; 3]; 3])
+}
+
+#[inline(always)]
+fn mass_matrix_x4_lanes(dev: &Device, theta: &[f64x4; 3]) -> [[f64x4; 3]; 3] {
     let lanes = Configuration::lanes(dev, theta);
     mass_matrix_lanes(dev, &lanes.sin, &lanes.cos, &lanes.legs)
 }
@@ -329,6 +346,18 @@ pub fn forward_dynamics(
 /// Forward dynamics of four states at once (lane k is state k): bit-identical to
 /// `forward_dynamics` state by state.
 pub fn forward_dynamics_x4(
+    dev: &Device,
+    theta: &[f64x4; 3],
+    dth: &[f64x4; 3],
+    tau: &[f64x4; 3],
+    force: &[f64x4; 3],
+    gravity: bool,
+) -> [f64x4; 3] {
+    dispatch_x4!(forward_dynamics_lanes(dev: &Device, theta: &[f64x4; 3], dth: &[f64x4; 3], tau: &[f64x4; 3], force: &[f64x4; 3], gravity: bool) -> [f64x4; 3])
+}
+
+#[inline(always)]
+fn forward_dynamics_lanes(
     dev: &Device,
     theta: &[f64x4; 3],
     dth: &[f64x4; 3],

@@ -1,6 +1,9 @@
 //! The reference vectors of docs/MODEL.md §6: ten prototype states from an independent
 //! closed-chain computation, cross-checked against MuJoCo. Matched to ~1e-12.
 
+use std::sync::Mutex;
+
+use rcube_model::real::Kernel;
 use rcube_model::{dynamics, kinematics, poses, statics, Configuration, Device, Vector3};
 use serde_json::Value;
 
@@ -73,8 +76,26 @@ fn states_match_reference() {
     }
 }
 
+/// Every compiled copy of the four-lane kernels this CPU runs (the baseline's, and the AVX2
+/// copy where it has AVX2), each selected in turn: the tests below hold for each.
+/// The selection is process-wide: the tests that switch it take turns.
+fn each_kernel(mut f: impl FnMut(Kernel)) {
+    static TURN: Mutex<()> = Mutex::new(());
+    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
+    let before = Kernel::selected();
+    for k in Kernel::ALL.into_iter().filter(|k| k.available()) {
+        k.select().unwrap();
+        f(k);
+    }
+    before.select().unwrap();
+}
+
 #[test]
 fn four_lane_kernel_is_bit_identical_to_single_state() {
+    each_kernel(|_| four_lanes_as_single_states());
+}
+
+fn four_lanes_as_single_states() {
     use rcube_model::dynamics::f64x4;
     let r = reference();
     let dev = Device::prototype();
@@ -140,4 +161,65 @@ fn four_lane_kernel_is_bit_identical_to_single_state() {
             }
         }
     }
+}
+
+/// The kernels' copies give the same bits on random states over the workspace and beyond it
+/// (angles up to 1e6 rad, where the argument reduction works hardest), and sin/cos stay within
+/// an ulp or two of the C library's.
+#[test]
+fn kernel_copies_agree_to_the_bit() {
+    use rcube_model::dynamics::f64x4;
+    use rcube_model::real::sincos;
+    let dev = Device::prototype();
+    let mut seed = 0x5eed_u64;
+    let mut sym = |r: f64| {
+        seed = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = seed;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        r * (2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0)
+    };
+    let blocks: Vec<[[f64x4; 3]; 4]> = (0..512)
+        .map(|b| {
+            let th = if b % 8 == 7 { 1e6 } else { dev.legs[0].theta_max };
+            let mut lane = |r: f64| f64x4::new(std::array::from_fn(|_| sym(r)));
+            [
+                [lane(th), lane(th), lane(th)],
+                [lane(10.0), lane(10.0), lane(10.0)],
+                [lane(1000.0), lane(1000.0), lane(1000.0)],
+                [lane(1.0), lane(1.0), lane(1.0)],
+            ]
+        })
+        .collect();
+    let mut runs: Vec<(Kernel, Vec<u64>)> = vec![];
+    each_kernel(|k| {
+        let mut bits = vec![];
+        for [th, dth, ddth, f] in &blocks {
+            let tau = dynamics::inverse_dynamics_x4(&dev, th, dth, ddth, f, true);
+            let ddq = dynamics::forward_dynamics_x4(&dev, th, dth, &tau, f, true);
+            let m = dynamics::mass_matrix_x4(&dev, th);
+            for v in tau.iter().chain(&ddq).chain(m.iter().flatten()) {
+                // Any NaN as one (a NaN's payload depends on the operands' order, which
+                // vectorised code may swap): the states outside the workspace give NaN.
+                bits.extend(v.as_array().iter().map(|x| if x.is_nan() { u64::MAX } else { x.to_bits() }));
+            }
+        }
+        runs.push((k, bits));
+    });
+    for (k, bits) in &runs[1..] {
+        let differ = bits.iter().zip(&runs[0].1).filter(|(a, b)| a != b).count();
+        assert_eq!(differ, 0, "{} and {} differ in {differ} of {} numbers", k.name(), runs[0].0.name(), bits.len());
+    }
+    for k in 0..200_000 {
+        let x = (k as f64 - 100_000.0) * 1.37e-3;
+        let (s, c) = sincos(x);
+        assert!((s - x.sin()).abs() <= 2.0 * f64::EPSILON, "sin({x}) = {s}, libm {}", x.sin());
+        assert!((c - x.cos()).abs() <= 2.0 * f64::EPSILON, "cos({x}) = {c}, libm {}", x.cos());
+    }
+    for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let (s, c) = sincos(x);
+        assert!(s.is_nan() && c.is_nan(), "sincos({x}) = ({s}, {c})");
+    }
+    assert_eq!(sincos(-0.0).0.to_bits(), (-0.0f64).to_bits());
 }
