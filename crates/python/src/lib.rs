@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 
 mod batch;
 mod device;
+mod kernels;
 mod live;
 mod session;
 mod teleop;
@@ -13,6 +14,9 @@ mod zwidth;
 
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    kernels::init()?;
+    m.add_function(wrap_pyfunction!(kernels::kernels, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::select_kernel, m)?)?;
     m.add_class::<device::PyDevice>()?;
     m.add_function(wrap_pyfunction!(device::link_length, m)?)?;
     m.add_function(wrap_pyfunction!(device::total_sweep, m)?)?;
