@@ -23,6 +23,7 @@ import numpy as np
 from . import _native
 from .bench_service import SERVO_CPU, _port
 from .device import Device
+from .extras import require
 from .session import Session
 
 MIN_SECONDS = 5.0
@@ -30,8 +31,7 @@ MIN_SECONDS = 5.0
 
 def peer(name: str, endpoint: str, seconds: float, avoid: int | None) -> dict:
     """The bench's peer: times `teleop/master` (callback − stamp) and puts `teleop/slave` at 1 kHz."""
-    import zenoh
-
+    zenoh = require("zenoh", "the teleoperation bench")
     from .client import _stamp, encode, zenoh_config
 
     if avoid is not None:

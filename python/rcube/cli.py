@@ -9,6 +9,7 @@ import pkgutil
 import sys
 
 from . import commands
+from .extras import MissingExtra
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -24,6 +25,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except MissingExtra as e:
+        print(f"rcube: error: {e}", file=sys.stderr)
+        return 2
     except (ValueError, OSError) as e:
         print(f"rcube: error: {e}", file=sys.stderr)
         return 2

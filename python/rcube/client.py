@@ -22,6 +22,7 @@ from collections.abc import Callable
 import numpy as np
 
 from . import _native
+from .extras import require
 from .live import SERVICE
 
 DEFAULT_ENDPOINT = SERVICE["default_listen"]
@@ -30,11 +31,7 @@ STATE_KEYS = [k["suffix"] for k in SERVICE["keys"] if k["role"] == "state" and k
 
 
 def _zenoh():
-    try:
-        import zenoh
-    except ImportError as e:  # pragma: no cover - the extra is installed by make
-        raise ImportError("the rcube client needs eclipse-zenoh: pip install 'rcube[network]'") from e
-    return zenoh
+    return require("zenoh", "the rcube client")
 
 
 def zenoh_config(connect: str | list[str] = DEFAULT_ENDPOINT, listen: list[str] | None = None):

@@ -31,6 +31,7 @@ import numpy as np
 
 from . import _native
 from .device import Device
+from .extras import MissingExtra, require
 from .velocity import parse as velocity_spec
 
 #: The runtime's session schema: its name lists, the telemetry columns, the summary keys.
@@ -665,7 +666,7 @@ def read_recording(path: str | os.PathLike, telemetry: bool = True) -> Recording
         raise ValueError(f"{p}: not an MCAP recording ({os.path.getsize(p)} bytes)")
     try:
         return _read_recording(p, telemetry)
-    except (ValueError, OSError):
+    except (ValueError, OSError, MissingExtra):
         raise
     except Exception:  # the mcap package's own errors: not a whole MCAP file; read what is there
         return _read_torn(p, telemetry)
@@ -693,8 +694,7 @@ def _recording(p, session_meta, messages, telemetry, counts=None, stats=None, to
 
 
 def _read_recording(p: str, telemetry: bool) -> Recording:
-    from mcap.reader import make_reader
-
+    make_reader = require("mcap.reader", "reading a recording").make_reader
     with open(p, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -711,8 +711,9 @@ def _read_recording(p: str, telemetry: bool) -> Recording:
 
 def _read_torn(p: str, telemetry: bool) -> Recording:
     """Read records in file order up to where the file stops making sense."""
-    from mcap.records import Channel, Message, Metadata
-    from mcap.stream_reader import StreamReader
+    records = require("mcap.records", "reading a recording")
+    Channel, Message, Metadata = records.Channel, records.Message, records.Metadata
+    StreamReader = require("mcap.stream_reader", "reading a recording").StreamReader
 
     topics, meta, messages, torn = {}, {}, [], "the file ends without its summary section"
     with open(p, "rb") as f:

@@ -8,6 +8,8 @@ import sys
 import threading
 import time
 
+from ..extras import require
+
 
 def _yaml(v, indent: int = 0) -> str:
     pad = "  " * indent
@@ -38,8 +40,7 @@ def run(args) -> int:
     if name is None:
         with connect(None, args.connect, timeout=args.timeout) as c:
             name = c.name
-    import zenoh
-
+    zenoh = require("zenoh", "rcube echo")
     done = threading.Event()
     count = [0]
     lock = threading.Lock()

@@ -3,10 +3,12 @@
 import time
 from pathlib import Path
 
+from ..extras import require
 from . import add_device_option, load_device
 
 
 def run(args) -> int:
+    require("matplotlib", "rcube report")  # before the analyses, not after them
     t0 = time.perf_counter()
     dev = load_device(args)  # a bad device file fails here, before anything is written
     from ..report.writer import write_report

@@ -6,6 +6,7 @@ import os
 import sys
 import time
 
+from ..extras import require
 from . import add_device_option, load_device, positive_int
 
 
@@ -25,11 +26,7 @@ def _stdout_to_stderr():
 
 
 def run(args) -> int:
-    try:
-        import mujoco  # noqa: F401
-    except ImportError:
-        print("rcube: error: rcube verify needs the mujoco package (pip install mujoco)", file=sys.stderr)
-        return 2
+    require("mujoco", "rcube verify")
     if args.json:
         with _stdout_to_stderr():
             r = _check(args)

@@ -36,6 +36,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from ..extras import require
 from .closure import LoopClosure, rotation_wr, triad
 
 EYE = np.eye(3)
@@ -241,6 +242,6 @@ def build_mjcf(dev, *, frame: str = "world", closed: bool = True, visual: bool =
 
 def load_model(dev, **kwargs):
     """Compile build_mjcf(dev, **kwargs) into a mujoco.MjModel."""
-    import mujoco
+    mujoco = require("mujoco", "compiling the MJCF")
 
     return mujoco.MjModel.from_xml_string(build_mjcf(dev, **kwargs))

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..extras import require
 from .closure import JOINTS, LoopClosure, rotation_wr
 from .mjcf import DEFAULT_SOLIMP, build_mjcf
 
@@ -49,7 +50,7 @@ def simulate_tracking(dev, timestep: float = 1e-3, duration: float = 1.0, kp: fl
     """Simulate the closed-chain MJCF (frame W) tracking the x(W) motion; returns the figures.
 
     solref defaults to (2 timesteps, damping ratio 1), the stiffest MuJoCo accepts."""
-    import mujoco
+    mujoco = require("mujoco", "the simulation check")
 
     solref = (2.0 * timestep, 1.0) if solref is None else tuple(solref)
     xml = build_mjcf(dev, frame="world", closed=True, visual=False, timestep=timestep, integrator=integrator,

@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 
+from ..extras import require
 from .closure import JOINTS, LoopClosure, gravity_r, rotation_wr
 from .mjcf import build_mjcf
 
@@ -55,7 +56,7 @@ class OpenTree:
     """The open-tree MuJoCo model of a device, with the projection of its inverse dynamics."""
 
     def __init__(self, dev, frame: str = "device", **mjcf_kwargs):
-        import mujoco
+        mujoco = require("mujoco", "the MuJoCo model")
 
         self.mujoco = mujoco
         self.dev = dev
@@ -257,7 +258,7 @@ def verify(dev, analytic=None, states: int = 20000, tol: float = 1e-12, rtol: fl
 
     dev: the device MuJoCo models; analytic: the rcube.Device whose inverse dynamics is checked
     (default: dev itself; another one shows that the check can fail)."""
-    import mujoco
+    mujoco = require("mujoco", "the check against MuJoCo")
 
     if states < 1:
         raise ValueError(f"states must be at least 1, got {states}")

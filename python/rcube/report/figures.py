@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..extras import require
 from .common import slice_indices
 
 STYLE = {
@@ -22,8 +23,7 @@ def pyplot():
     """matplotlib.pyplot on the Agg backend with the report's style (set once, on first use)."""
     global _plt
     if _plt is None:
-        import matplotlib
-
+        matplotlib = require("matplotlib", "the report's figures")
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..extras import require
 from .html import esc, table
 from .section import Figure, Key, Section
 
@@ -22,8 +23,7 @@ MAX_POINTS = 20_000
 
 def _pyplot():
     """matplotlib.pyplot on the Agg backend (matplotlib's own style: `rcube replay` keeps it)."""
-    import matplotlib
-
+    matplotlib = require("matplotlib", "plotting a recording")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from .. import _native
 from ..client import _stamp, decode, encode, zenoh_config
+from ..extras import require
 from .record import stamp_of, vec
 from .slave import Slave
 
@@ -45,8 +46,7 @@ def run_slave(slave: Slave, *, name: str, listen: str, connect: list[str] | None
     """Run `slave` on Zenoh until `duration` (s) after the master's first sample, or `stop`;
     it falls silent `drop_after` s after that first sample. Returns the slave's last state with the
     link's figures."""
-    import zenoh
-
+    zenoh = require("zenoh", "the teleoperation slave")
     stop = stop or threading.Event()
     try:
         s = zenoh.open(zenoh_config(connect or [], listen=[listen]))

@@ -12,6 +12,7 @@ import time
 
 from .. import _native
 from ..client import TYPES, decode
+from ..extras import require
 
 # The keys recorded, after rcube/<name>/.
 KEYS = ["teleop/master", "teleop/slave", "teleop/contact", "teleop/slave_state", "operating_state", "status"]
@@ -23,8 +24,7 @@ class Recorder:
     `path`, from a thread of its own (Zenoh's callbacks only queue)."""
 
     def __init__(self, session, name: str, path: str, metadata: dict):
-        from mcap.writer import Writer
-
+        Writer = require("mcap.writer", "the teleoperation recording", extra="network").Writer
         self._f = open(path, "wb")
         self._w = Writer(self._f)
         self._w.start(profile="ros2", library="rcube")
@@ -91,8 +91,7 @@ def vec(d: dict) -> list[float]:
 
 def is_teleop(path: str) -> bool:
     """Whether an MCAP file is a teleoperation's recording (its `rcube` metadata says so)."""
-    from mcap.reader import make_reader
-
+    make_reader = require("mcap.reader", "reading a teleoperation recording").make_reader
     try:
         with open(path, "rb") as f:
             for m in make_reader(f).iter_metadata():
@@ -105,8 +104,7 @@ def is_teleop(path: str) -> bool:
 
 def read(path: str) -> dict:
     """The recording's samples by key (each a list of (arrival s, decoded message)) and metadata."""
-    from mcap.reader import make_reader
-
+    make_reader = require("mcap.reader", "reading a teleoperation recording").make_reader
     out: dict = {k: [] for k in KEYS}
     meta: dict = {}
     with open(path, "rb") as f:

@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from ..client import zenoh_config
+from ..extras import require
 from . import metrics
 from .record import Recorder, read, stamp_of, vec
 from .slave import LINK
@@ -54,8 +55,7 @@ def _interrupt(signum, _frame):
 
 def run(*, device_file: str | None, hand: str, duration: float, stabiliser: str, imp: dict, drop_slave_after: float | None,
         record: str | None, scene: str | None, scale: float, offset, clutch_button: int, rate: float | None) -> dict:
-    import zenoh
-
+    zenoh = require("zenoh", "rcube teleop")
     py = [sys.executable, "-m", "rcube"]
     dev_opt = ["--device", device_file] if device_file else []
     ep_slave = f"tcp/127.0.0.1:{free_port()}"

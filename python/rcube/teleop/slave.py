@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _native
+from ..extras import require
 from .world import DEFAULT_ORIGIN, DEFAULT_WORLD
 
 # The link's defaults, defined once in rcube-runtime (`teleop::TeleopConfig`).
@@ -82,7 +83,7 @@ class Slave:
                  timeout: float = LINK["timeout_margin"], wave_b: float = LINK["wave_b"], stiffness: float = COUPLING_STIFFNESS,
                  damping: float = COUPLING_DAMPING, smoothing_hz: float = SMOOTHING_HZ, reserve: float = LINK["reserve"],
                  origin_name: str = "<default world>"):
-        import mujoco
+        mujoco = require("mujoco", "the MuJoCo slave")
 
         if stabiliser not in ("tdpa", "wave", "none"):
             raise ValueError(f"stabiliser {stabiliser!r}: one of tdpa, wave, none")

@@ -7,6 +7,8 @@ import collections
 
 import numpy as np
 
+from ..extras import require
+
 # (title, series labels, unit)
 PLOTS = [
     ("force on the hand (N)", ("Fx", "Fy", "Fz")),
@@ -21,7 +23,7 @@ class Plots:
     """Samples kept for `seconds`; `refresh()` sends them to the page (at 10 Hz is plenty)."""
 
     def __init__(self, server, seconds: float = 5.0):
-        import viser.uplot as up
+        up = require("viser.uplot", "the view's plots")
 
         self.seconds = seconds
         self.samples: collections.deque = collections.deque()

@@ -16,15 +16,13 @@ import threading
 import webbrowser
 from urllib.parse import urlsplit
 
+from ..extras import require
+
 LOOPBACK = "127.0.0.1"
 
 
 def _viser():
-    try:
-        import viser
-    except ImportError as e:  # pragma: no cover - installed by make
-        raise ImportError("the 3D view needs viser: pip install 'rcube[view]'") from e
-    return viser
+    return require("viser", "the 3D view")
 
 
 def check_host(host: str, allow_remote: bool) -> None:
