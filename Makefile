@@ -1,5 +1,5 @@
 # rcube: `make demo` and `make test` do all set-up on a fresh clone (a .venv with the pinned
-# Python dependencies, the Rust built into the rcube package).
+# Python dependencies, the rcube wheel built and installed into it).
 
 PYTHON ?= python3
 VENV   := .venv
@@ -8,8 +8,12 @@ PY     := $(BIN)/python
 DEPS   := $(VENV)/.deps-installed
 BUILT  := $(VENV)/.rcube-built
 RUST_SOURCES := $(shell find crates -name "*.rs" -o -name Cargo.toml) Cargo.toml .cargo/config.toml $(wildcard Cargo.lock) devices/prototype.toml
+PY_SOURCES   := $(shell find python -name "*.py")
+# The portable wheel (docs/BUILD.md): abi3, manylinux2014 by zig, x86-64 baseline with the batched
+# kernels' AVX2 copy chosen at run time. The tests run the wheel itself: it is what make installs.
+WHEEL := dist/.rcube-wheel
 
-.PHONY: demo test lint test-rust test-python bench build clean browser
+.PHONY: demo test lint test-rust test-python bench build wheel clean browser
 
 # The main job on the prototype: its summary, the check against MuJoCo, a short haptic session
 # on the digital twin (recorded and plotted), and the report with the session in it.
@@ -40,10 +44,12 @@ browser:
 lint: $(DEPS)
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
-	$(BIN)/ruff check python tests
+	$(BIN)/ruff check python tests tools
 
-test-rust:
-	cargo test --workspace --exclude rcube-python --release
+# On the wheel's build (its target, zig and flags: tools/wheel.py), so that no dependency is
+# compiled twice.
+test-rust: $(WHEEL)
+	$(PY) tools/wheel.py cargo test --workspace --exclude rcube-python --release
 
 # pytest exits 5 when it collects no test: that is not a failure of the suite.
 test-python: $(BUILT) browser
@@ -86,6 +92,8 @@ bench: $(BUILT) browser
 
 build: $(BUILT)
 
+wheel: $(WHEEL)
+
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 
@@ -93,9 +101,16 @@ $(DEPS): requirements.txt | $(PY)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	touch $@
 
-$(BUILT): $(DEPS) $(RUST_SOURCES) pyproject.toml
-	VIRTUAL_ENV=$(CURDIR)/$(VENV) PATH="$(BIN):$$PATH" $(BIN)/maturin develop --release --quiet
+# maturin build --zig --compatibility manylinux2014 (ziglang from PyPI), then auditwheel show:
+# fails unless the wheel is manylinux2014 or better.
+$(WHEEL): $(DEPS) $(RUST_SOURCES) $(PY_SOURCES) pyproject.toml README.md tools/wheel.py
+	$(PY) tools/wheel.py build
+	touch $@
+
+# The wheel, installed into .venv (its dependencies are requirements.txt's).
+$(BUILT): $(WHEEL)
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --force-reinstall dist/rcube-*.whl
 	touch $@
 
 clean:
-	rm -rf $(VENV) target
+	rm -rf $(VENV) target dist
