@@ -47,7 +47,32 @@ def run(dev: Device, n: int = 200_000, repeats: int = 7, seed: int = 0) -> dict:
     one = (th[0], dth[0], ddth[0])
     dt = _best(lambda: [dev.inverse_dynamics(*one) for _ in range(2000)], repeats) / 2000
     results["inverse_dynamics_single_call_us"] = dt * 1e6
+    results["kernels"] = kernels_run(lambda: dev.inverse_dynamics(th, dth, ddth), n, repeats)
     return results
+
+
+def kernels_run(fn, n: int, repeats: int) -> dict:
+    """Batched inverse dynamics on each copy of the four-lane kernels this CPU runs (the x86-64
+    baseline's, and the AVX2 copy chosen at run time where the CPU has AVX2), in turn in this
+    run; whether they gave the same bits, and the ratio."""
+    from . import _native
+
+    info = _native.kernels()
+    out = {"selected": info["selected"], "compiled_for": info["compiled_for"], "ns_per_state_by_copy": {}}
+    results = {}
+    try:
+        for name in info["available"]:
+            _native.select_kernel(name)
+            results[name] = fn()
+            out["ns_per_state_by_copy"][name] = _best(fn, repeats) / n * 1e9
+    finally:
+        _native.select_kernel(info["selected"])
+    first = next(iter(results.values()))
+    out["bit_identical"] = all(np.array_equal(first.view(np.uint64), r.view(np.uint64)) for r in results.values())
+    ns = out["ns_per_state_by_copy"]
+    if "avx2" in ns:
+        out["baseline / avx2"] = ns["baseline"] / ns["avx2"]
+    return out
 
 
 # -- side by side with MuJoCo and Pinocchio ---------------------------------------------------
@@ -240,6 +265,12 @@ def format_results(r: dict) -> str:
     got = r["inverse_dynamics"]["states_per_s"]
     lines.append(f"  goal: batched inverse dynamics ≥ 8 M states/s on one core: {got / 1e6:.2f} M states/s "
                  f"({'met' if got >= goal else 'NOT met'}, ratio {got / goal:.2f})")
+    k = r["kernels"]
+    ns = k["ns_per_state_by_copy"]
+    row = "   ".join(f"{name} {v:.1f}" for name, v in ns.items())
+    ratio = f", baseline / avx2 {k['baseline / avx2']:.2f}x" if "baseline / avx2" in k else " (no AVX2 on this CPU)"
+    lines.append(f"  batched inverse_dynamics per kernel copy (ns/state): {row}{ratio}; "
+                 f"bit-identical: {k['bit_identical']}; used by default: {k['selected']}")
     if "side_by_side" in r:
         lines.append(format_side_by_side(r["side_by_side"]))
     return "\n".join(lines)
