@@ -73,7 +73,7 @@ bench: $(BUILT) browser
 	cargo bench -p rcube-runtime --bench velocity -- --warm-up-time 1 --measurement-time 2
 	@echo "== the measured Z-width: the whole map, timed (measured again, not read from the cache)"
 	$(BIN)/rcube zwidth --force
-	$(BIN)/rcube bench
+	CARGO_TARGET_DIR=$(CURDIR)/target $(BIN)/rcube bench
 	cargo bench -p rcube-runtime --bench twin_physics
 	cargo bench -p rcube-runtime --bench loop_floor -- --seconds 60
 	@echo "== servo loop, 10 kHz, 60 s, SCHED_FIFO requested"

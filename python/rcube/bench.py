@@ -80,7 +80,8 @@ MJ_GOAL = 50.0  # rcube batched must be at least this many times faster per stat
 
 
 def criterion_estimate(name: str = "inverse_dynamics") -> dict | None:
-    """The Rust single-state figure of the last `cargo bench` (criterion's estimates.json), if any."""
+    """The Rust single-state figure of the last `cargo bench` (criterion's estimates.json), if any:
+    in $CARGO_TARGET_DIR (`make bench` sets it), or beside an in-place package's sources."""
     roots = [Path(os.environ["CARGO_TARGET_DIR"])] if os.environ.get("CARGO_TARGET_DIR") else []
     roots.append(Path(__file__).resolve().parents[2] / "target")
     for root in roots:
