@@ -7,7 +7,6 @@ use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use rcube_model::dynamics::f64x4;
-use rcube_model::real::Kernel;
 use rcube_model::Vector3;
 
 /// Why a batch stopped: the first bad state, by input name and row.
@@ -122,8 +121,10 @@ where
 
 /// Like `map` with `W` outputs per row, but four rows per step through a four-lane kernel
 /// (`f64x4`, lane k = row k); a short tail is padded with its last row. The kernel gives the
-/// same bits as the single-state path, so only the speed differs. The loop runs in the copy of
-/// the kernels that `Kernel::selected()` names (the AVX2 copy packs the lanes with AVX2 too).
+/// same bits as the single-state path, so only the speed differs. The model's `*_x4` kernels
+/// run in the copy `rcube_model::real::Kernel::selected()` names (AVX2 where the CPU has it);
+/// this loop around them stays baseline code: an AVX2 copy of it measured no faster (37 against
+/// 38 ns/state), and one with the kernel inlined into it slower.
 pub fn map_x4<const W: usize, F, E>(py: Python<'_>, inputs: &[Input], f: F, explain: E) -> PyResult<(usize, Vec<f64>)>
 where
     F: Fn(&[[f64x4; 3]]) -> [f64x4; W] + Sync,
@@ -133,7 +134,24 @@ where
     same_length(inputs, n)?;
     let out = py.detach(|| -> Result<Vec<f64>, BatchError> {
         let mut out = vec![0.0; n * W];
-        let finite = x4_rows(inputs, &f, &mut out);
+        let mut finite = true;
+        let mut lanes = [[f64x4::ZERO; 3]; 4];
+        for (block, dst) in out.chunks_mut(4 * W).enumerate() {
+            let rows = dst.len() / W;
+            for (k, inp) in inputs.iter().enumerate() {
+                let src = &inp.data[12 * block..12 * block + 3 * rows];
+                finite &= src.iter().all(|x| x.is_finite());
+                lanes[k] = std::array::from_fn(|j| f64x4::new(std::array::from_fn(|r| src[3 * r.min(rows - 1) + j])));
+            }
+            let res = f(&lanes[..inputs.len()]);
+            for j in 0..W {
+                let lane = res[j].as_array();
+                for r in 0..rows {
+                    dst[W * r + j] = lane[r];
+                    finite &= lane[r].is_finite();
+                }
+            }
+        }
         if !finite {
             for inp in inputs {
                 check_finite(inp)?;
@@ -146,51 +164,6 @@ where
         Ok(out)
     });
     out.map(|v| (n, v)).map_err(BatchError::into_py)
-}
-
-/// `x4_loop` in the selected copy; whether every input and output was finite.
-fn x4_rows<const W: usize, F>(inputs: &[Input], f: &F, out: &mut [f64]) -> bool
-where
-    F: Fn(&[[f64x4; 3]]) -> [f64x4; W],
-{
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx2")]
-        fn avx2<const W: usize, F: Fn(&[[f64x4; 3]]) -> [f64x4; W]>(inputs: &[Input], f: &F, out: &mut [f64]) -> bool {
-            x4_loop(inputs, f, out)
-        }
-        if Kernel::selected() == Kernel::Avx2 {
-            // SAFETY: selected() is Avx2 only where the CPU has AVX2 (Kernel::select checks).
-            return unsafe { avx2(inputs, f, out) };
-        }
-    }
-    x4_loop(inputs, f, out)
-}
-
-#[inline(always)]
-fn x4_loop<const W: usize, F>(inputs: &[Input], f: &F, out: &mut [f64]) -> bool
-where
-    F: Fn(&[[f64x4; 3]]) -> [f64x4; W],
-{
-    let mut finite = true;
-    let mut lanes = [[f64x4::ZERO; 3]; 4];
-    for (block, dst) in out.chunks_mut(4 * W).enumerate() {
-        let rows = dst.len() / W;
-        for (k, inp) in inputs.iter().enumerate() {
-            let src = &inp.data[12 * block..12 * block + 3 * rows];
-            finite &= src.iter().all(|x| x.is_finite());
-            lanes[k] = std::array::from_fn(|j| f64x4::new(std::array::from_fn(|r| src[3 * r.min(rows - 1) + j])));
-        }
-        let res = f(&lanes[..inputs.len()]);
-        for j in 0..W {
-            let lane = res[j].as_array();
-            for r in 0..rows {
-                dst[W * r + j] = lane[r];
-                finite &= lane[r].is_finite();
-            }
-        }
-    }
-    finite
 }
 
 fn same_length(inputs: &[Input], n: usize) -> PyResult<()> {
