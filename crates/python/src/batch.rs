@@ -121,7 +121,10 @@ where
 
 /// Like `map` with `W` outputs per row, but four rows per step through a four-lane kernel
 /// (`f64x4`, lane k = row k); a short tail is padded with its last row. The kernel gives the
-/// same bits as the single-state path, so only the speed differs.
+/// same bits as the single-state path, so only the speed differs. The model's `*_x4` kernels
+/// run in the copy `rcube_model::real::Kernel::selected()` names (AVX2 where the CPU has it);
+/// this loop around them stays baseline code: an AVX2 copy of it measured no faster (37 against
+/// 38 ns/state), and one with the kernel inlined into it slower.
 pub fn map_x4<const W: usize, F, E>(py: Python<'_>, inputs: &[Input], f: F, explain: E) -> PyResult<(usize, Vec<f64>)>
 where
     F: Fn(&[[f64x4; 3]]) -> [f64x4; W] + Sync,
