@@ -13,8 +13,8 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use super::{At, Procedure, StartupFault};
-use crate::error::shown;
 use crate::device::HapticDevice;
+use crate::error::shown;
 use crate::safety::encoder::{hall_offset, hall_state};
 use crate::safety::encoder_quantum;
 
@@ -71,7 +71,11 @@ impl HomingConfig {
             return Err(format!("homing rate_hz: {} Hz, must be from 100 to 10000 Hz", shown(self.rate_hz)));
         }
         if self.speed >= self.max_speed {
-            return Err(format!("homing speed {} rad/s must be below max_speed {} rad/s", shown(self.speed), shown(self.max_speed)));
+            return Err(format!(
+                "homing speed {} rad/s must be below max_speed {} rad/s",
+                shown(self.speed),
+                shown(self.max_speed)
+            ));
         }
         if self.torque > 1.0 {
             return Err(format!("homing torque {} N·m: homing drives at low torque, at most 1 N·m", shown(self.torque)));

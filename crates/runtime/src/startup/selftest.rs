@@ -139,7 +139,10 @@ pub fn selftest<D: HapticDevice>(device: &mut D, dev: &Device, at: &At, cfg: &Se
     let t0 = at.clock.now();
     let mut checks = Vec::new();
     let mut homing = None;
-    let out = cfg.check().map_err(|m| StartupFault::new("setting", None, m)).and_then(|_| run(device, dev, at, cfg, &mut checks, &mut homing));
+    let out = cfg
+        .check()
+        .map_err(|m| StartupFault::new("setting", None, m))
+        .and_then(|_| run(device, dev, at, cfg, &mut checks, &mut homing));
     if let Err(f) = out {
         checks.push(fail(f));
     }
