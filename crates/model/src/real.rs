@@ -190,8 +190,9 @@ pub fn sincos(x: f64) -> (f64, f64) {
 }
 
 /// Which compiled copy of the four-lane kernels (`*_x4`) runs: the x86-64 baseline's (SSE2),
-/// or the AVX2 copy where the CPU has AVX2. Both give the same bits; the AVX2 copy is about
-/// twice as fast. Chosen once from the CPU's features unless [`Kernel::select`] says otherwise.
+/// or the AVX2 copy where the CPU has AVX2. Both give the same bits; the AVX2 copy is 1.7×
+/// as fast from Python (docs/BUILD.md). Chosen once from the CPU's features unless
+/// [`Kernel::select`] says otherwise.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kernel {
     Baseline,
