@@ -57,6 +57,22 @@ fn output_value<'py>(py: Python<'py>, v: OutputValue) -> PyResult<Bound<'py, PyA
     })
 }
 
+/// Wait for `handle`'s thread, watching for signals meanwhile: the first one that raises (a
+/// Ctrl-C) requests `stop`, and its exception is returned once the thread has ended.
+fn watch_signals<T>(py: Python<'_>, handle: &std::thread::JoinHandle<T>, stop: &session::Stop) -> Option<PyErr> {
+    let mut interrupt: Option<PyErr> = None;
+    while !handle.is_finished() {
+        py.detach(|| std::thread::sleep(std::time::Duration::from_millis(10)));
+        if interrupt.is_none() {
+            if let Err(e) = py.check_signals() {
+                stop.request();
+                interrupt = Some(e);
+            }
+        }
+    }
+    interrupt
+}
+
 /// Run one session. `config`: a JSON object of the settings to change, nested as the runtime's
 /// `SessionConfig` is (`session_defaults` gives the whole of it).
 #[pyfunction]
@@ -79,16 +95,7 @@ pub fn run_session<'py>(py: Python<'py>, device: &PyDevice, config: &str) -> PyR
             })
         })
         .map_err(|e| PyValueError::new_err(format!("cannot start the session thread: {e}")))?;
-    let mut interrupt: Option<PyErr> = None;
-    while !handle.is_finished() {
-        py.detach(|| std::thread::sleep(std::time::Duration::from_millis(10)));
-        if interrupt.is_none() {
-            if let Err(e) = py.check_signals() {
-                stop.request();
-                interrupt = Some(e);
-            }
-        }
-    }
+    let interrupt = watch_signals(py, &handle, &stop);
     let out =
         handle.join().map_err(|_| PyValueError::new_err("the session thread panicked (the device was left at zero torque)"))?;
     let (out, cols) = out.map_err(|e| py_err(py, e))?;
@@ -132,16 +139,7 @@ pub fn run_startup<'py>(
         .name("rcube-startup".into())
         .spawn(move || rcube_runtime::startup::run_on_backend(dev, &cfg, which, &running))
         .map_err(|e| PyValueError::new_err(format!("cannot start the start-up thread: {e}")))?;
-    let mut interrupt: Option<PyErr> = None;
-    while !handle.is_finished() {
-        py.detach(|| std::thread::sleep(std::time::Duration::from_millis(10)));
-        if interrupt.is_none() {
-            if let Err(e) = py.check_signals() {
-                stop.request();
-                interrupt = Some(e);
-            }
-        }
-    }
+    let interrupt = watch_signals(py, &handle, &stop);
     let out =
         handle.join().map_err(|_| PyValueError::new_err("the start-up thread panicked (the device was left at zero torque)"))?;
     let out = out.map_err(|e| py_err(py, e))?;
