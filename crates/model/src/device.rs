@@ -237,6 +237,8 @@ pub struct DeviceParams {
 pub struct LegConstants {
     /// θ_iT / 2: the mechanical joint limit, ± about θ_i = 0 (eq. 2).
     pub theta_max: f64,
+    /// The workspace cube's half side along U_i, l_i1 sin(θ_iT / 2) (m, eq. 2).
+    pub half_side: f64,
     /// Mass carried along U_i by actuator i: GTM + m_i4 + m_i5 (eqs. 8, 22).
     pub normal_mass: f64,
     /// Parallelogram and rotor inertia about the shaft (eq. 22):
@@ -260,6 +262,9 @@ pub struct Device {
     pub c_wr: Matrix3<f64>,
     /// Gravity expressed in R (m/s²), eq. (9).
     pub gravity_r: Vector3<f64>,
+    /// The angle of one encoder count (rad): 2π over `[encoders] counts_per_turn`, or over 2^20
+    /// without an `[encoders]` table (the resolution the twin then simulates).
+    pub encoder_quantum: f64,
 }
 
 /// The paper's prototype device file, compiled in so that it is there after any install.
@@ -273,8 +278,10 @@ impl Device {
         let gravity_r = c_wr.transpose() * Vector3::new(0.0, 0.0, -params.base.gravity);
         let legs = std::array::from_fn(|i| {
             let l = &params.legs[i];
+            let theta_max = (l.workspace / (2.0 * l.l1)).asin();
             LegConstants {
-                theta_max: (l.workspace / (2.0 * l.l1)).asin(),
+                theta_max,
+                half_side: l.l1 * theta_max.sin(),
                 normal_mass: params.platform_mass + l.m4 + l.m5,
                 shaft_inertia: l.rotor + l.i1 + l.m1 * l.lm1 * l.lm1 + l.m2 * l.l1 * l.l1 + l.i3 + l.m3 * l.lm3 * l.lm3,
                 parallelogram_moment: l.m1 * l.lm1 + l.m2 * l.l1 + l.m3 * l.lm3,
@@ -283,7 +290,9 @@ impl Device {
                 inv_l5: 1.0 / l.l5,
             }
         });
-        let dev = Device { params, legs, c_wr, gravity_r };
+        let encoder_quantum =
+            std::f64::consts::TAU / params.encoders.as_ref().map_or((1u32 << 20) as f64, |e| e.counts_per_turn as f64);
+        let dev = Device { params, legs, c_wr, gravity_r, encoder_quantum };
         validate::check_leg_band(&dev)?;
         Ok(dev)
     }
@@ -311,6 +320,17 @@ impl Device {
     /// Workspace centre: W_r at θ = 0, (S_1, S_2, S_3) in R (m).
     pub fn workspace_center(&self) -> Vector3<f64> {
         Vector3::from_fn(|i, _| self.params.legs[i].s)
+    }
+
+    /// The workspace cube along each U_i: [S_i − h_i, S_i + h_i] in R (m, eq. 1).
+    pub fn workspace_bounds(&self) -> [[f64; 2]; 3] {
+        std::array::from_fn(|i| [self.params.legs[i].s - self.legs[i].half_side, self.params.legs[i].s + self.legs[i].half_side])
+    }
+
+    /// The smallest of the workspace's half sides (m): the largest ball about the centre that
+    /// stays inside the cube.
+    pub fn min_half_side(&self) -> f64 {
+        self.legs.iter().map(|l| l.half_side).fold(f64::INFINITY, f64::min)
     }
 
     /// Leg i's singular radii (|l4 − l5|, l4 + l5) (m): |p_i5 − p_i3| must stay strictly inside.

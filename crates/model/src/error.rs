@@ -68,3 +68,44 @@ pub enum ModelError {
     #[error("joint velocity is undefined at θ_{axis} = ±90° (cos θ = 0, singular Jacobian)")]
     Singular { axis: usize },
 }
+
+/// A setting refused: its key path as the schema writes it (`safety.max_force`,
+/// `schedule[2].scene`), the value given, as written, and the rule it breaks
+/// (`at most 12 N`). Every crate above the model refuses a setting with this one type, so
+/// that the key is never lost on the way to the user.
+#[derive(Clone, Debug, Error, PartialEq, Eq)]
+#[error("{key} = {value}: {rule}")]
+pub struct SettingError {
+    pub key: String,
+    pub value: String,
+    pub rule: String,
+}
+
+impl SettingError {
+    pub fn new(key: impl Into<String>, value: impl std::fmt::Display, rule: impl Into<String>) -> SettingError {
+        SettingError { key: key.into(), value: value.to_string(), rule: rule.into() }
+    }
+
+    /// The same refusal under a parent key: `at("safety")` makes `max_force` `safety.max_force`
+    /// (an index such as `[2]` is joined without a dot).
+    pub fn at(mut self, parent: &str) -> SettingError {
+        self.key = if self.key.is_empty() {
+            parent.to_string()
+        } else if self.key.starts_with('[') {
+            format!("{parent}{}", self.key)
+        } else {
+            format!("{parent}.{}", self.key)
+        };
+        self
+    }
+}
+
+/// A number as a message shows it: in scientific form where the plain one would be very long
+/// or all zeros (1e308 in full would fill the screen).
+pub fn shown(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e7).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}

@@ -24,7 +24,7 @@ pub fn inverse(dev: &Device, p: &Vector3<f64>) -> Result<Vector3<f64>, ModelErro
             return Err(ModelError::NotFinite { what: "wrist point", value: p[i] });
         }
         let l = &dev.params.legs[i];
-        let half = l.l1 * dev.legs[i].theta_max.sin();
+        let half = dev.legs[i].half_side;
         let x = p[i] - l.s;
         // A few ulps of slack, so that FK of a joint limit maps back onto it.
         if x.abs() > half * (1.0 + 1e-12) + 1e-15 {
@@ -117,7 +117,7 @@ pub fn workspace_corners(dev: &Device) -> [Vector3<f64>; 8] {
     std::array::from_fn(|k| {
         Vector3::from_fn(|i, _| {
             let l = &dev.params.legs[i];
-            let h = l.l1 * dev.legs[i].theta_max.sin();
+            let h = dev.legs[i].half_side;
             if (k >> i) & 1 == 1 {
                 l.s + h
             } else {

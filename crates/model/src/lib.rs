@@ -16,7 +16,9 @@ pub mod kinematics;
 pub mod leg;
 pub mod poses;
 pub mod real;
+pub mod sensors;
 pub mod statics;
+pub mod thermal;
 pub mod units;
 mod validate;
 pub mod wrist;
@@ -26,7 +28,8 @@ pub use device::{
     Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, HandleParams, InputParams, LegConstants,
     LegParams, MotorParams, ThermalParams, VelocityParams, WristParams, PROTOTYPE_TOML, VELOCITY_METHODS,
 };
-pub use error::{DeviceError, ModelError};
+pub use error::{shown, DeviceError, ModelError, SettingError};
+pub use thermal::{ThermalModel, Windings};
 pub use validate::{leg_reach, LegReach};
 
 pub use nalgebra::{Matrix3, Vector3};

@@ -209,7 +209,7 @@ pub fn leg_reach(dev: &Device, i: usize) -> LegReach {
     let (_, a, n) = triad(i);
     let p = &dev.params.legs;
     let li = &p[i];
-    let half = |k: usize| p[k].l1 * dev.legs[k].theta_max.sin();
+    let half = |k: usize| dev.legs[k].half_side;
     let ka = li.platform_joint[0] - li.coupler_joint[0];
     let kn = li.platform_joint[1] - li.coupler_joint[1];
     let cos_lo = dev.legs[i].theta_max.cos();

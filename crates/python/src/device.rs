@@ -345,7 +345,7 @@ impl PyDevice {
     /// step, as the safety layer runs it.
     #[pyo3(signature = (torque, dt, start=None))]
     fn winding_temperature<'py>(&self, py: Python<'py>, torque: Arr<'py>, dt: f64, start: Option<f64>) -> Out<'py> {
-        let Some(m) = rcube_runtime::safety::ThermalModel::of(&self.dev) else {
+        let Some(m) = rcube_model::ThermalModel::of(&self.dev) else {
             return Err(PyValueError::new_err(format!("device {:?} has no [thermal] table", self.dev.params.name)));
         };
         if !(dt > 0.0 && dt.is_finite()) {
@@ -372,7 +372,7 @@ impl PyDevice {
 
     /// The torque limit the thermal derating allows at each winding temperature (°C → N·m).
     fn thermal_torque_limit(&self, temp: Vec<f64>) -> PyResult<Vec<f64>> {
-        let m = rcube_runtime::safety::ThermalModel::of(&self.dev)
+        let m = rcube_model::ThermalModel::of(&self.dev)
             .ok_or_else(|| PyValueError::new_err(format!("device {:?} has no [thermal] table", self.dev.params.name)))?;
         Ok(temp.iter().map(|t| m.limit(*t)).collect())
     }

@@ -39,13 +39,12 @@ pub enum RuntimeError {
     Startup(#[from] crate::startup::StartupFault),
 }
 
-/// A number as a message shows it: in scientific form where the plain one would be very long
-/// or all zeros (1e308 in full would fill the screen).
-pub fn shown(v: f64) -> String {
-    if v != 0.0 && !(1e-3..1e7).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
+pub use rcube_model::shown;
+
+/// A refusal naming its key, value and rule (`SettingError`'s own sentence).
+impl From<rcube_model::SettingError> for RuntimeError {
+    fn from(e: rcube_model::SettingError) -> RuntimeError {
+        RuntimeError::Setting { setting: e.key.clone(), message: e.to_string() }
     }
 }
 

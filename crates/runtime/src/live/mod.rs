@@ -212,11 +212,7 @@ pub fn start_with(dev: Arc<Device>, cfg: SessionConfig, opts: LiveOptions) -> Re
     let ticks = cfg.ticks();
     let running = launch(dev.clone(), &cfg, plan, ticks, clock, device, None, &stop, Some((link, &mut input)))?;
     let input = input.expect("launch hands a live session the parameters' input");
-    let bounds_r = std::array::from_fn(|i| {
-        let l = &dev.params.legs[i];
-        let h = l.l1 * dev.legs[i].theta_max.sin();
-        [l.s - h, l.s + h]
-    });
+    let bounds_r = dev.workspace_bounds();
     let k_max = passivity::handle_damping(&dev).map_or(f64::INFINITY, |b| passivity::k_max(b, 0.0, cfg.servo.rate_hz));
     let limits = Limits {
         max_force: cfg.safety.max_force,

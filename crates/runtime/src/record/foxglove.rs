@@ -112,7 +112,7 @@ impl Channels {
     pub(crate) fn new(src: FoxgloveSource, tf: u16, scene: u16, handle: u16) -> Channels {
         let dev = &src.dev;
         let centre = dev.c_wr * dev.workspace_center();
-        let halves = Vector3::from_fn(|i, _| dev.params.legs[i].l1 * dev.legs[i].theta_max.sin());
+        let halves = Vector3::from_fn(|i, _| dev.legs[i].half_side);
         let half = halves.min();
         let every = (src.rate_hz / FOXGLOVE_HZ).round().max(1.0) as u64;
         Channels { src, tf, scene, handle, every, centre, halves, half, drawn: None }

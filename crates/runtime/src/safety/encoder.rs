@@ -12,6 +12,7 @@
 //!
 //! Fixed-size state only: nothing here allocates.
 
+use rcube_model::sensors::hall_offset;
 use rcube_model::{dynamics, Configuration, Device, Vector3};
 
 use super::FaultKind;
@@ -50,27 +51,6 @@ pub fn acceleration_bound(dev: &Device) -> f64 {
         worst = worst.max((3f64.sqrt() * peak + gravity + hand) / lambda);
     }
     worst * ACCELERATION_MARGIN
-}
-
-/// The angle of one encoder count (rad). Without an `[encoders]` table: 2^20 counts per turn,
-/// the resolution the twin then simulates.
-pub fn encoder_quantum(dev: &Device) -> f64 {
-    std::f64::consts::TAU / dev.params.encoders.as_ref().map_or((1u32 << 20) as f64, |e| e.counts_per_turn as f64)
-}
-
-/// The hall state (0..5) of a shaft at θ, for states `sector` rad wide, state 0 from θ = 0.
-pub fn hall_state(sector: f64, theta: f64) -> u8 {
-    (theta / sector).floor().rem_euclid(6.0) as u8
-}
-
-/// How far, in hall states, the angle θ lies outside the state `hall` (0 inside it).
-pub fn hall_offset(sector: f64, theta: f64, hall: u8) -> f64 {
-    let r = (theta / sector - hall as f64).rem_euclid(6.0);
-    if r <= 1.0 {
-        0.0
-    } else {
-        (r - 1.0).min(6.0 - r)
-    }
 }
 
 /// What a reading broke: the fault, the motor (0-based) and the offending value (the implied
@@ -148,18 +128,6 @@ impl EncoderMonitor {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn hall_states_wrap_every_six() {
-        let w = 0.1;
-        assert_eq!(hall_state(w, 0.05), 0);
-        assert_eq!(hall_state(w, 0.65), 0);
-        assert_eq!(hall_state(w, -0.05), 5);
-        assert_eq!(hall_offset(w, 0.05, 0), 0.0);
-        assert!((hall_offset(w, 0.15, 0) - 0.5).abs() < 1e-12);
-        assert!((hall_offset(w, -0.05, 0) - 0.5).abs() < 1e-12);
-        assert!((hall_offset(w, 0.25, 0) - 1.5).abs() < 1e-12);
-    }
 
     #[test]
     fn a_constant_velocity_passes_and_a_jump_or_a_freeze_does_not() {

@@ -7,14 +7,13 @@
 
 pub mod encoder;
 pub mod overrun;
-pub mod thermal;
 
 use std::fmt;
 
 use crate::device::{DeviceFault, JointReading};
-pub use encoder::{acceleration_bound, encoder_quantum, EncoderMonitor};
+pub use encoder::{acceleration_bound, EncoderMonitor};
 pub use overrun::{Overrun, OverrunMonitor};
-pub use thermal::{ThermalModel, Windings};
+use rcube_model::thermal::{ThermalModel, Windings};
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -398,7 +397,7 @@ impl Safety {
     /// its hall states, if any.
     pub fn new(cfg: SafetyConfig, dev: &rcube_model::Device) -> Safety {
         let halls = dev.params.halls.as_ref().map(|h| (h.sector(), cfg.hall_tolerance));
-        let encoders = EncoderMonitor::new(encoder_quantum(dev), cfg.max_joint_acceleration, halls)
+        let encoders = EncoderMonitor::new(dev.encoder_quantum, cfg.max_joint_acceleration, halls)
             .with_stops(std::array::from_fn(|i| dev.legs[i].theta_max));
         let thermal = ThermalModel::of(dev);
         Safety {

@@ -30,7 +30,7 @@ use crate::live::link::{LiveLink, MAX_SCENES};
 use crate::render::{Scene, SceneState};
 use crate::safety::Safety;
 use crate::telemetry::TickRecord;
-use crate::velocity::{self, Estimator, VelocityConfig};
+use crate::velocity::{Estimator, VelocityConfig};
 
 pub use ripple::Ripple;
 pub use runners::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, RunStats};
@@ -178,18 +178,14 @@ impl<D: HapticDevice> Servo<D> {
         safety: Safety,
         config: ServoConfig,
     ) -> Servo<D> {
-        let bounds = std::array::from_fn(|i| {
-            let l = &model.params.legs[i];
-            let h = l.l1 * model.legs[i].theta_max.sin();
-            [l.s - h, l.s + h]
-        });
+        let bounds = model.workspace_bounds();
         let centre_w = model.c_wr * model.workspace_center();
         let mut safety = safety;
         safety.set_period(1.0 / config.rate_hz);
         let state = LoopState {
             safety,
             ripple: Box::new(Ripple::new(config.rate_hz)),
-            estimator: config.estimator().estimator(1.0 / config.rate_hz, velocity::quantum(&model)),
+            estimator: config.estimator().estimator(1.0 / config.rate_hz, model.encoder_quantum),
             prev_dtheta: None,
             ddtheta: [0.0; 3],
             acceleration_cutoff: config.acceleration_cutoff_hz,

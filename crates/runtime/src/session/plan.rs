@@ -390,7 +390,7 @@ fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), RuntimeError> {
     cfg.safety.check().map_err(|m| RuntimeError::setting("safety", m))?;
     check_ratings(dev, &cfg.safety)?;
     // Soft walls as deep as half the workspace would push everywhere.
-    let half = (0..3).map(|i| dev.params.legs[i].l1 * dev.legs[i].theta_max.sin()).fold(f64::INFINITY, f64::min);
+    let half = dev.min_half_side();
     if cfg.safety.wall_margin >= half {
         return Err(RuntimeError::setting(
             "safety.wall_margin",

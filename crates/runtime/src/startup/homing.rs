@@ -15,8 +15,7 @@ use serde_json::{json, Value};
 use super::{At, Procedure, StartupFault};
 use crate::device::HapticDevice;
 use crate::error::shown;
-use crate::safety::encoder::{hall_offset, hall_state};
-use crate::safety::encoder_quantum;
+use rcube_model::sensors::{hall_offset, hall_state};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -261,7 +260,7 @@ struct CountWindow {
 /// the cranks to the centre. The device is left at zero torque, disabled.
 pub fn home<D: HapticDevice>(device: &mut D, dev: &Device, at: &At, cfg: &HomingConfig) -> Result<HomingReport, StartupFault> {
     cfg.check().map_err(|m| StartupFault::new("setting", None, m))?;
-    let q = encoder_quantum(dev);
+    let q = dev.encoder_quantum;
     let expected: [f64; 3] = std::array::from_fn(|i| 2.0 * dev.legs[i].theta_max);
     let index = dev.params.encoders.as_ref().and_then(|e| e.index);
     let mut p = Procedure::start(device, dev, at, cfg.rate_hz, cfg.max_speed)?;

@@ -159,7 +159,7 @@ impl<'a, D: HapticDevice> Procedure<'a, D> {
         powered: bool,
     ) -> Result<Procedure<'a, D>, StartupFault> {
         let period = 1.0 / rate_hz;
-        let quantum = crate::velocity::quantum(dev);
+        let quantum = dev.encoder_quantum;
         let velocity_config = VelocityConfig::Filtered { cutoff_hz: 50.0 };
         let estimator = velocity_config.estimator(period, quantum);
         let clock = &at.clock;

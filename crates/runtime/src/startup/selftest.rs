@@ -20,8 +20,7 @@ use serde_json::{json, Value};
 use super::homing::{home, HomingConfig};
 use super::{At, Procedure, StartupFault};
 use crate::device::HapticDevice;
-use crate::safety::encoder::hall_offset;
-use crate::safety::encoder_quantum;
+use rcube_model::sensors::hall_offset;
 
 /// The potentiometers' electrical travel (°): a reading runs over it between the rails,
 /// centred on the calibration's offset (the prototype file's assumption, 0..5 V over 340°).
@@ -231,7 +230,7 @@ fn run<D: HapticDevice>(
         *homing = Some(r.to_json());
     }
     // 3. Each motor against its encoder and halls, under gravity compensation.
-    let q = encoder_quantum(dev);
+    let q = dev.encoder_quantum;
     let halls = dev
         .params
         .halls

@@ -9,13 +9,12 @@ pub mod script;
 
 use std::sync::Arc;
 
-use rcube_model::{dynamics, kinematics, wrist, Configuration, Device, Matrix3, Vector3};
+use rcube_model::{dynamics, kinematics, shown, wrist, Configuration, Device, Matrix3, SettingError, Vector3};
 
 use crate::clock::Clock;
 use serde::{Deserialize, Serialize};
 
 use crate::device::{DeviceFault, DeviceOutput, HapticDevice, JointReading, OutputValue};
-use crate::error::RuntimeError;
 pub use hand::{ArmImpedance, Motion};
 pub use script::{HandScript, Press};
 
@@ -61,36 +60,22 @@ impl FaultPlan {
         [("encoder_glitch", &["t", "motor", "counts"]), ("stuck_encoder", &["t", "motor"]), ("dropped_ticks", &["t", "count"])];
 
     /// Motors in 1..3 and times finite and ≥ 0, or an error naming the fault.
-    pub fn check(&self) -> Result<(), RuntimeError> {
+    pub fn check(&self) -> Result<(), SettingError> {
+        let key = |name: &str, k: &str| format!("backend.twin.faults.{name}.{k}");
         let motor = |name: &str, m: usize| {
-            if (1..=3).contains(&m) {
-                Ok(())
-            } else {
-                Err(RuntimeError::setting(
-                    format!("backend.twin.faults.{name}.motor"),
-                    format!("{name}: motor {m} must be 1, 2 or 3"),
-                ))
-            }
+            (1..=3).contains(&m).then_some(()).ok_or_else(|| SettingError::new(key(name, "motor"), m, "must be 1, 2 or 3"))
         };
         let time = |name: &str, t: f64| {
-            if t.is_finite() && t >= 0.0 {
-                Ok(())
-            } else {
-                Err(RuntimeError::setting(
-                    format!("backend.twin.faults.{name}.t"),
-                    format!("fault {name}: t = {t} s must be finite and ≥ 0"),
-                ))
-            }
+            (t.is_finite() && t >= 0.0)
+                .then_some(())
+                .ok_or_else(|| SettingError::new(key(name, "t"), shown(t), "must be finite and ≥ 0 s"))
         };
         if let Some(g) = &self.encoder_glitch {
             time("encoder_glitch", g.t)?;
             motor("encoder_glitch", g.motor)?;
             // A count step past what an encoder register holds is not a glitch but an overflow.
             if g.counts.unsigned_abs() > 1 << 31 {
-                return Err(RuntimeError::setting(
-                    "backend.twin.faults.encoder_glitch.counts",
-                    format!("encoder_glitch: counts {} is beyond ±2^31", g.counts),
-                ));
+                return Err(SettingError::new(key("encoder_glitch", "counts"), g.counts, "at most ±2^31 counts"));
             }
         }
         if let Some(g) = &self.stuck_encoder {
@@ -128,15 +113,12 @@ pub struct Wiring {
 }
 
 impl Wiring {
-    pub fn check(&self) -> Result<(), RuntimeError> {
+    pub fn check(&self) -> Result<(), SettingError> {
         for (name, v) in
             [("reversed_motor", self.reversed_motor), ("swapped_encoder", self.swapped_encoder), ("dead_pot", self.dead_pot)]
         {
             if let Some(m) = v.filter(|m| !(1..=3).contains(m)) {
-                return Err(RuntimeError::setting(
-                    format!("backend.twin.wiring.{name}"),
-                    format!("wiring {name}: {m} must be 1, 2 or 3"),
-                ));
+                return Err(SettingError::new(format!("backend.twin.wiring.{name}"), m, "must be 1, 2 or 3"));
             }
         }
         Ok(())
@@ -258,7 +240,7 @@ pub struct Twin {
     /// When the last command arrived (clock s).
     last_write: f64,
     /// The windings' thermal model and temperatures (°C).
-    thermal: Option<crate::safety::ThermalModel>,
+    thermal: Option<rcube_model::ThermalModel>,
     winding: [f64; 3],
     winding_max: [f64; 3],
     /// The encoders' raw count at θ = 0 (unknown to the host until homing) and the host's
@@ -278,7 +260,7 @@ impl Twin {
         let (viscous, coulomb) = p.friction.as_ref().map(|f| (f.viscous, f.coulomb)).unwrap_or((0.0, 0.0));
         let centre_w = dev.c_wr * dev.workspace_center();
         let t0 = clock.now();
-        let thermal = crate::safety::ThermalModel::of(&dev);
+        let thermal = rcube_model::ThermalModel::of(&dev);
         let winding = [cfg.winding_start_c.or(thermal.as_ref().map(|m| m.params.ambient)).unwrap_or(f64::NAN); 3];
         let offset = match cfg.unknown_zero_seed {
             // Where the cranks were at power-up, anywhere in their range (splitmix64).
@@ -290,7 +272,7 @@ impl Twin {
                     x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
                     x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
                     let u = ((x ^ (x >> 31)) >> 11) as f64 / (1u64 << 53) as f64;
-                    let span = dev.legs[i].theta_max / crate::safety::encoder_quantum(&dev);
+                    let span = dev.legs[i].theta_max / dev.encoder_quantum;
                     ((2.0 * u - 1.0) * span).round() as i64
                 })
             }
@@ -313,7 +295,7 @@ impl Twin {
             t: t0,
             command: [0.0; 3],
             enabled: false,
-            quantum: crate::safety::encoder_quantum(&dev),
+            quantum: dev.encoder_quantum,
             hall_sector: p.halls.as_ref().map(|h| h.sector()),
             inputs: p.inputs.clone(),
             peak_torque: peak,
@@ -558,7 +540,7 @@ impl HapticDevice for Twin {
             }
         }
         // The halls see the rotor itself: a stuck or glitching encoder does not move them.
-        let halls = self.hall_sector.map(|w| std::array::from_fn(|i| crate::safety::encoder::hall_state(w, self.theta[i])));
+        let halls = self.hall_sector.map(|w| std::array::from_fn(|i| rcube_model::sensors::hall_state(w, self.theta[i])));
         // The hand's fingers on the buttons the device has, and on its presence switch if any.
         let (pressed, held) = self.cfg.hand.inputs(now);
         let pressed = pressed | self.pressed;

@@ -77,9 +77,6 @@ fn default_lipschitz() -> f64 {
     2000.0
 }
 
-/// A device without `[encoders]`: the quantum the FOAW's bound is counted in (rad).
-pub const DEFAULT_QUANTUM: f64 = std::f64::consts::TAU / 20_000.0;
-
 impl Default for VelocityConfig {
     fn default() -> Self {
         VelocityConfig::Filtered { cutoff_hz: default_cutoff() }
@@ -229,9 +226,4 @@ impl Estimator {
             Estimator::Levant(e) => e.velocity(),
         }
     }
-}
-
-/// The encoder's quantum (rad): one count of the device's encoders.
-pub fn quantum(dev: &Device) -> f64 {
-    dev.params.encoders.as_ref().map_or(DEFAULT_QUANTUM, |e| std::f64::consts::TAU / e.counts_per_turn as f64)
 }

@@ -10,7 +10,7 @@ use crate::common;
 use common::{prototype, stepped};
 use rcube_model::{kinematics, Device, Vector3};
 use rcube_runtime::clock::Clock;
-use rcube_runtime::safety::{acceleration_bound, encoder_quantum};
+use rcube_runtime::safety::acceleration_bound;
 use rcube_runtime::{
     EncoderGlitch, FaultKind, FaultPlan, HandScript, HapticDevice, Safety, SafetyConfig, StuckEncoder, Twin, TwinConfig,
 };
@@ -87,7 +87,7 @@ fn a_frozen_encoder_is_caught_at_every_speed_and_the_table_of_what_the_handle_di
     let dev = prototype();
     let l1 = dev.params.legs[0].l1;
     let sector = dev.params.halls.as_ref().unwrap().sector();
-    let q = encoder_quantum(&dev);
+    let q = dev.encoder_quantum;
     let tol = SafetyConfig::for_device(&dev).hall_tolerance;
     println!("acceleration bound {:.3e} rad/s², hall state {sector:.4} rad, quantum {q:.3e} rad", acceleration_bound(&dev));
     println!("| handle speed (mm/s) | acceleration bound alone | halls alone | both |");

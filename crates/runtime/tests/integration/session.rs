@@ -13,7 +13,6 @@ use rcube_model::Vector3;
 use rcube_runtime::clock::Clock;
 use rcube_runtime::config::{CONFIG_KEY, FORMAT_KEY};
 use rcube_runtime::record::McapFile;
-use rcube_runtime::safety::encoder_quantum;
 use rcube_runtime::session::{self, Backend, SessionConfig};
 use rcube_runtime::{
     ControlParams, DeviceFault, External, FaultKind, HandScript, HapticDevice, JointReading, RuntimeError, Safety, SafetyConfig,
@@ -494,7 +493,7 @@ fn after_a_stall_an_encoder_step_is_judged_against_the_time_it_took() {
     let recs: Vec<_> = std::iter::from_fn(|| consumer.pop().ok()).collect();
     let step = (0..3).map(|i| (recs[1000].theta[i] - recs[999].theta[i]).abs()).fold(0.0, f64::max);
     let cfg = SafetyConfig::for_device(&dev);
-    let one_period = 2.0 * encoder_quantum(&dev) + cfg.max_joint_acceleration * 5e-4 * 5e-4;
+    let one_period = 2.0 * dev.encoder_quantum + cfg.max_joint_acceleration * 5e-4 * 5e-4;
     assert!(step > 10.0 * one_period, "the stall moved the handle {step} rad");
     // The stall itself is a fault of the loop's timing (longer than max_stall), not of the encoder.
     let kinds: Vec<_> = servo.safety().faults().map(|f| f.kind).collect();

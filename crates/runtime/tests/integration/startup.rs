@@ -46,7 +46,7 @@ fn homing_finds_every_cranks_zero_within_a_count_in_under_five_seconds() {
         // The readings are the shafts' angles now, and the cranks are back at the centre.
         let reading = t.read().unwrap();
         let real = t.truth().theta;
-        let q = rcube_runtime::safety::encoder_quantum(&dev);
+        let q = dev.encoder_quantum;
         for i in 0..3 {
             assert!((reading.theta[i] - real[i]).abs() <= 1.5 * q, "seed {seed}: {:?} against {real:?}", reading.theta);
             assert!(real[i].abs() < 0.03, "seed {seed}: left at {real:?}");

@@ -8,7 +8,7 @@
 use crate::common;
 
 use common::{prototype, stepped};
-use rcube_runtime::safety::ThermalModel;
+use rcube_model::ThermalModel;
 use rcube_runtime::session::SessionOutput;
 use rcube_runtime::{HandScript, Safety, SafetyConfig, TwinConfig};
 

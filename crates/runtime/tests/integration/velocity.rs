@@ -294,5 +294,5 @@ fn the_session_schema_takes_the_estimator_and_reads_the_older_cutoff() {
         let e = bad.check(10_000.0).unwrap_err();
         assert!(e.contains(key), "{e}");
     }
-    assert!(velocity::quantum(&dev) > 0.0);
+    assert!(dev.encoder_quantum > 0.0);
 }

@@ -9,7 +9,7 @@
 //! A torque held over a step h (the drive holds the command until the next) gives exactly
 //! T(t + h) = T_ss + (T(t) − T_ss) e^(−h/τ_th), T_ss = T_amb + R_th R (τ/k_t)².
 
-use rcube_model::{Device, ThermalParams};
+use crate::device::{Device, ThermalParams};
 
 /// The constant description: the winding's thermal model and the motor's ratings.
 #[derive(Clone, Debug, PartialEq)]
