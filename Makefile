@@ -40,9 +40,11 @@ browser:
 	  fi; \
 	fi
 
-# Format and lint: rustfmt (rustfmt.toml), clippy with warnings as errors, ruff (pyproject.toml).
+# Format and lint: rustfmt (rustfmt.toml), no module cycle in any crate (tools/modgraph.py),
+# clippy with warnings as errors, ruff (pyproject.toml).
 lint: $(DEPS)
 	cargo fmt --all --check
+	$(PY) tools/modgraph.py
 	cargo clippy --workspace --all-targets -- -D warnings
 	$(BIN)/ruff check python tests tools
 

@@ -6,7 +6,8 @@
   python tools/modgraph.py --graph    prints each crate's edges (what docs/LAYOUT.md draws)
 
 A module names another by a path: `use crate::a::…`, `use crate::{a, b::…}`, `crate::a::x` in
-code, and, from a file of a directory module, `super::b` (a sibling). The crate root (lib.rs)
+code, `super::a` from a module whose parent is the crate root, and, from a file of a directory
+module, `super::b` (a sibling). The crate root (lib.rs)
 and a directory's mod.rs declare their children and may re-export them: they are not edges.
 Comments are left out. Test and bench targets are not modules of the library.
 """
@@ -64,9 +65,19 @@ def _text(p: Path) -> str:
     return COMMENT.sub("", p.read_text())
 
 
+def _crate_names(src: Path, f: Path) -> set[str]:
+    """The crate's top-level names a file reaches: `crate::x`, and `super::x` where its parent
+    is the crate root (a file module at the top, or a top-level directory's mod.rs)."""
+    t = _text(f)
+    names = _names(t, "crate")
+    if f.parent == src or (f.name == "mod.rs" and f.parent.parent == src):
+        names |= _names(t, "super")
+    return names
+
+
 def crate_graph(src: Path) -> dict[str, set[str]]:
     mods = _module_files(src)
-    return {m: {n for f in files for n in _names(_text(f), "crate")} & set(mods) - {m} for m, files in mods.items()}
+    return {m: {n for f in files for n in _crate_names(src, f)} & set(mods) - {m} for m, files in mods.items()}
 
 
 def sibling_graphs(src: Path) -> dict[str, dict[str, set[str]]]:

@@ -3,10 +3,6 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::error::DeviceError;
-use crate::frames;
-use crate::validate;
-
 /// One leg: its parallelogram (links i1, i2, i3), its planar RRR leg (links i4, i5) and its
 /// actuator. SI units; see `docs/MODEL.md` §3-4 for the meaning of each field.
 #[derive(Clone, Debug, PartialEq)]
@@ -267,52 +263,7 @@ pub struct Device {
     pub encoder_quantum: f64,
 }
 
-/// The paper's prototype device file, compiled in so that it is there after any install.
-pub const PROTOTYPE_TOML: &str = include_str!("../../../devices/prototype.toml");
-
 impl Device {
-    /// Validate parameters and derive the constants (MODEL.md §3: reach and leg band checks).
-    pub fn new(params: DeviceParams) -> Result<Device, DeviceError> {
-        validate::check(&params)?;
-        let c_wr = frames::c_wr(&params.base);
-        let gravity_r = c_wr.transpose() * Vector3::new(0.0, 0.0, -params.base.gravity);
-        let legs = std::array::from_fn(|i| {
-            let l = &params.legs[i];
-            let theta_max = (l.workspace / (2.0 * l.l1)).asin();
-            LegConstants {
-                theta_max,
-                half_side: l.l1 * theta_max.sin(),
-                normal_mass: params.platform_mass + l.m4 + l.m5,
-                shaft_inertia: l.rotor + l.i1 + l.m1 * l.lm1 * l.lm1 + l.m2 * l.l1 * l.l1 + l.i3 + l.m3 * l.lm3 * l.lm3,
-                parallelogram_moment: l.m1 * l.lm1 + l.m2 * l.l1 + l.m3 * l.lm3,
-                inv_2l4l5: 1.0 / (2.0 * l.l4 * l.l5),
-                inv_l4: 1.0 / l.l4,
-                inv_l5: 1.0 / l.l5,
-            }
-        });
-        let encoder_quantum =
-            std::f64::consts::TAU / params.encoders.as_ref().map_or((1u32 << 20) as f64, |e| e.counts_per_turn as f64);
-        let dev = Device { params, legs, c_wr, gravity_r, encoder_quantum };
-        validate::check_leg_band(&dev)?;
-        Ok(dev)
-    }
-
-    /// The paper's prototype (`devices/prototype.toml`).
-    pub fn prototype() -> Device {
-        crate::device_file::from_toml_str(PROTOTYPE_TOML, "devices/prototype.toml")
-            .expect("the shipped prototype device file is valid")
-    }
-
-    /// Load and validate a device file; errors name the file, the field and the leg.
-    pub fn from_toml_file(path: &std::path::Path) -> Result<Device, DeviceError> {
-        crate::device_file::from_toml_file(path)
-    }
-
-    /// Parse a device file's text; `origin` names it in error messages.
-    pub fn from_toml_str(text: &str, origin: &str) -> Result<Device, DeviceError> {
-        crate::device_file::from_toml_str(text, origin)
-    }
-
     pub fn leg(&self, i: usize) -> &LegParams {
         &self.params.legs[i]
     }

@@ -18,6 +18,26 @@ use crate::error::DeviceError;
 use crate::units::Unit;
 
 /// The device-file format this crate reads.
+/// The paper's prototype device file, compiled in so that it is there after any install.
+pub const PROTOTYPE_TOML: &str = include_str!("../../../devices/prototype.toml");
+
+impl Device {
+    /// The paper's prototype (`devices/prototype.toml`).
+    pub fn prototype() -> Device {
+        from_toml_str(PROTOTYPE_TOML, "devices/prototype.toml").expect("the shipped prototype device file is valid")
+    }
+
+    /// Load and validate a device file; errors name the file, the field and the leg.
+    pub fn from_toml_file(path: &std::path::Path) -> Result<Device, DeviceError> {
+        from_toml_file(path)
+    }
+
+    /// Parse a device file's text; `origin` names it in error messages.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Device, DeviceError> {
+        from_toml_str(text, origin)
+    }
+}
+
 pub const FORMAT_VERSION: u32 = 1;
 
 /// What the value of a field must be (`validate::check`).

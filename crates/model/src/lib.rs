@@ -17,6 +17,7 @@ pub mod leg;
 pub mod poses;
 pub mod real;
 pub mod sensors;
+mod setup;
 pub mod statics;
 pub mod thermal;
 pub mod units;
@@ -26,8 +27,9 @@ pub mod wrist;
 pub use configuration::Configuration;
 pub use device::{
     Axis, BaseParams, Device, DeviceParams, EncoderParams, FrictionParams, HallParams, HandleParams, InputParams, LegConstants,
-    LegParams, MotorParams, ThermalParams, VelocityParams, WristParams, PROTOTYPE_TOML, VELOCITY_METHODS,
+    LegParams, MotorParams, ThermalParams, VelocityParams, WristParams, VELOCITY_METHODS,
 };
+pub use device_file::PROTOTYPE_TOML;
 pub use error::{shown, DeviceError, ModelError, SettingError};
 pub use thermal::{ThermalModel, Windings};
 pub use validate::{leg_reach, LegReach};

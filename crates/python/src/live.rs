@@ -11,25 +11,18 @@ use pyo3::types::PyDict;
 use rcube_runtime::control::Mode;
 use rcube_runtime::live::{self, CommandError, LiveSession, LiveState};
 use rcube_runtime::render::{FieldParams, PassivityPolicy};
-use rcube_runtime::session::SessionConfig;
 use rcube_runtime::FaultKind;
 use rcube_service::{msgs, Service, ServiceOptions};
 use serde_json::{json, Value};
 
 use crate::device::PyDevice;
-use crate::session::{json_value, output_dict, py_err};
+use crate::session::{json_value, output_dict, py_err, session_config};
 
 /// A refused command as a ValueError whose `.cause` names why (non_finite, absurd, ...).
 fn cmd_err(py: Python<'_>, e: CommandError) -> PyErr {
     let err = PyValueError::new_err(e.message.clone());
     let _ = err.value(py).setattr("cause", e.cause.name());
     err
-}
-
-pub(crate) fn config(py: Python<'_>, device: &PyDevice, config: &str) -> PyResult<SessionConfig> {
-    let changes: Value =
-        serde_json::from_str(config).map_err(|e| PyValueError::new_err(format!("session configuration: {e}")))?;
-    SessionConfig::from_json(&device.dev, &changes).map_err(|e| py_err(py, e))
 }
 
 /// The latest state as JSON: what `state()` gives in Python.
@@ -93,7 +86,7 @@ impl PyLive {
 impl PyLive {
     #[new]
     fn new(py: Python<'_>, device: &PyDevice, config_json: &str) -> PyResult<PyLive> {
-        let cfg = config(py, device, config_json)?;
+        let cfg = session_config(py, device, config_json)?;
         let dev = Arc::new(device.dev.clone());
         let live = py.detach(|| live::start(dev, cfg)).map_err(|e| py_err(py, e))?;
         Ok(PyLive { live: Some(Arc::new(live)) })
@@ -227,7 +220,7 @@ fn options(o: &str) -> PyResult<ServiceOptions> {
 impl PyService {
     #[new]
     fn new(py: Python<'_>, device: &PyDevice, config_json: &str, options_json: &str) -> PyResult<PyService> {
-        let cfg = config(py, device, config_json)?;
+        let cfg = session_config(py, device, config_json)?;
         let o = options(options_json)?;
         let start_disabled =
             serde_json::from_str::<Value>(options_json).ok().and_then(|v| v["start_disabled"].as_bool()).unwrap_or(false);

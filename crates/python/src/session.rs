@@ -116,7 +116,8 @@ pub fn run_startup<'py>(
     config: &str,
     which: &str,
 ) -> PyResult<(String, Option<Bound<'py, PyAny>>)> {
-    use rcube_runtime::startup::{HomingConfig, SelftestConfig, Which};
+    use rcube_runtime::session::startup::Which;
+    use rcube_runtime::startup::{HomingConfig, SelftestConfig};
     let changes: serde_json::Value =
         serde_json::from_str(config).map_err(|e| PyValueError::new_err(format!("session configuration: {e}")))?;
     let cfg = SessionConfig::from_json(&device.dev, &changes).map_err(|e| py_err(py, e))?;
@@ -137,7 +138,7 @@ pub fn run_startup<'py>(
     let running = stop.clone();
     let handle = std::thread::Builder::new()
         .name("rcube-startup".into())
-        .spawn(move || rcube_runtime::startup::run_on_backend(dev, &cfg, which, &running))
+        .spawn(move || rcube_runtime::session::startup::run_on_backend(dev, &cfg, which, &running))
         .map_err(|e| PyValueError::new_err(format!("cannot start the start-up thread: {e}")))?;
     let interrupt = watch_signals(py, &handle, &stop);
     let out =
@@ -233,4 +234,11 @@ pub fn calibrate_wrist<'py>(py: Python<'py>, readings: Vec<[f64; 3]>, angles: Ve
     d.set_item("offset", c.offset.to_vec())?;
     d.set_item("rms_residual", c.rms_residual.to_vec())?;
     Ok(d)
+}
+
+/// A session configuration from the JSON of the settings changed (`SessionConfig::from_json`).
+pub(crate) fn session_config(py: Python<'_>, device: &PyDevice, config: &str) -> PyResult<SessionConfig> {
+    let changes: serde_json::Value =
+        serde_json::from_str(config).map_err(|e| PyValueError::new_err(format!("session configuration: {e}")))?;
+    SessionConfig::from_json(&device.dev, &changes).map_err(|e| py_err(py, e))
 }

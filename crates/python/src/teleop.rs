@@ -10,8 +10,7 @@ use rcube_runtime::External;
 use serde_json::{json, Value};
 
 use crate::device::PyDevice;
-use crate::live::config as session_config;
-use crate::session::{json_value, py_err};
+use crate::session::{json_value, py_err, session_config};
 
 /// A link's settings from JSON (the names of `TeleopConfig`'s fields, `stabiliser` by name);
 /// what is left out keeps its default. Checked.

@@ -71,6 +71,6 @@ pub fn passivity_bound(py: Python<'_>, device: &PyDevice, config: &str, rate_hz:
     let changes: serde_json::Value =
         serde_json::from_str(config).map_err(|e| PyValueError::new_err(format!("session configuration: {e}")))?;
     let cfg = SessionConfig::from_json(&device.dev, &changes).map_err(|e| py_err(py, e))?;
-    let g = passivity::damping_factor(&cfg.servo.estimator(), rate_hz);
+    let g = cfg.servo.estimator().damping_factor(rate_hz);
     Ok(passivity::handle_damping(&device.dev).map(|b| passivity::k_max_with(b, damping, rate_hz, g)))
 }

@@ -12,7 +12,7 @@
 //!
 //! `cargo bench -p rcube-runtime --bench loop_floor -- [--seconds S]` (default 60).
 
-use rcube_runtime::clock::monotonic_ns;
+use rcube_runtime::hal::clock::monotonic_ns;
 use rcube_runtime::{rt, Histogram, RealTime, Schedule};
 
 const PERIOD_NS: u64 = 100_000;

@@ -6,7 +6,7 @@
 use std::sync::Arc;
 
 use rcube_model::{dynamics, kinematics, Device, Vector3};
-use rcube_runtime::clock::Clock;
+use rcube_runtime::hal::clock::Clock;
 use rcube_runtime::session::{self, Backend, SessionConfig};
 use rcube_runtime::{HapticDevice, Twin, TwinConfig};
 

@@ -12,12 +12,12 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use crate::error::RuntimeError;
-use crate::render::{shipped, FieldParams, PassivityPolicy};
 use crate::rt::RealTime;
 use crate::safety::SafetyConfig;
 use crate::servo::ServoConfig;
-use crate::twin::TwinConfig;
 use crate::velocity::VelocityConfig;
+use rcube_render::{shipped, FieldParams, PassivityPolicy};
+use rcube_twin::TwinConfig;
 
 /// The scene name that is `free` with an external force set from outside the loop.
 pub const EXTERNAL: &str = "external";
@@ -48,7 +48,7 @@ pub struct ScheduleEntry {
     pub stiffness: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub damping: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none", with = "nonfinite::vec3")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "crate::nonfinite::vec3")]
     pub force: Option<[f64; 3]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gravity_compensation: Option<bool>,
@@ -78,7 +78,7 @@ pub struct SessionConfig {
     pub stiffness: Option<f64>,
     pub damping: Option<f64>,
     /// An external force (W, N) added to what the scene renders, under the same limits.
-    #[serde(with = "nonfinite::vec3")]
+    #[serde(with = "crate::nonfinite::vec3")]
     pub force: Option<[f64; 3]>,
     /// Add τ_g(θ), the gravity compensation (eq. 18).
     pub gravity_compensation: bool,
@@ -108,13 +108,7 @@ pub struct SessionConfig {
     pub homing: Option<crate::startup::HomingConfig>,
 }
 
-/// The metadata key of a recording's configuration (this schema, as JSON) and of its format.
-pub const CONFIG_KEY: &str = "session_config";
-pub const FORMAT_KEY: &str = "format_version";
-/// The recording format this runtime writes: 1 stores the session schema under
-/// `session_config`; 0 (no `format_version`) was written before it, with the Python API's
-/// settings under `config`.
-pub const FORMAT_VERSION: u32 = 4;
+pub use crate::record::{CONFIG_KEY, FORMAT_KEY, FORMAT_VERSION};
 
 impl SessionConfig {
     /// The defaults for a device: the twin, free space, 10 s in real time at 10 kHz, the
@@ -175,12 +169,12 @@ impl SessionConfig {
     pub fn names() -> Value {
         serde_json::json!({
             "builtin_scenes": shipped::BUILTIN.iter().map(|(n, _)| *n).collect::<Vec<_>>(),
-            "shipped_scenes": crate::render::Scene::shipped_names(),
+            "shipped_scenes": rcube_render::Scene::shipped_names(),
             "external_scene": EXTERNAL,
             "scene_params": shipped::BUILTIN.iter().map(|(n, p)| (n.to_string(), Value::from(p.to_vec())))
                 .chain([(EXTERNAL.to_string(), Value::from(vec!["force"]))]).collect::<serde_json::Map<_, _>>(),
-            "hands": crate::twin::HandScript::NAMES,
-            "faults": crate::twin::FaultPlan::KINDS.iter().map(|(n, p)| (n.to_string(), Value::from(p.to_vec())))
+            "hands": rcube_twin::HandScript::NAMES,
+            "faults": rcube_twin::FaultPlan::KINDS.iter().map(|(n, p)| (n.to_string(), Value::from(p.to_vec())))
                 .collect::<serde_json::Map<_, _>>(),
             "safety": SafetyConfig::HELP.iter().map(|(n, h)| (n.to_string(), Value::from(*h))).collect::<serde_json::Map<_, _>>(),
             "overrun": crate::rt::Overrun::ALL.map(|o| o.name()),
@@ -219,65 +213,5 @@ fn merge(base: &mut Value, changes: &Value) {
             }
         }
         (b, c) => *b = c.clone(),
-    }
-}
-
-/// Floats that may be non-finite on purpose (an infinite limit, a NaN force that tests the
-/// loop's guard): JSON has no NaN or infinity, so they are written as the strings "NaN",
-/// "inf" and "-inf", and read back from those or from numbers.
-pub mod nonfinite {
-    use serde::{Deserialize, Deserializer, Serialize, Serializer};
-
-    #[derive(Serialize, Deserialize)]
-    #[serde(untagged)]
-    enum Repr {
-        Number(f64),
-        Word(String),
-    }
-
-    fn write(x: f64) -> Repr {
-        if x.is_finite() {
-            Repr::Number(x)
-        } else if x.is_nan() {
-            Repr::Word("NaN".into())
-        } else {
-            Repr::Word(if x > 0.0 { "inf" } else { "-inf" }.into())
-        }
-    }
-
-    fn read<E: serde::de::Error>(r: Repr) -> Result<f64, E> {
-        match r {
-            Repr::Number(x) => Ok(x),
-            Repr::Word(w) => match w.as_str() {
-                "NaN" | "nan" => Ok(f64::NAN),
-                "inf" | "Infinity" => Ok(f64::INFINITY),
-                "-inf" | "-Infinity" => Ok(f64::NEG_INFINITY),
-                other => Err(E::custom(format!("{other:?} is not a number"))),
-            },
-        }
-    }
-
-    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
-        write(*x).serialize(s)
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-        read(Repr::deserialize(d)?)
-    }
-
-    /// The same for an optional three-vector.
-    pub mod vec3 {
-        use super::*;
-
-        pub fn serialize<S: Serializer>(x: &Option<[f64; 3]>, s: S) -> Result<S::Ok, S::Error> {
-            x.map(|v| v.map(write)).serialize(s)
-        }
-
-        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 3]>, D::Error> {
-            match Option::<[Repr; 3]>::deserialize(d)? {
-                None => Ok(None),
-                Some([a, b, c]) => Ok(Some([read(a)?, read(b)?, read(c)?])),
-            }
-        }
     }
 }

@@ -4,9 +4,9 @@
 
 use thiserror::Error;
 
-use crate::device::DeviceFault;
-use crate::render::SceneError;
-use crate::twin::hand::HandScriptError;
+use rcube_hal::DeviceFault;
+use rcube_render::SceneError;
+use rcube_twin::hand::HandScriptError;
 
 #[derive(Debug, Error)]
 pub enum RuntimeError {
@@ -36,7 +36,7 @@ pub enum RuntimeError {
     Thread(String),
     /// Homing or the self-test stopped; the device was left at zero torque and disabled.
     #[error("{0}")]
-    Startup(#[from] crate::startup::StartupFault),
+    Startup(#[from] StartupFault),
 }
 
 pub use rcube_model::shown;
@@ -56,5 +56,29 @@ impl RuntimeError {
 
     pub fn file(path: &std::path::Path, e: impl std::fmt::Display) -> RuntimeError {
         RuntimeError::File { path: path.display().to_string(), message: e.to_string() }
+    }
+}
+
+/// Why a start-up procedure stopped: what, on which motor or sensor (1..3), in a sentence.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StartupFault {
+    /// A short name: `against_command`, `encoder_backwards`, `no_stop`, `span`, `halls`,
+    /// `speed`, `reading`, `device`, `potentiometer`, `drift`, `no_index`, `no_motion`.
+    pub kind: &'static str,
+    pub motor: Option<usize>,
+    pub message: String,
+}
+
+impl std::fmt::Display for StartupFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for StartupFault {}
+
+impl StartupFault {
+    pub(crate) fn new(kind: &'static str, motor: Option<usize>, message: impl Into<String>) -> StartupFault {
+        StartupFault { kind, motor: motor.map(|m| m + 1), message: message.into() }
     }
 }

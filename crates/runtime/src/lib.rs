@@ -1,20 +1,18 @@
 //! rcube-runtime: the haptic runtime of the R-CUBE device.
 //!
-//! [`device`] is the interface the loop drives (the [`twin`] and [`playback`] implement it,
-//! real hardware will); [`servo`] is the loop, its tick in stages and its two runners (real
+//! [`hal`] (rcube-hal) is the interface the loop drives (the [`twin`], rcube-twin, and
+//! [`playback`] implement it, real hardware will); [`servo`] is the loop, its tick in stages and its two runners (real
 //! time, stepped); [`safety`] sits between the command and the motors; [`render`] renders
-//! scenes; [`record`] writes MCAP files; [`config`] is the session schema and [`session`]
+//! scenes (rcube-render); [`record`] writes MCAP files; [`config`] is the session schema and [`session`]
 //! runs one for the CLI and the Python API. Errors are [`RuntimeError`].
 
-pub mod clock;
 pub mod config;
 pub mod control;
-pub mod device;
 pub mod error;
 pub mod live;
+pub mod nonfinite;
 pub mod playback;
 pub mod record;
-pub mod render;
 pub mod rt;
 pub mod safety;
 pub mod servo;
@@ -22,15 +20,17 @@ pub mod session;
 pub mod startup;
 pub mod telemetry;
 pub mod teleop;
-pub mod twin;
 pub mod velocity;
 pub mod zwidth;
 
-pub use clock::Clock;
+pub use rcube_hal as hal;
+pub use rcube_render as render;
+pub use rcube_twin as twin;
+
 pub use config::{Backend, ScheduleEntry, SessionConfig};
 pub use control::{ControlParams, External};
-pub use device::{DeviceFault, DeviceOutput, HapticDevice, JointReading, OutputValue};
 pub use error::RuntimeError;
+pub use rcube_hal::{Clock, DeviceFault, DeviceOutput, HapticDevice, JointReading, OutputValue, Simulated};
 pub use rt::{Overrun, RealTime, Schedule};
 pub use safety::{Fault, FaultKind, Safety, SafetyConfig};
 pub use servo::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, Accounts, RunStats, Servo, ServoConfig};

@@ -9,10 +9,10 @@ use std::path::Path;
 
 use serde_json::Value;
 
-use crate::device::{DeviceFault, DeviceOutput, HapticDevice, JointReading, OutputValue};
 use crate::error::RuntimeError;
 use crate::record::{FAULTS_TOPIC, SUMMARY_TOPIC, TICKS_TOPIC};
 use crate::telemetry::TickRecord;
+use rcube_hal::{DeviceFault, DeviceOutput, HapticDevice, JointReading, OutputValue, Simulated};
 
 /// What a recording holds: its metadata record (`rcube.session`) and its ticks.
 pub struct RecordingFile {
@@ -206,11 +206,12 @@ impl HapticDevice for Playback {
         Ok(())
     }
 
-    fn output(&mut self) -> DeviceOutput {
-        DeviceOutput::from([
-            ("recorded", OutputValue::Rows(self.recorded_torque.clone())),
-            ("written", OutputValue::Rows(self.written.clone())),
-        ])
+    fn simulation(&mut self) -> Option<&mut dyn Simulated> {
+        Some(self)
+    }
+
+    fn simulation_ref(&self) -> Option<&dyn Simulated> {
+        Some(self)
     }
 
     fn name(&self) -> &'static str {
@@ -219,6 +220,17 @@ impl HapticDevice for Playback {
 
     fn drives_motors(&self) -> bool {
         false
+    }
+}
+
+/// A recording replayed: its time is the recording's, and its output the recorded and the
+/// replayed torques.
+impl Simulated for Playback {
+    fn output(&mut self) -> DeviceOutput {
+        DeviceOutput::from([
+            ("recorded", OutputValue::Rows(self.recorded_torque.clone())),
+            ("written", OutputValue::Rows(self.written.clone())),
+        ])
     }
 }
 
@@ -260,7 +272,7 @@ pub fn integrity(file: &RecordingFile) -> Vec<String> {
     }
     let config_rate = file
         .metadata
-        .get(crate::config::CONFIG_KEY)
+        .get(crate::record::CONFIG_KEY)
         .and_then(|c| serde_json::from_str::<Value>(c).ok())
         .and_then(|v| v["servo"]["rate_hz"].as_f64());
     let plain_rate = file.metadata.get("rate_hz").and_then(|r| r.parse::<f64>().ok());

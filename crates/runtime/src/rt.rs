@@ -260,7 +260,7 @@ pub fn sleep_until(deadline_ns: u64, spin_ns: u64) {
             break;
         }
     }
-    while crate::clock::monotonic_ns() < deadline_ns {
+    while rcube_hal::clock::monotonic_ns() < deadline_ns {
         std::hint::spin_loop();
     }
 }

@@ -28,9 +28,9 @@ use rcube_model::{kinematics, Device, Vector3};
 
 use crate::config::{Backend, SessionConfig};
 use crate::error::RuntimeError;
-use crate::render::{Object, Scene};
 use crate::session::stepper::Stepper;
-use crate::twin::{HandScript, Motion, TwinConfig};
+use rcube_render::{Object, Scene};
+use rcube_twin::{HandScript, Motion, TwinConfig};
 
 /// The wall: a horizontal plane this far below the workspace centre (m), facing up.
 pub const WALL_BELOW: f64 = 0.003;

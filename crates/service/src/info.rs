@@ -47,7 +47,7 @@ pub fn info(live: &LiveSession, a: &InfoArgs) -> Value {
         "backend": a.backend,
         // The device file the service runs on, for a client to build the same model (views).
         "device_toml": rcube_model::device_file::to_toml_string(&dev.params),
-        "view_hz": a.publish_hz / crate::service::view_every(a.publish_hz) as f64,
+        "view_hz": a.publish_hz / crate::publish::view_every(a.publish_hz) as f64,
         "servo_rate_hz": l.rate_hz,
         "publish_hz": a.publish_hz,
         "telemetry": a.telemetry,

@@ -11,7 +11,7 @@ use crate::msgs::*;
 /// CLOCK_REALTIME − CLOCK_MONOTONIC (s), sampled once.
 pub fn realtime_offset() -> f64 {
     let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64());
-    now - rcube_runtime::clock::monotonic_ns() as f64 * 1e-9
+    now - rcube_runtime::hal::clock::monotonic_ns() as f64 * 1e-9
 }
 
 fn header(stamp: Time, frame: &str) -> Header {
@@ -81,4 +81,12 @@ pub fn buttons(dev: &Device, st: &LiveState, t: Time) -> Joy {
         b.push(st.rec.presence as i32);
     }
     Joy { header: header(t, ""), axes: Vec::new(), buttons: b }
+}
+
+/// The most `view` messages a second: a 3D view redraws at 60 Hz at best.
+pub const VIEW_HZ: f64 = 60.0;
+
+/// Every k-th state published goes to the views too: VIEW_HZ at most.
+pub fn view_every(publish_hz: f64) -> u64 {
+    (publish_hz / VIEW_HZ).ceil().max(1.0) as u64
 }

@@ -32,7 +32,7 @@ use crate::info::{self, InfoArgs};
 use crate::keys::{self, key};
 use crate::lease::{Lease, LEASE_TIMEOUT};
 use crate::msgs::{self, Joy, PoseStamped, StringMsg, Time, WrenchStamped};
-use crate::publish;
+use crate::publish::{self, view_every};
 use crate::stats::{Drop as Dropped, Stats};
 
 /// The endpoint a service listens on unless told otherwise: loopback only.
@@ -751,14 +751,6 @@ fn publish_loop(sh: &Shared, session: &Session, halt: &AtomicBool, mut telemetry
             }
         }
     }
-}
-
-/// The most `view` messages a second: a 3D view redraws at 60 Hz at best.
-pub const VIEW_HZ: f64 = 60.0;
-
-/// Every k-th state published goes to the views too: VIEW_HZ at most.
-pub fn view_every(publish_hz: f64) -> u64 {
-    (publish_hz / VIEW_HZ).ceil().max(1.0) as u64
 }
 
 /// What a view draws from beyond the state keys: the whole tick record, the scene's identity

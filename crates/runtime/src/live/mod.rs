@@ -5,28 +5,28 @@
 //! does blocks or allocates in a tick. Every command is checked here first (finite, within
 //! what the device can do), and then goes through the servo's safety like the scene's force.
 
-pub mod link;
 mod poses;
-pub mod state;
 
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use rcube_model::{Device, Vector3};
 
-use crate::clock::Clock;
 use crate::config::{Backend, SessionConfig};
 use crate::control::{ControlParams, External, Hold, Mode};
-use crate::device::HapticDevice;
 use crate::error::RuntimeError;
 use crate::playback::Playback;
-use crate::render::{passivity, FieldParams, PassivityPolicy, Scene, SceneState};
+use crate::servo::ports::{Install, LiveEnds, MAX_SCENES};
 use crate::session::plan::{self, Table};
 use crate::session::{launch, Running, SessionOutput, Stop};
-use crate::twin::Twin;
-use link::{Install, LiveEnds, MAX_SCENES};
+use rcube_hal::clock::Clock;
+use rcube_hal::HapticDevice;
+use rcube_render::{passivity, FieldParams, PassivityPolicy, Scene, SceneState};
+use rcube_twin::Twin;
 
-pub use state::{LiveState, OperatingState, LATE_WINDOW};
+pub use crate::servo::latest::{LiveState, OperatingState, LATE_WINDOW};
+/// The servo's ports a live session drives: scene installs, pose updates, the latest state.
+pub use crate::servo::ports as link;
 
 /// A force command beyond this many times the force limit is not a request the device could
 /// meet: it is refused, not clamped (it is a bug or an attack on the sender's side).
@@ -201,7 +201,7 @@ pub fn start_with(dev: Arc<Device>, cfg: SessionConfig, opts: LiveOptions) -> Re
         Backend::Playback(path) => Box::new(Playback::from_mcap(path)?.0),
     };
     let backend = device.name();
-    let simulated_hand = device.simulated_hand();
+    let simulated_hand = device.simulation_ref().is_some_and(|s| s.simulated_hand());
     let table = Table::of(&plan);
     let capacity = plan.scenes.iter().map(|s| s.objects().len()).max().unwrap_or(0);
     let initial = plan.initial;
@@ -393,8 +393,13 @@ impl LiveSession {
     }
 
     fn check_scene(&self, scene: &Scene, policy: PassivityPolicy) -> Result<Vec<String>, CommandError> {
-        crate::render::cost::check_budget(scene, self.limits.rate_hz).map_err(|e| refuse(Cause::BadScene, e))?;
-        let r = passivity::check_device(scene, &self.dev, self.limits.rate_hz, &self.limits.velocity);
+        rcube_render::cost::check_budget(scene, self.limits.rate_hz).map_err(|e| refuse(Cause::BadScene, e))?;
+        let r = passivity::check_device(
+            scene,
+            &self.dev,
+            self.limits.rate_hz,
+            self.limits.velocity.damping_factor(self.limits.rate_hz),
+        );
         r.enforce(policy).map_err(|e| refuse(Cause::BadScene, format!("scene {} is not passive (refused): {e}", scene.name())))
     }
 

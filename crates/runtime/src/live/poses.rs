@@ -4,11 +4,11 @@
 
 use std::time::{Duration, Instant};
 
-use super::link::PoseCommand;
 use super::{refuse, Cause, CommandError, LiveSession};
-use crate::render::motion::{Path, Quat};
-use crate::render::vec3::{sub, V3};
-use crate::render::PoseUpdate;
+use crate::servo::ports::PoseCommand;
+use rcube_render::motion::{Path, Quat};
+use rcube_render::vec3::{sub, V3};
+use rcube_render::PoseUpdate;
 
 /// The most updates a second one object takes: faster is a flood, not an application's rate.
 pub const MAX_UPDATE_HZ: f64 = 1000.0;

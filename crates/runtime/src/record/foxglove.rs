@@ -21,8 +21,8 @@ use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use rcube_model::poses;
 use rcube_model::Device;
 
-use crate::render::{Scene, Shape};
 use crate::telemetry::TickRecord;
+use rcube_render::{Scene, Shape};
 
 pub const TF_TOPIC: &str = "/tf";
 pub const SCENE_TOPIC: &str = "/scene";

@@ -6,6 +6,17 @@
 //! MCAP's summary section and statistics record, so any MCAP reader (the `mcap` Python package,
 //! Foxglove) reads it.
 
+/// The `rcube.session` metadata keys of a recording's configuration (the session schema,
+/// `config::SessionConfig`, as JSON) and of its format.
+pub const CONFIG_KEY: &str = "session_config";
+pub const FORMAT_KEY: &str = "format_version";
+/// The recording format this runtime writes, 4: the feed-forward's θ̈ low-passed
+/// (`servo.acceleration_cutoff_hz`). Older files replay as they ran: 3, the velocity estimator
+/// in `servo.velocity`, without the θ̈ filter; 2, the velocity cutoff alone; 1, the session schema
+/// under `session_config`, with the force ramped in over `ramp_in` (`start_force = inf`); 0, no
+/// `format_version`, the Python API's settings under `config`.
+pub const FORMAT_VERSION: u32 = 4;
+
 pub mod foxglove;
 
 use std::collections::BTreeMap;

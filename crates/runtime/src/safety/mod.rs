@@ -10,9 +10,9 @@ pub mod overrun;
 
 use std::fmt;
 
-use crate::device::{DeviceFault, JointReading};
 pub use encoder::{acceleration_bound, EncoderMonitor};
 pub use overrun::{Overrun, OverrunMonitor};
+use rcube_hal::{DeviceFault, JointReading};
 use rcube_model::thermal::{ThermalModel, Windings};
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -21,10 +21,10 @@ pub struct SafetyConfig {
     /// Per-motor torque limits (N·m).
     pub max_torque: [f64; 3],
     /// Largest force the device applies to the hand (N).
-    #[serde(with = "crate::config::nonfinite")]
+    #[serde(with = "crate::nonfinite")]
     pub max_force: f64,
     /// Handle speed above which the velocity fault latches (m/s).
-    #[serde(with = "crate::config::nonfinite")]
+    #[serde(with = "crate::nonfinite")]
     pub max_velocity: f64,
     /// After a velocity fault: damping at the handle (N·s/m); 0 for zero force.
     pub velocity_fault_damping: f64,
@@ -38,7 +38,7 @@ pub struct SafetyConfig {
     /// The external force's ramp-in at start (s); the scene's force waits until it asks for at
     /// most `start_force` (N), then is on in full.
     pub ramp_in: f64,
-    #[serde(with = "crate::config::nonfinite")]
+    #[serde(with = "crate::nonfinite")]
     pub start_force: f64,
     /// Consecutive stale readings (same timestamp) tolerated before a fault.
     pub max_stale_readings: u32,

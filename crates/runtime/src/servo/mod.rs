@@ -14,9 +14,12 @@
 //! whether force reaches the hand this tick (enabled, and the presence switch closed where the
 //! device has one). The tick then writes its latest state for the clients.
 
+pub mod latest;
+pub mod ports;
 mod ripple;
 mod runners;
 mod stages;
+mod stop;
 
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -25,16 +28,17 @@ use rcube_model::{Device, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::control::ControlParams;
-use crate::device::{zero_and_disable, HapticDevice, JointReading};
-use crate::live::link::{LiveLink, MAX_SCENES};
-use crate::render::{Scene, SceneState};
 use crate::safety::Safety;
 use crate::telemetry::TickRecord;
 use crate::velocity::{Estimator, VelocityConfig};
+use ports::{LiveLink, MAX_SCENES};
+use rcube_hal::{zero_and_disable, HapticDevice, JointReading};
+use rcube_render::{Scene, SceneState};
 
 pub use ripple::Ripple;
 pub use runners::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, RunStats};
 pub use stages::TickData;
+pub use stop::Stop;
 
 /// The loop's own settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -2,11 +2,11 @@
 //! the schedule of `rt::Schedule`) and stepped (a simulated clock, deterministic).
 
 use super::Servo;
-use crate::clock::{monotonic_ns, Clock};
-use crate::device::{zero_and_disable, HapticDevice};
 use crate::error::RuntimeError;
 use crate::rt::{self, RealTime, RtPolicy, Schedule, MAX_SPIN_SHARE};
 use crate::telemetry::Histogram;
+use rcube_hal::clock::{monotonic_ns, Clock};
+use rcube_hal::{zero_and_disable, HapticDevice};
 
 /// Timing of a run.
 #[derive(Clone, Debug)]
@@ -43,7 +43,9 @@ pub fn run_realtime<D: HapticDevice>(
     let start = clock.start_ns();
     let mut lateness = Histogram::new();
     let mut compute = Histogram::new();
-    servo.device.begin();
+    if let Some(s) = servo.device.simulation() {
+        s.begin();
+    }
     let t_begin = monotonic_ns();
     let mut schedule = Schedule::new(start, t_begin, period_ns, ticks);
     while let Some(due) = schedule.next() {
@@ -116,7 +118,9 @@ fn stepped<D: HapticDevice>(
 ) -> RunStats {
     let mut compute = Histogram::new();
     clock.set_ns(0);
-    servo.device.begin();
+    if let Some(s) = servo.device.simulation() {
+        s.begin();
+    }
     let t_begin = monotonic_ns();
     let mut ran = ticks;
     for k in 0..ticks {

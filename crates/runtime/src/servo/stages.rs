@@ -3,15 +3,15 @@
 
 use rcube_model::{dynamics, wrist, Configuration, Device, Vector3};
 
+use super::latest::{LiveState, OperatingState, LATE_WINDOW};
+use super::ports::{Install, Retired};
 use super::LoopState;
-use crate::clock::monotonic_ns;
 use crate::control::{ControlParams, Mode};
-use crate::device::{HapticDevice, JointReading};
-use crate::live::link::{Install, Retired};
-use crate::live::{LiveState, OperatingState};
-use crate::render::{self, DesiredMotion, Scene};
 use crate::safety::FaultKind;
 use crate::telemetry::TickRecord;
+use rcube_hal::clock::monotonic_ns;
+use rcube_hal::{HapticDevice, JointReading};
+use rcube_render::{self as render, DesiredMotion, Scene};
 
 /// A tick's working data: what each stage computes for the ones after it.
 pub struct TickData {
@@ -137,7 +137,9 @@ pub fn sense<D: HapticDevice>(device: &mut D, s: &mut LoopState, d: &mut TickDat
     if s.stop.as_ref().is_some_and(|f| f.load(std::sync::atomic::Ordering::Acquire)) {
         s.safety.begin_stop(t);
     }
-    device.press(d.params.press);
+    if let Some(s) = device.simulation() {
+        s.press(d.params.press);
+    }
     d.reading = match device.read() {
         Ok(r) => r,
         Err(e) => {
@@ -446,7 +448,7 @@ pub fn show(s: &mut LoopState, rec: &TickRecord) {
     let moving = s.hold_moving;
     let (n, worst) = s.late_window;
     let worst = if rec.lateness > worst { rec.lateness } else { worst };
-    s.late_window = if n + 1 >= crate::live::LATE_WINDOW {
+    s.late_window = if n + 1 >= LATE_WINDOW {
         s.late_peak = worst;
         (0, 0.0)
     } else {

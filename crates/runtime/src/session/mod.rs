@@ -4,6 +4,7 @@
 //! table and parameters; `summary` says what the run did.
 
 pub mod plan;
+pub mod startup;
 pub mod stepper;
 pub mod summary;
 
@@ -15,17 +16,17 @@ use std::sync::Arc;
 use rcube_model::Device;
 use serde_json::Value;
 
-use crate::clock::Clock;
-use crate::config::{CONFIG_KEY, FORMAT_KEY, FORMAT_VERSION};
 use crate::control::ControlParams;
-use crate::device::{DeviceOutput, HapticDevice, OutputValue};
 use crate::error::RuntimeError;
 use crate::playback::{Playback, RecordingFile};
 use crate::record::{self, McapFile};
+use crate::record::{CONFIG_KEY, FORMAT_KEY, FORMAT_VERSION};
 use crate::safety::{Fault, Safety};
 use crate::servo::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, RunStats, Servo};
 use crate::telemetry::TickRecord;
-use crate::twin::Twin;
+use rcube_hal::clock::Clock;
+use rcube_hal::{DeviceOutput, HapticDevice, OutputValue};
+use rcube_twin::Twin;
 
 pub use crate::config::{Backend, ScheduleEntry, SessionConfig};
 pub use plan::{load_scene, plan, scene_names, Plan};
@@ -75,26 +76,7 @@ fn ring_capacity(ticks: u64) -> usize {
     (ticks as usize + 1).clamp(1024, 1 << 14)
 }
 
-/// An operator's stop for a running session (Ctrl-C, SIGTERM, SIGHUP, a button): `request`
-/// it from any thread; the loop ramps the force on the hand to zero in 5 ms, holds gravity
-/// compensation for `safety.stop_hold`, ramps it out over `safety.stop_ramp`, disables the
-/// device and finishes the recording; the summary says `interrupted`.
-#[derive(Clone, Debug, Default)]
-pub struct Stop(Arc<AtomicBool>);
-
-impl Stop {
-    pub fn new() -> Stop {
-        Stop::default()
-    }
-
-    pub fn request(&self) {
-        self.0.store(true, Ordering::Release);
-    }
-
-    pub fn requested(&self) -> bool {
-        self.0.load(Ordering::Acquire)
-    }
-}
+pub use crate::servo::Stop;
 
 /// Run a session on the backend its configuration names, to its end.
 pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, RuntimeError> {
@@ -254,7 +236,7 @@ pub(crate) fn launch<D: HapticDevice + 'static>(
     mut device: D,
     times: Option<Vec<(f64, f64)>>,
     stop: &Stop,
-    live: Option<(crate::live::link::LiveLink, &mut Option<triple_buffer::Input<ControlParams>>)>,
+    live: Option<(crate::servo::ports::LiveLink, &mut Option<triple_buffer::Input<ControlParams>>)>,
 ) -> Result<Running<D>, RuntimeError> {
     let (passivity, mut warnings) = summary::check_passivity(&dev, cfg, &plan)?;
     if plan.initial.feedforward || plan.schedule.iter().any(|(_, p)| p.feedforward) {
@@ -307,7 +289,7 @@ pub(crate) fn launch<D: HapticDevice + 'static>(
         Some(p) => {
             // The scenes as the schedule switches them, for Foxglove's channels (a live session's
             // switches are its clients' and are not known here: its first scene is drawn).
-            let mut scenes: Vec<(f64, Arc<crate::render::Scene>)> = Vec::new();
+            let mut scenes: Vec<(f64, Arc<rcube_render::Scene>)> = Vec::new();
             let starts = std::iter::once((0.0, &plan.initial)).chain(plan.schedule.iter().map(|(t, p)| (*t, p)));
             for (t, params) in starts {
                 if let Some(s) = plan.scenes.get(params.scene as usize) {
@@ -338,7 +320,7 @@ pub(crate) fn launch<D: HapticDevice + 'static>(
     // and disables the device.
     let mut servo = Servo::new(dev.clone(), device, output, Some(producer), Safety::new(cfg.safety, &dev), cfg.servo)
         .with_scenes(plan.scenes.clone())
-        .with_stop(stop.0.clone());
+        .with_stop(stop.flag());
     let mut schedule = plan.schedule.clone();
     if let Some((link, params)) = live {
         servo = servo.with_live(link);
@@ -396,10 +378,10 @@ impl<D: HapticDevice + 'static> Running<D> {
             }
             Runner::Done(stats, servo) => (stats, *servo),
         };
-        let output = servo.device.output();
+        let output = servo.device.simulation().map(|s| s.output()).unwrap_or_default();
         let backend = servo.device.name();
         // Zero torque and disabled now, before waiting for the recorder (the servo's Drop would too).
-        crate::device::zero_and_disable(&mut servo.device);
+        rcube_hal::zero_and_disable(&mut servo.device);
         done.store(true, Ordering::Release);
         let recorded = recorder.join().map_err(|_| RuntimeError::Thread("the recording thread panicked".into()))?;
         let faults: Vec<Fault> = servo.safety().faults().copied().collect();

@@ -10,8 +10,8 @@ use rcube_model::Device;
 use crate::config::{Backend, SessionConfig, EXTERNAL};
 use crate::control::{ControlParams, External};
 use crate::error::RuntimeError;
-use crate::render::{shipped, FieldParams, Scene};
 use crate::safety::SafetyConfig;
+use rcube_render::{shipped, FieldParams, Scene};
 
 /// The scenes of a session and the loop's parameters over time.
 pub struct Plan {
@@ -247,7 +247,7 @@ pub fn plan(dev: &Device, cfg: &SessionConfig) -> Result<Plan, RuntimeError> {
     }
     // Every scene the session may render within the tick's budget at the rate.
     for s in &table.plan_scenes {
-        crate::render::cost::check_budget(s, cfg.servo.rate_hz).map_err(|e| RuntimeError::setting("scene", e))?;
+        rcube_render::cost::check_budget(s, cfg.servo.rate_hz).map_err(|e| RuntimeError::setting("scene", e))?;
     }
     let keys = table.index.iter().map(|(k, i)| (k.clone(), *i)).collect();
     Ok(Plan { scenes: table.plan_scenes, checked: table.checked, initial, schedule, keys })

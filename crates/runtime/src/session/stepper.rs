@@ -7,16 +7,16 @@ use std::sync::Arc;
 
 use rcube_model::Device;
 
-use crate::clock::Clock;
 use crate::config::{Backend, SessionConfig};
 use crate::control::{ControlParams, External};
-use crate::device::HapticDevice;
 use crate::error::RuntimeError;
 use crate::safety::Safety;
 use crate::servo::Servo;
 use crate::session::plan;
 use crate::telemetry::TickRecord;
-use crate::twin::Twin;
+use rcube_hal::clock::Clock;
+use rcube_hal::HapticDevice;
+use rcube_twin::Twin;
 
 pub struct Stepper {
     servo: Servo<Twin>,
@@ -34,11 +34,11 @@ impl Stepper {
     }
 
     /// The same on `scene`, built in code, instead of the configuration's (which is not loaded).
-    pub fn with_scene(dev: Arc<Device>, cfg: &SessionConfig, scene: crate::render::Scene) -> Result<Stepper, RuntimeError> {
+    pub fn with_scene(dev: Arc<Device>, cfg: &SessionConfig, scene: rcube_render::Scene) -> Result<Stepper, RuntimeError> {
         Stepper::build(dev, cfg, Some(scene))
     }
 
-    fn build(dev: Arc<Device>, cfg: &SessionConfig, scene: Option<crate::render::Scene>) -> Result<Stepper, RuntimeError> {
+    fn build(dev: Arc<Device>, cfg: &SessionConfig, scene: Option<rcube_render::Scene>) -> Result<Stepper, RuntimeError> {
         if cfg.realtime.is_some() {
             return Err(RuntimeError::setting("realtime", "a stepped session runs on a simulated clock: give no realtime"));
         }
@@ -67,7 +67,9 @@ impl Stepper {
         let (input, output) = triple_buffer::triple_buffer(&plan.initial);
         let mut servo = Servo::new(dev.clone(), twin, output, None, Safety::new(cfg.safety, &dev), cfg.servo)
             .with_scenes(plan.scenes.clone());
-        servo.device.begin();
+        if let Some(s) = servo.device.simulation() {
+            s.begin();
+        }
         Ok(Stepper { servo, input, params: plan.initial, clock, tick: 0, last: TickRecord::default() })
     }
 

@@ -8,10 +8,10 @@ use serde_json::{json, Value};
 use super::plan::Plan;
 use crate::config::{Backend, SessionConfig};
 use crate::error::RuntimeError;
-use crate::render::passivity;
 use crate::safety::Fault;
 use crate::servo::{Accounts, RunStats};
 use crate::velocity::VelocityConfig;
+use rcube_render::passivity;
 
 /// Every key of the summary, with its meaning.
 pub const SUMMARY_KEYS: [(&str, &str); 48] = [
@@ -91,7 +91,7 @@ pub fn check_passivity(dev: &Device, cfg: &SessionConfig, plan: &Plan) -> Result
     let mut b = 0.0;
     let mut g = 1.0;
     for scene in checked {
-        let r = passivity::check_device(scene, dev, cfg.servo.rate_hz, &cfg.servo.estimator());
+        let r = passivity::check_device(scene, dev, cfg.servo.rate_hz, cfg.servo.estimator().damping_factor(cfg.servo.rate_hz));
         b = r.b;
         g = r.damping_factor;
         passive &= r.passive();
@@ -146,7 +146,7 @@ pub fn passivity_at(dev: &Device, plan: &Plan, rate_hz: f64, velocity: &Velocity
     let mut passive = true;
     let mut margin = f64::INFINITY;
     for scene in checked {
-        let r = passivity::check_device(scene, dev, rate_hz, velocity);
+        let r = passivity::check_device(scene, dev, rate_hz, velocity.damping_factor(rate_hz));
         passive &= r.passive();
         margin = r.elements.iter().map(|e| e.margin()).fold(margin, f64::min);
     }

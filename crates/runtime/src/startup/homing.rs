@@ -13,8 +13,8 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use super::{At, Procedure, StartupFault};
-use crate::device::HapticDevice;
 use crate::error::shown;
+use rcube_hal::HapticDevice;
 use rcube_model::sensors::{hall_offset, hall_state};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -9,105 +9,25 @@
 pub mod homing;
 pub mod selftest;
 
-use std::fmt;
-
-use crate::clock::{monotonic_ns, Clock};
-use crate::device::{zero_and_disable, HapticDevice, JointReading};
 use crate::velocity::{Estimator, VelocityConfig};
+use rcube_hal::clock::{monotonic_ns, Clock};
+use rcube_hal::{zero_and_disable, HapticDevice, JointReading};
 
+pub use crate::error::StartupFault;
 pub use homing::{home, HomingConfig, HomingReport};
 pub use selftest::{selftest, Check, SelftestConfig, SelftestReport};
-
-/// Which start-up procedure `run_on_backend` runs.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Which {
-    Home(HomingConfig),
-    Selftest(SelftestConfig),
-}
-
-/// Run homing or the self-test on the backend a session configuration names (real time or
-/// stepped, as it says), for `rcube home` and `rcube selftest`. The result as JSON; on the
-/// twin, with what the twin knows and the host does not (its encoders' true offset, so the
-/// homing's error in counts).
-pub fn run_on_backend(
-    dev: std::sync::Arc<rcube_model::Device>,
-    cfg: &crate::SessionConfig,
-    which: Which,
-    stop: &crate::session::Stop,
-) -> Result<serde_json::Value, crate::RuntimeError> {
-    use serde_json::{json, Value};
-    let crate::Backend::Twin(tc) = &cfg.backend else {
-        return Err(crate::RuntimeError::setting(
-            "backend",
-            "homing and the self-test run on a device that drives motors: a playback does not",
-        ));
-    };
-    crate::session::plan(&dev, cfg)?;
-    match &which {
-        Which::Home(h) => h.check().map_err(|m| crate::RuntimeError::setting("homing", m))?,
-        Which::Selftest(s) => s.check().map_err(|m| crate::RuntimeError::setting("selftest", m))?,
-    }
-    let clock = if cfg.realtime.is_some() { Clock::monotonic() } else { Clock::simulated() };
-    let mut twin = crate::Twin::new(dev.clone(), (**tc).clone(), clock.clone());
-    let at = At { clock: clock.clone(), stop: stop.clone() };
-    let truth = twin.encoder_offset();
-    let known = twin.homed();
-    let mut out = match which {
-        Which::Home(h) => {
-            if known {
-                json!({"homed": true, "homing": Value::Null, "note": "the encoders' zero is known: nothing to home"})
-            } else {
-                let r = home(&mut twin, &dev, &at, &h)?;
-                let error: Vec<i64> = (0..3).map(|i| r.zero[i] - truth[i]).collect();
-                json!({"homed": twin.homed(), "homing": r.to_json(), "zero_error_counts": error})
-            }
-        }
-        Which::Selftest(s) => {
-            let r = selftest(&mut twin, &dev, &at, &s);
-            json!({"homed": twin.homed(), "selftest": r.to_json()})
-        }
-    };
-    out["backend"] = Value::from(twin.name());
-    out["true_zero_counts"] = json!(truth);
-    out["disabled"] = Value::from(twin.write(&[0.0; 3]).is_err());
-    Ok(out)
-}
-
-/// Why a start-up procedure stopped: what, on which motor or sensor (1..3), in a sentence.
-#[derive(Clone, Debug, PartialEq)]
-pub struct StartupFault {
-    /// A short name: `against_command`, `encoder_backwards`, `no_stop`, `span`, `halls`,
-    /// `speed`, `reading`, `device`, `potentiometer`, `drift`, `no_index`, `no_motion`.
-    pub kind: &'static str,
-    pub motor: Option<usize>,
-    pub message: String,
-}
-
-impl fmt::Display for StartupFault {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.message)
-    }
-}
-
-impl std::error::Error for StartupFault {}
-
-impl StartupFault {
-    fn new(kind: &'static str, motor: Option<usize>, message: impl Into<String>) -> StartupFault {
-        StartupFault { kind, motor: motor.map(|m| m + 1), message: message.into() }
-    }
-}
 
 /// Where a procedure runs: the clock (real time or simulated), and the operator's stop
 /// (Ctrl-C), which ends it at zero torque.
 #[derive(Clone, Debug)]
 pub struct At {
     pub clock: Clock,
-    pub stop: crate::session::Stop,
+    pub stop: crate::servo::Stop,
 }
 
 impl At {
     pub fn new(clock: &Clock) -> At {
-        At { clock: clock.clone(), stop: crate::session::Stop::new() }
+        At { clock: clock.clone(), stop: crate::servo::Stop::new() }
     }
 }
 
@@ -116,7 +36,7 @@ impl At {
 pub struct Procedure<'a, D: HapticDevice> {
     device: &'a mut D,
     clock: Clock,
-    stop: crate::session::Stop,
+    stop: crate::servo::Stop,
     period: f64,
     realtime: bool,
     tick: u64,
@@ -165,8 +85,10 @@ impl<'a, D: HapticDevice> Procedure<'a, D> {
         let clock = &at.clock;
         let realtime = !clock.is_simulated();
         let t0 = clock.now();
-        device.hands_off(true);
-        device.begin();
+        if let Some(s) = device.simulation() {
+            s.hands_off(true);
+            s.begin();
+        }
         if powered {
             device.enable().map_err(|e| StartupFault::new("device", None, format!("the device refused to enable: {e}")))?;
         }
@@ -322,6 +244,8 @@ pub fn to_centre<D: HapticDevice>(
 impl<D: HapticDevice> Drop for Procedure<'_, D> {
     fn drop(&mut self) {
         zero_and_disable(self.device);
-        self.device.hands_off(false);
+        if let Some(s) = self.device.simulation() {
+            s.hands_off(false);
+        }
     }
 }

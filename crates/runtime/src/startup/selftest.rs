@@ -19,7 +19,7 @@ use serde_json::{json, Value};
 
 use super::homing::{home, HomingConfig};
 use super::{At, Procedure, StartupFault};
-use crate::device::HapticDevice;
+use rcube_hal::HapticDevice;
 use rcube_model::sensors::hall_offset;
 
 /// The potentiometers' electrical travel (°): a reading runs over it between the rails,
@@ -145,7 +145,7 @@ pub fn selftest<D: HapticDevice>(device: &mut D, dev: &Device, at: &At, cfg: &Se
     if let Err(f) = out {
         checks.push(fail(f));
     }
-    crate::device::zero_and_disable(device);
+    rcube_hal::zero_and_disable(device);
     SelftestReport { checks, homing, duration: at.clock.now() - t0 }
 }
 

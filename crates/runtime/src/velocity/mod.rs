@@ -131,7 +131,7 @@ impl VelocityConfig {
     /// Each parameter finite and above zero, and within what the method can do at `rate_hz`:
     /// the error names the key, its value and why.
     pub fn check(&self, rate_hz: f64) -> Result<(), String> {
-        let show = crate::error::shown;
+        let show = rcube_model::shown;
         for (key, v) in self.parameters() {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("servo.velocity.{key} = {} must be finite and above zero", show(v)));
@@ -224,6 +224,33 @@ impl Estimator {
             Estimator::Foaw(e) => e.velocity(),
             Estimator::Tracker(e) => e.velocity(),
             Estimator::Levant(e) => e.velocity(),
+        }
+    }
+}
+
+/// The frequencies the factor g is taken over: a fine grid of (0, π/T].
+const GRID_POINTS: usize = 4000;
+
+impl VelocityConfig {
+    /// g, the estimator's factor on a virtual damping in the passivity condition
+    /// b > K T / 2 + |B| g (render::passivity), at `rate_hz`: 1 without a linear response.
+    pub fn damping_factor(&self, rate_hz: f64) -> f64 {
+        let t = 1.0 / rate_hz;
+        let mut g = f64::NEG_INFINITY;
+        for i in 1..=GRID_POINTS {
+            // Denser toward ω = 0, where the estimators' responses turn.
+            let theta = std::f64::consts::PI * (i as f64 / GRID_POINTS as f64).powi(2);
+            let Some(d) = self.response(t, theta / t) else { return 1.0 };
+            let one_minus = nalgebra::Complex::new(1.0 - theta.cos(), theta.sin());
+            let value = 0.5 * t * (one_minus * d).re / (1.0 - theta.cos());
+            if value.is_finite() {
+                g = g.max(value);
+            }
+        }
+        if g.is_finite() {
+            g
+        } else {
+            1.0
         }
     }
 }

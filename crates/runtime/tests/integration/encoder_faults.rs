@@ -9,7 +9,7 @@ use crate::common;
 
 use common::{prototype, stepped};
 use rcube_model::{kinematics, Device, Vector3};
-use rcube_runtime::clock::Clock;
+use rcube_runtime::hal::clock::Clock;
 use rcube_runtime::safety::acceleration_bound;
 use rcube_runtime::{
     EncoderGlitch, FaultKind, FaultPlan, HandScript, HapticDevice, Safety, SafetyConfig, StuckEncoder, Twin, TwinConfig,

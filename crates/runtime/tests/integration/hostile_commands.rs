@@ -9,7 +9,7 @@ use crate::common;
 
 use common::{builtin, prototype};
 use rcube_model::{dynamics, Configuration, Vector3};
-use rcube_runtime::clock::Clock;
+use rcube_runtime::hal::clock::Clock;
 use rcube_runtime::render::Scene;
 use rcube_runtime::{
     ControlParams, External, HandScript, HapticDevice, Safety, SafetyConfig, Servo, ServoConfig, Twin, TwinConfig,

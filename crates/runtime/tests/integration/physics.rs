@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use common::{prototype, stepped};
 use rcube_model::{kinematics, Device, Vector3};
-use rcube_runtime::clock::Clock;
+use rcube_runtime::hal::clock::Clock;
 use rcube_runtime::{HapticDevice, Twin, TwinConfig};
 
 fn wrist_w(dev: &Device, th: [f64; 3]) -> Vector3<f64> {

@@ -824,7 +824,7 @@ fn passivity_check_numbers_for_the_prototype() {
         &wall,
         &dev,
         10_000.0,
-        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+        rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
     );
     assert!(rep.passive());
     assert_eq!(rep.elements.len(), 1);
@@ -836,7 +836,7 @@ fn passivity_check_numbers_for_the_prototype() {
         &wall,
         &dev,
         1000.0,
-        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+        rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(1000.0),
     );
     assert!(!rep.passive());
     let w = rep.enforce(PassivityPolicy::Warn).unwrap();
@@ -850,7 +850,7 @@ fn passivity_check_numbers_for_the_prototype() {
         &stiff,
         &dev,
         10_000.0,
-        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+        rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
     );
     let warn = rep.enforce(PassivityPolicy::Warn).unwrap();
     assert!(warn[0].contains("exceeds it by 1266.3 N/m"), "{}", warn[0]);
@@ -862,7 +862,7 @@ fn passivity_check_numbers_for_the_prototype() {
         &visc,
         &dev,
         10_000.0,
-        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+        rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
     );
     assert!(!rep.passive());
     assert!(rep.describe(&rep.elements[0]).contains("at any stiffness"));
@@ -875,7 +875,7 @@ fn passivity_check_numbers_for_the_prototype() {
         &both,
         &dev,
         10_000.0,
-        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+        rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
     );
     let e = rep.elements.iter().find(|e| e.element.starts_with("object 0")).unwrap();
     assert_eq!((e.stiffness, e.damping), (3500.0, 0.1));
@@ -886,7 +886,7 @@ fn passivity_check_numbers_for_the_prototype() {
             &Scene::shipped(name).unwrap(),
             &dev,
             10_000.0,
-            &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+            rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
         );
         assert!(rep.passive(), "{name}: {:?}", rep.enforce(PassivityPolicy::Warn));
     }
@@ -898,7 +898,7 @@ fn passivity_check_numbers_for_the_prototype() {
         &wall,
         &bare,
         10_000.0,
-        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+        rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
     );
     assert!(!rep.passive() && rep.header().contains("no [friction] section"));
 }

@@ -332,7 +332,7 @@ fn a_sensor_clock_that_leaps_forward_is_a_fault() {
 /// A servo on the prototype's twin (a hand holding the handle in the spring scene) run at the
 /// release points `times` (session s, lateness): stalls injected stepped, not waited for.
 fn run_at(times: &[(f64, f64)], rate: f64) -> (Vec<rcube_runtime::Fault>, Vec<rcube_runtime::TickRecord>) {
-    use rcube_runtime::clock::Clock;
+    use rcube_runtime::hal::clock::Clock;
     use rcube_runtime::{ControlParams, HapticDevice, Servo, ServoConfig, Twin};
     let dev = prototype();
     let clock = Clock::simulated();

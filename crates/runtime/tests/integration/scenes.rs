@@ -202,7 +202,7 @@ fn objects_touched_at_once_count_their_stiffness_together() {
         &one,
         &dev,
         10_000.0,
-        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }
+        rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0)
     )
     .passive());
     let many = Scene::new("many", "", (0..1000).map(|_| plane()).collect(), vec![]).unwrap();
@@ -210,7 +210,7 @@ fn objects_touched_at_once_count_their_stiffness_together() {
         &many,
         &dev,
         10_000.0,
-        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 },
+        rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
     );
     assert!(!r.passive());
     let e = r.elements.iter().find(|e| e.element.starts_with("1000 objects touched at once")).expect("counted");
@@ -234,7 +234,7 @@ fn objects_touched_at_once_count_their_stiffness_together() {
         &crossing,
         &dev,
         10_000.0,
-        &rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }
+        rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0)
     )
     .passive());
     // No shipped scene has objects that overlap (their passivity is that of each object).

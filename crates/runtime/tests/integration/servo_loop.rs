@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use common::{builtin, prototype, stepped};
 use rcube_model::Device;
-use rcube_runtime::clock::Clock;
+use rcube_runtime::hal::clock::Clock;
 use rcube_runtime::session::{self, Backend, SessionConfig};
 use rcube_runtime::{ControlParams, HandScript, Safety, SafetyConfig, Servo, ServoConfig, Twin, TwinConfig};
 
@@ -317,8 +317,8 @@ impl rcube_runtime::HapticDevice for Stalling {
     fn name(&self) -> &'static str {
         "stalling twin"
     }
-    fn begin(&mut self) {
-        self.twin.begin()
+    fn simulation(&mut self) -> Option<&mut dyn rcube_runtime::Simulated> {
+        self.twin.simulation()
     }
 }
 

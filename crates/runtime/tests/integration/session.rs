@@ -10,8 +10,8 @@ use std::sync::{Arc, Mutex};
 
 use common::{builtin, prototype, reading};
 use rcube_model::Vector3;
-use rcube_runtime::clock::Clock;
 use rcube_runtime::config::{CONFIG_KEY, FORMAT_KEY};
+use rcube_runtime::hal::clock::Clock;
 use rcube_runtime::record::McapFile;
 use rcube_runtime::session::{self, Backend, SessionConfig};
 use rcube_runtime::{

@@ -9,7 +9,7 @@ use crate::common;
 
 use common::{prototype, stepped};
 use rcube_model::{device_file, Device};
-use rcube_runtime::device::{DeviceFault, HapticDevice};
+use rcube_runtime::hal::{DeviceFault, HapticDevice};
 use rcube_runtime::startup::{home, selftest, At, HomingConfig, SelftestConfig};
 use rcube_runtime::twin::Wiring;
 use rcube_runtime::{Clock, Twin, TwinConfig};

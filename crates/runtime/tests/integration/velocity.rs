@@ -179,13 +179,13 @@ fn on_a_slow_ramp_the_foaw_and_the_tracker_are_nearer_the_speed_than_the_filtere
 #[test]
 fn the_passivity_factor_is_one_for_the_backward_difference_and_below_for_a_low_pass() {
     let foaw = VelocityConfig::Foaw { window_ms: 2.0, noise_counts: 1.0 };
-    let g = passivity::damping_factor(&foaw, RATE);
+    let g = foaw.damping_factor(RATE);
     assert!((g - 1.0).abs() < 1e-6, "{g}");
-    assert_eq!(passivity::damping_factor(&VelocityConfig::Levant { lipschitz_rad_s2: 2000.0 }, RATE), 1.0);
-    let lp = passivity::damping_factor(&VelocityConfig::Filtered { cutoff_hz: 300.0 }, RATE);
+    assert_eq!((VelocityConfig::Levant { lipschitz_rad_s2: 2000.0 }).damping_factor(RATE), 1.0);
+    let lp = (VelocityConfig::Filtered { cutoff_hz: 300.0 }).damping_factor(RATE);
     assert!(lp > 0.0 && lp < 0.5, "{lp}");
     // The factor falls as the low-pass tightens.
-    let tighter = passivity::damping_factor(&VelocityConfig::Filtered { cutoff_hz: 100.0 }, RATE);
+    let tighter = (VelocityConfig::Filtered { cutoff_hz: 100.0 }).damping_factor(RATE);
     assert!(tighter < lp, "{tighter} vs {lp}");
     // With g = 1 the bound is Colgate's 2 (b − |B|)/T.
     assert_eq!(passivity::k_max_with(0.237, 0.05, RATE, 1.0), passivity::k_max(0.237, 0.05, RATE));

@@ -48,6 +48,6 @@ impl SplitMix64 {
 }
 
 /// A sensor reading sampled at `time` (device s), with no hall sensors.
-pub fn reading(time: f64, theta: &[f64; 3], pots: &[f64; 3]) -> rcube_runtime::device::JointReading {
-    rcube_runtime::device::JointReading { time, theta: *theta, pots: *pots, ..Default::default() }
+pub fn reading(time: f64, theta: &[f64; 3], pots: &[f64; 3]) -> rcube_runtime::hal::JointReading {
+    rcube_runtime::hal::JointReading { time, theta: *theta, pots: *pots, ..Default::default() }
 }

@@ -11,13 +11,13 @@ use super::SceneError;
 
 /// The shipped scenes: name, path in the repository, text.
 pub const SHIPPED: [(&str, &str, &str); 7] = [
-    ("wall", "scenes/wall.toml", include_str!("../../../../scenes/wall.toml")),
-    ("box", "scenes/box.toml", include_str!("../../../../scenes/box.toml")),
-    ("ice", "scenes/ice.toml", include_str!("../../../../scenes/ice.toml")),
-    ("stick-slip", "scenes/stick-slip.toml", include_str!("../../../../scenes/stick-slip.toml")),
-    ("texture", "scenes/texture.toml", include_str!("../../../../scenes/texture.toml")),
-    ("viscous", "scenes/viscous.toml", include_str!("../../../../scenes/viscous.toml")),
-    ("magnet", "scenes/magnet.toml", include_str!("../../../../scenes/magnet.toml")),
+    ("wall", "scenes/wall.toml", include_str!("../../../scenes/wall.toml")),
+    ("box", "scenes/box.toml", include_str!("../../../scenes/box.toml")),
+    ("ice", "scenes/ice.toml", include_str!("../../../scenes/ice.toml")),
+    ("stick-slip", "scenes/stick-slip.toml", include_str!("../../../scenes/stick-slip.toml")),
+    ("texture", "scenes/texture.toml", include_str!("../../../scenes/texture.toml")),
+    ("viscous", "scenes/viscous.toml", include_str!("../../../scenes/viscous.toml")),
+    ("magnet", "scenes/magnet.toml", include_str!("../../../scenes/magnet.toml")),
 ];
 
 /// The built-in scenes and the parameters each takes.

@@ -1,13 +1,13 @@
-//! The servo's end of a live session: the triple buffer it writes its latest state into, and
+//! The servo's ports, which a live session drives: the triple buffer it writes its latest state into, and
 //! the rings that bring it scenes loaded outside the loop and take the ones it no longer
 //! renders back out, so that a tick neither allocates nor frees; and the ring of fixed-size
 //! pose updates for the scene's driven objects.
 
 use std::sync::Arc;
 
-use super::state::LiveState;
-use crate::render::{PoseUpdate, Scene, SceneState};
+use super::latest::LiveState;
 use crate::telemetry::TickRecord;
+use rcube_render::{PoseUpdate, Scene, SceneState};
 
 /// The most scenes one live session's table holds (the loop reserves room for them at start).
 pub const MAX_SCENES: usize = 256;

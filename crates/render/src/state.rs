@@ -6,7 +6,7 @@
 use super::fields::Hold;
 use super::ice::IceState;
 use super::motion::{MotionState, Path, PoseUpdate};
-use super::scene::Scene;
+use super::scene::{Scene, MAX_RELEASING};
 use super::vec3::V3;
 
 /// One object's state.
@@ -46,10 +46,6 @@ impl ObjectState {
         &self.motion
     }
 }
-
-/// The most fixtures with a release force a scene may have: their holds are kept inline, so
-/// that a state sized for a scene's objects takes any scene's fixtures.
-pub const MAX_RELEASING: usize = 32;
 
 /// The working state for rendering one scene at a time.
 #[derive(Clone, Debug, Default)]

@@ -46,9 +46,10 @@ pub use geometry::{Cuboid, Mesh, Plane, Shape, Sphere};
 pub use ice::{DesiredMotion, Ice, IcePhase};
 pub use motion::{Path, Pose, PoseUpdate};
 pub use passivity::{PassivityPolicy, PassivityReport};
+pub use scene::MAX_RELEASING;
 pub use scene::{Friction, Object, Scene};
 pub use shipped::{scene_names, FieldParams};
-pub use state::{ObjectState, SceneState, MAX_RELEASING};
+pub use state::{ObjectState, SceneState};
 pub use texture::Texture;
 
 use vec3::V3;

@@ -2,196 +2,16 @@
 //! integrated by classical Runge-Kutta 4 at a fixed internal step up to the time of each
 //! reading, with the mechanical joint stops, joint friction, motor torque limits, encoder and
 //! potentiometer quantisation, a scripted hand and injected faults. It implements
-//! `HapticDevice` like real hardware would: `read` returns the sensors at the clock's time.
-
-pub mod hand;
-pub mod script;
+//! `HapticDevice` like real hardware would: `read` returns the sensors at the clock's time;
+//! what only a simulation can do (its hand, its hidden state) is its `Simulated` side.
 
 use std::sync::Arc;
 
-use rcube_model::{dynamics, kinematics, shown, wrist, Configuration, Device, Matrix3, SettingError, Vector3};
+use rcube_hal::{button_mask, Clock, DeviceFault, DeviceOutput, HapticDevice, JointReading, OutputValue, Simulated};
+use rcube_model::{dynamics, kinematics, wrist, Configuration, Device, Matrix3, Vector3};
+use serde::Serialize;
 
-use crate::clock::Clock;
-use serde::{Deserialize, Serialize};
-
-use crate::device::{DeviceFault, DeviceOutput, HapticDevice, JointReading, OutputValue};
-pub use hand::{ArmImpedance, Motion};
-pub use script::{HandScript, Press};
-
-/// Faults the twin can be told to produce, to test the loop's safety responses. Motors are
-/// numbered 1..3, as in fault messages.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct FaultPlan {
-    /// At `t`, the encoder of `motor` jumps by `counts` (and stays offset).
-    pub encoder_glitch: Option<EncoderGlitch>,
-    /// From `t`, the encoder of `motor` stops changing.
-    pub stuck_encoder: Option<StuckEncoder>,
-    /// From `t`, `count` consecutive exchanges are lost: reads return the previous sample
-    /// and torque commands do not arrive.
-    pub dropped_ticks: Option<DroppedTicks>,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EncoderGlitch {
-    pub t: f64,
-    pub motor: usize,
-    pub counts: i64,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StuckEncoder {
-    pub t: f64,
-    pub motor: usize,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DroppedTicks {
-    pub t: f64,
-    pub count: u32,
-}
-
-impl FaultPlan {
-    /// The injectable faults and their parameters (t in s, motor 1..3, counts, count).
-    pub const KINDS: [(&'static str, &'static [&'static str]); 3] =
-        [("encoder_glitch", &["t", "motor", "counts"]), ("stuck_encoder", &["t", "motor"]), ("dropped_ticks", &["t", "count"])];
-
-    /// Motors in 1..3 and times finite and ≥ 0, or an error naming the fault.
-    pub fn check(&self) -> Result<(), SettingError> {
-        let key = |name: &str, k: &str| format!("backend.twin.faults.{name}.{k}");
-        let motor = |name: &str, m: usize| {
-            (1..=3).contains(&m).then_some(()).ok_or_else(|| SettingError::new(key(name, "motor"), m, "must be 1, 2 or 3"))
-        };
-        let time = |name: &str, t: f64| {
-            (t.is_finite() && t >= 0.0)
-                .then_some(())
-                .ok_or_else(|| SettingError::new(key(name, "t"), shown(t), "must be finite and ≥ 0 s"))
-        };
-        if let Some(g) = &self.encoder_glitch {
-            time("encoder_glitch", g.t)?;
-            motor("encoder_glitch", g.motor)?;
-            // A count step past what an encoder register holds is not a glitch but an overflow.
-            if g.counts.unsigned_abs() > 1 << 31 {
-                return Err(SettingError::new(key("encoder_glitch", "counts"), g.counts, "at most ±2^31 counts"));
-            }
-        }
-        if let Some(g) = &self.stuck_encoder {
-            time("stuck_encoder", g.t)?;
-            motor("stuck_encoder", g.motor)?;
-        }
-        if let Some(g) = &self.dropped_ticks {
-            time("dropped_ticks", g.t)?;
-        }
-        Ok(())
-    }
-
-    /// When each planned fault starts (s), with its name.
-    pub fn starts(&self) -> impl Iterator<Item = (&'static str, f64)> {
-        [
-            self.encoder_glitch.map(|g| ("encoder_glitch", g.t)),
-            self.stuck_encoder.map(|g| ("stuck_encoder", g.t)),
-            self.dropped_ticks.map(|g| ("dropped_ticks", g.t)),
-        ]
-        .into_iter()
-        .flatten()
-    }
-}
-
-/// A twin wired wrong, for the self-test to find (motors and potentiometers 1..3).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Wiring {
-    /// This motor's phases swapped: it turns against its command.
-    pub reversed_motor: Option<usize>,
-    /// This motor's encoder with its A and B channels swapped: it counts backwards.
-    pub swapped_encoder: Option<usize>,
-    /// This wrist potentiometer disconnected: it reads the bottom of its range (0).
-    pub dead_pot: Option<usize>,
-}
-
-impl Wiring {
-    pub fn check(&self) -> Result<(), SettingError> {
-        for (name, v) in
-            [("reversed_motor", self.reversed_motor), ("swapped_encoder", self.swapped_encoder), ("dead_pot", self.dead_pot)]
-        {
-            if let Some(m) = v.filter(|m| !(1..=3).contains(m)) {
-                return Err(SettingError::new(format!("backend.twin.wiring.{name}"), m, "must be 1, 2 or 3"));
-            }
-        }
-        Ok(())
-    }
-
-    fn sign(which: Option<usize>, i: usize) -> f64 {
-        if which == Some(i + 1) {
-            -1.0
-        } else {
-            1.0
-        }
-    }
-}
-
-/// The twin's settings. Friction is on by default with the device file's values.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TwinConfig {
-    /// Largest internal integration step (s): 50 µs, two RK4 steps per 10 kHz tick.
-    pub max_step: f64,
-    /// The drives' watchdog (s): a command not renewed for this long stops the current, as real
-    /// drives do when their host stops talking (20 ms: longer than a period at 100 Hz).
-    pub watchdog: f64,
-    pub friction: bool,
-    pub gravity: bool,
-    /// Coulomb friction is τ_c tanh(θ̇/ω_c): smooth through zero speed (rad/s).
-    pub coulomb_smoothing: f64,
-    /// Joint stops at ±θ_iT/2: a one-sided spring-damper (N·m/rad, N·m·s/rad).
-    pub stop_stiffness: f64,
-    pub stop_damping: f64,
-    pub hand: HandScript,
-    pub arm: ArmImpedance,
-    /// Wrist joint angles over time: q_j = amplitude_j sin(2π f_j t) (rad, Hz).
-    pub wrist_amplitude: [f64; 3],
-    pub wrist_freq: [f64; 3],
-    /// Potentiometer reading quantum (reading units); None: the device file's wrist resolution.
-    pub pot_quantum: Option<f64>,
-    pub initial_theta: [f64; 3],
-    pub initial_dtheta: [f64; 3],
-    /// The windings' temperature at the start (°C); None: the device file's ambient.
-    pub winding_start_c: Option<f64>,
-    /// The encoders count from where the cranks were at power-up, as incremental encoders do:
-    /// an offset drawn from this seed (anywhere in the joint range) that homing must find.
-    /// None: the twin's encoders know their zero (homed from the start).
-    pub unknown_zero_seed: Option<u64>,
-    pub wiring: Wiring,
-    pub faults: FaultPlan,
-}
-
-impl Default for TwinConfig {
-    fn default() -> Self {
-        TwinConfig {
-            max_step: 50e-6,
-            watchdog: 0.02,
-            friction: true,
-            gravity: true,
-            coulomb_smoothing: 0.01,
-            stop_stiffness: 2000.0,
-            stop_damping: 2.0,
-            hand: HandScript::default(),
-            arm: ArmImpedance::default(),
-            wrist_amplitude: [0.3, 0.2, 0.5],
-            wrist_freq: [0.2, 0.3, 0.25],
-            pot_quantum: None,
-            initial_theta: [0.0; 3],
-            initial_dtheta: [0.0; 3],
-            winding_start_c: None,
-            unknown_zero_seed: None,
-            wiring: Wiring::default(),
-            faults: FaultPlan::default(),
-        }
-    }
-}
+use crate::config::{DroppedTicks, EncoderGlitch, StuckEncoder, TwinConfig, Wiring};
 
 /// What the twin knows that its sensors do not say (for tests and analyses).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -486,17 +306,8 @@ impl Twin {
 }
 
 impl HapticDevice for Twin {
-    fn press(&mut self, buttons: u32) {
-        self.pressed = buttons;
-    }
-    fn simulated_hand(&self) -> bool {
-        true
-    }
     fn homed(&self) -> bool {
         self.zero.is_some()
-    }
-    fn hands_off(&mut self, off: bool) {
-        self.hands_off = off;
     }
     fn set_zero(&mut self, counts: [i64; 3]) {
         self.zero = Some(counts);
@@ -545,7 +356,7 @@ impl HapticDevice for Twin {
         let (pressed, held) = self.cfg.hand.inputs(now);
         let pressed = pressed | self.pressed;
         let (buttons, presence) = match &self.inputs {
-            Some(i) => (pressed & crate::device::button_mask(i.buttons), i.presence_switch.then_some(held)),
+            Some(i) => (pressed & button_mask(i.buttons), i.presence_switch.then_some(held)),
             None => (0, None),
         };
         // The host's angle from its zero (none before homing: counts from power-up).
@@ -580,6 +391,35 @@ impl HapticDevice for Twin {
         Ok(())
     }
 
+    fn name(&self) -> &'static str {
+        "twin"
+    }
+
+    fn watchdog(&self) -> Option<f64> {
+        Some(self.cfg.watchdog)
+    }
+
+    fn simulation(&mut self) -> Option<&mut dyn Simulated> {
+        Some(self)
+    }
+
+    fn simulation_ref(&self) -> Option<&dyn Simulated> {
+        Some(self)
+    }
+}
+
+impl Simulated for Twin {
+    /// Start the simulation at the clock's present time: the time the session spent setting
+    /// up (spawning threads, locking memory) passes with the mechanism held as it was, rather
+    /// than integrated all at once in the loop's first tick (which made that tick, and the
+    /// ones that caught up after it, late in real time). No effect on a stepped run (clock 0).
+    /// After homing, the session's clock starts again at zero: the twin's time follows it back.
+    fn begin(&mut self) {
+        let now = self.clock.now();
+        self.t = now;
+        self.last_write = now;
+    }
+
     fn output(&mut self) -> DeviceOutput {
         let t = self.truth();
         DeviceOutput::from([
@@ -595,22 +435,15 @@ impl HapticDevice for Twin {
         ])
     }
 
-    fn name(&self) -> &'static str {
-        "twin"
+    fn simulated_hand(&self) -> bool {
+        true
     }
 
-    fn watchdog(&self) -> Option<f64> {
-        Some(self.cfg.watchdog)
+    fn press(&mut self, buttons: u32) {
+        self.pressed = buttons;
     }
 
-    /// Start the simulation at the clock's present time: the time the session spent setting
-    /// up (spawning threads, locking memory) passes with the mechanism held as it was, rather
-    /// than integrated all at once in the loop's first tick (which made that tick, and the
-    /// ones that caught up after it, late in real time). No effect on a stepped run (clock 0).
-    /// After homing, the session's clock starts again at zero: the twin's time follows it back.
-    fn begin(&mut self) {
-        let now = self.clock.now();
-        self.t = now;
-        self.last_write = now;
+    fn hands_off(&mut self, off: bool) {
+        self.hands_off = off;
     }
 }

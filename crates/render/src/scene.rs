@@ -11,11 +11,14 @@ use super::fields::ForceField;
 use super::geometry::{Cuboid, Mesh, MeshError, Plane, Shape, Sphere};
 use super::ice::{Ice, MAX_ACCELERATION, MAX_SLIDE, MIN_DURATION, MIN_TANGENTIAL, PEAK_ACCELERATION};
 use super::motion::{Motion, Path, MAX_ANGULAR, MAX_OFFSET, MAX_SPEED};
-use super::state::MAX_RELEASING;
 use super::texture::Texture;
 use super::vec3::{norm, perp, unit, V3};
 
 use rcube_model::units::MM;
+
+/// The most fixtures with a release force a scene may have: their holds are kept inline, so
+/// that a state sized for a scene's objects takes any scene's fixtures.
+pub const MAX_RELEASING: usize = 32;
 
 /// Coulomb friction of a surface, through the proxy: it sticks until the tangential force
 /// exceeds μ_s times the normal force, then slides with μ_d.

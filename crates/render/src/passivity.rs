@@ -26,7 +26,6 @@ use rcube_model::Device;
 
 use super::error::{field_item, object_item};
 use super::scene::Scene;
-use crate::velocity::VelocityConfig;
 
 /// K_max = 2 (b − |B|)/T (N/m), 0 when |B| ≥ b: the raw backward difference (g = 1).
 pub fn k_max(b: f64, virtual_damping: f64, rate_hz: f64) -> f64 {
@@ -36,30 +35,6 @@ pub fn k_max(b: f64, virtual_damping: f64, rate_hz: f64) -> f64 {
 /// K_max = 2 (b − |B| g)/T (N/m), 0 when |B| g ≥ b, for the estimator's factor g.
 pub fn k_max_with(b: f64, virtual_damping: f64, rate_hz: f64, g: f64) -> f64 {
     (2.0 * (b - virtual_damping.abs() * g) * rate_hz).max(0.0)
-}
-
-/// The frequencies the factor g is taken over: a fine grid of (0, π/T].
-const GRID_POINTS: usize = 4000;
-
-/// g for the estimator `v` at `rate_hz` (see the module's comment): 1 without a linear response.
-pub fn damping_factor(v: &VelocityConfig, rate_hz: f64) -> f64 {
-    let t = 1.0 / rate_hz;
-    let mut g = f64::NEG_INFINITY;
-    for i in 1..=GRID_POINTS {
-        // Denser toward ω = 0, where the estimators' responses turn.
-        let theta = std::f64::consts::PI * (i as f64 / GRID_POINTS as f64).powi(2);
-        let Some(d) = v.response(t, theta / t) else { return 1.0 };
-        let one_minus = nalgebra::Complex::new(1.0 - theta.cos(), theta.sin());
-        let value = 0.5 * t * (one_minus * d).re / (1.0 - theta.cos());
-        if value.is_finite() {
-            g = g.max(value);
-        }
-    }
-    if g.is_finite() {
-        g
-    } else {
-        1.0
-    }
 }
 
 /// b: the least physical damping at the handle over the workspace (N·s/m), from the device
@@ -244,11 +219,11 @@ pub fn check(scene: &Scene, b: f64, rate_hz: f64, g: f64) -> PassivityReport {
     PassivityReport { b, rate_hz, damping_factor: g, elements, note: None }
 }
 
-/// Check `scene` on `dev` at `rate_hz` with the velocity estimator `v`; a device file without
+/// Check `scene` on `dev` at `rate_hz` with a velocity estimator whose factor on the damping is
+/// `g` (the runtime's `VelocityConfig::damping_factor`; 1 for the backward difference); a device file without
 /// `[friction]` gives b = 0 (nothing with a stiffness or damping is then passive), said in the
 /// report's note.
-pub fn check_device(scene: &Scene, dev: &Device, rate_hz: f64, v: &VelocityConfig) -> PassivityReport {
-    let g = damping_factor(v, rate_hz);
+pub fn check_device(scene: &Scene, dev: &Device, rate_hz: f64, g: f64) -> PassivityReport {
     match handle_damping(dev) {
         Some(b) => {
             let mut r = check(scene, b, rate_hz, g);
