@@ -9,8 +9,10 @@ their defaults (the runtime's)."""
 from __future__ import annotations
 
 import json
+import os
 import time
 from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -163,19 +165,29 @@ def compare(device: Device | None = None, specs=None, duration: float = 10.0, co
     """Every candidate's figures: lag at each `LAG_MOTIONS`, `session_figures`, and the cost per
     sample (when `cost`). The first row is the filtered difference, the one to improve on."""
     dev = device or Device.prototype()
-    rows = []
-    for spec in specs or candidates():
-        spec = parse(spec)
+    specs = [parse(spec) for spec in specs or candidates()]
+
+    def one(spec):
         row = {"velocity": label(spec), "spec": spec}
         for amp, f in LAG_MOTIONS:
             r = lag(spec, amp, f, device=dev)
             row[f"phase_{f:g}hz_deg"] = r["phase_deg"]
             row[f"gain_{f:g}hz"] = r["gain"]
         row.update(session_figures(spec, dev, duration))
-        if cost:
-            row["cost_ns"] = cost_ns(spec)
-        rows.append(row)
+        return row
+
+    # The twin's sessions and the estimators run in the runtime with the GIL released: one
+    # candidate per core (the cost, a timing, is measured afterwards, one at a time).
+    with ThreadPoolExecutor(max_workers=max(1, min(len(specs), _cores()))) as pool:
+        rows = list(pool.map(one, specs))
+    if cost:
+        for row in rows:
+            row["cost_ns"] = cost_ns(row["spec"])
     return rows
+
+
+def _cores() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
 def recorded(path, specs=None, device: Device | None = None) -> list[dict]:
