@@ -2,18 +2,21 @@
 number checked here is recomputed from direct API calls on the same inputs."""
 
 import json
+import os
 import re
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import rcube
-from rcube.report import balancing, registry, worst_case
+from rcube.report import balancing, figures, registry, worst_case
 from rcube.report.common import refine_peaks
+from rcube.report.section import Figure
 from rcube.summary import sample_motion, workspace_grid
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -367,3 +370,69 @@ def test_a_failing_report_leaves_no_partial_report(tmp_path, dev, monkeypatch):
         writer.write_report(dev, out, progress=None)
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
     assert [p.name for p in tmp_path.iterdir()] == ["report"]
+
+
+# -- the figures drawn by several processes -------------------------------------------------------
+class Steps:
+    def __init__(self, steps):
+        self.steps = steps
+
+    def step(self, label, stage=None):
+        self.steps.append((label, stage))
+
+
+def line_figure(S, k):
+    fig, ax = figures.subplots(1, 2, figsize=(6, 3), constrained_layout=True)
+    for i, a in enumerate(ax):
+        a.plot(S["x"], S["x"] ** (k + i), label=f"x^{k + i}")
+        a.set_title(f"figure {k}, panel {i}")
+        a.legend()
+    return fig
+
+
+def failing_in_a_child(S, parent):
+    """Fails in a drawing process other than `parent`; slow in it, so that the others take some."""
+    if os.getpid() != parent:
+        raise ValueError("no data for this figure")
+    time.sleep(0.3)
+    return line_figure(S, 1)
+
+
+DRAWN = [Figure(f"f{k}", "", lambda S, k=k: line_figure(S, k)) for k in range(3)]
+
+
+@pytest.fixture()
+def S():
+    return {"x": np.linspace(0, 2, 50)}
+
+
+def test_figures_drawn_by_two_processes_are_the_files_one_draws(tmp_path, S):
+    one, two = tmp_path / "one", tmp_path / "two"
+    one.mkdir()
+    two.mkdir()
+    figures.pyplot()
+    serial = [f for fg in DRAWN for f in figures.save(fg.draw(S), one, fg.name)]
+    steps = []
+    forked = registry._draw_forked(S, DRAWN, two, Steps(steps), 2)
+    assert forked == serial == [f"f{k}.{ext}" for k in range(3) for ext in ("png", "svg")]
+    assert sorted(steps) == [(f"figure f{k}", "drawing figures") for k in range(3)]  # each figure once, in the parent
+    for k in range(3):
+        assert (one / f"f{k}.png").read_bytes() == (two / f"f{k}.png").read_bytes(), k
+
+
+def test_a_figure_failing_in_another_process_fails_the_report_naming_it(tmp_path, S):
+    parent = os.getpid()
+    todo = [Figure(f"broken{k}", "", lambda S: failing_in_a_child(S, parent)) for k in range(6)]
+    with pytest.raises(RuntimeError, match=r"report: figure broken\d failed") as e:
+        registry._draw_forked(S, todo, tmp_path, None, 2)
+    assert isinstance(e.value.__cause__, ValueError) and "no data for this figure" in str(e.value.__cause__)
+
+
+def test_the_number_of_drawing_processes(monkeypatch):
+    monkeypatch.setattr(registry.threading, "active_count", lambda: 1)  # (whatever other tests left running)
+    assert registry._drawing_processes(1, 18) == 1
+    assert registry._drawing_processes(4, 3) == 3
+    with pytest.raises(ValueError, match="processes 0 must be at least 1"):
+        registry._drawing_processes(0, 18)
+    monkeypatch.setattr(registry.threading, "active_count", lambda: 2)  # another thread: no fork
+    assert registry._drawing_processes(2, 18) == 1

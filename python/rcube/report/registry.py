@@ -4,7 +4,11 @@ A new section is a module with a `SECTION` and one line in `SECTIONS`."""
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import threading
 import time
+import traceback
 from pathlib import Path
 
 import numpy as np
@@ -202,18 +206,102 @@ def figure_list(inputs=()) -> list:
     return [fg for s in SECTIONS if _given(s, inputs) for fg in s.figures]
 
 
-def draw_all(S: dict, out_dir: Path, progress=None) -> list[str]:
-    """Draw and save (PNG and SVG) the figures of every section in S; returns the file names."""
-    figures.pyplot()  # the report's style, before the first figure
-    files = []
-    for s in SECTIONS:
-        if not _present(s, S):
-            continue
-        for fg in s.figures:
+def draw_all(S: dict, out_dir: Path, progress=None, processes: int | None = None) -> list[str]:
+    """Draw and save (PNG and SVG) the figures of every section in S; returns the file names, in
+    the figures' order. Drawing is matplotlib's Python, one core a figure: with `processes` > 1
+    (default: the cores this process may run on) forked processes draw too, each taking the
+    next figure not yet taken, so that the figures are the same files in less time."""
+    figures.pyplot()  # the report's style, before the first figure (and before a fork)
+    todo = [fg for s in SECTIONS if _present(s, S) for fg in s.figures]
+    n = _drawing_processes(processes, len(todo))
+    if n <= 1:
+        files = []
+        for fg in todo:
             files += figures.save(fg.draw(S), out_dir, fg.name)
             if progress is not None:
                 progress.step(f"figure {fg.name}", stage="drawing figures")
-    return files
+        return files
+    return _draw_forked(S, todo, out_dir, progress, n)
+
+
+def _drawing_processes(processes: int | None, figures_n: int) -> int:
+    """How many processes draw: `processes`, else the usable cores; 1 where fork is missing or
+    another thread runs here (a forked child has only the thread that forked)."""
+    if processes is None:
+        processes = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if processes < 1:
+        raise ValueError(f"report: processes {processes!r} must be at least 1")
+    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() > 1:
+        return 1
+    return max(1, min(processes, figures_n))
+
+
+def _claims(counter, n: int):
+    """The indices of the figures this process takes, one at a time, from the shared counter."""
+    while True:
+        with counter.get_lock():
+            i = counter.value
+            counter.value = i + 1
+        if i >= n:
+            return
+        yield i
+
+
+def _draw_worker(S, todo, out_dir, counter, results) -> None:
+    i = None
+    try:
+        for i in _claims(counter, len(todo)):
+            results.put((i, figures.save(todo[i].draw(S), out_dir, todo[i].name), None))
+    except BaseException as e:  # sent to the parent, which raises it
+        try:
+            results.put((i, None, e))
+        except Exception:  # an exception that does not pickle: its text
+            results.put((i, None, RuntimeError(f"{type(e).__name__}: {e}\n{traceback.format_exc()}")))
+
+
+def _draw_forked(S, todo, out_dir, progress, n: int) -> list[str]:
+    ctx = multiprocessing.get_context("fork")
+    counter, results = ctx.Value("i", 0), ctx.SimpleQueue()
+    done: dict[int, list[str]] = {}
+
+    def finished(i: int, files: list[str]) -> None:
+        done[i] = files
+        if progress is not None:
+            progress.step(f"figure {todo[i].name}", stage="drawing figures")
+
+    def collect() -> None:
+        while not results.empty():
+            i, files, error = results.get()
+            if error is not None:
+                raise RuntimeError(f"report: figure {todo[i].name if i is not None else '?'} failed") from error
+            finished(i, files)
+
+    procs = [ctx.Process(target=_draw_worker, args=(S, todo, out_dir, counter, results), daemon=True)
+             for _ in range(n - 1)]
+    ok = False
+    try:
+        for p in procs:
+            p.start()
+        for i in _claims(counter, len(todo)):
+            finished(i, figures.save(todo[i].draw(S), out_dir, todo[i].name))
+            collect()
+        while len(done) < len(todo):
+            collect()
+            if len(done) < len(todo) and results.empty():
+                if not any(p.is_alive() for p in procs) and results.empty():
+                    missing = [todo[i].name for i in range(len(todo)) if i not in done]
+                    raise RuntimeError(f"report: the drawing processes ended without drawing {missing} "
+                                       f"(exit codes {[p.exitcode for p in procs]})")
+                time.sleep(0.005)
+        ok = True
+    finally:
+        with counter.get_lock():
+            counter.value = len(todo)  # nothing more to take
+        for p in procs:
+            if not ok and p.is_alive():
+                p.terminate()
+            p.join()
+    return [f for i in range(len(todo)) for f in done[i]]
 
 
 # -- the page -------------------------------------------------------------------------------------
