@@ -16,6 +16,7 @@ from pathlib import Path
 
 from . import _native
 from .device import Device
+from .progress import Progress
 
 #: The criterion's constants (wall, press, bounds), from the runtime.
 CRITERION: dict = dict(_native.ZWIDTH)
@@ -66,21 +67,6 @@ def _changes(velocity) -> dict:
     return {"servo": {"velocity": parse(velocity)}} if velocity is not None else {}
 
 
-class _Bar:
-    """A progress bar on stderr (only when it is a terminal, or when asked)."""
-
-    def __init__(self, total: int, show: bool):
-        self.total, self.done, self.show, self.t0 = total, 0, show, time.perf_counter()
-
-    def step(self, what: str) -> None:
-        self.done += 1
-        if self.show:
-            n = 30 * self.done // self.total
-            print(f"\rrcube zwidth: [{'#' * n}{'.' * (30 - n)}] {self.done}/{self.total} {what:<28}"
-                  f" {time.perf_counter() - self.t0:5.1f} s", end="" if self.done < self.total else "\n",
-                  file=sys.stderr, flush=True)
-
-
 def sweep(device: Device | None = None, velocity=None, rates=RATES, dampings=DAMPINGS, workers: int | None = None,
           progress: bool | None = None, cache: bool = True) -> dict:
     """The map: for each rate and damping the largest stable K (N/m) with its trials, the analytic
@@ -98,7 +84,7 @@ def sweep(device: Device | None = None, velocity=None, rates=RATES, dampings=DAM
         raise ValueError(f"zwidth: workers {workers!r} must be a whole number, at least 1")
     changes = json.dumps(_changes(velocity))
     jobs = [(r, b) for r in rates for b in dampings]
-    bar = _Bar(len(jobs), sys.stderr.isatty() if progress is None else progress)
+    bar = Progress(len(jobs), "rcube zwidth", enabled=sys.stderr.isatty() if progress is None else bool(progress))
     t0 = time.perf_counter()
 
     def one(job):
@@ -110,6 +96,7 @@ def sweep(device: Device | None = None, velocity=None, rates=RATES, dampings=DAM
     with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
         results = list(pool.map(one, jobs))
     seconds = time.perf_counter() - t0
+    bar.finish()
     curves = []
     for (r, b), bound, trials in results:
         curves.append({

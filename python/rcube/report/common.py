@@ -1,15 +1,14 @@
 """Shared pieces of the report's computations: the workspace grid, sinusoidal wrist motions
-mapped to joint states, refinement of a sampled peak, and a progress bar on stderr."""
+mapped to joint states, refinement of a sampled peak; the progress on stderr is `rcube.progress`'s."""
 
 from __future__ import annotations
 
-import sys
-import time
 from collections.abc import Callable
 
 import numpy as np
 
 from ..device import Device
+from ..progress import NullProgress, Progress  # noqa: F401  (rcube.report's Progress)
 
 #: The force the paper applies in its quasi-static study (N).
 PAPER_FORCE_N = 0.8
@@ -108,50 +107,6 @@ def refine_peaks(fn: Callable[[np.ndarray], np.ndarray], t: np.ndarray, y: np.nd
         best_y = np.where(better, cand_y, best_y)
         half = half * 2.0 / (points - 1)
     return best_y, best_t
-
-
-# -- progress on stderr --------------------------------------------------------------------
-class Progress:
-    """A progress bar on stderr: redrawn in place on a terminal; elsewhere (logs, pipes) one
-    line per stage. `step(label)` advances by one unit of `total`."""
-
-    def __init__(self, total: int, stream=None, width: int = 30, enabled: bool = True):
-        self.total = max(int(total), 1)
-        self.stream = sys.stderr if stream is None else stream
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.width = width
-        self.enabled = enabled
-        self.done_steps = 0
-        self.t0 = time.perf_counter()
-        self._stage = None
-
-    def step(self, label: str, stage: str | None = None) -> None:
-        self.done_steps = min(self.done_steps + 1, self.total)
-        if not self.enabled:
-            return
-        frac = self.done_steps / self.total
-        if self.tty:
-            bar = "#" * int(round(frac * self.width))
-            self.stream.write(f"\r[{bar:<{self.width}}] {frac:4.0%} {label[:40]:<40}")
-            self.stream.flush()
-        elif stage is not None and stage != self._stage:
-            self._stage = stage
-            self.stream.write(f"rcube report: {stage} ({frac:.0%}, {time.perf_counter() - self.t0:.1f} s)\n")
-            self.stream.flush()
-
-    def finish(self, message: str = "") -> None:
-        if not self.enabled:
-            return
-        if self.tty:
-            self.stream.write(f"\r[{'#' * self.width}] 100% {message[:40]:<40}\n")
-        elif message:
-            self.stream.write(f"rcube report: {message}\n")
-        self.stream.flush()
-
-
-class NullProgress(Progress):
-    def __init__(self):
-        super().__init__(1, enabled=False)
 
 
 def legs_equal(dev: Device, keys=None) -> bool:
