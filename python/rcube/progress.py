@@ -46,7 +46,7 @@ class Progress:
         tqdm = _tqdm() if enabled and (tty if bar is None else bar) else None
         self._bar = None if tqdm is None else tqdm(
             total=self.total, desc=name, file=self.stream, leave=True, dynamic_ncols=True, mininterval=0.1,
-            bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} {elapsed} {postfix}")
+            bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} {elapsed}{postfix}")
 
     def step(self, label: str = "", stage: str | None = None) -> None:
         with self._lock:
