@@ -21,7 +21,7 @@ def stages(p):
 
 def test_a_pipe_gets_one_line_per_stage_and_the_last_message():
     out = io.StringIO()
-    stages(P.Progress(5, "rcube report", stream=out))
+    stages(P.Progress(5, stream=out, name="rcube report"))
     lines = out.getvalue().splitlines()
     assert [line.split(" (")[0] for line in lines[:3]] == [
         "rcube report: computing", "rcube report: drawing figures", "rcube report: writing the page"]
@@ -32,7 +32,7 @@ def test_a_pipe_gets_one_line_per_stage_and_the_last_message():
 
 def test_without_stages_a_pipe_gets_a_line_at_each_quarter():
     out = io.StringIO()
-    p = P.Progress(28, "rcube zwidth", stream=out, enabled=True)
+    p = P.Progress(28, out, True, name="rcube zwidth")
     for k in range(28):
         p.step(f"job {k}")
     p.finish()
@@ -43,7 +43,7 @@ def test_without_stages_a_pipe_gets_a_line_at_each_quarter():
 
 def test_a_terminal_gets_a_tqdm_bar_redrawn_in_place():
     out, threads = Terminal(), threading.active_count()
-    stages(P.Progress(5, "rcube report", stream=out))
+    stages(P.Progress(5, stream=out, name="rcube report"))
     assert threading.active_count() == threads  # no monitor thread: the report's drawing may fork
     text = out.getvalue()
     assert "\r" in text and "rcube report: 100%|" in text and "5/5" in text and "done in 1.0 s" in text
@@ -63,13 +63,13 @@ def test_quiet_writes_nothing_and_still_counts():
 def test_without_tqdm_a_terminal_gets_the_plain_lines(monkeypatch):
     monkeypatch.setattr(P, "_tqdm", lambda: None)
     out = Terminal()
-    stages(P.Progress(5, "rcube report", stream=out))
+    stages(P.Progress(5, stream=out, name="rcube report"))
     assert out.getvalue().splitlines()[0].startswith("rcube report: computing (20%, ") and "\r" not in out.getvalue()
 
 
 def test_steps_from_several_threads_are_all_counted():
     out = io.StringIO()
-    p = P.Progress(400, "rcube zwidth", stream=out)
+    p = P.Progress(400, stream=out, name="rcube zwidth")
     threads = [threading.Thread(target=lambda: [p.step("x") for _ in range(100)]) for _ in range(4)]
     for t in threads:
         t.start()

@@ -27,11 +27,12 @@ def _tqdm():
 
 
 class Progress:
-    """`total` steps of the work called `name` ("rcube report"). `step(label, stage=None)`
-    advances by one (from any thread); `finish(message)` ends the bar, or writes the message
-    as a last line. `enabled=False`: nothing is written."""
+    """`total` steps of the work called `name` ("rcube report"), on `stream` (stderr).
+    `step(label, stage=None)` advances by one (from any thread); `finish(message)` ends the bar,
+    or writes the message as a last line. `enabled=False`: nothing is written; `bar` forces the
+    bar on (or off) whatever the stream is."""
 
-    def __init__(self, total: int, name: str = "rcube report", stream=None, enabled: bool = True,
+    def __init__(self, total: int, stream=None, enabled: bool = True, *, name: str = "rcube report",
                  bar: bool | None = None):
         self.total = max(int(total), 1)
         self.name = name

@@ -84,7 +84,7 @@ def sweep(device: Device | None = None, velocity=None, rates=RATES, dampings=DAM
         raise ValueError(f"zwidth: workers {workers!r} must be a whole number, at least 1")
     changes = json.dumps(_changes(velocity))
     jobs = [(r, b) for r in rates for b in dampings]
-    bar = Progress(len(jobs), "rcube zwidth", enabled=sys.stderr.isatty() if progress is None else bool(progress))
+    bar = Progress(len(jobs), name="rcube zwidth", enabled=sys.stderr.isatty() if progress is None else bool(progress))
     t0 = time.perf_counter()
 
     def one(job):
