@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from . import _native
+from . import live
 from .device import Device
 from .session import Session
 
@@ -87,7 +87,7 @@ def _service(dev: Device, seconds: float, name: str, pinned: bool):
     cfg.pop("schedule", None)
     ep = f"tcp/127.0.0.1:{_port()}"
     o = {"name": name, "listen": [ep], "publish_hz": 1000.0, "servo_cpu": SERVO_CPU if pinned else None}
-    return _native.Service(dev._n, json.dumps(cfg), json.dumps(o)), ep
+    return live.service(dev, cfg, o), ep
 
 
 def _loop_figures(summary: dict) -> dict:

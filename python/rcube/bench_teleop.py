@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from . import _native
+from . import _native, live
 from .bench_service import SERVO_CPU, _port
 from .device import Device
 from .extras import require
@@ -70,7 +70,7 @@ def transport(dev: Device, seconds: float) -> dict:
     cfg.pop("schedule", None)
     ep = f"tcp/127.0.0.1:{_port()}"
     o = {"name": "bench-teleop", "listen": [ep], "publish_hz": 100.0, "servo_cpu": SERVO_CPU, "teleop": {"stabiliser": "tdpa"}}
-    svc = _native.Service(dev._n, json.dumps(cfg), json.dumps(o))
+    svc = live.service(dev, cfg, o)
     try:
         code = ("import json, sys; from rcube.bench_teleop import peer; a = None if sys.argv[3] == '-' else int(sys.argv[3]); "
                 "print(json.dumps(peer('bench-teleop', sys.argv[1], float(sys.argv[2]), a)))")

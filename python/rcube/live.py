@@ -16,6 +16,7 @@ nothing.
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 
@@ -141,3 +142,13 @@ def start(session) -> LiveSession:
 
 
 SERVICE = json.loads(_native.SERVICE)
+
+
+def service(device, config: dict, options: dict):
+    """`_native.Service`: the live session `config` (a runtime configuration) on Zenoh, with
+    the service's `options`. Zenoh's runtime is read from `ZENOH_RUNTIME` once, at its first use
+    in the process: unless the caller set it, the service's own, smaller one
+    (`_native.ZENOH_RUNTIME`: three workers, few blocking threads) is set here, by the program,
+    before Zenoh starts."""
+    os.environ.setdefault("ZENOH_RUNTIME", _native.ZENOH_RUNTIME)
+    return _native.Service(device._n, json.dumps(config, allow_nan=False), json.dumps(options))

@@ -44,6 +44,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(zwidth::passivity_bound, m)?)?;
     m.add("ZWIDTH", zwidth::constants(m.py())?)?;
     m.add("SERVICE", live::service_schema())?;
+    m.add("ZENOH_RUNTIME", rcube_service::DEFAULT_ZENOH_RUNTIME)?;
     m.add("SCHEMA", session::schema())?;
     m.add("TELEOP", teleop::defaults())?;
     m.add("FAULT_BITS", session::fault_bits(m.py())?)?;

@@ -106,7 +106,7 @@ impl PyMasterPort {
     /// else why it was dropped (`malformed`, `stale`, `out_of_order`).
     fn receive(&mut self, sample: &Bound<'_, PyAny>, now: f64) -> Option<&'static str> {
         match slave_of(sample) {
-            Ok(s) => self.port.receive(s, now).err(),
+            Ok(s) => self.port.receive(s, now).err().map(|r| r.name()),
             Err(_) => {
                 self.port.malformed();
                 Some("malformed")

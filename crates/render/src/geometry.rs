@@ -216,11 +216,6 @@ impl Cuboid {
         LocalBox { half: self.half }
     }
 
-    /// Outward normal of face `f`, in W.
-    pub fn face_normal(&self, f: u32) -> V3 {
-        self.vec_to_world(LocalBox::normal(f))
-    }
-
     pub fn signed_distance(&self, p: V3) -> f64 {
         let q = self.to_local(p);
         let d: V3 = std::array::from_fn(|i| q[i].abs() - self.half[i]);

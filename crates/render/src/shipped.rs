@@ -57,10 +57,6 @@ pub fn params_of(name: &str) -> &'static [&'static str] {
     BUILTIN.iter().find(|(n, _)| *n == name).map(|(_, p)| *p).unwrap_or(&[])
 }
 
-pub fn is_builtin(name: &str) -> bool {
-    BUILTIN.iter().any(|(n, _)| *n == name)
-}
-
 impl Scene {
     /// A built-in scene with its parameters (defaults: a 200 N/m, 2 N·s/m spring to the
     /// centre; 5 N·s/m damping); None for another name. Errors name the parameter.

@@ -15,4 +15,6 @@ pub mod service;
 pub mod stats;
 pub mod teleop;
 
-pub use service::{check_options, is_loopback, Service, ServiceError, ServiceOptions, Stopped, DEFAULT_LISTEN};
+pub use service::{
+    check_options, is_loopback, Service, ServiceError, ServiceOptions, Stopped, DEFAULT_LISTEN, DEFAULT_ZENOH_RUNTIME,
+};

@@ -17,6 +17,7 @@ use rcube_runtime::live::{CommandError, LiveSession};
 use rcube_runtime::render::{FieldParams, PassivityPolicy};
 use rcube_runtime::session::SessionOutput;
 use rcube_runtime::telemetry::TickRecord;
+use rcube_runtime::teleop::Refused;
 use rcube_runtime::FaultKind;
 use serde_json::{json, Value};
 use zenoh::bytes::Encoding;
@@ -33,12 +34,15 @@ use crate::keys::{self, key};
 use crate::lease::{Lease, LEASE_TIMEOUT};
 use crate::msgs::{self, Joy, PoseStamped, StringMsg, Time, WrenchStamped};
 use crate::publish::{self, view_every};
-use crate::stats::{Drop as Dropped, Stats};
+use crate::stats::{DropCause, Stats};
+use crate::teleop::SampleDrop;
 
 /// The endpoint a service listens on unless told otherwise: loopback only.
 pub const DEFAULT_LISTEN: &str = "tcp/127.0.0.1:7447";
-/// Zenoh's threads unless `ZENOH_RUNTIME` says otherwise: three workers in all, few blocking
-/// threads (its default is six workers and up to 50 blocking threads per runtime).
+/// Zenoh's threads for a service, as `ZENOH_RUNTIME` gives them: three workers in all, few
+/// blocking threads (its default is six workers and up to 50 blocking threads per runtime).
+/// Zenoh reads the variable once, at its first use in the process: the program sets it before
+/// (a library does not change its process's environment); the Python package does.
 pub const DEFAULT_ZENOH_RUNTIME: &str = "(app: (worker_threads: 1, max_blocking_threads: 2), acc: (handover: app), \
      tx: (worker_threads: 1, max_blocking_threads: 2), rx: (worker_threads: 1, max_blocking_threads: 2), net: (handover: app))";
 /// The largest payload each command takes (bytes): a stamped command is about 100 bytes; a
@@ -234,10 +238,6 @@ impl Service {
     /// Expose `live` on Zenoh.
     pub fn start(live: Arc<LiveSession>, o: &ServiceOptions) -> Result<Service, ServiceError> {
         let warnings = check_options(o)?;
-        if std::env::var_os("ZENOH_RUNTIME").is_none() {
-            // Read once, at Zenoh's first use in the process.
-            std::env::set_var("ZENOH_RUNTIME", DEFAULT_ZENOH_RUNTIME);
-        }
         if let Some(cpu) = o.servo_cpu {
             // Threads inherit the mask of the thread that starts them: Zenoh's start from here.
             rcube_runtime::rt::avoid_cpu(cpu).map_err(|e| ServiceError::Options(format!("keeping off CPU {cpu}: {e}")))?;
@@ -418,19 +418,22 @@ fn teleop_sample(sh: &Shared, s: &Sample) {
     if bytes.len() > MAX_COMMAND_BYTES {
         t.state.lock().unwrap_or_else(|e| e.into_inner()).port.malformed();
         let m = format!("a payload of {} bytes: {key} takes at most {MAX_COMMAND_BYTES}", bytes.len());
-        return drop_cmd(sh, key, &sender, Dropped::Malformed, &m);
+        return drop_cmd(sh, key, &sender, DropCause::Malformed, &m);
     }
     // (The lease's lock is let go before the refusal, which takes it again to name the holder.)
     let leased = lock(&sh.lease).command(&sender, Instant::now());
     if let Err(holder) = leased {
         let m = format!("the lease is held by {holder}: wait for it to lapse, or take it over");
-        return drop_cmd(sh, key, &sender, Dropped::NotOwner, &m);
+        return drop_cmd(sh, key, &sender, DropCause::NotOwner, &m);
     }
     match t.receive(&bytes) {
         Ok(()) => *lock(&sh.stats).applied.entry(key).or_insert(0) += 1,
         // (Counted by the link by cause; the status says why, at most once per cause a second.)
         Err(e) => {
-            let why = if e.contains("out_of_order") { Dropped::OutOfOrder } else { Dropped::Malformed };
+            let why = match e {
+                SampleDrop::Refused(Refused::OutOfOrder) => DropCause::OutOfOrder,
+                SampleDrop::Refused(Refused::Malformed | Refused::Stale) | SampleDrop::Undecodable => DropCause::Malformed,
+            };
             *lock(&sh.stats).dropped.entry(why).or_insert(0) += 1;
         }
     }
@@ -452,7 +455,7 @@ fn sender_of(s: &Sample) -> String {
         .map_or(named, |z| z.to_string())
 }
 
-fn drop_cmd(sh: &Shared, key: &'static str, sender: &str, why: Dropped, message: &str) {
+fn drop_cmd(sh: &Shared, key: &'static str, sender: &str, why: DropCause, message: &str) {
     *lock(&sh.stats).dropped.entry(why).or_insert(0) += 1;
     let holder = lock(&sh.lease).holder(Instant::now()).map(str::to_string);
     let status = json!({
@@ -461,8 +464,8 @@ fn drop_cmd(sh: &Shared, key: &'static str, sender: &str, why: Dropped, message:
     let _ = sh.status.put(status.to_string()).wait();
 }
 
-fn session_drop(e: &CommandError) -> Dropped {
-    Dropped::Session(e.cause)
+fn session_drop(e: &CommandError) -> DropCause {
+    DropCause::Session(e.cause)
 }
 
 /// One command: decoded, its frame and order checked, the lease, then the live session.
@@ -477,7 +480,7 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
             sh,
             key,
             &sender,
-            Dropped::Malformed,
+            DropCause::Malformed,
             &format!("a payload of {} bytes: {key} takes at most {most}", bytes.len()),
         );
     }
@@ -517,17 +520,17 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
     };
     let (frame, frame_id, cmd) = match parsed {
         Ok(p) => p,
-        Err(e) => return drop_cmd(sh, key, &sender, Dropped::Malformed, &e.to_string()),
+        Err(e) => return drop_cmd(sh, key, &sender, DropCause::Malformed, &e.to_string()),
     };
     let Some(frame) = frame else {
         if key == keys::PRESS {
-            return drop_cmd(sh, key, &sender, Dropped::WrongType, "press: buttons are 0 or 1, and no axes");
+            return drop_cmd(sh, key, &sender, DropCause::WrongType, "press: buttons are 0 or 1, and no axes");
         }
         return drop_cmd(
             sh,
             key,
             &sender,
-            Dropped::WrongType,
+            DropCause::WrongType,
             &format!("frame_id {:?}: commands are in \"world\" or \"device\"", shown(&frame_id)),
         );
     };
@@ -537,7 +540,7 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
                 sh,
                 key,
                 &sender,
-                Dropped::WrongType,
+                DropCause::WrongType,
                 &format!("state_command {:?}: one of {}", shown(c), info::STATE_COMMANDS.join(", ")),
             );
         }
@@ -549,7 +552,7 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
                 "scene {:?}: a scene file is sent as its text, not its path (the service reads no file for a client)",
                 shown(text)
             );
-            return drop_cmd(sh, key, &sender, Dropped::Session(rcube_runtime::live::Cause::BadScene), &m);
+            return drop_cmd(sh, key, &sender, DropCause::Session(rcube_runtime::live::Cause::BadScene), &m);
         }
     }
     let stamp = match &cmd {
@@ -557,7 +560,7 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
         _ => None,
     };
     if stamp.is_some_and(|t| t.nanosec >= 1_000_000_000) {
-        return drop_cmd(sh, key, &sender, Dropped::Malformed, "a stamp whose nanosec is not below 1e9");
+        return drop_cmd(sh, key, &sender, DropCause::Malformed, "a stamp whose nanosec is not below 1e9");
     }
     if let Some(t) = stamp {
         let holds = lock(&sh.lease).holder(now) == Some(sender.as_str());
@@ -572,7 +575,7 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
                 sh,
                 key,
                 &sender,
-                Dropped::OutOfOrder,
+                DropCause::OutOfOrder,
                 "stamped before the newest command already applied from this sender",
             );
         }
@@ -583,7 +586,7 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
             sh,
             key,
             &sender,
-            Dropped::NotOwner,
+            DropCause::NotOwner,
             &format!("the lease is held by {holder}: wait for it to lapse, or take it over"),
         );
     }
@@ -606,7 +609,7 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
                     sh,
                     key,
                     &sender,
-                    Dropped::Session(rcube_runtime::live::Cause::Refused),
+                    DropCause::Session(rcube_runtime::live::Cause::Refused),
                     "a scene is still loading: send it again",
                 ),
             };

@@ -10,7 +10,7 @@ use serde_json::{json, Value};
 
 /// Why the service dropped a command, beyond the live session's own causes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Drop {
+pub enum DropCause {
     /// The payload does not decode as the key's type (bad CDR, trailing bytes, bad UTF-8).
     Malformed,
     /// A frame_id other than "world" or "device", or a state_command not in the list.
@@ -23,21 +23,21 @@ pub enum Drop {
     Session(Cause),
 }
 
-impl Drop {
+impl DropCause {
     pub fn name(self) -> &'static str {
         match self {
-            Drop::Malformed => "malformed",
-            Drop::WrongType => "wrong_type",
-            Drop::OutOfOrder => "out_of_order",
-            Drop::NotOwner => "not_owner",
-            Drop::Session(c) => c.name(),
+            DropCause::Malformed => "malformed",
+            DropCause::WrongType => "wrong_type",
+            DropCause::OutOfOrder => "out_of_order",
+            DropCause::NotOwner => "not_owner",
+            DropCause::Session(c) => c.name(),
         }
     }
 
     /// Every cause, in the order the summary lists them.
-    pub fn all() -> Vec<Drop> {
-        let mut v = vec![Drop::Malformed, Drop::WrongType, Drop::OutOfOrder, Drop::NotOwner];
-        v.extend(Cause::ALL.map(Drop::Session));
+    pub fn all() -> Vec<DropCause> {
+        let mut v = vec![DropCause::Malformed, DropCause::WrongType, DropCause::OutOfOrder, DropCause::NotOwner];
+        v.extend(Cause::ALL.map(DropCause::Session));
         v
     }
 }
@@ -47,7 +47,7 @@ pub struct Stats {
     pub sent: BTreeMap<&'static str, u64>,
     pub received: BTreeMap<&'static str, u64>,
     pub applied: BTreeMap<&'static str, u64>,
-    pub dropped: BTreeMap<Drop, u64>,
+    pub dropped: BTreeMap<DropCause, u64>,
     /// servo_cf: from the put's stamp to the first tick that wrote its torque (same host).
     pub command_latency: Histogram,
     pub publish_errors: u64,
@@ -55,8 +55,10 @@ pub struct Stats {
 
 impl Stats {
     pub fn to_json(&self, lease_changes: u64, holder: Option<&str>) -> Value {
-        let dropped: serde_json::Map<String, Value> =
-            Drop::all().into_iter().map(|d| (d.name().to_string(), json!(self.dropped.get(&d).copied().unwrap_or(0)))).collect();
+        let dropped: serde_json::Map<String, Value> = DropCause::all()
+            .into_iter()
+            .map(|d| (d.name().to_string(), json!(self.dropped.get(&d).copied().unwrap_or(0))))
+            .collect();
         let lat = &self.command_latency;
         json!({
             "messages_sent": self.sent.values().sum::<u64>(),

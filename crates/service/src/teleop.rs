@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use rcube_runtime::live::LiveSession;
 use rcube_runtime::telemetry::Histogram;
-use rcube_runtime::teleop::{MasterPort, TeleopConfig};
+use rcube_runtime::teleop::{MasterPort, Refused, TeleopConfig};
 use serde_json::{json, Value};
 use zenoh::pubsub::Publisher;
 use zenoh::Wait;
@@ -20,6 +20,13 @@ use zenoh::Wait;
 use crate::msgs::{self, TeleopMaster, TeleopSlave};
 
 /// What the link counts.
+/// Why a slave's sample was not taken: it did not decode, or the port refused it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SampleDrop {
+    Undecodable,
+    Refused(Refused),
+}
+
 pub struct LinkState {
     pub port: MasterPort,
     /// The slave's samples: one-way latency (its stamp to their arrival here, one host clock).
@@ -64,20 +71,21 @@ impl Teleop {
     }
 
     /// A slave sample's payload, its sender already holding the lease.
-    pub fn receive(&self, bytes: &[u8]) -> Result<(), String> {
+    /// Take a slave's sample; a refusal says why, as the service counts it.
+    pub fn receive(&self, bytes: &[u8]) -> Result<(), SampleDrop> {
         let now = realtime();
         let mut st = lock(&self.state);
         st.received += 1;
         match msgs::decode::<TeleopSlave>(bytes, "rcube_msgs/msg/TeleopSlave") {
             Ok(m) => {
                 let s = m.sample();
-                st.port.receive(s, now).map_err(|e| format!("teleop/slave sample {}: {e}", s.seq))?;
+                st.port.receive(s, now).map_err(SampleDrop::Refused)?;
                 st.latency.add((now - s.stamp).max(0.0));
                 Ok(())
             }
-            Err(e) => {
+            Err(_) => {
                 st.port.malformed();
-                Err(e.to_string())
+                Err(SampleDrop::Undecodable)
             }
         }
     }

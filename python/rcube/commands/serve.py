@@ -82,7 +82,7 @@ def run(args) -> int:
     signalled: list[int] = []
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, lambda signum, _frame: signalled.append(signum))
-    from .. import _native
+    from .. import _native, live
     from ..session import Session
     from .run import format_summary
 
@@ -120,7 +120,7 @@ def run(args) -> int:
     rate = s.config["rate"]
     cfg = s.runtime_config(realtime=True)
     cfg.pop("schedule", None)
-    svc = _native.Service(dev._n, json.dumps(cfg, allow_nan=False), json.dumps(_options(args, name)))
+    svc = live.service(dev, cfg, _options(args, name))
     for w in svc.warnings:
         print(f"rcube serve: warning: {w}", file=sys.stderr, flush=True)
     endpoints = ", ".join(_options(args, name)["listen"])

@@ -4,7 +4,6 @@ as a remote page's would), on a free loopback port."""
 
 from __future__ import annotations
 
-import json
 import os
 import socket
 
@@ -20,7 +19,7 @@ def free_port() -> int:
 def start(dev: Device, scene: str | None = None, hand: str | None = None, rate: float = 10_000.0,
           duration: float | None = None, publish_hz: float = 1000.0, fifo: bool = True, safety: dict | None = None):
     """(service, name, endpoint): the twin's service, to be stopped with `service.stop()`."""
-    from .. import _native
+    from .. import live
     from ..session import Session
 
     kw = {"keep_telemetry": False, "fifo": fifo, "rate": rate, "safety": safety}
@@ -33,5 +32,5 @@ def start(dev: Device, scene: str | None = None, hand: str | None = None, rate: 
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     opts = {"name": name, "listen": [endpoint], "connect": [], "publish_hz": publish_hz, "allow_remote": False,
             "telemetry": False, "start_disabled": False, "servo_cpu": None, "zenoh_config": None}
-    svc = _native.Service(dev._n, json.dumps(cfg, allow_nan=False), json.dumps(opts))
+    svc = live.service(dev, cfg, opts)
     return svc, name, endpoint

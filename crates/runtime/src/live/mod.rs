@@ -564,11 +564,6 @@ impl LiveSession {
             None => Err(RuntimeError::Thread("the session was already stopped".into())),
         }
     }
-
-    /// Ask the session to stop without waiting (from a signal handler's thread, say).
-    pub fn request_stop(&self) {
-        self.stop.request();
-    }
 }
 
 impl Drop for LiveSession {

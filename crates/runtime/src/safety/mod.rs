@@ -448,10 +448,6 @@ impl Safety {
         self.limits
     }
 
-    pub fn thermal_model(&self) -> Option<&ThermalModel> {
-        self.thermal.as_ref()
-    }
-
     /// Ticks whose torque the thermal derating cut, and whether the last tick's was.
     pub fn thermal_limited(&self) -> (u64, bool) {
         (self.thermal_limited, self.thermal_now)

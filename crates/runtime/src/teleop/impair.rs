@@ -114,8 +114,4 @@ impl<T> Link<T> {
     pub fn next_due(&self) -> Option<f64> {
         self.queue.front().map(|(d, _, _)| *d)
     }
-
-    pub fn in_flight(&self) -> usize {
-        self.queue.len()
-    }
 }

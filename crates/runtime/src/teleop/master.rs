@@ -150,6 +150,33 @@ impl Drops {
 /// A stamp this far (s) ahead of the receiver's clock is not believed (one host, one clock).
 pub const FUTURE_SLACK: f64 = 0.005;
 
+/// Why the master's port refused a slave's sample (each is counted in `Drops`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refused {
+    /// A value that is not finite, a negative energy, or an absurd force or wave.
+    Malformed,
+    /// Older than the link's timeout, or from the future.
+    Stale,
+    /// Not newer than the last sample taken (a replay within the timeout).
+    OutOfOrder,
+}
+
+impl Refused {
+    pub fn name(self) -> &'static str {
+        match self {
+            Refused::Malformed => "malformed",
+            Refused::Stale => "stale",
+            Refused::OutOfOrder => "out_of_order",
+        }
+    }
+}
+
+impl std::fmt::Display for Refused {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 pub struct MasterPort {
     pub cfg: TeleopConfig,
     pub port: Port,
@@ -191,27 +218,27 @@ impl MasterPort {
 
     /// Take a slave sample received at `now` (s): refused, and counted, when it is malformed,
     /// stale or out of order.
-    pub fn receive(&mut self, s: SlaveSample, now: f64) -> Result<(), &'static str> {
+    pub fn receive(&mut self, s: SlaveSample, now: f64) -> Result<(), Refused> {
         let scalars = [s.energy_in, s.energy_out, s.dissipated, s.observed, s.stamp];
         let mut values = s.force.iter().chain(&s.wave).chain(&s.contact).chain(&scalars);
         if values.any(|x| !x.is_finite()) || s.energy_in < 0.0 || s.energy_out < 0.0 {
             self.drops.malformed += 1;
-            return Err("malformed");
+            return Err(Refused::Malformed);
         }
         let absurd = self.cfg.max_force;
         if dot(s.force, s.force).sqrt() > absurd || dot(s.wave, s.wave).sqrt() > absurd / self.cfg.wave_b.sqrt() {
             self.drops.malformed += 1;
-            return Err("malformed");
+            return Err(Refused::Malformed);
         }
         if now - s.stamp > self.cfg.timeout || s.stamp - now > FUTURE_SLACK {
             self.drops.stale += 1;
-            return Err("stale");
+            return Err(Refused::Stale);
         }
         let quiet = now - self.arrived > self.cfg.timeout;
         if self.last.is_some_and(|l| s.seq <= l.seq || s.stamp < l.stamp) {
             if !quiet {
                 self.drops.out_of_order += 1;
-                return Err("out_of_order");
+                return Err(Refused::OutOfOrder);
             }
             // The link was silent past its timeout: a slave started again (its sequence and its
             // energies from zero) is a new link, not a replay. (What the old one left in the

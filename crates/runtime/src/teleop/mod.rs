@@ -18,7 +18,7 @@ pub mod tdpa;
 pub mod wave;
 
 pub use impair::{Impairment, Link};
-pub use master::{Drops, MasterPort, MasterSample, SlaveSample, TeleopConfig};
+pub use master::{Drops, MasterPort, MasterSample, Refused, SlaveSample, TeleopConfig};
 pub use tdpa::Port;
 
 /// How the link is kept stable under delay.

@@ -8,7 +8,7 @@ use crate::common;
 use common::prototype;
 use rcube_runtime::config::{Backend, SessionConfig};
 use rcube_runtime::session::stepper::Stepper;
-use rcube_runtime::teleop::{wave, Impairment, Link, MasterPort, Port, SlaveSample, Stabiliser, TeleopConfig};
+use rcube_runtime::teleop::{wave, Impairment, Link, MasterPort, Port, Refused, SlaveSample, Stabiliser, TeleopConfig};
 use rcube_runtime::{External, HandScript, TwinConfig};
 
 #[test]
@@ -121,17 +121,17 @@ fn sample(seq: u64, stamp: f64) -> SlaveSample {
 fn the_master_port_drops_malformed_stale_and_out_of_order_samples() {
     let mut m = MasterPort::new(TeleopConfig::default());
     assert!(m.receive(sample(2, 1.0), 1.001).is_ok());
-    assert_eq!(m.receive(sample(1, 1.0005), 1.002), Err("out_of_order"));
-    assert_eq!(m.receive(sample(3, 0.9), 1.002), Err("stale"));
-    assert_eq!(m.receive(sample(4, 1.5), 1.002), Err("stale"), "a stamp from the future");
+    assert_eq!(m.receive(sample(1, 1.0005), 1.002), Err(Refused::OutOfOrder));
+    assert_eq!(m.receive(sample(3, 0.9), 1.002), Err(Refused::Stale));
+    assert_eq!(m.receive(sample(4, 1.5), 1.002), Err(Refused::Stale), "a stamp from the future");
     let mut bad = sample(5, 1.002);
     bad.force[0] = f64::NAN;
-    assert_eq!(m.receive(bad, 1.002), Err("malformed"));
+    assert_eq!(m.receive(bad, 1.002), Err(Refused::Malformed));
     bad.force[0] = 1e9;
-    assert_eq!(m.receive(bad, 1.002), Err("malformed"));
+    assert_eq!(m.receive(bad, 1.002), Err(Refused::Malformed));
     bad = sample(6, 1.002);
     bad.energy_in = -1.0;
-    assert_eq!(m.receive(bad, 1.002), Err("malformed"));
+    assert_eq!(m.receive(bad, 1.002), Err(Refused::Malformed));
     assert_eq!((m.drops.malformed, m.drops.stale, m.drops.out_of_order), (3, 2, 1));
     // What was rendered is the one good sample.
     let (f, _) = m.step(1.003, [0.0; 3], [0.0; 3], [0.0; 3], 0);
@@ -142,7 +142,7 @@ fn the_master_port_drops_malformed_stale_and_out_of_order_samples() {
     // A slave started again after the silence counts from 1: a new link, taken.
     assert!(m.receive(sample(1, 1.06), 1.061).is_ok());
     assert_eq!(m.streams, 1);
-    assert_eq!(m.receive(sample(1, 1.062), 1.063), Err("out_of_order"), "but a replay within the timeout is not");
+    assert_eq!(m.receive(sample(1, 1.062), 1.063), Err(Refused::OutOfOrder), "but a replay within the timeout is not");
 }
 
 #[test]
