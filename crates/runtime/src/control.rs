@@ -56,7 +56,7 @@ pub struct ControlParams {
     /// Counts the clients' requests to clear the latched faults: each new value is one.
     pub clear: u32,
     /// Buttons a client presses on a simulated device's handle (bit k: button k + 1), beside
-    /// its hand script's; hardware ignores them (`HapticDevice::press`).
+    /// its hand script's; hardware has no simulated hand (`Simulated::press`).
     pub press: u32,
 }
 

@@ -1,43 +1,43 @@
-//! The servo loop. A tick is six stages over the loop's state (`stages`): sense (read the
-//! sensors, check them) → estimate (kinematics, filtered velocity) → command (the scene's force
-//! plus the external force) → limit (safety, τ = Jᵀ F + τ_g + feed-forward, the torque
-//! limits) → actuate (write) → account (the run's figures, a telemetry record). No heap
-//! allocation and no lock in a tick: parameters come through a triple buffer, records leave
-//! through an SPSC ring. The runners (`runners`) drive the same tick in real time or stepped.
-//!
-//! Like MuJoCo's mjModel / mjData, `Servo` keeps what is constant for a run (the model, the
-//! workspace bounds, the scene table) apart from what a tick changes (`LoopState`), and a
-//! tick's intermediate values live in a `TickData`.
-//!
-//! A live session (`live`) adds a stage before the six: `apply` takes the scenes loaded for
-//! it outside the loop and the client's operating mode and clear requests; `gate` decides
-//! whether force reaches the hand this tick (enabled, and the presence switch closed where the
-//! device has one). The tick then writes its latest state for the clients.
+//! The servo loop, laid out as MuJoCo's pipeline: a constant [`LoopModel`] (the device, the
+//! loop's settings, the workspace) and the [`LoopData`] the ticks change (safety, the run's
+//! course, the estimator, the scene table and its state, the accounts, a live session's side),
+//! with the tick's own working values in [`TickData`] (`data`). A tick is nine stages of one
+//! shape, `(model, data, device)` (`stages`): apply (a live session's scene installs and
+//! clear requests) → sense (read the sensors, check them) → gate (whether force may reach the
+//! hand) → estimate (kinematics, the filtered velocity, θ̈) → command (the scene's force plus
+//! the external force) → limit (safety on the force, τ_g) → torque (τ = Jᵀ F + τ_g +
+//! feed-forward within the motor limits) → actuate (write) → account (the run's figures); then
+//! its record, and a live session's latest state (`show`). No heap allocation and no lock in
+//! a tick: parameters come through a triple buffer, records leave through an SPSC ring, scenes
+//! arrive through the servo's ports (`ports`, `latest`). The runners (`runners`) drive the
+//! same tick in real time or stepped.
 
+pub mod data;
 pub mod latest;
 pub mod ports;
 mod ripple;
 mod runners;
-mod stages;
+pub mod stages;
 mod stop;
 
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
-use rcube_model::{Device, Vector3};
+use rcube_model::Device;
 use serde::{Deserialize, Serialize};
 
 use crate::control::ControlParams;
 use crate::safety::Safety;
 use crate::telemetry::TickRecord;
-use crate::velocity::{Estimator, VelocityConfig};
+use crate::velocity::VelocityConfig;
+use data::{LoopData, LoopModel};
 use ports::{LiveLink, MAX_SCENES};
-use rcube_hal::{zero_and_disable, HapticDevice, JointReading};
+use rcube_hal::{zero_and_disable, HapticDevice};
 use rcube_render::{Scene, SceneState};
 
+pub use data::TickData;
 pub use ripple::Ripple;
 pub use runners::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, RunStats};
-pub use stages::TickData;
 pub use stop::Stop;
 
 /// The loop's own settings.
@@ -107,70 +107,14 @@ pub struct Accounts {
     pub force_ripple_rms: Option<f64>,
 }
 
-/// What a tick changes and the next one reads.
-pub struct LoopState {
-    pub safety: Safety,
-    estimator: Estimator,
-    ripple: Box<Ripple>,
-    /// The filtered velocity and its sensor time, for θ̈.
-    prev_dtheta: Option<([f64; 3], f64)>,
-    /// The feed-forward's θ̈ (rad/s²) and the cutoff of its low-pass (Hz; None: unfiltered).
-    ddtheta: [f64; 3],
-    acceleration_cutoff: Option<f64>,
-    last_reading: JointReading,
-    /// The scenes' working state, sized for the largest (a tick does not allocate), and the
-    /// table index it is bound to.
-    scene_state: SceneState,
-    bound: Option<usize>,
-    /// The previous tick's start (session s), applied force (W, N) with the handle's position
-    /// then (W, m), and limit flags, for the accounts.
-    prev_start: Option<f64>,
-    prev_force: (Vector3<f64>, Vector3<f64>),
-    prev_limited: (bool, bool, bool),
-    pub accounts: Accounts,
-    tick: u64,
-    /// CLOCK_MONOTONIC when the last torque was written (ns): the end of the tick's compute.
-    written_ns: u64,
-    /// Set from outside to stop (an operator's Ctrl-C, SIGTERM): the stop's ramps run, then
-    /// the runners end.
-    stop: Option<Arc<AtomicBool>>,
-    /// The session time of the last tick.
-    last_time: f64,
-    /// Whether force reached the hand last tick (`stages::gate`): the first tick it does again
-    /// starts it afresh.
-    forces_on: bool,
-    /// The device knows its encoders' zero: until then no torque at all.
-    homed: bool,
-    /// The last clear request handled, and the fault bit that refused it (0: cleared).
-    cleared: u32,
-    clear_refused: u32,
-    /// The hold's spring anchor (W, absolute), moving toward its target.
-    hold_anchor: Option<Vector3<f64>>,
-    hold_moving: bool,
-    /// The window of `LiveState::late_peak`: ticks in it and its greatest lateness so far;
-    /// the last complete window's.
-    late_window: (u32, f64),
-    late_peak: f64,
-    /// The external force's update last applied, and when its first tick wrote (ns).
-    applied: (u64, u64),
-    /// A live session's link: the latest state out, scenes in.
-    live: Option<LiveLink>,
-    /// Whether the last tick's parameters asked for gravity compensation.
-    gravity_on: bool,
-}
-
 pub struct Servo<D: HapticDevice> {
-    model: Arc<Device>,
+    /// What is constant for the run (mjModel).
+    pub model: LoopModel,
     pub device: D,
     params: triple_buffer::Output<ControlParams>,
     ring: Option<rtrb::Producer<TickRecord>>,
-    pub config: ServoConfig,
-    /// The workspace cube in R ([min, max] per axis, m) and its centre in W.
-    bounds: [[f64; 2]; 3],
-    centre_w: Vector3<f64>,
-    /// The scenes `ControlParams::scene` indexes, preloaded (a tick only indexes into them).
-    scenes: Vec<Arc<Scene>>,
-    pub state: LoopState,
+    /// What the ticks change (mjData).
+    pub data: LoopData,
 }
 
 impl<D: HapticDevice> Servo<D> {
@@ -182,109 +126,86 @@ impl<D: HapticDevice> Servo<D> {
         safety: Safety,
         config: ServoConfig,
     ) -> Servo<D> {
-        let bounds = model.workspace_bounds();
-        let centre_w = model.c_wr * model.workspace_center();
+        let model = LoopModel::new(model, config);
         let mut safety = safety;
-        safety.set_period(1.0 / config.rate_hz);
-        let state = LoopState {
-            safety,
-            ripple: Box::new(Ripple::new(config.rate_hz)),
-            estimator: config.estimator().estimator(1.0 / config.rate_hz, model.encoder_quantum),
-            prev_dtheta: None,
-            ddtheta: [0.0; 3],
-            acceleration_cutoff: config.acceleration_cutoff_hz,
-            last_reading: JointReading::default(),
-            scene_state: SceneState::with_capacity(0),
-            bound: None,
-            prev_start: None,
-            prev_force: (Vector3::zeros(), Vector3::zeros()),
-            prev_limited: (false, false, false),
-            accounts: Accounts { max_winding_temp: f64::NAN, ..Accounts::default() },
-            tick: 0,
-            written_ns: 0,
-            stop: None,
-            last_time: 0.0,
-            forces_on: false,
-            homed: true,
-            cleared: 0,
-            clear_refused: 0,
-            hold_anchor: None,
-            hold_moving: false,
-            late_window: (0, 0.0),
-            late_peak: 0.0,
-            applied: (u64::MAX, 0),
-            live: None,
-            gravity_on: false,
-        };
-        Servo { model, device, params, ring, config, bounds, centre_w, scenes: Vec::new(), state }
+        safety.set_period(model.period);
+        let data = LoopData::new(&model, safety);
+        Servo { model, device, params, ring, data }
     }
 
     /// The table of scenes that `ControlParams::scene` indexes (set before running).
     pub fn with_scenes(mut self, scenes: Vec<Arc<Scene>>) -> Servo<D> {
         let most = scenes.iter().map(|s| s.objects().len()).max().unwrap_or(0);
-        self.state.scene_state = SceneState::with_capacity(most);
-        self.scenes = scenes;
-        self.state.bound = None;
+        let sc = &mut self.data.scene;
+        sc.state = SceneState::with_capacity(most);
+        sc.table = scenes;
+        sc.bound = None;
         self
     }
 
     /// A live session's link; room is reserved for its scenes (a tick never grows the table).
     pub fn with_live(mut self, link: LiveLink) -> Servo<D> {
-        self.scenes.reserve(MAX_SCENES.saturating_sub(self.scenes.len()));
-        self.state.live = Some(link);
+        let table = &mut self.data.scene.table;
+        table.reserve(MAX_SCENES.saturating_sub(table.len()));
+        self.data.live.link = Some(link);
         self
     }
 
-    /// The flag an operator's stop sets (`session::Stop`).
+    /// The flag an operator's stop sets (`Stop`).
     pub fn with_stop(mut self, stop: Arc<AtomicBool>) -> Servo<D> {
-        self.state.stop = Some(stop);
+        self.data.run.stop = Some(stop);
         self
     }
 
     /// An operator's stop has run its course: the runners end here.
     pub fn stop_finished(&self) -> bool {
-        self.state.safety.stop_finished(self.state.last_time)
+        self.data.safety.stop_finished(self.data.run.last_time)
     }
 
     pub fn scenes(&self) -> &[Arc<Scene>] {
-        &self.scenes
+        &self.data.scene.table
     }
 
     pub fn safety(&self) -> &Safety {
-        &self.state.safety
+        &self.data.safety
     }
 
     pub fn accounts(&self) -> &Accounts {
-        &self.state.accounts
+        &self.data.account.accounts
+    }
+
+    pub fn config(&self) -> &ServoConfig {
+        &self.model.config
     }
 
     pub fn period(&self) -> f64 {
-        1.0 / self.config.rate_hz
+        self.model.period
     }
 
-    /// One tick, started `lateness` (s) after its release point `scheduled` (session s). The
-    /// record's compute time is filled in by the runner.
+    /// CLOCK_MONOTONIC when the last tick wrote its torque (ns).
+    pub fn written_ns(&self) -> u64 {
+        self.data.run.written_ns
+    }
+
+    /// One tick, started `lateness` (s) after its release point `scheduled` (session s): its
+    /// stages in order, then its record, whose compute time the runner fills in.
     pub fn tick(&mut self, scheduled: f64, lateness: f64) -> TickRecord {
         let params = *self.params.read();
-        self.state.last_time = scheduled;
-        let mut d = TickData::new(scheduled, lateness, params);
-        stages::apply(&mut self.scenes, &mut self.state, &d);
-        stages::sense(&mut self.device, &mut self.state, &mut d);
-        stages::gate(&mut self.state, &mut d);
-        stages::estimate(&self.model, self.centre_w, &mut self.state, &mut d);
-        stages::command(&self.scenes, self.period(), &mut self.state, &mut d);
-        stages::limit(&self.model, &self.bounds, self.period(), &mut self.state, &mut d);
-        stages::actuate(&mut self.device, &mut self.state, &mut d);
-        stages::account(&self.model, &mut self.state, &d)
+        self.data.run.last_time = scheduled;
+        self.data.tick = TickData::new(scheduled, lateness, params);
+        for stage in stages::stages::<D>() {
+            stage(&self.model, &mut self.data, &mut self.device);
+        }
+        stages::record(&self.model, &mut self.data)
     }
 
     /// Push a record to the recording thread; never blocks.
     #[inline]
     pub fn publish(&mut self, rec: TickRecord) {
-        stages::show(&mut self.state, &rec);
+        stages::show(&mut self.data, &rec);
         if let Some(ring) = self.ring.as_mut() {
             if ring.push(rec).is_err() {
-                self.state.accounts.dropped_records += 1;
+                self.data.account.accounts.dropped_records += 1;
             }
         }
     }
@@ -292,7 +213,7 @@ impl<D: HapticDevice> Servo<D> {
     /// Push a record, waiting for room: for the stepped runner, which has no deadline to keep
     /// and whose telemetry must be complete (a deterministic run loses no record).
     pub fn publish_waiting(&mut self, mut rec: TickRecord) {
-        stages::show(&mut self.state, &rec);
+        stages::show(&mut self.data, &rec);
         if let Some(ring) = self.ring.as_mut() {
             loop {
                 match ring.push(rec) {

@@ -38,7 +38,7 @@ pub fn run_realtime<D: HapticDevice>(
     mut between: impl FnMut(u64, f64),
 ) -> RunStats {
     let (policy, guard) = rt::request(&opts);
-    let period_ns = (1e9 / servo.config.rate_hz).round() as u64;
+    let period_ns = (1e9 / servo.model.config.rate_hz).round() as u64;
     let spin_ns = ((opts.spin.max(0.0) * 1e9) as u64).min((period_ns as f64 * MAX_SPIN_SHARE) as u64);
     let start = clock.start_ns();
     let mut lateness = Histogram::new();
@@ -54,7 +54,7 @@ pub fn run_realtime<D: HapticDevice>(
         let late = schedule.begin(due, begun) as f64 * 1e-9;
         let scheduled = (due - start) as f64 * 1e-9;
         let mut rec = servo.tick(scheduled, late);
-        rec.compute = servo.state.written_ns.saturating_sub(begun) as f64 * 1e-9;
+        rec.compute = servo.written_ns().saturating_sub(begun) as f64 * 1e-9;
         lateness.add(late);
         compute.add(rec.compute);
         servo.publish(rec);
@@ -92,7 +92,7 @@ pub fn zero_on_panic<D: HapticDevice, T>(servo: &mut Servo<D>, run: impl FnOnce(
 /// Run `ticks` ticks on a simulated clock: t_k = k T exactly, no sleeping, deterministic.
 /// Compute times are measured for the statistics but kept out of the records.
 pub fn run_stepped<D: HapticDevice>(servo: &mut Servo<D>, clock: &Clock, ticks: u64, between: impl FnMut(u64, f64)) -> RunStats {
-    let period_ns = 1e9 / servo.config.rate_hz;
+    let period_ns = 1e9 / servo.model.config.rate_hz;
     stepped(servo, clock, ticks, |k| ((k as f64 * period_ns).round() as u64 as f64 * 1e-9, 0.0), between)
 }
 
@@ -128,7 +128,7 @@ fn stepped<D: HapticDevice>(
         clock.set_ns((t * 1e9).round() as u64);
         let begun = monotonic_ns();
         let rec = servo.tick(t, late);
-        compute.add(servo.state.written_ns.saturating_sub(begun) as f64 * 1e-9);
+        compute.add(servo.written_ns().saturating_sub(begun) as f64 * 1e-9);
         servo.publish_waiting(rec);
         between(k, t);
         if servo.stop_finished() {

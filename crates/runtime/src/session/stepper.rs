@@ -92,7 +92,7 @@ impl Stepper {
 
     /// Run `n` ticks; the last one's record.
     pub fn step(&mut self, n: u64) -> TickRecord {
-        let period_ns = 1e9 / self.servo.config.rate_hz;
+        let period_ns = 1e9 / self.servo.model.config.rate_hz;
         for _ in 0..n {
             let t_ns = (self.tick as f64 * period_ns).round() as u64;
             self.clock.set_ns(t_ns);
@@ -107,7 +107,7 @@ impl Stepper {
 
     /// The session time of the next tick (s).
     pub fn time(&self) -> f64 {
-        (self.tick as f64 * 1e9 / self.servo.config.rate_hz).round() * 1e-9
+        (self.tick as f64 * 1e9 / self.servo.model.config.rate_hz).round() * 1e-9
     }
 
     pub fn last(&self) -> &TickRecord {
