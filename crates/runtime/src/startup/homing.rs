@@ -266,152 +266,21 @@ pub fn home<D: HapticDevice>(device: &mut D, dev: &Device, at: &At, cfg: &Homing
     let mut p = Procedure::start(device, dev, at, cfg.rate_hz, cfg.max_speed)?;
     let t0 = p.time;
     let mut drive = Drive::new();
-    // Every hall transition on the way, with the raw count where it happened.
-    let mut transitions: Vec<(usize, i64, u8, u8)> = Vec::new();
-    let mut record = |p: &Procedure<D>, last: &mut Option<[u8; 3]>| {
-        if let (Some(l), Some(h)) = (*last, p.reading.halls) {
-            for i in 0..3 {
-                if l[i] != h[i] {
-                    transitions.push((i, p.reading.counts[i], l[i], h[i]));
-                }
-            }
-        }
-        *last = p.reading.halls;
-    };
-    let mut last_hall = p.reading.halls;
+    let mut halls = Transitions::new(&p);
     let (zero, stops, span, method) = match index {
         Some(angle) => {
-            // Forward until each index fires (a latch newer than the one at the start); back if
-            // a crank reaches its stop first.
-            let before = p.reading.index;
-            let mut found: [Option<i64>; 3] = [None; 3];
-            let mut dir = [1.0f64; 3];
-            let start = p.time;
-            while found.iter().any(Option::is_none) {
-                if p.time - start > 2.0 * cfg.timeout {
-                    let i = found.iter().position(Option::is_none).unwrap_or(0);
-                    return Err(StartupFault::new(
-                        "no_index",
-                        Some(i),
-                        format!("encoder {}: no index pulse between the stops: check the index wiring, or the device file's index_deg", i + 1),
-                    ));
-                }
-                let v_ref: [f64; 3] = std::array::from_fn(|i| if found[i].is_some() { 0.0 } else { dir[i] * cfg.speed });
-                let (tau, stalled) = drive.torque(&p, v_ref, cfg)?;
-                for i in 0..3 {
-                    if found[i].is_none() && stalled[i] {
-                        dir[i] = -dir[i]; // at a stop without the index: the other way
-                        drive.slow_since[i] = None;
-                        drive.integral[i] = 0.0;
-                    }
-                }
-                step(&mut p, &drive, tau, v_ref)?;
-                record(&p, &mut last_hall);
-                for i in 0..3 {
-                    if found[i].is_none() && p.reading.index[i].is_some() && p.reading.index[i] != before[i] {
-                        found[i] = p.reading.index[i];
-                    }
-                }
-            }
-            let zero: [i64; 3] = std::array::from_fn(|i| found[i].unwrap_or(0) - (angle / q).round() as i64);
+            let found = find_index(&mut p, &mut drive, cfg, &mut halls)?;
+            let zero: [i64; 3] = std::array::from_fn(|i| found[i] - (angle / q).round() as i64);
             (zero, None, None, "index")
         }
         None => {
-            let mut ends = [[0i64; 2]; 3];
-            for (side, sign) in [(1usize, 1.0f64), (0usize, -1.0f64)] {
-                drive.reset(p.time);
-                let start = p.time;
-                let mut done = [false; 3];
-                let mut window: [Option<CountWindow>; 3] = [None, None, None];
-                while done.iter().any(|d| !d) {
-                    if p.time - start > cfg.timeout {
-                        let i = done.iter().position(|d| !d).unwrap_or(0);
-                        let which = if sign > 0.0 { "+" } else { "−" };
-                        return Err(StartupFault::new(
-                            "no_stop",
-                            Some(i),
-                            format!(
-                                "crank {} did not reach its {which} stop within {} s at {} N·m: something holds it, or its motor gives no torque",
-                                i + 1,
-                                cfg.timeout,
-                                cfg.torque
-                            ),
-                        ));
-                    }
-                    // Every crank keeps pushing on its stop until all are there.
-                    let v_ref = [sign * cfg.speed; 3];
-                    let (tau, stalled) = drive.torque(&p, v_ref, cfg)?;
-                    step(&mut p, &drive, tau, v_ref)?;
-                    record(&p, &mut last_hall);
-                    for i in 0..3 {
-                        if stalled[i] && !done[i] {
-                            let w = window[i].get_or_insert(CountWindow { sum: [0; 3], n: 0 });
-                            w.sum[i] += p.reading.counts[i];
-                            w.n += 1;
-                            // 50 ms of samples at the stop, averaged.
-                            if w.n as f64 * p.period() >= 0.05 {
-                                ends[i][side] = (w.sum[i] as f64 / w.n as f64).round() as i64;
-                                done[i] = true;
-                            }
-                        }
-                    }
-                }
-            }
-            let span: [f64; 3] = std::array::from_fn(|i| (ends[i][1] - ends[i][0]) as f64 * q);
-            for i in 0..3 {
-                if span[i] < 0.0 {
-                    return Err(StartupFault::new(
-                        "against_command",
-                        Some(i),
-                        format!(
-                            "crank {}: its + stop was found below its − stop: motor {} or its encoder is reversed",
-                            i + 1,
-                            i + 1
-                        ),
-                    ));
-                }
-                if (span[i] - expected[i]).abs() > cfg.span_tolerance {
-                    return Err(StartupFault::new(
-                        "span",
-                        Some(i),
-                        format!(
-                            "crank {}: {:.2}° between its stops, not the joint range of {:.2}° (±{:.1}°): something blocks it, or its coupling slips",
-                            i + 1,
-                            span[i].to_degrees(),
-                            expected[i].to_degrees(),
-                            cfg.span_tolerance.to_degrees()
-                        ),
-                    ));
-                }
-            }
+            let ends = find_stops(&mut p, &mut drive, cfg, &mut halls)?;
+            let span = check_span(&ends, &expected, q, cfg)?;
             let zero: [i64; 3] = std::array::from_fn(|i| ((ends[i][0] + ends[i][1]) as f64 / 2.0).round() as i64);
             (zero, Some(ends), Some(span), "stops")
         }
     };
-    // The halls' states begin at multiples of their width from θ = 0 (MODEL.md, `[halls]`):
-    // every transition seen must lie at one, within the halls' placement.
-    let mut hall_worst: f64 = 0.0;
-    if let Some(h) = &dev.params.halls {
-        let sector = h.sector();
-        let tolerance = crate::safety::SafetyConfig::for_device(dev).hall_tolerance + q / sector;
-        for &(i, count, from, to) in &transitions {
-            let theta = (count - zero[i]) as f64 * q;
-            let d = hall_offset(sector, theta, from).max(hall_offset(sector, theta, to));
-            hall_worst = hall_worst.max(d);
-            if d > tolerance {
-                return Err(StartupFault::new(
-                    "halls",
-                    Some(i),
-                    format!(
-                        "encoder {}: after homing, the halls' change from state {from} to {to} lies at θ = {:.2}°, {d:.2} states from where their states begin (state {} there): the encoder and the motor do not agree",
-                        i + 1,
-                        theta.to_degrees(),
-                        hall_state(sector, theta)
-                    ),
-                ));
-            }
-        }
-    }
+    let hall_worst = check_hall_transitions(dev, &halls.seen, &zero)?;
     p.set_zero(zero)?;
     // The cranks now read θ from the zero: back to the centre.
     super::to_centre(&mut p, None, cfg.speed, cfg.torque)?;
@@ -423,8 +292,183 @@ pub fn home<D: HapticDevice>(device: &mut D, dev: &Device, at: &At, cfg: &Homing
         stops,
         span,
         expected_span: expected,
-        hall_transitions: transitions.len(),
+        hall_transitions: halls.seen.len(),
         hall_worst,
         duration,
     })
+}
+
+/// Every hall transition on the way, with the raw count where it happened.
+struct Transitions {
+    last: Option<[u8; 3]>,
+    /// (motor, count, from, to).
+    seen: Vec<(usize, i64, u8, u8)>,
+}
+
+impl Transitions {
+    fn new<D: HapticDevice>(p: &Procedure<D>) -> Transitions {
+        Transitions { last: p.reading.halls, seen: Vec::new() }
+    }
+
+    fn record<D: HapticDevice>(&mut self, p: &Procedure<D>) {
+        if let (Some(l), Some(h)) = (self.last, p.reading.halls) {
+            for i in 0..3 {
+                if l[i] != h[i] {
+                    self.seen.push((i, p.reading.counts[i], l[i], h[i]));
+                }
+            }
+        }
+        self.last = p.reading.halls;
+    }
+}
+
+/// Forward until each index fires (a latch newer than the one at the start); back if a crank
+/// reaches its stop first. The raw count latched at each index.
+fn find_index<D: HapticDevice>(
+    p: &mut Procedure<D>,
+    drive: &mut Drive,
+    cfg: &HomingConfig,
+    halls: &mut Transitions,
+) -> Result<[i64; 3], StartupFault> {
+    let before = p.reading.index;
+    let mut found: [Option<i64>; 3] = [None; 3];
+    let mut dir = [1.0f64; 3];
+    let start = p.time;
+    while found.iter().any(Option::is_none) {
+        if p.time - start > 2.0 * cfg.timeout {
+            let i = found.iter().position(Option::is_none).unwrap_or(0);
+            return Err(StartupFault::new(
+                "no_index",
+                Some(i),
+                format!(
+                    "encoder {}: no index pulse between the stops: check the index wiring, or the device file's index_deg",
+                    i + 1
+                ),
+            ));
+        }
+        let v_ref: [f64; 3] = std::array::from_fn(|i| if found[i].is_some() { 0.0 } else { dir[i] * cfg.speed });
+        let (tau, stalled) = drive.torque(p, v_ref, cfg)?;
+        for i in 0..3 {
+            if found[i].is_none() && stalled[i] {
+                dir[i] = -dir[i]; // at a stop without the index: the other way
+                drive.slow_since[i] = None;
+                drive.integral[i] = 0.0;
+            }
+        }
+        step(p, drive, tau, v_ref)?;
+        halls.record(p);
+        for i in 0..3 {
+            if found[i].is_none() && p.reading.index[i].is_some() && p.reading.index[i] != before[i] {
+                found[i] = p.reading.index[i];
+            }
+        }
+    }
+    Ok(found.map(|f| f.unwrap_or(0)))
+}
+
+/// Each crank to its + stop, then its − stop, every crank pushing until all are there; the raw
+/// count at each stop, averaged over 50 ms of samples there ([−, +] per crank).
+fn find_stops<D: HapticDevice>(
+    p: &mut Procedure<D>,
+    drive: &mut Drive,
+    cfg: &HomingConfig,
+    halls: &mut Transitions,
+) -> Result<[[i64; 2]; 3], StartupFault> {
+    let mut ends = [[0i64; 2]; 3];
+    for (side, sign) in [(1usize, 1.0f64), (0usize, -1.0f64)] {
+        drive.reset(p.time);
+        let start = p.time;
+        let mut done = [false; 3];
+        let mut window: [Option<CountWindow>; 3] = [None, None, None];
+        while done.iter().any(|d| !d) {
+            if p.time - start > cfg.timeout {
+                let i = done.iter().position(|d| !d).unwrap_or(0);
+                let which = if sign > 0.0 { "+" } else { "−" };
+                return Err(StartupFault::new(
+                    "no_stop",
+                    Some(i),
+                    format!(
+                        "crank {} did not reach its {which} stop within {} s at {} N·m: something holds it, or its motor gives no torque",
+                        i + 1,
+                        cfg.timeout,
+                        cfg.torque
+                    ),
+                ));
+            }
+            let v_ref = [sign * cfg.speed; 3];
+            let (tau, stalled) = drive.torque(p, v_ref, cfg)?;
+            step(p, drive, tau, v_ref)?;
+            halls.record(p);
+            for i in 0..3 {
+                if stalled[i] && !done[i] {
+                    let w = window[i].get_or_insert(CountWindow { sum: [0; 3], n: 0 });
+                    w.sum[i] += p.reading.counts[i];
+                    w.n += 1;
+                    if w.n as f64 * p.period() >= 0.05 {
+                        ends[i][side] = (w.sum[i] as f64 / w.n as f64).round() as i64;
+                        done[i] = true;
+                    }
+                }
+            }
+        }
+    }
+    Ok(ends)
+}
+
+/// The angle between each crank's stops (rad): + above −, and the joint range within
+/// `span_tolerance`.
+fn check_span(ends: &[[i64; 2]; 3], expected: &[f64; 3], q: f64, cfg: &HomingConfig) -> Result<[f64; 3], StartupFault> {
+    let span: [f64; 3] = std::array::from_fn(|i| (ends[i][1] - ends[i][0]) as f64 * q);
+    for i in 0..3 {
+        if span[i] < 0.0 {
+            return Err(StartupFault::new(
+                "against_command",
+                Some(i),
+                format!("crank {}: its + stop was found below its − stop: motor {} or its encoder is reversed", i + 1, i + 1),
+            ));
+        }
+        if (span[i] - expected[i]).abs() > cfg.span_tolerance {
+            return Err(StartupFault::new(
+                "span",
+                Some(i),
+                format!(
+                    "crank {}: {:.2}° between its stops, not the joint range of {:.2}° (±{:.1}°): something blocks it, or its coupling slips",
+                    i + 1,
+                    span[i].to_degrees(),
+                    expected[i].to_degrees(),
+                    cfg.span_tolerance.to_degrees()
+                ),
+            ));
+        }
+    }
+    Ok(span)
+}
+
+/// The halls' states begin at multiples of their width from θ = 0 (MODEL.md, `[halls]`): every
+/// transition seen must lie at one, within the halls' placement, from the new `zero`. The
+/// worst offset (states).
+fn check_hall_transitions(dev: &Device, seen: &[(usize, i64, u8, u8)], zero: &[i64; 3]) -> Result<f64, StartupFault> {
+    let Some(h) = &dev.params.halls else { return Ok(0.0) };
+    let q = dev.encoder_quantum;
+    let sector = h.sector();
+    let tolerance = crate::safety::SafetyConfig::for_device(dev).hall_tolerance + q / sector;
+    let mut worst: f64 = 0.0;
+    for &(i, count, from, to) in seen {
+        let theta = (count - zero[i]) as f64 * q;
+        let d = hall_offset(sector, theta, from).max(hall_offset(sector, theta, to));
+        worst = worst.max(d);
+        if d > tolerance {
+            return Err(StartupFault::new(
+                "halls",
+                Some(i),
+                format!(
+                    "encoder {}: after homing, the halls' change from state {from} to {to} lies at θ = {:.2}°, {d:.2} states from where their states begin (state {} there): the encoder and the motor do not agree",
+                    i + 1,
+                    theta.to_degrees(),
+                    hall_state(sector, theta)
+                ),
+            ));
+        }
+    }
+    Ok(worst)
 }

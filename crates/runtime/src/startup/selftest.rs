@@ -157,65 +157,7 @@ fn run<D: HapticDevice>(
     checks: &mut Vec<Check>,
     homing: &mut Option<Value>,
 ) -> Result<(), StartupFault> {
-    // 1. The potentiometers, with no torque.
-    {
-        // With the amplifiers off: nothing is known yet of how the motors are wired.
-        let mut p = Procedure::listen(device, dev, at, cfg.rate_hz)?;
-        let n = (0.2 * cfg.rate_hz) as usize;
-        let mut samples = Vec::with_capacity(n);
-        for _ in 0..n {
-            p.step([0.0; 3])?;
-            samples.push(p.reading.pots);
-        }
-        // Unpowered, a free handle sinks to its stops: what follows starts from rest.
-        let mut still = 0.0;
-        while still < 0.2 && p.time < 5.0 {
-            p.step([0.0; 3])?;
-            still = if p.velocity.iter().all(|v| v.abs() < 0.05) { still + p.period() } else { 0.0 };
-        }
-        let w = &dev.params.wrist;
-        let step = w.resolution.unwrap_or(1e-3);
-        for j in 0..3 {
-            let half = (POT_TRAVEL_DEG / 2.0).to_radians() / w.gain[j].abs();
-            let (lo, hi) = (w.offset[j] - half, w.offset[j] + half);
-            let (min, max) = samples.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), s| (a.min(s[j]), b.max(s[j])));
-            let margin = cfg.rail_steps * step;
-            if min <= lo + margin || max >= hi - margin {
-                let rail = if min <= lo + margin { lo } else { hi };
-                return Err(StartupFault::new(
-                    "potentiometer",
-                    Some(j),
-                    format!(
-                        "potentiometer {} (wrist joint q{}) reads {:.4} at the rail of its range {lo:.3}..{hi:.3} ({rail:.3}): dead, or its wiper is disconnected",
-                        j + 1,
-                        j + 4,
-                        if rail == lo { min } else { max }
-                    ),
-                ));
-            }
-            let d: Vec<f64> = samples.windows(2).map(|s| s[1][j] - s[0][j]).collect();
-            let noise = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64 / 2.0).sqrt() / step;
-            if noise > cfg.noise_steps {
-                return Err(StartupFault::new(
-                    "potentiometer",
-                    Some(j),
-                    format!(
-                        "potentiometer {} (wrist joint q{}) is noisy: {noise:.1} ADC steps RMS, more than {}",
-                        j + 1,
-                        j + 4,
-                        cfg.noise_steps
-                    ),
-                ));
-            }
-            checks.push(pass(
-                "potentiometer",
-                Some(j + 1),
-                noise,
-                format!("potentiometer {}: {min:.3}..{max:.3} inside {lo:.3}..{hi:.3}, noise {noise:.2} steps", j + 1),
-            ));
-        }
-    }
-    // 2. Homing, where the zero is not known.
+    check_potentiometers(device, dev, at, cfg, checks)?;
     if !device.homed() {
         let r = home(device, dev, at, &cfg.homing)?;
         checks.push(pass(
@@ -229,7 +171,6 @@ fn run<D: HapticDevice>(
         ));
         *homing = Some(r.to_json());
     }
-    // 3. Each motor against its encoder and halls, under gravity compensation.
     let q = dev.encoder_quantum;
     let halls = dev
         .params
@@ -237,114 +178,209 @@ fn run<D: HapticDevice>(
         .as_ref()
         .map(|h| (h.sector(), crate::safety::SafetyConfig::for_device(dev).hall_tolerance + q / h.sector()));
     let mut p = Procedure::start(device, dev, at, cfg.rate_hz, cfg.homing.max_speed)?;
-    let zero = Vector3::zeros();
-    let gravity = |th: &[f64; 3]| -> [f64; 3] {
-        let c = Configuration::new(dev, &Vector3::from(*th));
-        dynamics::inverse_dynamics_at(dev, &c, &zero, &zero, &zero, true).into()
-    };
-    let check_halls = |p: &Procedure<D>| -> Result<(), StartupFault> {
-        if let (Some((sector, tol)), Some(h)) = (halls, p.reading.halls) {
-            for (i, (&theta, &hall)) in p.reading.theta.iter().zip(&h).enumerate() {
-                let d = hall_offset(sector, theta, hall);
-                if d > tol {
-                    return Err(StartupFault::new(
-                        "halls",
-                        Some(i),
-                        format!(
-                            "encoder {} reads θ = {:.2}°, {d:.2} hall states outside the state its motor's halls report ({}): the encoder counts against the halls (A and B swapped), or is not this motor's",
-                            i + 1,
-                            theta.to_degrees(),
-                            hall
-                        ),
-                    ));
-                }
-            }
-        }
-        Ok(())
-    };
-    let settle = |p: &mut Procedure<D>, secs: f64| -> Result<(), StartupFault> {
-        let n = (secs / p.period()).round() as usize;
-        for _ in 0..n {
-            let g = gravity(&p.reading.theta);
-            let tau: [f64; 3] = std::array::from_fn(|i| g[i] - cfg.damping * p.velocity[i]);
-            step_compensated(p, tau)?;
-        }
-        Ok(())
-    };
-    check_halls(&p)?;
+    check_halls(&p, halls)?;
     // From wherever the cranks came to rest with the amplifiers off, to the centre.
     super::to_centre(&mut p, Some(dev), cfg.homing.speed, cfg.homing.torque)?;
-    settle(&mut p, 0.1)?;
-    let k = (cfg.pulse_time / p.period()).round().max(1.0) as usize;
+    settle(&mut p, dev, cfg, 0.1)?;
     for m in 0..3 {
-        let mut dv = [0.0; 3];
-        for (phase, (sign, len)) in [(1.0, k), (-1.0, 2 * k), (1.0, k)].into_iter().enumerate() {
-            let v0 = p.velocity[m];
-            for _ in 0..len {
-                let g = gravity(&p.reading.theta);
-                let tau: [f64; 3] = std::array::from_fn(|i| {
-                    let pulse = if i == m { sign * cfg.pulse_torque } else { 0.0 };
-                    g[i] + pulse - if i == m { 0.0 } else { cfg.damping * p.velocity[i] }
-                });
-                step_compensated(&mut p, tau)?;
-                check_halls(&p)?;
-            }
-            if phase < 2 {
-                dv[phase] = p.velocity[m] - v0;
-            }
-        }
-        settle(&mut p, 0.15)?;
-        // Gravity's share is the same per unit time in both halves: it cancels here.
-        let response = dv[0] - dv[1] / 2.0;
-        let c = Configuration::new(dev, &Vector3::from(p.reading.theta));
-        let mii = dynamics::mass_matrix_at(dev, &c)[(m, m)];
-        let expected = 2.0 * cfg.pulse_torque * k as f64 * p.period() / mii;
-        let ratio = response / expected;
-        if ratio < 0.0 {
-            return Err(StartupFault::new(
-                "against_command",
-                Some(m),
-                format!(
-                    "motor {}: a push of +{} N·m moved encoder {} the other way ({:+.3} rad/s of the {:+.3} expected): the motor's phases or the encoder's channels are reversed",
-                    m + 1,
-                    cfg.pulse_torque,
-                    m + 1,
-                    response,
-                    expected
-                ),
-            ));
-        }
-        if !(0.3..=3.0).contains(&ratio) {
-            return Err(StartupFault::new(
-                "no_motion",
-                Some(m),
-                format!(
-                    "motor {}: a pulse of {} N·m moved its crank {:.0} % of what the model's inertia gives: no current, a loose coupling, or a wrong torque constant",
-                    m + 1,
-                    cfg.pulse_torque,
-                    ratio * 100.0
-                ),
-            ));
-        }
-        checks.push(pass(
-            "motor_direction",
-            Some(m + 1),
-            ratio,
+        checks.push(check_motor(&mut p, dev, cfg, halls, m)?);
+    }
+    checks.push(check_gravity_hold(&mut p, dev, cfg)?);
+    Ok(())
+}
+
+/// Step 1, the potentiometers, with the amplifiers off (nothing is known yet of how the motors
+/// are wired): each inside its travel, away from the rails, and quiet.
+fn check_potentiometers<D: HapticDevice>(
+    device: &mut D,
+    dev: &Device,
+    at: &At,
+    cfg: &SelftestConfig,
+    checks: &mut Vec<Check>,
+) -> Result<(), StartupFault> {
+    let mut p = Procedure::listen(device, dev, at, cfg.rate_hz)?;
+    let n = (0.2 * cfg.rate_hz) as usize;
+    let mut samples = Vec::with_capacity(n);
+    for _ in 0..n {
+        p.step([0.0; 3])?;
+        samples.push(p.reading.pots);
+    }
+    // Unpowered, a free handle sinks to its stops: what follows starts from rest.
+    let mut still = 0.0;
+    while still < 0.2 && p.time < 5.0 {
+        p.step([0.0; 3])?;
+        still = if p.velocity.iter().all(|v| v.abs() < 0.05) { still + p.period() } else { 0.0 };
+    }
+    for j in 0..3 {
+        checks.push(check_potentiometer(dev, cfg, &samples, j)?);
+    }
+    Ok(())
+}
+
+/// Potentiometer `j` over its samples: inside its 340° travel less `rail_steps`, with at most
+/// `noise_steps` of noise (RMS of sample-to-sample steps, over √2).
+fn check_potentiometer(dev: &Device, cfg: &SelftestConfig, samples: &[[f64; 3]], j: usize) -> Result<Check, StartupFault> {
+    let w = &dev.params.wrist;
+    let step = w.resolution.unwrap_or(1e-3);
+    let half = (POT_TRAVEL_DEG / 2.0).to_radians() / w.gain[j].abs();
+    let (lo, hi) = (w.offset[j] - half, w.offset[j] + half);
+    let (min, max) = samples.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), s| (a.min(s[j]), b.max(s[j])));
+    let margin = cfg.rail_steps * step;
+    if min <= lo + margin || max >= hi - margin {
+        let rail = if min <= lo + margin { lo } else { hi };
+        return Err(StartupFault::new(
+            "potentiometer",
+            Some(j),
             format!(
-                "motor {} moves encoder {} as commanded ({:.0} % of the model's response), halls agree",
+                "potentiometer {} (wrist joint q{}) reads {:.4} at the rail of its range {lo:.3}..{hi:.3} ({rail:.3}): dead, or its wiper is disconnected",
+                j + 1,
+                j + 4,
+                if rail == lo { min } else { max }
+            ),
+        ));
+    }
+    let d: Vec<f64> = samples.windows(2).map(|s| s[1][j] - s[0][j]).collect();
+    let noise = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64 / 2.0).sqrt() / step;
+    if noise > cfg.noise_steps {
+        return Err(StartupFault::new(
+            "potentiometer",
+            Some(j),
+            format!(
+                "potentiometer {} (wrist joint q{}) is noisy: {noise:.1} ADC steps RMS, more than {}",
+                j + 1,
+                j + 4,
+                cfg.noise_steps
+            ),
+        ));
+    }
+    Ok(pass(
+        "potentiometer",
+        Some(j + 1),
+        noise,
+        format!("potentiometer {}: {min:.3}..{max:.3} inside {lo:.3}..{hi:.3}, noise {noise:.2} steps", j + 1),
+    ))
+}
+
+/// τ_g at θ (eq. 18).
+fn gravity(dev: &Device, th: &[f64; 3]) -> [f64; 3] {
+    let zero = Vector3::zeros();
+    let c = Configuration::new(dev, &Vector3::from(*th));
+    dynamics::inverse_dynamics_at(dev, &c, &zero, &zero, &zero, true).into()
+}
+
+/// Every encoder inside the state its motor's halls report (`halls`: the sector width and the
+/// tolerance, in states), where the device has halls.
+fn check_halls<D: HapticDevice>(p: &Procedure<D>, halls: Option<(f64, f64)>) -> Result<(), StartupFault> {
+    let (Some((sector, tol)), Some(h)) = (halls, p.reading.halls) else { return Ok(()) };
+    for (i, (&theta, &hall)) in p.reading.theta.iter().zip(&h).enumerate() {
+        let d = hall_offset(sector, theta, hall);
+        if d > tol {
+            return Err(StartupFault::new(
+                "halls",
+                Some(i),
+                format!(
+                    "encoder {} reads θ = {:.2}°, {d:.2} hall states outside the state its motor's halls report ({}): the encoder counts against the halls (A and B swapped), or is not this motor's",
+                    i + 1,
+                    theta.to_degrees(),
+                    hall
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `secs` under gravity compensation with damping: the cranks come to rest.
+fn settle<D: HapticDevice>(p: &mut Procedure<D>, dev: &Device, cfg: &SelftestConfig, secs: f64) -> Result<(), StartupFault> {
+    let n = (secs / p.period()).round() as usize;
+    for _ in 0..n {
+        let g = gravity(dev, &p.reading.theta);
+        let tau: [f64; 3] = std::array::from_fn(|i| g[i] - cfg.damping * p.velocity[i]);
+        step_compensated(p, tau)?;
+    }
+    Ok(())
+}
+
+/// Step 3, motor `m` against its encoder and halls, under gravity compensation: a pulse with
+/// no net impulse (+T, −2T, +T) must move its crank the way it pushes, by 30-300 % of the
+/// model's 2 τ T / M_mm (gravity's share, the same per unit time in both halves, cancels).
+fn check_motor<D: HapticDevice>(
+    p: &mut Procedure<D>,
+    dev: &Device,
+    cfg: &SelftestConfig,
+    halls: Option<(f64, f64)>,
+    m: usize,
+) -> Result<Check, StartupFault> {
+    let k = (cfg.pulse_time / p.period()).round().max(1.0) as usize;
+    let mut dv = [0.0; 3];
+    for (phase, (sign, len)) in [(1.0, k), (-1.0, 2 * k), (1.0, k)].into_iter().enumerate() {
+        let v0 = p.velocity[m];
+        for _ in 0..len {
+            let g = gravity(dev, &p.reading.theta);
+            let tau: [f64; 3] = std::array::from_fn(|i| {
+                let pulse = if i == m { sign * cfg.pulse_torque } else { 0.0 };
+                g[i] + pulse - if i == m { 0.0 } else { cfg.damping * p.velocity[i] }
+            });
+            step_compensated(p, tau)?;
+            check_halls(p, halls)?;
+        }
+        if phase < 2 {
+            dv[phase] = p.velocity[m] - v0;
+        }
+    }
+    settle(p, dev, cfg, 0.15)?;
+    let response = dv[0] - dv[1] / 2.0;
+    let c = Configuration::new(dev, &Vector3::from(p.reading.theta));
+    let mii = dynamics::mass_matrix_at(dev, &c)[(m, m)];
+    let expected = 2.0 * cfg.pulse_torque * k as f64 * p.period() / mii;
+    let ratio = response / expected;
+    if ratio < 0.0 {
+        return Err(StartupFault::new(
+            "against_command",
+            Some(m),
+            format!(
+                "motor {}: a push of +{} N·m moved encoder {} the other way ({:+.3} rad/s of the {:+.3} expected): the motor's phases or the encoder's channels are reversed",
                 m + 1,
+                cfg.pulse_torque,
                 m + 1,
+                response,
+                expected
+            ),
+        ));
+    }
+    if !(0.3..=3.0).contains(&ratio) {
+        return Err(StartupFault::new(
+            "no_motion",
+            Some(m),
+            format!(
+                "motor {}: a pulse of {} N·m moved its crank {:.0} % of what the model's inertia gives: no current, a loose coupling, or a wrong torque constant",
+                m + 1,
+                cfg.pulse_torque,
                 ratio * 100.0
             ),
         ));
     }
-    // 4. Gravity compensation alone holds the handle.
+    Ok(pass(
+        "motor_direction",
+        Some(m + 1),
+        ratio,
+        format!(
+            "motor {} moves encoder {} as commanded ({:.0} % of the model's response), halls agree",
+            m + 1,
+            m + 1,
+            ratio * 100.0
+        ),
+    ))
+}
+
+/// Step 4, gravity compensation alone holds the handle within `max_drift` for `hold_time`.
+fn check_gravity_hold<D: HapticDevice>(p: &mut Procedure<D>, dev: &Device, cfg: &SelftestConfig) -> Result<Check, StartupFault> {
     let start = kinematic_point(dev, &p.reading.theta);
     let n = (cfg.hold_time / p.period()).round() as usize;
     let mut worst: f64 = 0.0;
     for _ in 0..n {
-        let g = gravity(&p.reading.theta);
-        step_compensated(&mut p, g)?;
+        let g = gravity(dev, &p.reading.theta);
+        step_compensated(p, g)?;
         worst = worst.max((kinematic_point(dev, &p.reading.theta) - start).norm());
     }
     if worst > cfg.max_drift {
@@ -359,13 +395,12 @@ fn run<D: HapticDevice>(
             ),
         ));
     }
-    checks.push(pass(
+    Ok(pass(
         "gravity_hold",
         None,
         worst,
         format!("gravity compensation holds the handle within {:.2} mm for {} s", worst * 1e3, cfg.hold_time),
-    ));
-    Ok(())
+    ))
 }
 
 /// A step under gravity compensation: a crank that runs past the speed limit then does not
