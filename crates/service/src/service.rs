@@ -473,145 +473,158 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
     *lock(&sh.stats).received.entry(key).or_insert(0) += 1;
     let sender = sender_of(s);
     let bytes = s.payload().to_bytes();
-    let now = Instant::now();
+    let result = decode(key, &bytes).and_then(|(frame, cmd)| {
+        // Decoded and checked without the lease first: a malformed message is not a bid for it.
+        let stamp = cmd.stamp();
+        admit(sh, key, &sender, stamp, Instant::now())?;
+        Ok(apply(sh, &sender, frame, cmd)?.then_some(stamp))
+    });
+    match result {
+        Ok(Some(stamp)) => {
+            if let Some(t) = stamp {
+                lock(&sh.order).applied(&sender, key, t);
+            }
+            *lock(&sh.stats).applied.entry(key).or_insert(0) += 1;
+        }
+        Ok(None) => {}
+        Err((why, message)) => drop_cmd(sh, key, &sender, why, &message),
+    }
+}
+
+/// A command, decoded.
+enum Cmd {
+    Force([f64; 3], Time),
+    Hold([f64; 3], Time),
+    Scene(String),
+    Move(crate::moves::Move),
+    State(String),
+    Press(Vec<bool>),
+}
+
+impl Cmd {
+    /// The stamp of a stamped command (a force, a hold): they are kept in order per sender.
+    fn stamp(&self) -> Option<Time> {
+        match self {
+            Cmd::Force(_, t) | Cmd::Hold(_, t) => Some(*t),
+            _ => None,
+        }
+    }
+}
+
+/// Why a command was dropped, and the message its sender is told.
+type Refusal = (DropCause, String);
+
+/// The command `bytes` on `key`, decoded and checked for what needs no lease: the size, the
+/// type, the frame, a state command's name, a scene's text, a stamp's nanoseconds.
+fn decode(key: &'static str, bytes: &[u8]) -> Result<(Frame, Cmd), Refusal> {
     let most = if key == keys::SCENE { MAX_SCENE_BYTES } else { MAX_COMMAND_BYTES };
     if bytes.len() > most {
-        return drop_cmd(
-            sh,
-            key,
-            &sender,
-            DropCause::Malformed,
-            &format!("a payload of {} bytes: {key} takes at most {most}", bytes.len()),
-        );
+        return Err((DropCause::Malformed, format!("a payload of {} bytes: {key} takes at most {most}", bytes.len())));
     }
-    // Decode and check what needs no lease first: a malformed message is not a bid for it.
-    enum Cmd {
-        Force([f64; 3], Time),
-        Hold([f64; 3], Time),
-        Scene(String),
-        Move(crate::moves::Move),
-        State(String),
-        Press(Vec<bool>),
-    }
-    let dev = sh.live.device().clone();
-    let to_world = |v: [f64; 3], f: Frame| -> [f64; 3] {
-        match f {
-            Frame::World => v,
-            Frame::Device => (dev.c_wr * Vector3::from(v)).into(),
-        }
-    };
-    let parsed = match key {
-        keys::SERVO_CF => msgs::decode::<WrenchStamped>(&bytes, "geometry_msgs/msg/WrenchStamped")
-            .map(|m| (checks::frame(&m.header.frame_id), m.header.frame_id, Cmd::Force(m.wrench.force.into(), m.header.stamp))),
-        keys::SERVO_CP => msgs::decode::<PoseStamped>(&bytes, "geometry_msgs/msg/PoseStamped")
-            .map(|m| (checks::frame(&m.header.frame_id), m.header.frame_id, Cmd::Hold(m.pose.position.into(), m.header.stamp))),
-        keys::SCENE => msgs::decode::<StringMsg>(&bytes, "std_msgs/msg/String").and_then(|m| {
-            // A JSON object is a driven object's pose update (`moves`), anything else a scene.
-            let cmd = if crate::moves::is_move(&m.data) { Cmd::Move(crate::moves::parse(&m.data)?) } else { Cmd::Scene(m.data) };
-            Ok((Some(Frame::World), String::new(), cmd))
-        }),
-        keys::PRESS => msgs::decode::<Joy>(&bytes, "sensor_msgs/msg/Joy").map(|m| {
-            // Each entry 0 or 1: anything else is no button state (frame check's None below).
-            let ok = m.buttons.iter().all(|&b| b == 0 || b == 1) && m.axes.is_empty();
-            (ok.then_some(Frame::World), String::new(), Cmd::Press(m.buttons.iter().map(|&b| b == 1).collect()))
-        }),
-        _ => msgs::decode::<StringMsg>(&bytes, "std_msgs/msg/String")
-            .map(|m| (Some(Frame::World), String::new(), Cmd::State(m.data))),
-    };
-    let (frame, frame_id, cmd) = match parsed {
-        Ok(p) => p,
-        Err(e) => return drop_cmd(sh, key, &sender, DropCause::Malformed, &e.to_string()),
-    };
+    let (frame, frame_id, cmd) = parse(key, bytes).map_err(|e| (DropCause::Malformed, e.to_string()))?;
     let Some(frame) = frame else {
         if key == keys::PRESS {
-            return drop_cmd(sh, key, &sender, DropCause::WrongType, "press: buttons are 0 or 1, and no axes");
+            return Err((DropCause::WrongType, "press: buttons are 0 or 1, and no axes".into()));
         }
-        return drop_cmd(
-            sh,
-            key,
-            &sender,
-            DropCause::WrongType,
-            &format!("frame_id {:?}: commands are in \"world\" or \"device\"", shown(&frame_id)),
-        );
+        return Err((DropCause::WrongType, format!("frame_id {:?}: commands are in \"world\" or \"device\"", shown(&frame_id))));
     };
-    if let Cmd::State(c) = &cmd {
-        if !info::STATE_COMMANDS.contains(&c.as_str()) {
-            return drop_cmd(
-                sh,
-                key,
-                &sender,
+    match &cmd {
+        Cmd::State(c) if !info::STATE_COMMANDS.contains(&c.as_str()) => {
+            return Err((
                 DropCause::WrongType,
-                &format!("state_command {:?}: one of {}", shown(c), info::STATE_COMMANDS.join(", ")),
-            );
+                format!("state_command {:?}: one of {}", shown(c), info::STATE_COMMANDS.join(", ")),
+            ));
         }
-    }
-    if let Cmd::Scene(text) = &cmd {
         // The host's files are not the network's to read: scenes come as their text.
-        if !text.contains('\n') && text.trim_end().ends_with(".toml") {
+        Cmd::Scene(text) if !text.contains('\n') && text.trim_end().ends_with(".toml") => {
             let m = format!(
                 "scene {:?}: a scene file is sent as its text, not its path (the service reads no file for a client)",
                 shown(text)
             );
-            return drop_cmd(sh, key, &sender, DropCause::Session(rcube_runtime::live::Cause::BadScene), &m);
+            return Err((DropCause::Session(rcube_runtime::live::Cause::BadScene), m));
         }
+        _ => {}
     }
-    let stamp = match &cmd {
-        Cmd::Force(_, t) | Cmd::Hold(_, t) => Some(*t),
-        _ => None,
-    };
-    if stamp.is_some_and(|t| t.nanosec >= 1_000_000_000) {
-        return drop_cmd(sh, key, &sender, DropCause::Malformed, "a stamp whose nanosec is not below 1e9");
+    if cmd.stamp().is_some_and(|t| t.nanosec >= 1_000_000_000) {
+        return Err((DropCause::Malformed, "a stamp whose nanosec is not below 1e9".into()));
     }
+    Ok((frame, cmd))
+}
+
+/// The message on `key` as its type (the key table's), with its frame (None: not one a
+/// command may be in) and frame id.
+fn parse(key: &'static str, bytes: &[u8]) -> Result<(Option<Frame>, String, Cmd), msgs::DecodeError> {
+    match key {
+        keys::SERVO_CF => msgs::decode::<WrenchStamped>(bytes, "geometry_msgs/msg/WrenchStamped")
+            .map(|m| (checks::frame(&m.header.frame_id), m.header.frame_id, Cmd::Force(m.wrench.force.into(), m.header.stamp))),
+        keys::SERVO_CP => msgs::decode::<PoseStamped>(bytes, "geometry_msgs/msg/PoseStamped")
+            .map(|m| (checks::frame(&m.header.frame_id), m.header.frame_id, Cmd::Hold(m.pose.position.into(), m.header.stamp))),
+        keys::SCENE => msgs::decode::<StringMsg>(bytes, "std_msgs/msg/String").and_then(|m| {
+            // A JSON object is a driven object's pose update (`moves`), anything else a scene.
+            let cmd = if crate::moves::is_move(&m.data) { Cmd::Move(crate::moves::parse(&m.data)?) } else { Cmd::Scene(m.data) };
+            Ok((Some(Frame::World), String::new(), cmd))
+        }),
+        keys::PRESS => msgs::decode::<Joy>(bytes, "sensor_msgs/msg/Joy").map(|m| {
+            // Each entry 0 or 1: anything else is no button state (the frame's None).
+            let ok = m.buttons.iter().all(|&b| b == 0 || b == 1) && m.axes.is_empty();
+            (ok.then_some(Frame::World), String::new(), Cmd::Press(m.buttons.iter().map(|&b| b == 1).collect()))
+        }),
+        _ => msgs::decode::<StringMsg>(bytes, "std_msgs/msg/String")
+            .map(|m| (Some(Frame::World), String::new(), Cmd::State(m.data))),
+    }
+}
+
+/// A command from `sender` may act: a stamped one is newer than the last applied from the
+/// same sender on the same key (while it holds the lease), and the sender holds the lease or
+/// takes it.
+fn admit(sh: &Shared, key: &'static str, sender: &str, stamp: Option<Time>, now: Instant) -> Result<(), Refusal> {
     if let Some(t) = stamp {
-        let holds = lock(&sh.lease).holder(now) == Some(sender.as_str());
+        let holds = lock(&sh.lease).holder(now) == Some(sender);
         let mut order = lock(&sh.order);
         if !holds {
-            order.forget(&sender);
+            order.forget(sender);
         }
-        let in_order = order.in_order(&sender, key, t);
+        let in_order = order.in_order(sender, key, t);
         drop(order);
         if !in_order {
-            return drop_cmd(
-                sh,
-                key,
-                &sender,
-                DropCause::OutOfOrder,
-                "stamped before the newest command already applied from this sender",
-            );
+            return Err((DropCause::OutOfOrder, "stamped before the newest command already applied from this sender".into()));
         }
     }
-    let leased = lock(&sh.lease).command(&sender, now);
-    if let Err(holder) = leased {
-        return drop_cmd(
-            sh,
-            key,
-            &sender,
-            DropCause::NotOwner,
-            &format!("the lease is held by {holder}: wait for it to lapse, or take it over"),
-        );
-    }
+    let leased = lock(&sh.lease).command(sender, now);
+    leased
+        .map_err(|holder| (DropCause::NotOwner, format!("the lease is held by {holder}: wait for it to lapse, or take it over")))
+}
+
+/// The command on the live session: true where it acted, false where it was queued (a scene,
+/// loaded and counted by the scene thread).
+fn apply(sh: &Shared, sender: &str, frame: Frame, cmd: Cmd) -> Result<bool, Refusal> {
+    let dev = sh.live.device().clone();
+    let to_world = |v: [f64; 3]| -> [f64; 3] {
+        match frame {
+            Frame::World => v,
+            Frame::Device => (dev.c_wr * Vector3::from(v)).into(),
+        }
+    };
     let result: Result<(), CommandError> = match cmd {
-        Cmd::Force(f, t) => sh.live.set_force(to_world(f, frame)).map(|seq| {
+        Cmd::Force(f, t) => sh.live.set_force(to_world(f)).map(|seq| {
             let mut p = lock(&sh.pending);
             if p.len() > 1024 {
                 p.pop_front();
             }
             p.push_back((seq, t.secs()));
         }),
-        Cmd::Hold(p, _) => sh.live.hold(to_world(p, frame), None, None),
+        Cmd::Hold(p, _) => sh.live.hold(to_world(p), None, None),
         Cmd::Press(b) => sh.live.press(&b),
         Cmd::Move(m) => sh.live.move_object(&m.object, m.position, m.orientation, m.velocity),
         Cmd::Scene(text) => {
-            let queued = lock(&sh.scenes).as_ref().map(|tx| tx.try_send((sender.clone(), text)));
+            // Counted when it is loaded (or refused) by the scene thread, not here.
+            let queued = lock(&sh.scenes).as_ref().map(|tx| tx.try_send((sender.to_string(), text)));
             return match queued {
-                Some(Ok(())) => {}
-                _ => drop_cmd(
-                    sh,
-                    key,
-                    &sender,
+                Some(Ok(())) => Ok(false),
+                _ => Err((
                     DropCause::Session(rcube_runtime::live::Cause::Refused),
-                    "a scene is still loading: send it again",
-                ),
+                    "a scene is still loading: send it again".into(),
+                )),
             };
         }
         Cmd::State(c) => match c.as_str() {
@@ -624,15 +637,7 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
             _ => sh.live.release(),
         },
     };
-    match result {
-        Ok(()) => {
-            if let Some(t) = stamp {
-                lock(&sh.order).applied(&sender, key, t);
-            }
-            *lock(&sh.stats).applied.entry(key).or_insert(0) += 1;
-        }
-        Err(e) => drop_cmd(sh, key, &sender, session_drop(&e), &e.message),
-    }
+    result.map(|()| true).map_err(|e| (session_drop(&e), e.message))
 }
 
 fn answer(sh: &Shared, suffix: &'static str, q: &Query) {

@@ -247,65 +247,12 @@ pub(crate) fn launch<D: HapticDevice + 'static>(
                 .to_string(),
         );
     }
-    // The drive's own watchdog is the last line of defence when the host stalls: it must be
-    // there, and long enough not to cut every command.
-    if device.drives_motors() {
-        match device.watchdog() {
-            None => warnings.push(format!(
-                "backend {} declares no drive watchdog: a stalled host would leave the last torque on the motors",
-                device.name()
-            )),
-            Some(w) if w.is_nan() || w < 2.0 / cfg.servo.rate_hz => {
-                return Err(RuntimeError::setting(
-                    "backend",
-                    format!(
-                        "backend {}: its drive watchdog of {w} s is shorter than two periods at {} Hz",
-                        device.name(),
-                        cfg.servo.rate_hz
-                    ),
-                ))
-            }
-            Some(_) => {}
-        }
-    }
-    // Homing first, where the encoders do not know their zero; the session's clock then starts
-    // again for the loop.
-    let mut homing = Value::Null;
-    if device.drives_motors() && !device.homed() {
-        match &cfg.homing {
-            Some(h) => {
-                homing =
-                    crate::startup::home(&mut device, &dev, &crate::startup::At { clock: clock.clone(), stop: stop.clone() }, h)?
-                        .to_json();
-                clock.restart();
-            }
-            None => warnings.push(format!(
-                "backend {} does not know its encoders' zero and homing is off: no torque at all until it is homed",
-                device.name()
-            )),
-        }
-    }
+    check_watchdog(&device, cfg, &mut warnings)?;
+    let homing = home_first(&mut device, &dev, cfg, &clock, stop, &mut warnings)?;
     let file = match &cfg.record {
-        Some(p) => {
-            // The scenes as the schedule switches them, for Foxglove's channels (a live session's
-            // switches are its clients' and are not known here: its first scene is drawn).
-            let mut scenes: Vec<(f64, Arc<rcube_render::Scene>)> = Vec::new();
-            let starts = std::iter::once((0.0, &plan.initial)).chain(plan.schedule.iter().map(|(t, p)| (*t, p)));
-            for (t, params) in starts {
-                if let Some(s) = plan.scenes.get(params.scene as usize) {
-                    if scenes.last().is_none_or(|(_, last)| !Arc::ptr_eq(s, last)) {
-                        scenes.push((t, s.clone()));
-                    }
-                }
-            }
-            let src = record::foxglove::FoxgloveSource {
-                dev: dev.clone(),
-                scenes,
-                rate_hz: cfg.servo.rate_hz,
-                max_force: cfg.safety.max_force,
-            };
-            Some(McapFile::create(p, &metadata(&dev, cfg, device.name()), cfg.overwrite)?.with_foxglove(src)?)
-        }
+        Some(p) => Some(
+            McapFile::create(p, &metadata(&dev, cfg, device.name()), cfg.overwrite)?.with_foxglove(foxglove(&dev, cfg, &plan))?,
+        ),
         None => None,
     };
     let (producer, consumer) = rtrb::RingBuffer::new(ring_capacity(ticks));
@@ -330,13 +277,93 @@ pub(crate) fn launch<D: HapticDevice + 'static>(
         schedule.clear();
     }
     let mut next = 0;
-    let mut between = move |_k: u64, t: f64| {
+    let between = move |_k: u64, t: f64| {
         while next < schedule.len() && schedule[next].0 <= t {
             input.write(schedule[next].1);
             next += 1;
         }
     };
-    let runner = match cfg.realtime {
+    let runner = start(servo, clock, ticks, cfg.realtime, times, between)?;
+    Ok(Running { dev, cfg: cfg.clone(), plan, runner, recorder, done, _stop: stop_recorder, passivity, warnings, homing })
+}
+
+/// The drive's own watchdog is the last line of defence when the host stalls: it must be
+/// there (a warning where it is not), and long enough not to cut every command.
+fn check_watchdog<D: HapticDevice>(device: &D, cfg: &SessionConfig, warnings: &mut Vec<String>) -> Result<(), RuntimeError> {
+    if !device.drives_motors() {
+        return Ok(());
+    }
+    match device.watchdog() {
+        None => warnings.push(format!(
+            "backend {} declares no drive watchdog: a stalled host would leave the last torque on the motors",
+            device.name()
+        )),
+        Some(w) if w.is_nan() || w < 2.0 / cfg.servo.rate_hz => {
+            return Err(RuntimeError::setting(
+                "backend",
+                format!(
+                    "backend {}: its drive watchdog of {w} s is shorter than two periods at {} Hz",
+                    device.name(),
+                    cfg.servo.rate_hz
+                ),
+            ))
+        }
+        Some(_) => {}
+    }
+    Ok(())
+}
+
+/// Homing first, where the encoders do not know their zero (its report); the session's clock
+/// then starts again for the loop. With homing off, a warning: no torque at all until homed.
+fn home_first<D: HapticDevice>(
+    device: &mut D,
+    dev: &Device,
+    cfg: &SessionConfig,
+    clock: &Clock,
+    stop: &Stop,
+    warnings: &mut Vec<String>,
+) -> Result<Value, RuntimeError> {
+    if !device.drives_motors() || device.homed() {
+        return Ok(Value::Null);
+    }
+    let Some(h) = &cfg.homing else {
+        warnings.push(format!(
+            "backend {} does not know its encoders' zero and homing is off: no torque at all until it is homed",
+            device.name()
+        ));
+        return Ok(Value::Null);
+    };
+    let report = crate::startup::home(device, dev, &crate::startup::At { clock: clock.clone(), stop: stop.clone() }, h)?;
+    clock.restart();
+    Ok(report.to_json())
+}
+
+/// What a recording's Foxglove channels draw: the scenes as the schedule switches them (a live
+/// session's switches are its clients' and are not known here: its first scene is drawn).
+fn foxglove(dev: &Arc<Device>, cfg: &SessionConfig, plan: &Plan) -> record::foxglove::FoxgloveSource {
+    let mut scenes: Vec<(f64, Arc<rcube_render::Scene>)> = Vec::new();
+    let starts = std::iter::once((0.0, &plan.initial)).chain(plan.schedule.iter().map(|(t, p)| (*t, p)));
+    for (t, params) in starts {
+        if let Some(s) = plan.scenes.get(params.scene as usize) {
+            if scenes.last().is_none_or(|(_, last)| !Arc::ptr_eq(s, last)) {
+                scenes.push((t, s.clone()));
+            }
+        }
+    }
+    record::foxglove::FoxgloveSource { dev: dev.clone(), scenes, rate_hz: cfg.servo.rate_hz, max_force: cfg.safety.max_force }
+}
+
+/// Run the servo: in real time on a thread of its own, or stepped here to its end (on the
+/// recording's own schedule where `times` gives one).
+fn start<D: HapticDevice + 'static>(
+    mut servo: Servo<D>,
+    clock: Clock,
+    ticks: u64,
+    realtime: Option<crate::rt::RealTime>,
+    times: Option<Vec<(f64, f64)>>,
+    mut between: impl FnMut(u64, f64) + Send + 'static,
+) -> Result<Runner<D>, RuntimeError> {
+    match realtime {
         Some(rt) => {
             let handle = std::thread::Builder::new()
                 .name("rcube-servo".into())
@@ -345,17 +372,16 @@ pub(crate) fn launch<D: HapticDevice + 'static>(
                     (stats, servo)
                 })
                 .map_err(|e| RuntimeError::Thread(e.to_string()))?;
-            Runner::Thread(handle)
+            Ok(Runner::Thread(handle))
         }
         None => {
             let stats = match &times {
                 Some(t) => zero_on_panic(&mut servo, |s| run_stepped_at(s, &clock, t, &mut between))?,
                 None => zero_on_panic(&mut servo, |s| run_stepped(s, &clock, ticks, &mut between))?,
             };
-            Runner::Done(stats, Box::new(servo))
+            Ok(Runner::Done(stats, Box::new(servo)))
         }
-    };
-    Ok(Running { dev, cfg: cfg.clone(), plan, runner, recorder, done, _stop: stop_recorder, passivity, warnings, homing })
+    }
 }
 
 impl<D: HapticDevice + 'static> Running<D> {
