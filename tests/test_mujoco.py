@@ -14,7 +14,7 @@ from conftest import ROOT
 mujoco = pytest.importorskip("mujoco")
 
 from rcube.mujoco.closure import JOINTS, LoopClosure  # noqa: E402
-from rcube.mujoco.mjcf import mat_to_quat  # noqa: E402
+from rcube.mujoco.mjcf import load_model  # noqa: E402
 from rcube.mujoco.simulate import simulate_tracking  # noqa: E402
 from rcube.mujoco.verify import OpenTree, random_states, verify  # noqa: E402
 
@@ -149,12 +149,13 @@ def test_closure_kinematics(asym_file):
     np.testing.assert_allclose(s.wrist, asym_file.forward_kinematics(th), atol=1e-15)
 
 
-def test_mat_to_quat(asym_file):
-    for r in (asym_file.C_WR, rcube.Device.prototype().C_WR, np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0])):
-        want = np.zeros(4)
-        mujoco.mju_mat2Quat(want, np.ascontiguousarray(r).ravel())
-        want = want if want[0] >= 0 else -want
-        np.testing.assert_allclose(mat_to_quat(r), want, atol=1e-15)
+def test_base_frame_is_c_wr(asym_file):
+    """The base body's orientation, as MuJoCo compiles it from the axes written, is C(W,R)."""
+    for dev in (asym_file, rcube.Device.prototype()):
+        m = load_model(dev, frame="world")
+        r = np.zeros(9)
+        mujoco.mju_quat2Mat(r, m.body("base").quat)
+        np.testing.assert_allclose(r.reshape(3, 3), dev.C_WR, atol=1e-15)
 
 
 # -- the command line --------------------------------------------------------------------------

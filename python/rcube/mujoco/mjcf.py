@@ -52,30 +52,6 @@ def _v(x) -> str:
     return " ".join(repr(float(v)) for v in np.ravel(x))
 
 
-def mat_to_quat(r: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z), w ≥ 0, of a rotation matrix."""
-    r = np.asarray(r, dtype=np.float64)
-    t = np.trace(r)
-    if t > 0:
-        s = 2.0 * np.sqrt(1.0 + t)
-        q = np.array([s / 4, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s])
-    else:
-        k = int(np.argmax(np.diag(r)))
-        i, j, m = k, (k + 1) % 3, (k + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + r[i, i] - r[j, j] - r[m, m])
-        q = np.empty(4)
-        q[0] = (r[m, j] - r[j, m]) / s
-        q[1 + i] = s / 4
-        q[1 + j] = (r[j, i] + r[i, j]) / s
-        q[1 + m] = (r[m, i] + r[i, m]) / s
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
-
-
-def axis_quat(axis: np.ndarray, angle: float) -> np.ndarray:
-    return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * np.asarray(axis, dtype=np.float64)])
-
-
 def _diag(axis_index: int, value: float, off_axis: float) -> np.ndarray:
     d = np.full(3, off_axis * value)
     d[axis_index] = value
@@ -139,7 +115,8 @@ def build_mjcf(dev, *, frame: str = "world", closed: bool = True, visual: bool =
         x.add('<light pos="0 0 1.5" dir="0 0 -1" directional="true"/>')
         x.add('<geom name="floor" type="plane" size="0.6 0.6 0.01" rgba="0.9 0.9 0.9 1" contype="0" conaffinity="0"/>')
     if frame == "world":
-        x.open(f'<body name="base" quat="{_v(mat_to_quat(c_wr))}">')
+        # MuJoCo turns the frame's axes into its own quaternion: the first two columns of C(W,R).
+        x.open(f'<body name="base" xyaxes="{_v(np.asarray(c_wr)[:, :2].T)}">')
     vis = 'contype="0" conaffinity="0" group="1"'
 
     def cap(a, b, rgba, r=0.004):
@@ -189,14 +166,14 @@ def build_mjcf(dev, *, frame: str = "world", closed: bool = True, visual: bool =
         cap(-leg["l2"] * ui, np.zeros(3), rgba_crank)
         cap(np.zeros(3), p3, rgba_crank)
         # link i4 about U_i at p_i3, placed at its home angle
-        x.open(f'<body name="link4_{k}" pos="{_v(p3)}" quat="{_v(axis_quat(ui, home[i, 0]))}">')
+        x.open(f'<body name="link4_{k}" pos="{_v(p3)}" axisangle="{_v(np.append(ui, home[i, 0]))}">')
         x.add(f'<joint name="link4_{k}" type="hinge" axis="{_v(ui)}"/>')
         x.add(f'<inertial pos="{_v(leg["lm4"][0] * ua + leg["lm4"][1] * un)}" mass="{leg["m4"]!r}" '
               f'diaginertia="{_v(_diag(ii, leg["i4"], off_axis))}"/>')
         x.add(f'<site name="leg{k}_p3" size="0.003"/>')
         cap(np.zeros(3), leg["l4"] * ua, rgba_link)
         # link i5 about U_i at p_i4
-        x.open(f'<body name="link5_{k}" pos="{_v(leg["l4"] * ua)}" quat="{_v(axis_quat(ui, home[i, 1]))}">')
+        x.open(f'<body name="link5_{k}" pos="{_v(leg["l4"] * ua)}" axisangle="{_v(np.append(ui, home[i, 1]))}">')
         x.add(f'<joint name="link5_{k}" type="hinge" axis="{_v(ui)}"/>')
         x.add(f'<inertial pos="{_v(leg["lm5"][0] * ua + leg["lm5"][1] * un)}" mass="{leg["m5"]!r}" '
               f'diaginertia="{_v(_diag(ii, leg["i5"], off_axis))}"/>')

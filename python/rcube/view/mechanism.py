@@ -7,6 +7,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..device import Device
+from ..extras import require
+
+# The rotations are viser's (its SO3 group): the view needs viser anyway.
+SO3 = require("viser.transforms", "the 3D view").SO3
 
 # The handle drawn when the device file has no [handle] section (the prototype's sizes, m).
 DEFAULT_HANDLE = {"gimbal_radius": 0.025, "length": 0.09, "radius": 0.009}
@@ -18,56 +22,32 @@ _AXIS = {"x": np.array([1.0, 0, 0]), "y": np.array([0, 1.0, 0]), "z": np.array([
 
 
 def wxyz_from_matrix(r: np.ndarray) -> np.ndarray:
-    """A rotation matrix as a unit quaternion (w, x, y, z), w ≥ 0 (Shepperd's method)."""
-    m = np.asarray(r, dtype=float)
-    t = np.trace(m)
-    if t > 0:
-        s = 2.0 * np.sqrt(1.0 + t)
-        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
-    else:
-        i = int(np.argmax(np.diag(m)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
-        q = [0.0] * 4
-        q[0] = (m[k, j] - m[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (m[j, i] + m[i, j]) / s
-        q[1 + k] = (m[k, i] + m[i, k]) / s
-    q = np.array(q)
+    """A rotation matrix as a unit quaternion (w, x, y, z), w ≥ 0 (viser's SO3)."""
+    q = SO3.from_matrix(np.asarray(r, dtype=float)).wxyz
     return q if q[0] >= 0 else -q
 
 
 def wxyz_to_matrix(q) -> np.ndarray:
     """A unit quaternion (w, x, y, z) as a rotation matrix."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
-def z_to(direction: np.ndarray) -> np.ndarray:
-    """The quaternion turning +z onto `direction` (a cylinder's axis)."""
-    d = np.asarray(direction, dtype=float)
-    d = d / np.linalg.norm(d)
-    c = float(d[2])
-    axis = np.array([-d[1], d[0], 0.0])
-    s = np.linalg.norm(axis)
-    if s < 1e-12:
-        return np.array([1.0, 0, 0, 0]) if c > 0 else np.array([0.0, 1.0, 0, 0])
-    angle = np.arctan2(s, c)
-    axis = axis / s
-    return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
+    q = np.asarray(q, dtype=float)
+    return SO3(q / np.linalg.norm(q)).as_matrix()
 
 
 def z_to_many(directions: np.ndarray) -> np.ndarray:
-    """`z_to` for (N, 3) directions at once: (N, 4) quaternions."""
+    """The quaternions (N, 4) turning +z onto each of (N, 3) `directions` (cylinders' axes): the
+    rotation about z × d by the angle between them, half a turn about x for −z."""
     d = np.asarray(directions, dtype=float)
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
     axis = np.column_stack([-d[:, 1], d[:, 0], np.zeros(len(d))])
     s = np.linalg.norm(axis, axis=1)
-    half = np.arctan2(s, d[:, 2]) / 2
+    angle = np.arctan2(s, d[:, 2])
     unit = np.where(s[:, None] > 1e-12, axis / np.maximum(s, 1e-300)[:, None], [[1.0, 0, 0]])
-    return np.column_stack([np.cos(half), np.sin(half)[:, None] * unit])
+    return SO3.exp(unit * angle[:, None]).wxyz
+
+
+def z_to(direction: np.ndarray) -> np.ndarray:
+    """The quaternion turning +z onto `direction` (a cylinder's axis)."""
+    return z_to_many(np.asarray(direction, dtype=float).reshape(1, 3))[0]
 
 
 def unit_cylinder(sections: int = 16) -> tuple[np.ndarray, np.ndarray]:
