@@ -23,7 +23,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 import rcube
 from rcube import _native
 from rcube.client import Client, encode
-from rcube.live import SERVICE
+from rcube.live import SERVICE, STATE_KEYS
 
 RCUBE = [sys.executable, "-m", "rcube"]
 
@@ -148,6 +148,13 @@ def test_the_client_state_commands_queries_and_watchdog():
             c.set_force([0.0, 1.0, 0.0])
             time.sleep(0.005)
         st = c.state()
+        # One state, one set of names: the client's keys are the live session's (the runtime's list).
+        local = svc.state()
+        assert set(STATE_KEYS) <= set(st) and set(STATE_KEYS) <= set(local)
+        q = st["orientation_wxyz"]
+        assert abs(np.linalg.norm(q) - 1) < 1e-9 and np.allclose(q, local["orientation_wxyz"], atol=0.05)
+        assert st["is_homed"] is True and local["is_homed"] is True
+        assert np.allclose(st["torque_limit_nm"], local["torque_limit_nm"]) and len(st["winding_temp_c"]) == 3
         assert np.allclose(st["force_w"], [0, 1, 0], atol=0.05), st["force_w"]
         assert st["state"] == "ENABLED" and st["buttons"] == [False, False] and st["presence"] is None
         # Commands stop: after the 50 ms timeout the force ramps out over 100 ms.

@@ -154,11 +154,11 @@ class Client:
         return self.latest("view")
 
     def state(self) -> dict:
-        """The latest of each state key, gathered: position_w, orientation_xyzw, velocity_w, force_w
-        (applied to the hand after safety), theta, dtheta, torque, state, is_homed, is_busy,
-        faults, buttons, presence (None without a switch), winding_temp_c and torque_limit_nm (the
-        thermal model's estimate and the limits in force; NaN temperatures without a model), stamp
-        (s, the tick's)."""
+        """The latest of each state key, gathered, under the state's names (`rcube.live.STATE_KEYS`,
+        the same as a live session's `state()`: state, faults, is_homed, position_w, velocity_w,
+        orientation_wxyz, force_w, theta, dtheta, torque, buttons, presence, winding_temp_c,
+        torque_limit_nm), with stamp (the messages' wall-clock stamp, s) and is_busy; None for a
+        key whose message has not come."""
         with self._lock:
             m = dict(self._latest)
         cp, cv, cf, js = m.get("measured_cp"), m.get("measured_cv"), m.get("measured_cf"), m.get("measured_js")
@@ -169,7 +169,8 @@ class Client:
         return {
             "stamp": cp["header"]["stamp"]["sec"] + cp["header"]["stamp"]["nanosec"] * 1e-9 if cp else None,
             "position_w": v(cp["pose"]["position"]) if cp else None,
-            "orientation_xyzw": np.array([cp["pose"]["orientation"][k] for k in "xyzw"]) if cp else None,
+            # (geometry_msgs orders a quaternion x, y, z, w: rcube's convention is w first.)
+            "orientation_wxyz": np.array([cp["pose"]["orientation"][k] for k in "wxyz"]) if cp else None,
             "velocity_w": v(cv["twist"]["linear"]) if cv else None,
             "force_w": v(cf["wrench"]["force"]) if cf else None,
             "theta": np.array(js["position"]) if js else None,

@@ -22,14 +22,18 @@ import numpy as np
 
 from . import _native
 
-VECTORS = ("position_w", "velocity_w", "orientation_wxyz", "wrist_q", "force_w", "force_cmd_w", "torque", "theta", "dtheta")
+#: The state's keys and what each is (`state()`, here and on the service's client): one list,
+#: the runtime's. Orientations are [w, x, y, z].
+STATE_KEYS: dict[str, str] = dict(_native.STATE_KEYS)
+VECTORS = ("position_w", "velocity_w", "orientation_wxyz", "wrist_q", "force_w", "force_cmd_w", "torque", "theta", "dtheta",
+           "winding_temp_c", "torque_limit_nm")
 MODES = ("enabled", "disabled", "paused")
 
 
 def _state(raw) -> dict:
     st = dict(raw)
     for k in VECTORS:
-        st[k] = np.asarray(st[k], dtype=float)
+        st[k] = np.array([float(x) for x in st[k]])  # (a NaN temperature comes as "nan")
     if st.get("hold_anchor_w") is not None:
         st["hold_anchor_w"] = np.asarray(st["hold_anchor_w"], dtype=float)
     return st
@@ -45,10 +49,11 @@ class LiveSession:
         self.faults: list[dict] = []
 
     def state(self) -> dict:
-        """The latest tick: tick, time_s, state (ENABLED, DISABLED, PAUSED, FAULT), faults (latched
-        now), position_w (m), velocity_w (m/s), orientation_wxyz, wrist_q (rad), force_w (applied
-        to the hand after safety, N), force_cmd_w, torque (N·m), theta (rad), dtheta (rad/s),
-        buttons (one bool per button), presence (None without a switch), scene, hold_anchor_w."""
+        """The latest tick: the state's keys (`STATE_KEYS`: state, faults, is_homed, position_w,
+        velocity_w, orientation_wxyz, force_w, theta, dtheta, torque, buttons, presence,
+        winding_temp_c, torque_limit_nm), and what only the loop's own handle sees: tick, time_s
+        (the sensors' time, s), wrist_q (rad), force_cmd_w (the controller's force before safety,
+        N), scene, gravity_compensation, hold_anchor_w, hold_moving, external_scale."""
         return _state(self._n.state())
 
     @property

@@ -45,6 +45,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ZWIDTH", zwidth::constants(m.py())?)?;
     m.add("SERVICE", live::service_schema())?;
     m.add("ZENOH_RUNTIME", rcube_service::DEFAULT_ZENOH_RUNTIME)?;
+    m.add("STATE_KEYS", rcube_runtime::live::STATE_KEYS.to_vec())?;
     m.add("SCHEMA", session::schema())?;
     m.add("TELEOP", teleop::defaults())?;
     m.add("FAULT_BITS", session::fault_bits(m.py())?)?;

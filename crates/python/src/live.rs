@@ -25,6 +25,15 @@ fn cmd_err(py: Python<'_>, e: CommandError) -> PyErr {
     err
 }
 
+/// A number for JSON, where NaN and infinity are not numbers: as their words.
+fn nonfinite(x: f64) -> Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        json!(x.to_string())
+    }
+}
+
 /// The latest state as JSON: what `state()` gives in Python.
 pub fn state_json(dev: &rcube_model::Device, st: &LiveState) -> Value {
     let r = &st.rec;
@@ -34,6 +43,9 @@ pub fn state_json(dev: &rcube_model::Device, st: &LiveState) -> Value {
         "time_s": r.time,
         "state": st.operating_state().name(),
         "faults": FaultKind::from_bits(r.latched_faults).map(|k| k.name()).collect::<Vec<_>>(),
+        "is_homed": st.homed,
+        "winding_temp_c": r.winding_temp.map(nonfinite),
+        "torque_limit_nm": r.torque_limit,
         "position_w": r.pos_w,
         "velocity_w": r.vel_w,
         "orientation_wxyz": r.quat,

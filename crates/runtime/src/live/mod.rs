@@ -24,7 +24,7 @@ use rcube_hal::HapticDevice;
 use rcube_render::{passivity, FieldParams, PassivityPolicy, Scene, SceneState};
 use rcube_twin::Twin;
 
-pub use crate::servo::latest::{LiveState, OperatingState, LATE_WINDOW};
+pub use crate::servo::latest::{LiveState, OperatingState, LATE_WINDOW, STATE_KEYS};
 /// The servo's ports a live session drives: scene installs, pose updates, the latest state.
 pub use crate::servo::ports as link;
 

@@ -86,3 +86,26 @@ impl LiveState {
         OperatingState::from_code(self.rec.state).unwrap_or_default()
     }
 }
+
+/// The device's state, the same names for every reader: a live session's `state()`, the
+/// service's client (`rcube.connect(...).state()`), and, where a recording has the quantity,
+/// its telemetry. Orientation is stated once, here: a unit quaternion [w, x, y, z], the scalar
+/// first (as MuJoCo and `rcube_model::wrist::handle_quaternion`), the handle's orientation in W.
+/// Each reader adds its own clock: a live session its tick and the sensors' time (`tick`,
+/// `time_s`), the client the wall-clock stamp of the messages (`stamp`).
+pub const STATE_KEYS: [(&str, &str); 14] = [
+    ("state", "the operating state: ENABLED, DISABLED, PAUSED or FAULT (CRTK)"),
+    ("faults", "the faults latched now, by name"),
+    ("is_homed", "whether the encoders' zero is known"),
+    ("position_w", "the handle (wrist point) in W, absolute (m)"),
+    ("velocity_w", "its velocity in W (m/s)"),
+    ("orientation_wxyz", "the handle's orientation in W, a unit quaternion [w, x, y, z]"),
+    ("force_w", "the force applied to the hand after safety, in W (N)"),
+    ("theta", "the actuator angles (rad)"),
+    ("dtheta", "their estimated velocities (rad/s)"),
+    ("torque", "the motor torques written (N·m)"),
+    ("buttons", "the handle's buttons, one bool each"),
+    ("presence", "the presence switch: closed (true), open, or None without one"),
+    ("winding_temp_c", "the windings' estimated temperatures (°C; NaN without a thermal model)"),
+    ("torque_limit_nm", "the motors' torque limits in force (N·m)"),
+];
