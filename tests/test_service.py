@@ -334,7 +334,7 @@ def test_the_codec_round_trips_and_refuses_bad_payloads():
     msg = {"header": {"stamp": {"sec": 3, "nanosec": 4}, "frame_id": "world"},
            "wrench": {"force": {"x": 1.0, "y": 2.0, "z": 3.0}, "torque": {"x": 0.0, "y": 0.0, "z": 0.0}}}
     b = encode("geometry_msgs/msg/WrenchStamped", msg)
-    assert json.loads(_native.cdr_decode("geometry_msgs/msg/WrenchStamped", b)) == msg
+    assert _native.cdr_decode("geometry_msgs/msg/WrenchStamped", b) == msg
     for bad in (b"", b"\x00\x00\x00\x00" + b[4:], b[:10], b + b"\x00" * 8):
         with pytest.raises(ValueError):
             _native.cdr_decode("geometry_msgs/msg/WrenchStamped", bad)

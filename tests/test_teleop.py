@@ -308,7 +308,7 @@ def test_the_slave_s_samples_go_under_the_lease_and_the_link_s_checks():
         assert len(masters) > 100, "the master's samples are published"
         # The force on the hand, as the master's samples report it: the slave's 1 N once ramped in,
         # never the intruder's 3 N nor a bad sample's.
-        fz = [json.loads(_native.cdr_decode("rcube_msgs/msg/TeleopMaster", m.payload.to_bytes()))["force"]["z"]
+        fz = [_native.cdr_decode("rcube_msgs/msg/TeleopMaster", m.payload.to_bytes())["force"]["z"]
               for m in masters]
         assert max(fz) == pytest.approx(1.0, abs=0.05), max(fz)
         assert all(np.isfinite(fz))

@@ -40,7 +40,7 @@ def peer(name: str, endpoint: str, seconds: float, avoid: int | None) -> dict:
     with zenoh.open(zenoh_config(endpoint)) as s:
         def on(sample):
             m = _native.cdr_decode("rcube_msgs/msg/TeleopMaster", sample.payload.to_bytes())
-            st = json.loads(m)["header"]["stamp"]
+            st = m["header"]["stamp"]
             lat.append(time.time() - (st["sec"] + st["nanosec"] * 1e-9))
 
         sub = s.declare_subscriber(f"rcube/{name}/teleop/master", on)

@@ -51,7 +51,7 @@ def decode(key_suffix: str, payload: bytes) -> dict:
     ty = TYPES[key_suffix]
     if ty == "application/json":
         return json.loads(payload)
-    return json.loads(_native.cdr_decode(ty, bytes(payload)))
+    return _native.cdr_decode(ty, bytes(payload))
 
 
 def encode(ty: str, msg: dict) -> bytes:

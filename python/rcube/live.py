@@ -146,7 +146,7 @@ def start(session) -> LiveSession:
     return LiveSession(_native.LiveSession(session.device._n, json.dumps(cfg, allow_nan=False)), session.device)
 
 
-SERVICE = json.loads(_native.SERVICE)
+SERVICE: dict = dict(_native.SERVICE)
 
 
 def service(device, config: dict, options: dict):

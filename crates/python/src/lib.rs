@@ -43,11 +43,11 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(zwidth::zwidth_bisect, m)?)?;
     m.add_function(wrap_pyfunction!(zwidth::passivity_bound, m)?)?;
     m.add("ZWIDTH", zwidth::constants(m.py())?)?;
-    m.add("SERVICE", live::service_schema())?;
+    m.add("SERVICE", session::json_value(m.py(), &live::service_schema())?)?;
     m.add("ZENOH_RUNTIME", rcube_service::DEFAULT_ZENOH_RUNTIME)?;
     m.add("STATE_KEYS", rcube_runtime::live::STATE_KEYS.to_vec())?;
     m.add("SCHEMA", session::schema())?;
-    m.add("TELEOP", teleop::defaults())?;
+    m.add("TELEOP", session::json_value(m.py(), &teleop::defaults())?)?;
     m.add("FAULT_BITS", session::fault_bits(m.py())?)?;
     m.add("DEVICE_FORMAT_VERSION", rcube_model::device_file::FORMAT_VERSION)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

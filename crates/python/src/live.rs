@@ -302,24 +302,28 @@ pub fn cdr_encode(ty: &str, value_json: &str) -> PyResult<Vec<u8>> {
     }
 }
 
-/// A CDR payload of one of the service's layouts to JSON.
+/// A CDR payload of one of the service's layouts, as the message's Python dict.
 #[pyfunction]
-pub fn cdr_decode(ty: &str, payload: &[u8]) -> PyResult<String> {
-    fn dec<T: serde::Serialize + for<'de> serde::Deserialize<'de>>(b: &[u8], ty: &'static str) -> PyResult<String> {
+pub fn cdr_decode<'py>(py: Python<'py>, ty: &str, payload: &[u8]) -> PyResult<Bound<'py, PyAny>> {
+    fn dec<'py, T: serde::Serialize + for<'de> serde::Deserialize<'de>>(
+        py: Python<'py>,
+        b: &[u8],
+        ty: &'static str,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let m: T = msgs::decode(b, ty).map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(serde_json::to_string(&m).expect("a message serialises"))
+        Ok(pythonize::pythonize(py, &m)?)
     }
     match ty {
-        "geometry_msgs/msg/PoseStamped" => dec::<msgs::PoseStamped>(payload, "geometry_msgs/msg/PoseStamped"),
-        "geometry_msgs/msg/TwistStamped" => dec::<msgs::TwistStamped>(payload, "geometry_msgs/msg/TwistStamped"),
-        "geometry_msgs/msg/WrenchStamped" => dec::<msgs::WrenchStamped>(payload, "geometry_msgs/msg/WrenchStamped"),
-        "sensor_msgs/msg/JointState" => dec::<msgs::JointState>(payload, "sensor_msgs/msg/JointState"),
-        "sensor_msgs/msg/Joy" => dec::<msgs::Joy>(payload, "sensor_msgs/msg/Joy"),
-        "std_msgs/msg/String" => dec::<msgs::StringMsg>(payload, "std_msgs/msg/String"),
-        "rcube_msgs/msg/OperatingState" => dec::<msgs::OperatingState>(payload, "rcube_msgs/msg/OperatingState"),
-        "rcube_msgs/msg/MotorThermal" => dec::<msgs::MotorThermal>(payload, "rcube_msgs/msg/MotorThermal"),
-        "rcube_msgs/msg/TeleopMaster" => dec::<msgs::TeleopMaster>(payload, "rcube_msgs/msg/TeleopMaster"),
-        "rcube_msgs/msg/TeleopSlave" => dec::<msgs::TeleopSlave>(payload, "rcube_msgs/msg/TeleopSlave"),
+        "geometry_msgs/msg/PoseStamped" => dec::<msgs::PoseStamped>(py, payload, "geometry_msgs/msg/PoseStamped"),
+        "geometry_msgs/msg/TwistStamped" => dec::<msgs::TwistStamped>(py, payload, "geometry_msgs/msg/TwistStamped"),
+        "geometry_msgs/msg/WrenchStamped" => dec::<msgs::WrenchStamped>(py, payload, "geometry_msgs/msg/WrenchStamped"),
+        "sensor_msgs/msg/JointState" => dec::<msgs::JointState>(py, payload, "sensor_msgs/msg/JointState"),
+        "sensor_msgs/msg/Joy" => dec::<msgs::Joy>(py, payload, "sensor_msgs/msg/Joy"),
+        "std_msgs/msg/String" => dec::<msgs::StringMsg>(py, payload, "std_msgs/msg/String"),
+        "rcube_msgs/msg/OperatingState" => dec::<msgs::OperatingState>(py, payload, "rcube_msgs/msg/OperatingState"),
+        "rcube_msgs/msg/MotorThermal" => dec::<msgs::MotorThermal>(py, payload, "rcube_msgs/msg/MotorThermal"),
+        "rcube_msgs/msg/TeleopMaster" => dec::<msgs::TeleopMaster>(py, payload, "rcube_msgs/msg/TeleopMaster"),
+        "rcube_msgs/msg/TeleopSlave" => dec::<msgs::TeleopSlave>(py, payload, "rcube_msgs/msg/TeleopSlave"),
         _ => Err(PyValueError::new_err(format!("no message type {ty:?}: use one of {}", msgs::TYPES[..10].join(", ")))),
     }
 }
@@ -331,7 +335,7 @@ pub fn ros2msg_schema(ty: &str) -> Option<String> {
 }
 
 /// The service's keys, types, defaults and message definitions, as JSON.
-pub fn service_schema() -> String {
+pub fn service_schema() -> Value {
     use rcube_service::keys::KEYS;
     json!({
         "keys": KEYS.iter().map(|k| json!({"suffix": k.suffix, "role": k.role.name(), "type": k.ty, "frame": k.frame, "doc": k.doc})).collect::<Vec<_>>(),
@@ -346,7 +350,6 @@ pub fn service_schema() -> String {
         "teleop_slave_msg": msgs::TELEOP_SLAVE_MSG,
         "joint_names": rcube_service::publish::JOINT_NAMES,
     })
-    .to_string()
 }
 
 /// A service name for a device name (lower case, dashes).

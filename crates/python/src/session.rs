@@ -24,8 +24,9 @@ pub fn py_err(py: Python<'_>, e: RuntimeError) -> PyErr {
     err
 }
 
+/// A JSON value as the Python object it stands for (dicts, lists, numbers, strings, None).
 pub fn json_value<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
-    py.import("json")?.call_method1("loads", (v.to_string(),))
+    Ok(pythonize::pythonize(py, v)?)
 }
 
 fn column<'py>(py: Python<'py>, data: ColumnData, width: usize) -> PyResult<Bound<'py, PyAny>> {
@@ -175,14 +176,19 @@ pub fn output_dict<'py>(
     Ok(result)
 }
 
-/// The drawing of a scene as a session names it (`render::drawing`), JSON.
+/// The drawing of a scene as a session names it (`render::drawing`), as a dict.
 #[pyfunction]
 #[pyo3(signature = (spec, anchor=None, stiffness=None, damping=None))]
-pub fn scene_drawing(spec: &str, anchor: Option<[f64; 3]>, stiffness: Option<f64>, damping: Option<f64>) -> PyResult<String> {
+pub fn scene_drawing<'py>(
+    py: Python<'py>,
+    spec: &str,
+    anchor: Option<[f64; 3]>,
+    stiffness: Option<f64>,
+    damping: Option<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
     let params = rcube_runtime::render::FieldParams { anchor, stiffness, damping };
-    rcube_runtime::session::plan::scene_of(spec, &params)
-        .map(|s| rcube_runtime::render::drawing(&s).to_string())
-        .map_err(|e| PyValueError::new_err(e.to_string()))
+    let scene = rcube_runtime::session::plan::scene_of(spec, &params).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    json_value(py, &rcube_runtime::render::drawing(&scene))
 }
 
 /// The whole default configuration for a device, as JSON.

@@ -48,14 +48,13 @@ pub fn config(v: &Value) -> PyResult<TeleopConfig> {
 }
 
 /// The link's defaults, as JSON (`rcube._native.TELEOP`).
-pub fn defaults() -> String {
+pub fn defaults() -> Value {
     let c = TeleopConfig::default();
     json!({
         "stabiliser": c.stabiliser.name(), "stabilisers": Stabiliser::ALL.map(|s| s.name()), "rate_hz": c.rate_hz,
         "wave_b": c.wave_b, "alpha_max": c.alpha_max, "reserve": c.reserve, "timeout_margin": teleop::master::TIMEOUT_MARGIN,
         "ramp": c.ramp, "max_force": c.max_force, "future_slack": teleop::master::FUTURE_SLACK,
     })
-    .to_string()
 }
 
 fn master_json(s: &MasterSample) -> Value {

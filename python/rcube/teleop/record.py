@@ -38,7 +38,7 @@ class Recorder:
             else:
                 schema = _native.ros2msg_schema(ty)
                 if schema is None:
-                    schema = json.loads(_native.SERVICE)["operating_state_msg"] + _deps()
+                    schema = _native.SERVICE["operating_state_msg"] + _deps()
                 sid = self._w.register_schema(name=ty, encoding="ros2msg", data=schema.encode())
                 self._channels[k] = self._w.register_channel(topic=f"/{k}", message_encoding="cdr", schema_id=sid)
         self._q: queue.SimpleQueue = queue.SimpleQueue()

@@ -12,7 +12,6 @@ it with, the constraint force on the probe's three slide joints.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 
@@ -23,7 +22,7 @@ from ..extras import require
 from .world import DEFAULT_ORIGIN, DEFAULT_WORLD
 
 # The link's defaults, defined once in rcube-runtime (`teleop::TeleopConfig`).
-LINK = json.loads(_native.TELEOP)
+LINK = dict(_native.TELEOP)
 
 # The coupling's stiffness (N/m) and damping (N·s/m): stiff enough that an object of 300 N/m
 # feels within 20 % of its stiffness through it (in series: 1/(1/K + 1/k)), damped near

@@ -4,7 +4,6 @@ moment as the loop recorded them."""
 
 from __future__ import annotations
 
-import json
 import threading
 import time
 
@@ -26,7 +25,7 @@ def scene_drawing(config: dict) -> dict | None:
     e.g. a scene file that has moved)."""
     kw = {k: config[k] for k in SCENE_PARAMS if config.get(k) is not None and k in ("anchor", "stiffness", "damping")}
     try:
-        return json.loads(_native.scene_drawing(config.get("scene", "free"), **kw))
+        return _native.scene_drawing(config.get("scene", "free"), **kw)
     except ValueError:
         return None
 
