@@ -243,11 +243,12 @@ def test_rcube_teleop_over_zenoh_records_both_sides_and_the_report_shows_it(tmp_
     assert s["watchdog_trips"] >= 1
     for k in ("teleop/master", "teleop/slave", "teleop/contact", "teleop/slave_state"):
         assert s["messages_recorded"][k] > 0, k
-    from rcube.teleop.record import is_teleop, read
+    from rcube.teleop.record import FORMAT_VERSION, is_teleop, read
 
     assert is_teleop(str(rec))
     got = read(str(rec))
     assert len(got["samples"]["teleop/master"]) > 3000
+    assert got["metadata"]["format_version"] == str(FORMAT_VERSION) == str(_native.RECORDING_FORMAT)
     out = tmp_path / "report"
     p = subprocess.run(RCUBE + ["report", "--out", str(out), "--session", str(rec)], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
@@ -315,3 +316,41 @@ def test_the_slave_s_samples_go_under_the_lease_and_the_link_s_checks():
     finally:
         out = svc.stop()
     assert out["service"]["teleop"]["taken"] == 199
+
+
+def _teleop_file(path, version):
+    """A teleoperation recording as the writer lays it out, of format `version` (None: none
+    written, as before the recordings carried it), with one master sample."""
+    from mcap.writer import Writer
+
+    from rcube.client import TYPES, encode
+
+    meta = {"kind": "teleop"} | ({} if version is None else {"format_version": str(version)})
+    v = lambda x, y, z: {"x": x, "y": y, "z": z}  # noqa: E731
+    msg = {"header": {"stamp": {"sec": 1, "nanosec": 5}, "frame_id": "world"}, "seq": 3, "position": v(0.1, 0.2, 0.3),
+           "velocity": v(0.0, 0.0, 0.0), "force": v(0.0, 0.0, 1.0), "buttons": 0, "stabiliser": "tdpa", "energy_in": 0.0,
+           "energy_out": 0.0, "dissipated": 0.0, "observed": 0.0, "wave": v(0.0, 0.0, 0.0)}
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2", library="rcube")
+        w.add_metadata("rcube", meta)
+        ty = TYPES["teleop/master"]
+        sid = w.register_schema(name=ty, encoding="ros2msg", data=_native.ros2msg_schema(ty).encode())
+        ch = w.register_channel(topic="/teleop/master", message_encoding="cdr", schema_id=sid)
+        w.add_message(channel_id=ch, log_time=2_000_000_000, publish_time=2_000_000_000, data=encode(ty, msg))
+        w.finish()
+
+
+def test_teleop_recordings_are_versioned_and_older_ones_still_read(tmp_path):
+    from rcube.teleop.record import FORMAT_VERSION, is_teleop, read
+
+    for version in (None, FORMAT_VERSION):
+        p = tmp_path / f"v{version}.mcap"
+        _teleop_file(p, version)
+        assert is_teleop(str(p))
+        (t, m), = read(str(p))["samples"]["teleop/master"]
+        assert t == 2.0 and m["seq"] == 3 and m["force"]["z"] == 1.0
+    newer = tmp_path / "newer.mcap"
+    _teleop_file(newer, FORMAT_VERSION + 1)
+    with pytest.raises(ValueError, match=f"recording format version {FORMAT_VERSION + 1}: this rcube reads up to {FORMAT_VERSION}"):
+        read(str(newer))

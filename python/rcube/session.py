@@ -31,7 +31,6 @@ import numpy as np
 
 from . import _native
 from .device import Device
-from .extras import MissingExtra, require
 from .velocity import parse as velocity_spec
 
 #: The runtime's session schema: its name lists, the telemetry columns, the summary keys.
@@ -60,7 +59,6 @@ SCENE_PARAMS = ("anchor", "stiffness", "damping", "force")
 PARAMS_OF = {k: tuple(v) for k, v in SCHEMA["scene_params"].items()}
 OVERRUN = tuple(SCHEMA["overrun"])
 TICKS_TOPIC, FAULTS_TOPIC, SUMMARY_TOPIC = (SCHEMA["topics"][k] for k in ("ticks", "faults", "summary"))
-_INT_COLUMNS = tuple(c["name"] for c in SCHEMA["tick_columns"] if c["integer"])
 
 
 def _json_float(x):
@@ -714,90 +712,31 @@ def api_settings(cfg: Mapping) -> dict:
 
 class Recording:
     """An rcube MCAP recording: `metadata` (the `rcube.session` record), `config` (the
-    session's settings), `telemetry` (the Session's arrays, same names and dtypes), `faults`,
-    `summary`, and `message_counts` per topic from the file's statistics. `torn` is None for a
+    session's settings), `telemetry` (the Session's arrays, same names and dtypes: the columns
+    the file has), `faults`, `summary`, and `message_counts` per topic. `torn` is None for a
     whole file, else what ended it early (a killed process, a full disk): what was written
-    before the tear is read, and the summary and statistics are then missing."""
+    before the tear is read, and the summary is then missing."""
 
-    def __init__(self, path, metadata, config, telemetry, faults, summary, message_counts, statistics, torn=None):
+    def __init__(self, path, metadata, config, telemetry, faults, summary, message_counts, torn=None):
         self.path, self.metadata, self.config = path, metadata, config
         self.telemetry, self.faults, self.summary = telemetry, faults, summary
-        self.message_counts, self.statistics = message_counts, statistics
+        self.message_counts = message_counts
         self.torn = torn
 
 
 def read_recording(path: str | os.PathLike, telemetry: bool = True) -> Recording:
-    """Read an rcube MCAP file (with the `mcap` package); a torn one up to the tear."""
+    """Read an rcube MCAP file with the runtime's reader (the one its playback uses: a hall or
+    presence column an older format lacks reads as no sensor), a torn one up to the tear."""
     p = os.fspath(path)
     if os.path.isfile(p) and os.path.getsize(p) < 16:
         raise ValueError(f"{p}: not an MCAP recording ({os.path.getsize(p)} bytes)")
-    try:
-        return _read_recording(p, telemetry)
-    except (ValueError, OSError, MissingExtra):
-        raise
-    except Exception:  # the mcap package's own errors: not a whole MCAP file; read what is there
-        return _read_torn(p, telemetry)
-
-
-def _recording(p, session_meta, messages, telemetry, counts=None, stats=None, torn=None) -> Recording:
-    """A Recording from its metadata and its (topic, JSON) messages."""
-    if "session_config" in session_meta:
-        config = api_settings(json.loads(session_meta["session_config"]))
+    if not os.path.isfile(p):
+        raise OSError(f"{p}: no such recording")
+    r = _native.read_recording(p, bool(telemetry))
+    meta = dict(r["metadata"])
+    if "session_config" in meta:
+        config = api_settings(json.loads(meta["session_config"]))
     else:  # format 0: the Python API's settings themselves
-        config = json.loads(session_meta["config"]) if "config" in session_meta else {}
-    cols: dict[str, list] = {}
-    faults, result = [], None
-    for topic, raw in messages:
-        if topic == TICKS_TOPIC:
-            if telemetry:
-                for k, v in json.loads(raw).items():
-                    cols.setdefault(k, []).extend(v)
-        elif topic == FAULTS_TOPIC:
-            faults.append(json.loads(raw))
-        elif topic == SUMMARY_TOPIC:
-            result = json.loads(raw)
-    tel = {k: np.asarray(v, dtype=np.int64 if k in _INT_COLUMNS else np.float64) for k, v in cols.items()}
-    return Recording(p, session_meta, config, tel, faults, result, counts or {}, stats, torn)
-
-
-def _read_recording(p: str, telemetry: bool) -> Recording:
-    make_reader = require("mcap.reader", "reading a recording").make_reader
-    with open(p, "rb") as f:
-        reader = make_reader(f)
-        summary = reader.get_summary()
-        if summary is None:
-            raise EOFError("no summary section")
-        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-        stats = summary.statistics
-        topic = {cid: ch.topic for cid, ch in summary.channels.items()}
-        counts = {topic[cid]: n for cid, n in (stats.channel_message_counts if stats else {}).items()}
-        topics = [FAULTS_TOPIC, SUMMARY_TOPIC] + ([TICKS_TOPIC] if telemetry else [])
-        messages = [(ch.topic, msg.data) for _, ch, msg in reader.iter_messages(topics=topics, log_time_order=False)]
-    return _recording(p, meta.get("rcube.session", {}), messages, telemetry, counts, stats)
-
-
-def _read_torn(p: str, telemetry: bool) -> Recording:
-    """Read records in file order up to where the file stops making sense."""
-    records = require("mcap.records", "reading a recording")
-    Channel, Message, Metadata = records.Channel, records.Message, records.Metadata
-    StreamReader = require("mcap.stream_reader", "reading a recording").StreamReader
-
-    topics, meta, messages, torn = {}, {}, [], "the file ends without its summary section"
-    with open(p, "rb") as f:
-        try:
-            for r in StreamReader(f).records:
-                if isinstance(r, Channel):
-                    topics[r.id] = r.topic
-                elif isinstance(r, Metadata):
-                    meta[r.name] = dict(r.metadata)
-                elif isinstance(r, Message) and r.channel_id in topics:
-                    messages.append((topics[r.channel_id], r.data))
-        except Exception as e:  # the tear: the mcap package says what it found there
-            torn = f"{type(e).__name__}: {e}".rstrip(": ")
-    if "rcube.session" not in meta or not any(t == TICKS_TOPIC for t, _ in messages):
-        raise ValueError(f"{p}: not a readable MCAP recording ({torn}, before any tick)")
-    rec = _recording(p, meta["rcube.session"], messages, telemetry, torn=torn)
-    n = len(rec.telemetry.get("tick", [])) if telemetry else sum(t == TICKS_TOPIC for t, _ in messages)
-    rec.torn = f"{torn}; read up to the tear ({n} {'ticks' if telemetry else 'tick messages'})"
-    return rec
-
+        config = json.loads(meta["config"]) if "config" in meta else {}
+    return Recording(p, meta, config, dict(r["telemetry"]), list(r["faults"]), r["summary"], dict(r["message_counts"]),
+                     r["torn"])

@@ -7,6 +7,7 @@ mod batch;
 mod device;
 mod kernels;
 mod live;
+mod recording;
 mod session;
 mod teleop;
 mod velocity;
@@ -25,6 +26,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(session::calibrate_wrist, m)?)?;
     m.add_function(wrap_pyfunction!(session::session_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(session::scene_drawing, m)?)?;
+    m.add_function(wrap_pyfunction!(recording::read_recording, m)?)?;
     m.add_function(wrap_pyfunction!(session::recording_config, m)?)?;
     m.add_class::<live::PyLive>()?;
     m.add_class::<live::PyService>()?;
@@ -46,6 +48,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SERVICE", session::json_value(m.py(), &live::service_schema())?)?;
     m.add("ZENOH_RUNTIME", rcube_service::DEFAULT_ZENOH_RUNTIME)?;
     m.add("STATE_KEYS", rcube_runtime::live::STATE_KEYS.to_vec())?;
+    m.add("RECORDING_FORMAT", rcube_runtime::record::FORMAT_VERSION)?;
     m.add("SCHEMA", session::schema())?;
     m.add("TELEOP", session::json_value(m.py(), &teleop::defaults())?)?;
     m.add("FAULT_BITS", session::fault_bits(m.py())?)?;

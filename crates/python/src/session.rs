@@ -29,7 +29,7 @@ pub fn json_value<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound
     Ok(pythonize::pythonize(py, v)?)
 }
 
-fn column<'py>(py: Python<'py>, data: ColumnData, width: usize) -> PyResult<Bound<'py, PyAny>> {
+pub fn column<'py>(py: Python<'py>, data: ColumnData, width: usize) -> PyResult<Bound<'py, PyAny>> {
     let (a, n) = match data {
         ColumnData::Float(v) => {
             let n = v.len() / width.max(1);

@@ -23,32 +23,50 @@ pub struct RecordingFile {
     /// The faults it recorded (kind, session s) and its summary, if it has one.
     pub faults: Vec<(String, f64)>,
     pub summary: Option<Value>,
+    /// Each fault as recorded (its whole JSON object).
+    pub fault_records: Vec<Value>,
+    /// The messages read per topic, and the tick columns the file has (an older format has
+    /// fewer; `ticks` fills the others with their defaults).
+    pub message_counts: BTreeMap<String, u64>,
+    pub columns: std::collections::BTreeSet<String>,
+    /// Every metadata record by name (`rcube.session` is `metadata`; a teleoperation's is
+    /// `rcube`), and the raw messages of the topics asked for (log time ns, payload).
+    pub metadata_records: BTreeMap<String, BTreeMap<String, String>>,
+    pub messages: BTreeMap<String, Vec<(u64, Vec<u8>)>>,
 }
 
 impl RecordingFile {
+    /// A session's recording: its metadata, ticks, faults and summary.
     pub fn read(path: &Path) -> Result<RecordingFile, RuntimeError> {
+        RecordingFile::read_with(path, true, &[])
+    }
+
+    /// Any rcube recording: the ticks decoded where `ticks`, and the raw messages of `topics`.
+    pub fn read_with(path: &Path, ticks_too: bool, topics: &[String]) -> Result<RecordingFile, RuntimeError> {
         let err = |e: &dyn std::fmt::Display| RuntimeError::file(path, e);
         let bytes = std::fs::read(path).map_err(|e| err(&e))?;
-        // The metadata record is written first, outside the chunks: read it by a linear scan,
-        // which finds it in a file whose end is missing too.
-        let mut metadata = BTreeMap::new();
+        // The metadata records are written first, outside the chunks: read them by a linear
+        // scan, which finds them in a file whose end is missing too.
+        let mut metadata_records = BTreeMap::new();
         let records = mcap::read::LinearReader::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
             .map_err(|e| err(&e))?;
         for r in records {
             match r {
-                Ok(mcap::records::Record::Metadata(m)) if m.name == "rcube.session" => {
-                    metadata = m.metadata;
-                    break;
+                Ok(mcap::records::Record::Metadata(m)) => {
+                    metadata_records.insert(m.name, m.metadata);
                 }
                 Ok(_) => {}
                 Err(_) => break,
             }
         }
+        let metadata = metadata_records.get("rcube.session").cloned().unwrap_or_default();
+        let mut messages: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
         let stream =
             mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into()).map_err(|e| err(&e))?;
         let mut ticks = Vec::new();
         let mut torn = None;
-        let (mut faults, mut summary) = (Vec::new(), None);
+        let (mut faults, mut summary, mut fault_records) = (Vec::new(), None, Vec::new());
+        let (mut message_counts, mut columns) = (BTreeMap::new(), std::collections::BTreeSet::new());
         for msg in stream {
             // A file cut short (a killed process, a full disk) is read up to the tear.
             let msg = match msg {
@@ -59,21 +77,32 @@ impl RecordingFile {
                 }
             };
             let topic = msg.channel.topic.as_str();
+            *message_counts.entry(topic.to_string()).or_insert(0) += 1;
+            if topics.iter().any(|t| t == topic) {
+                messages.entry(topic.to_string()).or_default().push((msg.log_time, msg.data.to_vec()));
+                continue;
+            }
             if topic == FAULTS_TOPIC || topic == SUMMARY_TOPIC {
                 // What the run said of itself, for the playback to compare (unreadable: none).
                 if let Ok(v) = serde_json::from_slice::<Value>(&msg.data) {
                     if topic == SUMMARY_TOPIC {
                         summary = Some(v);
-                    } else if let (Some(k), Some(t)) = (v["kind"].as_str(), v["time_s"].as_f64()) {
-                        faults.push((k.to_string(), t));
+                    } else {
+                        if let (Some(k), Some(t)) = (v["kind"].as_str(), v["time_s"].as_f64()) {
+                            faults.push((k.to_string(), t));
+                        }
+                        fault_records.push(v);
                     }
                 }
                 continue;
             }
-            if topic != TICKS_TOPIC {
+            if topic != TICKS_TOPIC || !ticks_too {
                 continue;
             }
             let v: Value = serde_json::from_slice(&msg.data).map_err(|e| err(&e))?;
+            if let Some(o) = v.as_object() {
+                columns.extend(o.keys().cloned());
+            }
             let batch = TickRecord::from_batch_json(&v);
             // A recording from before the hall column: no hall sensors (not state 0).
             let halls = v.get("halls").is_some();
@@ -88,10 +117,21 @@ impl RecordingFile {
                 }
             }));
         }
-        if torn.is_some() && metadata.is_empty() && ticks.is_empty() {
+        if torn.is_some() && metadata_records.is_empty() && ticks.is_empty() {
             return Err(err(&format!("not an rcube recording ({})", torn.unwrap_or_default())));
         }
-        Ok(RecordingFile { metadata, ticks, torn, faults, summary })
+        Ok(RecordingFile {
+            metadata,
+            ticks,
+            torn,
+            faults,
+            summary,
+            fault_records,
+            message_counts,
+            columns,
+            metadata_records,
+            messages,
+        })
     }
 }
 

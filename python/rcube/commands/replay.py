@@ -9,12 +9,14 @@ from . import add_device_option, add_page_options, load_device
 
 
 def run(args) -> int:
+    from ..extras import require
     from ..report.session import plot_recording
     from ..session import read_recording
 
     dev = load_device(args)
     if args.view:
         return _view(args, dev)
+    require("matplotlib", "plotting a recording")   # before reading: the plots need it
     print(f"rcube replay: reading {args.file}", file=sys.stderr, flush=True)
     torn = read_recording(args.file, telemetry=False).torn
     if torn:

@@ -1,7 +1,10 @@
 """One MCAP file of a teleoperation, written by subscribing to both sides' channels: the master's
 `teleop/master` and operating state, the slave's `teleop/slave`, `teleop/contact` and
 `teleop/slave_state`, each on its own channel as it came (CDR with its `ros2msg` schema, or JSON),
-stamped with its arrival. `read` gives the samples back, decoded."""
+stamped with its arrival. It is of rcube's versioned recording format: its `rcube` metadata says
+`kind = teleop` and the `format_version` (the runtime's, as a session's recording); a file from
+before the version was written reads as before, one of a newer format is refused, naming its
+version. `read` gives the samples back, decoded; the runtime's reader reads the file."""
 
 from __future__ import annotations
 
@@ -17,6 +20,8 @@ from ..extras import require
 # The keys recorded, after rcube/<name>/.
 KEYS = ["teleop/master", "teleop/slave", "teleop/contact", "teleop/slave_state", "operating_state", "status"]
 KIND = "teleop"
+#: The recording format this rcube writes (the runtime's `record::FORMAT_VERSION`).
+FORMAT_VERSION: int = _native.RECORDING_FORMAT
 
 
 class Recorder:
@@ -29,7 +34,7 @@ class Recorder:
         self._w = Writer(self._f)
         self._w.start(profile="ros2", library="rcube")
         meta = {k: v if isinstance(v, str) else json.dumps(v) for k, v in metadata.items()}
-        self._w.add_metadata("rcube", {"kind": KIND, **meta})
+        self._w.add_metadata("rcube", {"kind": KIND, "format_version": str(FORMAT_VERSION), **meta})
         self._channels = {}
         for k in KEYS:
             ty = TYPES[k]
@@ -91,33 +96,26 @@ def vec(d: dict) -> list[float]:
 
 def is_teleop(path: str) -> bool:
     """Whether an MCAP file is a teleoperation's recording (its `rcube` metadata says so)."""
-    make_reader = require("mcap.reader", "reading a teleoperation recording").make_reader
     try:
-        with open(path, "rb") as f:
-            for m in make_reader(f).iter_metadata():
-                if m.name == "rcube" and m.metadata.get("kind") == KIND:
-                    return True
-    except Exception:  # noqa: BLE001 - any file that is not such a recording
+        records = _native.read_recording(path, telemetry=False)["metadata_records"]
+    except (ValueError, OSError):  # any file that is not such a recording
         return False
-    return False
+    return records.get("rcube", {}).get("kind") == KIND
 
 
 def read(path: str) -> dict:
     """The recording's samples by key (each a list of (arrival s, decoded message)) and metadata."""
-    make_reader = require("mcap.reader", "reading a teleoperation recording").make_reader
+    r = _native.read_recording(path, telemetry=False, topics=[f"/{k}" for k in KEYS])
+    meta = dict(r["metadata_records"].get("rcube", {}))
+    version = int(meta.get("format_version", 0))
+    if version > FORMAT_VERSION:
+        raise ValueError(f"{path}: recording format version {version}: this rcube reads up to {FORMAT_VERSION}")
     out: dict = {k: [] for k in KEYS}
-    meta: dict = {}
-    with open(path, "rb") as f:
-        r = make_reader(f)
-        for m in r.iter_metadata():
-            if m.name == "rcube":
-                meta = dict(m.metadata)
-        for _schema, channel, message in r.iter_messages():
-            key = channel.topic.lstrip("/")
-            if key not in out:
-                continue
+    for topic, messages in r["messages"].items():
+        key = topic.lstrip("/")
+        for t, data in messages:
             try:
-                out[key].append((message.log_time * 1e-9, decode(key, message.data)))
+                out[key].append((t, decode(key, data)))
             except ValueError:
                 continue
     return {"samples": out, "metadata": meta}
