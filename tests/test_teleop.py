@@ -352,5 +352,6 @@ def test_teleop_recordings_are_versioned_and_older_ones_still_read(tmp_path):
         assert t == 2.0 and m["seq"] == 3 and m["force"]["z"] == 1.0
     newer = tmp_path / "newer.mcap"
     _teleop_file(newer, FORMAT_VERSION + 1)
-    with pytest.raises(ValueError, match=f"recording format version {FORMAT_VERSION + 1}: this rcube reads up to {FORMAT_VERSION}"):
+    refusal = f"recording format version {FORMAT_VERSION + 1}: this rcube reads up to {FORMAT_VERSION}"
+    with pytest.raises(ValueError, match=refusal):
         read(str(newer))
