@@ -4,6 +4,7 @@
                                       or the sibling files of any directory module reach each
                                       other in a cycle
   python tools/modgraph.py --graph    prints each crate's edges (what docs/LAYOUT.md draws)
+  python tools/modgraph.py --layout   writes them into docs/LAYOUT.md's "Modules" block
 
 A module names another by a path: `use crate::a::…`, `use crate::{a, b::…}`, `crate::a::x` in
 code, `super::a` from a module whose parent is the crate root, and, from a file of a directory
@@ -133,15 +134,34 @@ def crates() -> list[Path]:
     return sorted(p for p in CRATES.iterdir() if (p / "src").is_dir())
 
 
+def graph_text() -> str:
+    out = []
+    for c in crates():
+        g = crate_graph(c / "src")
+        out.append(f"{c.name}:")
+        out += [f"  {m} -> {', '.join(sorted(g[m])) or '-'}" for m in sorted(g)]
+    return "\n".join(out) + "\n"
+
+
+def write_layout() -> None:
+    """Replace the fenced block under docs/LAYOUT.md's "## Modules" with the graph."""
+    path = ROOT / "docs" / "LAYOUT.md"
+    text = path.read_text(encoding="utf-8")
+    head = text.index("## Modules")
+    start = text.index("```text\n", head) + len("```text\n")
+    end = text.index("```", start)
+    path.write_text(text[:start] + graph_text() + text[end:], encoding="utf-8")
+
+
 def main(argv: list[str]) -> int:
+    if "--layout" in argv:
+        write_layout()
+    if "--graph" in argv:
+        print(graph_text(), end="")
     bad = []
     for c in crates():
         src = c / "src"
         g = crate_graph(src)
-        if "--graph" in argv:
-            print(f"{c.name}:")
-            for m in sorted(g):
-                print(f"  {m} -> {', '.join(sorted(g[m])) or '-'}")
         for comp in cycles(g):
             bad.append(f"crates/{c.name}: the modules {', '.join(comp)} reach each other in a cycle")
         for d, sg in sibling_graphs(src).items():
