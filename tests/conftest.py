@@ -22,7 +22,7 @@ def dev():
 
 @pytest.fixture(scope="session")
 def vectors():
-    return json.loads((ROOT / "crates/model/tests/vectors.json").read_text())
+    return json.loads((ROOT / "crates/model/tests/model/vectors.json").read_text())
 
 
 def random_states(dev, n, seed=0):

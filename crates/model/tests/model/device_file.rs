@@ -4,12 +4,12 @@
 //! strings, arrays, missing and unknown keys and tables) either load a valid device or give an
 //! error that names the file and a field the document changed; none panics.
 
-mod common;
+
 
 use std::collections::BTreeSet;
 use std::f64::consts::PI;
 
-use common::Rng;
+use crate::common::Rng;
 use rcube_model::units::Unit;
 use rcube_model::{
     device_file, Axis, BaseParams, Device, DeviceError, DeviceParams, EncoderParams, FrictionParams, HallParams, HandleParams,

@@ -2,13 +2,13 @@
 //! calls"): a counting global allocator, per thread so that the test harness's other threads
 //! do not disturb the count, measures every call of the public single-state API.
 
-mod common;
+
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::hint::black_box;
 
-use common::{asymmetric, random_state, Rng};
+use crate::common::{asymmetric, random_state, Rng};
 use rcube_model::{dynamics, kinematics, leg_reach, poses, statics, wrist, Configuration, Device, Vector3};
 
 struct Counting;
