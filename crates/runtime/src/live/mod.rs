@@ -24,7 +24,7 @@ use rcube_hal::HapticDevice;
 use rcube_render::{passivity, FieldParams, PassivityPolicy, Scene, SceneState};
 use rcube_twin::Twin;
 
-pub use crate::servo::latest::{LiveState, OperatingState, LATE_WINDOW};
+pub use crate::servo::latest::{LiveState, OperatingState, LATE_WINDOW, STATE_KEYS};
 /// The servo's ports a live session drives: scene installs, pose updates, the latest state.
 pub use crate::servo::ports as link;
 
@@ -563,11 +563,6 @@ impl LiveSession {
             Some(r) => r.wait(),
             None => Err(RuntimeError::Thread("the session was already stopped".into())),
         }
-    }
-
-    /// Ask the session to stop without waiting (from a signal handler's thread, say).
-    pub fn request_stop(&self) {
-        self.stop.request();
     }
 }
 
