@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rcube_runtime::control::Mode;
 use rcube_runtime::live::{self, CommandError, LiveSession, LiveState};
-use rcube_runtime::render::{FieldParams, PassivityPolicy};
+use rcube_runtime::render::{FieldParams, PassivityPolicy, Quaternion, Vector3};
 use rcube_runtime::FaultKind;
 use rcube_service::{msgs, Service, ServiceOptions};
 use serde_json::{json, Value};
@@ -144,6 +144,8 @@ impl PyLive {
         orientation: Option<[f64; 4]>,
         velocity: Option<[f64; 3]>,
     ) -> PyResult<()> {
+        let orientation = orientation.map(|[w, x, y, z]| Quaternion::new(w, x, y, z));
+        let (position, velocity) = (Vector3::from(position), velocity.map(Vector3::from));
         self.get()?.move_object(object, position, orientation, velocity).map_err(|e| cmd_err(py, e))
     }
 

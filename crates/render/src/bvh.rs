@@ -4,7 +4,7 @@
 //! axis, four triangles or fewer a leaf. Built once at load; the query uses a fixed-size
 //! stack and does not allocate.
 
-use super::vec3::V3;
+use nalgebra::Vector3;
 
 /// Triangles per leaf at most.
 const LEAF: usize = 4;
@@ -15,8 +15,8 @@ const PAD: f64 = 1e-8;
 
 #[derive(Clone, Debug, PartialEq)]
 struct Node {
-    lo: V3,
-    hi: V3,
+    lo: Vector3<f64>,
+    hi: Vector3<f64>,
     /// A leaf: `order[start..start + count]`; an inner node: children at `start`, `start + 1`.
     start: u32,
     count: u32,
@@ -31,13 +31,13 @@ pub struct Bvh {
 
 impl Bvh {
     /// Over triangles given by their corners.
-    pub fn new(corners: &[[V3; 3]]) -> Bvh {
+    pub fn new(corners: &[[Vector3<f64>; 3]]) -> Bvh {
         let mut order: Vec<u32> = (0..corners.len() as u32).collect();
-        let centroid = |t: u32| -> V3 {
+        let centroid = |t: u32| -> Vector3<f64> {
             let c = &corners[t as usize];
-            std::array::from_fn(|j| (c[0][j] + c[1][j] + c[2][j]) / 3.0)
+            Vector3::from_fn(|j, _| (c[0][j] + c[1][j] + c[2][j]) / 3.0)
         };
-        let mut nodes = vec![Node { lo: [0.0; 3], hi: [0.0; 3], start: 0, count: corners.len() as u32 }];
+        let mut nodes = vec![Node { lo: Vector3::zeros(), hi: Vector3::zeros(), start: 0, count: corners.len() as u32 }];
         // Nodes to split: (node, first, last) over `order`.
         let mut todo = vec![(0usize, 0usize, corners.len())];
         while let Some((n, a, b)) = todo.pop() {
@@ -49,16 +49,17 @@ impl Bvh {
                 nodes[n].count = (b - a) as u32;
                 continue;
             }
-            let (clo, chi) = order[a..b].iter().fold(([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]), |(l, h), &t| {
+            let start = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+            let (clo, chi) = order[a..b].iter().fold(start, |(l, h), &t| {
                 let c = centroid(t);
-                (std::array::from_fn(|j| l[j].min(c[j])), std::array::from_fn(|j| h[j].max(c[j])))
+                (Vector3::from_fn(|j, _| l[j].min(c[j])), Vector3::from_fn(|j, _| h[j].max(c[j])))
             });
             let axis = (0..3).max_by(|&i, &j| (chi[i] - clo[i]).total_cmp(&(chi[j] - clo[j]))).unwrap_or(0);
             let mid = (a + b) / 2;
             order[a..b].select_nth_unstable_by(mid - a, |&s, &t| centroid(s)[axis].total_cmp(&centroid(t)[axis]));
             let left = nodes.len();
-            nodes.push(Node { lo: [0.0; 3], hi: [0.0; 3], start: 0, count: 0 });
-            nodes.push(Node { lo: [0.0; 3], hi: [0.0; 3], start: 0, count: 0 });
+            nodes.push(Node { lo: Vector3::zeros(), hi: Vector3::zeros(), start: 0, count: 0 });
+            nodes.push(Node { lo: Vector3::zeros(), hi: Vector3::zeros(), start: 0, count: 0 });
             nodes[n].start = left as u32;
             nodes[n].count = 0;
             todo.push((left, a, mid));
@@ -70,12 +71,12 @@ impl Bvh {
     /// Visit every triangle whose box the segment a → b meets at a parameter t ≤ `limit()`
     /// (the best crossing so far, which `visit` may lower), nearest boxes first.
     #[inline]
-    pub fn visit(&self, a: V3, b: V3, mut limit: impl FnMut() -> f64, mut visit: impl FnMut(u32)) {
+    pub fn visit(&self, a: Vector3<f64>, b: Vector3<f64>, mut limit: impl FnMut() -> f64, mut visit: impl FnMut(u32)) {
         if self.order.is_empty() {
             return;
         }
-        let d: V3 = std::array::from_fn(|j| b[j] - a[j]);
-        let inv: V3 = d.map(|x| 1.0 / x);
+        let d = b - a;
+        let inv: Vector3<f64> = d.map(|x| 1.0 / x);
         let mut stack = [0u32; STACK];
         let mut top = 1;
         while top > 0 {
@@ -109,7 +110,7 @@ impl Bvh {
     /// The most triangles a query visits over `n` segments of one tick's travel (up to 2 mm)
     /// about the mesh's surface, the same at every load: what the query's cost grows with. A
     /// mesh of overlapping triangles defeats the hierarchy, and this counts it.
-    pub fn worst_visits(&self, corners: &[[V3; 3]], n: usize) -> usize {
+    pub fn worst_visits(&self, corners: &[[Vector3<f64>; 3]], n: usize) -> usize {
         // A low-discrepancy sequence (golden-ratio steps): spread, and the same every load.
         let frac = |x: f64| x - x.floor();
         let mut k = 0.0;
@@ -122,9 +123,9 @@ impl Bvh {
             let c = &corners[((unit() * corners.len() as f64) as usize).min(corners.len().saturating_sub(1))];
             let (u, v) = (unit(), unit());
             let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
-            let on: V3 = std::array::from_fn(|j| c[0][j] + u * (c[1][j] - c[0][j]) + v * (c[2][j] - c[0][j]));
-            let a: V3 = std::array::from_fn(|j| on[j] + (unit() - 0.5) * 2e-3);
-            let b: V3 = std::array::from_fn(|j| on[j] + (unit() - 0.5) * 2e-3);
+            let on = Vector3::from_fn(|j, _| c[0][j] + u * (c[1][j] - c[0][j]) + v * (c[2][j] - c[0][j]));
+            let a = Vector3::from_fn(|j, _| on[j] + (unit() - 0.5) * 2e-3);
+            let b = Vector3::from_fn(|j, _| on[j] + (unit() - 0.5) * 2e-3);
             let mut count = 0;
             self.visit(a, b, || f64::INFINITY, |_| count += 1);
             worst = worst.max(count);
@@ -135,7 +136,7 @@ impl Bvh {
 
 /// Where the segment a + t d, t ∈ [0, 1], enters the node's box (slab test), if it does.
 #[inline]
-fn entry(n: &Node, a: V3, inv: V3) -> Option<f64> {
+fn entry(n: &Node, a: Vector3<f64>, inv: Vector3<f64>) -> Option<f64> {
     let (mut t0, mut t1) = (0.0f64, 1.0f64);
     for j in 0..3 {
         let (lo, hi) = (n.lo[j] - PAD, n.hi[j] + PAD);
@@ -159,9 +160,9 @@ fn entry(n: &Node, a: V3, inv: V3) -> Option<f64> {
     Some(t0)
 }
 
-fn bounds(corners: &[[V3; 3]], tris: &[u32]) -> (V3, V3) {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
+fn bounds(corners: &[[Vector3<f64>; 3]], tris: &[u32]) -> (Vector3<f64>, Vector3<f64>) {
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
     for &t in tris {
         for p in &corners[t as usize] {
             for j in 0..3 {

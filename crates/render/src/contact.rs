@@ -8,25 +8,26 @@
 //! direction of motion. The slide is itself a proxy step from the anchor, so friction can
 //! never carry the proxy into a surface.
 
-use super::geometry::{LocalBox, Shape};
+use super::geometry::{perp, tangent_frame, unit, LocalBox, Shape};
 use super::ice::DesiredMotion;
 use super::motion::{Motion, Placed};
 use super::proxy::walk;
 use super::scene::{Friction, Object};
 use super::state::ObjectState;
 use super::texture::Height;
-use super::vec3::{axpy, dot, norm, perp, scale, sub, tangent_frame, unit, V3};
+
+use nalgebra::Vector3;
 
 /// What one object contributes to a tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Contact {
-    pub force: V3,
+    pub force: Vector3<f64>,
     /// Penetration below the (textured) surface (m).
     pub depth: f64,
     /// The proxy on the (textured) surface.
-    pub proxy: V3,
+    pub proxy: Vector3<f64>,
     /// The direction of the normal force.
-    pub normal: V3,
+    pub normal: Vector3<f64>,
     /// The normal force, damping included (N).
     pub normal_force: f64,
     pub touching: bool,
@@ -37,10 +38,10 @@ pub struct Contact {
 /// A flat face's texture coordinates: u along `eu`, v along `ev` from `origin`.
 #[derive(Clone, Copy, Debug)]
 struct Frame {
-    origin: V3,
-    eu: V3,
-    ev: V3,
-    n: V3,
+    origin: Vector3<f64>,
+    eu: Vector3<f64>,
+    ev: Vector3<f64>,
+    n: Vector3<f64>,
 }
 
 impl Frame {
@@ -52,8 +53,8 @@ impl Frame {
             }
             Shape::Box(b) => {
                 let axis = (face / 2) as usize;
-                let mut e1 = [0.0; 3];
-                let mut e2 = [0.0; 3];
+                let mut e1 = Vector3::zeros();
+                let mut e2 = Vector3::zeros();
                 e1[(axis + 1) % 3] = 1.0;
                 e2[(axis + 2) % 3] = 1.0;
                 // The next two axes in turn: on the z faces u runs along the box's x, v along y.
@@ -70,11 +71,11 @@ impl Frame {
 }
 
 #[inline]
-fn height_at(obj: &Object, frame: &Option<Frame>, q: V3) -> Height {
+fn height_at(obj: &Object, frame: &Option<Frame>, q: Vector3<f64>) -> Height {
     match (obj.texture, frame) {
         (Some(t), Some(f)) => {
-            let r = sub(q, f.origin);
-            t.height(dot(r, f.eu), dot(r, f.ev))
+            let r = q - f.origin;
+            t.height(r.dot(&f.eu), r.dot(&f.ev))
         }
         _ => Height { h: 0.0, du: 0.0, dv: 0.0 },
     }
@@ -82,7 +83,7 @@ fn height_at(obj: &Object, frame: &Option<Frame>, q: V3) -> Height {
 
 /// Render object `index` for the device point x moving at v at time t.
 #[inline]
-pub fn render_object(obj: &Object, index: usize, st: &mut ObjectState, x: V3, v: V3, t: f64) -> Contact {
+pub fn render_object(obj: &Object, index: usize, st: &mut ObjectState, x: Vector3<f64>, v: Vector3<f64>, t: f64) -> Contact {
     match &obj.motion {
         None => render_at_rest(obj, index, st, x, v, t),
         Some(m) => render_moving(obj, m, index, st, x, v, t),
@@ -93,10 +94,18 @@ pub fn render_object(obj: &Object, index: usize, st: &mut ObjectState, x: V3, v:
 /// walk from the proxy carried with the surface to it is the handle's path relative to the
 /// surface), its velocity relative to the surface point there (for the damping and the
 /// friction's direction), and the contact turned back into W.
-fn render_moving(obj: &Object, m: &Motion, index: usize, st: &mut ObjectState, x: V3, v: V3, t: f64) -> Contact {
+fn render_moving(
+    obj: &Object,
+    m: &Motion,
+    index: usize,
+    st: &mut ObjectState,
+    x: Vector3<f64>,
+    v: Vector3<f64>,
+    t: f64,
+) -> Contact {
     st.motion.advance(&m.path, t);
     let at = Placed::new(&st.motion.pose, m.pivot);
-    let v_rel = sub(v, st.motion.velocity_at(m.pivot, x));
+    let v_rel = v - st.motion.velocity_at(m.pivot, x);
     let mut c = render_at_rest(obj, index, st, at.to_rest(x), at.vec_to_rest(v_rel), t);
     c.force = at.vec_to_world(c.force);
     c.proxy = at.to_world(c.proxy);
@@ -105,7 +114,7 @@ fn render_moving(obj: &Object, m: &Motion, index: usize, st: &mut ObjectState, x
 }
 
 /// An object where the scene defines it (or a moving one in its rest frame).
-fn render_at_rest(obj: &Object, index: usize, st: &mut ObjectState, x: V3, v: V3, t: f64) -> Contact {
+fn render_at_rest(obj: &Object, index: usize, st: &mut ObjectState, x: Vector3<f64>, v: Vector3<f64>, t: f64) -> Contact {
     let mut out = Contact { proxy: x, ..Contact::default() };
     if !st.ready {
         *st = ObjectState { ready: true, proxy: x, motion: st.motion, ..ObjectState::default() };
@@ -116,42 +125,42 @@ fn render_at_rest(obj: &Object, index: usize, st: &mut ObjectState, x: V3, v: V3
     let mut proxy = w.proxy;
     let mut touching = false;
     let mut sliding = false;
-    let mut n = [0.0; 3];
+    let mut n = Vector3::zeros();
     if w.contact {
         let k = obj.stiffness;
-        n = unit(sub(w.proxy, x)).unwrap_or(w.normal);
+        n = unit(w.proxy - x).unwrap_or(w.normal);
         let frame = if obj.texture.is_some() { Frame::of(&obj.shape, w.face) } else { None };
         let fr = if drives { Friction::NONE } else { obj.friction };
         let mut h = None;
         if fr.mu_static > 0.0 {
             let anchor = if st.in_contact { st.proxy } else { w.first_hit.unwrap_or(w.proxy) };
             let ha = height_at(obj, &frame, anchor);
-            let dn = dot(sub(anchor, x), n) + ha.h;
-            let tangential = perp(sub(anchor, x), n);
+            let dn = (anchor - x).dot(&n) + ha.h;
+            let tangential = perp(anchor - x, n);
             let mu = if st.sliding { fr.mu_dynamic } else { fr.mu_static };
             if dn > 0.0 {
-                let ft = norm(tangential);
+                let ft = tangential.norm();
                 if ft <= mu * dn {
                     proxy = anchor;
                     h = Some(ha);
                 } else if let Some(u) = unit(tangential) {
                     sliding = true;
-                    let depth = dot(sub(w.proxy, x), n) + height_at(obj, &frame, w.proxy).h;
+                    let depth = (w.proxy - x).dot(&n) + height_at(obj, &frame, w.proxy).h;
                     let lag = fr.mu_dynamic * depth.max(0.0);
-                    proxy = walk(&obj.shape, anchor, axpy(w.proxy, lag, u)).proxy;
+                    proxy = walk(&obj.shape, anchor, w.proxy + u * lag).proxy;
                 }
             }
         }
         let h = h.unwrap_or_else(|| height_at(obj, &frame, proxy));
-        let delta = dot(sub(proxy, x), n) + h.h;
+        let delta = (proxy - x).dot(&n) + h.h;
         if delta > 0.0 {
             let (n_dir, shown) = match &frame {
-                Some(f) => (unit(axpy(axpy(f.n, -h.du, f.eu), -h.dv, f.ev)).unwrap_or(n), axpy(proxy, h.h, f.n)),
+                Some(f) => (unit(f.n - f.eu * h.du - f.ev * h.dv).unwrap_or(n), proxy + f.n * h.h),
                 None => (n, proxy),
             };
-            let f_t = scale(perp(sub(proxy, x), n), k);
-            let f_n = (k * delta - obj.damping * dot(v, n)).max(0.0);
-            out.force = axpy(f_t, f_n, n_dir);
+            let f_t = perp(proxy - x, n) * k;
+            let f_n = (k * delta - obj.damping * v.dot(&n)).max(0.0);
+            out.force = f_t + n_dir * f_n;
             out.depth = delta;
             out.proxy = shown;
             out.normal = n_dir;
@@ -168,7 +177,7 @@ fn render_at_rest(obj: &Object, index: usize, st: &mut ObjectState, x: V3, v: V3
     out.sliding = sliding;
     if let Some(ice) = &obj.ice {
         let (f, desired) = st.ice.update(ice, index, touching, out.normal_force, n, x, v, t);
-        out.force = [out.force[0] + f[0], out.force[1] + f[1], out.force[2] + f[2]];
+        out.force += f;
         out.desired = desired;
     }
     out

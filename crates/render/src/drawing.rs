@@ -3,6 +3,7 @@
 //! The live page, the service's `scene_info` and the recordings' Foxglove channels all draw
 //! from this one description.
 
+use nalgebra::Vector3;
 use serde_json::{json, Value};
 
 use super::fields::ForceField;
@@ -25,15 +26,20 @@ pub fn drawing(scene: &Scene) -> Value {
     })
 }
 
+/// A point or direction as JSON's [x, y, z].
+fn xyz(v: Vector3<f64>) -> [f64; 3] {
+    v.into()
+}
+
 fn object(o: &Object) -> Value {
     let mut v = match &o.shape {
-        Shape::Plane(p) => json!({"type": "plane", "point": p.point, "normal": p.normal}),
-        Shape::Sphere(s) => json!({"type": "sphere", "center": s.center, "radius": s.radius}),
+        Shape::Plane(p) => json!({"type": "plane", "point": xyz(p.point), "normal": xyz(p.normal)}),
+        Shape::Sphere(s) => json!({"type": "sphere", "center": xyz(s.center), "radius": s.radius}),
         // The box's own axes are W's turned by `angle` (rad) about z(W).
-        Shape::Box(b) => json!({"type": "box", "center": b.center, "half": b.half, "angle": b.angle}),
+        Shape::Box(b) => json!({"type": "box", "center": xyz(b.center), "half": xyz(b.half), "angle": b.angle}),
         Shape::Mesh(m) => json!({
             "type": "mesh",
-            "vertices": m.vertices,
+            "vertices": m.vertices.iter().copied().map(xyz).collect::<Vec<_>>(),
             "triangles": m.triangles.iter().map(|t| t.v).collect::<Vec<_>>(),
         }),
     };
@@ -49,21 +55,21 @@ fn field(f: &ForceField) -> Value {
     let mut v = match *f {
         ForceField::Viscosity { damping } => json!({"type": "viscosity", "damping": damping}),
         ForceField::Magnet { point, radius, stiffness, .. } => {
-            json!({"type": "magnet", "point": point, "radius": radius, "stiffness": stiffness})
+            json!({"type": "magnet", "point": xyz(point), "radius": radius, "stiffness": stiffness})
         }
         ForceField::SnapLine { point, direction, radius, stiffness, .. } => {
-            json!({"type": "snap_line", "point": point, "direction": direction, "radius": radius, "stiffness": stiffness})
+            json!({"type": "snap_line", "point": xyz(point), "direction": xyz(direction), "radius": radius, "stiffness": stiffness})
         }
-        ForceField::Spring { anchor, stiffness, .. } => json!({"type": "spring", "point": anchor, "stiffness": stiffness}),
+        ForceField::Spring { anchor, stiffness, .. } => json!({"type": "spring", "point": xyz(anchor), "stiffness": stiffness}),
         ForceField::FixtureLine { point, direction, stiffness, .. } => {
-            json!({"type": "fixture_line", "point": point, "direction": direction, "stiffness": stiffness})
+            json!({"type": "fixture_line", "point": xyz(point), "direction": xyz(direction), "stiffness": stiffness})
         }
         ForceField::FixturePlane { point, normal, stiffness, .. } => {
-            json!({"type": "fixture_plane", "point": point, "normal": normal, "stiffness": stiffness})
+            json!({"type": "fixture_plane", "point": xyz(point), "normal": xyz(normal), "stiffness": stiffness})
         }
         // The polyline the fixture follows: the points, or the spline's samples.
         ForceField::FixtureCurve { ref curve, stiffness, .. } => {
-            json!({"type": "fixture_curve", "points": curve.vertices(), "spline": curve.is_spline(), "stiffness": stiffness})
+            json!({"type": "fixture_curve", "points": curve.vertices().iter().copied().map(xyz).collect::<Vec<_>>(), "spline": curve.is_spline(), "stiffness": stiffness})
         }
     };
     if let Some(r) = f.release() {

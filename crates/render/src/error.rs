@@ -59,6 +59,6 @@ pub fn num(x: f64) -> String {
 }
 
 /// A vector as the scene file would show it.
-pub fn vec3(v: [f64; 3]) -> String {
+pub fn vec3(v: nalgebra::Vector3<f64>) -> String {
     format!("[{}, {}, {}]", v[0], v[1], v[2])
 }

@@ -11,11 +11,11 @@ use super::ice::DesiredMotion;
 
 /// τ_ff (N·m per actuator) for `desired` (W) at the configuration `cfg`; zero where the
 /// Jacobian is singular (outside any valid device's joint range).
-pub fn feedforward_torque(dev: &Device, cfg: &Configuration, desired: &DesiredMotion) -> [f64; 3] {
+pub fn feedforward_torque(dev: &Device, cfg: &Configuration, desired: &DesiredMotion) -> Vector3<f64> {
     let to_r = dev.c_wr.transpose();
-    let v_r = to_r * Vector3::from(desired.velocity);
-    let a_r = to_r * Vector3::from(desired.acceleration);
-    let Ok(dth) = kinematics::joint_velocity(dev, &cfg.theta, &v_r) else { return [0.0; 3] };
-    let Ok(ddth) = kinematics::joint_acceleration(dev, &cfg.theta, &dth, &a_r) else { return [0.0; 3] };
-    dynamics::inverse_dynamics_at(dev, cfg, &dth, &ddth, &Vector3::zeros(), false).into()
+    let v_r = to_r * desired.velocity;
+    let a_r = to_r * desired.acceleration;
+    let Ok(dth) = kinematics::joint_velocity(dev, &cfg.theta, &v_r) else { return Vector3::zeros() };
+    let Ok(ddth) = kinematics::joint_acceleration(dev, &cfg.theta, &dth, &a_r) else { return Vector3::zeros() };
+    dynamics::inverse_dynamics_at(dev, cfg, &dth, &ddth, &Vector3::zeros(), false)
 }

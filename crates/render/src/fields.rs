@@ -15,25 +15,27 @@
 //! back: the cycle is passive.
 
 use super::curve::Curve;
-use super::vec3::{axpy, dot, norm, perp, scale, sub, V3};
+use super::geometry::perp;
+
+use nalgebra::Vector3;
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum ForceField {
     /// F = −b v everywhere.
     Viscosity { damping: f64 },
     /// Pull toward `point` within `radius` (tent profile), with damping inside.
-    Magnet { point: V3, radius: f64, stiffness: f64, damping: f64 },
+    Magnet { point: Vector3<f64>, radius: f64, stiffness: f64, damping: f64 },
     /// Pull toward the line through `point` along unit `direction` within `radius` (tent
     /// profile, across the line only), with damping across it inside.
-    SnapLine { point: V3, direction: V3, radius: f64, stiffness: f64, damping: f64 },
+    SnapLine { point: Vector3<f64>, direction: Vector3<f64>, radius: f64, stiffness: f64, damping: f64 },
     /// F = −k (x − anchor) − b v.
-    Spring { anchor: V3, stiffness: f64, damping: f64 },
+    Spring { anchor: Vector3<f64>, stiffness: f64, damping: f64 },
     /// Guide along the line through `point` along unit `direction`: a spring and damper
     /// across the line, free along it; let go past `release` (N), if any.
-    FixtureLine { point: V3, direction: V3, stiffness: f64, damping: f64, release: Option<f64> },
+    FixtureLine { point: Vector3<f64>, direction: Vector3<f64>, stiffness: f64, damping: f64, release: Option<f64> },
     /// Guide in the plane through `point` with unit `normal`: a spring and damper along the
     /// normal, free in the plane; let go past `release` (N), if any.
-    FixturePlane { point: V3, normal: V3, stiffness: f64, damping: f64, release: Option<f64> },
+    FixturePlane { point: Vector3<f64>, normal: Vector3<f64>, stiffness: f64, damping: f64, release: Option<f64> },
     /// Guide along `curve`: a spring toward its nearest point and a damper across its local
     /// tangent, free along it; let go past `release` (N), if any. Past an end, the spring
     /// pulls toward the end point.
@@ -131,45 +133,45 @@ impl ForceField {
     /// The force on the hand at x moving at v, a releasing fixture as held this tick (its
     /// state, kept from tick to tick, is `force_held`'s).
     #[inline]
-    pub fn force(&self, x: V3, v: V3) -> V3 {
+    pub fn force(&self, x: Vector3<f64>, v: Vector3<f64>) -> Vector3<f64> {
         self.force_held(x, v, &mut Hold::default())
     }
 
     /// The force on the hand at x moving at v, with a releasing fixture's hold, which it
     /// updates (other fields ignore it).
     #[inline]
-    pub fn force_held(&self, x: V3, v: V3, hold: &mut Hold) -> V3 {
+    pub fn force_held(&self, x: Vector3<f64>, v: Vector3<f64>, hold: &mut Hold) -> Vector3<f64> {
         match *self {
-            ForceField::Viscosity { damping } => scale(v, -damping),
+            ForceField::Viscosity { damping } => v * -damping,
             ForceField::Magnet { point, radius, stiffness, damping } => {
-                let d = sub(point, x);
-                let r = norm(d);
+                let d = point - x;
+                let r = d.norm();
                 if r >= radius {
-                    return [0.0; 3];
+                    return Vector3::zeros();
                 }
-                let pull = if r > 0.0 { scale(d, tent(stiffness, r, radius) / r) } else { [0.0; 3] };
-                axpy(pull, -damping, v)
+                let pull = if r > 0.0 { d * (tent(stiffness, r, radius) / r) } else { Vector3::zeros() };
+                pull - v * damping
             }
             ForceField::SnapLine { point, direction, radius, stiffness, damping } => {
-                let d = perp(sub(point, x), direction);
-                let r = norm(d);
+                let d = perp(point - x, direction);
+                let r = d.norm();
                 if r >= radius {
-                    return [0.0; 3];
+                    return Vector3::zeros();
                 }
-                let pull = if r > 0.0 { scale(d, tent(stiffness, r, radius) / r) } else { [0.0; 3] };
-                axpy(pull, -damping, perp(v, direction))
+                let pull = if r > 0.0 { d * (tent(stiffness, r, radius) / r) } else { Vector3::zeros() };
+                pull - perp(v, direction) * damping
             }
-            ForceField::Spring { anchor, stiffness, damping } => axpy(scale(sub(anchor, x), stiffness), -damping, v),
+            ForceField::Spring { anchor, stiffness, damping } => (anchor - x) * stiffness - v * damping,
             ForceField::FixtureLine { point, direction, stiffness, damping, release } => {
-                fixture(perp(sub(point, x), direction), perp(v, direction), stiffness, damping, release, hold)
+                fixture(perp(point - x, direction), perp(v, direction), stiffness, damping, release, hold)
             }
             ForceField::FixturePlane { point, normal, stiffness, damping, release } => {
-                let e = scale(normal, dot(sub(point, x), normal));
-                fixture(e, scale(normal, dot(v, normal)), stiffness, damping, release, hold)
+                let e = normal * (point - x).dot(&normal);
+                fixture(e, normal * v.dot(&normal), stiffness, damping, release, hold)
             }
             ForceField::FixtureCurve { ref curve, stiffness, damping, release } => {
                 let n = curve.nearest(x);
-                fixture(sub(n.point, x), perp(v, n.tangent), stiffness, damping, release, hold)
+                fixture(n.point - x, perp(v, n.tangent), stiffness, damping, release, hold)
             }
         }
     }
@@ -178,10 +180,10 @@ impl ForceField {
 /// A fixture's force: spring k·e toward it (e, m), damper on the velocity across it (m/s),
 /// both off while released.
 #[inline]
-fn fixture(e: V3, v_across: V3, k: f64, b: f64, release: Option<f64>, hold: &mut Hold) -> V3 {
-    let share = held(hold, norm(e), k, release);
+fn fixture(e: Vector3<f64>, v_across: Vector3<f64>, k: f64, b: f64, release: Option<f64>, hold: &mut Hold) -> Vector3<f64> {
+    let share = held(hold, e.norm(), k, release);
     if hold.released {
-        return [0.0; 3];
+        return Vector3::zeros();
     }
-    axpy(scale(e, k * share), -b, v_across)
+    e * (k * share) - v_across * b
 }

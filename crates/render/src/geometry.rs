@@ -9,7 +9,41 @@
 //! to its inner side. A point inside a shape moves out freely; this is what lets a scene be
 //! swapped in while the handle is inside an object without a jolt.
 
-use super::vec3::{self, add, cross, dot, lerp, norm, scale, sub, unit, V3};
+use nalgebra::Vector3;
+
+/// a / |a| (a scaled by the reciprocal of its length), or None for a vector too short to have
+/// a direction.
+#[inline]
+pub fn unit(a: Vector3<f64>) -> Option<Vector3<f64>> {
+    let n = a.norm();
+    if n > 1e-300 && n.is_finite() {
+        Some(a * (1.0 / n))
+    } else {
+        None
+    }
+}
+
+/// The component of a perpendicular to the unit vector n.
+#[inline]
+pub fn perp(a: Vector3<f64>, n: Vector3<f64>) -> Vector3<f64> {
+    a - n * a.dot(&n)
+}
+
+/// a + t (b − a): exact at t = 0 (nalgebra's `lerp`, a (1 − t) + b t, rounds otherwise).
+#[inline]
+pub fn lerp(a: Vector3<f64>, b: Vector3<f64>, t: f64) -> Vector3<f64> {
+    a + (b - a) * t
+}
+
+/// Two unit vectors (e_u, e_v) completing the unit normal n to a right-handed frame
+/// (e_u, e_v, n). For n = +z(W) they are x(W) and y(W); the choice is fixed per normal, so a
+/// texture laid on a plane keeps its orientation.
+pub fn tangent_frame(n: Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if n.y.abs() < 0.9 { Vector3::y() } else { Vector3::z() };
+    let eu = unit(helper.cross(&n)).unwrap_or(Vector3::x());
+    let ev = n.cross(&eu);
+    (eu, ev)
+}
 
 /// A proxy this close behind a face (m) still counts as on it: the tolerance that keeps
 /// rounding from letting a proxy resting on a surface slip through it.
@@ -26,26 +60,26 @@ pub const EPS_EDGE: f64 = 1e-9;
 pub struct Crossing {
     /// Parameter along the segment, 0..1.
     pub t: f64,
-    pub point: V3,
+    pub point: Vector3<f64>,
     pub face: u32,
     /// The face's outward unit normal and plane offset (n·p = offset on the face).
-    pub normal: V3,
+    pub normal: Vector3<f64>,
     pub offset: f64,
 }
 
 /// A shape bounded by planar faces, as the god-object sees it.
 pub trait Faces {
     /// The first face the segment a → b enters (from its outer side), skipping `exclude`.
-    fn first_crossing(&self, a: V3, b: V3, exclude: &[u32]) -> Option<Crossing>;
+    fn first_crossing(&self, a: Vector3<f64>, b: Vector3<f64>, exclude: &[u32]) -> Option<Crossing>;
     /// Whether p lies within face `face`'s outline (p is taken to be on its plane).
-    fn on_face(&self, face: u32, p: V3) -> bool;
+    fn on_face(&self, face: u32, p: Vector3<f64>) -> bool;
 }
 
 /// Where the segment a → b crosses the plane n·p = d from the outer side, if it does.
 #[inline]
-pub fn plane_crossing(n: V3, d: f64, a: V3, b: V3) -> Option<(f64, V3)> {
-    let sa = dot(n, a) - d;
-    let sb = dot(n, b) - d;
+pub fn plane_crossing(n: Vector3<f64>, d: f64, a: Vector3<f64>, b: Vector3<f64>) -> Option<(f64, Vector3<f64>)> {
+    let sa = n.dot(&a) - d;
+    let sb = n.dot(&b) - d;
     if sa >= -EPS_ON && sb < -EPS_IN && sb < sa {
         let t = if sa > 0.0 { sa / (sa - sb) } else { 0.0 };
         Some((t, lerp(a, b, t)))
@@ -61,31 +95,31 @@ pub fn plane_crossing(n: V3, d: f64, a: V3, b: V3) -> Option<(f64, V3)> {
 /// is solid.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Plane {
-    pub point: V3,
-    pub normal: V3,
+    pub point: Vector3<f64>,
+    pub normal: Vector3<f64>,
     /// n·point.
     pub offset: f64,
 }
 
 impl Plane {
     /// `normal` need not be unit; None if it is zero or not finite.
-    pub fn new(point: V3, normal: V3) -> Option<Plane> {
+    pub fn new(point: Vector3<f64>, normal: Vector3<f64>) -> Option<Plane> {
         let n = unit(normal)?;
-        Some(Plane { point, normal: n, offset: dot(n, point) })
+        Some(Plane { point, normal: n, offset: n.dot(&point) })
     }
 
-    pub fn signed_distance(&self, p: V3) -> f64 {
-        dot(self.normal, p) - self.offset
+    pub fn signed_distance(&self, p: Vector3<f64>) -> f64 {
+        self.normal.dot(&p) - self.offset
     }
 
-    pub fn closest_point(&self, p: V3) -> V3 {
-        vec3::axpy(p, -self.signed_distance(p), self.normal)
+    pub fn closest_point(&self, p: Vector3<f64>) -> Vector3<f64> {
+        p - self.normal * self.signed_distance(p)
     }
 }
 
 impl Faces for Plane {
     #[inline]
-    fn first_crossing(&self, a: V3, b: V3, exclude: &[u32]) -> Option<Crossing> {
+    fn first_crossing(&self, a: Vector3<f64>, b: Vector3<f64>, exclude: &[u32]) -> Option<Crossing> {
         if exclude.contains(&0) {
             return None;
         }
@@ -99,7 +133,7 @@ impl Faces for Plane {
     }
 
     #[inline]
-    fn on_face(&self, _face: u32, _p: V3) -> bool {
+    fn on_face(&self, _face: u32, _p: Vector3<f64>) -> bool {
         true
     }
 }
@@ -109,61 +143,61 @@ impl Faces for Plane {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sphere {
-    pub center: V3,
+    pub center: Vector3<f64>,
     pub radius: f64,
 }
 
 impl Sphere {
-    pub fn signed_distance(&self, p: V3) -> f64 {
-        norm(sub(p, self.center)) - self.radius
+    pub fn signed_distance(&self, p: Vector3<f64>) -> f64 {
+        (p - self.center).norm() - self.radius
     }
 
     /// The surface point nearest p (any point of the surface for p at the centre).
-    pub fn closest_point(&self, p: V3) -> V3 {
-        let d = unit(sub(p, self.center)).unwrap_or([0.0, 0.0, 1.0]);
-        vec3::axpy(self.center, self.radius, d)
+    pub fn closest_point(&self, p: Vector3<f64>) -> Vector3<f64> {
+        let d = unit(p - self.center).unwrap_or(Vector3::z());
+        self.center + d * self.radius
     }
 
     /// The outward unit normal at a surface point.
     #[inline]
-    pub fn normal_at(&self, p: V3) -> V3 {
-        unit(sub(p, self.center)).unwrap_or([0.0, 0.0, 1.0])
+    pub fn normal_at(&self, p: Vector3<f64>) -> Vector3<f64> {
+        unit(p - self.center).unwrap_or(Vector3::z())
     }
 
     /// Whether p is on the surface or outside (within the `EPS_ON` tolerance).
     #[inline]
-    pub fn is_outside(&self, p: V3) -> bool {
-        let m = sub(p, self.center);
+    pub fn is_outside(&self, p: Vector3<f64>) -> bool {
+        let m = p - self.center;
         let r = self.radius - EPS_ON;
-        dot(m, m) >= r * r
+        m.dot(&m) >= r * r
     }
 
     /// Where the segment a → b (a on or outside the sphere) first enters it, going deeper
     /// than `EPS_IN` inside; the point is put exactly on the surface.
-    pub fn entry(&self, a: V3, b: V3) -> Option<(f64, V3)> {
+    pub fn entry(&self, a: Vector3<f64>, b: Vector3<f64>) -> Option<(f64, Vector3<f64>)> {
         if !self.is_outside(a) {
             return None;
         }
-        let d = sub(b, a);
-        let m = sub(a, self.center);
-        let aa = dot(d, d);
-        let bb = dot(m, d);
+        let d = b - a;
+        let m = a - self.center;
+        let aa = d.dot(&d);
+        let bb = m.dot(&d);
         if aa <= 0.0 || bb >= 0.0 {
             return None;
         }
-        let deepest = vec3::axpy(m, (-bb / aa).min(1.0), d);
+        let deepest = m + d * (-bb / aa).min(1.0);
         let ri = self.radius - EPS_IN;
-        if dot(deepest, deepest) >= ri * ri {
+        if deepest.dot(&deepest) >= ri * ri {
             return None;
         }
-        let cc = dot(m, m) - self.radius * self.radius;
+        let cc = m.dot(&m) - self.radius * self.radius;
         let t = if cc <= 0.0 {
             0.0
         } else {
             let disc = (bb * bb - aa * cc).max(0.0);
             ((-bb - disc.sqrt()) / aa).clamp(0.0, 1.0)
         };
-        Some((t, self.closest_point(vec3::axpy(a, t, d))))
+        Some((t, self.closest_point(a + d * t)))
     }
 }
 
@@ -173,9 +207,9 @@ impl Sphere {
 /// A box with edges along x, y, z of W turned by `angle` about z(W) through its centre.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cuboid {
-    pub center: V3,
+    pub center: Vector3<f64>,
     /// Half the edge lengths along the box's own axes (m).
-    pub half: V3,
+    pub half: Vector3<f64>,
     /// Turn about z(W) (rad), and its cosine and sine.
     pub angle: f64,
     pub cos: f64,
@@ -183,31 +217,31 @@ pub struct Cuboid {
 }
 
 impl Cuboid {
-    pub fn new(center: V3, size: V3, angle: f64) -> Cuboid {
+    pub fn new(center: Vector3<f64>, size: Vector3<f64>, angle: f64) -> Cuboid {
         let (sin, cos) = angle.sin_cos();
-        Cuboid { center, half: scale(size, 0.5), angle, cos, sin }
+        Cuboid { center, half: size * 0.5, angle, cos, sin }
     }
 
     /// A vector of W in the box's frame.
     #[inline]
-    pub fn vec_to_local(&self, v: V3) -> V3 {
-        [self.cos * v[0] + self.sin * v[1], -self.sin * v[0] + self.cos * v[1], v[2]]
+    pub fn vec_to_local(&self, v: Vector3<f64>) -> Vector3<f64> {
+        Vector3::new(self.cos * v.x + self.sin * v.y, -self.sin * v.x + self.cos * v.y, v.z)
     }
 
     /// A vector of the box's frame in W.
     #[inline]
-    pub fn vec_to_world(&self, v: V3) -> V3 {
-        [self.cos * v[0] - self.sin * v[1], self.sin * v[0] + self.cos * v[1], v[2]]
+    pub fn vec_to_world(&self, v: Vector3<f64>) -> Vector3<f64> {
+        Vector3::new(self.cos * v.x - self.sin * v.y, self.sin * v.x + self.cos * v.y, v.z)
     }
 
     #[inline]
-    pub fn to_local(&self, p: V3) -> V3 {
-        self.vec_to_local(sub(p, self.center))
+    pub fn to_local(&self, p: Vector3<f64>) -> Vector3<f64> {
+        self.vec_to_local(p - self.center)
     }
 
     #[inline]
-    pub fn to_world(&self, q: V3) -> V3 {
-        add(self.center, self.vec_to_world(q))
+    pub fn to_world(&self, q: Vector3<f64>) -> Vector3<f64> {
+        self.center + self.vec_to_world(q)
     }
 
     /// The faces in the box's own frame (face 2a: +axis a, face 2a+1: −axis a).
@@ -217,23 +251,23 @@ impl Cuboid {
     }
 
     /// Outward normal of face `f`, in W.
-    pub fn face_normal(&self, f: u32) -> V3 {
+    pub fn face_normal(&self, f: u32) -> Vector3<f64> {
         self.vec_to_world(LocalBox::normal(f))
     }
 
-    pub fn signed_distance(&self, p: V3) -> f64 {
+    pub fn signed_distance(&self, p: Vector3<f64>) -> f64 {
         let q = self.to_local(p);
-        let d: V3 = std::array::from_fn(|i| q[i].abs() - self.half[i]);
-        let outside = norm(d.map(|x| x.max(0.0)));
+        let d = q.abs() - self.half;
+        let outside = d.map(|x| x.max(0.0)).norm();
         let inside = d[0].max(d[1]).max(d[2]).min(0.0);
         outside + inside
     }
 
-    pub fn closest_point(&self, p: V3) -> V3 {
+    pub fn closest_point(&self, p: Vector3<f64>) -> Vector3<f64> {
         let q = self.to_local(p);
         let h = self.half;
         let inside = (0..3).all(|i| q[i].abs() <= h[i]);
-        let mut c: V3 = std::array::from_fn(|i| q[i].clamp(-h[i], h[i]));
+        let mut c = Vector3::from_fn(|i, _| q[i].clamp(-h[i], h[i]));
         if inside {
             // Onto the nearest face.
             let mut best = 0;
@@ -251,13 +285,13 @@ impl Cuboid {
 /// A box centred at the origin of its own frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LocalBox {
-    pub half: V3,
+    pub half: Vector3<f64>,
 }
 
 impl LocalBox {
     #[inline]
-    pub fn normal(f: u32) -> V3 {
-        let mut n = [0.0; 3];
+    pub fn normal(f: u32) -> Vector3<f64> {
+        let mut n = Vector3::zeros();
         n[(f / 2) as usize] = if f.is_multiple_of(2) { 1.0 } else { -1.0 };
         n
     }
@@ -265,7 +299,7 @@ impl LocalBox {
 
 impl Faces for LocalBox {
     #[inline]
-    fn first_crossing(&self, a: V3, b: V3, exclude: &[u32]) -> Option<Crossing> {
+    fn first_crossing(&self, a: Vector3<f64>, b: Vector3<f64>, exclude: &[u32]) -> Option<Crossing> {
         let mut best: Option<Crossing> = None;
         for f in 0..6u32 {
             if exclude.contains(&f) {
@@ -295,7 +329,7 @@ impl Faces for LocalBox {
     }
 
     #[inline]
-    fn on_face(&self, face: u32, p: V3) -> bool {
+    fn on_face(&self, face: u32, p: Vector3<f64>) -> bool {
         let axis = (face / 2) as usize;
         (0..3).all(|j| j == axis || p[j].abs() <= self.half[j] + EPS_EDGE)
     }
@@ -309,39 +343,39 @@ impl Faces for LocalBox {
 pub struct Triangle {
     /// Vertex indices, counter-clockwise seen from outside.
     pub v: [u32; 3],
-    pub normal: V3,
+    pub normal: Vector3<f64>,
     pub offset: f64,
     /// In-plane unit normals of the edges (v0→v1, v1→v2, v2→v0), pointing inside, and
     /// their offsets: p is inside when edge_n[k]·p ≥ edge_d[k].
-    edge_n: [V3; 3],
+    edge_n: [Vector3<f64>; 3],
     edge_d: [f64; 3],
     pub area: f64,
 }
 
 impl Triangle {
     /// None for a degenerate triangle (zero area).
-    pub fn new(v: [u32; 3], p: [V3; 3]) -> Option<Triangle> {
-        let c = cross(sub(p[1], p[0]), sub(p[2], p[0]));
-        let area = 0.5 * norm(c);
-        let longest = (0..3).map(|k| norm(sub(p[(k + 1) % 3], p[k]))).fold(0.0, f64::max);
+    pub fn new(v: [u32; 3], p: [Vector3<f64>; 3]) -> Option<Triangle> {
+        let c = (p[1] - p[0]).cross(&(p[2] - p[0]));
+        let area = 0.5 * c.norm();
+        let longest = (0..3).map(|k| (p[(k + 1) % 3] - p[k]).norm()).fold(0.0, f64::max);
         // Zero area, or so thin that its normal is not defined to working precision.
         if area.is_nan() || area <= 1e-12 * longest * longest {
             return None;
         }
-        let n = scale(c, 0.5 / area);
-        let mut edge_n = [[0.0; 3]; 3];
+        let n = c * (0.5 / area);
+        let mut edge_n = [Vector3::zeros(); 3];
         let mut edge_d = [0.0; 3];
         for k in 0..3 {
-            let e = sub(p[(k + 1) % 3], p[k]);
-            edge_n[k] = unit(cross(n, e))?;
-            edge_d[k] = dot(edge_n[k], p[k]);
+            let e = p[(k + 1) % 3] - p[k];
+            edge_n[k] = unit(n.cross(&e))?;
+            edge_d[k] = edge_n[k].dot(&p[k]);
         }
-        Some(Triangle { v, normal: n, offset: dot(n, p[0]), edge_n, edge_d, area })
+        Some(Triangle { v, normal: n, offset: n.dot(&p[0]), edge_n, edge_d, area })
     }
 
     #[inline]
-    pub fn contains(&self, p: V3) -> bool {
-        (0..3).all(|k| dot(self.edge_n[k], p) >= self.edge_d[k] - EPS_EDGE)
+    pub fn contains(&self, p: Vector3<f64>) -> bool {
+        (0..3).all(|k| self.edge_n[k].dot(&p) >= self.edge_d[k] - EPS_EDGE)
     }
 }
 
@@ -349,10 +383,10 @@ impl Triangle {
 /// triangle is solid behind its normal (counter-clockwise vertices seen from outside).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mesh {
-    pub vertices: Vec<V3>,
+    pub vertices: Vec<Vector3<f64>>,
     pub triangles: Vec<Triangle>,
     /// A sphere holding every vertex: segments that miss it skip the triangle tests.
-    pub bound_center: V3,
+    pub bound_center: Vector3<f64>,
     pub bound_radius: f64,
     /// The triangles' hierarchy of boxes: the segment query visits O(log n) of them.
     bvh: super::bvh::Bvh,
@@ -368,18 +402,18 @@ pub enum MeshError {
 }
 
 impl Mesh {
-    pub fn new(vertices: Vec<V3>, triangles: &[[u32; 3]]) -> Result<Mesh, MeshError> {
+    pub fn new(vertices: Vec<Vector3<f64>>, triangles: &[[u32; 3]]) -> Result<Mesh, MeshError> {
         let mut tris = Vec::with_capacity(triangles.len());
         for (k, t) in triangles.iter().enumerate() {
             if let Some(&bad) = t.iter().find(|&&i| i as usize >= vertices.len()) {
                 return Err(MeshError::IndexOutOfRange { triangle: k, index: bad });
             }
             let p = t.map(|i| vertices[i as usize]);
-            let area = 0.5 * norm(cross(sub(p[1], p[0]), sub(p[2], p[0])));
+            let area = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
             tris.push(Triangle::new(*t, p).ok_or(MeshError::Degenerate { triangle: k, area })?);
         }
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
+        let mut lo = Vector3::repeat(f64::INFINITY);
+        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
         for t in &tris {
             for &i in &t.v {
                 let p = vertices[i as usize];
@@ -389,9 +423,9 @@ impl Mesh {
                 }
             }
         }
-        let c = if tris.is_empty() { [0.0; 3] } else { lerp(lo, hi, 0.5) };
-        let r = tris.iter().flat_map(|t| t.v.iter()).map(|&i| norm(sub(vertices[i as usize], c))).fold(0.0, f64::max);
-        let corners: Vec<[V3; 3]> = tris.iter().map(|t| t.v.map(|i| vertices[i as usize])).collect();
+        let c = if tris.is_empty() { Vector3::zeros() } else { lerp(lo, hi, 0.5) };
+        let r = tris.iter().flat_map(|t| t.v.iter()).map(|&i| (vertices[i as usize] - c).norm()).fold(0.0, f64::max);
+        let corners: Vec<[Vector3<f64>; 3]> = tris.iter().map(|t| t.v.map(|i| vertices[i as usize])).collect();
         let bvh = super::bvh::Bvh::new(&corners);
         let worst_visits = bvh.worst_visits(&corners, 512);
         Ok(Mesh {
@@ -422,24 +456,24 @@ impl Mesh {
 
     /// Generalised winding number of the surface about p (1 inside a closed outward-wound
     /// mesh, 0 outside).
-    pub fn winding_number(&self, p: V3) -> f64 {
+    pub fn winding_number(&self, p: Vector3<f64>) -> f64 {
         let mut total = 0.0;
         for t in &self.triangles {
-            let [a, b, c] = t.v.map(|i| sub(self.vertices[i as usize], p));
-            let (la, lb, lc) = (norm(a), norm(b), norm(c));
-            let num = dot(a, cross(b, c));
-            let den = la * lb * lc + dot(a, b) * lc + dot(b, c) * la + dot(c, a) * lb;
+            let [a, b, c] = t.v.map(|i| self.vertices[i as usize] - p);
+            let (la, lb, lc) = (a.norm(), b.norm(), c.norm());
+            let num = a.dot(&b.cross(&c));
+            let den = la * lb * lc + a.dot(&b) * lc + b.dot(&c) * la + c.dot(&a) * lb;
             total += 2.0 * num.atan2(den);
         }
         total / (4.0 * std::f64::consts::PI)
     }
 
     /// The nearest point of the surface, and the triangle it lies on.
-    pub fn closest_point(&self, p: V3) -> Option<(V3, usize)> {
-        let mut best: Option<(V3, usize, f64)> = None;
+    pub fn closest_point(&self, p: Vector3<f64>) -> Option<(Vector3<f64>, usize)> {
+        let mut best: Option<(Vector3<f64>, usize, f64)> = None;
         for (k, t) in self.triangles.iter().enumerate() {
             let q = closest_on_triangle(p, t.v.map(|i| self.vertices[i as usize]));
-            let d = norm(sub(p, q));
+            let d = (p - q).norm();
             if best.is_none_or(|b| d < b.2) {
                 best = Some((q, k, d));
             }
@@ -448,8 +482,8 @@ impl Mesh {
     }
 
     /// Distance to the surface, negative inside (inside: winding number above 1/2).
-    pub fn signed_distance(&self, p: V3) -> f64 {
-        let d = self.closest_point(p).map(|(q, _)| norm(sub(p, q))).unwrap_or(f64::INFINITY);
+    pub fn signed_distance(&self, p: Vector3<f64>) -> f64 {
+        let d = self.closest_point(p).map(|(q, _)| (p - q).norm()).unwrap_or(f64::INFINITY);
         if self.winding_number(p) > 0.5 {
             -d
         } else {
@@ -459,13 +493,13 @@ impl Mesh {
 
     /// Whether the segment a → b comes within the bounding sphere.
     #[inline]
-    fn near(&self, a: V3, b: V3) -> bool {
-        let d = sub(b, a);
-        let m = sub(self.bound_center, a);
-        let dd = dot(d, d);
-        let t = if dd > 0.0 { (dot(m, d) / dd).clamp(0.0, 1.0) } else { 0.0 };
-        let e = vec3::axpy(m, -t, d);
-        dot(e, e) <= self.bound_radius * self.bound_radius
+    fn near(&self, a: Vector3<f64>, b: Vector3<f64>) -> bool {
+        let d = b - a;
+        let m = self.bound_center - a;
+        let dd = d.dot(&d);
+        let t = if dd > 0.0 { (m.dot(&d) / dd).clamp(0.0, 1.0) } else { 0.0 };
+        let e = m - d * t;
+        e.dot(&e) <= self.bound_radius * self.bound_radius
     }
 }
 
@@ -473,7 +507,7 @@ impl Mesh {
     /// The crossing of triangle k by a → b, if it is nearer than `best` (on a tie in t, the
     /// lower index wins, as in a scan in index order).
     #[inline]
-    fn crossing(&self, k: u32, a: V3, b: V3, exclude: &[u32], best: Option<Crossing>) -> Option<Crossing> {
+    fn crossing(&self, k: u32, a: Vector3<f64>, b: Vector3<f64>, exclude: &[u32], best: Option<Crossing>) -> Option<Crossing> {
         let tri = &self.triangles[k as usize];
         let (t, c) = plane_crossing(tri.normal, tri.offset, a, b)?;
         if best.is_some_and(|x| x.t < t || (x.t == t && x.face < k)) || exclude.contains(&k) || !tri.contains(c) {
@@ -484,7 +518,7 @@ impl Mesh {
 
     /// `first_crossing` by testing every triangle in turn: what the hierarchy's answer equals
     /// (for the tests and the benchmark).
-    pub fn first_crossing_scan(&self, a: V3, b: V3, exclude: &[u32]) -> Option<Crossing> {
+    pub fn first_crossing_scan(&self, a: Vector3<f64>, b: Vector3<f64>, exclude: &[u32]) -> Option<Crossing> {
         let mut best = None;
         for k in 0..self.triangles.len() as u32 {
             best = self.crossing(k, a, b, exclude, best).or(best);
@@ -494,7 +528,7 @@ impl Mesh {
 }
 
 impl Faces for Mesh {
-    fn first_crossing(&self, a: V3, b: V3, exclude: &[u32]) -> Option<Crossing> {
+    fn first_crossing(&self, a: Vector3<f64>, b: Vector3<f64>, exclude: &[u32]) -> Option<Crossing> {
         if !self.near(a, b) {
             return None;
         }
@@ -513,49 +547,49 @@ impl Faces for Mesh {
     }
 
     #[inline]
-    fn on_face(&self, face: u32, p: V3) -> bool {
+    fn on_face(&self, face: u32, p: Vector3<f64>) -> bool {
         self.triangles[face as usize].contains(p)
     }
 }
 
 /// The point of triangle (a, b, c) nearest p (Ericson, Real-Time Collision Detection, 5.1.5).
-pub fn closest_on_triangle(p: V3, [a, b, c]: [V3; 3]) -> V3 {
-    let ab = sub(b, a);
-    let ac = sub(c, a);
-    let ap = sub(p, a);
-    let d1 = dot(ab, ap);
-    let d2 = dot(ac, ap);
+pub fn closest_on_triangle(p: Vector3<f64>, [a, b, c]: [Vector3<f64>; 3]) -> Vector3<f64> {
+    let ab = b - a;
+    let ac = c - a;
+    let ap = p - a;
+    let d1 = ab.dot(&ap);
+    let d2 = ac.dot(&ap);
     if d1 <= 0.0 && d2 <= 0.0 {
         return a;
     }
-    let bp = sub(p, b);
-    let d3 = dot(ab, bp);
-    let d4 = dot(ac, bp);
+    let bp = p - b;
+    let d3 = ab.dot(&bp);
+    let d4 = ac.dot(&bp);
     if d3 >= 0.0 && d4 <= d3 {
         return b;
     }
     let vc = d1 * d4 - d3 * d2;
     if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        return vec3::axpy(a, d1 / (d1 - d3), ab);
+        return a + ab * (d1 / (d1 - d3));
     }
-    let cp = sub(p, c);
-    let d5 = dot(ab, cp);
-    let d6 = dot(ac, cp);
+    let cp = p - c;
+    let d5 = ab.dot(&cp);
+    let d6 = ac.dot(&cp);
     if d6 >= 0.0 && d5 <= d6 {
         return c;
     }
     let vb = d5 * d2 - d1 * d6;
     if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        return vec3::axpy(a, d2 / (d2 - d6), ac);
+        return a + ac * (d2 / (d2 - d6));
     }
     let va = d3 * d6 - d5 * d4;
     if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        return vec3::axpy(b, (d4 - d3) / ((d4 - d3) + (d5 - d6)), sub(c, b));
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
     }
     let denom = 1.0 / (va + vb + vc);
     let v = vb * denom;
     let w = vc * denom;
-    add(a, add(scale(ab, v), scale(ac, w)))
+    a + (ab * v + ac * w)
 }
 
 // ---------------------------------------------------------------------------------------
@@ -581,7 +615,7 @@ impl Shape {
     }
 
     /// Distance from the surface, negative inside (for a mesh: inside a closed surface).
-    pub fn signed_distance(&self, p: V3) -> f64 {
+    pub fn signed_distance(&self, p: Vector3<f64>) -> f64 {
         match self {
             Shape::Plane(s) => s.signed_distance(p),
             Shape::Box(s) => s.signed_distance(p),
@@ -591,7 +625,7 @@ impl Shape {
     }
 
     /// The nearest surface point.
-    pub fn closest_point(&self, p: V3) -> V3 {
+    pub fn closest_point(&self, p: Vector3<f64>) -> Vector3<f64> {
         match self {
             Shape::Plane(s) => s.closest_point(p),
             Shape::Box(s) => s.closest_point(p),
@@ -600,3 +634,4 @@ impl Shape {
         }
     }
 }
+

@@ -9,7 +9,9 @@
 //! → releasing (the spring fades out over `RELEASE_TIME` at the end point) → released
 //! (plain ice) → re-armed when the handle leaves the surface.
 
-use super::vec3::{axpy, norm, perp, scale, sub, unit, V3};
+use super::geometry::{perp, unit};
+
+use nalgebra::Vector3;
 
 /// The spring fades out over this time after the profile ends (s).
 pub const RELEASE_TIME: f64 = 0.05;
@@ -37,7 +39,7 @@ pub struct Ice {
     /// Its duration (s).
     pub duration: f64,
     /// Direction in W (unit); projected onto the surface at the contact.
-    pub direction: V3,
+    pub direction: Vector3<f64>,
     /// The spring that pulls the handle to the sliding target (N/m, N·s/m).
     pub stiffness: f64,
     pub damping: f64,
@@ -58,9 +60,9 @@ pub enum IcePhase {
 /// then τ_ff = M(θ) θ̈_d + h(θ, θ̇_d).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DesiredMotion {
-    pub position: V3,
-    pub velocity: V3,
-    pub acceleration: V3,
+    pub position: Vector3<f64>,
+    pub velocity: Vector3<f64>,
+    pub acceleration: Vector3<f64>,
     /// The object driving it.
     pub object: usize,
     /// 0 at the start of the slide, 1 at its end.
@@ -84,9 +86,9 @@ pub struct IceState {
     /// When the slide started (s), where the handle was, along which unit direction, and
     /// the surface normal then.
     pub t0: f64,
-    pub start: V3,
-    pub dir: V3,
-    pub normal: V3,
+    pub start: Vector3<f64>,
+    pub dir: Vector3<f64>,
+    pub normal: Vector3<f64>,
 }
 
 impl IceState {
@@ -104,14 +106,14 @@ impl IceState {
         object: usize,
         touching: bool,
         normal_force: f64,
-        normal: V3,
-        x: V3,
-        v: V3,
+        normal: Vector3<f64>,
+        x: Vector3<f64>,
+        v: Vector3<f64>,
         t: f64,
-    ) -> (V3, Option<DesiredMotion>) {
+    ) -> (Vector3<f64>, Option<DesiredMotion>) {
         if self.phase == IcePhase::Armed && touching && normal_force >= spec.threshold {
             let d = perp(spec.direction, normal);
-            if norm(d) >= MIN_TANGENTIAL {
+            if d.norm() >= MIN_TANGENTIAL {
                 *self = IceState { phase: IcePhase::Slipping, t0: t, start: x, dir: unit(d).unwrap_or(d), normal };
             }
         }
@@ -125,31 +127,39 @@ impl IceState {
             self.phase = IcePhase::Armed;
         }
         match self.phase {
-            IcePhase::Armed | IcePhase::Released => ([0.0; 3], None),
+            IcePhase::Armed | IcePhase::Released => (Vector3::zeros(), None),
             IcePhase::Slipping => {
                 let tau = ((t - self.t0) / spec.duration).clamp(0.0, 1.0);
                 let (s, ds, dds) = min_jerk(tau);
                 let l = spec.slide;
                 let d = spec.duration;
-                let position = axpy(self.start, l * s, self.dir);
-                let velocity = scale(self.dir, l * ds / d);
-                let acceleration = scale(self.dir, l * dds / (d * d));
+                let position = self.start + self.dir * (l * s);
+                let velocity = self.dir * (l * ds / d);
+                let acceleration = self.dir * (l * dds / (d * d));
                 let f = self.spring(spec, position, velocity, x, v, 1.0);
                 (f, Some(DesiredMotion { position, velocity, acceleration, object, progress: tau }))
             }
             IcePhase::Releasing => {
                 let r = 1.0 - (t - self.t0 - spec.duration) / RELEASE_TIME;
-                let end = axpy(self.start, spec.slide, self.dir);
-                (self.spring(spec, end, [0.0; 3], x, v, r.clamp(0.0, 1.0)), None)
+                let end = self.start + self.dir * spec.slide;
+                (self.spring(spec, end, Vector3::zeros(), x, v, r.clamp(0.0, 1.0)), None)
             }
         }
     }
 
     /// The tangential spring and damper to the target (the normal is the wall's business).
     #[inline]
-    fn spring(&self, spec: &Ice, target: V3, target_v: V3, x: V3, v: V3, gain: f64) -> V3 {
-        let e = perp(sub(target, x), self.normal);
-        let de = perp(sub(target_v, v), self.normal);
-        scale(axpy(scale(e, spec.stiffness), spec.damping, de), gain)
+    fn spring(
+        &self,
+        spec: &Ice,
+        target: Vector3<f64>,
+        target_v: Vector3<f64>,
+        x: Vector3<f64>,
+        v: Vector3<f64>,
+        gain: f64,
+    ) -> Vector3<f64> {
+        let e = perp(target - x, self.normal);
+        let de = perp(target_v - v, self.normal);
+        (e * spec.stiffness + de * spec.damping) * gain
     }
 }

@@ -35,7 +35,6 @@ pub mod scene_file;
 pub mod shipped;
 pub mod state;
 pub mod texture;
-pub mod vec3;
 
 pub use curve::Curve;
 pub use drawing::drawing;
@@ -52,13 +51,13 @@ pub use shipped::{scene_names, FieldParams};
 pub use state::{ObjectState, SceneState};
 pub use texture::Texture;
 
-use vec3::V3;
+pub use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// One tick's result.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Rendered {
     /// On the hand, W (N): every object's contact, the ice springs and the fields.
-    pub force: V3,
+    pub force: Vector3<f64>,
     /// The deepest penetration below a surface (m), 0 without contact.
     pub penetration: f64,
     pub in_contact: bool,
@@ -68,9 +67,9 @@ pub struct Rendered {
     pub object: Option<usize>,
     /// Its proxy on the (textured) surface, W relative to the centre (m); the device point
     /// without contact.
-    pub proxy: V3,
+    pub proxy: Vector3<f64>,
     /// Its normal force direction (zero without contact) and size (N).
-    pub normal: V3,
+    pub normal: Vector3<f64>,
     pub normal_force: f64,
     /// Whether its friction is sliding.
     pub sliding: bool,
@@ -81,19 +80,19 @@ pub struct Rendered {
 /// Render one tick: the device point x (W relative to the workspace centre, m) moving at v
 /// (m/s), at session time t (s). A non-finite x, v or t gives zero force and leaves the
 /// state as it was.
-pub fn render(scene: &Scene, state: &mut SceneState, x: V3, v: V3, t: f64) -> Rendered {
+pub fn render(scene: &Scene, state: &mut SceneState, x: Vector3<f64>, v: Vector3<f64>, t: f64) -> Rendered {
     let mut out = Rendered { proxy: x, ..Rendered::default() };
     if !(x.iter().chain(v.iter()).all(|c| c.is_finite()) && t.is_finite()) {
-        out.proxy = [0.0; 3];
+        out.proxy = Vector3::zeros();
         return out;
     }
     if state.scene_id() != scene.id() || state.objects.len() != scene.objects().len() {
         state.bind(scene);
     }
-    let mut f = [0.0; 3];
+    let mut f = Vector3::zeros();
     for (i, (obj, st)) in scene.objects().iter().zip(state.objects.iter_mut()).enumerate() {
         let c = contact::render_object(obj, i, st, x, v, t);
-        f = vec3::add(f, c.force);
+        f += c.force;
         if c.touching {
             out.contacts += 1;
             if !out.in_contact || c.depth > out.penetration {
@@ -119,7 +118,7 @@ pub fn render(scene: &Scene, state: &mut SceneState, x: V3, v: V3, t: f64) -> Re
         } else {
             field.force(x, v)
         };
-        f = vec3::add(f, force);
+        f += force;
     }
     out.force = f;
     out

@@ -9,11 +9,7 @@
 //! (`MotionState::drive`, `advance`). Each tick's motion is limited to the object's speed
 //! limits, so an implausible jump is spread over ticks rather than kick the hand.
 
-use super::vec3::{add, axpy, cross, norm, scale, sub, V3};
-
-/// A unit quaternion [w, x, y, z].
-pub type Quat = [f64; 4];
-pub const IDENTITY: Quat = [1.0, 0.0, 0.0, 0.0];
+use nalgebra::{Matrix3, Quaternion, Rotation3, Unit, UnitQuaternion, Vector3};
 
 /// The fastest any object may move: its pivot (m/s) and its turn (rad/s, 2 turns a second).
 pub const MAX_SPEED: f64 = 2.0;
@@ -29,92 +25,77 @@ pub const MAX_INTERVAL: f64 = 0.1;
 /// A driven pose is extrapolated with its update's velocity for at most this many intervals.
 pub const EXTRAPOLATE_INTERVALS: f64 = 2.0;
 
+/// |q|, its components summed in the order w, x, y, z (nalgebra's `norm` sums x, y, z, w: it
+/// rounds differently).
 #[inline]
-pub fn q_rotate(q: Quat, v: V3) -> V3 {
-    // v + 2w (u × v) + 2 u × (u × v), u the vector part.
-    let u = [q[1], q[2], q[3]];
-    let t = scale(cross(u, v), 2.0);
-    add(axpy(v, q[0], t), cross(u, t))
-}
-
-#[inline]
-pub fn q_conj(q: Quat) -> Quat {
-    [q[0], -q[1], -q[2], -q[3]]
-}
-
-#[inline]
-pub fn q_mul(a: Quat, b: Quat) -> Quat {
-    [
-        a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-        a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-        a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-        a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
-    ]
+fn q_norm(q: &Quaternion<f64>) -> f64 {
+    (q.w * q.w + q.i * q.i + q.j * q.j + q.k * q.k).sqrt()
 }
 
 /// q / |q|, or None for a quaternion that is not finite or too short to be a rotation.
-pub fn q_unit(q: Quat) -> Option<Quat> {
-    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
-    (n.is_finite() && n > 1e-6).then(|| q.map(|c| c / n))
+pub fn q_unit(q: Quaternion<f64>) -> Option<UnitQuaternion<f64>> {
+    let n = q_norm(&q);
+    (n.is_finite() && n > 1e-6).then(|| UnitQuaternion::new_unchecked(q / n))
 }
 
 /// A turn by `angle` (rad) about the unit `axis`.
-pub fn q_axis_angle(axis: V3, angle: f64) -> Quat {
-    let (s, c) = (0.5 * angle).sin_cos();
-    [c, s * axis[0], s * axis[1], s * axis[2]]
+pub fn q_axis_angle(axis: Vector3<f64>, angle: f64) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_axis_angle(&Unit::new_unchecked(axis), angle)
 }
 
 /// b on the same side of the 4-sphere as a (q and −q are one rotation).
 #[inline]
-fn aligned(a: Quat, b: Quat) -> Quat {
-    if a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] < 0.0 {
-        b.map(|c| -c)
+fn aligned(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    if a.w * b.w + a.i * b.i + a.j * b.j + a.k * b.k < 0.0 {
+        UnitQuaternion::new_unchecked(-b.into_inner())
     } else {
-        b
+        *b
     }
 }
 
 /// The rotation a share s of the way from a to b (normalised linear interpolation: no
-/// trigonometry in a tick; its rate varies by under 1 % over turns of up to 20°).
+/// trigonometry in a tick; its rate varies by under 1 % over turns of up to 20°). Unlike
+/// nalgebra's `nlerp`, b is first put on a's side of the 4-sphere (the shorter way round).
 #[inline]
-pub fn q_nlerp(a: Quat, b: Quat, s: f64) -> Quat {
+pub fn q_nlerp(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, s: f64) -> UnitQuaternion<f64> {
     let b = aligned(a, b);
-    q_unit(std::array::from_fn(|i| a[i] + s * (b[i] - a[i]))).unwrap_or(b)
+    let (qa, qb) = (a.into_inner(), b.into_inner());
+    q_unit(qa + (qb - qa) * s).unwrap_or(b)
 }
 
 /// Where an object is: its pivot offset (m) and its rotation about the pivot.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
-    pub offset: V3,
-    pub rotation: Quat,
+    pub offset: Vector3<f64>,
+    pub rotation: UnitQuaternion<f64>,
 }
 
 impl Default for Pose {
     fn default() -> Pose {
-        Pose { offset: [0.0; 3], rotation: IDENTITY }
+        Pose { offset: Vector3::zeros(), rotation: UnitQuaternion::identity() }
     }
 }
 
 impl Pose {
     /// A world point in the object's rest frame (as it was defined), about `pivot`.
     #[inline]
-    pub fn to_rest(&self, pivot: V3, p: V3) -> V3 {
-        add(pivot, q_rotate(q_conj(self.rotation), sub(sub(p, pivot), self.offset)))
+    pub fn to_rest(&self, pivot: Vector3<f64>, p: Vector3<f64>) -> Vector3<f64> {
+        pivot + self.rotation.inverse_transform_vector(&(p - pivot - self.offset))
     }
 
     #[inline]
-    pub fn to_world(&self, pivot: V3, q: V3) -> V3 {
-        add(add(pivot, self.offset), q_rotate(self.rotation, sub(q, pivot)))
+    pub fn to_world(&self, pivot: Vector3<f64>, q: Vector3<f64>) -> Vector3<f64> {
+        pivot + self.offset + self.rotation * (q - pivot)
     }
 
     #[inline]
-    pub fn vec_to_rest(&self, v: V3) -> V3 {
-        q_rotate(q_conj(self.rotation), v)
+    pub fn vec_to_rest(&self, v: Vector3<f64>) -> Vector3<f64> {
+        self.rotation.inverse_transform_vector(&v)
     }
 
     #[inline]
-    pub fn vec_to_world(&self, v: V3) -> V3 {
-        q_rotate(self.rotation, v)
+    pub fn vec_to_world(&self, v: Vector3<f64>) -> Vector3<f64> {
+        self.rotation * v
     }
 }
 
@@ -122,49 +103,47 @@ impl Pose {
 /// built once and applied five times: cheaper than five quaternion rotations).
 #[derive(Clone, Copy, Debug)]
 pub struct Placed {
-    /// The rows of R, the pivot (W, m) and where it is now (pivot + offset).
-    r: [V3; 3],
-    pivot: V3,
-    moved: V3,
+    /// R, the pivot (W, m) and where it is now (pivot + offset).
+    r: Rotation3<f64>,
+    pivot: Vector3<f64>,
+    moved: Vector3<f64>,
 }
 
 impl Placed {
+    /// The matrix is 1 − 2(y² + z²), 2(xy − wz), ... (nalgebra's `to_rotation_matrix` computes
+    /// the diagonal as w² + x² − y² − z², which rounds differently).
     #[inline]
-    pub fn new(pose: &Pose, pivot: V3) -> Placed {
-        let [w, x, y, z] = pose.rotation;
-        let r = [
-            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
-        ];
-        Placed { r, pivot, moved: add(pivot, pose.offset) }
+    pub fn new(pose: &Pose, pivot: Vector3<f64>) -> Placed {
+        let q = pose.rotation;
+        let (w, x, y, z) = (q.w, q.i, q.j, q.k);
+        #[rustfmt::skip]
+        let r = Matrix3::new(
+            1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y),
+            2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x),
+            2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y),
+        );
+        Placed { r: Rotation3::from_matrix_unchecked(r), pivot, moved: pivot + pose.offset }
     }
 
     /// Rᵀ v and R v.
     #[inline]
-    pub fn vec_to_rest(&self, v: V3) -> V3 {
-        let r = &self.r;
-        [
-            r[0][0] * v[0] + r[1][0] * v[1] + r[2][0] * v[2],
-            r[0][1] * v[0] + r[1][1] * v[1] + r[2][1] * v[2],
-            r[0][2] * v[0] + r[1][2] * v[1] + r[2][2] * v[2],
-        ]
+    pub fn vec_to_rest(&self, v: Vector3<f64>) -> Vector3<f64> {
+        self.r.inverse_transform_vector(&v)
     }
 
     #[inline]
-    pub fn vec_to_world(&self, v: V3) -> V3 {
-        let r = &self.r;
-        [super::vec3::dot(r[0], v), super::vec3::dot(r[1], v), super::vec3::dot(r[2], v)]
+    pub fn vec_to_world(&self, v: Vector3<f64>) -> Vector3<f64> {
+        self.r * v
     }
 
     #[inline]
-    pub fn to_rest(&self, p: V3) -> V3 {
-        add(self.pivot, self.vec_to_rest(sub(p, self.moved)))
+    pub fn to_rest(&self, p: Vector3<f64>) -> Vector3<f64> {
+        self.pivot + self.vec_to_rest(p - self.moved)
     }
 
     #[inline]
-    pub fn to_world(&self, q: V3) -> V3 {
-        add(self.moved, self.vec_to_world(sub(q, self.pivot)))
+    pub fn to_world(&self, q: Vector3<f64>) -> Vector3<f64> {
+        self.moved + self.vec_to_world(q - self.pivot)
     }
 }
 
@@ -177,9 +156,9 @@ pub enum Path {
     /// Straight between keyframes: at `times` (s, increasing, the first 0) the pivot offset
     /// `offsets` (m) and the turn `angles` (rad) about the unit `axis`; repeated with the last
     /// time as the period, or held at the last keyframe.
-    Keyframes { times: Vec<f64>, offsets: Vec<V3>, axis: V3, angles: Vec<f64>, repeat: bool },
+    Keyframes { times: Vec<f64>, offsets: Vec<Vector3<f64>>, axis: Vector3<f64>, angles: Vec<f64>, repeat: bool },
     /// offset(t) = amplitude · sin(2π t / period + phase) (m, s, rad).
-    Periodic { amplitude: V3, period: f64, phase: f64 },
+    Periodic { amplitude: Vector3<f64>, period: f64, phase: f64 },
 }
 
 /// An object's motion: its path and the point it turns about (W, m; the plane's point, the
@@ -187,20 +166,24 @@ pub enum Path {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Motion {
     pub path: Path,
-    pub pivot: V3,
+    pub pivot: Vector3<f64>,
 }
 
 impl Path {
     /// The pose, velocity (m/s) and angular velocity (rad/s) of a scripted path at t (s);
     /// None for a driven one.
     #[inline]
-    pub fn scripted(&self, t: f64) -> Option<(Pose, V3, V3)> {
+    pub fn scripted(&self, t: f64) -> Option<(Pose, Vector3<f64>, Vector3<f64>)> {
         match self {
             Path::Driven { .. } => None,
             Path::Periodic { amplitude, period, phase } => {
                 let w = 2.0 * std::f64::consts::PI / period;
                 let (s, c) = (w * t + phase).sin_cos();
-                Some((Pose { offset: scale(*amplitude, s), rotation: IDENTITY }, scale(*amplitude, w * c), [0.0; 3]))
+                Some((
+                    Pose { offset: *amplitude * s, rotation: UnitQuaternion::identity() },
+                    *amplitude * (w * c),
+                    Vector3::zeros(),
+                ))
             }
             Path::Keyframes { times, offsets, axis, angles, repeat } => {
                 let last = times.len() - 1;
@@ -210,19 +193,19 @@ impl Path {
                 let i = (0..last).find(|&i| t < times[i + 1]).unwrap_or(last.saturating_sub(1));
                 if last == 0 {
                     let pose = Pose { offset: offsets[0], rotation: q_axis_angle(*axis, angles[0]) };
-                    return Some((pose, [0.0; 3], [0.0; 3]));
+                    return Some((pose, Vector3::zeros(), Vector3::zeros()));
                 }
                 let dt = times[i + 1] - times[i];
                 let s = ((t - times[i]) / dt).clamp(0.0, 1.0);
-                let offset = axpy(offsets[i], s, sub(offsets[i + 1], offsets[i]));
+                let offset = offsets[i] + (offsets[i + 1] - offsets[i]) * s;
                 let angle = angles[i] + s * (angles[i + 1] - angles[i]);
                 let held = !*repeat && t >= end;
                 let (v, w) = if held {
-                    ([0.0; 3], [0.0; 3])
+                    (Vector3::zeros(), Vector3::zeros())
                 } else {
-                    (scale(sub(offsets[i + 1], offsets[i]), 1.0 / dt), scale(*axis, (angles[i + 1] - angles[i]) / dt))
+                    ((offsets[i + 1] - offsets[i]) * (1.0 / dt), *axis * ((angles[i + 1] - angles[i]) / dt))
                 };
-                let rotation = if angle == 0.0 { IDENTITY } else { q_axis_angle(*axis, angle) };
+                let rotation = if angle == 0.0 { UnitQuaternion::identity() } else { q_axis_angle(*axis, angle) };
                 Some((Pose { offset, rotation }, v, w))
             }
         }
@@ -232,12 +215,12 @@ impl Path {
     pub fn peak_speeds(&self) -> (f64, f64) {
         match self {
             Path::Driven { max_speed, max_angular } => (*max_speed, *max_angular),
-            Path::Periodic { amplitude, period, .. } => (norm(*amplitude) * 2.0 * std::f64::consts::PI / period, 0.0),
+            Path::Periodic { amplitude, period, .. } => (amplitude.norm() * 2.0 * std::f64::consts::PI / period, 0.0),
             Path::Keyframes { times, offsets, angles, .. } => {
                 let mut peak = (0.0f64, 0.0f64);
                 for i in 0..times.len().saturating_sub(1) {
                     let dt = times[i + 1] - times[i];
-                    peak.0 = peak.0.max(norm(sub(offsets[i + 1], offsets[i])) / dt);
+                    peak.0 = peak.0.max((offsets[i + 1] - offsets[i]).norm() / dt);
                     peak.1 = peak.1.max((angles[i + 1] - angles[i]).abs() / dt);
                 }
                 peak
@@ -250,38 +233,47 @@ impl Path {
 /// optionally, how fast it moves there (m/s), to extrapolate with until the next update.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PoseUpdate {
-    pub offset: V3,
-    pub rotation: Quat,
-    pub velocity: V3,
+    pub offset: Vector3<f64>,
+    pub rotation: UnitQuaternion<f64>,
+    pub velocity: Vector3<f64>,
 }
 
 impl PoseUpdate {
     /// The update with its rotation normalised, or what is wrong with it (within `max_speed`,
     /// m/s).
-    pub fn checked(offset: V3, rotation: Option<Quat>, velocity: Option<V3>, max_speed: f64) -> Result<PoseUpdate, String> {
+    pub fn checked(
+        offset: Vector3<f64>,
+        rotation: Option<Quaternion<f64>>,
+        velocity: Option<Vector3<f64>>,
+        max_speed: f64,
+    ) -> Result<PoseUpdate, String> {
         if !offset.iter().all(|c| c.is_finite()) {
-            return Err(format!("position {offset:?}: every coordinate must be a finite number"));
+            return Err(format!("position {:?}: every coordinate must be a finite number", offset.as_slice()));
         }
-        if norm(offset) > MAX_OFFSET {
+        if offset.norm() > MAX_OFFSET {
             return Err(format!(
                 "position: the object would be {:.3} m from where the scene puts it, more than {MAX_OFFSET} m",
-                norm(offset)
+                offset.norm()
             ));
         }
         let rotation = match rotation {
-            None => IDENTITY,
+            None => UnitQuaternion::identity(),
             Some(q) => q_unit(q).ok_or_else(|| {
-                format!("orientation {q:?}: a quaternion [w, x, y, z] of finite components, not zero, is needed")
+                format!(
+                    "orientation {:?}: a quaternion [w, x, y, z] of finite components, not zero, is needed",
+                    [q.w, q.i, q.j, q.k]
+                )
             })?,
         };
-        let velocity = velocity.unwrap_or([0.0; 3]);
+        let velocity = velocity.unwrap_or(Vector3::zeros());
         if !velocity.iter().all(|c| c.is_finite()) {
-            return Err(format!("velocity {velocity:?}: every component must be a finite number"));
+            return Err(format!("velocity {:?}: every component must be a finite number", velocity.as_slice()));
         }
-        if norm(velocity) > max_speed {
+        if velocity.norm() > max_speed {
             return Err(format!(
-                "velocity {velocity:?} m/s: {:.3} m/s is faster than the object's {max_speed} m/s",
-                norm(velocity)
+                "velocity {:?} m/s: {:.3} m/s is faster than the object's {max_speed} m/s",
+                velocity.as_slice(),
+                velocity.norm()
             ));
         }
         Ok(PoseUpdate { offset, rotation, velocity })
@@ -291,11 +283,10 @@ impl PoseUpdate {
 impl PoseUpdate {
     /// What `checked` accepts, without saying why not (the loop's own check: no allocation).
     pub fn is_sane(&self, max_speed: f64) -> bool {
-        let q = self.rotation;
-        let qn = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+        let qn = q_norm(self.rotation.quaternion());
         self.offset.iter().chain(self.velocity.iter()).all(|c| c.is_finite())
-            && norm(self.offset) <= MAX_OFFSET
-            && norm(self.velocity) <= max_speed
+            && self.offset.norm() <= MAX_OFFSET
+            && self.velocity.norm() <= max_speed
             && (qn - 1.0).abs() < 1e-6
     }
 }
@@ -306,7 +297,7 @@ struct Target {
     /// The pose when it arrived, the pose it asks for and its velocity.
     from: Pose,
     to: Pose,
-    velocity: V3,
+    velocity: Vector3<f64>,
     /// When it arrived (session s) and the interval since the one before (s).
     at: f64,
     interval: f64,
@@ -317,8 +308,8 @@ struct Target {
 pub struct MotionState {
     pub pose: Pose,
     /// Of the pivot (m/s) and the turn (rad/s), W.
-    pub velocity: V3,
-    pub angular: V3,
+    pub velocity: Vector3<f64>,
+    pub angular: Vector3<f64>,
     /// The time of the last tick (None before the first) and the newest update.
     last: Option<f64>,
     target: Option<Target>,
@@ -328,12 +319,12 @@ pub struct MotionState {
 impl MotionState {
     /// The velocity of the surface point at p (W, m/s).
     #[inline]
-    pub fn velocity_at(&self, pivot: V3, p: V3) -> V3 {
-        add(self.velocity, cross(self.angular, sub(p, add(pivot, self.offset()))))
+    pub fn velocity_at(&self, pivot: Vector3<f64>, p: Vector3<f64>) -> Vector3<f64> {
+        self.velocity + self.angular.cross(&(p - (pivot + self.offset())))
     }
 
     #[inline]
-    pub fn offset(&self) -> V3 {
+    pub fn offset(&self) -> Vector3<f64> {
         self.pose.offset
     }
 
@@ -378,28 +369,28 @@ impl MotionState {
         }
         let (want, turn) = g.wanted(t);
         // The step toward the wanted pose, within the speed limits.
-        let mut step = sub(want, self.pose.offset);
-        let d = norm(step);
+        let mut step = want - self.pose.offset;
+        let d = step.norm();
         if d > max_speed * dt {
-            step = scale(step, max_speed * dt / d);
+            step *= max_speed * dt / d;
         }
         // The turn toward the wanted rotation: 2 × the vector part of the difference is its
         // rotation vector to within a part in 10⁶ at the steps a tick takes.
         let q = self.pose.rotation;
-        let d = q_mul(aligned(q, turn), q_conj(q));
-        let r = [2.0 * d[1], 2.0 * d[2], 2.0 * d[3]];
-        let a = norm(r);
+        let d = aligned(&q, &turn).into_inner() * q.conjugate().into_inner();
+        let r = d.imag() * 2.0;
+        let a = r.norm();
         let (rotation, r) = if a > max_angular * dt {
-            let r = scale(r, max_angular * dt / a);
-            let dq = q_mul([0.0, 0.5 * r[0], 0.5 * r[1], 0.5 * r[2]], q);
-            (q_unit(std::array::from_fn(|i| q[i] + dq[i])).unwrap_or(q), r)
+            let r = r * (max_angular * dt / a);
+            let dq = Quaternion::from_imag(r * 0.5) * q.into_inner();
+            (q_unit(q.into_inner() + dq).unwrap_or(q), r)
         } else {
             (turn, r)
         };
-        self.pose.offset = add(self.pose.offset, step);
+        self.pose.offset += step;
         self.pose.rotation = rotation;
-        self.velocity = scale(step, 1.0 / dt);
-        self.angular = scale(r, 1.0 / dt);
+        self.velocity = step * (1.0 / dt);
+        self.angular = r * (1.0 / dt);
     }
 }
 
@@ -410,12 +401,13 @@ impl Target {
     /// agree with their velocities are followed without delay; without velocities the object
     /// arrives at each pose one interval after it was sent.
     #[inline]
-    fn wanted(&self, t: f64) -> (V3, Quat) {
+    fn wanted(&self, t: f64) -> (Vector3<f64>, UnitQuaternion<f64>) {
         let since = (t - self.at).max(0.0);
         let s = (since / self.interval).min(1.0);
         let ahead = since.min(EXTRAPOLATE_INTERVALS * self.interval);
-        let offset = add(axpy(self.to.offset, ahead, self.velocity), scale(sub(self.from.offset, self.to.offset), 1.0 - s));
-        let turn = if s >= 1.0 { self.to.rotation } else { q_nlerp(self.from.rotation, self.to.rotation, s) };
+        let offset = self.to.offset + self.velocity * ahead + (self.from.offset - self.to.offset) * (1.0 - s);
+        let turn = if s >= 1.0 { self.to.rotation } else { q_nlerp(&self.from.rotation, &self.to.rotation, s) };
         (offset, turn)
     }
 }
+

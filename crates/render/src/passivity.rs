@@ -22,6 +22,7 @@
 //! add. Where they overlap is sampled (`simultaneous`); the stiffness a texture's slopes add is
 //! not counted: keep a margin for it.
 
+use nalgebra::Vector3;
 use rcube_model::Device;
 
 use super::error::{field_item, object_item};
@@ -205,7 +206,7 @@ pub fn check(scene: &Scene, b: f64, rate_hz: f64, g: f64) -> PassivityReport {
     if let Some(c) = simultaneous(scene) {
         let shown: Vec<String> = c.objects.iter().take(8).map(|i| i.to_string()).collect();
         let more = if c.objects.len() > 8 { format!(" and {} more", c.objects.len() - 8) } else { String::new() };
-        let at = c.at.map(|x| format!("{:.1}", x * 1e3)).join(", ");
+        let at = c.at.iter().map(|x| format!("{:.1}", x * 1e3)).collect::<Vec<_>>().join(", ");
         push(
             format!(
                 "{} objects touched at once (objects {}{more}, at ({at}) mm){with_globals}",
@@ -246,7 +247,7 @@ pub struct Simultaneous {
     pub objects: Vec<usize>,
     pub stiffness: f64,
     pub damping: f64,
-    pub at: [f64; 3],
+    pub at: Vector3<f64>,
 }
 
 /// Half the side of the sampled cube (m): past any hand's reach (`twin::hand::MAX_REACH`).
@@ -271,30 +272,30 @@ pub fn simultaneous(scene: &Scene) -> Option<Simultaneous> {
     if objects.len() < 2 {
         return None;
     }
-    let inside = |o: &super::scene::Object, p: [f64; 3]| match &o.shape {
+    let inside = |o: &super::scene::Object, p: Vector3<f64>| match &o.shape {
         Shape::Mesh(m) => {
-            let d = [p[0] - m.bound_center[0], p[1] - m.bound_center[1], p[2] - m.bound_center[2]];
-            d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < m.bound_radius * m.bound_radius
+            let d = p - m.bound_center;
+            d.dot(&d) < m.bound_radius * m.bound_radius
         }
         s => s.signed_distance(p) < 0.0,
     };
     let grid = (0..GRID * GRID * GRID).map(|n| {
         let c = |k: usize| SAMPLED * (2.0 * k as f64 / (GRID - 1) as f64 - 1.0);
-        [c(n % GRID), c(n / GRID % GRID), c(n / (GRID * GRID))]
+        Vector3::new(c(n % GRID), c(n / GRID % GRID), c(n / (GRID * GRID)))
     });
     let near_surface = objects.iter().filter(|o| !matches!(o.shape, Shape::Mesh(_))).map(|o| {
-        let q = o.shape.closest_point([0.0; 3]);
-        let n = norm(q);
+        let q = o.shape.closest_point(Vector3::zeros());
+        let n = q.norm();
         // From the surface point nearest the centre, DEPTH further in (away from the centre
         // when the centre is outside, towards it when inside).
-        let sign = if o.shape.signed_distance([0.0; 3]) > 0.0 { 1.0 } else { -1.0 };
+        let sign = if o.shape.signed_distance(Vector3::zeros()) > 0.0 { 1.0 } else { -1.0 };
         if n > 0.0 {
             q.map(|x| x + sign * DEPTH * x / n)
         } else {
             q
         }
     });
-    let centre = |o: &super::scene::Object| -> [f64; 3] {
+    let centre = |o: &super::scene::Object| -> Vector3<f64> {
         match &o.shape {
             Shape::Plane(s) => s.point,
             Shape::Box(s) => s.center,
@@ -312,11 +313,11 @@ pub fn simultaneous(scene: &Scene) -> Option<Simultaneous> {
                     if !matches!(x.shape, Shape::Mesh(_)) {
                         // x's surface point nearest y's centre, a skin's depth into x.
                         let q = x.shape.closest_point(c);
-                        let d = [c[0] - q[0], c[1] - q[1], c[2] - q[2]];
-                        let n = norm(d);
+                        let d = c - q;
+                        let n = d.norm();
                         let inward = if x.shape.signed_distance(c) > 0.0 { -1.0 } else { 1.0 };
                         if n > 0.0 {
-                            pairs.push(std::array::from_fn(|j| q[j] + inward * SKIN * d[j] / n));
+                            pairs.push(Vector3::from_fn(|j, _| q[j] + inward * SKIN * d[j] / n));
                         }
                     }
                 }
@@ -339,8 +340,4 @@ pub fn simultaneous(scene: &Scene) -> Option<Simultaneous> {
         }
     }
     best
-}
-
-fn norm(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }

@@ -15,7 +15,7 @@
 //! Nothing here allocates: constraints live in a fixed array.
 
 use super::geometry::{Crossing, Faces, LocalBox, Shape, Sphere, EPS_IN};
-use super::vec3::{add, axpy, cross, dot, norm, scale, sub, V3};
+use nalgebra::Vector3;
 
 /// At most this many faces hold the proxy at once (a corner).
 pub const MAX_CONSTRAINTS: usize = 3;
@@ -26,7 +26,7 @@ pub const MAX_STEPS: usize = 8;
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Constraint {
     pub face: u32,
-    pub normal: V3,
+    pub normal: Vector3<f64>,
     pub offset: f64,
 }
 
@@ -85,8 +85,8 @@ impl Active {
     }
 
     #[inline]
-    fn feasible(&self, q: V3) -> bool {
-        self.constraints().iter().all(|c| dot(c.normal, q) >= c.offset - 1e-12)
+    fn feasible(&self, q: Vector3<f64>) -> bool {
+        self.constraints().iter().all(|c| c.normal.dot(&q) >= c.offset - 1e-12)
     }
 
     /// The point nearest the goal on the free side of every active face: the small
@@ -94,16 +94,16 @@ impl Active {
     /// each face, each pair (an edge line), the triple (a corner point), and keeping the
     /// candidate whose multipliers are all non-negative and which is feasible (the KKT point,
     /// unique). None if the constraints are degenerate to working precision.
-    pub fn target(&self, goal: V3) -> Option<V3> {
+    pub fn target(&self, goal: Vector3<f64>) -> Option<Vector3<f64>> {
         if self.feasible(goal) {
             return Some(goal);
         }
         let c = self.constraints();
         let r: [f64; MAX_CONSTRAINTS] =
-            std::array::from_fn(|i| if i < self.n { c[i].offset - dot(c[i].normal, goal) } else { 0.0 });
+            std::array::from_fn(|i| if i < self.n { c[i].offset - c[i].normal.dot(&goal) } else { 0.0 });
         for i in 0..self.n {
             if r[i] > 0.0 {
-                let q = axpy(goal, r[i], c[i].normal);
+                let q = goal + c[i].normal * r[i];
                 if self.feasible(q) {
                     return Some(q);
                 }
@@ -111,7 +111,7 @@ impl Active {
         }
         for i in 0..self.n {
             for j in i + 1..self.n {
-                let g = dot(c[i].normal, c[j].normal);
+                let g = c[i].normal.dot(&c[j].normal);
                 let det = 1.0 - g * g;
                 if det < 1e-10 {
                     continue;
@@ -119,7 +119,7 @@ impl Active {
                 let li = (r[i] - g * r[j]) / det;
                 let lj = (r[j] - g * r[i]) / det;
                 if li >= 0.0 && lj >= 0.0 {
-                    let q = axpy(axpy(goal, li, c[i].normal), lj, c[j].normal);
+                    let q = goal + c[i].normal * li + c[j].normal * lj;
                     if self.feasible(q) {
                         return Some(q);
                     }
@@ -128,12 +128,12 @@ impl Active {
         }
         if self.n == 3 {
             let (n0, n1, n2) = (c[0].normal, c[1].normal, c[2].normal);
-            let (c12, c20, c01) = (cross(n1, n2), cross(n2, n0), cross(n0, n1));
-            let det = dot(n0, c12);
+            let (c12, c20, c01) = (n1.cross(&n2), n2.cross(&n0), n0.cross(&n1));
+            let det = n0.dot(&c12);
             if det.abs() > 1e-6 {
-                let q = scale(add(add(scale(c12, c[0].offset), scale(c20, c[1].offset)), scale(c01, c[2].offset)), 1.0 / det);
-                let e = sub(q, goal);
-                if dot(e, c12) / det >= -1e-15 && dot(e, c20) / det >= -1e-15 && dot(e, c01) / det >= -1e-15 {
+                let q = (c12 * c[0].offset + c20 * c[1].offset + c01 * c[2].offset) * (1.0 / det);
+                let e = q - goal;
+                if e.dot(&c12) / det >= -1e-15 && e.dot(&c20) / det >= -1e-15 && e.dot(&c01) / det >= -1e-15 {
                     return Some(q);
                 }
             }
@@ -145,13 +145,13 @@ impl Active {
 /// Where the proxy ended up this tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Walk {
-    pub proxy: V3,
+    pub proxy: Vector3<f64>,
     /// Where its path first met a surface this tick (the friction anchor at first contact).
-    pub first_hit: Option<V3>,
+    pub first_hit: Option<Vector3<f64>>,
     /// Whether a surface holds the proxy away from the goal.
     pub contact: bool,
     /// The surface's outward normal at the proxy (the holding face's; zero without contact).
-    pub normal: V3,
+    pub normal: Vector3<f64>,
     /// The holding face (box: 2·axis + (0 for +, 1 for −); mesh: triangle index).
     pub face: u32,
     /// How many faces hold it (up to 3 in a corner; the sphere's tangent plane counts one).
@@ -160,7 +160,7 @@ pub struct Walk {
 
 /// The god-object step on a shape bounded by planar faces, from the proxy `start` toward
 /// the device point `goal` (both in the faces' frame).
-pub fn walk_faces<F: Faces>(faces: &F, start: V3, goal: V3) -> Walk {
+pub fn walk_faces<F: Faces>(faces: &F, start: Vector3<f64>, goal: Vector3<f64>) -> Walk {
     // Free space (the common case): nothing in the way.
     let Some(hit) = faces.first_crossing(start, goal, &[]) else {
         return Walk { proxy: goal, ..Walk::default() };
@@ -188,13 +188,13 @@ pub fn walk_faces<F: Faces>(faces: &F, start: V3, goal: V3) -> Walk {
         }
     }
     // The faces that hold the proxy: it is on them and the goal is behind them.
-    act.retain(|c| dot(c.normal, goal) < c.offset - EPS_IN && faces.on_face(c.face, p));
+    act.retain(|c| c.normal.dot(&goal) < c.offset - EPS_IN && faces.on_face(c.face, p));
     let mut w = Walk { proxy: p, first_hit: first, contact: !act.is_empty(), holding: act.len(), ..Walk::default() };
     // The face most opposed to the penetration names the contact.
-    let depth = sub(p, goal);
+    let depth = p - goal;
     let mut best = f64::NEG_INFINITY;
     for c in act.constraints() {
-        let s = dot(c.normal, depth);
+        let s = c.normal.dot(&depth);
         if s > best {
             best = s;
             w.normal = c.normal;
@@ -206,19 +206,19 @@ pub fn walk_faces<F: Faces>(faces: &F, start: V3, goal: V3) -> Walk {
 
 /// The proxy step on a sphere: into it along the path, then over its surface in tangent
 /// plane steps toward the goal (each step put back on the surface).
-pub fn walk_sphere(s: &Sphere, start: V3, goal: V3) -> Walk {
+pub fn walk_sphere(s: &Sphere, start: Vector3<f64>, goal: Vector3<f64>) -> Walk {
     let mut w = Walk { proxy: goal, ..Walk::default() };
     if !s.is_outside(start) {
         // Inside (the scene started with the handle in it): free until it leaves.
         return w;
     }
     let mut p = start;
-    let mut on = norm(sub(start, s.center)) <= s.radius + 1e-9;
+    let mut on = (start - s.center).norm() <= s.radius + 1e-9;
     let mut first = None;
     for _ in 0..MAX_STEPS {
         if on {
             let n = s.normal_at(p);
-            let e = dot(n, sub(goal, p));
+            let e = n.dot(&(goal - p));
             if e >= 0.0 {
                 // The goal is in front of the tangent plane: the straight path to it stays
                 // outside the (convex) sphere.
@@ -226,8 +226,8 @@ pub fn walk_sphere(s: &Sphere, start: V3, goal: V3) -> Walk {
                 on = false;
                 break;
             }
-            let g = sub(goal, s.center);
-            if dot(g, g) < s.radius * s.radius && dot(g, n) > 0.0 {
+            let g = goal - s.center;
+            if g.dot(&g) < s.radius * s.radius && g.dot(&n) > 0.0 {
                 // The goal is inside and on the proxy's side of the centre: sliding over the
                 // surface (never leaving it, the distance to the goal falling all the way) ends
                 // at the surface point nearest the goal.
@@ -236,9 +236,9 @@ pub fn walk_sphere(s: &Sphere, start: V3, goal: V3) -> Walk {
             }
             // Otherwise (the goal deep past the centre, or outside behind the tangent plane)
             // slide on in tangent-plane steps.
-            let q = axpy(goal, -e, n);
+            let q = goal - n * e;
             let next = s.closest_point(q);
-            let step = norm(sub(next, p));
+            let step = (next - p).norm();
             p = next;
             if step < EPS_IN {
                 break;
@@ -261,7 +261,7 @@ pub fn walk_sphere(s: &Sphere, start: V3, goal: V3) -> Walk {
     w.first_hit = first;
     if on {
         let n = s.normal_at(p);
-        if dot(n, sub(goal, p)) < -EPS_IN {
+        if n.dot(&(goal - p)) < -EPS_IN {
             w.contact = true;
             w.normal = n;
             w.holding = 1;
@@ -271,7 +271,7 @@ pub fn walk_sphere(s: &Sphere, start: V3, goal: V3) -> Walk {
 }
 
 /// The god-object step on any shape, in W.
-pub fn walk(shape: &Shape, start: V3, goal: V3) -> Walk {
+pub fn walk(shape: &Shape, start: Vector3<f64>, goal: Vector3<f64>) -> Walk {
     match shape {
         Shape::Plane(p) => walk_faces(p, start, goal),
         Shape::Sphere(s) => walk_sphere(s, start, goal),

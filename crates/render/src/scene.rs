@@ -8,12 +8,12 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use super::curve::{CurveError, MAX_SEGMENTS, MIN_SEGMENT, SPLINE_STEP};
 use super::error::{field_item, num, object_item, vec3, SceneError};
 use super::fields::ForceField;
-use super::geometry::{Cuboid, Mesh, MeshError, Plane, Shape, Sphere};
+use super::geometry::{perp, unit, Cuboid, Mesh, MeshError, Plane, Shape, Sphere};
 use super::ice::{Ice, MAX_ACCELERATION, MAX_SLIDE, MIN_DURATION, MIN_TANGENTIAL, PEAK_ACCELERATION};
 use super::motion::{Motion, Path, MAX_ANGULAR, MAX_OFFSET, MAX_SPEED};
 use super::texture::Texture;
-use super::vec3::{norm, perp, unit, V3};
 
+use nalgebra::Vector3;
 use rcube_model::units::MM;
 
 /// The most fixtures with a release force a scene may have: their holds are kept inline, so
@@ -57,24 +57,24 @@ impl Object {
     }
 
     /// A plane through `point` (m) facing `normal` (any length).
-    pub fn plane(point: V3, normal: V3, stiffness: f64) -> Result<Object, SceneError> {
+    pub fn plane(point: Vector3<f64>, normal: Vector3<f64>, stiffness: f64) -> Result<Object, SceneError> {
         let p = Plane::new(point, normal)
             .ok_or_else(|| SceneError::new(None, Some("normal"), format!("normal = {}: must not be zero", vec3(normal))))?;
         Ok(Object::new(Shape::Plane(p), stiffness))
     }
 
     /// A sphere (m).
-    pub fn sphere(center: V3, radius: f64, stiffness: f64) -> Object {
+    pub fn sphere(center: Vector3<f64>, radius: f64, stiffness: f64) -> Object {
         Object::new(Shape::Sphere(Sphere { center, radius }), stiffness)
     }
 
     /// A box of edge lengths `size` (m) turned by `angle` (rad) about z(W).
-    pub fn cuboid(center: V3, size: V3, angle: f64, stiffness: f64) -> Object {
+    pub fn cuboid(center: Vector3<f64>, size: Vector3<f64>, angle: f64, stiffness: f64) -> Object {
         Object::new(Shape::Box(Cuboid::new(center, size, angle)), stiffness)
     }
 
     /// A triangle mesh (m); triangles counter-clockwise seen from outside.
-    pub fn mesh(vertices: Vec<V3>, triangles: &[[u32; 3]], stiffness: f64) -> Result<Object, SceneError> {
+    pub fn mesh(vertices: Vec<Vector3<f64>>, triangles: &[[u32; 3]], stiffness: f64) -> Result<Object, SceneError> {
         let n = vertices.len();
         let m = Mesh::new(vertices, triangles).map_err(|e| mesh_error(&e, triangles, n, None))?;
         Ok(Object::new(Shape::Mesh(m), stiffness))
@@ -118,7 +118,7 @@ impl Object {
 
     /// The point a motion turns the object about: the plane's point, the centre of a box or
     /// sphere, the centre of a mesh's bounding sphere (W, m).
-    pub fn pivot(&self) -> V3 {
+    pub fn pivot(&self) -> Vector3<f64> {
         match &self.shape {
             Shape::Plane(p) => p.point,
             Shape::Box(b) => b.center,
@@ -163,7 +163,7 @@ pub(crate) fn mesh_error(e: &MeshError, triangles: &[[u32; 3]], vertices: usize,
 
 /// A curve construction error in the scene file's terms (`points_mm`, `spline`).
 pub fn curve_error(e: &CurveError, item: Option<String>) -> SceneError {
-    let mm = |p: V3| vec3(p.map(|x| x / MM));
+    let mm = |p: Vector3<f64>| vec3(p.map(|x| x / MM));
     match *e {
         CurveError::TooFewPoints { points } => SceneError::new(
             item,
@@ -279,7 +279,7 @@ impl Scene {
     }
 }
 
-fn finite3(v: V3) -> bool {
+fn finite3(v: Vector3<f64>) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
@@ -308,7 +308,7 @@ fn non_negative(item: &Option<String>, key: &str, x: f64, unit: f64) -> Result<(
     Ok(())
 }
 
-fn finite_point(item: &Option<String>, key: &str, p: V3) -> Result<(), SceneError> {
+fn finite_point(item: &Option<String>, key: &str, p: Vector3<f64>) -> Result<(), SceneError> {
     if !finite3(p) {
         return Err(bad(item, key, vec3(p.map(|x| x / MM)), "every coordinate must be a finite number"));
     }
@@ -316,7 +316,7 @@ fn finite_point(item: &Option<String>, key: &str, p: V3) -> Result<(), SceneErro
 }
 
 /// A direction: finite, not zero; returns it normalised.
-fn direction(item: &Option<String>, key: &str, d: V3) -> Result<V3, SceneError> {
+fn direction(item: &Option<String>, key: &str, d: Vector3<f64>) -> Result<Vector3<f64>, SceneError> {
     if !finite3(d) {
         return Err(bad(item, key, vec3(d), "every component must be a finite number"));
     }
@@ -423,7 +423,7 @@ fn check_object(i: usize, o: &mut Object) -> Result<(), SceneError> {
         }
         ice.direction = direction(it, "ice.direction", ice.direction)?;
         if let Shape::Plane(p) = &o.shape {
-            if norm(perp(ice.direction, p.normal)) < MIN_TANGENTIAL {
+            if perp(ice.direction, p.normal).norm() < MIN_TANGENTIAL {
                 return Err(bad(
                     it,
                     "ice.direction",
@@ -488,7 +488,7 @@ fn check_motion(it: &Option<String>, path: &mut Path, ice: bool) -> Result<(), S
                     "each time must be finite and after the one before",
                 ));
             }
-            if let Some(k) = offsets.iter().position(|o| !finite3(*o) || norm(*o) > MAX_OFFSET) {
+            if let Some(k) = offsets.iter().position(|o| !finite3(*o) || o.norm() > MAX_OFFSET) {
                 return Err(bad(
                     it,
                     &format!("motion.offsets_mm[{k}]"),

@@ -14,11 +14,11 @@ use super::ice::Ice;
 use super::motion::{Path, MAX_ANGULAR, MAX_SPEED};
 use super::scene::{curve_error, mesh_error, Friction, Object, Scene};
 use super::texture::Texture;
-use super::vec3::V3;
 
 /// The scene-file format this crate reads.
 pub const FORMAT_VERSION: i64 = 1;
 
+use nalgebra::Vector3;
 use rcube_model::units::MM;
 
 const TOP_KEYS: [&str; 5] = ["format_version", "name", "description", "object", "field"];
@@ -40,7 +40,7 @@ struct RawIce {
     threshold_n: Option<f64>,
     slide_mm: Option<f64>,
     duration_s: Option<f64>,
-    direction: Option<V3>,
+    direction: Option<[f64; 3]>,
     stiffness_n_per_m: Option<f64>,
     damping_n_s_per_m: Option<f64>,
 }
@@ -53,12 +53,12 @@ struct RawMotion {
     kind: Option<String>,
     max_speed_mm_s: Option<f64>,
     max_angular_deg_s: Option<f64>,
-    amplitude_mm: Option<V3>,
+    amplitude_mm: Option<[f64; 3]>,
     period_s: Option<f64>,
     phase_deg: Option<f64>,
     times_s: Option<Vec<f64>>,
-    offsets_mm: Option<Vec<V3>>,
-    axis: Option<V3>,
+    offsets_mm: Option<Vec<[f64; 3]>>,
+    axis: Option<[f64; 3]>,
     angles_deg: Option<Vec<f64>>,
     repeat: Option<bool>,
 }
@@ -100,10 +100,10 @@ macro_rules! object_table {
     };
 }
 
-object_table!(RawPlane { point_mm: V3, normal: V3 });
-object_table!(RawBox { center_mm: V3, size_mm: V3, rotation_deg: f64 });
-object_table!(RawSphere { center_mm: V3, radius_mm: f64 });
-object_table!(RawMesh { vertices_mm: Vec<V3>, triangles: Vec<[u32; 3]> });
+object_table!(RawPlane { point_mm: [f64; 3], normal: [f64; 3] });
+object_table!(RawBox { center_mm: [f64; 3], size_mm: [f64; 3], rotation_deg: f64 });
+object_table!(RawSphere { center_mm: [f64; 3], radius_mm: f64 });
+object_table!(RawMesh { vertices_mm: Vec<[f64; 3]>, triangles: Vec<[u32; 3]> });
 
 struct Common<'a> {
     stiffness: Option<f64>,
@@ -130,27 +130,39 @@ macro_rules! field_table {
 }
 
 field_table!(RawViscosity { damping_n_s_per_m: f64 });
-field_table!(RawMagnet { point_mm: V3, radius_mm: f64, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
-field_table!(RawSnapLine { point_mm: V3, direction: V3, radius_mm: f64, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
-field_table!(RawSpring { anchor_mm: V3, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
+field_table!(RawMagnet { point_mm: [f64; 3], radius_mm: f64, stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
+field_table!(RawSnapLine {
+    point_mm: [f64; 3],
+    direction: [f64; 3],
+    radius_mm: f64,
+    stiffness_n_per_m: f64,
+    damping_n_s_per_m: f64
+});
+field_table!(RawSpring { anchor_mm: [f64; 3], stiffness_n_per_m: f64, damping_n_s_per_m: f64 });
 field_table!(RawFixtureLine {
-    point_mm: V3,
-    direction: V3,
+    point_mm: [f64; 3],
+    direction: [f64; 3],
     stiffness_n_per_m: f64,
     damping_n_s_per_m: f64,
     release_force_n: f64
 });
-field_table!(RawFixturePlane { point_mm: V3, normal: V3, stiffness_n_per_m: f64, damping_n_s_per_m: f64, release_force_n: f64 });
+field_table!(RawFixturePlane {
+    point_mm: [f64; 3],
+    normal: [f64; 3],
+    stiffness_n_per_m: f64,
+    damping_n_s_per_m: f64,
+    release_force_n: f64
+});
 field_table!(RawFixtureCurve {
-    points_mm: Vec<V3>,
+    points_mm: Vec<[f64; 3]>,
     spline: bool,
     stiffness_n_per_m: f64,
     damping_n_s_per_m: f64,
     release_force_n: f64,
 });
 
-fn mm3(v: V3) -> V3 {
-    v.map(|x| x * MM)
+fn mm3(v: [f64; 3]) -> Vector3<f64> {
+    Vector3::from(v.map(|x| x * MM))
 }
 
 fn missing(item: &Option<String>, key: &str) -> SceneError {
@@ -200,7 +212,7 @@ fn common_object(item: &Option<String>, shape: Shape, c: Common<'_>) -> Result<O
             threshold: need(item, &i.threshold_n, "ice.threshold_n")?,
             slide: need(item, &i.slide_mm, "ice.slide_mm")? * MM,
             duration: need(item, &i.duration_s, "ice.duration_s")?,
-            direction: need(item, &i.direction, "ice.direction")?,
+            direction: Vector3::from(need(item, &i.direction, "ice.direction")?),
             stiffness: i.stiffness_n_per_m.unwrap_or(stiffness),
             damping: i.damping_n_s_per_m.unwrap_or(damping),
         });
@@ -262,7 +274,13 @@ fn motion_from(item: &Option<String>, m: &RawMotion) -> Result<Path, SceneError>
             let offsets = need(item, &m.offsets_mm, "motion.offsets_mm")?.into_iter().map(mm3).collect();
             let angles =
                 m.angles_deg.clone().unwrap_or_else(|| vec![0.0; times.len()]).into_iter().map(f64::to_radians).collect();
-            Path::Keyframes { times, offsets, axis: m.axis.unwrap_or([0.0, 0.0, 1.0]), angles, repeat: m.repeat.unwrap_or(false) }
+            Path::Keyframes {
+                times,
+                offsets,
+                axis: m.axis.map_or(Vector3::z(), Vector3::from),
+                angles,
+                repeat: m.repeat.unwrap_or(false),
+            }
         }
     })
 }
@@ -284,7 +302,7 @@ fn object_from(index: usize, table: &toml::Table) -> Result<Object, SceneError> 
         "plane" => {
             let r: RawPlane = table_as(it, table)?;
             let point = mm3(need(it, &r.point_mm, "point_mm")?);
-            let normal = need(it, &r.normal, "normal")?;
+            let normal = Vector3::from(need(it, &r.normal, "normal")?);
             common_object(it, Shape::Plane(Plane { point, normal, offset: 0.0 }), r.common())
         }
         "box" => {
@@ -302,7 +320,7 @@ fn object_from(index: usize, table: &toml::Table) -> Result<Object, SceneError> 
         }
         _ => {
             let r: RawMesh = table_as(it, table)?;
-            let vertices: Vec<V3> = need(it, &r.vertices_mm, "vertices_mm")?.into_iter().map(mm3).collect();
+            let vertices: Vec<Vector3<f64>> = need(it, &r.vertices_mm, "vertices_mm")?.into_iter().map(mm3).collect();
             let triangles = need(it, &r.triangles, "triangles")?;
             if let Some(k) = vertices.iter().position(|v| v.iter().any(|x| !x.is_finite())) {
                 let v = vertices[k].map(|x| x / MM);
@@ -342,7 +360,7 @@ fn field_from(index: usize, table: &toml::Table) -> Result<ForceField, SceneErro
             let r: RawSnapLine = table_as(it, table)?;
             ForceField::SnapLine {
                 point: mm3(need(it, &r.point_mm, "point_mm")?),
-                direction: need(it, &r.direction, "direction")?,
+                direction: Vector3::from(need(it, &r.direction, "direction")?),
                 radius: need(it, &r.radius_mm, "radius_mm")? * MM,
                 stiffness: need(it, &r.stiffness_n_per_m, "stiffness_n_per_m")?,
                 damping: b(r.damping_n_s_per_m),
@@ -360,7 +378,7 @@ fn field_from(index: usize, table: &toml::Table) -> Result<ForceField, SceneErro
             let r: RawFixtureLine = table_as(it, table)?;
             ForceField::FixtureLine {
                 point: mm3(need(it, &r.point_mm, "point_mm")?),
-                direction: need(it, &r.direction, "direction")?,
+                direction: Vector3::from(need(it, &r.direction, "direction")?),
                 stiffness: need(it, &r.stiffness_n_per_m, "stiffness_n_per_m")?,
                 damping: b(r.damping_n_s_per_m),
                 release: r.release_force_n,
@@ -370,7 +388,7 @@ fn field_from(index: usize, table: &toml::Table) -> Result<ForceField, SceneErro
             let r: RawFixturePlane = table_as(it, table)?;
             ForceField::FixturePlane {
                 point: mm3(need(it, &r.point_mm, "point_mm")?),
-                normal: need(it, &r.normal, "normal")?,
+                normal: Vector3::from(need(it, &r.normal, "normal")?),
                 stiffness: need(it, &r.stiffness_n_per_m, "stiffness_n_per_m")?,
                 damping: b(r.damping_n_s_per_m),
                 release: r.release_force_n,

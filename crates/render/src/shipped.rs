@@ -3,6 +3,7 @@
 //! compiled in). To ship a scene: write `scenes/NAME.toml` (docs/SCENES.md) and add its line
 //! to `SHIPPED`.
 
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::fields::ForceField;
@@ -68,7 +69,7 @@ impl Scene {
         let fields = match name {
             "free" => vec![],
             "spring" => vec![ForceField::Spring {
-                anchor: p.anchor.unwrap_or([0.0; 3]),
+                anchor: p.anchor.map_or(Vector3::zeros(), Vector3::from),
                 stiffness: p.stiffness.unwrap_or(200.0),
                 damping: p.damping.unwrap_or(2.0),
             }],

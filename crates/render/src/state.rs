@@ -7,13 +7,14 @@ use super::fields::Hold;
 use super::ice::IceState;
 use super::motion::{MotionState, Path, PoseUpdate};
 use super::scene::{Scene, MAX_RELEASING};
-use super::vec3::V3;
+
+use nalgebra::Vector3;
 
 /// One object's state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ObjectState {
     pub(crate) ready: bool,
-    pub(crate) proxy: V3,
+    pub(crate) proxy: Vector3<f64>,
     pub(crate) in_contact: bool,
     pub(crate) sliding: bool,
     pub(crate) ice: IceState,
@@ -24,7 +25,7 @@ pub struct ObjectState {
 impl ObjectState {
     /// The proxy on the untextured surface (W, m; for a moving object, in its rest frame:
     /// where the scene defines it); None before the first tick.
-    pub fn proxy(&self) -> Option<V3> {
+    pub fn proxy(&self) -> Option<Vector3<f64>> {
         self.ready.then_some(self.proxy)
     }
 

@@ -16,7 +16,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use rcube_runtime::render::vec3::{scale, V3};
+use rcube_runtime::render::Vector3;
 #[path = "../tests/integration/shapes/mod.rs"]
 mod shapes;
 use shapes::{bumpy_sphere, icosahedron, mm, octahedron};
@@ -29,23 +29,42 @@ const T: f64 = 1e-4;
 
 fn ten_objects() -> Scene {
     let tex = Texture { amplitude: 0.25e-3, wavelength: 3e-3, noise: 0.05e-3, seed: 7 };
-    let ice = Ice { threshold: 0.8, slide: 0.01, duration: 0.25, direction: [1.0, 0.0, 0.0], stiffness: 2000.0, damping: 0.05 };
+    let ice = Ice {
+        threshold: 0.8,
+        slide: 0.01,
+        duration: 0.25,
+        direction: Vector3::new(1.0, 0.0, 0.0),
+        stiffness: 2000.0,
+        damping: 0.05,
+    };
     let objects = vec![
-        Object::plane(mm([0.0, 0.0, -10.0]), [0.0, 0.0, 1.0], 500.0).unwrap().with_damping(0.05).with_friction(0.6, 0.3),
-        Object::plane(mm([30.0, 0.0, 0.0]), [-1.0, 0.0, 0.2], 500.0).unwrap().with_texture(tex),
-        Object::plane(mm([0.0, -30.0, 0.0]), [0.0, 1.0, 0.0], 500.0).unwrap().with_friction(0.02, 0.01).with_ice(ice),
-        Object::cuboid(mm([10.0, 10.0, -8.0]), mm([12.0, 12.0, 8.0]), 0.4, 600.0).with_friction(0.5, 0.4),
-        Object::cuboid(mm([-12.0, 8.0, -6.0]), mm([20.0, 20.0, 1.0]), 0.0, 800.0),
-        Object::sphere(mm([-10.0, -10.0, -10.0]), 0.008, 400.0).with_friction(0.3, 0.2),
-        Object::sphere(mm([12.0, -12.0, -4.0]), 0.005, 400.0),
-        octahedron([0.0, 15.0, -8.0], 6.0, 400.0),
-        icosahedron([-15.0, -15.0, 5.0], 8.0, 400.0),
-        Object::cuboid(mm([0.0, 0.0, -25.0]), mm([60.0, 60.0, 10.0]), 0.0, 500.0),
+        Object::plane(mm(Vector3::new(0.0, 0.0, -10.0)), Vector3::new(0.0, 0.0, 1.0), 500.0)
+            .unwrap()
+            .with_damping(0.05)
+            .with_friction(0.6, 0.3),
+        Object::plane(mm(Vector3::new(30.0, 0.0, 0.0)), Vector3::new(-1.0, 0.0, 0.2), 500.0).unwrap().with_texture(tex),
+        Object::plane(mm(Vector3::new(0.0, -30.0, 0.0)), Vector3::new(0.0, 1.0, 0.0), 500.0)
+            .unwrap()
+            .with_friction(0.02, 0.01)
+            .with_ice(ice),
+        Object::cuboid(mm(Vector3::new(10.0, 10.0, -8.0)), mm(Vector3::new(12.0, 12.0, 8.0)), 0.4, 600.0).with_friction(0.5, 0.4),
+        Object::cuboid(mm(Vector3::new(-12.0, 8.0, -6.0)), mm(Vector3::new(20.0, 20.0, 1.0)), 0.0, 800.0),
+        Object::sphere(mm(Vector3::new(-10.0, -10.0, -10.0)), 0.008, 400.0).with_friction(0.3, 0.2),
+        Object::sphere(mm(Vector3::new(12.0, -12.0, -4.0)), 0.005, 400.0),
+        octahedron(Vector3::new(0.0, 15.0, -8.0), 6.0, 400.0),
+        icosahedron(Vector3::new(-15.0, -15.0, 5.0), 8.0, 400.0),
+        Object::cuboid(mm(Vector3::new(0.0, 0.0, -25.0)), mm(Vector3::new(60.0, 60.0, 10.0)), 0.0, 500.0),
     ];
     let fields = vec![
         ForceField::Viscosity { damping: 0.05 },
-        ForceField::Magnet { point: mm([0.0, 0.0, 5.0]), radius: 0.01, stiffness: 100.0, damping: 0.02 },
-        ForceField::FixturePlane { point: [0.0; 3], normal: [0.0, 1.0, 0.0], stiffness: 10.0, damping: 0.0, release: None },
+        ForceField::Magnet { point: mm(Vector3::new(0.0, 0.0, 5.0)), radius: 0.01, stiffness: 100.0, damping: 0.02 },
+        ForceField::FixturePlane {
+            point: Vector3::zeros(),
+            normal: Vector3::new(0.0, 1.0, 0.0),
+            stiffness: 10.0,
+            damping: 0.0,
+            release: None,
+        },
     ];
     Scene::new("bench", "10 objects, 3 fields", objects, fields).unwrap()
 }
@@ -54,29 +73,42 @@ fn ten_objects() -> Scene {
 /// comes down from above and circles 1.5 mm deep under surfaces that all pass near z = 0.
 fn ten_in_contact() -> Scene {
     let tex = Texture { amplitude: 0.1e-3, wavelength: 3e-3, noise: 0.02e-3, seed: 1 };
-    let ice = Ice { threshold: 0.5, slide: 0.005, duration: 0.2, direction: [1.0, 0.0, 0.0], stiffness: 1000.0, damping: 0.0 };
+    let ice = Ice {
+        threshold: 0.5,
+        slide: 0.005,
+        duration: 0.2,
+        direction: Vector3::new(1.0, 0.0, 0.0),
+        stiffness: 1000.0,
+        damping: 0.0,
+    };
     let objects = vec![
-        Object::plane([0.0; 3], [0.0, 0.0, 1.0], 200.0).unwrap().with_friction(0.5, 0.3).with_texture(tex),
-        Object::plane([0.0; 3], [0.3, 0.0, 1.0], 200.0).unwrap().with_friction(0.4, 0.3),
-        Object::plane([0.0; 3], [-0.3, 0.2, 1.0], 200.0).unwrap().with_friction(0.02, 0.01).with_ice(ice),
-        Object::cuboid(mm([0.0, 0.0, -20.0]), mm([60.0, 60.0, 40.0]), 0.0, 200.0).with_friction(0.5, 0.4),
-        Object::cuboid(mm([0.0, 0.0, -20.0]), mm([50.0, 50.0, 40.0]), 0.5, 200.0).with_texture(tex),
-        Object::sphere(mm([0.0, 0.0, -100.0]), 0.1, 200.0),
-        Object::sphere(mm([0.0, 0.0, -50.0]), 0.05, 200.0).with_friction(0.3, 0.2),
-        icosahedron([0.0, 0.0, -30.0], 30.0, 200.0),
-        octahedron([0.0, 0.0, -20.0], 20.0, 200.0),
-        Object::cuboid(mm([0.0, 0.0, -0.5]), mm([40.0, 40.0, 1.0]), 0.0, 200.0).with_friction(0.6, 0.5),
+        Object::plane(Vector3::zeros(), Vector3::new(0.0, 0.0, 1.0), 200.0).unwrap().with_friction(0.5, 0.3).with_texture(tex),
+        Object::plane(Vector3::zeros(), Vector3::new(0.3, 0.0, 1.0), 200.0).unwrap().with_friction(0.4, 0.3),
+        Object::plane(Vector3::zeros(), Vector3::new(-0.3, 0.2, 1.0), 200.0).unwrap().with_friction(0.02, 0.01).with_ice(ice),
+        Object::cuboid(mm(Vector3::new(0.0, 0.0, -20.0)), mm(Vector3::new(60.0, 60.0, 40.0)), 0.0, 200.0).with_friction(0.5, 0.4),
+        Object::cuboid(mm(Vector3::new(0.0, 0.0, -20.0)), mm(Vector3::new(50.0, 50.0, 40.0)), 0.5, 200.0).with_texture(tex),
+        Object::sphere(mm(Vector3::new(0.0, 0.0, -100.0)), 0.1, 200.0),
+        Object::sphere(mm(Vector3::new(0.0, 0.0, -50.0)), 0.05, 200.0).with_friction(0.3, 0.2),
+        icosahedron(Vector3::new(0.0, 0.0, -30.0), 30.0, 200.0),
+        octahedron(Vector3::new(0.0, 0.0, -20.0), 20.0, 200.0),
+        Object::cuboid(mm(Vector3::new(0.0, 0.0, -0.5)), mm(Vector3::new(40.0, 40.0, 1.0)), 0.0, 200.0).with_friction(0.6, 0.5),
     ];
     let fields = vec![
         ForceField::Viscosity { damping: 0.05 },
-        ForceField::Magnet { point: [0.0; 3], radius: 0.01, stiffness: 100.0, damping: 0.02 },
-        ForceField::FixturePlane { point: [0.0; 3], normal: [0.0, 1.0, 0.0], stiffness: 10.0, damping: 0.0, release: None },
+        ForceField::Magnet { point: Vector3::zeros(), radius: 0.01, stiffness: 100.0, damping: 0.02 },
+        ForceField::FixturePlane {
+            point: Vector3::zeros(),
+            normal: Vector3::new(0.0, 1.0, 0.0),
+            stiffness: 10.0,
+            damping: 0.0,
+            release: None,
+        },
     ];
     Scene::new("bench, all in contact", "", objects, fields).unwrap()
 }
 
 /// A curve fixture with a release force: `points` (mm), a spline or a polyline.
-fn curve_fixture(points: Vec<V3>, spline: bool) -> Scene {
+fn curve_fixture(points: Vec<Vector3<f64>>, spline: bool) -> Scene {
     let curve = Curve::new(points.into_iter().map(mm).collect(), spline).unwrap();
     let field = ForceField::FixtureCurve { curve, stiffness: 300.0, damping: 0.5, release: Some(3.0) };
     Scene::new("curve", "", vec![], vec![field]).unwrap()
@@ -85,7 +117,10 @@ fn curve_fixture(points: Vec<V3>, spline: bool) -> Scene {
 /// A wavy spline across the workspace through 9 points.
 fn spline_fixture() -> Scene {
     curve_fixture(
-        (0..9).map(|i| i as f64).map(|i| [-28.0 + 7.0 * i, 12.0 * (1.3 * i).sin(), -10.0 + 6.0 * (0.7 * i).cos()]).collect(),
+        (0..9)
+            .map(|i| i as f64)
+            .map(|i| Vector3::new(-28.0 + 7.0 * i, 12.0 * (1.3 * i).sin(), -10.0 + 6.0 * (0.7 * i).cos()))
+            .collect(),
         true,
     )
 }
@@ -93,17 +128,20 @@ fn spline_fixture() -> Scene {
 /// The most segments a curve may have: a 4096-segment helix of 25 mm radius, 4 turns.
 fn helix_fixture() -> Scene {
     let a = |i: usize| i as f64 * 8.0 * std::f64::consts::PI / MAX_SEGMENTS as f64;
-    curve_fixture((0..=MAX_SEGMENTS).map(|i| [25.0 * a(i).cos(), 25.0 * a(i).sin(), -20.0 + 40.0 * a(i) / 25.0]).collect(), false)
+    curve_fixture(
+        (0..=MAX_SEGMENTS).map(|i| Vector3::new(25.0 * a(i).cos(), 25.0 * a(i).sin(), -20.0 + 40.0 * a(i) / 25.0)).collect(),
+        false,
+    )
 }
 
 /// The pruning's worst case: a 4096-segment circle about the hand, every segment as near.
 fn circle_fixture() -> Scene {
     let a = |i: usize| i as f64 * 2.0 * std::f64::consts::PI / MAX_SEGMENTS as f64;
-    curve_fixture((0..=MAX_SEGMENTS).map(|i| [25.0 * a(i).cos(), 25.0 * a(i).sin(), 0.0]).collect(), false)
+    curve_fixture((0..=MAX_SEGMENTS).map(|i| Vector3::new(25.0 * a(i).cos(), 25.0 * a(i).sin(), 0.0)).collect(), false)
 }
 
-fn at_centre(t: f64) -> V3 {
-    [1e-4 * (t * 10.0).sin(), 0.0, 0.0]
+fn at_centre(t: f64) -> Vector3<f64> {
+    Vector3::new(1e-4 * (t * 10.0).sin(), 0.0, 0.0)
 }
 
 /// The same scene with every object moving by up to `reach` (m), turning by up to 0.05 rad:
@@ -119,11 +157,15 @@ fn moving(sc: &Scene, reach: f64) -> Scene {
             o.ice = None;
             match i % 3 {
                 0 => o.driven(),
-                1 => o.with_motion(Path::Periodic { amplitude: [reach, 0.5 * reach, 0.0], period: 0.5, phase: i as f64 }),
+                1 => o.with_motion(Path::Periodic {
+                    amplitude: Vector3::new(reach, 0.5 * reach, 0.0),
+                    period: 0.5,
+                    phase: i as f64,
+                }),
                 _ => o.with_motion(Path::Keyframes {
                     times: vec![0.0, 0.2, 0.5],
-                    offsets: vec![[0.0; 3], [0.0, reach, 0.5 * reach], [0.0; 3]],
-                    axis: [0.0, 0.0, 1.0],
+                    offsets: vec![Vector3::zeros(), Vector3::new(0.0, reach, 0.5 * reach), Vector3::zeros()],
+                    axis: Vector3::new(0.0, 0.0, 1.0),
                     angles: vec![0.0, 0.05, 0.0],
                     repeat: true,
                 }),
@@ -143,9 +185,9 @@ fn updates(scene: &Scene, k: usize, t: f64, reach: f64) -> [Option<PoseUpdate>; 
     let w = 2.0 * std::f64::consts::PI * 0.7;
     for (i, o) in scene.objects().iter().enumerate().take(10) {
         if o.is_driven() {
-            let offset = [reach * (w * t).sin(), 0.0, 0.5 * reach * (w * t).cos()];
-            let q = q_axis_angle([0.0, 0.0, 1.0], 0.05 * (w * t).sin());
-            out[i] = Some(PoseUpdate::checked(offset, Some(q), None, MAX_SPEED).unwrap());
+            let offset = Vector3::new(reach * (w * t).sin(), 0.0, 0.5 * reach * (w * t).cos());
+            let q = q_axis_angle(Vector3::z(), 0.05 * (w * t).sin());
+            out[i] = Some(PoseUpdate::checked(offset, Some(q.into_inner()), None, MAX_SPEED).unwrap());
         }
     }
     out
@@ -161,25 +203,25 @@ fn drive_objects(scene: &Scene, state: &mut SceneState, ups: &[Option<PoseUpdate
     }
 }
 
-fn lissajous(t: f64) -> V3 {
+fn lissajous(t: f64) -> Vector3<f64> {
     let w = 2.0 * std::f64::consts::PI;
-    [0.028 * (0.7 * w * t).sin(), 0.028 * (0.5 * w * t).cos(), -0.010 + 0.006 * (1.3 * w * t).sin()]
+    Vector3::new(0.028 * (0.7 * w * t).sin(), 0.028 * (0.5 * w * t).cos(), -0.010 + 0.006 * (1.3 * w * t).sin())
 }
 
-fn circling(t: f64) -> V3 {
+fn circling(t: f64) -> Vector3<f64> {
     let w = 2.0 * std::f64::consts::PI * 2.0;
     let down = (t / 0.1).min(1.0);
-    [0.003 * (w * t).sin() * down, 0.003 * (w * t).cos() * down - 0.003 * (1.0 - down), 0.005 - 0.0065 * down]
+    Vector3::new(0.003 * (w * t).sin() * down, 0.003 * (w * t).cos() * down - 0.003 * (1.0 - down), 0.005 - 0.0065 * down)
 }
 
 const N: usize = 1 << 16;
 
-fn inputs(path: fn(f64) -> V3) -> Vec<(V3, V3, f64)> {
+fn inputs(path: fn(f64) -> Vector3<f64>) -> Vec<(Vector3<f64>, Vector3<f64>, f64)> {
     (0..N)
         .map(|k| {
             let t = k as f64 * T;
             let x = path(t);
-            let v = scale(rcube_runtime::render::vec3::sub(path(t + T), x), 1.0 / T);
+            let v = (path(t + T) - x) * (1.0 / T);
             (x, v, t)
         })
         .collect()
@@ -198,7 +240,7 @@ fn quantile(h: &[u64], n: u64, p: f64) -> usize {
 }
 
 /// Every call timed on its own over the whole path, several laps: 1 ns bins up to 100 µs.
-fn timed(name: &str, scene: &Scene, inputs: &[(V3, V3, f64)], reach: f64) {
+fn timed(name: &str, scene: &Scene, inputs: &[(Vector3<f64>, Vector3<f64>, f64)], reach: f64) {
     let mut state = SceneState::new(scene);
     let bins = 100_000usize;
     let mut hist = vec![0u64; bins + 1];
@@ -286,18 +328,18 @@ fn mesh_query(c: &mut Criterion) {
         rng ^= rng << 17;
         (rng >> 11) as f64 / (1u64 << 53) as f64
     };
-    let segs: Vec<(V3, V3)> = (0..N)
+    let segs: Vec<(Vector3<f64>, Vector3<f64>)> = (0..N)
         .map(|_| {
-            let dir: V3 = std::array::from_fn(|_| unit() - 0.5);
+            let dir = Vector3::from_fn(|_, _| unit() - 0.5);
             let r = 0.04 * (0.9 + 0.2 * unit());
             let n = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
-            let a: V3 = dir.map(|x| x / n * r);
-            let b: V3 = std::array::from_fn(|j| a[j] + (unit() - 0.5) * 1e-4);
+            let a: Vector3<f64> = dir.map(|x| x / n * r);
+            let b = Vector3::from_fn(|j, _| a[j] + (unit() - 0.5) * 1e-4);
             (a, b)
         })
         .collect();
     let mut k = 0usize;
-    let mut time = |name: &str, f: &dyn Fn(V3, V3) -> bool| -> f64 {
+    let mut time = |name: &str, f: &dyn Fn(Vector3<f64>, Vector3<f64>) -> bool| -> f64 {
         let mut mean = 0.0;
         c.bench_function(name, |b| {
             b.iter_custom(|iters| {

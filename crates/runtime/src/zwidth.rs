@@ -73,7 +73,7 @@ pub struct Trial {
 
 /// The wall scene.
 pub fn wall(stiffness: f64, damping: f64) -> Result<Scene, RuntimeError> {
-    let mut o = Object::plane([0.0, 0.0, -WALL_BELOW], [0.0, 0.0, 1.0], stiffness)?;
+    let mut o = Object::plane(Vector3::new(0.0, 0.0, -WALL_BELOW), Vector3::z(), stiffness)?;
     o.damping = damping;
     Ok(Scene::new("zwidth wall", "the Z-width's wall", vec![o], Vec::new())?)
 }

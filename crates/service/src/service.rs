@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use rcube_model::Vector3;
 use rcube_runtime::control::Mode;
 use rcube_runtime::live::{CommandError, LiveSession};
-use rcube_runtime::render::{FieldParams, PassivityPolicy};
+use rcube_runtime::render::{FieldParams, PassivityPolicy, Quaternion};
 use rcube_runtime::session::SessionOutput;
 use rcube_runtime::telemetry::TickRecord;
 use rcube_runtime::FaultKind;
@@ -597,7 +597,10 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
         }),
         Cmd::Hold(p, _) => sh.live.hold(to_world(p, frame), None, None),
         Cmd::Press(b) => sh.live.press(&b),
-        Cmd::Move(m) => sh.live.move_object(&m.object, m.position, m.orientation, m.velocity),
+        Cmd::Move(m) => {
+            let orientation = m.orientation.map(|[w, x, y, z]| Quaternion::new(w, x, y, z));
+            sh.live.move_object(&m.object, Vector3::from(m.position), orientation, m.velocity.map(Vector3::from))
+        }
         Cmd::Scene(text) => {
             let queued = lock(&sh.scenes).as_ref().map(|tx| tx.try_send((sender.clone(), text)));
             return match queued {

@@ -6,8 +6,8 @@ use std::time::{Duration, Instant};
 
 use super::{refuse, Cause, CommandError, LiveSession};
 use crate::servo::ports::PoseCommand;
-use rcube_render::motion::{Path, Quat};
-use rcube_render::vec3::{sub, V3};
+use nalgebra::{Quaternion, Vector3};
+use rcube_render::motion::Path;
 use rcube_render::PoseUpdate;
 
 /// The most updates a second one object takes: faster is a flood, not an application's rate.
@@ -25,11 +25,15 @@ impl LiveSession {
     pub fn move_object(
         &self,
         object: &str,
-        position: V3,
-        orientation: Option<Quat>,
-        velocity: Option<V3>,
+        position: Vector3<f64>,
+        orientation: Option<Quaternion<f64>>,
+        velocity: Option<Vector3<f64>>,
     ) -> Result<(), CommandError> {
-        if !position.iter().chain(velocity.iter().flatten()).chain(orientation.iter().flatten()).all(|c| c.is_finite()) {
+        let values = position.iter().chain(velocity.iter().flatten()).chain(orientation.iter().flat_map(|q| q.coords.iter()));
+        if !values.into_iter().all(|c| c.is_finite()) {
+            // As the application gave them: [x, y, z], [w, x, y, z].
+            let (position, velocity) = (position.as_slice(), velocity.as_ref().map(|v| v.as_slice()));
+            let orientation = orientation.map(|q| [q.w, q.i, q.j, q.k]);
             return Err(refuse(
                 Cause::NonFinite,
                 format!("move {object:?}: position {position:?}, orientation {orientation:?}, velocity {velocity:?}: every value must be a finite number"),
@@ -53,7 +57,7 @@ impl LiveSession {
             ));
         };
         let Path::Driven { max_speed, .. } = m.path else { unreachable!("a driven object's path") };
-        let update = PoseUpdate::checked(sub(position, m.pivot), orientation, velocity, max_speed)
+        let update = PoseUpdate::checked(position - m.pivot, orientation, velocity, max_speed)
             .map_err(|e| refuse(Cause::Absurd, format!("move {object:?}: {e}")))?;
         let now = Instant::now();
         let (id, index) = (scene.id(), i as u16);

@@ -243,27 +243,27 @@ impl Channels {
         for obj in scene.objects() {
             match &obj.shape {
                 Shape::Sphere(s) => spheres.push(SpherePrimitive {
-                    pose: pose(o + Vector3::from(s.center), &Matrix3::identity()),
+                    pose: pose(o + s.center, &Matrix3::identity()),
                     size: Some(FVec { x: 2.0 * s.radius, y: 2.0 * s.radius, z: 2.0 * s.radius }),
                     color: solid,
                 }),
                 Shape::Box(b) => cubes.push(CubePrimitive {
-                    pose: pose(o + Vector3::from(b.center), Rotation3::from_axis_angle(&Vector3::z_axis(), b.angle).matrix()),
+                    pose: pose(o + b.center, Rotation3::from_axis_angle(&Vector3::z_axis(), b.angle).matrix()),
                     size: Some(FVec { x: 2.0 * b.half[0], y: 2.0 * b.half[1], z: 2.0 * b.half[2] }),
                     color: solid,
                 }),
                 // A plane as a thin slab the workspace's size just behind its surface.
                 Shape::Plane(pl) => {
-                    let n = Vector3::from(pl.normal);
+                    let n = pl.normal;
                     cubes.push(CubePrimitive {
-                        pose: pose(o + Vector3::from(pl.point) - 0.001 * n, &turn(Vector3::z(), n)),
+                        pose: pose(o + pl.point - 0.001 * n, &turn(Vector3::z(), n)),
                         size: Some(FVec { x: 2.4 * half, y: 2.4 * half, z: 0.002 }),
                         color: solid,
                     });
                 }
                 Shape::Mesh(m) => triangles.push(TriangleListPrimitive {
                     pose: pose(Vector3::zeros(), &Matrix3::identity()),
-                    points: m.triangles.iter().flat_map(|t| t.v.map(|k| p(o + Vector3::from(m.vertices[k as usize])))).collect(),
+                    points: m.triangles.iter().flat_map(|t| t.v.map(|k| p(o + m.vertices[k as usize]))).collect(),
                     color: solid,
                     ..Default::default()
                 }),

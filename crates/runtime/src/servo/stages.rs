@@ -29,7 +29,7 @@ pub struct TickData {
     pub v_r: Vector3<f64>,
     pub v_w: Vector3<f64>,
     pub x_w: Vector3<f64>,
-    pub rel: [f64; 3],
+    pub rel: Vector3<f64>,
     /// The commanded force (W): the scene's and the external force's sum; the scene's alone;
     /// and the motion an ice slide drives the handle along.
     pub force_cmd_w: [f64; 3],
@@ -68,7 +68,7 @@ impl TickData {
             v_r: Vector3::zeros(),
             v_w: Vector3::zeros(),
             x_w: Vector3::zeros(),
-            rel: [0.0; 3],
+            rel: Vector3::zeros(),
             force_cmd_w: [0.0; 3],
             force_scene_w: [0.0; 3],
             contact: false,
@@ -178,7 +178,7 @@ pub fn estimate(dev: &Device, centre_w: Vector3<f64>, s: &mut LoopState, d: &mut
     d.v_r = d.jd.component_mul(&Vector3::from(d.dtheta));
     d.x_w = dev.c_wr * cfg.wrist;
     d.v_w = dev.c_wr * d.v_r;
-    d.rel = (d.x_w - centre_w).into();
+    d.rel = d.x_w - centre_w;
     d.cfg = Some(cfg);
 }
 
@@ -200,13 +200,13 @@ pub fn command(scenes: &[std::sync::Arc<Scene>], period: f64, s: &mut LoopState,
                     s.scene_state.drive(scene, p.object as usize, &p.update, d.scheduled);
                 }
             }
-            let r = render::render(scene, &mut s.scene_state, d.rel, d.v_w.into(), d.scheduled);
+            let r = render::render(scene, &mut s.scene_state, d.rel, d.v_w, d.scheduled);
             if r.penetration.is_finite() && r.penetration > s.accounts.max_penetration {
                 s.accounts.max_penetration = r.penetration;
             }
             d.desired = r.desired;
             d.contact = scene.waits_at_start();
-            d.proxy_w = std::array::from_fn(|k| r.proxy[k] + (d.x_w[k] - d.rel[k]));
+            d.proxy_w = (r.proxy + (d.x_w - d.rel)).into();
             d.penetration = r.penetration;
             d.contacts = r.contacts as u32;
             r.force
@@ -214,7 +214,7 @@ pub fn command(scenes: &[std::sync::Arc<Scene>], period: f64, s: &mut LoopState,
         None => {
             s.bound = None;
             s.safety.raise(FaultKind::InvalidCommand, d.scheduled, None, i as f64);
-            [0.0; 3]
+            Vector3::zeros()
         }
     };
     match d.params.hold.filter(|_| d.forces_on) {
@@ -227,18 +227,18 @@ pub fn command(scenes: &[std::sync::Arc<Scene>], period: f64, s: &mut LoopState,
             *a += if n > step { to * (step / n) } else { to };
             s.hold_moving = n > step;
             let spring = (*a - d.x_w) * h.stiffness - d.v_w * h.damping;
-            f = std::array::from_fn(|k| f[k] + spring[k]);
+            f += spring;
         }
         None => {
             s.hold_anchor = None;
             s.hold_moving = false;
         }
     }
-    d.force_scene_w = f;
+    d.force_scene_w = f.into();
     if let Some(e) = &d.params.external {
-        f = std::array::from_fn(|k| f[k] + e.force[k]);
+        f += Vector3::from(e.force);
     }
-    d.force_cmd_w = f;
+    d.force_cmd_w = f.into();
 }
 
 /// Safety on the force (ramps, velocity fault, soft walls, the force limit), then
@@ -301,7 +301,7 @@ pub fn limit(dev: &Device, bounds: &[[f64; 2]; 3], period: f64, s: &mut LoopStat
             ff = dynamics::inverse_dynamics_at(dev, cfg, &Vector3::from(d.dtheta), &ddth, &zero, false);
         }
         if let Some(m) = &d.desired {
-            ff += Vector3::from(render::feedforward_torque(dev, cfg, m));
+            ff += render::feedforward_torque(dev, cfg, m);
         }
         ff *= force_scale;
     }

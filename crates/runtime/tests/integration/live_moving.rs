@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use common::prototype;
 use rcube_runtime::live::{self, Cause};
-use rcube_runtime::render::{FieldParams, PassivityPolicy};
+use rcube_runtime::render::{FieldParams, PassivityPolicy, Quaternion, Vector3};
 use rcube_runtime::session::{Backend, SessionConfig};
 use rcube_runtime::{HandScript, TwinConfig};
 
@@ -58,7 +58,7 @@ fn an_application_lifts_a_driven_plate_into_the_held_handle_and_bad_updates_are_
     loop {
         let t = t0.elapsed().as_secs_f64();
         let z = (-0.030 + 0.04 * t).min(0.002);
-        s.move_object("plate", [0.0, 0.0, z], None, None).unwrap();
+        s.move_object("plate", Vector3::new(0.0, 0.0, z), None, None).unwrap();
         top = z + 0.002;
         if t > 1.2 {
             break;
@@ -86,23 +86,38 @@ fn an_application_lifts_a_driven_plate_into_the_held_handle_and_bad_updates_are_
         "unknown",
         Cause::BadScene,
         "has no such object (its objects: plate, still)",
-        s.move_object("lid", [0.0; 3], None, None),
+        s.move_object("lid", Vector3::zeros(), None, None),
     );
-    refused("static", Cause::BadScene, "does not let it move", s.move_object("still", [0.0; 3], None, None));
-    refused("index", Cause::BadScene, "has no such object", s.move_object("7", [0.0; 3], None, None));
-    refused("NaN", Cause::NonFinite, "finite", s.move_object("plate", [f64::NAN, 0.0, 0.0], None, None));
-    refused("inf", Cause::NonFinite, "finite", s.move_object("plate", [0.0; 3], None, Some([f64::INFINITY, 0.0, 0.0])));
-    refused("far", Cause::Absurd, "more than 1 m", s.move_object("plate", [5.0, 0.0, 0.0], None, None));
+    refused("static", Cause::BadScene, "does not let it move", s.move_object("still", Vector3::zeros(), None, None));
+    refused("index", Cause::BadScene, "has no such object", s.move_object("7", Vector3::zeros(), None, None));
+    refused("NaN", Cause::NonFinite, "finite", s.move_object("plate", Vector3::new(f64::NAN, 0.0, 0.0), None, None));
+    refused(
+        "inf",
+        Cause::NonFinite,
+        "finite",
+        s.move_object("plate", Vector3::zeros(), None, Some(Vector3::new(f64::INFINITY, 0.0, 0.0))),
+    );
+    refused("far", Cause::Absurd, "more than 1 m", s.move_object("plate", Vector3::new(5.0, 0.0, 0.0), None, None));
     refused(
         "fast",
         Cause::Absurd,
         "faster than the object's 0.2 m/s",
-        s.move_object("plate", [0.0; 3], None, Some([0.5, 0.0, 0.0])),
+        s.move_object("plate", Vector3::zeros(), None, Some(Vector3::new(0.5, 0.0, 0.0))),
     );
-    refused("zero quaternion", Cause::Absurd, "quaternion", s.move_object("plate", [0.0; 3], Some([0.0; 4]), None));
+    refused(
+        "zero quaternion",
+        Cause::Absurd,
+        "quaternion",
+        s.move_object("plate", Vector3::zeros(), Some(Quaternion::new(0.0, 0.0, 0.0, 0.0)), None),
+    );
     // By index, then at once again: a flood.
-    s.move_object("0", [0.0, 0.0, top - 0.002], None, None).unwrap();
-    refused("flood", Cause::Refused, "updates a second per object", s.move_object("plate", [0.0, 0.0, 0.0], None, None));
+    s.move_object("0", Vector3::new(0.0, 0.0, top - 0.002), None, None).unwrap();
+    refused(
+        "flood",
+        Cause::Refused,
+        "updates a second per object",
+        s.move_object("plate", Vector3::new(0.0, 0.0, 0.0), None, None),
+    );
     std::thread::sleep(Duration::from_millis(200));
     let after = s.state().rec;
     assert_eq!(after.contacts, 1, "the refused updates changed nothing: {after:?}");

@@ -5,7 +5,7 @@ use crate::common;
 use crate::shapes;
 
 use rcube_runtime::render::geometry::Faces;
-use rcube_runtime::render::vec3::V3;
+use rcube_runtime::render::Vector3;
 use shapes::bumpy_sphere;
 
 #[test]
@@ -15,10 +15,10 @@ fn the_hierarchy_finds_the_same_first_crossing_as_a_scan() {
     let mut rng = common::SplitMix64(7);
     let mut hits = 0;
     for _ in 0..20_000 {
-        let p = |rng: &mut common::SplitMix64, s: f64| -> V3 { std::array::from_fn(|_| (rng.unit() - 0.5) * s) };
+        let p = |rng: &mut common::SplitMix64, s: f64| -> Vector3<f64> { Vector3::from_fn(|_, _| (rng.unit() - 0.5) * s) };
         // Segments from around the mesh to points near and through it, some very short.
         let a = p(&mut rng, 0.09);
-        let b = if rng.unit() < 0.3 { std::array::from_fn(|j| a[j] + (rng.unit() - 0.5) * 1e-3) } else { p(&mut rng, 0.07) };
+        let b = if rng.unit() < 0.3 { Vector3::from_fn(|j, _| a[j] + (rng.unit() - 0.5) * 1e-3) } else { p(&mut rng, 0.07) };
         let exclude: Vec<u32> = if rng.unit() < 0.2 { vec![(rng.next_u64() % 14_160) as u32] } else { vec![] };
         let fast = mesh.first_crossing(a, b, &exclude);
         let slow = mesh.first_crossing_scan(a, b, &exclude);

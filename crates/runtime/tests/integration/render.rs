@@ -8,9 +8,10 @@
 use std::f64::consts::PI;
 
 use rcube_model::Device;
+use rcube_runtime::render::geometry::unit;
 use rcube_runtime::render::geometry::Shape;
 use rcube_runtime::render::passivity::{self, PassivityPolicy};
-use rcube_runtime::render::vec3::{add, dot, norm, scale, sub, unit, V3};
+use rcube_runtime::render::Vector3;
 use rcube_runtime::render::{render, ForceField, Ice, IcePhase, Object, Rendered, Scene, SceneError, SceneState, Texture};
 use rcube_runtime::HandScript;
 
@@ -35,12 +36,12 @@ impl Rng {
     fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.next()
     }
-    fn dir(&mut self) -> V3 {
+    fn dir(&mut self) -> Vector3<f64> {
         loop {
-            let v = [self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0)];
-            let n = norm(v);
+            let v = Vector3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
+            let n = v.norm();
             if n > 0.1 && n <= 1.0 {
-                return scale(v, 1.0 / n);
+                return v * (1.0 / n);
             }
         }
     }
@@ -51,7 +52,7 @@ fn scene(objects: Vec<Object>, fields: Vec<ForceField>) -> Scene {
 }
 
 fn floor(z_mm: f64, k: f64) -> Object {
-    Object::plane(mm([0.0, 0.0, z_mm]), [0.0, 0.0, 1.0], k).unwrap()
+    Object::plane(mm(Vector3::new(0.0, 0.0, z_mm)), Vector3::new(0.0, 0.0, 1.0), k).unwrap()
 }
 
 /// Drive `render` along x(t) for `n` ticks from tick `k0` (velocity by central difference).
@@ -60,28 +61,31 @@ fn drive(
     st: &mut SceneState,
     k0: usize,
     n: usize,
-    x: impl Fn(f64) -> V3,
-    mut each: impl FnMut(usize, V3, &Rendered),
+    x: impl Fn(f64) -> Vector3<f64>,
+    mut each: impl FnMut(usize, Vector3<f64>, &Rendered),
 ) {
     for k in k0..k0 + n {
         let t = k as f64 * T;
         let p = x(t);
-        let v = scale(sub(x(t + 0.5 * T), x(t - 0.5 * T)), 1.0 / T);
+        let v = (x(t + 0.5 * T) - x(t - 0.5 * T)) * (1.0 / T);
         let r = render(sc, st, p, v, t);
         each(k, p, &r);
     }
 }
 
 /// A regular tetrahedron about c (mm), each face wound to face away from the centre.
-fn tetrahedron(c: V3, s: f64, k: f64) -> Object {
-    let v: Vec<V3> = [[s, s, s], [s, -s, -s], [-s, s, -s], [-s, -s, s]].iter().map(|p| mm(add(*p, c))).collect();
+fn tetrahedron(c: Vector3<f64>, s: f64, k: f64) -> Object {
+    let v: Vec<Vector3<f64>> = [Vector3::new(s, s, s), Vector3::new(s, -s, -s), Vector3::new(-s, s, -s), Vector3::new(-s, -s, s)]
+        .iter()
+        .map(|p| mm(*p + c))
+        .collect();
     let centre = mm(c);
     let mut tris = Vec::new();
     for f in [[0u32, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]] {
         let p = f.map(|i| v[i as usize]);
-        let n = rcube_runtime::render::vec3::cross(sub(p[1], p[0]), sub(p[2], p[0]));
-        let mid = scale(add(add(p[0], p[1]), p[2]), 1.0 / 3.0);
-        tris.push(if dot(n, sub(mid, centre)) > 0.0 { f } else { [f[0], f[2], f[1]] });
+        let n = (p[1] - p[0]).cross(&(p[2] - p[0]));
+        let mid = (p[0] + p[1] + p[2]) * (1.0 / 3.0);
+        tris.push(if n.dot(&(mid - centre)) > 0.0 { f } else { [f[0], f[2], f[1]] });
     }
     Object::mesh(v, &tris, k).unwrap()
 }
@@ -91,20 +95,20 @@ fn tetrahedron(c: V3, s: f64, k: f64) -> Object {
 fn force_points_out(shape: &Shape, r: &Rendered) -> bool {
     match unit(r.force) {
         None => true,
-        Some(f) => shape.signed_distance(add(r.proxy, scale(f, 1e-7))) >= -1e-9,
+        Some(f) => shape.signed_distance(r.proxy + f * (1e-7)) >= -1e-9,
     }
 }
 
 /// A straight approach from `from` to `to` (m) in `n` ticks, then held for `hold` ticks,
 /// checking at each tick that the proxy is not inside and that the force points out.
-fn approach_checked(sc: &Scene, from: V3, to: V3, n: usize, hold: usize, what: &str) -> Rendered {
+fn approach_checked(sc: &Scene, from: Vector3<f64>, to: Vector3<f64>, n: usize, hold: usize, what: &str) -> Rendered {
     let shape = &sc.objects()[0].shape;
     let k = sc.objects()[0].stiffness;
     let mut st = SceneState::new(sc);
     let mut last = Rendered::default();
     let path = |t: f64| {
         let s = (t / (n as f64 * T)).clamp(0.0, 1.0);
-        rcube_runtime::render::vec3::lerp(from, to, s)
+        rcube_runtime::render::geometry::lerp(from, to, s)
     };
     drive(sc, &mut st, 0, n + hold, path, |tick, x, r| {
         let p = st_proxy(r, x);
@@ -112,15 +116,15 @@ fn approach_checked(sc: &Scene, from: V3, to: V3, n: usize, hold: usize, what: &
         assert!(force_points_out(shape, r), "{what}, tick {tick}: force {:?} points into the surface", r.force);
         if r.in_contact {
             // Frictionless: the force is the proxy's spring.
-            let f = scale(sub(r.proxy, x), k);
-            assert!(norm(sub(f, r.force)) <= 1e-9 * (1.0 + norm(f)), "{what}: force is k (proxy − x)");
+            let f = (r.proxy - x) * k;
+            assert!((f - r.force).norm() <= 1e-9 * (1.0 + f.norm()), "{what}: force is k (proxy − x)");
         }
         last = *r;
     });
     last
 }
 
-fn st_proxy(r: &Rendered, x: V3) -> V3 {
+fn st_proxy(r: &Rendered, x: Vector3<f64>) -> Vector3<f64> {
     if r.in_contact {
         r.proxy
     } else {
@@ -139,7 +143,7 @@ fn steady_press_on_a_wall_gives_k_times_penetration_along_the_normal() {
     let mut st = SceneState::new(&sc);
     // Down from the centre to 12 mm below it at 10 mm/s, then held.
     let speed = 0.01;
-    let path = |t: f64| [0.0, 0.0, -0.009 - (speed * t).min(0.003)];
+    let path = |t: f64| Vector3::new(0.0, 0.0, -0.009 - (speed * t).min(0.003));
     let mut moving = 0;
     drive(&sc, &mut st, 0, 5000, path, |tick, x, r| {
         let pen = -0.010 - x[2];
@@ -159,27 +163,27 @@ fn steady_press_on_a_wall_gives_k_times_penetration_along_the_normal() {
                 moving += 1;
             }
         } else {
-            assert!(!r.in_contact && norm(r.force) == 0.0);
+            assert!(!r.in_contact && r.force.norm() == 0.0);
         }
     });
     assert!(moving > 100);
     // Held 2 mm deep: exactly 1 N up.
-    let r = render(&sc, &mut st, [0.0, 0.0, -0.012], [0.0; 3], 1.0);
+    let r = render(&sc, &mut st, Vector3::new(0.0, 0.0, -0.012), Vector3::zeros(), 1.0);
     assert!((r.force[2] - 1.0).abs() < 1e-9);
     // Pulling out fast: damping never makes the wall pull the hand in.
-    let r = render(&sc, &mut st, [0.0, 0.0, -0.0101], [0.0, 0.0, 5.0], 1.0001);
-    assert_eq!(r.force, [0.0; 3]);
+    let r = render(&sc, &mut st, Vector3::new(0.0, 0.0, -0.0101), Vector3::new(0.0, 0.0, 5.0), 1.0001);
+    assert_eq!(r.force, Vector3::zeros());
     assert!(r.in_contact);
 }
 
 #[test]
 fn a_tilted_wall_pushes_along_its_normal() {
-    let n = unit([0.0, 1.0, 2.0]).unwrap();
-    let sc = scene(vec![Object::plane(mm([0.0, 0.0, -10.0]), [0.0, 1.0, 2.0], 800.0).unwrap()], vec![]);
-    let p0 = mm([0.0, 0.0, -10.0]);
-    let goal = add(add(p0, scale(n, -0.002)), mm([3.0, 0.0, 0.0]));
-    let r = approach_checked(&sc, [0.0, 0.0, 0.0], goal, 200, 20, "tilted wall");
-    assert!(norm(sub(r.force, scale(n, 800.0 * 0.002))) < 1e-9, "{:?}", r.force);
+    let n = unit(Vector3::new(0.0, 1.0, 2.0)).unwrap();
+    let sc = scene(vec![Object::plane(mm(Vector3::new(0.0, 0.0, -10.0)), Vector3::new(0.0, 1.0, 2.0), 800.0).unwrap()], vec![]);
+    let p0 = mm(Vector3::new(0.0, 0.0, -10.0));
+    let goal = p0 + n * -0.002 + mm(Vector3::new(3.0, 0.0, 0.0));
+    let r = approach_checked(&sc, Vector3::new(0.0, 0.0, 0.0), goal, 200, 20, "tilted wall");
+    assert!((r.force - n * (800.0 * 0.002)).norm() < 1e-9, "{:?}", r.force);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -189,7 +193,7 @@ fn a_tilted_wall_pushes_along_its_normal() {
 fn a_fast_push_never_passes_through_a_thin_box_or_a_plane() {
     let k = 1000.0;
     // A 1 mm plate whose top is 9.5 mm below the centre.
-    let plate = Object::cuboid(mm([0.0, 0.0, -10.0]), mm([40.0, 40.0, 1.0]), 0.0, k);
+    let plate = Object::cuboid(mm(Vector3::new(0.0, 0.0, -10.0)), mm(Vector3::new(40.0, 40.0, 1.0)), 0.0, k);
     for (what, obj, top) in [("1 mm box", plate, -0.0095), ("plane", floor(-10.0, k), -0.010)] {
         let sc = scene(vec![obj], vec![]);
         let shape = sc.objects()[0].shape.clone();
@@ -200,7 +204,7 @@ fn a_fast_push_never_passes_through_a_thin_box_or_a_plane() {
             &mut st,
             0,
             80,
-            |t| [0.0, 0.0, (0.005 - 10.0 * t).max(-0.060)],
+            |t| Vector3::new(0.0, 0.0, (0.005 - 10.0 * t).max(-0.060)),
             |tick, x, r| {
                 let p = st_proxy(r, x);
                 assert!(p[2] >= top - 1e-9, "{what}, tick {tick}: proxy at z = {} below the top {top}", p[2]);
@@ -212,10 +216,10 @@ fn a_fast_push_never_passes_through_a_thin_box_or_a_plane() {
             },
         );
         // Any speed: 2 m in one tick (20 km/s), straight through and diagonally.
-        for goal in [[0.0, 0.0, -2.0], [0.3, -0.2, -1.0]] {
+        for goal in [Vector3::new(0.0, 0.0, -2.0), Vector3::new(0.3, -0.2, -1.0)] {
             let mut st = SceneState::new(&sc);
-            render(&sc, &mut st, [0.0, 0.0, 0.0], [0.0; 3], 0.0);
-            let r = render(&sc, &mut st, goal, [0.0, 0.0, -2e4], T);
+            render(&sc, &mut st, Vector3::new(0.0, 0.0, 0.0), Vector3::zeros(), 0.0);
+            let r = render(&sc, &mut st, goal, Vector3::new(0.0, 0.0, -2e4), T);
             if what == "plane" || goal[0] == 0.0 {
                 assert!(r.in_contact, "{what}: {goal:?}");
                 assert!(r.proxy[2] >= top - 1e-9 && r.force[2] > 0.0, "{what}: {:?} {:?}", r.proxy, r.force);
@@ -229,11 +233,11 @@ fn a_fast_push_never_passes_through_a_thin_box_or_a_plane() {
 fn no_shape_lets_the_proxy_in_under_random_fast_motion() {
     let k = 500.0;
     let shapes = vec![
-        ("box", Object::cuboid(mm([0.0, 0.0, -20.0]), mm([40.0, 30.0, 20.0]), 0.0, k)),
-        ("turned box", Object::cuboid(mm([5.0, -3.0, -15.0]), mm([30.0, 10.0, 2.0]), 0.7, k)),
-        ("sphere", Object::sphere(mm([0.0, 0.0, -25.0]), 0.015, k)),
-        ("octahedron", octahedron([0.0, 0.0, -25.0], 15.0, k)),
-        ("tetrahedron", tetrahedron([0.0, 0.0, -25.0], 10.0, k)),
+        ("box", Object::cuboid(mm(Vector3::new(0.0, 0.0, -20.0)), mm(Vector3::new(40.0, 30.0, 20.0)), 0.0, k)),
+        ("turned box", Object::cuboid(mm(Vector3::new(5.0, -3.0, -15.0)), mm(Vector3::new(30.0, 10.0, 2.0)), 0.7, k)),
+        ("sphere", Object::sphere(mm(Vector3::new(0.0, 0.0, -25.0)), 0.015, k)),
+        ("octahedron", octahedron(Vector3::new(0.0, 0.0, -25.0), 15.0, k)),
+        ("tetrahedron", tetrahedron(Vector3::new(0.0, 0.0, -25.0), 10.0, k)),
         ("plane", floor(-10.0, k)),
     ];
     let mut rng = Rng(common::SplitMix64(42));
@@ -250,17 +254,17 @@ fn no_shape_lets_the_proxy_in_under_random_fast_motion() {
             let shape = sc.objects()[0].shape.clone();
             let mut st = SceneState::new(&sc);
             // Start well outside, above everything.
-            render(&sc, &mut st, [0.0, 0.0, 0.03], [0.0; 3], 0.0);
-            let mut x: V3 = [0.0, 0.0, 0.03];
+            render(&sc, &mut st, Vector3::new(0.0, 0.0, 0.03), Vector3::zeros(), 0.0);
+            let mut x: Vector3<f64> = Vector3::new(0.0, 0.0, 0.03);
             for tick in 1..20_000 {
                 // Mostly small steps, now and then a jump of up to 40 mm, around the shape.
                 let step = if rng.next() < 0.05 { rng.range(0.0, 0.04) } else { rng.range(0.0, 0.002) };
-                x = add(x, scale(rng.dir(), step));
-                let c = mm([0.0, 0.0, -20.0]);
-                if norm(sub(x, c)) > 0.045 {
-                    x = add(c, scale(unit(sub(x, c)).unwrap(), 0.045));
+                x += rng.dir() * step;
+                let c = mm(Vector3::new(0.0, 0.0, -20.0));
+                if (x - c).norm() > 0.045 {
+                    x = c + unit(x - c).unwrap() * 0.045;
                 }
-                let r = render(&sc, &mut st, x, [0.0; 3], tick as f64 * T);
+                let r = render(&sc, &mut st, x, Vector3::zeros(), tick as f64 * T);
                 // The proxy on the (untextured) surface is never inside.
                 let p = st.object(0).unwrap().proxy().unwrap();
                 assert!(
@@ -273,7 +277,7 @@ fn no_shape_lets_the_proxy_in_under_random_fast_motion() {
                     assert!(force_points_out(&shape, &r), "{what}{how}, tick {tick}: force {:?} points in", r.force);
                 }
                 if r.in_contact {
-                    assert!(dot(r.force, r.normal) > 0.0, "{what}{how}, tick {tick}: a normal force");
+                    assert!(r.force.dot(&r.normal) > 0.0, "{what}{how}, tick {tick}: a normal force");
                 }
             }
         }
@@ -286,28 +290,29 @@ fn no_shape_lets_the_proxy_in_under_random_fast_motion() {
 #[test]
 fn box_faces_edges_and_corners_push_out() {
     let k = 500.0;
-    let sc = scene(vec![Object::cuboid(mm([0.0, 0.0, -20.0]), mm([40.0, 40.0, 20.0]), 0.0, k)], vec![]);
+    let sc = scene(vec![Object::cuboid(mm(Vector3::new(0.0, 0.0, -20.0)), mm(Vector3::new(40.0, 40.0, 20.0)), 0.0, k)], vec![]);
     // A steady press on the top face: straight up, k·δ.
-    let r = approach_checked(&sc, [0.0, 0.0, 0.0], mm([5.0, 5.0, -12.0]), 300, 10, "top face");
-    assert!(norm(sub(r.force, [0.0, 0.0, 1.0])) < 1e-9);
+    let r = approach_checked(&sc, Vector3::new(0.0, 0.0, 0.0), mm(Vector3::new(5.0, 5.0, -12.0)), 300, 10, "top face");
+    assert!((r.force - Vector3::new(0.0, 0.0, 1.0)).norm() < 1e-9);
     // Into a side face from the side.
-    let r = approach_checked(&sc, mm([40.0, 0.0, -20.0]), mm([18.0, 0.0, -20.0]), 300, 10, "side face");
-    assert!(norm(sub(r.force, [1.0, 0.0, 0.0])) < 1e-9);
+    let r = approach_checked(&sc, mm(Vector3::new(40.0, 0.0, -20.0)), mm(Vector3::new(18.0, 0.0, -20.0)), 300, 10, "side face");
+    assert!((r.force - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-9);
     // From every direction around the top edges and corners, into the box just inside them.
     let mut rng = Rng(common::SplitMix64(7));
-    let c = mm([0.0, 0.0, -20.0]);
+    let c = mm(Vector3::new(0.0, 0.0, -20.0));
     for i in 0..400 {
-        let corner = mm([if i % 2 == 0 { 20.0 } else { -20.0 }, if i % 4 < 2 { 20.0 } else { -20.0 }, -10.0]);
+        let corner = mm(Vector3::new(if i % 2 == 0 { 20.0 } else { -20.0 }, if i % 4 < 2 { 20.0 } else { -20.0 }, -10.0));
         let edge_only = i % 3 == 0;
-        let mut target = add(corner, mm([rng.range(-3.0, 0.0), rng.range(-3.0, 0.0), rng.range(-3.0, 0.0)]));
+        let mut target = corner + mm(Vector3::new(rng.range(-3.0, 0.0), rng.range(-3.0, 0.0), rng.range(-3.0, 0.0)));
         for a in 0..2 {
             target[a] = if corner[a] > 0.0 { target[a] } else { 2.0 * corner[a] - target[a] };
         }
         if edge_only {
             target[1] = rng.range(-0.015, 0.015);
         }
-        let from = add(add(corner, scale(unit(sub(corner, c)).unwrap(), 0.01)), scale(rng.dir(), 0.008));
-        let from = if sc.objects()[0].shape.signed_distance(from) > 0.001 { from } else { add(corner, mm([0.0, 0.0, 15.0])) };
+        let from = corner + unit(corner - c).unwrap() * 0.01 + rng.dir() * 0.008;
+        let from =
+            if sc.objects()[0].shape.signed_distance(from) > 0.001 { from } else { corner + mm(Vector3::new(0.0, 0.0, 15.0)) };
         let r = approach_checked(&sc, from, target, 100, 5, &format!("edge/corner approach {i}"));
         assert!(r.in_contact, "approach {i} ends inside the box");
     }
@@ -316,37 +321,41 @@ fn box_faces_edges_and_corners_push_out() {
 #[test]
 fn a_box_turned_about_z_pushes_along_its_turned_face_normal() {
     let a = 30f64.to_radians();
-    let sc = scene(vec![Object::cuboid(mm([0.0, 0.0, -20.0]), mm([40.0, 20.0, 20.0]), a, 600.0)], vec![]);
-    let nx = [a.cos(), a.sin(), 0.0];
-    let face = add(mm([0.0, 0.0, -20.0]), scale(nx, 0.020));
-    let r = approach_checked(&sc, add(face, scale(nx, 0.02)), add(face, scale(nx, -0.003)), 200, 10, "turned box");
-    assert!(norm(sub(r.force, scale(nx, 600.0 * 0.003))) < 1e-9, "{:?}", r.force);
+    let sc = scene(vec![Object::cuboid(mm(Vector3::new(0.0, 0.0, -20.0)), mm(Vector3::new(40.0, 20.0, 20.0)), a, 600.0)], vec![]);
+    let nx = Vector3::new(a.cos(), a.sin(), 0.0);
+    let face = mm(Vector3::new(0.0, 0.0, -20.0)) + nx * 0.020;
+    let r = approach_checked(&sc, face + nx * 0.02, face + nx * -0.003, 200, 10, "turned box");
+    assert!((r.force - nx * (600.0 * 0.003)).norm() < 1e-9, "{:?}", r.force);
 }
 
 #[test]
 fn meshes_push_out_of_their_faces_edges_and_vertices() {
     let k = 400.0;
-    let octa = scene(vec![octahedron([0.0, 0.0, -25.0], 15.0, k)], vec![]);
+    let octa = scene(vec![octahedron(Vector3::new(0.0, 0.0, -25.0), 15.0, k)], vec![]);
     if let Shape::Mesh(m) = &octa.objects()[0].shape {
         assert!(m.is_closed());
-        assert!((m.winding_number(mm([0.0, 0.0, -25.0])) - 1.0).abs() < 1e-9);
+        assert!((m.winding_number(mm(Vector3::new(0.0, 0.0, -25.0))) - 1.0).abs() < 1e-9);
     }
     // A steady press on the face facing (1, 1, 1): along its normal, k·depth.
-    let n = unit([1.0, 1.0, 1.0]).unwrap();
-    let on_face = add(mm([0.0, 0.0, -25.0]), scale(n, 0.015 / 3f64.sqrt()));
-    let r = approach_checked(&octa, add(on_face, scale(n, 0.01)), add(on_face, scale(n, -0.002)), 200, 10, "octahedron face");
-    assert!(norm(sub(r.force, scale(n, k * 0.002))) < 1e-9, "{:?}", r.force);
+    let n = unit(Vector3::new(1.0, 1.0, 1.0)).unwrap();
+    let on_face = mm(Vector3::new(0.0, 0.0, -25.0)) + n * (0.015 / 3f64.sqrt());
+    let r = approach_checked(&octa, on_face + n * 0.01, on_face + n * -0.002, 200, 10, "octahedron face");
+    assert!((r.force - n * (k * 0.002)).norm() < 1e-9, "{:?}", r.force);
     // The top vertex and the edges around it, from many directions.
     let mut rng = Rng(common::SplitMix64(3));
     for (what, sc, top) in [
-        ("octahedron", &octa, mm([0.0, 0.0, -10.0])),
-        ("tetrahedron", &scene(vec![tetrahedron([0.0, 0.0, -25.0], 10.0, k)], vec![]), mm([10.0, 10.0, -15.0])),
+        ("octahedron", &octa, mm(Vector3::new(0.0, 0.0, -10.0))),
+        (
+            "tetrahedron",
+            &scene(vec![tetrahedron(Vector3::new(0.0, 0.0, -25.0), 10.0, k)], vec![]),
+            mm(Vector3::new(10.0, 10.0, -15.0)),
+        ),
     ] {
-        let c = mm([0.0, 0.0, -25.0]);
+        let c = mm(Vector3::new(0.0, 0.0, -25.0));
         for i in 0..200 {
-            let target = add(top, scale(sub(c, top), rng.range(0.02, 0.3)));
-            let target = add(target, scale(rng.dir(), 0.0015));
-            let from = add(add(top, scale(unit(sub(top, c)).unwrap(), 0.01)), scale(rng.dir(), 0.008));
+            let target = top + (c - top) * rng.range(0.02, 0.3);
+            let target = target + rng.dir() * 0.0015;
+            let from = top + unit(top - c).unwrap() * 0.01 + rng.dir() * 0.008;
             approach_checked(sc, from, target, 100, 5, &format!("{what} approach {i}"));
         }
     }
@@ -357,7 +366,15 @@ fn an_inside_corner_of_a_mesh_holds_the_proxy_with_three_constraints() {
     // An open mesh: the inside corner of a room, floor z = 0 and walls x = 0 and y = 0, each
     // a 20 mm square of two triangles facing into the room.
     let l = 0.02;
-    let v = vec![[0.0, 0.0, 0.0], [l, 0.0, 0.0], [l, l, 0.0], [0.0, l, 0.0], [0.0, l, l], [0.0, 0.0, l], [l, 0.0, l]];
+    let v = vec![
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(l, 0.0, 0.0),
+        Vector3::new(l, l, 0.0),
+        Vector3::new(0.0, l, 0.0),
+        Vector3::new(0.0, l, l),
+        Vector3::new(0.0, 0.0, l),
+        Vector3::new(l, 0.0, l),
+    ];
     let t = [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5], [0, 5, 6], [0, 6, 1]];
     let k = 500.0;
     let sc = scene(vec![Object::mesh(v, &t, k).unwrap()], vec![]);
@@ -374,12 +391,12 @@ fn an_inside_corner_of_a_mesh_holds_the_proxy_with_three_constraints() {
         300,
         |t| {
             let s = (t / 0.02).min(1.0);
-            rcube_runtime::render::vec3::lerp(mm([5.0, 5.0, 5.0]), mm([-3.0, -2.0, -4.0]), s)
+            rcube_runtime::render::geometry::lerp(mm(Vector3::new(5.0, 5.0, 5.0)), mm(Vector3::new(-3.0, -2.0, -4.0)), s)
         },
         |_, _, r| last = *r,
     );
-    assert!(norm(last.proxy) < 1e-9, "proxy in the corner: {:?}", last.proxy);
-    assert!(norm(sub(last.force, scale(mm([3.0, 2.0, 4.0]), k))) < 1e-9, "{:?}", last.force);
+    assert!(last.proxy.norm() < 1e-9, "proxy in the corner: {:?}", last.proxy);
+    assert!((last.force - mm(Vector3::new(3.0, 2.0, 4.0)) * k).norm() < 1e-9, "{:?}", last.force);
     // Into the edge between the floor and the wall x = 0 (in front of the wall y = 0).
     let mut st = SceneState::new(&sc);
     drive(
@@ -389,12 +406,12 @@ fn an_inside_corner_of_a_mesh_holds_the_proxy_with_three_constraints() {
         300,
         |t| {
             let s = (t / 0.02).min(1.0);
-            rcube_runtime::render::vec3::lerp(mm([5.0, 8.0, 5.0]), mm([-2.0, 8.0, -1.0]), s)
+            rcube_runtime::render::geometry::lerp(mm(Vector3::new(5.0, 8.0, 5.0)), mm(Vector3::new(-2.0, 8.0, -1.0)), s)
         },
         |_, _, r| last = *r,
     );
-    assert!(norm(sub(last.proxy, mm([0.0, 8.0, 0.0]))) < 1e-9, "proxy on the edge: {:?}", last.proxy);
-    assert!(norm(sub(last.force, scale(mm([2.0, 0.0, 1.0]), k))) < 1e-9, "{:?}", last.force);
+    assert!((last.proxy - mm(Vector3::new(0.0, 8.0, 0.0))).norm() < 1e-9, "proxy on the edge: {:?}", last.proxy);
+    assert!((last.force - mm(Vector3::new(2.0, 0.0, 1.0)) * k).norm() < 1e-9, "{:?}", last.force);
     // Sliding along the floor into the wall x = 0: the floor and the wall both hold it.
     let mut st = SceneState::new(&sc);
     drive(
@@ -405,10 +422,8 @@ fn an_inside_corner_of_a_mesh_holds_the_proxy_with_three_constraints() {
         |t| {
             let down = (t / 0.01).min(1.0);
             let s = ((t - 0.01) / 0.03).clamp(0.0, 1.0);
-            add(
-                mm([0.0, 0.0, 1.0 - 2.0 * down]),
-                rcube_runtime::render::vec3::lerp(mm([10.0, 10.0, 0.0]), mm([-2.0, 10.0, 0.0]), s),
-            )
+            mm(Vector3::new(0.0, 0.0, 1.0 - 2.0 * down))
+                + rcube_runtime::render::geometry::lerp(mm(Vector3::new(10.0, 10.0, 0.0)), mm(Vector3::new(-2.0, 10.0, 0.0)), s)
         },
         |_, x, r| {
             if x[2] < 0.0 && x[0] > 0.0 {
@@ -418,27 +433,27 @@ fn an_inside_corner_of_a_mesh_holds_the_proxy_with_three_constraints() {
             last = *r;
         },
     );
-    assert!(norm(sub(last.proxy, mm([0.0, 10.0, 0.0]))) < 1e-9, "{:?}", last.proxy);
+    assert!((last.proxy - mm(Vector3::new(0.0, 10.0, 0.0))).norm() < 1e-9, "{:?}", last.proxy);
 }
 
 #[test]
 fn a_sphere_pushes_radially() {
     let k = 500.0;
-    let c = mm([0.0, 0.0, -30.0]);
+    let c = mm(Vector3::new(0.0, 0.0, -30.0));
     let r0 = 0.020;
     let sc = scene(vec![Object::sphere(c, r0, k)], vec![]);
     let mut rng = Rng(common::SplitMix64(11));
     for i in 0..100 {
         let d = rng.dir();
         let depth = rng.range(0.0002, 0.004);
-        let target = add(c, scale(d, r0 - depth));
-        let side = scale(rng.dir(), 0.005);
-        let r = approach_checked(&sc, add(add(c, scale(d, r0 + 0.01)), side), target, 150, 30, &format!("sphere {i}"));
-        let want = scale(d, k * depth);
-        assert!(norm(sub(r.force, want)) < 1e-6 * k * depth, "sphere {i}: {:?} vs {want:?}", r.force);
+        let target = c + d * (r0 - depth);
+        let side = rng.dir() * 0.005;
+        let r = approach_checked(&sc, c + d * (r0 + 0.01) + side, target, 150, 30, &format!("sphere {i}"));
+        let want = d * (k * depth);
+        assert!((r.force - want).norm() < 1e-6 * k * depth, "sphere {i}: {:?} vs {want:?}", r.force);
     }
     // Pushed fast right through the centre, it slides over the surface, never through.
-    let r = approach_checked(&sc, mm([0.0, 0.0, 0.0]), mm([0.5, 0.0, -40.0]), 8, 50, "sphere fast");
+    let r = approach_checked(&sc, mm(Vector3::new(0.0, 0.0, 0.0)), mm(Vector3::new(0.5, 0.0, -40.0)), 8, 50, "sphere fast");
     assert!(r.in_contact);
 }
 
@@ -454,7 +469,7 @@ fn stick_slip_switches_at_mu_s_times_the_normal_force() {
     let path = |t: f64| {
         let z = 0.001 - 0.03 * t.min(0.1);
         let x = 0.01 * (t - 0.12).clamp(0.0, 0.5);
-        [x, 0.0, z]
+        Vector3::new(x, 0.0, z)
     };
     let fn_ = 2.0;
     let mut peak = 0.0f64;
@@ -499,20 +514,20 @@ fn stick_slip_switches_at_mu_s_times_the_normal_force() {
 #[test]
 fn friction_on_a_box_face_and_a_sphere_sticks_and_slides_too() {
     for obj in [
-        Object::cuboid(mm([0.0, 0.0, -20.0]), mm([60.0, 60.0, 20.0]), 0.3, 800.0),
-        Object::sphere(mm([0.0, 0.0, -110.0]), 0.1, 800.0),
+        Object::cuboid(mm(Vector3::new(0.0, 0.0, -20.0)), mm(Vector3::new(60.0, 60.0, 20.0)), 0.3, 800.0),
+        Object::sphere(mm(Vector3::new(0.0, 0.0, -110.0)), 0.1, 800.0),
     ] {
         let sc = scene(vec![obj.with_friction(0.5, 0.4)], vec![]);
         let shape = sc.objects()[0].shape.clone();
         let mut st = SceneState::new(&sc);
-        let path = |t: f64| [0.02 * (t - 0.12).clamp(0.0, 0.5), 0.0, -0.009 - 0.02 * t.min(0.1)];
+        let path = |t: f64| Vector3::new(0.02 * (t - 0.12).clamp(0.0, 0.5), 0.0, -0.009 - 0.02 * t.min(0.1));
         let mut stuck = 0;
         let mut sliding = 0;
         drive(&sc, &mut st, 0, 6000, path, |_, x, r| {
             assert!(shape.signed_distance(st_proxy(r, x)) >= -1e-9);
             if r.in_contact && r.normal_force > 0.5 {
-                let ft = norm(rcube_runtime::render::vec3::perp(r.force, r.normal));
-                let fnn = dot(r.force, r.normal);
+                let ft = rcube_runtime::render::geometry::perp(r.force, r.normal).norm();
+                let fnn = r.force.dot(&r.normal);
                 assert!(ft <= 0.5 * fnn + 1e-6, "inside the static cone");
                 if r.sliding {
                     sliding += 1;
@@ -547,7 +562,7 @@ fn stroking_the_texture_gives_a_force_spectrum_peaked_at_speed_over_wavelength()
     let sc = scene(vec![floor(0.0, 500.0).with_texture(tex)], vec![]);
     for (speed, y) in [(0.03, 0.0), (0.045, 1.1e-3)] {
         let mut st = SceneState::new(&sc);
-        render(&sc, &mut st, [0.0, y, 0.002], [0.0; 3], 0.0);
+        render(&sc, &mut st, Vector3::new(0.0, y, 0.002), Vector3::zeros(), 0.0);
         let mut fz = Vec::new();
         let mut fx = Vec::new();
         drive(
@@ -555,7 +570,7 @@ fn stroking_the_texture_gives_a_force_spectrum_peaked_at_speed_over_wavelength()
             &mut st,
             1,
             20_000,
-            |t| [speed * t, y, -0.001],
+            |t| Vector3::new(speed * t, y, -0.001),
             |_, _, r| {
                 assert!(r.in_contact && r.force[2] > 0.0);
                 fz.push(r.force[2]);
@@ -583,12 +598,12 @@ fn stroking_the_texture_gives_a_force_spectrum_peaked_at_speed_over_wavelength()
     let sc = scene(vec![floor(0.0, 500.0).with_texture(smooth)], vec![]);
     for (x, y, h) in [(0.0, 0.0, 0.0), (1.5e-3, 0.0, -0.2e-3), (1.5e-3, 1.5e-3, -0.4e-3), (3e-3, 6e-3, 0.0)] {
         let mut st = SceneState::new(&sc);
-        render(&sc, &mut st, [x, y, 0.001], [0.0; 3], 0.0);
-        let r = render(&sc, &mut st, [x, y, h - 1e-6], [0.0; 3], T);
+        render(&sc, &mut st, Vector3::new(x, y, 0.001), Vector3::zeros(), 0.0);
+        let r = render(&sc, &mut st, Vector3::new(x, y, h - 1e-6), Vector3::zeros(), T);
         assert!(r.in_contact && (r.force[2] - 500.0 * 1e-6).abs() < 1e-9, "{:?}", r.force);
         assert!((r.proxy[2] - h).abs() < 1e-12, "the proxy on the textured surface");
-        let r = render(&sc, &mut st, [x, y, h + 1e-6], [0.0; 3], 2.0 * T);
-        assert!(!r.in_contact && r.force == [0.0; 3]);
+        let r = render(&sc, &mut st, Vector3::new(x, y, h + 1e-6), Vector3::zeros(), 2.0 * T);
+        assert!(!r.in_contact && r.force == Vector3::zeros());
     }
 }
 
@@ -605,17 +620,17 @@ fn push_release_energy(k: f64, b: f64) -> (f64, f64) {
     let path = |t: f64| {
         let s = (t % 0.3) / 0.3;
         let z = -0.008 - 0.0025 * (1.0 - (2.0 * PI * s).cos()) - 0.0003 * (2.0 * PI * 7.0 * t).sin();
-        [0.0, 0.0, z]
+        Vector3::new(0.0, 0.0, z)
     };
     let n = 9000;
     let mut energy = 0.0;
     let mut v2 = 0.0;
     drive(&sc, &mut st, 0, n, path, |tick, x, r| {
         let next = path((tick + 1) as f64 * T);
-        energy += dot(r.force, sub(next, x));
+        energy += r.force.dot(&(next - x));
         if r.in_contact {
-            let v = scale(sub(next, x), 1.0 / T);
-            v2 += dot(v, v) * T;
+            let v = (next - x) * (1.0 / T);
+            v2 += v.dot(&v) * T;
         }
     });
     (energy, v2)
@@ -644,65 +659,75 @@ fn a_push_release_cycle_delivers_no_net_energy_to_the_hand() {
 
 #[test]
 fn force_fields_give_their_forces() {
-    let close = |a: V3, b: V3| norm(sub(a, b)) < 1e-12;
-    let v = [0.01, -0.02, 0.03];
+    let close = |a: Vector3<f64>, b: Vector3<f64>| (a - b).norm() < 1e-12;
+    let v = Vector3::new(0.01, -0.02, 0.03);
     // Viscosity.
     let f = ForceField::Viscosity { damping: 0.2 };
-    assert!(close(f.force([0.1, 0.0, 0.0], v), scale(v, -0.2)));
+    assert!(close(f.force(Vector3::new(0.1, 0.0, 0.0), v), v * -0.2));
     // Magnet: k·d up to r/2, then k·(r − d) down to 0 at r; nothing beyond; continuous.
-    let m = ForceField::Magnet { point: mm([0.0, 0.0, -10.0]), radius: 0.010, stiffness: 150.0, damping: 0.0 };
-    let at = |d: f64| m.force(add(mm([0.0, 0.0, -10.0]), [d, 0.0, 0.0]), [0.0; 3]);
-    assert!(close(at(0.002), [-0.3, 0.0, 0.0]));
-    assert!(close(at(0.007), [-0.45, 0.0, 0.0]));
-    assert!(close(at(0.012), [0.0; 3]));
-    assert!(norm(sub(at(0.005 - 1e-9), at(0.005 + 1e-9))) < 1e-6 && norm(at(0.010 - 1e-9)) < 1e-6);
-    let md = ForceField::Magnet { point: [0.0; 3], radius: 0.01, stiffness: 150.0, damping: 0.1 };
-    assert!(close(md.force([0.0; 3], v), scale(v, -0.1)) && close(md.force([0.02, 0.0, 0.0], v), [0.0; 3]));
+    let m = ForceField::Magnet { point: mm(Vector3::new(0.0, 0.0, -10.0)), radius: 0.010, stiffness: 150.0, damping: 0.0 };
+    let at = |d: f64| m.force(mm(Vector3::new(0.0, 0.0, -10.0)) + Vector3::new(d, 0.0, 0.0), Vector3::zeros());
+    assert!(close(at(0.002), Vector3::new(-0.3, 0.0, 0.0)));
+    assert!(close(at(0.007), Vector3::new(-0.45, 0.0, 0.0)));
+    assert!(close(at(0.012), Vector3::zeros()));
+    assert!((at(0.005 - 1e-9) - at(0.005 + 1e-9)).norm() < 1e-6 && at(0.010 - 1e-9).norm() < 1e-6);
+    let md = ForceField::Magnet { point: Vector3::zeros(), radius: 0.01, stiffness: 150.0, damping: 0.1 };
+    assert!(close(md.force(Vector3::zeros(), v), v * -0.1) && close(md.force(Vector3::new(0.02, 0.0, 0.0), v), Vector3::zeros()));
     // Snap to a line along x through (0, 0, −10 mm): across the line only.
     let s = ForceField::SnapLine {
-        point: mm([0.0, 0.0, -10.0]),
-        direction: [1.0, 0.0, 0.0],
+        point: mm(Vector3::new(0.0, 0.0, -10.0)),
+        direction: Vector3::new(1.0, 0.0, 0.0),
         radius: 0.006,
         stiffness: 100.0,
         damping: 0.0,
     };
-    assert!(close(s.force(mm([25.0, 0.0, -12.0]), v), [0.0, 0.0, 0.2]));
-    assert!(close(s.force(mm([25.0, 0.0, -17.0]), v), [0.0; 3]));
+    assert!(close(s.force(mm(Vector3::new(25.0, 0.0, -12.0)), v), Vector3::new(0.0, 0.0, 0.2)));
+    assert!(close(s.force(mm(Vector3::new(25.0, 0.0, -17.0)), v), Vector3::zeros()));
     // Spring.
-    let sp = ForceField::Spring { anchor: mm([1.0, 2.0, 3.0]), stiffness: 200.0, damping: 2.0 };
-    assert!(close(sp.force(mm([2.0, 2.0, 3.0]), v), add([-0.2, 0.0, 0.0], scale(v, -2.0))));
+    let sp = ForceField::Spring { anchor: mm(Vector3::new(1.0, 2.0, 3.0)), stiffness: 200.0, damping: 2.0 };
+    assert!(close(sp.force(mm(Vector3::new(2.0, 2.0, 3.0)), v), Vector3::new(-0.2, 0.0, 0.0) + v * -2.0));
     // Fixtures: free along the line / in the plane, a spring and a damper across.
-    let fl =
-        ForceField::FixtureLine { point: [0.0; 3], direction: [0.0, 1.0, 0.0], stiffness: 300.0, damping: 1.0, release: None };
-    assert!(close(fl.force(mm([1.0, 50.0, -2.0]), v), [-0.3 - 0.01, 0.0, 0.6 - 0.03]));
-    let fp = ForceField::FixturePlane {
-        point: mm([0.0, 0.0, -5.0]),
-        normal: [0.0, 0.0, 1.0],
+    let fl = ForceField::FixtureLine {
+        point: Vector3::zeros(),
+        direction: Vector3::new(0.0, 1.0, 0.0),
         stiffness: 300.0,
         damping: 1.0,
         release: None,
     };
-    assert!(close(fp.force(mm([30.0, -20.0, -7.0]), v), [0.0, 0.0, 0.6 - 0.03]));
+    assert!(close(fl.force(mm(Vector3::new(1.0, 50.0, -2.0)), v), Vector3::new(-0.3 - 0.01, 0.0, 0.6 - 0.03)));
+    let fp = ForceField::FixturePlane {
+        point: mm(Vector3::new(0.0, 0.0, -5.0)),
+        normal: Vector3::new(0.0, 0.0, 1.0),
+        stiffness: 300.0,
+        damping: 1.0,
+        release: None,
+    };
+    assert!(close(fp.force(mm(Vector3::new(30.0, -20.0, -7.0)), v), Vector3::new(0.0, 0.0, 0.6 - 0.03)));
     // Through a scene, fields add to the objects' forces.
     let sc = scene(vec![floor(-10.0, 500.0)], vec![f.clone(), sp.clone()]);
     let mut st = SceneState::new(&sc);
-    render(&sc, &mut st, [0.0; 3], [0.0; 3], 0.0);
-    let r = render(&sc, &mut st, mm([0.0, 0.0, -12.0]), v, T);
-    let want = add(add([0.0, 0.0, 1.0], f.force(mm([0.0, 0.0, -12.0]), v)), sp.force(mm([0.0, 0.0, -12.0]), v));
+    render(&sc, &mut st, Vector3::zeros(), Vector3::zeros(), 0.0);
+    let r = render(&sc, &mut st, mm(Vector3::new(0.0, 0.0, -12.0)), v, T);
+    let want = Vector3::new(0.0, 0.0, 1.0)
+        + f.force(mm(Vector3::new(0.0, 0.0, -12.0)), v)
+        + sp.force(mm(Vector3::new(0.0, 0.0, -12.0)), v);
     assert!(close(r.force, want), "{:?} vs {want:?}", r.force);
     // Directions given at any length are normalised by the scene.
     let sc = scene(
         vec![],
         vec![ForceField::FixtureLine {
-            point: [0.0; 3],
-            direction: [0.0, 5.0, 0.0],
+            point: Vector3::zeros(),
+            direction: Vector3::new(0.0, 5.0, 0.0),
             stiffness: 300.0,
             damping: 0.0,
             release: None,
         }],
     );
     let mut st = SceneState::new(&sc);
-    assert!(close(render(&sc, &mut st, mm([1.0, 9.0, 0.0]), [0.0; 3], 0.0).force, [-0.3, 0.0, 0.0]));
+    assert!(close(
+        render(&sc, &mut st, mm(Vector3::new(1.0, 9.0, 0.0)), Vector3::zeros(), 0.0).force,
+        Vector3::new(-0.3, 0.0, 0.0)
+    ));
 }
 
 // ---------------------------------------------------------------------------------------
@@ -710,11 +735,18 @@ fn force_fields_give_their_forces() {
 
 #[test]
 fn ice_lets_go_past_the_threshold_and_drives_the_slide_profile() {
-    let ice = Ice { threshold: 1.0, slide: 0.02, duration: 0.25, direction: [1.0, 0.0, 0.3], stiffness: 2000.0, damping: 0.0 };
+    let ice = Ice {
+        threshold: 1.0,
+        slide: 0.02,
+        duration: 0.25,
+        direction: Vector3::new(1.0, 0.0, 0.3),
+        stiffness: 2000.0,
+        damping: 0.0,
+    };
     let sc = scene(vec![floor(0.0, 500.0).with_friction(0.02, 0.01).with_ice(ice)], vec![]);
     let mut st = SceneState::new(&sc);
     // Press down at 10 mm/s from 1 mm above the floor; the handle then stays put.
-    let press = |t: f64| [0.0, 0.0, 0.001 - 0.01 * t.min(0.4)];
+    let press = |t: f64| Vector3::new(0.0, 0.0, 0.001 - 0.01 * t.min(0.4));
     let mut started = None;
     let mut desired = Vec::new();
     drive(&sc, &mut st, 0, 6100, press, |tick, x, r| {
@@ -741,8 +773,8 @@ fn ice_lets_go_past_the_threshold_and_drives_the_slide_profile() {
     assert!((n as f64 * T - 0.25).abs() <= 1.5 * T, "{n} ticks");
     let (_, first) = desired[0];
     let (_, last) = desired[n - 1];
-    assert!(first.position[0].abs() < 1e-12 && norm(first.velocity) < 1e-12 && norm(first.acceleration) < 1e-9);
-    assert!((last.position[0] - 0.02).abs() < 1e-5 && norm(last.velocity) < 1e-3);
+    assert!(first.position[0].abs() < 1e-12 && first.velocity.norm() < 1e-12 && first.acceleration.norm() < 1e-9);
+    assert!((last.position[0] - 0.02).abs() < 1e-5 && last.velocity.norm() < 1e-3);
     let mid = desired[n / 2].1;
     assert!((mid.velocity[0] - 1.875 * 0.02 / 0.25).abs() < 1e-3, "peak speed 1.875 L/D: {}", mid.velocity[0]);
     let peak_acc = desired.iter().map(|(_, d)| d.acceleration[0].abs()).fold(0.0, f64::max);
@@ -756,10 +788,10 @@ fn ice_lets_go_past_the_threshold_and_drives_the_slide_profile() {
     }
     // Still pressed after the slide and the release: plain ice, no spring.
     assert_eq!(st.object(0).unwrap().ice().phase, IcePhase::Released);
-    let r = render(&sc, &mut st, [0.0, 0.0, -0.004], [0.0; 3], 0.61);
+    let r = render(&sc, &mut st, Vector3::new(0.0, 0.0, -0.004), Vector3::zeros(), 0.61);
     assert!(r.desired.is_none() && r.force[0].abs() < 0.03 * r.force[2] + 1e-9);
     // Lifting off re-arms it; pressing again slides again.
-    render(&sc, &mut st, [0.0, 0.0, 0.002], [0.0; 3], 0.62);
+    render(&sc, &mut st, Vector3::new(0.0, 0.0, 0.002), Vector3::zeros(), 0.62);
     assert_eq!(st.object(0).unwrap().ice().phase, IcePhase::Armed);
     let mut again = false;
     drive(
@@ -767,7 +799,7 @@ fn ice_lets_go_past_the_threshold_and_drives_the_slide_profile() {
         &mut st,
         6300,
         4000,
-        |t| [0.0, 0.0, 0.001 - 0.01 * (t - 0.63).clamp(0.0, 0.4)],
+        |t| Vector3::new(0.0, 0.0, 0.001 - 0.01 * (t - 0.63).clamp(0.0, 0.4)),
         |_, _, r| {
             again |= r.desired.is_some();
         },
@@ -779,11 +811,18 @@ fn ice_lets_go_past_the_threshold_and_drives_the_slide_profile() {
 fn ice_with_a_following_hand_needs_almost_no_spring_force() {
     // A hand that follows the slide exactly feels only the damping-free spring's zero error:
     // the device does the work, which is what the servo's feed-forward is for.
-    let ice = Ice { threshold: 0.5, slide: 0.03, duration: 0.2, direction: [1.0, 0.0, 0.0], stiffness: 2000.0, damping: 0.1 };
+    let ice = Ice {
+        threshold: 0.5,
+        slide: 0.03,
+        duration: 0.2,
+        direction: Vector3::new(1.0, 0.0, 0.0),
+        stiffness: 2000.0,
+        damping: 0.1,
+    };
     let sc = scene(vec![floor(0.0, 500.0).with_ice(ice)], vec![]);
     let mut st = SceneState::new(&sc);
-    let mut x: V3 = [0.0, 0.0, 0.001];
-    let mut v: V3 = [0.0; 3];
+    let mut x: Vector3<f64> = Vector3::new(0.0, 0.0, 0.001);
+    let mut v: Vector3<f64> = Vector3::zeros();
     let mut max_tangential = 0.0f64;
     let mut slid = false;
     for k in 0..4000 {
@@ -797,7 +836,7 @@ fn ice_with_a_following_hand_needs_almost_no_spring_force() {
             max_tangential = max_tangential.max(r.force[0].abs());
             // Next tick the hand is where the profile wants it.
             let next = d.position[0] + d.velocity[0] * T + 0.5 * d.acceleration[0] * T * T;
-            v = [d.velocity[0], 0.0, 0.0];
+            v = Vector3::new(d.velocity[0], 0.0, 0.0);
             x[0] = next;
         }
     }
@@ -869,7 +908,7 @@ fn passivity_check_numbers_for_the_prototype() {
     // Fields acting everywhere add to each object's K and B.
     let both = scene(
         vec![floor(-10.0, 3000.0).with_damping(0.05)],
-        vec![ForceField::Spring { anchor: [0.0; 3], stiffness: 500.0, damping: 0.05 }],
+        vec![ForceField::Spring { anchor: Vector3::zeros(), stiffness: 500.0, damping: 0.05 }],
     );
     let rep = passivity::check_device(
         &both,
@@ -1051,9 +1090,9 @@ fn bad_scene_files_give_clear_errors_naming_the_object_and_field() {
     let e = Scene::from_toml_file(std::path::Path::new("no/such/scene.toml")).unwrap_err().to_string();
     assert!(e.starts_with("no/such/scene.toml: cannot read the scene file"), "{e}");
     // Built in code, the same checks name the object.
-    let e = Scene::new("x", "", vec![floor(0.0, 1.0), Object::sphere([0.0; 3], -1.0, 10.0)], vec![]).unwrap_err();
+    let e = Scene::new("x", "", vec![floor(0.0, 1.0), Object::sphere(Vector3::zeros(), -1.0, 10.0)], vec![]).unwrap_err();
     assert_eq!(e.to_string(), "scene: object 1 (sphere): radius_mm: radius_mm = -1000: must be positive");
-    assert!(Object::plane([0.0; 3], [0.0; 3], 1.0).is_err());
+    assert!(Object::plane(Vector3::zeros(), Vector3::zeros(), 1.0).is_err());
 }
 
 #[test]
@@ -1068,13 +1107,16 @@ fn a_scene_file_gives_the_scene_built_in_code() {
     assert_eq!((s.name(), s.description()), ("bad", "two"));
     let o = &s.objects()[0];
     let Shape::Box(b) = &o.shape else { panic!("a box") };
-    assert!(norm(sub(b.center, mm([1.0, 2.0, -20.0]))) < 1e-15 && norm(sub(b.half, mm([20.0, 15.0, 10.0]))) < 1e-15);
+    assert!(
+        (b.center - mm(Vector3::new(1.0, 2.0, -20.0))).norm() < 1e-15
+            && (b.half - mm(Vector3::new(20.0, 15.0, 10.0))).norm() < 1e-15
+    );
     assert!((b.angle - PI / 2.0).abs() < 1e-15);
     assert_eq!((o.stiffness, o.damping, o.friction.mu_static, o.friction.mu_dynamic), (700.0, 0.1, 0.4, 0.4));
     let t = o.texture.unwrap();
     assert_eq!((t.amplitude, t.wavelength, t.noise, t.seed), (0.1 * MM, 2.0 * MM, 0.0, 0));
     let ForceField::SnapLine { direction, radius, .. } = s.fields()[0] else { panic!("a snap line") };
-    assert_eq!(direction, [0.0, 1.0, 0.0]);
+    assert_eq!(direction, Vector3::new(0.0, 1.0, 0.0));
     assert!((radius - 0.005).abs() < 1e-15);
 }
 
@@ -1082,22 +1124,36 @@ fn a_scene_file_gives_the_scene_built_in_code() {
 // Allocation-free ticks, swaps, odd inputs
 
 fn everything() -> Scene {
-    let ice = Ice { threshold: 0.5, slide: 0.01, duration: 0.2, direction: [0.0, 1.0, 0.0], stiffness: 1500.0, damping: 0.05 };
+    let ice = Ice {
+        threshold: 0.5,
+        slide: 0.01,
+        duration: 0.2,
+        direction: Vector3::new(0.0, 1.0, 0.0),
+        stiffness: 1500.0,
+        damping: 0.05,
+    };
     let tex = Texture { amplitude: 0.2e-3, wavelength: 3e-3, noise: 0.05e-3, seed: 1 };
     scene(
         vec![
             floor(-10.0, 500.0).with_damping(0.05).with_texture(tex).with_friction(0.3, 0.2),
-            Object::cuboid(mm([15.0, 0.0, -15.0]), mm([10.0, 10.0, 10.0]), 0.3, 600.0).with_friction(0.5, 0.3),
-            Object::sphere(mm([-15.0, 0.0, -12.0]), 0.005, 400.0).with_friction(0.4, 0.2),
-            octahedron([0.0, 15.0, -12.0], 6.0, 400.0),
-            Object::plane(mm([0.0, -15.0, 0.0]), [0.0, 1.0, 0.0], 500.0)
+            Object::cuboid(mm(Vector3::new(15.0, 0.0, -15.0)), mm(Vector3::new(10.0, 10.0, 10.0)), 0.3, 600.0)
+                .with_friction(0.5, 0.3),
+            Object::sphere(mm(Vector3::new(-15.0, 0.0, -12.0)), 0.005, 400.0).with_friction(0.4, 0.2),
+            octahedron(Vector3::new(0.0, 15.0, -12.0), 6.0, 400.0),
+            Object::plane(mm(Vector3::new(0.0, -15.0, 0.0)), Vector3::new(0.0, 1.0, 0.0), 500.0)
                 .unwrap()
-                .with_ice(Ice { direction: [1.0, 0.0, 0.0], ..ice }),
+                .with_ice(Ice { direction: Vector3::new(1.0, 0.0, 0.0), ..ice }),
         ],
         vec![
             ForceField::Viscosity { damping: 0.05 },
-            ForceField::Magnet { point: mm([0.0, 0.0, 10.0]), radius: 0.01, stiffness: 100.0, damping: 0.0 },
-            ForceField::FixturePlane { point: [0.0; 3], normal: [1.0, 0.0, 0.0], stiffness: 10.0, damping: 0.0, release: None },
+            ForceField::Magnet { point: mm(Vector3::new(0.0, 0.0, 10.0)), radius: 0.01, stiffness: 100.0, damping: 0.0 },
+            ForceField::FixturePlane {
+                point: Vector3::zeros(),
+                normal: Vector3::new(1.0, 0.0, 0.0),
+                stiffness: 10.0,
+                damping: 0.0,
+                release: None,
+            },
         ],
     )
 }
@@ -1111,7 +1167,7 @@ fn rendering_a_tick_does_not_allocate() {
     assert!(n >= 1, "the counter counts");
     let path = |t: f64| {
         let w = 2.0 * PI * 0.5;
-        [0.02 * (w * t).sin(), -0.018 * (0.7 * w * t).cos(), -0.011 + 0.004 * (3.0 * w * t).sin()]
+        Vector3::new(0.02 * (w * t).sin(), -0.018 * (0.7 * w * t).cos(), -0.011 + 0.004 * (3.0 * w * t).sin())
     };
     let mut total = 0;
     let mut contacts = 0;
@@ -1120,7 +1176,7 @@ fn rendering_a_tick_does_not_allocate() {
     for k in 0..40_000 {
         let t = k as f64 * T;
         let x = path(t);
-        let v = scale(sub(path(t + T), x), 1.0 / T);
+        let v = (path(t + T) - x) * (1.0 / T);
         // Swap to another scene and back now and then (within the capacity).
         let sc_now = if (k / 5000) % 4 == 3 { &other } else { &sc };
         let (r, n) = counted(|| render(sc_now, &mut st, x, v, t));
@@ -1139,26 +1195,26 @@ fn swapping_scenes_resets_the_state_and_a_handle_inside_feels_nothing_until_it_l
     let wall = Scene::shipped("wall").unwrap();
     let block = Scene::shipped("box").unwrap();
     let mut st = SceneState::new(&wall);
-    render(&wall, &mut st, [0.0, 0.0, 0.0], [0.0; 3], 0.0);
-    let r = render(&wall, &mut st, [0.0, 0.0, -0.012], [0.0; 3], T);
+    render(&wall, &mut st, Vector3::new(0.0, 0.0, 0.0), Vector3::zeros(), 0.0);
+    let r = render(&wall, &mut st, Vector3::new(0.0, 0.0, -0.012), Vector3::zeros(), T);
     assert!(r.in_contact && r.force[2] > 0.0);
     // Swapped while the handle is 2 mm inside the box: no force (no jolt) ...
-    let r = render(&block, &mut st, [0.0, 0.0, -0.012], [0.0; 3], 2.0 * T);
+    let r = render(&block, &mut st, Vector3::new(0.0, 0.0, -0.012), Vector3::zeros(), 2.0 * T);
     assert_eq!(st.scene_id(), block.id());
-    assert_eq!(r.force, [0.0; 3]);
-    let r = render(&block, &mut st, [0.0, 0.0, -0.013], [0.0; 3], 3.0 * T);
-    assert_eq!(r.force, [0.0; 3]);
+    assert_eq!(r.force, Vector3::zeros());
+    let r = render(&block, &mut st, Vector3::new(0.0, 0.0, -0.013), Vector3::zeros(), 3.0 * T);
+    assert_eq!(r.force, Vector3::zeros());
     // ... until the handle has come out; then the box is solid.
-    render(&block, &mut st, [0.0, 0.0, -0.009], [0.0; 3], 4.0 * T);
-    let r = render(&block, &mut st, [0.0, 0.0, -0.012], [0.0; 3], 5.0 * T);
+    render(&block, &mut st, Vector3::new(0.0, 0.0, -0.009), Vector3::zeros(), 4.0 * T);
+    let r = render(&block, &mut st, Vector3::new(0.0, 0.0, -0.012), Vector3::zeros(), 5.0 * T);
     assert!(r.in_contact && (r.force[2] - 500.0 * 0.002).abs() < 1e-9);
     // A clone is the same scene (no reset); reset() starts afresh.
     let again = block.clone();
-    let r = render(&again, &mut st, [0.0, 0.0, -0.012], [0.0; 3], 6.0 * T);
+    let r = render(&again, &mut st, Vector3::new(0.0, 0.0, -0.012), Vector3::zeros(), 6.0 * T);
     assert!(r.in_contact);
     st.reset();
     assert!(st.object(0).unwrap().proxy().is_none());
-    let r = render(&again, &mut st, [0.0, 0.0, -0.012], [0.0; 3], 7.0 * T);
+    let r = render(&again, &mut st, Vector3::new(0.0, 0.0, -0.012), Vector3::zeros(), 7.0 * T);
     assert!(!r.in_contact);
 }
 
@@ -1166,12 +1222,14 @@ fn swapping_scenes_resets_the_state_and_a_handle_inside_feels_nothing_until_it_l
 fn non_finite_inputs_give_zero_force_and_leave_the_state() {
     let wall = Scene::shipped("wall").unwrap();
     let mut st = SceneState::new(&wall);
-    render(&wall, &mut st, [0.0; 3], [0.0; 3], 0.0);
-    render(&wall, &mut st, [0.0, 0.0, -0.012], [0.0; 3], T);
+    render(&wall, &mut st, Vector3::zeros(), Vector3::zeros(), 0.0);
+    render(&wall, &mut st, Vector3::new(0.0, 0.0, -0.012), Vector3::zeros(), T);
     let before = *st.object(0).unwrap();
-    for (x, v) in [([f64::NAN, 0.0, 0.0], [0.0; 3]), ([0.0; 3], [0.0, f64::INFINITY, 0.0])] {
+    for (x, v) in
+        [(Vector3::new(f64::NAN, 0.0, 0.0), Vector3::zeros()), (Vector3::zeros(), Vector3::new(0.0, f64::INFINITY, 0.0))]
+    {
         let r = render(&wall, &mut st, x, v, 2.0 * T);
-        assert_eq!(r.force, [0.0; 3]);
+        assert_eq!(r.force, Vector3::zeros());
         assert_eq!(*st.object(0).unwrap(), before);
     }
 }
@@ -1215,7 +1273,7 @@ fn all_shipped_scenes_load_and_meet_the_push_and_stroke_scripts() {
             &mut st,
             0,
             15_000,
-            |t| push.target(t.max(0.0)).unwrap().0,
+            |t| push.target(t.max(0.0)).unwrap().0.into(),
             |_, x, r| {
                 if r.in_contact && first.is_none() {
                     first = Some(x[2]);
@@ -1233,7 +1291,7 @@ fn all_shipped_scenes_load_and_meet_the_push_and_stroke_scripts() {
     let ice = Scene::shipped("ice").unwrap();
     let mut st = SceneState::new(&ice);
     let mut slipped = false;
-    drive(&ice, &mut st, 0, 15_000, |t| push.target(t.max(0.0)).unwrap().0, |_, _, r| slipped |= r.desired.is_some());
+    drive(&ice, &mut st, 0, 15_000, |t| push.target(t.max(0.0)).unwrap().0.into(), |_, _, r| slipped |= r.desired.is_some());
     assert!(slipped);
     // The stroke stays on the box's top; a wider one runs off its edge at x = 40 mm: contact is
     // lost past it, and the handle never gets into the block.
@@ -1245,7 +1303,7 @@ fn all_shipped_scenes_load_and_meet_the_push_and_stroke_scripts() {
         &mut st,
         0,
         50_000,
-        |t| stroke.target(t.max(0.0)).unwrap().0,
+        |t| stroke.target(t.max(0.0)).unwrap().0.into(),
         |_, x, r| {
             if x[2] < -0.0101 {
                 assert!(r.in_contact && (r.proxy[2] + 0.010).abs() < 1e-12);
@@ -1260,7 +1318,7 @@ fn all_shipped_scenes_load_and_meet_the_push_and_stroke_scripts() {
         &mut st,
         0,
         50_000,
-        |t| stroke.target(t.max(0.0)).unwrap().0,
+        |t| stroke.target(t.max(0.0)).unwrap().0.into(),
         |_, x, r| {
             if x[0] > 0.041 && x[2] < -0.0149 {
                 off_edge |= !r.in_contact;
@@ -1272,11 +1330,11 @@ fn all_shipped_scenes_load_and_meet_the_push_and_stroke_scripts() {
     // Viscous: −b v; magnet: pulls the push down into it.
     let visc = Scene::shipped("viscous").unwrap();
     let mut st = SceneState::new(&visc);
-    let r = render(&visc, &mut st, [0.0; 3], [0.0, 0.0, -0.02], 0.0);
-    assert!(norm(sub(r.force, [0.0, 0.0, 0.2 * 0.02])) < 1e-12);
+    let r = render(&visc, &mut st, Vector3::zeros(), Vector3::new(0.0, 0.0, -0.02), 0.0);
+    assert!((r.force - Vector3::new(0.0, 0.0, 0.2 * 0.02)).norm() < 1e-12);
     let mag = Scene::shipped("magnet").unwrap();
     let mut st = SceneState::new(&mag);
-    let r = render(&mag, &mut st, push.target(0.3).unwrap().0, [0.0; 3], 0.3);
+    let r = render(&mag, &mut st, push.target(0.3).unwrap().0.into(), Vector3::zeros(), 0.3);
     assert!(r.force[2] < -0.05, "{:?}", r.force);
 }
 
@@ -1292,9 +1350,9 @@ fn the_slide_feedforward_is_the_models_inverse_dynamics_along_the_profile() {
     let desired = |t: f64| {
         let (s, ds, dds) = min_jerk(t / d);
         DesiredMotion {
-            position: [l * s, 0.0, -0.01],
-            velocity: [l * ds / d, 0.0, 0.0],
-            acceleration: [l * dds / (d * d), 0.0, 0.0],
+            position: Vector3::new(l * s, 0.0, -0.01),
+            velocity: Vector3::new(l * ds / d, 0.0, 0.0),
+            acceleration: Vector3::new(l * dds / (d * d), 0.0, 0.0),
             object: 0,
             progress: t / d,
         }

@@ -5,7 +5,7 @@
 
 use crate::common;
 
-use rcube_runtime::render::{render, Scene, SceneState};
+use rcube_runtime::render::{render, Scene, SceneState, Vector3};
 
 const GARBAGE: &[&str] = &[
     "nan",
@@ -98,8 +98,8 @@ fn garbage_scene_files_load_or_are_refused_naming_the_file_and_never_render_non_
                 loaded += 1;
                 let mut state = SceneState::new(&scene);
                 for _ in 0..50 {
-                    let x: [f64; 3] = std::array::from_fn(|_| (rng.unit() - 0.5) * 0.12);
-                    let v: [f64; 3] = std::array::from_fn(|_| (rng.unit() - 0.5) * 4.0);
+                    let x = Vector3::from_fn(|_, _| (rng.unit() - 0.5) * 0.12);
+                    let v = Vector3::from_fn(|_, _| (rng.unit() - 0.5) * 4.0);
                     let r = render(&scene, &mut state, x, v, rng.unit());
                     assert!(r.force.iter().all(|f| f.is_finite()), "case {case}: {:?} at {x:?}\n{text}", r.force);
                 }

@@ -5,7 +5,7 @@
 use crate::common;
 
 use common::prototype;
-use rcube_runtime::render::{PassivityPolicy, Scene};
+use rcube_runtime::render::{PassivityPolicy, Scene, Vector3};
 use rcube_runtime::session::{self, Backend, SessionConfig, SessionOutput};
 use rcube_runtime::{HandScript, ScheduleEntry, TwinConfig};
 
@@ -195,7 +195,7 @@ fn objects_touched_at_once_count_their_stiffness_together() {
     use rcube_runtime::render::passivity;
     use rcube_runtime::render::{Object, Scene};
     let dev = common::prototype();
-    let plane = || Object::plane([0.0, 0.0, -0.01], [0.0, 0.0, 1.0], 500.0).unwrap();
+    let plane = || Object::plane(Vector3::new(0.0, 0.0, -0.01), Vector3::new(0.0, 0.0, 1.0), 500.0).unwrap();
     // One 500 N/m plane is passive at 10 kHz; a thousand coincident ones are a 5e5 N/m wall.
     let one = Scene::new("one", "", vec![plane()], vec![]).unwrap();
     assert!(passivity::check_device(
@@ -216,7 +216,7 @@ fn objects_touched_at_once_count_their_stiffness_together() {
     let e = r.elements.iter().find(|e| e.element.starts_with("1000 objects touched at once")).expect("counted");
     assert_eq!(e.stiffness, 500.0 * 1000.0);
     // Two spheres that overlap by 2 mm: counted; apart: not.
-    let sphere = |x: f64| Object::sphere([x, 0.0, 0.0], 0.02, 400.0);
+    let sphere = |x: f64| Object::sphere(Vector3::new(x, 0.0, 0.0), 0.02, 400.0);
     let overlapping = Scene::new("two", "", vec![sphere(-0.019), sphere(0.019)], vec![]).unwrap();
     let c = passivity::simultaneous(&overlapping).expect("they overlap");
     assert_eq!((c.objects.clone(), c.stiffness), (vec![0, 1], 800.0));
@@ -224,10 +224,10 @@ fn objects_touched_at_once_count_their_stiffness_together() {
     assert_eq!(passivity::simultaneous(&apart), None);
     // Overlaps the grid misses: a lens between two 4 mm spheres 6 mm apart, off the grid's
     // points, and two 0.8 mm plates crossing.
-    let small = |x: f64| Object::sphere([x, 0.0037, 0.0041], 0.004, 3000.0);
+    let small = |x: f64| Object::sphere(Vector3::new(x, 0.0037, 0.0041), 0.004, 3000.0);
     let lens = Scene::new("lens", "", vec![small(-0.003), small(0.003)], vec![]).unwrap();
     assert_eq!(passivity::simultaneous(&lens).map(|c| c.stiffness), Some(6000.0));
-    let plate = |a: f64| Object::cuboid([0.0013, 0.0027, -0.0331], [0.03, 0.0008, 0.03], a, 3000.0);
+    let plate = |a: f64| Object::cuboid(Vector3::new(0.0013, 0.0027, -0.0331), Vector3::new(0.03, 0.0008, 0.03), a, 3000.0);
     let crossing = Scene::new("plates", "", vec![plate(0.0), plate(std::f64::consts::FRAC_PI_2)], vec![]).unwrap();
     assert_eq!(passivity::simultaneous(&crossing).map(|c| c.stiffness), Some(6000.0));
     assert!(!passivity::check_device(
@@ -276,9 +276,9 @@ fn a_scene_too_heavy_for_the_rate_is_refused_at_load_naming_the_rate_it_fits() {
         let (c, s) = (a.cos(), a.sin());
         let i = v.len() as u32;
         v.extend([
-            [0.04 * c, 0.04 * s, -0.03],
-            [-0.04 * c, -0.04 * s, -0.03],
-            [0.0, 0.0, -0.03 - 0.001 * (1.0 + (k % 7) as f64)],
+            Vector3::new(0.04 * c, 0.04 * s, -0.03),
+            Vector3::new(-0.04 * c, -0.04 * s, -0.03),
+            Vector3::new(0.0, 0.0, -0.03 - 0.001 * (1.0 + (k % 7) as f64)),
         ]);
         t.push([i, i + 1, i + 2]);
     }
@@ -288,7 +288,10 @@ fn a_scene_too_heavy_for_the_rate_is_refused_at_load_naming_the_rate_it_fits() {
     let surface = Scene::new(
         "surface",
         "",
-        vec![Object { shape: rcube_runtime::render::geometry::Shape::Mesh(bumpy(160)), ..Object::sphere([0.0; 3], 0.01, 300.0) }],
+        vec![Object {
+            shape: rcube_runtime::render::geometry::Shape::Mesh(bumpy(160)),
+            ..Object::sphere(Vector3::zeros(), 0.01, 300.0)
+        }],
         vec![],
     )
     .unwrap();
@@ -340,7 +343,7 @@ stiffness_n_per_m = 100.0
     assert_eq!(objects.len(), scene.objects().len());
     let Shape::Box(b) = &scene.objects()[0].shape else { panic!("a box") };
     assert_eq!(objects[0]["type"], "box");
-    assert_eq!(objects[0]["half"], serde_json::json!(b.half));
+    assert_eq!(objects[0]["half"], serde_json::json!(b.half.as_slice()));
     assert_eq!(objects[0]["angle"].as_f64().unwrap(), b.angle);
     assert_eq!(objects[0]["stiffness"], 1500.0);
     assert_eq!(objects[1]["type"], "sphere");

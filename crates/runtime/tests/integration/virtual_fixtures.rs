@@ -4,7 +4,7 @@
 //! `render` and its state; allocation-free ticks; the scene file's keys and every refusal.
 
 use rcube_runtime::render::curve::{Curve, MAX_SEGMENTS};
-use rcube_runtime::render::vec3::{dot, norm, scale, sub, V3};
+use rcube_runtime::render::Vector3;
 use rcube_runtime::render::{drawing, render, ForceField, Scene, SceneError, SceneState, MAX_RELEASING};
 
 use crate::alloc_counter;
@@ -15,11 +15,11 @@ use shapes::{mm, MM};
 
 const T: f64 = 1e-4;
 
-fn close(a: V3, b: V3) -> bool {
-    norm(sub(a, b)) < 1e-9
+fn close(a: Vector3<f64>, b: Vector3<f64>) -> bool {
+    (a - b).norm() < 1e-9
 }
 
-fn curve(points_mm: &[V3], spline: bool, k: f64, b: f64, release: Option<f64>) -> ForceField {
+fn curve(points_mm: &[Vector3<f64>], spline: bool, k: f64, b: f64, release: Option<f64>) -> ForceField {
     let curve = Curve::new(points_mm.iter().map(|p| mm(*p)).collect(), spline).expect("a valid curve");
     ForceField::FixtureCurve { curve, stiffness: k, damping: b, release }
 }
@@ -29,7 +29,7 @@ fn scene(fields: Vec<ForceField>) -> Scene {
 }
 
 /// An L: 20 mm along x, then 20 mm along y.
-const L: [V3; 3] = [[0.0, 0.0, 0.0], [20.0, 0.0, 0.0], [20.0, 20.0, 0.0]];
+const L: [Vector3<f64>; 3] = [Vector3::new(0.0, 0.0, 0.0), Vector3::new(20.0, 0.0, 0.0), Vector3::new(20.0, 20.0, 0.0)];
 
 // ---------------------------------------------------------------------------------------
 // The curve's force
@@ -38,16 +38,19 @@ const L: [V3; 3] = [[0.0, 0.0, 0.0], [20.0, 0.0, 0.0], [20.0, 20.0, 0.0]];
 fn a_polyline_pulls_across_its_nearest_segment_and_leaves_the_hand_free_along_it() {
     let f = curve(&L, false, 200.0, 2.0, None);
     // 3 mm off the first leg in y and 1 mm in z: k·(0, −3, −1) mm.
-    assert!(close(f.force(mm([10.0, 3.0, 1.0]), [0.0; 3]), [0.0, -0.6, -0.2]));
+    assert!(close(f.force(mm(Vector3::new(10.0, 3.0, 1.0)), Vector3::zeros()), Vector3::new(0.0, -0.6, -0.2)));
     // Moving along the leg: no damping; across it: −b v_across.
-    assert!(close(f.force(mm([10.0, 3.0, 1.0]), [0.05, 0.0, 0.0]), [0.0, -0.6, -0.2]));
-    assert!(close(f.force(mm([10.0, 3.0, 1.0]), [0.05, 0.01, 0.0]), [0.0, -0.6 - 0.02, -0.2]));
+    assert!(close(f.force(mm(Vector3::new(10.0, 3.0, 1.0)), Vector3::new(0.05, 0.0, 0.0)), Vector3::new(0.0, -0.6, -0.2)));
+    assert!(close(
+        f.force(mm(Vector3::new(10.0, 3.0, 1.0)), Vector3::new(0.05, 0.01, 0.0)),
+        Vector3::new(0.0, -0.6 - 0.02, -0.2)
+    ));
     // On the second leg: toward it in x, free along y.
-    assert!(close(f.force(mm([21.0, 10.0, 0.0]), [0.0, 0.3, 0.0]), [-0.2, 0.0, 0.0]));
+    assert!(close(f.force(mm(Vector3::new(21.0, 10.0, 0.0)), Vector3::new(0.0, 0.3, 0.0)), Vector3::new(-0.2, 0.0, 0.0)));
     // On the curve: nothing.
-    assert!(close(f.force(mm([5.0, 0.0, 0.0]), [0.1, 0.0, 0.0]), [0.0; 3]));
+    assert!(close(f.force(mm(Vector3::new(5.0, 0.0, 0.0)), Vector3::new(0.1, 0.0, 0.0)), Vector3::zeros()));
     // Past the end: toward the end point.
-    assert!(close(f.force(mm([-3.0, 4.0, 0.0]), [0.0; 3]), [0.6, -0.8, 0.0]));
+    assert!(close(f.force(mm(Vector3::new(-3.0, 4.0, 0.0)), Vector3::zeros()), Vector3::new(0.6, -0.8, 0.0)));
 }
 
 #[test]
@@ -55,7 +58,8 @@ fn a_spline_pulls_toward_the_catmull_rom_curve_through_the_points() {
     // Equal chords (10 mm each, the phantom ends' too): the centripetal spline is the uniform
     // one, whose middle of the span P1 → P2 is (−P0 + 9 P1 + 9 P2 − P3)/16 = (11, 9, 0) mm,
     // its tangent along x by symmetry.
-    let p = [[0.0, 0.0, 0.0], [6.0, 8.0, 0.0], [16.0, 8.0, 0.0], [22.0, 0.0, 0.0]];
+    let p =
+        [Vector3::new(0.0, 0.0, 0.0), Vector3::new(6.0, 8.0, 0.0), Vector3::new(16.0, 8.0, 0.0), Vector3::new(22.0, 0.0, 0.0)];
     let f = curve(&p, true, 200.0, 2.0, None);
     let ForceField::FixtureCurve { curve: c, .. } = &f else { panic!("a curve") };
     assert!(c.is_spline() && c.segments() > 3 * 20 && c.segments() <= MAX_SEGMENTS);
@@ -64,21 +68,24 @@ fn a_spline_pulls_toward_the_catmull_rom_curve_through_the_points() {
         assert!(c.vertices().iter().any(|v| close(*v, mm(q))), "{q:?}");
     }
     // 3 mm above the apex: k·3 mm down, nothing from moving along x, −b v from moving in y.
-    assert!(close(f.force(mm([11.0, 12.0, 0.0]), [0.0; 3]), [0.0, -0.6, 0.0]));
-    assert!(close(f.force(mm([11.0, 12.0, 0.0]), [0.2, 0.0, 0.0]), [0.0, -0.6, 0.0]));
-    assert!(close(f.force(mm([11.0, 12.0, 0.0]), [0.0, 0.01, 0.0]), [0.0, -0.6 - 0.02, 0.0]));
+    assert!(close(f.force(mm(Vector3::new(11.0, 12.0, 0.0)), Vector3::zeros()), Vector3::new(0.0, -0.6, 0.0)));
+    assert!(close(f.force(mm(Vector3::new(11.0, 12.0, 0.0)), Vector3::new(0.2, 0.0, 0.0)), Vector3::new(0.0, -0.6, 0.0)));
+    assert!(close(f.force(mm(Vector3::new(11.0, 12.0, 0.0)), Vector3::new(0.0, 0.01, 0.0)), Vector3::new(0.0, -0.6 - 0.02, 0.0)));
     // The polyline through the same points is 1 mm lower there: 4 mm away.
-    assert!(close(curve(&p, false, 200.0, 2.0, None).force(mm([11.0, 12.0, 0.0]), [0.0; 3]), [0.0, -0.8, 0.0]));
+    assert!(close(
+        curve(&p, false, 200.0, 2.0, None).force(mm(Vector3::new(11.0, 12.0, 0.0)), Vector3::zeros()),
+        Vector3::new(0.0, -0.8, 0.0)
+    ));
     // Along the spline anywhere, the damping leaves the tangent free: moving along it at a
     // vertex (its chord between the neighbours, within the samples' turn θ there of either
     // segment's tangent) damps by at most b·|v|·sin θ, a few % of b·|v|.
     let mut worst: f64 = 0.0;
     for w in c.vertices().windows(3) {
-        let (ta, tb) = (sub(w[1], w[0]), sub(w[2], w[1]));
-        let turn = (dot(ta, tb) / (norm(ta) * norm(tb))).clamp(-1.0, 1.0).acos();
-        let along = scale(sub(w[2], w[0]), 0.1 / norm(sub(w[2], w[0])));
+        let (ta, tb) = (w[1] - w[0], w[2] - w[1]);
+        let turn = (ta.dot(&tb) / (ta.norm() * tb.norm())).clamp(-1.0, 1.0).acos();
+        let along = (w[2] - w[0]) * (0.1 / (w[2] - w[0]).norm());
         let on = f.force(w[1], along);
-        assert!(norm(on) <= 2.0 * 0.1 * turn.sin() + 1e-12, "{on:?} at {:?}", w[1]);
+        assert!(on.norm() <= 2.0 * 0.1 * turn.sin() + 1e-12, "{on:?} at {:?}", w[1]);
         worst = worst.max(turn);
     }
     assert!(worst < 0.1, "the samples turn by {worst} rad at most");
@@ -89,68 +96,76 @@ fn at_a_corner_the_nearest_segment_wins_and_the_force_jumps_no_more_than_the_geo
     let k = 200.0;
     let f = curve(&L, false, k, 0.0, None);
     // Outside the corner, nearer its vertex than either leg's inside: toward the vertex.
-    assert!(close(f.force(mm([23.0, -4.0, 0.0]), [0.0; 3]), [-0.6, 0.8, 0.0]));
+    assert!(close(f.force(mm(Vector3::new(23.0, -4.0, 0.0)), Vector3::zeros()), Vector3::new(-0.6, 0.8, 0.0)));
     // Around the outside on a 5 mm circle: always k·5 mm toward the vertex, and continuous.
-    let mut last: Option<V3> = None;
+    let mut last: Option<Vector3<f64>> = None;
     for i in 0..=900 {
         let a = (-90.0 + 0.2 * i as f64).to_radians();
-        let x = mm([20.0 + 5.0 * a.cos(), 5.0 * a.sin(), 0.0]);
-        let got = f.force(x, [0.0; 3]);
-        if dot(sub(x, mm([20.0, 0.0, 0.0])), [1.0, 0.0, 0.0]) >= 0.0 && x[1] <= 0.0 {
-            assert!(close(got, scale(sub(mm([20.0, 0.0, 0.0]), x), k)), "{got:?} at {x:?}");
+        let x = mm(Vector3::new(20.0 + 5.0 * a.cos(), 5.0 * a.sin(), 0.0));
+        let got = f.force(x, Vector3::zeros());
+        if (x - mm(Vector3::new(20.0, 0.0, 0.0))).dot(&Vector3::x()) >= 0.0 && x[1] <= 0.0 {
+            assert!(close(got, (mm(Vector3::new(20.0, 0.0, 0.0)) - x) * k), "{got:?} at {x:?}");
         }
         if let Some(l) = last {
             // The circle's step is 5 mm × 0.2° = 0.017 mm: the force moves by k times it at most.
-            assert!(norm(sub(got, l)) <= k * 5.0 * MM * 0.2f64.to_radians() * 1.0001, "{got:?} after {l:?}");
+            assert!((got - l).norm() <= k * 5.0 * MM * 0.2f64.to_radians() * 1.0001, "{got:?} after {l:?}");
         }
         last = Some(got);
     }
     // Inside the corner, along y = 3 mm: the pull is toward the nearer leg, its size k times
     // the distance to it, which is continuous; its direction turns over on the bisector.
     for i in 0..=400 {
-        let x = mm([15.0 + 0.01 * i as f64, 3.0, 0.0]);
+        let x = mm(Vector3::new(15.0 + 0.01 * i as f64, 3.0, 0.0));
         let (to_first, to_second) = (3.0, 20.0 - x[0] / MM);
-        let want = if to_first < to_second { [0.0, -k * 3.0 * MM, 0.0] } else { [k * to_second * MM, 0.0, 0.0] };
-        assert!(close(f.force(x, [0.0; 3]), want), "at {x:?}");
+        let want =
+            if to_first < to_second { Vector3::new(0.0, -k * 3.0 * MM, 0.0) } else { Vector3::new(k * to_second * MM, 0.0, 0.0) };
+        assert!(close(f.force(x, Vector3::zeros()), want), "at {x:?}");
     }
     // The damping's tangent turns with the hand around the outside of the corner: moving
     // along the first leg just past its end is free, and so is moving along the second just
     // before its start; between, the damping is continuous.
     let fb = curve(&L, false, k, 1.0, None);
-    let below = fb.force(mm([20.5, -5.0, 0.0]), [0.1, 0.0, 0.0]);
-    let beside = fb.force(mm([25.0, -0.5, 0.0]), [0.0, 0.1, 0.0]);
-    assert!(norm(sub(below, fb.force(mm([20.5, -5.0, 0.0]), [0.0; 3]))) < 0.1 * 0.11);
-    assert!(norm(sub(beside, fb.force(mm([25.0, -0.5, 0.0]), [0.0; 3]))) < 0.1 * 0.11);
-    let at = |x: V3| fb.force(x, [0.1, 0.0, 0.0]);
-    assert!(norm(sub(at(mm([20.0 + 1e-6, -5.0, 0.0])), at(mm([20.0 - 1e-6, -5.0, 0.0])))) < 1e-6);
+    let below = fb.force(mm(Vector3::new(20.5, -5.0, 0.0)), Vector3::new(0.1, 0.0, 0.0));
+    let beside = fb.force(mm(Vector3::new(25.0, -0.5, 0.0)), Vector3::new(0.0, 0.1, 0.0));
+    assert!((below - fb.force(mm(Vector3::new(20.5, -5.0, 0.0)), Vector3::zeros())).norm() < 0.1 * 0.11);
+    assert!((beside - fb.force(mm(Vector3::new(25.0, -0.5, 0.0)), Vector3::zeros())).norm() < 0.1 * 0.11);
+    let at = |x: Vector3<f64>| fb.force(x, Vector3::new(0.1, 0.0, 0.0));
+    assert!((at(mm(Vector3::new(20.0 + 1e-6, -5.0, 0.0))) - at(mm(Vector3::new(20.0 - 1e-6, -5.0, 0.0)))).norm() < 1e-6);
 }
 
 #[test]
 fn the_pruned_search_finds_the_nearest_point_of_a_long_curve_as_a_brute_force_does() {
     // A 3000-segment helix and points all around it, a U whose far leg is the nearer.
-    let helix: Vec<V3> = (0..=3000).map(|i| i as f64 * 0.01).map(|a| [20.0 * a.cos(), 20.0 * a.sin(), -15.0 + a]).collect();
+    let helix: Vec<Vector3<f64>> =
+        (0..=3000).map(|i| i as f64 * 0.01).map(|a| Vector3::new(20.0 * a.cos(), 20.0 * a.sin(), -15.0 + a)).collect();
     let k = 100.0;
     let f = curve(&helix, false, k, 0.0, None);
     let ForceField::FixtureCurve { curve: c, .. } = &f else { panic!("a curve") };
     assert_eq!(c.segments(), 3000);
     let mut rng = common::SplitMix64(5);
     for _ in 0..2000 {
-        let x = mm([60.0 * rng.unit() - 30.0, 60.0 * rng.unit() - 30.0, 50.0 * rng.unit() - 25.0]);
+        let x = mm(Vector3::new(60.0 * rng.unit() - 30.0, 60.0 * rng.unit() - 30.0, 50.0 * rng.unit() - 25.0));
         let best = c
             .vertices()
             .windows(2)
             .map(|w| {
-                let d = sub(w[1], w[0]);
-                let s = (dot(sub(x, w[0]), d) / dot(d, d)).clamp(0.0, 1.0);
-                sub([w[0][0] + s * d[0], w[0][1] + s * d[1], w[0][2] + s * d[2]], x)
+                let d = w[1] - w[0];
+                let s = ((x - w[0]).dot(&d) / d.dot(&d)).clamp(0.0, 1.0);
+                Vector3::new(w[0][0] + s * d[0], w[0][1] + s * d[1], w[0][2] + s * d[2]) - x
             })
-            .min_by(|a, b| norm(*a).total_cmp(&norm(*b)))
+            .min_by(|a, b| (*a).norm().total_cmp(&(*b).norm()))
             .unwrap();
-        let got = f.force(x, [0.0; 3]);
-        assert!(norm(sub(got, scale(best, k))) < 1e-9, "{got:?} vs {:?} at {x:?}", scale(best, k));
+        let got = f.force(x, Vector3::zeros());
+        assert!((got - best * k).norm() < 1e-9, "{got:?} vs {:?} at {x:?}", best * k);
     }
-    let u = curve(&[[0.0, 30.0, 0.0], [0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 30.0, 0.0]], false, k, 0.0, None);
-    assert!(close(u.force(mm([8.0, 25.0, 0.0]), [0.0; 3]), [0.2, 0.0, 0.0]));
+    let u = curve(
+        &[Vector3::new(0.0, 30.0, 0.0), Vector3::new(0.0, 0.0, 0.0), Vector3::new(10.0, 0.0, 0.0), Vector3::new(10.0, 30.0, 0.0)],
+        false,
+        k,
+        0.0,
+        None,
+    );
+    assert!(close(u.force(mm(Vector3::new(8.0, 25.0, 0.0)), Vector3::zeros()), Vector3::new(0.2, 0.0, 0.0)));
 }
 
 // ---------------------------------------------------------------------------------------
@@ -158,15 +173,15 @@ fn the_pruned_search_finds_the_nearest_point_of_a_long_curve_as_a_brute_force_do
 
 /// Pull the hand off a fixture along `off` (unit) from 0 to 10 mm and back, 0.05 mm a tick,
 /// through `render`: the force's component along `off` and whether the fixture is released.
-fn pull_out_and_back(f: ForceField, start: V3, off: V3) -> Vec<(f64, f64, bool)> {
+fn pull_out_and_back(f: ForceField, start: Vector3<f64>, off: Vector3<f64>) -> Vec<(f64, f64, bool)> {
     let sc = scene(vec![f]);
     let mut st = SceneState::new(&sc);
     let mut out = Vec::new();
     let steps: Vec<f64> = (0..=200).chain((0..200).rev()).map(|i| i as f64 * 0.05 * MM).collect();
     for (tick, d) in steps.into_iter().enumerate() {
-        let x = [start[0] + d * off[0], start[1] + d * off[1], start[2] + d * off[2]];
-        let r = render(&sc, &mut st, x, [0.0; 3], tick as f64 * T);
-        out.push((d, dot(r.force, off), st.released(&sc, 0).unwrap()));
+        let x = Vector3::new(start[0] + d * off[0], start[1] + d * off[1], start[2] + d * off[2]);
+        let r = render(&sc, &mut st, x, Vector3::zeros(), tick as f64 * T);
+        out.push((d, r.force.dot(&off), st.released(&sc, 0).unwrap()));
     }
     out
 }
@@ -178,18 +193,30 @@ fn every_fixture_lets_go_past_its_release_force_and_takes_hold_again_within_the_
     let (k, r) = (500.0, 2.0);
     let fixtures = [
         (
-            ForceField::FixtureLine { point: [0.0; 3], direction: [0.0, 1.0, 0.0], stiffness: k, damping: 0.0, release: Some(r) },
-            [1.0, 0.0, 0.0],
+            ForceField::FixtureLine {
+                point: Vector3::zeros(),
+                direction: Vector3::new(0.0, 1.0, 0.0),
+                stiffness: k,
+                damping: 0.0,
+                release: Some(r),
+            },
+            Vector3::new(1.0, 0.0, 0.0),
         ),
         (
-            ForceField::FixturePlane { point: [0.0; 3], normal: [0.0, 0.0, 1.0], stiffness: k, damping: 0.0, release: Some(r) },
-            [0.0, 0.0, -1.0],
+            ForceField::FixturePlane {
+                point: Vector3::zeros(),
+                normal: Vector3::new(0.0, 0.0, 1.0),
+                stiffness: k,
+                damping: 0.0,
+                release: Some(r),
+            },
+            Vector3::new(0.0, 0.0, -1.0),
         ),
-        (curve(&L, false, k, 0.0, Some(r)), [0.0, 1.0, 0.0]),
+        (curve(&L, false, k, 0.0, Some(r)), Vector3::new(0.0, 1.0, 0.0)),
     ];
     for (f, off) in fixtures {
         let kind = f.kind();
-        let start = if kind == "fixture_curve" { mm([5.0, 0.0, 0.0]) } else { [0.0; 3] };
+        let start = if kind == "fixture_curve" { mm(Vector3::new(5.0, 0.0, 0.0)) } else { Vector3::zeros() };
         let trace = pull_out_and_back(f, start, off);
         let mut released_at = None;
         let mut captured_at = None;
@@ -237,8 +264,8 @@ fn every_fixture_lets_go_past_its_release_force_and_takes_hold_again_within_the_
 #[test]
 fn a_released_fixture_gives_no_damping_and_a_reset_or_a_new_scene_holds_again() {
     let f = ForceField::FixtureLine {
-        point: [0.0; 3],
-        direction: [0.0, 1.0, 0.0],
+        point: Vector3::zeros(),
+        direction: Vector3::new(0.0, 1.0, 0.0),
         stiffness: 500.0,
         damping: 1.0,
         release: Some(1.0),
@@ -248,28 +275,37 @@ fn a_released_fixture_gives_no_damping_and_a_reset_or_a_new_scene_holds_again() 
     assert_eq!(st.released(&sc, 0), None, "viscosity has no hold");
     assert_eq!(st.released(&sc, 1), Some(false));
     // 5 mm off (past 2·R/k = 4 mm): released, moving fast across it: no force.
-    let r = render(&sc, &mut st, mm([5.0, 0.0, 0.0]), [-0.5, 0.0, 0.0], 0.0);
-    assert_eq!((r.force, st.released(&sc, 1)), ([0.0; 3], Some(true)));
-    let r = render(&sc, &mut st, mm([1.5, 0.0, 0.0]), [-0.5, 0.0, 0.0], T);
-    assert_eq!((r.force, st.released(&sc, 1)), ([0.0; 3], Some(true)));
+    let r = render(&sc, &mut st, mm(Vector3::new(5.0, 0.0, 0.0)), Vector3::new(-0.5, 0.0, 0.0), 0.0);
+    assert_eq!((r.force, st.released(&sc, 1)), (Vector3::zeros(), Some(true)));
+    let r = render(&sc, &mut st, mm(Vector3::new(1.5, 0.0, 0.0)), Vector3::new(-0.5, 0.0, 0.0), T);
+    assert_eq!((r.force, st.released(&sc, 1)), (Vector3::zeros(), Some(true)));
     st.reset();
     assert_eq!(st.released(&sc, 1), Some(false));
-    let r = render(&sc, &mut st, mm([1.5, 0.0, 0.0]), [-0.5, 0.0, 0.0], 2.0 * T);
-    assert!(close(r.force, [-0.75 + 0.5, 0.0, 0.0]), "{:?}", r.force);
+    let r = render(&sc, &mut st, mm(Vector3::new(1.5, 0.0, 0.0)), Vector3::new(-0.5, 0.0, 0.0), 2.0 * T);
+    assert!(close(r.force, Vector3::new(-0.75 + 0.5, 0.0, 0.0)), "{:?}", r.force);
     // Released, then another scene: its fixtures hold.
-    render(&sc, &mut st, mm([5.0, 0.0, 0.0]), [0.0; 3], 3.0 * T);
+    render(&sc, &mut st, mm(Vector3::new(5.0, 0.0, 0.0)), Vector3::zeros(), 3.0 * T);
     let other = scene(vec![f_line(Some(1.0))]);
-    let r = render(&other, &mut st, mm([1.5, 0.0, 0.0]), [0.0; 3], 4.0 * T);
-    assert!(close(r.force, [-0.75, 0.0, 0.0]) && st.released(&other, 0) == Some(false));
+    let r = render(&other, &mut st, mm(Vector3::new(1.5, 0.0, 0.0)), Vector3::zeros(), 4.0 * T);
+    assert!(close(r.force, Vector3::new(-0.75, 0.0, 0.0)) && st.released(&other, 0) == Some(false));
     // Without a release force, a fixture pulls from anywhere.
     let held = scene(vec![f_line(None)]);
     let mut st = SceneState::new(&held);
-    assert!(close(render(&held, &mut st, mm([50.0, 0.0, 0.0]), [0.0; 3], 0.0).force, [-25.0, 0.0, 0.0]));
+    assert!(close(
+        render(&held, &mut st, mm(Vector3::new(50.0, 0.0, 0.0)), Vector3::zeros(), 0.0).force,
+        Vector3::new(-25.0, 0.0, 0.0)
+    ));
     assert_eq!(st.released(&held, 0), None);
 }
 
 fn f_line(release: Option<f64>) -> ForceField {
-    ForceField::FixtureLine { point: [0.0; 3], direction: [0.0, 1.0, 0.0], stiffness: 500.0, damping: 0.0, release }
+    ForceField::FixtureLine {
+        point: Vector3::zeros(),
+        direction: Vector3::new(0.0, 1.0, 0.0),
+        stiffness: 500.0,
+        damping: 0.0,
+        release,
+    }
 }
 
 #[test]
@@ -284,8 +320,8 @@ fn curve_and_releasing_fixtures_render_without_allocating_in_a_state_sized_for_n
     let mut total = 0;
     for i in 0..20_000 {
         let t = i as f64 * T;
-        let x = mm([10.0 + 8.0 * (7.0 * t).sin(), 6.0 * (5.0 * t).sin(), 3.0 * (3.0 * t).cos()]);
-        let (r, n) = counted(|| render(&sc, &mut st, x, [0.01, 0.0, 0.0], t));
+        let x = mm(Vector3::new(10.0 + 8.0 * (7.0 * t).sin(), 6.0 * (5.0 * t).sin(), 3.0 * (3.0 * t).cos()));
+        let (r, n) = counted(|| render(&sc, &mut st, x, Vector3::new(0.01, 0.0, 0.0), t));
         total += n;
         assert!(r.force.iter().all(|c| c.is_finite()));
         released += (0..MAX_RELEASING).filter(|&j| st.released(&sc, j) == Some(true)).count();
@@ -337,16 +373,27 @@ fn a_scene_file_gives_curve_fixtures_and_release_forces() {
     let s = load(&text).unwrap();
     let ForceField::FixtureCurve { curve: c, stiffness, damping, release } = &s.fields()[0] else { panic!("a curve") };
     assert_eq!((c.is_spline(), c.points().len(), c.segments(), *stiffness, *damping, *release), (false, 3, 2, 300.0, 0.0, None));
-    assert!(close(c.points()[1], [0.02, 0.0, 0.0]));
+    assert!(close(c.points()[1], Vector3::new(0.02, 0.0, 0.0)));
     let ForceField::FixtureCurve { curve: c, stiffness, damping, release } = &s.fields()[1] else { panic!("a curve") };
     assert_eq!((c.is_spline(), *stiffness, *damping, *release), (true, 200.0, 0.5, Some(3.0)));
     assert_eq!(
         *c,
-        Curve::new([[0.0, 0.0, 0.0], [6.0, 8.0, 0.0], [16.0, 8.0, 0.0], [22.0, 0.0, 0.0]].map(mm).to_vec(), true).unwrap()
+        Curve::new(
+            [
+                Vector3::new(0.0, 0.0, 0.0),
+                Vector3::new(6.0, 8.0, 0.0),
+                Vector3::new(16.0, 8.0, 0.0),
+                Vector3::new(22.0, 0.0, 0.0)
+            ]
+            .map(mm)
+            .to_vec(),
+            true
+        )
+        .unwrap()
     );
     assert_eq!(s.fields()[2].release(), Some(1.5));
     let ForceField::FixturePlane { normal, release, .. } = s.fields()[3] else { panic!("a plane") };
-    assert_eq!((normal, release), ([0.0, 0.0, 1.0], Some(0.5)));
+    assert_eq!((normal, release), (Vector3::new(0.0, 0.0, 1.0), Some(0.5)));
 }
 
 #[test]
@@ -431,7 +478,7 @@ fn bad_curve_fixtures_and_release_forces_give_clear_errors() {
         assert!(err.starts_with("scenes/bad.toml: field "), "{err}");
     }
     // Built in code, the curve says what is wrong the same way.
-    let e = Curve::new(vec![[0.0; 3]], false).unwrap_err();
+    let e = Curve::new(vec![Vector3::zeros()], false).unwrap_err();
     let e = rcube_runtime::render::scene::curve_error(&e, None).to_string();
     assert_eq!(e, "scene: points_mm: points_mm has 1 point: a curve needs at least 2");
 }
@@ -439,8 +486,11 @@ fn bad_curve_fixtures_and_release_forces_give_clear_errors() {
 #[test]
 fn a_curve_counts_its_segments_in_the_tick_budget() {
     use rcube_runtime::render::cost::{check_budget, tick_cost, SEGMENT};
-    let circle = |n: usize| -> Vec<V3> {
-        (0..=n).map(|i| i as f64 * 2.0 * std::f64::consts::PI / n as f64).map(|a| [25.0 * a.cos(), 25.0 * a.sin(), 0.0]).collect()
+    let circle = |n: usize| -> Vec<Vector3<f64>> {
+        (0..=n)
+            .map(|i| i as f64 * 2.0 * std::f64::consts::PI / n as f64)
+            .map(|a| Vector3::new(25.0 * a.cos(), 25.0 * a.sin(), 0.0))
+            .collect()
     };
     let one = scene(vec![curve(&circle(MAX_SEGMENTS), false, 100.0, 0.0, None)]);
     let empty = scene(vec![]);
