@@ -635,3 +635,37 @@ impl Shape {
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Spread values of every sign and many magnitudes, the same every run.
+    fn samples(n: usize) -> Vec<Vector3<f64>> {
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10f64.powi((s % 7) as i32 - 3)
+        };
+        (0..n).map(|_| Vector3::new(next(), next(), next())).collect()
+    }
+
+    /// The rendering's results are compared bit for bit with recorded sessions: nalgebra's
+    /// products on 3-vectors must keep the left-to-right sums and products they were recorded
+    /// with (a + b + c for a dot product, y z' − z y' ... for a cross product).
+    #[test]
+    fn nalgebra_s_vector_products_round_as_written_out() {
+        let v = samples(2001);
+        for w in v.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            assert_eq!(a.dot(&b).to_bits(), (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).to_bits(), "{a:?}·{b:?}");
+            let c = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+            assert_eq!(a.cross(&b).map(f64::to_bits), Vector3::from(c).map(f64::to_bits), "{a:?}×{b:?}");
+            assert_eq!(a.norm().to_bits(), (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt().to_bits(), "|{a:?}|");
+            let u = unit(a).unwrap();
+            let n = a.norm();
+            assert_eq!(u.map(f64::to_bits), Vector3::new(a[0] * (1.0 / n), a[1] * (1.0 / n), a[2] * (1.0 / n)).map(f64::to_bits));
+        }
+    }
+}

@@ -411,3 +411,45 @@ impl Target {
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn turns() -> Vec<UnitQuaternion<f64>> {
+        (0..500)
+            .map(|k| {
+                let k = k as f64;
+                let axis = Vector3::new((0.7 * k).sin(), (1.3 * k).cos(), 0.5 + (0.3 * k).sin());
+                q_axis_angle(axis / axis.norm(), 0.37 * k - 90.0)
+            })
+            .collect()
+    }
+
+    /// The tick's transforms round as the written-out products they were recorded with: R v as
+    /// row · v, Rᵀ v as column · v, each sum left to right (nalgebra's matrix-vector products
+    /// must not reorder them), and the quaternion product as Hamilton's, term by term.
+    #[test]
+    fn the_tick_s_rotations_round_as_written_out() {
+        let q = turns();
+        for (i, w) in q.windows(2).enumerate() {
+            let v = Vector3::new(0.01 * i as f64 - 2.0, (i as f64).sin(), -3e-3 * (i as f64).cos());
+            let p = Placed::new(&Pose { offset: Vector3::zeros(), rotation: w[0] }, Vector3::zeros());
+            let r = p.r.matrix();
+            let row: [f64; 3] = std::array::from_fn(|j| r[(j, 0)] * v[0] + r[(j, 1)] * v[1] + r[(j, 2)] * v[2]);
+            let col: [f64; 3] = std::array::from_fn(|j| r[(0, j)] * v[0] + r[(1, j)] * v[1] + r[(2, j)] * v[2]);
+            assert_eq!(p.vec_to_world(v).map(f64::to_bits), Vector3::from(row).map(f64::to_bits));
+            assert_eq!(p.vec_to_rest(v).map(f64::to_bits), Vector3::from(col).map(f64::to_bits));
+            let (a, b) = (w[0].into_inner(), w[1].into_inner());
+            let hamilton = [
+                a.w * b.w - a.i * b.i - a.j * b.j - a.k * b.k,
+                a.w * b.i + a.i * b.w + a.j * b.k - a.k * b.j,
+                a.w * b.j - a.i * b.k + a.j * b.w + a.k * b.i,
+                a.w * b.k + a.i * b.j - a.j * b.i + a.k * b.w,
+            ];
+            let ab = a * b;
+            assert_eq!([ab.w, ab.i, ab.j, ab.k].map(f64::to_bits), hamilton.map(f64::to_bits));
+            // And the rotation the matrix stands for is the quaternion's.
+            assert!((p.vec_to_world(v) - w[0] * v).norm() <= 1e-14 * v.norm().max(1.0));
+        }
+    }
+}
