@@ -183,7 +183,7 @@ pub struct TickData {
     pub v_r: Vector3<f64>,
     pub v_w: Vector3<f64>,
     pub x_w: Vector3<f64>,
-    pub rel: [f64; 3],
+    pub rel: Vector3<f64>,
     /// The commanded force (W): the scene's and the external force's sum; the scene's alone;
     /// and the motion an ice slide drives the handle along.
     pub force_cmd_w: [f64; 3],
@@ -229,7 +229,7 @@ impl TickData {
             v_r: Vector3::zeros(),
             v_w: Vector3::zeros(),
             x_w: Vector3::zeros(),
-            rel: [0.0; 3],
+            rel: Vector3::zeros(),
             force_cmd_w: [0.0; 3],
             force_scene_w: [0.0; 3],
             contact: false,

@@ -114,7 +114,7 @@ pub fn estimate<D: HapticDevice>(m: &LoopModel, d: &mut LoopData, _: &mut D) {
     t.v_r = t.jd.component_mul(&Vector3::from(t.dtheta));
     t.x_w = dev.c_wr * cfg.wrist;
     t.v_w = dev.c_wr * t.v_r;
-    t.rel = (t.x_w - m.centre_w).into();
+    t.rel = t.x_w - m.centre_w;
     t.cfg = Some(cfg);
     if !t.silent {
         let ddtheta = acceleration(m, d);
@@ -166,29 +166,29 @@ pub fn command<D: HapticDevice>(m: &LoopModel, d: &mut LoopData, _: &mut D) {
             *a += if n > step { to * (step / n) } else { to };
             sc.hold_moving = n > step;
             let spring = (*a - t.x_w) * h.stiffness - t.v_w * h.damping;
-            f = std::array::from_fn(|k| f[k] + spring[k]);
+            f += spring;
         }
         None => {
             sc.hold_anchor = None;
             sc.hold_moving = false;
         }
     }
-    t.force_scene_w = f;
+    t.force_scene_w = f.into();
     if let Some(e) = &t.params.external {
-        f = std::array::from_fn(|k| f[k] + e.force[k]);
+        f += Vector3::from(e.force);
     }
-    t.force_cmd_w = f;
+    t.force_cmd_w = f.into();
 }
 
 /// The scene's force: the table's scene the parameters name, bound afresh when it was not
 /// the last one rendered, its driven objects moved, rendered at the handle.
-fn render_scene(d: &mut LoopData) -> [f64; 3] {
+fn render_scene(d: &mut LoopData) -> Vector3<f64> {
     let (sc, t) = (&mut d.scene, &mut d.tick);
     let i = t.params.scene as usize;
     let Some(scene) = sc.table.get(i) else {
         sc.bound = None;
         d.safety.raise(FaultKind::InvalidCommand, t.scheduled, None, i as f64);
-        return [0.0; 3];
+        return Vector3::zeros();
     };
     if sc.bound != Some(i) {
         // A scene (re)entered starts afresh: no stale proxy from an earlier visit.
@@ -201,14 +201,14 @@ fn render_scene(d: &mut LoopData) -> [f64; 3] {
             sc.state.drive(scene, p.object as usize, &p.update, t.scheduled);
         }
     }
-    let r = render::render(scene, &mut sc.state, t.rel, t.v_w.into(), t.scheduled);
+    let r = render::render(scene, &mut sc.state, t.rel, t.v_w, t.scheduled);
     let a = &mut d.account.accounts;
     if r.penetration.is_finite() && r.penetration > a.max_penetration {
         a.max_penetration = r.penetration;
     }
     t.desired = r.desired;
     t.contact = scene.waits_at_start();
-    t.proxy_w = std::array::from_fn(|k| r.proxy[k] + (t.x_w[k] - t.rel[k]));
+    t.proxy_w = (r.proxy + (t.x_w - t.rel)).into();
     t.penetration = r.penetration;
     t.contacts = r.contacts as u32;
     r.force
@@ -264,7 +264,7 @@ pub fn torque<D: HapticDevice>(m: &LoopModel, d: &mut LoopData, _: &mut D) {
             ff = dynamics::inverse_dynamics_at(dev, cfg, &Vector3::from(t.dtheta), &t.ddtheta, &zero, false);
         }
         if let Some(motion) = &t.desired {
-            ff += Vector3::from(render::feedforward_torque(dev, cfg, motion));
+            ff += render::feedforward_torque(dev, cfg, motion);
         }
         ff *= t.force_scale;
     }
