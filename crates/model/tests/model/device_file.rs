@@ -4,8 +4,6 @@
 //! strings, arrays, missing and unknown keys and tables) either load a valid device or give an
 //! error that names the file and a field the document changed; none panics.
 
-
-
 use std::collections::BTreeSet;
 use std::f64::consts::PI;
 

@@ -2,8 +2,6 @@
 //! calls"): a counting global allocator, per thread so that the test harness's other threads
 //! do not disturb the count, measures every call of the public single-state API.
 
-
-
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::hint::black_box;

@@ -4,8 +4,6 @@
 //! cyclic leg symmetry, kinematic round trips and derivatives, gravity torque = ∂V/∂θ, eq. (2),
 //! and the same on a device whose three legs differ and on other base orientations.
 
-
-
 use crate::common::{asymmetric, asymmetric_toml, d8, inf, random_state, random_theta, reoriented, Rng, State};
 use rcube_model::{dynamics, kinematics, statics, Configuration, Device, Matrix3, ModelError, Vector3};
 

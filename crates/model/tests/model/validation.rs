@@ -3,8 +3,6 @@
 //! leg and the workspace point. Also the leg-band check (MODEL.md §3) against the geometry it
 //! claims to bound, over the whole workspace cube and not only its corners.
 
-
-
 use crate::common::{asymmetric, asymmetric_toml, Rng};
 use rcube_model::{device_file, kinematics, leg_reach, Configuration, Device, DeviceError, Vector3, PROTOTYPE_TOML};
 
