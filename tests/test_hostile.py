@@ -116,27 +116,37 @@ def test_force_limit_an_ice_slide_too_long_is_refused(tmp_path):
 
 
 # -- 3. settings that would switch safety off ------------------------------------------------
+# Each refused by the runtime with one SettingError naming the key path, the value and the rule
+# (tests/test_schema.py runs the same cases through `rcube run --set`).
 SETTINGS = [
-    ({"max_force": float("inf")}, "safety.max_force"),
-    ({"max_force": 1e9}, "safety.max_force"),
-    ({"max_torque": 1e9}, "safety.max_torque"),
-    ({"max_velocity": float("inf")}, "safety.max_velocity"),
-    ({"max_joint_acceleration": 1e12}, "safety.max_joint_acceleration"),
-    ({"hall_tolerance": 5.0}, None),
-    ({"start_force": -1.0}, None),
-    ({"overrun_fraction": 1.5}, None),
-    ({"max_stall": 0.0}, None),
-    ({"overrun_window": 1e9}, None),
-    ({"stop_ramp": 10.0}, None),
-    ({"max_stale_readings": -1}, None),
+    ({"max_force": float("inf")}, "safety.max_force", "inf",
+     "at most what the motors' peak torque gives at the handle, 55.4 N"),
+    ({"max_force": 1e9}, "safety.max_force", "1e9", "at most what the motors' peak torque gives at the handle, 55.4 N"),
+    ({"max_torque": 1e9}, "safety.max_torque", "[1e9, 1e9, 1e9]",
+     "at most the motors' peak torque, 3.6 N·m, for each motor: motor 1's 1000000000 N·m is over"),
+    ({"max_velocity": float("inf")}, "safety.max_velocity", "inf",
+     "finite and at most the motors' top speed at the handle, 4.08 m/s"),
+    ({"max_joint_acceleration": 1e12}, "safety.max_joint_acceleration", "1e12",
+     "at most ten times what the motors and a hand can give, "),
+    ({"hall_tolerance": 5.0}, "safety.hall_tolerance", "5", "more than 0 and at most 1 hall states"),
+    ({"start_force": -1.0}, "safety.start_force", "-1", "at least 0 N"),
+    ({"overrun_fraction": 1.5}, "safety.overrun_fraction", "1.5", "more than 0 and less than 1"),
+    ({"max_stall": 0.0}, "safety.max_stall", "0", "more than 0 and at most 1 s"),
+    ({"overrun_window": 1e9}, "safety.overrun_window", "1e9", "more than 0 and at most 60 s"),
+    ({"stop_ramp": 10.0}, "safety.stop_ramp", "10", "more than 0 and at most 0.5 s"),
+    ({"max_stale_readings": -1}, "safety.max_stale_readings", "-1", "at least 0 and at most 4294967295"),
 ]
 
 
-@pytest.mark.parametrize("safety,setting", SETTINGS, ids=[f"settings: {list(c[0])[0]}={list(c[0].values())[0]}"
-                                                           for c in SETTINGS])
-def test_safety_settings_out_of_range_are_refused(safety, setting):
-    key = list(safety)[0]
-    refused(lambda: run(safety=safety, duration=0.01), key, setting)
+@pytest.mark.parametrize("safety,key,value,rule", SETTINGS, ids=[f"settings: {list(c[0])[0]}={list(c[0].values())[0]}"
+                                                                 for c in SETTINGS])
+def test_safety_settings_out_of_range_are_refused(safety, key, value, rule):
+    with pytest.raises(rcube.SettingError) as e:
+        run(safety=safety, duration=0.01)
+    assert isinstance(e.value, ValueError)
+    assert (e.value.key, e.value.value, e.value.setting) == (key, value, key), e.value
+    assert e.value.rule.startswith(rule), e.value
+    assert str(e.value) == f"{key} = {value}: {e.value.rule}"
 
 
 # -- 4. device files -------------------------------------------------------------------------
@@ -252,7 +262,8 @@ def test_bad_python_calls_raise_a_clear_error(name, fn, error):
     with pytest.raises(error) as e:
         fn()
     assert str(e.value) and "Traceback" not in str(e.value)
-    assert type(e.value).__module__ == "builtins"
+    # A built-in exception, or rcube's one refusal of a setting (a ValueError naming key, value, rule).
+    assert type(e.value).__module__ == "builtins" or type(e.value) is rcube.SettingError, type(e.value)
 
 
 # -- 8. scenes -------------------------------------------------------------------------------

@@ -285,38 +285,46 @@ def test_a_short_tolerance_of_stale_readings_is_configurable():
 
 # -- configuration errors ------------------------------------------------------------------------
 @pytest.mark.parametrize("kw, match", [
-    (dict(scene="walll"), "unknown scene 'walll'"),
-    (dict(rate=0), "rate must be positive"),
-    (dict(duration=float("nan")), "duration must be finite"),
-    (dict(scene="free", stiffness=100), "stiffness does not apply to the 'free' scene"),
-    (dict(initial_theta=[2.0, 0, 0]), "initial_theta .* outside the joint limits"),
-    (dict(safety={"max_forse": 1}), "safety: unknown setting 'max_forse'"),
-    (dict(safety={"max_force": -1}), "safety max_force must be positive"),
-    (dict(faults=["encoder_glitch:t=1,motor=4,counts=5"]), "motor must be 1, 2 or 3"),
-    (dict(faults=["melted:t=1"]), "unknown fault 'melted'"),
-    (dict(schedule=[(0.1, {"stifness": 3})]), r"schedule\[0\]: unknown key 'stifness'"),
-    (dict(arm={"mass": -1}), "arm mass must not be negative"),
+    (dict(scene="walll"), r'^scene = "walll": unknown scene: use one of free, spring, damping, wall, '),
+    (dict(rate=0), r"^servo\.rate_hz = 0: at least 100 and at most 100000 Hz$"),
+    (dict(duration=float("nan")), r"^duration = NaN: must be a finite number$"),
+    (dict(scene="free", stiffness=100), r'^stiffness = 100: does not apply to the "free" scene$'),
+    (dict(initial_theta=[2.0, 0, 0]), r"^backend\.twin\.initial_theta\[0\] = 2: within the joint limits, ±1\.1760 rad$"),
+    (dict(safety={"max_forse": 1}), r"^safety\.max_forse = 1: unknown setting: use one of .*max_force"),
+    (dict(safety={"max_force": -1}), r"^safety\.max_force = -1: more than 0 N$"),
+    (dict(faults=["encoder_glitch:t=1,motor=4,counts=5"]),
+     r"^backend\.twin\.faults\.encoder_glitch\.motor = 4: at least 1 and at most 3$"),
+    (dict(faults=["melted:t=1"]), r'^backend\.twin\.faults\.melted = \{"t":1\.0\}: unknown setting: use one of dropped_ticks, '),
+    (dict(schedule=[(0.1, {"stifness": 3})]), r"^schedule\[0\]\.stifness = 3: unknown setting: use one of anchor, "),
+    (dict(arm={"mass": -1}), r"^backend\.twin\.arm\.mass = -1: at least 0 kg$"),
     (dict(faults=["encoder_glitch:t=0.1,motor=1,counts=5", "encoder_glitch:t=0.2,motor=2,counts=5"]),
-     "fault encoder_glitch given twice"),
-    (dict(faults=["stuck_encoder:t=0.1,motor=1,t=0.2"]), "t given twice"),
-    (dict(faults=["encoder_glitch:t=0.1,motor=1,counts=99999999999999999999"]), "counts must be at most 2147483647"),
-    (dict(faults=["dropped_ticks:t=0.1,count=5000000000"]), "count must be at most 4294967295"),
-    (dict(safety={"max_stale_readings": 2**40}), "max_stale_readings must be at most"),
+     r'^backend\.twin\.faults\.encoder_glitch = \{"t": 0\.2, "motor": 2, "counts": 5\}: given twice'),
+    (dict(faults=["stuck_encoder:t=0.1,motor=1,t=0.2"]),
+     r'^backend\.twin\.faults\.stuck_encoder\.t = "stuck_encoder:t=0\.1,motor=1,t=0\.2": given twice$'),
+    (dict(faults=["encoder_glitch:t=0.1,motor=1,counts=99999999999999999999"]),
+     r"^backend\.twin\.faults\.encoder_glitch\.counts = 1e20: must be a whole number$"),
+    (dict(faults=["dropped_ticks:t=0.1,count=5000000000"]),
+     r"^backend\.twin\.faults\.dropped_ticks\.count = 5000000000: at least 1 and at most 4294967295$"),
+    (dict(safety={"max_stale_readings": 2**40}),
+     r"^safety\.max_stale_readings = 1099511627776: at least 0 and at most 4294967295$"),
     (dict(duration=0.1, faults=["stuck_encoder:t=5,motor=1"]),
-     r"fault stuck_encoder at t=5.0 s: after the session's end \(0.1 s\)"),
-    (dict(duration=0.1, schedule=[(5.0, {"gravity_compensation": False})]), r"schedule\[0\] at 5.0 s: after the session's end"),
-    (dict(schedule=[(0.1, {"stiffness": 100})]), r"schedule\[0\]: stiffness does not apply to the 'free' scene in force then"),
-    (dict(scene="spring", schedule=[(0.1, {"force": [0, 0, 1]})]), r"schedule\[0\]: force does not apply to the 'spring'"),
+     r"^backend\.twin\.faults\.stuck_encoder\.t = 5: before the session's end \(0\.1 s\)$"),
+    (dict(duration=0.1, schedule=[(5.0, {"gravity_compensation": False})]),
+     r"^schedule\[0\]\.t = 5: before the session's end \(0\.1 s\)$"),
+    (dict(schedule=[(0.1, {"stiffness": 100})]), r'^schedule\[0\]\.stiffness = 100: does not apply to the "free" scene$'),
+    (dict(scene="spring", schedule=[(0.1, {"scene": "walll"})]), r'^schedule\[0\]\.scene = "walll": unknown scene: '),
     (dict(scene="spring", schedule=[(0.2, {"anchor": [0, 0, 0]}), (0.1, {"scene": "damping"})]),
-     r"schedule\[0\]: anchor does not apply to the 'damping' scene in force then"),
-    (dict(schedule=5), "schedule must be a list of"),
-    (dict(twin=[1]), "twin must be a dict of settings"),
-    (dict(record=""), "record must be a file path"),
-    (dict(playback=5), "playback must be a file path"),
+     r'^schedule\[0\]\.anchor = \[0\.0, 0\.0, 0\.0\]: does not apply to the "damping" scene$'),
+    (dict(schedule=5), r"^schedule = 5: must be a list of tables of settings$"),
+    (dict(twin=[1]), r"^backend\.twin = \[1\]: must be a table of settings$"),
+    (dict(record=""), r'^record = "": must not be empty$'),
+    (dict(playback=5), r"^backend\.playback = 5: must be a file path$"),
 ])
 def test_bad_settings_are_errors_naming_the_argument(kw, match):
-    with pytest.raises(ValueError, match=match):
+    # One exception, naming the setting's key path, its value and the rule.
+    with pytest.raises(rcube.SettingError, match=match) as e:
         rcube.Session(**kw)
+    assert isinstance(e.value, ValueError) and str(e.value).startswith(f"{e.value.key} = ")
 
 
 def test_a_bad_hand_script_is_an_error_at_run(tmp_path):
@@ -443,10 +451,10 @@ def test_rcube_run_finishes_with_faults_and_lists_them():
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--scene", "walll"], "unknown scene 'walll': use one of free, spring, damping, wall, box"),
+    (["--scene", "walll"], 'scene = "walll": unknown scene: use one of free, spring, damping, wall, box'),
     (["--hand", "wave"], 'unknown hand script "wave"'),
     (["--hand", "sine:axis=w"], "axis=w must be x, y or z"),
-    (["--rate", "-5"], "rate must be positive"),
+    (["--rate", "-5"], "servo.rate_hz = -5: at least 100 and at most 100000 Hz"),
 ])
 def test_rcube_run_bad_input_exits_2_with_a_message(args, message):
     r = rcube_cmd("run", "--duration", "0.01", "--stepped", *args, "--json")
@@ -499,7 +507,7 @@ def test_the_servo_thread_can_be_pinned_and_a_refused_cpu_is_reported():
     assert ", on CPU 0" in s["rt_policy"]
     s = rcube.Session(hand="hold", duration=0.05, cpu=1000).run()        # no such CPU: runs anyway
     assert ", CPU 1000 refused: Invalid argument" in s["rt_policy"] and s["ticks"] + s["periods_skipped"] == 500
-    with pytest.raises(ValueError, match="cpu must be at least 0, got -1"):
+    with pytest.raises(rcube.SettingError, match="^realtime.cpu = -1: at least 0$"):
         rcube.Session(cpu=-1)
     r = rcube_cmd("run", "--duration", "0.01", "--cpu", "-1")
     assert r.returncode == 2 and "--cpu: invalid nonneg_int value: '-1'" in r.stderr
@@ -518,7 +526,7 @@ def test_the_latency_request_and_fifo_can_be_declined_and_catch_up_chosen():
     s = json.loads(r.stdout)
     assert s["rt_policy"] == "SCHED_OTHER (not requested)" and s["cpu_latency_qos"] is False
     assert s["overrun"] == "catch-up" and s["ticks"] == 500 and s["periods_skipped"] == 0
-    with pytest.raises(ValueError, match="overrun must be 'skip' or 'catch-up', got 'drop'"):
+    with pytest.raises(rcube.SettingError, match='^realtime.overrun = "drop": must be "skip" or "catch-up"$'):
         rcube.Session(overrun="drop")
 
 
@@ -619,7 +627,8 @@ def test_a_playback_on_another_device_warns(tmp_path):
 
 
 def test_soft_walls_deeper_than_half_the_workspace_are_refused():
-    with pytest.raises(ValueError, match="safety wall_margin 0.1 m: the soft walls would cover the whole workspace"):
+    with pytest.raises(rcube.SettingError, match=re.escape("safety.wall_margin = 0.1: less than half the workspace's side, "
+                                                           "0.0600 m (the soft walls would cover it all)")):
         rcube.Session(hand="hold", duration=0.01, safety={"wall_margin": 0.1}).run(realtime=False)
 
 
@@ -655,14 +664,14 @@ def test_the_name_lists_are_the_runtimes():
 
 
 def test_a_runtime_setting_error_names_the_setting():
-    with pytest.raises(ValueError, match="soft walls would cover the whole workspace") as e:
+    with pytest.raises(ValueError, match="soft walls would cover it all") as e:
         stepped(duration=0.01, safety={"wall_margin": 0.5})
-    assert e.value.setting == "safety.wall_margin"
+    assert e.value.setting == e.value.key == "safety.wall_margin" and e.value.value == "0.5"
 
 
 def test_limits_above_the_ratings_and_recordings_over_files_are_refused_from_the_cli(tmp_path):
     r = rcube_cmd("run", "--stepped", "--duration", "0.01", "--max-force", "inf")
-    assert r.returncode == 2 and "max_force inf N is over what the motors' peak torque gives" in r.stderr, r.stderr
+    assert r.returncode == 2 and "safety.max_force = inf: at most what the motors' peak torque gives" in r.stderr, r.stderr
     r = rcube_cmd("run", "--stepped", "--duration", "0.01", "--max-torque", "1e9")
     assert r.returncode == 2 and "peak torque, 3.6 N·m" in r.stderr, r.stderr
     path = tmp_path / "s.mcap"
@@ -676,11 +685,11 @@ def test_limits_above_the_ratings_and_recordings_over_files_are_refused_from_the
 
 
 @pytest.mark.parametrize("kw, message", [
-    (dict(faults=5), "faults must be a list of fault specs or a dict, got 5"),
+    (dict(faults=5), "backend.twin.faults = 5: must be a table of settings"),
     (dict(faults=[5]), "faults: 5 is not a fault spec"),
     (dict(hand="push:depth=0.01,depth=0.02"), "depth given twice"),
     (dict(hand="sine:freq=1e9"), "at most 20 Hz"),
-    (dict(rate=1e-9), "rate 0.000000001 Hz: must be from 100 to 100000 Hz"),
+    (dict(rate=1e-9), "servo.rate_hz = 1e-9: at least 100 and at most 100000 Hz"),
 ])
 def test_more_bad_session_settings_are_named(kw, message):
     with pytest.raises(ValueError, match=re.escape(message)):

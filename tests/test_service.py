@@ -269,7 +269,7 @@ def test_rcube_serve_refuses_a_remote_endpoint_and_bad_options():
     assert r.returncode == 2 and "--allow-remote" in r.stderr, r.stderr
     for args, says in [(["--name", "Bad Name"], "service name"), (["--name", ""], "service name"),
                        (["--publish-hz", "nan"], "--publish-hz nan"), (["--publish-hz", "0"], "publish rate 0"),
-                       (["--duration", "0"], "duration must be positive"), (["--rate", "0"], "rate"),
+                       (["--duration", "0"], "duration = 0: more than 0 s"), (["--rate", "0"], "rate"),
                        (["--listen", "tcp/127.0.0.1:99999"], "tcp/HOST:PORT")]:
         r = subprocess.run(RCUBE + ["serve", *args], capture_output=True, text=True, timeout=30)
         assert r.returncode == 2 and says in r.stderr, (args, r.stderr)

@@ -64,23 +64,25 @@ def test_rcube_selftest_names_each_miswiring_and_leaves_the_device_disabled(misw
 
 def test_bad_twin_start_options_are_refused_by_name():
     r = rcube_cmd("selftest", "--miswire", "reversed_motor=4")
-    assert r.returncode == 2 and "reversed_motor" in r.stderr and "at most 3, got 4" in r.stderr, r.stderr
+    assert r.returncode == 2 and "backend.twin.wiring.reversed_motor = 4: at least 1 and at most 3" in r.stderr, r.stderr
     r = rcube_cmd("home", "--miswire", "crossed_wires=1")
     assert r.returncode == 2 and "crossed_wires" in r.stderr, r.stderr
     r = rcube_cmd("home", "--miswire", "reversed_motor")
     assert r.returncode == 2 and "FAULT=N" in r.stderr, r.stderr
-    with pytest.raises(ValueError, match="twin wiring dead_pot"):
+    with pytest.raises(rcube.SettingError, match=r"^backend\.twin\.wiring\.dead_pot = 0: at least 1 and at most 3$"):
         rcube.Session(twin={"wiring": {"dead_pot": 0}})
-    with pytest.raises(ValueError, match="unknown_zero_seed"):
+    with pytest.raises(rcube.SettingError, match=r"^backend\.twin\.unknown_zero_seed = -1: at least 0"):
         rcube.Session(twin={"unknown_zero_seed": -1})
     # Hostile procedure settings: named, refused before any torque.
     s = rcube.Session(twin={"unknown_zero_seed": 1})
-    for bad, says in [({"pulse_torque": 5.0}, "pulse_torque: 5, must be more than 0 and at most 0.5"),
-                      ({"pulse_time": float("nan")}, "pulse_time"), ({"homing": {"torque": 3.0}}, "at most 1 N·m")]:
-        with pytest.raises(ValueError, match=says):
+    for bad, says in [({"pulse_torque": 5.0}, r"^selftest\.pulse_torque = 5: more than 0 and at most 0\.5 N·m$"),
+                      ({"pulse_time": float("nan")}, r"^selftest\.pulse_time = NaN: must be a finite number$"),
+                      ({"homing": {"torque": 3.0}}, r"^selftest\.homing\.torque = 3: more than 0 and at most 1 N·m$")]:
+        with pytest.raises(rcube.SettingError, match=says):
             s.selftest(**bad)
-    for bad, says in [({"speed": 1e308}, "1e308 rad/s must be below max_speed"), ({"bogus": 1}, "bogus")]:
-        with pytest.raises(ValueError, match=says):
+    for bad, says in [({"speed": 1e308}, r"^homing\.speed = 1e308: below max_speed, 5 rad/s$"),
+                      ({"bogus": 1}, r"^homing\.bogus = 1: unknown setting: use one of ")]:
+        with pytest.raises(rcube.SettingError, match=says):
             s.home(**bad)
 
 

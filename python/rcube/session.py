@@ -23,8 +23,8 @@ import math
 import os
 import sys
 import warnings
-from collections.abc import Iterable, Mapping
-from numbers import Integral, Real
+from collections.abc import Mapping
+from numbers import Real
 from typing import Any
 
 import numpy as np
@@ -32,6 +32,8 @@ import numpy as np
 from . import _native
 from .device import Device
 from .extras import MissingExtra, require
+from .schema import check as check_settings
+from .schema import nest, plain, refusal
 from .velocity import parse as velocity_spec
 
 #: The runtime's session schema: its name lists, the telemetry columns, the summary keys.
@@ -50,9 +52,9 @@ HANDS = tuple(h for h in SCHEMA["hands"] if h != "FILE.csv")
 FAULT_BITS: dict[str, int] = dict(_native.FAULT_BITS)
 #: Injectable twin faults and their parameters (t in s, motor 1..3, counts, count).
 INJECTABLE: dict[str, tuple] = {k: tuple(v) for k, v in SCHEMA["faults"].items()}
-#: Safety settings that may be overridden, with their meaning (SI units).
+#: Safety settings that may be overridden, with their meaning (SI units; the schema has their
+#: units, ranges and defaults: `rcube.schema`).
 SAFETY_KEYS: dict[str, str] = dict(SCHEMA["safety"])
-ARM_KEYS = ("mass", "stiffness", "damping")
 SCHEDULE_KEYS = tuple(SCHEMA["schedule_keys"])
 #: The parameters of the built-in scenes, and which scene takes which (rendered scenes: none);
 #: here `force` goes with the "external" scene (the runtime adds an external force to any scene).
@@ -74,99 +76,36 @@ def _float_of(v):
     return {"NaN": math.nan, "inf": math.inf, "-inf": -math.inf}.get(v, v) if isinstance(v, str) else v
 
 
-# -- validation ---------------------------------------------------------------------------------
-def _number(name: str, x, *, positive=False, nonneg=False, finite=True) -> float:
-    if isinstance(x, bool) or not isinstance(x, Real):
-        raise ValueError(f"{name} must be a number, got {x!r}")
-    x = float(x)
-    if finite and not math.isfinite(x):
-        raise ValueError(f"{name} must be finite, got {x}")
-    if math.isnan(x):
-        raise ValueError(f"{name} must be a number, got nan")
-    if positive and not x > 0:
-        raise ValueError(f"{name} must be positive, got {x}")
-    if nonneg and not x >= 0:
-        raise ValueError(f"{name} must not be negative, got {x}")
-    return x
-
-
-def _vec3(name: str, x, *, finite=True) -> list[float]:
-    try:
-        a = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be three numbers, got {x!r}") from None
-    if a.shape != (3,):
-        raise ValueError(f"{name} must be three numbers, got shape {a.shape}")
-    if finite and not np.isfinite(a).all():
-        raise ValueError(f"{name} must be finite, got {a.tolist()}")
-    return [float(v) for v in a]
-
-
-def _bool(name: str, x) -> bool:
-    if not isinstance(x, (bool, np.bool_)):
-        raise ValueError(f"{name} must be True or False, got {x!r}")
-    return bool(x)
-
-
-def _int(name: str, x, lo=None, hi=None) -> int:
-    if isinstance(x, bool) or not isinstance(x, Integral):
-        raise ValueError(f"{name} must be an integer, got {x!r}")
-    if lo is not None and x < lo:
-        raise ValueError(f"{name} must be at least {lo}, got {x}")
-    if hi is not None and x > hi:
-        raise ValueError(f"{name} must be at most {hi}, got {x}")
-    return int(x)
-
-
-def _path(name: str, p) -> str:
-    if not isinstance(p, (str, os.PathLike)) or not os.fspath(p):
-        raise ValueError(f"{name} must be a file path, got {p!r}")
-    return os.fspath(p)
-
-
-def _scene(name: str, scene) -> str:
-    if isinstance(scene, os.PathLike):
-        scene = os.fspath(scene)
-    if isinstance(scene, str) and scene.endswith(".toml"):
-        return scene
-    if scene not in API_SCENES:
-        raise ValueError(f"unknown scene {scene!r} ({name}): use one of {', '.join(API_SCENES)}, "
-                         "or a scene file (FILE.toml)")
-    return scene
-
-
 def parse_fault(spec: str) -> tuple[str, dict]:
-    """'encoder_glitch:t=1,motor=2,counts=500' → ('encoder_glitch', {'t': 1.0, 'motor': 2, 'counts': 500})."""
+    """'encoder_glitch:t=1,motor=2,counts=500' → ('encoder_glitch', {'t': 1.0, 'motor': 2, 'counts': 500}):
+    the spec's syntax only; the runtime checks the fault and its parameters."""
     name, _, args = spec.partition(":")
     name = name.strip()
-    if name not in INJECTABLE:
-        raise ValueError(f"unknown fault {name!r} in {spec!r}: use one of {', '.join(INJECTABLE)}")
-    params = {}
+    params: dict[str, Any] = {}
     for item in filter(None, (s.strip() for s in args.split(","))):
         k, eq, v = item.partition("=")
+        k = k.strip()
         if not eq:
             raise ValueError(f"fault {spec!r}: {item!r} is not key=value")
-        if k.strip() in params:
-            raise ValueError(f"fault {spec!r}: {k.strip()} given twice")
+        if k in params:
+            raise refusal(f"backend.twin.faults.{name}.{k}", json.dumps(spec), "given twice")
         try:
-            params[k.strip()] = float(v) if k.strip() == "t" else int(v)
+            params[k] = float(v) if k == "t" else int(v)
         except ValueError:
-            raise ValueError(f"fault {spec!r}: {k.strip()}={v.strip()} is not a number") from None
+            raise ValueError(f"fault {spec!r}: {k}={v.strip()} is not a number") from None
     return name, params
 
 
-def _faults(faults) -> dict:
-    """Fault injections as the native options: {'encoder_glitch': (t, motor, counts), ...}."""
-    if faults is None:
-        return {}
+def _faults(faults) -> Any:
+    """Fault injections as the schema's `backend.twin.faults` table: from specs
+    ('stuck_encoder:t=1,motor=1'), (name, params) pairs, or a dict of params (a table, or a
+    tuple in `INJECTABLE`'s order). Anything else goes to the runtime as it is, to be refused."""
     if isinstance(faults, str):
         faults = [faults]
-    if not isinstance(faults, (Mapping, Iterable)):
-        raise ValueError(f"faults must be a list of fault specs or a dict, got {faults!r}")
-    items = []
     if isinstance(faults, Mapping):
         items = list(faults.items())
-    else:
+    elif isinstance(faults, (list, tuple)):
+        items = []
         for f in faults:
             if isinstance(f, str):
                 items.append(parse_fault(f))
@@ -174,170 +113,113 @@ def _faults(faults) -> dict:
                 items.append(tuple(f))
             else:
                 raise ValueError(f"faults: {f!r} is not a fault spec ('stuck_encoder:t=1,motor=1') or (name, params)")
-    out = {}
+    else:
+        return faults
+    out: dict[str, Any] = {}
     for name, params in items:
-        if name not in INJECTABLE:
-            raise ValueError(f"unknown fault {name!r}: use one of {', '.join(INJECTABLE)}")
-        keys = INJECTABLE[name]
-        if isinstance(params, Mapping):
-            unknown = set(params) - set(keys)
-            missing = [k for k in keys if k not in params and k != "t"]
-            if unknown:
-                raise ValueError(f"fault {name}: unknown parameter {sorted(unknown)[0]!r}: use {', '.join(keys)}")
-            if missing:
-                raise ValueError(f"fault {name}: missing {missing[0]!r} (parameters {', '.join(keys)})")
-            params = tuple(params.get(k, 0.0) for k in keys)
-        if len(params) != len(keys):
-            raise ValueError(f"fault {name}: give ({', '.join(keys)})")
         if name in out:
-            raise ValueError(f"fault {name} given twice: a session injects each kind of fault once")
-        vals = dict(zip(keys, params))
-        t = _number(f"fault {name}: t", vals["t"], nonneg=True)
-        if name == "encoder_glitch":
-            out[name] = (t, _motor(name, vals["motor"]), _int(f"fault {name}: counts", vals["counts"], lo=-(2**31), hi=2**31 - 1))
-        elif name == "stuck_encoder":
-            out[name] = (t, _motor(name, vals["motor"]))
-        else:
-            out[name] = (t, _int(f"fault {name}: count", vals["count"], lo=1, hi=2**32 - 1))
+            raise refusal(f"backend.twin.faults.{name}", json.dumps(params),
+                          "given twice: a session injects each kind of fault once")
+        if isinstance(params, (tuple, list)) and name in INJECTABLE:
+            params = dict(zip(INJECTABLE[name], params))
+        out[name] = params
     return out
 
 
-def _motor(name, m) -> int:
-    m = _int(f"fault {name}: motor", m)
-    if m not in (1, 2, 3):
-        raise ValueError(f"fault {name}: motor must be 1, 2 or 3, got {m}")
-    return m
+#: Each keyword argument of `Session` and the key path of the session schema it sets. The
+#: values go to the runtime as they are (`_CONVERT` reshapes the few whose Python form differs),
+#: and the runtime refuses a bad one naming that key path.
+KEYWORDS = {
+    "scene": "scene", "anchor": "anchor", "stiffness": "stiffness", "damping": "damping", "force": "force",
+    "gravity_compensation": "gravity_compensation", "feedforward": "feedforward", "schedule": "schedule",
+    "rate": "servo.rate_hz", "velocity": "servo.velocity", "duration": "duration",
+    "hand": "backend.twin.hand", "friction": "backend.twin.friction", "arm": "backend.twin.arm",
+    "initial_theta": "backend.twin.initial_theta", "faults": "backend.twin.faults", "twin": "backend.twin",
+    "playback": "backend.playback", "safety": "safety", "refuse_nonpassive": "passivity",
+    "record": "record", "overwrite": "overwrite", "keep_telemetry": "keep_telemetry", "home": "homing",
+    "fifo": "realtime.fifo_priority", "spin_us": "realtime.spin", "latency_qos": "realtime.latency_qos",
+    "overrun": "realtime.overrun", "cpu": "realtime.cpu",
+}
+#: The keywords whose None means "the runtime's default".
+_OPTIONAL = ("velocity", "anchor", "stiffness", "damping", "force", "arm", "initial_theta", "faults", "safety",
+             "schedule", "record", "playback", "spin_us", "cpu", "twin", "settings")
+#: The keywords that set the real-time loop (left out of a stepped run).
+_REALTIME = ("fifo", "spin_us", "latency_qos", "overrun", "cpu")
 
 
-def _scene_params(prefix: str, d: Mapping, allow_nonfinite_force: bool) -> dict:
-    out = {}
-    if d.get("anchor") is not None:
-        out["anchor"] = _vec3(f"{prefix}anchor", d["anchor"])
-    if d.get("stiffness") is not None:
-        out["stiffness"] = _number(f"{prefix}stiffness", d["stiffness"], nonneg=True)
-    if d.get("damping") is not None:
-        out["damping"] = _number(f"{prefix}damping", d["damping"], nonneg=True)
-    if d.get("force") is not None:
-        # Not checked for finiteness on purpose: a NaN force is how a test reaches the loop's
-        # non-finite guard (the safety layer zeroes the torque and latches the fault).
-        out["force"] = _vec3(f"{prefix}force", d["force"], finite=not allow_nonfinite_force)
-    return out
-
-
-def _schedule(schedule) -> list[tuple[float, dict]]:
-    if schedule is None:
-        return []
-    if isinstance(schedule, (str, bytes, Mapping)) or not isinstance(schedule, Iterable):
-        raise ValueError(f"schedule must be a list of (time, {{changes}}), got {schedule!r}")
+def _schedule(schedule) -> Any:
+    """[(t, {changes})] as the schema's entries [{t, ...changes}]; anything else as it is."""
+    if not isinstance(schedule, (list, tuple)):
+        return schedule
     out = []
     for i, entry in enumerate(schedule):
+        if isinstance(entry, Mapping):
+            out.append(dict(entry))
+            continue
         try:
             t, changes = entry
         except (TypeError, ValueError):
             raise ValueError(f"schedule[{i}] must be (time, {{changes}}), got {entry!r}") from None
-        t = _number(f"schedule[{i}] time", t, nonneg=True)
-        if not isinstance(changes, Mapping):
-            raise ValueError(f"schedule[{i}] changes must be a dict, got {changes!r}")
-        unknown = set(changes) - set(SCHEDULE_KEYS)
-        if unknown:
-            raise ValueError(f"schedule[{i}]: unknown key {sorted(unknown)[0]!r}: use {', '.join(SCHEDULE_KEYS)}")
-        c = _scene_params(f"schedule[{i}] ", changes, allow_nonfinite_force=True)
-        if "scene" in changes:
-            c["scene"] = _scene(f"schedule[{i}]", changes["scene"])
-        for k in ("gravity_compensation", "feedforward"):
-            if k in changes:
-                c[k] = _bool(f"schedule[{i}] {k}", changes[k])
-        out.append((t, c))
+        out.append({"t": t, **changes} if isinstance(changes, Mapping) else {"t": t, "changes": changes})
     return out
 
 
-def _check_schedule_scenes(scene: str, sched) -> None:
-    """Each scheduled scene parameter must apply to the scene in force at its time."""
-    current = scene
-    for i, (_, c) in sorted(enumerate(sched), key=lambda e: e[1][0]):
-        current = c.get("scene", current)
-        allowed = PARAMS_OF.get(current, ())
-        for k in SCENE_PARAMS:
-            if k in c and k not in allowed:
-                raise ValueError(f"schedule[{i}]: {k} does not apply to the {current!r} scene in force then")
+def _safety(safety) -> Any:
+    """One torque limit for all three motors as three."""
+    if isinstance(safety, Mapping) and isinstance(safety.get("max_torque"), Real) \
+            and not isinstance(safety.get("max_torque"), bool):
+        return {**safety, "max_torque": [safety["max_torque"]] * 3}
+    return safety
 
 
-def _safety(safety) -> dict:
-    if safety is None:
-        return {}
-    if not isinstance(safety, Mapping):
-        raise ValueError(f"safety must be a dict of overrides, got {safety!r}")
-    out = {}
-    for k, v in safety.items():
-        if k not in SAFETY_KEYS:
-            raise ValueError(f"safety: unknown setting {k!r}: use one of {', '.join(SAFETY_KEYS)}")
-        if k == "max_torque":
-            if isinstance(v, Real) and not isinstance(v, bool):
-                out[k] = _number("safety max_torque", v, positive=True)
-            else:
-                a = _vec3("safety max_torque", v)
-                if min(a) <= 0:
-                    raise ValueError(f"safety max_torque must be positive, got {a}")
-                out[k] = tuple(a)
-        elif k == "max_stale_readings":
-            out[k] = _int("safety max_stale_readings", v, lo=0, hi=2**32 - 1)
-        elif k in ("max_force", "max_velocity"):
-            out[k] = _number(f"safety {k}", v, positive=True, finite=False)
-        elif k == "start_force":
-            out[k] = _number(f"safety {k}", v, nonneg=True, finite=False)
-        elif k in ("max_joint_acceleration", "hall_tolerance"):
-            out[k] = _number(f"safety {k}", v, positive=True)
+_DEFAULT = object()
+
+#: Keyword values whose Python form is not the schema's.
+_CONVERT = {
+    "velocity": lambda v: velocity_spec(v) if isinstance(v, str) else v,
+    "faults": _faults,
+    "schedule": _schedule,
+    "safety": _safety,
+    "refuse_nonpassive": lambda v: ("refuse" if v else "warn") if isinstance(v, bool) else v,
+    # True keeps the runtime's default (homing where needed, SCHED_FIFO at its priority).
+    "home": lambda v: (None if v is False else _DEFAULT) if isinstance(v, bool) else v,
+    "fifo": lambda v: (None if v is False else _DEFAULT) if isinstance(v, bool) else v,
+    "spin_us": lambda v: v * 1e-6 if isinstance(v, Real) and not isinstance(v, bool) else v,
+}
+
+
+def _merge(into: dict, changes: Mapping) -> dict:
+    for k, v in changes.items():
+        if isinstance(v, Mapping) and isinstance(into.get(k), dict):
+            _merge(into[k], v)
         else:
-            out[k] = _number(f"safety {k}", v, nonneg=True)
-    return out
+            into[k] = v
+    return into
 
 
-def _arm(arm) -> dict:
-    if arm is None:
-        return {}
-    if not isinstance(arm, Mapping):
-        raise ValueError(f"arm must be a dict with mass, stiffness, damping, got {arm!r}")
-    out = {}
-    for k, v in arm.items():
-        if k not in ARM_KEYS:
-            raise ValueError(f"arm: unknown key {k!r}: use {', '.join(ARM_KEYS)}")
-        out[k] = _number(f"arm {k}", v, nonneg=True)
-    return out
-
-
-#: The twin's other settings a session may change, and the ways it can be miswired.
-TWIN_KEYS = ("wrist_amplitude", "wrist_freq", "initial_dtheta", "max_step", "gravity", "winding_start_c",
-             "unknown_zero_seed", "wiring")
-WIRING_KEYS = ("reversed_motor", "swapped_encoder", "dead_pot")
-
-
-def _twin(twin) -> dict:
-    if twin is None:
-        return {}
-    if not isinstance(twin, Mapping):
-        raise ValueError(f"twin must be a dict of settings, got {twin!r}")
+def settings_of(config: Mapping, realtime: bool = True) -> dict:
+    """Session keyword arguments (`Session.config`) as the runtime's settings, nested as the
+    session schema is (`KEYWORDS`)."""
     out: dict[str, Any] = {}
-    for k, v in twin.items():
-        if k not in TWIN_KEYS:
-            raise ValueError(f"twin: unknown setting {k!r}: use {', '.join(TWIN_KEYS)}")
-        if k == "gravity":
-            out[k] = _bool(f"twin {k}", v)
-        elif k == "max_step":
-            out[k] = _number(f"twin {k}", v, positive=True)
-        elif k == "winding_start_c":
-            out[k] = _number(f"twin {k}", v)
-        elif k == "unknown_zero_seed":
-            out[k] = _int(f"twin {k}", v, lo=0, hi=2**64 - 1)
-        elif k == "wiring":
-            if not isinstance(v, Mapping):
-                raise ValueError(f"twin wiring must be a dict of {', '.join(WIRING_KEYS)}, got {v!r}")
-            for w, m in v.items():
-                if w not in WIRING_KEYS:
-                    raise ValueError(f"twin wiring: unknown fault {w!r}: use {', '.join(WIRING_KEYS)}")
-                _int(f"twin wiring {w}", m, lo=1, hi=3)
-            out[k] = dict(v)
-        else:
-            out[k] = _vec3(f"twin {k}", v)
+    for k, v in config.items():
+        if k not in KEYWORDS or (k in _REALTIME and not realtime):
+            continue
+        v = _CONVERT.get(k, lambda x: x)(v)
+        if v is _DEFAULT:
+            continue
+        if k == "twin" and isinstance(v, Mapping):
+            v = dict(v)
+        _merge(out, nest(KEYWORDS[k], v))
+    if isinstance(config.get("settings"), Mapping):
+        _merge(out, plain(config["settings"]))
+    elif config.get("settings") is not None:
+        out["settings"] = config["settings"]    # refused by the runtime, by that name
+    if "safety" in out:
+        out["safety"] = _safety(out["safety"])
+    if not realtime:
+        out["realtime"] = None
+    if "playback" in config:           # the recording's sensors replace the twin whole
+        out["backend"] = {"playback": out["backend"]["playback"]}
     return out
 
 
@@ -376,6 +258,14 @@ class Session:
     from an unknown offset drawn from the seed (as incremental encoders do at power-up), so the
     session homes first (home=False leaves it unhomed: no torque at all); wiring miswires it
     ({reversed_motor, swapped_encoder, dead_pot}: 1..3), for `rcube.selftest` to find.
+    settings: any other settings of the session schema, nested as it is ({"safety": {"wall_margin":
+    0.002}, "backend": {"twin": {"arm": {"mass": 0.3}}}}), applied last.
+
+    Each keyword sets a key path of the session schema (`KEYWORDS`: rate → servo.rate_hz, hand →
+    backend.twin.hand, safety={...} → safety.*, twin={...} → backend.twin.*); the runtime checks
+    every value and refuses a bad one with `rcube.SettingError` (a ValueError) whose `key`,
+    `value` and `rule` name it: `safety.max_force = 1e9: at most what the motors' peak torque
+    gives at the handle, 55.4 N`. `rcube.schema` has each setting's default, unit, range and help.
     """
 
     def __init__(self, device: Device | None = None, *, scene: str = "free", hand: str = "free",
@@ -387,78 +277,33 @@ class Session:
                  record: str | os.PathLike | None = None, playback: str | os.PathLike | None = None,
                  keep_telemetry: bool = True, fifo: bool = True, spin_us: float | None = None,
                  latency_qos: bool = True, overrun: str = "skip", cpu: int | None = None, twin: Mapping | None = None,
-                 refuse_nonpassive: bool = False, overwrite: bool = False, home: bool = True):
+                 refuse_nonpassive: bool = False, overwrite: bool = False, home: bool = True,
+                 settings: Mapping | None = None):
         if device is None:
             device = Device.prototype()
         if not isinstance(device, Device):
             raise ValueError(f"device must be an rcube.Device, got {type(device).__name__}")
         self.device = device
-        scene = _scene("scene", scene)
-        c: dict[str, Any] = {"scene": scene}
-        if isinstance(hand, os.PathLike):
-            hand = os.fspath(hand)
-        if not isinstance(hand, str) or not hand:
-            raise ValueError(f"hand must be a hand script name or a CSV path, got {hand!r}")
-        c["hand"] = hand
-        c["rate"] = _number("rate", rate, positive=True)
-        c["duration"] = _number("duration", duration, positive=True)
-        if velocity is not None:
-            c["velocity"] = velocity_spec(velocity)
-        if c["duration"] * c["rate"] > 2e8:
-            raise ValueError(f"duration × rate = {c['duration'] * c['rate']:.3g} ticks: too many")
-        params = _scene_params("", {"anchor": anchor, "stiffness": stiffness, "damping": damping, "force": force},
-                               allow_nonfinite_force=True)
-        for k in params:
-            if k not in PARAMS_OF.get(scene, ()):
-                raise ValueError(f"{k} does not apply to the {scene!r} scene")
-        c.update(params)
-        c["refuse_nonpassive"] = _bool("refuse_nonpassive", refuse_nonpassive)
-        c["gravity_compensation"] = _bool("gravity_compensation", gravity_compensation)
-        c["feedforward"] = _bool("feedforward", feedforward)
-        c["friction"] = _bool("friction", friction)
-        c["arm"] = _arm(arm)
-        if initial_theta is not None:
-            th = _vec3("initial_theta", initial_theta)
-            if np.any(np.abs(th) > device.theta_max):
-                raise ValueError(f"initial_theta {th} is outside the joint limits ±{device.theta_max.round(4).tolist()} rad")
-            c["initial_theta"] = th
-        injected = _faults(faults)
-        c["faults"] = {name: dict(zip(INJECTABLE[name], spec)) for name, spec in injected.items()}
-        c.update(_safety(safety))
-        sched = _schedule(schedule)
-        if sched:
-            c["schedule"] = sched
-        if twin is not None and not isinstance(twin, Mapping):
-            raise ValueError(f"twin must be a dict of settings, got {twin!r}")
-        c["twin"] = _twin(twin)
-        c["home"] = _bool("home", home)
-        c["keep_telemetry"] = _bool("keep_telemetry", keep_telemetry)
-        c["fifo"] = _bool("fifo", fifo)
-        c["latency_qos"] = _bool("latency_qos", latency_qos)
-        if overrun not in OVERRUN:
-            raise ValueError(f"overrun must be {' or '.join(map(repr, OVERRUN))}, got {overrun!r}")
-        c["overrun"] = overrun
-        if cpu is not None:
-            c["cpu"] = _int("cpu", cpu, lo=0)
-        if spin_us is not None:
-            c["spin_us"] = _number("spin_us", spin_us, nonneg=True)
-        if record is not None:
-            c["record"] = _path("record", record)
-        c["overwrite"] = _bool("overwrite", overwrite)
-        if playback is not None:
-            p = _path("playback", playback)
-            if not os.path.isfile(p):
-                raise OSError(f"{p}: no such recording")
-            c["playback"] = p
-        end = c["duration"]
-        for name, spec in injected.items():
-            if spec[0] >= end:
-                raise ValueError(f"fault {name} at t={spec[0]} s: after the session's end ({end} s)")
-        for i, (t, _) in enumerate(sched):
-            if t >= end:
-                raise ValueError(f"schedule[{i}] at {t} s: after the session's end ({end} s)")
-        _check_schedule_scenes(scene, sched)
+        given = dict(scene=scene, hand=hand, rate=rate, duration=duration, velocity=velocity, anchor=anchor,
+                     stiffness=stiffness, damping=damping, force=force, gravity_compensation=gravity_compensation,
+                     feedforward=feedforward, friction=friction, arm=arm, initial_theta=initial_theta, faults=faults,
+                     safety=safety, schedule=schedule, record=record, playback=playback, keep_telemetry=keep_telemetry,
+                     fifo=fifo, spin_us=spin_us, latency_qos=latency_qos, overrun=overrun, cpu=cpu, twin=twin,
+                     refuse_nonpassive=refuse_nonpassive, overwrite=overwrite, home=home, settings=settings)
+        # None leaves an optional setting at the runtime's default (any other None goes to the
+        # runtime, which refuses it by name); paths are strings.
+        c: dict[str, Any] = {k: (os.fspath(v) if isinstance(v, os.PathLike) else v) for k, v in given.items()
+                             if v is not None or k not in _OPTIONAL}
+        if "playback" in c:
+            if not isinstance(c["playback"], str) or not c["playback"]:
+                raise refusal("backend.playback", c["playback"], "must be a file path")
+            if not os.path.isfile(c["playback"]):
+                raise OSError(f"{c['playback']}: no such recording")
+        if isinstance(safety, Mapping):      # (read back flat too, as a recording's settings are)
+            c.update({k: v for k, v in safety.items() if k not in KEYWORDS})
         self.config = c
+        # Every value checked by the runtime, against the session schema and the device.
+        check_settings(device, self.runtime_config(True))
         self.summary: dict | None = None
         self.interrupt: BaseException | None = None
         self.telemetry: dict[str, np.ndarray] = {}
@@ -473,7 +318,9 @@ class Session:
         duration covers the recording), with `overrides` of any `Session` argument. The runtime
         reads the settings (`SessionConfig::from_recording`): a recording of an older format is
         read as it was written, one of a newer format is refused, naming its version."""
-        p = _path("playback", path)
+        if not isinstance(path, (str, os.PathLike)) or not os.fspath(path):
+            raise ValueError(f"playback must be a file path, got {path!r}")
+        p = os.fspath(path)
         if not os.path.isfile(p):
             raise OSError(f"{p}: no such recording")
         played_on = device or Device.prototype()
@@ -500,49 +347,10 @@ class Session:
 
     def runtime_config(self, realtime: bool = True) -> dict:
         """This session in the runtime's schema (`rcube-runtime`'s `SessionConfig`): the
-        settings it changes from the runtime's defaults, as `run` sends them."""
-        c = self.config
-        out: dict[str, Any] = {"scene": c["scene"], "servo": {"rate_hz": c["rate"]}, "duration": c["duration"]}
-        if "velocity" in c:
-            out["servo"]["velocity"] = c["velocity"]
-        for k in ("anchor", "stiffness", "damping", "gravity_compensation", "feedforward", "keep_telemetry", "record",
-                  "overwrite"):
-            if k in c:
-                out[k] = c[k]
-        if "force" in c:
-            out["force"] = [_json_float(x) for x in c["force"]]
-        out["schedule"] = [{"t": t, **{k: ([_json_float(x) for x in v] if k == "force" else v) for k, v in ch.items()}}
-                           for t, ch in c.get("schedule", [])]
-        out["passivity"] = "refuse" if c["refuse_nonpassive"] else "warn"
-        if realtime:
-            rt: dict[str, Any] = {"latency_qos": c["latency_qos"], "overrun": c["overrun"], "cpu": c.get("cpu")}
-            if not c["fifo"]:
-                rt["fifo_priority"] = None
-            if "spin_us" in c:
-                rt["spin"] = c["spin_us"] * 1e-6
-            out["realtime"] = rt
-        else:
-            out["realtime"] = None
-        safety = {k: ([v] * 3 if k == "max_torque" and not isinstance(v, tuple) else
-                      list(v) if isinstance(v, tuple) else _json_float(v)) for k, v in c.items() if k in SAFETY_KEYS}
-        if safety:
-            out["safety"] = safety
-        if not c.get("home", True):
-            out["homing"] = None
-        if "playback" in c:
-            out["backend"] = {"playback": c["playback"]}
-        else:
-            twin: dict[str, Any] = {"hand": c["hand"], "friction": c["friction"]}
-            twin.update(c.get("twin", {}))
-            if "initial_theta" in c:
-                twin["initial_theta"] = c["initial_theta"]
-            if c.get("arm"):
-                twin["arm"] = c["arm"]
-            if c.get("faults"):
-                twin["faults"] = c["faults"]
-            out["backend"] = {"twin": twin}
+        settings it changes from the runtime's defaults, as `run` sends them (`KEYWORDS`)."""
+        out = settings_of(self.config, realtime)
         out["metadata"] = {"rcube_version": _native.__version__}
-        return out
+        return plain(out)
 
     def run(self, realtime: bool = True) -> dict:
         """Run the session to its end (real time, or stepped on a simulated clock) and return
@@ -555,7 +363,9 @@ class Session:
         Raises ValueError for a bad configuration (an unknown hand script, a CSV that does not
         parse; a setting's error carries its name as `.setting`) and OSError-like errors as
         ValueError naming the file."""
-        cfg = self.runtime_config(_bool("realtime", realtime))
+        if not isinstance(realtime, bool):
+            raise refusal("realtime", realtime, "must be True or False")
+        cfg = self.runtime_config(realtime)
         out = _native.run_session(self.device._n, json.dumps(cfg, allow_nan=False))
         for line in out["warnings"]:
             print(f"rcube: {line}", file=sys.stderr)
@@ -572,12 +382,11 @@ class Session:
         return self.summary
 
     def _startup(self, which: dict, realtime: bool) -> dict:
-        (name, settings), = which.items()
-        for k, v in settings.items():
-            if not isinstance(v, Mapping):     # (the self-test's homing settings are a dict of their own)
-                _number(f"{name} {k}", v)
-        cfg = self.runtime_config(_bool("realtime", realtime))
-        text, interrupt = _native.run_startup(self.device._n, json.dumps(cfg, allow_nan=False), json.dumps(which))
+        if not isinstance(realtime, bool):
+            raise refusal("realtime", realtime, "must be True or False")
+        cfg = self.runtime_config(realtime)
+        text, interrupt = _native.run_startup(self.device._n, json.dumps(cfg, allow_nan=False),
+                                              json.dumps(plain(which), allow_nan=False))
         out = json.loads(text)
         out["interrupted"] = interrupt is not None
         self.interrupt = interrupt

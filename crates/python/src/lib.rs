@@ -24,6 +24,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(session::run_startup, m)?)?;
     m.add_function(wrap_pyfunction!(session::calibrate_wrist, m)?)?;
     m.add_function(wrap_pyfunction!(session::session_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(session::session_schema, m)?)?;
+    m.add_function(wrap_pyfunction!(session::check_settings, m)?)?;
+    m.add("SettingError", m.py().get_type::<session::SettingError>())?;
     m.add_function(wrap_pyfunction!(session::scene_drawing, m)?)?;
     m.add_function(wrap_pyfunction!(session::recording_config, m)?)?;
     m.add_class::<live::PyLive>()?;

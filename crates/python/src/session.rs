@@ -15,13 +15,63 @@ use rcube_runtime::{ColumnData, FaultKind, OutputValue, RuntimeError, TickRecord
 
 use crate::device::PyDevice;
 
-/// A runtime error as a ValueError; a setting error carries the setting's name as `.setting`.
-pub fn py_err(py: Python<'_>, e: RuntimeError) -> PyErr {
-    let err = PyValueError::new_err(e.to_string());
-    if let RuntimeError::Setting { setting, .. } = &e {
-        let _ = err.value(py).setattr("setting", setting.as_str());
+pyo3::create_exception!(
+    rcube,
+    SettingError,
+    PyValueError,
+    "A session setting refused: `key` (its path in the session schema, e.g. safety.max_force), \
+     `value` (as given) and `rule` (what it breaks); `setting` is `key` too. A ValueError."
+);
+
+/// A refused setting as `SettingError`, with its key, value and rule as attributes.
+pub fn setting_err(py: Python<'_>, e: &rcube_runtime::SettingError) -> PyErr {
+    let err = SettingError::new_err(e.to_string());
+    let v = err.value(py);
+    for (k, x) in [("key", &e.key), ("setting", &e.key), ("value", &e.value), ("rule", &e.rule)] {
+        let _ = v.setattr(k, x.as_str());
     }
     err
+}
+
+/// A runtime error as a ValueError; a refused setting as `SettingError` (`setting_err`).
+pub fn py_err(py: Python<'_>, e: RuntimeError) -> PyErr {
+    match &e {
+        RuntimeError::Setting(s) => setting_err(py, s),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// The session schema for a device, as JSON: every setting with its type, default (the
+/// device's), unit, range and help (`SessionConfig::schema`).
+#[pyfunction]
+pub fn session_schema(device: &PyDevice) -> String {
+    SessionConfig::schema(&device.dev).to_string()
+}
+
+/// Check `config` (a JSON object of the settings to change, as for `run_session`) over the
+/// device's defaults: against `schema` when given (a JSON Schema of the session, e.g. a copy
+/// of `session_schema`'s with a setting added: only its rules then), else against the
+/// runtime's own schema and every rule of a session before it runs (the device's ratings,
+/// settings that depend on each other, the scenes it loads). Raises `SettingError`; returns the merged settings.
+#[pyfunction]
+#[pyo3(signature = (device, config, schema=None))]
+pub fn check_settings(py: Python<'_>, device: &PyDevice, config: &str, schema: Option<&str>) -> PyResult<String> {
+    let changes: serde_json::Value =
+        serde_json::from_str(config).map_err(|e| PyValueError::new_err(format!("session configuration: {e}")))?;
+    let merged = SessionConfig::merged(&device.dev, &changes);
+    match schema {
+        Some(s) => {
+            let s: serde_json::Value =
+                serde_json::from_str(s).map_err(|e| PyValueError::new_err(format!("session schema: {e}")))?;
+            rcube_runtime::schema::validate(&s, &merged).map_err(|e| setting_err(py, &e))?;
+        }
+        None => {
+            let cfg = SessionConfig::read(merged.clone(), &SessionConfig::type_schema()).map_err(|e| setting_err(py, &e))?;
+            // The whole plan: the scenes loaded (a scene file's errors name it) and every rule.
+            session::plan(&device.dev, &cfg).map_err(|e| py_err(py, e))?;
+        }
+    }
+    Ok(merged.to_string())
 }
 
 pub fn json_value<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
@@ -121,15 +171,33 @@ pub fn run_startup<'py>(
         serde_json::from_str(config).map_err(|e| PyValueError::new_err(format!("session configuration: {e}")))?;
     let cfg = SessionConfig::from_json(&device.dev, &changes).map_err(|e| py_err(py, e))?;
     let w: serde_json::Value = serde_json::from_str(which).map_err(|e| PyValueError::new_err(format!("procedure: {e}")))?;
+    // Each procedure's settings over its defaults, checked against its schema, then read.
+    fn settings<T: Default + serde::Serialize + serde::de::DeserializeOwned + schemars::JsonSchema>(
+        py: Python<'_>,
+        name: &str,
+        changes: &serde_json::Value,
+    ) -> PyResult<T> {
+        let mut merged = serde_json::to_value(T::default()).expect("the defaults serialise");
+        if let (Some(m), Some(c)) = (merged.as_object_mut(), changes.as_object()) {
+            for (k, v) in c {
+                match (m.get_mut(k), v) {
+                    (Some(serde_json::Value::Object(inner)), serde_json::Value::Object(vc)) => {
+                        inner.extend(vc.iter().map(|(a, b)| (a.clone(), b.clone())))
+                    }
+                    _ => {
+                        m.insert(k.clone(), v.clone());
+                    }
+                }
+            }
+        } else if !changes.is_null() {
+            merged = changes.clone();
+        }
+        rcube_runtime::schema::validate(&rcube_runtime::schema::of::<T>(), &merged).map_err(|e| setting_err(py, &e.at(name)))?;
+        serde_json::from_value::<T>(merged).map_err(|e| PyValueError::new_err(format!("{name} settings: {e}")))
+    }
     let which = match (w.get("home"), w.get("selftest")) {
-        (Some(h), None) => Which::Home(
-            serde_json::from_value::<HomingConfig>(h.clone())
-                .map_err(|e| PyValueError::new_err(format!("homing settings: {e}")))?,
-        ),
-        (None, Some(s)) => Which::Selftest(
-            serde_json::from_value::<SelftestConfig>(s.clone())
-                .map_err(|e| PyValueError::new_err(format!("self-test settings: {e}")))?,
-        ),
+        (Some(h), None) => Which::Home(settings::<HomingConfig>(py, "homing", h)?),
+        (None, Some(s)) => Which::Selftest(settings::<SelftestConfig>(py, "selftest", s)?),
         _ => return Err(PyValueError::new_err("procedure: give {\"home\": {...}} or {\"selftest\": {...}}")),
     };
     let dev = Arc::new(device.dev.clone());

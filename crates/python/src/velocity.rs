@@ -12,7 +12,7 @@ use crate::batch;
 /// The estimator a JSON object names (`{"method": ..., parameter: value}`), checked at the rate.
 fn config(spec: &str, rate_hz: f64) -> PyResult<VelocityConfig> {
     let c: VelocityConfig = serde_json::from_str(spec).map_err(|e| PyValueError::new_err(format!("velocity: {e}")))?;
-    c.check(rate_hz).map_err(PyValueError::new_err)?;
+    Python::attach(|py| c.check(rate_hz).map_err(|e| crate::session::setting_err(py, &e.at("servo.velocity"))))?;
     Ok(c)
 }
 

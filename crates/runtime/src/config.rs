@@ -7,7 +7,8 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use rcube_model::Device;
+use rcube_model::{Device, SettingError};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -23,7 +24,7 @@ use crate::velocity::VelocityConfig;
 pub const EXTERNAL: &str = "external";
 
 /// Which device the loop drives.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Backend {
     /// The digital twin (`{"twin": {...}}`; settings left out keep their defaults).
@@ -36,22 +37,35 @@ pub enum Backend {
 /// values; a scene change resets the scene's parameters and the external force to the new
 /// scene's defaults; an entry that sets `force` or changes the scene is a new update of the
 /// external force (the watchdog sees it).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ScheduleEntry {
+    /// When the change applies (session time, s).
+    #[schemars(range(min = 0.0), extend("unit" = "s"))]
     pub t: f64,
+    /// The scene from then on (its parameters and the external force start from its defaults).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scene: Option<String>,
+    /// The built-in scene's anchor (W, relative to the workspace centre, m).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(extend("unit" = "m"))]
     pub anchor: Option<[f64; 3]>,
+    /// The built-in scene's stiffness (N/m).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(range(min = 0.0), extend("unit" = "N/m"))]
     pub stiffness: Option<f64>,
+    /// The built-in scene's damping (N·s/m).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(range(min = 0.0), extend("unit" = "N·s/m"))]
     pub damping: Option<f64>,
+    /// The external force (W, N): a new update, which the watchdog sees.
     #[serde(default, skip_serializing_if = "Option::is_none", with = "nonfinite::vec3")]
+    #[schemars(schema_with = "crate::schema::nonfinite_vec3", extend("unit" = "N"))]
     pub force: Option<[f64; 3]>,
+    /// Gravity compensation on or off from then on.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gravity_compensation: Option<bool>,
+    /// The feed-forward on or off from then on.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub feedforward: Option<bool>,
 }
@@ -66,19 +80,24 @@ impl ScheduleEntry {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SessionConfig {
     /// The scene at the start: a built-in one (free, spring, damping), a shipped one, `external`
     /// (free, with an external force), or a scene file (a path ending .toml).
     pub scene: String,
-    /// The built-in scene's parameters, W relative to the workspace centre (m, N/m, N·s/m);
-    /// None: its default.
+    /// The built-in scene's anchor, W relative to the workspace centre (m); None: its default.
+    #[schemars(extend("unit" = "m"))]
     pub anchor: Option<[f64; 3]>,
+    /// The built-in scene's stiffness (N/m); None: its default.
+    #[schemars(range(min = 0.0), extend("unit" = "N/m"))]
     pub stiffness: Option<f64>,
+    /// The built-in scene's damping (N·s/m); None: its default.
+    #[schemars(range(min = 0.0), extend("unit" = "N·s/m"))]
     pub damping: Option<f64>,
     /// An external force (W, N) added to what the scene renders, under the same limits.
     #[serde(with = "nonfinite::vec3")]
+    #[schemars(schema_with = "crate::schema::nonfinite_vec3", extend("unit" = "N"))]
     pub force: Option<[f64; 3]>,
     /// Add τ_g(θ), the gravity compensation (eq. 18).
     pub gravity_compensation: bool,
@@ -86,16 +105,21 @@ pub struct SessionConfig {
     pub feedforward: bool,
     /// Parameter changes at session times, applied through the loop's triple buffer.
     pub schedule: Vec<ScheduleEntry>,
+    /// The servo loop: its rate and velocity estimator.
     pub servo: ServoConfig,
     /// The session's length (s).
+    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "s"))]
     pub duration: f64,
     /// None: stepped (a simulated clock, deterministic).
     pub realtime: Option<RealTime>,
+    /// The device the loop drives: the digital twin or a recording played back.
     pub backend: Backend,
+    /// The safety layer's limits.
     pub safety: SafetyConfig,
     /// What to do with a scene that breaks the passivity condition at the servo rate.
     pub passivity: PassivityPolicy,
     /// An MCAP file to record to.
+    #[schemars(length(min = 1))]
     pub record: Option<PathBuf>,
     /// Replace the recording's file when it exists (otherwise the session is refused).
     pub overwrite: bool,
@@ -149,16 +173,44 @@ impl SessionConfig {
     }
 
     /// `changes` (a JSON object of settings, nested as this schema is) over the device's
-    /// defaults. A backend of another kind replaces the default one whole; unknown keys and
-    /// values of the wrong kind are errors naming the key.
+    /// defaults, checked against the schema (`schema::validate`: unknown keys, types, ranges)
+    /// and then read. A backend of another kind replaces the default one whole. A refusal
+    /// names the key path, the value and the rule.
     pub fn from_json(dev: &Device, changes: &Value) -> Result<SessionConfig, RuntimeError> {
+        Ok(SessionConfig::read(SessionConfig::merged(dev, changes), &SessionConfig::type_schema())?)
+    }
+
+    /// The device's defaults with `changes` merged over them (as `from_json` reads them).
+    pub fn merged(dev: &Device, changes: &Value) -> Value {
         let mut merged = serde_json::to_value(SessionConfig::new(dev)).expect("the defaults serialise");
         merge(&mut merged, changes);
-        // The error names the key's path, e.g. `safety.max_stale_readings`.
-        serde_path_to_error::deserialize(merged).map_err(|e| {
+        merged
+    }
+
+    /// A whole configuration (`merged`) checked against `schema`, then read.
+    pub fn read(merged: Value, schema: &Value) -> Result<SessionConfig, SettingError> {
+        crate::schema::validate(schema, &merged)?;
+        // What the schema cannot say (a hand script's or a scene's text) is read here; the
+        // error still names the key's path, e.g. `backend.twin.hand`.
+        serde_path_to_error::deserialize(&merged).map_err(|e| {
             let path = e.path().to_string();
-            RuntimeError::setting(path.clone(), format!("session configuration: {path}: {}", e.into_inner()))
+            let value = path_value(&merged, &path).map_or_else(|| "?".to_string(), crate::schema::show);
+            SettingError::new(path, value, e.into_inner().to_string())
         })
+    }
+
+    /// The schema of the configuration type (no defaults), built once.
+    pub fn type_schema() -> Value {
+        static SCHEMA: std::sync::OnceLock<Value> = std::sync::OnceLock::new();
+        SCHEMA.get_or_init(crate::schema::of::<SessionConfig>).clone()
+    }
+
+    /// The session schema for a device: `type_schema` with each setting's `"default"` the
+    /// device's (`SessionConfig::new`), its help (`"description"`), unit and range.
+    pub fn schema(dev: &Device) -> Value {
+        let mut schema = SessionConfig::type_schema();
+        crate::schema::fill_defaults(&mut schema, &SessionConfig::new(dev).to_json());
+        schema
     }
 
     /// The whole configuration as JSON (what a recording stores).
@@ -182,12 +234,28 @@ impl SessionConfig {
             "hands": crate::twin::HandScript::NAMES,
             "faults": crate::twin::FaultPlan::KINDS.iter().map(|(n, p)| (n.to_string(), Value::from(p.to_vec())))
                 .collect::<serde_json::Map<_, _>>(),
-            "safety": SafetyConfig::HELP.iter().map(|(n, h)| (n.to_string(), Value::from(*h))).collect::<serde_json::Map<_, _>>(),
+            "safety": crate::schema::of::<SafetyConfig>()["properties"].as_object().into_iter().flatten()
+                .map(|(n, s)| (n.clone(), s.get("description").cloned().unwrap_or_default())).collect::<serde_json::Map<_, _>>(),
             "overrun": crate::rt::Overrun::ALL.map(|o| o.name()),
             "schedule_keys": ScheduleEntry::KEYS,
             "passivity": ["warn", "refuse"],
         })
     }
+}
+
+/// The value at a serde path (`safety.max_torque[1]`) of a configuration, if it is there.
+fn path_value<'a>(v: &'a Value, path: &str) -> Option<&'a Value> {
+    let mut at = v;
+    for part in path.split('.').filter(|p| !p.is_empty() && *p != "?") {
+        let (key, indices) = part.split_once('[').map_or((part, ""), |(k, rest)| (k, rest));
+        if !key.is_empty() {
+            at = at.get(key)?;
+        }
+        for i in indices.split('[').filter(|s| !s.is_empty()) {
+            at = at.get(i.trim_end_matches(']').parse::<usize>().ok()?)?;
+        }
+    }
+    Some(at)
 }
 
 /// The settings that are one of several kinds (`{"twin": {...}}` or `{"playback": ...}`): given

@@ -10,10 +10,10 @@ use crate::twin::hand::HandScriptError;
 
 #[derive(Debug, Error)]
 pub enum RuntimeError {
-    /// A session setting out of range or of the wrong kind: `setting` names it as the
-    /// session schema writes it (e.g. `safety.max_force`, `schedule[2].scene`).
-    #[error("{message}")]
-    Setting { setting: String, message: String },
+    /// A session setting refused: its key path as the session schema writes it (e.g.
+    /// `safety.max_force`, `schedule[2].scene`), the value given and the rule it breaks.
+    #[error(transparent)]
+    Setting(#[from] rcube_model::SettingError),
     #[error(transparent)]
     Scene(#[from] SceneError),
     #[error(transparent)]
@@ -41,19 +41,7 @@ pub enum RuntimeError {
 
 pub use rcube_model::shown;
 
-/// A refusal naming its key, value and rule (`SettingError`'s own sentence).
-impl From<rcube_model::SettingError> for RuntimeError {
-    fn from(e: rcube_model::SettingError) -> RuntimeError {
-        RuntimeError::Setting { setting: e.key.clone(), message: e.to_string() }
-    }
-}
-
 impl RuntimeError {
-    /// A setting error: `setting` as the schema names it, `message` the whole sentence.
-    pub fn setting(setting: impl Into<String>, message: impl Into<String>) -> RuntimeError {
-        RuntimeError::Setting { setting: setting.into(), message: message.into() }
-    }
-
     pub fn file(path: &std::path::Path, e: impl std::fmt::Display) -> RuntimeError {
         RuntimeError::File { path: path.display().to_string(), message: e.to_string() }
     }

@@ -147,16 +147,21 @@ fn pin_to(cpu: usize) -> Result<(), String> {
 }
 
 /// How to run in real time.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RealTime {
     /// Ask for SCHED_FIFO at this priority (None: stay SCHED_OTHER).
+    #[schemars(range(min = 1, max = 99))]
     pub fifo_priority: Option<i32>,
+    /// Lock the process's memory (mlockall), so that no page fault stalls the loop.
     pub lock_memory: bool,
     /// Hold a zero CPU wake-up latency request (PM QoS) while running.
     pub latency_qos: bool,
     /// Spin for the last part of each wait (s), at most `MAX_SPIN_SHARE` of the period.
+    #[schemars(range(min = 0.0), extend("unit" = "s"))]
     pub spin: f64,
+    /// After a stall past the next release point: go on from the latest one (skip) or run
+    /// every tick late (catch-up).
     pub overrun: Overrun,
     /// Pin the servo thread to this CPU (None: wherever the OS runs it).
     pub cpu: Option<usize>,
@@ -177,7 +182,7 @@ impl Default for RealTime {
 }
 
 /// What the loop does when a stall has taken it more than a period past its next release point.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub enum Overrun {
     /// Go on from the latest release point passed, and count the ones passed over, as a
     /// periodic real-time task does: after a 10 ms stall at 10 kHz the device gets one late

@@ -35,6 +35,69 @@ def twin_start(args) -> dict:
     return twin
 
 
+class SettingsHelp(argparse.HelpFormatter):
+    """Help whose paragraphs wrap, and whose settings list (lines of its own) is kept as laid out."""
+
+    def _fill_text(self, text, width, indent):
+        return text if "\n" in text else super()._fill_text(text, width, indent)
+
+
+def _schema() -> dict:
+    """The session schema the help is built from: the prototype's defaults."""
+    from .. import schema
+
+    return schema.load(Device.prototype())
+
+
+def setting_help(path: str) -> str:
+    """A session setting's help from the schema: its help, range, unit and the prototype's default."""
+    from ..schema import describe, lookup
+
+    s = lookup(_schema(), path)
+    if s is None:
+        raise KeyError(f"the session schema has no setting {path}")
+    return describe(s).replace("%", "%%")
+
+
+def settings_epilog() -> str:
+    """Every session setting `--set` takes, with its help, range, unit and default (the
+    prototype's), from the schema."""
+    import textwrap
+
+    from ..schema import describe, leaves
+
+    lines = ["session settings (--set KEY=VALUE; defaults for the prototype):"]
+    for path, s in leaves(_schema()):
+        if path.startswith(("metadata", "schedule", "backend.playback", "backend.twin.hand.")):
+            continue
+        text = describe(s)
+        lines.append(f"  {path}")
+        lines.extend(textwrap.wrap(text, 100, initial_indent="      ", subsequent_indent="      "))
+    return "\n".join(lines)
+
+
+def add_settings_option(sp: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """`--set KEY=VALUE`: any session setting by its key path in the schema."""
+    sp.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="set any session setting by its key path (listed below), e.g. --set safety.max_force=3 "
+                         "or --set backend.twin.arm.mass=0.3 (repeatable; VALUE as JSON where it parses: "
+                         "numbers, true, null, [1, 2, 3], inf)")
+    return sp
+
+
+def settings_option(specs) -> dict:
+    """`--set` values as a nested table of session settings."""
+    from ..schema import nest, parse_value
+
+    out: dict = {}
+    for spec in specs or ():
+        key, eq, value = spec.partition("=")
+        if not eq or not key.strip():
+            raise ValueError(f"--set {spec!r}: give KEY=VALUE, e.g. safety.max_force=3")
+        nest(key.strip(), parse_value(value.strip()), out)
+    return out
+
+
 def add_page_options(sp: argparse.ArgumentParser, when: str = "") -> argparse.ArgumentParser:
     """Where a 3D page is served (`rcube view`, `rcube replay --view`)."""
     sp.add_argument("--host", default="127.0.0.1", help=f"{when}the page's address (default 127.0.0.1)")

@@ -7,9 +7,18 @@ import json
 import signal
 import sys
 
-from . import add_device_option, add_twin_start_options, load_device, nonneg_int, twin_start
-
-DEFAULTS = {"scene": "free", "hand": "free", "rate": 10_000.0, "duration": 10.0}
+from . import (
+    SettingsHelp,
+    add_device_option,
+    add_settings_option,
+    add_twin_start_options,
+    load_device,
+    nonneg_int,
+    setting_help,
+    settings_epilog,
+    settings_option,
+    twin_start,
+)
 
 
 def _kwargs(args) -> dict:
@@ -50,6 +59,8 @@ def _kwargs(args) -> dict:
         kw["twin"] = twin
     if args.no_home:
         kw["home"] = False
+    if args.set:
+        kw["settings"] = settings_option(args.set)
     kw["keep_telemetry"] = False
     return kw
 
@@ -89,18 +100,16 @@ def run(args) -> int:
     # ignored when the shell started this in the background with it ignored).
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _raise_signalled)
-    from ..session import SCENES, Session
+    from ..session import Session
 
     dev = load_device(args)
     kw = _kwargs(args)
-    if "scene" in kw and kw["scene"] not in SCENES and not kw["scene"].endswith(".toml"):
-        raise ValueError(f"unknown scene {kw['scene']!r}: use one of {', '.join(SCENES)}, or a scene file FILE.toml")
     if args.playback:
         if "hand" in kw:
             raise ValueError("--hand does not apply to --playback (the recording's sensors replace the twin)")
         s = Session.from_recording(args.playback, dev, **kw)
     else:
-        s = Session(dev, **{**DEFAULTS, **kw})
+        s = Session(dev, **kw)
     c = s.config
     mode = "stepped (simulated clock)" if args.stepped else "real time"
     src = f"playback of {args.playback}" if args.playback else f"hand {c['hand']}"
@@ -128,7 +137,8 @@ def register(sub) -> None:
 
     faults = " | ".join(f"{k}:" + ",".join(f"{p}={p.upper()}" for p in v) for k, v in INJECTABLE.items())
     sp = add_device_option(sub.add_parser(
-        "run", help="run a haptic session on the digital twin (real time by default) and print its summary",
+        "run", formatter_class=SettingsHelp, epilog=settings_epilog(),
+        help="run a haptic session on the digital twin (real time by default) and print its summary",
         description="Run the servo loop on the digital twin with a scene (force field) and a scripted hand, "
                     "or play a recording back through the loop. A run that finishes exits 0 even when the "
                     "safety layer raised faults: they are listed in the summary. A recording that fails (a full "
@@ -141,8 +151,8 @@ def register(sub) -> None:
     sp.add_argument("--hand", metavar="SCRIPT",
                     help=f"{', '.join(HANDS)} (default free), with parameters as NAME:key=value,... "
                          "(e.g. push:depth=0.015,hold=2, sine:axis=z,amplitude=0.01,freq=2), or a CSV file t,x,y,z (s, m)")
-    sp.add_argument("--rate", type=float, metavar="HZ", help="servo rate (default 10000)")
-    sp.add_argument("--duration", type=float, metavar="S", help="session length (default 10)")
+    sp.add_argument("--rate", type=float, metavar="HZ", help=setting_help("servo.rate_hz"))
+    sp.add_argument("--duration", type=float, metavar="S", help=setting_help("duration"))
     sp.add_argument("--velocity", metavar="SPEC",
                     help="the joint velocity estimator: filtered, foaw, tracker or levant, with parameters as "
                          "NAME:key=value,... (e.g. tracker:bandwidth_hz=120; default the device file's, else filtered)")
@@ -161,22 +171,23 @@ def register(sub) -> None:
                          "those passed over (skip, default), or run every tick late (catch-up)")
     sp.add_argument("--cpu", type=nonneg_int, metavar="N", help="pin the servo thread to CPU N")
     sp.add_argument("--spin-us", type=float, metavar="US",
-                    help="spin for the last part of each wait (default 70 µs, at most 70 %% of the period)")
-    sp.add_argument("--stiffness", type=float, metavar="N/M", help="spring scene stiffness (default 200)")
-    sp.add_argument("--damping", type=float, metavar="NS/M", help="spring or damping scene damping (default 2, 5)")
-    sp.add_argument("--anchor", type=float, nargs=3, metavar=("X", "Y", "Z"),
-                    help="spring anchor, W, relative to the workspace centre (m)")
+                    help="spin for the last part of each wait, in µs (realtime.spin, s: "
+                         + setting_help("realtime.spin") + "; at most 70 %% of the period)")
+    sp.add_argument("--stiffness", type=float, metavar="N/M", help=setting_help("stiffness") + " (spring: 200)")
+    sp.add_argument("--damping", type=float, metavar="NS/M", help=setting_help("damping") + " (spring: 2, damping: 5)")
+    sp.add_argument("--anchor", type=float, nargs=3, metavar=("X", "Y", "Z"), help=setting_help("anchor"))
     sp.add_argument("--no-gravity-compensation", action="store_true", help="leave gravity uncompensated")
     sp.add_argument("--feedforward", action="store_true", help="add the model's M θ̈ + h of the measured motion")
     sp.add_argument("--no-friction", action="store_true", help="a frictionless twin")
-    sp.add_argument("--max-force", type=float, metavar="N", help="force limit (default 4 N)")
+    sp.add_argument("--max-force", type=float, metavar="N", help=setting_help("safety.max_force"))
     sp.add_argument("--max-torque", type=float, metavar="NM",
-                    help="per-motor torque limit (default: the motors' peak, derated as the windings heat; "
-                         "their continuous rating without a [thermal] table)")
-    sp.add_argument("--max-velocity", type=float, metavar="M/S", help="handle speed that latches the velocity fault (default 2)")
+                    help=setting_help("safety.max_torque") + " (the prototype's; the motors' peak where the device file "
+                         "has a [thermal] table, derated as the windings heat, else their continuous rating)")
+    sp.add_argument("--max-velocity", type=float, metavar="M/S", help=setting_help("safety.max_velocity"))
     sp.add_argument("--fault", action="append", metavar="SPEC",
                     help=f"inject a twin fault: {faults} (repeatable)")
     add_twin_start_options(sp)
     sp.add_argument("--no-home", action="store_true",
                     help="do not home a device whose encoders' zero is unknown (it then gets no torque at all)")
+    add_settings_option(sp)
     sp.set_defaults(func=run)

@@ -182,16 +182,28 @@ pub struct LiveOptions {
 pub fn start_with(dev: Arc<Device>, cfg: SessionConfig, opts: LiveOptions) -> Result<LiveSession, RuntimeError> {
     let telemetry = opts.telemetry;
     if cfg.realtime.is_none() {
-        return Err(RuntimeError::setting("realtime", "a live session runs in real time (realtime must be set)"));
+        return Err(rcube_model::SettingError::new(
+            "realtime",
+            "null",
+            "a live session runs in real time (realtime must be set)",
+        )
+        .into());
     }
     if !cfg.schedule.is_empty() {
-        return Err(RuntimeError::setting("schedule", "a live session takes its changes from its commands: give no schedule"));
+        return Err(rcube_model::SettingError::new(
+            "schedule",
+            format!("{} entries", cfg.schedule.len()),
+            "a live session takes its changes from its commands: give no schedule",
+        )
+        .into());
     }
     if cfg.keep_telemetry {
-        return Err(RuntimeError::setting(
+        return Err(rcube_model::SettingError::new(
             "keep_telemetry",
+            true,
             "a live session keeps no telemetry in memory (it may run for hours): record it to a file",
-        ));
+        )
+        .into());
     }
     let mut plan = plan::plan(&dev, &cfg)?;
     plan.initial.mode = opts.mode;

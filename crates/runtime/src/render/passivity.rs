@@ -104,7 +104,7 @@ pub struct PassivityReport {
 }
 
 /// What to do with a scene that breaks the condition.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PassivityPolicy {
     /// Run it, with a warning per element.

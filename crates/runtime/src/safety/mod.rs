@@ -15,48 +15,80 @@ pub use encoder::{acceleration_bound, EncoderMonitor};
 pub use overrun::{Overrun, OverrunMonitor};
 use rcube_model::thermal::{ThermalModel, Windings};
 
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+/// The safety layer's limits. Each setting's range is in its schema (`schemars` attributes,
+/// checked by `crate::schema::validate`); the limits that depend on the device's ratings are
+/// checked against them before a session (`session::plan`).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SafetyConfig {
-    /// Per-motor torque limits (N·m).
+    /// Per-motor torque limit (N·m): torques are scaled as a vector to stay within it. A
+    /// negative one would reverse the torque.
+    #[schemars(transform = crate::schema::positive_items, extend("unit" = "N·m"))]
     pub max_torque: [f64; 3],
-    /// Largest force the device applies to the hand (N).
+    /// Largest force applied to the hand (N); at most what the motors' peak torque gives at
+    /// the handle.
     #[serde(with = "crate::config::nonfinite")]
+    #[schemars(schema_with = "crate::schema::nonfinite", extend("exclusiveMinimum" = 0, "unit" = "N"))]
     pub max_force: f64,
-    /// Handle speed above which the velocity fault latches (m/s).
+    /// Handle speed that latches the velocity fault (m/s); at most the motors' top speed at
+    /// the handle.
     #[serde(with = "crate::config::nonfinite")]
+    #[schemars(schema_with = "crate::schema::nonfinite", extend("exclusiveMinimum" = 0, "unit" = "m/s"))]
     pub max_velocity: f64,
-    /// After a velocity fault: damping at the handle (N·s/m); 0 for zero force.
+    /// Damping after a velocity fault (N·s/m); 0 for zero force.
+    #[schemars(range(min = 0.0), extend("unit" = "N·s/m"))]
     pub velocity_fault_damping: f64,
-    /// Soft walls: start this far inside the workspace faces (m), stiffness, damping.
+    /// Soft walls start this far inside the workspace faces (m).
+    #[schemars(range(min = 0.0), extend("unit" = "m"))]
     pub wall_margin: f64,
+    /// Soft wall stiffness (N/m).
+    #[schemars(range(min = 0.0), extend("unit" = "N/m"))]
     pub wall_stiffness: f64,
+    /// Soft wall damping (N·s/m).
+    #[schemars(range(min = 0.0), extend("unit" = "N·s/m"))]
     pub wall_damping: f64,
-    /// An external force not updated for this long (s) ramps to zero over `watchdog_ramp`.
+    /// An external force not updated for this long ramps to zero over `watchdog_ramp` (s).
+    #[schemars(range(min = 0.0), extend("unit" = "s"))]
     pub watchdog_timeout: f64,
+    /// The watchdog's ramp to zero (s).
+    #[schemars(range(min = 0.0), extend("unit" = "s"))]
     pub watchdog_ramp: f64,
-    /// The external force's ramp-in at start (s); the scene's force waits until it asks for at
-    /// most `start_force` (N), then is on in full.
+    /// The external force's ramp-in at start (s).
+    #[schemars(range(min = 0.0), extend("unit" = "s"))]
     pub ramp_in: f64,
+    /// At start the scene's force is off until it asks for at most this (N), then on in full
+    /// (inf: ramp the scene in over `ramp_in`).
     #[serde(with = "crate::config::nonfinite")]
+    #[schemars(schema_with = "crate::schema::nonfinite", range(min = 0.0), extend("unit" = "N"))]
     pub start_force: f64,
-    /// Consecutive stale readings (same timestamp) tolerated before a fault.
+    /// Repeated sensor samples (same timestamp) tolerated before a fault.
+    #[schemars(range(max = u32::MAX))]
     pub max_stale_readings: u32,
-    /// The fastest believable joint acceleration (rad/s²): an encoder step that implies more,
-    /// a jump or a sudden stop, is a fault. The default is the model's (`acceleration_bound`).
+    /// An encoder step implying more joint acceleration than this is a fault, a jump or a
+    /// sudden stop (rad/s²; the default is the model's, `acceleration_bound`).
+    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "rad/s²"))]
     pub max_joint_acceleration: f64,
     /// How far the encoder's angle may lie outside the state the motor's hall sensors report
     /// (hall states), for the halls' placement on the stator.
+    #[schemars(range(max = 1.0), extend("exclusiveMinimum" = 0, "unit" = "hall states"))]
     pub hall_tolerance: f64,
     /// After an operator's stop (Ctrl-C, SIGTERM, SIGHUP): the force on the hand ramps to zero
     /// over `STOP_FORCE_RAMP`, gravity compensation is held this long (s) so that the handle
-    /// does not drop out of a hand letting go, then ramps out over `stop_ramp` (s, ≤ 0.5).
+    /// does not drop out of a hand letting go, then ramps out over `stop_ramp`.
+    #[schemars(range(min = 0.0), extend("unit" = "s"))]
     pub stop_hold: f64,
+    /// The ramp-out of gravity compensation after a stop (s, at most `MAX_STOP_RAMP`).
+    #[schemars(range(max = MAX_STOP_RAMP), extend("exclusiveMinimum" = 0, "unit" = "s"))]
     pub stop_ramp: f64,
-    /// The loop's timing: more than `overrun_fraction` of the release points missed over any
-    /// `overrun_window` (s), or one stall longer than `max_stall` (s), is a latched fault.
+    /// The loop's timing is judged over this window (s): more than `overrun_fraction` of the
+    /// release points missed over it is a latched fault.
+    #[schemars(range(max = 60.0), extend("exclusiveMinimum" = 0, "unit" = "s"))]
     pub overrun_window: f64,
+    /// The share of a window's release points that may be missed.
+    #[schemars(extend("exclusiveMinimum" = 0, "exclusiveMaximum" = 1))]
     pub overrun_fraction: f64,
+    /// A stall of the loop longer than this is a fault (s).
+    #[schemars(range(max = 1.0), extend("exclusiveMinimum" = 0, "unit" = "s"))]
     pub max_stall: f64,
 }
 
@@ -70,86 +102,12 @@ pub const STOP_FORCE_RAMP: f64 = 0.005;
 pub const MAX_STOP_RAMP: f64 = 0.5;
 
 impl SafetyConfig {
-    /// Every setting, with what it means (SI units): the help of the Python API and the CLI.
-    pub const HELP: [(&'static str, &'static str); 19] = [
-        ("max_torque", "per-motor torque limit (N·m): one number or three; torques are scaled as a vector"),
-        ("max_force", "largest force applied to the hand (N)"),
-        ("max_velocity", "handle speed that latches the velocity fault (m/s)"),
-        ("velocity_fault_damping", "damping after a velocity fault (N·s/m); 0 for zero force"),
-        ("wall_margin", "soft walls start this far inside the workspace faces (m)"),
-        ("wall_stiffness", "soft wall stiffness (N/m)"),
-        ("wall_damping", "soft wall damping (N·s/m)"),
-        ("watchdog_timeout", "an external force not updated for this long ramps to zero (s)"),
-        ("watchdog_ramp", "the watchdog's ramp to zero (s)"),
-        ("ramp_in", "the external force's ramp-in at start (s)"),
-        ("start_force", "at start the scene's force is off until it asks for at most this (N), then on in full"),
-        ("max_stale_readings", "repeated sensor samples tolerated before a fault"),
-        (
-            "max_joint_acceleration",
-            "an encoder step implying more joint acceleration is a fault (rad/s²; default from the model)",
-        ),
-        ("hall_tolerance", "how far the encoder may lie outside the hall state (states, 0..1)"),
-        ("stop_hold", "after an operator's stop, gravity compensation is held this long (s)"),
-        ("stop_ramp", "then it ramps out over this time (s, at most 0.5)"),
-        ("overrun_window", "the loop's timing is judged over this window (s)"),
-        ("overrun_fraction", "more release points missed than this share of a window is a fault (0..1)"),
-        ("max_stall", "a stall of the loop longer than this is a fault (s)"),
-    ];
-
-    /// Every setting in range, or an error naming the setting and its value. A NaN limit would
-    /// switch its check off (every comparison with NaN is false), and a negative torque limit
-    /// would reverse the torque: neither may reach the loop.
-    pub fn check(&self) -> Result<(), String> {
-        for (i, t) in self.max_torque.iter().enumerate() {
-            if !(*t > 0.0 && t.is_finite()) {
-                return Err(format!("safety max_torque of motor {}: {t} N·m, must be a positive number", i + 1));
-            }
-        }
-        // A force, speed or encoder step limit may be infinite (no limit), not NaN or ≤ 0.
-        for (name, v) in [("max_force", self.max_force), ("max_velocity", self.max_velocity)] {
-            if v.is_nan() || v <= 0.0 {
-                return Err(format!("safety {name}: {v}, must be positive"));
-            }
-        }
-        for (name, v) in [
-            ("velocity_fault_damping", self.velocity_fault_damping),
-            ("wall_margin", self.wall_margin),
-            ("wall_stiffness", self.wall_stiffness),
-            ("wall_damping", self.wall_damping),
-            ("watchdog_timeout", self.watchdog_timeout),
-            ("watchdog_ramp", self.watchdog_ramp),
-            ("ramp_in", self.ramp_in),
-            ("stop_hold", self.stop_hold),
-        ] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(format!("safety {name}: {v}, must be a finite number ≥ 0"));
-            }
-        }
-        if !(self.max_joint_acceleration > 0.0 && self.max_joint_acceleration.is_finite()) {
-            return Err(format!(
-                "safety max_joint_acceleration: {} rad/s², must be a positive number",
-                self.max_joint_acceleration
-            ));
-        }
-        if !(self.hall_tolerance > 0.0 && self.hall_tolerance <= 1.0) {
-            return Err(format!("safety hall_tolerance: {} hall states, must be more than 0 and at most 1", self.hall_tolerance));
-        }
-        if self.start_force.is_nan() || self.start_force < 0.0 {
-            return Err(format!("safety start_force: {} N, must be ≥ 0 (inf: ramp the scene in over ramp_in)", self.start_force));
-        }
-        if !(self.overrun_window > 0.0 && self.overrun_window <= 60.0) {
-            return Err(format!("safety overrun_window: {} s, must be more than 0 and at most 60 s", self.overrun_window));
-        }
-        if !(self.overrun_fraction > 0.0 && self.overrun_fraction < 1.0) {
-            return Err(format!("safety overrun_fraction: {}, must be between 0 and 1", self.overrun_fraction));
-        }
-        if !(self.max_stall > 0.0 && self.max_stall <= 1.0) {
-            return Err(format!("safety max_stall: {} s, must be more than 0 and at most 1 s", self.max_stall));
-        }
-        if !(self.stop_ramp > 0.0 && self.stop_ramp <= MAX_STOP_RAMP) {
-            return Err(format!("safety stop_ramp: {}, must be more than 0 and at most {MAX_STOP_RAMP} s", self.stop_ramp));
-        }
-        Ok(())
+    /// Every setting in range, by its schema, or the refusal naming it (keys relative to the
+    /// safety table: `max_force`). A NaN limit would switch its check off (every comparison
+    /// with NaN is false), and a negative torque limit would reverse the torque: neither may
+    /// reach the loop.
+    pub fn check(&self) -> Result<(), rcube_model::SettingError> {
+        crate::schema::check(self)
     }
 
     /// Limits for a device: motor torques from its ratings when given: the peak where the

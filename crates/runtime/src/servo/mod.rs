@@ -37,21 +37,26 @@ pub use runners::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, RunS
 pub use stages::TickData;
 
 /// The loop's own settings.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ServoConfig {
+    /// The servo rate (Hz): below 100 Hz a haptic loop renders nothing stiff, above 100 kHz no
+    /// device's sensors keep up.
+    #[schemars(range(min = crate::session::plan::RATE_RANGE.0, max = crate::session::plan::RATE_RANGE.1), extend("unit" = "Hz"))]
     pub rate_hz: f64,
     /// The velocity estimator (`velocity`); a session takes its device's by default.
     pub velocity: VelocityConfig,
     /// Recordings before format 3: the cutoff of the filtered estimator they ran with (Hz).
     /// Given, it selects that estimator (and `velocity` must then be left out).
     #[serde(skip_serializing_if = "Option::is_none")]
+    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "Hz"))]
     pub velocity_cutoff_hz: Option<f64>,
     /// The cutoff of the first-order low-pass on the feed-forward's θ̈ (Hz), a difference of
     /// filtered velocities: unfiltered it is mostly encoder noise (kilonewton-per-metre bursts
     /// on the hand). 50 Hz lags the paper's 7 Hz motion by 8°. None: unfiltered, as the
     /// recordings before this setting ran (a recording without it replays so).
     #[serde(default)]
+    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "Hz"))]
     pub acceleration_cutoff_hz: Option<f64>,
 }
 

@@ -274,14 +274,12 @@ pub(crate) fn launch<D: HapticDevice + 'static>(
                 device.name()
             )),
             Some(w) if w.is_nan() || w < 2.0 / cfg.servo.rate_hz => {
-                return Err(RuntimeError::setting(
+                return Err(rcube_model::SettingError::new(
                     "backend",
-                    format!(
-                        "backend {}: its drive watchdog of {w} s is shorter than two periods at {} Hz",
-                        device.name(),
-                        cfg.servo.rate_hz
-                    ),
-                ))
+                    device.name(),
+                    format!("its drive watchdog of {w} s is shorter than two periods at {} Hz", cfg.servo.rate_hz),
+                )
+                .into())
             }
             Some(_) => {}
         }
@@ -558,7 +556,7 @@ fn from_format_0(old: &Value) -> Value {
                     .collect();
                 out.insert("schedule".into(), Value::from(entries));
             }
-            s if crate::safety::SafetyConfig::HELP.iter().any(|(n, _)| *n == s) => {
+            s if crate::schema::of::<crate::safety::SafetyConfig>()["properties"].get(s).is_some() => {
                 let v = if s == "max_torque" && v.is_number() { serde_json::json!([v, v, v]) } else { v.clone() };
                 safety.insert(k.clone(), v);
             }

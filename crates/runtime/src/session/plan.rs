@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use rcube_model::Device;
+use rcube_model::{shown, Device, SettingError};
 
 use crate::config::{Backend, SessionConfig, EXTERNAL};
 use crate::control::{ControlParams, External};
@@ -40,10 +40,12 @@ pub fn load_scene(spec: &str) -> Result<Scene, RuntimeError> {
         return Ok(Scene::from_toml_file(std::path::Path::new(spec))?);
     }
     Scene::shipped(spec).ok_or_else(|| {
-        RuntimeError::setting(
+        SettingError::new(
             "scene",
-            format!("unknown scene {spec:?}: use one of {}, or a scene file (FILE.toml)", scene_names()),
+            format!("{spec:?}"),
+            format!("unknown scene: use one of {}, or a scene file (FILE.toml)", scene_names()),
         )
+        .into()
     })
 }
 
@@ -130,8 +132,9 @@ impl Table {
                 i
             }
             None => {
-                let i = u16::try_from(self.plan_scenes.len())
-                    .map_err(|_| RuntimeError::setting("schedule", "more than 65536 distinct scenes in one session"))?;
+                let i = u16::try_from(self.plan_scenes.len()).map_err(|_| {
+                    SettingError::new("schedule", "(65537 scenes)", "at most 65536 distinct scenes in one session")
+                })?;
                 self.plan_scenes.push(Arc::new(scene));
                 self.checked.push(checked);
                 self.used.push(0);
@@ -177,7 +180,12 @@ impl Table {
         }
         let allowed = shipped::params_of(base);
         if let Some(p) = params.names().find(|p| !allowed.contains(p)) {
-            return Err(RuntimeError::setting(p, format!("{p} does not apply to the {name:?} scene")));
+            let value = match p {
+                "anchor" => params.anchor.map(|a| format!("{a:?}")),
+                "stiffness" => params.stiffness.map(shown),
+                _ => params.damping.map(shown),
+            };
+            return Err(SettingError::new(p, value.unwrap_or_default(), format!("does not apply to the {name:?} scene")).into());
         }
         let scene = match Scene::builtin(base, &params) {
             Some(s) => s?,
@@ -213,16 +221,19 @@ pub fn plan(dev: &Device, cfg: &SessionConfig) -> Result<Plan, RuntimeError> {
     for i in order {
         let e = &cfg.schedule[i];
         let at = |err: RuntimeError| match err {
-            RuntimeError::Setting { setting, message } => {
-                RuntimeError::setting(format!("schedule[{i}].{setting}"), format!("schedule[{i}]: {message}"))
-            }
+            RuntimeError::Setting(e) => RuntimeError::Setting(e.at(&format!("schedule[{i}]"))),
             other => other,
         };
         if !e.t.is_finite() || e.t < 0.0 {
-            return Err(RuntimeError::setting(
+            return Err(SettingError::new(format!("schedule[{i}].t"), shown(e.t), "finite and at least 0 s").into());
+        }
+        if e.t >= cfg.duration {
+            return Err(SettingError::new(
                 format!("schedule[{i}].t"),
-                format!("schedule[{i}]: time {} is not finite and ≥ 0", e.t),
-            ));
+                shown(e.t),
+                format!("before the session's end ({} s)", shown(cfg.duration)),
+            )
+            .into());
         }
         if let Some(s) = &e.scene {
             if *s != scene {
@@ -247,7 +258,8 @@ pub fn plan(dev: &Device, cfg: &SessionConfig) -> Result<Plan, RuntimeError> {
     }
     // Every scene the session may render within the tick's budget at the rate.
     for s in &table.plan_scenes {
-        crate::render::cost::check_budget(s, cfg.servo.rate_hz).map_err(|e| RuntimeError::setting("scene", e))?;
+        crate::render::cost::check_budget(s, cfg.servo.rate_hz)
+            .map_err(|e| SettingError::new("scene", format!("{:?}", cfg.scene), e))?;
     }
     let keys = table.index.iter().map(|(k, i)| (k.clone(), *i)).collect();
     Ok(Plan { scenes: table.plan_scenes, checked: table.checked, initial, schedule, keys })
@@ -261,7 +273,7 @@ pub const RATE_RANGE: (f64, f64) = (100.0, 100_000.0);
 /// infinite one, would switch the check off. The force ceiling is what the peak torque gives
 /// at the handle through one leg at θ = 0 (peak / l_i1), the speed ceiling the motors' top
 /// speed there (ω_max l_i1). Without a `[motors]` section, the torque limit itself rates them.
-fn check_ratings(dev: &Device, s: &SafetyConfig) -> Result<(), RuntimeError> {
+fn check_ratings(dev: &Device, s: &SafetyConfig) -> Result<(), SettingError> {
     let l1 = (0..3).map(|i| dev.params.legs[i].l1).fold(f64::INFINITY, f64::min);
     let (peak, speed, rated) = match &dev.params.motors {
         Some(m) => (m.peak_torque, m.max_speed, "the motors' peak torque"),
@@ -269,40 +281,37 @@ fn check_ratings(dev: &Device, s: &SafetyConfig) -> Result<(), RuntimeError> {
     };
     for (i, t) in s.max_torque.iter().enumerate() {
         if *t > peak {
-            return Err(RuntimeError::setting(
+            return Err(SettingError::new(
                 "safety.max_torque",
-                format!("safety max_torque of motor {}: {t} N·m is over {rated}, {peak} N·m", i + 1),
+                format!("[{}]", s.max_torque.map(shown).join(", ")),
+                format!("at most {rated}, {peak} N·m, for each motor: motor {}'s {t} N·m is over", i + 1),
             ));
         }
     }
     let ceiling = peak / l1;
     if s.max_force.is_nan() || s.max_force > ceiling {
-        return Err(RuntimeError::setting(
+        return Err(SettingError::new(
             "safety.max_force",
-            format!("safety max_force {} N is over what {rated} gives at the handle, {ceiling:.1} N", s.max_force),
+            shown(s.max_force),
+            format!("at most what {rated} gives at the handle, {ceiling:.1} N"),
         ));
     }
     let top = speed * l1;
     if !s.max_velocity.is_finite() || s.max_velocity > top {
-        return Err(RuntimeError::setting(
+        return Err(SettingError::new(
             "safety.max_velocity",
-            format!(
-                "safety max_velocity {} m/s must be finite and at most the motors' top speed at the handle, {top:.2} m/s",
-                s.max_velocity
-            ),
+            shown(s.max_velocity),
+            format!("finite and at most the motors' top speed at the handle, {top:.2} m/s"),
         ));
     }
     // The acceleration bound may be raised for a stronger hand than the model allows for, but
     // not so far that a glitch of many counts passes as motion.
     let bound = crate::safety::acceleration_bound(dev);
     if s.max_joint_acceleration > 10.0 * bound {
-        return Err(RuntimeError::setting(
+        return Err(SettingError::new(
             "safety.max_joint_acceleration",
-            format!(
-                "safety max_joint_acceleration {} rad/s² is over ten times what the motors and a hand can give, {:.3e} rad/s²",
-                s.max_joint_acceleration,
-                10.0 * bound
-            ),
+            shown(s.max_joint_acceleration),
+            format!("at most ten times what the motors and a hand can give, {:.3e} rad/s²", 10.0 * bound),
         ));
     }
     Ok(())
@@ -311,93 +320,87 @@ fn check_ratings(dev: &Device, s: &SafetyConfig) -> Result<(), RuntimeError> {
 /// The most ticks one session runs (a day at 2 kHz, 5.5 hours at 10 kHz).
 pub const MAX_TICKS: f64 = 2e8;
 
-/// Every setting of a session in range, or an error naming it: nothing runs otherwise.
-fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), RuntimeError> {
-    let positive = |setting: &str, what: &str, v: f64, unit: &str| {
-        if v > 0.0 && v.is_finite() {
-            Ok(())
-        } else {
-            Err(RuntimeError::setting(setting, format!("{what} {v} {unit}: must be a positive number")))
-        }
-    };
-    positive("servo.rate_hz", "rate", cfg.servo.rate_hz, "Hz")?;
-    let (lo, hi) = RATE_RANGE;
-    if !(lo..=hi).contains(&cfg.servo.rate_hz) {
-        return Err(RuntimeError::setting(
-            "servo.rate_hz",
-            format!("rate {} Hz: must be from {lo} to {hi} Hz", cfg.servo.rate_hz),
-        ));
-    }
-    positive("duration", "duration", cfg.duration, "s")?;
-    if let Some(c) = cfg.servo.velocity_cutoff_hz {
-        positive("servo.velocity_cutoff_hz", "velocity filter cutoff", c, "Hz")?;
-    }
-    cfg.servo.estimator().check(cfg.servo.rate_hz).map_err(|m| RuntimeError::setting("servo.velocity", m))?;
+/// Every setting of a session in range, or the refusal naming it: nothing runs otherwise.
+/// The schema's own rules first (types and ranges, `schema::validate`: a configuration built
+/// in code is held to them too), then those that depend on the device or on several settings.
+pub fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), SettingError> {
+    crate::schema::validate(&SessionConfig::type_schema(), &cfg.to_json())?;
+    cfg.servo.estimator().check(cfg.servo.rate_hz).map_err(|e| e.at("servo.velocity"))?;
     if let Some(c) = cfg.servo.acceleration_cutoff_hz {
-        positive("servo.acceleration_cutoff_hz", "the feed-forward's acceleration low-pass", c, "Hz")?;
         if c >= cfg.servo.rate_hz / 2.0 {
-            return Err(RuntimeError::setting(
+            return Err(SettingError::new(
                 "servo.acceleration_cutoff_hz",
-                format!(
-                    "the feed-forward's acceleration low-pass at {c} Hz: must be below half the rate, {} Hz",
-                    cfg.servo.rate_hz / 2.0
-                ),
+                shown(c),
+                format!("below half the rate, {} Hz (the feed-forward's acceleration low-pass)", shown(cfg.servo.rate_hz / 2.0)),
             ));
         }
     }
     let ticks = cfg.duration * cfg.servo.rate_hz;
     if ticks > MAX_TICKS {
-        return Err(RuntimeError::setting(
+        return Err(SettingError::new(
             "duration",
-            format!("duration × rate = {ticks:.3e} ticks: too many (at most {MAX_TICKS:.0e})"),
+            shown(cfg.duration),
+            format!(
+                "duration × rate at most {MAX_TICKS:.0e} ticks: {ticks:.3e} ticks at {} Hz are too many",
+                shown(cfg.servo.rate_hz)
+            ),
         ));
     }
     if let Backend::Twin(tc) = &cfg.backend {
-        positive("backend.twin.max_step", "twin max_step", tc.max_step, "s")?;
-        positive("backend.twin.watchdog", "twin watchdog", tc.watchdog, "s")?;
         if tc.watchdog < 2.0 / cfg.servo.rate_hz {
-            return Err(RuntimeError::setting(
+            return Err(SettingError::new(
                 "backend.twin.watchdog",
+                shown(tc.watchdog),
                 format!(
-                    "twin watchdog {} s: shorter than two periods at {} Hz, it would cut every command",
-                    tc.watchdog, cfg.servo.rate_hz
+                    "at least two periods at {} Hz, {} s (shorter, it would cut every command)",
+                    shown(cfg.servo.rate_hz),
+                    shown(2.0 / cfg.servo.rate_hz)
                 ),
             ));
         }
         tc.faults.check()?;
         tc.wiring.check()?;
+        for (i, th) in tc.initial_theta.iter().enumerate() {
+            let limit = dev.legs[i].theta_max;
+            if th.abs() > limit {
+                return Err(SettingError::new(
+                    format!("backend.twin.initial_theta[{i}]"),
+                    shown(*th),
+                    format!("within the joint limits, ±{limit:.4} rad"),
+                ));
+            }
+        }
         let buttons = dev.params.inputs.as_ref().map_or(0, |i| i.buttons);
         let pressed = tc.hand.highest_button();
         if pressed > buttons {
-            return Err(RuntimeError::setting(
+            return Err(SettingError::new(
                 "backend.twin.hand",
+                format!("{:?}", tc.hand.to_string()),
                 format!(
-                    "hand script {}: presses button {pressed}, but the device file declares {buttons} button{} ([inputs] buttons)",
-                    tc.hand,
+                    "presses button {pressed}, but the device file declares {buttons} button{} ([inputs] buttons)",
                     if buttons == 1 { "" } else { "s" }
                 ),
             ));
         }
         for (name, t) in tc.faults.starts() {
             if t >= cfg.duration {
-                return Err(RuntimeError::setting(
-                    format!("backend.twin.faults.{name}"),
-                    format!("fault {name} at t={t} s: after the session's end ({} s)", cfg.duration),
+                return Err(SettingError::new(
+                    format!("backend.twin.faults.{name}.t"),
+                    shown(t),
+                    format!("before the session's end ({} s)", shown(cfg.duration)),
                 ));
             }
         }
     }
-    cfg.safety.check().map_err(|m| RuntimeError::setting("safety", m))?;
+    cfg.safety.check().map_err(|e| e.at("safety"))?;
     check_ratings(dev, &cfg.safety)?;
     // Soft walls as deep as half the workspace would push everywhere.
     let half = dev.min_half_side();
     if cfg.safety.wall_margin >= half {
-        return Err(RuntimeError::setting(
+        return Err(SettingError::new(
             "safety.wall_margin",
-            format!(
-                "safety wall_margin {} m: the soft walls would cover the whole workspace (half its side is {half:.4} m)",
-                cfg.safety.wall_margin
-            ),
+            shown(cfg.safety.wall_margin),
+            format!("less than half the workspace's side, {half:.4} m (the soft walls would cover it all)"),
         ));
     }
     Ok(())

@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use rcube_model::Device;
+use rcube_model::{Device, SettingError};
 
 use crate::clock::Clock;
 use crate::config::{Backend, SessionConfig};
@@ -40,16 +40,25 @@ impl Stepper {
 
     fn build(dev: Arc<Device>, cfg: &SessionConfig, scene: Option<crate::render::Scene>) -> Result<Stepper, RuntimeError> {
         if cfg.realtime.is_some() {
-            return Err(RuntimeError::setting("realtime", "a stepped session runs on a simulated clock: give no realtime"));
+            return Err(
+                SettingError::new("realtime", "(set)", "a stepped session runs on a simulated clock: give no realtime").into()
+            );
         }
         if !cfg.schedule.is_empty() || cfg.record.is_some() {
-            return Err(RuntimeError::setting(
-                "schedule",
+            let (key, value) = if cfg.record.is_some() {
+                ("record", "(set)".to_string())
+            } else {
+                ("schedule", format!("{} entries", cfg.schedule.len()))
+            };
+            return Err(SettingError::new(
+                key,
+                value,
                 "a stepped session takes its changes from its caller: no schedule or record",
-            ));
+            )
+            .into());
         }
         let Backend::Twin(tc) = &cfg.backend else {
-            return Err(RuntimeError::setting("backend", "a stepped session runs on the twin"));
+            return Err(SettingError::new("backend", "{\"playback\": ...}", "a stepped session runs on the twin").into());
         };
         let mut plan = match &scene {
             // The configuration's own scene is then free space: nothing to load.

@@ -17,21 +17,32 @@ use crate::device::HapticDevice;
 use crate::error::shown;
 use rcube_model::sensors::{hall_offset, hall_state};
 
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// Homing's settings (each positive; the ranges are in the schema).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct HomingConfig {
+    /// The homing loop's rate (Hz).
+    #[schemars(range(min = 100.0, max = 10_000.0), extend("unit" = "Hz"))]
     pub rate_hz: f64,
-    /// The cranks' speed towards the stops (rad/s), and the torque they may use (N·m).
+    /// The cranks' speed towards the stops (rad/s), below `max_speed`.
+    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "rad/s"))]
     pub speed: f64,
+    /// The torque they may use (N·m): homing drives at low torque.
+    #[schemars(range(max = 1.0), extend("exclusiveMinimum" = 0, "unit" = "N·m"))]
     pub torque: f64,
     /// A crank below `stall_speed` (rad/s) for `stall_time` (s) at full torque is at its stop.
+    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "rad/s"))]
     pub stall_speed: f64,
+    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "s"))]
     pub stall_time: f64,
     /// The longest a phase may take (s).
+    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "s"))]
     pub timeout: f64,
     /// How far the span between the stops may be from the joint range (rad).
+    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "rad"))]
     pub span_tolerance: f64,
     /// Any joint faster than this stops the homing (rad/s).
+    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "rad/s"))]
     pub max_speed: f64,
 }
 
@@ -51,33 +62,16 @@ impl Default for HomingConfig {
 }
 
 impl HomingConfig {
-    pub fn check(&self) -> Result<(), String> {
-        for (name, v) in [
-            ("rate_hz", self.rate_hz),
-            ("speed", self.speed),
-            ("torque", self.torque),
-            ("stall_speed", self.stall_speed),
-            ("stall_time", self.stall_time),
-            ("timeout", self.timeout),
-            ("span_tolerance", self.span_tolerance),
-            ("max_speed", self.max_speed),
-        ] {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(format!("homing {name}: {}, must be a positive number", shown(v)));
-            }
-        }
-        if !(100.0..=10_000.0).contains(&self.rate_hz) {
-            return Err(format!("homing rate_hz: {} Hz, must be from 100 to 10000 Hz", shown(self.rate_hz)));
-        }
+    /// Every setting in range (its schema), and the speed below `max_speed`; keys relative
+    /// to the homing settings (`speed`).
+    pub fn check(&self) -> Result<(), rcube_model::SettingError> {
+        crate::schema::check(self)?;
         if self.speed >= self.max_speed {
-            return Err(format!(
-                "homing speed {} rad/s must be below max_speed {} rad/s",
+            return Err(rcube_model::SettingError::new(
+                "speed",
                 shown(self.speed),
-                shown(self.max_speed)
+                format!("below max_speed, {} rad/s", shown(self.max_speed)),
             ));
-        }
-        if self.torque > 1.0 {
-            return Err(format!("homing torque {} N·m: homing drives at low torque, at most 1 N·m", shown(self.torque)));
         }
         Ok(())
     }
@@ -259,7 +253,7 @@ struct CountWindow {
 /// Find the encoders' zero and set it on the device (`HapticDevice::set_zero`), then bring
 /// the cranks to the centre. The device is left at zero torque, disabled.
 pub fn home<D: HapticDevice>(device: &mut D, dev: &Device, at: &At, cfg: &HomingConfig) -> Result<HomingReport, StartupFault> {
-    cfg.check().map_err(|m| StartupFault::new("setting", None, m))?;
+    cfg.check().map_err(|e| StartupFault::new("setting", None, e.at("homing").to_string()))?;
     let q = dev.encoder_quantum;
     let expected: [f64; 3] = std::array::from_fn(|i| 2.0 * dev.legs[i].theta_max);
     let index = dev.params.encoders.as_ref().and_then(|e| e.index);

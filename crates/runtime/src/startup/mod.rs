@@ -37,15 +37,17 @@ pub fn run_on_backend(
 ) -> Result<serde_json::Value, crate::RuntimeError> {
     use serde_json::{json, Value};
     let crate::Backend::Twin(tc) = &cfg.backend else {
-        return Err(crate::RuntimeError::setting(
+        return Err(rcube_model::SettingError::new(
             "backend",
+            "{\"playback\": ...}",
             "homing and the self-test run on a device that drives motors: a playback does not",
-        ));
+        )
+        .into());
     };
     crate::session::plan(&dev, cfg)?;
     match &which {
-        Which::Home(h) => h.check().map_err(|m| crate::RuntimeError::setting("homing", m))?,
-        Which::Selftest(s) => s.check().map_err(|m| crate::RuntimeError::setting("selftest", m))?,
+        Which::Home(h) => h.check().map_err(|e| e.at("homing"))?,
+        Which::Selftest(s) => s.check().map_err(|e| e.at("selftest"))?,
     }
     let clock = if cfg.realtime.is_some() { Clock::monotonic() } else { Clock::simulated() };
     let mut twin = crate::Twin::new(dev.clone(), (**tc).clone(), clock.clone());

@@ -26,22 +26,33 @@ use rcube_model::sensors::hall_offset;
 /// centred on the calibration's offset (the prototype file's assumption, 0..5 V over 340°).
 pub const POT_TRAVEL_DEG: f64 = 340.0;
 
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// The self-test's settings: the pulses stay small and short (a person may be next to it).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SelftestConfig {
+    /// The self-test loop's rate (Hz).
+    #[schemars(range(min = 100.0, max = 10_000.0), extend("unit" = "Hz"))]
     pub rate_hz: f64,
     /// The pulse's torque (N·m) and its unit length T (s).
+    #[schemars(range(max = 0.5), extend("exclusiveMinimum" = 0, "unit" = "N·m"))]
     pub pulse_torque: f64,
+    #[schemars(range(max = 0.1), extend("exclusiveMinimum" = 0, "unit" = "s"))]
     pub pulse_time: f64,
     /// Damping on every crank between and during pulses (N·m·s/rad).
+    #[schemars(range(min = 0.0, max = 0.1), extend("unit" = "N·m·s/rad"))]
     pub damping: f64,
     /// A potentiometer within this many ADC steps of a rail is dead; noisier than this many
     /// steps (RMS of successive differences) is noisy.
+    #[schemars(range(max = 1000.0), extend("exclusiveMinimum" = 0, "unit" = "ADC steps"))]
     pub rail_steps: f64,
+    #[schemars(range(max = 1000.0), extend("exclusiveMinimum" = 0, "unit" = "ADC steps"))]
     pub noise_steps: f64,
     /// How far the handle may drift in the gravity hold (m) over `hold_time` (s).
+    #[schemars(range(max = 0.05), extend("exclusiveMinimum" = 0, "unit" = "m"))]
     pub max_drift: f64,
+    #[schemars(range(max = 10.0), extend("exclusiveMinimum" = 0, "unit" = "s"))]
     pub hold_time: f64,
+    /// Homing, where the encoders' zero is not known.
     pub homing: HomingConfig,
 }
 
@@ -62,29 +73,11 @@ impl Default for SelftestConfig {
 }
 
 impl SelftestConfig {
-    /// Every setting in range: the pulses stay small and short (a person may be next to it).
-    pub fn check(&self) -> Result<(), String> {
-        use crate::error::shown;
-        for (name, v, max) in [
-            ("rate_hz", self.rate_hz, 10_000.0),
-            ("pulse_torque", self.pulse_torque, 0.5),
-            ("pulse_time", self.pulse_time, 0.1),
-            ("rail_steps", self.rail_steps, 1e3),
-            ("noise_steps", self.noise_steps, 1e3),
-            ("max_drift", self.max_drift, 0.05),
-            ("hold_time", self.hold_time, 10.0),
-        ] {
-            if !(v > 0.0 && v <= max) {
-                return Err(format!("self-test {name}: {}, must be more than 0 and at most {}", shown(v), shown(max)));
-            }
-        }
-        if self.rate_hz < 100.0 {
-            return Err(format!("self-test rate_hz: {} Hz, must be from 100 to 10000 Hz", shown(self.rate_hz)));
-        }
-        if !(self.damping >= 0.0 && self.damping <= 0.1) {
-            return Err(format!("self-test damping: {} N·m·s/rad, must be from 0 to 0.1", shown(self.damping)));
-        }
-        self.homing.check()
+    /// Every setting in range (its schema, and homing's own rule); keys relative to the
+    /// self-test's settings (`pulse_torque`, `homing.speed`).
+    pub fn check(&self) -> Result<(), rcube_model::SettingError> {
+        crate::schema::check(self)?;
+        self.homing.check().map_err(|e| e.at("homing"))
     }
 }
 
@@ -140,7 +133,7 @@ pub fn selftest<D: HapticDevice>(device: &mut D, dev: &Device, at: &At, cfg: &Se
     let mut homing = None;
     let out = cfg
         .check()
-        .map_err(|m| StartupFault::new("setting", None, m))
+        .map_err(|e| StartupFault::new("setting", None, e.at("selftest").to_string()))
         .and_then(|_| run(device, dev, at, cfg, &mut checks, &mut homing));
     if let Err(f) = out {
         checks.push(fail(f));

@@ -8,11 +8,17 @@ use serde::{Deserialize, Serialize};
 
 /// The arm's impedance. Defaults: a relaxed grip on a desktop device (hand and forearm about
 /// 0.25 kg at the handle, 300 N/m, 4 N·s/m; within the ranges reported for human arms).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ArmImpedance {
+    /// The hand and forearm's mass at the handle (kg).
+    #[schemars(range(min = 0.0), extend("unit" = "kg"))]
     pub mass: f64,
+    /// The arm's spring to the hand's target (N/m).
+    #[schemars(range(min = 0.0), extend("unit" = "N/m"))]
     pub stiffness: f64,
+    /// The arm's damper to the target (N·s/m).
+    #[schemars(range(min = 0.0), extend("unit" = "N·s/m"))]
     pub damping: f64,
 }
 

@@ -289,6 +289,17 @@ struct CsvRows {
     presence: Option<Vec<bool>>,
 }
 
+impl schemars::JsonSchema for HandScript {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "HandScript".into()
+    }
+
+    /// Its spec, or a CSV's rows (what a recording stores).
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({"anyOf": [{"type": "string"}, {"type": "object", "required": ["csv"]}]})
+    }
+}
+
 impl Serialize for HandScript {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         match &self.motion {

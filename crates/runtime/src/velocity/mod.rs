@@ -33,30 +33,35 @@ pub use levant::Levant;
 pub use tracker::Tracker;
 
 /// The method and its parameter (the session schema's `servo.velocity`, tagged by `method`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "method", rename_all = "snake_case", deny_unknown_fields)]
 pub enum VelocityConfig {
     /// The backward difference through a first-order low-pass at `cutoff_hz` (Hz).
     Filtered {
         #[serde(default = "default_cutoff")]
+        #[schemars(extend("exclusiveMinimum" = 0, "unit" = "Hz"))]
         cutoff_hz: f64,
     },
     /// Windows up to `window_ms` (ms, at most `MAX_WINDOW` samples) whose line passes within
     /// `noise_counts` encoder counts of every sample.
     Foaw {
         #[serde(default = "default_window")]
+        #[schemars(extend("exclusiveMinimum" = 0, "unit" = "ms"))]
         window_ms: f64,
         #[serde(default = "default_noise")]
+        #[schemars(range(min = 0.01, max = 1000.0), extend("unit" = "counts"))]
         noise_counts: f64,
     },
     /// The constant-acceleration tracker of bandwidth `bandwidth_hz` (Hz).
     Tracker {
         #[serde(default = "default_bandwidth")]
+        #[schemars(extend("exclusiveMinimum" = 0, "unit" = "Hz"))]
         bandwidth_hz: f64,
     },
     /// Levant's differentiator for |θ̈| up to `lipschitz_rad_s2` (rad/s²).
     Levant {
         #[serde(default = "default_lipschitz")]
+        #[schemars(extend("exclusiveMinimum" = 0, "unit" = "rad/s²"))]
         lipschitz_rad_s2: f64,
     },
 }
@@ -129,14 +134,10 @@ impl VelocityConfig {
     }
 
     /// Each parameter finite and above zero, and within what the method can do at `rate_hz`:
-    /// the error names the key, its value and why.
-    pub fn check(&self, rate_hz: f64) -> Result<(), String> {
-        let show = crate::error::shown;
-        for (key, v) in self.parameters() {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("servo.velocity.{key} = {} must be finite and above zero", show(v)));
-            }
-        }
+    /// the refusal names the key (relative: `cutoff_hz`), its value and the rule.
+    pub fn check(&self, rate_hz: f64) -> Result<(), rcube_model::SettingError> {
+        use rcube_model::{shown, SettingError};
+        crate::schema::check(self)?;
         let nyquist = 0.5 * rate_hz;
         let (key, v) = self.parameters()[0];
         // What each parameter can sensibly be: past these the arithmetic overflows or the
@@ -148,12 +149,7 @@ impl VelocityConfig {
         };
         if !(lo..hi).contains(&v) {
             let why = if unit == "Hz" { format!(" (below half the servo rate, {nyquist} Hz)") } else { String::new() };
-            return Err(format!("servo.velocity.{key} = {} {unit} must be from {lo} to {hi} {unit}{why}", show(v)));
-        }
-        if let VelocityConfig::Foaw { noise_counts, .. } = *self {
-            if !(0.01..=1000.0).contains(&noise_counts) {
-                return Err(format!("servo.velocity.noise_counts = {} must be from 0.01 to 1000 counts", show(noise_counts)));
-            }
+            return Err(SettingError::new(key, shown(v), format!("from {lo} to {hi} {unit}{why}")));
         }
         Ok(())
     }

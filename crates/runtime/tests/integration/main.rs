@@ -19,6 +19,7 @@ mod render;
 mod safety;
 mod scene_files;
 mod scenes;
+mod schema;
 mod servo_loop;
 mod session;
 mod startup;

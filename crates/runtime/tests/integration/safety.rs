@@ -145,29 +145,30 @@ fn settings_out_of_range_are_refused_by_name() {
     let no_limit = SafetyConfig { max_force: f64::INFINITY, max_velocity: f64::INFINITY, ..config() };
     assert_eq!(no_limit.check(), Ok(()), "an infinite force or speed limit is no limit");
     let bad = [
-        (SafetyConfig { max_torque: [0.6, -0.6, 0.6], ..config() }, "safety max_torque of motor 2: -0.6 N·m"),
-        (SafetyConfig { max_torque: [f64::NAN, 0.6, 0.6], ..config() }, "safety max_torque of motor 1: NaN"),
-        (SafetyConfig { max_force: f64::NAN, ..config() }, "safety max_force: NaN, must be positive"),
-        (SafetyConfig { max_velocity: 0.0, ..config() }, "safety max_velocity: 0, must be positive"),
-        (SafetyConfig { wall_stiffness: -1.0, ..config() }, "safety wall_stiffness: -1"),
-        (SafetyConfig { ramp_in: f64::INFINITY, ..config() }, "safety ramp_in: inf"),
+        (SafetyConfig { max_torque: [0.6, -0.6, 0.6], ..config() }, "max_torque[1] = -0.6: more than 0 N·m"),
+        // (JSON has no NaN or infinity: a setting that takes none shows it as null.)
+        (SafetyConfig { max_torque: [f64::NAN, 0.6, 0.6], ..config() }, "max_torque[0] = null: must be a finite number"),
+        (SafetyConfig { max_force: f64::NAN, ..config() }, "max_force = NaN: more than 0 N"),
+        (SafetyConfig { max_velocity: 0.0, ..config() }, "max_velocity = 0: more than 0 m/s"),
+        (SafetyConfig { wall_stiffness: -1.0, ..config() }, "wall_stiffness = -1: at least 0 N/m"),
+        (SafetyConfig { ramp_in: f64::INFINITY, ..config() }, "ramp_in = null: must be a finite number"),
     ];
     for (cfg, message) in bad {
         let e = cfg.check().unwrap_err();
-        assert!(e.starts_with(message), "{e}");
+        assert_eq!(e.to_string(), message);
     }
     // A session refuses them before anything runs, as it does a bad filter cutoff or twin step.
     let dev = common::prototype();
     let mut cfg = session::SessionConfig::new(&dev);
     cfg.safety.max_torque[2] = -1.0;
     let refused = |cfg| session::run(dev.clone(), cfg).err().expect("refused").to_string();
-    assert!(refused(cfg).contains("max_torque of motor 3"));
+    assert_eq!(refused(cfg), "safety.max_torque[2] = -1: more than 0 N·m");
     let mut cfg = session::SessionConfig::new(&dev);
     cfg.servo.velocity_cutoff_hz = Some(0.0);
-    assert!(refused(cfg).contains("velocity filter cutoff 0 Hz"));
+    assert_eq!(refused(cfg), "servo.velocity_cutoff_hz = 0: more than 0 Hz");
     let mut cfg = session::SessionConfig::new(&dev);
     cfg.backend = session::Backend::Twin(Box::new(TwinConfig { max_step: 0.0, ..TwinConfig::default() }));
-    assert!(refused(cfg).contains("twin max_step 0 s"));
+    assert_eq!(refused(cfg), "backend.twin.max_step = 0: more than 0 s");
 }
 
 #[test]

@@ -85,9 +85,10 @@ fn unknown_or_mistyped_settings_are_refused_by_name() {
     cfg.stiffness = None;
     cfg.schedule[0].stiffness = Some(3.0);
     match session::run(dev, cfg).err().expect("refused") {
-        RuntimeError::Setting { setting, message } => {
-            assert_eq!(setting, "schedule[0].stiffness");
-            assert!(message.contains("schedule[0]: stiffness does not apply to the \"wall\" scene"), "{message}");
+        RuntimeError::Setting(e) => {
+            assert_eq!(e.key, "schedule[0].stiffness");
+            assert_eq!(e.value, "3");
+            assert_eq!(e.to_string(), "schedule[0].stiffness = 3: does not apply to the \"wall\" scene");
         }
         other => panic!("{other}"),
     }
@@ -281,16 +282,32 @@ fn sessions_too_long_or_with_impossible_faults_are_refused_before_they_run() {
     let dev = prototype();
     let refused = |changes: serde_json::Value| match session::run(dev.clone(), SessionConfig::from_json(&dev, &changes).unwrap())
     {
-        Err(RuntimeError::Setting { setting, message }) => (setting, message),
+        Err(RuntimeError::Setting(e)) => (e.key.clone(), e.to_string()),
         other => panic!("not refused: {:?}", other.map(|o| o.summary)),
     };
     let (setting, message) = refused(json!({"duration": 1e9, "realtime": null}));
     assert_eq!(setting, "duration");
-    assert!(message.contains("ticks: too many"), "{message}");
+    assert!(message.starts_with("duration = 1e9: duration × rate at most 2e8 ticks"), "{message}");
+    assert!(message.contains("1.000e13 ticks at 10000 Hz are too many"), "{message}");
     let glitch = json!({"t": 0.0, "motor": 1, "counts": i64::MAX});
-    let (setting, _) =
-        refused(json!({"duration": 0.01, "realtime": null, "backend": {"twin": {"faults": {"encoder_glitch": glitch}}}}));
-    assert_eq!(setting, "backend.twin.faults.encoder_glitch.counts");
+    // Refused as the configuration is read (the schema's range), and so by a session built in code.
+    let changes = json!({"duration": 0.01, "realtime": null, "backend": {"twin": {"faults": {"encoder_glitch": glitch}}}});
+    match SessionConfig::from_json(&dev, &changes) {
+        Err(RuntimeError::Setting(e)) => assert_eq!(e.key, "backend.twin.faults.encoder_glitch.counts"),
+        other => panic!("not refused: {other:?}"),
+    }
+    let mut cfg = SessionConfig::from_json(&dev, &json!({"duration": 0.01, "realtime": null})).unwrap();
+    cfg.backend = Backend::Twin(Box::new(TwinConfig {
+        faults: rcube_runtime::FaultPlan {
+            encoder_glitch: Some(rcube_runtime::EncoderGlitch { t: 0.0, motor: 1, counts: i64::MAX }),
+            ..Default::default()
+        },
+        ..TwinConfig::default()
+    }));
+    match session::run(dev.clone(), cfg) {
+        Err(RuntimeError::Setting(e)) => assert_eq!(e.key, "backend.twin.faults.encoder_glitch.counts"),
+        other => panic!("not refused: {:?}", other.map(|o| o.summary)),
+    }
 }
 
 #[test]
@@ -311,35 +328,41 @@ fn a_schedule_of_thousands_of_distinct_scenes_builds_one_table_entry_each() {
 fn safety_limits_above_the_device_s_ratings_and_rates_out_of_range_are_refused() {
     let dev = prototype();
     for (changes, setting, says) in [
-        (json!({"safety": {"max_force": "inf"}}), "safety.max_force", "over what the motors' peak torque gives"),
-        (json!({"safety": {"max_force": 1e9}}), "safety.max_force", "55.4 N"),
+        (json!({"safety": {"max_force": "inf"}}), "safety.max_force", "safety.max_force = inf: at most what the motors' peak torque gives"),
+        (json!({"safety": {"max_force": 1e9}}), "safety.max_force", "safety.max_force = 1e9: at most what the motors' peak torque gives at the handle, 55.4 N"),
         (
             json!({"safety": {"max_torque": [1e9, 0.6, 0.6]}}),
             "safety.max_torque",
-            "motor 1: 1000000000 N·m is over the motors' peak torque, 3.6 N·m",
+            "safety.max_torque = [1e9, 0.6, 0.6]: at most the motors' peak torque, 3.6 N·m, for each motor: motor 1's 1000000000 N·m is over",
         ),
-        (json!({"safety": {"max_velocity": "inf"}}), "safety.max_velocity", "top speed"),
-        (json!({"safety": {"max_joint_acceleration": 1e9}}), "safety.max_joint_acceleration", "over ten times"),
-        (json!({"servo": {"rate_hz": 1e-9}}), "servo.rate_hz", "from 100 to 100000 Hz"),
-        (json!({"servo": {"rate_hz": 1e7}}), "servo.rate_hz", "from 100 to 100000 Hz"),
+        (json!({"safety": {"max_velocity": "inf"}}), "safety.max_velocity", "safety.max_velocity = inf: finite and at most the motors' top speed"),
+        (json!({"safety": {"max_joint_acceleration": 1e9}}), "safety.max_joint_acceleration", "safety.max_joint_acceleration = 1e9: at most ten times"),
+        (json!({"servo": {"rate_hz": 1e-9}}), "servo.rate_hz", "servo.rate_hz = 1e-9: at least 100 and at most 100000 Hz"),
+        (json!({"servo": {"rate_hz": 1e7}}), "servo.rate_hz", "servo.rate_hz = 1e7: at least 100 and at most 100000 Hz"),
     ] {
         let cfg = SessionConfig::from_json(&dev, &json!({"realtime": null, "duration": 0.01})).unwrap();
-        let cfg = SessionConfig::from_json(&dev, &{
-            let mut v = cfg.to_json();
-            for (k, x) in changes.as_object().unwrap() {
-                for (kk, xx) in x.as_object().unwrap() {
-                    v[k][kk] = xx.clone();
-                }
+        let mut v = cfg.to_json();
+        for (k, x) in changes.as_object().unwrap() {
+            for (kk, xx) in x.as_object().unwrap() {
+                v[k][kk] = xx.clone();
             }
-            v
-        })
-        .unwrap();
-        match session::run(dev.clone(), cfg) {
-            Err(RuntimeError::Setting { setting: s, message }) => {
-                assert_eq!(s, setting);
-                assert!(message.contains(says), "{message}");
+        }
+        // Refused where the configuration is read (the schema's ranges) or before the session
+        // runs (the device's ratings); a configuration built in code is held to both.
+        match SessionConfig::from_json(&dev, &v).and_then(|cfg| session::run(dev.clone(), cfg)) {
+            Err(RuntimeError::Setting(e)) => {
+                assert_eq!(e.key, setting);
+                assert!(e.to_string().contains(says), "{e}");
             }
             other => panic!("{setting}: not refused: {:?}", other.map(|o| o.summary)),
+        }
+        let mut cfg = cfg.clone();
+        cfg.servo.rate_hz = v["servo"]["rate_hz"].as_f64().unwrap_or(cfg.servo.rate_hz);
+        if setting == "servo.rate_hz" {
+            match session::run(dev.clone(), cfg) {
+                Err(RuntimeError::Setting(e)) => assert_eq!(e.key, setting),
+                other => panic!("{setting}: not refused in code: {:?}", other.map(|o| o.summary)),
+            }
         }
     }
 }

@@ -292,7 +292,7 @@ fn the_session_schema_takes_the_estimator_and_reads_the_older_cutoff() {
         (VelocityConfig::Filtered { cutoff_hz: f64::NAN }, "cutoff_hz"),
     ] {
         let e = bad.check(10_000.0).unwrap_err();
-        assert!(e.contains(key), "{e}");
+        assert_eq!(e.key, key, "{e}");
     }
     assert!(dev.encoder_quantum > 0.0);
 }
