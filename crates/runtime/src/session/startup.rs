@@ -30,15 +30,17 @@ pub fn run_on_backend(
     stop: &Stop,
 ) -> Result<serde_json::Value, RuntimeError> {
     let Backend::Twin(tc) = &cfg.backend else {
-        return Err(RuntimeError::setting(
+        return Err(rcube_model::SettingError::new(
             "backend",
+            "{\"playback\": ...}",
             "homing and the self-test run on a device that drives motors: a playback does not",
-        ));
+        )
+        .into());
     };
     super::plan(&dev, cfg)?;
     match &which {
-        Which::Home(h) => h.check().map_err(|m| RuntimeError::setting("homing", m))?,
-        Which::Selftest(s) => s.check().map_err(|m| RuntimeError::setting("selftest", m))?,
+        Which::Home(h) => h.check().map_err(|e| e.at("homing"))?,
+        Which::Selftest(s) => s.check().map_err(|e| e.at("selftest"))?,
     }
     let clock = if cfg.realtime.is_some() { Clock::monotonic() } else { Clock::simulated() };
     let mut twin = Twin::new(dev.clone(), (**tc).clone(), clock.clone());
