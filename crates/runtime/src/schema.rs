@@ -270,7 +270,7 @@ fn walk(schema: &Value, value: &Value, path: &str, unit: Option<&str>) -> Result
         if let Some(Value::Array(variants)) = schema.get(key) {
             // The variant that fits; else the refusal of the one the value names (its keys
             // and tags: `{"twin": ...}`, `{"method": "foaw", ...}`), or of the only one.
-            let candidates: Vec<&Value> = variants.iter().filter(|v| !(types(v) == ["null"] && !value.is_null())).collect();
+            let candidates: Vec<&Value> = variants.iter().filter(|v| types(v) != ["null"] || value.is_null()).collect();
             if candidates.iter().any(|v| walk(v, value, path, unit).is_ok()) {
                 return Ok(());
             }
