@@ -656,8 +656,8 @@ def test_the_name_lists_are_the_runtimes():
     assert session.SHIPPED_SCENES == ("wall", "box", "ice", "stick-slip", "texture", "viscous", "magnet")
     assert set(session.SAFETY_KEYS) == set(session.SCHEMA["safety"])
     assert {c["name"] for c in session.SCHEMA["tick_columns"]} == set(stepped(duration=0.01).telemetry)
-    assert set(session._INT_COLUMNS) == {"tick", "counts", "halls", "fault_bits", "latched_faults", "buttons", "presence",
-                                         "state", "contacts"}
+    integer = {c["name"] for c in session.SCHEMA["tick_columns"] if c["integer"]}
+    assert integer == {"tick", "counts", "halls", "fault_bits", "latched_faults", "buttons", "presence", "state", "contacts"}
     help_text = rcube_cmd("run", "--help").stdout
     for name in session.SHIPPED_SCENES + session.FIELDS + tuple(session.INJECTABLE):
         assert name in help_text, name
