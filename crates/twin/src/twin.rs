@@ -51,7 +51,7 @@ pub struct Twin {
     coulomb: f64,
     centre_w: Vector3<f64>,
     last_reading: JointReading,
-    /// Buttons a client presses (`HapticDevice::press`), beside the script's.
+    /// Buttons a client presses (`Simulated::press`), beside the script's.
     pressed: u32,
     dropped_left: u32,
     dropped_started: bool,
