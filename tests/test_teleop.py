@@ -355,3 +355,7 @@ def test_teleop_recordings_are_versioned_and_older_ones_still_read(tmp_path):
     refusal = f"recording format version {FORMAT_VERSION + 1}: this rcube reads up to {FORMAT_VERSION}"
     with pytest.raises(ValueError, match=refusal):
         read(str(newer))
+    garbled = tmp_path / "garbled.mcap"
+    _teleop_file(garbled, "1e308")
+    with pytest.raises(ValueError, match=r"garbled.mcap: format_version = '1e308': not a recording format version"):
+        read(str(garbled))

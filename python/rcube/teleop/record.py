@@ -107,7 +107,11 @@ def read(path: str) -> dict:
     """The recording's samples by key (each a list of (arrival s, decoded message)) and metadata."""
     r = _native.read_recording(path, telemetry=False, topics=[f"/{k}" for k in KEYS])
     meta = dict(r["metadata_records"].get("rcube", {}))
-    version = int(meta.get("format_version", 0))
+    raw = meta.get("format_version", "0")
+    try:
+        version = int(raw)
+    except ValueError:
+        raise ValueError(f"{path}: format_version = {raw!r}: not a recording format version (a whole number)") from None
     if version > FORMAT_VERSION:
         raise ValueError(f"{path}: recording format version {version}: this rcube reads up to {FORMAT_VERSION}")
     out: dict = {k: [] for k in KEYS}
