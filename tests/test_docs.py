@@ -116,3 +116,23 @@ def test_modgraph_finds_a_cycle(tmp_path):
     assert mg.cycles(g) == [["a", "b"]]
     assert mg.cycles(mg.sibling_graphs(src)["d"]) == [["p", "q"]]
     assert _modgraph().returncode == 0, "the workspace itself has a module cycle: " + _modgraph().stderr
+
+
+def test_a_crate_built_without_its_unit_test_harness_has_no_unit_test():
+    # `[lib] test = false` saves the suite a harness build and link where there is nothing to
+    # run; a unit test added there would never run, so it fails here instead.
+    import tomllib
+
+    for manifest in sorted((ROOT / "crates").glob("*/Cargo.toml")):
+        lib = tomllib.loads(manifest.read_text()).get("lib", {})
+        if lib.get("test", True):
+            continue
+        for f in sorted((manifest.parent / "src").rglob("*.rs")):
+            text = f.read_text()
+            assert "#[test]" not in text and "#[cfg(test)]" not in text, \
+                f"{f.relative_to(ROOT)}: a unit test in a crate with `test = false` never runs: move it to the crate's tests/"
+        if lib.get("doctest", True):
+            continue
+        for f in sorted((manifest.parent / "src").rglob("*.rs")):
+            assert not re.search(r"^\s*//[/!] ```(rust)?\s*$", f.read_text(), re.M), \
+                f"{f.relative_to(ROOT)}: a doc test in a crate with `doctest = false` never runs"

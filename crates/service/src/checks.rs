@@ -43,9 +43,14 @@ pub struct Order {
     counter: u64,
 }
 
-const MAX_SENDERS: usize = 1024;
+pub const MAX_SENDERS: usize = 1024;
 
 impl Order {
+    /// How many (sender, key) entries it keeps (at most `MAX_SENDERS`).
+    pub fn entries(&self) -> usize {
+        self.newest.len()
+    }
+
     /// Whether a message stamped `stamp` from `sender` on `key` is in order (not older than
     /// the newest applied). It is not recorded: `applied` does that once the command went in.
     pub fn in_order(&self, sender: &str, key: &'static str, stamp: Time) -> bool {
@@ -67,37 +72,5 @@ impl Order {
             }
         }
         self.newest.insert((sender.to_string(), key), (stamp, self.counter));
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn senders_are_named_by_their_attachment_or_anonymous() {
-        assert_eq!(sender(Some(b"sender=lab-vr.1")), "lab-vr.1");
-        assert_eq!(sender(None), ANONYMOUS);
-        assert_eq!(sender(Some(b"sender=")), ANONYMOUS);
-        assert_eq!(sender(Some(b"sender=a b")), ANONYMOUS);
-        assert_eq!(sender(Some(&[0xff, 0x00])), ANONYMOUS);
-        assert_eq!(sender(Some("sender=".repeat(20).as_bytes())), ANONYMOUS);
-    }
-
-    #[test]
-    fn order_is_per_sender_and_key() {
-        let mut o = Order::default();
-        let t = |s, n| Time { sec: s, nanosec: n };
-        o.applied("a", "servo_cf", t(10, 5));
-        assert!(!o.in_order("a", "servo_cf", t(10, 4)));
-        assert!(o.in_order("a", "servo_cf", t(10, 5)));
-        assert!(o.in_order("b", "servo_cf", t(1, 0)), "another sender's clock is its own");
-        assert!(o.in_order("a", "servo_cp", t(1, 0)), "another key's order is its own");
-        o.forget("a");
-        assert!(o.in_order("a", "servo_cf", t(10, 4)));
-        for i in 0..(2 * MAX_SENDERS) {
-            o.applied(&format!("s{i}"), "servo_cf", t(1, 0));
-        }
-        assert!(o.newest.len() <= MAX_SENDERS);
     }
 }

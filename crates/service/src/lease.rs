@@ -56,24 +56,3 @@ impl Lease {
         self.holder.as_ref().map(|(_, t)| (self.timeout.as_secs_f64() - now.duration_since(*t).as_secs_f64()).max(0.0))
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_first_takes_it_others_wait_for_the_lapse_or_take_over() {
-        let mut l = Lease::new(0.5);
-        let t0 = Instant::now();
-        assert_eq!(l.command("a", t0), Ok(()));
-        assert_eq!(l.command("b", t0 + Duration::from_millis(100)), Err("a".to_string()));
-        assert_eq!(l.command("a", t0 + Duration::from_millis(400)), Ok(()));
-        // 0.5 s after a's last command, not its first.
-        assert_eq!(l.command("b", t0 + Duration::from_millis(800)), Err("a".to_string()));
-        assert_eq!(l.command("b", t0 + Duration::from_millis(901)), Ok(()));
-        assert_eq!(l.holder(t0 + Duration::from_millis(950)), Some("b"));
-        l.take("c", t0 + Duration::from_millis(960));
-        assert_eq!(l.command("b", t0 + Duration::from_millis(970)), Err("c".to_string()));
-        assert_eq!(l.changes, 3);
-    }
-}

@@ -44,28 +44,3 @@ pub fn parse(text: &str) -> Result<Move, DecodeError> {
     };
     Ok(Move { object, position: raw.position, orientation: raw.orientation, velocity: raw.velocity })
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_move_parses_by_name_and_index_and_malformed_ones_say_why() {
-        let m = parse(r#"{"move": "plate", "position": [0, 0, 0.01], "velocity": [0, 0, 0.1]}"#).unwrap();
-        assert_eq!(
-            m,
-            Move { object: "plate".into(), position: [0.0, 0.0, 0.01], orientation: None, velocity: Some([0.0, 0.0, 0.1]) }
-        );
-        assert_eq!(parse(r#"{"move": 2, "position": [0, 0, 0], "orientation": [1, 0, 0, 0]}"#).unwrap().object, "2");
-        for (text, why) in [
-            (r#"{"move": "plate"}"#, "position"),
-            (r#"{"move": -1, "position": [0, 0, 0]}"#, "name or its index"),
-            (r#"{"move": "plate", "position": [0, 0]}"#, "position"),
-            (r#"{"move": "plate", "position": [0, 0, 0], "spin": 1}"#, "spin"),
-        ] {
-            let e = parse(text).unwrap_err().to_string();
-            assert!(e.contains(why), "{text}: {e}");
-        }
-        assert!(is_move("  {\"move\": 0}") && !is_move("format_version = 1\n"));
-    }
-}

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use rcube_model::Device;
 use rcube_runtime::live;
-use rcube_runtime::session::{Backend, SessionConfig};
+use rcube_runtime::session::{BackendConfig, SessionConfig};
 use rcube_runtime::{HandScript, TwinConfig};
 use rcube_service::msgs::{self, Header, JointState, Joy, OperatingState, PoseStamped, StringMsg, Time, Wrench, WrenchStamped};
 use rcube_service::{keys, Service, ServiceOptions};
@@ -34,7 +34,7 @@ fn service(hand: &str, name: &str) -> (Service, String) {
     cfg.servo.rate_hz = 1000.0;
     cfg.safety.max_stall = 0.5;
     cfg.safety.overrun_fraction = 0.9;
-    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() }));
+    cfg.backend = BackendConfig::twin(TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() });
     let live = Arc::new(live::start(dev, cfg).unwrap());
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let mut o = ServiceOptions::new(name);
@@ -334,4 +334,78 @@ fn the_service_refuses_a_remote_endpoint_unless_allowed() {
         assert_eq!(keys::check_name(n).is_ok(), ok, "{n}");
     }
     assert_eq!(keys::default_name("R-CUBE prototype (paper)"), "r-cube-prototype-paper");
+}
+
+/// The service's parts on their own: who sent a command, in what order, who holds the lease,
+/// how a `move` is read.
+mod parts {
+    use std::time::{Duration, Instant};
+
+    use rcube_service::checks::{sender, Order, ANONYMOUS, MAX_SENDERS};
+    use rcube_service::lease::Lease;
+    use rcube_service::moves::{is_move, parse, Move};
+    use rcube_service::msgs::Time;
+
+    #[test]
+    fn senders_are_named_by_their_attachment_or_anonymous() {
+        assert_eq!(sender(Some(b"sender=lab-vr.1")), "lab-vr.1");
+        assert_eq!(sender(None), ANONYMOUS);
+        assert_eq!(sender(Some(b"sender=")), ANONYMOUS);
+        assert_eq!(sender(Some(b"sender=a b")), ANONYMOUS);
+        assert_eq!(sender(Some(&[0xff, 0x00])), ANONYMOUS);
+        assert_eq!(sender(Some("sender=".repeat(20).as_bytes())), ANONYMOUS);
+    }
+
+    #[test]
+    fn order_is_per_sender_and_key() {
+        let mut o = Order::default();
+        let t = |s, n| Time { sec: s, nanosec: n };
+        o.applied("a", "servo_cf", t(10, 5));
+        assert!(!o.in_order("a", "servo_cf", t(10, 4)));
+        assert!(o.in_order("a", "servo_cf", t(10, 5)));
+        assert!(o.in_order("b", "servo_cf", t(1, 0)), "another sender's clock is its own");
+        assert!(o.in_order("a", "servo_cp", t(1, 0)), "another key's order is its own");
+        o.forget("a");
+        assert!(o.in_order("a", "servo_cf", t(10, 4)));
+        for i in 0..(2 * MAX_SENDERS) {
+            o.applied(&format!("s{i}"), "servo_cf", t(1, 0));
+        }
+        assert!(o.entries() <= MAX_SENDERS);
+    }
+
+    #[test]
+    fn the_first_takes_it_others_wait_for_the_lapse_or_take_over() {
+        let mut l = Lease::new(0.5);
+        let t0 = Instant::now();
+        assert_eq!(l.command("a", t0), Ok(()));
+        assert_eq!(l.command("b", t0 + Duration::from_millis(100)), Err("a".to_string()));
+        assert_eq!(l.command("a", t0 + Duration::from_millis(400)), Ok(()));
+        // 0.5 s after a's last command, not its first.
+        assert_eq!(l.command("b", t0 + Duration::from_millis(800)), Err("a".to_string()));
+        assert_eq!(l.command("b", t0 + Duration::from_millis(901)), Ok(()));
+        assert_eq!(l.holder(t0 + Duration::from_millis(950)), Some("b"));
+        l.take("c", t0 + Duration::from_millis(960));
+        assert_eq!(l.command("b", t0 + Duration::from_millis(970)), Err("c".to_string()));
+        assert_eq!(l.changes, 3);
+    }
+
+    #[test]
+    fn a_move_parses_by_name_and_index_and_malformed_ones_say_why() {
+        let m = parse(r#"{"move": "plate", "position": [0, 0, 0.01], "velocity": [0, 0, 0.1]}"#).unwrap();
+        assert_eq!(
+            m,
+            Move { object: "plate".into(), position: [0.0, 0.0, 0.01], orientation: None, velocity: Some([0.0, 0.0, 0.1]) }
+        );
+        assert_eq!(parse(r#"{"move": 2, "position": [0, 0, 0], "orientation": [1, 0, 0, 0]}"#).unwrap().object, "2");
+        for (text, why) in [
+            (r#"{"move": "plate"}"#, "position"),
+            (r#"{"move": -1, "position": [0, 0, 0]}"#, "name or its index"),
+            (r#"{"move": "plate", "position": [0, 0]}"#, "position"),
+            (r#"{"move": "plate", "position": [0, 0, 0], "spin": 1}"#, "spin"),
+        ] {
+            let e = parse(text).unwrap_err().to_string();
+            assert!(e.contains(why), "{text}: {e}");
+        }
+        assert!(is_move("  {\"move\": 0}") && !is_move("format_version = 1\n"));
+    }
 }
