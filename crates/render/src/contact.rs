@@ -11,7 +11,7 @@
 use super::geometry::{perp, tangent_frame, unit, LocalBox, Shape};
 use super::ice::DesiredMotion;
 use super::motion::{Motion, Placed};
-use super::proxy::walk;
+use super::proxy::{walk, Walk};
 use super::scene::{Friction, Object};
 use super::state::ObjectState;
 use super::texture::Height;
@@ -127,48 +127,14 @@ fn render_at_rest(obj: &Object, index: usize, st: &mut ObjectState, x: Vector3<f
     let mut sliding = false;
     let mut n = Vector3::zeros();
     if w.contact {
-        let k = obj.stiffness;
         n = unit(w.proxy - x).unwrap_or(w.normal);
         let frame = if obj.texture.is_some() { Frame::of(&obj.shape, w.face) } else { None };
         let fr = if drives { Friction::NONE } else { obj.friction };
-        let mut h = None;
-        if fr.mu_static > 0.0 {
-            let anchor = if st.in_contact { st.proxy } else { w.first_hit.unwrap_or(w.proxy) };
-            let ha = height_at(obj, &frame, anchor);
-            let dn = (anchor - x).dot(&n) + ha.h;
-            let tangential = perp(anchor - x, n);
-            let mu = if st.sliding { fr.mu_dynamic } else { fr.mu_static };
-            if dn > 0.0 {
-                let ft = tangential.norm();
-                if ft <= mu * dn {
-                    proxy = anchor;
-                    h = Some(ha);
-                } else if let Some(u) = unit(tangential) {
-                    sliding = true;
-                    let depth = (w.proxy - x).dot(&n) + height_at(obj, &frame, w.proxy).h;
-                    let lag = fr.mu_dynamic * depth.max(0.0);
-                    proxy = walk(&obj.shape, anchor, w.proxy + u * lag).proxy;
-                }
-            }
-        }
+        let (p, h, s) = with_friction(obj, &frame, st, &w, x, n, fr);
+        proxy = p;
         let h = h.unwrap_or_else(|| height_at(obj, &frame, proxy));
-        let delta = (proxy - x).dot(&n) + h.h;
-        if delta > 0.0 {
-            let (n_dir, shown) = match &frame {
-                Some(f) => (unit(f.n - f.eu * h.du - f.ev * h.dv).unwrap_or(n), proxy + f.n * h.h),
-                None => (n, proxy),
-            };
-            let f_t = perp(proxy - x, n) * k;
-            let f_n = (k * delta - obj.damping * v.dot(&n)).max(0.0);
-            out.force = f_t + n_dir * f_n;
-            out.depth = delta;
-            out.proxy = shown;
-            out.normal = n_dir;
-            out.normal_force = f_n;
-            touching = true;
-        } else {
-            sliding = false;
-        }
+        touching = press(obj, &frame, h, proxy, x, v, n, &mut out);
+        sliding = s && touching;
     }
     st.proxy = proxy;
     st.in_contact = touching;
@@ -181,4 +147,74 @@ fn render_at_rest(obj: &Object, index: usize, st: &mut ObjectState, x: Vector3<f
         out.desired = desired;
     }
     out
+}
+
+/// The proxy under Coulomb friction about its anchor (where it stuck last tick, or where the
+/// path first met the surface): it sticks while the tangential pull is within μ times the
+/// penetration, else it slides after the hand, lagging by μ_d times the depth. Gives the
+/// proxy, the texture's height there when it sticks, and whether it slides.
+fn with_friction(
+    obj: &Object,
+    frame: &Option<Frame>,
+    st: &ObjectState,
+    w: &Walk,
+    x: Vector3<f64>,
+    n: Vector3<f64>,
+    fr: Friction,
+) -> (Vector3<f64>, Option<Height>, bool) {
+    if fr.mu_static <= 0.0 {
+        return (w.proxy, None, false);
+    }
+    let anchor = if st.in_contact { st.proxy } else { w.first_hit.unwrap_or(w.proxy) };
+    let ha = height_at(obj, frame, anchor);
+    let dn = (anchor - x).dot(&n) + ha.h;
+    let tangential = perp(anchor - x, n);
+    let mu = if st.sliding { fr.mu_dynamic } else { fr.mu_static };
+    if dn <= 0.0 {
+        return (w.proxy, None, false);
+    }
+    if tangential.norm() <= mu * dn {
+        return (anchor, Some(ha), false);
+    }
+    match unit(tangential) {
+        Some(u) => {
+            let depth = (w.proxy - x).dot(&n) + height_at(obj, frame, w.proxy).h;
+            let lag = fr.mu_dynamic * depth.max(0.0);
+            (walk(&obj.shape, anchor, w.proxy + u * lag).proxy, None, true)
+        }
+        None => (w.proxy, None, false),
+    }
+}
+
+/// The wall's force on the hand at `x` with the proxy at `proxy` (K times the penetration
+/// along n, the texture's height added, minus B times the speed into it; never pulling), into
+/// `out`; whether the proxy is pressed at all.
+#[allow(clippy::too_many_arguments)]
+fn press(
+    obj: &Object,
+    frame: &Option<Frame>,
+    h: Height,
+    proxy: Vector3<f64>,
+    x: Vector3<f64>,
+    v: Vector3<f64>,
+    n: Vector3<f64>,
+    out: &mut Contact,
+) -> bool {
+    let delta = (proxy - x).dot(&n) + h.h;
+    if delta <= 0.0 {
+        return false;
+    }
+    let k = obj.stiffness;
+    let (n_dir, shown) = match frame {
+        Some(f) => (unit(f.n - f.eu * h.du - f.ev * h.dv).unwrap_or(n), proxy + f.n * h.h),
+        None => (n, proxy),
+    };
+    let f_t = perp(proxy - x, n) * k;
+    let f_n = (k * delta - obj.damping * v.dot(&n)).max(0.0);
+    out.force = f_t + n_dir * f_n;
+    out.depth = delta;
+    out.proxy = shown;
+    out.normal = n_dir;
+    out.normal_force = f_n;
+    true
 }

@@ -44,7 +44,7 @@ pub use fields::{ForceField, Hold};
 pub use geometry::{Cuboid, Mesh, Plane, Shape, Sphere};
 pub use ice::{DesiredMotion, Ice, IcePhase};
 pub use motion::{Path, Pose, PoseUpdate};
-pub use passivity::{PassivityPolicy, PassivityReport};
+pub use passivity::{MeasuredZWidth, PassivityPolicy, PassivityReport};
 pub use scene::MAX_RELEASING;
 pub use scene::{Friction, Object, Scene};
 pub use shipped::{scene_names, FieldParams};

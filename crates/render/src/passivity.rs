@@ -21,6 +21,11 @@
 //! overlap, so that the handle can touch several at once, are counted too: their stiffnesses
 //! add. Where they overlap is sampled (`simultaneous`); the stiffness a texture's slopes add is
 //! not counted: keep a margin for it.
+//!
+//! The condition is sufficient, not necessary: the hand's own damping and the device's Coulomb
+//! friction let a real device hold more. A measured Z-width (Colgate and Brown 1994; `rcube
+//! zwidth` measures one on the twin), when the caller has one, is reported beside it, element by
+//! element ([`MeasuredZWidth`]); the verdict stays the analytic one.
 
 use nalgebra::Vector3;
 use rcube_model::Device;
@@ -47,6 +52,49 @@ pub fn handle_damping(dev: &Device) -> Option<f64> {
     Some(b)
 }
 
+/// A Z-width measured at one servo rate: the largest stable stiffness K (N/m) at each virtual
+/// damping B (N·s/m) of its grid.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MeasuredZWidth {
+    /// The servo rate it was measured at (Hz).
+    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "Hz"))]
+    pub rate_hz: f64,
+    /// [B, the largest stable K] per damping of the grid (N·s/m, N/m).
+    #[schemars(length(min = 1), inner(length(min = 2, max = 2)))]
+    pub points: Vec<[f64; 2]>,
+}
+
+impl MeasuredZWidth {
+    /// The largest stable K at damping B: the lesser of the bounds measured at the grid's
+    /// dampings next below and next above B (between grid points the bound is taken to fall
+    /// no faster than the grid shows: conservative where it falls with B). None past the
+    /// largest damping measured.
+    pub fn k_max(&self, damping: f64) -> Option<f64> {
+        let below = self.points.iter().filter(|p| p[0] <= damping).max_by(|a, b| a[0].total_cmp(&b[0]));
+        let above = self.points.iter().filter(|p| p[0] >= damping).min_by(|a, b| a[0].total_cmp(&b[0]))?;
+        Some(below.map_or(above[1], |b| b[1].min(above[1])))
+    }
+
+    /// Dampings finite, not negative and each once; bounds not negative (keys below the map).
+    pub fn check(&self) -> Result<(), rcube_model::SettingError> {
+        for (i, p) in self.points.iter().enumerate() {
+            if !(p[0].is_finite() && p[0] >= 0.0 && p[1] >= 0.0 && !p[1].is_nan()) {
+                let shown = format!("[{}, {}]", p[0], p[1]);
+                return Err(rcube_model::SettingError::new(
+                    format!("points[{i}]"),
+                    shown,
+                    "a damping finite and ≥ 0 N·s/m and a stiffness ≥ 0 N/m",
+                ));
+            }
+            if self.points[..i].iter().any(|q| q[0] == p[0]) {
+                return Err(rcube_model::SettingError::new(format!("points[{i}]"), p[0], "each damping once"));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// One element's check.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ElementCheck {
@@ -57,6 +105,9 @@ pub struct ElementCheck {
     pub damping: f64,
     pub k_max: f64,
     pub passive: bool,
+    /// The measured Z-width's largest stable K at its damping (N/m), when the check had one at
+    /// this rate and the damping is on its grid's range.
+    pub measured_k_max: Option<f64>,
 }
 
 impl ElementCheck {
@@ -77,6 +128,8 @@ pub struct PassivityReport {
     pub elements: Vec<ElementCheck>,
     /// Why b is what it is, when it is not from the device file.
     pub note: Option<String>,
+    /// The rate of the measured Z-width the elements' `measured_k_max` come from.
+    pub measured_rate_hz: Option<f64>,
 }
 
 /// What to do with a scene that breaks the condition.
@@ -118,6 +171,17 @@ impl PassivityReport {
     /// One line per element: passive with its margin, or broken by how much and what would
     /// make it passive.
     pub fn describe(&self, e: &ElementCheck) -> String {
+        let line = self.analytic(e);
+        match (e.measured_k_max, self.measured_rate_hz) {
+            (Some(k), Some(rate)) => {
+                let verdict = if e.stiffness < k { "inside it" } else { "outside it" };
+                format!("{line}; the measured Z-width at {rate} Hz holds K up to {k:.1} N/m at this damping: {verdict}")
+            }
+            _ => line,
+        }
+    }
+
+    fn analytic(&self, e: &ElementCheck) -> String {
         let what = format!("{}: K = {} N/m, |B| = {} N·s/m", e.element, e.stiffness, e.damping);
         if e.passive {
             let share = if e.k_max > 0.0 { 100.0 * e.stiffness / e.k_max } else { 0.0 };
@@ -184,7 +248,7 @@ pub fn check(scene: &Scene, b: f64, rate_hz: f64, g: f64) -> PassivityReport {
     let mut push = |element: String, k: f64, d: f64| {
         let km = k_max_with(b, d, rate_hz, g);
         let passive = d * g < b && k < km;
-        elements.push(ElementCheck { element, stiffness: k, damping: d, k_max: km, passive });
+        elements.push(ElementCheck { element, stiffness: k, damping: d, k_max: km, passive, measured_k_max: None });
     };
     if !globals.is_empty() {
         push(format!("fields acting everywhere ({})", globals.join(", ")), global_k, global_b);
@@ -217,14 +281,26 @@ pub fn check(scene: &Scene, b: f64, rate_hz: f64, g: f64) -> PassivityReport {
             c.damping + global_b,
         );
     }
-    PassivityReport { b, rate_hz, damping_factor: g, elements, note: None }
+    PassivityReport { b, rate_hz, damping_factor: g, elements, note: None, measured_rate_hz: None }
 }
 
 /// Check `scene` on `dev` at `rate_hz` with a velocity estimator whose factor on the damping is
 /// `g` (the runtime's `VelocityConfig::damping_factor`; 1 for the backward difference); a device file without
 /// `[friction]` gives b = 0 (nothing with a stiffness or damping is then passive), said in the
-/// report's note.
-pub fn check_device(scene: &Scene, dev: &Device, rate_hz: f64, g: f64) -> PassivityReport {
+/// report's note. `measured`, a Z-width measured at `rate_hz`, puts its bound beside each
+/// element's (one measured at another rate is not used).
+pub fn check_device(scene: &Scene, dev: &Device, rate_hz: f64, g: f64, measured: Option<&MeasuredZWidth>) -> PassivityReport {
+    let mut r = check_b(scene, dev, rate_hz, g);
+    if let Some(z) = measured.filter(|z| z.rate_hz == rate_hz) {
+        r.measured_rate_hz = Some(z.rate_hz);
+        for e in &mut r.elements {
+            e.measured_k_max = z.k_max(e.damping);
+        }
+    }
+    r
+}
+
+fn check_b(scene: &Scene, dev: &Device, rate_hz: f64, g: f64) -> PassivityReport {
     match handle_damping(dev) {
         Some(b) => {
             let mut r = check(scene, b, rate_hz, g);

@@ -217,31 +217,17 @@ pub fn walk_sphere(s: &Sphere, start: Vector3<f64>, goal: Vector3<f64>) -> Walk 
     let mut first = None;
     for _ in 0..MAX_STEPS {
         if on {
-            let n = s.normal_at(p);
-            let e = n.dot(&(goal - p));
-            if e >= 0.0 {
-                // The goal is in front of the tangent plane: the straight path to it stays
-                // outside the (convex) sphere.
-                p = goal;
-                on = false;
-                break;
-            }
-            let g = goal - s.center;
-            if g.dot(&g) < s.radius * s.radius && g.dot(&n) > 0.0 {
-                // The goal is inside and on the proxy's side of the centre: sliding over the
-                // surface (never leaving it, the distance to the goal falling all the way) ends
-                // at the surface point nearest the goal.
-                p = s.closest_point(goal);
-                break;
-            }
-            // Otherwise (the goal deep past the centre, or outside behind the tangent plane)
-            // slide on in tangent-plane steps.
-            let q = goal - n * e;
-            let next = s.closest_point(q);
-            let step = (next - p).norm();
-            p = next;
-            if step < EPS_IN {
-                break;
+            match surface_step(s, p, goal) {
+                SurfaceStep::Leave => {
+                    p = goal;
+                    on = false;
+                    break;
+                }
+                SurfaceStep::Settle(q) => {
+                    p = q;
+                    break;
+                }
+                SurfaceStep::Slide(q) => p = q,
             }
         } else {
             match s.entry(p, goal) {
@@ -268,6 +254,40 @@ pub fn walk_sphere(s: &Sphere, start: Vector3<f64>, goal: Vector3<f64>) -> Walk 
         }
     }
     w
+}
+
+/// One step of a proxy on a sphere's surface toward the goal.
+enum SurfaceStep {
+    /// The goal is in front of the tangent plane: the straight path to it stays outside the
+    /// (convex) sphere.
+    Leave,
+    /// The proxy comes to rest here.
+    Settle(Vector3<f64>),
+    /// It moves here and slides on.
+    Slide(Vector3<f64>),
+}
+
+fn surface_step(s: &Sphere, p: Vector3<f64>, goal: Vector3<f64>) -> SurfaceStep {
+    let n = s.normal_at(p);
+    let e = n.dot(&(goal - p));
+    if e >= 0.0 {
+        return SurfaceStep::Leave;
+    }
+    let g = goal - s.center;
+    if g.dot(&g) < s.radius * s.radius && g.dot(&n) > 0.0 {
+        // The goal is inside and on the proxy's side of the centre: sliding over the surface
+        // (never leaving it, the distance to the goal falling all the way) ends at the surface
+        // point nearest the goal.
+        return SurfaceStep::Settle(s.closest_point(goal));
+    }
+    // Otherwise (the goal deep past the centre, or outside behind the tangent plane) slide on
+    // in a tangent-plane step.
+    let next = s.closest_point(goal - n * e);
+    if (next - p).norm() < EPS_IN {
+        SurfaceStep::Settle(next)
+    } else {
+        SurfaceStep::Slide(next)
+    }
 }
 
 /// The god-object step on any shape, in W.
