@@ -21,7 +21,6 @@ from rcube.summary import sample_motion, workspace_grid
 
 ROOT = Path(__file__).resolve().parents[1]
 LONG = ROOT / "devices/long_crank.toml"
-SESSION = ROOT / "tests/fixtures/session_v0.mcap"
 FIGURE_NAMES = [fg.name for fg in registry.figure_list()]
 
 
@@ -47,9 +46,25 @@ def proto(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def with_session(tmp_path_factory):
+    # A session recorded now, in the current format (the one reader reads the older ones: its
+    # own tests), with a fault in it.
+    path = tmp_path_factory.mktemp("rec") / "session.mcap"
+    s = rcube.Session(scene="spring", hand="push:depth=0.01,move=0.3,hold=0.4", duration=1.2345, record=path,
+                      faults=["encoder_glitch:t=1.1,motor=3,counts=400"], safety={"max_force": 3.5})
+    s.run(realtime=False)
     out = tmp_path_factory.mktemp("session") / "report"
-    R, proc = run_report(out, session=SESSION)
-    return out, R, proc
+    R, proc = run_report(out, session=path)
+    return out, R, proc, s
+
+
+def test_report_includes_a_recorded_session(with_session, tmp_path):
+    out, R, _, s = with_session
+    assert R["session"]["ticks"] == s.summary["ticks"] and R["session"]["summary"]["scene"] == "spring"
+    assert "session.png" in R["figures"] and (out / "session.png").stat().st_size > 10_000
+    page = (out / "report.html").read_text()
+    assert "<h2>Haptic session</h2>" in page and '<img src="session.png"' in page
+    r = rcube_cmd("report", "--out", str(tmp_path / "r2"), "--session", str(tmp_path / "none.mcap"))
+    assert r.returncode == 2 and not (tmp_path / "r2").exists()
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +139,7 @@ def test_the_declared_keys_are_the_keys_of_results_json(proto, with_session):
     keys in the same order, and the page's results.json table lists every one."""
     _, R, _ = proto
     assert list(R) == registry.result_keys()
-    _, RS, _ = with_session
+    _, RS, _, _ = with_session
     assert list(RS) == registry.result_keys({"session"}) == list(R) + ["session"]
     listed = [k for names, _ in registry.key_rows() for k in names.split(", ")]
     # (The page's table lists every key a report may have: a teleoperation's too.)
@@ -133,7 +148,7 @@ def test_the_declared_keys_are_the_keys_of_results_json(proto, with_session):
 
 
 def test_every_declared_figure_is_written(proto, with_session):
-    for (out, R, _), inputs in ((proto, ()), (with_session, {"session"})):
+    for (out, R, _), inputs in ((proto, ()), (with_session[:3], {"session"})):
         names = [fg.name for fg in registry.figure_list(inputs)]
         assert R["figures"] == [f"{n}.{ext}" for n in names for ext in ("png", "svg")]
         for n in names:

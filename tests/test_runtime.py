@@ -530,20 +530,6 @@ def test_the_latency_request_and_fifo_can_be_declined_and_catch_up_chosen():
         rcube.Session(overrun="drop")
 
 
-def test_report_includes_a_recorded_session(recorded, tmp_path):
-    path, s = recorded
-    out = tmp_path / "report"
-    r = rcube_cmd("report", "--out", str(out), "--session", str(path))
-    assert r.returncode == 0, r.stderr
-    R = json.loads((out / "results.json").read_text())
-    assert R["session"]["ticks"] == s.summary["ticks"] and R["session"]["summary"]["scene"] == "spring"
-    assert "session.png" in R["figures"] and (out / "session.png").stat().st_size > 10_000
-    page = (out / "report.html").read_text()
-    assert "<h2>Haptic session</h2>" in page and '<img src="session.png"' in page
-    r = rcube_cmd("report", "--out", str(tmp_path / "r2"), "--session", str(tmp_path / "none.mcap"))
-    assert r.returncode == 2 and not (tmp_path / "r2").exists()
-
-
 # -- the wrist calibration -----------------------------------------------------------------------
 def test_wrist_calibration_recovers_known_gains_and_offsets(dev):
     rng = np.random.default_rng(3)

@@ -86,6 +86,25 @@ def test_bad_twin_start_options_are_refused_by_name():
             s.home(**bad)
 
 
+def test_home_selftest_and_serve_take_any_setting_by_its_key_path():
+    # Applied: the homing's own speed (a slower homing takes longer), a self-test pulse.
+    fast, slow = (json.loads(rcube_cmd("home", "--unknown-zero", "3", "--json", *extra).stdout)["homing"]["duration_s"]
+                  for extra in ((), ("--set", "homing.speed=1")))
+    assert slow > fast * 1.3, (fast, slow)
+    r = rcube_cmd("selftest", "--unknown-zero", "5", "--json", "--set", "selftest.pulse_torque=0.04")
+    assert r.returncode == 0 and json.loads(r.stdout)["selftest"]["passed"], r.stderr
+    # Refused by key path, value and rule, through each command, before anything runs.
+    for cmd, spec, says in [("home", "homing.torque=3", "homing.torque = 3: more than 0 and at most 1 N·m"),
+                            ("selftest", "selftest.pulse_torque=5", "selftest.pulse_torque = 5: more than 0 and at most 0.5 N·m"),
+                            ("selftest", "safety.max_force=1e9", "safety.max_force = 1e9: at most"),
+                            ("selftest", "selftest=5", "selftest = 5: must be a table of the self-test's settings"),
+                            ("home", "homing=5", "homing = 5: must be a table of settings or null"),
+                            ("serve", "safety.max_force=1e9", "safety.max_force = 1e9: at most")]:
+        r = rcube_cmd(cmd, "--set", spec)
+        assert r.returncode == 2 and says in r.stderr, (cmd, r.stderr)
+    assert "--set KEY=VALUE" in rcube_cmd("serve", "--help").stdout
+
+
 def test_a_homing_fault_exits_with_the_motor_named():
     r = rcube_cmd("home", "--unknown-zero", "2", "--miswire", "reversed_motor=1")
     assert r.returncode == 2, r.stdout + r.stderr

@@ -3,6 +3,7 @@ session and the device file choosing one, the comparison's figures, a recording 
 an older recording replayed with the estimator it ran with."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -24,11 +25,18 @@ def test_specs_parse_and_bad_ones_name_the_problem():
     assert velocity.parse("tracker:bandwidth_hz=120") == {"method": "tracker", "bandwidth_hz": 120.0}
     assert velocity.parse({"method": "levant", "lipschitz_rad_s2": 500}) == {"method": "levant", "lipschitz_rad_s2": 500.0}
     assert velocity.label({"method": "foaw"}) == "foaw:window_ms=6,noise_counts=1"
-    for bad, words in [("kalman", "unknown method"), ("tracker:cutoff_hz=3", "unknown parameter"),
-                       ("foaw:window_ms=-1", "above zero"), ("foaw:window_ms=nan", "above zero"),
+    for bad, words in [("kalman", 'servo.velocity = {"method":"kalman"}: must be {method: "filtered", ...} or '
+                                  '{method: "foaw", ...}'),
+                       ("tracker:cutoff_hz=3", "servo.velocity.cutoff_hz = 3: unknown setting"),
+                       ("foaw:window_ms=-1", "servo.velocity.window_ms = -1: more than 0 ms"),
+                       ("foaw:window_ms=nan", "servo.velocity.window_ms = NaN: "),
                        ("filtered:cutoff_hz=x", "not a number"), ("tracker:bandwidth_hz", "key=value"), ("", "method name")]:
-        with pytest.raises(ValueError, match=words):
+        with pytest.raises(ValueError, match=re.escape(words)):
             velocity.parse(bad)
+    # What the runtime refuses is its SettingError, with the key path.
+    with pytest.raises(rcube.SettingError) as e:
+        velocity.parse("levant:lipschitz_rad_s2=-5")
+    assert e.value.key == "servo.velocity.lipschitz_rad_s2" and e.value.value == "-5"
 
 
 def test_a_session_runs_the_estimator_it_is_given_and_the_device_default_otherwise():
@@ -72,7 +80,7 @@ def test_rcube_velocity_compares_the_estimators_and_the_foaw_cuts_the_ripple_fiv
     text = cli("velocity", "--velocity", "tracker", "--duration", "1")
     assert text.returncode == 0 and "phase 50 Hz" in text.stdout and "tracker:bandwidth_hz=150" in text.stdout
     bad = cli("velocity", "--velocity", "kalman")
-    assert bad.returncode != 0 and "unknown method 'kalman'" in bad.stderr
+    assert bad.returncode != 0 and 'servo.velocity = {"method":"kalman"}: must be' in bad.stderr
 
 
 def test_rcube_run_takes_the_estimator_and_prints_the_ripple(tmp_path):
@@ -83,7 +91,7 @@ def test_rcube_run_takes_the_estimator_and_prints_the_ripple(tmp_path):
     assert s["velocity"] == {"method": "filtered", "cutoff_hz": 200.0}
     assert s["force_ripple_rms_n"] > 0
     bad = cli("run", "--velocity", "foaw:window=3", "--stepped", "--duration", "0.1")
-    assert bad.returncode != 0 and "unknown parameter 'window'" in bad.stderr
+    assert bad.returncode != 0 and "servo.velocity.window = 3: unknown setting" in bad.stderr
 
 
 def test_estimators_over_a_recording_and_its_replay_with_the_estimator_it_ran_with(tmp_path):

@@ -72,3 +72,32 @@ def test_bad_sweeps_are_refused_with_the_value():
         zwidth.sweep(rates=[1000.0], dampings=[0.0], workers=-1, cache=False)
     with pytest.raises(ValueError, match="damping nan"):
         zwidth.sweep(rates=[1000.0], dampings=[float("nan")], cache=False)
+
+
+def test_a_session_reports_the_measured_zwidth_beside_the_passivity_bound(measured, tmp_path):
+    import os
+
+    r = cli("run", "--scene", "wall", "--hand", "hold", "--duration", "0.05", "--stepped", "--json", "--measured-zwidth")
+    assert r.returncode == 0, r.stderr
+    p = json.loads(r.stdout)["passivity"]
+    assert p["measured_zwidth"] is True
+    # The shipped wall's |B| = 0.05 N·s/m lies between the grid's 0 and 0.1: the lesser bound holds.
+    at = {c["damping_n_s_per_m"]: c["k_max_n_per_m"] for c in measured["curves"] if c["rate_hz"] == 10_000.0}
+    assert p["elements"][0]["measured_k_max_n_per_m"] == min(at[0.0], at[0.1])
+    assert zwidth.measured(rcube.Device.prototype(), 10_000.0)["points"][0] == [0.0, at[0.0]]
+    # Nothing cached: refused, saying what to run; a rate off the grid has no measured curve.
+    env = dict(os.environ, RCUBE_CACHE_DIR=str(tmp_path))
+    r = subprocess.run([sys.executable, "-m", "rcube", "run", "--scene", "wall", "--duration", "0.05", "--stepped",
+                        "--measured-zwidth"], capture_output=True, text=True, timeout=600, env=env)
+    assert r.returncode != 0 and "--measured-zwidth: no Z-width of" in r.stderr and "run rcube zwidth" in r.stderr
+    assert zwidth.measured(rcube.Device.prototype(), 3000.0) is None
+
+
+def test_a_cache_of_the_wrong_shape_counts_as_not_measured(tmp_path, monkeypatch):
+    monkeypatch.setenv("RCUBE_CACHE_DIR", str(tmp_path))
+    dev = rcube.Device.prototype()
+    p = zwidth.cache_path(dev)
+    p.parent.mkdir(parents=True)
+    for text in ("[1, 2]", '{"curves": 5}', '{"curves": [{"rate_hz": 10000.0}]}', '{"curves": [null]}'):
+        p.write_text(text)
+        assert zwidth.measured(dev, 10_000.0) is None, text

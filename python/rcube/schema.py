@@ -38,7 +38,7 @@ def refusal(key: str, value: Any, rule: str) -> SettingError:
 
 def load(device) -> dict:
     """The session schema for `device` (an `rcube.Device`)."""
-    return json.loads(_native.session_schema(device._n))
+    return _native.session_schema(device._n)
 
 
 _RUNTIME_LOAD = load

@@ -36,7 +36,7 @@ from .schema import nest, plain, refusal
 from .velocity import parse as velocity_spec
 
 #: The runtime's session schema: its name lists, the telemetry columns, the summary keys.
-SCHEMA: dict = json.loads(_native.SCHEMA)
+SCHEMA: dict = _native.SCHEMA
 #: The built-in scenes (force fields), and "external": free space with a force set from
 #: outside the loop (by the schedule here), supervised by the watchdog.
 FIELDS = tuple(SCHEMA["builtin_scenes"])
@@ -133,14 +133,14 @@ KEYWORDS = {
     "rate": "servo.rate_hz", "velocity": "servo.velocity", "duration": "duration",
     "hand": "backend.twin.hand", "friction": "backend.twin.friction", "arm": "backend.twin.arm",
     "initial_theta": "backend.twin.initial_theta", "faults": "backend.twin.faults", "twin": "backend.twin",
-    "playback": "backend.playback", "safety": "safety", "refuse_nonpassive": "passivity",
+    "playback": "backend.playback", "safety": "safety", "refuse_nonpassive": "passivity", "zwidth": "zwidth",
     "record": "record", "overwrite": "overwrite", "keep_telemetry": "keep_telemetry", "home": "homing",
     "fifo": "realtime.fifo_priority", "spin_us": "realtime.spin", "latency_qos": "realtime.latency_qos",
     "overrun": "realtime.overrun", "cpu": "realtime.cpu",
 }
 #: The keywords whose None means "the runtime's default".
 _OPTIONAL = ("velocity", "anchor", "stiffness", "damping", "force", "arm", "initial_theta", "faults", "safety",
-             "schedule", "record", "playback", "spin_us", "cpu", "twin", "settings")
+             "schedule", "record", "playback", "spin_us", "cpu", "twin", "settings", "zwidth")
 #: The keywords that set the real-time loop (left out of a stepped run).
 _REALTIME = ("fifo", "spin_us", "latency_qos", "overrun", "cpu")
 
@@ -258,6 +258,9 @@ class Session:
     ({reversed_motor, swapped_encoder, dead_pot}: 1..3), for `rcube.selftest` to find.
     settings: any other settings of the session schema, nested as it is ({"safety": {"wall_margin":
     0.002}, "backend": {"twin": {"arm": {"mass": 0.3}}}}), applied last.
+    zwidth: a measured Z-width curve at the rate ({"rate_hz", "points": [[B, K_max], ...]};
+    `rcube.zwidth.measured(device, rate)` gives the cached one), which the passivity check reports
+    beside its own bound.
 
     Each keyword sets a key path of the session schema (`KEYWORDS`: rate → servo.rate_hz, hand →
     backend.twin.hand, safety={...} → safety.*, twin={...} → backend.twin.*); the runtime checks
@@ -276,7 +279,7 @@ class Session:
                  keep_telemetry: bool = True, fifo: bool = True, spin_us: float | None = None,
                  latency_qos: bool = True, overrun: str = "skip", cpu: int | None = None, twin: Mapping | None = None,
                  refuse_nonpassive: bool = False, overwrite: bool = False, home: bool = True,
-                 settings: Mapping | None = None):
+                 settings: Mapping | None = None, zwidth: Mapping | None = None):
         if device is None:
             device = Device.prototype()
         if not isinstance(device, Device):
@@ -287,7 +290,8 @@ class Session:
                      feedforward=feedforward, friction=friction, arm=arm, initial_theta=initial_theta, faults=faults,
                      safety=safety, schedule=schedule, record=record, playback=playback, keep_telemetry=keep_telemetry,
                      fifo=fifo, spin_us=spin_us, latency_qos=latency_qos, overrun=overrun, cpu=cpu, twin=twin,
-                     refuse_nonpassive=refuse_nonpassive, overwrite=overwrite, home=home, settings=settings)
+                     refuse_nonpassive=refuse_nonpassive, overwrite=overwrite, home=home, settings=settings,
+                     zwidth=zwidth)
         # None leaves an optional setting at the runtime's default (any other None goes to the
         # runtime, which refuses it by name); paths are strings.
         c: dict[str, Any] = {k: (os.fspath(v) if isinstance(v, os.PathLike) else v) for k, v in given.items()
@@ -327,7 +331,7 @@ class Session:
         if recorded_on is not None and recorded_on != played_on.name:
             warnings.warn(f"{p} was recorded on device {recorded_on!r}; playing it back on {played_on.name!r}",
                           stacklevel=2)
-        cfg = json.loads(_native.recording_config(played_on._n, p))
+        cfg = _native.recording_config(played_on._n, p)
         twin_only = sorted(set(overrides) & {"hand", "faults", "arm", "twin", "initial_theta", "friction"})
         if twin_only:
             raise ValueError(f"{twin_only[0]} is a setting of the twin: a playback replays the recorded sensors")
@@ -383,9 +387,8 @@ class Session:
         if not isinstance(realtime, bool):
             raise refusal("realtime", realtime, "must be True or False")
         cfg = self.runtime_config(realtime)
-        text, interrupt = _native.run_startup(self.device._n, json.dumps(cfg, allow_nan=False),
-                                              json.dumps(plain(which), allow_nan=False))
-        out = json.loads(text)
+        out, interrupt = _native.run_startup(self.device._n, json.dumps(cfg, allow_nan=False),
+                                             json.dumps(plain(which), allow_nan=False))
         out["interrupted"] = interrupt is not None
         self.interrupt = interrupt
         return out

@@ -30,7 +30,9 @@ MIN_SPEED = 5e-3
 
 
 def parse(spec) -> dict:
-    """A spec as the session schema's `servo.velocity` object; ValueError naming what is wrong."""
+    """A spec as the session schema's `servo.velocity` object. A spec that is not written as one
+    is a ValueError; one the runtime's schema refuses (a method or parameter it does not have, a
+    value out of range) is its `SettingError` on `servo.velocity`."""
     if isinstance(spec, Mapping):
         d = dict(spec)
         method = d.pop("method", None)
@@ -45,19 +47,15 @@ def parse(spec) -> dict:
             items.append((k.strip(), v))
     else:
         raise ValueError(f"velocity must be a method name, NAME:key=value,... or a dict, got {spec!r}")
-    if method not in METHODS:
-        raise ValueError(f"velocity: unknown method {method!r}: use {', '.join(METHODS)}")
     out: dict = {"method": method}
     for k, v in items:
-        if k not in METHODS[method]:
-            raise ValueError(f"velocity {method}: unknown parameter {k!r}: use {', '.join(METHODS[method])}")
         try:
-            x = float(v)
+            out[k] = float(v)
         except (TypeError, ValueError):
             raise ValueError(f"velocity {method}: {k} = {v!r} is not a number") from None
-        if not (np.isfinite(x) and x > 0):
-            raise ValueError(f"velocity {method}: {k} = {v!r} must be finite and above zero")
-        out[k] = x
+    from .schema import check
+
+    check(Device.prototype(), {"servo": {"velocity": out}})
     return out
 
 

@@ -127,18 +127,16 @@ def bound_at(zmap: dict, rate: float, damping: float = 0.0) -> float | None:
     return None
 
 
-def inside(zmap: dict, rate: float, stiffness: float, damping: float) -> bool | None:
-    """Whether (K, B) at `rate` is inside the measured stable region: the measured bound at the
-    grid's next damping above B (more damping is taken to lower the bound no faster than the grid
-    shows; the check is conservative between grid points when the bound falls with B). None
-    when the rate is not on the grid or B is past its largest damping."""
-    curve = sorted((c for c in zmap["curves"] if c["rate_hz"] == rate), key=lambda c: c["damping_n_s_per_m"])
-    if not curve:
-        return None
-    ks = [c["k_max_n_per_m"] for c in curve]
-    # The least bound over the grid's dampings from B's neighbours below and above it.
-    below = [k for c, k in zip(curve, ks) if c["damping_n_s_per_m"] <= damping]
-    above = [k for c, k in zip(curve, ks) if c["damping_n_s_per_m"] >= damping]
-    if not above:
-        return None
-    return stiffness < min(([below[-1]] if below else []) + [above[0]])
+def measured(device: Device, rate: float, velocity=None) -> dict | None:
+    """The cached map's curve at `rate` (for the estimator `velocity`, the default grid) as a
+    session's `zwidth` setting, {"rate_hz", "points": [[B, K_max], ...]}: the passivity check then
+    reports it beside its own bound. None when nothing is cached, or the rate is not on its grid."""
+    z = cached(device, velocity)
+    try:
+        # (No stable K in the bisected range is a bound of 0 N/m: below the range's least.)
+        points = [[float(c["damping_n_s_per_m"]), float(c["k_max_n_per_m"] or 0.0)] for c in z["curves"]
+                  if c["rate_hz"] == float(rate)]
+    except (TypeError, KeyError, ValueError):
+        return None      # nothing cached, or a cache not of this shape: as if not measured
+    return {"rate_hz": float(rate), "points": points} if points else None
+

@@ -6,12 +6,15 @@
 //! what a device reports as wrong with itself; [`Clock`] is the time the loop and a simulated
 //! device share. [`Simulated`] carries what only a simulated device can do.
 
+pub mod backend;
 pub mod clock;
 pub mod device;
 pub mod fault;
 pub mod reading;
+pub mod settings;
 pub mod simulated;
 
+pub use backend::{Backend, Context, Ended, Finish, Finished, OpenError, Opened};
 pub use clock::{monotonic_ns, Clock};
 pub use device::{zero_and_disable, HapticDevice};
 pub use fault::DeviceFault;

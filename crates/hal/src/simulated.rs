@@ -36,4 +36,17 @@ pub trait Simulated {
     /// A start-up procedure (homing, the self-test) runs with the handle free: a simulated
     /// hand lets go meanwhile (a real handle is the operator's to leave alone).
     fn hands_off(&mut self, _off: bool) {}
+    /// The simulated hand's script, as a session's summary names it.
+    fn hand(&self) -> Option<String> {
+        None
+    }
+    /// The encoders' true offset (counts at θ = 0), which homing must find: what a simulation
+    /// knows and a host does not, to measure homing's error.
+    fn true_encoder_offset(&self) -> Option<[i64; 3]> {
+        None
+    }
+    /// The joints' true angles and speeds (rad, rad/s), which the sensors show only quantised.
+    fn true_joints(&self) -> Option<([f64; 3], [f64; 3])> {
+        None
+    }
 }

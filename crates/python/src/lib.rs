@@ -24,7 +24,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(session::run_session, m)?)?;
     m.add_function(wrap_pyfunction!(session::run_startup, m)?)?;
     m.add_function(wrap_pyfunction!(session::calibrate_wrist, m)?)?;
-    m.add_function(wrap_pyfunction!(session::session_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(session::session_schema, m)?)?;
     m.add_function(wrap_pyfunction!(session::check_settings, m)?)?;
     m.add("SettingError", m.py().get_type::<session::SettingError>())?;
@@ -52,7 +51,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ZENOH_RUNTIME", rcube_service::DEFAULT_ZENOH_RUNTIME)?;
     m.add("STATE_KEYS", rcube_runtime::live::STATE_KEYS.to_vec())?;
     m.add("RECORDING_FORMAT", rcube_runtime::record::FORMAT_VERSION)?;
-    m.add("SCHEMA", session::schema())?;
+    m.add("SCHEMA", session::json_value(m.py(), &session::schema())?)?;
     m.add("TELEOP", session::json_value(m.py(), &teleop::defaults())?)?;
     m.add("FAULT_BITS", session::fault_bits(m.py())?)?;
     m.add("DEVICE_FORMAT_VERSION", rcube_model::device_file::FORMAT_VERSION)?;

@@ -41,21 +41,21 @@ pub fn py_err(py: Python<'_>, e: RuntimeError) -> PyErr {
     }
 }
 
-/// The session schema for a device, as JSON: every setting with its type, default (the
+/// The session schema for a device, as a dict: every setting with its type, default (the
 /// device's), unit, range and help (`SessionConfig::schema`).
 #[pyfunction]
-pub fn session_schema(device: &PyDevice) -> String {
-    SessionConfig::schema(&device.dev).to_string()
+pub fn session_schema<'py>(py: Python<'py>, device: &PyDevice) -> PyResult<Bound<'py, PyAny>> {
+    json_value(py, &SessionConfig::schema(&device.dev))
 }
 
 /// Check `config` (a JSON object of the settings to change, as for `run_session`) over the
 /// device's defaults: against `schema` when given (a JSON Schema of the session, e.g. a copy
 /// of `session_schema`'s with a setting added: only its rules then), else against the
 /// runtime's own schema and every rule of a session before it runs (the device's ratings,
-/// settings that depend on each other, the scenes it loads). Raises `SettingError`; returns the merged settings.
+/// settings that depend on each other, the scenes it loads). Raises `SettingError`.
 #[pyfunction]
 #[pyo3(signature = (device, config, schema=None))]
-pub fn check_settings(py: Python<'_>, device: &PyDevice, config: &str, schema: Option<&str>) -> PyResult<String> {
+pub fn check_settings(py: Python<'_>, device: &PyDevice, config: &str, schema: Option<&str>) -> PyResult<()> {
     let changes: serde_json::Value =
         serde_json::from_str(config).map_err(|e| PyValueError::new_err(format!("session configuration: {e}")))?;
     let merged = SessionConfig::merged(&device.dev, &changes);
@@ -66,12 +66,12 @@ pub fn check_settings(py: Python<'_>, device: &PyDevice, config: &str, schema: O
             rcube_runtime::schema::validate(&s, &merged).map_err(|e| setting_err(py, &e))?;
         }
         None => {
-            let cfg = SessionConfig::read(merged.clone(), &SessionConfig::type_schema()).map_err(|e| setting_err(py, &e))?;
+            let cfg = SessionConfig::read(merged, &SessionConfig::type_schema()).map_err(|e| setting_err(py, &e))?;
             // The whole plan: the scenes loaded (a scene file's errors name it) and every rule.
-            session::plan(&device.dev, &cfg).map_err(|e| py_err(py, e))?;
+            session::plan(&std::sync::Arc::new(device.dev.clone()), &cfg).map_err(|e| py_err(py, e))?;
         }
     }
-    Ok(merged.to_string())
+    Ok(())
 }
 
 /// A JSON value as the Python object it stands for (dicts, lists, numbers, strings, None).
@@ -125,7 +125,7 @@ fn watch_signals<T>(py: Python<'_>, handle: &std::thread::JoinHandle<T>, stop: &
 }
 
 /// Run one session. `config`: a JSON object of the settings to change, nested as the runtime's
-/// `SessionConfig` is (`session_defaults` gives the whole of it).
+/// `SessionConfig` is (`session_schema` gives each setting's default).
 #[pyfunction]
 pub fn run_session<'py>(py: Python<'py>, device: &PyDevice, config: &str) -> PyResult<Bound<'py, PyDict>> {
     let changes: serde_json::Value =
@@ -158,15 +158,14 @@ pub fn run_session<'py>(py: Python<'py>, device: &PyDevice, config: &str) -> PyR
 
 /// Homing or the self-test on the backend a session configuration names (`config`, as for
 /// `run_session`): `which` is `{"home": {...}}` or `{"selftest": {...}}`, each with its settings
-/// to change. The result as JSON; a Ctrl-C stops it at zero torque (its exception in
-/// `"interrupt"`).
+/// to change. The result as a dict; a Ctrl-C stops it at zero torque (its exception second).
 #[pyfunction]
 pub fn run_startup<'py>(
     py: Python<'py>,
     device: &PyDevice,
     config: &str,
     which: &str,
-) -> PyResult<(String, Option<Bound<'py, PyAny>>)> {
+) -> PyResult<(Bound<'py, PyAny>, Option<Bound<'py, PyAny>>)> {
     use rcube_runtime::session::startup::Which;
     use rcube_runtime::startup::{HomingConfig, SelftestConfig};
     let changes: serde_json::Value =
@@ -213,7 +212,7 @@ pub fn run_startup<'py>(
     let out =
         handle.join().map_err(|_| PyValueError::new_err("the start-up thread panicked (the device was left at zero torque)"))?;
     let out = out.map_err(|e| py_err(py, e))?;
-    Ok((out.to_string(), interrupt.map(|e| e.value(py).clone().into_any())))
+    Ok((json_value(py, &out)?, interrupt.map(|e| e.value(py).clone().into_any())))
 }
 
 /// A session's output as the Python package reads it: the summary, the telemetry's columns,
@@ -259,24 +258,17 @@ pub fn scene_drawing<'py>(
     json_value(py, &rcube_runtime::render::drawing(&scene))
 }
 
-/// The whole default configuration for a device, as JSON.
-#[pyfunction]
-pub fn session_defaults(device: &PyDevice) -> String {
-    SessionConfig::new(&device.dev).to_json().to_string()
-}
-
 /// The configuration that plays the recording at `path` back under its recorded settings, as
-/// JSON (`SessionConfig::from_recording`).
+/// a dict (`SessionConfig::from_recording`).
 #[pyfunction]
-pub fn recording_config(py: Python<'_>, device: &PyDevice, path: &str) -> PyResult<String> {
-    SessionConfig::from_recording(&device.dev, std::path::Path::new(path))
-        .map(|c| c.to_json().to_string())
-        .map_err(|e| py_err(py, e))
+pub fn recording_config<'py>(py: Python<'py>, device: &PyDevice, path: &str) -> PyResult<Bound<'py, PyAny>> {
+    let cfg = SessionConfig::from_recording(&device.dev, std::path::Path::new(path)).map_err(|e| py_err(py, e))?;
+    json_value(py, &cfg.to_json())
 }
 
 /// The schema's name lists (scenes, hands, faults, safety settings with their help, ...), the
-/// telemetry columns and the summary keys, as JSON.
-pub fn schema() -> String {
+/// telemetry columns and the summary keys.
+pub fn schema() -> serde_json::Value {
     let mut names = SessionConfig::names();
     names["tick_columns"] = TickRecord::COLUMNS
         .iter()
@@ -286,7 +278,7 @@ pub fn schema() -> String {
     names["recording_format"] = rcube_runtime::config::FORMAT_VERSION.into();
     use rcube_runtime::record::{FAULTS_TOPIC, SUMMARY_TOPIC, TICKS_TOPIC};
     names["topics"] = serde_json::json!({"ticks": TICKS_TOPIC, "faults": FAULTS_TOPIC, "summary": SUMMARY_TOPIC});
-    names.to_string()
+    names
 }
 
 /// Fault kinds: name → bit in the telemetry's `fault_bits`.

@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use rcube_model::{dynamics, kinematics, Device, Vector3};
 use rcube_runtime::hal::clock::Clock;
-use rcube_runtime::session::{self, Backend, SessionConfig};
+use rcube_runtime::session::{self, BackendConfig, SessionConfig};
 use rcube_runtime::{HapticDevice, Twin, TwinConfig};
 
 fn wrist_w(dev: &Device, th: [f64; 3]) -> Vector3<f64> {
@@ -21,7 +21,7 @@ fn displacement(dev: &Arc<Device>, duration: f64, gravity_compensation: bool, fr
     cfg.duration = duration;
     cfg.realtime = None;
     cfg.gravity_compensation = gravity_compensation;
-    cfg.backend = Backend::Twin(Box::new(TwinConfig { friction, initial_theta: start, ..TwinConfig::default() }));
+    cfg.backend = BackendConfig::twin(TwinConfig { friction, initial_theta: start, ..TwinConfig::default() });
     let out = session::run(dev.clone(), cfg).expect("the session runs");
     wrist_w(dev, out.vector3("theta").expect("a twin session")) - wrist_w(dev, start)
 }

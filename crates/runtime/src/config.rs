@@ -17,21 +17,12 @@ use crate::rt::RealTime;
 use crate::safety::SafetyConfig;
 use crate::servo::ServoConfig;
 use crate::velocity::VelocityConfig;
-use rcube_render::{shipped, FieldParams, PassivityPolicy};
-use rcube_twin::TwinConfig;
+use rcube_render::{shipped, FieldParams, MeasuredZWidth, PassivityPolicy};
 
 /// The scene name that is `free` with an external force set from outside the loop.
 pub const EXTERNAL: &str = "external";
 
-/// Which device the loop drives.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Backend {
-    /// The digital twin (`{"twin": {...}}`; settings left out keep their defaults).
-    Twin(Box<TwinConfig>),
-    /// Play an rcube MCAP recording back through the loop (`{"playback": "FILE.mcap"}`).
-    Playback(PathBuf),
-}
+pub use crate::backends::BackendConfig;
 
 /// A change of the loop's parameters at session time `t` (s). Keys left out keep their
 /// values; a scene change resets the scene's parameters and the external force to the new
@@ -112,12 +103,16 @@ pub struct SessionConfig {
     pub duration: f64,
     /// None: stepped (a simulated clock, deterministic).
     pub realtime: Option<RealTime>,
-    /// The device the loop drives: the digital twin or a recording played back.
-    pub backend: Backend,
+    /// The device the loop drives: one of the registered backends (`backends`), by name with
+    /// its settings: the digital twin, a recording played back, real drives.
+    pub backend: BackendConfig,
     /// The safety layer's limits.
     pub safety: SafetyConfig,
     /// What to do with a scene that breaks the passivity condition at the servo rate.
     pub passivity: PassivityPolicy,
+    /// A Z-width measured at the servo rate (`rcube zwidth`'s map: the largest stable stiffness
+    /// per virtual damping), which the passivity check reports beside its own bound.
+    pub zwidth: Option<MeasuredZWidth>,
     /// An MCAP file to record to.
     #[schemars(length(min = 1))]
     pub record: Option<PathBuf>,
@@ -150,9 +145,10 @@ impl SessionConfig {
             servo: ServoConfig { velocity: VelocityConfig::for_device(dev), ..ServoConfig::default() },
             duration: 10.0,
             realtime: Some(RealTime::default()),
-            backend: Backend::Twin(Box::default()),
+            backend: BackendConfig::default(),
             safety: SafetyConfig::for_device(dev),
             passivity: PassivityPolicy::Warn,
+            zwidth: None,
             record: None,
             overwrite: false,
             keep_telemetry: false,
@@ -178,6 +174,16 @@ impl SessionConfig {
     pub fn merged(dev: &Device, changes: &Value) -> Value {
         let mut merged = serde_json::to_value(SessionConfig::new(dev)).expect("the defaults serialise");
         merge(&mut merged, changes);
+        // A backend of another kind starts from its own defaults.
+        if let Some(Value::Object(b)) = merged.get_mut("backend") {
+            if let (1, Some((name, given))) = (b.len(), b.iter_mut().next()) {
+                if let Ok(factory) = crate::backends::find(name) {
+                    let mut settings = factory.defaults();
+                    merge(&mut settings, given);
+                    *given = settings;
+                }
+            }
+        }
         merged
     }
 
@@ -186,17 +192,21 @@ impl SessionConfig {
         crate::schema::validate(schema, &merged)?;
         // What the schema cannot say (a hand script's or a scene's text) is read here; the
         // error still names the key's path, e.g. `backend.twin.hand`.
-        serde_path_to_error::deserialize(&merged).map_err(|e| {
-            let path = e.path().to_string();
-            let value = path_value(&merged, &path).map_or_else(|| "?".to_string(), crate::schema::show);
-            SettingError::new(path, value, e.into_inner().to_string())
-        })
+        let mut cfg: SessionConfig = rcube_hal::settings::read(&merged)?;
+        cfg.backend.read()?;
+        Ok(cfg)
     }
 
-    /// The schema of the configuration type (no defaults), built once.
+    /// The schema of the configuration type (no defaults), built once for the backends
+    /// registered (again after another is registered).
     pub fn type_schema() -> Value {
-        static SCHEMA: std::sync::OnceLock<Value> = std::sync::OnceLock::new();
-        SCHEMA.get_or_init(crate::schema::of::<SessionConfig>).clone()
+        static SCHEMA: std::sync::Mutex<Option<(u64, Value)>> = std::sync::Mutex::new(None);
+        let mut cached = SCHEMA.lock().unwrap_or_else(|e| e.into_inner());
+        let now = crate::backends::generation();
+        match &*cached {
+            Some((g, schema)) if *g == now => schema.clone(),
+            _ => cached.insert((now, crate::schema::of::<SessionConfig>())).1.clone(),
+        }
     }
 
     /// The session schema for a device: `type_schema` with each setting's `"default"` the
@@ -235,21 +245,6 @@ impl SessionConfig {
             "passivity": ["warn", "refuse"],
         })
     }
-}
-
-/// The value at a serde path (`safety.max_torque[1]`) of a configuration, if it is there.
-fn path_value<'a>(v: &'a Value, path: &str) -> Option<&'a Value> {
-    let mut at = v;
-    for part in path.split('.').filter(|p| !p.is_empty() && *p != "?") {
-        let (key, indices) = part.split_once('[').map_or((part, ""), |(k, rest)| (k, rest));
-        if !key.is_empty() {
-            at = at.get(key)?;
-        }
-        for i in indices.split('[').filter(|s| !s.is_empty()) {
-            at = at.get(i.trim_end_matches(']').parse::<usize>().ok()?)?;
-        }
-    }
-    Some(at)
 }
 
 /// The settings that are one of several kinds (`{"twin": {...}}` or `{"playback": ...}`): given

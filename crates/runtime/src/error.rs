@@ -27,6 +27,9 @@ pub enum RuntimeError {
     /// A recording made by a version of rcube whose format this one does not read.
     #[error("{path}: recording format version {version}: {message}")]
     RecordingVersion { path: String, version: String, message: String },
+    /// A backend that could not open its device, for a reason of its own.
+    #[error("backend {backend}: {message}")]
+    Backend { backend: String, message: String },
     #[error("the device refused: {0}")]
     Device(#[from] DeviceFault),
     /// The servo loop panicked; the device was left at zero torque and disabled.

@@ -338,3 +338,96 @@ pub fn integrity(file: &RecordingFile) -> Vec<String> {
     }
     problems
 }
+
+/// A playback as a backend (`{"playback": "FILE.mcap"}`): its setting is the recording's path.
+pub struct PlaybackBackend;
+
+impl rcube_hal::Backend for PlaybackBackend {
+    fn name(&self) -> &'static str {
+        "playback"
+    }
+
+    fn about(&self) -> &'static str {
+        "Play an rcube MCAP recording back through the loop."
+    }
+
+    fn schema(&self, _: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({"type": "string", "minLength": 1, "description": "The recording (an rcube MCAP file)."})
+    }
+
+    fn defaults(&self) -> Value {
+        Value::from("")
+    }
+
+    fn read(&self, settings: &Value) -> Result<Value, rcube_model::SettingError> {
+        rcube_hal::settings::read::<std::path::PathBuf>(settings).map(|_| settings.clone())
+    }
+
+    fn check(&self, _: &rcube_hal::Context, settings: &Value) -> Result<(), rcube_model::SettingError> {
+        self.read(settings).map(drop)
+    }
+
+    fn open(
+        &self,
+        _: &rcube_hal::Context,
+        _: &rcube_hal::Clock,
+        settings: &Value,
+    ) -> Result<rcube_hal::Opened, rcube_hal::OpenError> {
+        let path: std::path::PathBuf = rcube_hal::settings::read(settings)?;
+        let (pb, torn) = Playback::from_mcap(&path)?;
+        let times: Vec<(f64, f64)> = pb.scheduled.iter().copied().zip(pb.lateness.iter().copied()).collect();
+        let (ticks, recorded_ticks) = (Some(pb.len() as u64), pb.len());
+        let (problems, recorded) = (pb.problems.clone(), pb.recorded_faults.clone());
+        let finish = move |end: &rcube_hal::Ended| {
+            let mut problems = problems;
+            if let Some(want) = recorded {
+                // (Only for a playback of the whole recording: a part raises only its own.)
+                if end.faults != want && end.ticks as usize == recorded_ticks {
+                    problems.push(format!(
+                        "{}: the recording's faults ({}) are not the replay's ({})",
+                        path.display(),
+                        show_faults(&want),
+                        show_faults(&end.faults)
+                    ));
+                }
+            }
+            let summary = playback_summary(end.output, torn.is_some(), &problems);
+            rcube_hal::Finished { warnings: torn.into_iter().chain(problems).collect(), summary: Some(("playback", summary)) }
+        };
+        Ok(rcube_hal::Opened { device: Box::new(pb), ticks, times: Some(times), finish: Some(Box::new(finish)) })
+    }
+}
+
+fn show_faults(v: &[(String, f64)]) -> String {
+    if v.is_empty() {
+        "none".to_string()
+    } else {
+        v.iter().map(|(k, t)| format!("{k} at {t} s")).collect::<Vec<_>>().join(", ")
+    }
+}
+
+/// How a playback compared with its recording: identical only if every recorded tick was
+/// played, each torque equal to the bit, and the recording whole and self-consistent.
+fn playback_summary(output: &DeviceOutput, torn: bool, problems: &[String]) -> Value {
+    let rows = |k: &str| match output.get(k) {
+        Some(OutputValue::Rows(r)) => r.as_slice(),
+        _ => &[],
+    };
+    let (rec, wr) = (rows("recorded"), rows("written"));
+    let n = rec.len().min(wr.len());
+    let diff = rec
+        .iter()
+        .zip(wr)
+        .flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs()))
+        .fold(None, |m: Option<f64>, d| Some(m.map_or(d, |m| m.max(d))));
+    let same = n == rec.len() && rec.iter().zip(wr).all(|(a, b)| a == b);
+    serde_json::json!({
+        "ticks_compared": n,
+        "recorded_ticks": rec.len(),
+        "max_abs_torque_diff_nm": diff,
+        "torques_equal": same,
+        "torn": torn,
+        "problems": problems,
+        "identical": same && !torn && problems.is_empty(),
+    })
+}

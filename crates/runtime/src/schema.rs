@@ -96,25 +96,7 @@ pub fn validate(schema: &Value, value: &Value) -> Result<(), SettingError> {
     walk(schema, value, "", None)
 }
 
-/// A value as a refusal shows it: numbers as `shown` writes them, the rest as JSON (long
-/// ones cut).
-pub fn show(v: &Value) -> String {
-    match v {
-        Value::String(w) if number(v, true).is_some() => w.clone(),
-        Value::Number(n) if n.is_f64() => shown(n.as_f64().unwrap_or(f64::NAN)),
-        Value::Array(a) if a.iter().all(Value::is_number) && a.len() <= 8 => {
-            format!("[{}]", a.iter().map(show).collect::<Vec<_>>().join(", "))
-        }
-        _ => {
-            let s = v.to_string();
-            if s.chars().count() > 80 {
-                format!("{}…", s.chars().take(77).collect::<String>())
-            } else {
-                s
-            }
-        }
-    }
-}
+pub use rcube_hal::settings::show;
 
 fn join(path: &str, key: &str) -> String {
     if path.is_empty() {
@@ -194,14 +176,18 @@ pub fn describe(schema: &Value) -> String {
                     _ => format!("a list of {item}"),
                 }
             }
-            "object" => match schema.get("required").and_then(Value::as_array) {
-                Some(r)
-                    if r.len() == 1 && schema.get("properties").is_some_and(|p| p.as_object().is_some_and(|p| p.len() == 1)) =>
-                {
-                    format!("{{{}: ...}}", r[0].as_str().unwrap_or("?"))
+            "object" => {
+                let props = schema.get("properties").and_then(Value::as_object);
+                // A variant tagged by a constant (`{method: "foaw", ...}`) is named by its tag.
+                let tag = props.and_then(|p| p.iter().find_map(|(k, v)| v.get("const").map(|c| format!("{k}: {c}"))));
+                match (tag, schema.get("required").and_then(Value::as_array)) {
+                    (Some(tag), _) => format!("{{{tag}, ...}}"),
+                    (None, Some(r)) if r.len() == 1 && props.is_some_and(|p| p.len() == 1) => {
+                        format!("{{{}: ...}}", r[0].as_str().unwrap_or("?"))
+                    }
+                    _ => "a table of settings".to_string(),
                 }
-                _ => "a table of settings".to_string(),
-            },
+            }
             other => other.to_string(),
         })
         .collect();

@@ -26,11 +26,12 @@ use std::sync::Arc;
 
 use rcube_model::{kinematics, Device, Vector3};
 
-use crate::config::{Backend, SessionConfig};
+use crate::config::{BackendConfig, SessionConfig};
 use crate::error::RuntimeError;
 use crate::session::stepper::Stepper;
+use rcube_hal::Backend;
 use rcube_render::{Object, Scene};
-use rcube_twin::{HandScript, Motion, TwinConfig};
+use rcube_twin::{HandScript, Motion, TwinBackend, TwinConfig};
 
 /// The wall: a horizontal plane this far below the workspace centre (m), facing up.
 pub const WALL_BELOW: f64 = 0.003;
@@ -89,16 +90,18 @@ pub fn trial(dev: &Arc<Device>, base: &SessionConfig, rate_hz: f64, stiffness: f
     cfg.keep_telemetry = false;
     let duration = 2.0 * MOVE + HOLD + SETTLE;
     cfg.duration = duration;
-    let mut twin = match &base.backend {
-        Backend::Twin(t) => (**t).clone(),
-        Backend::Playback(_) => TwinConfig::default(),
+    // Measured on the twin: a base on another backend gives it the twin's defaults.
+    let mut twin = if base.backend.name == TwinBackend.name() {
+        TwinBackend::config(&base.backend.settings)?
+    } else {
+        TwinConfig::default()
     };
     twin.hand = HandScript {
         motion: Motion::Push { depth: PRESS_DEPTH, move_time: MOVE, hold_time: HOLD },
         ..HandScript::parse("free").expect("free is a hand script")
     };
     let arm = twin.arm;
-    cfg.backend = Backend::Twin(Box::new(twin));
+    cfg.backend = BackendConfig::twin(twin);
     let mut s = Stepper::with_scene(dev.clone(), &cfg, wall(stiffness, damping)?)?;
     let ticks = (duration * rate_hz).round() as u64;
     // The windows' starts: the held press's first and last 0.1 s, the release's (s).
@@ -113,9 +116,9 @@ pub fn trial(dev: &Arc<Device>, base: &SessionConfig, rate_hz: f64, stiffness: f
     for _ in 0..ticks {
         let t = s.time();
         let r = s.step(1);
-        let truth = s.servo().device.truth();
-        let th = Vector3::from(truth.theta);
-        let v = kinematics::cartesian_velocity(dev, &th, &Vector3::from(truth.dtheta));
+        let (theta, dtheta) = s.servo().device.simulation_ref().and_then(|d| d.true_joints()).expect("the twin's joints");
+        let th = Vector3::from(theta);
+        let v = kinematics::cartesian_velocity(dev, &th, &Vector3::from(dtheta));
         let x = dev.c_wr * kinematics::forward(dev, &th);
         if let Some((f, x0)) = held {
             energy += f.dot(&(x - x0));

@@ -1,9 +1,9 @@
 //! The twin's settings: its physics (integration step, friction, joint stops), the hand it
 //! carries, the wrist's motion, how it starts (angles, windings, an unknown encoder zero), how
-//! it is wired, and the faults it is told to produce. Each is checked before a session; a
-//! refusal names its key path under `backend.twin`.
+//! it is wired, and the faults it is told to produce. Their ranges are in their schema (the
+//! `schemars` attributes), checked before a session; a refusal names its key path under
+//! `backend.twin`.
 
-use rcube_model::{shown, SettingError};
 use serde::{Deserialize, Serialize};
 
 use crate::hand::ArmImpedance;
@@ -64,35 +64,6 @@ impl FaultPlan {
     pub const KINDS: [(&'static str, &'static [&'static str]); 3] =
         [("encoder_glitch", &["t", "motor", "counts"]), ("stuck_encoder", &["t", "motor"]), ("dropped_ticks", &["t", "count"])];
 
-    /// Motors in 1..3 and times finite and ≥ 0, or an error naming the fault.
-    pub fn check(&self) -> Result<(), SettingError> {
-        let key = |name: &str, k: &str| format!("backend.twin.faults.{name}.{k}");
-        let motor = |name: &str, m: usize| {
-            (1..=3).contains(&m).then_some(()).ok_or_else(|| SettingError::new(key(name, "motor"), m, "must be 1, 2 or 3"))
-        };
-        let time = |name: &str, t: f64| {
-            (t.is_finite() && t >= 0.0)
-                .then_some(())
-                .ok_or_else(|| SettingError::new(key(name, "t"), shown(t), "must be finite and ≥ 0 s"))
-        };
-        if let Some(g) = &self.encoder_glitch {
-            time("encoder_glitch", g.t)?;
-            motor("encoder_glitch", g.motor)?;
-            // A count step past what an encoder register holds is not a glitch but an overflow.
-            if g.counts.unsigned_abs() > 1 << 31 {
-                return Err(SettingError::new(key("encoder_glitch", "counts"), g.counts, "at most ±2^31 counts"));
-            }
-        }
-        if let Some(g) = &self.stuck_encoder {
-            time("stuck_encoder", g.t)?;
-            motor("stuck_encoder", g.motor)?;
-        }
-        if let Some(g) = &self.dropped_ticks {
-            time("dropped_ticks", g.t)?;
-        }
-        Ok(())
-    }
-
     /// When each planned fault starts (s), with its name.
     pub fn starts(&self) -> impl Iterator<Item = (&'static str, f64)> {
         [
@@ -121,17 +92,6 @@ pub struct Wiring {
 }
 
 impl Wiring {
-    pub fn check(&self) -> Result<(), SettingError> {
-        for (name, v) in
-            [("reversed_motor", self.reversed_motor), ("swapped_encoder", self.swapped_encoder), ("dead_pot", self.dead_pot)]
-        {
-            if let Some(m) = v.filter(|m| !(1..=3).contains(m)) {
-                return Err(SettingError::new(format!("backend.twin.wiring.{name}"), m, "must be 1, 2 or 3"));
-            }
-        }
-        Ok(())
-    }
-
     pub(crate) fn sign(which: Option<usize>, i: usize) -> f64 {
         if which == Some(i + 1) {
             -1.0

@@ -339,7 +339,7 @@ impl HapticDevice for Twin {
         }
         let q = self.quantum;
         let mut counts: [i64; 3] = std::array::from_fn(|i| self.raw_count(i, self.theta[i]));
-        // Motors 1..3 (`FaultPlan::check`); an index out of range injects nothing.
+        // Motors 1..3 (the schema's range); an index out of range injects nothing.
         if let Some(EncoderGlitch { t: t0, motor, counts: jump }) = f.encoder_glitch {
             if let Some(c) = counts.get_mut(motor.wrapping_sub(1)).filter(|_| now >= t0) {
                 *c += jump;
@@ -445,5 +445,17 @@ impl Simulated for Twin {
 
     fn hands_off(&mut self, off: bool) {
         self.hands_off = off;
+    }
+
+    fn hand(&self) -> Option<String> {
+        Some(self.cfg.hand.to_string())
+    }
+
+    fn true_encoder_offset(&self) -> Option<[i64; 3]> {
+        Some(self.encoder_offset())
+    }
+
+    fn true_joints(&self) -> Option<([f64; 3], [f64; 3])> {
+        Some((self.theta.into(), self.dtheta.into()))
     }
 }

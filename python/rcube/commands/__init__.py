@@ -76,12 +76,12 @@ def settings_epilog() -> str:
     return "\n".join(lines)
 
 
-def add_settings_option(sp: argparse.ArgumentParser) -> argparse.ArgumentParser:
+def add_settings_option(sp: argparse.ArgumentParser, more: str = "") -> argparse.ArgumentParser:
     """`--set KEY=VALUE`: any session setting by its key path in the schema."""
     sp.add_argument("--set", action="append", metavar="KEY=VALUE",
                     help="set any session setting by its key path (listed below), e.g. --set safety.max_force=3 "
                          "or --set backend.twin.arm.mass=0.3 (repeatable; VALUE as JSON where it parses: "
-                         "numbers, true, null, [1, 2, 3], inf)")
+                         f"numbers, true, null, [1, 2, 3], inf){more}")
     return sp
 
 

@@ -6,14 +6,25 @@ from __future__ import annotations
 
 import json
 
-from . import add_device_option, add_twin_start_options, load_device, twin_start
+from . import (
+    SettingsHelp,
+    add_device_option,
+    add_settings_option,
+    add_twin_start_options,
+    load_device,
+    settings_epilog,
+    settings_option,
+    twin_start,
+)
 
 
 def run(args) -> int:
     from ..session import Session
 
-    s = Session(load_device(args), twin=twin_start(args), duration=1.0)
-    out = s.home(realtime=args.realtime)
+    settings = settings_option(args.set)
+    s = Session(load_device(args), twin=twin_start(args), duration=1.0, settings=settings)
+    # `--set homing.KEY=...` is the homing's own settings (the session's `homing`).
+    out = s.home(realtime=args.realtime, **settings.get("homing", {}))
     if args.json:
         print(json.dumps(out, indent=1))
         return 0
@@ -34,7 +45,8 @@ def run(args) -> int:
 
 def register(sub) -> None:
     sp = add_device_option(sub.add_parser(
-        "home", help="home the device: find each crank's zero at its stops (or its index pulse)",
+        "home", formatter_class=SettingsHelp, epilog=settings_epilog(),
+        help="home the device: find each crank's zero at its stops (or its index pulse)",
         description="Drive each crank slowly at low torque against its joint stops (or to its encoder's index pulse "
                     "where the device file declares one), check the span and the hall transitions, set the encoders' "
                     "zero and bring the cranks to the centre. On the twin, --unknown-zero SEED gives it an unknown "
@@ -42,4 +54,5 @@ def register(sub) -> None:
     add_twin_start_options(sp)
     sp.add_argument("--realtime", action="store_true", help="run in real time (default: stepped on a simulated clock)")
     sp.add_argument("--json", action="store_true", help="print the result as JSON")
+    add_settings_option(sp)
     sp.set_defaults(func=run)

@@ -110,6 +110,15 @@ def run(args) -> int:
         s = Session.from_recording(args.playback, dev, **kw)
     else:
         s = Session(dev, **kw)
+    if args.measured_zwidth:
+        from ..zwidth import measured
+
+        z = measured(dev, s.config["rate"], kw.get("velocity"))
+        if z is None:
+            raise ValueError(f"--measured-zwidth: no Z-width of {dev.name} is cached at {s.config['rate']:g} Hz for "
+                             f"this velocity estimator: run rcube zwidth first")
+        s = (Session.from_recording(args.playback, dev, **kw, zwidth=z) if args.playback
+             else Session(dev, **kw, zwidth=z))
     c = s.config
     mode = "stepped (simulated clock)" if args.stepped else "real time"
     src = f"playback of {args.playback}" if args.playback else f"hand {c['hand']}"
@@ -146,6 +155,9 @@ def register(sub) -> None:
     sp.add_argument("--scene", metavar="NAME|FILE.toml",
                     help=f"{', '.join(FIELDS)} (force fields; default free), a shipped scene ({', '.join(SHIPPED_SCENES)}) "
                          "or a scene file FILE.toml (docs/SCENES.md)")
+    sp.add_argument("--measured-zwidth", action="store_true",
+                    help="report the Z-width rcube zwidth cached for this device beside the passivity bound "
+                         "(refused when none is cached at the rate)")
     sp.add_argument("--refuse-nonpassive", action="store_true",
                     help="refuse (exit 2) a scene that breaks the passivity condition at the rate (default: warn)")
     sp.add_argument("--hand", metavar="SCRIPT",

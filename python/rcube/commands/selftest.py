@@ -6,14 +6,30 @@ from __future__ import annotations
 
 import json
 
-from . import add_device_option, add_twin_start_options, load_device, twin_start
+from . import (
+    SettingsHelp,
+    add_device_option,
+    add_settings_option,
+    add_twin_start_options,
+    load_device,
+    settings_epilog,
+    settings_option,
+    twin_start,
+)
 
 
 def run(args) -> int:
     from ..session import Session
 
-    s = Session(load_device(args), twin=twin_start(args), duration=1.0)
-    out = s.selftest(realtime=args.realtime)
+    settings = settings_option(args.set)
+    # `--set selftest.KEY=...` is the self-test's own settings (not a session's).
+    own = settings.pop("selftest", {})
+    if not isinstance(own, dict):
+        from ..schema import refusal
+
+        raise refusal("selftest", own, "must be a table of the self-test's settings, e.g. selftest.pulse_torque=0.04")
+    s = Session(load_device(args), twin=twin_start(args), duration=1.0, settings=settings)
+    out = s.selftest(realtime=args.realtime, **own)
     r = out["selftest"]
     if args.json:
         print(json.dumps(out, indent=1))
@@ -27,7 +43,8 @@ def run(args) -> int:
 
 def register(sub) -> None:
     sp = add_device_option(sub.add_parser(
-        "selftest", help="check the wiring: potentiometers, each motor against its encoder and halls, gravity compensation",
+        "selftest", formatter_class=SettingsHelp, epilog=settings_epilog(),
+        help="check the wiring: potentiometers, each motor against its encoder and halls, gravity compensation",
         description="With the handle free: the potentiometers' range and noise (amplifiers off), homing if the encoders' "
                     "zero is unknown, small torque pulses on each motor in turn under gravity compensation (its encoder "
                     "must move the way it pushes, in step with its halls), and gravity compensation holding the handle "
@@ -36,4 +53,5 @@ def register(sub) -> None:
     add_twin_start_options(sp)
     sp.add_argument("--realtime", action="store_true", help="run in real time (default: stepped on a simulated clock)")
     sp.add_argument("--json", action="store_true", help="print the result as JSON")
+    add_settings_option(sp, "; selftest.KEY=VALUE sets the self-test's own settings")
     sp.set_defaults(func=run)

@@ -11,7 +11,7 @@ import signal
 import sys
 import time
 
-from . import add_device_option, load_device, nonneg_int
+from . import SettingsHelp, add_device_option, add_settings_option, load_device, nonneg_int, settings_epilog, settings_option
 
 # A day at 2 kHz, 5.5 hours at 10 kHz: the runtime's longest session.
 MAX_TICKS = 2e8
@@ -91,6 +91,8 @@ def run(args) -> int:
         raise ValueError(f"--publish-hz {args.publish_hz}: must be a finite number of Hz")
     name = _native.service_name(dev.name) if args.name is None else args.name
     kw = {"keep_telemetry": False, "fifo": not args.no_fifo}
+    if args.set:
+        kw["settings"] = settings_option(args.set)
     if args.scene:
         kw["scene"] = args.scene
     # (Given as 0, a rate or a duration is refused by the session, not taken as "not given".)
@@ -147,7 +149,8 @@ def run(args) -> int:
 
 def register(sub) -> None:
     sp = add_device_option(sub.add_parser(
-        "serve", help="run a live session and expose it on Zenoh (CRTK names, ROS 2 layouts)",
+        "serve", formatter_class=SettingsHelp, epilog=settings_epilog(),
+        help="run a live session and expose it on Zenoh (CRTK names, ROS 2 layouts)",
         description="Run the servo loop live on the digital twin (or a recording played back) and expose it on "
                     "Zenoh under rcube/NAME/: the state at --publish-hz, commands under a lease, queries for the "
                     "device's info and model (docs/SERVICE.md). Listens on loopback only unless --allow-remote. "
@@ -180,4 +183,5 @@ def register(sub) -> None:
     sp.add_argument("--teleop-timeout-ms", type=float, metavar="MS",
                     help="the link's staleness threshold and watchdog timeout (default 20 ms; more than the link's delay)")
     sp.add_argument("--json", action="store_true", help="print the summary as one JSON object on stdout")
+    add_settings_option(sp)
     sp.set_defaults(func=run)

@@ -12,17 +12,15 @@ use std::time::{Duration, Instant};
 
 use rcube_model::{Device, Vector3};
 
-use crate::config::{Backend, SessionConfig};
+use crate::config::SessionConfig;
 use crate::control::{ControlParams, External, Hold, Mode};
 use crate::error::RuntimeError;
-use crate::playback::Playback;
 use crate::servo::ports::{Install, LiveEnds, MAX_SCENES};
 use crate::session::plan::{self, Table};
 use crate::session::{launch, Running, SessionOutput, Stop};
 use rcube_hal::clock::Clock;
 use rcube_hal::HapticDevice;
 use rcube_render::{passivity, FieldParams, PassivityPolicy, Scene, SceneState};
-use rcube_twin::Twin;
 
 pub use crate::servo::latest::{LiveState, OperatingState, LATE_WINDOW, STATE_KEYS};
 /// The servo's ports a live session drives: scene installs, pose updates, the latest state.
@@ -125,7 +123,7 @@ impl Commander {
 }
 
 /// What a live session's commands are checked against.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Limits {
     pub max_force: f64,
     pub rate_hz: f64,
@@ -137,6 +135,8 @@ pub struct Limits {
     pub policy: PassivityPolicy,
     /// The velocity estimator the loop runs.
     pub velocity: crate::velocity::VelocityConfig,
+    /// The Z-width measured at the servo rate, if the session was given one.
+    pub zwidth: Option<rcube_render::MeasuredZWidth>,
 }
 
 /// A running live session. Dropping it stops the session (its ramps run) and waits for it.
@@ -208,10 +208,8 @@ pub fn start_with(dev: Arc<Device>, cfg: SessionConfig, opts: LiveOptions) -> Re
     let mut plan = plan::plan(&dev, &cfg)?;
     plan.initial.mode = opts.mode;
     let clock = Clock::monotonic();
-    let device: Box<dyn HapticDevice> = match &cfg.backend {
-        Backend::Twin(tc) => Box::new(Twin::new(dev.clone(), (**tc).clone(), clock.clone())),
-        Backend::Playback(path) => Box::new(Playback::from_mcap(path)?.0),
-    };
+    // A live session runs on the device as opened: it takes its changes from its commands.
+    let device = cfg.backend.open(&dev, cfg.servo.rate_hz, cfg.duration, &clock)?.device;
     let backend = device.name();
     let simulated_hand = device.simulation_ref().is_some_and(|s| s.simulated_hand());
     let table = Table::of(&plan);
@@ -233,6 +231,7 @@ pub fn start_with(dev: Arc<Device>, cfg: SessionConfig, opts: LiveOptions) -> Re
         k_max,
         policy: cfg.passivity,
         velocity: cfg.servo.estimator(),
+        zwidth: cfg.zwidth.clone(),
     };
     // Returned once the loop runs: its first state is there to read.
     let mut latest = latest;
@@ -411,6 +410,7 @@ impl LiveSession {
             &self.dev,
             self.limits.rate_hz,
             self.limits.velocity.damping_factor(self.limits.rate_hz),
+            self.limits.zwidth.as_ref(),
         );
         r.enforce(policy).map_err(|e| refuse(Cause::BadScene, format!("scene {} is not passive (refused): {e}", scene.name())))
     }

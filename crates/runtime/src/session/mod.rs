@@ -18,7 +18,7 @@ use serde_json::Value;
 
 use crate::control::ControlParams;
 use crate::error::RuntimeError;
-use crate::playback::{Playback, RecordingFile};
+use crate::playback::RecordingFile;
 use crate::record::{self, McapFile};
 use crate::record::{CONFIG_KEY, FORMAT_KEY, FORMAT_VERSION};
 use crate::safety::{Fault, Safety};
@@ -26,9 +26,8 @@ use crate::servo::{run_realtime, run_stepped, run_stepped_at, zero_on_panic, Run
 use crate::telemetry::TickRecord;
 use rcube_hal::clock::Clock;
 use rcube_hal::{DeviceOutput, HapticDevice, OutputValue};
-use rcube_twin::Twin;
 
-pub use crate::config::{Backend, ScheduleEntry, SessionConfig};
+pub use crate::config::{BackendConfig, ScheduleEntry, SessionConfig};
 pub use plan::{load_scene, plan, scene_names, Plan};
 pub use summary::{fault_json, SUMMARY_KEYS};
 
@@ -87,75 +86,28 @@ pub fn run(dev: Arc<Device>, cfg: SessionConfig) -> Result<SessionOutput, Runtim
 pub fn run_until(dev: Arc<Device>, cfg: SessionConfig, stop: &Stop) -> Result<SessionOutput, RuntimeError> {
     let plan = plan::plan(&dev, &cfg)?;
     let clock = if cfg.realtime.is_some() { Clock::monotonic() } else { Clock::simulated() };
-    match &cfg.backend {
-        Backend::Twin(tc) => {
-            let twin = Twin::new(dev.clone(), (**tc).clone(), clock.clone());
-            drive(dev, &cfg, plan, cfg.ticks(), clock, twin, None, stop)
+    let opened = cfg.backend.open(&dev, cfg.servo.rate_hz, cfg.duration, &clock)?;
+    let ticks = opened.ticks.map_or(cfg.ticks(), |n| n.min(cfg.ticks()));
+    // Stepped, a device with a schedule of its own (a recording's) is run on it.
+    let times = opened.times.map(|mut t| {
+        t.truncate(ticks as usize);
+        t
+    });
+    let times = times.filter(|t| t.iter().all(|t| t.0.is_finite()));
+    let mut out = drive(dev, &cfg, plan, ticks, clock, opened.device, times, stop)?;
+    if let Some(finish) = opened.finish {
+        let faults = out.faults.iter().map(|f| (f.kind.name().to_string(), f.time)).collect();
+        let end = rcube_hal::Ended { faults, ticks: out.stats.ticks, output: &out.output };
+        let done = finish(&end);
+        for w in done.warnings {
+            out.summary["warnings"].as_array_mut().expect("a list").push(Value::from(w.clone()));
+            out.warnings.push(w);
         }
-        Backend::Playback(path) => {
-            let (pb, torn) = Playback::from_mcap(path)?;
-            let ticks = cfg.ticks().min(pb.len() as u64);
-            // Stepped, the playback follows the recording's own schedule (when it has one).
-            let n = ticks as usize;
-            let times: Vec<(f64, f64)> = pb.scheduled[..n].iter().copied().zip(pb.lateness[..n].iter().copied()).collect();
-            let times = times.iter().all(|t| t.0.is_finite()).then_some(times);
-            let mut problems = pb.problems.clone();
-            let recorded_faults = pb.recorded_faults.clone();
-            let recorded_ticks = pb.len();
-            let mut out = drive(dev, &cfg, plan, ticks, clock, pb, times, stop)?;
-            if let Some(want) = recorded_faults {
-                let got: Vec<(String, f64)> = out.faults.iter().map(|f| (f.kind.name().to_string(), f.time)).collect();
-                // (Only for a playback of the whole recording: a part raises only its own.)
-                if got != want && out.stats.ticks as usize == recorded_ticks {
-                    let show = |v: &[(String, f64)]| {
-                        if v.is_empty() {
-                            "none".to_string()
-                        } else {
-                            v.iter().map(|(k, t)| format!("{k} at {t} s")).collect::<Vec<_>>().join(", ")
-                        }
-                    };
-                    problems.push(format!(
-                        "{}: the recording's faults ({}) are not the replay's ({})",
-                        path.display(),
-                        show(&want),
-                        show(&got)
-                    ));
-                }
-            }
-            for w in torn.iter().chain(&problems) {
-                out.warnings.push(w.clone());
-                out.summary["warnings"].as_array_mut().expect("a list").push(Value::from(w.clone()));
-            }
-            out.summary["playback"] = playback_summary(&out.output, torn.is_some(), &problems);
-            Ok(out)
+        if let Some((key, value)) = done.summary {
+            out.summary[key] = value;
         }
     }
-}
-
-/// How a playback compared with its recording: identical only if every recorded tick was
-/// played, each torque equal to the bit, and the recording whole and self-consistent.
-fn playback_summary(output: &DeviceOutput, torn: bool, problems: &[String]) -> Value {
-    let rows = |k: &str| match output.get(k) {
-        Some(OutputValue::Rows(r)) => r.as_slice(),
-        _ => &[],
-    };
-    let (rec, wr) = (rows("recorded"), rows("written"));
-    let n = rec.len().min(wr.len());
-    let diff = rec
-        .iter()
-        .zip(wr)
-        .flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs()))
-        .fold(None, |m: Option<f64>, d| Some(m.map_or(d, |m| m.max(d))));
-    let same = n == rec.len() && rec.iter().zip(wr).all(|(a, b)| a == b);
-    serde_json::json!({
-        "ticks_compared": n,
-        "recorded_ticks": rec.len(),
-        "max_abs_torque_diff_nm": diff,
-        "torques_equal": same,
-        "torn": torn,
-        "problems": problems,
-        "identical": same && !torn && problems.is_empty(),
-    })
+    Ok(out)
 }
 
 /// Run a session on `device`, any backend: the configuration's backend is not used. The
@@ -404,6 +356,7 @@ impl<D: HapticDevice + 'static> Running<D> {
         };
         let output = servo.device.simulation().map(|s| s.output()).unwrap_or_default();
         let backend = servo.device.name();
+        let hand = servo.device.simulation_ref().and_then(|s| s.hand());
         // Zero torque and disabled now, before waiting for the recorder (the servo's Drop would too).
         rcube_hal::zero_and_disable(&mut servo.device);
         done.store(true, Ordering::Release);
@@ -416,6 +369,7 @@ impl<D: HapticDevice + 'static> Running<D> {
             accounts: servo.accounts(),
             saturation: servo.safety().saturation_counts(),
             backend,
+            hand,
             faults: &faults,
         };
         let mut summary = summary::summarize(&ran);
@@ -501,7 +455,7 @@ impl SessionConfig {
             }
             _ => return Err(refuse(&format!("this rcube reads formats 0 to {FORMAT_VERSION}"))),
         };
-        cfg.backend = Backend::Playback(path.to_path_buf());
+        cfg.backend = BackendConfig::playback(path);
         cfg.duration = file.ticks.len().max(1) as f64 / cfg.servo.rate_hz;
         cfg.realtime = None;
         cfg.record = None;

@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use rcube_model::{shown, Device, SettingError};
 
-use crate::config::{Backend, SessionConfig, EXTERNAL};
+use crate::config::{SessionConfig, EXTERNAL};
 use crate::control::{ControlParams, External};
 use crate::error::RuntimeError;
 use crate::safety::SafetyConfig;
@@ -201,7 +201,7 @@ fn default_force(scene: &str) -> Option<[f64; 3]> {
     (scene == EXTERNAL).then_some([0.0; 3])
 }
 
-pub fn plan(dev: &Device, cfg: &SessionConfig) -> Result<Plan, RuntimeError> {
+pub fn plan(dev: &Arc<Device>, cfg: &SessionConfig) -> Result<Plan, RuntimeError> {
     check(dev, cfg)?;
     let mut table = Table::default();
     let force = cfg.force.or(default_force(&cfg.scene));
@@ -321,7 +321,7 @@ pub const MAX_TICKS: f64 = 2e8;
 /// Every setting of a session in range, or the refusal naming it: nothing runs otherwise.
 /// The schema's own rules first (types and ranges, `schema::validate`: a configuration built
 /// in code is held to them too), then those that depend on the device or on several settings.
-pub fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), SettingError> {
+pub fn check(dev: &Arc<Device>, cfg: &SessionConfig) -> Result<(), SettingError> {
     crate::schema::validate(&SessionConfig::type_schema(), &cfg.to_json())?;
     cfg.servo.estimator().check(cfg.servo.rate_hz).map_err(|e| e.at("servo.velocity"))?;
     if let Some(c) = cfg.servo.acceleration_cutoff_hz {
@@ -344,52 +344,17 @@ pub fn check(dev: &Device, cfg: &SessionConfig) -> Result<(), SettingError> {
             ),
         ));
     }
-    if let Backend::Twin(tc) = &cfg.backend {
-        if tc.watchdog < 2.0 / cfg.servo.rate_hz {
+    if let Some(z) = &cfg.zwidth {
+        z.check().map_err(|e| e.at("zwidth"))?;
+        if z.rate_hz != cfg.servo.rate_hz {
             return Err(SettingError::new(
-                "backend.twin.watchdog",
-                shown(tc.watchdog),
-                format!(
-                    "at least two periods at {} Hz, {} s (shorter, it would cut every command)",
-                    shown(cfg.servo.rate_hz),
-                    shown(2.0 / cfg.servo.rate_hz)
-                ),
+                "zwidth.rate_hz",
+                shown(z.rate_hz),
+                format!("the servo rate, {} Hz: a Z-width holds at the rate it was measured at", shown(cfg.servo.rate_hz)),
             ));
-        }
-        tc.faults.check()?;
-        tc.wiring.check()?;
-        for (i, th) in tc.initial_theta.iter().enumerate() {
-            let limit = dev.legs[i].theta_max;
-            if th.abs() > limit {
-                return Err(SettingError::new(
-                    format!("backend.twin.initial_theta[{i}]"),
-                    shown(*th),
-                    format!("within the joint limits, ±{limit:.4} rad"),
-                ));
-            }
-        }
-        let buttons = dev.params.inputs.as_ref().map_or(0, |i| i.buttons);
-        let pressed = tc.hand.highest_button();
-        if pressed > buttons {
-            return Err(SettingError::new(
-                "backend.twin.hand",
-                format!("{:?}", tc.hand.to_string()),
-                format!(
-                    "presses button {pressed}, but the device file declares {buttons} button{} ([inputs] buttons)",
-                    if buttons == 1 { "" } else { "s" }
-                ),
-            ));
-        }
-        for (name, t) in tc.faults.starts() {
-            if t >= cfg.duration {
-                return Err(SettingError::new(
-                    format!("backend.twin.faults.{name}.t"),
-                    shown(t),
-                    format!("before the session's end ({} s)", shown(cfg.duration)),
-                ));
-            }
         }
     }
+    cfg.backend.check(&rcube_hal::Context { dev, rate_hz: cfg.servo.rate_hz, duration: cfg.duration })?;
     cfg.safety.check().map_err(|e| e.at("safety"))?;
     check_ratings(dev, &cfg.safety)?;
     // Soft walls as deep as half the workspace would push everywhere.

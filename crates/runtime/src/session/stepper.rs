@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use rcube_model::{Device, SettingError};
 
-use crate::config::{Backend, SessionConfig};
+use crate::config::SessionConfig;
 use crate::control::{ControlParams, External};
 use crate::error::RuntimeError;
 use crate::safety::Safety;
@@ -16,10 +16,9 @@ use crate::session::plan;
 use crate::telemetry::TickRecord;
 use rcube_hal::clock::Clock;
 use rcube_hal::HapticDevice;
-use rcube_twin::Twin;
 
 pub struct Stepper {
-    servo: Servo<Twin>,
+    servo: Servo<Box<dyn HapticDevice>>,
     input: triple_buffer::Input<ControlParams>,
     params: ControlParams,
     clock: Clock,
@@ -28,7 +27,7 @@ pub struct Stepper {
 }
 
 impl Stepper {
-    /// A stepped session on the twin its configuration describes (no schedule, no recording).
+    /// A stepped session on the simulated device its configuration describes (no schedule, no recording).
     pub fn new(dev: Arc<Device>, cfg: &SessionConfig) -> Result<Stepper, RuntimeError> {
         Stepper::build(dev, cfg, None)
     }
@@ -57,9 +56,6 @@ impl Stepper {
             )
             .into());
         }
-        let Backend::Twin(tc) = &cfg.backend else {
-            return Err(SettingError::new("backend", "{\"playback\": ...}", "a stepped session runs on the twin").into());
-        };
         let mut plan = match &scene {
             // The configuration's own scene is then free space: nothing to load.
             Some(_) => plan::plan(&dev, &SessionConfig { scene: "free".into(), ..cfg.clone() })?,
@@ -71,10 +67,18 @@ impl Stepper {
         }
         let clock = Clock::simulated();
         clock.set_ns(0);
-        let mut twin = Twin::new(dev.clone(), (**tc).clone(), clock.clone());
-        twin.enable()?;
+        let mut device = cfg.backend.open(&dev, cfg.servo.rate_hz, cfg.duration, &clock)?.device;
+        if !device.simulation_ref().is_some_and(|s| s.simulated_hand()) {
+            return Err(SettingError::new(
+                cfg.backend.key(),
+                device.name(),
+                "a stepped session runs on a simulated device with a simulated hand (the twin)",
+            )
+            .into());
+        }
+        device.enable()?;
         let (input, output) = triple_buffer::triple_buffer(&plan.initial);
-        let mut servo = Servo::new(dev.clone(), twin, output, None, Safety::new(cfg.safety, &dev), cfg.servo)
+        let mut servo = Servo::new(dev.clone(), device, output, None, Safety::new(cfg.safety, &dev), cfg.servo)
             .with_scenes(plan.scenes.clone());
         if let Some(s) = servo.device.simulation() {
             s.begin();
@@ -123,7 +127,7 @@ impl Stepper {
         &self.last
     }
 
-    pub fn servo(&self) -> &Servo<Twin> {
+    pub fn servo(&self) -> &Servo<Box<dyn HapticDevice>> {
         &self.servo
     }
 }

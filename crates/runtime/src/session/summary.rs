@@ -6,7 +6,7 @@ use rcube_model::Device;
 use serde_json::{json, Value};
 
 use super::plan::Plan;
-use crate::config::{Backend, SessionConfig};
+use crate::config::SessionConfig;
 use crate::error::RuntimeError;
 use crate::safety::Fault;
 use crate::servo::{Accounts, RunStats};
@@ -91,7 +91,8 @@ pub fn check_passivity(dev: &Device, cfg: &SessionConfig, plan: &Plan) -> Result
     let mut b = 0.0;
     let mut g = 1.0;
     for scene in checked {
-        let r = passivity::check_device(scene, dev, cfg.servo.rate_hz, cfg.servo.estimator().damping_factor(cfg.servo.rate_hz));
+        let factor = cfg.servo.estimator().damping_factor(cfg.servo.rate_hz);
+        let r = passivity::check_device(scene, dev, cfg.servo.rate_hz, factor, cfg.zwidth.as_ref());
         b = r.b;
         g = r.damping_factor;
         passive &= r.passive();
@@ -100,7 +101,7 @@ pub fn check_passivity(dev: &Device, cfg: &SessionConfig, plan: &Plan) -> Result
             elements.push(json!({
                 "scene": scene.name(), "element": e.element, "stiffness_n_per_m": e.stiffness,
                 "damping_n_s_per_m": e.damping, "k_max_n_per_m": e.k_max, "margin_n_per_m": e.margin(),
-                "passive": e.passive,
+                "passive": e.passive, "measured_k_max_n_per_m": e.measured_k_max,
             }));
         }
         match r.enforce(cfg.passivity) {
@@ -128,6 +129,7 @@ pub fn check_passivity(dev: &Device, cfg: &SessionConfig, plan: &Plan) -> Result
         "b_n_s_per_m": b,
         "damping_factor": g,
         "rate_hz": cfg.servo.rate_hz,
+        "measured_zwidth": cfg.zwidth.is_some(),
         "margin_n_per_m": if margin.is_finite() { json!(margin) } else { Value::Null },
         "warnings": warnings,
         "elements": elements,
@@ -146,7 +148,8 @@ pub fn passivity_at(dev: &Device, plan: &Plan, rate_hz: f64, velocity: &Velocity
     let mut passive = true;
     let mut margin = f64::INFINITY;
     for scene in checked {
-        let r = passivity::check_device(scene, dev, rate_hz, velocity.damping_factor(rate_hz));
+        // (A measured Z-width holds at its own rate, not at the one achieved.)
+        let r = passivity::check_device(scene, dev, rate_hz, velocity.damping_factor(rate_hz), None);
         passive &= r.passive();
         margin = r.elements.iter().map(|e| e.margin()).fold(margin, f64::min);
     }
@@ -169,6 +172,8 @@ pub struct Ran<'a> {
     /// Ticks whose torque / force the safety layer limited.
     pub saturation: (u64, u64),
     pub backend: &'a str,
+    /// The simulated hand's script, if the device has one.
+    pub hand: Option<String>,
     pub faults: &'a [Fault],
 }
 
@@ -178,10 +183,8 @@ pub fn summarize(r: &Ran) -> Value {
     let (torque_scaled, force_limited) = r.saturation;
     // Release points not served on time either way: the strict count of a real-time run.
     let missed = stats.deadline_misses + stats.skipped;
-    let hand = match &cfg.backend {
-        Backend::Twin(tc) => tc.hand.to_string(),
-        Backend::Playback(_) => "(playback)".to_string(),
-    };
+    // A simulated hand's script; otherwise what holds the handle, e.g. `(playback)`.
+    let hand = r.hand.clone().unwrap_or_else(|| format!("({})", r.backend));
     let mut v = json!({
         "scene": cfg.scene,
         "hand": hand,

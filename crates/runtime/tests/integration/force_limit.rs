@@ -8,7 +8,7 @@ use crate::common;
 use common::prototype;
 use rcube_model::{dynamics, Configuration, Device, Vector3};
 use rcube_runtime::render::Scene;
-use rcube_runtime::session::{self, Backend, SessionConfig, SessionOutput};
+use rcube_runtime::session::{self, BackendConfig, SessionConfig, SessionOutput};
 use rcube_runtime::{HandScript, SafetyConfig, TickRecord, TwinConfig};
 
 fn scene_file(name: &str, text: &str) -> std::path::PathBuf {
@@ -24,7 +24,7 @@ fn run(scene: &str, hand: &str, duration: f64, set: impl FnOnce(&mut SessionConf
     let mut cfg = SessionConfig::new(&dev);
     (cfg.duration, cfg.realtime, cfg.keep_telemetry) = (duration, None, true);
     cfg.scene = scene.into();
-    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() }));
+    cfg.backend = BackendConfig::twin(TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() });
     set(&mut cfg);
     session::run(dev, cfg).expect("the session runs")
 }

@@ -4,7 +4,7 @@
 
 use crate::common;
 
-use rcube_runtime::session::{self, Backend, SessionConfig};
+use rcube_runtime::session::{self, BackendConfig, SessionConfig};
 use rcube_runtime::{HandScript, TwinConfig};
 
 #[test]
@@ -71,7 +71,7 @@ fn a_session_refuses_a_button_the_device_does_not_have() {
     cfg.realtime = None;
     cfg.duration = 0.1;
     cfg.backend =
-        Backend::Twin(Box::new(TwinConfig { hand: HandScript::parse("hold:press=3@0-1").unwrap(), ..TwinConfig::default() }));
+        BackendConfig::twin(TwinConfig { hand: HandScript::parse("hold:press=3@0-1").unwrap(), ..TwinConfig::default() });
     let e = session::run(dev, cfg).err().unwrap().to_string();
     assert!(e.contains("presses button 3") && e.contains("declares 2 buttons"), "{e}");
 }

@@ -16,7 +16,7 @@ use rcube_model::Device;
 use rcube_runtime::control::Mode;
 use rcube_runtime::live::{self, Cause, LiveSession, OperatingState};
 use rcube_runtime::render::{FieldParams, PassivityPolicy};
-use rcube_runtime::session::{Backend, SessionConfig};
+use rcube_runtime::session::{BackendConfig, SessionConfig};
 use rcube_runtime::{HandScript, TwinConfig};
 
 fn config(dev: &Device, hand: &str) -> SessionConfig {
@@ -25,7 +25,7 @@ fn config(dev: &Device, hand: &str) -> SessionConfig {
     cfg.servo.rate_hz = 1000.0;
     cfg.safety.max_stall = 0.5;
     cfg.safety.overrun_fraction = 0.9;
-    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() }));
+    cfg.backend = BackendConfig::twin(TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() });
     cfg
 }
 
@@ -231,10 +231,10 @@ fn a_velocity_fault_is_cleared_and_an_encoder_fault_is_not() {
     s.stop().unwrap();
 
     let mut cfg = config(&dev, "hold");
-    if let Backend::Twin(tc) = &mut cfg.backend {
-        tc.faults.stuck_encoder = Some(rcube_runtime::StuckEncoder { t: 0.2, motor: 1 });
-        tc.hand = HandScript::parse("circle:radius=0.02,period=1").unwrap();
-    }
+    let mut tc = rcube_runtime::TwinBackend::config(&cfg.backend.settings).unwrap();
+    tc.faults.stuck_encoder = Some(rcube_runtime::StuckEncoder { t: 0.2, motor: 1 });
+    tc.hand = HandScript::parse("circle:radius=0.02,period=1").unwrap();
+    cfg.backend = BackendConfig::twin(tc);
     let s = start(dev.clone(), cfg);
     wait_until(&s, 5.0, |st| st.operating_state() == OperatingState::Fault);
     let e = s.clear().unwrap_err();
@@ -363,7 +363,7 @@ fn buttons_are_pressed_on_the_twin_only() {
     rec.record = Some(path.clone());
     rcube_runtime::session::run(dev.clone(), rec).unwrap();
     let mut cfg = config(&dev, "free");
-    cfg.backend = Backend::Playback(path.clone());
+    cfg.backend = BackendConfig::playback(path.clone());
     let s = live::start(dev.clone(), cfg).unwrap();
     let e = s.press(&[true]).unwrap_err();
     assert_eq!(e.cause, Cause::Refused, "{e:?}");

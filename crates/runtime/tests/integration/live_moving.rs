@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use common::prototype;
 use rcube_runtime::live::{self, Cause};
 use rcube_runtime::render::{FieldParams, PassivityPolicy, Quaternion, Vector3};
-use rcube_runtime::session::{Backend, SessionConfig};
+use rcube_runtime::session::{BackendConfig, SessionConfig};
 use rcube_runtime::{HandScript, TwinConfig};
 
 const PLATE: &str = r#"
@@ -44,7 +44,7 @@ fn an_application_lifts_a_driven_plate_into_the_held_handle_and_bad_updates_are_
     cfg.servo.rate_hz = 1000.0;
     cfg.safety.max_stall = 0.5;
     cfg.safety.overrun_fraction = 0.9;
-    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: HandScript::parse("free").unwrap(), ..TwinConfig::default() }));
+    cfg.backend = BackendConfig::twin(TwinConfig { hand: HandScript::parse("free").unwrap(), ..TwinConfig::default() });
     let s = live::start(dev.clone(), cfg).expect("a live session starts");
     s.set_scene(PLATE, FieldParams::default(), PassivityPolicy::Warn).unwrap();
     let centre = dev.c_wr * dev.workspace_center();

@@ -6,6 +6,7 @@ mod alloc_counter;
 mod common;
 mod shapes;
 
+mod backends;
 mod encoder_faults;
 mod force_limit;
 mod hand_inputs;

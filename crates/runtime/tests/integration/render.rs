@@ -864,6 +864,7 @@ fn passivity_check_numbers_for_the_prototype() {
         &dev,
         10_000.0,
         rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
+        None,
     );
     assert!(rep.passive());
     assert_eq!(rep.elements.len(), 1);
@@ -876,6 +877,7 @@ fn passivity_check_numbers_for_the_prototype() {
         &dev,
         1000.0,
         rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(1000.0),
+        None,
     );
     assert!(!rep.passive());
     let w = rep.enforce(PassivityPolicy::Warn).unwrap();
@@ -890,11 +892,34 @@ fn passivity_check_numbers_for_the_prototype() {
         &dev,
         10_000.0,
         rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
+        None,
     );
     let warn = rep.enforce(PassivityPolicy::Warn).unwrap();
     assert!(warn[0].contains("exceeds it by 1266.3 N/m"), "{}", warn[0]);
     let err = rep.enforce(PassivityPolicy::Refuse).unwrap_err();
     assert!(err.contains("object 0 (plane)") && err.contains("1266.3 N/m") && err.contains("b = 0.2367"), "{err}");
+    // A measured Z-width at the rate puts its bound beside each element's; the verdict stays
+    // the analytic one. Between grid points the lesser neighbour holds.
+    let z = passivity::MeasuredZWidth { rate_hz: 10_000.0, points: vec![[0.0, 9000.0], [0.05, 7000.0], [0.1, 5000.0]] };
+    assert_eq!((z.k_max(0.0), z.k_max(0.02), z.k_max(0.1), z.k_max(0.2)), (Some(9000.0), Some(7000.0), Some(5000.0), None));
+    let g = rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0);
+    let rep = passivity::check_device(&stiff, &dev, 10_000.0, g, Some(&z));
+    assert!(!rep.passive());
+    assert_eq!(rep.elements[0].measured_k_max, Some(9000.0));
+    let line = rep.describe(&rep.elements[0]);
+    assert!(line.contains("exceeds it by 1266.3 N/m"), "{line}");
+    assert!(line.ends_with("the measured Z-width at 10000 Hz holds K up to 9000.0 N/m at this damping: inside it"), "{line}");
+    let z5 = passivity::MeasuredZWidth { rate_hz: 10_000.0, points: vec![[0.0, 5000.0]] };
+    let rep5 = passivity::check_device(&stiff, &dev, 10_000.0, g, Some(&z5));
+    let line = rep5.describe(&rep5.elements[0]);
+    assert!(line.ends_with("holds K up to 5000.0 N/m at this damping: outside it"), "{line}");
+    // One measured at another rate is not used.
+    let at_1k = passivity::MeasuredZWidth { rate_hz: 1000.0, ..z.clone() };
+    let rep = passivity::check_device(&stiff, &dev, 10_000.0, g, Some(&at_1k));
+    assert_eq!((rep.measured_rate_hz, rep.elements[0].measured_k_max), (None, None));
+    assert!(z.check().is_ok());
+    let twice = passivity::MeasuredZWidth { rate_hz: 10_000.0, points: vec![[0.0, 9000.0], [0.0, 7000.0]] };
+    assert_eq!(twice.check().unwrap_err().to_string(), "points[1] = 0: each damping once");
     // Virtual damping at or above b: nothing is passive, at any rate.
     let visc = scene(vec![], vec![ForceField::Viscosity { damping: 2.0 }]);
     let rep = passivity::check_device(
@@ -902,6 +927,7 @@ fn passivity_check_numbers_for_the_prototype() {
         &dev,
         10_000.0,
         rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
+        None,
     );
     assert!(!rep.passive());
     assert!(rep.describe(&rep.elements[0]).contains("at any stiffness"));
@@ -915,6 +941,7 @@ fn passivity_check_numbers_for_the_prototype() {
         &dev,
         10_000.0,
         rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
+        None,
     );
     let e = rep.elements.iter().find(|e| e.element.starts_with("object 0")).unwrap();
     assert_eq!((e.stiffness, e.damping), (3500.0, 0.1));
@@ -926,6 +953,7 @@ fn passivity_check_numbers_for_the_prototype() {
             &dev,
             10_000.0,
             rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
+            None,
         );
         assert!(rep.passive(), "{name}: {:?}", rep.enforce(PassivityPolicy::Warn));
     }
@@ -938,6 +966,7 @@ fn passivity_check_numbers_for_the_prototype() {
         &bare,
         10_000.0,
         rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
+        None,
     );
     assert!(!rep.passive() && rep.header().contains("no [friction] section"));
 }

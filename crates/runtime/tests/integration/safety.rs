@@ -167,7 +167,7 @@ fn settings_out_of_range_are_refused_by_name() {
     cfg.servo.velocity_cutoff_hz = Some(0.0);
     assert_eq!(refused(cfg), "servo.velocity_cutoff_hz = 0: more than 0 Hz");
     let mut cfg = session::SessionConfig::new(&dev);
-    cfg.backend = session::Backend::Twin(Box::new(TwinConfig { max_step: 0.0, ..TwinConfig::default() }));
+    cfg.backend = session::BackendConfig::twin(TwinConfig { max_step: 0.0, ..TwinConfig::default() });
     assert_eq!(refused(cfg), "backend.twin.max_step = 0: more than 0 s");
 }
 
@@ -294,7 +294,7 @@ fn after_a_velocity_fault_only_gravity_compensation_and_damping_remain() {
     cfg.feedforward = true;
     cfg.safety = SafetyConfig { max_velocity: 0.05, ..config() };
     let hand = HandScript::parse("sine:axis=x,amplitude=0.02,freq=2").unwrap();
-    cfg.backend = session::Backend::Twin(Box::new(TwinConfig { hand, ..TwinConfig::default() }));
+    cfg.backend = session::BackendConfig::twin(TwinConfig { hand, ..TwinConfig::default() });
     let out = session::run(dev.clone(), cfg.clone()).unwrap();
     let f = out.faults.iter().find(|f| f.kind == FaultKind::VelocityLimit).expect("a velocity fault");
     let b = cfg.safety.velocity_fault_damping;

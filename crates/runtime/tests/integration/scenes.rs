@@ -6,7 +6,7 @@ use crate::common;
 
 use common::prototype;
 use rcube_runtime::render::{PassivityPolicy, Scene, Vector3};
-use rcube_runtime::session::{self, Backend, SessionConfig, SessionOutput};
+use rcube_runtime::session::{self, BackendConfig, SessionConfig, SessionOutput};
 use rcube_runtime::{HandScript, ScheduleEntry, TwinConfig};
 
 fn config(scene: &str, hand: &str, duration: f64, rate: f64) -> SessionConfig {
@@ -17,7 +17,7 @@ fn config(scene: &str, hand: &str, duration: f64, rate: f64) -> SessionConfig {
     cfg.realtime = None;
     cfg.keep_telemetry = true;
     cfg.scene = scene.into();
-    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() }));
+    cfg.backend = BackendConfig::twin(TwinConfig { hand: HandScript::parse(hand).unwrap(), ..TwinConfig::default() });
     cfg
 }
 
@@ -135,7 +135,7 @@ fn stick_slip_switches_at_static_friction() {
     // The floor: μ_s = 0.6, μ_d = 0.3. Pressed, then dragged: the tangential force grows while
     // the proxy sticks, lets go at μ_s·N and slides at μ_d·N.
     let mut cfg = config("stick-slip", "hold", 3.0, 2000.0);
-    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: press_and_slide(0.02, 2.0), ..TwinConfig::default() }));
+    cfg.backend = BackendConfig::twin(TwinConfig { hand: press_and_slide(0.02, 2.0), ..TwinConfig::default() });
     let out = run(cfg);
     let ratio: Vec<(f64, f64)> = out
         .telemetry
@@ -167,7 +167,7 @@ fn stick_slip_switches_at_static_friction() {
 fn stroking_the_texture_gives_a_force_at_speed_over_wavelength() {
     let speed = 0.03; // m/s over bumps 3 mm apart: 10 Hz
     let mut cfg = config("texture", "hold", 3.0, 2000.0);
-    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: press_and_slide(speed, 2.0), ..TwinConfig::default() }));
+    cfg.backend = BackendConfig::twin(TwinConfig { hand: press_and_slide(speed, 2.0), ..TwinConfig::default() });
     let out = run(cfg);
     let window: Vec<_> = out.telemetry.iter().filter(|r| r.time > 1.5 && r.time < 2.9).collect();
     let dt = window[1].time - window[0].time;
@@ -202,7 +202,8 @@ fn objects_touched_at_once_count_their_stiffness_together() {
         &one,
         &dev,
         10_000.0,
-        rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0)
+        rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
+        None
     )
     .passive());
     let many = Scene::new("many", "", (0..1000).map(|_| plane()).collect(), vec![]).unwrap();
@@ -211,6 +212,7 @@ fn objects_touched_at_once_count_their_stiffness_together() {
         &dev,
         10_000.0,
         rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
+        None,
     );
     assert!(!r.passive());
     let e = r.elements.iter().find(|e| e.element.starts_with("1000 objects touched at once")).expect("counted");
@@ -234,7 +236,8 @@ fn objects_touched_at_once_count_their_stiffness_together() {
         &crossing,
         &dev,
         10_000.0,
-        rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0)
+        rcube_runtime::velocity::VelocityConfig::Foaw { window_ms: 6.0, noise_counts: 1.0 }.damping_factor(10_000.0),
+        None
     )
     .passive());
     // No shipped scene has objects that overlap (their passivity is that of each object).

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use common::{builtin, prototype, stepped};
 use rcube_model::Device;
 use rcube_runtime::hal::clock::Clock;
-use rcube_runtime::session::{self, Backend, SessionConfig};
+use rcube_runtime::session::{self, BackendConfig, SessionConfig};
 use rcube_runtime::{ControlParams, HandScript, Safety, SafetyConfig, Servo, ServoConfig, Twin, TwinConfig};
 
 use crate::alloc_counter;
@@ -131,10 +131,8 @@ fn spring_push(duration: f64) -> SessionConfig {
     cfg.realtime = None;
     cfg.keep_telemetry = true;
     cfg.scene = "spring".into();
-    cfg.backend = Backend::Twin(Box::new(TwinConfig {
-        hand: HandScript::parse("push:move=0.2,hold=0.2").unwrap(),
-        ..TwinConfig::default()
-    }));
+    cfg.backend =
+        BackendConfig::twin(TwinConfig { hand: HandScript::parse("push:move=0.2,hold=0.2").unwrap(), ..TwinConfig::default() });
     cfg
 }
 
@@ -179,7 +177,7 @@ fn recordings_are_finished_mcap_files_that_play_back() {
     assert_eq!(ticks, out.telemetry.len());
     // Played back through the loop (stepped), the same readings give the same torques.
     let mut again = spring_push(0.35);
-    again.backend = Backend::Playback(path.clone());
+    again.backend = BackendConfig::playback(path.clone());
     let pb = session::run(prototype(), again).unwrap();
     let (recorded, written) = (pb.rows("recorded").unwrap(), pb.rows("written").unwrap());
     assert_eq!(written.len(), recorded.len());

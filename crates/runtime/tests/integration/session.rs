@@ -13,7 +13,7 @@ use rcube_model::Vector3;
 use rcube_runtime::config::{CONFIG_KEY, FORMAT_KEY};
 use rcube_runtime::hal::clock::Clock;
 use rcube_runtime::record::McapFile;
-use rcube_runtime::session::{self, Backend, SessionConfig};
+use rcube_runtime::session::{self, BackendConfig, SessionConfig};
 use rcube_runtime::{
     ControlParams, DeviceFault, External, FaultKind, HandScript, HapticDevice, JointReading, RuntimeError, Safety, SafetyConfig,
     ScheduleEntry, Servo, ServoConfig, Twin, TwinConfig,
@@ -35,10 +35,8 @@ fn spring_session() -> SessionConfig {
     cfg.scene = "spring".into();
     cfg.stiffness = Some(250.0);
     cfg.schedule = vec![ScheduleEntry { t: 0.15, stiffness: Some(320.0), ..ScheduleEntry::default() }];
-    cfg.backend = Backend::Twin(Box::new(TwinConfig {
-        hand: HandScript::parse("push:move=0.1,hold=0.1").unwrap(),
-        ..TwinConfig::default()
-    }));
+    cfg.backend =
+        BackendConfig::twin(TwinConfig { hand: HandScript::parse("push:move=0.1,hold=0.1").unwrap(), ..TwinConfig::default() });
     cfg
 }
 
@@ -52,11 +50,11 @@ fn the_configuration_serialises_and_reads_back() {
     let some = SessionConfig::from_json(&dev, &json!({"scene": "wall", "backend": {"twin": {"friction": false}}})).unwrap();
     let mut want = SessionConfig::new(&dev);
     want.scene = "wall".into();
-    want.backend = Backend::Twin(Box::new(TwinConfig { friction: false, ..TwinConfig::default() }));
+    want.backend = BackendConfig::twin(TwinConfig { friction: false, ..TwinConfig::default() });
     assert_eq!(some, want);
     // Another backend replaces the twin whole.
     let pb = SessionConfig::from_json(&dev, &json!({"backend": {"playback": "x.mcap"}})).unwrap();
-    assert_eq!(pb.backend, Backend::Playback("x.mcap".into()));
+    assert_eq!(pb.backend, BackendConfig::playback("x.mcap"));
     // Non-finite forces and limits travel as words.
     let nan = SessionConfig::from_json(&dev, &json!({"force": ["NaN", 0.0, "-inf"], "safety": {"max_force": "inf"}})).unwrap();
     assert!(nan.force.unwrap()[0].is_nan() && nan.force.unwrap()[2] == f64::NEG_INFINITY);
@@ -101,7 +99,7 @@ fn a_recording_replays_from_rust_alone_under_its_own_settings() {
     cfg.record = Some(path.clone());
     let out = session::run(prototype(), cfg.clone()).unwrap();
     let again = SessionConfig::from_recording(&prototype(), &path).unwrap();
-    assert_eq!(again.backend, Backend::Playback(path.clone()));
+    assert_eq!(again.backend, BackendConfig::playback(path.clone()));
     assert_eq!((again.scene.as_str(), again.stiffness, again.schedule.clone()), ("spring", Some(250.0), cfg.schedule));
     let pb = session::run(prototype(), again).unwrap();
     let recorded: Vec<[f64; 3]> = out.telemetry.iter().map(|r| r.torque).collect();
@@ -225,10 +223,8 @@ fn the_external_force_adds_to_what_the_scene_renders() {
     let mut cfg = spring_session();
     cfg.schedule.clear();
     cfg.force = Some([0.0, 0.5, 0.0]);
-    cfg.backend = Backend::Twin(Box::new(TwinConfig {
-        hand: HandScript::from(rcube_runtime::twin::Motion::Hold),
-        ..TwinConfig::default()
-    }));
+    cfg.backend =
+        BackendConfig::twin(TwinConfig { hand: HandScript::from(rcube_runtime::twin::Motion::Hold), ..TwinConfig::default() });
     let out = session::run(dev.clone(), cfg).unwrap();
     let centre = dev.c_wr * dev.workspace_center();
     for r in out.telemetry.iter().step_by(97) {
@@ -297,13 +293,13 @@ fn sessions_too_long_or_with_impossible_faults_are_refused_before_they_run() {
         other => panic!("not refused: {other:?}"),
     }
     let mut cfg = SessionConfig::from_json(&dev, &json!({"duration": 0.01, "realtime": null})).unwrap();
-    cfg.backend = Backend::Twin(Box::new(TwinConfig {
+    cfg.backend = BackendConfig::twin(TwinConfig {
         faults: rcube_runtime::FaultPlan {
             encoder_glitch: Some(rcube_runtime::EncoderGlitch { t: 0.0, motor: 1, counts: i64::MAX }),
             ..Default::default()
         },
         ..TwinConfig::default()
-    }));
+    });
     match session::run(dev.clone(), cfg) {
         Err(RuntimeError::Setting(e)) => assert_eq!(e.key, "backend.twin.faults.encoder_glitch.counts"),
         other => panic!("not refused: {:?}", other.map(|o| o.summary)),
@@ -609,5 +605,30 @@ fn a_backend_s_drive_watchdog_must_outlast_two_periods() {
                 assert!(e.to_string().contains("drive watchdog of 0.0001 s is shorter than two periods"), "{e}");
             }
         }
+    }
+}
+
+#[test]
+fn a_measured_zwidth_is_reported_beside_the_passivity_bound_at_its_rate_only() {
+    let dev = prototype();
+    let z = json!({"rate_hz": 10000.0, "points": [[0.0, 9000.0], [0.5, 4000.0]]});
+    let changes = json!({"scene": "wall", "duration": 0.05, "realtime": null, "zwidth": z});
+    let cfg = SessionConfig::from_json(&dev, &changes).unwrap();
+    let out = session::run(dev.clone(), cfg).unwrap();
+    let p = &out.summary["passivity"];
+    assert_eq!(p["measured_zwidth"], true);
+    // The shipped wall: K = 500 N/m, |B| = 0.05 N·s/m, between the grid's points: the lesser.
+    assert_eq!(p["elements"][0]["measured_k_max_n_per_m"], 4000.0);
+    // Measured at another rate, or with a damping given twice: refused by key.
+    for (z, want) in [
+        (json!({"rate_hz": 1000.0, "points": [[0.0, 900.0]]}), "zwidth.rate_hz = 1000: the servo rate, 10000 Hz"),
+        (json!({"rate_hz": 10000.0, "points": [[0.0, 9.0], [0.0, 8.0]]}), "zwidth.points[1] = 0: each damping once"),
+        (json!({"rate_hz": 10000.0, "points": []}), "zwidth.points"),
+    ] {
+        let e = SessionConfig::from_json(&dev, &json!({"zwidth": z}))
+            .map_err(|e| e.to_string())
+            .and_then(|cfg| session::plan(&dev, &cfg).map(drop).map_err(|e| e.to_string()))
+            .unwrap_err();
+        assert!(e.starts_with(want), "{e}");
     }
 }

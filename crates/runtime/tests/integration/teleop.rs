@@ -6,7 +6,7 @@
 use crate::common;
 
 use common::prototype;
-use rcube_runtime::config::{Backend, SessionConfig};
+use rcube_runtime::config::{BackendConfig, SessionConfig};
 use rcube_runtime::session::stepper::Stepper;
 use rcube_runtime::teleop::{wave, Impairment, Link, MasterPort, Port, Refused, SlaveSample, Stabiliser, TeleopConfig};
 use rcube_runtime::{External, HandScript, TwinConfig};
@@ -151,7 +151,7 @@ fn a_silent_slave_s_force_leaves_the_hand_within_the_link_watchdog() {
     let mut cfg = SessionConfig::new(&dev);
     cfg.realtime = None;
     cfg.scene = "free".into();
-    cfg.backend = Backend::Twin(Box::new(TwinConfig { hand: HandScript::parse("hold").unwrap(), ..TwinConfig::default() }));
+    cfg.backend = BackendConfig::twin(TwinConfig { hand: HandScript::parse("hold").unwrap(), ..TwinConfig::default() });
     let mut st = Stepper::new(dev, &cfg).unwrap();
     let tc = TeleopConfig { stabiliser: Stabiliser::None, ..TeleopConfig::default() };
     let mut port = MasterPort::new(tc);

@@ -3,7 +3,7 @@ use std::sync::Arc;
 
 use rcube_model::Device;
 use rcube_runtime::render::{FieldParams, Scene};
-use rcube_runtime::session::{self, Backend, SessionConfig, SessionOutput};
+use rcube_runtime::session::{self, BackendConfig, SessionConfig, SessionOutput};
 use rcube_runtime::TwinConfig;
 
 pub fn prototype() -> Arc<Device> {
@@ -24,7 +24,7 @@ pub fn stepped(duration: f64, rate: f64, set: impl FnOnce(&mut SessionConfig), t
     cfg.servo.rate_hz = rate;
     cfg.realtime = None;
     set(&mut cfg);
-    cfg.backend = Backend::Twin(Box::new(twin));
+    cfg.backend = BackendConfig::twin(twin);
     cfg.keep_telemetry = true;
     session::run(dev, cfg).expect("session runs")
 }
