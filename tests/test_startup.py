@@ -154,3 +154,34 @@ def test_the_figure_9_motion_runs_unclipped_and_reports_the_windings():
     r = rcube_cmd("run", "--scene", "free", "--hand", "sine:axis=x,amplitude=0.02,freq=7", "--feedforward",
                   "--max-force", "40", "--max-torque", "0.6", "--duration", "2", "--stepped", "--json")
     assert json.loads(r.stdout)["torque_limited_ticks"] > 1000
+
+
+def test_a_miswired_twin_is_refused_before_a_session_and_caught_in_one_that_waives_the_checks():
+    # The attack's case: `rcube run --miswire reversed_motor=2 --scene wall --hand push` ran with
+    # faults: [] while the hand felt 8.9 N. The self-test now runs first and refuses it.
+    base = ("run", "--miswire", "reversed_motor=2", "--scene", "wall", "--hand", "push", "--duration", "1",
+            "--stepped", "--json")
+    r = rcube_cmd(*base)
+    assert r.returncode == 2 and not r.stdout, r.stdout
+    assert "the self-test before the session failed" in r.stderr and "motor 2" in r.stderr, r.stderr
+    # Waived, the run-time check latches zero torque within 15 ms, naming the motor.
+    r = rcube_cmd(*base, "--set", "startup_checks=waived")
+    assert r.returncode == 0, r.stderr
+    assert "startup_checks is waived" in r.stderr, r.stderr
+    faults = json.loads(r.stdout)["faults"]
+    assert [(f["kind"], f["motor"]) for f in faults] == [("motion_against_command", 2)], faults
+    assert faults[0]["time_s"] <= 0.02
+    # Through the API: the torque is zero from the fault on; a dead potentiometer is a fault too.
+    s = rcube.Session(scene="wall", hand="push", duration=0.3, rate=2000, twin={"wiring": {"reversed_motor": 3}},
+                      startup_checks="waived")
+    s.run(realtime=False)
+    t_fault = s.faults[0]["time_s"]
+    assert s.faults[0]["kind"] == "motion_against_command" and s.faults[0]["motor"] == 3
+    after = s.telemetry["scheduled"] > t_fault + 1e-9
+    assert after.any() and np.all(s.telemetry["torque"][after] == 0.0)
+    s = rcube.Session(scene="wall", hand="push", duration=0.1, rate=2000, twin={"wiring": {"dead_pot": 2}},
+                      startup_checks="waived")
+    s.run(realtime=False)
+    assert [(f["kind"], f["motor"]) for f in s.faults] == [("dead_potentiometer", 2)], s.faults
+    with pytest.raises(rcube.SettingError, match=r"^startup_checks = \"sometimes\": "):
+        rcube.Session(startup_checks="sometimes")

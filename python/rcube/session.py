@@ -135,12 +135,13 @@ KEYWORDS = {
     "initial_theta": "backend.twin.initial_theta", "faults": "backend.twin.faults", "twin": "backend.twin",
     "playback": "backend.playback", "safety": "safety", "refuse_nonpassive": "passivity", "zwidth": "zwidth",
     "record": "record", "overwrite": "overwrite", "keep_telemetry": "keep_telemetry", "home": "homing",
+    "startup_checks": "startup_checks",
     "fifo": "realtime.fifo_priority", "spin_us": "realtime.spin", "latency_qos": "realtime.latency_qos",
     "overrun": "realtime.overrun", "cpu": "realtime.cpu",
 }
 #: The keywords whose None means "the runtime's default".
 _OPTIONAL = ("velocity", "anchor", "stiffness", "damping", "force", "arm", "initial_theta", "faults", "safety",
-             "schedule", "record", "playback", "spin_us", "cpu", "twin", "settings", "zwidth")
+             "schedule", "record", "playback", "spin_us", "cpu", "twin", "settings", "zwidth", "startup_checks")
 #: The keywords that set the real-time loop (left out of a stepped run).
 _REALTIME = ("fifo", "spin_us", "latency_qos", "overrun", "cpu")
 
@@ -256,6 +257,10 @@ class Session:
     from an unknown offset drawn from the seed (as incremental encoders do at power-up), so the
     session homes first (home=False leaves it unhomed: no torque at all); wiring miswires it
     ({reversed_motor, swapped_encoder, dead_pot}: 1..3), for `rcube.selftest` to find.
+    startup_checks: on a device that has not passed homing and the self-test since power-up (a
+    twin built miswired or with an unknown zero, any real one): "required" (the default: a
+    simulated device runs them first, a real one is refused), "run" (run them first) or "waived"
+    (go on, warned: a wiring fault is left to the run-time checks, docs/SAFETY.md).
     settings: any other settings of the session schema, nested as it is ({"safety": {"wall_margin":
     0.002}, "backend": {"twin": {"arm": {"mass": 0.3}}}}), applied last.
     zwidth: a measured Z-width curve at the rate ({"rate_hz", "points": [[B, K_max], ...]};
@@ -279,7 +284,7 @@ class Session:
                  keep_telemetry: bool = True, fifo: bool = True, spin_us: float | None = None,
                  latency_qos: bool = True, overrun: str = "skip", cpu: int | None = None, twin: Mapping | None = None,
                  refuse_nonpassive: bool = False, overwrite: bool = False, home: bool = True,
-                 settings: Mapping | None = None, zwidth: Mapping | None = None):
+                 settings: Mapping | None = None, zwidth: Mapping | None = None, startup_checks: str | None = None):
         if device is None:
             device = Device.prototype()
         if not isinstance(device, Device):
@@ -291,7 +296,7 @@ class Session:
                      safety=safety, schedule=schedule, record=record, playback=playback, keep_telemetry=keep_telemetry,
                      fifo=fifo, spin_us=spin_us, latency_qos=latency_qos, overrun=overrun, cpu=cpu, twin=twin,
                      refuse_nonpassive=refuse_nonpassive, overwrite=overwrite, home=home, settings=settings,
-                     zwidth=zwidth)
+                     zwidth=zwidth, startup_checks=startup_checks)
         # None leaves an optional setting at the runtime's default (any other None goes to the
         # runtime, which refuses it by name); paths are strings.
         c: dict[str, Any] = {k: (os.fspath(v) if isinstance(v, os.PathLike) else v) for k, v in given.items()

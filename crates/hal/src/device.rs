@@ -42,6 +42,15 @@ pub trait HapticDevice: Send {
     /// The raw encoder counts at θ = 0, as homing found them: `read` gives θ from them from now
     /// on, and the device is homed.
     fn set_zero(&mut self, _counts: [i64; 3]) {}
+    /// Whether homing and the self-test have passed on this device since it powered up. Until
+    /// they have, a session does not enable a device that drives motors (docs/SAFETY.md): a
+    /// wiring fault would otherwise be found by the hand. A backend that cannot know says
+    /// false (the default).
+    fn checked(&self) -> bool {
+        false
+    }
+    /// The self-test passed (homing with it): the device says `checked` until it powers down.
+    fn set_checked(&mut self) {}
     /// What only a simulated device can do; None (the default) for hardware.
     fn simulation(&mut self) -> Option<&mut dyn Simulated> {
         None
@@ -79,6 +88,12 @@ impl<D: HapticDevice + ?Sized> HapticDevice for Box<D> {
     }
     fn set_zero(&mut self, counts: [i64; 3]) {
         (**self).set_zero(counts)
+    }
+    fn checked(&self) -> bool {
+        (**self).checked()
+    }
+    fn set_checked(&mut self) {
+        (**self).set_checked()
     }
     fn simulation(&mut self) -> Option<&mut dyn Simulated> {
         (**self).simulation()

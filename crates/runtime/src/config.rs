@@ -125,6 +125,23 @@ pub struct SessionConfig {
     /// Homing before the session, where the device does not know its encoders' zero: None
     /// leaves it unhomed, and the loop then writes no torque at all.
     pub homing: Option<crate::startup::HomingConfig>,
+    /// Homing and the self-test before the session, where the device has not passed them since
+    /// it powered up (a twin built miswired or with an unknown zero, any real device).
+    #[serde(default)]
+    pub startup_checks: StartupChecks,
+}
+
+/// What a session does on a device that has not passed homing and the self-test since power-up.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum StartupChecks {
+    /// A simulated device runs them first; a real one is refused (run `rcube selftest` on it).
+    #[default]
+    Required,
+    /// Run them first, on any device.
+    Run,
+    /// Go on without them (a warning): a wiring fault is left to the run-time checks.
+    Waived,
 }
 
 pub use crate::record::{CONFIG_KEY, FORMAT_KEY, FORMAT_VERSION};
@@ -154,6 +171,7 @@ impl SessionConfig {
             keep_telemetry: false,
             metadata: BTreeMap::new(),
             homing: Some(crate::startup::HomingConfig::default()),
+            startup_checks: StartupChecks::Required,
         }
     }
 

@@ -71,6 +71,9 @@ pub struct Twin {
     index: [Option<i64>; 3],
     /// The hand has let go (a start-up procedure runs with the handle free).
     hands_off: bool,
+    /// Homing and the self-test passed since power-up: a twin built healthy, with its zero
+    /// known, starts so; one built miswired or with an unknown zero does not.
+    checked: bool,
 }
 
 impl Twin {
@@ -99,7 +102,9 @@ impl Twin {
             None => [0; 3],
         };
         let zero = cfg.unknown_zero_seed.is_none().then_some([0; 3]);
+        let checked = zero.is_some() && cfg.wiring == Wiring::default();
         Twin {
+            checked,
             offset,
             zero,
             index_angle: p.encoders.as_ref().and_then(|e| e.index),
@@ -311,6 +316,12 @@ impl HapticDevice for Twin {
     }
     fn set_zero(&mut self, counts: [i64; 3]) {
         self.zero = Some(counts);
+    }
+    fn checked(&self) -> bool {
+        self.checked
+    }
+    fn set_checked(&mut self) {
+        self.checked = true;
     }
     fn enable(&mut self) -> Result<(), DeviceFault> {
         self.enabled = true;

@@ -18,7 +18,8 @@ def add_twin_start_options(sp: argparse.ArgumentParser) -> argparse.ArgumentPars
     sp.add_argument("--unknown-zero", type=nonneg_int, metavar="SEED",
                     help="the twin's encoders count from an unknown offset drawn from SEED, as incremental encoders do")
     sp.add_argument("--miswire", action="append", metavar="FAULT=N",
-                    help="wire the twin wrong: reversed_motor=N, swapped_encoder=N or dead_pot=N, N in 1..3 (repeatable)")
+                    help="wire the twin wrong: reversed_motor=N, swapped_encoder=N or dead_pot=N, N in 1..3 (repeatable); "
+                         "a session then runs the self-test first and is refused (--set startup_checks=waived goes on)")
     return sp
 
 

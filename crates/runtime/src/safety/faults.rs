@@ -27,12 +27,17 @@ pub enum FaultKind {
     Overrun,
     /// The loop stalled for longer than `max_stall`.
     LoopStall,
+    /// A motor's torque moves the handle against its command (`effect`): wired or set up
+    /// backwards.
+    MotionAgainstCommand,
+    /// A wrist potentiometer reads at a rail of its range: dead, or its wiper disconnected.
+    DeadPotentiometer,
     Device(DeviceFault),
 }
 
 impl FaultKind {
     /// Every kind (a device fault stands for all of its causes: they share one bit).
-    pub const ALL: [FaultKind; 14] = [
+    pub const ALL: [FaultKind; 16] = [
         FaultKind::NonFiniteReading,
         FaultKind::NonFiniteForce,
         FaultKind::NonFiniteTorque,
@@ -46,6 +51,8 @@ impl FaultKind {
         FaultKind::HallMismatch,
         FaultKind::Overrun,
         FaultKind::LoopStall,
+        FaultKind::MotionAgainstCommand,
+        FaultKind::DeadPotentiometer,
         FaultKind::Device(DeviceFault::Disconnected),
     ];
 
@@ -65,6 +72,8 @@ impl FaultKind {
             FaultKind::HallMismatch => 2048,
             FaultKind::Overrun => 4096,
             FaultKind::LoopStall => 8192,
+            FaultKind::MotionAgainstCommand => 16384,
+            FaultKind::DeadPotentiometer => 32768,
         }
     }
 
@@ -84,6 +93,8 @@ impl FaultKind {
             FaultKind::HallMismatch => "hall_mismatch",
             FaultKind::Overrun => "overrun",
             FaultKind::LoopStall => "loop_stall",
+            FaultKind::MotionAgainstCommand => "motion_against_command",
+            FaultKind::DeadPotentiometer => "dead_potentiometer",
         }
     }
 
@@ -149,6 +160,13 @@ impl fmt::Display for Fault {
             FaultKind::LoopStall => format!("the loop stalled for {:.1} ms: zero torque, latched", self.value * 1e3),
             FaultKind::InvalidCommand => format!("no scene {} in the session's table: zero torque, latched", self.value),
             FaultKind::ClockJump => format!("the sensor clock leapt forward by {:.3} s: zero torque, latched", self.value),
+            FaultKind::MotionAgainstCommand => format!(
+                "the handle moves against the motor's commanded torque (response {:.2} of the command's): wired or set up backwards: zero torque, latched",
+                self.value
+            ),
+            FaultKind::DeadPotentiometer => {
+                format!("the wrist potentiometer reads {:.4}, at a rail of its range: dead or disconnected: zero torque, latched", self.value)
+            }
             FaultKind::Device(d) => format!("device fault: {d}: zero torque, latched"),
         };
         match self.motor {

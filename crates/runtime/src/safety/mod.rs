@@ -4,10 +4,12 @@
 //! watchdog on externally set forces (`watchdog`), a velocity threshold (latched, then damping
 //! or zero force), soft walls, the force limit and the per-motor torque limits (`limits`),
 //! lowered as the windings heat (`thermal`), an operator's stop (`stop`), and any NaN or inf →
-//! zero torque with a latched fault (`faults`). Settings are `config`. Fixed-size state only:
+//! zero torque with a latched fault (`faults`); and, from the model, whether each motor's
+//! torque moves the handle the way it is commanded (`effect`). Settings are `config`. Fixed-size state only:
 //! nothing here allocates.
 
 pub mod config;
+pub mod effect;
 pub mod encoder;
 pub mod faults;
 pub mod limits;
@@ -19,6 +21,7 @@ pub mod thermal;
 pub mod watchdog;
 
 pub use config::{SafetyConfig, MAX_STOP_RAMP};
+pub use effect::EffectMonitor;
 pub use encoder::{acceleration_bound, EncoderMonitor};
 pub use faults::{Fault, FaultKind};
 pub use overrun::{Overrun, OverrunMonitor};
@@ -46,6 +49,7 @@ pub struct Safety {
     stop: OperatorStop,
     limits: Limits,
     thermal: Thermal,
+    effect: EffectMonitor,
 }
 
 impl Safety {
@@ -57,13 +61,14 @@ impl Safety {
             .with_stops(std::array::from_fn(|i| dev.legs[i].theta_max));
         Safety {
             faults: Faults::default(),
-            sensors: Sensors::new(encoders, cfg.max_stale_readings),
+            sensors: Sensors::new(encoders, cfg.max_stale_readings, Sensors::pot_bands(dev)),
             timing: OverrunMonitor::new(1e-4),
             start: Start::default(),
             watchdog: Watchdog::default(),
             stop: OperatorStop::default(),
             limits: Limits::default(),
             thermal: Thermal::new(dev, cfg.max_torque),
+            effect: EffectMonitor::new(dev),
             cfg,
         }
     }
@@ -138,6 +143,25 @@ impl Safety {
             self.start.at = Some(time);
         }
         self.sensors.check(&mut self.faults, time, reading);
+    }
+
+    /// The torque's effect on the motion measured (`effect`), at a reading of θ taken at
+    /// `sampled` (device s), configuration `cfg`; checked at `time` (session s). Not before
+    /// homing (θ is not the shafts'), nor once the torque is zeroed.
+    pub fn check_effect(
+        &mut self,
+        time: f64,
+        dev: &rcube_model::Device,
+        cfg: &rcube_model::Configuration,
+        sampled: f64,
+        theta: &[f64; 3],
+    ) {
+        if self.sensors.unhomed || self.faults.zero_torque {
+            return;
+        }
+        if let Some((motor, beta)) = self.effect.check(dev, cfg, sampled, theta) {
+            self.raise(FaultKind::MotionAgainstCommand, time, Some(motor), beta);
+        }
     }
 
     // -- start, watchdog, stop ------------------------------------------------------------------
@@ -254,6 +278,7 @@ impl Safety {
         }
         let (out, k) = if self.faults.zero_torque { ([0.0; 3], 0.0) } else { self.limits.scale_torque(tau, held, &limits) };
         self.thermal.written(out, tau, k, self.cfg.max_torque);
+        self.effect.written(out, if self.faults.zero_torque { [0.0; 3] } else { held });
         (out, k)
     }
 

@@ -1,6 +1,7 @@
 //! The sensor checks of every reading: finite, fresh (not the same sample over and over), a
 //! believable clock (never backwards, no leap), and the encoders against the acceleration
-//! bound and the hall states (`encoder`).
+//! bound and the hall states (`encoder`), and the wrist's potentiometers away from their rails
+//! (at one: dead, or its wiper disconnected; the self-test's rule).
 
 use rcube_hal::JointReading;
 
@@ -10,6 +11,9 @@ use super::faults::{FaultKind, Faults};
 /// The largest believable leap of the sensor clock between two samples (s): longer than any
 /// stall a running loop survives.
 pub const MAX_CLOCK_JUMP: f64 = 1.0;
+/// A potentiometer within this many converter steps of a rail is dead (the self-test's
+/// default `rail_steps`).
+pub const POT_RAIL_STEPS: f64 = 2.0;
 
 #[derive(Clone, Debug)]
 pub struct Sensors {
@@ -17,13 +21,24 @@ pub struct Sensors {
     stale: u32,
     max_stale: u32,
     encoders: EncoderMonitor,
+    /// Each potentiometer's readings at its rails, less `POT_RAIL_STEPS`: outside is dead.
+    pots: [(f64, f64); 3],
     /// The device does not know its encoders' zero (not homed): no hall cross-check.
     pub unhomed: bool,
 }
 
 impl Sensors {
-    pub fn new(encoders: EncoderMonitor, max_stale: u32) -> Sensors {
-        Sensors { last_time: None, stale: 0, max_stale, encoders, unhomed: false }
+    pub fn new(encoders: EncoderMonitor, max_stale: u32, pots: [(f64, f64); 3]) -> Sensors {
+        Sensors { last_time: None, stale: 0, max_stale, encoders, pots, unhomed: false }
+    }
+
+    /// The live band of each of a device's potentiometers: its rails less `POT_RAIL_STEPS`.
+    pub fn pot_bands(dev: &rcube_model::Device) -> [(f64, f64); 3] {
+        let margin = POT_RAIL_STEPS * rcube_model::sensors::pot_step(dev);
+        std::array::from_fn(|j| {
+            let (lo, hi) = rcube_model::sensors::pot_rails(dev, j);
+            (lo + margin, hi - margin)
+        })
     }
 
     /// Check a reading taken at `reading.time` (device clock) at `time` (session clock, the
@@ -53,6 +68,9 @@ impl Sensors {
             }
         } else {
             self.stale = 0;
+        }
+        if let Some(j) = (0..3).find(|&j| !(self.pots[j].0 < pots[j] && pots[j] < self.pots[j].1)) {
+            faults.raise(FaultKind::DeadPotentiometer, time, Some(j), pots[j]);
         }
         // Before homing the encoders' angle is not the shaft's: the halls cannot be compared.
         let halls = if self.unhomed { None } else { *halls };

@@ -115,6 +115,7 @@ pub fn estimate<D: HapticDevice>(m: &LoopModel, d: &mut LoopData, _: &mut D) {
     t.x_w = dev.c_wr * cfg.wrist;
     t.v_w = dev.c_wr * t.v_r;
     t.rel = t.x_w - m.centre_w;
+    d.safety.check_effect(t.scheduled, dev, &cfg, t.reading.time, &t.reading.theta);
     t.cfg = Some(cfg);
     if !t.silent {
         let ddtheta = acceleration(m, d);

@@ -27,7 +27,7 @@ use crate::telemetry::TickRecord;
 use rcube_hal::clock::Clock;
 use rcube_hal::{DeviceOutput, HapticDevice, OutputValue};
 
-pub use crate::config::{BackendConfig, ScheduleEntry, SessionConfig};
+pub use crate::config::{BackendConfig, ScheduleEntry, SessionConfig, StartupChecks};
 pub use plan::{load_scene, plan, scene_names, Plan};
 pub use summary::{fault_json, SUMMARY_KEYS};
 
@@ -172,6 +172,7 @@ pub(crate) struct Running<D: HapticDevice> {
     passivity: Value,
     warnings: Vec<String>,
     homing: Value,
+    selftest: Value,
 }
 
 /// Start a session: the checks, the recorder, the servo with its device enabled. Real time,
@@ -201,6 +202,7 @@ pub(crate) fn launch<D: HapticDevice + 'static>(
     }
     check_watchdog(&device, cfg, &mut warnings)?;
     let homing = home_first(&mut device, &dev, cfg, &clock, stop, &mut warnings)?;
+    let selftest = check_first(&mut device, &dev, cfg, &clock, stop, &mut warnings)?;
     let file = match &cfg.record {
         Some(p) => Some(
             McapFile::create(p, &metadata(&dev, cfg, device.name()), cfg.overwrite)?.with_foxglove(foxglove(&dev, cfg, &plan))?,
@@ -236,7 +238,19 @@ pub(crate) fn launch<D: HapticDevice + 'static>(
         }
     };
     let runner = start(servo, clock, ticks, cfg.realtime, times, between)?;
-    Ok(Running { dev, cfg: cfg.clone(), plan, runner, recorder, done, _stop: stop_recorder, passivity, warnings, homing })
+    Ok(Running {
+        dev,
+        cfg: cfg.clone(),
+        plan,
+        runner,
+        recorder,
+        done,
+        _stop: stop_recorder,
+        passivity,
+        warnings,
+        homing,
+        selftest,
+    })
 }
 
 /// The drive's own watchdog is the last line of defence when the host stalls: it must be
@@ -261,6 +275,60 @@ fn check_watchdog<D: HapticDevice>(device: &D, cfg: &SessionConfig, warnings: &m
         Some(_) => {}
     }
     Ok(())
+}
+
+/// The self-test first (`startup_checks`), after homing, where the device has not passed them
+/// since power-up: its report, the session's clock then restarted for the loop. A failed check
+/// refuses the session, the device left disabled. A device left unhomed (homing off) gets no
+/// torque at all: nothing to check.
+fn check_first<D: HapticDevice>(
+    device: &mut D,
+    dev: &Device,
+    cfg: &SessionConfig,
+    clock: &Clock,
+    stop: &Stop,
+    warnings: &mut Vec<String>,
+) -> Result<Value, RuntimeError> {
+    if !device.drives_motors() || device.checked() || !device.homed() {
+        return Ok(Value::Null);
+    }
+    match cfg.startup_checks {
+        StartupChecks::Waived => {
+            warnings.push(format!(
+                "backend {} has not passed homing and the self-test since power-up, and startup_checks is waived: \
+                 a wiring fault is left to the run-time checks (docs/SAFETY.md)",
+                device.name()
+            ));
+            return Ok(Value::Null);
+        }
+        StartupChecks::Required if device.simulation_ref().is_none() => {
+            return Err(rcube_model::SettingError::new(
+                "startup_checks",
+                "required",
+                format!(
+                    "backend {} has not passed homing and the self-test since power-up: run `rcube selftest` on it, \
+                     or set startup_checks to run (them first) or waived",
+                    device.name()
+                ),
+            )
+            .into());
+        }
+        StartupChecks::Required | StartupChecks::Run => {}
+    }
+    let st = crate::startup::SelftestConfig { homing: cfg.homing.unwrap_or_default(), ..Default::default() };
+    let at = crate::startup::At { clock: clock.clone(), stop: stop.clone() };
+    let report = crate::startup::selftest(device, dev, &at, &st);
+    clock.restart();
+    if let Some(c) = report.checks.iter().find(|c| !c.passed) {
+        return Err(crate::startup::StartupFault {
+            kind: c.name,
+            motor: c.unit,
+            message: format!("the self-test before the session failed: {}", c.message),
+        }
+        .into());
+    }
+    device.set_checked();
+    Ok(report.to_json())
 }
 
 /// Homing first, where the encoders do not know their zero (its report); the session's clock
@@ -345,7 +413,7 @@ impl<D: HapticDevice + 'static> Running<D> {
 
     /// Wait for the servo to end, then the recorder; the summary.
     pub(crate) fn wait(self) -> Result<SessionOutput, RuntimeError> {
-        let Running { dev, cfg, plan, runner, recorder, done, _stop, passivity, mut warnings, homing } = self;
+        let Running { dev, cfg, plan, runner, recorder, done, _stop, passivity, mut warnings, homing, selftest } = self;
         let cfg = &cfg;
         let (stats, mut servo) = match runner {
             Runner::Thread(handle) => {
@@ -374,6 +442,7 @@ impl<D: HapticDevice + 'static> Running<D> {
         };
         let mut summary = summary::summarize(&ran);
         summary["homing"] = homing;
+        summary["selftest"] = selftest;
         summary["homed"] = Value::from(servo.device.homed());
         summary["interrupted"] = Value::from(servo.safety().stop_time().is_some());
         summary["stopped_at_s"] = servo.safety().stop_time().map_or(Value::Null, Value::from);

@@ -14,7 +14,7 @@ use crate::velocity::VelocityConfig;
 use rcube_render::passivity;
 
 /// Every key of the summary, with its meaning.
-pub const SUMMARY_KEYS: [(&str, &str); 48] = [
+pub const SUMMARY_KEYS: [(&str, &str); 49] = [
     ("scene", "the scene at the start"),
     ("hand", "the twin's hand script (its canonical spec), or (playback)"),
     ("backend", "the device driven: twin, playback, or another backend's name"),
@@ -59,6 +59,7 @@ pub const SUMMARY_KEYS: [(&str, &str); 48] = [
     ("passivity", "the passivity check of the scenes at the rate (null without a checked scene)"),
     ("warnings", "what the session warned of (the passivity check's lines)"),
     ("homing", "the homing run before the session (method, zero_counts, stop_counts, span_deg, hall checks, duration_s), null if none ran"),
+    ("selftest", "the self-test run before the session (passed, checks, homing, duration_s; startup_checks), null if none ran"),
     ("homed", "whether the device knew its encoders' zero at the end (no torque at all while it does not)"),
     ("interrupted", "an operator stopped the session (Ctrl-C, SIGTERM, SIGHUP) before its end"),
     ("stopped_at_s", "when the stop began (session s), null without one"),

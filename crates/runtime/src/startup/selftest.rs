@@ -22,10 +22,6 @@ use super::{At, Procedure, StartupFault};
 use rcube_hal::HapticDevice;
 use rcube_model::sensors::hall_offset;
 
-/// The potentiometers' electrical travel (°): a reading runs over it between the rails,
-/// centred on the calibration's offset (the prototype file's assumption, 0..5 V over 340°).
-pub const POT_TRAVEL_DEG: f64 = 340.0;
-
 /// The self-test's settings: the pulses stay small and short (a person may be next to it).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
@@ -213,10 +209,8 @@ fn check_potentiometers<D: HapticDevice>(
 /// Potentiometer `j` over its samples: inside its 340° travel less `rail_steps`, with at most
 /// `noise_steps` of noise (RMS of sample-to-sample steps, over √2).
 fn check_potentiometer(dev: &Device, cfg: &SelftestConfig, samples: &[[f64; 3]], j: usize) -> Result<Check, StartupFault> {
-    let w = &dev.params.wrist;
-    let step = w.resolution.unwrap_or(1e-3);
-    let half = (POT_TRAVEL_DEG / 2.0).to_radians() / w.gain[j].abs();
-    let (lo, hi) = (w.offset[j] - half, w.offset[j] + half);
+    let step = rcube_model::sensors::pot_step(dev);
+    let (lo, hi) = rcube_model::sensors::pot_rails(dev, j);
     let (min, max) = samples.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), s| (a.min(s[j]), b.max(s[j])));
     let margin = cfg.rail_steps * step;
     if min <= lo + margin || max >= hi - margin {

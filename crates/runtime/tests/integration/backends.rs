@@ -58,6 +58,7 @@ impl HapticDevice for Vice {
             theta: self.cfg.theta,
             halls,
             presence: self.dev.params.inputs.as_ref().filter(|i| i.presence_switch).map(|_| true),
+            pots: self.dev.params.wrist.offset,
             ..JointReading::default()
         })
     }
@@ -173,12 +174,17 @@ fn a_session_runs_on_a_registered_backend_by_name() {
     assert_eq!(cfg.backend, BackendConfig::new("vice", json!({"theta": [0.0, 0.0, 0.0], "watchdog": 0.02})));
     cfg.realtime = None;
     cfg.duration = 0.1;
+    // A device that drives motors and has not passed the start-up checks is not enabled.
+    let e = session::run(dev.clone(), cfg.clone()).err().expect("refused").to_string();
+    assert!(e.starts_with("startup_checks = required: backend vice has not passed homing and the self-test"), "{e}");
+    cfg.startup_checks = session::StartupChecks::Waived;
     let before = WRITES.load(Ordering::Relaxed);
     let out = session::run(dev, cfg).expect("runs");
     assert_eq!(out.summary["backend"], "vice");
     assert_eq!(out.summary["hand"], "(vice)");
     assert_eq!(out.stats.ticks, 1000);
     assert!(out.faults.is_empty(), "{:?}", out.faults);
+    assert!(out.warnings.iter().any(|w| w.contains("startup_checks is waived")), "{:?}", out.warnings);
     assert!(WRITES.load(Ordering::Relaxed) - before >= 1000);
     // Homing and the self-test run on it (it drives motors); a stepped session does not (no
     // simulated hand).

@@ -7,6 +7,7 @@ mod common;
 mod shapes;
 
 mod backends;
+mod effect;
 mod encoder_faults;
 mod force_limit;
 mod hand_inputs;

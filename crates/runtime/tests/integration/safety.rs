@@ -320,10 +320,10 @@ fn after_a_velocity_fault_only_gravity_compensation_and_damping_remain() {
 #[test]
 fn a_sensor_clock_that_leaps_forward_is_a_fault() {
     let mut s = Safety::new(config(), &prototype());
-    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[0.0; 3]));
-    s.check_reading(1e-4, &reading(0.5, &[0.0; 3], &[0.0; 3])); // a half-second stall: believable
+    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
+    s.check_reading(1e-4, &reading(0.5, &[0.0; 3], &[2.5; 3])); // a half-second stall: believable
     assert!(s.faults().next().is_none());
-    s.check_reading(2e-4, &reading(1000.5, &[0.0; 3], &[0.0; 3]));
+    s.check_reading(2e-4, &reading(1000.5, &[0.0; 3], &[2.5; 3]));
     let f = s.faults().next().expect("a fault");
     assert_eq!(f.kind, FaultKind::ClockJump);
     assert!(f.to_string().contains("leapt forward by 1000.000 s"), "{f}");

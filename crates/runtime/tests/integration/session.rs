@@ -154,6 +154,9 @@ impl HapticDevice for Logging {
     fn name(&self) -> &'static str {
         "logging"
     }
+    fn checked(&self) -> bool {
+        true
+    }
 }
 
 #[test]
@@ -437,6 +440,9 @@ impl HapticDevice for StopsAt {
     fn name(&self) -> &'static str {
         "stopping twin"
     }
+    fn checked(&self) -> bool {
+        true
+    }
 }
 
 #[test]
@@ -520,9 +526,9 @@ fn after_a_stall_an_encoder_step_is_judged_against_the_time_it_took() {
     assert!(!kinds.iter().any(|k| matches!(k, FaultKind::EncoderJump | FaultKind::HallMismatch)), "{kinds:?}");
     // A step as large within one period is still a jump.
     let mut s = Safety::new(SafetyConfig::for_device(&dev), &dev);
-    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[0.0; 3]));
-    s.check_reading(5e-4, &reading(5e-4, &[0.0; 3], &[0.0; 3]));
-    s.check_reading(1e-3, &reading(1e-3, &[step, 0.0, 0.0], &[0.0; 3]));
+    s.check_reading(0.0, &reading(0.0, &[0.0; 3], &[2.5; 3]));
+    s.check_reading(5e-4, &reading(5e-4, &[0.0; 3], &[2.5; 3]));
+    s.check_reading(1e-3, &reading(1e-3, &[step, 0.0, 0.0], &[2.5; 3]));
     assert_eq!(s.faults().next().map(|f| f.kind), Some(FaultKind::EncoderJump));
 }
 
@@ -581,6 +587,9 @@ impl HapticDevice for Watchdogged {
     }
     fn name(&self) -> &'static str {
         "watchdogged"
+    }
+    fn checked(&self) -> bool {
+        true
     }
     fn watchdog(&self) -> Option<f64> {
         Some(self.1)

@@ -77,6 +77,9 @@ fn a_session_homes_first_or_writes_no_torque_unhomed() {
     assert_eq!(s["homed"], true);
     assert_eq!(s["homing"]["method"], "stops");
     assert!(s["homing"]["duration_s"].as_f64().unwrap() < 5.0);
+    // Its zero was not known: the self-test ran after homing, and passed.
+    assert_eq!(s["selftest"]["passed"], true, "{}", s["selftest"]);
+    assert!(s["selftest"]["homing"].is_null(), "homed already: {}", s["selftest"]);
     // The session's clock began again after homing: its ticks run from 0.
     assert_eq!(out.telemetry[0].scheduled, 0.0);
     assert!(out.telemetry.iter().any(|r| r.torque != [0.0; 3]));
@@ -135,4 +138,46 @@ fn each_miswiring_is_named_and_the_device_left_disabled() {
     let failed = r.checks.iter().find(|c| !c.passed).expect("a reversed motor fails");
     assert!(["against_command", "no_motion"].contains(&failed.name) && failed.unit == Some(1), "{failed:?}");
     assert!(failed.message.contains("motor 1"), "{}", failed.message);
+}
+
+#[test]
+fn a_session_on_a_miswired_twin_runs_the_self_test_first_and_is_refused() {
+    let cases: [(Wiring, &str, usize); 3] = [
+        (Wiring { reversed_motor: Some(2), ..Wiring::default() }, "motor 2", 2),
+        (Wiring { swapped_encoder: Some(3), ..Wiring::default() }, "encoder 3", 3),
+        (Wiring { dead_pot: Some(1), ..Wiring::default() }, "potentiometer 1", 1),
+    ];
+    for (wiring, says, unit) in cases {
+        let dev = prototype();
+        let mut cfg = rcube_runtime::session::SessionConfig::new(&dev);
+        (cfg.realtime, cfg.duration, cfg.scene) = (None, 0.5, "wall".into());
+        cfg.backend = rcube_runtime::session::BackendConfig::twin(TwinConfig { wiring, ..TwinConfig::default() });
+        match rcube_runtime::session::run(dev.clone(), cfg.clone()) {
+            Err(rcube_runtime::RuntimeError::Startup(f)) => {
+                assert_eq!(f.motor, Some(unit), "{wiring:?}: {f:?}");
+                assert!(
+                    f.message.starts_with("the self-test before the session failed: ") && f.message.contains(says),
+                    "{}",
+                    f.message
+                );
+            }
+            other => panic!("{wiring:?}: {:?}", other.map(|o| o.summary)),
+        }
+        // Waived, the session runs, and the run-time checks catch what they can.
+        cfg.startup_checks = rcube_runtime::session::StartupChecks::Waived;
+        let out = rcube_runtime::session::run(dev, cfg).expect("waived: runs");
+        assert!(out.warnings.iter().any(|w| w.contains("startup_checks is waived")), "{:?}", out.warnings);
+        assert!(out.summary["selftest"].is_null());
+        let kinds: Vec<_> = out.faults.iter().map(|f| (f.kind.name(), f.motor)).collect();
+        let expect = match (wiring.reversed_motor, wiring.dead_pot) {
+            (Some(m), _) => Some(("motion_against_command", m - 1)),
+            (_, Some(p)) => Some(("dead_potentiometer", p - 1)),
+            // An encoder counting backwards, the hand off the handle and no force: the loop's
+            // checks see nothing wrong (the self-test does).
+            _ => None,
+        };
+        if let Some((kind, motor)) = expect {
+            assert!(kinds.first() == Some(&(kind, Some(motor))), "{wiring:?}: {kinds:?}");
+        }
+    }
 }
