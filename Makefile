@@ -91,6 +91,8 @@ bench: $(BUILT) browser
 	$(BIN)/rcube bench-view
 	@echo "== teleoperation: the link's latencies at 1 kHz, whole runs over Zenoh, the largest stable delay per stabiliser"
 	$(BIN)/rcube bench-teleop
+	@echo "== fuzzing: each input format's target for 30 s (executions and crashes; a crash fails)"
+	RCUBE_FUZZ_SECONDS=30 $(PY) tools/wheel.py cargo test --release -p rcube-runtime --test integration fuzz -- --nocapture --test-threads 1
 
 build: $(BUILT)
 

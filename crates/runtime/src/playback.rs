@@ -35,6 +35,54 @@ pub struct RecordingFile {
     pub messages: BTreeMap<String, Vec<(u64, Vec<u8>)>>,
 }
 
+/// The largest uncompressed chunk a recording may hold (bytes): the writer's chunks are under
+/// a megabyte.
+pub const MAX_CHUNK_BYTES: u64 = 64 << 20;
+
+/// Each message of an MCAP file in `bytes`, in file order: its topic, log time and data, to `f`;
+/// the reading stops at the first error `f` returns. Every chunk's CRC is checked before any of
+/// its records is used, and no record may claim more than `MAX_CHUNK_BYTES`: a damaged file is
+/// read up to the damage (returned: what tore it), never trusted past it. (A damaged length read
+/// unchecked would have the reader allocate it, exabytes from one flipped bit.)
+fn for_each_message(
+    bytes: &[u8],
+    mut f: impl FnMut(&str, u64, &[u8]) -> Result<(), RuntimeError>,
+) -> Result<Option<String>, RuntimeError> {
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let options = LinearReaderOptions::default()
+        .with_skip_end_magic(true)
+        .with_prevalidate_chunk_crcs(true)
+        .with_record_length_limit(MAX_CHUNK_BYTES as usize);
+    let mut reader = LinearReader::new_with_options(options);
+    let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+    let mut rest = bytes;
+    while let Some(event) = reader.next_event() {
+        match event {
+            Ok(LinearReadEvent::ReadRequest(need)) => {
+                let n = need.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+            }
+            Ok(LinearReadEvent::Record { data, opcode }) => match mcap::parse_record(opcode, data) {
+                Ok(mcap::records::Record::Channel(c)) => {
+                    topics.insert(c.id, c.topic);
+                }
+                Ok(mcap::records::Record::Message { header, data }) => match topics.get(&header.channel_id) {
+                    Some(topic) => f(topic, header.log_time, &data)?,
+                    None => {
+                        return Ok(Some(format!("a message on channel {}, which no channel record declares", header.channel_id)))
+                    }
+                },
+                Ok(_) => {}
+                Err(e) => return Ok(Some(e.to_string())),
+            },
+            Err(e) => return Ok(Some(e.to_string())),
+        }
+    }
+    Ok(None)
+}
+
 impl RecordingFile {
     /// A session's recording: its metadata, ticks, faults and summary.
     pub fn read(path: &Path) -> Result<RecordingFile, RuntimeError> {
@@ -55,36 +103,34 @@ impl RecordingFile {
                 Ok(mcap::records::Record::Metadata(m)) => {
                     metadata_records.insert(m.name, m.metadata);
                 }
+                // A damaged chunk header can claim any size: the reader would try to allocate
+                // it (exabytes, from one flipped bit) and abort the process. Ours are under a
+                // megabyte; a chunk that claims more than `MAX_CHUNK_BYTES` is damage.
+                Ok(mcap::records::Record::Chunk { header, .. }) if header.uncompressed_size > MAX_CHUNK_BYTES => {
+                    return Err(err(&format!(
+                        "damaged: a chunk claims {} bytes uncompressed (an rcube recording's are under {MAX_CHUNK_BYTES})",
+                        header.uncompressed_size
+                    )));
+                }
                 Ok(_) => {}
                 Err(_) => break,
             }
         }
         let metadata = metadata_records.get("rcube.session").cloned().unwrap_or_default();
         let mut messages: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
-        let stream =
-            mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into()).map_err(|e| err(&e))?;
         let mut ticks = Vec::new();
-        let mut torn = None;
         let (mut faults, mut summary, mut fault_records) = (Vec::new(), None, Vec::new());
         let (mut message_counts, mut columns) = (BTreeMap::new(), std::collections::BTreeSet::new());
-        for msg in stream {
-            // A file cut short (a killed process, a full disk) is read up to the tear.
-            let msg = match msg {
-                Ok(m) => m,
-                Err(e) => {
-                    torn = Some(e.to_string());
-                    break;
-                }
-            };
-            let topic = msg.channel.topic.as_str();
+        // A file cut short (a killed process, a full disk) or damaged is read up to the tear.
+        let torn = for_each_message(&bytes, |topic, log_time, data| {
             *message_counts.entry(topic.to_string()).or_insert(0) += 1;
             if topics.iter().any(|t| t == topic) {
-                messages.entry(topic.to_string()).or_default().push((msg.log_time, msg.data.to_vec()));
-                continue;
+                messages.entry(topic.to_string()).or_default().push((log_time, data.to_vec()));
+                return Ok(());
             }
             if topic == FAULTS_TOPIC || topic == SUMMARY_TOPIC {
                 // What the run said of itself, for the playback to compare (unreadable: none).
-                if let Ok(v) = serde_json::from_slice::<Value>(&msg.data) {
+                if let Ok(v) = serde_json::from_slice::<Value>(data) {
                     if topic == SUMMARY_TOPIC {
                         summary = Some(v);
                     } else {
@@ -94,12 +140,12 @@ impl RecordingFile {
                         fault_records.push(v);
                     }
                 }
-                continue;
+                return Ok(());
             }
             if topic != TICKS_TOPIC || !ticks_too {
-                continue;
+                return Ok(());
             }
-            let v: Value = serde_json::from_slice(&msg.data).map_err(|e| err(&e))?;
+            let v: Value = serde_json::from_slice(data).map_err(|e| err(&e))?;
             if let Some(o) = v.as_object() {
                 columns.extend(o.keys().cloned());
             }
@@ -116,7 +162,8 @@ impl RecordingFile {
                     TickRecord { presence: -1, ..r }
                 }
             }));
-        }
+            Ok(())
+        })?;
         if torn.is_some() && metadata_records.is_empty() && ticks.is_empty() {
             return Err(err(&format!("not an rcube recording ({})", torn.unwrap_or_default())));
         }
