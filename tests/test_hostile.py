@@ -10,6 +10,8 @@ stalls, clocks and command streams stepped.
 from __future__ import annotations
 
 import json
+import os
+import re
 import subprocess
 import sys
 
@@ -134,7 +136,17 @@ SETTINGS = [
     ({"max_stall": 0.0}, "safety.max_stall", "0", "more than 0 and at most 1 s"),
     ({"overrun_window": 1e9}, "safety.overrun_window", "1e9", "more than 0 and at most 60 s"),
     ({"stop_ramp": 10.0}, "safety.stop_ramp", "10", "more than 0 and at most 0.5 s"),
-    ({"max_stale_readings": -1}, "safety.max_stale_readings", "-1", "at least 0 and at most 4294967295"),
+    ({"max_stale_readings": -1}, "safety.max_stale_readings", "-1", "at least 0 and at most 100"),
+    # Settings that switched a check off: each bounded so that it cannot.
+    ({"watchdog_timeout": 1e9}, "safety.watchdog_timeout", "1e9", "at least 0 and at most 0.5 s"),
+    ({"watchdog_ramp": 1e9}, "safety.watchdog_ramp", "1e9", "at least 0 and at most 1 s"),
+    ({"max_stale_readings": 10**9}, "safety.max_stale_readings", "1000000000", "at least 0 and at most 100"),
+    ({"stop_hold": 1e9}, "safety.stop_hold", "1e9", "at least 0 and at most 2 s"),
+    ({"wall_stiffness": 1e12}, "safety.wall_stiffness", "1e12", "at least 0 and at most 5000 N/m"),
+    ({"wall_damping": 1e6}, "safety.wall_damping", "1000000", "at least 0 and at most 50 N·s/m"),
+    ({"ramp_in": 1e9}, "safety.ramp_in", "1e9", "at least 0 and at most 5 s"),
+    ({"velocity_fault_damping": 1e6}, "safety.velocity_fault_damping", "1000000", "at least 0 and at most 50 N·s/m"),
+    ({"start_force": 100.0}, "safety.start_force", "100", "at most max_force, 4 N, or inf (ramp the scene in)"),
 ]
 
 
@@ -318,3 +330,104 @@ def test_signals_sigterm_stops_with_the_ramps_and_a_summary(tmp_path):
     s = json.loads(out)
     assert s["interrupted"] is True and s["stopped_at_s"] is not None
     assert not read_recording(p).torn
+
+
+def _run_signalled(tmp_path, *signals, gap=0.2):
+    import time
+
+    p = tmp_path / "s.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "rcube", "run", "--scene", "wall", "--hand", "push", "--duration", "20",
+                             "--record", str(p), "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.5)
+    for sig in signals:
+        proc.send_signal(sig)
+        time.sleep(gap)
+    out, err = proc.communicate(timeout=30)
+    return proc.returncode, out, err, p
+
+
+@pytest.mark.parametrize("name", ["SIGQUIT", "SIGUSR1", "SIGALRM", "SIGPIPE", "SIGXCPU"])
+def test_every_terminating_signal_stops_through_the_same_path(tmp_path, name):
+    # They killed `rcube run` at once: no ramp, no hold, a torn recording.
+    import signal
+
+    sig = getattr(signal, name)
+    rc, out, err, p = _run_signalled(tmp_path, sig)
+    assert rc == 128 + sig, err
+    s = json.loads(out)
+    assert s["interrupted"] is True and s["stopped_at_s"] is not None
+    assert f"stopped by {name}" in err, err
+    assert not read_recording(p).torn
+
+
+def test_a_second_ctrl_c_during_the_ramps_is_quiet(tmp_path):
+    # It printed a traceback, exited -2 and printed no summary.
+    import signal
+
+    rc, out, err, p = _run_signalled(tmp_path, signal.SIGINT, signal.SIGINT, gap=0.1)
+    assert rc == 128 + signal.SIGINT, err
+    assert "Traceback" not in err, err
+    assert json.loads(out)["interrupted"] is True
+    assert not read_recording(p).torn
+
+def test_a_mesh_without_triangles_is_refused_by_name(tmp_path):
+    # It panicked the mesh's hierarchy (an index into no triangles).
+    text = ("format_version = 1\nname = \"empty\"\n[[object]]\ntype = \"mesh\"\n"
+            "vertices_mm = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]\ntriangles = []\nstiffness_n_per_m = 300.0\n")
+    p = _scene(tmp_path, "empty", text)
+    says = "object 0 (mesh): triangles: a mesh needs at least one triangle (the list is empty)"
+    refused(lambda: run(scene=p, duration=0.01), re.escape(says))
+
+
+def test_cli_settings_that_switched_a_check_off_are_refused_by_name(tmp_path):
+    # Each was accepted: a span tolerance of 10 rad, a publish rate that never lets Ctrl-C exit
+    # (or panics the publishing thread), an anchor 1.7 m away, a view that runs for 20 000 s, a
+    # lockstep teleoperation at 50 Hz, options the lockstep cannot apply, a recording written over.
+    existing = tmp_path / "old.mcap"
+    existing.write_bytes(b"kept")
+    cases = [
+        (["home", "--unknown-zero", "1", "--set", "homing.span_tolerance=10"],
+         "homing.span_tolerance = 10: more than 0 and at most 0.0872664"),
+        (["serve", "--publish-hz", "1e-6"], "publish rate 1e-6 Hz: must be at least 1 and at most 10000 Hz"),
+        (["serve", "--publish-hz", "1e-300"], "publish rate 1e-300 Hz: must be at least 1"),
+        (["run", "--scene", "spring", "--anchor", "1", "1", "1", "--duration", "0.01", "--stepped"],
+         "anchor = [1, 1, 1]: within the workspace, at most 0.1039 m from its centre"),
+        (["view", "--twin", "--duration", "0"], "duration = 0: more than 0 s"),
+        (["teleop", "--lockstep", "--rate", "50"], "--rate 50.0: must be a number of Hz from 1000 to 20000"),
+        (["teleop", "--lockstep", "--rate", "5000"], "--rate does not apply with --lockstep"),
+        (["teleop", "--lockstep", "--record", str(tmp_path / "new.mcap")], "--record does not apply with --lockstep"),
+        (["teleop", "--record", str(existing)], "the file exists (--overwrite replaces it)"),
+        # Endpoints are parsed, not matched as text; a key name is a name, never a pattern.
+        (["serve", "--listen", "tcp/127.0.0.1.attacker.example:7447"], "a host name is not resolved here"),
+        (["serve", "--connect", "tcp/0.0.0.0:7447"], "--connect tcp/0.0.0.0:7447: not loopback (0.0.0.0)"),
+        (["serve", "--listen", "tcp/[::2]:7447"], "--listen tcp/[::2]:7447: not loopback"),
+        (["slave", "mujoco", "--listen", "tcp/127.0.0.1.attacker.example:7448"], "a host name is not resolved here"),
+        (["slave", "mujoco", "--connect", "tcp/10.0.0.1:7447"], "--connect tcp/10.0.0.1:7447: not loopback"),
+        (["slave", "mujoco", "--name", "**"], 'service name "**": use 1 to 64 lower-case letters'),
+    ]
+    for args, says in cases:
+        r = subprocess.run([sys.executable, "-m", "rcube", *args], capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and says in r.stderr, (args, r.returncode, r.stderr[-600:])
+    assert existing.read_bytes() == b"kept"
+
+
+def test_small_inputs_are_refused_by_name(tmp_path):
+    # Each gave another library's message, or none: a KeyError, "[Errno 28]", a name printed raw.
+    dev = rcube.Device.prototype()
+    refused(lambda: dev.forward_kinematics(None), r"^theta must be an array of shape \(3,\) or \(N, 3\), got None$")
+    if os.path.exists("/dev/full"):
+        r = subprocess.run([sys.executable, "-m", "rcube", "export-mjcf", "-o", "/dev/full"],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and "/dev/full: No space left on device: the model was not written" in r.stderr, r.stderr
+    # A device name is printed by every command: terminal codes in it are refused, not printed.
+    text = rcube.Device.prototype_toml().replace('name = "R-CUBE prototype"', 'name = "evil\\u001b[2J\\u001b[31mred"')
+    assert "\\u001b" in text
+    refused(lambda: rcube.Device.from_toml_str(text, "evil.toml"),
+            r'^evil\.toml: name = "evil\\u\{1b\}\[2J.*": must be printable text of at most 200 characters')
+
+
+def test_an_encoder_too_coarse_to_render_a_wall_is_refused():
+    # counts_per_turn = 3 was accepted: the hall check could not fire and a wall rendered 0 N.
+    text = rcube.Device.prototype_toml().replace("counts_per_turn = 20000", "counts_per_turn = 3")
+    refused(lambda: rcube.Device.from_toml_str(text, "coarse.toml"),
+            r"^coarse\.toml: encoders\.counts_per_turn = 3: is not plausible for a haptic device's encoder: at least 1000")

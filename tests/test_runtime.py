@@ -306,7 +306,7 @@ def test_a_short_tolerance_of_stale_readings_is_configurable():
     (dict(faults=["dropped_ticks:t=0.1,count=5000000000"]),
      r"^backend\.twin\.faults\.dropped_ticks\.count = 5000000000: at least 1 and at most 4294967295$"),
     (dict(safety={"max_stale_readings": 2**40}),
-     r"^safety\.max_stale_readings = 1099511627776: at least 0 and at most 4294967295$"),
+     r"^safety\.max_stale_readings = 1099511627776: at least 0 and at most 100$"),
     (dict(duration=0.1, faults=["stuck_encoder:t=5,motor=1"]),
      r"^backend\.twin\.faults\.stuck_encoder\.t = 5: before the session's end \(0\.1 s\)$"),
     (dict(duration=0.1, schedule=[(5.0, {"gravity_compensation": False})]),
@@ -466,6 +466,7 @@ def test_rcube_run_bad_input_exits_2_with_a_message(args, message):
 def test_a_disk_that_fills_mid_run_keeps_the_partial_recording_and_prints_the_summary(tmp_path):
     # The writer's failure is injected by a file-size limit: writes past 256 KiB fail with
     # EFBIG, as on a full disk (SIGXFSZ ignored, so that the write fails rather than kills).
+    # Through the library (which installs no signal handlers), the session goes on to its end.
     import resource
 
     def limit():
@@ -473,17 +474,29 @@ def test_a_disk_that_fills_mid_run_keeps_the_partial_recording_and_prints_the_su
         resource.setrlimit(resource.RLIMIT_FSIZE, (256 * 1024, 256 * 1024))
 
     path = tmp_path / "full.mcap"
-    r = subprocess.run([sys.executable, "-m", "rcube", "run", "--scene", "spring", "--hand", "circle", "--stepped",
-                        "--duration", "3", "--record", str(path), "--json"],
-                       capture_output=True, text=True, preexec_fn=limit, timeout=120)
-    assert r.returncode == 1, r.stderr
+    code = ("import json, sys, rcube; s = rcube.Session(scene='spring', hand='circle', duration=3, record=sys.argv[1]); "
+            "print(json.dumps(s.run(realtime=False)))")
+    r = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, preexec_fn=limit, timeout=120)
+    assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
-    assert s["ticks"] == 30000 and s["recording_error"] and "holds the ticks written before the failure" in r.stderr
+    assert s["ticks"] == 30000 and s["recording_error"]
     assert any("the recording failed" in w for w in s["warnings"])
     assert path.exists() and 0 < path.stat().st_size <= 256 * 1024
     rec = read_recording(path)
     n = len(rec.telemetry["tick"])
     assert rec.torn and 1000 < n < 30000 and np.array_equal(rec.telemetry["tick"], np.arange(n))
+    # The CLI takes the limit's SIGXFSZ as it does every terminating signal: the session stops
+    # with its ramps, prints its summary, keeps the ticks written, and exits 128 + the signal.
+    path.unlink()
+    r = subprocess.run([sys.executable, "-m", "rcube", "run", "--scene", "spring", "--hand", "circle", "--stepped",
+                        "--duration", "3", "--record", str(path), "--json"],
+                       capture_output=True, text=True, preexec_fn=limit, timeout=120)
+    assert r.returncode == 128 + signal.SIGXFSZ, r.stderr
+    s = json.loads(r.stdout)
+    assert s["interrupted"] and s["ticks"] < 30000 and "stopped by SIGXFSZ" in r.stderr
+    assert path.exists() and 0 < path.stat().st_size <= 256 * 1024
+    rec = read_recording(path)
+    assert 1000 < len(rec.telemetry["tick"]) < 30000
     # A file that cannot even be created: nothing runs.
     r = rcube_cmd("run", "--stepped", "--duration", "0.1", "--record", str(tmp_path / "no" / "such" / "dir.mcap"))
     assert r.returncode == 2 and "no/such/dir.mcap" in r.stderr and "recording failed" not in r.stderr

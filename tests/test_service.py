@@ -189,7 +189,18 @@ def test_one_client_commands_at_a_time_until_another_takes_over():
         time.sleep(0.2)
         refused = [s for s in b.status if s["sender"] == "second"]
         assert refused and refused[-1]["cause"] == "not_owner" and refused[-1]["lease_holder"] == "first", b.status
+        for _ in range(40):                       # the first's force, streamed, applied in full
+            a.set_force([0, 0, 0.5])
+            time.sleep(0.005)
+        assert a.state()["force_w"][2] == pytest.approx(0.5, abs=0.05)
         assert b.take_lease()["holder"] == "second"
+        # Taken over: the force blends from the first's to the second's over 0.2 s (it jumped
+        # by their difference in one tick): 60 ms in, it is still nearer the first's.
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 0.06:
+            b.set_force([0, 0, -0.5])
+            time.sleep(0.005)
+        assert b.state()["force_w"][2] > 0.0, b.state()["force_w"]
         for _ in range(40):
             b.set_force([0, 0, -0.5])
             time.sleep(0.005)
@@ -277,7 +288,8 @@ def test_rcube_serve_refuses_a_remote_endpoint_and_bad_options():
     for args, says in [(["--name", "Bad Name"], "service name"), (["--name", ""], "service name"),
                        (["--publish-hz", "nan"], "--publish-hz nan"), (["--publish-hz", "0"], "publish rate 0"),
                        (["--duration", "0"], "duration = 0: more than 0 s"), (["--rate", "0"], "rate"),
-                       (["--listen", "tcp/127.0.0.1:99999"], "tcp/HOST:PORT")]:
+                       (["--listen", "tcp/127.0.0.1:99999"], "the port is a number from 0 to 65535"),
+                       (["--listen", "udp/127.0.0.1:7999"], "the scheme is tcp or tls")]:
         r = subprocess.run(RCUBE + ["serve", *args], capture_output=True, text=True, timeout=30)
         assert r.returncode == 2 and says in r.stderr, (args, r.stderr)
 

@@ -80,7 +80,8 @@ def test_bad_twin_start_options_are_refused_by_name():
                       ({"homing": {"torque": 3.0}}, r"^selftest\.homing\.torque = 3: more than 0 and at most 1 N·m$")]:
         with pytest.raises(rcube.SettingError, match=says):
             s.selftest(**bad)
-    for bad, says in [({"speed": 1e308}, r"^homing\.speed = 1e308: below max_speed, 5 rad/s$"),
+    for bad, says in [({"speed": 7.0}, r"^homing\.speed = 7: below max_speed, 5 rad/s$"),
+                      ({"speed": 1e308}, r"^homing\.speed = 1e308: more than 0 and at most 10 rad/s$"),
                       ({"bogus": 1}, r"^homing\.bogus = 1: unknown setting: use one of ")]:
         with pytest.raises(rcube.SettingError, match=says):
             s.home(**bad)

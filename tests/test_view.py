@@ -174,6 +174,13 @@ def test_the_page_controls_change_the_session_through_the_service(live_page):
         assert time.monotonic() < deadline, live.status.content
         time.sleep(0.05)
     assert observer.view()["scene_name"] == "free"
+    # A forged menu value (a page's own message naming a host file) is refused by the view,
+    # never sent: the service would read the file, and its refusal would quote it.
+    scenes_before = live.client.stats()["received"].get("scene", 0)
+    live._scene_chosen("/etc/hostname", tuple(live.scene_menu.options))
+    assert "not one of the menu's scenes" in live.refusal, live.refusal
+    time.sleep(0.3)
+    assert live.client.stats()["received"].get("scene", 0) == scenes_before
     p.get_by_label("Button 2", exact=True).check()
     wait_view(observer, lambda v: v["record"]["buttons"] == 0b10)
     p.get_by_label("Button 2", exact=True).uncheck()
@@ -343,6 +350,9 @@ def test_rcube_view_serves_on_loopback_and_refuses_what_it_cannot_do(tmp_path):
         assert f"http://127.0.0.1:{port}/" in line, line
         with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as r:
             assert r.status == 200 and b"<html" in r.read(4096).lower()
+            # No other site may frame it (a click-jacking page over Enable or Scene).
+            assert r.headers["X-Frame-Options"] == "DENY", dict(r.headers)
+            assert r.headers["Content-Security-Policy"] == "frame-ancestors 'none'", dict(r.headers)
     finally:
         proc.terminate()
         proc.wait(timeout=10)

@@ -104,6 +104,9 @@ class _Batch:
         self.arrays = arrays
 
     def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self.arrays:
+            # A required input given as None (an optional one is read with `get`).
+            raise ValueError(f"{name} must be an array of shape (3,) or (N, 3), got None")
         return self.arrays[name]
 
     def get(self, name: str) -> np.ndarray | None:

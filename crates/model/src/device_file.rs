@@ -419,6 +419,16 @@ pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
         Some(v) => return Err(DeviceError::Version { found: v.to_string(), supported: FORMAT_VERSION }),
     }
     let doc: FileDoc = toml::from_str(text).map_err(syntax)?;
+    // The name is printed by every command and drawn on every page: text, not terminal codes.
+    if let Some(n) = &doc.name {
+        if n.chars().any(char::is_control) || n.chars().count() > 200 {
+            return Err(DeviceError::Invalid {
+                field: "name".into(),
+                value: format!("{:?}", n.chars().take(40).collect::<String>()),
+                reason: "must be printable text of at most 200 characters (no control characters)".into(),
+            });
+        }
+    }
     // Leg k: its own table's values over the shared [leg] table's.
     let leg = |k: usize, own: &FileLeg| own.clone().over(&doc.leg).to_si(&format!("leg{k}"), &format!("leg{k}] or [leg"));
     Ok(DeviceParams {

@@ -82,6 +82,13 @@ fn check_field(field: String, f: &Field, v: &Value) -> Result<(), DeviceError> {
             value: n.to_string(),
             reason: "is not plausible for a desktop haptic device: at most 100 pole pairs".into(),
         }),
+        // An encoder coarser than this cannot render a wall (a count is a millimetre and more at
+        // the handle) nor resolve a hall state for the cross-check; haptic devices have 10^3 to 10^6.
+        Value::Count(n) if f.key == "counts_per_turn" && *n < 1000 => Err(DeviceError::Invalid {
+            field,
+            value: n.to_string(),
+            reason: "is not plausible for a haptic device's encoder: at least 1000 counts per turn".into(),
+        }),
         // A handle's buttons are a few; a Joy message and the button mask carry up to 32.
         Value::Count(n) if f.key == "buttons" && *n > 32 => Err(DeviceError::Invalid {
             field,

@@ -359,3 +359,16 @@ pub fn service_schema() -> Value {
 pub fn service_name(device_name: &str) -> String {
     rcube_service::keys::default_name(device_name)
 }
+
+/// An endpoint to listen on or connect to, parsed (`rcube_service::check_endpoint`): None on
+/// loopback, a warning elsewhere where `allow_remote`; a ValueError naming it otherwise.
+#[pyfunction]
+pub fn check_endpoint(endpoint: &str, role: &str, allow_remote: bool) -> PyResult<Option<String>> {
+    rcube_service::check_endpoint(endpoint, role, allow_remote).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// A service name checked as a name (a key holds it; never a pattern such as `**`).
+#[pyfunction]
+pub fn check_service_name(name: &str) -> PyResult<()> {
+    rcube_service::keys::check_name(name).map_err(PyValueError::new_err)
+}

@@ -392,12 +392,23 @@ pub struct Mesh {
 /// Why a mesh cannot be built.
 #[derive(Clone, Debug, PartialEq)]
 pub enum MeshError {
-    IndexOutOfRange { triangle: usize, index: u32 },
-    Degenerate { triangle: usize, area: f64 },
+    /// No triangle at all: nothing to touch, and no surface to bound.
+    Empty,
+    IndexOutOfRange {
+        triangle: usize,
+        index: u32,
+    },
+    Degenerate {
+        triangle: usize,
+        area: f64,
+    },
 }
 
 impl Mesh {
     pub fn new(vertices: Vec<Vector3<f64>>, triangles: &[[u32; 3]]) -> Result<Mesh, MeshError> {
+        if triangles.is_empty() {
+            return Err(MeshError::Empty);
+        }
         let mut tris = Vec::with_capacity(triangles.len());
         for (k, t) in triangles.iter().enumerate() {
             if let Some(&bad) = t.iter().find(|&&i| i as usize >= vertices.len()) {

@@ -140,6 +140,7 @@ impl Object {
 /// A mesh construction error in the scene file's terms.
 pub(crate) fn mesh_error(e: &MeshError, triangles: &[[u32; 3]], vertices: usize, item: Option<String>) -> SceneError {
     match *e {
+        MeshError::Empty => SceneError::new(item, Some("triangles"), "a mesh needs at least one triangle (the list is empty)"),
         MeshError::IndexOutOfRange { triangle, index } => SceneError::new(
             item,
             Some(&format!("triangles[{triangle}]")),
@@ -356,7 +357,7 @@ fn check_object(i: usize, o: &mut Object) -> Result<(), SceneError> {
                 return Err(SceneError::new(
                     item.clone(),
                     Some("triangles"),
-                    "triangles = []: a mesh needs at least one triangle",
+                    "a mesh needs at least one triangle (the list is empty)",
                 ));
             }
         }

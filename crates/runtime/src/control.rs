@@ -58,7 +58,14 @@ pub struct ControlParams {
     /// Buttons a client presses on a simulated device's handle (bit k: button k + 1), beside
     /// its hand script's; hardware has no simulated hand (`Simulated::press`).
     pub press: u32,
+    /// Counts the hand-overs of the external force to another commander (a lease taken over):
+    /// at each new value the loop blends from the force it applies to the new one's over
+    /// `TAKEOVER_RAMP`, so that the hand never feels the jump between two clients' forces.
+    pub takeover: u32,
 }
+
+/// How long a hand-over of the external force blends from the old commander's to the new one's (s).
+pub const TAKEOVER_RAMP: f64 = 0.2;
 
 impl Default for ControlParams {
     fn default() -> Self {
@@ -71,6 +78,7 @@ impl Default for ControlParams {
             mode: Mode::Enabled,
             clear: 0,
             press: 0,
+            takeover: 0,
         }
     }
 }

@@ -26,16 +26,22 @@ impl Lease {
         self.holder.as_ref().filter(|(_, t)| now.duration_since(*t) <= self.timeout).map(|(h, _)| h.as_str())
     }
 
-    /// A command from `sender` at `now`: allowed (the lease taken or renewed), or refused with
-    /// the holder's name.
-    pub fn command(&mut self, sender: &str, now: Instant) -> Result<(), String> {
+    /// Whether `sender` may command at `now` (it holds the lease, or the lease is free), or the
+    /// holder's name. Nothing is taken: a command takes the lease only once it is applied
+    /// (`command`), so that a refused one (undecodable, NaN, out of reach) is no bid for it.
+    pub fn permits(&self, sender: &str, now: Instant) -> Result<(), String> {
         match self.holder(now) {
             Some(h) if h != sender => Err(h.to_string()),
-            _ => {
-                self.grant(sender, now);
-                Ok(())
-            }
+            _ => Ok(()),
         }
+    }
+
+    /// A command from `sender` at `now`, applied: the lease taken or renewed; or refused with
+    /// the holder's name.
+    pub fn command(&mut self, sender: &str, now: Instant) -> Result<(), String> {
+        self.permits(sender, now)?;
+        self.grant(sender, now);
+        Ok(())
     }
 
     /// `sender` takes the lease over, whoever held it.

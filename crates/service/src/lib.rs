@@ -5,6 +5,7 @@
 //! description and model on queries (`info`). docs/SERVICE.md lists every key.
 
 pub mod checks;
+pub mod endpoint;
 pub mod info;
 pub mod keys;
 pub mod lease;
@@ -16,5 +17,5 @@ pub mod stats;
 pub mod teleop;
 
 pub use service::{
-    check_options, is_loopback, Service, ServiceError, ServiceOptions, Stopped, DEFAULT_LISTEN, DEFAULT_ZENOH_RUNTIME,
+    check_endpoint, check_options, Service, ServiceError, ServiceOptions, Stopped, DEFAULT_LISTEN, DEFAULT_ZENOH_RUNTIME,
 };

@@ -63,6 +63,11 @@ fn shown(s: &str) -> String {
 
 /// The highest publish rate (Hz): no faster than a 10 kHz servo produces states.
 pub const MAX_PUBLISH_HZ: f64 = 10_000.0;
+/// The lowest (Hz): the publishing thread waits a period between states, and a stop must not
+/// wait longer than a second for it.
+pub const MIN_PUBLISH_HZ: f64 = 1.0;
+/// The longest lease timeout (s): a holder gone silent keeps the device no longer.
+pub const MAX_LEASE_TIMEOUT: f64 = 10.0;
 
 #[derive(Clone, Debug)]
 pub struct ServiceOptions {
@@ -117,30 +122,41 @@ fn zerr(e: impl std::fmt::Display) -> ServiceError {
     ServiceError::Zenoh(e.to_string())
 }
 
-/// Whether an endpoint listens on loopback only (`tcp/127.0.0.1:P`, `tcp/[::1]:P`,
-/// `tcp/localhost:P`, likewise for tls).
-pub fn is_loopback(endpoint: &str) -> bool {
-    let Some((_, addr)) = endpoint.split_once('/') else { return false };
-    let addr = addr.split('#').next().unwrap_or(addr);
-    let host = match addr.rsplit_once(':') {
-        Some((h, _)) => h,
-        None => return false,
-    };
-    matches!(host, "127.0.0.1" | "[::1]" | "localhost") || host.starts_with("127.")
-}
-
-/// The options checked: a name a key can hold, a publish rate, and loopback endpoints unless
-/// remote ones are allowed (each other endpoint is then a warning).
-pub fn check_options(o: &ServiceOptions) -> Result<Vec<String>, ServiceError> {
-    keys::check_name(&o.name).map_err(ServiceError::Options)?;
-    if !(o.publish_hz > 0.0 && o.publish_hz <= MAX_PUBLISH_HZ) {
+/// An endpoint to listen on or connect to (`role`: "listen", "connect"), parsed
+/// (`endpoint::parse`): on loopback, or elsewhere only where `allow_remote` says so (then a
+/// warning). Refused otherwise, naming it.
+pub fn check_endpoint(e: &str, role: &str, allow_remote: bool) -> Result<Option<String>, ServiceError> {
+    let ep = crate::endpoint::parse(e).map_err(|m| ServiceError::Options(format!("--{role}: {m}")))?;
+    if ep.is_loopback() {
+        return Ok(None);
+    }
+    if !allow_remote {
         return Err(ServiceError::Options(format!(
-            "publish rate {} Hz: must be above 0 and at most {MAX_PUBLISH_HZ} Hz",
-            o.publish_hz
+            "--{role} {e}: not loopback ({}); the device is reached beyond this host only when asked (--allow-remote), \
+             and then anyone who reaches it can command the device: use TLS and access control (docs/SERVICE.md)",
+            ep.ip
         )));
     }
-    if !(o.lease_timeout > 0.0 && o.lease_timeout.is_finite()) {
-        return Err(ServiceError::Options(format!("lease timeout {} s: must be a positive number", o.lease_timeout)));
+    Ok(Some(format!(
+        "{role} {e}: anyone who reaches this endpoint can read and command the device unless TLS and access control are set (docs/SERVICE.md)"
+    )))
+}
+
+/// The options checked: a name a key can hold, a publish rate, and endpoints (listened on and
+/// connected to) on loopback unless remote ones are allowed (each other one is then a warning).
+pub fn check_options(o: &ServiceOptions) -> Result<Vec<String>, ServiceError> {
+    keys::check_name(&o.name).map_err(ServiceError::Options)?;
+    if !(MIN_PUBLISH_HZ..=MAX_PUBLISH_HZ).contains(&o.publish_hz) {
+        return Err(ServiceError::Options(format!(
+            "publish rate {} Hz: must be at least {MIN_PUBLISH_HZ} and at most {MAX_PUBLISH_HZ} Hz",
+            rcube_model::shown(o.publish_hz)
+        )));
+    }
+    if !(o.lease_timeout > 0.0 && o.lease_timeout <= MAX_LEASE_TIMEOUT) {
+        return Err(ServiceError::Options(format!(
+            "lease timeout {} s: must be above 0 and at most {MAX_LEASE_TIMEOUT} s",
+            rcube_model::shown(o.lease_timeout)
+        )));
     }
     if let Some(t) = &o.teleop {
         t.check().map_err(ServiceError::Options)?;
@@ -149,21 +165,9 @@ pub fn check_options(o: &ServiceOptions) -> Result<Vec<String>, ServiceError> {
         return Err(ServiceError::Options("no endpoint to listen on".into()));
     }
     let mut warnings = Vec::new();
-    for e in &o.listen {
-        let port = e.split('#').next().unwrap_or(e).rsplit_once(':').map(|(_, p)| p);
-        if !(e.starts_with("tcp/") || e.starts_with("tls/")) || port.and_then(|p| p.parse::<u16>().ok()).is_none() {
-            return Err(ServiceError::Options(format!("endpoint {e:?}: the service listens on tcp/HOST:PORT or tls/HOST:PORT")));
-        }
-        if !is_loopback(e) {
-            if !o.allow_remote {
-                return Err(ServiceError::Options(format!(
-                    "endpoint {e}: not loopback; the service listens on another network only when asked (--allow-remote), \
-                     and then anyone who reaches it can command the device: use TLS and access control (docs/SERVICE.md)"
-                )));
-            }
-            warnings.push(format!(
-                "listening on {e}: anyone who reaches this endpoint can read and command the device unless TLS and access control are set (docs/SERVICE.md)"
-            ));
+    for (role, list) in [("listen", &o.listen), ("connect", &o.connect)] {
+        for e in list {
+            warnings.extend(check_endpoint(e, role, o.allow_remote)?);
         }
     }
     Ok(warnings)
@@ -289,9 +293,30 @@ impl Service {
                 .name("rcube-scenes".into())
                 .spawn(move || {
                     while let Ok((sender, text)) = rx.recv() {
-                        match sh.live.set_scene(&text, FieldParams::default(), PassivityPolicy::Refuse) {
-                            Ok(_) => *lock(&sh.stats).applied.entry(keys::SCENE).or_insert(0) += 1,
-                            Err(e) => drop_cmd(&sh, keys::SCENE, &sender, session_drop(&e), &e.message),
+                        // A scene that panics the loader is refused like any bad scene, and the
+                        // thread goes on to the next (the loop's table is untouched: a scene goes
+                        // in only once it is built).
+                        let loaded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                            sh.live.set_scene(&text, FieldParams::default(), PassivityPolicy::Refuse)
+                        }));
+                        match loaded {
+                            Ok(Ok(_)) => *lock(&sh.stats).applied.entry(keys::SCENE).or_insert(0) += 1,
+                            Ok(Err(e)) => drop_cmd(&sh, keys::SCENE, &sender, session_drop(&e), &e.message),
+                            Err(p) => {
+                                let why = p
+                                    .downcast_ref::<&str>()
+                                    .map(|s| s.to_string())
+                                    .or_else(|| p.downcast_ref::<String>().cloned())
+                                    .unwrap_or_else(|| "no message".into());
+                                let cause = DropCause::Session(rcube_runtime::live::Cause::BadScene);
+                                drop_cmd(
+                                    &sh,
+                                    keys::SCENE,
+                                    &sender,
+                                    cause,
+                                    &format!("the scene failed to load (an internal error: {why})"),
+                                );
+                            }
                         }
                     }
                 })
@@ -421,13 +446,19 @@ fn teleop_sample(sh: &Shared, s: &Sample) {
         return drop_cmd(sh, key, &sender, DropCause::Malformed, &m);
     }
     // (The lease's lock is let go before the refusal, which takes it again to name the holder.)
-    let leased = lock(&sh.lease).command(&sender, Instant::now());
-    if let Err(holder) = leased {
+    let now = Instant::now();
+    let permitted = lock(&sh.lease).permits(&sender, now);
+    if let Err(holder) = permitted {
         let m = format!("the lease is held by {holder}: wait for it to lapse, or take it over");
         return drop_cmd(sh, key, &sender, DropCause::NotOwner, &m);
     }
     match t.receive(&bytes) {
-        Ok(()) => *lock(&sh.stats).applied.entry(key).or_insert(0) += 1,
+        // Applied: only then does the sample take (or renew) the lease; one that does not decode
+        // or is refused is no bid for it.
+        Ok(()) => {
+            let _ = lock(&sh.lease).command(&sender, now);
+            *lock(&sh.stats).applied.entry(key).or_insert(0) += 1
+        }
         // (Counted by the link by cause; the status says why, at most once per cause a second.)
         Err(e) => {
             let why = match e {
@@ -474,10 +505,15 @@ fn command(sh: &Shared, key: &'static str, s: &Sample) {
     let sender = sender_of(s);
     let bytes = s.payload().to_bytes();
     let result = decode(key, &bytes).and_then(|(frame, cmd)| {
-        // Decoded and checked without the lease first: a malformed message is not a bid for it.
+        // Decoded and checked without the lease first, and applied before it is taken: a
+        // malformed or refused message (a NaN force, a scene that does not load) is no bid for
+        // it and does not keep it.
         let stamp = cmd.stamp();
-        admit(sh, key, &sender, stamp, Instant::now())?;
-        Ok(apply(sh, &sender, frame, cmd)?.then_some(stamp))
+        let now = Instant::now();
+        admit(sh, key, &sender, stamp, now)?;
+        let acted = apply(sh, &sender, frame, cmd)?;
+        lock(&sh.lease).command(&sender, now).map_err(not_owner)?;
+        Ok(acted.then_some(stamp))
     });
     match result {
         Ok(Some(stamp)) => {
@@ -590,9 +626,12 @@ fn admit(sh: &Shared, key: &'static str, sender: &str, stamp: Option<Time>, now:
             return Err((DropCause::OutOfOrder, "stamped before the newest command already applied from this sender".into()));
         }
     }
-    let leased = lock(&sh.lease).command(sender, now);
-    leased
-        .map_err(|holder| (DropCause::NotOwner, format!("the lease is held by {holder}: wait for it to lapse, or take it over")))
+    let permitted = lock(&sh.lease).permits(sender, now);
+    permitted.map_err(not_owner)
+}
+
+fn not_owner(holder: String) -> Refusal {
+    (DropCause::NotOwner, format!("the lease is held by {holder}: wait for it to lapse, or take it over"))
 }
 
 /// The command on the live session: true where it acted, false where it was queued (a scene,
@@ -663,6 +702,11 @@ fn answer(sh: &Shared, suffix: &'static str, q: &Query) {
             let sender = checks::sender(q.attachment().map(|a| a.to_bytes().into_owned()).as_deref());
             let now = Instant::now();
             let mut lease = lock(&sh.lease);
+            if take && lease.holder(now).is_some_and(|h| h != sender) {
+                // Taken from another holder: the loop blends from its force to the taker's, so
+                // that the hand never feels the jump between the two (`TAKEOVER_RAMP`).
+                let _ = sh.live.hand_over();
+            }
             if take {
                 lease.take(&sender, now);
             }

@@ -194,11 +194,19 @@ fn every_state_key_arrives_and_commands_act() {
     let sphere = "format_version = 1\nname = \"sphere\"\n[[object]]\ntype = \"sphere\"\ncenter_mm = [0, 0, -40]\nradius_mm = 10\nstiffness_n_per_m = 300\n";
     put(&c, &keys::key(name, keys::SCENE), string(sphere), "rt-client");
     std::thread::sleep(Duration::from_millis(300));
+    // A mesh without triangles (it panicked the scene thread, and every later scene was "still
+    // loading"): refused by name, and the next scene loads.
+    let empty = "format_version = 1\nname = \"empty\"\n[[object]]\ntype = \"mesh\"\nvertices_mm = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]\ntriangles = []\nstiffness_n_per_m = 300\n";
+    put(&c, &keys::key(name, keys::SCENE), string(empty), "rt-client");
+    std::thread::sleep(Duration::from_millis(300));
+    put(&c, &keys::key(name, keys::SCENE), string(&sphere.replace("\"sphere\"\n[[", "\"sphere 2\"\n[[")), "rt-client");
+    std::thread::sleep(Duration::from_millis(300));
     let stats = query(&c, &keys::key(name, keys::STATS), None, "rt-client");
-    // The wall (500 N/m) is not passive at 1 kHz: refused, counted as a bad scene; the sphere is.
-    assert_eq!(stats["commands_rejected"], 1, "{stats}");
-    assert_eq!(stats["rejected"]["bad_scene"], 1, "{stats}");
-    assert_eq!(stats["received"]["scene"], 2);
+    // The wall (500 N/m) is not passive at 1 kHz: refused, counted as a bad scene, as is the
+    // empty mesh; the spheres are not (the second is not refused as "still loading").
+    assert_eq!(stats["commands_rejected"], 2, "{stats}");
+    assert_eq!(stats["rejected"]["bad_scene"], 2, "{stats}");
+    assert_eq!(stats["received"]["scene"], 4);
     let box_scene = svc.live().params().scene;
     assert!(svc.live().state().scene == box_scene);
     let out = svc.stop().unwrap();
@@ -345,6 +353,83 @@ mod parts {
     use rcube_service::lease::Lease;
     use rcube_service::moves::{is_move, parse, Move};
     use rcube_service::msgs::Time;
+
+    /// Every command's payload, fuzzed: random bytes and valid messages with bytes flipped or cut
+    /// decode or are refused, never panic; so do endpoints and sender names.
+    #[test]
+    fn every_message_decodes_or_is_refused_never_panics() {
+        use proptest::prelude::*;
+        use rcube_service::msgs::{self, Joy, PoseStamped, StringMsg, TeleopSlave, WrenchStamped};
+        let valid: Vec<Vec<u8>> = vec![
+            msgs::encode(&WrenchStamped::default()),
+            msgs::encode(&PoseStamped::default()),
+            msgs::encode(&StringMsg::default()),
+            msgs::encode(&Joy::default()),
+            msgs::encode(&TeleopSlave::default()),
+        ];
+        let input = (
+            0..valid.len(),
+            prop::collection::vec((any::<usize>(), any::<u8>()), 0..6),
+            any::<usize>(),
+            prop::collection::vec(any::<u8>(), 0..64),
+        );
+        let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
+            cases: 2000,
+            failure_persistence: None,
+            ..Default::default()
+        });
+        runner
+            .run(&input, |(k, flips, cut, junk)| {
+                let mut b = valid[k].clone();
+                for (i, x) in flips {
+                    let n = b.len();
+                    b[i % n] ^= x;
+                }
+                b.truncate(cut % (b.len() + 1));
+                for bytes in [&b, &junk] {
+                    let _ = msgs::decode::<WrenchStamped>(bytes, "w");
+                    let _ = msgs::decode::<PoseStamped>(bytes, "p");
+                    let _ = msgs::decode::<StringMsg>(bytes, "s");
+                    let _ = msgs::decode::<Joy>(bytes, "j");
+                    let _ = msgs::decode::<TeleopSlave>(bytes, "t");
+                    let text = String::from_utf8_lossy(bytes);
+                    let _ = rcube_service::endpoint::parse(&text);
+                    let _ = sender(Some(bytes));
+                    let _ = parse(&text);
+                }
+                Ok(())
+            })
+            .expect("no payload panics");
+    }
+
+    #[test]
+    fn endpoints_are_parsed_not_matched() {
+        use rcube_service::endpoint::parse;
+        for (e, loopback) in [
+            ("tcp/127.0.0.1:7447", true),
+            ("tcp/127.1.2.3:1", true),
+            ("tls/[::1]:7447", true),
+            ("tcp/localhost:7447#iface=lo", true),
+            ("tcp/0.0.0.0:7447", false),
+            ("tcp/192.168.1.5:7447", false),
+            ("tcp/[::]:7447", false),
+        ] {
+            assert_eq!(parse(e).map(|p| p.is_loopback()), Ok(loopback), "{e}");
+        }
+        for (e, says) in [
+            ("tcp/127.0.0.1.attacker.example:7447", "a host name is not resolved here"),
+            ("tcp/127.0.0.1", "give tcp/ADDRESS:PORT"),
+            ("udp/127.0.0.1:7447", "the scheme is tcp or tls"),
+            ("tcp/127.0.0.1:70000", "the port is a number"),
+            ("tcp/[::1:7447", "an IP address"),
+            ("tcp/::1:7447", "a host name is not resolved here"),
+        ] {
+            let m = parse(e).expect_err(e);
+            assert!(m.contains(says), "{e}: {m}");
+        }
+        assert!(rcube_service::check_endpoint("tcp/0.0.0.0:1", "connect", false).is_err());
+        assert!(rcube_service::check_endpoint("tcp/0.0.0.0:1", "connect", true).unwrap().is_some());
+    }
 
     #[test]
     fn senders_are_named_by_their_attachment_or_anonymous() {

@@ -3,8 +3,57 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 
 from ..device import Device
+
+#: The signals that end a command (a terminal's, a supervisor's, a shell's, the kernel's limits):
+#: each stops the device through the same path as Ctrl-C. SIGKILL and SIGSTOP cannot be caught:
+#: the drives' own watchdogs cut the torque then.
+TERMINATING = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2",
+                                                 "SIGALRM", "SIGPIPE", "SIGXCPU", "SIGXFSZ") if hasattr(signal, n))
+
+
+class Signalled(Exception):
+    """A terminating signal (`TERMINATING`), raised where a session or a procedure watches for
+    signals: it stops it, with its ramps (a session) or at zero torque (homing, the self-test)."""
+
+    def __init__(self, signum: int):
+        super().__init__(f"signal {signal.Signals(signum).name}")
+        self.signum = signum
+
+
+class StopOnce:
+    """A handler: the first terminating signal raises `Signalled`; those after it (a second
+    Ctrl-C during the ramps, a supervisor's SIGTERM) change nothing: the stop goes on, quietly."""
+
+    def __init__(self):
+        self.first: int | None = None
+
+    def __call__(self, signum, _frame):
+        if self.first is None:
+            self.first = signum
+            raise Signalled(signum)
+
+
+@contextlib.contextmanager
+def on_terminating_signals(handler, pipe: bool = True):
+    """`handler(signum, frame)` for every terminating signal while the block runs, the previous
+    handlers back after it. SIGINT stays ignored where the shell started this with it ignored (a
+    background job); `pipe=False` keeps SIGPIPE ignored, for a server whose peers may close a
+    socket under a write (the write then fails, and the peer is dropped). The library installs
+    none: only the CLI."""
+    previous = {}
+    for sig in TERMINATING:
+        if (sig == signal.SIGINT and signal.getsignal(sig) is signal.SIG_IGN) or (sig == signal.SIGPIPE and not pipe):
+            continue
+        previous[sig] = signal.signal(sig, handler)
+    try:
+        yield
+    finally:
+        for sig, h in previous.items():
+            signal.signal(sig, h)
 
 
 def add_device_option(sp: argparse.ArgumentParser) -> argparse.ArgumentParser:

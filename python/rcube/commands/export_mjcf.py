@@ -16,8 +16,12 @@ def run(args) -> int:
     if args.output in (None, "-"):
         sys.stdout.write(xml)
     else:
-        with open(args.output, "w", encoding="utf-8") as f:
-            f.write(xml)
+        try:
+            with open(args.output, "w", encoding="utf-8") as f:
+                f.write(xml)
+        except OSError as e:
+            # (A write or close that fails carries no file name: a full disk said only "[Errno 28]".)
+            raise OSError(e.errno, f"{args.output}: {e.strerror or e}: the model was not written") from None
         print(f"rcube: wrote {args.output} ({dev.name}: "
               f"{'open tree' if args.open_tree else 'closed loops, motors motor1..motor3 on the cranks'}, "
               f"site 'wrist'; keyframe 'home' holds it against gravity)", file=sys.stderr)

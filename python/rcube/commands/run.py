@@ -9,11 +9,13 @@ import sys
 
 from . import (
     SettingsHelp,
+    StopOnce,
     add_device_option,
     add_settings_option,
     add_twin_start_options,
     load_device,
     nonneg_int,
+    on_terminating_signals,
     setting_help,
     settings_epilog,
     settings_option,
@@ -83,23 +85,12 @@ def format_summary(s: dict) -> str:
     return "\n".join(lines)
 
 
-class Signalled(Exception):
-    """A SIGTERM or SIGHUP, raised where the session watches for signals: it stops the session."""
-
-    def __init__(self, signum: int):
-        super().__init__(f"signal {signal.Signals(signum).name}")
-        self.signum = signum
-
-
-def _raise_signalled(signum, _frame):
-    raise Signalled(signum)
-
-
 def run(args) -> int:
-    # SIGTERM and SIGHUP stop a session as Ctrl-C does (SIGINT keeps Python's handler, or stays
-    # ignored when the shell started this in the background with it ignored).
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, _raise_signalled)
+    with on_terminating_signals(StopOnce()):
+        return _run(args)
+
+
+def _run(args) -> int:
     from ..session import Session
 
     dev = load_device(args)

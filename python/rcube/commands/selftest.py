@@ -8,10 +8,12 @@ import json
 
 from . import (
     SettingsHelp,
+    StopOnce,
     add_device_option,
     add_settings_option,
     add_twin_start_options,
     load_device,
+    on_terminating_signals,
     settings_epilog,
     settings_option,
     twin_start,
@@ -19,6 +21,13 @@ from . import (
 
 
 def run(args) -> int:
+    with on_terminating_signals(StopOnce()):
+        return _run(args)
+
+
+def _run(args) -> int:
+    # A terminating signal stops the procedure at zero torque, the device disabled (its report
+    # says interrupted), as Ctrl-C does.
     from ..session import Session
 
     settings = settings_option(args.set)

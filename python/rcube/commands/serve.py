@@ -11,7 +11,16 @@ import signal
 import sys
 import time
 
-from . import SettingsHelp, add_device_option, add_settings_option, load_device, nonneg_int, settings_epilog, settings_option
+from . import (
+    SettingsHelp,
+    add_device_option,
+    add_settings_option,
+    load_device,
+    nonneg_int,
+    on_terminating_signals,
+    settings_epilog,
+    settings_option,
+)
 
 # A day at 2 kHz, 5.5 hours at 10 kHz: the runtime's longest session.
 MAX_TICKS = 2e8
@@ -38,7 +47,7 @@ def _measured(args) -> float | None:
     from .. import zwidth
 
     z = zwidth.cached(load_device(args), args.velocity)
-    return zwidth.bound_at(z, args.rate or 10_000.0, 0.0) if z else None
+    return zwidth.bound_at(z, 10_000.0 if args.rate is None else args.rate, 0.0) if z else None
 
 
 def _teleop(args) -> dict | None:
@@ -77,74 +86,74 @@ def format_service(s: dict) -> str:
 
 
 def run(args) -> int:
-    # Ctrl-C, SIGTERM, SIGHUP: noted, the loop below stops the service; a second signal (a
-    # supervisor's after Ctrl-C) changes nothing and cannot cut the stop's ramps short.
+    # Every terminating signal (Ctrl-C, SIGTERM, SIGHUP, SIGQUIT, ...): noted, the loop below
+    # stops the service; a second signal (a supervisor's after Ctrl-C) changes nothing and cannot
+    # cut the stop's ramps short.
     signalled: list[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, lambda signum, _frame: signalled.append(signum))
-    from .. import _native, live
-    from ..session import Session
-    from .run import format_summary
+    with on_terminating_signals(lambda signum, _frame: signalled.append(signum), pipe=False):
+        from .. import _native, live
+        from ..session import Session
+        from .run import format_summary
 
-    dev = load_device(args)
-    if not math.isfinite(args.publish_hz):
-        raise ValueError(f"--publish-hz {args.publish_hz}: must be a finite number of Hz")
-    name = _native.service_name(dev.name) if args.name is None else args.name
-    kw = {"keep_telemetry": False, "fifo": not args.no_fifo}
-    if args.set:
-        kw["settings"] = settings_option(args.set)
-    if args.scene:
-        kw["scene"] = args.scene
-    # (Given as 0, a rate or a duration is refused by the session, not taken as "not given".)
-    if args.rate is not None:
-        if not (args.rate > 0 and math.isfinite(args.rate)):
-            raise ValueError(f"rate {args.rate} Hz: must be a positive number")
-        kw["rate"] = args.rate
-    if args.velocity:
-        kw["velocity"] = args.velocity
-    if args.record:
-        kw["record"], kw["overwrite"] = args.record, args.overwrite
-    if args.cpu is not None:
-        kw["cpu"] = args.cpu
-    if args.playback:
-        if args.hand:
-            raise ValueError("--hand does not apply to --playback (the recording's sensors replace the twin)")
-        # The recording's own scene, rate and length unless given here.
-        s = Session.from_recording(args.playback, dev, **kw)
-        if args.duration is not None:
-            if not args.duration > 0:
-                raise ValueError(f"duration must be positive, got {args.duration}")
-            s.config["duration"] = min(s.config["duration"], args.duration)
-    else:
-        rate = kw.setdefault("rate", 10_000.0)
-        duration = MAX_TICKS / rate if args.duration is None else args.duration
-        s = Session(dev, hand=args.hand or "free", duration=duration, **kw)
-    rate = s.config["rate"]
-    cfg = s.runtime_config(realtime=True)
-    cfg.pop("schedule", None)
-    svc = live.service(dev, cfg, _options(args, name))
-    for w in svc.warnings:
-        print(f"rcube serve: warning: {w}", file=sys.stderr, flush=True)
-    endpoints = ", ".join(_options(args, name)["listen"])
-    print(f"rcube serve: {name} on {endpoints} (zenoh {svc.zid}), scene {s.config['scene']}, "
-          f"{'playback of ' + args.playback if args.playback else 'hand ' + s.config['hand']}, {rate:g} Hz, "
-          f"publishing at {args.publish_hz:g} Hz, {'DISABLED until enabled' if args.start_disabled else 'ENABLED'}",
-          file=sys.stderr, flush=True)
-    while not svc.finished() and not signalled:
-        time.sleep(0.05)
-    signum = signalled[0] if signalled else None
-    out = svc.stop()
-    for line in out["warnings"]:
-        print(f"rcube: {line}", file=sys.stderr)
-    summary, service = out["summary"], out["service"]
-    how = f"stopped by {signal.Signals(signum).name}" if signum else "the session's duration ran out"
-    print(f"rcube serve: {how}: force ramped out, the device disabled; {summary['ticks']} ticks, "
-          f"{len(summary['faults'])} faults", file=sys.stderr, flush=True)
-    if args.json:
-        print(json.dumps({"service": service, "session": summary}, indent=1), flush=True)
-    else:
-        print(format_service(service) + "\n" + format_summary(summary), flush=True)
-    return 0
+        dev = load_device(args)
+        if not math.isfinite(args.publish_hz):
+            raise ValueError(f"--publish-hz {args.publish_hz}: must be a finite number of Hz")
+        name = _native.service_name(dev.name) if args.name is None else args.name
+        kw = {"keep_telemetry": False, "fifo": not args.no_fifo}
+        if args.set:
+            kw["settings"] = settings_option(args.set)
+        if args.scene:
+            kw["scene"] = args.scene
+        # (Given as 0, a rate or a duration is refused by the session, not taken as "not given".)
+        if args.rate is not None:
+            if not (args.rate > 0 and math.isfinite(args.rate)):
+                raise ValueError(f"rate {args.rate} Hz: must be a positive number")
+            kw["rate"] = args.rate
+        if args.velocity:
+            kw["velocity"] = args.velocity
+        if args.record:
+            kw["record"], kw["overwrite"] = args.record, args.overwrite
+        if args.cpu is not None:
+            kw["cpu"] = args.cpu
+        if args.playback:
+            if args.hand:
+                raise ValueError("--hand does not apply to --playback (the recording's sensors replace the twin)")
+            # The recording's own scene, rate and length unless given here.
+            s = Session.from_recording(args.playback, dev, **kw)
+            if args.duration is not None:
+                if not args.duration > 0:
+                    raise ValueError(f"duration must be positive, got {args.duration}")
+                s.config["duration"] = min(s.config["duration"], args.duration)
+        else:
+            rate = kw.setdefault("rate", 10_000.0)
+            duration = MAX_TICKS / rate if args.duration is None else args.duration
+            s = Session(dev, hand=args.hand or "free", duration=duration, **kw)
+        rate = s.config["rate"]
+        cfg = s.runtime_config(realtime=True)
+        cfg.pop("schedule", None)
+        svc = live.service(dev, cfg, _options(args, name))
+        for w in svc.warnings:
+            print(f"rcube serve: warning: {w}", file=sys.stderr, flush=True)
+        endpoints = ", ".join(_options(args, name)["listen"])
+        print(f"rcube serve: {name} on {endpoints} (zenoh {svc.zid}), scene {s.config['scene']}, "
+              f"{'playback of ' + args.playback if args.playback else 'hand ' + s.config['hand']}, {rate:g} Hz, "
+              f"publishing at {args.publish_hz:g} Hz, {'DISABLED until enabled' if args.start_disabled else 'ENABLED'}",
+              file=sys.stderr, flush=True)
+        while not svc.finished() and not signalled:
+            time.sleep(0.05)
+        signum = signalled[0] if signalled else None
+        out = svc.stop()
+        for line in out["warnings"]:
+            print(f"rcube: {line}", file=sys.stderr)
+        summary, service = out["summary"], out["service"]
+        how = f"stopped by {signal.Signals(signum).name}" if signum else "the session's duration ran out"
+        print(f"rcube serve: {how}: force ramped out, the device disabled; {summary['ticks']} ticks, "
+              f"{len(summary['faults'])} faults", file=sys.stderr, flush=True)
+        if args.json:
+            print(json.dumps({"service": service, "session": summary}, indent=1), flush=True)
+        else:
+            print(format_service(service) + "\n" + format_summary(summary), flush=True)
+        return 0
 
 
 def register(sub) -> None:

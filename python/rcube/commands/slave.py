@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import json
 import math
-import signal
 import sys
 import threading
 
-from . import add_device_option, load_device
+from . import add_device_option, load_device, on_terminating_signals
 
 
 def _ms(name: str, v: float, hi: float = 10_000.0) -> float:
@@ -60,15 +59,14 @@ def build_slave(args, dev, timeout: float):
                  timeout=timeout, origin_name=origin)
 
 
-def check_endpoint(ep: str, allow_remote: bool) -> None:
-    """An endpoint to listen on: tcp/HOST:PORT (or tls/), on loopback unless allowed otherwise."""
-    kind, _, rest = ep.partition("/")
-    host, _, port = rest.rpartition(":")
-    if kind not in ("tcp", "tls") or not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise ValueError(f"--listen {ep!r}: an endpoint is tcp/HOST:PORT or tls/HOST:PORT")
-    if not allow_remote and not (host in ("localhost", "[::1]") or host.startswith("127.")):
-        raise ValueError(f"--listen {ep}: not loopback; a slave listens on another network only with --allow-remote, "
-                         "and then anyone who reaches it can move its probe")
+def check_endpoint(ep: str, allow_remote: bool, role: str = "listen") -> None:
+    """An endpoint to listen on or connect to, parsed by the runtime (tcp/ADDRESS:PORT or tls/, the
+    address an IP address or localhost, never a host name): on loopback unless allowed otherwise."""
+    from .. import _native
+
+    warning = _native.check_endpoint(ep, role, allow_remote)
+    if warning:
+        print(f"rcube slave: warning: {warning}", file=sys.stderr, flush=True)
 
 
 def run(args) -> int:
@@ -79,26 +77,28 @@ def run(args) -> int:
     dev = load_device(args)
     imp = impairment(args)
     check_endpoint(args.listen, args.allow_remote)
+    for ep in args.connect or ():
+        check_endpoint(ep, args.allow_remote, "connect")
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration {args.duration}: must be a positive number of s")
     timeout = imp["delay"] + imp["jitter"] + LINK["timeout_margin"]
     slave = build_slave(args, dev, timeout)
     name = _native.service_name(dev.name) if args.name is None else args.name
+    _native.check_service_name(name)      # a name, never a pattern: `**` would take every master's
     stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, lambda *_: stop.set())
-    drop = args.drop_after
-    if drop is not None and not (math.isfinite(drop) and drop >= 0):
-        raise ValueError(f"--drop-after {drop}: must be a number of s ≥ 0")
-    print(f"rcube slave: mujoco world {args.scene or '(default)'} on {args.listen}, for rcube/{name}/teleop, "
-          f"{args.stabiliser}, delay {args.delay_ms:g} ms, jitter {args.jitter_ms:g} ms, loss {args.loss:g}",
-          file=sys.stderr, flush=True)
-    final = run_slave(slave, name=name, listen=args.listen, connect=args.connect or [], duration=args.duration,
-                      drop_after=drop, stop=stop, **imp)
-    print(json.dumps(final, indent=1) if args.json else
-          f"rcube slave: {final['counts']['steps']} steps, {final['sent']} samples sent, "
-          f"{final['counts']['taken']} master samples taken", flush=True)
-    return 0
+    with on_terminating_signals(lambda *_: stop.set(), pipe=False):
+        drop = args.drop_after
+        if drop is not None and not (math.isfinite(drop) and drop >= 0):
+            raise ValueError(f"--drop-after {drop}: must be a number of s ≥ 0")
+        print(f"rcube slave: mujoco world {args.scene or '(default)'} on {args.listen}, for rcube/{name}/teleop, "
+              f"{args.stabiliser}, delay {args.delay_ms:g} ms, jitter {args.jitter_ms:g} ms, loss {args.loss:g}",
+              file=sys.stderr, flush=True)
+        final = run_slave(slave, name=name, listen=args.listen, connect=args.connect or [], duration=args.duration,
+                          drop_after=drop, stop=stop, **imp)
+        print(json.dumps(final, indent=1) if args.json else
+              f"rcube slave: {final['counts']['steps']} steps, {final['sent']} samples sent, "
+              f"{final['counts']['taken']} master samples taken", flush=True)
+        return 0
 
 
 def register(sub) -> None:
@@ -113,7 +113,7 @@ def register(sub) -> None:
     sp.add_argument("--listen", default="tcp/127.0.0.1:7448", metavar="ENDPOINT",
                     help="where to listen for the master (default tcp/127.0.0.1:7448)")
     sp.add_argument("--connect", action="append", metavar="ENDPOINT", help="also connect to this endpoint (the master's)")
-    sp.add_argument("--allow-remote", action="store_true", help="allow a --listen endpoint that is not loopback")
+    sp.add_argument("--allow-remote", action="store_true", help="allow --listen and --connect endpoints that are not loopback")
     sp.add_argument("--duration", type=float, default=3600.0, metavar="S", help="stop this long after the first master sample")
     sp.add_argument("--drop-after", type=float, metavar="S", help="fall silent this long after the first master sample")
     add_link_options(sp)

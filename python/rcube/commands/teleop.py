@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 
 from . import add_device_option, load_device
 from .slave import add_link_options, impairment, mapping_of
@@ -46,8 +47,17 @@ def run(args) -> int:
     drop = args.drop_slave_after
     if drop is not None and not (math.isfinite(drop) and 0 <= drop < args.duration):
         raise ValueError(f"--drop-slave-after {args.drop_slave_after}: a time in s before the end (--duration {args.duration:g})")
-    if args.rate is not None and not (math.isfinite(args.rate) and args.rate > 0):
-        raise ValueError(f"--rate {args.rate}: must be a positive number of Hz")
+    if args.rate is not None and not (math.isfinite(args.rate) and 1000.0 <= args.rate <= 20_000.0):
+        raise ValueError(f"--rate {args.rate}: must be a number of Hz from 1000 to 20000 (the master's servo)")
+    if args.lockstep:
+        # The lockstep runs its own servo rate and records nothing: options it cannot apply are refused.
+        for opt, given in (("--rate", args.rate is not None), ("--record", args.record is not None),
+                           ("--overwrite", args.overwrite)):
+            if given:
+                raise ValueError(f"{opt} does not apply with --lockstep (one process on a simulated clock at its own "
+                                 "rate, nothing recorded): leave it out, or run without --lockstep")
+    if args.record is not None and os.path.exists(args.record) and not args.overwrite:
+        raise ValueError(f"--record {args.record}: the file exists (--overwrite replaces it)")
     if args.scene:
         from ..teleop.slave import load_world
         load_world(args.scene)  # (a missing file is named here, before any process starts)
@@ -82,6 +92,7 @@ def register(sub) -> None:
     sp.add_argument("--scene", metavar="FILE.xml", help="the slave's MJCF world (default: the table and its objects)")
     sp.add_argument("--drop-slave-after", type=float, metavar="S", help="the slave falls silent after S seconds")
     sp.add_argument("--record", metavar="FILE.mcap", help="where to write the recording (default: a temporary file)")
+    sp.add_argument("--overwrite", action="store_true", help="replace the --record file if it exists")
     sp.add_argument("--rate", type=float, metavar="HZ", help="the master's servo rate (default 10000)")
     sp.add_argument("--lockstep", action="store_true", help="run in one process on a simulated clock, deterministic")
     add_link_options(sp)

@@ -82,8 +82,7 @@ class LiveView:
                 lambda on=bool(e.target.value): c.set_gravity_compensation(on)))
             options = tuple(dict.fromkeys(FIELDS + SHIPPED_SCENES))
             self.scene_menu = g.add_dropdown("Scene", options, initial_value=options[0])
-            self.scene_menu.on_update(
-                lambda e: e.client is not None and self._command(lambda name=str(e.target.value): c.set_scene(name)))
+            self.scene_menu.on_update(lambda e: e.client is not None and self._scene_chosen(str(e.target.value), options))
             self.hold_box = g.add_checkbox("Hold at the target", False, hint="servo_cp: drag the gizmo to move the target")
             self.hold_box.on_update(lambda e: e.client is not None and self._hold_toggled())
             self.buttons = []
@@ -101,6 +100,14 @@ class LiveView:
             fn()
         except (OSError, ValueError) as e:
             self.refusal = str(e)
+
+    def _scene_chosen(self, name: str, options: tuple[str, ...]) -> None:
+        """A scene from the menu: one of its options, never a value a page made up (a path to a
+        host file would be read, and the refusal would quote it)."""
+        if name not in options:
+            self.refusal = f"scene {name[:40]!r}: not one of the menu's scenes"
+            return
+        self._command(lambda: self.client.set_scene(name))
 
     def _hold_toggled(self) -> None:
         if self.hold_box.value:

@@ -4,7 +4,9 @@ beyond the server it came from. It serves on 127.0.0.1 unless asked otherwise.
 The page has the device's controls, and any web page the user has open could try to reach it:
 a browser lets a page of another site open a websocket to 127.0.0.1. So every request must name
 a loopback host (`Host:`, against DNS rebinding; any host with --allow-remote), and a websocket
-must come from the page itself (`Origin:` equal to `Host:`); others get 403."""
+must come from the page itself (`Origin:` equal to `Host:`); others get 403. No other site may
+frame the page either (its clicks would land on Enable or Scene): every response says
+`X-Frame-Options: DENY` and `Content-Security-Policy: frame-ancestors 'none'`."""
 
 from __future__ import annotations
 
@@ -19,6 +21,8 @@ from urllib.parse import urlsplit
 from ..extras import require
 
 LOOPBACK = "127.0.0.1"
+#: What every response carries: no site may put the page in a frame.
+FRAME_HEADERS = (("X-Frame-Options", "DENY"), ("Content-Security-Policy", "frame-ancestors 'none'"))
 
 
 def _viser():
@@ -81,9 +85,12 @@ def _guard_websockets() -> None:
                 ok = len(hosts) == 1 and len(origins) <= 1 and allowed(
                     hosts[0], origins[0] if origins else None, h.get("Upgrade", "").lower() == "websocket",
                     port in _REMOTE_PORTS)
-                if not ok:
-                    return connection.respond(403, "rcube view: not from this page\n")
-                return process_request(connection, request) if process_request else None
+                response = (connection.respond(403, "rcube view: not from this page\n") if not ok
+                            else process_request(connection, request) if process_request else None)
+                if response is not None:
+                    for k, v in FRAME_HEADERS:
+                        response.headers[k] = v
+                return response
 
             return serve(handler, *args, process_request=check, **kwargs)
 

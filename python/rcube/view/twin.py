@@ -25,7 +25,8 @@ def start(dev: Device, scene: str | None = None, hand: str | None = None, rate: 
     kw = {"keep_telemetry": False, "fifo": fifo, "rate": rate, "safety": safety}
     if scene:
         kw["scene"] = scene
-    s = Session(dev, hand=hand or "free", duration=duration or 2e8 / rate, **kw)
+    # (0 is refused by the session, not taken as "not given".)
+    s = Session(dev, hand=hand or "free", duration=2e8 / rate if duration is None else duration, **kw)
     cfg = s.runtime_config(realtime=True)
     cfg.pop("schedule", None)
     name = f"view-{os.getpid()}"

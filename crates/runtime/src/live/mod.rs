@@ -324,6 +324,15 @@ impl LiveSession {
         Ok(())
     }
 
+    /// The external force goes to another commander (a lease taken over): the loop blends from
+    /// the force it applies now to the next one's over `control::TAKEOVER_RAMP`.
+    pub fn hand_over(&self) -> Result<(), CommandError> {
+        let mut c = self.commander()?;
+        c.params.takeover = c.params.takeover.wrapping_add(1);
+        c.send();
+        Ok(())
+    }
+
     /// No external force (and no watchdog on it).
     pub fn clear_force(&self) -> Result<(), CommandError> {
         let mut c = self.commander()?;

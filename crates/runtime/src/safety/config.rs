@@ -23,34 +23,38 @@ pub struct SafetyConfig {
     #[serde(with = "crate::nonfinite")]
     #[schemars(schema_with = "crate::schema::nonfinite", extend("exclusiveMinimum" = 0, "unit" = "m/s"))]
     pub max_velocity: f64,
-    /// Damping after a velocity fault (N·s/m); 0 for zero force.
-    #[schemars(range(min = 0.0), extend("unit" = "N·s/m"))]
+    /// Damping after a velocity fault (N·s/m); 0 for zero force. At most 50: more, on the
+    /// velocity estimate's noise, shakes the handle.
+    #[schemars(range(min = 0.0, max = 50.0), extend("unit" = "N·s/m"))]
     pub velocity_fault_damping: f64,
-    /// Soft walls start this far inside the workspace faces (m).
+    /// Soft walls start this far inside the workspace faces (m); less than half the
+    /// workspace's side (the device's bound, `session::plan::check`).
     #[schemars(range(min = 0.0), extend("unit" = "m"))]
     pub wall_margin: f64,
-    /// Soft wall stiffness (N/m).
-    #[schemars(range(min = 0.0), extend("unit" = "N/m"))]
+    /// Soft wall stiffness (N/m); at most 5000, a stiff but passive wall at the loop's rates.
+    #[schemars(range(min = 0.0, max = 5000.0), extend("unit" = "N/m"))]
     pub wall_stiffness: f64,
     /// Soft wall damping (N·s/m).
-    #[schemars(range(min = 0.0), extend("unit" = "N·s/m"))]
+    #[schemars(range(min = 0.0, max = 50.0), extend("unit" = "N·s/m"))]
     pub wall_damping: f64,
-    /// An external force not updated for this long ramps to zero over `watchdog_ramp` (s).
-    #[schemars(range(min = 0.0), extend("unit" = "s"))]
+    /// An external force not updated for this long ramps to zero over `watchdog_ramp` (s); at
+    /// most 0.5 s, so that a force whose sender is gone cannot stay on.
+    #[schemars(range(min = 0.0, max = 0.5), extend("unit" = "s"))]
     pub watchdog_timeout: f64,
     /// The watchdog's ramp to zero (s).
-    #[schemars(range(min = 0.0), extend("unit" = "s"))]
+    #[schemars(range(min = 0.0, max = 1.0), extend("unit" = "s"))]
     pub watchdog_ramp: f64,
     /// The external force's ramp-in at start (s).
-    #[schemars(range(min = 0.0), extend("unit" = "s"))]
+    #[schemars(range(min = 0.0, max = 5.0), extend("unit" = "s"))]
     pub ramp_in: f64,
     /// At start the scene's force is off until it asks for at most this (N), then on in full
     /// (inf: ramp the scene in over `ramp_in`).
     #[serde(with = "crate::nonfinite")]
     #[schemars(schema_with = "crate::schema::nonfinite", range(min = 0.0), extend("unit" = "N"))]
     pub start_force: f64,
-    /// Repeated sensor samples (same timestamp) tolerated before a fault.
-    #[schemars(range(max = u32::MAX))]
+    /// Repeated sensor samples (same timestamp) tolerated before a fault; at most 100 (10 ms
+    /// at 10 kHz of torque on frozen readings).
+    #[schemars(range(max = 100))]
     pub max_stale_readings: u32,
     /// An encoder step implying more joint acceleration than this is a fault, a jump or a
     /// sudden stop (rad/s²; the default is the model's, `acceleration_bound`).
@@ -63,7 +67,7 @@ pub struct SafetyConfig {
     /// After an operator's stop (Ctrl-C, SIGTERM, SIGHUP): the force on the hand ramps to zero
     /// over `STOP_FORCE_RAMP`, gravity compensation is held this long (s) so that the handle
     /// does not drop out of a hand letting go, then ramps out over `stop_ramp`.
-    #[schemars(range(min = 0.0), extend("unit" = "s"))]
+    #[schemars(range(min = 0.0, max = 2.0), extend("unit" = "s"))]
     pub stop_hold: f64,
     /// The ramp-out of gravity compensation after a stop (s, at most `MAX_STOP_RAMP`).
     #[schemars(range(max = MAX_STOP_RAMP), extend("exclusiveMinimum" = 0, "unit" = "s"))]

@@ -105,6 +105,11 @@ pub struct LiveData {
     pub applied: (u64, u64),
     /// Whether the last tick's parameters asked for gravity compensation.
     pub gravity_on: bool,
+    /// The external force applied last tick (W, N), the last hand-over seen, and the blend
+    /// under way from it (the force it starts from, W, and when, session s).
+    pub external_w: [f64; 3],
+    pub takeover: u32,
+    pub blend: Option<([f64; 3], f64)>,
 }
 
 /// What the ticks change and the next one reads.
@@ -159,6 +164,9 @@ impl LoopData {
                 late_peak: 0.0,
                 applied: (u64::MAX, 0),
                 gravity_on: false,
+                external_w: [0.0; 3],
+                takeover: 0,
+                blend: None,
             },
             tick: TickData::new(0.0, 0.0, ControlParams::default()),
         }
@@ -173,6 +181,8 @@ pub struct TickData {
     pub lateness: f64,
     pub params: ControlParams,
     pub reading: JointReading,
+    /// The external force this tick, a hand-over's blend applied (W, N).
+    pub external_w: Option<[f64; 3]>,
     /// The configuration at the measured θ, and J = diag(l_i1 cos θ_i) (eq. 4).
     pub cfg: Option<Configuration>,
     pub jd: Vector3<f64>,
@@ -222,6 +232,7 @@ impl TickData {
             lateness,
             params,
             reading: JointReading::default(),
+            external_w: None,
             cfg: None,
             jd: Vector3::zeros(),
             dtheta: [0.0; 3],

@@ -175,10 +175,37 @@ pub fn command<D: HapticDevice>(m: &LoopModel, d: &mut LoopData, _: &mut D) {
         }
     }
     t.force_scene_w = f.into();
-    if let Some(e) = &t.params.external {
-        f += Vector3::from(e.force);
+    let ext = external(d);
+    let t = &mut d.tick;
+    if let Some(e) = ext {
+        f += Vector3::from(e);
     }
+    t.external_w = ext;
     t.force_cmd_w = f.into();
+}
+
+/// The external force this tick (W, N): the parameters', blended over `TAKEOVER_RAMP` from the
+/// force applied until a hand-over to another commander (none: towards zero).
+fn external(d: &mut LoopData) -> Option<[f64; 3]> {
+    let (l, t) = (&mut d.live, &d.tick);
+    if t.params.takeover != l.takeover {
+        l.takeover = t.params.takeover;
+        l.blend = Some((l.external_w, t.scheduled));
+    }
+    let to = t.params.external.map(|e| e.force);
+    let out = match l.blend {
+        Some((from, t0)) => {
+            let s = ((t.scheduled - t0) / crate::control::TAKEOVER_RAMP).clamp(0.0, 1.0);
+            if s >= 1.0 {
+                l.blend = None;
+            }
+            let to = to.unwrap_or([0.0; 3]);
+            Some(std::array::from_fn(|i| from[i] + (to[i] - from[i]) * s)).filter(|_| s < 1.0 || t.params.external.is_some())
+        }
+        None => to,
+    };
+    l.external_w = out.unwrap_or([0.0; 3]);
+    out
 }
 
 /// The scene's force: the table's scene the parameters name, bound afresh when it was not
@@ -225,7 +252,10 @@ pub fn limit<D: HapticDevice>(m: &LoopModel, d: &mut LoopData, _: &mut D) {
     }
     let cfg = t.cfg();
     let to_r = |f: [f64; 3]| -> [f64; 3] { (dev.c_wr.transpose() * Vector3::from(f)).into() };
-    let external = t.params.external.map(|e| (to_r(e.force), e.seq));
+    // (The blend of a hand-over, `external`, keeps the sequence of the update it blends towards:
+    // a blend from a force no longer sent does not feed the watchdog.)
+    let seq = t.params.external.map_or(0, |e| e.seq);
+    let external = t.external_w.map(|f| (to_r(f), seq));
     s.set_link_watchdog(t.params.external.and_then(|e| e.watchdog));
     // Paused, or the presence switch open: no force from the scene or outside, but the soft
     // walls and the velocity fault's damping still act, and the compensation holds the handle.

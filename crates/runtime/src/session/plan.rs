@@ -366,5 +366,27 @@ pub fn check(dev: &Arc<Device>, cfg: &SessionConfig) -> Result<(), SettingError>
             format!("less than half the workspace's side, {half:.4} m (the soft walls would cover it all)"),
         ));
     }
+    // A start force above the limit would start every scene in full: the start's check off.
+    let s = &cfg.safety;
+    if s.start_force.is_finite() && s.start_force > s.max_force {
+        return Err(SettingError::new(
+            "safety.start_force",
+            shown(s.start_force),
+            format!("at most max_force, {} N, or inf (ramp the scene in)", shown(s.max_force)),
+        ));
+    }
+    // An anchor outside the workspace pulls the handle into its soft walls.
+    let reach = half * 3f64.sqrt();
+    let anchors = std::iter::once(("anchor".to_string(), cfg.anchor))
+        .chain(cfg.schedule.iter().enumerate().map(|(i, e)| (format!("schedule[{i}].anchor"), e.anchor)));
+    for (key, a) in anchors {
+        if let Some(a) = a.filter(|a| a.iter().map(|x| x * x).sum::<f64>().sqrt() > reach) {
+            return Err(SettingError::new(
+                key,
+                format!("[{}]", a.map(shown).join(", ")),
+                format!("within the workspace, at most {reach:.4} m from its centre"),
+            ));
+        }
+    }
     Ok(())
 }

@@ -25,24 +25,26 @@ pub struct HomingConfig {
     #[schemars(range(min = 100.0, max = 10_000.0), extend("unit" = "Hz"))]
     pub rate_hz: f64,
     /// The cranks' speed towards the stops (rad/s), below `max_speed`.
-    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "rad/s"))]
+    #[schemars(range(max = 10.0), extend("exclusiveMinimum" = 0, "unit" = "rad/s"))]
     pub speed: f64,
     /// The torque they may use (N·m): homing drives at low torque.
     #[schemars(range(max = 1.0), extend("exclusiveMinimum" = 0, "unit" = "N·m"))]
     pub torque: f64,
     /// A crank below `stall_speed` (rad/s) for `stall_time` (s) at full torque is at its stop.
-    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "rad/s"))]
+    #[schemars(range(max = 0.5), extend("exclusiveMinimum" = 0, "unit" = "rad/s"))]
     pub stall_speed: f64,
-    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "s"))]
+    #[schemars(range(max = 1.0), extend("exclusiveMinimum" = 0, "unit" = "s"))]
     pub stall_time: f64,
     /// The longest a phase may take (s).
-    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "s"))]
+    #[schemars(range(max = 30.0), extend("exclusiveMinimum" = 0, "unit" = "s"))]
     pub timeout: f64,
-    /// How far the span between the stops may be from the joint range (rad).
-    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "rad"))]
+    /// How far the span between the stops may be from the joint range (rad): at most 5°, or a
+    /// crank stopped short of its stop (an obstacle, a hand) would pass for one there.
+    #[schemars(range(max = 0.08726646259971647), extend("exclusiveMinimum" = 0, "unit" = "rad"))]
     pub span_tolerance: f64,
-    /// Any joint faster than this stops the homing (rad/s).
-    #[schemars(extend("exclusiveMinimum" = 0, "unit" = "rad/s"))]
+    /// Any joint faster than this stops the homing (rad/s): at most 10 (0.65 m/s at the
+    /// prototype's handle).
+    #[schemars(range(max = 10.0), extend("exclusiveMinimum" = 0, "unit" = "rad/s"))]
     pub max_speed: f64,
 }
 

@@ -42,6 +42,9 @@ pub const RAMP: f64 = 0.015;
 /// short (a sample's delay each way is a small active element); a controller acting on that
 /// alone chatters on the velocity's noise.
 pub const RESERVE: f64 = 0.005;
+/// The fastest the link's ends move (m/s), for the most energy a sample may add: the safety
+/// layer's 2 m/s handle speed at a workspace scale up to 5.
+pub const MAX_LINK_SPEED: f64 = 10.0;
 
 impl Default for TeleopConfig {
     fn default() -> Self {
@@ -245,6 +248,20 @@ impl MasterPort {
             // port's accounts would otherwise block the new one's force for good.)
             self.port = Port::default();
             self.streams += 1;
+        }
+        // The energies are running sums: never lower than the last sample's (of this stream),
+        // and each sample adds at most what the link can carry in the time since it (force limit
+        // × speed × time). A sum that leaps would hand the passivity controller credit it never
+        // earned.
+        // (A stream begun again counts from zero; one that goes on after a silence, from its last.)
+        let (e_in, e_out, since) = match self.last.filter(|l| s.seq > l.seq && s.stamp >= l.stamp) {
+            Some(l) => (l.energy_in, l.energy_out, s.stamp - l.stamp),
+            None => (0.0, 0.0, self.cfg.timeout),
+        };
+        let most = self.cfg.max_force * MAX_LINK_SPEED * since.max(0.0) + 1e-9;
+        if s.energy_in < e_in || s.energy_out < e_out || s.energy_in - e_in > most || s.energy_out - e_out > most {
+            self.drops.malformed += 1;
+            return Err(Refused::Malformed);
         }
         self.last = Some(s);
         self.arrived = now;

@@ -76,10 +76,16 @@ fn a_saturated_command_keeps_gravity_compensation_whole() {
     // command scaled, so it pushes along the commanded force (not off in another direction).
     let out = run("spring", "hold", 0.3, |c| {
         (c.anchor, c.stiffness, c.damping) = (Some([0.05, 0.02, 0.0]), Some(1e6), Some(0.0));
-        // The spring asks for a large force from the first tick: engage it at once, rather
-        // than wait for a small force (the start-up rule), to saturate from the start.
-        c.safety =
-            SafetyConfig { max_force: 50.0, start_force: 1e9, max_torque: [1.0; 3], ..SafetyConfig::for_device(&prototype()) };
+        // The spring asks for a large force from the first tick: engage it at once (ramped in
+        // over no time), rather than wait for a small force (the start-up rule), to saturate
+        // from the start.
+        c.safety = SafetyConfig {
+            max_force: 50.0,
+            start_force: f64::INFINITY,
+            ramp_in: 0.0,
+            max_torque: [1.0; 3],
+            ..SafetyConfig::for_device(&prototype())
+        };
     });
     let dev = prototype();
     let mut saturated = 0;
@@ -111,9 +117,9 @@ fn forces_whose_squares_overflow_are_limited_not_dropped() {
     let soft = run("wall", "push:depth=0.02,move=0.3,hold=0.3", 0.8, |_| {}).summary["max_penetration_mm"].as_f64().unwrap();
     assert!(pen < soft, "penetration {pen} mm, the 500 N/m wall's {soft} mm");
     // An external force of 1e200 N, likewise (held: no watchdog over this short run).
-    let out = run("external", "hold", 0.5, |c| {
+    let out = run("external", "hold", 0.4, |c| {
         c.force = Some([1e200, -1e200, 0.0]);
-        c.safety.watchdog_timeout = 10.0;
+        c.safety.watchdog_timeout = 0.5;
     });
     let last = force_from_torque(&dev, out.telemetry.last().unwrap());
     assert!((last.norm() - 4.0).abs() < 1e-6, "{last:?}");

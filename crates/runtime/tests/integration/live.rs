@@ -375,3 +375,42 @@ fn buttons_are_pressed_on_the_twin_only() {
     s.stop().unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_hand_over_to_another_commander_blends_the_force_instead_of_jumping() {
+    // A second client took the lease and sent −3 N against the first's +3 N: a 6 N jump in one
+    // tick. Handed over, the loop blends from the applied force to the new one's. (A live
+    // session keeps no telemetry: the state is sampled, each sample with its tick.)
+    let dev = prototype();
+    let s = start(dev.clone(), config(&dev, "hold"));
+    let mut seen: Vec<(u64, f64)> = Vec::new();
+    let stream = |f: f64, ms: u64, seen: &mut Vec<(u64, f64)>| {
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_millis(ms) {
+            s.set_force([0.0, 0.0, f]).unwrap();
+            for _ in 0..5 {
+                let r = s.state().rec;
+                seen.push((r.tick, r.force_cmd_w[2]));
+                std::thread::sleep(Duration::from_micros(700));
+            }
+        }
+    };
+    stream(3.0, 400, &mut seen);
+    assert!(seen.iter().any(|&(_, f)| (f - 3.0).abs() < 1e-9), "+3 N applied");
+    let handed = seen.len();
+    s.hand_over().unwrap();
+    stream(-3.0, 500, &mut seen);
+    s.stop().unwrap();
+    assert!(seen[handed..].iter().any(|&(_, f)| (f + 3.0).abs() < 1e-9), "−3 N reached");
+    // 6 N over TAKEOVER_RAMP (0.2 s) at 1 kHz: at most 0.03 N a tick, between any two samples.
+    let per_tick = 6.0 / (rcube_runtime::control::TAKEOVER_RAMP * 1000.0) * 1.01;
+    for w in seen[handed.saturating_sub(1)..].windows(2) {
+        let ((t0, f0), (t1, f1)) = (w[0], w[1]);
+        let ticks = t1.saturating_sub(t0).max(1) as f64;
+        assert!((f1 - f0).abs() <= per_tick * ticks + 1e-9, "{f0} N at tick {t0}, {f1} N at tick {t1}");
+    }
+    // And it did blend: samples strictly between the two forces, over about the ramp.
+    let between: Vec<u64> = seen[handed..].iter().filter(|&&(_, f)| f > -2.9 && f < 2.9).map(|&(t, _)| t).collect();
+    let span = between.last().unwrap() - between.first().unwrap();
+    assert!((120..=220).contains(&span), "blended over {span} ticks");
+}

@@ -10,6 +10,7 @@ mod backends;
 mod effect;
 mod encoder_faults;
 mod force_limit;
+mod fuzz;
 mod hand_inputs;
 mod hostile_commands;
 mod live;

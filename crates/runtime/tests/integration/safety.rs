@@ -150,7 +150,9 @@ fn settings_out_of_range_are_refused_by_name() {
         (SafetyConfig { max_torque: [f64::NAN, 0.6, 0.6], ..config() }, "max_torque[0] = null: must be a finite number"),
         (SafetyConfig { max_force: f64::NAN, ..config() }, "max_force = NaN: more than 0 N"),
         (SafetyConfig { max_velocity: 0.0, ..config() }, "max_velocity = 0: more than 0 m/s"),
-        (SafetyConfig { wall_stiffness: -1.0, ..config() }, "wall_stiffness = -1: at least 0 N/m"),
+        (SafetyConfig { wall_stiffness: -1.0, ..config() }, "wall_stiffness = -1: at least 0 and at most 5000 N/m"),
+        (SafetyConfig { watchdog_timeout: 1e9, ..config() }, "watchdog_timeout = 1e9: at least 0 and at most 0.5 s"),
+        (SafetyConfig { stop_hold: 1e9, ..config() }, "stop_hold = 1e9: at least 0 and at most 2 s"),
         (SafetyConfig { ramp_in: f64::INFINITY, ..config() }, "ramp_in = null: must be a finite number"),
     ];
     for (cfg, message) in bad {
@@ -258,8 +260,9 @@ fn a_saturating_controller_is_held_to_the_limits() {
     let stiff = |c: &mut SessionConfig| {
         c.scene = "spring".into();
         (c.anchor, c.stiffness, c.damping) = (Some([0.05, 0.0, 0.0]), Some(1e6), Some(0.0));
-        // Engaged at once: the spring asks for its huge force from the first tick.
-        c.safety.start_force = 1e9;
+        // Engaged at once: the spring asks for its huge force from the first tick (ramped in
+        // over no time, rather than waiting for a small force).
+        (c.safety.start_force, c.safety.ramp_in) = (f64::INFINITY, 0.0);
     };
     let out = stepped(
         0.5,

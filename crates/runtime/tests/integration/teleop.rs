@@ -146,6 +146,23 @@ fn the_master_port_drops_malformed_stale_and_out_of_order_samples() {
 }
 
 #[test]
+fn the_slave_s_energies_are_running_sums_bounded_by_what_the_link_carries() {
+    // `energy_in = 1e300` gave the passivity controller unbounded credit.
+    let cfg = TeleopConfig::default();
+    let most_per_ms = cfg.max_force * rcube_runtime::teleop::master::MAX_LINK_SPEED * 1e-3;
+    let mut m = MasterPort::new(cfg);
+    let at = |seq, t, e_in: f64, e_out: f64| SlaveSample { energy_in: e_in, energy_out: e_out, ..sample(seq, t) };
+    assert!(m.receive(at(1, 1.000, 0.01, 0.0), 1.0005).is_ok());
+    assert_eq!(m.receive(at(2, 1.001, 1e300, 0.0), 1.0015), Err(Refused::Malformed), "a leap");
+    assert_eq!(m.receive(at(3, 1.002, 0.005, 0.0), 1.0025), Err(Refused::Malformed), "a sum that went down");
+    assert!(m.receive(at(4, 1.003, 0.01, 0.0), 1.0035).is_ok(), "the same sums");
+    // Up to what 3 ms carry (since the last taken) is taken; more is not.
+    assert!(m.receive(at(5, 1.006, 0.01 + 0.9 * 3.0 * most_per_ms, 0.0), 1.0065).is_ok());
+    assert_eq!(m.receive(at(6, 1.007, 0.01 + 2.0 * 3.0 * most_per_ms, 0.0), 1.0075), Err(Refused::Malformed));
+    assert_eq!(m.drops.malformed, 3);
+}
+
+#[test]
 fn a_silent_slave_s_force_leaves_the_hand_within_the_link_watchdog() {
     let dev = prototype();
     let mut cfg = SessionConfig::new(&dev);

@@ -141,8 +141,8 @@ fn the_estimate_follows_the_analytic_solution_of_the_winding_model() {
 
 #[test]
 fn a_minute_of_the_largest_request_leaves_every_winding_below_its_limit() {
-    // The worst the loop can ask: a spring far outside the workspace at the highest force the
-    // motors can give pulls on a handle the hand holds, every motor saturated, for 60 s.
+    // The worst the loop can ask: a stiff spring to the workspace's edge at the highest force
+    // the motors can give pulls on a handle the hand holds, every motor saturated, for 60 s.
     let dev = prototype();
     let m = model();
     let hand = HandScript::parse("hold").unwrap();
@@ -151,8 +151,10 @@ fn a_minute_of_the_largest_request_leaves_every_winding_below_its_limit() {
         1000.0,
         |c| {
             c.scene = "spring".into();
-            (c.anchor, c.stiffness, c.damping) = (Some([0.2, 0.2, -0.2]), Some(1e5), Some(0.0));
-            c.safety = SafetyConfig { max_force: 55.0, start_force: 1e9, ..SafetyConfig::for_device(&dev) };
+            // (The anchor at the workspace's edge, 1e5 N/m: kilonewtons asked for, everywhere.)
+            (c.anchor, c.stiffness, c.damping) = (Some([0.05, 0.05, -0.05]), Some(1e5), Some(0.0));
+            c.safety =
+                SafetyConfig { max_force: 55.0, start_force: f64::INFINITY, ramp_in: 0.0, ..SafetyConfig::for_device(&dev) };
         },
         TwinConfig { hand, ..TwinConfig::default() },
     );
