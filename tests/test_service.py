@@ -211,6 +211,34 @@ def test_one_client_commands_at_a_time_until_another_takes_over():
         assert svc.stats()["lease_changes"] >= 2
 
 
+def test_a_refused_command_is_no_bid_for_the_lease():
+    # A stream of refused NaN forces held the lease against a valid client, and an undecodable
+    # payload took a free one: a command now takes the lease only once it is applied.
+    with serving() as (svc, ep, name), Client(name, ep, sender="noise") as a, Client(name, ep, sender="valid") as b:
+        # (The client refuses a NaN itself: the message is made by hand, a sentinel's 8 bytes
+        # replaced by a NaN's.)
+        import struct
+
+        from rcube.client import TYPES, encode
+        good = encode(TYPES["servo_cf"], {"header": {"stamp": {"sec": 1, "nanosec": 0}, "frame_id": "world"},
+                                          "wrench": {"force": {"x": 1234.5, "y": 0.0, "z": 0.0},
+                                                     "torque": {"x": 0.0, "y": 0.0, "z": 0.0}}})
+        nan = good.replace(struct.pack("<d", 1234.5), struct.pack("<d", float("nan")))
+        assert nan != good
+        for k in range(20):
+            a._put("servo_cf", nan)
+            a._put("servo_cf", b"\x00\x01\x02")                       # undecodable
+            time.sleep(0.005)
+        time.sleep(0.05)
+        assert b.lease()["holder"] is None, b.lease()
+        b.set_force([0, 0, 0.3])
+        time.sleep(0.1)
+        assert b.lease()["holder"] == "valid"
+        assert not [s for s in b.status if s.get("sender") == "valid" and s["cause"] == "not_owner"], b.status
+        causes = {s["cause"] for s in a.status if s.get("sender") == "noise"}
+        assert {"non_finite", "malformed"} <= causes, a.status
+
+
 def test_button_presses_from_a_hand_script_reach_a_client():
     with serving(hand="hold:press=1@1.0-1.5,press=2@2.0-2.2") as (svc, ep, name), Client(name, ep) as c:
         seen = []
