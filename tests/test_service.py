@@ -225,7 +225,7 @@ def test_a_refused_command_is_no_bid_for_the_lease():
                                                      "torque": {"x": 0.0, "y": 0.0, "z": 0.0}}})
         nan = good.replace(struct.pack("<d", 1234.5), struct.pack("<d", float("nan")))
         assert nan != good
-        for k in range(20):
+        for _ in range(20):
             a._put("servo_cf", nan)
             a._put("servo_cf", b"\x00\x01\x02")                       # undecodable
             time.sleep(0.005)
