@@ -58,7 +58,7 @@ struct Open {
     s1: [f64; 3],
 }
 
-/// A window closed: its mean velocity, the rising half of the triangle over it, its length.
+/// A window closed: its mean velocity, and the rising half of the triangle over it.
 #[derive(Clone, Copy, Debug)]
 struct Closed {
     vbar: [f64; 3],
