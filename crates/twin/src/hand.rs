@@ -32,6 +32,9 @@ impl Default for ArmImpedance {
 pub const MAX_REACH: f64 = 0.1;
 /// The fastest periodic hand motion (Hz).
 pub const MAX_FREQ: f64 = 20.0;
+/// The fastest a hand's target moves between two rows of a CSV hand (m/s): a hand's quickest
+/// flick; 90 mm in a millisecond is a file's error, not a hand.
+pub const MAX_SPEED: f64 = 5.0;
 
 /// A hand target trajectory (world frame, metres, relative to the workspace centre).
 #[derive(Clone, Debug, PartialEq)]
@@ -197,6 +200,20 @@ impl Motion {
         }
         let script = Motion::Csv { t, p };
         script.check().map_err(|e| HandScriptError(format!("{origin}: {}", e.0)))?;
+        let Motion::Csv { t, p } = &script else { unreachable!("built as a CSV motion") };
+        if let Some(k) = (1..t.len()).find(|&k| {
+            let d = (0..3).map(|i| (p[k][i] - p[k - 1][i]).powi(2)).sum::<f64>().sqrt();
+            d > MAX_SPEED * (t[k] - t[k - 1])
+        }) {
+            let d = (0..3).map(|i| (p[k][i] - p[k - 1][i]).powi(2)).sum::<f64>().sqrt();
+            return Err(HandScriptError(format!(
+                "{origin}: row {} moves the hand {:.1} mm in {:.4} s ({:.1} m/s): a hand moves at most {MAX_SPEED} m/s",
+                k + 1,
+                d * 1e3,
+                t[k] - t[k - 1],
+                d / (t[k] - t[k - 1])
+            )));
+        }
         Ok(script)
     }
 

@@ -179,6 +179,14 @@ fn hand_scripts_and_csv_hands_parse_or_are_refused() {
 }
 
 #[test]
+fn a_csv_hand_that_jumps_faster_than_a_hand_is_refused() {
+    // 90 mm in 1 ms was accepted.
+    let e = HandScript::from_csv_str("t,x,y,z\n0,0,0,0\n0.001,0.09,0,0\n", "jump.csv").map(|_| ()).unwrap_err();
+    assert_eq!(e.to_string(), "jump.csv: row 2 moves the hand 90.0 mm in 0.0010 s (90.0 m/s): a hand moves at most 5 m/s");
+    assert!(HandScript::from_csv_str("t,x,y,z\n0,0,0,0\n0.1,0.05,0,0\n", "slow.csv").is_ok());
+}
+
+#[test]
 fn session_settings_are_read_or_refused_by_key() {
     let dev = common::prototype();
     let paths = [
