@@ -431,3 +431,13 @@ def test_an_encoder_too_coarse_to_render_a_wall_is_refused():
     text = rcube.Device.prototype_toml().replace("counts_per_turn = 20000", "counts_per_turn = 3")
     refused(lambda: rcube.Device.from_toml_str(text, "coarse.toml"),
             r"^coarse\.toml: encoders\.counts_per_turn = 3: is not plausible for a haptic device's encoder: at least 1000")
+
+
+def test_an_array_of_the_wrong_length_is_refused_not_truncated():
+    # lm4_mm = [a, b, c] was read as [a, b]: the third number dropped unsaid.
+    text = rcube.Device.prototype_toml()
+    key = next(line for line in text.splitlines() if line.startswith("lm4_mm = ["))
+    longer = text.replace(key, key.replace("]", ", 9.0]"), 1)
+    refused(lambda: rcube.Device.from_toml_str(longer, "long.toml"), r"(?s)^long\.toml: .*lm4_mm.*an array of 2 entries, not 3")
+    shorter = text.replace(key, "lm4_mm = [43.0]", 1)
+    refused(lambda: rcube.Device.from_toml_str(shorter, "short.toml"), r"(?s)^short\.toml: .*an array of 2 entries, not 1")

@@ -184,6 +184,35 @@ impl Param<[String; 3]> for [Axis; 3] {
 /// `= default` (in the file's unit). Makes the serde struct `$file` that reads the table,
 /// every key optional so that a missing one is named with its table, and on `$params` the
 /// list `FIELDS` and `fields()`, each field with its value.
+/// A key's value as the file gives it: an array of exactly its length (serde's arrays would
+/// take the first N of a longer one and drop the rest unsaid).
+trait Exact<'de>: Sized {
+    fn read<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error>;
+}
+
+macro_rules! exact_as_is {
+    ($($t:ty),+) => {$(
+        impl<'de> Exact<'de> for $t {
+            fn read<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                <$t>::deserialize(d)
+            }
+        }
+    )+};
+}
+exact_as_is!(f64, u32, bool, String);
+
+impl<'de, T: Deserialize<'de>, const N: usize> Exact<'de> for [T; N] {
+    fn read<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = Vec::<T>::deserialize(d)?;
+        let n = v.len();
+        v.try_into().map_err(|_| serde::de::Error::custom(format!("an array of {N} entries, not {n}")))
+    }
+}
+
+fn exact<'de, D: serde::Deserializer<'de>, T: Exact<'de>>(d: D) -> Result<Option<T>, D::Error> {
+    T::read(d).map(Some)
+}
+
 macro_rules! table {
     ($file:ident => $params:ident {
         $($key:ident: $ty:ty => $name:ident, $unit:ident, $rule:ident $(($note:literal))? $(= $default:expr)?;)+
@@ -191,7 +220,7 @@ macro_rules! table {
         #[derive(Deserialize, Default, Clone)]
         #[serde(deny_unknown_fields)]
         struct $file {
-            $($key: Option<$ty>,)+
+            $(#[serde(default, deserialize_with = "exact")] $key: Option<$ty>,)+
         }
 
         impl $file {
