@@ -141,6 +141,9 @@ SETTINGS = [
     ({"watchdog_timeout": 1e9}, "safety.watchdog_timeout", "1e9", "at least 0 and at most 0.5 s"),
     ({"watchdog_ramp": 1e9}, "safety.watchdog_ramp", "1e9", "at least 0 and at most 1 s"),
     ({"max_stale_readings": 10**9}, "safety.max_stale_readings", "1000000000", "at least 0 and at most 100"),
+    # 1e2 read as the float 100.0 was refused as "= 100: must be a whole number", which it is.
+    ({"max_stale_readings": 1e2}, "safety.max_stale_readings", "100",
+     "must be a whole number, written without a decimal point or an exponent"),
     ({"stop_hold": 1e9}, "safety.stop_hold", "1e9", "at least 0 and at most 2 s"),
     ({"wall_stiffness": 1e12}, "safety.wall_stiffness", "1e12", "at least 0 and at most 5000 N/m"),
     ({"wall_damping": 1e6}, "safety.wall_damping", "1000000", "at least 0 and at most 50 N·s/m"),

@@ -279,7 +279,12 @@ fn walk(schema: &Value, value: &Value, path: &str, unit: Option<&str>) -> Result
     }
     let ts = types(schema);
     if !ts.is_empty() && !ts.iter().any(|t| has_type(schema, value, t)) {
-        return Err(refuse(path, value, format!("must be {}", describe(schema))));
+        let mut why = format!("must be {}", describe(schema));
+        // 1e2 or 100.0 is shown as 100: say why that is not taken for one.
+        if ts.contains(&"integer") && value.as_f64().is_some_and(|x| x.abs() < 9.0e15 && x.fract() == 0.0) {
+            why.push_str(", written without a decimal point or an exponent");
+        }
+        return Err(refuse(path, value, why));
     }
     if let (Value::String(text), Some(min)) = (value, schema.get("minLength").and_then(Value::as_u64)) {
         if (text.chars().count() as u64) < min {
