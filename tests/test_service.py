@@ -15,6 +15,7 @@ import subprocess
 import sys
 import time
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,6 +27,9 @@ from rcube.client import Client, encode
 from rcube.live import SERVICE, STATE_KEYS
 
 RCUBE = [sys.executable, "-m", "rcube"]
+ROOT = Path(__file__).resolve().parents[1]
+# The shipped example of authenticated senders: two users, each commanding under its own name.
+AUTH = ROOT / "examples" / "zenoh-authenticated"
 
 
 def free_port() -> int:
@@ -239,6 +243,107 @@ def test_a_refused_command_is_no_bid_for_the_lease():
         assert {"non_finite", "malformed"} <= causes, a.status
 
 
+def test_authenticated_senders_are_who_their_credentials_say(monkeypatch, tmp_path):
+    """With `senders = authenticated` and the shipped example, a sender is the principal of its
+    key, which access control grants only to the user of that name: bob's credentials cannot
+    command, take or hold the lease as alice, a plain key is refused by name, and a peer
+    without a password does not get in."""
+    monkeypatch.chdir(ROOT)                    # the example names its dictionary from the root
+    opts = {"senders": "authenticated", "zenoh_config": str(AUTH / "service.json5")}
+    with serving(**opts) as (svc, ep, name), \
+            Client(name, ep, principal="alice", config=AUTH / "alice.json5") as alice, \
+            Client(name, ep, principal="bob", config=AUTH / "bob.json5") as bob:
+        for _ in range(40):
+            alice.set_force([0, 0, 0.5])
+            time.sleep(0.005)
+        assert alice.lease()["holder"] == "alice"
+        assert alice.state()["force_w"][2] == pytest.approx(0.5, abs=0.05)
+        # bob's credentials on alice's key: access control drops them before the service.
+        received = svc.stats()["received"].get("servo_cf", 0)
+        with Client(name, ep, principal="alice", config=AUTH / "bob.json5") as forged:
+            for _ in range(20):
+                forged.set_force([0, 0, -0.5])
+                forged._put("state_command", encode("std_msgs/msg/String", {"data": "disable"}))
+                time.sleep(0.005)
+            with pytest.raises(OSError):
+                forged._query("lease", b"take", timeout=1.0, key=forged.command_key("lease"))
+            # The name it gives in the attachment is no one's on this service.
+            forged._session.put(forged.key("servo_cf"), encode("geometry_msgs/msg/WrenchStamped", {
+                "header": {"stamp": {"sec": 1, "nanosec": 0}, "frame_id": "world"},
+                "wrench": {"force": {"x": 0.0, "y": 0.0, "z": -0.5}, "torque": {"x": 0.0, "y": 0.0, "z": 0.0}}}),
+                attachment=b"sender=alice")
+            time.sleep(0.1)
+        assert svc.stats()["received"].get("servo_cf", 0) == received
+        assert svc.stats()["received"].get("state_command", 0) == 0
+        assert alice.state()["state"] == "ENABLED"
+        assert min(alice.state()["force_w"][2], 0.5) >= 0.0
+        # bob as himself: refused while alice holds it, naming her; then takes it over.
+        for _ in range(40):
+            alice.set_force([0, 0, 0.5])
+            time.sleep(0.005)
+        bob.set_force([0, 0, -0.5])
+        refused = _until(lambda: [s for s in bob.status if s["sender"] == "bob"])
+        assert refused[-1]["cause"] == "not_owner" and refused[-1]["lease_holder"] == "alice", refused
+        assert bob.take_lease()["holder"] == "bob"
+        # A take on the plain key names no one: refused by the service, the lease stays.
+        with Client(name, ep, config=AUTH / "alice.json5") as plain:
+            with pytest.raises(PermissionError, match="only from authenticated senders"):
+                plain.take_lease()
+        assert bob.lease()["holder"] == "bob"
+        # The CLI's readers give the user's credentials too.
+        alice_cfg = str(AUTH / "alice.json5")
+        r = subprocess.run(RCUBE + ["list", "--connect", ep, "--zenoh-config", alice_cfg], capture_output=True, text=True,
+                           timeout=60, cwd=ROOT)
+        assert r.returncode == 0 and r.stdout.split() == [name], (r.stdout, r.stderr)
+        r = subprocess.run(RCUBE + ["echo", "measured_cp", "--connect", ep, "--zenoh-config", alice_cfg, "--count", "1"],
+                           capture_output=True, text=True, timeout=60, cwd=ROOT)
+        assert r.returncode == 0 and "position:" in r.stdout, (r.stdout, r.stderr)
+        r = subprocess.run(RCUBE + ["list", "--connect", ep, "--timeout", "1"], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 1 and "no service" in r.stderr, (r.stdout, r.stderr)
+        # No password, or a wrong one: no transport at all.
+        with pytest.raises(OSError, match="no rcube service"):
+            Client(name, ep, timeout=1.0)
+        wrong = tmp_path / "wrong.json5"
+        wrong.write_text('{ transport: { auth: { usrpwd: { user: "alice", password: "guess" } } } }')
+        with pytest.raises(OSError, match="no rcube service"):
+            Client(name, ep, timeout=1.0, principal="alice", config=wrong)
+    # An access control that lets plain keys in: the service refuses them itself, by cause.
+    let_in = tmp_path / "plain.json5"
+    let_in.write_text((AUTH / "service.json5").read_text().replace(
+        'key_exprs: ["rcube/*/from/bob/**"]', 'key_exprs: ["rcube/*/from/bob/**", "rcube/*/servo_cf"]'))
+    with serving(senders="authenticated", zenoh_config=str(let_in)) as (svc, ep, name), \
+            Client(name, ep, principal="bob", config=AUTH / "bob.json5") as bob:
+        bob._session.put(bob.key("servo_cf"), encode("geometry_msgs/msg/WrenchStamped", {
+            "header": {"stamp": {"sec": 1, "nanosec": 0}, "frame_id": "world"},
+            "wrench": {"force": {"x": 0.0, "y": 0.0, "z": 1.0}, "torque": {"x": 0.0, "y": 0.0, "z": 0.0}}}),
+            attachment=b"sender=bob")
+        got = _until(lambda: [s for s in bob.status if s["cause"] == "unauthenticated"])
+        assert "rcube/py-svc/from/<principal>/servo_cf" in got[0]["message"], got
+        assert bob.lease()["holder"] is None
+
+
+@pytest.mark.parametrize("change, says", [
+    (None, "needs a Zenoh configuration"),
+    (('key_exprs: ["rcube/*/from/bob/**"]', 'key_exprs: ["rcube/*/from/*/**"]'), 'rule "bob-commands" allows'),
+    (('{ rules: ["bob-commands"], subjects: ["bob"] }', '{ rules: ["bob-commands"], subjects: ["bob", "alice"] }'),
+     'lets subject "alice" send as "bob"'),
+    (('default_permission: "deny"', 'default_permission: "allow"'), "default_permission"),
+])
+def test_authenticated_senders_refuse_an_access_control_that_does_not_bind_them(monkeypatch, tmp_path, change, says):
+    monkeypatch.chdir(ROOT)
+    opts = {"senders": "authenticated"}
+    if change is not None:
+        text = (AUTH / "service.json5").read_text()
+        assert change[0] in text
+        f = tmp_path / "loose.json5"
+        f.write_text(text.replace(change[0], change[1]))
+        opts["zenoh_config"] = str(f)
+    with pytest.raises(ValueError, match=says) as e:
+        with serving(**opts):
+            pass
+    assert change is None or "loose.json5" in str(e.value)
+
+
 def test_button_presses_from_a_hand_script_reach_a_client():
     with serving(hand="hold:press=1@1.0-1.5,press=2@2.0-2.2") as (svc, ep, name), Client(name, ep) as c:
         seen = []
@@ -317,7 +422,10 @@ def test_rcube_serve_refuses_a_remote_endpoint_and_bad_options():
                        (["--publish-hz", "nan"], "--publish-hz nan"), (["--publish-hz", "0"], "publish rate 0"),
                        (["--duration", "0"], "duration = 0: more than 0 s"), (["--rate", "0"], "rate"),
                        (["--listen", "tcp/127.0.0.1:99999"], "the port is a number from 0 to 65535"),
-                       (["--listen", "udp/127.0.0.1:7999"], "the scheme is tcp or tls")]:
+                       (["--listen", "udp/127.0.0.1:7999"], "the scheme is tcp or tls"),
+                       (["--listen", "tcp/0.0.0.0:7999", "--allow-remote"], "--senders authenticated"),
+                       (["--senders", "authenticated"], "needs a Zenoh configuration"),
+                       (["--senders", "nobody"], "invalid choice")]:
         r = subprocess.run(RCUBE + ["serve", *args], capture_output=True, text=True, timeout=30)
         assert r.returncode == 2 and says in r.stderr, (args, r.stderr)
 
@@ -329,7 +437,9 @@ def _ns(*cmd):
 @pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None, reason="network namespaces need root and ip")
 def test_across_two_network_namespaces_the_endpoint_needs_the_flag(tmp_path):
     """The service in one namespace, a client in another, joined by a veth pair: the service
-    refuses the veth address without --allow-remote, and serves it with the flag."""
+    refuses the veth address without --allow-remote, and with it while senders name
+    themselves; it serves it with the flag and authenticated senders, to a client who gives
+    its user's password."""
     tag = f"{os.getpid() % 10000}"
     a, b = f"rcsvc{tag}", f"rccli{tag}"
     va, vb = f"vs{tag}", f"vc{tag}"
@@ -346,13 +456,18 @@ def test_across_two_network_namespaces_the_endpoint_needs_the_flag(tmp_path):
             _ns("-n", ns, "link", "set", "lo", "up")
         ep = "tcp/10.231.0.1:7447"
         base = ["ip", "netns", "exec", a, *RCUBE, "serve", "--rate", "1000", "--listen", ep]
-        r = subprocess.run(base, capture_output=True, text=True, timeout=30)
+        r = subprocess.run(base, capture_output=True, text=True, timeout=30, cwd=ROOT)
         assert r.returncode == 2 and "not loopback" in r.stderr, r.stderr
-        p = subprocess.Popen(base + ["--allow-remote", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        r = subprocess.run(base + ["--allow-remote"], capture_output=True, text=True, timeout=30, cwd=ROOT)
+        assert r.returncode == 2 and "--senders authenticated" in r.stderr, r.stderr
+        auth = ["--senders", "authenticated", "--zenoh-config", str(AUTH / "service.json5")]
+        p = subprocess.Popen(base + ["--allow-remote", *auth, "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True, cwd=ROOT)
         try:
             client = (
                 "import rcube, time\n"
-                f"c = rcube.connect('r-cube-prototype', {ep!r}, timeout=15)\n"
+                f"c = rcube.connect('r-cube-prototype', {ep!r}, timeout=15, principal='alice', "
+                f"config={str(AUTH / 'alice.json5')!r})\n"
                 "for _ in range(50):\n    c.set_force([0, 0, 1.0]); time.sleep(0.005)\n"
                 "print(round(float(c.state()['force_w'][2]), 2), c.info()['name'])\nc.close()\n"
             )

@@ -359,3 +359,49 @@ def test_teleop_recordings_are_versioned_and_older_ones_still_read(tmp_path):
     _teleop_file(garbled, "1e308")
     with pytest.raises(ValueError, match=r"garbled.mcap: format_version = '1e308': not a recording format version"):
         read(str(garbled))
+
+
+def test_an_authenticated_slave_answers_as_its_principal_and_another_s_password_cannot(monkeypatch):
+    """`serve --teleop` with authenticated senders (the shipped example): `rcube slave
+    --principal alice` with alice's password is taken, under her name; the same slave with
+    bob's password and alice's name is dropped by access control, never taken."""
+    import socket
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    auth = root / "examples" / "zenoh-authenticated"
+    monkeypatch.chdir(root)
+    dev = rcube.Device.prototype()
+    s = rcube.Session(dev, hand="hold", rate=1000, duration=60, keep_telemetry=False)
+    cfg = s.runtime_config(realtime=True)
+    cfg.pop("schedule", None)
+
+    def port():
+        with socket.socket() as sock:
+            sock.bind(("127.0.0.1", 0))
+            return sock.getsockname()[1]
+
+    ep = f"tcp/127.0.0.1:{port()}"
+    o = {"name": "teleop-auth", "listen": [ep], "publish_hz": 100, "teleop": {"stabiliser": "tdpa"},
+         "senders": "authenticated", "zenoh_config": str(auth / "service.json5")}
+    svc = _native.Service(dev._n, json.dumps(cfg), json.dumps(o))
+    try:
+        def slave(password_of):
+            return subprocess.run(RCUBE + ["slave", "mujoco", "--name", "teleop-auth", "--listen", f"tcp/127.0.0.1:{port()}",
+                                           "--connect", ep, "--principal", "alice", "--zenoh-config",
+                                           str(auth / f"{password_of}.json5"), "--duration", "1.5", "--json"],
+                                  capture_output=True, text=True, timeout=120, cwd=root)
+
+        forged = slave("bob")
+        assert forged.returncode == 0, forged.stderr
+        assert json.loads(forged.stdout)["sent"] > 100
+        time.sleep(0.1)
+        assert svc.stats()["teleop"]["taken"] == 0, svc.stats()
+        honest = slave("alice")
+        assert honest.returncode == 0, honest.stderr
+        st = svc.stats()
+        assert st["teleop"]["taken"] > 100, st
+        assert st["lease_changes"] == 1 and st["rejected"]["not_owner"] == 0, st
+    finally:
+        svc.stop()

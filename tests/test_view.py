@@ -362,6 +362,7 @@ def test_rcube_view_serves_on_loopback_and_refuses_what_it_cannot_do(tmp_path):
         (["view", "--scene", "wall"], "give --twin"),
         (["view", "--static", "--port", "70000"], "--port 70000"),
         (["view", "--static", "--host", "not-a-host"], "not an IP address"),
+        (["view", "--twin", "--principal", "alice"], "apply to a running service"),
     ]:
         r = subprocess.run([sys.executable, "-m", "rcube", *argv, "--no-browser"], capture_output=True, text=True, timeout=60)
         assert r.returncode == 2 and msg in r.stderr, (argv, r.returncode, r.stderr)

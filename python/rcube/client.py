@@ -34,10 +34,18 @@ def _zenoh():
     return require("zenoh", "the rcube client")
 
 
-def zenoh_config(connect: str | list[str] = DEFAULT_ENDPOINT, listen: list[str] | None = None):
-    """A peer configuration with scouting off, connected to the service's endpoint."""
+def zenoh_config(connect: str | list[str] = DEFAULT_ENDPOINT, listen: list[str] | None = None,
+                 base: str | os.PathLike | None = None):
+    """A peer configuration with scouting off, connected to the service's endpoint; from the
+    Zenoh configuration file `base` (a user and password, certificates) where given."""
     zenoh = _zenoh()
-    c = zenoh.Config()
+    if base is not None:
+        try:
+            c = zenoh.Config.from_file(os.fspath(base))
+        except Exception as e:  # zenoh raises its own error type
+            raise ValueError(f"{os.fspath(base)}: {e}") from None
+    else:
+        c = zenoh.Config()
     c.insert_json5("mode", '"peer"')
     c.insert_json5("scouting/multicast/enabled", "false")
     c.insert_json5("scouting/gossip/enabled", "false")
@@ -64,10 +72,11 @@ def _stamp(t: float | None = None) -> dict:
     return {"sec": sec, "nanosec": min(int(round((t - sec) * 1e9)), 999_999_999)}
 
 
-def list_services(connect: str = DEFAULT_ENDPOINT, timeout: float = 2.0) -> list[str]:
+def list_services(connect: str = DEFAULT_ENDPOINT, timeout: float = 2.0,
+                  config: str | os.PathLike | None = None) -> list[str]:
     """The names of the services alive at `connect` (their `rcube/<name>/alive` tokens)."""
     zenoh = _zenoh()
-    with zenoh.open(zenoh_config(connect)) as s:
+    with zenoh.open(zenoh_config(connect, base=config)) as s:
         time.sleep(0.2)
         names = []
         for r in s.liveliness().get("rcube/*/alive", timeout=timeout):
@@ -81,14 +90,24 @@ class Client:
     command takes the service's command lease, which lapses 0.5 s after the last one."""
 
     def __init__(self, name: str, connect: str = DEFAULT_ENDPOINT, timeout: float = 3.0, sender: str | None = None,
-                 keys: list[str] | None = None):
+                 keys: list[str] | None = None, principal: str | None = None,
+                 config: str | os.PathLike | None = None):
         """`keys`: the state keys to subscribe to (default all of them, with `status` and `view`);
-        a view needs only ["view", "status"], and each 1 kHz key costs Python a callback a tick."""
+        a view needs only ["view", "status"], and each 1 kHz key costs Python a callback a tick.
+
+        `principal`: command as this authenticated principal, on rcube/NAME/from/PRINCIPAL/...
+        (a service run with `--senders authenticated`); `config`: the Zenoh configuration file
+        that authenticates it (a user and password, or a client certificate)."""
         zenoh = _zenoh()
         self.name = name
-        self._session = zenoh.open(zenoh_config(connect))
+        if principal is not None:
+            _native.check_principal(principal)
+            if sender is not None and sender != principal:
+                raise ValueError(f"sender {sender!r} and principal {principal!r}: an authenticated sender is its principal")
+        self.principal = principal
+        self._session = zenoh.open(zenoh_config(connect, base=config))
         self.zid = str(self._session.zid())
-        self.sender = sender or f"py-{os.getpid()}-{self.zid[:8]}"
+        self.sender = principal or sender or f"py-{os.getpid()}-{self.zid[:8]}"
         self._attachment = f"sender={self.sender}".encode()
         self._lock = threading.Lock()
         self._latest: dict[str, dict] = {}
@@ -112,6 +131,12 @@ class Client:
 
     def key(self, suffix: str) -> str:
         return f"rcube/{self.name}/{suffix}"
+
+    def command_key(self, suffix: str) -> str:
+        """Where this client's commands on `suffix` go: under its principal where it has one."""
+        if self.principal is None:
+            return self.key(suffix)
+        return f"rcube/{self.name}/from/{self.principal}/{suffix}"
 
     def _on_sample(self, sample) -> None:
         # (After rcube/<name>/: a suffix may have a slash of its own, as teleop/master does.)
@@ -188,7 +213,7 @@ class Client:
 
     # -- commands -----------------------------------------------------------------------------
     def _put(self, suffix: str, payload: bytes) -> None:
-        self._session.put(self.key(suffix), payload, attachment=self._attachment)
+        self._session.put(self.command_key(suffix), payload, attachment=self._attachment)
 
     def set_force(self, force, frame: str = "world", stamp: float | None = None) -> None:
         """servo_cf: a force on the hand (N) in "world" or "device", added to the scene's; send it
@@ -256,13 +281,15 @@ class Client:
         self.state_command("gravity_compensation_on" if on else "gravity_compensation_off")
 
     # -- queries ------------------------------------------------------------------------------
-    def _query(self, suffix: str, payload: bytes | None = None, timeout: float = 3.0) -> dict:
+    def _query(self, suffix: str, payload: bytes | None = None, timeout: float = 3.0, key: str | None = None) -> dict:
         kw = {"attachment": self._attachment, "timeout": timeout}
         if payload is not None:
             kw["payload"] = payload
-        for r in self._session.get(self.key(suffix), **kw):
+        for r in self._session.get(key or self.key(suffix), **kw):
             if r.ok is not None:
                 return json.loads(r.ok.payload.to_bytes())
+            if r.err is not None:
+                raise PermissionError(json.loads(r.err.payload.to_bytes()).get("message", "refused"))
         raise OSError(f"rcube service {self.name!r} did not answer {suffix}")
 
     def info(self) -> dict:
@@ -295,7 +322,7 @@ class Client:
 
     def take_lease(self) -> dict:
         """Take the command lease over from whoever holds it."""
-        return self._query("lease", b"take")
+        return self._query("lease", b"take", key=self.command_key("lease"))
 
     def stats(self) -> dict:
         return self._query("stats")
@@ -312,12 +339,13 @@ class Client:
 
 
 def connect(name: str | None = None, connect: str = DEFAULT_ENDPOINT, timeout: float = 3.0, sender: str | None = None,
-            keys: list[str] | None = None) -> Client:
+            keys: list[str] | None = None, principal: str | None = None,
+            config: str | os.PathLike | None = None) -> Client:
     """Connect to the service `name` at the endpoint `connect`; without a name, to the only one
-    alive there."""
+    alive there. `principal` and `config`: an authenticated sender (`Client`)."""
     if name is None:
-        names = list_services(connect, timeout=min(timeout, 2.0))
+        names = list_services(connect, timeout=min(timeout, 2.0), config=config)
         if len(names) != 1:
             raise OSError(f"{len(names)} rcube services at {connect} ({', '.join(names) or 'none'}): name one")
         name = names[0]
-    return Client(name, connect, timeout, sender, keys)
+    return Client(name, connect, timeout, sender, keys, principal, config)

@@ -223,6 +223,10 @@ fn options(o: &str) -> PyResult<ServiceOptions> {
     }
     so.servo_cpu = v["servo_cpu"].as_u64().map(|c| c as usize);
     so.zenoh_config = v["zenoh_config"].as_str().map(Into::into);
+    if let Some(s) = v.get("senders").filter(|s| !s.is_null()) {
+        let s = s.as_str().ok_or_else(|| PyValueError::new_err("service options: senders is \"named\" or \"authenticated\""))?;
+        so.senders = rcube_service::Senders::parse(s).map_err(PyValueError::new_err)?;
+    }
     so.measured_stiffness = v["measured_stiffness"].as_f64();
     if let Some(t) = v.get("teleop").filter(|t| !t.is_null()) {
         so.teleop = Some(crate::teleop::config(t)?);
@@ -371,4 +375,11 @@ pub fn check_endpoint(endpoint: &str, role: &str, allow_remote: bool) -> PyResul
 #[pyfunction]
 pub fn check_service_name(name: &str) -> PyResult<()> {
     rcube_service::keys::check_name(name).map_err(PyValueError::new_err)
+}
+
+/// An authenticated sender's principal (`rcube/<name>/from/<principal>/`): a ValueError naming
+/// it unless it is one key chunk of letters, digits and `_.-`.
+#[pyfunction]
+pub fn check_principal(principal: &str) -> PyResult<()> {
+    rcube_service::identity::check_principal(principal).map_err(PyValueError::new_err)
 }

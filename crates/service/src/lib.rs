@@ -6,6 +6,7 @@
 
 pub mod checks;
 pub mod endpoint;
+pub mod identity;
 pub mod info;
 pub mod keys;
 pub mod lease;
@@ -16,6 +17,7 @@ pub mod service;
 pub mod stats;
 pub mod teleop;
 
+pub use identity::Senders;
 pub use service::{
     check_endpoint, check_options, Service, ServiceError, ServiceOptions, Stopped, DEFAULT_LISTEN, DEFAULT_ZENOH_RUNTIME,
 };

@@ -29,6 +29,7 @@ use zenoh::session::ZenohId;
 use zenoh::{Config, Session, Wait};
 
 use crate::checks::{self, Frame, Order};
+use crate::identity::{self, Senders};
 use crate::info::{self, InfoArgs};
 use crate::keys::{self, key};
 use crate::lease::{Lease, LEASE_TIMEOUT};
@@ -90,6 +91,10 @@ pub struct ServiceOptions {
     /// The measured Z-width's bound at the servo rate with no virtual damping (N/m), from the
     /// caller's cache of `rcube zwidth`; `info` quotes it beside the analytic one.
     pub measured_stiffness: Option<f64>,
+    /// How a command's sender is named: by the name it gives (loopback only), or by the
+    /// principal of its key, which the Zenoh configuration's access control binds to an
+    /// authenticated identity (`identity`).
+    pub senders: Senders,
 }
 
 impl ServiceOptions {
@@ -106,6 +111,7 @@ impl ServiceOptions {
             zenoh_config: None,
             teleop: None,
             measured_stiffness: None,
+            senders: Senders::Named,
         }
     }
 }
@@ -167,8 +173,21 @@ pub fn check_options(o: &ServiceOptions) -> Result<Vec<String>, ServiceError> {
     let mut warnings = Vec::new();
     for (role, list) in [("listen", &o.listen), ("connect", &o.connect)] {
         for e in list {
-            warnings.extend(check_endpoint(e, role, o.allow_remote)?);
+            let remote = check_endpoint(e, role, o.allow_remote)?;
+            if remote.is_some() && o.senders == Senders::Named {
+                return Err(ServiceError::Options(format!(
+                    "--{role} {e}: not loopback, and senders are named by themselves: beyond this host a sender must be \
+                     who the transport says it is (--senders authenticated, with a Zenoh configuration of authentication \
+                     and access control: docs/SERVICE.md)"
+                )));
+            }
+            warnings.extend(remote);
         }
+    }
+    if o.senders == Senders::Authenticated && o.zenoh_config.is_none() {
+        return Err(ServiceError::Options(
+            "--senders authenticated needs a Zenoh configuration (--zenoh-config) with authentication and access control".into(),
+        ));
     }
     Ok(warnings)
 }
@@ -189,6 +208,10 @@ fn zenoh_config(o: &ServiceOptions) -> Result<Config, ServiceError> {
         ("connect/endpoints", list(&o.connect)),
     ] {
         c.insert_json5(k, &v).map_err(zerr)?;
+    }
+    if o.senders == Senders::Authenticated {
+        let file = o.zenoh_config.as_ref().map_or_else(String::new, |p| format!("{}: ", p.display()));
+        identity::check_config(&c, &o.name, &o.listen).map_err(|m| ServiceError::Options(format!("{file}{m}")))?;
     }
     Ok(c)
 }
@@ -212,6 +235,10 @@ struct Shared {
     /// and Zenoh's callback thread must go on with the other commands meanwhile.
     scenes: Mutex<Option<std::sync::mpsc::SyncSender<(String, String)>>>,
     teleop: Option<Arc<crate::teleop::Teleop>>,
+    senders: Senders,
+    /// Held from a command's admission to its grant of the lease: two senders on a free lease
+    /// would otherwise both be admitted and both applied, the second refused only afterwards.
+    commanding: Mutex<()>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -284,6 +311,8 @@ impl Service {
             measured_stiffness: o.measured_stiffness,
             scenes: Mutex::new(None),
             teleop,
+            senders: o.senders,
+            commanding: Mutex::new(()),
         });
         let (tx, rx) = std::sync::mpsc::sync_channel::<(String, String)>(1);
         *lock(&shared.scenes) = Some(tx);
@@ -322,28 +351,40 @@ impl Service {
                 })
                 .map_err(|e| ServiceError::Options(format!("the scene thread: {e}")))?;
         }
+        // Authenticated senders command under `from/<principal>/`; the plain keys are still
+        // listened to, to tell a client there why its commands are refused.
+        let keys_of = |suffix: &str| {
+            let mut v = vec![k(suffix)];
+            if o.senders == Senders::Authenticated {
+                v.push(identity::key_from(&o.name, "*", suffix));
+            }
+            v
+        };
         let mut subscribers = Vec::new();
         for suffix in [keys::SERVO_CF, keys::SERVO_CP, keys::SCENE, keys::STATE_COMMAND, keys::PRESS] {
-            let sh = shared.clone();
-            let sub =
-                session.declare_subscriber(k(suffix)).callback(move |s: Sample| command(&sh, suffix, &s)).wait().map_err(zerr)?;
-            subscribers.push(sub);
+            for ke in keys_of(suffix) {
+                let sh = shared.clone();
+                let sub =
+                    session.declare_subscriber(ke).callback(move |s: Sample| command(&sh, suffix, &s)).wait().map_err(zerr)?;
+                subscribers.push(sub);
+            }
         }
         if shared.teleop.is_some() {
-            let sh = shared.clone();
-            let sub = session
-                .declare_subscriber(k(keys::TELEOP_SLAVE))
-                .callback(move |s: Sample| teleop_sample(&sh, &s))
-                .wait()
-                .map_err(zerr)?;
-            subscribers.push(sub);
+            for ke in keys_of(keys::TELEOP_SLAVE) {
+                let sh = shared.clone();
+                let sub =
+                    session.declare_subscriber(ke).callback(move |s: Sample| teleop_sample(&sh, &s)).wait().map_err(zerr)?;
+                subscribers.push(sub);
+            }
         }
         let mut queryables = Vec::new();
         for suffix in [keys::INFO, keys::MODEL, keys::SCENE_INFO, keys::LEASE, keys::STATS] {
-            let sh = shared.clone();
-            let q =
-                session.declare_queryable(k(suffix)).callback(move |q: Query| answer(&sh, suffix, &q)).wait().map_err(zerr)?;
-            queryables.push(q);
+            let ke = if suffix == keys::LEASE { keys_of(suffix) } else { vec![k(suffix)] };
+            for ke in ke {
+                let sh = shared.clone();
+                let q = session.declare_queryable(ke).callback(move |q: Query| answer(&sh, suffix, &q)).wait().map_err(zerr)?;
+                queryables.push(q);
+            }
         }
         let token = session.liveliness().declare_token(k(keys::ALIVE)).wait().map_err(zerr)?;
         let halt = Arc::new(AtomicBool::new(false));
@@ -438,7 +479,10 @@ fn teleop_sample(sh: &Shared, s: &Sample) {
     let key = keys::TELEOP_SLAVE;
     let Some(t) = &sh.teleop else { return };
     *lock(&sh.stats).received.entry(key).or_insert(0) += 1;
-    let sender = sender_of(s);
+    let sender = match sender_of(sh, key, s) {
+        Ok(sender) => sender,
+        Err((why, m)) => return drop_cmd(sh, key, checks::ANONYMOUS, why, &m),
+    };
     let bytes = s.payload().to_bytes();
     if bytes.len() > MAX_COMMAND_BYTES {
         t.state.lock().unwrap_or_else(|e| e.into_inner()).port.malformed();
@@ -446,6 +490,7 @@ fn teleop_sample(sh: &Shared, s: &Sample) {
         return drop_cmd(sh, key, &sender, DropCause::Malformed, &m);
     }
     // (The lease's lock is let go before the refusal, which takes it again to name the holder.)
+    let _one = lock(&sh.commanding);
     let now = Instant::now();
     let permitted = lock(&sh.lease).permits(&sender, now);
     if let Err(holder) = permitted {
@@ -470,20 +515,35 @@ fn teleop_sample(sh: &Shared, s: &Sample) {
     }
 }
 
-/// The sender of a sample: its attachment's `sender=ID`, else the Zenoh session that stamped
-/// it, else anonymous.
-fn sender_of(s: &Sample) -> String {
+/// The sender of a sample on the command `suffix`. Named senders: its attachment's
+/// `sender=ID`, else the Zenoh session that stamped it, else anonymous. Authenticated ones: the
+/// principal of its key (`from/<principal>/`); on a plain key, refused.
+fn sender_of(sh: &Shared, suffix: &str, s: &Sample) -> Result<String, Refusal> {
+    if sh.senders == Senders::Authenticated {
+        return authenticated(sh, suffix, s.key_expr().as_str());
+    }
     let att = s.attachment().map(|a| a.to_bytes().into_owned());
     let named = checks::sender(att.as_deref());
     if named != checks::ANONYMOUS {
-        return named;
+        return Ok(named);
     }
-    s.timestamp()
+    Ok(s.timestamp()
         .and_then(|ts| {
             let id = ts.get_id();
             ZenohId::try_from(&id.to_le_bytes()[..id.size()]).ok()
         })
-        .map_or(named, |z| z.to_string())
+        .map_or(named, |z| z.to_string()))
+}
+
+/// The principal of a key under `from/<principal>/`, or the refusal of a plain key.
+fn authenticated(sh: &Shared, suffix: &str, key: &str) -> Result<String, Refusal> {
+    identity::principal(key, &sh.name, suffix).map(str::to_string).ok_or_else(|| {
+        let m = format!(
+            "this service takes commands only from authenticated senders, on {}",
+            identity::key_from(&sh.name, "<principal>", suffix)
+        );
+        (DropCause::Unauthenticated, m)
+    })
 }
 
 fn drop_cmd(sh: &Shared, key: &'static str, sender: &str, why: DropCause, message: &str) {
@@ -502,13 +562,17 @@ fn session_drop(e: &CommandError) -> DropCause {
 /// One command: decoded, its frame and order checked, the lease, then the live session.
 fn command(sh: &Shared, key: &'static str, s: &Sample) {
     *lock(&sh.stats).received.entry(key).or_insert(0) += 1;
-    let sender = sender_of(s);
+    let sender = match sender_of(sh, key, s) {
+        Ok(sender) => sender,
+        Err((why, m)) => return drop_cmd(sh, key, checks::ANONYMOUS, why, &m),
+    };
     let bytes = s.payload().to_bytes();
     let result = decode(key, &bytes).and_then(|(frame, cmd)| {
         // Decoded and checked without the lease first, and applied before it is taken: a
         // malformed or refused message (a NaN force, a scene that does not load) is no bid for
         // it and does not keep it.
         let stamp = cmd.stamp();
+        let _one = lock(&sh.commanding);
         let now = Instant::now();
         admit(sh, key, &sender, stamp, now)?;
         let acted = apply(sh, &sender, frame, cmd)?;
@@ -699,7 +763,20 @@ fn answer(sh: &Shared, suffix: &'static str, q: &Query) {
         keys::SCENE_INFO => sh.live.scene().map_or(Value::Null, |s| rcube_runtime::render::drawing(&s)),
         keys::LEASE => {
             let take = q.payload().map(|p| p.to_bytes().into_owned()).is_some_and(|b| b == b"take");
-            let sender = checks::sender(q.attachment().map(|a| a.to_bytes().into_owned()).as_deref());
+            let sender = match sh.senders {
+                Senders::Named => Ok(checks::sender(q.attachment().map(|a| a.to_bytes().into_owned()).as_deref())),
+                Senders::Authenticated => authenticated(sh, keys::LEASE, q.key_expr().as_str()),
+            };
+            let sender = match sender {
+                Ok(s) => s,
+                // Anyone may ask who holds it; only an authenticated sender may take it.
+                Err((_, m)) if take => {
+                    let _ = q.reply_err(json!({"taken": false, "message": m}).to_string()).wait();
+                    return;
+                }
+                Err(_) => checks::ANONYMOUS.to_string(),
+            };
+            let _one = take.then(|| lock(&sh.commanding));
             let now = Instant::now();
             let mut lease = lock(&sh.lease);
             if take && lease.holder(now).is_some_and(|h| h != sender) {
@@ -752,58 +829,68 @@ fn publish_loop(sh: &Shared, session: &Session, halt: &AtomicBool, mut telemetry
     let mut next = Instant::now();
     let mut last_tick = None;
     while !halt.load(Ordering::Acquire) {
-        next += period;
-        let now = Instant::now();
-        if next > now {
-            std::thread::sleep(next - now);
-        } else if now - next > 10 * period {
-            next = now; // after a stall, do not burst to catch up
-        }
-        let st = sh.live.state();
-        if st.written_ns == 0 {
-            continue;
-        }
-        settle_latencies(sh, &st);
-        if let (Some(ring), Some(p)) = (telemetry.as_mut(), tele.as_ref()) {
-            while let Ok(r) = ring.pop() {
-                batch.push(r);
-                if batch.len() == rcube_runtime::record::BATCH {
-                    let _ = p.put(TickRecord::batch_json(&batch).to_string()).wait();
-                    batch.clear();
+        // One state published; a panic in it (a bug, never the device's state) is counted and
+        // the next period goes on: the clients' view of the device must not end with it.
+        let step = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| -> bool {
+            next += period;
+            let now = Instant::now();
+            if next > now {
+                std::thread::sleep(next - now);
+            } else if now - next > 10 * period {
+                next = now; // after a stall, do not burst to catch up
+            }
+            let st = sh.live.state();
+            if st.written_ns == 0 {
+                return true;
+            }
+            settle_latencies(sh, &st);
+            if let (Some(ring), Some(p)) = (telemetry.as_mut(), tele.as_ref()) {
+                while let Ok(r) = ring.pop() {
+                    batch.push(r);
+                    if batch.len() == rcube_runtime::record::BATCH {
+                        let _ = p.put(TickRecord::batch_json(&batch).to_string()).wait();
+                        batch.clear();
+                    }
                 }
             }
-        }
-        if last_tick == Some(st.rec.tick) {
-            if sh.live.finished() {
-                break;
+            if last_tick == Some(st.rec.tick) {
+                if sh.live.finished() {
+                    return false;
+                }
+                return true;
             }
-            continue;
-        }
-        last_tick = Some(st.rec.tick);
-        let t = publish::stamp(&st, sh.offset);
-        let payloads = [
-            msgs::encode(&publish::measured_cp(&st, t)),
-            msgs::encode(&publish::measured_cv(&st, t)),
-            msgs::encode(&publish::measured_cf(&st, t)),
-            msgs::encode(&publish::measured_js(&st, t)),
-            msgs::encode(&publish::operating_state(&st, t)),
-            msgs::encode(&publish::motor_thermal(&dev, &st, t)),
-            msgs::encode(&publish::buttons(&dev, &st, t)),
-        ];
-        let view_msg = published.is_multiple_of(view_every).then(|| view_json(sh, &st, t));
-        published += 1;
-        let mut stats = lock(&sh.stats);
-        for ((name, p), payload) in names.iter().zip(&pubs).zip(payloads) {
-            match p.as_ref().map(|p| p.put(payload).wait()) {
-                Some(Ok(())) => *stats.sent.entry(name).or_insert(0) += 1,
-                _ => stats.publish_errors += 1,
+            last_tick = Some(st.rec.tick);
+            let t = publish::stamp(&st, sh.offset);
+            let payloads = [
+                msgs::encode(&publish::measured_cp(&st, t)),
+                msgs::encode(&publish::measured_cv(&st, t)),
+                msgs::encode(&publish::measured_cf(&st, t)),
+                msgs::encode(&publish::measured_js(&st, t)),
+                msgs::encode(&publish::operating_state(&st, t)),
+                msgs::encode(&publish::motor_thermal(&dev, &st, t)),
+                msgs::encode(&publish::buttons(&dev, &st, t)),
+            ];
+            let view_msg = published.is_multiple_of(view_every).then(|| view_json(sh, &st, t));
+            published += 1;
+            let mut stats = lock(&sh.stats);
+            for ((name, p), payload) in names.iter().zip(&pubs).zip(payloads) {
+                match p.as_ref().map(|p| p.put(payload).wait()) {
+                    Some(Ok(())) => *stats.sent.entry(name).or_insert(0) += 1,
+                    _ => stats.publish_errors += 1,
+                }
             }
-        }
-        if let Some(msg) = view_msg {
-            match view.as_ref().map(|p| p.put(msg.to_string()).wait()) {
-                Some(Ok(())) => *stats.sent.entry(keys::VIEW).or_insert(0) += 1,
-                _ => stats.publish_errors += 1,
+            if let Some(msg) = view_msg {
+                match view.as_ref().map(|p| p.put(msg.to_string()).wait()) {
+                    Some(Ok(())) => *stats.sent.entry(keys::VIEW).or_insert(0) += 1,
+                    _ => stats.publish_errors += 1,
+                }
             }
+            true
+        }));
+        match step {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(_) => lock(&sh.stats).publish_panics += 1,
         }
     }
 }

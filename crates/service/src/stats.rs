@@ -19,6 +19,8 @@ pub enum DropCause {
     OutOfOrder,
     /// From a client that does not hold the lease.
     NotOwner,
+    /// On a plain key, where the service takes commands only from authenticated senders.
+    Unauthenticated,
     /// Refused by the live session (non-finite, absurd, out of reach, bad scene, refused).
     Session(Cause),
 }
@@ -30,13 +32,20 @@ impl DropCause {
             DropCause::WrongType => "wrong_type",
             DropCause::OutOfOrder => "out_of_order",
             DropCause::NotOwner => "not_owner",
+            DropCause::Unauthenticated => "unauthenticated",
             DropCause::Session(c) => c.name(),
         }
     }
 
     /// Every cause, in the order the summary lists them.
     pub fn all() -> Vec<DropCause> {
-        let mut v = vec![DropCause::Malformed, DropCause::WrongType, DropCause::OutOfOrder, DropCause::NotOwner];
+        let mut v = vec![
+            DropCause::Malformed,
+            DropCause::WrongType,
+            DropCause::OutOfOrder,
+            DropCause::NotOwner,
+            DropCause::Unauthenticated,
+        ];
         v.extend(Cause::ALL.map(DropCause::Session));
         v
     }
@@ -51,6 +60,8 @@ pub struct Stats {
     /// servo_cf: from the put's stamp to the first tick that wrote its torque (same host).
     pub command_latency: Histogram,
     pub publish_errors: u64,
+    /// Periods of the publishing thread that panicked (and were skipped).
+    pub publish_panics: u64,
 }
 
 impl Stats {
@@ -71,6 +82,7 @@ impl Stats {
             "lease_changes": lease_changes,
             "lease_holder": holder,
             "publish_errors": self.publish_errors,
+            "publish_panics": self.publish_panics,
             "command_latency_ms": if lat.count() == 0 { Value::Null } else { json!({
                 "count": lat.count(),
                 "p50": lat.quantile(0.5) * 1e3,

@@ -331,9 +331,23 @@ fn the_service_refuses_a_remote_endpoint_unless_allowed() {
     let e = rcube_service::check_options(&o).unwrap_err().to_string();
     assert!(e.contains("--allow-remote"), "{e}");
     o.allow_remote = true;
+    // Beyond this host, a sender is who the transport says it is, never the name it gives.
+    let e = rcube_service::check_options(&o).unwrap_err().to_string();
+    assert!(e.contains("--senders authenticated"), "{e}");
+    o.senders = rcube_service::Senders::Authenticated;
+    let e = rcube_service::check_options(&o).unwrap_err().to_string();
+    assert!(e.contains("needs a Zenoh configuration"), "{e}");
+    o.zenoh_config = Some("examples/zenoh-authenticated/service.json5".into());
     let w = rcube_service::check_options(&o).unwrap();
     assert!(w[0].contains("TLS"), "{w:?}");
+    o.listen = vec!["tcp/127.0.0.1:7447".into()];
+    o.connect = vec!["tcp/10.0.0.1:7447".into()];
+    o.senders = rcube_service::Senders::Named;
+    let e = rcube_service::check_options(&o).unwrap_err().to_string();
+    assert!(e.contains("--connect tcp/10.0.0.1:7447"), "{e}");
+    o.connect.clear();
     o.allow_remote = false;
+    o.zenoh_config = None;
     for bad in ["udp/127.0.0.1:1", "tcp/127.0.0.1", "tcp/127.0.0.1:x"] {
         o.listen = vec![bad.into()];
         assert!(rcube_service::check_options(&o).is_err(), "{bad}");
@@ -439,6 +453,65 @@ mod parts {
         assert_eq!(sender(Some(b"sender=a b")), ANONYMOUS);
         assert_eq!(sender(Some(&[0xff, 0x00])), ANONYMOUS);
         assert_eq!(sender(Some("sender=".repeat(20).as_bytes())), ANONYMOUS);
+    }
+
+    /// The shipped example's access control binds each principal to its user; every way of
+    /// loosening it (a wildcard principal, a rule shared by two users, default allow, no
+    /// authentication, access control off) is refused, naming what is wrong.
+    #[test]
+    fn an_authenticated_sender_is_its_key_and_access_control_must_bind_it() {
+        use rcube_service::identity::{check_config, key_from, principal};
+        use zenoh::Config;
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/zenoh-authenticated/service.json5");
+        let text = std::fs::read_to_string(root).expect("the example configuration");
+        let listen = ["tcp/127.0.0.1:7447".to_string()];
+        let check = |t: &str| check_config(&Config::from_json5(t).expect("a configuration"), "r-cube-prototype", &listen);
+        assert_eq!(check(&text), Ok(()));
+        assert_eq!(principal(&key_from("r-cube-prototype", "alice", "servo_cf"), "r-cube-prototype", "servo_cf"), Some("alice"));
+        assert_eq!(
+            principal("rcube/r-cube-prototype/from/alice/teleop/slave", "r-cube-prototype", "teleop/slave"),
+            Some("alice")
+        );
+        assert_eq!(principal("rcube/r-cube-prototype/servo_cf", "r-cube-prototype", "servo_cf"), None);
+        assert_eq!(principal("rcube/other/from/alice/servo_cf", "r-cube-prototype", "servo_cf"), None);
+        assert_eq!(principal("rcube/r-cube-prototype/from/a/b/servo_cf", "r-cube-prototype", "servo_cf"), None);
+        for (from, to, says) in [
+            ("rcube/*/from/bob/**", "rcube/*/from/*/**", "without naming one principal"),
+            ("rcube/*/from/bob/**", "rcube/**", "without naming one principal"),
+            ("rcube/*/from/bob/**", "rcube/*/from/alice/**", "lets subject \"bob\" send as \"alice\""),
+            (r#"{ id: "bob", usernames: ["bob"] }"#, r#"{ id: "bob", interfaces: ["lo"] }"#, "send as \"bob\""),
+            (r#"default_permission: "deny""#, r#"default_permission: "allow""#, "default_permission must be \"deny\""),
+            ("enabled: true", "enabled: false", "access_control.enabled is not true"),
+            (
+                r#"dictionary_file: "examples/zenoh-authenticated/users.txt""#,
+                r#"user: "svc", password: "x""#,
+                "authenticates nobody",
+            ),
+        ] {
+            assert!(text.contains(from), "{from}");
+            let loosened = text.replacen(from, to, 1);
+            let m = check(&loosened).expect_err(to);
+            assert!(m.contains(says), "{to}: {m}");
+        }
+        // A rule without flows applies both ways, so it is checked as one that lets puts in.
+        let no_flows = text.replacen(
+            r#"flows: ["ingress"], messages: ["put", "query"],
+        key_exprs: ["rcube/*/from/bob/**"]"#,
+            r#"messages: ["put"], key_exprs: ["rcube/**"]"#,
+            1,
+        );
+        assert_ne!(no_flows, text);
+        assert!(check(&no_flows).is_err());
+        // Client certificates authenticate only where every endpoint is TLS.
+        let tls = text.replacen(
+            "auth: { usrpwd: { dictionary_file: \"examples/zenoh-authenticated/users.txt\" } }",
+            "link: { tls: { enable_mtls: true } }",
+            1,
+        );
+        assert_ne!(tls, text);
+        assert!(check(&tls).is_err());
+        let tls_listen = ["tls/127.0.0.1:7447".to_string()];
+        assert_eq!(check_config(&Config::from_json5(&tls).unwrap(), "r-cube-prototype", &tls_listen), Ok(()));
     }
 
     #[test]

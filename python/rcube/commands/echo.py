@@ -38,7 +38,7 @@ def run(args) -> int:
     if name is None and args.key.startswith("rcube/"):
         name = args.key.split("/")[1]
     if name is None:
-        with connect(None, args.connect, timeout=args.timeout) as c:
+        with connect(None, args.connect, timeout=args.timeout, config=args.zenoh_config) as c:
             name = c.name
     zenoh = require("zenoh", "rcube echo")
     done = threading.Event()
@@ -55,7 +55,7 @@ def run(args) -> int:
             if args.count and count[0] >= args.count:
                 done.set()
 
-    with zenoh.open(zenoh_config(args.connect)) as s:
+    with zenoh.open(zenoh_config(args.connect, base=args.zenoh_config)) as s:
         s.declare_subscriber(f"rcube/{name}/{suffix}", on)
         deadline = time.monotonic() + args.timeout
         while not done.wait(0.05):
@@ -76,4 +76,6 @@ def register(sub) -> None:
     sp.add_argument("--connect", default=DEFAULT_ENDPOINT, metavar="ENDPOINT", help=f"default {DEFAULT_ENDPOINT}")
     sp.add_argument("--count", type=int, default=0, metavar="N", help="stop after N messages (default: until Ctrl-C)")
     sp.add_argument("--timeout", type=float, default=3.0, metavar="S", help="give up if nothing comes in this long")
+    sp.add_argument("--zenoh-config", metavar="FILE.json5",
+                    help="a Zenoh configuration to start from (the user and password, or certificate, a service asks for)")
     sp.set_defaults(func=run)

@@ -8,7 +8,7 @@ import sys
 def run(args) -> int:
     from ..client import list_services
 
-    names = list_services(args.connect, timeout=args.timeout)
+    names = list_services(args.connect, timeout=args.timeout, config=args.zenoh_config)
     for n in names:
         print(n)
     if not names:
@@ -24,4 +24,6 @@ def register(sub) -> None:
                                     "(multicast scouting is off: services are found where you connect). Exits 1 if none.")
     sp.add_argument("--connect", default=DEFAULT_ENDPOINT, metavar="ENDPOINT", help=f"default {DEFAULT_ENDPOINT}")
     sp.add_argument("--timeout", type=float, default=2.0, metavar="S", help="how long to wait for answers (default 2)")
+    sp.add_argument("--zenoh-config", metavar="FILE.json5",
+                    help="a Zenoh configuration to start from (the user and password, or certificate, a service asks for)")
     sp.set_defaults(func=run)

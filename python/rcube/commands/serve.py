@@ -37,6 +37,7 @@ def _options(args, name: str) -> dict:
         "start_disabled": args.start_disabled,
         "servo_cpu": args.cpu,
         "zenoh_config": args.zenoh_config,
+        "senders": args.senders,
         "teleop": _teleop(args),
         "measured_stiffness": _measured(args),
     }
@@ -176,6 +177,10 @@ def register(sub) -> None:
     sp.add_argument("--allow-remote", action="store_true",
                     help="allow an endpoint that is not loopback (prints a warning: set TLS and access control)")
     sp.add_argument("--zenoh-config", metavar="FILE.json5", help="a Zenoh configuration to start from (TLS, access control)")
+    sp.add_argument("--senders", choices=["named", "authenticated"], default="named",
+                    help="how a command's sender is known: by the name it gives (default; loopback only), or by its "
+                         "key rcube/NAME/from/PRINCIPAL/..., which the --zenoh-config's access control binds to "
+                         "an authenticated user or certificate (docs/SERVICE.md)")
     sp.add_argument("--start-disabled", action="store_true", help="start DISABLED (zero torque) until a client enables it")
     sp.add_argument("--telemetry", action="store_true", help="also publish every tick, in batches, on rcube/NAME/telemetry")
     sp.add_argument("--rate", type=float, metavar="HZ", help="servo rate (default 10000)")

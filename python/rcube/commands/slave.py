@@ -85,6 +85,8 @@ def run(args) -> int:
     slave = build_slave(args, dev, timeout)
     name = _native.service_name(dev.name) if args.name is None else args.name
     _native.check_service_name(name)      # a name, never a pattern: `**` would take every master's
+    if args.principal is not None:
+        _native.check_principal(args.principal)
     stop = threading.Event()
     with on_terminating_signals(lambda *_: stop.set(), pipe=False):
         drop = args.drop_after
@@ -94,7 +96,7 @@ def run(args) -> int:
               f"{args.stabiliser}, delay {args.delay_ms:g} ms, jitter {args.jitter_ms:g} ms, loss {args.loss:g}",
               file=sys.stderr, flush=True)
         final = run_slave(slave, name=name, listen=args.listen, connect=args.connect or [], duration=args.duration,
-                          drop_after=drop, stop=stop, **imp)
+                          drop_after=drop, stop=stop, principal=args.principal, config=args.zenoh_config, **imp)
         print(json.dumps(final, indent=1) if args.json else
               f"rcube slave: {final['counts']['steps']} steps, {final['sent']} samples sent, "
               f"{final['counts']['taken']} master samples taken", flush=True)
@@ -114,6 +116,11 @@ def register(sub) -> None:
                     help="where to listen for the master (default tcp/127.0.0.1:7448)")
     sp.add_argument("--connect", action="append", metavar="ENDPOINT", help="also connect to this endpoint (the master's)")
     sp.add_argument("--allow-remote", action="store_true", help="allow --listen and --connect endpoints that are not loopback")
+    sp.add_argument("--zenoh-config", metavar="FILE.json5",
+                    help="a Zenoh configuration to start from (the user and password, or certificate, --principal needs)")
+    sp.add_argument("--principal", metavar="ID",
+                    help="answer as this authenticated principal, on rcube/NAME/from/ID/teleop/slave "
+                         "(a master run with --senders authenticated)")
     sp.add_argument("--duration", type=float, default=3600.0, metavar="S", help="stop this long after the first master sample")
     sp.add_argument("--drop-after", type=float, metavar="S", help="fall silent this long after the first master sample")
     add_link_options(sp)

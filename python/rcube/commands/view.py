@@ -17,6 +17,8 @@ def run(args) -> int:
         raise ValueError("--static shows a device file with no session: give no service name and no --twin")
     if not args.twin and not args.static and (args.scene or args.hand):
         raise ValueError("--scene and --hand start the twin: give --twin (a running service has its own)")
+    if (args.twin or args.static) and (args.principal or args.zenoh_config):
+        raise ValueError("--principal and --zenoh-config apply to a running service (NAME), not to --twin or --static")
     server = view.pages.start("rcube", args.host, args.port, args.allow_remote)
     svc = client = page = None
     try:
@@ -33,11 +35,11 @@ def run(args) -> int:
             endpoint = args.connect or DEFAULT_ENDPOINT
             name = args.name
             if name is None:
-                names = list_services(endpoint)
+                names = list_services(endpoint, config=args.zenoh_config)
                 if len(names) != 1:
                     raise OSError(f"{len(names)} rcube services at {endpoint} ({', '.join(names) or 'none'}): name one")
                 name = names[0]
-        client = Client(name, endpoint, keys=["view", "status"])
+        client = Client(name, endpoint, keys=["view", "status"], principal=args.principal, config=args.zenoh_config)
         page = view.LiveView(server, client).start()
         view.serve_page(server, f"service {name}", not args.no_browser,
                         until=(svc.finished if svc is not None else None))
@@ -67,5 +69,9 @@ def register(sub) -> None:
     sp.add_argument("--hand", metavar="SCRIPT", help="with --twin: the twin's hand script (default free)")
     sp.add_argument("--duration", type=float, metavar="S", help="with --twin: stop the session after this long")
     sp.add_argument("--connect", metavar="ENDPOINT", help="where the service is (default tcp/127.0.0.1:7447)")
+    sp.add_argument("--zenoh-config", metavar="FILE.json5",
+                    help="a Zenoh configuration to start from (the user and password, or certificate, the service asks for)")
+    sp.add_argument("--principal", metavar="ID",
+                    help="command as this authenticated principal (a service run with --senders authenticated)")
     add_page_options(sp)
     sp.set_defaults(func=run)

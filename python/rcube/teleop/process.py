@@ -42,19 +42,21 @@ class Latency:
 def run_slave(slave: Slave, *, name: str, listen: str, connect: list[str] | None = None, duration: float = 10.0,
               delay: float = 0.0, jitter: float = 0.0, loss: float = 0.0, reorder: bool = False, seed: int = 0,
               drop_after: float | None = None, wait_first: float = 30.0, stop: threading.Event | None = None,
-              ready=None) -> dict:
+              ready=None, principal: str | None = None, config: str | None = None) -> dict:
     """Run `slave` on Zenoh until `duration` (s) after the master's first sample, or `stop`;
-    it falls silent `drop_after` s after that first sample. Returns the slave's last state with the
-    link's figures."""
+    it falls silent `drop_after` s after that first sample; `principal` and `config`: it answers as
+    an authenticated sender (a master run with `--senders authenticated`, docs/SERVICE.md).
+    Returns the slave's last state with the link's figures."""
     zenoh = require("zenoh", "the teleoperation slave")
     stop = stop or threading.Event()
     try:
-        s = zenoh.open(zenoh_config(connect or [], listen=[listen]))
+        s = zenoh.open(zenoh_config(connect or [], listen=[listen], base=config))
     except zenoh.ZError as e:
         raise OSError(f"the slave's Zenoh session on {listen}: {e}") from None
-    sender = f"slave-{os.getpid()}"
+    sender = principal or f"slave-{os.getpid()}"
     attach = f"sender={sender}".encode()
     key = f"rcube/{name}/"
+    commands = key if principal is None else f"{key}from/{principal}/"
     inbox: deque = deque()
     arrived = threading.Event()
 
@@ -63,7 +65,7 @@ def run_slave(slave: Slave, *, name: str, listen: str, connect: list[str] | None
         arrived.set()
 
     sub = s.declare_subscriber(key + "teleop/master", on_master)
-    pub_slave = s.declare_publisher(key + "teleop/slave", express=True)
+    pub_slave = s.declare_publisher(commands + "teleop/slave", express=True)
     pub_contact = s.declare_publisher(key + "teleop/contact")
     pub_state = s.declare_publisher(key + "teleop/slave_state")
     fwd = _native.Link(delay, jitter, loss, reorder, seed)
