@@ -93,6 +93,8 @@ bench: $(BUILT) browser
 	$(BIN)/rcube bench-teleop
 	@echo "== fuzzing: each input format's target for 30 s (executions and crashes; a crash fails)"
 	RCUBE_FUZZ_SECONDS=30 $(PY) tools/wheel.py cargo test --release -p rcube-runtime --test integration fuzz -- --nocapture --test-threads 1
+	@echo "== fuzzing the Python side: 5000 random examples per Hypothesis target (a failure fails)"
+	RCUBE_HYPOTHESIS_EXAMPLES=5000 $(PY) -m pytest -q -p no:cacheprovider tests/test_fuzz.py --hypothesis-show-statistics
 
 build: $(BUILT)
 

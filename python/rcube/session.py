@@ -551,9 +551,14 @@ def read_recording(path: str | os.PathLike, telemetry: bool = True) -> Recording
         raise OSError(f"{p}: no such recording")
     r = _native.read_recording(p, bool(telemetry))
     meta = dict(r["metadata"])
-    if "session_config" in meta:
-        config = api_settings(json.loads(meta["session_config"]))
-    else:  # format 0: the Python API's settings themselves
-        config = json.loads(meta["config"]) if "config" in meta else {}
+    try:
+        if "session_config" in meta:
+            config = api_settings(json.loads(meta["session_config"]))
+        else:  # format 0: the Python API's settings themselves
+            config = json.loads(meta["config"]) if "config" in meta else {}
+        if not isinstance(config, dict):
+            raise ValueError(f"a {type(config).__name__}, not a table")
+    except (ValueError, TypeError, AttributeError, KeyError) as e:
+        raise ValueError(f"{p}: the session's settings in its metadata do not read ({e}): the file is damaged") from None
     return Recording(p, meta, config, dict(r["telemetry"]), list(r["faults"]), r["summary"], dict(r["message_counts"]),
                      r["torn"])
