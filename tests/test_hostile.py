@@ -14,6 +14,7 @@ import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -427,6 +428,9 @@ def test_small_inputs_are_refused_by_name(tmp_path):
     assert "\\u001b" in text
     refused(lambda: rcube.Device.from_toml_str(text, "evil.toml"),
             r'^evil\.toml: name = "evil\\u\{1b\}\[2J.*": must be printable text of at most 200 characters')
+    # Nor a mark that turns the text around as the terminal shows it ("Trojan source").
+    flipped = rcube.Device.prototype_toml().replace('name = "R-CUBE prototype"', 'name = "R-CUBE \u202egnp.exe"')
+    refused(lambda: rcube.Device.from_toml_str(flipped, "flip.toml"), r"^flip\.toml: name = .*no bidirectional marks")
 
 
 def test_an_encoder_too_coarse_to_render_a_wall_is_refused():
@@ -444,3 +448,21 @@ def test_an_array_of_the_wrong_length_is_refused_not_truncated():
     refused(lambda: rcube.Device.from_toml_str(longer, "long.toml"), r"(?s)^long\.toml: .*lm4_mm.*an array of 2 entries, not 3")
     shorter = text.replace(key, "lm4_mm = [43.0]", 1)
     refused(lambda: rcube.Device.from_toml_str(shorter, "short.toml"), r"(?s)^short\.toml: .*an array of 2 entries, not 1")
+
+
+def test_a_set_value_nested_without_end_is_refused_not_a_traceback():
+    # `--set safety=[[[[...` 100 000 deep raised RecursionError out of the JSON parser.
+    for deep in ("[" * 100_000, "[" * 5000 + "]" * 5000, '{"a":' * 3000 + "1" + "}" * 3000):
+        r = cli("run", "--stepped", "--duration", "0.01", "--set", f"safety={deep}")
+        assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr[-500:]
+        assert "nests lists and tables more than 16 deep" in r.stderr, r.stderr[-500:]
+
+
+def test_a_scene_s_name_and_description_with_terminal_codes_are_refused(tmp_path):
+    # A scene's name is printed and drawn: ESC sequences and bidirectional marks were accepted.
+    wall = Path(_wall(tmp_path)).read_text()
+    for key, evil in (("name", 'name = "evil\\u001b[2J"'), ("name", 'name = "a\u202eb"'),
+                      ("description", 'description = "x\\u0007"')):
+        text = wall.replace('name = "w"', evil if key == "name" else f'name = "w"\n{evil}')
+        refused(lambda t=text: run(scene=_scene(tmp_path, "evil", t), duration=0.01, rate=1000),
+                rf"evil\.toml.*{key} = .*must be printable text")

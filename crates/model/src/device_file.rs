@@ -450,11 +450,11 @@ pub fn params_from_toml_str(text: &str) -> Result<DeviceParams, DeviceError> {
     let doc: FileDoc = toml::from_str(text).map_err(syntax)?;
     // The name is printed by every command and drawn on every page: text, not terminal codes.
     if let Some(n) = &doc.name {
-        if n.chars().any(char::is_control) || n.chars().count() > 200 {
+        if !crate::error::printable(n, 200) {
             return Err(DeviceError::Invalid {
                 field: "name".into(),
                 value: format!("{:?}", n.chars().take(40).collect::<String>()),
-                reason: "must be printable text of at most 200 characters (no control characters)".into(),
+                reason: "must be printable text of at most 200 characters (no control characters, no bidirectional marks)".into(),
             });
         }
     }

@@ -109,3 +109,12 @@ pub fn shown(v: f64) -> String {
         format!("{v}")
     }
 }
+
+/// Whether a name a file gives (a device's, a scene's) can be printed as it is: at most `most`
+/// characters, no control characters (terminal codes) and no marks that reorder text as a
+/// terminal shows it (U+061C, U+200E/F, U+202A..E, U+2066..9).
+pub fn printable(s: &str, most: usize) -> bool {
+    let reorders =
+        |c: char| matches!(c, '\u{061c}' | '\u{200e}' | '\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}');
+    s.chars().count() <= most && !s.chars().any(|c| c.is_control() || reorders(c))
+}

@@ -30,7 +30,7 @@ pub use device::{
     LegParams, MotorParams, ThermalParams, VelocityParams, WristParams, VELOCITY_METHODS,
 };
 pub use device_file::PROTOTYPE_TOML;
-pub use error::{shown, DeviceError, ModelError, SettingError};
+pub use error::{printable, shown, DeviceError, ModelError, SettingError};
 pub use thermal::{ThermalModel, Windings};
 pub use validate::{leg_reach, LegReach};
 

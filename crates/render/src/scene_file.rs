@@ -462,6 +462,20 @@ fn parse(text: &str) -> Result<Scene, SceneError> {
         Some(v) => return Err(SceneError::new(None, Some("description"), format!("description = {v}: must be a string"))),
         None => String::new(),
     };
+    // Both are printed and drawn: text, not terminal codes.
+    for (key, text, most) in [("name", &name, 200), ("description", &description, 2000)] {
+        if !rcube_model::printable(text, most) {
+            let shown: String = text.chars().take(40).collect();
+            return Err(SceneError::new(
+                None,
+                Some(key),
+                format!(
+                    "{key} = {shown:?}: must be printable text of at most {most} characters (no control characters, \
+                     no bidirectional marks)"
+                ),
+            ));
+        }
+    }
     let objects =
         tables(&doc, "object")?.into_iter().enumerate().map(|(i, t)| object_from(i, t)).collect::<Result<Vec<_>, _>>()?;
     let fields = tables(&doc, "field")?.into_iter().enumerate().map(|(i, t)| field_from(i, t)).collect::<Result<Vec<_>, _>>()?;
