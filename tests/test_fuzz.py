@@ -141,11 +141,9 @@ def test_damaged_recordings_read_up_to_the_damage_or_are_refused_naming_the_file
                 assert str(p) in one_line(e), e
 
 
-SUFFIXES = sorted(k for k, t in TYPES.items() if t != "application/json")
-
-
 @FUZZ
-@given(st.sampled_from(SUFFIXES), st.binary(max_size=160))
+@given(st.sampled_from(sorted(TYPES)) | st.text(max_size=12),
+       st.binary(max_size=160) | st.integers(min_value=1, max_value=200_000).map(lambda n: b"[" * n))
 def test_every_payload_decodes_or_is_refused(suffix, payload):
     try:
         assert isinstance(decode(suffix, payload), dict)

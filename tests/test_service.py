@@ -272,6 +272,9 @@ def test_authenticated_senders_are_who_their_credentials_say(monkeypatch, tmp_pa
                 "header": {"stamp": {"sec": 1, "nanosec": 0}, "frame_id": "world"},
                 "wrench": {"force": {"x": 0.0, "y": 0.0, "z": -0.5}, "torque": {"x": 0.0, "y": 0.0, "z": 0.0}}}),
                 attachment=b"sender=alice")
+            # Nor do wildcards over the principals reach anyone's key.
+            for ke in (f"rcube/{name}/from/*/servo_cf", f"rcube/{name}/**", "rcube/*/from/**"):
+                forged._session.put(ke, b"\x00\x01\x00\x00")
             time.sleep(0.1)
         assert svc.stats()["received"].get("servo_cf", 0) == received
         assert svc.stats()["received"].get("state_command", 0) == 0

@@ -56,9 +56,15 @@ def zenoh_config(connect: str | list[str] = DEFAULT_ENDPOINT, listen: list[str] 
 
 def decode(key_suffix: str, payload: bytes) -> dict:
     """A payload of one of the service's keys, decoded (JSON keys as they are)."""
-    ty = TYPES[key_suffix]
+    ty = TYPES.get(key_suffix)
+    if ty is None:
+        # (A put on a wildcard, this client's own included, reaches its subscribers as it is.)
+        raise ValueError(f"{key_suffix!r}: not one of the service's keys")
     if ty == "application/json":
-        return json.loads(payload)
+        try:
+            return json.loads(payload)
+        except RecursionError:
+            raise ValueError(f"{key_suffix}: a JSON payload nested too deeply") from None
     return _native.cdr_decode(ty, bytes(payload))
 
 

@@ -141,13 +141,29 @@ def _show(v) -> str:
     return json.dumps(v) if isinstance(v, (dict, bool)) else str(v)
 
 
+#: How deep a `--set` value may nest lists and tables: no setting goes deeper than a few.
+MAX_DEPTH = 16
+
+
 def parse_value(text: str) -> Any:
     """A `--set KEY=VALUE` value: JSON where it parses (numbers, true/false, null, [lists],
-    {tables}, "NaN"/"inf" words), else the text itself."""
+    {tables}, "NaN"/"inf" words), else the text itself; refused (ValueError) if it nests lists
+    and tables more than `MAX_DEPTH` deep."""
     try:
-        return json.loads(text)
+        value = json.loads(text)
+    except RecursionError:
+        value = None
+        depth = MAX_DEPTH + 1
     except ValueError:
         return text
+    else:
+        depth, level = 0, [value]
+        while level and depth <= MAX_DEPTH:
+            level = [x for v in level for x in (v.values() if isinstance(v, dict) else v if isinstance(v, list) else ())]
+            depth += 1 if level else 0
+    if depth > MAX_DEPTH:
+        raise ValueError(f"--set value {text[:20]!r}...: nests lists and tables more than {MAX_DEPTH} deep")
+    return value
 
 
 def nest(path: str, value: Any, into: dict | None = None) -> dict:
