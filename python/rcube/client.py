@@ -62,9 +62,12 @@ def decode(key_suffix: str, payload: bytes) -> dict:
         raise ValueError(f"{key_suffix!r}: not one of the service's keys")
     if ty == "application/json":
         try:
-            return json.loads(payload)
+            msg = json.loads(payload)
         except RecursionError:
             raise ValueError(f"{key_suffix}: a JSON payload nested too deeply") from None
+        if not isinstance(msg, dict):
+            raise ValueError(f"{key_suffix}: a JSON {type(msg).__name__}, not an object")
+        return msg
     return _native.cdr_decode(ty, bytes(payload))
 
 
@@ -293,9 +296,19 @@ class Client:
             kw["payload"] = payload
         for r in self._session.get(key or self.key(suffix), **kw):
             if r.ok is not None:
-                return json.loads(r.ok.payload.to_bytes())
+                try:
+                    answer = json.loads(r.ok.payload.to_bytes())
+                except (ValueError, RecursionError):
+                    answer = ...
+                if isinstance(answer, dict) or (answer is None and suffix == "scene_info"):
+                    return answer
+                raise OSError(f"rcube service {self.name!r} answered {suffix} with no JSON object")
             if r.err is not None:
-                raise PermissionError(json.loads(r.err.payload.to_bytes()).get("message", "refused"))
+                try:
+                    why = str(json.loads(r.err.payload.to_bytes())["message"])
+                except (ValueError, RecursionError, TypeError, KeyError):
+                    why = "refused"
+                raise PermissionError(f"rcube service {self.name!r} refused {suffix}: {why}")
         raise OSError(f"rcube service {self.name!r} did not answer {suffix}")
 
     def info(self) -> dict:
