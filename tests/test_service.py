@@ -347,6 +347,15 @@ def test_authenticated_senders_refuse_an_access_control_that_does_not_bind_them(
     assert change is None or "loose.json5" in str(e.value)
 
 
+def test_a_dictionary_zenoh_cannot_read_is_named_with_where_it_looked(monkeypatch, tmp_path):
+    # Zenoh's own error named neither the file nor the folder it read it from.
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ValueError, match=r'service\.json5: transport\.auth\.usrpwd\.dictionary_file '
+                                         r'"examples/zenoh-authenticated/users\.txt": No such file .*working folder'):
+        with serving(senders="authenticated", zenoh_config=str(AUTH / "service.json5")):
+            pass
+
+
 def test_button_presses_from_a_hand_script_reach_a_client():
     with serving(hand="hold:press=1@1.0-1.5,press=2@2.0-2.2") as (svc, ep, name), Client(name, ep) as c:
         seen = []

@@ -148,8 +148,9 @@ pub fn check_endpoint(e: &str, role: &str, allow_remote: bool) -> Result<Option<
     )))
 }
 
-/// The options checked: a name a key can hold, a publish rate, and endpoints (listened on and
-/// connected to) on loopback unless remote ones are allowed (each other one is then a warning).
+/// The options checked: a name a key can hold, a publish rate, endpoints (listened on and
+/// connected to) on loopback unless remote ones are allowed (each other one is then a warning,
+/// and its senders must be authenticated), and the Zenoh configuration.
 pub fn check_options(o: &ServiceOptions) -> Result<Vec<String>, ServiceError> {
     keys::check_name(&o.name).map_err(ServiceError::Options)?;
     if !(MIN_PUBLISH_HZ..=MAX_PUBLISH_HZ).contains(&o.publish_hz) {
@@ -189,6 +190,9 @@ pub fn check_options(o: &ServiceOptions) -> Result<Vec<String>, ServiceError> {
             "--senders authenticated needs a Zenoh configuration (--zenoh-config) with authentication and access control".into(),
         ));
     }
+    // The Zenoh configuration too (its file, its dictionary, the identity rules): refused
+    // here, before the caller starts the device, never after.
+    zenoh_config(o)?;
     Ok(warnings)
 }
 
@@ -209,8 +213,20 @@ fn zenoh_config(o: &ServiceOptions) -> Result<Config, ServiceError> {
     ] {
         c.insert_json5(k, &v).map_err(zerr)?;
     }
+    let file = o.zenoh_config.as_ref().map_or_else(String::new, |p| format!("{}: ", p.display()));
+    // Zenoh's own message for a missing dictionary names neither the file nor where it looked.
+    if let Some(dict) = c
+        .get_json("transport/auth/usrpwd/dictionary_file")
+        .ok()
+        .and_then(|j| serde_json::from_str::<Option<String>>(&j).ok().flatten())
+    {
+        std::fs::File::open(&dict).map_err(|e| {
+            ServiceError::Options(format!(
+                "{file}transport.auth.usrpwd.dictionary_file {dict:?}: {e} (Zenoh reads it from the working folder)"
+            ))
+        })?;
+    }
     if o.senders == Senders::Authenticated {
-        let file = o.zenoh_config.as_ref().map_or_else(String::new, |p| format!("{}: ", p.display()));
         identity::check_config(&c, &o.name, &o.listen).map_err(|m| ServiceError::Options(format!("{file}{m}")))?;
     }
     Ok(c)

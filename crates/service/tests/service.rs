@@ -337,7 +337,13 @@ fn the_service_refuses_a_remote_endpoint_unless_allowed() {
     o.senders = rcube_service::Senders::Authenticated;
     let e = rcube_service::check_options(&o).unwrap_err().to_string();
     assert!(e.contains("needs a Zenoh configuration"), "{e}");
-    o.zenoh_config = Some("examples/zenoh-authenticated/service.json5".into());
+    // The shipped example, its dictionary named from here (Zenoh reads it from the working folder).
+    let example = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/zenoh-authenticated/");
+    let text = std::fs::read_to_string(format!("{example}service.json5")).unwrap();
+    let text = text.replace("\"examples/zenoh-authenticated/users.txt\"", &format!("{:?}", format!("{example}users.txt")));
+    let file = std::env::temp_dir().join(format!("rcube-service-{}.json5", std::process::id()));
+    std::fs::write(&file, text).unwrap();
+    o.zenoh_config = Some(file.clone());
     let w = rcube_service::check_options(&o).unwrap();
     assert!(w[0].contains("TLS"), "{w:?}");
     o.listen = vec!["tcp/127.0.0.1:7447".into()];
@@ -348,6 +354,7 @@ fn the_service_refuses_a_remote_endpoint_unless_allowed() {
     o.connect.clear();
     o.allow_remote = false;
     o.zenoh_config = None;
+    let _ = std::fs::remove_file(file);
     for bad in ["udp/127.0.0.1:1", "tcp/127.0.0.1", "tcp/127.0.0.1:x"] {
         o.listen = vec![bad.into()];
         assert!(rcube_service::check_options(&o).is_err(), "{bad}");
