@@ -437,9 +437,11 @@ def test_rcube_serve_refuses_a_remote_endpoint_and_bad_options():
                        (["--listen", "udp/127.0.0.1:7999"], "the scheme is tcp or tls"),
                        (["--listen", "tcp/0.0.0.0:7999", "--allow-remote"], "--senders authenticated"),
                        (["--senders", "authenticated"], "needs a Zenoh configuration"),
-                       (["--senders", "nobody"], "invalid choice")]:
+                       (["--senders", "nobody"], "invalid choice"),
+                       (["--senders", "authenticated", "--zenoh-config", os.devnull], f"{os.devnull}: Empty config file")]:
         r = subprocess.run(RCUBE + ["serve", *args], capture_output=True, text=True, timeout=30)
         assert r.returncode == 2 and says in r.stderr, (args, r.stderr)
+        assert ".rs:" not in r.stderr, r.stderr       # no source location of Zenoh's build
 
 
 def _ns(*cmd):

@@ -43,7 +43,7 @@ def zenoh_config(connect: str | list[str] = DEFAULT_ENDPOINT, listen: list[str] 
         try:
             c = zenoh.Config.from_file(os.fspath(base))
         except Exception as e:  # zenoh raises its own error type
-            raise ValueError(f"{os.fspath(base)}: {e}") from None
+            raise ValueError(f"{os.fspath(base)}: {_native.zenoh_message(str(e))}") from None
     else:
         c = zenoh.Config()
     c.insert_json5("mode", '"peer"')
@@ -145,7 +145,7 @@ class Client:
         """Where this client's commands on `suffix` go: under its principal where it has one."""
         if self.principal is None:
             return self.key(suffix)
-        return f"rcube/{self.name}/from/{self.principal}/{suffix}"
+        return SERVICE["principal_key"].format(name=self.name, principal=self.principal, suffix=suffix)
 
     def _on_sample(self, sample) -> None:
         # (After rcube/<name>/: a suffix may have a slash of its own, as teleop/master does.)

@@ -38,6 +38,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(live::check_endpoint, m)?)?;
     m.add_function(wrap_pyfunction!(live::check_service_name, m)?)?;
     m.add_function(wrap_pyfunction!(live::check_principal, m)?)?;
+    m.add_function(wrap_pyfunction!(live::zenoh_message, m)?)?;
     m.add_function(wrap_pyfunction!(live::ros2msg_schema, m)?)?;
     m.add_class::<teleop::PyMasterPort>()?;
     m.add_class::<teleop::PyTdpaPort>()?;

@@ -346,6 +346,8 @@ pub fn service_schema() -> Value {
     json!({
         "keys": KEYS.iter().map(|k| json!({"suffix": k.suffix, "role": k.role.name(), "type": k.ty, "frame": k.frame, "doc": k.doc})).collect::<Vec<_>>(),
         "default_listen": rcube_service::DEFAULT_LISTEN,
+        // Where an authenticated sender's commands go, for str.format(name=, principal=, suffix=).
+        "principal_key": rcube_service::identity::key_from("{name}", "{principal}", "{suffix}"),
         "state_commands": rcube_service::info::STATE_COMMANDS,
         "lease_timeout_s": rcube_service::lease::LEASE_TIMEOUT,
         "info_format": rcube_service::info::INFO_FORMAT,
@@ -375,6 +377,12 @@ pub fn check_endpoint(endpoint: &str, role: &str, allow_remote: bool) -> PyResul
 #[pyfunction]
 pub fn check_service_name(name: &str) -> PyResult<()> {
     rcube_service::keys::check_name(name).map_err(PyValueError::new_err)
+}
+
+/// A Zenoh error's message without the source locations Zenoh appends to it.
+#[pyfunction]
+pub fn zenoh_message(message: &str) -> String {
+    rcube_service::zenoh_message(message)
 }
 
 /// An authenticated sender's principal (`rcube/<name>/from/<principal>/`): a ValueError naming

@@ -29,13 +29,6 @@ pub enum Senders {
 }
 
 impl Senders {
-    pub fn name(self) -> &'static str {
-        match self {
-            Senders::Named => "named",
-            Senders::Authenticated => "authenticated",
-        }
-    }
-
     pub fn parse(s: &str) -> Result<Senders, String> {
         match s {
             "named" => Ok(Senders::Named),

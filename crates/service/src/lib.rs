@@ -19,5 +19,6 @@ pub mod teleop;
 
 pub use identity::Senders;
 pub use service::{
-    check_endpoint, check_options, Service, ServiceError, ServiceOptions, Stopped, DEFAULT_LISTEN, DEFAULT_ZENOH_RUNTIME,
+    check_endpoint, check_options, zenoh_message, Service, ServiceError, ServiceOptions, Stopped, DEFAULT_LISTEN,
+    DEFAULT_ZENOH_RUNTIME,
 };

@@ -125,7 +125,32 @@ pub enum ServiceError {
 }
 
 fn zerr(e: impl std::fmt::Display) -> ServiceError {
-    ServiceError::Zenoh(e.to_string())
+    ServiceError::Zenoh(zenoh_message(e))
+}
+
+/// A Zenoh error's message without the source locations it appends (" at
+/// /…/zenoh-config-1.10.2/src/lib.rs:1475."): the build machine's paths say nothing to a user.
+pub fn zenoh_message(e: impl std::fmt::Display) -> String {
+    let text = e.to_string();
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text.as_str();
+    while let Some(i) = rest.find(" at ") {
+        let after = &rest[i + 4..];
+        let token = after.split_whitespace().next().unwrap_or("");
+        let located = token
+            .trim_end_matches('.')
+            .rsplit_once(".rs:")
+            .is_some_and(|(_, n)| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
+        if located {
+            out.push_str(&rest[..i]);
+            rest = &after[token.len()..];
+        } else {
+            out.push_str(&rest[..i + 4]);
+            rest = after;
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// An endpoint to listen on or connect to (`role`: "listen", "connect"), parsed
@@ -198,7 +223,7 @@ pub fn check_options(o: &ServiceOptions) -> Result<Vec<String>, ServiceError> {
 
 fn zenoh_config(o: &ServiceOptions) -> Result<Config, ServiceError> {
     let mut c = match &o.zenoh_config {
-        Some(p) => Config::from_file(p).map_err(|e| ServiceError::Options(format!("{}: {e}", p.display())))?,
+        Some(p) => Config::from_file(p).map_err(|e| ServiceError::Options(format!("{}: {}", p.display(), zenoh_message(e))))?,
         None => Config::default(),
     };
     let list = |v: &[String]| serde_json::to_string(v).expect("a list of strings");

@@ -521,6 +521,18 @@ mod parts {
         assert_eq!(check_config(&Config::from_json5(&tls).unwrap(), "r-cube-prototype", &tls_listen), Ok(()));
     }
 
+    /// Zenoh's messages lose the build machine's source paths, and nothing else.
+    #[test]
+    fn a_zenoh_message_loses_its_source_locations() {
+        use rcube_service::zenoh_message;
+        let e = "f.json5: Empty config file at /root/.cargo/registry/src/zenoh-config-1.10.2/src/lib.rs:1475.";
+        assert_eq!(zenoh_message(e), "f.json5: Empty config file");
+        let two = "Rule 'nope' does not exist at /x/authorization.rs:551. at /y/session.rs:12.";
+        assert_eq!(zenoh_message(two), "Rule 'nope' does not exist");
+        assert_eq!(zenoh_message("look at this: it works"), "look at this: it works");
+        assert_eq!(zenoh_message(""), "");
+    }
+
     #[test]
     fn order_is_per_sender_and_key() {
         let mut o = Order::default();

@@ -20,6 +20,7 @@ import numpy as np
 from .. import _native
 from ..client import _stamp, decode, encode, zenoh_config
 from ..extras import require
+from ..live import SERVICE
 from .record import stamp_of, vec
 from .slave import Slave
 
@@ -48,6 +49,8 @@ def run_slave(slave: Slave, *, name: str, listen: str, connect: list[str] | None
     an authenticated sender (a master run with `--senders authenticated`, docs/SERVICE.md).
     Returns the slave's last state with the link's figures."""
     zenoh = require("zenoh", "the teleoperation slave")
+    if principal is not None:
+        _native.check_principal(principal)
     stop = stop or threading.Event()
     try:
         s = zenoh.open(zenoh_config(connect or [], listen=[listen], base=config))
@@ -56,7 +59,8 @@ def run_slave(slave: Slave, *, name: str, listen: str, connect: list[str] | None
     sender = principal or f"slave-{os.getpid()}"
     attach = f"sender={sender}".encode()
     key = f"rcube/{name}/"
-    commands = key if principal is None else f"{key}from/{principal}/"
+    slave_key = key + "teleop/slave" if principal is None else \
+        SERVICE["principal_key"].format(name=name, principal=principal, suffix="teleop/slave")
     inbox: deque = deque()
     arrived = threading.Event()
 
@@ -65,7 +69,7 @@ def run_slave(slave: Slave, *, name: str, listen: str, connect: list[str] | None
         arrived.set()
 
     sub = s.declare_subscriber(key + "teleop/master", on_master)
-    pub_slave = s.declare_publisher(commands + "teleop/slave", express=True)
+    pub_slave = s.declare_publisher(slave_key, express=True)
     pub_contact = s.declare_publisher(key + "teleop/contact")
     pub_state = s.declare_publisher(key + "teleop/slave_state")
     fwd = _native.Link(delay, jitter, loss, reorder, seed)
